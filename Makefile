@@ -1,0 +1,29 @@
+# legsim: `make demo` runs the paper's example, `make test` runs the test suite.
+# Both create the virtual environment first; only Python 3.11+ and make are assumed.
+PYTHON ?= python3
+VENV := .venv
+BIN := $(VENV)/bin
+STAMP := $(VENV)/.installed
+
+.PHONY: setup demo test bench clean
+
+setup: $(STAMP)
+
+$(STAMP): pyproject.toml
+	$(PYTHON) -m venv $(VENV)
+	$(BIN)/python -m pip install --quiet --upgrade pip
+	$(BIN)/python -m pip install --quiet -e '.[test]'
+	touch $(STAMP)
+
+demo: setup
+	$(BIN)/legsim run examples/paper_quadruped.toml --out out/paper_quadruped
+	$(BIN)/legsim run examples/paper_quadruped_looptune.toml --out out/paper_quadruped_looptune
+
+test: setup
+	$(BIN)/python -m pytest -q
+
+bench: setup
+	$(BIN)/python benchmarks/step_cost.py
+
+clean:
+	rm -rf $(VENV) out .pytest_cache

@@ -1,0 +1,465 @@
+"""Configuration: one typed, validated description of a legsim run.
+
+A run is described by :class:`Config`, loaded in layers: the defaults written
+here, then a TOML file, then ``path.to.field=value`` overrides. Every field has
+a type, a unit and a default; unknown keys are rejected, and every error names
+the full field path, the value given and what is allowed.
+
+Units are SI, angles are radians (gait tables may declare degrees).
+"""
+
+from __future__ import annotations
+
+import math
+import tomllib
+from pathlib import Path
+from typing import Any, Literal
+
+import tomli_w
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
+
+from legsim.errors import ConfigError
+
+__all__ = [
+    "Config",
+    "load_config",
+    "config_from_dict",
+    "apply_overrides",
+    "config_to_toml",
+]
+
+
+class _Section(BaseModel):
+    """Common settings: reject unknown keys, immutable once resolved."""
+
+    model_config = ConfigDict(extra="forbid", frozen=True, validate_default=True)
+
+
+Interval = tuple[float, float]
+
+
+def _check_interval(value: Interval, what: str) -> Interval:
+    low, high = value
+    if math.isnan(low) or math.isnan(high):
+        raise ValueError(f"{what} bounds must be numbers, got {list(value)}")
+    if low > high:
+        raise ValueError(f"{what} must be [low, high] with low <= high, got {list(value)}")
+    return value
+
+
+# ---------------------------------------------------------------------------
+# Robot
+# ---------------------------------------------------------------------------
+
+
+class SpineConfig(_Section):
+    """Spring-damper of every inter-block universal joint (both axes)."""
+
+    stiffness: float = Field(1000.0, ge=0, description="rotational stiffness, N m/rad")
+    damping: float = Field(10.0, ge=0, description="rotational damping, N m s/rad")
+    range: Interval | None = Field(
+        (-0.5, 0.5), description="hinge limits [low, high] in rad, or omitted for none"
+    )
+
+    @field_validator("range")
+    @classmethod
+    def _range(cls, v: Interval | None) -> Interval | None:
+        return None if v is None else _check_interval(v, "range")
+
+
+class BodyConfig(_Section):
+    """The trunk: rigid blocks joined by universal joints.
+
+    ``layout``:
+      * ``grid``: the paper's 2 x 2 grid of four blocks; block i carries leg i.
+      * ``chain``: ``n_blocks`` blocks in a row along the body axis.
+      * ``rigid``: the grid with the blocks welded (the paper's first approach).
+    """
+
+    layout: Literal["grid", "chain", "rigid"] = Field("grid", description="block arrangement")
+    n_blocks: int = Field(4, ge=1, le=32, description="number of blocks (chain layout only)")
+    block_size: tuple[float, float, float] = Field(
+        (0.3, 0.2, 0.15), description="block depth (x), width (y), height (z), m"
+    )
+    density: float = Field(1000.0, gt=0, description="block density, kg/m^3")
+    spine: SpineConfig = SpineConfig()
+
+    @field_validator("block_size")
+    @classmethod
+    def _positive(cls, v: tuple[float, float, float]) -> tuple[float, float, float]:
+        if min(v) <= 0:
+            raise ValueError(f"every block dimension must be > 0 m, got {list(v)}")
+        return v
+
+
+class LegsConfig(_Section):
+    """The legs: two solid cylinders each, hip and knee hinges about the lateral axis."""
+
+    n_legs: int = Field(4, ge=2, le=64, description="number of legs (even; grid layout: 4)")
+    upper_length: float = Field(0.2, gt=0, description="upper segment length, m")
+    lower_length: float = Field(0.2, gt=0, description="lower segment length, m")
+    radius: float = Field(0.02, gt=0, description="segment radius, m")
+    density: float = Field(2800.0, gt=0, description="segment density, kg/m^3")
+    knee: Literal["forward", "backward"] = Field(
+        "forward", description="which way the knee points when the leg bends"
+    )
+    hip_range: Interval | None = Field(None, description="hip limits [low, high], rad")
+    knee_range: Interval | None = Field(None, description="knee limits [low, high], rad")
+    armature: float = Field(0.0, ge=0, description="rotor inertia added at each joint, kg m^2")
+
+    @field_validator("n_legs")
+    @classmethod
+    def _even(cls, v: int) -> int:
+        if v % 2:
+            raise ValueError(f"legs come in left/right pairs: n_legs must be even, got {v}")
+        return v
+
+    @field_validator("hip_range", "knee_range")
+    @classmethod
+    def _range(cls, v: Interval | None) -> Interval | None:
+        return None if v is None else _check_interval(v, "range")
+
+
+class RobotConfig(_Section):
+    body: BodyConfig = BodyConfig()
+    legs: LegsConfig = LegsConfig()
+
+    @model_validator(mode="after")
+    def _layout_legs(self) -> "RobotConfig":
+        if self.body.layout in ("grid", "rigid") and self.legs.n_legs != 4:
+            raise ValueError(
+                f"the {self.body.layout} layout carries exactly 4 legs, got legs.n_legs = "
+                f"{self.legs.n_legs}; use body.layout = \"chain\" for other leg counts"
+            )
+        return self
+
+
+# ---------------------------------------------------------------------------
+# Ground
+# ---------------------------------------------------------------------------
+
+
+class SoilConfig(_Section):
+    """The paper's foot-ground law, equations (1) and (2).
+
+    F_t = -K_x (x - x0) - B_x dx/dt on both horizontal axes,
+    F_n = -K_y y - B_y (-y)^m dy/dt, with y the foot height (negative inside the soil).
+    """
+
+    tangential_stiffness: float = Field(1.2e6, ge=0, description="K_x, N/m")
+    tangential_damping: float = Field(2.0e6, ge=0, description="B_x, N s/m")
+    normal_stiffness: float = Field(1.2e6, ge=0, description="K_y, N/m")
+    normal_damping: float = Field(2.0e6, ge=0, description="B_y, N s / m^(1+m)")
+    normal_exponent: float = Field(0.9, ge=0, description="m, dimensionless")
+    tangential_limit: Interval = Field(
+        (-math.inf, math.inf), description="saturation of each tangential component, N"
+    )
+    normal_limit: Interval = Field((0.0, math.inf), description="saturation of the normal force, N")
+
+    @field_validator("tangential_limit", "normal_limit")
+    @classmethod
+    def _limit(cls, v: Interval) -> Interval:
+        return _check_interval(v, "limit")
+
+
+class GroundConfig(_Section):
+    soil: SoilConfig = SoilConfig()
+    friction: float = Field(
+        0.8, ge=0, description="Coulomb friction of MuJoCo contacts (body blocks, knees) with the ground"
+    )
+
+
+# ---------------------------------------------------------------------------
+# Control
+# ---------------------------------------------------------------------------
+
+
+class GainsConfig(_Section):
+    """PID gains of one joint (the paper's Simulink PID block, used as PD)."""
+
+    kp: float = Field(..., ge=0, description="proportional gain, N m/rad")
+    kd: float = Field(..., ge=0, description="derivative gain, N m s/rad")
+    ki: float = Field(0.0, ge=0, description="integral gain, N m/(rad s)")
+    torque_limit: float = Field(math.inf, gt=0, description="torque saturation |tau| <= limit, N m")
+    derivative_filter: float = Field(
+        0.0, ge=0, description="time constant of a first-order filter on the error derivative, s; 0 = none"
+    )
+
+
+class PartialGainsConfig(_Section):
+    """Per-joint override: any field left out keeps the joint type's value."""
+
+    kp: float | None = Field(None, ge=0)
+    kd: float | None = Field(None, ge=0)
+    ki: float | None = Field(None, ge=0)
+    torque_limit: float | None = Field(None, gt=0)
+    derivative_filter: float | None = Field(None, ge=0)
+
+
+class ControlConfig(_Section):
+    hip: GainsConfig = GainsConfig(kp=600.0, kd=15.0, torque_limit=100.0)
+    knee: GainsConfig = GainsConfig(kp=600.0, kd=15.0, torque_limit=100.0)
+    joints: dict[str, PartialGainsConfig] = Field(
+        default_factory=dict, description="per-joint overrides, keyed hip_1, knee_3, ..."
+    )
+
+
+# ---------------------------------------------------------------------------
+# Gait
+# ---------------------------------------------------------------------------
+
+
+class PostureConfig(_Section):
+    """Nominal joint angles in legsim's convention (see README), rad."""
+
+    hip: float = Field(0.5, description="hip angle from the downward vertical, rad, + = foot forward")
+    knee: float | None = Field(
+        None, description="knee angle, rad; omitted = the angle that puts the foot under the hip"
+    )
+
+
+class TrotConfig(_Section):
+    """Built-in parametric trot: diagonal pairs (1-4, 2-3) in antiphase."""
+
+    frequency: float = Field(2.0, gt=0, description="stride frequency, Hz")
+    duty_factor: float = Field(0.65, gt=0, lt=1, description="fraction of the cycle a foot is in stance")
+    hip_amplitude: float = Field(0.13, ge=0, description="hip swing amplitude, rad")
+    knee_lift: float = Field(0.2, ge=0, description="extra knee flexion at mid-swing, rad")
+    ramp_time: float = Field(1.0, ge=0, description="amplitudes ramp up linearly over this time, s")
+
+
+class TableConfig(_Section):
+    """Joint reference tables read from a file, as in the paper."""
+
+    file: str = Field(..., description="CSV, .npz or .mat file, relative to the config file")
+    units: Literal["rad", "deg"] = Field("rad", description="unit of the angle columns")
+    convention: Literal["legsim", "paper"] = Field(
+        "legsim", description="angle convention of the table (see README)"
+    )
+    copy_legs: dict[str, str] = Field(
+        default_factory=dict, description='leg copied from another, e.g. {leg_4 = "leg_1"}'
+    )
+    repeat: bool = Field(False, description="the table is one cycle: repeat it")
+    interpolation: Literal["linear", "pchip"] = Field("linear", description="between samples")
+    time_scale: float = Field(1.0, gt=0, description="multiply the time column by this")
+
+
+class GaitConfig(_Section):
+    type: Literal["trot", "stand", "table"] = Field("trot", description="where references come from")
+    posture: PostureConfig = PostureConfig()
+    trot: TrotConfig = TrotConfig()
+    table: TableConfig | None = None
+
+    @model_validator(mode="after")
+    def _table_given(self) -> "GaitConfig":
+        if self.type == "table" and self.table is None:
+            raise ValueError('gait.type = "table" needs a [gait.table] section with at least `file`')
+        return self
+
+
+# ---------------------------------------------------------------------------
+# Simulation
+# ---------------------------------------------------------------------------
+
+
+class SimulationConfig(_Section):
+    timestep: float = Field(0.001, gt=0, le=0.05, description="physics time step, s")
+    duration: float = Field(7.0, gt=0, description="simulated time, s")
+    record_interval: float = Field(0.002, gt=0, description="time between recorded samples, s")
+    integrator: Literal["discrete", "implicitfast", "implicit", "euler"] = Field(
+        "discrete",
+        description="MuJoCo integrator; discrete and implicitfast integrate the soil damping implicitly",
+    )
+    initial_clearance: float = Field(
+        0.0, ge=0, description="height of the lowest foot above the ground at t = 0, m"
+    )
+    gravity: float = Field(9.81, ge=0, description="gravitational acceleration, m/s^2")
+    ground: bool = Field(True, description="false removes the ground (soil and plane): free fall")
+    progress: bool = Field(True, description="show a progress bar on the terminal")
+
+    @model_validator(mode="after")
+    def _rates_divide(self) -> "SimulationConfig":
+        ratio = self.record_interval / self.timestep
+        if ratio < 1 - 1e-9 or abs(ratio - round(ratio)) > 1e-6:
+            raise ValueError(
+                f"record_interval ({self.record_interval} s) must be a whole multiple of timestep "
+                f"({self.timestep} s)"
+            )
+        return self
+
+
+class FallConfig(_Section):
+    """When the robot counts as fallen."""
+
+    min_height: float = Field(0.12, ge=0, description="fallen when the trunk centre is lower, m")
+    max_tilt: float = Field(1.0, gt=0, description="fallen when block 1 tilts more than this, rad")
+    stop_after: float = Field(0.5, ge=0, description="keep simulating this long after a fall, s")
+
+
+class Config(_Section):
+    """A complete, validated legsim run description (immutable)."""
+
+    name: str = Field("legsim run", description="free text, copied to the results")
+    robot: RobotConfig = RobotConfig()
+    ground: GroundConfig = GroundConfig()
+    control: ControlConfig = ControlConfig()
+    gait: GaitConfig = GaitConfig()
+    simulation: SimulationConfig = SimulationConfig()
+    fall: FallConfig = FallConfig()
+    base_dir: str = Field(".", description="directory relative paths resolve from (set by the loader)")
+
+    def resolve_path(self, path: str) -> Path:
+        """A path from the config, resolved against the config file's directory."""
+        p = Path(path).expanduser()
+        return p if p.is_absolute() else Path(self.base_dir) / p
+
+
+# ---------------------------------------------------------------------------
+# Loading
+# ---------------------------------------------------------------------------
+
+
+def _format_validation_error(err: ValidationError, source: str) -> str:
+    lines = [f"invalid configuration ({source}):"]
+    for e in err.errors():
+        path = ".".join(str(p) for p in e["loc"])
+        msg = e["msg"]
+        if msg.startswith("Value error, "):
+            msg = msg[len("Value error, ") :]
+        if e["type"] == "extra_forbidden":
+            parent = e["loc"][:-1]
+            msg = f"unknown field; {_valid_keys(parent)}"
+        given = e.get("input")
+        shown = "" if e["type"] in ("extra_forbidden", "missing") else f" (got {given!r})"
+        lines.append(f"  {path or '<root>'}: {msg}{shown}")
+    return "\n".join(lines)
+
+
+def _valid_keys(parent: tuple) -> str:
+    model: Any = Config
+    for key in parent:
+        field = getattr(model, "model_fields", {}).get(key)
+        if field is None:
+            return "see the README for valid fields"
+        ann = field.annotation
+        args = getattr(ann, "__args__", ())
+        candidates = [ann, *args]
+        model = next((c for c in candidates if isinstance(c, type) and issubclass(c, BaseModel)), None)
+        if model is None:
+            return "see the README for valid fields"
+    return "valid fields: " + ", ".join(model.model_fields)
+
+
+def config_from_dict(data: dict[str, Any], source: str = "<dict>") -> Config:
+    """Validate a nested dict (as parsed from TOML) into a :class:`Config`.
+
+    Raises:
+        ConfigError: naming each invalid field path, its value and what is allowed.
+    """
+    try:
+        return Config.model_validate(data)
+    except ValidationError as err:
+        raise ConfigError(_format_validation_error(err, source)) from None
+
+
+def _parse_value(text: str) -> Any:
+    try:
+        return tomllib.loads(f"v = {text}")["v"]
+    except tomllib.TOMLDecodeError:
+        return text  # a bare word: treat as a string (e.g. gait.type=stand)
+
+
+def apply_overrides(data: dict[str, Any], overrides: list[str] | tuple[str, ...]) -> dict[str, Any]:
+    """Apply ``path.to.field=value`` overrides to a nested dict (returns a new dict).
+
+    Values are parsed as TOML (``1e6``, ``[0, inf]``, ``true``, ``"text"``); a bare
+    word is a string.
+
+    Raises:
+        ConfigError: if an override is not of the form ``path=value``.
+    """
+    import copy
+
+    out = copy.deepcopy(data)
+    for item in overrides:
+        if "=" not in item:
+            raise ConfigError(f"override {item!r} must look like path.to.field=value")
+        path, text = item.split("=", 1)
+        keys = [k.strip() for k in path.strip().split(".")]
+        if not all(keys):
+            raise ConfigError(f"override {item!r}: empty field name in path {path!r}")
+        node = out
+        for k in keys[:-1]:
+            child = node.get(k)
+            if child is None:
+                child = node[k] = {}
+            elif not isinstance(child, dict):
+                raise ConfigError(f"override {item!r}: {k!r} is a value, not a section")
+            node = child
+        node[keys[-1]] = _parse_value(text.strip())
+    return out
+
+
+def load_config(
+    path: str | Path | None = None, overrides: list[str] | tuple[str, ...] = ()
+) -> Config:
+    """Load a configuration: defaults, then the TOML file, then overrides.
+
+    Args:
+        path: TOML file, or None for the defaults only.
+        overrides: ``path.to.field=value`` strings applied after the file.
+
+    Raises:
+        ConfigError: unreadable file, TOML syntax error or invalid field.
+    """
+    data: dict[str, Any] = {}
+    source = "defaults"
+    defaults = _plain(Config().model_dump(mode="python"))
+    defaults.pop("base_dir")
+    base = Path.cwd()
+    if path is not None:
+        p = Path(path)
+        source = str(p)
+        try:
+            data = tomllib.loads(p.read_text())
+        except FileNotFoundError:
+            raise ConfigError(f"configuration file not found: {p}") from None
+        except tomllib.TOMLDecodeError as e:
+            raise ConfigError(f"{p}: not valid TOML: {e}") from None
+        base = p.resolve().parent
+        if "base_dir" in data:
+            raise ConfigError(f"{p}: base_dir is set by the loader, remove it from the file")
+    data = apply_overrides(_merge(defaults, data), overrides)
+    data.setdefault("base_dir", str(base))
+    if overrides:
+        source += " with overrides " + " ".join(overrides)
+    return config_from_dict(data, source)
+
+
+def _merge(base: dict[str, Any], top: dict[str, Any]) -> dict[str, Any]:
+    """``top`` over ``base``, recursively for sections (tables in TOML)."""
+    out = dict(base)
+    for k, v in top.items():
+        if isinstance(v, dict) and isinstance(out.get(k), dict):
+            out[k] = _merge(out[k], v)
+        else:
+            out[k] = v
+    return out
+
+
+def _plain(value: Any) -> Any:
+    if isinstance(value, dict):
+        return {k: _plain(v) for k, v in value.items() if v is not None}
+    if isinstance(value, (list, tuple)):
+        return [_plain(v) for v in value]
+    return value
+
+
+def config_to_toml(config: Config) -> str:
+    """The resolved configuration as TOML text (every field, defaults included)."""
+    data = _plain(config.model_dump(mode="python"))
+    data.pop("base_dir", None)
+    table = data.get("gait", {}).get("table")
+    if table is not None:  # keep the written config runnable from anywhere
+        table["file"] = str(config.resolve_path(table["file"]).resolve())
+    return "# resolved legsim configuration: every field, defaults included\n" + tomli_w.dumps(data)

@@ -1,0 +1,148 @@
+"""Joint control: one PID controller per joint (the paper's PD controllers).
+
+The law, per joint, with error ``e = q_ref - q``::
+
+    tau = clip(kp * e + kd * de/dt + ki * integral(e dt), -torque_limit, torque_limit)
+
+``de/dt = dq_ref/dt - dq/dt``; with ``derivative_filter = T > 0`` the derivative
+passes through a first-order low-pass filter ``T * d(D)/dt + D = de/dt``.
+
+In the simulation the unfiltered PD part is a MuJoCo actuator
+(``tau = u - kp q - kd dq/dt``, force-limited), so MuJoCo's implicit integrator
+treats the derivative gain implicitly; the loop only writes the feed-forward
+``u = kp q_ref + kd dq_ref/dt + ki * integral``. Filtered derivatives are
+computed explicitly by :class:`JointController`.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+__all__ = ["JointGains", "resolve_gains", "pid_torque", "JointController"]
+
+
+@dataclass(frozen=True)
+class JointGains:
+    """Gains of all joints, arrays of shape (n_joints,).
+
+    Attributes:
+        kp: proportional gains, N m/rad.
+        kd: derivative gains, N m s/rad.
+        ki: integral gains, N m/(rad s).
+        torque_limit: saturation, N m (inf = none).
+        derivative_filter: filter time constants, s (0 = no filter).
+    """
+
+    kp: np.ndarray
+    kd: np.ndarray
+    ki: np.ndarray
+    torque_limit: np.ndarray
+    derivative_filter: np.ndarray
+
+
+def resolve_gains(control, joint_names: list[str]) -> JointGains:
+    """Gains per joint from a :class:`legsim.config.ControlConfig`.
+
+    Joint ``hip_i`` starts from ``control.hip``, ``knee_i`` from ``control.knee``,
+    then ``control.joints[name]`` overrides any field it sets.
+
+    Raises:
+        ConfigError: an override names a joint that does not exist.
+    """
+    from legsim.errors import ConfigError
+
+    unknown = sorted(set(control.joints) - set(joint_names))
+    if unknown:
+        raise ConfigError(
+            f"control.joints: unknown joint {unknown[0]!r}; choose from: {', '.join(joint_names)}"
+        )
+    fields = ("kp", "kd", "ki", "torque_limit", "derivative_filter")
+    values = {f: [] for f in fields}
+    for name in joint_names:
+        base = control.hip if name.startswith("hip") else control.knee
+        over = control.joints.get(name)
+        for f in fields:
+            v = getattr(over, f) if over is not None else None
+            values[f].append(getattr(base, f) if v is None else v)
+    return JointGains(**{f: np.asarray(v, dtype=float) for f, v in values.items()})
+
+
+def pid_torque(
+    q_ref: np.ndarray,
+    dq_ref: np.ndarray,
+    q: np.ndarray,
+    dq: np.ndarray,
+    integral: np.ndarray,
+    gains: JointGains,
+    derivative: np.ndarray | None = None,
+) -> np.ndarray:
+    """The PID law (pure). All arrays (n_joints,).
+
+    Args:
+        q_ref, dq_ref: reference angle (rad) and rate (rad/s).
+        q, dq: measured angle (rad) and rate (rad/s).
+        integral: integral of the error, rad s.
+        gains: the gains.
+        derivative: filtered error derivative (rad/s) to use instead of
+            ``dq_ref - dq``, or None.
+
+    Returns:
+        (n_joints,) joint torques, N m, saturated.
+    """
+    e = np.asarray(q_ref) - np.asarray(q)
+    de = np.asarray(dq_ref) - np.asarray(dq) if derivative is None else np.asarray(derivative)
+    tau = gains.kp * e + gains.kd * de + gains.ki * np.asarray(integral)
+    return np.clip(tau, -gains.torque_limit, gains.torque_limit)
+
+
+class JointController:
+    """The controllers' state (integral, filter) and the feed-forward they write.
+
+    The actuator in MuJoCo computes ``u - kp q - kd_native dq``; this object gives
+    ``u`` each step so that the total equals :func:`pid_torque`.
+
+    Args:
+        gains: joint gains.
+        timestep: controller update period, s (one physics step).
+        q0: (n_joints,) initial angles, rad (the filter starts at rest).
+    """
+
+    def __init__(self, gains: JointGains, timestep: float, q0: np.ndarray):
+        self.gains = gains
+        self.dt = float(timestep)
+        self.filtered = gains.derivative_filter > 0
+        self.any_filtered = bool(self.filtered.any())
+        self.any_integral = bool((gains.ki > 0).any())
+        # Joints with a filter get no native derivative term: it is computed here.
+        self.native_kd = np.where(self.filtered, 0.0, gains.kd)
+        self.integral = np.zeros_like(gains.kp)
+        self.derivative = np.zeros_like(gains.kp)
+        self._prev_error = None
+        self._alpha = np.where(self.filtered, self.dt / (gains.derivative_filter + self.dt), 1.0)
+        self._q0 = np.asarray(q0, dtype=float)
+
+    @property
+    def needs_state(self) -> bool:
+        """True if ``feedforward`` must see the measured joint state every step."""
+        return self.any_filtered or self.any_integral
+
+    def feedforward(self, q_ref: np.ndarray, dq_ref: np.ndarray, q=None, dq=None) -> np.ndarray:
+        """(n_joints,) actuator input u in N m for this step.
+
+        ``q``, ``dq`` (measured) are needed only when :attr:`needs_state`.
+        """
+        g = self.gains
+        u = g.kp * q_ref + self.native_kd * dq_ref
+        if not self.needs_state:
+            return u
+        e = q_ref - q
+        if self.any_integral:
+            u = u + g.ki * self.integral
+            self.integral = self.integral + e * self.dt
+        if self.any_filtered:
+            de = dq_ref - dq
+            self.derivative = self.derivative + self._alpha * (de - self.derivative)
+            u = u + np.where(self.filtered, g.kd * self.derivative, 0.0)
+        return u

@@ -1,0 +1,372 @@
+"""Model building: a resolved configuration -> a compiled MuJoCo model (via ``mujoco.MjSpec``).
+
+Conventions (also in the README):
+
+* World frame z-up, x forward (direction of walking), y to the robot's left.
+  The paper's y-up ground plane is MuJoCo's z = 0.
+* Legs are numbered in left/right pairs from the front: leg 1 front left,
+  leg 2 front right, leg 3 next left, ... For the quadruped: 1 FL, 2 FR, 3 RL,
+  4 RR, so legs 1 and 4 (and 2 and 3) are diagonal: the trot pairs.
+* Grid layout (the paper's body): four blocks in a 2 x 2 grid, block i carries
+  leg i. Block 1 has the 6-DOF free joint; blocks 2 and 3 hang from block 1,
+  block 4 from block 2. Each inter-block joint is a universal joint (two
+  perpendicular hinges, each with a parallel spring and damper) at the middle of
+  the shared face, with axes perpendicular to the line joining the two block
+  centres.
+* Hip and knee are hinges about -y: angle 0 is the segment pointing straight
+  down (hip) or continuing the upper segment (knee); a positive angle swings the
+  distal end forward.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import mujoco
+import numpy as np
+
+from legsim.config import Config
+from legsim.control import JointGains, resolve_gains
+from legsim.errors import ModelError
+
+__all__ = ["RobotModel", "build_model", "box_inertia", "cylinder_inertia", "model_summary"]
+
+# Collision filtering: the ground collides with the robot's collision geoms
+# (blocks, knees), robot geoms never collide with each other.
+_GROUND_TYPE, _GROUND_AFFINITY = 1, 1
+_ROBOT_TYPE, _ROBOT_AFFINITY = 2, 1
+
+_AXES = {"x": (1.0, 0.0, 0.0), "y": (0.0, 1.0, 0.0), "z": (0.0, 0.0, 1.0)}
+_JOINT_AXIS = (0.0, -1.0, 0.0)  # hip and knee: positive = distal end forward
+
+
+def box_inertia(mass: float, size: tuple[float, float, float]) -> np.ndarray:
+    """(3,) principal inertia in kg m^2 of a solid box of full edge lengths ``size`` (m)."""
+    a, b, c = size
+    return mass / 12.0 * np.array([b * b + c * c, a * a + c * c, a * a + b * b])
+
+
+def cylinder_inertia(mass: float, radius: float, length: float) -> np.ndarray:
+    """(3,) principal inertia in kg m^2 of a solid cylinder along z: (transverse, transverse, axial)."""
+    t = mass * (3 * radius**2 + length**2) / 12.0
+    return np.array([t, t, 0.5 * mass * radius**2])
+
+
+@dataclass(frozen=True)
+class RobotModel:
+    """A compiled robot and the indices the simulation needs (read-only).
+
+    Attributes:
+        model: the compiled ``mujoco.MjModel``.
+        spec: the ``mujoco.MjSpec`` it was compiled from.
+        n_legs: number of legs.
+        joint_names: leg joint names in actuator order: hip_1, knee_1, hip_2, ...
+        joint_qpos: (n_joints,) qpos addresses of the leg joints.
+        joint_dof: (n_joints,) dof addresses of the leg joints.
+        spine_names: inter-block hinge names.
+        spine_qpos: (n_spine,) qpos addresses of the spine hinges.
+        block_bodies: (n_blocks,) body ids of the trunk blocks (block 1 first).
+        foot_sites: (n_legs,) site ids of the foot points.
+        soil_spring: first actuator id of the soil position-force actuators, laid
+            out (n_legs, 3); -1 when the model has no ground.
+        soil_damper: first actuator id of the soil damping actuators, (n_legs, 3).
+        gains: resolved joint gains.
+        total_mass: kg.
+        has_ground: whether the ground plane and soil exist.
+    """
+
+    model: mujoco.MjModel
+    spec: mujoco.MjSpec
+    n_legs: int
+    joint_names: tuple[str, ...]
+    joint_qpos: np.ndarray
+    joint_dof: np.ndarray
+    spine_names: tuple[str, ...]
+    spine_qpos: np.ndarray
+    block_bodies: np.ndarray
+    foot_sites: np.ndarray
+    soil_spring: int
+    soil_damper: int
+    gains: JointGains
+    total_mass: float
+    has_ground: bool
+    body_masses: dict[str, float] = field(default_factory=dict)
+
+    @property
+    def n_joints(self) -> int:
+        return len(self.joint_names)
+
+
+def _block_layout(cfg: Config):
+    """Block centres (in block 1's frame), parents, joint anchors and axes, leg hosts."""
+    body = cfg.robot.body
+    d, w, _ = body.block_size
+    n_legs = cfg.robot.legs.n_legs
+    if body.layout in ("grid", "rigid"):
+        centres = np.array([[0, 0, 0], [0, -w, 0], [-d, 0, 0], [-d, -w, 0]], dtype=float)
+        parents = [-1, 0, 0, 1]
+        # leg i on block i; left legs (odd) on the +y side
+        hosts = [0, 1, 2, 3]
+        sides = [1, -1, 1, -1]
+        leg_x = [0.0, 0.0, 0.0, 0.0]
+    else:
+        n = body.n_blocks
+        centres = np.array([[-i * d, 0, 0] for i in range(n)], dtype=float)
+        parents = [-1] + list(range(n - 1))
+        pairs = n_legs // 2
+        span = centres[-1, 0]
+        hosts, sides, leg_x = [], [], []
+        for p in range(pairs):
+            x = 0.0 if pairs == 1 else span * p / (pairs - 1)
+            host = int(np.argmin(np.abs(centres[:, 0] - x)))
+            for side in (1, -1):
+                hosts.append(host)
+                sides.append(side)
+                leg_x.append(x - centres[host, 0])
+    joints = []
+    for i, parent in enumerate(parents):
+        if parent < 0:
+            joints.append(None)
+            continue
+        delta = centres[i] - centres[parent]
+        direction = int(np.argmax(np.abs(delta)))
+        anchor = -0.5 * delta  # middle of the shared face, in the child's frame
+        axes = [a for k, a in enumerate("xyz") if k != direction]
+        joints.append((anchor, axes))
+    return centres, parents, joints, hosts, sides, leg_x
+
+
+def build_model(cfg: Config) -> RobotModel:
+    """Build and compile the robot described by ``cfg``.
+
+    Raises:
+        ModelError: if MuJoCo rejects the model.
+    """
+    body_cfg, legs = cfg.robot.body, cfg.robot.legs
+    sim = cfg.simulation
+    d, w, h = body_cfg.block_size
+    spec = mujoco.MjSpec()
+    spec.modelname = "legsim_robot"
+    spec.option.timestep = sim.timestep
+    spec.option.gravity = [0.0, 0.0, -sim.gravity]
+    spec.option.integrator = {
+        "euler": mujoco.mjtIntegrator.mjINT_EULER,
+        "implicit": mujoco.mjtIntegrator.mjINT_IMPLICIT,
+        "implicitfast": mujoco.mjtIntegrator.mjINT_IMPLICITFAST,
+        "discrete": mujoco.mjtIntegrator.mjINT_DISCRETE,
+    }[sim.integrator]
+    spec.compiler.degree = False
+    spec.visual.global_.offwidth = 1280
+    spec.visual.global_.offheight = 720
+
+    world = spec.worldbody
+    world.add_light(pos=[0, 0, 4], dir=[0, 0, -1], type=mujoco.mjtLightType.mjLIGHT_DIRECTIONAL)
+    world.add_site(name="world_origin", pos=[0, 0, 0], size=[0.005, 0, 0], group=5)
+    if sim.ground:
+        world.add_geom(
+            name="ground",
+            type=mujoco.mjtGeom.mjGEOM_PLANE,
+            size=[0, 0, 0.05],
+            contype=_GROUND_TYPE,
+            conaffinity=_GROUND_AFFINITY,
+            friction=[cfg.ground.friction, 0.005, 0.0001],
+            rgba=[0.55, 0.45, 0.33, 1],
+        )
+
+    centres, parents, joints, hosts, sides, leg_x = _block_layout(cfg)
+    blocks = []
+    spine_names = []
+    for i, parent in enumerate(parents):
+        name = f"block_{i + 1}"
+        if parent < 0:
+            b = world.add_body(name=name, pos=[0, 0, 1.0])
+            b.add_freejoint(name="root")
+        else:
+            b = blocks[parent].add_body(name=name, pos=list(centres[i] - centres[parent]))
+            if body_cfg.layout != "rigid":
+                anchor, axes = joints[i]
+                for ax in axes:
+                    jn = f"spine_{parent + 1}_{i + 1}_{ax}"
+                    spine = body_cfg.spine
+                    j = b.add_joint(
+                        name=jn,
+                        type=mujoco.mjtJoint.mjJNT_HINGE,
+                        pos=list(anchor),
+                        axis=list(_AXES[ax]),
+                        stiffness=spine.stiffness,
+                        damping=spine.damping,
+                    )
+                    if spine.range is not None:
+                        j.limited = mujoco.mjtLimited.mjLIMITED_TRUE
+                        j.range = list(spine.range)
+                    spine_names.append(jn)
+        b.add_geom(
+            name=f"{name}_box",
+            type=mujoco.mjtGeom.mjGEOM_BOX,
+            size=[d / 2, w / 2, h / 2],
+            density=body_cfg.density,
+            contype=_ROBOT_TYPE,
+            conaffinity=_ROBOT_AFFINITY,
+            friction=[cfg.ground.friction, 0.005, 0.0001],
+            rgba=[0.25, 0.4, 0.7, 1] if i % 2 == 0 else [0.3, 0.5, 0.8, 1],
+        )
+        blocks.append(b)
+    blocks[0].add_camera(
+        name="track", mode=mujoco.mjtCamLight.mjCAMLIGHT_TRACKCOM, pos=[0.3, -2.2, 0.5],
+        xyaxes=[1, 0, 0, 0, 0.25, 1],
+    )
+
+    joint_names = []
+    feet = []
+    r = legs.radius
+    for leg, (host, side, dx) in enumerate(zip(hosts, sides, leg_x), start=1):
+        hip_pos = [dx, side * (w / 2 + r + 0.005), 0.0]
+        upper = blocks[host].add_body(name=f"upper_leg_{leg}", pos=hip_pos)
+        hip = upper.add_joint(
+            name=f"hip_{leg}", type=mujoco.mjtJoint.mjJNT_HINGE, axis=list(_JOINT_AXIS),
+            armature=legs.armature,
+        )
+        if legs.hip_range is not None:
+            hip.limited = mujoco.mjtLimited.mjLIMITED_TRUE
+            hip.range = list(legs.hip_range)
+        upper.add_geom(
+            name=f"upper_leg_{leg}_geom",
+            type=mujoco.mjtGeom.mjGEOM_CYLINDER,
+            fromto=[0, 0, 0, 0, 0, -legs.upper_length],
+            size=[r, 0, 0],
+            density=legs.density,
+            contype=0,
+            conaffinity=0,
+            rgba=[0.75, 0.75, 0.78, 1],
+        )
+        lower = upper.add_body(name=f"lower_leg_{leg}", pos=[0, 0, -legs.upper_length])
+        knee = lower.add_joint(
+            name=f"knee_{leg}", type=mujoco.mjtJoint.mjJNT_HINGE, axis=list(_JOINT_AXIS),
+            armature=legs.armature,
+        )
+        if legs.knee_range is not None:
+            knee.limited = mujoco.mjtLimited.mjLIMITED_TRUE
+            knee.range = list(legs.knee_range)
+        lower.add_geom(
+            name=f"lower_leg_{leg}_geom",
+            type=mujoco.mjtGeom.mjGEOM_CYLINDER,
+            fromto=[0, 0, 0, 0, 0, -legs.lower_length],
+            size=[r, 0, 0],
+            density=legs.density,
+            contype=0,
+            conaffinity=0,
+            rgba=[0.65, 0.65, 0.7, 1],
+        )
+        # Massless sphere at the knee: lets a fallen robot rest on its knees.
+        lower.add_geom(
+            name=f"knee_{leg}_contact",
+            type=mujoco.mjtGeom.mjGEOM_SPHERE,
+            size=[r * 1.05, 0, 0],
+            density=0.0,
+            contype=_ROBOT_TYPE,
+            conaffinity=_ROBOT_AFFINITY,
+            friction=[cfg.ground.friction, 0.005, 0.0001],
+            rgba=[0.4, 0.4, 0.45, 1],
+        )
+        feet.append(lower.add_site(name=f"foot_{leg}", pos=[0, 0, -legs.lower_length], size=[r, 0, 0]))
+        joint_names += [f"hip_{leg}", f"knee_{leg}"]
+
+    gains = resolve_gains(cfg.control, joint_names)
+    for k, jn in enumerate(joint_names):
+        act = spec.add_actuator(name=f"pd_{jn}", target=jn, trntype=mujoco.mjtTrn.mjTRN_JOINT)
+        act.gaintype = mujoco.mjtGain.mjGAIN_FIXED
+        act.biastype = mujoco.mjtBias.mjBIAS_AFFINE
+        gp = np.zeros(10)
+        gp[0] = 1.0
+        act.gainprm = gp
+        bp = np.zeros(10)
+        bp[1] = -gains.kp[k]
+        bp[2] = -(0.0 if gains.derivative_filter[k] > 0 else gains.kd[k])
+        act.biasprm = bp
+        act.ctrllimited = mujoco.mjtLimited.mjLIMITED_FALSE
+        if math.isfinite(gains.torque_limit[k]):
+            act.forcelimited = mujoco.mjtLimited.mjLIMITED_TRUE
+            act.forcerange = [-gains.torque_limit[k], gains.torque_limit[k]]
+
+    n_legs = len(feet)
+    soil_spring = soil_damper = -1
+    if sim.ground:
+        # Soil: per foot and axis, a position-force actuator (force = ctrl) and a
+        # damper (force = -ctrl * velocity) with a Cartesian site transmission
+        # from the world origin to the foot, so that the implicit integrators
+        # treat the soil damping implicitly.
+        soil_spring = len(joint_names)
+        soil_damper = soil_spring + 3 * n_legs
+        for kind in ("spring", "damper"):
+            for leg in range(1, n_legs + 1):
+                for k, ax in enumerate("xyz"):
+                    gear = np.zeros(6)
+                    gear[k] = 1.0
+                    act = spec.add_actuator(
+                        name=f"soil_{kind}_{leg}_{ax}",
+                        target=f"foot_{leg}",
+                        refsite="world_origin",
+                        trntype=mujoco.mjtTrn.mjTRN_SITE,
+                    )
+                    act.gear = gear
+                    act.ctrllimited = mujoco.mjtLimited.mjLIMITED_FALSE
+                    gp = np.zeros(10)
+                    if kind == "spring":
+                        act.gaintype = mujoco.mjtGain.mjGAIN_FIXED
+                        gp[0] = 1.0
+                    else:
+                        act.gaintype = mujoco.mjtGain.mjGAIN_AFFINE
+                        gp[2] = -1.0
+                    act.gainprm = gp
+                    act.biastype = mujoco.mjtBias.mjBIAS_NONE
+                    act.group = 5
+
+    try:
+        model = spec.compile()
+    except Exception as e:  # MuJoCo raises ValueError with its own message
+        raise ModelError(f"MuJoCo could not compile the robot: {e}") from None
+
+    jid = [mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, n) for n in joint_names]
+    sid = [mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, n) for n in spine_names]
+    foot_ids = np.array([mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SITE, f"foot_{i + 1}") for i in range(n_legs)])
+    block_ids = np.array(
+        [mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, f"block_{i + 1}") for i in range(len(blocks))]
+    )
+    masses = {model.body(i).name: float(model.body_mass[i]) for i in range(1, model.nbody)}
+    return RobotModel(
+        model=model,
+        spec=spec,
+        n_legs=n_legs,
+        joint_names=tuple(joint_names),
+        joint_qpos=np.array([model.jnt_qposadr[j] for j in jid]),
+        joint_dof=np.array([model.jnt_dofadr[j] for j in jid]),
+        spine_names=tuple(spine_names),
+        spine_qpos=np.array([model.jnt_qposadr[j] for j in sid], dtype=int),
+        block_bodies=block_ids,
+        foot_sites=foot_ids,
+        soil_spring=soil_spring,
+        soil_damper=soil_damper,
+        gains=gains,
+        total_mass=float(model.body_mass.sum()),
+        has_ground=sim.ground,
+        body_masses=masses,
+    )
+
+
+def model_summary(robot: RobotModel) -> dict:
+    """A JSON-ready description of the compiled model."""
+    m = robot.model
+    return {
+        "total_mass_kg": robot.total_mass,
+        "nq": int(m.nq),
+        "nv": int(m.nv),
+        "nu": int(m.nu),
+        "nbody": int(m.nbody),
+        "n_legs": robot.n_legs,
+        "timestep_s": float(m.opt.timestep),
+        "body_mass_kg": robot.body_masses,
+        "joints": list(robot.joint_names),
+        "spine_joints": list(robot.spine_names),
+        "actuators": [m.actuator(i).name for i in range(m.nu)],
+    }

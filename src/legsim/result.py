@@ -1,0 +1,179 @@
+"""Results: one object per run with named time series, a summary and the resolved config.
+
+On disk a result is a directory with three files:
+
+* ``result.npz``: the time series (see :data:`SIGNALS` for names, shapes, units)
+  plus ``joint_names``, ``spine_names`` and the raw MuJoCo ``state`` rows;
+* ``summary.json``: scalar figures of the run (see :func:`summarize`);
+* ``config.toml``: the resolved configuration, every field included.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+__all__ = ["Result", "SIGNALS", "summarize", "fall_direction"]
+
+#: name -> (shape, unit, meaning); n = samples, J = leg joints, S = spine hinges, L = legs
+SIGNALS: dict[str, tuple[str, str, str]] = {
+    "time": ("(n,)", "s", "sample times"),
+    "base_pos": ("(n, 3)", "m", "position of block 1 (the free-joint body)"),
+    "base_quat": ("(n, 4)", "-", "orientation of block 1, quaternion w, x, y, z"),
+    "com_pos": ("(n, 3)", "m", "centre of mass of the whole robot"),
+    "trunk_height": ("(n,)", "m", "mean height of the block centres"),
+    "joint_angle": ("(n, J)", "rad", "leg joint angles, legsim convention"),
+    "joint_velocity": ("(n, J)", "rad/s", "leg joint rates"),
+    "joint_ref": ("(n, J)", "rad", "reference angles"),
+    "joint_torque": ("(n, J)", "N m", "actuator torques (after saturation)"),
+    "spine_angle": ("(n, S)", "rad", "inter-block hinge angles"),
+    "foot_pos": ("(n, L, 3)", "m", "foot points, world frame"),
+    "foot_vel": ("(n, L, 3)", "m/s", "foot point velocities, world frame"),
+    "foot_force": ("(n, L, 3)", "N", "ground reaction on each foot, world frame"),
+    "foot_penetration": ("(n, L)", "m", "depth of the foot below the ground (>= 0)"),
+    "contact": ("(n, L)", "bool", "foot inside the soil"),
+}
+
+
+@dataclass
+class Result:
+    """A simulation run: time series, summary and the configuration that produced it.
+
+    Attributes:
+        signals: name -> array, see :data:`SIGNALS`.
+        joint_names: leg joint names, columns of the (n, J) signals.
+        spine_names: spine hinge names, columns of ``spine_angle``.
+        summary: scalar figures (JSON-ready), see :func:`summarize`.
+        config_toml: the resolved configuration as TOML text.
+        state: (n, nstate) MuJoCo integration states of the samples (for replay).
+        error: the :class:`legsim.errors.SimulationDiverged` if the run diverged.
+    """
+
+    signals: dict[str, np.ndarray]
+    joint_names: list[str]
+    spine_names: list[str]
+    summary: dict
+    config_toml: str
+    state: np.ndarray | None = None
+    error: Exception | None = field(default=None, repr=False)
+
+    def __getattr__(self, name: str):
+        signals = self.__dict__.get("signals", {})
+        if name in signals:
+            return signals[name]
+        raise AttributeError(f"Result has no attribute or signal {name!r}; signals: {', '.join(signals)}")
+
+    @property
+    def status(self) -> str:
+        """"ok", "fell" or "diverged"."""
+        return self.summary["status"]
+
+    def save(self, directory: str | Path) -> Path:
+        """Write ``result.npz``, ``summary.json`` and ``config.toml`` into ``directory``."""
+        out = Path(directory)
+        out.mkdir(parents=True, exist_ok=True)
+        arrays = dict(self.signals)
+        arrays["joint_names"] = np.array(self.joint_names, dtype=str)
+        arrays["spine_names"] = np.array(self.spine_names, dtype=str)
+        if self.state is not None:
+            arrays["state"] = self.state
+        np.savez_compressed(out / "result.npz", **arrays)
+        (out / "summary.json").write_text(json.dumps(_json_ready(self.summary), indent=2) + "\n")
+        (out / "config.toml").write_text(self.config_toml)
+        return out
+
+    @classmethod
+    def load(cls, directory: str | Path) -> "Result":
+        """Read a result written by :meth:`save`."""
+        d = Path(directory)
+        with np.load(d / "result.npz", allow_pickle=False) as z:
+            arrays = {k: z[k] for k in z.files}
+        joint_names = [str(s) for s in arrays.pop("joint_names")]
+        spine_names = [str(s) for s in arrays.pop("spine_names")]
+        state = arrays.pop("state", None)
+        summary = json.loads((d / "summary.json").read_text())
+        return cls(arrays, joint_names, spine_names, summary, (d / "config.toml").read_text(), state)
+
+
+def _json_ready(value):
+    if isinstance(value, dict):
+        return {k: _json_ready(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple, np.ndarray)):
+        return [_json_ready(v) for v in value]
+    if isinstance(value, (np.floating, float)):
+        v = float(value)
+        return v if math.isfinite(v) else None
+    if isinstance(value, np.integer):
+        return int(value)
+    if isinstance(value, np.bool_):
+        return bool(value)
+    return value
+
+
+def fall_direction(signals: dict[str, np.ndarray], fell_at: float | None) -> str | None:
+    """Which way the robot fell: "forward", "backward", "left", "right" or "down".
+
+    If the trunk (block 1) tipped over by more than 0.3 rad, the direction it
+    tipped: nose down (positive pitch about +y) is forward, left side down is left.
+    Otherwise the direction its centre of mass moved horizontally from 0.5 s
+    before the fall to the end of the run, if more than 5 cm; else "down" (it
+    sank in place). None if the robot did not fall.
+    """
+    t = signals["time"]
+    if fell_at is None or t.size == 0:
+        return None
+    i = min(int(np.searchsorted(t, fell_at)), t.size - 1)
+    w, x, y, z = signals["base_quat"][i]
+    pitch = math.asin(max(-1.0, min(1.0, 2 * (w * y - z * x))))
+    roll = math.atan2(2 * (w * x + y * z), 1 - 2 * (x * x + y * y))
+    if max(abs(pitch), abs(roll)) >= 0.3:
+        if abs(pitch) >= abs(roll):
+            return "forward" if pitch > 0 else "backward"
+        return "left" if roll < 0 else "right"
+    j = int(np.searchsorted(t, fell_at - 0.5))
+    dx, dy = signals["com_pos"][-1, :2] - signals["com_pos"][j, :2]
+    if math.hypot(dx, dy) < 0.05:
+        return "down"
+    if abs(dx) >= abs(dy):
+        return "forward" if dx > 0 else "backward"
+    return "left" if dy > 0 else "right"
+
+
+def summarize(signals: dict[str, np.ndarray], **run_info) -> dict:
+    """Scalar figures of a run.
+
+    Args:
+        signals: the run's time series.
+        run_info: figures known to the simulation loop (status, fell, fell_at_s,
+            wall_time_s, total_mass_kg, versions, ...), copied in.
+
+    Returns:
+        A dict with ``duration_s`` (simulated), ``distance_m`` (forward, x,
+        displacement of the centre of mass), ``mean_forward_speed_mps``,
+        ``lateral_drift_m``, ``min_body_height_m`` (lowest mean block-centre
+        height), ``max_penetration_m``, ``peak_joint_torque_Nm``,
+        ``real_time_factor`` and the run_info entries.
+    """
+    t = signals["time"]
+    com = signals["com_pos"]
+    duration = float(t[-1] - t[0]) if t.size > 1 else 0.0
+    distance = float(com[-1, 0] - com[0, 0]) if t.size else 0.0
+    out = {
+        "duration_s": duration,
+        "distance_m": distance,
+        "mean_forward_speed_mps": distance / duration if duration > 0 else 0.0,
+        "lateral_drift_m": float(com[-1, 1] - com[0, 1]) if t.size else 0.0,
+        "min_body_height_m": float(signals["trunk_height"].min()) if t.size else math.nan,
+        "max_penetration_m": float(signals["foot_penetration"].max()) if t.size else 0.0,
+        "peak_joint_torque_Nm": float(np.abs(signals["joint_torque"]).max()) if t.size else 0.0,
+    }
+    out.update(run_info)
+    out["fall_direction"] = fall_direction(signals, run_info.get("fell_at_s"))
+    wall = run_info.get("wall_time_s")
+    if wall:
+        out["real_time_factor"] = duration / wall
+    return out
