@@ -93,14 +93,22 @@ def trot_phase_offsets(n_legs: int) -> np.ndarray:
     return np.pi * ((pair + side) % 2)
 
 
+def _ramp(t: np.ndarray, duration: float) -> tuple[np.ndarray, np.ndarray]:
+    """Smooth 0 -> 1 ramp ``3x^2 - 2x^3`` (x = t / duration) and its rate, 1/s."""
+    if duration <= 0:
+        return np.ones_like(t), np.zeros_like(t)
+    x = np.clip(t / duration, 0.0, 1.0)
+    return x * x * (3 - 2 * x), 6 * x * (1 - x) / duration
+
+
 @dataclass(frozen=True)
 class TrotGait:
     """Parametric trot in joint space.
 
     Leg i runs through the cycle with phase ``u = frac(f t + psi_i / 2 pi)``;
     ``u < beta`` (the duty factor) is stance, the rest swing. With
-    ``s`` the progress through the current phase (0 to 1) and the ramp
-    ``a(t) = min(1, t / T_ramp)``::
+    ``s`` the progress through the current phase (0 to 1) and the smooth
+    ramp ``a(t)`` from 0 to 1 over ``ramp_time`` (``3x^2 - 2x^3``)::
 
         stance: hip = hip0 + a A cos(pi s),   knee = knee0
         swing:  hip = hip0 - a A cos(pi s),   knee = knee0 + sigma a A_lift sin^2(pi s)
@@ -127,11 +135,7 @@ class TrotGait:
         n_legs = len(self.joint_names) // 2
         f, beta = self.frequency, self.duty_factor
         u = np.mod(f * t + trot_phase_offsets(n_legs)[None, :] / (2 * np.pi), 1.0)
-        if self.ramp_time > 0:
-            a = np.clip(t / self.ramp_time, 0.0, 1.0)
-            da = np.where(t < self.ramp_time, 1.0 / self.ramp_time, 0.0)
-        else:
-            a, da = np.ones_like(t), np.zeros_like(t)
+        a, da = _ramp(t, self.ramp_time)
         stance = u < beta
         s = np.where(stance, u / beta, (u - beta) / (1.0 - beta))
         ds = np.where(stance, f / beta, f / (1.0 - beta))  # ds/dt

@@ -1,0 +1,104 @@
+"""Command line: a thin layer over the public API (``legsim --help``)."""
+
+from __future__ import annotations
+
+import json
+import sys
+from pathlib import Path
+from typing import Annotated, Optional
+
+import typer
+
+from legsim.config import load_config
+from legsim.errors import LegsimError
+
+app = typer.Typer(
+    add_completion=False,
+    no_args_is_help=True,
+    pretty_exceptions_enable=False,
+    help="legsim: multi-legged walking robots with a soil-mechanics foot-ground model, on MuJoCo.",
+)
+
+SetOption = Annotated[
+    Optional[list[str]],
+    typer.Option("--set", "-s", help="override a field: path.to.field=value (repeatable)"),
+]
+
+
+def _fail(err: Exception, code: int = 2) -> None:
+    typer.echo(f"error: {err}", err=True)
+    raise typer.Exit(code)
+
+
+@app.command()
+def run(
+    config: Annotated[Path, typer.Argument(help="TOML configuration file")],
+    set_: SetOption = None,
+    out: Annotated[Path, typer.Option("--out", "-o", help="directory for the results")] = Path("out/run"),
+) -> None:
+    """Simulate a configuration; write result.npz, summary.json and config.toml."""
+    from legsim.simulation import simulate
+
+    try:
+        cfg = load_config(config, set_ or [])
+        result = simulate(cfg)
+    except LegsimError as err:
+        _fail(err)
+    result.save(out)
+    s = result.summary
+    typer.echo(
+        f"{cfg.name}: {s['status']} after {s['duration_s']:.2f} s simulated "
+        f"({s['wall_time_s']:.2f} s wall, {s['real_time_factor']:.1f}x real time)"
+    )
+    typer.echo(
+        f"  distance {s['distance_m']:.3f} m, mean speed {s['mean_forward_speed_mps']:.3f} m/s, "
+        f"min body height {s['min_body_height_m']:.3f} m, max penetration "
+        f"{s['max_penetration_m'] * 1e3:.3f} mm, peak torque {s['peak_joint_torque_Nm']:.1f} N m"
+    )
+    if s["fell"]:
+        typer.echo(f"  fell {s['fall_direction']} at t = {s['fell_at_s']:.2f} s")
+    typer.echo(f"  results in {out}/")
+    if result.error is not None:
+        typer.echo(f"error: {result.error}", err=True)
+        raise typer.Exit(3)
+
+
+@app.command()
+def model(
+    config: Annotated[Path, typer.Argument(help="TOML configuration file")],
+    set_: SetOption = None,
+    as_json: Annotated[bool, typer.Option("--json", help="print the summary as JSON")] = False,
+    mjcf: Annotated[Optional[Path], typer.Option("--mjcf", help="write the model as MJCF XML")] = None,
+) -> None:
+    """Build the robot and describe it (masses, sizes), or export it as MJCF."""
+    from legsim.model import build_model, model_summary
+
+    try:
+        robot = build_model(load_config(config, set_ or []))
+    except LegsimError as err:
+        _fail(err)
+    summary = model_summary(robot)
+    if mjcf is not None:
+        mjcf.parent.mkdir(parents=True, exist_ok=True)
+        mjcf.write_text(robot.spec.to_xml())
+        if not as_json:
+            typer.echo(f"wrote {mjcf}")
+    if as_json:
+        typer.echo(json.dumps(summary, indent=2))
+    elif mjcf is None:
+        typer.echo(f"total mass {summary['total_mass_kg']:.4f} kg, nq={summary['nq']}, nv={summary['nv']}, nu={summary['nu']}")
+        for name, mass in summary["body_mass_kg"].items():
+            typer.echo(f"  {name:14s} {mass:8.4f} kg")
+
+
+def main() -> None:
+    """Entry point of the ``legsim`` command."""
+    try:
+        app()
+    except LegsimError as err:  # pragma: no cover - commands catch their own
+        typer.echo(f"error: {err}", err=True)
+        sys.exit(2)
+
+
+if __name__ == "__main__":
+    main()

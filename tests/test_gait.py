@@ -1,0 +1,151 @@
+"""Gait tables (CSV, npz, mat), conventions, errors, and the built-in trot."""
+
+import math
+
+import numpy as np
+import pytest
+from scipy.io import savemat
+
+import legsim
+from legsim.gait import TrotGait, load_joint_tables, make_gait
+
+JOINTS = ("hip_1", "knee_1", "hip_2", "knee_2", "hip_3", "knee_3", "hip_4", "knee_4")
+
+
+def write_csv(path, header, rows):
+    path.write_text(",".join(header) + "\n" + "\n".join(",".join(str(v) for v in r) for r in rows) + "\n")
+    return path
+
+
+def table_cfg(make_config, file, *extra):
+    return make_config("gait.type=table", f'gait.table.file="{file}"', *extra)
+
+
+def full_rows(n=5):
+    t = np.linspace(0, 1, n)
+    return t, np.stack([t] + [0.1 * (k + 1) * np.sin(2 * np.pi * t) for k in range(8)], axis=1)
+
+
+def test_csv_npz_and_mat_give_the_same_references(tmp_path, make_config):
+    t, data = full_rows()
+    csv = write_csv(tmp_path / "g.csv", ("time",) + JOINTS, data.tolist())
+    np.savez(tmp_path / "g.npz", time=t, **{j: data[:, k + 1] for k, j in enumerate(JOINTS)})
+    # the paper's form: one [time, angle] matrix per joint
+    savemat(tmp_path / "g.mat", {j: np.stack([t, data[:, k + 1]], axis=1) for k, j in enumerate(JOINTS)})
+    ts = np.linspace(0, 1.2, 37)
+    refs = []
+    for f in (csv, tmp_path / "g.npz", tmp_path / "g.mat"):
+        g = make_gait(table_cfg(make_config, f), JOINTS)
+        refs.append(g.reference(ts))
+    for q, dq in refs[1:]:
+        np.testing.assert_allclose(q, refs[0][0], rtol=0, atol=1e-15)
+        np.testing.assert_allclose(dq, refs[0][1], rtol=0, atol=1e-12)
+    q, dq = refs[0]
+    np.testing.assert_allclose(q[:, 0], np.interp(ts, t, data[:, 1]))
+    assert np.all(q[ts > 1, 0] == data[-1, 1])  # held after the end
+    assert np.all(dq[ts > 1, 0] == 0.0)
+    # linear interpolation: the rate is the slope of the segment
+    assert 0 < ts[5] < t[1]
+    assert dq[5, 0] == pytest.approx((data[1, 1] - data[0, 1]) / (t[1] - t[0]))
+
+
+def test_degrees_paper_convention_copy_and_repeat(tmp_path, make_config):
+    # leg 1 and leg 2 only, in degrees and the paper's convention
+    rows = [[0.0, -60, -40, -120, 40], [0.5, -100, -60, -80, 60], [1.0, -60, -40, -120, 40]]
+    f = write_csv(tmp_path / "p.csv", ("time", "hip_1", "knee_1", "hip_2", "knee_2"), rows)
+    cfg = table_cfg(make_config, f, 'gait.table.units="deg"', 'gait.table.convention="paper"',
+                    'gait.table.copy_legs={leg_4="leg_1", leg_3="leg_2"}', "gait.table.repeat=true")
+    g = make_gait(cfg, JOINTS)
+    q, _ = g.reference(np.array([0.0, 0.5, 1.25, 2.5]))
+    assert q[0, 0] == pytest.approx(math.radians(-60) + math.pi / 2)  # hip from the vertical
+    assert q[0, 1] == pytest.approx(math.radians(-40))  # knee unchanged
+    np.testing.assert_array_equal(q[:, 6:8], q[:, 0:2])  # leg 4 = leg 1
+    np.testing.assert_array_equal(q[:, 4:6], q[:, 2:4])  # leg 3 = leg 2
+    np.testing.assert_allclose(q[3], q[1])  # period 1 s: 2.5 s is 0.5 s
+    assert q[2, 0] == pytest.approx(math.radians(-80) + math.pi / 2)
+
+
+def test_pchip_interpolation_matches_scipy(tmp_path, make_config):
+    from scipy.interpolate import PchipInterpolator
+
+    t, data = full_rows(9)
+    f = write_csv(tmp_path / "g.csv", ("time",) + JOINTS, data.tolist())
+    g = make_gait(table_cfg(make_config, f, 'gait.table.interpolation="pchip"'), JOINTS)
+    ts = np.linspace(0, 1, 23)
+    q, dq = g.reference(ts)
+    p = PchipInterpolator(t, data[:, 3])
+    np.testing.assert_allclose(q[:, 2], p(ts))
+    np.testing.assert_allclose(dq[:, 2], p.derivative()(ts))
+
+
+@pytest.mark.parametrize(
+    "header, rows, message",
+    [
+        (("time",) + JOINTS, [[0] + [0] * 8, [0.5] + [0] * 8, [0.4] + [0] * 8],
+         "column 'hip_1', row 3: time 0.4 s is not after the previous row's 0.5 s; time must increase strictly"),
+        (("time",) + JOINTS, [[0] + [0] * 8, [1, 0, 0, "nan", 0, 0, 0, 0, 0]],
+         "column 'hip_2', row 2: value nan is not a finite number"),
+        (("time",) + JOINTS[:-1], [[0] + [0] * 7],
+         "missing column 'knee_4' (have: hip_1, hip_2, hip_3, hip_4, knee_1, knee_2, knee_3); add it or copy its leg"),
+        (("time",) + JOINTS, [[0] + [0] * 8, [1, 0, 0, 0, 0, 0, 95, 0, 0]],
+         'column \'knee_3\', row 2: 95.0 rad is more than a full turn; if the table is in degrees set gait.table.units = "deg"'),
+        (("time", "hip_5"), [[0, 0]], "unknown column 'hip_5'; valid columns: time, hip_1, knee_1"),
+        (("time",) + JOINTS, [[0] + [0] * 8, [1, 0, 0, "x", 0, 0, 0, 0, 0]],
+         "column 'hip_2', row 2: 'x' is not a number"),
+    ],
+)
+def test_bad_tables_name_file_column_and_row(tmp_path, make_config, header, rows, message):
+    f = write_csv(tmp_path / "bad.csv", header, rows)
+    with pytest.raises(legsim.GaitTableError) as e:
+        make_gait(table_cfg(make_config, f), JOINTS)
+    assert str(f) in str(e.value)
+    assert message in str(e.value)
+
+
+def test_missing_file_and_format(tmp_path, make_config):
+    with pytest.raises(legsim.GaitTableError, match="gait table file not found"):
+        make_gait(table_cfg(make_config, tmp_path / "none.csv"), JOINTS)
+    (tmp_path / "g.xlsx").write_text("")
+    with pytest.raises(legsim.GaitTableError, match="unknown table format '.xlsx'; use .csv, .npz or .mat"):
+        make_gait(table_cfg(make_config, tmp_path / "g.xlsx"), JOINTS)
+
+
+def test_relative_table_path_resolves_from_the_config_file(tmp_path):
+    t, data = full_rows()
+    write_csv(tmp_path / "g.csv", ("time",) + JOINTS, data.tolist())
+    (tmp_path / "c.toml").write_text('[gait]\ntype = "table"\n[gait.table]\nfile = "g.csv"\n')
+    cfg = legsim.load_config(tmp_path / "c.toml")
+    assert set(load_joint_tables(cfg.gait.table, JOINTS, tmp_path)) == set(JOINTS)
+    make_gait(cfg, JOINTS)
+
+
+def trot(**kw):
+    p = dict(hip0=0.5, knee0=-1.0, knee_sign=-1.0, frequency=2.0, duty_factor=0.65,
+             hip_amplitude=0.13, knee_lift=0.2, ramp_time=1.0)
+    p.update(kw)
+    return TrotGait(JOINTS, **p)
+
+
+def test_trot_starts_at_the_posture_at_rest():
+    q, dq = trot().reference(np.zeros(1))
+    assert q[0, 0::2].tolist() == [0.5] * 4 and q[0, 1::2].tolist() == [-1.0] * 4
+    assert np.all(dq == 0)
+
+
+def test_trot_rates_are_the_derivative_and_references_are_continuous():
+    g = trot()
+    t = np.arange(0, 3, 1e-5)
+    q, dq = g.reference(t)
+    fd = np.gradient(q, t, axis=0)
+    np.testing.assert_allclose(dq[1:-1], fd[1:-1], atol=2e-3)
+    assert np.abs(np.diff(q, axis=0)).max() < 1e-3  # no jumps
+
+
+def test_trot_pairs_diagonal_legs_and_duty_factor():
+    g = trot(ramp_time=0.0)
+    t = np.linspace(0, 5, 50001)
+    q, _ = g.reference(t)
+    np.testing.assert_array_equal(q[:, 0:2], q[:, 6:8])  # legs 1 and 4 together
+    np.testing.assert_array_equal(q[:, 2:4], q[:, 4:6])  # legs 2 and 3 together
+    swing = q[:, 1] < -1.0 - 1e-12  # knee flexed beyond the posture = swing
+    assert 1 - swing.mean() == pytest.approx(0.65, abs=1e-3)
