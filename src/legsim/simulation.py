@@ -333,7 +333,7 @@ class Simulation:
 
 
 _HINT = (
-    "Try a smaller simulation.timestep, the implicitfast integrator, lower soil stiffness "
+    "Try a smaller simulation.timestep, simulation.integrator = \"discrete\", lower soil stiffness "
     "(ground.soil.*_stiffness) or lower PD gains"
 )
 

@@ -1,0 +1,90 @@
+"""End to end: the paper's two examples from the command line, files and messages."""
+
+import json
+import math
+
+import numpy as np
+import pytest
+from typer.testing import CliRunner
+
+import legsim
+from legsim.cli import app
+
+RUNNER = CliRunner()
+NPZ_KEYS = {"time", "base_pos", "base_quat", "joint_angle", "joint_ref", "joint_torque", "spine_angle",
+            "foot_pos", "foot_force", "foot_penetration", "contact", "joint_names"}
+SUMMARY_KEYS = {"total_mass_kg", "duration_s", "distance_m", "mean_forward_speed_mps", "fell", "fell_at_s",
+                "min_body_height_m", "max_penetration_m", "peak_joint_torque_Nm", "wall_time_s",
+                "real_time_factor", "status", "legsim_version", "mujoco_version"}
+
+
+@pytest.fixture(scope="module")
+def paper_run(tmp_path_factory):
+    out = tmp_path_factory.mktemp("paper")
+    res = RUNNER.invoke(app, ["run", "examples/paper_quadruped.toml", "--out", str(out)])
+    assert res.exit_code == 0, res.output
+    return out, res.output
+
+
+def test_paper_robot_trots_7_s_and_covers_a_body_length(paper_run):
+    out, output = paper_run
+    s = json.loads((out / "summary.json").read_text())
+    assert SUMMARY_KEYS <= set(s)
+    assert s["status"] == "ok" and s["fell"] is False and s["fell_at_s"] is None
+    assert s["duration_s"] == pytest.approx(7.0)
+    assert s["distance_m"] >= 0.6
+    assert s["total_mass_kg"] == pytest.approx(41.6296, abs=1e-3)
+    assert "paper quadruped, trot: ok after 7.00 s simulated" in output
+
+
+def test_result_files_have_the_documented_shapes(paper_run):
+    out, _ = paper_run
+    with np.load(out / "result.npz") as z:
+        assert NPZ_KEYS <= set(z.files)
+        n = z["time"].shape[0]
+        assert n == 3501  # 7 s at 2 ms, both ends
+        assert z["base_pos"].shape == (n, 3) and z["base_quat"].shape == (n, 4)
+        assert z["joint_angle"].shape == z["joint_ref"].shape == z["joint_torque"].shape == (n, 8)
+        assert z["spine_angle"].shape == (n, 6)
+        assert z["foot_pos"].shape == z["foot_force"].shape == (n, 4, 3)
+        assert z["foot_penetration"].shape == z["contact"].shape == (n, 4)
+        assert z["joint_names"].tolist() == ["hip_1", "knee_1", "hip_2", "knee_2", "hip_3", "knee_3", "hip_4", "knee_4"]
+        # the references start at the posture: no transient (the paper's JIC blocks)
+        np.testing.assert_allclose(z["joint_angle"][0], z["joint_ref"][0], atol=1e-12)
+    cfg = legsim.load_config(out / "config.toml")  # the resolved config is runnable
+    assert cfg.name == "paper quadruped, trot" and cfg.simulation.duration == 7.0
+    r = legsim.Result.load(out)
+    assert r.summary["status"] == "ok" and r.foot_force.shape == (n, 4, 3)
+
+
+def test_looptune_gains_lose_control_and_fall_forward(tmp_path):
+    res = RUNNER.invoke(app, ["run", "examples/paper_quadruped_looptune.toml", "--out", str(tmp_path)])
+    assert res.exit_code == 0, res.output
+    s = json.loads((tmp_path / "summary.json").read_text())
+    assert s["status"] == "fell" and s["fell"] is True
+    assert s["fell_at_s"] < 1.0  # "at the initial instants"
+    assert s["fall_direction"] == "forward"
+    assert "fell forward at t = " in res.output
+
+
+def test_overrides_and_bad_config_message_without_traceback(tmp_path):
+    res = RUNNER.invoke(app, ["run", "examples/paper_quadruped.toml", "--set", "gait.type=stand",
+                              "--set", "simulation.duration=0.2", "--out", str(tmp_path)])
+    assert res.exit_code == 0, res.output
+    assert legsim.load_config(tmp_path / "config.toml").gait.type == "stand"
+    res = RUNNER.invoke(app, ["run", "examples/paper_quadruped.toml", "--set", "robot.legs.radius=-1"])
+    assert res.exit_code == 2
+    assert "error: invalid configuration" in res.output
+    assert "robot.legs.radius: Input should be greater than 0 (got -1)" in res.output
+    assert "Traceback" not in res.output
+
+
+def test_divergence_exit_code_and_files_kept(tmp_path):
+    res = RUNNER.invoke(app, ["run", "examples/paper_quadruped.toml", "--out", str(tmp_path),
+                              "--set", "simulation.integrator=euler", "--set", "simulation.timestep=0.005",
+                              "--set", "simulation.record_interval=0.005",
+                              "--set", "ground.soil.normal_stiffness=1e9", "--set", "ground.soil.tangential_damping=1e8"])
+    assert res.exit_code == 3
+    assert "simulation diverged at t = " in res.output
+    s = json.loads((tmp_path / "summary.json").read_text())
+    assert s["status"] == "diverged" and not math.isnan(s["diverged_at_s"])
