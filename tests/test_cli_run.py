@@ -88,3 +88,13 @@ def test_divergence_exit_code_and_files_kept(tmp_path):
     assert "simulation diverged at t = " in res.output
     s = json.loads((tmp_path / "summary.json").read_text())
     assert s["status"] == "diverged" and not math.isnan(s["diverged_at_s"])
+
+
+def test_config_command_prints_the_resolved_config():
+    res = RUNNER.invoke(app, ["config", "examples/paper_quadruped.toml", "--set", "gait.trot.frequency=1.5"])
+    assert res.exit_code == 0, res.output
+    import tomllib
+
+    data = tomllib.loads(res.output)
+    assert data["gait"]["trot"]["frequency"] == 1.5
+    assert data["ground"]["soil"]["normal_exponent"] == 0.9

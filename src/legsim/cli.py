@@ -91,6 +91,20 @@ def model(
             typer.echo(f"  {name:14s} {mass:8.4f} kg")
 
 
+@app.command("config")
+def show_config(
+    config: Annotated[Optional[Path], typer.Argument(help="TOML configuration file (default: none)")] = None,
+    set_: SetOption = None,
+) -> None:
+    """Print the resolved configuration (every field, defaults included) as TOML."""
+    from legsim.config import config_to_toml
+
+    try:
+        typer.echo(config_to_toml(load_config(config, set_ or [])), nl=False)
+    except LegsimError as err:
+        _fail(err)
+
+
 def main() -> None:
     """Entry point of the ``legsim`` command."""
     try:

@@ -108,10 +108,9 @@ class Simulation:
         d = initial_state(robot, self.gait, sim.initial_clearance)
         wall0 = _time.perf_counter()
         outcome = self._loop(d, n_steps, every, states)
-        wall = _time.perf_counter() - wall0
         states = states[: outcome.n_samples]
-
         signals = self._signals(states)
+        wall = _time.perf_counter() - wall0  # stepping and signal reconstruction
         if outcome.error is not None:
             status = "diverged"
         elif outcome.fell_at is not None:
