@@ -137,6 +137,27 @@ def _block_layout(cfg: Config):
     return centres, parents, joints, hosts, sides, leg_x
 
 
+def _add_segment(parent, name: str, pos, joint: str, length: float, limits, legs, rgba):
+    """A leg segment: a body with a hinge about -y at its top and a solid cylinder hanging below."""
+    body = parent.add_body(name=name, pos=list(pos))
+    j = body.add_joint(name=joint, type=mujoco.mjtJoint.mjJNT_HINGE, axis=list(_JOINT_AXIS),
+                       armature=legs.armature)
+    if limits is not None:
+        j.limited = mujoco.mjtLimited.mjLIMITED_TRUE
+        j.range = list(limits)
+    body.add_geom(
+        name=f"{name}_geom",
+        type=mujoco.mjtGeom.mjGEOM_CYLINDER,
+        fromto=[0, 0, 0, 0, 0, -length],
+        size=[legs.radius, 0, 0],
+        density=legs.density,
+        contype=0,  # the soil model acts on the feet, not MuJoCo's contacts
+        conaffinity=0,
+        rgba=rgba,
+    )
+    return body
+
+
 def build_model(cfg: Config) -> RobotModel:
     """Build and compile the robot described by ``cfg``.
 
@@ -222,42 +243,10 @@ def build_model(cfg: Config) -> RobotModel:
     r = legs.radius
     for leg, (host, side, dx) in enumerate(zip(hosts, sides, leg_x), start=1):
         hip_pos = [dx, side * (w / 2 + r + 0.005), 0.0]
-        upper = blocks[host].add_body(name=f"upper_leg_{leg}", pos=hip_pos)
-        hip = upper.add_joint(
-            name=f"hip_{leg}", type=mujoco.mjtJoint.mjJNT_HINGE, axis=list(_JOINT_AXIS),
-            armature=legs.armature,
-        )
-        if legs.hip_range is not None:
-            hip.limited = mujoco.mjtLimited.mjLIMITED_TRUE
-            hip.range = list(legs.hip_range)
-        upper.add_geom(
-            name=f"upper_leg_{leg}_geom",
-            type=mujoco.mjtGeom.mjGEOM_CYLINDER,
-            fromto=[0, 0, 0, 0, 0, -legs.upper_length],
-            size=[r, 0, 0],
-            density=legs.density,
-            contype=0,
-            conaffinity=0,
-            rgba=[0.75, 0.75, 0.78, 1],
-        )
-        lower = upper.add_body(name=f"lower_leg_{leg}", pos=[0, 0, -legs.upper_length])
-        knee = lower.add_joint(
-            name=f"knee_{leg}", type=mujoco.mjtJoint.mjJNT_HINGE, axis=list(_JOINT_AXIS),
-            armature=legs.armature,
-        )
-        if legs.knee_range is not None:
-            knee.limited = mujoco.mjtLimited.mjLIMITED_TRUE
-            knee.range = list(legs.knee_range)
-        lower.add_geom(
-            name=f"lower_leg_{leg}_geom",
-            type=mujoco.mjtGeom.mjGEOM_CYLINDER,
-            fromto=[0, 0, 0, 0, 0, -legs.lower_length],
-            size=[r, 0, 0],
-            density=legs.density,
-            contype=0,
-            conaffinity=0,
-            rgba=[0.65, 0.65, 0.7, 1],
-        )
+        upper = _add_segment(blocks[host], f"upper_leg_{leg}", hip_pos, f"hip_{leg}",
+                             legs.upper_length, legs.hip_range, legs, [0.75, 0.75, 0.78, 1])
+        lower = _add_segment(upper, f"lower_leg_{leg}", [0, 0, -legs.upper_length], f"knee_{leg}",
+                             legs.lower_length, legs.knee_range, legs, [0.65, 0.65, 0.7, 1])
         # Massless sphere at the knee: lets a fallen robot rest on its knees.
         lower.add_geom(
             name=f"knee_{leg}_contact",
