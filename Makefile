@@ -18,6 +18,8 @@ $(STAMP): pyproject.toml
 demo: setup
 	$(BIN)/legsim run examples/paper_quadruped.toml --out out/paper_quadruped
 	$(BIN)/legsim run examples/paper_quadruped_looptune.toml --out out/paper_quadruped_looptune
+	$(BIN)/legsim plot out/paper_quadruped
+	$(BIN)/legsim plot out/paper_quadruped_looptune
 
 test: setup
 	$(BIN)/python -m pytest -q

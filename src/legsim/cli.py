@@ -91,6 +91,26 @@ def model(
             typer.echo(f"  {name:14s} {mass:8.4f} kg")
 
 
+@app.command()
+def plot(
+    directory: Annotated[Path, typer.Argument(help="a result directory written by `legsim run`")],
+    fmt: Annotated[str, typer.Option("--format", "-f", help="png, svg or pdf")] = "png",
+    out: Annotated[Optional[Path], typer.Option("--out", "-o", help="where to write (default DIR/plots)")] = None,
+) -> None:
+    """Draw the figures of a run: tracking, torques, forces, soil, trajectory, attitude, spine, gait."""
+    from legsim.plots import plot_all, save_figures
+    from legsim.result import Result
+
+    if not (directory / "result.npz").exists():
+        _fail(LegsimError(f"{directory}: no result.npz here; run `legsim run CONFIG --out {directory}` first"))
+    try:
+        paths = save_figures(plot_all(Result.load(directory)), out or directory / "plots", fmt)
+    except LegsimError as err:
+        _fail(err)
+    for p in paths:
+        typer.echo(f"wrote {p}")
+
+
 @app.command("config")
 def show_config(
     config: Annotated[Optional[Path], typer.Argument(help="TOML configuration file (default: none)")] = None,

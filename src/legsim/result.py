@@ -86,6 +86,22 @@ class Result:
         (out / "config.toml").write_text(self.config_toml)
         return out
 
+    def plot(self, names: list[str] | None = None, save_dir: str | Path | None = None, fmt: str = "png") -> dict:
+        """Figures of the run (see :mod:`legsim.plots`): name -> matplotlib Figure.
+
+        Args:
+            names: which figures, default all: tracking, torques, contact_forces,
+                penetration, trajectory, attitude, spine, gait_diagram.
+            save_dir: if given, also write ``<name>.<fmt>`` files there.
+            fmt: png, svg or pdf.
+        """
+        from legsim.plots import plot_all, save_figures
+
+        figures = plot_all(self, names)
+        if save_dir is not None:
+            save_figures(figures, save_dir, fmt)
+        return figures
+
     @classmethod
     def load(cls, directory: str | Path) -> "Result":
         """Read a result written by :meth:`save`."""

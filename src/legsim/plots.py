@@ -1,0 +1,191 @@
+"""Plots of a run, from its :class:`~legsim.result.Result` only (no model, no re-simulation).
+
+Each function takes a Result and returns a ``matplotlib.figure.Figure`` with a title,
+axis units and a legend. :func:`plot_all` draws them all and optionally writes them.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+__all__ = ["FIGURES", "plot_all", "save_figures"]
+
+
+def _figure(rows: int, title: str, height: float = 2.2):
+    from matplotlib.figure import Figure
+
+    fig = Figure(figsize=(9, 0.6 + height * rows), layout="constrained")
+    axes = fig.subplots(rows, 1, sharex=True, squeeze=False)[:, 0]
+    fig.suptitle(title)
+    axes[-1].set_xlabel("time [s]")
+    return fig, axes
+
+
+def _legs(result) -> int:
+    return result.foot_pos.shape[1]
+
+
+def tracking(result):
+    """Reference vs actual angle of every leg joint."""
+    names = result.joint_names
+    fig, axes = _figure(2, "Joint tracking: reference (dashed) and actual angle")
+    for k, name in enumerate(names):
+        ax = axes[0] if name.startswith("hip") else axes[1]
+        line = ax.plot(result.time, result.joint_angle[:, k], label=name)[0]
+        ax.plot(result.time, result.joint_ref[:, k], "--", color=line.get_color(), lw=0.9)
+    for ax, kind in zip(axes, ("hip", "knee")):
+        ax.set_ylabel(f"{kind} angle [rad]")
+        ax.legend(ncol=4, fontsize="small", loc="upper right")
+    return fig
+
+
+def torques(result):
+    """Joint torques."""
+    fig, axes = _figure(2, "Joint torques")
+    for k, name in enumerate(result.joint_names):
+        ax = axes[0] if name.startswith("hip") else axes[1]
+        ax.plot(result.time, result.joint_torque[:, k], label=name)
+    for ax, kind in zip(axes, ("hip", "knee")):
+        ax.set_ylabel(f"{kind} torque [N m]")
+        ax.legend(ncol=4, fontsize="small", loc="upper right")
+    return fig
+
+
+def contact_forces(result):
+    """Normal and tangential ground reaction per foot."""
+    fig, axes = _figure(2, "Ground reaction per foot")
+    f = result.foot_force
+    for leg in range(_legs(result)):
+        axes[0].plot(result.time, f[:, leg, 2], label=f"foot {leg + 1}")
+        axes[1].plot(result.time, np.hypot(f[:, leg, 0], f[:, leg, 1]), label=f"foot {leg + 1}")
+    axes[0].set_ylabel("normal force [N]")
+    axes[1].set_ylabel("tangential force |F_t| [N]")
+    for ax in axes:
+        ax.legend(ncol=4, fontsize="small", loc="upper right")
+    return fig
+
+
+def penetration(result):
+    """Soil deformation (foot depth below the ground) per foot."""
+    fig, axes = _figure(1, "Soil deformation under each foot")
+    for leg in range(_legs(result)):
+        axes[0].plot(result.time, 1e3 * result.foot_penetration[:, leg], label=f"foot {leg + 1}")
+    axes[0].set_ylabel("penetration [mm]")
+    axes[0].legend(ncol=4, fontsize="small", loc="upper right")
+    return fig
+
+
+def trajectory(result):
+    """Centre-of-mass path seen from above, and trunk height over time."""
+    from matplotlib.figure import Figure
+
+    fig = Figure(figsize=(9, 6), layout="constrained")
+    top, side = fig.subplots(2, 1)
+    fig.suptitle("Centre of mass")
+    top.plot(result.com_pos[:, 0], result.com_pos[:, 1], label="centre of mass")
+    top.plot(result.com_pos[0, 0], result.com_pos[0, 1], "o", label="start")
+    top.set_xlabel("x (forward) [m]")
+    top.set_ylabel("y (left) [m]")
+    top.set_aspect("equal", adjustable="datalim")
+    top.legend(fontsize="small")
+    side.plot(result.time, result.com_pos[:, 2], label="centre of mass height")
+    side.plot(result.time, result.trunk_height, label="trunk height (block centres)")
+    side.set_xlabel("time [s]")
+    side.set_ylabel("height [m]")
+    side.legend(fontsize="small")
+    return fig
+
+
+def attitude(result):
+    """Roll and pitch of block 1."""
+    w, x, y, z = result.base_quat.T
+    roll = np.arctan2(2 * (w * x + y * z), 1 - 2 * (x * x + y * y))
+    pitch = np.arcsin(np.clip(2 * (w * y - z * x), -1, 1))
+    fig, axes = _figure(1, "Trunk attitude (block 1)")
+    axes[0].plot(result.time, roll, label="roll (about x)")
+    axes[0].plot(result.time, pitch, label="pitch (about y, + = nose down)")
+    axes[0].set_ylabel("angle [rad]")
+    axes[0].legend(fontsize="small")
+    return fig
+
+
+def spine(result):
+    """Inter-block hinge angles."""
+    fig, axes = _figure(1, "Spine (inter-block) joint angles")
+    if not result.spine_names:
+        axes[0].text(0.5, 0.5, "rigid body: no spine joints", ha="center", transform=axes[0].transAxes)
+    for k, name in enumerate(result.spine_names):
+        axes[0].plot(result.time, result.spine_angle[:, k], label=name)
+    axes[0].set_ylabel("angle [rad]")
+    if result.spine_names:
+        axes[0].legend(ncol=3, fontsize="small")
+    return fig
+
+
+def gait_diagram(result):
+    """Stance bars per leg over time: the footfall pattern."""
+    n = _legs(result)
+    fig, axes = _figure(1, "Gait diagram: stance phases (foot in the soil)", height=0.45 * n + 1)
+    ax = axes[0]
+    t = result.time
+    dt = np.diff(t).mean() if t.size > 1 else 0.0
+    for leg in range(n):
+        c = result.contact[:, leg].astype(int)
+        edges = np.flatnonzero(np.diff(np.concatenate([[0], c, [0]])))
+        spans = [(t[a], (t[b - 1] - t[a]) + dt) for a, b in zip(edges[::2], edges[1::2])]
+        ax.broken_barh(spans, (leg + 0.6, 0.8), color=f"C{leg}", label=f"leg {leg + 1}")
+    ax.set_yticks(np.arange(1, n + 1), [f"leg {i}" for i in range(1, n + 1)])
+    ax.set_ylim(n + 0.5, 0.5)
+    ax.set_ylabel("leg")
+    ax.legend(fontsize="small", loc="upper left", bbox_to_anchor=(1.0, 1.0))
+    return fig
+
+
+#: figure name -> function
+FIGURES = {
+    "tracking": tracking,
+    "torques": torques,
+    "contact_forces": contact_forces,
+    "penetration": penetration,
+    "trajectory": trajectory,
+    "attitude": attitude,
+    "spine": spine,
+    "gait_diagram": gait_diagram,
+}
+
+
+def plot_all(result, names: list[str] | None = None) -> dict:
+    """Draw figures of a run.
+
+    Args:
+        result: a :class:`~legsim.result.Result`.
+        names: which figures (keys of :data:`FIGURES`); all by default.
+
+    Returns:
+        name -> ``matplotlib.figure.Figure``.
+    """
+    from legsim.errors import ConfigError
+
+    names = list(FIGURES) if names is None else names
+    unknown = [n for n in names if n not in FIGURES]
+    if unknown:
+        raise ConfigError(f"unknown figure {unknown[0]!r}; choose from: {', '.join(FIGURES)}")
+    return {n: FIGURES[n](result) for n in names}
+
+
+def save_figures(figures: dict, directory: str | Path, fmt: str = "png") -> list[Path]:
+    """Write figures as ``directory/<name>.<fmt>`` (png, svg or pdf); returns the paths."""
+    from legsim.errors import ConfigError
+
+    if fmt not in ("png", "svg", "pdf"):
+        raise ConfigError(f"unknown figure format {fmt!r}; choose from: png, svg, pdf")
+    out = Path(directory)
+    out.mkdir(parents=True, exist_ok=True)
+    paths = []
+    for name, fig in figures.items():
+        path = out / f"{name}.{fmt}"
+        fig.savefig(path, dpi=110)
+        paths.append(path)
+    return paths

@@ -1,0 +1,55 @@
+"""Figures of a run, drawn from a Result only."""
+
+import pytest
+from typer.testing import CliRunner
+
+import legsim
+from legsim.cli import app
+from legsim.plots import FIGURES
+
+
+@pytest.fixture(scope="module")
+def short_run(tmp_path_factory):
+    cfg = legsim.load_config(None, ["simulation.progress=false", "simulation.duration=1.5"])
+    out = tmp_path_factory.mktemp("run")
+    legsim.simulate(cfg).save(out)
+    return out
+
+
+def test_every_figure_has_title_units_and_legend(short_run):
+    figures = legsim.Result.load(short_run).plot()
+    assert set(figures) == set(FIGURES)
+    for name, fig in figures.items():
+        assert fig.get_suptitle(), name
+        for ax in fig.axes:
+            labels = ax.get_xlabel() + ax.get_ylabel()
+            assert "[" in labels, (name, labels)  # units in brackets
+        assert any(ax.get_legend() is not None for ax in fig.axes), name
+
+
+def test_gait_diagram_bars_are_the_stance_phases(short_run):
+    r = legsim.Result.load(short_run)
+    ax = r.plot(["gait_diagram"])["gait_diagram"].axes[0]
+    bars = ax.collections
+    assert len(bars) == 4
+    for leg, coll in enumerate(bars):
+        stance = sum(p.get_extents().width for p in coll.get_paths())
+        dt = r.time[1] - r.time[0]
+        assert stance == pytest.approx(r.contact[:, leg].sum() * dt, rel=1e-6)
+
+
+@pytest.mark.parametrize("fmt", ["png", "svg"])
+def test_cli_plot_writes_files(short_run, tmp_path, fmt):
+    res = CliRunner().invoke(app, ["plot", str(short_run), "--format", fmt, "--out", str(tmp_path)])
+    assert res.exit_code == 0, res.output
+    for name in FIGURES:
+        assert (tmp_path / f"{name}.{fmt}").stat().st_size > 1000
+
+
+def test_cli_plot_errors(tmp_path, short_run):
+    res = CliRunner().invoke(app, ["plot", str(tmp_path)])
+    assert res.exit_code == 2 and "no result.npz here" in res.output
+    res = CliRunner().invoke(app, ["plot", str(short_run), "--format", "bmp"])
+    assert res.exit_code == 2 and "unknown figure format 'bmp'; choose from: png, svg, pdf" in res.output
+    with pytest.raises(legsim.ConfigError, match="unknown figure 'forces'; choose from: tracking"):
+        legsim.Result.load(short_run).plot(["forces"])
