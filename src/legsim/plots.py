@@ -27,30 +27,29 @@ def _legs(result) -> int:
     return result.foot_pos.shape[1]
 
 
-def tracking(result):
-    """Reference vs actual angle of every leg joint."""
-    names = result.joint_names
-    fig, axes = _figure(2, "Joint tracking: reference (dashed) and actual angle")
-    for k, name in enumerate(names):
+def _hips_and_knees(result, title: str, values, unit_label: str, reference=None):
+    """Two panels, hips above knees, one line per joint (dashed: ``reference``)."""
+    fig, axes = _figure(2, title)
+    for k, name in enumerate(result.joint_names):
         ax = axes[0] if name.startswith("hip") else axes[1]
-        line = ax.plot(result.time, result.joint_angle[:, k], label=name)[0]
-        ax.plot(result.time, result.joint_ref[:, k], "--", color=line.get_color(), lw=0.9)
+        line = ax.plot(result.time, values[:, k], label=name)[0]
+        if reference is not None:
+            ax.plot(result.time, reference[:, k], "--", color=line.get_color(), lw=0.9)
     for ax, kind in zip(axes, ("hip", "knee")):
-        ax.set_ylabel(f"{kind} angle [rad]")
+        ax.set_ylabel(f"{kind} {unit_label}")
         ax.legend(ncol=4, fontsize="small", loc="upper right")
     return fig
+
+
+def tracking(result):
+    """Reference vs actual angle of every leg joint."""
+    return _hips_and_knees(result, "Joint tracking: reference (dashed) and actual angle",
+                           result.joint_angle, "angle [rad]", reference=result.joint_ref)
 
 
 def torques(result):
     """Joint torques."""
-    fig, axes = _figure(2, "Joint torques")
-    for k, name in enumerate(result.joint_names):
-        ax = axes[0] if name.startswith("hip") else axes[1]
-        ax.plot(result.time, result.joint_torque[:, k], label=name)
-    for ax, kind in zip(axes, ("hip", "knee")):
-        ax.set_ylabel(f"{kind} torque [N m]")
-        ax.legend(ncol=4, fontsize="small", loc="upper right")
-    return fig
+    return _hips_and_knees(result, "Joint torques", result.joint_torque, "torque [N m]")
 
 
 def contact_forces(result):
