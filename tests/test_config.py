@@ -81,3 +81,14 @@ def test_resolved_config_round_trips(tmp_path, make_config):
     again = legsim.load_config(path)
     assert again.model_dump(exclude={"base_dir"}) == cfg.model_dump(exclude={"base_dir"})
     assert tomllib.loads(text)["ground"]["soil"]["tangential_limit"] == [-math.inf, math.inf]
+
+
+def test_base_dir_in_a_file_and_bad_override_paths(tmp_path):
+    f = tmp_path / "c.toml"
+    f.write_text('base_dir = "/x"\n')
+    with pytest.raises(legsim.ConfigError, match="base_dir is set by the loader, remove it from the file"):
+        legsim.load_config(f)
+    with pytest.raises(legsim.ConfigError, match="'name' is a value, not a section"):
+        apply_overrides({"name": "x"}, ["name.first=1"])
+    with pytest.raises(legsim.ConfigError, match="empty field name in path 'a..b'"):
+        apply_overrides({}, ["a..b=1"])

@@ -49,7 +49,7 @@ def test_mujoco_actuators_apply_the_pid_law(make_config, filtered):
     rng = np.random.default_rng(1)
     d.qpos[robot.joint_qpos] = rng.uniform(-0.5, 0.5, robot.n_joints)
     d.qvel[robot.joint_dof] = rng.uniform(-2, 2, robot.n_joints)
-    ctl = JointController(robot.gains, m.opt.timestep, d.qpos[robot.joint_qpos])
+    ctl = JointController(robot.gains, m.opt.timestep)
     ctl.integral = rng.uniform(-0.1, 0.1, robot.n_joints)
     integral = ctl.integral.copy()
     q_ref, dq_ref = rng.uniform(-0.5, 0.5, robot.n_joints), rng.uniform(-1, 1, robot.n_joints)
@@ -69,7 +69,7 @@ def test_mujoco_actuators_apply_the_pid_law(make_config, filtered):
 
 def test_derivative_filter_is_first_order_lowpass():
     g = gains(n=1, kp=0.0, kd=1.0, derivative_filter=0.1)
-    ctl = JointController(g, 0.01, np.zeros(1))
+    ctl = JointController(g, 0.01)
     for _ in range(10):  # step input of error rate 1 rad/s
         ctl.feedforward(np.zeros(1), np.ones(1), np.zeros(1), np.zeros(1))
     alpha = 0.01 / 0.11

@@ -149,3 +149,39 @@ def test_trot_pairs_diagonal_legs_and_duty_factor():
     np.testing.assert_array_equal(q[:, 2:4], q[:, 4:6])  # legs 2 and 3 together
     swing = q[:, 1] < -1.0 - 1e-12  # knee flexed beyond the posture = swing
     assert 1 - swing.mean() == pytest.approx(0.65, abs=1e-3)
+
+
+@pytest.mark.parametrize(
+    "rows, options, message",
+    [
+        ("time,hip_1\n0,0,0\n", (), "row 1 has 3 values, the header has 2"),
+        ("hip_1,knee_1\n0,0\n", (), "no 'time' column in the header"),
+        ("time," + ",".join(JOINTS) + "\n0" + ",0" * 8 + "\n", ('gait.table.copy_legs={leg_9="leg_1"}',),
+         "gait.table.copy_legs: unknown leg 'leg_9'; choose from leg_1, leg_2, leg_3, leg_4"),
+        ("time,hip_1,knee_1\n0,0,0\n", ('gait.table.copy_legs={leg_4="leg_2"}',),
+         "gait.table.copy_legs copies leg_2 but column 'hip_2' is missing"),
+        ("time," + ",".join(JOINTS) + "\n0" + ",0" * 8 + "\n", ("gait.table.repeat=true",),
+         "column 'hip_1': a repeated table needs at least 2 rows"),
+    ],
+)
+def test_more_table_errors(tmp_path, make_config, rows, options, message):
+    f = tmp_path / "t.csv"
+    f.write_text(rows)
+    with pytest.raises(legsim.GaitTableError) as e:
+        make_gait(table_cfg(make_config, f, *options), JOINTS)
+    assert message in str(e.value)
+
+
+def test_npz_matrix_of_wrong_shape_is_named(tmp_path, make_config):
+    np.savez(tmp_path / "g.npz", hip_1=np.zeros((3, 3)))
+    with pytest.raises(legsim.GaitTableError, match=r"variable 'hip_1' has shape \(3, 3\); expected \(rows, 2\)"):
+        make_gait(table_cfg(make_config, tmp_path / "g.npz"), JOINTS)
+    np.savez(tmp_path / "w.npz", time=np.zeros(3), hip_1=np.zeros(2))
+    with pytest.raises(legsim.GaitTableError, match="column 'hip_1' has 2 rows, 'time' has 3"):
+        make_gait(table_cfg(make_config, tmp_path / "w.npz"), JOINTS)
+
+
+def test_unreachable_posture_is_a_config_error(make_config):
+    cfg = make_config("robot.legs.lower_length=0.05", "gait.posture.hip=1.2")
+    with pytest.raises(legsim.ConfigError, match="gait.posture.hip = 1.2: the foot cannot be put under the hip"):
+        make_gait(cfg, JOINTS)

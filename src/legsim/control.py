@@ -106,10 +106,11 @@ class JointController:
     Args:
         gains: joint gains.
         timestep: controller update period, s (one physics step).
-        q0: (n_joints,) initial angles, rad (the filter starts at rest).
+
+    The integral and the filtered derivative start at zero.
     """
 
-    def __init__(self, gains: JointGains, timestep: float, q0: np.ndarray):
+    def __init__(self, gains: JointGains, timestep: float):
         self.gains = gains
         self.dt = float(timestep)
         self.filtered = gains.derivative_filter > 0
@@ -119,9 +120,7 @@ class JointController:
         self.native_kd = np.where(self.filtered, 0.0, gains.kd)
         self.integral = np.zeros_like(gains.kp)
         self.derivative = np.zeros_like(gains.kp)
-        self._prev_error = None
         self._alpha = np.where(self.filtered, self.dt / (gains.derivative_filter + self.dt), 1.0)
-        self._q0 = np.asarray(q0, dtype=float)
 
     @property
     def needs_state(self) -> bool:

@@ -150,9 +150,8 @@ class Simulation:
         m = robot.model
         dt = m.opt.timestep
         nj = robot.n_joints
-        n = robot.n_legs
         gains = robot.gains
-        controller = JointController(gains, dt, d.qpos[robot.joint_qpos])
+        controller = JointController(gains, dt)
         stateful = controller.needs_state
         native_kd = controller.native_kd
         kp = gains.kp
@@ -272,7 +271,6 @@ class Simulation:
                     out[off + j] = out[off + j + 1] = out[off + j + 2] = 0.0
             ctrl[:] = out
 
-        kernel.anchor = anchor  # exposed for tests
         return kernel
 
     # -- after the run ----------------------------------------------------------------
