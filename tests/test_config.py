@@ -36,7 +36,7 @@ def test_bad_value_names_path_value_and_rule(make_config):
 def test_bad_choice_lists_the_valid_ones(make_config):
     with pytest.raises(legsim.ConfigError) as e:
         make_config("gait.type=trott")
-    assert "gait.type: Input should be 'trot', 'stand' or 'table' (got 'trott')" in str(e.value)
+    assert "gait.type: Input should be 'trot', 'stand', 'table' or 'cpg' (got 'trott')" in str(e.value)
 
 
 def test_rates_must_divide(make_config):

@@ -228,6 +228,84 @@ class TrotConfig(_Section):
     ramp_time: float = Field(1.0, ge=0, description="amplitudes ramp up linearly over this time, s")
 
 
+_PATTERNS = ("walk", "trot", "pace", "bound", "gallop")  # legsim.cpg.PATTERNS
+
+
+def _check_pattern(v: str) -> str:
+    if v not in _PATTERNS:
+        raise ValueError(f"unknown gait pattern {v!r}; valid patterns: {', '.join(_PATTERNS)}")
+    return v
+
+
+class ScheduleEntry(_Section):
+    """A gait change during the run: from ``time`` on, run ``pattern``."""
+
+    time: float = Field(..., gt=0, description="when the change starts, s")
+    pattern: str = Field(..., description="gait pattern from then on")
+    frequency: float | None = Field(None, gt=0, description="stride frequency from then on, Hz; omitted = keep")
+    duty_factor: float | None = Field(
+        None, gt=0, lt=1, description="duty factor from then on; omitted = the pattern's default or gait.cpg's"
+    )
+
+    @field_validator("pattern")
+    @classmethod
+    def _pattern(cls, v: str) -> str:
+        return _check_pattern(v)
+
+
+class CPGConfig(_Section):
+    """Coupled Hopf oscillators (Righetti-Ijspeert) driving the legs; see legsim.cpg."""
+
+    pattern: str = Field("trot", description="walk, trot, pace, bound or gallop")
+    frequency: float = Field(2.0, gt=0, description="stride frequency, Hz")
+    duty_factor: float | None = Field(
+        None, gt=0, lt=1, description="fraction of the cycle in stance; omitted = the pattern's default"
+    )
+    coupling: float = Field(1.0, ge=0, description="coupling strength k between oscillators, 1/s")
+    convergence: float = Field(10.0, gt=0, description="rate alpha of convergence to the limit cycle, 1/s")
+    switch_steepness: float = Field(50.0, gt=0, description="steepness b of the stance/swing speed switch")
+    output: Literal["joint", "foot"] = Field(
+        "foot", description="joint: oscillators drive hip and knee angles; foot: foot paths through IK"
+    )
+    hip_amplitude: float = Field(0.13, ge=0, description="joint output: hip swing amplitude, rad")
+    knee_lift: float = Field(0.2, ge=0, description="joint output: extra knee flexion at mid-swing, rad")
+    step_length: float = Field(0.06, ge=0, description="foot output: fore-aft foot travel, m")
+    clearance: float = Field(0.07, ge=0, description="foot output: foot lift at mid-swing, m")
+    stance_depth: float = Field(
+        0.0, ge=0, description="foot output: the stance path dips this far below the stride line at mid-stance, m"
+    )
+    body_height: float = Field(0.31, gt=0, description="foot output: hip height above the stance foot, m")
+    foot_offset: float = Field(-0.01, description="foot output: foot x ahead of the hip at mid-stride, m")
+    ramp_time: float = Field(1.0, ge=0, description="output amplitudes ramp up smoothly over this time, s")
+    initial_phases: Literal["pattern", "random"] = Field(
+        "pattern", description="oscillators start on the pattern, or at random phases (seeded)"
+    )
+    seed: int = Field(0, description="seed of the random initial phases")
+    feedback: bool = Field(False, description="foot contacts reset or slow the oscillator phases")
+    feedback_gain: float = Field(
+        50.0, ge=0, description="touchdown in late swing pushes the oscillator into stance at this rate, 1/s"
+    )
+    feedback_slowdown: float = Field(
+        0.5, ge=0, le=1, description="phase speed factor in early stance while the foot has not touched down"
+    )
+    schedule: list[ScheduleEntry] = Field(
+        default_factory=list, description='gait changes, e.g. [{time = 4.0, pattern = "trot"}]'
+    )
+
+    @field_validator("pattern")
+    @classmethod
+    def _pattern(cls, v: str) -> str:
+        return _check_pattern(v)
+
+    @field_validator("schedule")
+    @classmethod
+    def _increasing(cls, v: list[ScheduleEntry]) -> list[ScheduleEntry]:
+        times = [e.time for e in v]
+        if any(b <= a for a, b in zip(times, times[1:])):
+            raise ValueError(f"schedule times must increase, got {times}")
+        return v
+
+
 class TableConfig(_Section):
     """Joint reference tables read from a file, as in the paper."""
 
@@ -245,9 +323,10 @@ class TableConfig(_Section):
 
 
 class GaitConfig(_Section):
-    type: Literal["trot", "stand", "table"] = Field("trot", description="where references come from")
+    type: Literal["trot", "stand", "table", "cpg"] = Field("trot", description="where references come from")
     posture: PostureConfig = PostureConfig()
     trot: TrotConfig = TrotConfig()
+    cpg: CPGConfig = CPGConfig()
     table: TableConfig | None = None
 
     @model_validator(mode="after")

@@ -43,3 +43,27 @@ class SimulationDiverged(LegsimError, RuntimeError):
         self.reason = reason
         self.hint = hint
         super().__init__(f"simulation diverged at t = {time:.4f} s: {reason}. {hint}")
+
+
+class OutOfReach(LegsimError, ValueError):
+    """A foot target lies outside a leg's workspace (inverse kinematics has no solution).
+
+    Attributes:
+        leg: the leg (1-based number or name), or None if unknown.
+        time: the time in s at which the target was asked for, or None.
+        target: (x, z) foot target relative to the hip, m.
+    """
+
+    def __init__(self, leg, time, target, min_reach: float, max_reach: float):
+        self.leg, self.time, self.target = leg, time, target
+        x, z = target
+        dist = (x * x + z * z) ** 0.5
+        who = "a leg" if leg is None else f"leg {leg}"
+        when = "" if time is None else f" at t = {time:.4f} s"
+        side = f"farther than upper + lower = {max_reach:.4g} m" if dist > max_reach else (
+            f"nearer than |upper - lower| = {min_reach:.4g} m")
+        super().__init__(
+            f"{who}{when}: foot target (x, z) = ({x:.4f}, {z:.4f}) m from the hip is out of reach "
+            f"(distance {dist:.4f} m, {side}); lower gait.cpg.body_height or gait.cpg.step_length, "
+            "or lengthen the leg segments"
+        )

@@ -11,6 +11,7 @@ Sources:
   copying of legs, interpolation and repetition of a one-cycle table.
 * :class:`TrotGait`: a built-in parametric trot (diagonal pairs in antiphase).
 * :class:`StandGait`: hold the nominal posture.
+* :class:`legsim.cpg.CPGGait`: references produced online by coupled oscillators.
 
 Paper convention, converted by ``convention = "paper"``: the hip angle is
 measured from the horizontal body line pointing forward, counter-clockwise seen
@@ -44,9 +45,17 @@ __all__ = [
 
 
 class Gait(Protocol):
-    """Anything that gives joint references over time."""
+    """Anything that gives joint references over time.
+
+    A gait whose ``online`` attribute is true (the CPG) also offers
+    ``stepper(dt)``, an object advanced once per physics step with the feet's
+    contact flags; the simulation then uses it instead of :meth:`reference`.
+    ``settle_time`` (s) is when the gait has reached its steady pattern, from
+    which gait statistics (duty factor, stride frequency) are measured.
+    """
 
     joint_names: tuple[str, ...]
+    settle_time: float
 
     def reference(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """References at times ``t`` (k,) in s: angles (k, n_joints) rad and rates (k, n_joints) rad/s."""
@@ -79,6 +88,7 @@ class StandGait:
     joint_names: tuple[str, ...]
     hip: float
     knee: float
+    settle_time = 0.0  # s: steady from the start
 
     def reference(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         t = np.asarray(t, dtype=float)
@@ -129,6 +139,11 @@ class TrotGait:
     hip_amplitude: float
     knee_lift: float
     ramp_time: float
+
+    @property
+    def settle_time(self) -> float:
+        """Time after which the gait is steady (the ramp is done), s."""
+        return self.ramp_time
 
     def reference(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         t = np.asarray(t, dtype=float)[:, None]
@@ -345,6 +360,7 @@ class TableGait:
     tables: dict[str, JointTable]
     repeat: bool = False
     interpolation: str = "linear"
+    settle_time = 0.0  # s: a table is taken as steady from its start
 
     def reference(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         t = np.asarray(t, dtype=float)
@@ -383,6 +399,11 @@ def make_gait(config, joint_names: tuple[str, ...]) -> Gait:
     hip0, knee0 = nominal_posture(g.posture, legs)
     if g.type == "stand":
         return StandGait(joint_names, hip0, knee0)
+    if g.type == "cpg":
+        from legsim.cpg import CPGGait
+        from legsim.kinematics import LegGeometry
+
+        return CPGGait(joint_names, g.cpg, LegGeometry.from_config(legs), hip0, knee0, config.simulation.timestep)
     if g.type == "trot":
         return TrotGait(
             joint_names,

@@ -159,11 +159,12 @@ def fall_direction(signals: dict[str, np.ndarray], fell_at: float | None) -> str
     return "left" if dy > 0 else "right"
 
 
-def summarize(signals: dict[str, np.ndarray], **run_info) -> dict:
+def summarize(signals: dict[str, np.ndarray], settle_time: float = 0.0, **run_info) -> dict:
     """Scalar figures of a run.
 
     Args:
         signals: the run's time series.
+        settle_time: when the gait became steady, s (gait statistics start there).
         run_info: figures known to the simulation loop (status, fell, fell_at_s,
             wall_time_s, total_mass_kg, versions, ...), copied in.
 
@@ -172,8 +173,12 @@ def summarize(signals: dict[str, np.ndarray], **run_info) -> dict:
         displacement of the centre of mass), ``mean_forward_speed_mps``,
         ``lateral_drift_m``, ``min_body_height_m`` (lowest mean block-centre
         height), ``max_penetration_m``, ``peak_joint_torque_Nm``,
-        ``real_time_factor`` and the run_info entries.
+        ``duty_factor`` (list per leg) and ``stride_frequency_hz`` (see
+        :func:`legsim.metrics.gait_statistics`), ``real_time_factor`` and the
+        run_info entries.
     """
+    from legsim.metrics import gait_statistics
+
     t = signals["time"]
     com = signals["com_pos"]
     duration = float(t[-1] - t[0]) if t.size > 1 else 0.0
@@ -187,6 +192,7 @@ def summarize(signals: dict[str, np.ndarray], **run_info) -> dict:
         "max_penetration_m": float(signals["foot_penetration"].max()) if t.size else 0.0,
         "peak_joint_torque_Nm": float(np.abs(signals["joint_torque"]).max()) if t.size else 0.0,
     }
+    out.update(gait_statistics(t, signals["contact"], settle_time))
     out.update(run_info)
     out["fall_direction"] = fall_direction(signals, run_info.get("fell_at_s"))
     wall = run_info.get("wall_time_s")

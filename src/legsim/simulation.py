@@ -104,12 +104,13 @@ class Simulation:
         n_rec = n_steps // every + 1
         nstate = mujoco.mj_stateSize(m, _STATE)
         states = np.zeros((n_rec, nstate))
+        refs = np.zeros((n_rec, robot.n_joints))
 
         d = initial_state(robot, self.gait, sim.initial_clearance)
         wall0 = _time.perf_counter()
-        outcome = self._loop(d, n_steps, every, states)
+        outcome = self._loop(d, n_steps, every, states, refs)
         states = states[: outcome.n_samples]
-        signals = self._signals(states)
+        signals = self._signals(states, refs[: outcome.n_samples])
         wall = _time.perf_counter() - wall0  # stepping and signal reconstruction
         if outcome.error is not None:
             status = "diverged"
@@ -132,7 +133,7 @@ class Simulation:
             "legsim_version": __version__,
             "mujoco_version": mujoco.__version__,
         }
-        summary = summarize(signals, **info)
+        summary = summarize(signals, settle_time=self.gait.settle_time, **info)
         return Result(
             signals=signals,
             joint_names=list(robot.joint_names),
@@ -145,7 +146,7 @@ class Simulation:
 
     # -- the step loop ----------------------------------------------------------------
 
-    def _loop(self, d: mujoco.MjData, n_steps: int, every: int, states: np.ndarray) -> _Outcome:
+    def _loop(self, d: mujoco.MjData, n_steps: int, every: int, states: np.ndarray, refs: np.ndarray) -> _Outcome:
         cfg, robot = self.config, self.robot
         m = robot.model
         dt = m.opt.timestep
@@ -155,9 +156,13 @@ class Simulation:
         stateful = controller.needs_state
         native_kd = controller.native_kd
         kp = gains.kp
+        online = getattr(self.gait, "online", False)
+        stepper = self.gait.stepper(dt) if online else None
+        kp_list, kd_list = kp.tolist(), native_kd.tolist()
 
         ctrl_pd = d.ctrl[:nj]
-        soil_kernel = self._soil_kernel(d) if robot.has_ground else None
+        contacts = [False] * robot.n_legs
+        soil_kernel = self._soil_kernel(d, contacts) if robot.has_ground else None
         step1, step2, get_state = mujoco.mj_step1, mujoco.mj_step2, mujoco.mj_getState
 
         fall = cfg.fall
@@ -174,8 +179,9 @@ class Simulation:
         try:
             for chunk0 in range(0, n_steps + 1, _CHUNK):
                 chunk1 = min(chunk0 + _CHUNK, n_steps + 1)
-                q_ref, dq_ref = self.gait.reference(np.arange(chunk0, chunk1) * dt)
-                ff = kp * q_ref + native_kd * dq_ref
+                if not online:
+                    q_ref, dq_ref = self.gait.reference(np.arange(chunk0, chunk1) * dt)
+                    ff = kp * q_ref + native_kd * dq_ref
                 for k in range(chunk0, chunk1):
                     t_expected = k * dt
                     step1(m, d)
@@ -184,13 +190,21 @@ class Simulation:
                         raise SimulationDiverged(t_expected, "MuJoCo detected a bad state and reset", _HINT)
                     if soil_kernel is not None:
                         soil_kernel()
-                    if stateful:
-                        i = k - chunk0
-                        ctrl_pd[:] = controller.feedforward(q_ref[i], dq_ref[i], d.qpos[jq], d.qvel[jd])
+                    if online:
+                        qr, dqr = stepper.step(contacts)
+                        if stateful:
+                            ctrl_pd[:] = controller.feedforward(np.array(qr), np.array(dqr), d.qpos[jq], d.qvel[jd])
+                        else:
+                            ctrl_pd[:] = [a * q + b * v for a, q, b, v in zip(kp_list, qr, kd_list, dqr)]
                     else:
-                        ctrl_pd[:] = ff[k - chunk0]
+                        qr = q_ref[k - chunk0]
+                        if stateful:
+                            ctrl_pd[:] = controller.feedforward(qr, dq_ref[k - chunk0], d.qpos[jq], d.qvel[jd])
+                        else:
+                            ctrl_pd[:] = ff[k - chunk0]
                     if k % every == 0:
                         get_state(m, d, states[n_rec], _STATE)
+                        refs[n_rec] = qr
                         n_rec += 1
                     if k % check_every == 0:
                         if not np.isfinite(qvel).all() or np.abs(qvel).max() > _MAX_SPEED:
@@ -215,8 +229,10 @@ class Simulation:
                 progress.close()
         return _Outcome(n_rec, fell_at, None)
 
-    def _soil_kernel(self, d: mujoco.MjData):
+    def _soil_kernel(self, d: mujoco.MjData, contacts: list[bool]):
         """A closure that evaluates the soil law for every foot and writes ctrl.
+
+        It also sets ``contacts[i]`` (foot i inside the soil) for the gait's feedback.
 
         Scalar Python on purpose: for a handful of feet it is several times faster
         than NumPy on tiny arrays. Its output is checked against the reference
@@ -245,6 +261,7 @@ class Simulation:
             for i in range(n):
                 j = 3 * i
                 z = L[j + 2]
+                contacts[i] = z < 0.0
                 if z < 0.0:
                     # In contact: spring about the stored touchdown point.
                     fx = -kx * (L[j] - anchor[2 * i])
@@ -275,8 +292,11 @@ class Simulation:
 
     # -- after the run ----------------------------------------------------------------
 
-    def _signals(self, states: np.ndarray) -> dict[str, np.ndarray]:
-        """Recompute every recorded signal from the saved integration states."""
+    def _signals(self, states: np.ndarray, refs: np.ndarray) -> dict[str, np.ndarray]:
+        """Recompute every recorded signal from the saved integration states.
+
+        ``refs`` (n, J) are the joint references the loop commanded at the samples.
+        """
         robot = self.robot
         m = robot.model
         d = mujoco.MjData(m)
@@ -323,7 +343,7 @@ class Simulation:
                 for leg, site in enumerate(robot.foot_sites):
                     mujoco.mj_objectVelocity(m, d, mujoco.mjtObj.mjOBJ_SITE, site, vel, 0)
                     out["foot_vel"][i, leg] = vel[3:]
-        out["joint_ref"] = self.gait.reference(out["time"])[0] if n else np.zeros((0, J))
+        out["joint_ref"] = refs
         out["foot_penetration"] = np.maximum(0.0, -out["foot_pos"][..., 2])
         out["contact"] = out["foot_pos"][..., 2] < 0.0
         return out

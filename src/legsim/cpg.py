@@ -1,0 +1,496 @@
+"""Central pattern generator: coupled Hopf oscillators in the Righetti-Ijspeert form.
+
+One oscillator per leg, state ``z_i = (x_i, y_i)`` (dimensionless)::
+
+    dx_i/dt = alpha (mu - r_i^2) x_i - omega_i y_i + k sum_j [R(theta_ij) z_j - z_i]_x
+    dy_i/dt = alpha (mu - r_i^2) y_i + omega_i x_i + k sum_j [R(theta_ij) z_j - z_i]_y
+    omega_i = omega_st / (exp(-b y_i) + 1) + omega_sw / (exp(b y_i) + 1)
+
+with ``r_i^2 = x_i^2 + y_i^2``. The limit cycle is the circle ``r = sqrt(mu)``
+run counter-clockwise. The half with ``y > 0`` runs at ``omega_st`` and is the
+stance phase, the half with ``y < 0`` runs at ``omega_sw`` and is swing, so for a
+stride frequency ``f`` (Hz) and duty factor ``beta``::
+
+    omega_st = pi f / beta,   omega_sw = pi f / (1 - beta)   (rad/s)
+
+Stance starts at ``x = +sqrt(mu), y = 0`` (the foot forward) and ends at
+``x = -sqrt(mu)``. ``R(theta)`` is the 2-D rotation and ``theta_ij =
+-2 pi (phi_i - phi_j)``, where ``phi_i`` is leg i's phase lag as a fraction of
+the cycle (the gait's footfall pattern): the coupling pulls each oscillator to
+the point its neighbours say it should be at, and it vanishes once the pattern
+is reached, so the locked network keeps exactly the frequency ``f``, duty
+factor ``beta`` and amplitude ``sqrt(mu)`` of a single oscillator. Because every coupling weight is
+the same ``k``, a footfall pattern that is a cyclic symmetry of the legs (walk,
+trot, pace, bound) is an exact time shift of the solution even though the
+phase speed is not uniform.
+
+Everything here is a pure function of explicit state; the gait that drives the
+joints from the oscillators is :class:`legsim.gait.CPGGait`.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from legsim.errors import ConfigError, OutOfReach
+
+__all__ = [
+    "PATTERNS",
+    "DEFAULT_DUTY",
+    "phase_offsets",
+    "coupling_matrix",
+    "Oscillators",
+    "hopf_rhs",
+    "heun_step",
+    "oscillator_phase",
+    "feedback_drive",
+    "CPGGait",
+    "CPGStepper",
+]
+
+
+def _walk(n_legs: int) -> np.ndarray:
+    # Lateral-sequence wave: each side's legs touch down from the back to the
+    # front, 1 / (2 pairs) of a cycle apart; left and right in antiphase.
+    pairs = n_legs // 2
+    p, s = np.arange(n_legs) // 2, np.arange(n_legs) % 2
+    return 0.5 * s + (pairs - 1 - p) / (2 * pairs)
+
+
+def _trot(n_legs: int) -> np.ndarray:
+    p, s = np.arange(n_legs) // 2, np.arange(n_legs) % 2
+    return 0.5 * ((p + s) % 2)
+
+
+def _pace(n_legs: int) -> np.ndarray:
+    return 0.5 * (np.arange(n_legs) % 2)
+
+
+def _bound(n_legs: int) -> np.ndarray:
+    return 0.5 * ((np.arange(n_legs) // 2) % 2)
+
+
+def _gallop(n_legs: int) -> np.ndarray:
+    if n_legs != 4:
+        raise ValueError("the gallop is defined for 4 legs only")
+    # transverse gallop: FL, FR, RL, RR
+    return np.array([0.0, 0.1, 0.6, 0.5])
+
+
+#: name -> function n_legs -> (n_legs,) phase lags in cycles (leg order 1, 2, ...)
+PATTERNS = {"walk": _walk, "trot": _trot, "pace": _pace, "bound": _bound, "gallop": _gallop}
+
+#: duty factor of each pattern when the configuration gives none
+DEFAULT_DUTY = {"walk": 0.75, "trot": 0.7, "pace": 0.6, "bound": 0.5, "gallop": 0.45}
+
+
+def phase_offsets(pattern: str, n_legs: int) -> np.ndarray:
+    """Phase lag of every leg for a gait pattern, cycles in [0, 1), leg 1 at 0.
+
+    Raises:
+        ConfigError: unknown pattern (the message lists the valid ones), or a
+            pattern not defined for this number of legs.
+    """
+    if pattern not in PATTERNS:
+        raise ConfigError(f"unknown gait pattern {pattern!r}; valid patterns: {', '.join(PATTERNS)}")
+    if n_legs < 2 or n_legs % 2:
+        raise ConfigError(f"gait pattern {pattern!r} needs an even number of legs, got {n_legs}")
+    try:
+        phi = PATTERNS[pattern](n_legs)
+    except ValueError as e:
+        raise ConfigError(f"gait pattern {pattern!r} with {n_legs} legs: {e}") from None
+    return np.mod(phi - phi[0], 1.0)
+
+
+def coupling_matrix(offsets: np.ndarray, strength: float) -> np.ndarray:
+    """(2n, 2n) coupling: block (i, j) is ``k R(-2 pi (phi_i - phi_j))``, block (i, i) is ``-k (n - 1) I``.
+
+    Args:
+        offsets: (n,) phase lags, cycles.
+        strength: coupling weight ``k``, 1/s.
+    """
+    n = offsets.size
+    K = np.zeros((2 * n, 2 * n))
+    for i in range(n):
+        for j in range(n):
+            if i != j:
+                a = -2 * math.pi * (offsets[i] - offsets[j])
+                c, s = math.cos(a), math.sin(a)
+                K[2 * i : 2 * i + 2, 2 * j : 2 * j + 2] = strength * np.array([[c, -s], [s, c]])
+        K[2 * i : 2 * i + 2, 2 * i : 2 * i + 2] = -strength * (n - 1) * np.eye(2)
+    return K
+
+
+@dataclass(frozen=True)
+class Oscillators:
+    """Parameters of the oscillator network.
+
+    Attributes:
+        frequency: stride frequency f, Hz.
+        duty_factor: fraction beta of the cycle in stance, (0, 1).
+        coupling: (2n, 2n) matrix from :func:`coupling_matrix`, 1/s.
+        mu: squared limit-cycle radius (1 gives unit amplitude).
+        alpha: rate of convergence to the limit cycle, 1/s.
+        b: steepness of the stance/swing frequency switch.
+    """
+
+    frequency: float
+    duty_factor: float
+    coupling: np.ndarray
+    mu: float = 1.0
+    alpha: float = 10.0
+    b: float = 50.0
+
+    @property
+    def omega_stance(self) -> float:
+        """rad/s"""
+        return math.pi * self.frequency / self.duty_factor
+
+    @property
+    def omega_swing(self) -> float:
+        """rad/s"""
+        return math.pi * self.frequency / (1.0 - self.duty_factor)
+
+
+def hopf_rhs(z: np.ndarray, osc: Oscillators, drive: np.ndarray | None = None) -> np.ndarray:
+    """dz/dt of the network, (n, 2), 1/s, for state ``z`` (n, 2).
+
+    Args:
+        drive: optional (n, 2) extra terms added to dz/dt (sensory feedback).
+    """
+    x, y = z[:, 0], z[:, 1]
+    r2 = x * x + y * y
+    by = np.clip(osc.b * y, -500, 500)
+    omega = osc.omega_stance / (np.exp(-by) + 1) + osc.omega_swing / (np.exp(by) + 1)
+    g = osc.alpha * (osc.mu - r2)
+    dz = np.stack([g * x - omega * y, g * y + omega * x], axis=1)
+    dz += (osc.coupling @ z.ravel()).reshape(z.shape)
+    if drive is not None:
+        dz += drive
+    return dz
+
+
+def heun_step(z: np.ndarray, dt: float, osc: Oscillators) -> np.ndarray:
+    """One step of Heun's method (second order), dt in s."""
+    k1 = hopf_rhs(z, osc)
+    k2 = hopf_rhs(z + dt * k1, osc)
+    return z + 0.5 * dt * (k1 + k2)
+
+
+def oscillator_phase(z: np.ndarray) -> np.ndarray:
+    """Angle of each oscillator, rad in [0, 2 pi): 0 = stance starts, pi = swing starts."""
+    z = np.asarray(z)
+    return np.mod(np.arctan2(z[..., 1], z[..., 0]), 2 * math.pi)
+
+
+def feedback_drive(
+    z: np.ndarray, contact: np.ndarray, osc: Oscillators, gain: float, slowdown: float
+) -> np.ndarray:
+    """Sensory feedback as an extra term of dz/dt, (n, 2), 1/s.
+
+    * Touchdown in late swing (``y < 0, x > 0`` and the foot in contact): ``dy/dt += gain``,
+      which drives the oscillator into stance (a phase reset).
+    * Early stance (``y > 0, x > 0``) while the foot is not yet in contact: the phase
+      rotation is scaled by ``slowdown`` (the oscillator waits for the ground).
+
+    Args:
+        z: (n, 2) oscillator states.
+        contact: (n,) bool, foot in the soil.
+    """
+    x, y = z[:, 0], z[:, 1]
+    contact = np.asarray(contact, dtype=bool)
+    drive = np.zeros_like(z)
+    reset = contact & (y < 0) & (x > 0)
+    drive[reset, 1] = gain
+    wait = ~contact & (y > 0) & (x > 0)
+    by = np.clip(osc.b * y, -500, 500)
+    omega = osc.omega_stance / (np.exp(-by) + 1) + osc.omega_swing / (np.exp(by) + 1)
+    f = (slowdown - 1.0) * omega
+    drive[wait, 0] = -f[wait] * y[wait]
+    drive[wait, 1] = f[wait] * x[wait]
+    return drive
+
+
+# ---------------------------------------------------------------------------
+# The gait driven by the oscillators
+# ---------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class _Segment:
+    start: float  # s
+    pattern: str
+    osc: Oscillators
+
+
+def _segments(cfg, n_legs: int) -> list[_Segment]:
+    """The oscillator parameters of each part of the schedule."""
+    out = []
+    entries = [(0.0, cfg.pattern, cfg.frequency, cfg.duty_factor, "gait.cpg.pattern")]
+    freq = cfg.frequency
+    for k, e in enumerate(cfg.schedule):
+        freq = e.frequency if e.frequency is not None else freq
+        duty = e.duty_factor if e.duty_factor is not None else cfg.duty_factor
+        entries.append((e.time, e.pattern, freq, duty, f"gait.cpg.schedule[{k}].pattern"))
+    for start, pattern, f, duty, field in entries:
+        try:
+            phi = phase_offsets(pattern, n_legs)
+        except ConfigError as e:
+            raise ConfigError(f"{field}: {e}") from None
+        beta = DEFAULT_DUTY[pattern] if duty is None else duty
+        osc = Oscillators(f, beta, coupling_matrix(phi, cfg.coupling), 1.0, cfg.convergence, cfg.switch_steepness)
+        out.append(_Segment(start, pattern, osc))
+    return out
+
+
+class CPGGait:
+    """Joint references produced online by a CPG network (``gait.type = "cpg"``).
+
+    Output mapping, with ``a(t)`` the smooth 0 -> 1 ramp over ``ramp_time``,
+    ``x, y`` a leg's oscillator state and ``y- = min(y, 0)`` (swing only):
+
+    * ``output = "joint"``: ``hip = hip0 + a A x``,
+      ``knee = knee0 + sigma a A_lift (y-)^2`` (``sigma = -1`` for a forward knee);
+    * ``output = "foot"``: the foot target relative to the hip is
+      ``x_f = x0 + a (S / 2) x``, ``z_f = -H + a (C (y-)^2 - D (y+)^2)`` (step
+      length S, clearance C, stance depth D, body height H, ``y+ = max(y, 0)``),
+      turned into joint angles by
+      :func:`legsim.kinematics.inverse`.
+
+    Stance (``y > 0``) moves the foot from front to back. The oscillator state is
+    explicit: :meth:`stepper` returns an object that owns it and advances it one
+    simulation step at a time (Heun's method), optionally with contact feedback;
+    :meth:`reference` integrates it offline without feedback.
+
+    Args:
+        joint_names: hip_1, knee_1, ...
+        cfg: :class:`legsim.config.CPGConfig`.
+        geometry: :class:`legsim.kinematics.LegGeometry` of every leg.
+        hip0, knee0: nominal posture of the joint output, rad (gait.posture).
+        timestep: integration step of :meth:`reference`, s.
+    """
+
+    online = True
+
+    def __init__(self, joint_names, cfg, geometry, hip0: float, knee0: float, timestep: float):
+        self.joint_names = tuple(joint_names)
+        self.cfg = cfg
+        self.n_legs = len(self.joint_names) // 2
+        self.geometry = geometry
+        self.hip0, self.knee0 = hip0, knee0
+        self.timestep = timestep
+        self.segments = _segments(cfg, self.n_legs)
+        self.knee_sign = -1.0 if geometry.knee == "forward" else 1.0
+        self.foot_x0 = cfg.foot_offset
+        self.body_height = cfg.body_height
+        if cfg.output == "foot":
+            self._check_reach()
+
+    @property
+    def settle_time(self) -> float:
+        """Time after which the gait is steady (ramp done, last transition settled), s."""
+        last = self.segments[-1].start
+        return max(self.cfg.ramp_time, last + 2.0 if last > 0 else 0.0)
+
+    def initial_state(self) -> np.ndarray:
+        """(n, 2) oscillator states at t = 0: on the pattern, or at seeded random phases."""
+        seg = self.segments[0]
+        if self.cfg.initial_phases == "random":
+            theta = np.random.default_rng(self.cfg.seed).uniform(0, 2 * math.pi, self.n_legs)
+        else:
+            theta = -2 * math.pi * phase_offsets(seg.pattern, self.n_legs)
+        return math.sqrt(seg.osc.mu) * np.stack([np.cos(theta), np.sin(theta)], axis=1)
+
+    def _check_reach(self) -> None:
+        """Every foot target of the stride must be reachable (checked before a run)."""
+        from legsim.kinematics import inverse
+
+        cfg = self.cfg
+        theta = np.linspace(0.0, 2 * math.pi, 721)
+        x, y = np.cos(theta), np.sin(theta)
+        xs = self.foot_x0 + x * cfg.step_length / 2
+        zs = -self.body_height + cfg.clearance * np.minimum(y, 0) ** 2 - cfg.stance_depth * np.maximum(y, 0) ** 2
+        for leg in range(1, self.n_legs + 1):
+            inverse(self.geometry, xs, zs, leg=leg)
+
+    def stepper(self, dt: float, z0: np.ndarray | None = None) -> "CPGStepper":
+        """A fresh integrator of the network from :meth:`initial_state` (or ``z0``) at t = 0."""
+        return CPGStepper(self, dt, self.initial_state() if z0 is None else z0)
+
+    def reference(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """References at times ``t`` (k,), s, from an offline run without feedback.
+
+        The network is integrated at ``timestep`` from 0 to ``max(t)``; samples
+        between grid points are interpolated linearly.
+        """
+        t = np.asarray(t, dtype=float)
+        nj = len(self.joint_names)
+        if t.size == 0:
+            return np.zeros((0, nj)), np.zeros((0, nj))
+        n = int(math.ceil(max(float(t.max()), 0.0) / self.timestep - 1e-9)) + 1
+        st = self.stepper(self.timestep)
+        q = np.empty((n, nj))
+        dq = np.empty((n, nj))
+        for k in range(n):
+            q[k], dq[k] = st.step()
+        grid = np.arange(n) * self.timestep
+        qi = np.stack([np.interp(t, grid, q[:, j]) for j in range(nj)], axis=1)
+        dqi = np.stack([np.interp(t, grid, dq[:, j]) for j in range(nj)], axis=1)
+        return qi, dqi
+
+
+class CPGStepper:
+    """Explicit integration state of a :class:`CPGGait`: oscillators, time, schedule position.
+
+    Scalar Python on purpose (a handful of oscillators, called every physics
+    step); the tests check it against :func:`heun_step` and :func:`feedback_drive`.
+    """
+
+    def __init__(self, gait: CPGGait, dt: float, z0: np.ndarray):
+        self.gait, self.dt = gait, dt
+        self.X = [float(v) for v in z0[:, 0]]
+        self.Y = [float(v) for v in z0[:, 1]]
+        self.k = 0  # step counter: t = k dt
+        self._segment = -1
+        self._next_switch = 0.0
+        self.pattern = gait.segments[0].pattern
+
+    @property
+    def time(self) -> float:
+        return self.k * self.dt
+
+    @property
+    def state(self) -> np.ndarray:
+        """(n, 2) oscillator states at :attr:`time`."""
+        return np.stack([self.X, self.Y], axis=1)
+
+    def _switch(self) -> None:
+        segs = self.gait.segments
+        self._segment += 1
+        seg = segs[self._segment].osc
+        self.pattern = segs[self._segment].pattern
+        n = self.gait.n_legs
+        K = seg.coupling
+        self._pairs = [[(j, K[2 * i, 2 * j], K[2 * i + 1, 2 * j]) for j in range(n) if j != i] for i in range(n)]
+        self._self = K[0, 0]
+        self._p = (seg.alpha, seg.mu, seg.b, seg.omega_stance, seg.omega_swing)
+        nxt = self._segment + 1
+        self._next_switch = segs[nxt].start if nxt < len(segs) else math.inf
+
+    def _rhs(self, X, Y, contact):
+        alpha, mu, b, wst, wsw = self._p
+        cfg = self.gait.cfg
+        fb = contact is not None
+        gain, slow = cfg.feedback_gain, cfg.feedback_slowdown
+        kd = self._self
+        dX, dY = [], []
+        exp = math.exp
+        for i, pairs in enumerate(self._pairs):
+            x, y = X[i], Y[i]
+            g = alpha * (mu - x * x - y * y)
+            by = b * y
+            by = 500.0 if by > 500.0 else (-500.0 if by < -500.0 else by)
+            w = wst / (exp(-by) + 1.0) + wsw / (exp(by) + 1.0)
+            cx, cy = kd * x, kd * y
+            for j, c, s in pairs:
+                xj, yj = X[j], Y[j]
+                cx += c * xj - s * yj
+                cy += s * xj + c * yj
+            ex = ey = 0.0
+            if fb and x > 0.0:
+                if contact[i]:
+                    if y < 0.0:
+                        ey = gain
+                elif y > 0.0:
+                    ex, ey = -(slow - 1.0) * w * y, (slow - 1.0) * w * x
+            dX.append(g * x - w * y + cx + ex)
+            dY.append(g * y + w * x + cy + ey)
+        return dX, dY
+
+    def step(self, contact=None) -> tuple[list[float], list[float]]:
+        """References at the current time, then advance one step.
+
+        Args:
+            contact: per-leg contact flags at the current time, used only when
+                ``gait.cpg.feedback`` is on.
+
+        Returns:
+            (angles, rates): lists in joint order, rad and rad/s.
+        """
+        gait = self.gait
+        t = self.k * self.dt
+        while t >= self._next_switch - 1e-12:
+            self._switch()
+        if not gait.cfg.feedback:
+            contact = None
+        X, Y = self.X, self.Y
+        k1x, k1y = self._rhs(X, Y, contact)
+        q, dq = self._output(t, X, Y, k1x, k1y)
+        h = self.dt
+        pX = [x + h * d for x, d in zip(X, k1x)]
+        pY = [y + h * d for y, d in zip(Y, k1y)]
+        k2x, k2y = self._rhs(pX, pY, contact)
+        hh = 0.5 * h
+        self.X = [x + hh * (a + b) for x, a, b in zip(X, k1x, k2x)]
+        self.Y = [y + hh * (a + b) for y, a, b in zip(Y, k1y, k2y)]
+        self.k += 1
+        return q, dq
+
+    def _output(self, t, X, Y, dX, dY):
+        gait = self.gait
+        cfg = gait.cfg
+        T = cfg.ramp_time
+        if T > 0 and t < T:
+            u = t / T
+            a, da = u * u * (3 - 2 * u), 6 * u * (1 - u) / T
+        else:
+            a, da = 1.0, 0.0
+        q, dq = [], []
+        if cfg.output == "joint":
+            A, lift = cfg.hip_amplitude, gait.knee_sign * cfg.knee_lift
+            for i in range(gait.n_legs):
+                x, y = X[i], Y[i]
+                ym = y if y < 0.0 else 0.0
+                dym = dY[i] if y < 0.0 else 0.0
+                q.append(gait.hip0 + a * A * x)
+                dq.append(A * (da * x + a * dX[i]))
+                q.append(gait.knee0 + lift * a * ym * ym)
+                dq.append(lift * (da * ym * ym + 2 * a * ym * dym))
+            return q, dq
+        geo = gait.geometry
+        L1, L2 = geo.upper, geo.lower
+        half, C, D = cfg.step_length / 2, cfg.clearance, cfg.stance_depth
+        lo, hi = geo.reach
+        sgn = -1.0 if geo.knee == "forward" else 1.0
+        for i in range(gait.n_legs):
+            x, y = X[i], Y[i]
+            ym = y if y < 0.0 else 0.0
+            dym = dY[i] if y < 0.0 else 0.0
+            yp = y - ym  # stance part
+            dyp = dY[i] - dym
+            px = gait.foot_x0 + a * half * x
+            pz = -gait.body_height + a * (C * ym * ym - D * yp * yp)
+            vx = half * (da * x + a * dX[i])
+            vz = C * (da * ym * ym + 2 * a * ym * dym) - D * (da * yp * yp + 2 * a * yp * dyp)
+            d2 = px * px + pz * pz
+            if d2 > hi * hi * (1 + 1e-12) or d2 < lo * lo * (1 - 1e-12):
+                raise OutOfReach(i + 1, t, (px, pz), lo, hi)
+            c = (d2 - L1 * L1 - L2 * L2) / (2 * L1 * L2)
+            kn = sgn * math.acos(1.0 if c > 1.0 else (-1.0 if c < -1.0 else c))
+            hp = math.atan2(px, -pz) - math.atan2(L2 * math.sin(kn), L1 + L2 * math.cos(kn))
+            # joint rates: J dq = v
+            sa, ca = math.sin(hp + kn), math.cos(hp + kn)
+            j11, j12 = L1 * math.cos(hp) + L2 * ca, L2 * ca
+            j21, j22 = L1 * math.sin(hp) + L2 * sa, L2 * sa
+            det = j11 * j22 - j12 * j21
+            if abs(det) < 1e-12:
+                dh = dk = 0.0
+            else:
+                dh = (j22 * vx - j12 * vz) / det
+                dk = (-j21 * vx + j11 * vz) / det
+            q += [hp, kn]
+            dq += [dh, dk]
+        return q, dq
