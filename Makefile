@@ -20,6 +20,8 @@ demo: setup
 	$(BIN)/legsim run examples/paper_quadruped_looptune.toml --out out/paper_quadruped_looptune
 	$(BIN)/legsim plot out/paper_quadruped
 	$(BIN)/legsim plot out/paper_quadruped_looptune
+	$(BIN)/legsim run examples/cpg_walk_trot.toml --out out/cpg_walk_trot
+	$(BIN)/legsim plot out/cpg_walk_trot
 
 test: setup
 	$(BIN)/python -m pytest -q

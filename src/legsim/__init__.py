@@ -13,14 +13,17 @@ Typical use::
 from legsim._version import __version__
 from legsim.config import Config, apply_overrides, config_from_dict, config_to_toml, load_config
 from legsim.control import JointGains, pid_torque
+from legsim.cpg import PATTERNS, CPGGait, cpg_table
 from legsim.errors import (
     ConfigError,
     GaitTableError,
     LegsimError,
     ModelError,
+    OutOfReach,
     SimulationDiverged,
 )
-from legsim.gait import StandGait, TableGait, TrotGait, make_gait
+from legsim.gait import StandGait, TableGait, TrotGait, make_gait, write_table
+from legsim.kinematics import LegGeometry
 from legsim.model import RobotModel, build_model, model_summary
 from legsim.result import SIGNALS, Result
 from legsim.simulation import Simulation, simulate
@@ -40,6 +43,12 @@ __all__ = [
     "GaitTableError",
     "ModelError",
     "SimulationDiverged",
+    "OutOfReach",
+    "PATTERNS",
+    "CPGGait",
+    "cpg_table",
+    "write_table",
+    "LegGeometry",
     "StandGait",
     "TableGait",
     "TrotGait",

@@ -55,6 +55,8 @@ def run(
         f"min body height {s['min_body_height_m']:.3f} m, max penetration "
         f"{s['max_penetration_m'] * 1e3:.3f} mm, peak torque {s['peak_joint_torque_Nm']:.1f} N m"
     )
+    duty = ", ".join("-" if d is None else f"{d:.2f}" for d in s["duty_factor"])
+    typer.echo(f"  duty factor per leg {duty}, stride frequency {s['stride_frequency_hz']:.2f} Hz")
     if s["fell"]:
         typer.echo(f"  fell {s['fall_direction']} at t = {s['fell_at_s']:.2f} s")
     typer.echo(f"  results in {out}/")
@@ -109,6 +111,46 @@ def plot(
         _fail(err)
     for p in paths:
         typer.echo(f"wrote {p}")
+
+
+@app.command()
+def gait(
+    pattern: Annotated[str, typer.Argument(help="walk, trot, pace, bound or gallop")],
+    out: Annotated[Path, typer.Option("--out", "-o", help="table to write, .csv or .npz")],
+    frequency: Annotated[Optional[float], typer.Option("--frequency", help="stride frequency, Hz")] = None,
+    duty: Annotated[Optional[float], typer.Option("--duty", help="duty factor, 0..1")] = None,
+    cycles: Annotated[int, typer.Option("--cycles", help="number of strides")] = 4,
+    dt: Annotated[Optional[float], typer.Option("--dt", help="sample spacing, s (default record_interval)")] = None,
+    steady: Annotated[
+        bool, typer.Option("--steady", help="whole strides of the settled gait, to replay with repeat = true")
+    ] = False,
+    config: Annotated[Optional[Path], typer.Option("--config", "-c", help="robot and [gait.cpg] settings")] = None,
+    set_: SetOption = None,
+) -> None:
+    """Write the joint tables of a CPG gait, to inspect, edit and replay with gait.type = "table"."""
+    from legsim.cpg import cpg_table
+    from legsim.gait import write_table
+
+    overrides = [*(set_ or []), f'gait.cpg.pattern="{pattern}"']
+    if frequency is not None:
+        overrides.append(f"gait.cpg.frequency={frequency}")
+    if duty is not None:
+        overrides.append(f"gait.cpg.duty_factor={duty}")
+    try:
+        cfg = load_config(config, overrides)
+        t, q, names = cpg_table(cfg, cycles, dt, steady)
+        c = cfg.gait.cpg
+        comment = (
+            f"legsim gait {pattern}: {cycles} strides at {c.frequency} Hz, "
+            f"{'settled' if steady else 'from t = 0 (ramp included)'}\n"
+            "angles in rad, legsim convention (hip from the downward vertical, + = foot forward)"
+        )
+        path = write_table(out, names, t, q, comment)
+    except LegsimError as err:
+        _fail(err)
+    typer.echo(f"wrote {path}: {t.size} rows, {t[-1]:.3f} s, columns time, {', '.join(names)}")
+    repeat = " and gait.table.repeat = true" if steady else ""
+    typer.echo(f'  replay it with gait.type = "table", gait.table.file = "{path}"{repeat}')
 
 
 @app.command("config")

@@ -49,6 +49,8 @@ __all__ = [
     "feedback_drive",
     "CPGGait",
     "CPGStepper",
+    "cpg_gait",
+    "cpg_table",
 ]
 
 
@@ -305,10 +307,20 @@ class CPGGait:
         return math.sqrt(seg.osc.mu) * np.stack([np.cos(theta), np.sin(theta)], axis=1)
 
     def _check_reach(self) -> None:
-        """Every foot target of the stride must be reachable (checked before a run)."""
+        """Every foot target must be reachable: checked before a run.
+
+        The network is run offline (no feedback) through the ramp, the schedule
+        and two more strides, so that an error names the first time a target is
+        out of reach; then the full-amplitude stride path is checked for every leg.
+        """
         from legsim.kinematics import inverse
 
         cfg = self.cfg
+        f_min = min(seg.osc.frequency for seg in self.segments)
+        horizon = self.settle_time + 2.0 / f_min
+        st = self.stepper(max(self.timestep, 1e-3))
+        while st.time <= horizon:
+            st.step()
         theta = np.linspace(0.0, 2 * math.pi, 721)
         x, y = np.cos(theta), np.sin(theta)
         xs = self.foot_x0 + x * cfg.step_length / 2
@@ -342,17 +354,63 @@ class CPGGait:
         return qi, dqi
 
 
+    def table(self, cycles: int, dt: float, steady: bool = False) -> tuple[np.ndarray, np.ndarray]:
+        """Joint reference table of the network without feedback.
+
+        Args:
+            cycles: number of strides (of the first pattern's frequency).
+            dt: sample spacing, s (a multiple of ``timestep`` is exact).
+            steady: False: from t = 0 as a run commands it (ramp included), for
+                ``cycles / f`` seconds. True: ``cycles`` whole strides of the
+                settled network, from one stance onset of leg 1 to another, with
+                time starting at 0, so that ``gait.table.repeat = true`` replays it.
+
+        Returns:
+            time (k,) in s and angles (k, n_joints) in rad (legsim convention).
+        """
+        if cycles < 1:
+            raise ConfigError(f"cycles must be >= 1, got {cycles}")
+        f = self.segments[0].osc.frequency
+        if not steady:
+            t = np.arange(int(round(cycles / f / dt)) + 1) * dt
+            return t, self.reference(t)[0]
+        h = self.timestep
+        st = self.stepper(h)
+        settle = self.settle_time + 10.0  # s: the coupling has locked by then
+        n = int(math.ceil((settle + (cycles + 2) / (f * 0.8)) / h))
+        q = np.empty((n, len(self.joint_names)))
+        y = np.empty(n)
+        x = np.empty(n)
+        for k in range(n):
+            x[k], y[k] = st.Z[0].real, st.Z[0].imag
+            q[k] = st.step()[0]
+        grid = np.arange(n) * h
+        on = np.flatnonzero((y[:-1] < 0) & (y[1:] >= 0) & (x[1:] > 0))
+        t_on = grid[on] + h * (-y[on]) / (y[on + 1] - y[on])  # crossing times, between steps
+        t_on = t_on[t_on >= settle]
+        if t_on.size < cycles + 1:
+            raise ConfigError("the oscillators did not settle into a periodic gait; check gait.cpg")
+        t0, span = t_on[0], t_on[cycles] - t_on[0]
+        t = np.arange(0.0, span - 0.25 * dt, dt)
+        t = np.append(t, span)  # the last row closes the stride
+        out = np.stack([np.interp(t + t0, grid, q[:, j]) for j in range(q.shape[1])], axis=1)
+        return t, out
+
+
 class CPGStepper:
     """Explicit integration state of a :class:`CPGGait`: oscillators, time, schedule position.
 
     Scalar Python on purpose (a handful of oscillators, called every physics
     step); the tests check it against :func:`heun_step` and :func:`feedback_drive`.
+    It writes each oscillator as a complex number ``zeta = x + i y`` and uses the
+    all-to-all structure of :func:`coupling_matrix`: with ``e_j = exp(2 pi i phi_j)``
+    and ``S = sum_j e_j zeta_j``, the coupling of oscillator i is
+    ``k (S / e_i - n zeta_i)``, which costs O(n) instead of O(n^2).
     """
 
     def __init__(self, gait: CPGGait, dt: float, z0: np.ndarray):
         self.gait, self.dt = gait, dt
-        self.X = [float(v) for v in z0[:, 0]]
-        self.Y = [float(v) for v in z0[:, 1]]
+        self.Z = [complex(x, y) for x, y in z0]
         self.k = 0  # step counter: t = k dt
         self._segment = -1
         self._next_switch = 0.0
@@ -363,52 +421,59 @@ class CPGStepper:
         return self.k * self.dt
 
     @property
+    def X(self) -> list[float]:
+        return [z.real for z in self.Z]
+
+    @property
+    def Y(self) -> list[float]:
+        return [z.imag for z in self.Z]
+
+    @property
     def state(self) -> np.ndarray:
         """(n, 2) oscillator states at :attr:`time`."""
-        return np.stack([self.X, self.Y], axis=1)
+        return np.array([[z.real, z.imag] for z in self.Z])
 
     def _switch(self) -> None:
         segs = self.gait.segments
         self._segment += 1
-        seg = segs[self._segment].osc
-        self.pattern = segs[self._segment].pattern
+        seg = segs[self._segment]
+        self.pattern = seg.pattern
         n = self.gait.n_legs
-        K = seg.coupling
-        self._pairs = [[(j, K[2 * i, 2 * j], K[2 * i + 1, 2 * j]) for j in range(n) if j != i] for i in range(n)]
-        self._self = K[0, 0]
-        self._p = (seg.alpha, seg.mu, seg.b, seg.omega_stance, seg.omega_swing)
+        phi = phase_offsets(seg.pattern, n)
+        self._e = [complex(math.cos(2 * math.pi * p), math.sin(2 * math.pi * p)) for p in phi]
+        self._einv = [e.conjugate() for e in self._e]
+        osc = seg.osc
+        # the strength k, read back from the matrix: block (0, 1) is k R(.)
+        k = math.hypot(osc.coupling[0, 2], osc.coupling[1, 2]) if n > 1 else 0.0
+        self._p = (osc.alpha, osc.mu, osc.b, osc.omega_stance, osc.omega_swing, k, k * n)
         nxt = self._segment + 1
         self._next_switch = segs[nxt].start if nxt < len(segs) else math.inf
 
-    def _rhs(self, X, Y, contact):
-        alpha, mu, b, wst, wsw = self._p
-        cfg = self.gait.cfg
+    def _rhs(self, Z, contact):
+        alpha, mu, b, wst, wsw, k, kn = self._p
+        S = 0j
+        for e, z in zip(self._e, Z):
+            S += e * z
         fb = contact is not None
-        gain, slow = cfg.feedback_gain, cfg.feedback_slowdown
-        kd = self._self
-        dX, dY = [], []
+        if fb:
+            cfg = self.gait.cfg
+            gain, slow = cfg.feedback_gain, cfg.feedback_slowdown - 1.0
         exp = math.exp
-        for i, pairs in enumerate(self._pairs):
-            x, y = X[i], Y[i]
-            g = alpha * (mu - x * x - y * y)
+        out = []
+        for i, z in enumerate(Z):
+            x, y = z.real, z.imag
             by = b * y
-            by = 500.0 if by > 500.0 else (-500.0 if by < -500.0 else by)
-            w = wst / (exp(-by) + 1.0) + wsw / (exp(by) + 1.0)
-            cx, cy = kd * x, kd * y
-            for j, c, s in pairs:
-                xj, yj = X[j], Y[j]
-                cx += c * xj - s * yj
-                cy += s * xj + c * yj
-            ex = ey = 0.0
+            e = exp(-(500.0 if by > 500.0 else (-500.0 if by < -500.0 else by)))
+            w = (wst + wsw * e) / (1.0 + e)
+            dz = complex(alpha * (mu - x * x - y * y), w) * z + k * S * self._einv[i] - kn * z
             if fb and x > 0.0:
                 if contact[i]:
                     if y < 0.0:
-                        ey = gain
+                        dz += complex(0.0, gain)
                 elif y > 0.0:
-                    ex, ey = -(slow - 1.0) * w * y, (slow - 1.0) * w * x
-            dX.append(g * x - w * y + cx + ex)
-            dY.append(g * y + w * x + cy + ey)
-        return dX, dY
+                    dz += complex(0.0, slow * w) * z
+            out.append(dz)
+        return out
 
     def step(self, contact=None) -> tuple[list[float], list[float]]:
         """References at the current time, then advance one step.
@@ -420,26 +485,22 @@ class CPGStepper:
         Returns:
             (angles, rates): lists in joint order, rad and rad/s.
         """
-        gait = self.gait
         t = self.k * self.dt
         while t >= self._next_switch - 1e-12:
             self._switch()
-        if not gait.cfg.feedback:
+        if not self.gait.cfg.feedback:
             contact = None
-        X, Y = self.X, self.Y
-        k1x, k1y = self._rhs(X, Y, contact)
-        q, dq = self._output(t, X, Y, k1x, k1y)
+        Z = self.Z
+        k1 = self._rhs(Z, contact)
+        q, dq = self._output(t, Z, k1)
         h = self.dt
-        pX = [x + h * d for x, d in zip(X, k1x)]
-        pY = [y + h * d for y, d in zip(Y, k1y)]
-        k2x, k2y = self._rhs(pX, pY, contact)
+        k2 = self._rhs([z + h * d for z, d in zip(Z, k1)], contact)
         hh = 0.5 * h
-        self.X = [x + hh * (a + b) for x, a, b in zip(X, k1x, k2x)]
-        self.Y = [y + hh * (a + b) for y, a, b in zip(Y, k1y, k2y)]
+        self.Z = [z + hh * (a + b) for z, a, b in zip(Z, k1, k2)]
         self.k += 1
         return q, dq
 
-    def _output(self, t, X, Y, dX, dY):
+    def _output(self, t, Z, dZ):
         gait = self.gait
         cfg = gait.cfg
         T = cfg.ramp_time
@@ -451,12 +512,12 @@ class CPGStepper:
         q, dq = [], []
         if cfg.output == "joint":
             A, lift = cfg.hip_amplitude, gait.knee_sign * cfg.knee_lift
-            for i in range(gait.n_legs):
-                x, y = X[i], Y[i]
+            for z, dz in zip(Z, dZ):
+                x, y = z.real, z.imag
                 ym = y if y < 0.0 else 0.0
-                dym = dY[i] if y < 0.0 else 0.0
+                dym = dz.imag if y < 0.0 else 0.0
                 q.append(gait.hip0 + a * A * x)
-                dq.append(A * (da * x + a * dX[i]))
+                dq.append(A * (da * x + a * dz.real))
                 q.append(gait.knee0 + lift * a * ym * ym)
                 dq.append(lift * (da * ym * ym + 2 * a * ym * dym))
             return q, dq
@@ -464,22 +525,22 @@ class CPGStepper:
         L1, L2 = geo.upper, geo.lower
         half, C, D = cfg.step_length / 2, cfg.clearance, cfg.stance_depth
         lo, hi = geo.reach
+        lo2, hi2 = lo * lo, hi * hi
         sgn = -1.0 if geo.knee == "forward" else 1.0
-        for i in range(gait.n_legs):
-            x, y = X[i], Y[i]
+        for i, (z, dz) in enumerate(zip(Z, dZ)):
+            x, y = z.real, z.imag
             ym = y if y < 0.0 else 0.0
-            dym = dY[i] if y < 0.0 else 0.0
+            dym = dz.imag if y < 0.0 else 0.0
             yp = y - ym  # stance part
-            dyp = dY[i] - dym
+            dyp = dz.imag - dym
             px = gait.foot_x0 + a * half * x
             pz = -gait.body_height + a * (C * ym * ym - D * yp * yp)
-            vx = half * (da * x + a * dX[i])
+            vx = half * (da * x + a * dz.real)
             vz = C * (da * ym * ym + 2 * a * ym * dym) - D * (da * yp * yp + 2 * a * yp * dyp)
             d2 = px * px + pz * pz
             if d2 > hi * hi * (1 + 1e-12) or d2 < lo * lo * (1 - 1e-12):
                 raise OutOfReach(i + 1, t, (px, pz), lo, hi)
-            c = (d2 - L1 * L1 - L2 * L2) / (2 * L1 * L2)
-            kn = sgn * math.acos(1.0 if c > 1.0 else (-1.0 if c < -1.0 else c))
+            kn = sgn * 2 * math.atan2(math.sqrt(max(hi2 - d2, 0.0)), math.sqrt(max(d2 - lo2, 0.0)))
             hp = math.atan2(px, -pz) - math.atan2(L2 * math.sin(kn), L1 + L2 * math.cos(kn))
             # joint rates: J dq = v
             sa, ca = math.sin(hp + kn), math.cos(hp + kn)
@@ -494,3 +555,31 @@ class CPGStepper:
             q += [hp, kn]
             dq += [dh, dk]
         return q, dq
+
+
+def cpg_gait(config) -> CPGGait:
+    """The CPG gait of a configuration's ``[gait.cpg]`` section, whatever ``gait.type`` says."""
+    from legsim.gait import nominal_posture
+    from legsim.kinematics import LegGeometry
+
+    legs = config.robot.legs
+    names = tuple(f"{j}_{i}" for i in range(1, legs.n_legs + 1) for j in ("hip", "knee"))
+    hip0, knee0 = nominal_posture(config.gait.posture, legs)
+    return CPGGait(names, config.gait.cpg, LegGeometry.from_config(legs), hip0, knee0, config.simulation.timestep)
+
+
+def cpg_table(config, cycles: int = 4, dt: float | None = None, steady: bool = False):
+    """Joint tables of a configuration's CPG gait (see :meth:`CPGGait.table`).
+
+    Args:
+        config: :class:`legsim.config.Config`; its ``[gait.cpg]`` section is used.
+        cycles: number of strides.
+        dt: sample spacing, s; default ``simulation.record_interval``.
+        steady: whole strides of the settled gait, for ``gait.table.repeat``.
+
+    Returns:
+        (time (k,) s, angles (k, n_joints) rad, joint names).
+    """
+    gait = cpg_gait(config)
+    t, q = gait.table(cycles, config.simulation.record_interval if dt is None else dt, steady)
+    return t, q, gait.joint_names

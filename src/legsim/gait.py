@@ -40,6 +40,7 @@ __all__ = [
     "StandGait",
     "nominal_posture",
     "read_tables",
+    "write_table",
     "make_gait",
 ]
 
@@ -262,6 +263,28 @@ def read_tables(path: str | Path) -> dict[str, tuple[np.ndarray, np.ndarray]]:
     except Exception as e:
         raise GaitTableError(f"{path}: cannot read the file: {e}") from None
     raise GaitTableError(f"{path}: unknown table format {suffix!r}; use .csv, .npz or .mat")
+
+
+def write_table(path: str | Path, joint_names, time: np.ndarray, angles: np.ndarray, comment: str = "") -> Path:
+    """Write joint references as a table :func:`read_tables` reads (CSV or ``.npz``).
+
+    Args:
+        joint_names: column names (hip_1, knee_1, ...).
+        time: (k,) s. angles: (k, n_joints), rad, legsim convention.
+        comment: written as ``#`` lines at the top of a CSV.
+    """
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    angles = np.asarray(angles, dtype=float)
+    if path.suffix.lower() == ".npz":
+        np.savez(path, time=np.asarray(time, dtype=float), **{j: angles[:, k] for k, j in enumerate(joint_names)})
+        return path
+    if path.suffix.lower() != ".csv":
+        raise GaitTableError(f"{path}: write a table as .csv or .npz")
+    lines = [f"# {c}" for c in comment.splitlines()] + [",".join(("time", *joint_names))]
+    lines += [",".join(repr(float(v)) for v in (t, *row)) for t, row in zip(time, angles)]
+    path.write_text("\n".join(lines) + "\n")
+    return path
 
 
 def _validate_column(path: Path, name: str, t: np.ndarray, v: np.ndarray, units: str) -> None:

@@ -118,8 +118,9 @@ def inverse(
         i = np.flatnonzero(bad.ravel())[0]
         t = None if time is None else float(np.broadcast_to(np.asarray(time, dtype=float), x.shape).ravel()[i])
         raise OutOfReach(leg, t, (float(x.ravel()[i]), float(z.ravel()[i])), lo, hi)
-    c = np.clip((d2 - L1 * L1 - L2 * L2) / (2 * L1 * L2), -1.0, 1.0)
-    knee = np.arccos(c)
+    # |knee| = 2 atan(sqrt(((L1 + L2)^2 - d^2) / (d^2 - (L1 - L2)^2))): the half-angle form of the
+    # law of cosines, well conditioned near the stretched and the folded leg (unlike arccos)
+    knee = 2 * np.arctan2(np.sqrt(np.maximum(hi * hi - d2, 0.0)), np.sqrt(np.maximum(d2 - lo * lo, 0.0)))
     if geom.knee == "forward":
         knee = -knee
     hip = np.arctan2(x, -z) - np.arctan2(L2 * np.sin(knee), L1 + L2 * np.cos(knee))

@@ -1,0 +1,106 @@
+"""CPG gaits on the default robot: they walk, with the commanded duty factor; tables; errors."""
+
+import json
+
+import numpy as np
+import pytest
+from typer.testing import CliRunner
+
+import legsim
+from legsim.cli import app
+from legsim.cpg import DEFAULT_DUTY, cpg_gait
+
+
+@pytest.fixture(scope="module")
+def runs():
+    cfgs = {p: legsim.load_config(None, ["simulation.progress=false", "simulation.duration=10",
+                                         "gait.type=cpg", f"gait.cpg.pattern={p}"]) for p in ("walk", "trot")}
+    return {p: (c, legsim.simulate(c)) for p, c in cfgs.items()}
+
+
+@pytest.mark.parametrize("pattern", ["walk", "trot"])
+def test_walk_and_trot_move_forward_with_the_commanded_duty_factor(runs, pattern):
+    cfg, r = runs[pattern]
+    s = r.summary
+    assert s["status"] == "ok" and not s["fell"]
+    assert s["distance_m"] > 1.0
+    beta = DEFAULT_DUTY[pattern]
+    assert len(s["duty_factor"]) == 4
+    assert np.abs(np.array(s["duty_factor"]) - beta).max() < 0.1, s["duty_factor"]
+    assert s["stride_frequency_hz"] == pytest.approx(cfg.gait.cpg.frequency, rel=0.05)
+
+
+def test_recorded_references_are_the_cpg_output(runs):
+    cfg, r = runs["walk"]
+    q, _ = cpg_gait(cfg).reference(r.time)
+    np.testing.assert_allclose(r.joint_ref, q, rtol=0, atol=1e-9)  # sample times are sums of steps
+    # the run starts in the CPG's posture: references at t = 0 equal the joint angles
+    np.testing.assert_allclose(r.joint_angle[0], r.joint_ref[0], atol=1e-12)
+
+
+def test_summary_json_has_gait_statistics(runs, tmp_path):
+    _, r = runs["trot"]
+    r.save(tmp_path)
+    s = json.loads((tmp_path / "summary.json").read_text())
+    assert isinstance(s["duty_factor"], list) and len(s["duty_factor"]) == 4
+    assert s["stride_frequency_hz"] > 0
+
+
+def test_transition_walk_to_trot_during_a_run(make_config):
+    cfg = make_config("simulation.duration=6", "gait.type=cpg", "gait.cpg.pattern=walk",
+                      'gait.cpg.schedule=[{time = 3.0, pattern = "trot"}]')
+    r = legsim.simulate(cfg)
+    assert r.status == "ok" and r.summary["distance_m"] > 0.5
+    jumps = np.abs(np.diff(r.joint_ref, axis=0)).max(axis=1)
+    i = np.searchsorted(r.time, 3.0)
+    assert jumps[i - 5 : i + 5].max() < 1.5 * jumps[i - 200 : i - 5].max()
+
+
+def test_contact_feedback_entrains_the_trot(make_config):
+    r = legsim.simulate(make_config("gait.type=cpg", "gait.cpg.feedback=true"))
+    assert r.status == "ok" and r.summary["distance_m"] > 1.0
+    assert np.abs(np.array(r.summary["duty_factor"]) - DEFAULT_DUTY["trot"]).max() < 0.1
+    # with feedback the references depend on the contacts: they differ from the open-loop CPG
+    cfg = make_config("gait.type=cpg")
+    assert np.abs(r.joint_ref - cpg_gait(cfg).reference(r.time)[0]).max() > 1e-3
+
+
+def test_out_of_reach_stops_before_the_run(make_config):
+    cfg = make_config("gait.type=cpg", "gait.cpg.step_length=0.2", "gait.cpg.body_height=0.39")
+    with pytest.raises(legsim.OutOfReach) as e:
+        legsim.simulate(cfg)
+    assert e.value.leg == 1 and 0 < e.value.time < 2
+    assert "lower gait.cpg.body_height or gait.cpg.step_length" in str(e.value)
+
+
+def test_gait_command_writes_a_table_that_replays(tmp_path, make_config):
+    out = tmp_path / "trot.csv"
+    res = CliRunner().invoke(app, ["gait", "trot", "--frequency", "1.5", "--duty", "0.7", "--cycles", "3",
+                                   "--out", str(out)])
+    assert res.exit_code == 0, res.output
+    assert "wrote" in res.output and 'gait.type = "table"' in res.output
+    cfg_cpg = make_config("gait.type=cpg", "gait.cpg.frequency=1.5", "gait.cpg.duty_factor=0.7")
+    cfg_tab = make_config("gait.type=table", f'gait.table.file="{out}"')
+    t = np.arange(0, 2.0, 0.002)
+    q_cpg = cpg_gait(cfg_cpg).reference(t)[0]
+    q_tab = legsim.make_gait(cfg_tab, legsim.build_model(cfg_tab).joint_names).reference(t)[0]
+    np.testing.assert_allclose(q_tab, q_cpg, rtol=0, atol=1e-12)
+    assert legsim.simulate(cfg_tab.model_copy(update={"simulation": cfg_tab.simulation.model_copy(
+        update={"duration": 2.0})})).status == "ok"
+
+
+def test_steady_table_is_one_periodic_stride(tmp_path):
+    t, q, names = legsim.cpg_table(legsim.load_config(None, ["gait.cpg.pattern=walk"]), cycles=2, steady=True)
+    assert names[:2] == ("hip_1", "knee_1") and t[0] == 0
+    assert t[-1] == pytest.approx(2 / 2.0, rel=0.03)
+    np.testing.assert_allclose(q[-1], q[0], atol=2e-3)  # ends where it starts: repeatable
+    res = CliRunner().invoke(app, ["gait", "walk", "--steady", "--out", str(tmp_path / "w.npz")])
+    assert res.exit_code == 0 and "repeat = true" in res.output
+    assert set(np.load(tmp_path / "w.npz").files) == {"time", *names}
+
+
+def test_gait_command_errors(tmp_path):
+    res = CliRunner().invoke(app, ["gait", "amble", "--out", str(tmp_path / "x.csv")])
+    assert res.exit_code == 2 and "valid patterns: walk, trot, pace, bound, gallop" in res.output
+    res = CliRunner().invoke(app, ["gait", "trot", "--duty", "1.2", "--out", str(tmp_path / "x.csv")])
+    assert res.exit_code == 2 and "gait.cpg.duty_factor" in res.output
