@@ -104,3 +104,10 @@ def test_gait_command_errors(tmp_path):
     assert res.exit_code == 2 and "valid patterns: walk, trot, pace, bound, gallop" in res.output
     res = CliRunner().invoke(app, ["gait", "trot", "--duty", "1.2", "--out", str(tmp_path / "x.csv")])
     assert res.exit_code == 2 and "gait.cpg.duty_factor" in res.output
+
+
+def test_hexapod_tripod_walks(make_config):
+    cfg = make_config("robot.body.layout=chain", "robot.legs.n_legs=6", "robot.body.n_blocks=3",
+                      "gait.type=cpg", "gait.cpg.pattern=trot", "simulation.duration=4")
+    s = legsim.simulate(cfg).summary
+    assert s["status"] == "ok" and s["distance_m"] > 0.5 and len(s["duty_factor"]) == 6
