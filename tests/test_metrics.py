@@ -48,3 +48,84 @@ def test_standing_and_short_runs():
     s = gait_statistics(t, np.stack([square_contacts(t, 2.0, 0.5)] * 2, axis=1), settle_time=5.0)
     assert s["duty_factor"] == pytest.approx([0.5, 0.5], abs=0.01)
     assert gait_statistics(t[:2], np.ones((2, 4), bool))["duty_factor"] == [None] * 4
+
+
+# -- locomotion metrics on synthetic signals with known answers ---------------------------
+
+from legsim.metrics import (  # noqa: E402
+    energy_per_distance,
+    hip_trajectory_error,
+    locomotion_metrics,
+    slip_distance,
+    support_margin,
+)
+
+
+def synthetic(n=2001, T=4.0):
+    t = np.linspace(0, T, n)
+    v = 0.25  # m/s forward
+    L, J = 4, 8
+    com = np.stack([v * t, np.zeros_like(t), 0.3 + 0.01 * np.sin(2 * np.pi * 2 * t)], axis=1)
+    tau = np.tile(2.0 * np.sin(2 * np.pi * t)[:, None], (1, J))
+    vel = np.tile(3.0 * np.sin(2 * np.pi * t)[:, None], (1, J))  # power 6 sin^2 >= 0
+    corners = np.array([[0.3, 0.2], [0.3, -0.2], [-0.3, 0.2], [-0.3, -0.2]])
+    feet = np.zeros((n, L, 3))
+    feet[:, :, :2] = corners[None] + com[:, None, :2]
+    hip = feet.copy()
+    hip[:, :, 2] = 0.35 + 0.02 * np.sin(2 * np.pi * t)[:, None]
+    hip[:, 0, 1] += 0.01 * np.cos(2 * np.pi * t)  # hip 1 sways sideways (orthogonal to a line)
+    return {
+        "time": t, "com_pos": com, "joint_torque": tau, "joint_velocity": vel, "foot_pos": feet,
+        "hip_pos": hip, "contact": np.ones((n, L), bool), "trunk_height": com[:, 2],
+        "base_quat": np.tile([1.0, 0, 0, 0], (n, 1)),
+    }
+
+
+def test_energy_per_distance_and_cost_of_transport():
+    s = synthetic()
+    e, d, e_av = energy_per_distance(s["time"], s["joint_torque"], s["joint_velocity"], s["com_pos"])
+    # 8 joints x integral over 4 s of 6 sin^2(2 pi t) = 8 * 6 * 2 = 96 J, over 1 m
+    assert e == pytest.approx(96.0, rel=1e-5) and d == pytest.approx(1.0) and e_av == pytest.approx(96.0, rel=1e-5)
+    m = locomotion_metrics(s, [f"j{k}" for k in range(8)], mass=10.0, gravity=9.81)
+    assert m["cost_of_transport"] == pytest.approx(96.0 / (10 * 9.81 * 1.0), rel=1e-5)
+    assert m["mean_speed_mps"] == pytest.approx(0.25)
+    assert m["joint_peak_torque_Nm"]["j0"] == pytest.approx(2.0, rel=1e-5)
+    assert m["joint_rms_torque_Nm"]["j3"] == pytest.approx(2.0 / np.sqrt(2), rel=1e-3)
+    assert m["joint_peak_power_W"]["j0"] == pytest.approx(6.0, rel=1e-5)
+    assert m["joint_rms_power_W"]["j0"] == pytest.approx(6.0 * np.sqrt(3 / 8), rel=1e-3)  # rms of sin^2
+    assert m["body_height_rms_m"] == pytest.approx(0.01 / np.sqrt(2), rel=1e-3)
+    assert m["roll_rms_rad"] == 0 and m["pitch_rms_rad"] == 0
+    standing = dict(s, com_pos=np.zeros_like(s["com_pos"]))
+    assert locomotion_metrics(standing, range(8), 10.0)["energy_per_distance_Jpm"] == np.inf
+
+
+def test_hip_trajectory_error_of_a_sinusoidal_sway():
+    s = synthetic()
+    err = hip_trajectory_error(s["time"], s["hip_pos"])
+    # every hip bobs 2 cm (RMS 0.02/sqrt 2); hip 1 also sways 1 cm sideways
+    assert err[1:] == pytest.approx([0.02 / np.sqrt(2)] * 3, rel=2e-3)
+    assert err[0] == pytest.approx(np.sqrt(0.02**2 / 2 + 0.01**2 / 2), rel=2e-3)
+
+
+def test_slip_counts_only_motion_in_contact():
+    n = 11
+    feet = np.zeros((n, 2, 3))
+    feet[:, 0, 0] = np.linspace(0, 0.1, n)  # foot 1 slides 10 cm
+    feet[:, 1, 1] = np.linspace(0, 0.1, n)
+    contact = np.ones((n, 2), bool)
+    contact[5:, 1] = False  # foot 2 lifts half way: only 4 steps of 1 cm in contact
+    assert slip_distance(feet, contact) == pytest.approx([0.1, 0.04])
+
+
+def test_support_margin_signed_distance():
+    square = np.array([[1, 1], [1, -1], [-1, 1], [-1, -1]], float)
+    assert support_margin([0, 0], square) == pytest.approx(1.0)
+    assert support_margin([0.5, 0.2], square) == pytest.approx(0.5)
+    assert support_margin([2, 0], square) == pytest.approx(-1.0)
+    diagonal = square[[0, 3]]  # trot: two feet, the segment from (1, 1) to (-1, -1)
+    assert support_margin([1, -1], diagonal) == pytest.approx(-np.sqrt(2))
+    assert support_margin([0, 0], diagonal) == pytest.approx(0.0)
+    assert support_margin([3, 4], square[:1]) == pytest.approx(-np.hypot(2, 3))
+    s = synthetic()
+    m = locomotion_metrics(s, range(8), 10.0)
+    assert m["stability_margin_min_m"] == pytest.approx(0.2) and m["stability_margin_mean_m"] == pytest.approx(0.2)

@@ -101,12 +101,10 @@ def plot(
 ) -> None:
     """Draw the figures of a run: tracking, torques, forces, soil, trajectory, attitude, spine, gait."""
     from legsim.plots import plot_all, save_figures
-    from legsim.result import Result
 
-    if not (directory / "result.npz").exists():
-        _fail(LegsimError(f"{directory}: no result.npz here; run `legsim run CONFIG --out {directory}` first"))
+    result = _load_result(directory)
     try:
-        paths = save_figures(plot_all(Result.load(directory)), out or directory / "plots", fmt)
+        paths = save_figures(plot_all(result), out or directory / "plots", fmt)
     except LegsimError as err:
         _fail(err)
     for p in paths:
@@ -151,6 +149,79 @@ def gait(
     typer.echo(f"wrote {path}: {t.size} rows, {t[-1]:.3f} s, columns time, {', '.join(names)}")
     repeat = " and gait.table.repeat = true" if steady else ""
     typer.echo(f'  replay it with gait.type = "table", gait.table.file = "{path}"{repeat}')
+
+
+def _load_result(directory: Path):
+    from legsim.result import Result
+
+    if not (directory / "result.npz").exists():
+        _fail(LegsimError(f"{directory}: no result.npz here; run `legsim run CONFIG --out {directory}` first"))
+    return Result.load(directory)
+
+
+def _fmt(v) -> str:
+    if v is None:
+        return "-"
+    if isinstance(v, float):
+        return f"{v:.4g}"
+    return str(v)
+
+
+@app.command()
+def metrics(
+    directories: Annotated[list[Path], typer.Argument(help="result directories written by `legsim run`")],
+    as_json: Annotated[bool, typer.Option("--json", help="print the metrics as JSON")] = False,
+) -> None:
+    """Locomotion metrics of one or more runs, side by side (formulas: README, Metrics)."""
+    from legsim.metrics import METRICS, metrics_of_result
+
+    results = {str(d): metrics_of_result(_load_result(d)) for d in directories}
+    if as_json:
+        from legsim.result import _json_ready
+
+        typer.echo(json.dumps(_json_ready(results), indent=2))
+        return
+    names = list(results)
+    width = max(12, *(len(n) for n in names))
+    rows = [("status", "")] + [(k, METRICS[k][0]) for k in METRICS] + [("stride_frequency_hz", "Hz")]
+    typer.echo(f"{'metric':32s} {'unit':5s} " + " ".join(f"{n:>{width}s}" for n in names))
+    for key, unit in rows:
+        typer.echo(f"{key:32s} {unit:5s} " + " ".join(f"{_fmt(results[n].get(key)):>{width}s}" for n in names))
+    for key, unit in (("duty_factor", "-"), ("slip_m", "m"), ("hip_trajectory_error_m", "m")):
+        for n in names:
+            vals = results[n].get(key) or []
+            typer.echo(f"{key:32s} {unit:5s} {n}: " + ", ".join(_fmt(v) for v in vals))
+    for key, unit in (("joint_peak_torque_Nm", "N m"), ("joint_rms_torque_Nm", "N m"),
+                      ("joint_peak_power_W", "W"), ("joint_rms_power_W", "W")):
+        for n in names:
+            vals = results[n].get(key) or {}
+            typer.echo(f"{key:32s} {unit:5s} {n}: " + ", ".join(f"{j} {_fmt(v)}" for j, v in vals.items()))
+
+
+@app.command()
+def inverse(
+    config: Annotated[Path, typer.Argument(help="TOML configuration file")],
+    mode: Annotated[str, typer.Option("--mode", help="simulated (the simulated motion) or fixed-base")] = "simulated",
+    out: Annotated[Path, typer.Option("--out", "-o", help="directory for inverse.npz, .csv, .png")] = Path(
+        "out/inverse"),
+    set_: SetOption = None,
+) -> None:
+    """Joint torques and power a gait needs, from MuJoCo's inverse dynamics (actuator sizing)."""
+    from legsim.inverse import inverse_dynamics
+
+    if mode not in ("simulated", "fixed-base"):
+        _fail(LegsimError(f"--mode {mode!r}: choose simulated or fixed-base"))
+    try:
+        res = inverse_dynamics(load_config(config, set_ or []), mode)
+    except LegsimError as err:
+        _fail(err)
+    paths = res.save(out)
+    typer.echo(f"inverse dynamics ({mode}), {res.time[-1]:.2f} s:")
+    typer.echo(f"  {'joint':8s} {'peak |tau| N m':>15s} {'RMS tau N m':>12s} {'peak |P| W':>11s} {'RMS P W':>9s}")
+    for j, row in res.table().items():
+        typer.echo(f"  {j:8s} {row['peak_torque_Nm']:15.2f} {row['rms_torque_Nm']:12.2f} "
+                   f"{row['peak_power_W']:11.2f} {row['rms_power_W']:9.2f}")
+    typer.echo("  wrote " + ", ".join(str(p) for p in paths))
 
 
 @app.command("config")

@@ -1,5 +1,32 @@
 """Locomotion metrics computed from a run's signals (pure functions of arrays).
 
+Every metric is computed over the *steady window*: from the gait's ``settle_time``
+(its ramp and transitions) to the end of the run, or the last half of the run if
+less than a second is left after it. Integrals use the trapezoidal rule over the
+recorded samples. With ``tau_j`` the joint torques, ``w_j`` the joint rates,
+``P_j = tau_j w_j`` the mechanical power of joint j and ``d`` the net horizontal
+displacement of the centre of mass over the window:
+
+* ``mechanical_energy_J``          ``E = integral sum_j |P_j| dt``  (J)
+* ``energy_per_distance_Jpm``      ``E_av = E / d``  (J/m), the research group's index
+* ``cost_of_transport``            ``E / (m g d)``  (-)
+* ``hip_trajectory_error_m``       per hip, RMS distance from its intended path: the
+  straight horizontal line at the hip's mean height, run at constant velocity
+  (least-squares fit of x(t), y(t)); and ``hip_trajectory_error_mean_m``
+* ``mean_speed_mps``               ``d / T`` over the window
+* ``stride_length_m``              ``mean_speed / stride_frequency``
+* ``slip_m``                       per foot, horizontal distance travelled while in contact
+* ``body_height_rms_m``            RMS of the trunk height about its mean
+* ``roll_rms_rad``, ``pitch_rms_rad``  RMS of block 1's roll and pitch about their means
+* ``joint_peak_torque_Nm``, ``joint_rms_torque_Nm``, ``joint_peak_power_W``,
+  ``joint_rms_power_W``            per joint (dicts keyed by joint name)
+* ``stability_margin_min_m``, ``stability_margin_mean_m``  static stability margin:
+  signed distance from the centre-of-mass projection to the edge of the support
+  polygon (convex hull of the feet in contact), positive inside; with fewer than
+  three feet the polygon is a segment or a point and the margin is minus the
+  distance to it; with no foot in contact the sample is skipped. Evaluated at up
+  to 1000 evenly spaced samples.
+
 Gait statistics from foot contacts:
 
 * contacts are debounced first: a lift-off shorter than ``min_duration`` inside
@@ -17,9 +44,25 @@ Gait statistics from foot contacts:
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
-__all__ = ["runs", "debounce", "touchdowns", "gait_statistics"]
+__all__ = [
+    "runs",
+    "debounce",
+    "touchdowns",
+    "gait_statistics",
+    "steady_start",
+    "mechanical_power",
+    "energy_per_distance",
+    "hip_trajectory_error",
+    "slip_distance",
+    "support_margin",
+    "locomotion_metrics",
+    "metrics_of_result",
+    "METRICS",
+]
 
 
 def runs(flags: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -82,8 +125,7 @@ def gait_statistics(
     if time.size < 3:
         return {"duty_factor": [None] * n_legs, "stride_frequency_hz": 0.0}
     dt = float(time[1] - time[0])
-    start = settle_time if time[-1] - settle_time >= 1.0 else 0.5 * (time[0] + time[-1])
-    i0 = int(np.searchsorted(time, start))
+    i0 = steady_start(time, settle_time)
     min_samples = max(1, int(round(min_duration / dt)))
     duty, freqs = [], []
     for leg in range(n_legs):
@@ -96,3 +138,215 @@ def gait_statistics(
         else:
             duty.append(float(c.mean()) if c.size else None)
     return {"duty_factor": duty, "stride_frequency_hz": float(np.mean(freqs)) if freqs else 0.0}
+
+
+def steady_start(time: np.ndarray, settle_time: float) -> int:
+    """Index of the first sample of the steady window (see the module docstring)."""
+    time = np.asarray(time, dtype=float)
+    if time.size == 0:
+        return 0
+    start = settle_time if time[-1] - settle_time >= 1.0 else 0.5 * (time[0] + time[-1])
+    return int(np.searchsorted(time, start - 1e-9))
+
+
+def mechanical_power(torque: np.ndarray, velocity: np.ndarray) -> np.ndarray:
+    """(n, J) joint mechanical power ``tau * dtheta/dt``, W."""
+    return np.asarray(torque) * np.asarray(velocity)
+
+
+def _integral(time: np.ndarray, y: np.ndarray) -> float:
+    return float(np.trapezoid(y, time)) if time.size > 1 else 0.0
+
+
+def energy_per_distance(time, torque, velocity, com) -> tuple[float, float, float]:
+    """(E in J, d in m, E/d in J/m): absolute mechanical energy of all joints per net distance.
+
+    ``E/d`` is inf when the robot did not move (d < 1 mm).
+    """
+    time = np.asarray(time, dtype=float)
+    e = _integral(time, np.abs(mechanical_power(torque, velocity)).sum(axis=1))
+    com = np.asarray(com)
+    d = float(np.hypot(*(com[-1, :2] - com[0, :2]))) if len(com) else 0.0
+    return e, d, (e / d if d > 1e-3 else math.inf)
+
+
+def hip_trajectory_error(time: np.ndarray, hip_pos: np.ndarray) -> np.ndarray:
+    """(L,) RMS distance of each hip from a straight horizontal constant-velocity path, m.
+
+    Args:
+        time: (n,) s. hip_pos: (n, L, 3) hip positions, world frame, m.
+    """
+    t = np.asarray(time, dtype=float)
+    p = np.asarray(hip_pos, dtype=float)
+    if t.size < 2:
+        return np.zeros(p.shape[1])
+    A = np.stack([np.ones_like(t), t - t.mean()], axis=1)
+    out = []
+    for leg in range(p.shape[1]):
+        dev = np.empty((t.size, 3))
+        for ax in (0, 1):
+            coef, *_ = np.linalg.lstsq(A, p[:, leg, ax], rcond=None)
+            dev[:, ax] = p[:, leg, ax] - A @ coef
+        dev[:, 2] = p[:, leg, 2] - p[:, leg, 2].mean()
+        out.append(math.sqrt(float((dev**2).sum(axis=1).mean())))
+    return np.array(out)
+
+
+def slip_distance(foot_pos: np.ndarray, contact: np.ndarray) -> np.ndarray:
+    """(L,) horizontal path length of each foot between consecutive samples both in contact, m."""
+    p = np.asarray(foot_pos, dtype=float)
+    c = np.asarray(contact, dtype=bool)
+    if p.shape[0] < 2:
+        return np.zeros(p.shape[1])
+    step = np.linalg.norm(np.diff(p[:, :, :2], axis=0), axis=2)
+    both = c[1:] & c[:-1]
+    return (step * both).sum(axis=0)
+
+
+def _hull(points: np.ndarray) -> np.ndarray:
+    """Convex hull of 2-D points, counter-clockwise (Andrew's monotone chain)."""
+    pts = sorted(map(tuple, points))
+    if len(pts) <= 2:
+        return np.array(pts)
+
+    def cross(o, a, b):
+        return (a[0] - o[0]) * (b[1] - o[1]) - (a[1] - o[1]) * (b[0] - o[0])
+
+    lower, upper = [], []
+    for p in pts:
+        while len(lower) >= 2 and cross(lower[-2], lower[-1], p) <= 1e-15:
+            lower.pop()
+        lower.append(p)
+    for p in reversed(pts):
+        while len(upper) >= 2 and cross(upper[-2], upper[-1], p) <= 1e-15:
+            upper.pop()
+        upper.append(p)
+    return np.array(lower[:-1] + upper[:-1])
+
+
+def _segment_distance(p: np.ndarray, a: np.ndarray, b: np.ndarray) -> float:
+    ab = b - a
+    L2 = float(ab @ ab)
+    u = 0.0 if L2 == 0 else min(1.0, max(0.0, float((p - a) @ ab) / L2))
+    return float(np.linalg.norm(p - (a + u * ab)))
+
+
+def support_margin(point: np.ndarray, feet: np.ndarray) -> float:
+    """Signed distance (m) from a 2-D point to the convex hull of 2-D feet: + inside, - outside."""
+    hull = _hull(np.asarray(feet, dtype=float))
+    p = np.asarray(point, dtype=float)
+    if len(hull) == 1:
+        return -float(np.linalg.norm(p - hull[0]))
+    edges = [(hull[i], hull[(i + 1) % len(hull)]) for i in range(len(hull) if len(hull) > 2 else 1)]
+    dist = min(_segment_distance(p, a, b) for a, b in edges)
+    if len(hull) < 3:
+        return -dist
+    inside = all((b[0] - a[0]) * (p[1] - a[1]) - (b[1] - a[1]) * (p[0] - a[0]) >= 0 for a, b in edges)
+    return dist if inside else -dist
+
+
+def _rms(x: np.ndarray, axis=0) -> np.ndarray:
+    return np.sqrt(np.mean(np.square(x), axis=axis))
+
+
+def _roll_pitch(quat: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    w, x, y, z = np.asarray(quat).T
+    roll = np.arctan2(2 * (w * x + y * z), 1 - 2 * (x * x + y * y))
+    pitch = np.arcsin(np.clip(2 * (w * y - z * x), -1, 1))
+    return roll, pitch
+
+
+#: name -> (unit, meaning) of the scalar metrics (sweeps and optimisation refer to these)
+METRICS: dict[str, tuple[str, str]] = {
+    "mechanical_energy_J": ("J", "integral of sum |tau w| over the steady window"),
+    "energy_per_distance_Jpm": ("J/m", "E_av: mechanical energy per net distance"),
+    "cost_of_transport": ("-", "E / (m g d)"),
+    "hip_trajectory_error_mean_m": ("m", "mean over hips of the RMS deviation from a straight path"),
+    "mean_speed_mps": ("m/s", "net horizontal speed over the steady window"),
+    "stride_length_m": ("m", "mean speed / stride frequency"),
+    "slip_total_m": ("m", "sum over feet of the slip distance"),
+    "body_height_rms_m": ("m", "RMS of the trunk height about its mean"),
+    "roll_rms_rad": ("rad", "RMS roll of block 1 about its mean"),
+    "pitch_rms_rad": ("rad", "RMS pitch of block 1 about its mean"),
+    "stability_margin_min_m": ("m", "lowest static stability margin"),
+    "stability_margin_mean_m": ("m", "mean static stability margin"),
+}
+
+
+def locomotion_metrics(
+    signals: dict[str, np.ndarray],
+    joint_names,
+    mass: float,
+    gravity: float = 9.81,
+    settle_time: float = 0.0,
+    stride_frequency: float = 0.0,
+) -> dict:
+    """All the metrics of the module docstring, as a JSON-ready dict.
+
+    Args:
+        signals: a run's signals (``time``, ``joint_torque``, ``joint_velocity``,
+            ``com_pos``, ``hip_pos``, ``foot_pos``, ``contact``, ``trunk_height``,
+            ``base_quat``).
+        joint_names: columns of the joint signals.
+        mass: robot mass, kg. gravity: m/s^2.
+        settle_time: start of the steady window, s.
+        stride_frequency: Hz (from :func:`gait_statistics`), for the stride length.
+    """
+    t = np.asarray(signals["time"], dtype=float)
+    i0 = steady_start(t, settle_time)
+    w = slice(i0, None)
+    t = t[w]
+    out: dict = {}
+    if t.size < 2:
+        return out
+    tau, vel = signals["joint_torque"][w], signals["joint_velocity"][w]
+    com = signals["com_pos"][w]
+    e, d, e_av = energy_per_distance(t, tau, vel, com)
+    span = float(t[-1] - t[0])
+    out["mechanical_energy_J"] = e
+    out["energy_per_distance_Jpm"] = e_av
+    out["cost_of_transport"] = e / (mass * gravity * d) if d > 1e-3 and gravity > 0 else math.inf
+    speed = d / span if span > 0 else 0.0
+    out["mean_speed_mps"] = speed
+    out["stride_length_m"] = speed / stride_frequency if stride_frequency > 0 else None
+    if "hip_pos" in signals:
+        hip_err = hip_trajectory_error(t, signals["hip_pos"][w])
+        out["hip_trajectory_error_m"] = hip_err.tolist()
+        out["hip_trajectory_error_mean_m"] = float(hip_err.mean())
+    slip = slip_distance(signals["foot_pos"][w], signals["contact"][w])
+    out["slip_m"] = slip.tolist()
+    out["slip_total_m"] = float(slip.sum())
+    h = signals["trunk_height"][w]
+    out["body_height_rms_m"] = float(_rms(h - h.mean()))
+    roll, pitch = _roll_pitch(signals["base_quat"][w])
+    out["roll_rms_rad"] = float(_rms(roll - roll.mean()))
+    out["pitch_rms_rad"] = float(_rms(pitch - pitch.mean()))
+    power = mechanical_power(tau, vel)
+    names = list(joint_names)
+    out["joint_peak_torque_Nm"] = dict(zip(names, np.abs(tau).max(axis=0).tolist()))
+    out["joint_rms_torque_Nm"] = dict(zip(names, _rms(tau).tolist()))
+    out["joint_peak_power_W"] = dict(zip(names, np.abs(power).max(axis=0).tolist()))
+    out["joint_rms_power_W"] = dict(zip(names, _rms(power).tolist()))
+    feet, contact = signals["foot_pos"][w], signals["contact"][w]
+    idx = np.unique(np.linspace(0, t.size - 1, min(1000, t.size)).astype(int))
+    margins = [support_margin(com[i, :2], feet[i, contact[i], :2]) for i in idx if contact[i].any()]
+    out["stability_margin_min_m"] = float(min(margins)) if margins else None
+    out["stability_margin_mean_m"] = float(np.mean(margins)) if margins else None
+    return out
+
+
+def metrics_of_result(result) -> dict:
+    """Gait statistics and locomotion metrics of a :class:`legsim.result.Result`, recomputed from its signals.
+
+    Uses the mass, settle time and gravity recorded with the run (summary and config).
+    """
+    import tomllib
+
+    s = result.summary
+    settle = s.get("settle_time_s", 0.0) or 0.0
+    gravity = tomllib.loads(result.config_toml).get("simulation", {}).get("gravity", 9.81)
+    out = {"status": s.get("status")}
+    out.update(gait_statistics(result.signals["time"], result.signals["contact"], settle))
+    out.update(locomotion_metrics(result.signals, result.joint_names, s["total_mass_kg"], gravity, settle,
+                                  out["stride_frequency_hz"]))
+    return out

@@ -32,6 +32,7 @@ SIGNALS: dict[str, tuple[str, str, str]] = {
     "joint_torque": ("(n, J)", "N m", "actuator torques (after saturation)"),
     "spine_angle": ("(n, S)", "rad", "inter-block hinge angles"),
     "foot_pos": ("(n, L, 3)", "m", "foot points, world frame"),
+    "hip_pos": ("(n, L, 3)", "m", "hip joint centres, world frame"),
     "foot_vel": ("(n, L, 3)", "m/s", "foot point velocities, world frame"),
     "foot_force": ("(n, L, 3)", "N", "ground reaction on each foot, world frame"),
     "foot_penetration": ("(n, L)", "m", "depth of the foot below the ground (>= 0)"),
@@ -159,12 +160,21 @@ def fall_direction(signals: dict[str, np.ndarray], fell_at: float | None) -> str
     return "left" if dy > 0 else "right"
 
 
-def summarize(signals: dict[str, np.ndarray], settle_time: float = 0.0, **run_info) -> dict:
+def summarize(
+    signals: dict[str, np.ndarray],
+    settle_time: float = 0.0,
+    joint_names=None,
+    gravity: float = 9.81,
+    **run_info,
+) -> dict:
     """Scalar figures of a run.
 
     Args:
         signals: the run's time series.
-        settle_time: when the gait became steady, s (gait statistics start there).
+        settle_time: when the gait became steady, s (gait statistics and
+            locomotion metrics start there).
+        joint_names: columns of the joint signals (for per-joint metrics).
+        gravity: m/s^2, for the cost of transport.
         run_info: figures known to the simulation loop (status, fell, fell_at_s,
             wall_time_s, total_mass_kg, versions, ...), copied in.
 
@@ -174,10 +184,11 @@ def summarize(signals: dict[str, np.ndarray], settle_time: float = 0.0, **run_in
         ``lateral_drift_m``, ``min_body_height_m`` (lowest mean block-centre
         height), ``max_penetration_m``, ``peak_joint_torque_Nm``,
         ``duty_factor`` (list per leg) and ``stride_frequency_hz`` (see
-        :func:`legsim.metrics.gait_statistics`), ``real_time_factor`` and the
-        run_info entries.
+        :func:`legsim.metrics.gait_statistics`), the locomotion metrics of
+        :func:`legsim.metrics.locomotion_metrics`, ``settle_time_s``,
+        ``real_time_factor`` and the run_info entries.
     """
-    from legsim.metrics import gait_statistics
+    from legsim.metrics import gait_statistics, locomotion_metrics
 
     t = signals["time"]
     com = signals["com_pos"]
@@ -193,6 +204,10 @@ def summarize(signals: dict[str, np.ndarray], settle_time: float = 0.0, **run_in
         "peak_joint_torque_Nm": float(np.abs(signals["joint_torque"]).max()) if t.size else 0.0,
     }
     out.update(gait_statistics(t, signals["contact"], settle_time))
+    out["settle_time_s"] = settle_time
+    if joint_names is not None and "total_mass_kg" in run_info:
+        out.update(locomotion_metrics(signals, joint_names, run_info["total_mass_kg"], gravity, settle_time,
+                                      out["stride_frequency_hz"]))
     out.update(run_info)
     out["fall_direction"] = fall_direction(signals, run_info.get("fell_at_s"))
     wall = run_info.get("wall_time_s")

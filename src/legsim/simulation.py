@@ -133,7 +133,8 @@ class Simulation:
             "legsim_version": __version__,
             "mujoco_version": mujoco.__version__,
         }
-        summary = summarize(signals, settle_time=self.gait.settle_time, **info)
+        summary = summarize(signals, settle_time=self.gait.settle_time, joint_names=robot.joint_names,
+                            gravity=cfg.simulation.gravity, **info)
         return Result(
             signals=signals,
             joint_names=list(robot.joint_names),
@@ -313,12 +314,14 @@ class Simulation:
             "joint_torque": np.zeros((n, J)),
             "spine_angle": np.zeros((n, S)),
             "foot_pos": np.zeros((n, L, 3)),
+            "hip_pos": np.zeros((n, L, 3)),
             "foot_vel": np.zeros((n, L, 3)),
             "foot_force": np.zeros((n, L, 3)),
         }
         b0 = robot.block_bodies[0]
         s0, d0 = robot.soil_spring, robot.soil_damper
         vel = np.zeros(6)
+        hips = [m.joint(f"hip_{leg + 1}").id for leg in range(L)]
         for i in range(n):
             mujoco.mj_setState(m, d, states[i], _STATE)
             mujoco.mj_fwdPosition(m, d)
@@ -334,6 +337,7 @@ class Simulation:
             out["joint_torque"][i] = d.actuator_force[:J]
             out["spine_angle"][i] = d.qpos[robot.spine_qpos]
             out["foot_pos"][i] = d.site_xpos[robot.foot_sites]
+            out["hip_pos"][i] = d.xanchor[hips]
             if robot.has_ground:
                 out["foot_vel"][i] = d.actuator_velocity[s0 : s0 + 3 * L].reshape(L, 3)
                 out["foot_force"][i] = (

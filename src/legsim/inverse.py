@@ -1,0 +1,201 @@
+"""Inverse dynamics: the joint torques and power a gait needs, for actuator sizing.
+
+Two modes:
+
+* ``simulated``: the motion of a simulated run (recorded at every physics step).
+  MuJoCo's ``mj_inverse`` gives the generalized force that produces each step's
+  velocity change ``qacc = (v[k+1] - v[k]) / h`` with the flag ``invdiscrete``
+  (so that the integrator's implicit terms are undone). The soil acts on the
+  feet through actuators; their generalized force is subtracted, leaving the
+  torque each leg joint's motor must supply::
+
+      tau_j = qfrc_inverse[j] - (qfrc_actuator[j] - tau_motor_j)
+
+  where ``qfrc_actuator[j] - tau_motor_j`` is the soil's share at joint j.
+* ``fixed-base``: the reference motion of the gait with the trunk held still in
+  the air (no ground): ``q = q_ref``, ``dq/dt = dq_ref/dt``, ``d2q/dt2`` by finite
+  differences of the reference rates, free joint and spine at rest. This is the
+  torque to swing the legs against gravity and their own inertia.
+
+Both give time series of torque ``tau`` (N m) and mechanical power ``tau dq/dt``
+(W) per joint, and their peak (max absolute) and RMS values.
+"""
+
+from __future__ import annotations
+
+import csv
+from dataclasses import dataclass
+from pathlib import Path
+
+import mujoco
+import numpy as np
+
+__all__ = ["InverseResult", "inverse_dynamics", "inverse_of_states"]
+
+
+@dataclass
+class InverseResult:
+    """Joint torques and power from inverse dynamics.
+
+    Attributes:
+        mode: "simulated" or "fixed-base".
+        time: (n,) s.
+        joint_names: (J,) columns.
+        torque: (n, J) N m. velocity: (n, J) rad/s. power: (n, J) W.
+        applied: (n, J) N m, the torques the simulation applied (simulated mode), else None.
+    """
+
+    mode: str
+    time: np.ndarray
+    joint_names: list[str]
+    torque: np.ndarray
+    velocity: np.ndarray
+    applied: np.ndarray | None = None
+
+    @property
+    def power(self) -> np.ndarray:
+        return self.torque * self.velocity
+
+    def table(self) -> dict[str, dict[str, float]]:
+        """joint -> peak_torque_Nm, rms_torque_Nm, peak_power_W, rms_power_W."""
+        p = self.power
+        out = {}
+        for k, j in enumerate(self.joint_names):
+            out[j] = {
+                "peak_torque_Nm": float(np.abs(self.torque[:, k]).max()),
+                "rms_torque_Nm": float(np.sqrt(np.mean(self.torque[:, k] ** 2))),
+                "peak_power_W": float(np.abs(p[:, k]).max()),
+                "rms_power_W": float(np.sqrt(np.mean(p[:, k] ** 2))),
+            }
+        return out
+
+    def save(self, directory: str | Path) -> list[Path]:
+        """Write ``inverse.npz`` (series), ``inverse.csv`` (the table) and ``inverse.png``."""
+        out = Path(directory)
+        out.mkdir(parents=True, exist_ok=True)
+        arrays = dict(time=self.time, joint_names=np.array(self.joint_names), torque=self.torque,
+                      velocity=self.velocity, power=self.power, mode=np.array(self.mode))
+        if self.applied is not None:
+            arrays["applied"] = self.applied
+        np.savez_compressed(out / "inverse.npz", **arrays)
+        with (out / "inverse.csv").open("w", newline="") as f:
+            w = csv.writer(f)
+            w.writerow(["joint", "peak_torque_Nm", "rms_torque_Nm", "peak_power_W", "rms_power_W"])
+            for j, row in self.table().items():
+                w.writerow([j, *(f"{v:.6g}" for v in row.values())])
+        self.figure().savefig(out / "inverse.png", dpi=110)
+        return [out / "inverse.npz", out / "inverse.csv", out / "inverse.png"]
+
+    def figure(self):
+        """Torque and power of every joint over time (matplotlib Figure)."""
+        import matplotlib
+
+        if matplotlib.get_backend().lower() not in ("agg", "module://matplotlib_inline.backend_inline"):
+            matplotlib.use("Agg", force=False)
+        import matplotlib.pyplot as plt
+
+        fig, axes = plt.subplots(2, 1, figsize=(10, 6), sharex=True)
+        for k, j in enumerate(self.joint_names):
+            axes[0].plot(self.time, self.torque[:, k], lw=0.8, label=j)
+            axes[1].plot(self.time, self.power[:, k], lw=0.8, label=j)
+        axes[0].set_ylabel("torque [N m]")
+        axes[1].set_ylabel("mechanical power [W]")
+        axes[1].set_xlabel("time [s]")
+        axes[0].set_title(f"Inverse dynamics ({self.mode}): joint torques and power")
+        axes[0].legend(ncol=4, fontsize=7)
+        fig.tight_layout()
+        return fig
+
+
+def _motor_mask(robot) -> np.ndarray:
+    return np.arange(robot.n_joints)
+
+
+def inverse_of_states(robot, states: np.ndarray, dt: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Inverse dynamics of consecutive recorded states (one physics step apart).
+
+    Args:
+        robot: :class:`legsim.model.RobotModel` the states belong to.
+        states: (n, nstate) ``mjSTATE_INTEGRATION`` rows, ``dt`` apart.
+        dt: the physics step, s.
+
+    Returns:
+        (torque (n-1, J) N m, applied (n-1, J) N m, velocity (n-1, J) rad/s) at states 0 .. n-2.
+    """
+    m = robot.model
+    d = mujoco.MjData(m)
+    spec = mujoco.mjtState.mjSTATE_INTEGRATION
+    J = robot.n_joints
+    dof = robot.joint_dof
+    saved = m.opt.enableflags
+    m.opt.enableflags = saved | int(mujoco.mjtEnableBit.mjENBL_INVDISCRETE)
+    try:
+        n = states.shape[0] - 1
+        torque, applied, vel = np.zeros((n, J)), np.zeros((n, J)), np.zeros((n, J))
+        v_next = np.zeros(m.nv)
+        for k in range(n):
+            mujoco.mj_setState(m, d, states[k + 1], spec)
+            v_next[:] = d.qvel
+            mujoco.mj_setState(m, d, states[k], spec)
+            mujoco.mj_forward(m, d)
+            motor = d.actuator_force[:J].copy()
+            soil = d.qfrc_actuator[dof] - motor
+            d.qacc[:] = (v_next - d.qvel) / dt
+            mujoco.mj_inverse(m, d)
+            torque[k] = d.qfrc_inverse[dof] - soil
+            applied[k] = motor
+            vel[k] = d.qvel[dof]
+    finally:
+        m.opt.enableflags = saved
+    return torque, applied, vel
+
+
+def inverse_dynamics(config, mode: str = "simulated") -> InverseResult:
+    """Joint torques and power a configuration's gait needs (see the module docstring).
+
+    Args:
+        config: :class:`legsim.config.Config`.
+        mode: "simulated" (the simulated motion) or "fixed-base" (the reference
+            motion, trunk held in the air).
+
+    Raises:
+        ConfigError: unknown mode.
+    """
+    from legsim.errors import ConfigError
+
+    if mode == "simulated":
+        from legsim.simulation import Simulation
+
+        sim_cfg = config.model_copy(update={"simulation": config.simulation.model_copy(
+            update={"record_interval": config.simulation.timestep})})
+        sim = Simulation(sim_cfg)
+        result = sim.run()
+        torque, applied, vel = inverse_of_states(sim.robot, result.state, sim_cfg.simulation.timestep)
+        return InverseResult("simulated", result.signals["time"][:-1], list(sim.robot.joint_names), torque, vel,
+                             applied)
+    if mode == "fixed-base":
+        from legsim.gait import make_gait
+        from legsim.model import build_model
+
+        air = config.model_copy(update={"simulation": config.simulation.model_copy(update={"ground": False})})
+        robot = build_model(air)
+        gait = make_gait(air, robot.joint_names)
+        h = config.simulation.record_interval
+        t = np.arange(int(round(config.simulation.duration / h)) + 1) * h
+        q, dq = gait.reference(t)
+        ddq = np.gradient(dq, h, axis=0)
+        m = robot.model
+        d = mujoco.MjData(m)
+        d.qpos[3:7] = [1, 0, 0, 0]
+        d.qpos[2] = 1.0
+        torque = np.zeros_like(q)
+        for k in range(t.size):
+            d.qpos[robot.joint_qpos] = q[k]
+            d.qvel[:] = 0
+            d.qvel[robot.joint_dof] = dq[k]
+            d.qacc[:] = 0
+            d.qacc[robot.joint_dof] = ddq[k]
+            mujoco.mj_inverse(m, d)
+            torque[k] = d.qfrc_inverse[robot.joint_dof]
+        return InverseResult("fixed-base", t, list(robot.joint_names), torque, dq)
+    raise ConfigError(f"inverse dynamics mode {mode!r}: choose simulated or fixed-base")
