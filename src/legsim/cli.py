@@ -224,6 +224,58 @@ def inverse(
     typer.echo("  wrote " + ", ".join(str(p) for p in paths))
 
 
+@app.command()
+def tune(
+    config: Annotated[Path, typer.Argument(help="TOML configuration file to start from")],
+    out: Annotated[Path, typer.Option("--out", "-o", help="tuned configuration to write")] = Path("out/tuned.toml"),
+    bandwidth: Annotated[float, typer.Option("--bandwidth", help="design bandwidth, Hz")] = 10.0,
+    damping: Annotated[float, typer.Option("--damping", help="design damping ratio")] = 1.0,
+    max_error: Annotated[float, typer.Option("--max-error", help="allowed static error under load, rad")] = 0.05,
+    evaluations: Annotated[int, typer.Option("--evaluations", help="simulation budget of the refinement")] = 40,
+    set_: SetOption = None,
+) -> None:
+    """Tune the hip and knee PD gains: a design from MuJoCo's linearisation, refined by simulation."""
+    from legsim.config import config_to_toml
+    from legsim.tune import tune as run_tune
+
+    def show(ev, i):
+        track = "-" if ev.tracking_rms_rad is None else f"{ev.tracking_rms_rad:.4f}"
+        label = {1: "given", 2: "design"}.get(i, "refine")
+        typer.echo(f"  {i:3d} {label:7s} kp/kd hip {ev.gains[0]:8.1f} {ev.gains[1]:6.2f}  knee {ev.gains[2]:8.1f} "
+                   f"{ev.gains[3]:6.2f}  {ev.status:8s} tracking {track} rad  cost {ev.cost:.3f}", err=True)
+
+    try:
+        cfg = load_config(config, set_ or [])
+        typer.echo(f"tuning {config}: linearising about the posture, then up to {evaluations} runs "
+                   f"of {cfg.simulation.duration:g} s", err=True)
+        res = run_tune(cfg, bandwidth, damping, max_error, evaluations, progress=show)
+    except LegsimError as err:
+        _fail(err)
+    p = res.plant
+    typer.echo("linearisation (per joint): inertia [kg m^2] " + ", ".join(f"{v:.4f}" for v in p.inertia))
+    typer.echo("  holding torque [N m] " + ", ".join(f"{v:.1f}" for v in p.hold_torque))
+
+    def line(label, ev):
+        e = "-" if ev.energy_per_distance_Jpm is None else f"{ev.energy_per_distance_Jpm:.1f}"
+        t = "-" if ev.tracking_rms_rad is None else f"{ev.tracking_rms_rad:.4f}"
+        fell = f"fell at {ev.fell_at_s:.2f} s" if ev.status != "ok" else "walks"
+        typer.echo(f"  {label:8s} hip kp {ev.gains[0]:8.1f} kd {ev.gains[1]:6.2f}  knee kp {ev.gains[2]:8.1f} "
+                   f"kd {ev.gains[3]:6.2f}  tracking {t} rad  E_av {e} J/m  {ev.distance_m:.2f} m  {fell}")
+
+    typer.echo("result:")
+    line("before", res.before)
+    line("design", res.design)
+    line("tuned", res.best)
+    tuned = res.config.model_copy(update={"name": f"{cfg.name} (tuned)"})
+    out.parent.mkdir(parents=True, exist_ok=True)
+    out.write_text(config_to_toml(tuned))
+    typer.echo(f"wrote {out}: run it with `legsim run {out}`")
+    if res.best.status != "ok":
+        typer.echo("warning: no candidate walked the whole run; try --evaluations or a different --bandwidth",
+                   err=True)
+        raise typer.Exit(4)
+
+
 @app.command("config")
 def show_config(
     config: Annotated[Optional[Path], typer.Argument(help="TOML configuration file (default: none)")] = None,

@@ -13,6 +13,7 @@ displacement of the centre of mass over the window:
 * ``hip_trajectory_error_m``       per hip, RMS distance from its intended path: the
   straight horizontal line at the hip's mean height, run at constant velocity
   (least-squares fit of x(t), y(t)); and ``hip_trajectory_error_mean_m``
+* ``tracking_rms_rad``             RMS over joints and samples of ``q_ref - q``
 * ``mean_speed_mps``               ``d / T`` over the window
 * ``stride_length_m``              ``mean_speed / stride_frequency``
 * ``slip_m``                       per foot, horizontal distance travelled while in contact
@@ -262,6 +263,7 @@ METRICS: dict[str, tuple[str, str]] = {
     "energy_per_distance_Jpm": ("J/m", "E_av: mechanical energy per net distance"),
     "cost_of_transport": ("-", "E / (m g d)"),
     "hip_trajectory_error_mean_m": ("m", "mean over hips of the RMS deviation from a straight path"),
+    "tracking_rms_rad": ("rad", "RMS joint tracking error q_ref - q"),
     "mean_speed_mps": ("m/s", "net horizontal speed over the steady window"),
     "stride_length_m": ("m", "mean speed / stride frequency"),
     "slip_total_m": ("m", "sum over feet of the slip distance"),
@@ -307,6 +309,8 @@ def locomotion_metrics(
     out["energy_per_distance_Jpm"] = e_av
     out["cost_of_transport"] = e / (mass * gravity * d) if d > 1e-3 and gravity > 0 else math.inf
     speed = d / span if span > 0 else 0.0
+    if "joint_ref" in signals:
+        out["tracking_rms_rad"] = float(_rms((signals["joint_ref"][w] - signals["joint_angle"][w]).ravel()))
     out["mean_speed_mps"] = speed
     out["stride_length_m"] = speed / stride_frequency if stride_frequency > 0 else None
     if "hip_pos" in signals:
