@@ -276,6 +276,122 @@ def tune(
         raise typer.Exit(4)
 
 
+ParamOption = Annotated[
+    list[str],
+    typer.Option("--param", "-p", help="PATH=a,b,c | PATH=lo:hi:n | PATH=lo:hi (repeatable)"),
+]
+WorkersOption = Annotated[Optional[int], typer.Option("--workers", "-w", help="local worker processes (default: all cores)")]
+SchedulerOption = Annotated[
+    Optional[str], typer.Option("--scheduler", help="Dask scheduler address, e.g. tcp://10.0.0.5:8786")
+]
+
+
+@app.command()
+def sweep(
+    config: Annotated[Path, typer.Argument(help="base TOML configuration")],
+    param: ParamOption,
+    method: Annotated[str, typer.Option("--method", help="grid, random or lhs")] = "grid",
+    samples: Annotated[Optional[int], typer.Option("--samples", "-n", help="points for random / lhs")] = None,
+    seed: Annotated[int, typer.Option("--seed", help="seed of random / lhs sampling")] = 0,
+    workers: WorkersOption = None,
+    scheduler: SchedulerOption = None,
+    out: Annotated[Path, typer.Option("--out", "-o", help="study directory")] = Path("out/sweep"),
+    save_runs: Annotated[bool, typer.Option("--save-runs", help="also keep every run's files in OUT/runs/")] = False,
+    set_: SetOption = None,
+) -> None:
+    """Run a parameter sweep; results.parquet / results.csv grow as runs finish (resumable)."""
+    from legsim.executors import make_executor
+    from legsim.study import parse_param, run_sweep
+
+    try:
+        cfg = load_config(config, set_ or [])
+        params = [parse_param(p) for p in param]
+        with make_executor(workers, scheduler) as ex:
+            typer.echo(f"sweep of {config} on {ex.describe()} into {out}/", err=True)
+            df = run_sweep(cfg, params, out, method, samples, seed, ex, save_runs)
+    except LegsimError as err:
+        _fail(err)
+    counts = df["status"].value_counts().to_dict() if len(df) else {}
+    typer.echo(f"{len(df)} points: " + ", ".join(f"{v} {k}" for k, v in sorted(counts.items())))
+    typer.echo(f"  results in {out}/results.parquet and {out}/results.csv")
+
+
+@app.command()
+def optimize(
+    config: Annotated[Path, typer.Argument(help="base TOML configuration")],
+    param: ParamOption,
+    objective: Annotated[str, typer.Option("--objective", help='"minimize NAME" or "maximize NAME"')],
+    constraint: Annotated[
+        Optional[list[str]], typer.Option("--constraint", help='"NAME OP VALUE", e.g. "fell == false" (repeatable)')
+    ] = None,
+    trials: Annotated[int, typer.Option("--trials", "-n", help="total trials in the study")] = 50,
+    sampler: Annotated[str, typer.Option("--sampler", help="tpe or cmaes")] = "tpe",
+    storage: Annotated[Optional[str], typer.Option("--storage", help="Optuna storage URL (default sqlite in OUT)")] = None,
+    study: Annotated[str, typer.Option("--study", help="study name in the storage")] = "legsim",
+    seed: Annotated[int, typer.Option("--seed", help="sampler seed")] = 0,
+    workers: WorkersOption = None,
+    scheduler: SchedulerOption = None,
+    out: Annotated[Path, typer.Option("--out", "-o", help="directory: study.db, best.toml, history.png")] = Path(
+        "out/optimize"),
+    set_: SetOption = None,
+) -> None:
+    """Optimise configuration fields with Optuna; resumable; writes the best config and a history plot."""
+    from legsim.executors import make_executor
+    from legsim.optimize import optimize as run_optimize
+    from legsim.optimize import parse_constraint, parse_objective
+    from legsim.study import parse_param
+
+    def show(number, row):
+        value = row.get(obj.name)
+        shown = "-" if value is None else f"{value:.5g}" if isinstance(value, float) else str(value)
+        typer.echo(f"  trial {number:4d} {row.get('status', '?'):8s} {obj.name} = {shown}", err=True)
+
+    try:
+        cfg = load_config(config, set_ or [])
+        params = [parse_param(p) for p in param]
+        obj = parse_objective(objective, cfg)
+        cons = [parse_constraint(c, cfg) for c in constraint or []]
+        with make_executor(workers, scheduler) as ex:
+            typer.echo(f"optimising {obj.direction} {obj.name} over {', '.join(p.path for p in params)} "
+                       f"on {ex.describe()}", err=True)
+            st = run_optimize(cfg, params, obj, cons, trials, out, storage, study, sampler, seed, ex, show)
+    except LegsimError as err:
+        _fail(err)
+    from optuna.trial import TrialState
+
+    complete = [t for t in st.trials if t.state == TrialState.COMPLETE]
+    typer.echo(f"{len(st.trials)} trials, {len(complete)} feasible")
+    if complete:
+        b = st.best_trial
+        typer.echo(f"  best: trial {b.number}, {obj.name} = {b.value:.6g} with "
+                   + ", ".join(f"{k} = {v:.6g}" if isinstance(v, float) else f"{k} = {v}" for k, v in b.params.items()))
+        typer.echo(f"  wrote {out}/best.toml (run it with `legsim run {out}/best.toml`), {out}/history.png, "
+                   f"{out}/trials.csv")
+    else:
+        typer.echo("  no feasible trial yet: relax a constraint or widen the ranges", err=True)
+        raise typer.Exit(4)
+
+
+@app.command("sweep-plot")
+def sweep_plot(
+    directory: Annotated[Path, typer.Argument(help="a study directory written by `legsim sweep`")],
+    metric: Annotated[str, typer.Option("--metric", "-m", help="column to plot, e.g. distance_m")],
+    x: Annotated[Optional[str], typer.Option("--x", help="swept parameter on the x axis")] = None,
+    y: Annotated[Optional[str], typer.Option("--y", help="second parameter: a heatmap")] = None,
+    out: Annotated[Optional[Path], typer.Option("--out", "-o", help="image file (default DIR/<metric>.png)")] = None,
+) -> None:
+    """A metric against one swept parameter, or a heatmap over two."""
+    from legsim.study import plot_sweep
+
+    try:
+        fig = plot_sweep(directory, metric, x, y)
+    except LegsimError as err:
+        _fail(err)
+    path = out or directory / f"{metric}.png"
+    fig.savefig(path, dpi=110)
+    typer.echo(f"wrote {path}")
+
+
 @app.command("config")
 def show_config(
     config: Annotated[Optional[Path], typer.Argument(help="TOML configuration file (default: none)")] = None,

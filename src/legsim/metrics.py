@@ -206,7 +206,7 @@ def slip_distance(foot_pos: np.ndarray, contact: np.ndarray) -> np.ndarray:
 
 def _hull(points: np.ndarray) -> np.ndarray:
     """Convex hull of 2-D points, counter-clockwise (Andrew's monotone chain)."""
-    pts = sorted(map(tuple, points))
+    pts = sorted(map(tuple, points.tolist()))
     if len(pts) <= 2:
         return np.array(pts)
 
@@ -225,19 +225,21 @@ def _hull(points: np.ndarray) -> np.ndarray:
     return np.array(lower[:-1] + upper[:-1])
 
 
-def _segment_distance(p: np.ndarray, a: np.ndarray, b: np.ndarray) -> float:
-    ab = b - a
-    L2 = float(ab @ ab)
-    u = 0.0 if L2 == 0 else min(1.0, max(0.0, float((p - a) @ ab) / L2))
-    return float(np.linalg.norm(p - (a + u * ab)))
+def _segment_distance(p, a, b) -> float:
+    """Distance from 2-D point p to segment ab (tuples; scalar math, this runs per sample)."""
+    abx, aby = b[0] - a[0], b[1] - a[1]
+    apx, apy = p[0] - a[0], p[1] - a[1]
+    L2 = abx * abx + aby * aby
+    u = 0.0 if L2 == 0 else min(1.0, max(0.0, (apx * abx + apy * aby) / L2))
+    return math.hypot(apx - u * abx, apy - u * aby)
 
 
-def support_margin(point: np.ndarray, feet: np.ndarray) -> float:
+def support_margin(point, feet) -> float:
     """Signed distance (m) from a 2-D point to the convex hull of 2-D feet: + inside, - outside."""
-    hull = _hull(np.asarray(feet, dtype=float))
-    p = np.asarray(point, dtype=float)
+    hull = [tuple(map(float, h)) for h in _hull(np.asarray(feet, dtype=float))]
+    p = (float(point[0]), float(point[1]))
     if len(hull) == 1:
-        return -float(np.linalg.norm(p - hull[0]))
+        return -math.hypot(p[0] - hull[0][0], p[1] - hull[0][1])
     edges = [(hull[i], hull[(i + 1) % len(hull)]) for i in range(len(hull) if len(hull) > 2 else 1)]
     dist = min(_segment_distance(p, a, b) for a, b in edges)
     if len(hull) < 3:

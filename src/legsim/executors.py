@@ -1,0 +1,107 @@
+"""Where the runs of a study execute: a local process pool, or a Dask cluster.
+
+Both expose the same three calls, so sweeps and optimisations do not care:
+
+* ``submit(fn, *args) -> handle``
+* ``as_completed(handles)``: iterate over handles as they finish
+* ``result(handle)``: the return value (or the exception it raised)
+
+``make_executor(workers=None, scheduler=None)``: with ``scheduler`` (an address such as
+``tcp://10.0.0.5:8786``) a :class:`distributed.Client` to that scheduler; otherwise a
+``ProcessPoolExecutor`` with ``workers`` processes (default: all cores). Worker
+processes start with the ``spawn`` method, so each imports legsim and MuJoCo afresh.
+"""
+
+from __future__ import annotations
+
+import multiprocessing
+import os
+from concurrent import futures
+
+__all__ = ["make_executor", "LocalExecutor", "DaskExecutor"]
+
+
+class LocalExecutor:
+    """A pool of local worker processes."""
+
+    kind = "local"
+
+    def __init__(self, workers: int | None = None):
+        self.workers = workers or os.cpu_count() or 1
+        self._pool = futures.ProcessPoolExecutor(self.workers, mp_context=multiprocessing.get_context("spawn"))
+
+    def submit(self, fn, *args):
+        return self._pool.submit(fn, *args)
+
+    def as_completed(self, handles):
+        return futures.as_completed(handles)
+
+    def result(self, handle):
+        return handle.result()
+
+    def close(self) -> None:
+        self._pool.shutdown(wait=True, cancel_futures=True)
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.close()
+
+    def describe(self) -> str:
+        return f"{self.workers} local worker process{'es' if self.workers != 1 else ''}"
+
+
+class DaskExecutor:
+    """Runs on an existing Dask distributed cluster."""
+
+    kind = "dask"
+
+    def __init__(self, address: str):
+        from distributed import Client
+
+        from legsim.errors import LegsimError
+
+        try:
+            self._client = Client(address, timeout=5)
+        except OSError as e:
+            raise LegsimError(
+                f"cannot reach the Dask scheduler at {address}: {e}; start one with `dask scheduler` and "
+                "workers with `dask worker ADDRESS` (see the README)"
+            ) from None
+        self.address = address
+
+    @property
+    def workers(self) -> int:
+        info = self._client.scheduler_info()
+        return sum(w.get("nthreads", 1) for w in info.get("workers", {}).values())
+
+    def submit(self, fn, *args):
+        return self._client.submit(fn, *args, pure=False)
+
+    def as_completed(self, handles):
+        from distributed import as_completed
+
+        return as_completed(handles)
+
+    def result(self, handle):
+        return handle.result()
+
+    def close(self) -> None:
+        self._client.close()
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.close()
+
+    def describe(self) -> str:
+        return f"Dask scheduler {self.address} ({self.workers} worker threads)"
+
+
+def make_executor(workers: int | None = None, scheduler: str | None = None):
+    """A :class:`DaskExecutor` if ``scheduler`` is given, else a :class:`LocalExecutor`."""
+    if scheduler:
+        return DaskExecutor(scheduler)
+    return LocalExecutor(workers)

@@ -1,0 +1,239 @@
+"""Optimisation of configuration fields with Optuna, on the same executors as sweeps.
+
+* ``--param PATH=LOW:HIGH``: a continuous search range per field (``PATH=a,b,c`` for a
+  categorical choice).
+* ``--objective "minimize NAME"`` (or ``maximize``), NAME a scalar of the run's
+  summary (flattened as in sweeps, e.g. ``energy_per_distance_Jpm``, ``duty_factor_1``).
+* ``--constraint "NAME OP VALUE"`` (OP one of ``== != < <= > >=``, VALUE TOML:
+  ``fell == false``, ``max_penetration_m < 0.002``): a trial that breaks a constraint,
+  fails to run, or has no finite objective is recorded as FAILED, so it never becomes
+  the best and the samplers ignore it (hard constraints).
+
+The study lives in an Optuna storage, SQLite in the output directory by default, so an
+interrupted optimisation resumes where it stopped when run again; any Optuna RDB URL
+(``postgresql://...``) is accepted. Trials are asked from the sampler in batches as
+large as the number of workers and evaluated in parallel.
+"""
+
+from __future__ import annotations
+
+import math
+import operator
+import re
+import tomllib
+from dataclasses import dataclass
+from pathlib import Path
+
+from legsim.errors import ConfigError
+
+__all__ = ["Objective", "Constraint", "parse_objective", "parse_constraint", "metric_names", "optimize"]
+
+_OPS = {"==": operator.eq, "!=": operator.ne, "<=": operator.le, ">=": operator.ge, "<": operator.lt, ">": operator.gt}
+
+
+@dataclass(frozen=True)
+class Objective:
+    direction: str  # "minimize" or "maximize"
+    name: str
+
+
+@dataclass(frozen=True)
+class Constraint:
+    name: str
+    op: str
+    value: object
+    text: str
+
+    def holds(self, row: dict) -> bool:
+        v = row.get(self.name)
+        if v is None:
+            return False
+        try:
+            return bool(_OPS[self.op](v, self.value))
+        except TypeError:
+            return False
+
+
+def metric_names(config) -> list[str]:
+    """Every scalar a run's summary has for this configuration (objective / constraint names)."""
+    from legsim.metrics import METRICS
+
+    n_legs = config.robot.legs.n_legs
+    joints = [f"{j}_{i}" for i in range(1, n_legs + 1) for j in ("hip", "knee")]
+    base = ["distance_m", "mean_forward_speed_mps", "lateral_drift_m", "min_body_height_m", "max_penetration_m",
+            "peak_joint_torque_Nm", "stride_frequency_hz", "duration_s", "fell", "fell_at_s", "total_mass_kg",
+            *METRICS]
+    per_leg = [f"{k}_{i}" for k in ("duty_factor", "slip_m", "hip_trajectory_error_m") for i in range(1, n_legs + 1)]
+    per_joint = [f"{k}_{j}" for k in ("joint_peak_torque_Nm", "joint_rms_torque_Nm", "joint_peak_power_W",
+                                       "joint_rms_power_W") for j in joints]
+    return base + per_leg + per_joint + ["status"]
+
+
+def _check_name(name: str, config, what: str) -> None:
+    valid = metric_names(config)
+    if name not in valid:
+        raise ConfigError(f"{what}: unknown metric {name!r}; valid names: {', '.join(valid)}")
+
+
+def parse_objective(text: str, config) -> Objective:
+    """``"minimize NAME"`` or ``"maximize NAME"``."""
+    parts = text.split()
+    if len(parts) != 2 or parts[0] not in ("minimize", "maximize"):
+        raise ConfigError(f'--objective {text!r}: write "minimize NAME" or "maximize NAME"')
+    _check_name(parts[1], config, "--objective")
+    return Objective(parts[0], parts[1])
+
+
+def parse_constraint(text: str, config) -> Constraint:
+    """``"NAME OP VALUE"`` with OP in == != < <= > >=."""
+    m = re.fullmatch(r"\s*([\w.]+)\s*(==|!=|<=|>=|<|>)\s*(.+?)\s*", text)
+    if not m:
+        raise ConfigError(f'--constraint {text!r}: write "NAME OP VALUE", e.g. "fell == false"')
+    name, op, raw = m.groups()
+    _check_name(name, config, "--constraint")
+    try:
+        value = tomllib.loads(f"v = {raw}")["v"]
+    except tomllib.TOMLDecodeError:
+        value = raw
+    return Constraint(name, op, value, text)
+
+
+def _sampler(name: str, seed: int):
+    import optuna
+
+    if name == "tpe":
+        return optuna.samplers.TPESampler(seed=seed)
+    if name == "cmaes":
+        return optuna.samplers.CmaEsSampler(seed=seed, warn_independent_sampling=False)
+    raise ConfigError(f"--sampler {name!r}: choose tpe or cmaes")
+
+
+def optimize(config, params, objective: Objective, constraints=(), trials: int = 50, out: str | Path = "out/opt",
+             storage: str | None = None, study_name: str = "legsim", sampler: str = "tpe", seed: int = 0,
+             executor=None, progress=None):
+    """Run (or resume) an Optuna study; write the best configuration and a history plot.
+
+    Args:
+        config: base configuration.
+        params: :class:`legsim.study.Param` list (bounds or values).
+        objective, constraints: from :func:`parse_objective`, :func:`parse_constraint`.
+        trials: total number of trials in the study (finished ones count when resuming).
+        storage: Optuna storage URL; default ``sqlite:///OUT/study.db``.
+        progress: optional callable(trial_number, row) after each trial.
+
+    Returns:
+        The ``optuna.Study``.
+    """
+    import optuna
+    from optuna.trial import TrialState
+
+    from legsim.config import apply_overrides, config_from_dict, config_to_toml
+    from legsim.executors import make_executor
+    from legsim.study import as_override, run_point
+
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    storage = storage or f"sqlite:///{(out / 'study.db').resolve()}"
+    optuna.logging.set_verbosity(optuna.logging.WARNING)
+    study = optuna.create_study(study_name=study_name, storage=storage, direction=objective.direction,
+                                sampler=_sampler(sampler, seed), load_if_exists=True)
+    for t in study.trials:  # trials cut off by an interruption are lost work: mark them failed
+        if t.state == TrialState.RUNNING:
+            study.tell(t.number, state=TrialState.FAIL)
+    base = config_to_toml(config)
+
+    def distributions():
+        d = {}
+        for p in params:
+            if p.bounds is not None:
+                d[p.path] = optuna.distributions.FloatDistribution(*p.bounds)
+            else:
+                d[p.path] = optuna.distributions.CategoricalDistribution(list(p.values))
+        return d
+
+    dist = distributions()
+    done = sum(t.state in (TrialState.COMPLETE, TrialState.FAIL, TrialState.PRUNED) for t in study.trials)
+    remaining = max(0, trials - done)
+    own = executor is None
+    ex = make_executor() if own else executor
+    try:
+        pending = {}
+        asked = 0
+        while asked < remaining or pending:
+            while asked < remaining and len(pending) < max(1, ex.workers):
+                trial = study.ask(dist)
+                point = {k: trial.params[k] for k in dist}
+                pending[ex.submit(run_point, base, point, None)] = trial
+                asked += 1
+            h = next(iter(ex.as_completed(list(pending))))
+            trial = pending.pop(h)
+            try:
+                row = ex.result(h)
+            except Exception as e:
+                row = {"status": "error", "error": f"worker failed: {type(e).__name__}: {e}"}
+            value = row.get(objective.name)
+            broken = [c.text for c in constraints if not c.holds(row)]
+            for key in ("status", "error", "distance_m", "fell"):
+                if row.get(key) is not None:
+                    trial.set_user_attr(key, row[key])
+            if row.get("status") in ("invalid", "error", "diverged") or broken or not _finite(value):
+                reason = row.get("error") or (f"constraint {broken[0]!r} not met" if broken else
+                                              f"{objective.name} = {value!r} is not a finite number")
+                trial.set_user_attr("failed_because", reason)
+                study.tell(trial, state=TrialState.FAIL)
+            else:
+                study.tell(trial, float(value))
+            if progress is not None:
+                progress(trial.number, row)
+    finally:
+        if own:
+            ex.close()
+    complete = [t for t in study.trials if t.state == TrialState.COMPLETE]
+    if complete:
+        best = study.best_trial
+        data = apply_overrides(tomllib.loads(base), [as_override(k, v) for k, v in best.params.items()])
+        data["name"] = f"{config.name} (optimised: {objective.direction} {objective.name})"
+        best_cfg = config_from_dict(data, "best trial")
+        (out / "best.toml").write_text(
+            f"# best of {len(complete)} feasible trials: {objective.name} = {best.value!r}\n"
+            + config_to_toml(best_cfg))
+    study.trials_dataframe().to_csv(out / "trials.csv", index=False)
+    _history_plot(study, objective, out / "history.png")
+    return study
+
+
+def _finite(v) -> bool:
+    return isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
+
+
+def _history_plot(study, objective: Objective, path: Path) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg", force=False)
+    import matplotlib.pyplot as plt
+    from optuna.trial import TrialState
+
+    fig, ax = plt.subplots(figsize=(7, 4))
+    ok = [t for t in study.trials if t.state == TrialState.COMPLETE]
+    failed = [t for t in study.trials if t.state == TrialState.FAIL]
+    if ok:
+        xs = [t.number for t in ok]
+        ys = [t.value for t in ok]
+        ax.plot(xs, ys, "o", ms=4, label="feasible trial")
+        pick = min if objective.direction == "minimize" else max
+        best, run = [], None
+        for y in ys:
+            run = y if run is None else pick(run, y)
+            best.append(run)
+        ax.step(xs, best, where="post", color="C3", label="best so far")
+    for t in failed:
+        ax.axvline(t.number, color="0.8", lw=0.8, zorder=0)
+    ax.set_xlabel("trial")
+    ax.set_ylabel(objective.name)
+    ax.set_title(f"Optimisation history: {objective.direction} {objective.name}"
+                 + (f" ({len(failed)} failed or infeasible, grey)" if failed else ""))
+    if ok:
+        ax.legend()
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)

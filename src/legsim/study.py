@@ -1,0 +1,428 @@
+"""Parameter sweeps: many runs of one configuration with some fields varied.
+
+A sweep is a base configuration, a list of parameters and a sampling method:
+
+* ``path=a,b,c``: a list of values (TOML each: ``100,1e3``, ``"grid","chain"``);
+* ``path=lo:hi:n``: ``n`` evenly spaced values from ``lo`` to ``hi``;
+* ``path=lo:hi``: bounds, sampled by ``random`` (uniform) or ``lhs`` (Latin hypercube),
+  ``samples`` points with a ``seed``. Lists and ranges are sampled uniformly among
+  their values by those methods; ``grid`` takes the Cartesian product of lists and
+  ranges (bounds need a sampling method).
+
+Each point runs in a worker (:mod:`legsim.executors`); its ``summary.json`` becomes a
+row of the results table ``results.parquet`` and ``results.csv`` (lists flattened to
+``name_1, name_2, ...``, per-joint dicts to ``name_hip_1, ...``). Each finished row is
+appended at once to the journal ``rows.jsonl``, so a crash loses nothing already done;
+the tables are rewritten from it at least every second and at the end. A failing point (invalid value,
+divergence, exception) is a row with its ``status`` and ``error``; the sweep goes on.
+Points are identified by a hash of their values: rerunning the same sweep into the
+same directory skips the points already in the table.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import itertools
+import json
+import sys
+import time
+import tomllib
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from legsim.errors import ConfigError, LegsimError
+
+__all__ = [
+    "Param",
+    "parse_param",
+    "sample_points",
+    "point_id",
+    "flatten_summary",
+    "as_override",
+    "run_point",
+    "run_sweep",
+    "load_results",
+    "plot_sweep",
+    "TIMING_COLUMNS",
+]
+
+#: columns that depend on the machine, not on the physics
+TIMING_COLUMNS = ("wall_time_s", "real_time_factor", "task_time_s")
+
+
+@dataclass(frozen=True)
+class Param:
+    """One swept field: either ``values`` (a list or range) or ``bounds`` (for sampling)."""
+
+    path: str
+    values: tuple | None = None
+    bounds: tuple[float, float] | None = None
+    text: str = ""
+
+
+def _toml_value(text: str):
+    try:
+        return tomllib.loads(f"v = {text}")["v"]
+    except tomllib.TOMLDecodeError:
+        return text.strip()
+
+
+def parse_param(text: str) -> Param:
+    """Parse ``path=a,b,c``, ``path=lo:hi:n`` or ``path=lo:hi``.
+
+    Raises:
+        ConfigError: naming the text and the accepted forms.
+    """
+    forms = "use path=a,b,c (values), path=lo:hi:n (n points) or path=lo:hi (bounds for random/lhs)"
+    if "=" not in text:
+        raise ConfigError(f"--param {text!r}: no '='; {forms}")
+    path, spec = (s.strip() for s in text.split("=", 1))
+    if not path or not spec:
+        raise ConfigError(f"--param {text!r}: empty field or value; {forms}")
+    if ":" in spec and not spec.startswith(("[", '"', "'")):
+        parts = spec.split(":")
+        try:
+            nums = [float(p) for p in parts]
+        except ValueError:
+            raise ConfigError(f"--param {text!r}: {spec!r} is not numbers separated by ':'; {forms}") from None
+        if len(parts) == 2:
+            lo, hi = nums
+            if not lo < hi:
+                raise ConfigError(f"--param {text!r}: bounds must have low < high, got {lo} and {hi}")
+            return Param(path, bounds=(lo, hi), text=text)
+        if len(parts) == 3:
+            lo, hi, n = nums
+            if n < 1 or n != int(n):
+                raise ConfigError(f"--param {text!r}: the number of points must be a whole number >= 1, got {n}")
+            return Param(path, values=tuple(float(v) for v in np.linspace(lo, hi, int(n))), text=text)
+        raise ConfigError(f"--param {text!r}: too many ':'; {forms}")
+    values = tuple(_toml_value(v) for v in _split_top(spec))
+    return Param(path, values=values, text=text)
+
+
+def _split_top(spec: str) -> list[str]:
+    """Split on commas outside brackets and quotes (so [0.1, 0.2] stays one value)."""
+    out, depth, quote, cur = [], 0, None, ""
+    for ch in spec:
+        if quote:
+            quote = None if ch == quote else quote
+        elif ch in "\"'":
+            quote = ch
+        elif ch in "[{":
+            depth += 1
+        elif ch in "]}":
+            depth -= 1
+        elif ch == "," and depth == 0:
+            out.append(cur)
+            cur = ""
+            continue
+        cur += ch
+    out.append(cur)
+    return [s.strip() for s in out if s.strip()]
+
+
+def sample_points(params: list[Param], method: str = "grid", samples: int | None = None,
+                  seed: int = 0) -> list[dict]:
+    """The sweep's points: dicts field path -> value, in a reproducible order.
+
+    Raises:
+        ConfigError: bounds with ``grid``, no ``samples`` for random/lhs, unknown method.
+    """
+    if method not in ("grid", "random", "lhs"):
+        raise ConfigError(f"--method {method!r}: choose grid, random or lhs")
+    if not params:
+        raise ConfigError("a sweep needs at least one --param")
+    if method == "grid":
+        bad = [p.text for p in params if p.values is None]
+        if bad:
+            raise ConfigError(f"--param {bad[0]!r} gives bounds; use --method random or lhs with --samples N, "
+                              "or give values (a,b,c) or a range (lo:hi:n)")
+        return [dict(zip((p.path for p in params), combo)) for combo in itertools.product(*(p.values for p in params))]
+    if not samples or samples < 1:
+        raise ConfigError(f"--method {method} needs --samples N (N >= 1)")
+    rng = np.random.default_rng(seed)
+    if method == "lhs":
+        from scipy.stats import qmc
+
+        u = qmc.LatinHypercube(d=len(params), seed=rng).random(samples)
+    else:
+        u = rng.random((samples, len(params)))
+    points = []
+    for row in u:
+        point = {}
+        for p, x in zip(params, row):
+            if p.bounds is not None:
+                point[p.path] = float(p.bounds[0] + x * (p.bounds[1] - p.bounds[0]))
+            else:
+                point[p.path] = p.values[min(int(x * len(p.values)), len(p.values) - 1)]
+        points.append(point)
+    return points
+
+
+def point_id(point: dict) -> str:
+    """A stable 12-character id of a point's values."""
+    return hashlib.sha1(json.dumps(point, sort_keys=True).encode()).hexdigest()[:12]
+
+
+def flatten_summary(summary: dict) -> dict:
+    """Scalars only: lists become ``key_1, key_2, ...``, dicts ``key_<name>``."""
+    out = {}
+    for k, v in summary.items():
+        if isinstance(v, (list, tuple)):
+            for i, x in enumerate(v, start=1):
+                out[f"{k}_{i}"] = x
+        elif isinstance(v, dict):
+            for name, x in v.items():
+                out[f"{k}_{name}"] = x
+        else:
+            out[k] = v
+    return out
+
+
+def as_override(path: str, value) -> str:
+    """The ``path=value`` override text of a value (TOML syntax)."""
+    import tomli_w
+
+    text = tomli_w.dumps({"v": value}).strip()
+    return f"{path}={text[len('v = '):]}"
+
+
+def run_point(base_toml: str, point: dict, save_dir: str | None = None) -> dict:
+    """Run one point of a study (in a worker). Never raises: failures are rows.
+
+    Args:
+        base_toml: the resolved base configuration as TOML text.
+        point: field path -> value.
+        save_dir: if given, the run's files go to ``save_dir`` (summary, config, result).
+
+    Returns:
+        The flattened summary plus ``status``, ``error`` and ``task_time_s``.
+    """
+    t0 = time.perf_counter()
+    from legsim.config import apply_overrides, config_from_dict
+    from legsim.simulation import simulate
+
+    try:
+        data = apply_overrides(tomllib.loads(base_toml), [as_override(k, v) for k, v in point.items()])
+        cfg = config_from_dict(data, "sweep point " + ", ".join(f"{k}={v!r}" for k, v in point.items()))
+        cfg = cfg.model_copy(update={"simulation": cfg.simulation.model_copy(update={"progress": False})})
+        result = simulate(cfg)
+        row = flatten_summary(result.summary)
+        if save_dir is not None:
+            result.save(save_dir)
+    except LegsimError as e:
+        row = {"status": "invalid" if isinstance(e, ValueError) else "error", "error": str(e)}
+    except Exception as e:  # a bug or a MuJoCo failure: keep it as a row, the study goes on
+        row = {"status": "error", "error": f"{type(e).__name__}: {e}"}
+    row["task_time_s"] = time.perf_counter() - t0
+    return row
+
+
+class _Table:
+    """The results of a study directory.
+
+    Every finished run is appended at once to ``rows.jsonl`` (the journal: a crash
+    loses nothing already done, and a rerun resumes from it); ``results.parquet``
+    and ``results.csv`` are rewritten from it atomically at most every
+    ``interval`` seconds and when the study ends.
+    """
+
+    def __init__(self, directory: Path, param_names: list[str], interval: float = 1.0):
+        self.dir = directory
+        self.params = param_names
+        self.interval = interval
+        self.rows: dict[str, dict] = {}
+        self._written = 0.0
+        journal = directory / "rows.jsonl"
+        if journal.exists():
+            for line in journal.read_text().splitlines():
+                if line.strip():
+                    rec = json.loads(line)
+                    self.rows[rec["point_id"]] = rec
+        self._journal = journal.open("a")
+
+    def add(self, row: dict) -> None:
+        from legsim.result import _json_ready
+
+        self.rows[row["point_id"]] = row
+        self._journal.write(json.dumps(_json_ready(row)) + "\n")
+        self._journal.flush()
+        if time.perf_counter() - self._written >= self.interval:
+            self.write()
+
+    def frame(self):
+        import pandas as pd
+
+        df = pd.DataFrame(list(self.rows.values()))
+        if df.empty:
+            return df
+        first = ["point_index", "point_id", *self.params, "status", "error"]
+        cols = [c for c in first if c in df.columns] + [c for c in df.columns if c not in first]
+        return df[cols].sort_values("point_index", kind="stable").reset_index(drop=True)
+
+    def write(self) -> None:
+        df = self.frame()
+        for name, writer in (("results.parquet", lambda p: df.to_parquet(p, index=False)),
+                             ("results.csv", lambda p: df.to_csv(p, index=False))):
+            tmp = self.dir / (name + ".tmp")
+            writer(tmp)
+            tmp.replace(self.dir / name)
+        self._written = time.perf_counter()
+
+    def close(self) -> None:
+        self.write()
+        self._journal.close()
+
+
+class _Progress:
+    """Finished / failed / remaining counts and time left, on a terminal bar or as log lines."""
+
+    def __init__(self, total: int, enabled: bool):
+        self.total, self.done, self.failed = total, 0, 0
+        self.t0 = time.perf_counter()
+        self.bar = None
+        self.enabled = enabled
+        if enabled and sys.stderr.isatty():
+            from tqdm import tqdm
+
+            self.bar = tqdm(total=total, unit="run", file=sys.stderr)
+
+    def update(self, status: str) -> None:
+        self.done += 1
+        self.failed += status not in ("ok", "fell")
+        left = self.total - self.done
+        if self.bar is not None:
+            self.bar.set_postfix(finished=self.done, failed=self.failed, remaining=left)
+            self.bar.update(1)
+        elif self.enabled:
+            rate = (time.perf_counter() - self.t0) / self.done
+            print(f"[{self.done}/{self.total}] {status:8s} failed {self.failed}, remaining {left}, "
+                  f"about {left * rate:.0f} s left", file=sys.stderr, flush=True)
+
+    def close(self) -> None:
+        if self.bar is not None:
+            self.bar.close()
+
+
+def run_sweep(config, params: list[Param], out: str | Path, method: str = "grid", samples: int | None = None,
+              seed: int = 0, executor=None, save_runs: bool = False, progress: bool = True):
+    """Run a sweep into ``out`` and return its results table (a pandas DataFrame).
+
+    Args:
+        config: the base :class:`legsim.config.Config`.
+        params: from :func:`parse_param`.
+        executor: from :func:`legsim.executors.make_executor` (default: all local cores).
+        save_runs: also write every run's files under ``out/runs/<point_id>/``.
+    """
+    from legsim.config import config_to_toml
+    from legsim.executors import make_executor
+
+    points = sample_points(params, method, samples, seed)
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    base = config_to_toml(config)
+    (out / "base_config.toml").write_text(base)
+    (out / "sweep.json").write_text(json.dumps({
+        "params": [p.text for p in params], "method": method, "samples": samples, "seed": seed,
+        "points": len(points)}, indent=2) + "\n")
+    names = [p.path for p in params]
+    table = _Table(out, names)
+    todo = [(i, p) for i, p in enumerate(points) if point_id(p) not in table.rows]
+    own = executor is None
+    ex = make_executor() if own else executor
+    bar = _Progress(len(todo), progress)
+    try:
+        handles = {}
+        for i, p in todo:
+            run_dir = str(out / "runs" / point_id(p)) if save_runs else None
+            handles[ex.submit(run_point, base, p, run_dir)] = (i, p)
+        for h in ex.as_completed(list(handles)):
+            i, p = handles[h]
+            try:
+                row = ex.result(h)
+            except Exception as e:  # the worker itself died
+                row = {"status": "error", "error": f"worker failed: {type(e).__name__}: {e}"}
+            row.update({"point_index": i, "point_id": point_id(p), **p})
+            table.add(row)
+            bar.update(row["status"])
+    finally:
+        table.close()
+        bar.close()
+        if own:
+            ex.close()
+    if not table.rows:
+        return table.frame()
+    return load_results(out)  # as stored: the same types whether resumed or not
+
+
+def load_results(directory: str | Path):
+    """The results table of a study directory (pandas DataFrame)."""
+    import pandas as pd
+
+    path = Path(directory) / "results.parquet"
+    if not path.exists():
+        raise LegsimError(f"{directory}: no results.parquet; run `legsim sweep ... --out {directory}` first")
+    return pd.read_parquet(path)
+
+
+def plot_sweep(directory: str | Path, metric: str, x: str | None = None, y: str | None = None):
+    """A metric against one swept parameter (line) or two (heatmap). Returns the Figure.
+
+    Raises:
+        LegsimError: unknown metric or parameter (the message lists the valid ones).
+    """
+    import matplotlib
+
+    matplotlib.use("Agg", force=False)
+    import matplotlib.pyplot as plt
+
+    directory = Path(directory)
+    df = load_results(directory)
+    swept = [p.split("=", 1)[0].strip() for p in json.loads((directory / "sweep.json").read_text())["params"]]
+    numeric = [c for c in df.columns if c not in swept and c != "point_index"
+               and df[c].dtype.kind in "fiub" and c not in TIMING_COLUMNS]
+    if metric not in df.columns:
+        raise LegsimError(f"unknown metric {metric!r}; metrics in this sweep: {', '.join(numeric)}")
+    axes = [a for a in (x, y) if a] or swept[:2]
+    for a in axes:
+        if a not in swept:
+            raise LegsimError(f"{a!r} is not a swept parameter; swept: {', '.join(swept)}")
+    ok = df["status"].isin(["ok", "fell"])
+    values = df[metric].astype(float).where(ok)
+    fig, ax = plt.subplots(figsize=(7, 5))
+    if len(axes) == 1:
+        a = axes[0]
+        order = np.argsort(df[a].to_numpy(dtype=float))
+        ax.plot(df[a].to_numpy(dtype=float)[order], values.to_numpy()[order], "o-", label=metric)
+        fell = df["status"] == "fell"
+        if fell.any():
+            ax.plot(df.loc[fell, a].astype(float), values[fell], "rx", ms=9, label="fell")
+        bad = ~ok
+        for xv in df.loc[bad, a].astype(float):
+            ax.axvline(xv, color="0.7", ls=":", lw=1)
+        ax.set_xlabel(a)
+        ax.set_ylabel(metric)
+        ax.legend()
+    else:
+        a, b = axes[:2]
+        xs, ys = np.unique(df[a].astype(float)), np.unique(df[b].astype(float))
+        if xs.size * ys.size == len(df):  # a grid: heatmap
+            grid = np.full((ys.size, xs.size), np.nan)
+            for xv, yv, v in zip(df[a].astype(float), df[b].astype(float), values):
+                grid[np.searchsorted(ys, yv), np.searchsorted(xs, xv)] = v
+            im = ax.imshow(grid, origin="lower", aspect="auto", cmap="viridis",
+                           extent=None)
+            ax.set_xticks(range(xs.size), [f"{v:.3g}" for v in xs])
+            ax.set_yticks(range(ys.size), [f"{v:.3g}" for v in ys])
+        else:
+            im = ax.scatter(df[a].astype(float), df[b].astype(float), c=values, cmap="viridis")
+        fig.colorbar(im, ax=ax, label=metric)
+        ax.set_xlabel(a)
+        ax.set_ylabel(b)
+    n_bad = int((~ok).sum())
+    ax.set_title(f"{metric} over the sweep" + (f" ({n_bad} failed runs not shown)" if n_bad else ""))
+    fig.tight_layout()
+    return fig
+

@@ -1,0 +1,201 @@
+"""Sweeps and optimisation: parameters, sampling, tables, failures, resume, executors, Dask."""
+
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pandas as pd
+import pytest
+from typer.testing import CliRunner
+
+import legsim
+from legsim.cli import app
+from legsim.executors import LocalExecutor
+from legsim.study import TIMING_COLUMNS, flatten_summary, parse_param, point_id, run_sweep, sample_points
+
+BASE = ["simulation.progress=false", "simulation.duration=1.0"]
+
+
+def base_config():
+    return legsim.load_config("examples/paper_quadruped.toml", BASE)
+
+
+def test_parse_param_forms_and_errors():
+    p = parse_param("body.spine.stiffness=100,1e3,10000")
+    assert p.values == (100, 1000.0, 10000) and p.bounds is None
+    assert parse_param("gait.trot.frequency=0.8:1.6:5").values == pytest.approx((0.8, 1.0, 1.2, 1.4, 1.6))
+    assert parse_param("x=0.1:0.3").bounds == (0.1, 0.3)
+    assert parse_param('robot.body.layout="grid","rigid"').values == ("grid", "rigid")
+    assert parse_param("a.b=[0.1, 0.2],[0.3, 0.4]").values == ([0.1, 0.2], [0.3, 0.4])
+    for bad, msg in (("x", "no '='"), ("x=1:a", "not numbers"), ("x=2:1", "low < high"),
+                     ("x=0:1:2.5", "whole number"), ("x=1:2:3:4", "too many")):
+        with pytest.raises(legsim.ConfigError, match=msg):
+            parse_param(bad)
+
+
+def test_sampling_grid_random_lhs():
+    a, b = parse_param("a=1,2,3"), parse_param("b=0:1:2")
+    grid = sample_points([a, b])
+    assert len(grid) == 6 and grid[0] == {"a": 1, "b": 0.0} and grid[-1] == {"a": 3, "b": 1.0}
+    c = parse_param("c=10:20")
+    with pytest.raises(legsim.ConfigError, match="use --method random or lhs"):
+        sample_points([c])
+    with pytest.raises(legsim.ConfigError, match="needs --samples"):
+        sample_points([c], "lhs")
+    pts = sample_points([c, a], "lhs", samples=10, seed=3)
+    assert pts == sample_points([c, a], "lhs", samples=10, seed=3)  # reproducible
+    strata = sorted(int((p["c"] - 10) / 1.0) for p in pts)
+    assert strata == list(range(10))  # Latin hypercube: one sample per tenth of the range
+    rnd = sample_points([c], "random", samples=50, seed=1)
+    assert all(10 <= p["c"] <= 20 for p in rnd) and len({p["c"] for p in rnd}) == 50
+    assert point_id({"a": 1, "b": 2}) == point_id({"b": 2, "a": 1})
+
+
+def test_flatten_summary():
+    flat = flatten_summary({"x": 1.0, "duty_factor": [0.5, 0.6], "joint_peak_torque_Nm": {"hip_1": 3.0}})
+    assert flat == {"x": 1.0, "duty_factor_1": 0.5, "duty_factor_2": 0.6, "joint_peak_torque_Nm_hip_1": 3.0}
+
+
+class CountingExecutor(LocalExecutor):
+    """A local pool that counts submissions and can 'crash' after some results."""
+
+    def __init__(self, workers, crash_after=None):
+        super().__init__(workers)
+        self.submitted = 0
+        self.crash_after = crash_after
+
+    def submit(self, fn, *args):
+        self.submitted += 1
+        return super().submit(fn, *args)
+
+    def as_completed(self, handles):
+        for k, h in enumerate(super().as_completed(handles)):
+            if self.crash_after is not None and k == self.crash_after:
+                raise KeyboardInterrupt("simulated crash")
+            yield h
+
+
+def comparable(df):
+    return df.drop(columns=[c for c in TIMING_COLUMNS if c in df.columns]).reset_index(drop=True)
+
+
+def test_sweep_table_failures_resume_and_crash(tmp_path):
+    cfg = base_config()
+    params = [parse_param("robot.body.spine.stiffness=-1,300,3000"), parse_param("gait.trot.frequency=1.8,2.2")]
+    out = tmp_path / "sweep"
+    with CountingExecutor(2, crash_after=2) as ex, pytest.raises(KeyboardInterrupt):
+        run_sweep(cfg, params, out, executor=ex, progress=False)
+    kept = pd.read_parquet(out / "results.parquet")
+    assert len(kept) == 2  # the rows finished before the crash are on disk
+    assert len((out / "rows.jsonl").read_text().splitlines()) == 2  # and in the journal, at once
+    with CountingExecutor(2) as ex:
+        df = run_sweep(cfg, params, out, executor=ex, progress=False)
+        assert ex.submitted == 4  # only the points not yet done
+    assert len(df) == 6 and df["point_index"].tolist() == list(range(6))
+    bad = df[df["robot.body.spine.stiffness"] == -1]
+    assert (bad["status"] == "invalid").all()
+    assert bad["error"].str.contains("robot.body.spine.stiffness").all()
+    assert bad["error"].str.contains("greater than or equal to 0").all()
+    good = df[df["robot.body.spine.stiffness"] > 0]
+    assert good["status"].isin(["ok", "fell"]).all() and good["distance_m"].notna().all()
+    csv = pd.read_csv(out / "results.csv")
+    assert list(csv.columns[:6]) == ["point_index", "point_id", "robot.body.spine.stiffness",
+                                     "gait.trot.frequency", "status", "error"]
+    with CountingExecutor(1) as ex:
+        again = run_sweep(cfg, params, out, executor=ex, progress=False)
+        assert ex.submitted == 0  # resumed: nothing left to do
+    pd.testing.assert_frame_equal(comparable(again), comparable(df))
+    assert json.loads((out / "sweep.json").read_text())["points"] == 6
+
+
+def test_same_results_for_any_executor_and_worker_count(tmp_path):
+    from distributed import LocalCluster
+
+    from legsim.executors import DaskExecutor
+
+    cfg = base_config()
+    params = [parse_param("gait.trot.frequency=1.6:2.4:3")]
+    frames = []
+    for k, workers in enumerate((1, 2)):
+        with LocalExecutor(workers) as ex:
+            frames.append(run_sweep(cfg, params, tmp_path / f"local{k}", executor=ex, progress=False))
+    # a Dask scheduler and two workers on loopback, driven through the command line
+    with LocalCluster(n_workers=2, threads_per_worker=1, processes=True, host="127.0.0.1",
+                      dashboard_address=None) as cluster:
+        addr = cluster.scheduler_address
+        r = subprocess.run([sys.executable, "-m", "legsim.cli", "sweep", "examples/paper_quadruped.toml",
+                            "--param", "gait.trot.frequency=1.6:2.4:3", "--scheduler", addr,
+                            "--out", str(tmp_path / "dask"), *sum((["--set", s] for s in BASE), [])],
+                           capture_output=True, text=True, timeout=300)
+        assert r.returncode == 0, r.stderr
+        assert "Dask scheduler" in r.stderr and "3 points: 3 ok" in r.stdout
+        with DaskExecutor(addr) as ex:
+            assert ex.workers == 2
+    frames.append(pd.read_parquet(tmp_path / "dask" / "results.parquet"))
+    for df in frames[1:]:
+        pd.testing.assert_frame_equal(comparable(df), comparable(frames[0]))
+    assert (frames[0]["status"] == "ok").all()
+
+
+def test_unreachable_scheduler_is_a_clear_error(tmp_path):
+    r = CliRunner().invoke(app, ["sweep", "examples/paper_quadruped.toml", "--param", "gait.trot.frequency=1,2",
+                                 "--scheduler", "tcp://127.0.0.1:9", "--out", str(tmp_path)])
+    assert r.exit_code == 2 and "cannot reach the Dask scheduler" in r.output
+
+
+def test_sweep_plot_line_and_heatmap(tmp_path):
+    cfg = base_config()
+    with LocalExecutor(2) as ex:
+        run_sweep(cfg, [parse_param("gait.trot.frequency=1.8,2.2"), parse_param("robot.body.spine.stiffness=500,2000")],
+                  tmp_path / "two", executor=ex, progress=False)
+    r = CliRunner().invoke(app, ["sweep-plot", str(tmp_path / "two"), "--metric", "distance_m"])
+    assert r.exit_code == 0 and (tmp_path / "two" / "distance_m.png").exists()
+    r = CliRunner().invoke(app, ["sweep-plot", str(tmp_path / "two"), "--metric", "distance_m",
+                                 "--x", "gait.trot.frequency", "--out", str(tmp_path / "line.png")])
+    assert r.exit_code == 0 and (tmp_path / "line.png").exists()
+    r = CliRunner().invoke(app, ["sweep-plot", str(tmp_path / "two"), "--metric", "distanse"])
+    assert r.exit_code == 2 and "metrics in this sweep: " in r.output and "distance_m" in r.output
+
+
+def test_optimize_resumes_and_writes_the_best_config(tmp_path):
+    out = tmp_path / "opt"
+    args = ["optimize", "examples/paper_quadruped.toml", "--param", "gait.trot.frequency=1.4:2.6",
+            "--param", "robot.body.spine.stiffness=200:5000", "--objective", "minimize energy_per_distance_Jpm",
+            "--constraint", "fell == false", "--constraint", "max_penetration_m < 0.002", "--workers", "2",
+            "--out", str(out), *sum((["--set", s] for s in BASE), [])]
+    r = CliRunner().invoke(app, [*args, "--trials", "4"])
+    assert r.exit_code == 0, r.output
+    assert "4 trials" in r.output
+    r = CliRunner().invoke(app, [*args, "--trials", "6"])
+    assert r.exit_code == 0 and "6 trials" in r.output  # resumed from the SQLite study: 2 more
+    import optuna
+
+    study = optuna.load_study(study_name="legsim", storage=f"sqlite:///{out / 'study.db'}")
+    assert len(study.trials) == 6
+    best = legsim.load_config(out / "best.toml")
+    assert best.gait.trot.frequency == pytest.approx(study.best_trial.params["gait.trot.frequency"])
+    assert (out / "history.png").exists() and (out / "trials.csv").exists()
+    assert legsim.simulate(best.model_copy(update={"simulation": best.simulation.model_copy(
+        update={"progress": False})})).status == "ok"
+
+
+def test_optimize_constraints_and_names(tmp_path):
+    from legsim.optimize import optimize, parse_constraint, parse_objective
+
+    cfg = base_config()
+    with pytest.raises(legsim.ConfigError, match="valid names: distance_m"):
+        parse_objective("minimize energy", cfg)
+    with pytest.raises(legsim.ConfigError, match='write "minimize NAME"'):
+        parse_objective("lower energy_per_distance_Jpm", cfg)
+    with pytest.raises(legsim.ConfigError, match="unknown metric 'falls'"):
+        parse_constraint("falls == false", cfg)
+    impossible = parse_constraint("distance_m > 100", cfg)
+    with LocalExecutor(2) as ex:
+        st = optimize(cfg, [parse_param("gait.trot.frequency=1.5:2.5")], parse_objective("maximize distance_m", cfg),
+                      [impossible], trials=2, out=tmp_path, executor=ex)
+    from optuna.trial import TrialState
+
+    assert all(t.state == TrialState.FAIL for t in st.trials)
+    assert "constraint 'distance_m > 100' not met" in st.trials[0].user_attrs["failed_because"]
+    assert not (tmp_path / "best.toml").exists()
