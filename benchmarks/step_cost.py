@@ -59,7 +59,7 @@ def main() -> None:
     x0 = np.zeros((1, mujoco.mj_stateSize(m, full)))
     mujoco.mj_getState(m, d, x0[0], full)
     every_step = np.zeros((n_steps + 1, mujoco.mj_stateSize(m, spec)))
-    outcome = sim._loop(d, n_steps, 1, every_step)
+    outcome = sim._loop(d, n_steps, 1, every_step, np.zeros((n_steps + 1, sim.robot.n_joints)))
     assert outcome.error is None and outcome.fell_at is None, outcome
     controls = _controls(m, every_step[:n_steps])[None]
     rollout_data = mujoco.MjData(m)
@@ -71,8 +71,9 @@ def main() -> None:
     for _ in range(args.rounds):
         d = initial_state(sim.robot, sim.gait, cfg.simulation.initial_clearance)
         states = np.zeros((n_steps // every + 1, mujoco.mj_stateSize(m, spec)))
+        refs = np.zeros((n_steps // every + 1, sim.robot.n_joints))
         t0 = time.perf_counter()
-        sim._loop(d, n_steps, every, states)
+        sim._loop(d, n_steps, every, states, refs)
         legsim_best = min(legsim_best, (time.perf_counter() - t0) / n_steps)
 
         t0 = time.perf_counter()
@@ -82,6 +83,18 @@ def main() -> None:
     t0 = time.perf_counter()
     result = legsim.simulate(cfg)
     wall = time.perf_counter() - t0
+
+    # the same loop driven by the CPG (walk, foot paths through IK, oscillators every step)
+    cpg_cfg = legsim.load_config(None, ["simulation.progress=false", "gait.type=cpg", "gait.cpg.pattern=walk"])
+    cpg = legsim.Simulation(cpg_cfg)
+    cpg_best = np.inf
+    for _ in range(args.rounds):
+        d = initial_state(cpg.robot, cpg.gait, 0.0)
+        states = np.zeros((n_steps // every + 1, mujoco.mj_stateSize(m, spec)))
+        refs = np.zeros((n_steps // every + 1, cpg.robot.n_joints))
+        t0 = time.perf_counter()
+        cpg._loop(d, n_steps, every, states, refs)
+        cpg_best = min(cpg_best, (time.perf_counter() - t0) / n_steps)
     print(f"model: nq={m.nq} nv={m.nv} nu={m.nu}, integrator {cfg.simulation.integrator}, dt={dt} s")
     print(f"engine floor (mujoco.rollout, controls held): {floor_best * 1e6:.2f} us/step")
     print(f"legsim step (soil kernel, PD, recording, checks): {legsim_best * 1e6:.2f} us/step")
@@ -89,6 +102,7 @@ def main() -> None:
         f"7 s trot end to end (build, run, signals): {wall:.3f} s wall, "
         f"real_time_factor={cfg.simulation.duration / wall:.1f} (status {result.status})"
     )
+    print(f"legsim step with the CPG walk (oscillators + IK every step): {cpg_best * 1e6:.2f} us/step")
     print(f"replay check: rollout reproduces legsim's trajectory to {gap:.1e} (max |qpos| difference at 7 s)")
     print(f"ratio={legsim_best / floor_best:.3f}")
 
