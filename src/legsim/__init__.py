@@ -10,7 +10,13 @@ Typical use::
     result.save("out/run")
 """
 
-from legsim._version import __version__
+import os as _os
+
+if "MUJOCO_GL" not in _os.environ and not (_os.environ.get("DISPLAY") or _os.environ.get("WAYLAND_DISPLAY")):
+    # headless: MuJoCo's offscreen renderer through EGL (set MUJOCO_GL=osmesa to choose OSMesa)
+    _os.environ["MUJOCO_GL"] = "egl"
+
+from legsim._version import __version__  # noqa: E402
 from legsim.config import Config, apply_overrides, config_from_dict, config_to_toml, load_config
 from legsim.control import JointGains, pid_torque
 from legsim.cpg import PATTERNS, CPGGait, cpg_table

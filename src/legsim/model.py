@@ -181,6 +181,12 @@ def build_model(cfg: Config) -> RobotModel:
     spec.visual.global_.offwidth = 1280
     spec.visual.global_.offheight = 720
 
+    # visuals only (renderer and viewer): a sky and a checkered ground to see the motion
+    spec.add_texture(name="sky", type=mujoco.mjtTexture.mjTEXTURE_SKYBOX, builtin=mujoco.mjtBuiltin.mjBUILTIN_GRADIENT,
+                     rgb1=[0.62, 0.76, 0.9], rgb2=[0.97, 0.97, 1.0], width=128, height=128)
+    spec.add_texture(name="soil", type=mujoco.mjtTexture.mjTEXTURE_2D, builtin=mujoco.mjtBuiltin.mjBUILTIN_CHECKER,
+                     rgb1=[0.58, 0.47, 0.34], rgb2=[0.5, 0.4, 0.29], width=256, height=256)
+    spec.add_material(name="soil", textures=["", "soil"], texrepeat=[4, 4], texuniform=True)
     world = spec.worldbody
     world.add_light(pos=[0, 0, 4], dir=[0, 0, -1], type=mujoco.mjtLightType.mjLIGHT_DIRECTIONAL)
     world.add_site(name="world_origin", pos=[0, 0, 0], size=[0.005, 0, 0], group=5)
@@ -192,7 +198,7 @@ def build_model(cfg: Config) -> RobotModel:
             contype=_GROUND_TYPE,
             conaffinity=_GROUND_AFFINITY,
             friction=[cfg.ground.friction, 0.005, 0.0001],
-            rgba=[0.55, 0.45, 0.33, 1],
+            material="soil",
         )
 
     centres, parents, joints, hosts, sides, leg_x = _block_layout(cfg)
@@ -234,8 +240,8 @@ def build_model(cfg: Config) -> RobotModel:
         )
         blocks.append(b)
     blocks[0].add_camera(
-        name="track", mode=mujoco.mjtCamLight.mjCAMLIGHT_TRACKCOM, pos=[0.3, -2.2, 0.5],
-        xyaxes=[1, 0, 0, 0, 0.25, 1],
+        name="track", mode=mujoco.mjtCamLight.mjCAMLIGHT_TRACKCOM, pos=[0.5, -1.9, 0.75],
+        xyaxes=[1, 0, 0, 0, 0.4, 1],
     )
 
     joint_names = []

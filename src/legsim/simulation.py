@@ -105,12 +105,13 @@ class Simulation:
         nstate = mujoco.mj_stateSize(m, _STATE)
         states = np.zeros((n_rec, nstate))
         refs = np.zeros((n_rec, robot.n_joints))
+        qnext = np.full((n_rec, m.nv), np.nan)
 
         d = initial_state(robot, self.gait, sim.initial_clearance)
         wall0 = _time.perf_counter()
-        outcome = self._loop(d, n_steps, every, states, refs)
+        outcome = self._loop(d, n_steps, every, states, refs, qnext)
         states = states[: outcome.n_samples]
-        signals = self._signals(states, refs[: outcome.n_samples])
+        signals = self._signals(states, refs[: outcome.n_samples], qnext[: outcome.n_samples])
         wall = _time.perf_counter() - wall0  # stepping and signal reconstruction
         if outcome.error is not None:
             status = "diverged"
@@ -147,7 +148,8 @@ class Simulation:
 
     # -- the step loop ----------------------------------------------------------------
 
-    def _loop(self, d: mujoco.MjData, n_steps: int, every: int, states: np.ndarray, refs: np.ndarray) -> _Outcome:
+    def _loop(self, d: mujoco.MjData, n_steps: int, every: int, states: np.ndarray, refs: np.ndarray,
+              qnext: np.ndarray | None = None) -> _Outcome:
         cfg, robot = self.config, self.robot
         m = robot.model
         dt = m.opt.timestep
@@ -223,6 +225,8 @@ class Simulation:
                     if k >= stop_at:
                         return _Outcome(n_rec, fell_at, None)
                     step2(m, d)
+                    if qnext is not None and k % every == 0:
+                        qnext[n_rec - 1] = qvel  # the velocity the recorded step produced
         except SimulationDiverged as err:
             return _Outcome(n_rec, fell_at, err)
         finally:
@@ -293,10 +297,16 @@ class Simulation:
 
     # -- after the run ----------------------------------------------------------------
 
-    def _signals(self, states: np.ndarray, refs: np.ndarray) -> dict[str, np.ndarray]:
+    def _signals(self, states: np.ndarray, refs: np.ndarray, qnext: np.ndarray | None = None) -> dict[str, np.ndarray]:
         """Recompute every recorded signal from the saved integration states.
 
         ``refs`` (n, J) are the joint references the loop commanded at the samples.
+        ``qnext`` (n, nv) are the generalized velocities the step after each sample
+        produced (NaN where none followed). The integrator treats the soil damping
+        implicitly, so the force that acted over that step is
+        ``spring(x_k) - c_k J(q_k) v_{k+1}`` (J the foot Jacobian at the sample):
+        that is ``foot_force``. With the explicit velocity instead, touchdowns
+        would show spikes of 1e5 N that never acted.
         """
         robot = self.robot
         m = robot.model
@@ -322,6 +332,7 @@ class Simulation:
         s0, d0 = robot.soil_spring, robot.soil_damper
         vel = np.zeros(6)
         hips = [m.joint(f"hip_{leg + 1}").id for leg in range(L)]
+        jacp = np.zeros((3, m.nv))
         for i in range(n):
             mujoco.mj_setState(m, d, states[i], _STATE)
             mujoco.mj_fwdPosition(m, d)
@@ -339,10 +350,14 @@ class Simulation:
             out["foot_pos"][i] = d.site_xpos[robot.foot_sites]
             out["hip_pos"][i] = d.xanchor[hips]
             if robot.has_ground:
-                out["foot_vel"][i] = d.actuator_velocity[s0 : s0 + 3 * L].reshape(L, 3)
-                out["foot_force"][i] = (
-                    d.actuator_force[s0 : s0 + 3 * L] + d.actuator_force[d0 : d0 + 3 * L]
-                ).reshape(L, 3)
+                v = d.actuator_velocity[s0 : s0 + 3 * L]
+                out["foot_vel"][i] = v.reshape(L, 3)
+                if qnext is not None and np.isfinite(qnext[i, 0]):
+                    v = np.empty(3 * L)
+                    for leg, site in enumerate(robot.foot_sites):
+                        mujoco.mj_jacSite(m, d, jacp, None, site)
+                        v[3 * leg : 3 * leg + 3] = jacp @ qnext[i]
+                out["foot_force"][i] = (d.actuator_force[s0 : s0 + 3 * L] - d.ctrl[d0 : d0 + 3 * L] * v).reshape(L, 3)
             else:
                 for leg, site in enumerate(robot.foot_sites):
                     mujoco.mj_objectVelocity(m, d, mujoco.mjtObj.mjOBJ_SITE, site, vel, 0)
