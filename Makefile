@@ -19,6 +19,7 @@ demo: setup
 	$(BIN)/legsim run examples/paper_quadruped.toml --out out/paper_quadruped
 	$(BIN)/legsim run examples/paper_quadruped_looptune.toml --out out/paper_quadruped_looptune
 	$(BIN)/legsim plot out/paper_quadruped
+	$(BIN)/legsim report out/paper_quadruped
 	$(BIN)/legsim plot out/paper_quadruped_looptune
 	$(BIN)/legsim run examples/cpg_walk_trot.toml --out out/cpg_walk_trot
 	$(BIN)/legsim plot out/cpg_walk_trot

@@ -35,6 +35,7 @@ def run(
     config: Annotated[Path, typer.Argument(help="TOML configuration file")],
     set_: SetOption = None,
     out: Annotated[Path, typer.Option("--out", "-o", help="directory for the results")] = Path("out/run"),
+    video: Annotated[bool, typer.Option("--video", help="also render DIR/video.mp4 at the end")] = False,
 ) -> None:
     """Simulate a configuration; write result.npz, summary.json and config.toml."""
     from legsim.simulation import simulate
@@ -60,6 +61,14 @@ def run(
     if s["fell"]:
         typer.echo(f"  fell {s['fall_direction']} at t = {s['fell_at_s']:.2f} s")
     typer.echo(f"  results in {out}/")
+    if video:
+        from legsim.video import write_video
+
+        try:
+            path = write_video(result, out / "video.mp4")
+        except LegsimError as err:
+            _fail(err)
+        typer.echo(f"  video {path}")
     if result.error is not None:
         typer.echo(f"error: {result.error}", err=True)
         raise typer.Exit(3)
@@ -149,6 +158,59 @@ def gait(
     typer.echo(f"wrote {path}: {t.size} rows, {t[-1]:.3f} s, columns time, {', '.join(names)}")
     repeat = " and gait.table.repeat = true" if steady else ""
     typer.echo(f'  replay it with gait.type = "table", gait.table.file = "{path}"{repeat}')
+
+
+@app.command("video")
+def video_cmd(
+    directory: Annotated[Path, typer.Argument(help="a result directory written by `legsim run`")],
+    out: Annotated[Optional[Path], typer.Option("--out", "-o", help="FILE.mp4 or FILE.gif (default DIR/video.mp4)")] = None,
+    fps: Annotated[float, typer.Option("--fps", help="frames per second")] = 30.0,
+    speed: Annotated[float, typer.Option("--speed", help="simulated seconds per second of video")] = 1.0,
+    width: Annotated[int, typer.Option("--width", help="pixels")] = 640,
+    height: Annotated[int, typer.Option("--height", help="pixels")] = 480,
+) -> None:
+    """Render a run from its recorded states: tracking camera, force arrows, footprints by soil depth."""
+    from legsim.video import write_video
+
+    result = _load_result(directory)
+    try:
+        path = write_video(result, out or directory / "video.mp4", fps, speed, width, height)
+    except LegsimError as err:
+        _fail(err)
+    typer.echo(f"wrote {path}")
+
+
+@app.command()
+def view(
+    config: Annotated[Path, typer.Argument(help="TOML configuration file")],
+    speed: Annotated[float, typer.Option("--speed", help="times real time")] = 1.0,
+    set_: SetOption = None,
+) -> None:
+    """Run the simulation live in MuJoCo's interactive viewer (needs a display)."""
+    from legsim.viewer import view as live
+
+    try:
+        result = live(load_config(config, set_ or []), speed)
+    except LegsimError as err:
+        _fail(err)
+    typer.echo(f"{result.status} after {result.summary['duration_s']:.2f} s simulated")
+
+
+@app.command()
+def report(
+    directory: Annotated[Path, typer.Argument(help="a result directory written by `legsim run`")],
+    out: Annotated[Optional[Path], typer.Option("--out", "-o", help="HTML file (default DIR/report.html)")] = None,
+    video: Annotated[bool, typer.Option("--video/--no-video", help="embed the video (rendered if missing)")] = True,
+) -> None:
+    """One self-contained HTML page: summary, config, plots, video and an interactive 3D replay."""
+    from legsim.report import build_report
+
+    _load_result(directory)
+    try:
+        path = build_report(directory, out, video)
+    except LegsimError as err:
+        _fail(err)
+    typer.echo(f"wrote {path} ({path.stat().st_size / 1e6:.1f} MB): open it in a browser, no network needed")
 
 
 def _load_result(directory: Path):

@@ -88,8 +88,11 @@ class Simulation:
         self.gait = make_gait(config, self.robot.joint_names)
         self.soil = SoilParams.from_config(config.ground.soil)
 
-    def run(self) -> Result:
+    def run(self, hook=None) -> Result:
         """Simulate ``simulation.duration`` seconds and return the result.
+
+        ``hook(data)``, if given, is called every 10 ms of simulated time (a live
+        viewer); returning False stops the run there.
 
         A fall does not raise: it is reported in the summary. A divergence stops
         the run; the result holds everything up to it, its status is
@@ -109,7 +112,7 @@ class Simulation:
 
         d = initial_state(robot, self.gait, sim.initial_clearance)
         wall0 = _time.perf_counter()
-        outcome = self._loop(d, n_steps, every, states, refs, qnext)
+        outcome = self._loop(d, n_steps, every, states, refs, qnext, hook)
         states = states[: outcome.n_samples]
         signals = self._signals(states, refs[: outcome.n_samples], qnext[: outcome.n_samples])
         wall = _time.perf_counter() - wall0  # stepping and signal reconstruction
@@ -149,7 +152,7 @@ class Simulation:
     # -- the step loop ----------------------------------------------------------------
 
     def _loop(self, d: mujoco.MjData, n_steps: int, every: int, states: np.ndarray, refs: np.ndarray,
-              qnext: np.ndarray | None = None) -> _Outcome:
+              qnext: np.ndarray | None = None, hook=None) -> _Outcome:
         cfg, robot = self.config, self.robot
         m = robot.model
         dt = m.opt.timestep
@@ -222,6 +225,8 @@ class Simulation:
                                 stop_at = min(n_steps, k + int(round(fall.stop_after / dt)))
                         if progress is not None:
                             progress.update(check_every * dt)
+                        if hook is not None and hook(d) is False:
+                            return _Outcome(n_rec, fell_at, None)
                     if k >= stop_at:
                         return _Outcome(n_rec, fell_at, None)
                     step2(m, d)

@@ -1,0 +1,141 @@
+"""Seeing a run: the video (offscreen MuJoCo), the report page in a real headless browser, the live view."""
+
+import os
+import re
+import shutil
+import subprocess
+import sys
+
+import imageio.v2 as imageio
+import numpy as np
+import pytest
+from typer.testing import CliRunner
+
+import legsim
+from legsim.cli import app
+from legsim.video import footprints, frame_times, write_video
+
+from conftest import requires_chromium, requires_rendering, requires_xvfb
+
+CHROMIUM = shutil.which("chromium") or "/usr/bin/chromium"
+
+
+def read_frames(path, limit=10000):
+    """Decoded frames of a video file (bounded: a broken file cannot loop forever)."""
+    with imageio.get_reader(path) as reader:
+        return [np.asarray(f)[..., :3] for _, f in zip(range(limit), reader)]
+
+
+@pytest.fixture(scope="module")
+def short_run(tmp_path_factory):
+    out = tmp_path_factory.mktemp("run")
+    cfg = legsim.load_config("examples/paper_quadruped.toml", ["simulation.progress=false", "simulation.duration=1.5"])
+    r = legsim.simulate(cfg)
+    r.save(out)
+    return out, r
+
+
+def test_frame_times():
+    assert frame_times(1.0, 10, 1.0) == pytest.approx(np.arange(11) / 10)
+    assert frame_times(1.0, 10, 2.0) == pytest.approx(np.arange(6) / 5)  # twice as fast: half the frames
+    with pytest.raises(legsim.LegsimError, match="fps and speed must be > 0"):
+        frame_times(1.0, 0, 1.0)
+
+
+def test_footprints_follow_the_stances(short_run):
+    _, r = short_run
+    fps = footprints(r.signals)
+    assert {f.leg for f in fps} == {0, 1, 2, 3}
+    for f in fps:
+        assert f.end >= f.start and f.depth.max() <= r.foot_penetration.max() + 1e-12
+
+
+@requires_rendering
+@pytest.mark.parametrize("suffix", [".mp4", ".gif"])
+def test_video_has_the_expected_frames_and_they_change(short_run, tmp_path, suffix):
+    _, r = short_run
+    path = write_video(r, tmp_path / f"clip{suffix}", fps=8, speed=1.0, width=160, height=120, progress=False)
+    frames = read_frames(path)
+    expected = len(frame_times(r.time[-1] - r.time[0], 8, 1.0))
+    assert len(frames) == expected == 13
+    assert frames[0].shape == (120, 160, 3)
+    diffs = [np.abs(a.astype(int) - b.astype(int)).mean() for a, b in zip(frames, frames[1:])]
+    assert min(diffs) > 0.05  # the robot moves and the time overlay changes on every frame
+    assert frames[0].std() > 10  # an image, not a blank
+
+
+@requires_rendering
+def test_video_command_and_run_with_video(short_run, tmp_path):
+    out, _ = short_run
+    res = CliRunner().invoke(app, ["video", str(out), "--out", str(tmp_path / "v.mp4"), "--fps", "5",
+                                   "--width", "160", "--height", "120", "--speed", "3"])
+    assert res.exit_code == 0, res.output
+    assert len(read_frames(tmp_path / "v.mp4")) == len(frame_times(1.5, 5, 3))
+    res = CliRunner().invoke(app, ["video", str(out), "--out", str(tmp_path / "v.avi")])
+    assert res.exit_code == 2 and "as .mp4 or .gif" in res.output
+    res = CliRunner().invoke(app, ["run", "examples/paper_quadruped.toml", "--set", "simulation.duration=0.3",
+                                   "--video", "--out", str(tmp_path / "withvideo")])
+    assert res.exit_code == 0, res.output
+    assert (tmp_path / "withvideo" / "video.mp4").stat().st_size > 1000
+
+
+@requires_rendering
+@requires_chromium
+def test_report_page_in_headless_chromium(short_run, tmp_path):
+    from playwright.sync_api import sync_playwright
+
+    out, _ = short_run
+    res = CliRunner().invoke(app, ["report", str(out), "--out", str(tmp_path / "report.html")])
+    assert res.exit_code == 0, res.output
+    page_html = (tmp_path / "report.html").read_text()
+    assert not re.search(r"""(src|href)\s*=\s*["']?(https?:)?//""", page_html)  # nothing from the network
+    assert "data:video/mp4;base64," in page_html and page_html.count("data:image/png;base64,") == 8
+    assert "[ground.soil]" in page_html and "energy per distance" in page_html
+    with sync_playwright() as p:
+        browser = p.chromium.launch(executable_path=CHROMIUM, args=[
+            "--no-sandbox", "--disable-gpu", "--disable-background-networking", "--disable-component-update",
+            "--disable-sync", "--no-first-run"])
+        try:
+            page = browser.new_page()
+            problems = []
+            page.on("console", lambda m: problems.append(m.text) if m.type in ("error", "warning") else None)
+            page.on("pageerror", lambda e: problems.append(str(e)))
+            page.on("request", lambda r: problems.append("request " + r.url) if r.url.startswith("http") else None)
+            page.goto((tmp_path / "report.html").as_uri())
+            s0 = page.evaluate("window.legsimReplay.state()")
+            assert s0["frame"] == 0 and not s0["playing"] and page.evaluate("window.legsimReplay.frames") == 46
+            before = page.locator("#view").screenshot()
+            page.click("#play")
+            page.wait_for_function("window.legsimReplay.state().frame >= 10", timeout=10000)
+            page.click("#play")
+            s1 = page.evaluate("window.legsimReplay.state()")
+            assert not s1["playing"] and s1["time"] > 0.3  # the replay advanced while playing
+            page.fill("#slider", "40")
+            s2 = page.evaluate("window.legsimReplay.state()")
+            assert s2["frame"] == 40 and page.inner_text("#time") == f"t = {s2['time']:.2f} s"
+            assert s2["base"][0] > s0["base"][0] + 0.05  # the slider moved the robot forward
+            after = page.locator("#view").screenshot()
+            assert after != before
+            page.uncheck("#forces")
+            assert page.locator("#view").screenshot() != after  # the arrows toggle off
+            assert problems == []
+        finally:
+            browser.close()
+
+
+def test_view_without_a_display_says_what_to_do():
+    env = {k: v for k, v in os.environ.items() if k not in ("DISPLAY", "WAYLAND_DISPLAY")}
+    r = subprocess.run([sys.executable, "-m", "legsim.cli", "view", "examples/paper_quadruped.toml"],
+                       capture_output=True, text=True, env=env)
+    assert r.returncode == 2
+    assert "no display" in r.stderr and "legsim run CONFIG --video" in r.stderr
+
+
+@requires_xvfb
+def test_view_runs_live_on_a_virtual_display():
+    r = subprocess.run(["xvfb-run", "-a", "-s", "-screen 0 1024x768x24", sys.executable, "-m", "legsim.cli", "view",
+                        "examples/paper_quadruped.toml", "--set", "simulation.duration=0.5", "--speed", "4"],
+                       capture_output=True, text=True, timeout=300,
+                       env={k: v for k, v in os.environ.items() if k != "MUJOCO_GL"})
+    assert r.returncode == 0, r.stderr
+    assert "ok after 0.50 s simulated" in r.stdout
