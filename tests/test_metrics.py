@@ -129,3 +129,15 @@ def test_support_margin_signed_distance():
     s = synthetic()
     m = locomotion_metrics(s, range(8), 10.0)
     assert m["stability_margin_min_m"] == pytest.approx(0.2) and m["stability_margin_mean_m"] == pytest.approx(0.2)
+
+
+def test_stride_frequency_survives_mid_stance_bounces():
+    """A foot that lifts for 40 ms in every stance: touchdown counting would double the frequency."""
+    t = np.arange(0, 8, 0.002)
+    f = 1.6
+    c = square_contacts(t, f, 0.6)
+    phase = np.mod(f * t, 1.0)
+    c[(phase > 0.15) & (phase < 0.15 + 0.04 * f)] = False  # the bounce
+    s = gait_statistics(t, np.stack([c, c], axis=1), settle_time=1.0)
+    assert s["stride_frequency_hz"] == pytest.approx(f, rel=2e-3)
+    assert s["duty_factor"] == pytest.approx([0.6 - 0.04 * f] * 2, abs=0.01)

@@ -33,14 +33,15 @@ Gait statistics from foot contacts:
 * contacts are debounced first: a lift-off shorter than ``min_duration`` inside
   a stance (a foot chattering at touchdown) is filled, then a touch shorter than
   ``min_duration`` (a toe scuffing in swing) is dropped;
-* a *touchdown* is a debounced rising edge; per leg, over the whole cycles
-  between its first and last touchdown after ``settle_time``::
+* per leg, the stride period T is the highest peak of the autocorrelation of its
+  contact series (robust to a foot that bounces or lifts briefly mid-stance, which
+  would make counting touchdowns overestimate the frequency); then::
 
-      duty factor      = time in contact / time between first and last touchdown
-      stride frequency = (touchdowns - 1) / time between first and last touchdown   (Hz)
+      stride frequency = 1 / T   (Hz; the summary gives the mean over the legs)
+      duty factor      = time in contact / time, over the whole strides of the window
 
-  A leg with fewer than two touchdowns there (standing, dragging) gets its
-  contact fraction over the window as duty factor and no stride frequency.
+  A leg with no period (standing, dragging) gets its contact fraction over the
+  window as duty factor and no stride frequency.
 """
 
 from __future__ import annotations
@@ -53,6 +54,7 @@ __all__ = [
     "runs",
     "debounce",
     "touchdowns",
+    "stride_period",
     "gait_statistics",
     "steady_start",
     "mechanical_power",
@@ -102,10 +104,47 @@ def touchdowns(flags: np.ndarray) -> np.ndarray:
     return np.flatnonzero(~f[:-1] & f[1:]) + 1
 
 
+def stride_period(flags: np.ndarray, dt: float, f_min: float = 0.2, f_max: float = 10.0) -> float | None:
+    """Period (s) of a periodic contact series: the highest peak of its autocorrelation.
+
+    The peak is searched between the first zero crossing of the autocorrelation and
+    ``1 / f_min`` (at most half the series), refined by a parabola through the peak
+    and its neighbours. None when the series does not change or has no clear period.
+    """
+    x = np.asarray(flags, dtype=float)
+    n = x.size
+    x = x - x.mean()
+    if n < 4 or not np.any(x):
+        return None
+    spec = np.fft.rfft(x, 2 * n)
+    ac = np.fft.irfft(spec * np.conj(spec))[:n]
+    ac /= ac[0]
+    hi = min(n // 2, int(1.0 / (f_min * dt)))
+    below = np.flatnonzero(ac[: hi] < 0)
+    if below.size == 0:
+        return None
+    lo = max(int(below[0]), int(1.0 / (f_max * dt)), 1)
+    if lo >= hi - 1:
+        return None
+    k = lo + int(np.argmax(ac[lo:hi]))
+    if ac[k] <= 0:
+        return None
+    a, b, c = ac[k - 1], ac[k], ac[min(k + 1, n - 1)]
+    denom = a - 2 * b + c
+    shift = 0.5 * (a - c) / denom if denom < 0 else 0.0
+    return float((k + shift) * dt)
+
+
 def gait_statistics(
     time: np.ndarray, contact: np.ndarray, settle_time: float = 0.0, min_duration: float = 0.03
 ) -> dict:
     """Duty factor per leg and mean stride frequency from foot contacts.
+
+    Per leg, over the steady window: the contact series is debounced
+    (:func:`debounce`), its stride period is the peak of its autocorrelation
+    (:func:`stride_period`, robust to feet that bounce or lift briefly mid-stance),
+    and the duty factor is the fraction of time in contact over the whole strides
+    of the window.
 
     Args:
         time: (n,) sample times, s, evenly spaced.
@@ -117,8 +156,7 @@ def gait_statistics(
 
     Returns:
         ``duty_factor``: list of L floats (None for a leg never seen);
-        ``stride_frequency_hz``: mean over the legs with at least two touchdowns,
-        0.0 if none has.
+        ``stride_frequency_hz``: mean over the legs with a stride period, 0.0 if none has.
     """
     time = np.asarray(time, dtype=float)
     contact = np.asarray(contact, dtype=bool)
@@ -131,13 +169,13 @@ def gait_statistics(
     duty, freqs = [], []
     for leg in range(n_legs):
         c = debounce(contact[i0:, leg], min_samples)
-        td = touchdowns(c)
-        if td.size >= 2:
-            span = (td[-1] - td[0]) * dt
-            duty.append(float(c[td[0] : td[-1]].sum() * dt / span))
-            freqs.append((td.size - 1) / span)
-        else:
+        period = stride_period(c, dt)
+        if period is None:
             duty.append(float(c.mean()) if c.size else None)
+            continue
+        whole = int(round(int(c.size * dt / period) * period / dt))
+        duty.append(float(c[:whole].mean()) if whole > 0 else float(c.mean()))
+        freqs.append(1.0 / period)
     return {"duty_factor": duty, "stride_frequency_hz": float(np.mean(freqs)) if freqs else 0.0}
 
 
