@@ -111,3 +111,35 @@ def test_hexapod_tripod_walks(make_config):
                       "gait.type=cpg", "gait.cpg.pattern=trot", "simulation.duration=4")
     s = legsim.simulate(cfg).summary
     assert s["status"] == "ok" and s["distance_m"] > 0.5 and len(s["duty_factor"]) == 6
+
+
+def test_a_gait_failing_mid_run_stops_it_and_keeps_the_data(make_config, tmp_path):
+    """An online gait whose target leaves the workspace at t = 0.5 s: status "error", data kept."""
+    cfg = make_config("gait.type=cpg", "simulation.duration=2")
+    sim = legsim.Simulation(cfg)
+    real = sim.gait
+
+    class Failing:
+        online, settle_time, joint_names = True, 0.0, real.joint_names
+
+        def reference(self, t):
+            return real.reference(t)
+
+        def stepper(self, dt):
+            inner = real.stepper(dt)
+
+            class S:
+                def step(self, contact=None):
+                    if inner.time >= 0.5:
+                        raise legsim.OutOfReach(2, inner.time, (0.3, -0.4), 0.0, 0.4)
+                    return inner.step(contact)
+
+            return S()
+
+    sim.gait = Failing()
+    r = sim.run()
+    assert r.status == "error" and isinstance(r.error, legsim.OutOfReach)
+    assert "leg 2 at t = 0.5000 s" in r.summary["error"] and r.summary["diverged_at_s"] is None
+    assert r.time[-1] == pytest.approx(0.5, abs=0.003) and np.isfinite(r.com_pos).all()
+    r.save(tmp_path)
+    assert json.loads((tmp_path / "summary.json").read_text())["status"] == "error"

@@ -70,7 +70,7 @@ class Result:
 
     @property
     def status(self) -> str:
-        """"ok", "fell" or "diverged"."""
+        """"ok", "fell", "diverged" or "error" (an online gait stopped the run)."""
         return self.summary["status"]
 
     def save(self, directory: str | Path) -> Path:

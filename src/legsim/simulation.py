@@ -33,7 +33,7 @@ import numpy as np
 from legsim import __version__
 from legsim.config import Config, config_to_toml
 from legsim.control import JointController
-from legsim.errors import SimulationDiverged
+from legsim.errors import OutOfReach, SimulationDiverged
 from legsim.gait import Gait, make_gait
 from legsim.model import RobotModel, build_model
 from legsim.result import Result, summarize
@@ -71,7 +71,7 @@ def initial_state(robot: RobotModel, gait: Gait, clearance: float) -> mujoco.MjD
 class _Outcome:
     n_samples: int
     fell_at: float | None
-    error: SimulationDiverged | None
+    error: SimulationDiverged | OutOfReach | None
 
 
 class Simulation:
@@ -97,6 +97,9 @@ class Simulation:
         A fall does not raise: it is reported in the summary. A divergence stops
         the run; the result holds everything up to it, its status is
         ``"diverged"`` and ``result.error`` is the :class:`SimulationDiverged`.
+        A gait that cannot go on (an online CPG whose foot target leaves the
+        workspace: :class:`legsim.errors.OutOfReach`) stops the run the same way,
+        with status ``"error"``.
         """
         cfg, robot = self.config, self.robot
         m = robot.model
@@ -116,8 +119,10 @@ class Simulation:
         states = states[: outcome.n_samples]
         signals = self._signals(states, refs[: outcome.n_samples], qnext[: outcome.n_samples])
         wall = _time.perf_counter() - wall0  # stepping and signal reconstruction
-        if outcome.error is not None:
+        if isinstance(outcome.error, SimulationDiverged):
             status = "diverged"
+        elif outcome.error is not None:
+            status = "error"
         elif outcome.fell_at is not None:
             status = "fell"
         else:
@@ -127,7 +132,7 @@ class Simulation:
             "status": status,
             "fell": outcome.fell_at is not None,
             "fell_at_s": outcome.fell_at,
-            "diverged_at_s": None if outcome.error is None else outcome.error.time,
+            "diverged_at_s": outcome.error.time if isinstance(outcome.error, SimulationDiverged) else None,
             "error": None if outcome.error is None else str(outcome.error),
             "total_mass_kg": robot.total_mass,
             "n_legs": robot.n_legs,
@@ -232,7 +237,7 @@ class Simulation:
                     step2(m, d)
                     if qnext is not None and k % every == 0:
                         qnext[n_rec - 1] = qvel  # the velocity the recorded step produced
-        except SimulationDiverged as err:
+        except (SimulationDiverged, OutOfReach) as err:
             return _Outcome(n_rec, fell_at, err)
         finally:
             if progress is not None:
