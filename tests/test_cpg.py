@@ -8,7 +8,6 @@ from scipy.integrate import quad
 
 import legsim
 from legsim.cpg import (
-    DEFAULT_DUTY,
     Oscillators,
     coupling_matrix,
     cpg_gait,

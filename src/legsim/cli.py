@@ -239,9 +239,9 @@ def metrics(
 
     results = {str(d): metrics_of_result(_load_result(d)) for d in directories}
     if as_json:
-        from legsim.result import _json_ready
+        from legsim.result import json_ready
 
-        typer.echo(json.dumps(_json_ready(results), indent=2))
+        typer.echo(json.dumps(json_ready(results), indent=2))
         return
     names = list(results)
     width = max(12, *(len(n) for n in names))

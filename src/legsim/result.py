@@ -17,7 +17,7 @@ from pathlib import Path
 
 import numpy as np
 
-__all__ = ["Result", "SIGNALS", "summarize", "fall_direction"]
+__all__ = ["Result", "SIGNALS", "summarize", "fall_direction", "json_ready"]
 
 #: name -> (shape, unit, meaning); n = samples, J = leg joints, S = spine hinges, L = legs
 SIGNALS: dict[str, tuple[str, str, str]] = {
@@ -83,7 +83,7 @@ class Result:
         if self.state is not None:
             arrays["state"] = self.state
         np.savez_compressed(out / "result.npz", **arrays)
-        (out / "summary.json").write_text(json.dumps(_json_ready(self.summary), indent=2) + "\n")
+        (out / "summary.json").write_text(json.dumps(json_ready(self.summary), indent=2) + "\n")
         (out / "config.toml").write_text(self.config_toml)
         return out
 
@@ -116,11 +116,12 @@ class Result:
         return cls(arrays, joint_names, spine_names, summary, (d / "config.toml").read_text(), state)
 
 
-def _json_ready(value):
+def json_ready(value):
+    """A copy of ``value`` that ``json.dumps`` accepts: NumPy scalars and arrays to Python, NaN and inf to None."""
     if isinstance(value, dict):
-        return {k: _json_ready(v) for k, v in value.items()}
+        return {k: json_ready(v) for k, v in value.items()}
     if isinstance(value, (list, tuple, np.ndarray)):
-        return [_json_ready(v) for v in value]
+        return [json_ready(v) for v in value]
     if isinstance(value, (np.floating, float)):
         v = float(value)
         return v if math.isfinite(v) else None

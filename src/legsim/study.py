@@ -244,10 +244,10 @@ class _Table:
         self._journal = journal.open("a")
 
     def add(self, row: dict) -> None:
-        from legsim.result import _json_ready
+        from legsim.result import json_ready
 
         self.rows[row["point_id"]] = row
-        self._journal.write(json.dumps(_json_ready(row)) + "\n")
+        self._journal.write(json.dumps(json_ready(row)) + "\n")
         self._journal.flush()
         if time.perf_counter() - self._written >= self.interval:
             self.write()

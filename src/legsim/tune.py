@@ -93,7 +93,6 @@ def linearize_joints(config) -> JointPlant:
     sim.gait = _Hold(sim.robot.joint_names, q0)
     stand = sim.run()
     robot = sim.robot
-    J = robot.n_joints
     hold = stand.signals["joint_torque"][-50:].mean(axis=0)
 
     air = config.model_copy(update={"simulation": config.simulation.model_copy(update={"ground": False})})
