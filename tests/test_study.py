@@ -33,6 +33,23 @@ def test_parse_param_forms_and_errors():
             parse_param(bad)
 
 
+def test_unknown_parameter_paths_fail_before_any_run(tmp_path):
+    from legsim.study import check_path
+
+    check_path("robot.legs.upper_length")
+    check_path("control.joints.knee_3.kp")  # a per-joint override: a dict section
+    check_path("gait.cpg.schedule")  # a list value
+    check_path("gait.table.file")  # an optional section
+    with pytest.raises(legsim.ConfigError, match="unknown field 'lenght' in robot.legs; valid fields: n_legs"):
+        check_path("robot.legs.lenght")
+    with pytest.raises(legsim.ConfigError, match="is a section; name one of its fields"):
+        check_path("robot.legs")
+    r = CliRunner().invoke(app, ["sweep", "examples/paper_quadruped.toml", "--param", "gait.trott.frequency=1,2",
+                                 "--out", str(tmp_path / "s")])
+    assert r.exit_code == 2 and "unknown field 'trott' in gait" in r.output
+    assert not (tmp_path / "s" / "rows.jsonl").exists()
+
+
 def test_sampling_grid_random_lhs():
     a, b = parse_param("a=1,2,3"), parse_param("b=0:1:2")
     grid = sample_points([a, b])
@@ -147,7 +164,9 @@ def test_sweep_plot_line_and_heatmap(tmp_path):
     cfg = base_config()
     with LocalExecutor(2) as ex:
         run_sweep(cfg, [parse_param("gait.trot.frequency=1.8,2.2"), parse_param("robot.body.spine.stiffness=500,2000")],
-                  tmp_path / "two", executor=ex, progress=False)
+                  tmp_path / "two", executor=ex, progress=False, save_runs=True)
+    runs = sorted((tmp_path / "two" / "runs").iterdir())
+    assert len(runs) == 4 and all((r / "result.npz").exists() and (r / "summary.json").exists() for r in runs)
     r = CliRunner().invoke(app, ["sweep-plot", str(tmp_path / "two"), "--metric", "distance_m"])
     assert r.exit_code == 0 and (tmp_path / "two" / "distance_m.png").exists()
     r = CliRunner().invoke(app, ["sweep-plot", str(tmp_path / "two"), "--metric", "distance_m",

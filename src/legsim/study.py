@@ -37,6 +37,7 @@ from legsim.errors import ConfigError, LegsimError
 __all__ = [
     "Param",
     "parse_param",
+    "check_path",
     "sample_points",
     "point_id",
     "flatten_summary",
@@ -121,6 +122,41 @@ def _split_top(spec: str) -> list[str]:
         cur += ch
     out.append(cur)
     return [s.strip() for s in out if s.strip()]
+
+
+def check_path(path: str) -> None:
+    """Raise :class:`ConfigError` if ``path`` names no configuration field (before any run starts)."""
+    import typing
+
+    from pydantic import BaseModel
+
+    from legsim.config import Config
+
+    model = Config
+    keys = path.split(".")
+    depth = 0
+    while depth < len(keys):
+        key = keys[depth]
+        fields = model.model_fields
+        if key not in fields:
+            where = ".".join(keys[:depth]) or "the top level"
+            raise ConfigError(f"--param {path!r}: unknown field {key!r} in {where}; valid fields: {', '.join(fields)}")
+        ann = fields[key].annotation
+        if typing.get_origin(ann) is dict:  # e.g. control.joints.<joint>.<gain>: skip the free key
+            depth += 1
+            ann = typing.get_args(ann)[1]
+        if typing.get_origin(ann) is list:  # a whole list (e.g. gait.cpg.schedule) is one value
+            return
+        args = [ann, *typing.get_args(ann)]
+        sub = next((a for a in args if isinstance(a, type) and issubclass(a, BaseModel)), None)
+        if sub is None:
+            if depth < len(keys) - 1:
+                raise ConfigError(f"--param {path!r}: {'.'.join(keys[: depth + 1])} is a value, not a section")
+            return
+        if depth >= len(keys) - 1:
+            raise ConfigError(f"--param {path!r} is a section; name one of its fields: {', '.join(sub.model_fields)}")
+        model = sub
+        depth += 1
 
 
 def sample_points(params: list[Param], method: str = "grid", samples: int | None = None,
@@ -319,6 +355,8 @@ def run_sweep(config, params: list[Param], out: str | Path, method: str = "grid"
     from legsim.config import config_to_toml
     from legsim.executors import make_executor
 
+    for p in params:
+        check_path(p.path)
     points = sample_points(params, method, samples, seed)
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
