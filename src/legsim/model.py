@@ -240,7 +240,8 @@ def build_model(cfg: Config) -> RobotModel:
         )
         blocks.append(b)
     blocks[0].add_camera(
-        name="track", mode=mujoco.mjtCamLight.mjCAMLIGHT_TRACKCOM, pos=[0.5, -1.9, 0.75],
+        name="track", mode=mujoco.mjtCamLight.mjCAMLIGHT_TRACKCOM,
+        pos=[float(centres[:, 0].mean()), float(centres[:, 1].mean()) - 2.0, 0.8],  # beside the trunk's centre
         xyaxes=[1, 0, 0, 0, 0.4, 1],
     )
 

@@ -147,7 +147,9 @@ def optimize(config, params, objective: Objective, constraints=(), trials: int =
     def distributions():
         d = {}
         for p in params:
-            if p.bounds is not None:
+            if p.bounds is not None and p.integer:
+                d[p.path] = optuna.distributions.IntDistribution(int(p.bounds[0]), int(p.bounds[1]))
+            elif p.bounds is not None:
                 d[p.path] = optuna.distributions.FloatDistribution(*p.bounds)
             else:
                 d[p.path] = optuna.distributions.CategoricalDistribution(list(p.values))

@@ -5,7 +5,8 @@ A sweep is a base configuration, a list of parameters and a sampling method:
 * ``path=a,b,c``: a list of values (TOML each: ``100,1e3``, ``"grid","chain"``);
 * ``path=lo:hi:n``: ``n`` evenly spaced values from ``lo`` to ``hi``;
 * ``path=lo:hi``: bounds, sampled by ``random`` (uniform) or ``lhs`` (Latin hypercube),
-  ``samples`` points with a ``seed``. Lists and ranges are sampled uniformly among
+  ``samples`` points with a ``seed`` (bounds written as whole numbers, ``2:8``, give
+  whole numbers, each equally likely). Lists and ranges are sampled uniformly among
   their values by those methods; ``grid`` takes the Cartesian product of lists and
   ranges (bounds need a sampling method).
 
@@ -61,6 +62,7 @@ class Param:
     values: tuple | None = None
     bounds: tuple[float, float] | None = None
     text: str = ""
+    integer: bool = False  # bounds written as whole numbers (2:8): sample whole numbers
 
 
 def _toml_value(text: str):
@@ -92,7 +94,8 @@ def parse_param(text: str) -> Param:
             lo, hi = nums
             if not lo < hi:
                 raise ConfigError(f"--param {text!r}: bounds must have low < high, got {lo} and {hi}")
-            return Param(path, bounds=(lo, hi), text=text)
+            integer = all(p.strip().lstrip("+-").isdigit() for p in parts)
+            return Param(path, bounds=(lo, hi), text=text, integer=integer)
         if len(parts) == 3:
             lo, hi, n = nums
             if n < 1 or n != int(n):
@@ -189,7 +192,10 @@ def sample_points(params: list[Param], method: str = "grid", samples: int | None
     for row in u:
         point = {}
         for p, x in zip(params, row):
-            if p.bounds is not None:
+            if p.bounds is not None and p.integer:
+                lo, hi = int(p.bounds[0]), int(p.bounds[1])
+                point[p.path] = min(lo + int(x * (hi - lo + 1)), hi)
+            elif p.bounds is not None:
                 point[p.path] = float(p.bounds[0] + x * (p.bounds[1] - p.bounds[0]))
             else:
                 point[p.path] = p.values[min(int(x * len(p.values)), len(p.values) - 1)]

@@ -4,8 +4,9 @@ Each frame is the recorded state nearest its time (``speed`` simulated seconds p
 second of video, ``fps`` frames per second), seen by the model's ``track`` camera
 (it follows the robot's centre of mass). Drawn on top of the robot:
 
-* ground reaction force arrows at the feet (green; an arrow as long as
-  ``arrow_length`` m is the robot's weight);
+* ground reaction force arrows at the feet (green, drawn 5 cm outboard of the foot
+  so that the leg does not hide them; an arrow as long as ``arrow_length`` m is the
+  robot's weight);
 * footprints on the ground, one per stance: shaded from yellow (no penetration) to
   dark red (the run's largest soil penetration) by the foot's depth in the soil, the
   current stance opaque, past ones faded: the soil deformation of the paper's
@@ -174,10 +175,12 @@ def render_frames(result, fps: float = 30.0, speed: float = 1.0, width: int = 64
                 _add_geom(scene, mujoco.mjtGeom.mjGEOM_CYLINDER, [0.03, 0.0008, 0],
                           [fp.x, fp.y, 0.0009 if current else 0.0006],
                           _depth_color(depth / max_depth, 1.0 if current else 0.45))
+            centre_y = sig["com_pos"][i, 1]
             for leg in range(robot.n_legs):
                 f = sig["foot_force"][i, leg]
                 if sig["contact"][i, leg]:
-                    p = sig["foot_pos"][i, leg]
+                    # drawn 5 cm outboard of the foot, so that the leg does not hide it
+                    p = sig["foot_pos"][i, leg] + [0, 0.05 * np.sign(sig["foot_pos"][i, leg, 1] - centre_y), 0]
                     _add_arrow(scene, p, p + f * scale, [0.1, 0.85, 0.2, 1.0], width=0.012)
             img = renderer.render()
             lines = [f"t = {t:5.2f} s" + (f"  (x{speed:g})" if speed != 1 else ""),
