@@ -66,7 +66,10 @@ def test_sampling_grid_random_lhs():
     rnd = sample_points([c], "random", samples=50, seed=1)
     assert all(10 <= p["c"] <= 20 for p in rnd) and len({p["c"] for p in rnd}) == 50
     assert point_id({"a": 1, "b": 2}) == point_id({"b": 2, "a": 1})
-    whole = sample_points([parse_param("robot.body.n_blocks=2:5")], "random", samples=200, seed=0)
+    from legsim.study import resolve_params
+
+    assert not resolve_params([parse_param("gait.trot.frequency=1:3")])[0].integer
+    whole = sample_points(resolve_params([parse_param("robot.body.n_blocks=2:5")]), "random", samples=200, seed=0)
     assert {p["robot.body.n_blocks"] for p in whole} == {2, 3, 4, 5}
     assert all(isinstance(p["robot.body.n_blocks"], int) for p in whole)
 

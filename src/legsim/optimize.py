@@ -129,10 +129,9 @@ def optimize(config, params, objective: Objective, constraints=(), trials: int =
 
     from legsim.config import apply_overrides, config_from_dict, config_to_toml
     from legsim.executors import make_executor
-    from legsim.study import as_override, check_path, run_point
+    from legsim.study import as_override, resolve_params, run_point
 
-    for p in params:
-        check_path(p.path)
+    params = resolve_params(params)
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     storage = storage or f"sqlite:///{(out / 'study.db').resolve()}"

@@ -5,8 +5,8 @@ A sweep is a base configuration, a list of parameters and a sampling method:
 * ``path=a,b,c``: a list of values (TOML each: ``100,1e3``, ``"grid","chain"``);
 * ``path=lo:hi:n``: ``n`` evenly spaced values from ``lo`` to ``hi``;
 * ``path=lo:hi``: bounds, sampled by ``random`` (uniform) or ``lhs`` (Latin hypercube),
-  ``samples`` points with a ``seed`` (bounds written as whole numbers, ``2:8``, give
-  whole numbers, each equally likely). Lists and ranges are sampled uniformly among
+  ``samples`` points with a ``seed`` (for an integer field, such as ``robot.body.n_blocks``,
+  the whole numbers of the range, each equally likely). Lists and ranges are sampled uniformly among
   their values by those methods; ``grid`` takes the Cartesian product of lists and
   ranges (bounds need a sampling method).
 
@@ -39,6 +39,7 @@ __all__ = [
     "Param",
     "parse_param",
     "check_path",
+    "resolve_params",
     "sample_points",
     "point_id",
     "flatten_summary",
@@ -62,7 +63,7 @@ class Param:
     values: tuple | None = None
     bounds: tuple[float, float] | None = None
     text: str = ""
-    integer: bool = False  # bounds written as whole numbers (2:8): sample whole numbers
+    integer: bool = False  # the field is an int: bounds give whole numbers (set by resolve_params)
 
 
 def _toml_value(text: str):
@@ -94,8 +95,7 @@ def parse_param(text: str) -> Param:
             lo, hi = nums
             if not lo < hi:
                 raise ConfigError(f"--param {text!r}: bounds must have low < high, got {lo} and {hi}")
-            integer = all(p.strip().lstrip("+-").isdigit() for p in parts)
-            return Param(path, bounds=(lo, hi), text=text, integer=integer)
+            return Param(path, bounds=(lo, hi), text=text)
         if len(parts) == 3:
             lo, hi, n = nums
             if n < 1 or n != int(n):
@@ -127,8 +127,12 @@ def _split_top(spec: str) -> list[str]:
     return [s.strip() for s in out if s.strip()]
 
 
-def check_path(path: str) -> None:
-    """Raise :class:`ConfigError` if ``path`` names no configuration field (before any run starts)."""
+def check_path(path: str):
+    """The type annotation of the field ``path`` names.
+
+    Raises:
+        ConfigError: ``path`` names no configuration field (checked before any run starts).
+    """
     import typing
 
     from pydantic import BaseModel
@@ -149,17 +153,24 @@ def check_path(path: str) -> None:
             depth += 1
             ann = typing.get_args(ann)[1]
         if typing.get_origin(ann) is list:  # a whole list (e.g. gait.cpg.schedule) is one value
-            return
+            return ann
         args = [ann, *typing.get_args(ann)]
         sub = next((a for a in args if isinstance(a, type) and issubclass(a, BaseModel)), None)
         if sub is None:
             if depth < len(keys) - 1:
                 raise ConfigError(f"--param {path!r}: {'.'.join(keys[: depth + 1])} is a value, not a section")
-            return
+            return ann
         if depth >= len(keys) - 1:
             raise ConfigError(f"--param {path!r} is a section; name one of its fields: {', '.join(sub.model_fields)}")
         model = sub
         depth += 1
+
+
+def resolve_params(params: list[Param]) -> list[Param]:
+    """Check every parameter's path and mark those that name integer fields (bounds give whole numbers)."""
+    from dataclasses import replace
+
+    return [replace(p, integer=check_path(p.path) is int) for p in params]
 
 
 def sample_points(params: list[Param], method: str = "grid", samples: int | None = None,
@@ -361,8 +372,7 @@ def run_sweep(config, params: list[Param], out: str | Path, method: str = "grid"
     from legsim.config import config_to_toml
     from legsim.executors import make_executor
 
-    for p in params:
-        check_path(p.path)
+    params = resolve_params(params)
     points = sample_points(params, method, samples, seed)
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
