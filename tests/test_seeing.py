@@ -139,3 +139,23 @@ def test_view_runs_live_on_a_virtual_display():
                        env={k: v for k, v in os.environ.items() if k != "MUJOCO_GL"})
     assert r.returncode == 0, r.stderr
     assert "ok after 0.50 s simulated" in r.stdout
+
+
+@requires_rendering
+@pytest.mark.parametrize("backend", ["egl", "osmesa"])
+def test_both_headless_backends_render(short_run, tmp_path, backend):
+    import ctypes.util
+
+    from conftest import REQUIRE_ALL
+
+    if backend == "osmesa" and not ctypes.util.find_library("OSMesa") and not REQUIRE_ALL:
+        pytest.skip("needs OSMesa: apt-get install -y libosmesa6")
+    out, _ = short_run
+    env = dict(os.environ, MUJOCO_GL=backend)
+    env.pop("DISPLAY", None)
+    r = subprocess.run([sys.executable, "-m", "legsim.cli", "video", str(out), "--out", str(tmp_path / "c.gif"),
+                        "--fps", "2", "--width", "96", "--height", "64"], capture_output=True, text=True, env=env,
+                       timeout=300)
+    assert r.returncode == 0, r.stderr
+    frames = read_frames(tmp_path / "c.gif")
+    assert len(frames) == 4 and frames[0].std() > 10
