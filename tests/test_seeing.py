@@ -152,7 +152,8 @@ def test_both_headless_backends_render(short_run, tmp_path, backend):
         pytest.skip("needs OSMesa: apt-get install -y libosmesa6")
     out, _ = short_run
     env = dict(os.environ, MUJOCO_GL=backend)
-    env.pop("DISPLAY", None)
+    for inherited in ("DISPLAY", "PYOPENGL_PLATFORM"):  # MuJoCo sets PyOpenGL's platform for this process
+        env.pop(inherited, None)
     r = subprocess.run([sys.executable, "-m", "legsim.cli", "video", str(out), "--out", str(tmp_path / "c.gif"),
                         "--fps", "2", "--width", "96", "--height", "64"], capture_output=True, text=True, env=env,
                        timeout=300)
