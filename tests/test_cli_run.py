@@ -98,3 +98,12 @@ def test_config_command_prints_the_resolved_config():
     data = tomllib.loads(res.output)
     assert data["gait"]["trot"]["frequency"] == 1.5
     assert data["ground"]["soil"]["normal_exponent"] == 0.9
+
+
+def test_notebook_api_exports_resolve():
+    import legsim
+
+    for name in legsim._LAZY:
+        assert callable(getattr(legsim, name)), name
+    assert legsim.tune_gains.__module__ == "legsim.tune" and legsim.run_optimization.__module__ == "legsim.optimize"
+    assert set(legsim._LAZY) <= set(legsim.__all__)

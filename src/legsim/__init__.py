@@ -35,7 +35,41 @@ from legsim.result import SIGNALS, Result
 from legsim.simulation import Simulation, simulate
 from legsim.soil import SoilParams, soil_force
 
-__all__ = [
+# Heavier tools load on first use: legsim.tune_gains, legsim.run_sweep, ... (see _LAZY).
+# (tune_gains and run_optimization are named apart from their modules legsim.tune and
+# legsim.optimize, which Python binds to the same attribute names once imported.)
+_LAZY = {
+    "tune_gains": ("legsim.tune", "tune"),
+    "inverse_dynamics": "legsim.inverse",
+    "metrics_of_result": "legsim.metrics",
+    "locomotion_metrics": "legsim.metrics",
+    "gait_statistics": "legsim.metrics",
+    "run_sweep": "legsim.study",
+    "parse_param": "legsim.study",
+    "load_results": "legsim.study",
+    "run_optimization": ("legsim.optimize", "optimize"),
+    "parse_objective": "legsim.optimize",
+    "parse_constraint": "legsim.optimize",
+    "make_executor": "legsim.executors",
+    "write_video": "legsim.video",
+    "build_report": "legsim.report",
+    "view": "legsim.viewer",
+}
+
+
+def __getattr__(name: str):
+    if name in _LAZY:
+        import importlib
+
+        where = _LAZY[name]
+        module, attr = where if isinstance(where, tuple) else (where, name)
+        value = getattr(importlib.import_module(module), attr)
+        globals()[name] = value
+        return value
+    raise AttributeError(f"module 'legsim' has no attribute {name!r}")
+
+
+__all__ = [*_LAZY, 
     "__version__",
     "Config",
     "load_config",
