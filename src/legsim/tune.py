@@ -18,14 +18,16 @@ Two stages, per joint type (hip, knee):
    the allowed static tracking error.) The result is the closed loop
    ``I s^2 + kd s + (kp + k)``.
 2. **Refinement by simulation.** Nelder-Mead over the logarithms of the four
-   gains (hip and knee kp and kd, within a factor ``span`` of the design)
+   gains (hip and knee kp and kd, within a factor ``span`` of the design, or of the
+   given gains if those cost less)
    minimises ``tracking_rms / 0.02 rad + cost_of_transport`` over full runs of
    the configuration. A fall is a hard failure: cost ``10 + 10 (1 - t_fall / T)``,
    above every walking run. Torque limits stay as configured (the actuators
    saturate), so every candidate respects them.
 
 The tuned gains are written as ``control.hip`` and ``control.knee`` of a new
-configuration; per-joint overrides are removed.
+configuration; per-joint overrides are removed. If nothing beats the given gains, the
+given gains are the result.
 """
 
 from __future__ import annotations
@@ -216,7 +218,8 @@ def tune(config, bandwidth_hz: float = 10.0, damping_ratio: float = 1.0, max_err
 
     before = record(_evaluate(config, (c.hip.kp, c.hip.kd, c.knee.kp, c.knee.kd)))
     first = record(_evaluate(config, design))
-    log0 = np.log(np.array(design))
+    start = min((first, before), key=lambda e: e.cost)  # refine around the better of design and given
+    log0 = np.log(np.maximum(np.array(start.gains), 1e-3))
     bound = math.log(span)
     cache: dict[tuple, float] = {}
 
@@ -232,6 +235,6 @@ def tune(config, bandwidth_hz: float = 10.0, damping_ratio: float = 1.0, max_err
     simplex = np.vstack([np.zeros(4), 0.5 * np.eye(4)])
     minimize(objective, np.zeros(4), method="Nelder-Mead",
              options={"initial_simplex": simplex, "maxfev": evaluations, "xatol": 0.02, "fatol": 1e-3})
-    best = min(history[1:], key=lambda e: e.cost)
+    best = min(history, key=lambda e: e.cost)  # the given gains win if nothing beats them
     tuned = with_gains(config, *best.gains)
     return TuneResult(plant, before, first, best, history, tuned)
