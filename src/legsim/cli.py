@@ -148,7 +148,7 @@ def gait(
         t, q, names = cpg_table(cfg, cycles, dt, steady)
         c = cfg.gait.cpg
         comment = (
-            f"legsim gait {pattern}: {cycles} strides at {c.frequency} Hz, "
+            f"legsim gait {pattern}: {cycles} stride{'s' if cycles != 1 else ''} at {c.frequency} Hz, "
             f"{'settled' if steady else 'from t = 0 (ramp included)'}\n"
             "angles in rad, legsim convention (hip from the downward vertical, + = foot forward)"
         )
