@@ -42,6 +42,8 @@ def test_unknown_parameter_paths_fail_before_any_run(tmp_path):
     check_path("gait.table.file")  # an optional section
     with pytest.raises(legsim.ConfigError, match="unknown field 'lenght' in robot.legs; valid fields: n_legs"):
         check_path("robot.legs.lenght")
+    with pytest.raises(legsim.ConfigError, match=r"did you mean robot\.body\.spine\.stiffness\?"):
+        check_path("body.spine.stiffness")
     with pytest.raises(legsim.ConfigError, match="is a section; name one of its fields"):
         check_path("robot.legs")
     r = CliRunner().invoke(app, ["sweep", "examples/paper_quadruped.toml", "--param", "gait.trott.frequency=1,2",

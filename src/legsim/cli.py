@@ -363,11 +363,11 @@ def sweep(
 ) -> None:
     """Run a parameter sweep; results.parquet / results.csv grow as runs finish (resumable)."""
     from legsim.executors import make_executor
-    from legsim.study import parse_param, run_sweep
+    from legsim.study import parse_param, resolve_params, run_sweep
 
     try:
         cfg = load_config(config, set_ or [])
-        params = [parse_param(p) for p in param]
+        params = resolve_params([parse_param(p) for p in param])
         with make_executor(workers, scheduler) as ex:
             typer.echo(f"sweep of {config} on {ex.describe()} into {out}/", err=True)
             df = run_sweep(cfg, params, out, method, samples, seed, ex, save_runs)
@@ -401,7 +401,7 @@ def optimize(
     from legsim.executors import make_executor
     from legsim.optimize import optimize as run_optimize
     from legsim.optimize import parse_constraint, parse_objective
-    from legsim.study import parse_param
+    from legsim.study import parse_param, resolve_params
 
     def show(number, row):
         value = row.get(obj.name)
@@ -410,7 +410,7 @@ def optimize(
 
     try:
         cfg = load_config(config, set_ or [])
-        params = [parse_param(p) for p in param]
+        params = resolve_params([parse_param(p) for p in param])
         obj = parse_objective(objective, cfg)
         cons = [parse_constraint(c, cfg) for c in constraint or []]
         with make_executor(workers, scheduler) as ex:

@@ -147,7 +147,17 @@ def check_path(path: str):
         fields = model.model_fields
         if key not in fields:
             where = ".".join(keys[:depth]) or "the top level"
-            raise ConfigError(f"--param {path!r}: unknown field {key!r} in {where}; valid fields: {', '.join(fields)}")
+            hint = ""
+            if depth == 0:
+                for section in ("robot", "ground", "control", "gait", "simulation", "fall"):
+                    try:
+                        check_path(f"{section}.{path}")
+                    except ConfigError:
+                        continue
+                    hint = f" (did you mean {section}.{path}?)"
+                    break
+            raise ConfigError(f"--param {path!r}: unknown field {key!r} in {where}{hint}; "
+                              f"valid fields: {', '.join(fields)}")
         ann = fields[key].annotation
         if typing.get_origin(ann) is dict:  # e.g. control.joints.<joint>.<gain>: skip the free key
             depth += 1
