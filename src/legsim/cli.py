@@ -221,14 +221,6 @@ def _load_result(directory: Path):
     return Result.load(directory)
 
 
-def _fmt(v) -> str:
-    if v is None:
-        return "-"
-    if isinstance(v, float):
-        return f"{v:.4g}"
-    return str(v)
-
-
 @app.command()
 def metrics(
     directories: Annotated[list[Path], typer.Argument(help="result directories written by `legsim run`")],
@@ -236,6 +228,7 @@ def metrics(
 ) -> None:
     """Locomotion metrics of one or more runs, side by side (formulas: README, Metrics)."""
     from legsim.metrics import METRICS, metrics_of_result
+    from legsim.result import format_value as _fmt
 
     results = {str(d): metrics_of_result(_load_result(d)) for d in directories}
     if as_json:

@@ -228,12 +228,11 @@ class TrotConfig(_Section):
     ramp_time: float = Field(1.0, ge=0, description="amplitudes ramp up linearly over this time, s")
 
 
-_PATTERNS = ("walk", "trot", "pace", "bound", "gallop")  # legsim.cpg.PATTERNS
-
-
 def _check_pattern(v: str) -> str:
-    if v not in _PATTERNS:
-        raise ValueError(f"unknown gait pattern {v!r}; valid patterns: {', '.join(_PATTERNS)}")
+    from legsim.cpg import PATTERNS
+
+    if v not in PATTERNS:
+        raise ValueError(f"unknown gait pattern {v!r}; valid patterns: {', '.join(PATTERNS)}")
     return v
 
 

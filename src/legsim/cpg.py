@@ -226,6 +226,8 @@ class _Segment:
     start: float  # s
     pattern: str
     osc: Oscillators
+    offsets: np.ndarray  # (n,) phase lags, cycles
+    coupling: float  # strength k, 1/s
 
 
 def _segments(cfg, n_legs: int) -> list[_Segment]:
@@ -244,7 +246,7 @@ def _segments(cfg, n_legs: int) -> list[_Segment]:
             raise ConfigError(f"{field}: {e}") from None
         beta = DEFAULT_DUTY[pattern] if duty is None else duty
         osc = Oscillators(f, beta, coupling_matrix(phi, cfg.coupling), 1.0, cfg.convergence, cfg.switch_steepness)
-        out.append(_Segment(start, pattern, osc))
+        out.append(_Segment(start, pattern, osc, phi, cfg.coupling))
     return out
 
 
@@ -303,30 +305,34 @@ class CPGGait:
         if self.cfg.initial_phases == "random":
             theta = np.random.default_rng(self.cfg.seed).uniform(0, 2 * math.pi, self.n_legs)
         else:
-            theta = -2 * math.pi * phase_offsets(seg.pattern, self.n_legs)
+            theta = -2 * math.pi * seg.offsets
         return math.sqrt(seg.osc.mu) * np.stack([np.cos(theta), np.sin(theta)], axis=1)
 
     def _check_reach(self) -> None:
-        """Every foot target must be reachable: checked before a run.
+        """Every foot target of the stride must be reachable: checked before a run.
 
-        The network is run offline (no feedback) through the ramp, the schedule
-        and two more strides, so that an error names the first time a target is
-        out of reach; then the full-amplitude stride path is checked for every leg.
+        The full-amplitude path (the ramp only shortens it) is checked for every leg;
+        if a target is out of reach, the network is run offline (no feedback) through
+        the ramp, the schedule and two more strides, so that the error names the first
+        time it is asked for. Transients beyond the limit cycle stop a run with
+        status "error" (see :meth:`legsim.simulation.Simulation.run`).
         """
         from legsim.kinematics import inverse
 
         cfg = self.cfg
-        f_min = min(seg.osc.frequency for seg in self.segments)
-        horizon = self.settle_time + 2.0 / f_min
-        st = self.stepper(max(self.timestep, 1e-3))
-        while st.time <= horizon:
-            st.step()
         theta = np.linspace(0.0, 2 * math.pi, 721)
         x, y = np.cos(theta), np.sin(theta)
         xs = self.foot_x0 + x * cfg.step_length / 2
         zs = -self.body_height + cfg.clearance * np.minimum(y, 0) ** 2 - cfg.stance_depth * np.maximum(y, 0) ** 2
-        for leg in range(1, self.n_legs + 1):
-            inverse(self.geometry, xs, zs, leg=leg)
+        try:
+            for leg in range(1, self.n_legs + 1):
+                inverse(self.geometry, xs, zs, leg=leg)
+        except OutOfReach:
+            horizon = self.settle_time + 2.0 / min(seg.osc.frequency for seg in self.segments)
+            st = self.stepper(max(self.timestep, 1e-3))
+            while st.time <= horizon:
+                st.step()  # raises OutOfReach with the leg, time and target
+            raise
 
     def stepper(self, dt: float, z0: np.ndarray | None = None) -> "CPGStepper":
         """A fresh integrator of the network from :meth:`initial_state` (or ``z0``) at t = 0."""
@@ -438,14 +444,10 @@ class CPGStepper:
         self._segment += 1
         seg = segs[self._segment]
         self.pattern = seg.pattern
-        n = self.gait.n_legs
-        phi = phase_offsets(seg.pattern, n)
-        self._e = [complex(math.cos(2 * math.pi * p), math.sin(2 * math.pi * p)) for p in phi]
+        self._e = [complex(math.cos(2 * math.pi * p), math.sin(2 * math.pi * p)) for p in seg.offsets]
         self._einv = [e.conjugate() for e in self._e]
-        osc = seg.osc
-        # the strength k, read back from the matrix: block (0, 1) is k R(.)
-        k = math.hypot(osc.coupling[0, 2], osc.coupling[1, 2]) if n > 1 else 0.0
-        self._p = (osc.alpha, osc.mu, osc.b, osc.omega_stance, osc.omega_swing, k, k * n)
+        osc, k = seg.osc, seg.coupling
+        self._p = (osc.alpha, osc.mu, osc.b, osc.omega_stance, osc.omega_swing, k, k * self.gait.n_legs)
         nxt = self._segment + 1
         self._next_switch = segs[nxt].start if nxt < len(segs) else math.inf
 

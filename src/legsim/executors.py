@@ -21,7 +21,17 @@ from concurrent import futures
 __all__ = ["make_executor", "LocalExecutor", "DaskExecutor"]
 
 
-class LocalExecutor:
+class _Executor:
+    """Context-manager plumbing shared by the executors (``close`` on exit)."""
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.close()
+
+
+class LocalExecutor(_Executor):
     """A pool of local worker processes."""
 
     kind = "local"
@@ -42,17 +52,11 @@ class LocalExecutor:
     def close(self) -> None:
         self._pool.shutdown(wait=True, cancel_futures=True)
 
-    def __enter__(self):
-        return self
-
-    def __exit__(self, *exc):
-        self.close()
-
     def describe(self) -> str:
         return f"{self.workers} local worker process{'es' if self.workers != 1 else ''}"
 
 
-class DaskExecutor:
+class DaskExecutor(_Executor):
     """Runs on an existing Dask distributed cluster."""
 
     kind = "dask"
@@ -89,12 +93,6 @@ class DaskExecutor:
 
     def close(self) -> None:
         self._client.close()
-
-    def __enter__(self):
-        return self
-
-    def __exit__(self, *exc):
-        self.close()
 
     def describe(self) -> str:
         return f"Dask scheduler {self.address} ({self.workers} worker threads)"

@@ -107,10 +107,6 @@ class InverseResult:
         return fig
 
 
-def _motor_mask(robot) -> np.ndarray:
-    return np.arange(robot.n_joints)
-
-
 def inverse_of_states(robot, states: np.ndarray, dt: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Inverse dynamics of consecutive recorded states (one physics step apart).
 

@@ -64,6 +64,7 @@ __all__ = [
     "support_margin",
     "locomotion_metrics",
     "metrics_of_result",
+    "roll_pitch",
     "METRICS",
 ]
 
@@ -290,8 +291,9 @@ def _rms(x: np.ndarray, axis=0) -> np.ndarray:
     return np.sqrt(np.mean(np.square(x), axis=axis))
 
 
-def _roll_pitch(quat: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    w, x, y, z = np.asarray(quat).T
+def roll_pitch(quat: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Roll (about x) and pitch (about y, + = nose down) in rad of quaternions (..., 4) w, x, y, z."""
+    w, x, y, z = np.moveaxis(np.asarray(quat, dtype=float), -1, 0)
     roll = np.arctan2(2 * (w * x + y * z), 1 - 2 * (x * x + y * y))
     pitch = np.arcsin(np.clip(2 * (w * y - z * x), -1, 1))
     return roll, pitch
@@ -362,7 +364,7 @@ def locomotion_metrics(
     out["slip_total_m"] = float(slip.sum())
     h = signals["trunk_height"][w]
     out["body_height_rms_m"] = float(_rms(h - h.mean()))
-    roll, pitch = _roll_pitch(signals["base_quat"][w])
+    roll, pitch = roll_pitch(signals["base_quat"][w])
     out["roll_rms_rad"] = float(_rms(roll - roll.mean()))
     out["pitch_rms_rad"] = float(_rms(pitch - pitch.mean()))
     power = mechanical_power(tau, vel)
@@ -384,11 +386,9 @@ def metrics_of_result(result) -> dict:
 
     Uses the mass, settle time and gravity recorded with the run (summary and config).
     """
-    import tomllib
-
     s = result.summary
     settle = s.get("settle_time_s", 0.0) or 0.0
-    gravity = tomllib.loads(result.config_toml).get("simulation", {}).get("gravity", 9.81)
+    gravity = result.config().simulation.gravity
     out = {"status": s.get("status")}
     out.update(gait_statistics(result.signals["time"], result.signals["contact"], settle))
     out.update(locomotion_metrics(result.signals, result.joint_names, s["total_mass_kg"], gravity, settle,

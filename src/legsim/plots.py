@@ -99,9 +99,9 @@ def trajectory(result):
 
 def attitude(result):
     """Roll and pitch of block 1."""
-    w, x, y, z = result.base_quat.T
-    roll = np.arctan2(2 * (w * x + y * z), 1 - 2 * (x * x + y * y))
-    pitch = np.arcsin(np.clip(2 * (w * y - z * x), -1, 1))
+    from legsim.metrics import roll_pitch
+
+    roll, pitch = roll_pitch(result.base_quat)
     fig, axes = _figure(1, "Trunk attitude (block 1)")
     axes[0].plot(result.time, roll, label="roll (about x)")
     axes[0].plot(result.time, pitch, label="pitch (about y, + = nose down)")

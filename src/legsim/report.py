@@ -15,7 +15,6 @@ import base64
 import html
 import io
 import json
-import tomllib
 import warnings
 from pathlib import Path
 
@@ -33,10 +32,9 @@ def replay_data(result, fps: float = 30.0) -> dict:
     """
     import mujoco
 
-    from legsim.config import config_from_dict
     from legsim.model import build_model
 
-    cfg = config_from_dict(tomllib.loads(result.config_toml), "the run's config.toml")
+    cfg = result.config()
     robot = build_model(cfg)
     m = robot.model
     d = mujoco.MjData(m)
@@ -80,16 +78,6 @@ _SUMMARY_ROWS = [
 ]
 
 
-def _fmt(v) -> str:
-    if v is None:
-        return "-"
-    if isinstance(v, float):
-        return f"{v:.4g}"
-    if isinstance(v, list):
-        return ", ".join(_fmt(x) for x in v)
-    return str(v)
-
-
 def build_report(directory: str | Path, out: str | Path | None = None, video: bool = True,
                  replay_fps: float = 30.0) -> Path:
     """Write ``report.html`` for a result directory (or ``out``); returns its path.
@@ -104,6 +92,7 @@ def build_report(directory: str | Path, out: str | Path | None = None, video: bo
 
     from legsim.plots import plot_all
     from legsim.result import Result
+    from legsim.result import format_value as _fmt
 
     directory = Path(directory)
     result = Result.load(directory)

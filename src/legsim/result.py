@@ -17,7 +17,7 @@ from pathlib import Path
 
 import numpy as np
 
-__all__ = ["Result", "SIGNALS", "summarize", "fall_direction", "json_ready"]
+__all__ = ["Result", "SIGNALS", "summarize", "fall_direction", "json_ready", "format_value"]
 
 #: name -> (shape, unit, meaning); n = samples, J = leg joints, S = spine hinges, L = legs
 SIGNALS: dict[str, tuple[str, str, str]] = {
@@ -68,6 +68,14 @@ class Result:
             return signals[name]
         raise AttributeError(f"Result has no attribute or signal {name!r}; signals: {', '.join(signals)}")
 
+    def config(self):
+        """The resolved :class:`legsim.config.Config` that produced this run (parsed from ``config_toml``)."""
+        import tomllib
+
+        from legsim.config import config_from_dict
+
+        return config_from_dict(tomllib.loads(self.config_toml), "the run's config.toml")
+
     @property
     def status(self) -> str:
         """"ok", "fell", "diverged" or "error" (an online gait stopped the run)."""
@@ -116,6 +124,17 @@ class Result:
         return cls(arrays, joint_names, spine_names, summary, (d / "config.toml").read_text(), state)
 
 
+def format_value(v) -> str:
+    """A summary value for display: 4 significant digits, lists comma-separated, None as "-"."""
+    if v is None:
+        return "-"
+    if isinstance(v, float):
+        return f"{v:.4g}"
+    if isinstance(v, (list, tuple)):
+        return ", ".join(format_value(x) for x in v)
+    return str(v)
+
+
 def json_ready(value):
     """A copy of ``value`` that ``json.dumps`` accepts: NumPy scalars and arrays to Python, NaN and inf to None."""
     if isinstance(value, dict):
@@ -145,9 +164,9 @@ def fall_direction(signals: dict[str, np.ndarray], fell_at: float | None) -> str
     if fell_at is None or t.size == 0:
         return None
     i = min(int(np.searchsorted(t, fell_at)), t.size - 1)
-    w, x, y, z = signals["base_quat"][i]
-    pitch = math.asin(max(-1.0, min(1.0, 2 * (w * y - z * x))))
-    roll = math.atan2(2 * (w * x + y * z), 1 - 2 * (x * x + y * y))
+    from legsim.metrics import roll_pitch
+
+    roll, pitch = (float(a) for a in roll_pitch(signals["base_quat"][i]))
     if max(abs(pitch), abs(roll)) >= 0.3:
         if abs(pitch) >= abs(roll):
             return "forward" if pitch > 0 else "backward"

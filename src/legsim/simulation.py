@@ -213,13 +213,14 @@ class Simulation:
                             ctrl_pd[:] = controller.feedforward(qr, dq_ref[k - chunk0], d.qpos[jq], d.qvel[jd])
                         else:
                             ctrl_pd[:] = ff[k - chunk0]
-                    if k % every == 0:
+                    recorded = k % every == 0
+                    if recorded:
                         get_state(m, d, states[n_rec], _STATE)
                         refs[n_rec] = qr
                         n_rec += 1
                     if k % check_every == 0:
                         if not np.isfinite(qvel).all() or np.abs(qvel).max() > _MAX_SPEED:
-                            if k % every == 0:
+                            if recorded:
                                 n_rec -= 1  # this sample is already bad
                             raise SimulationDiverged(d.time, "velocities exceeded 1e3 (m/s or rad/s)", _HINT)
                         if fell_at is None:
@@ -235,7 +236,7 @@ class Simulation:
                     if k >= stop_at:
                         return _Outcome(n_rec, fell_at, None)
                     step2(m, d)
-                    if qnext is not None and k % every == 0:
+                    if recorded and qnext is not None:
                         qnext[n_rec - 1] = qvel  # the velocity the recorded step produced
         except (SimulationDiverged, OutOfReach) as err:
             return _Outcome(n_rec, fell_at, err)

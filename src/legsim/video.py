@@ -123,15 +123,11 @@ def render_frames(result, fps: float = 30.0, speed: float = 1.0, width: int = 64
     """
     import mujoco
 
-    from legsim.config import config_from_dict
     from legsim.model import build_model
 
     if result.state is None or len(result.state) == 0:
         raise VideoError("this result has no recorded states (result.npz without 'state'); rerun it")
-    import tomllib
-
-    cfg = config_from_dict(tomllib.loads(result.config_toml), "the run's config.toml")
-    robot = build_model(cfg)
+    robot = build_model(result.config())
     m = robot.model
     m.vis.global_.offwidth = max(m.vis.global_.offwidth, width)
     m.vis.global_.offheight = max(m.vis.global_.offheight, height)
