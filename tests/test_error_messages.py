@@ -1,0 +1,66 @@
+"""The error messages of the new tools name the value at fault and the fix."""
+
+import numpy as np
+import pytest
+from typer.testing import CliRunner
+
+import legsim
+from legsim.cli import app
+
+from conftest import requires_rendering
+
+
+def test_gait_table_errors(tmp_path):
+    r = CliRunner().invoke(app, ["gait", "trot", "--cycles", "0", "--out", str(tmp_path / "t.csv")])
+    assert r.exit_code == 2 and "cycles must be >= 1, got 0" in r.output
+    with pytest.raises(legsim.GaitTableError, match=r"t\.txt: write a table as \.csv or \.npz"):
+        legsim.write_table(tmp_path / "t.txt", ["hip_1"], np.zeros(2), np.zeros((2, 1)))
+
+
+def test_sweep_input_errors(tmp_path):
+    from legsim.study import load_results, parse_param, sample_points
+
+    with pytest.raises(legsim.ConfigError, match="--method 'sobol': choose grid, random or lhs"):
+        sample_points([parse_param("a=1,2")], "sobol")
+    with pytest.raises(legsim.ConfigError, match="a sweep needs at least one --param"):
+        sample_points([], "grid")
+    with pytest.raises(legsim.LegsimError, match="no results.parquet; run `legsim sweep"):
+        load_results(tmp_path)
+
+
+def test_sweep_plot_unknown_axis(tmp_path):
+    from legsim.study import parse_param, run_sweep
+
+    cfg = legsim.load_config(None, ["simulation.progress=false", "simulation.duration=0.2"])
+    with legsim.make_executor(1) as ex:
+        run_sweep(cfg, [parse_param("gait.trot.frequency=1.8,2.2")], tmp_path, executor=ex, progress=False)
+    r = CliRunner().invoke(app, ["sweep-plot", str(tmp_path), "--metric", "distance_m", "--x", "gait.trot.duty_factor"])
+    assert r.exit_code == 2 and "'gait.trot.duty_factor' is not a swept parameter; swept: gait.trot.frequency" in r.output
+
+
+def test_optimize_errors(tmp_path):
+    from legsim.optimize import optimize, parse_objective
+    from legsim.study import parse_param
+
+    cfg = legsim.load_config(None, ["simulation.progress=false", "simulation.duration=0.2"])
+    with pytest.raises(legsim.ConfigError, match="--sampler 'grid': choose tpe or cmaes"):
+        optimize(cfg, [parse_param("gait.trot.frequency=1.5:2.5")], parse_objective("maximize distance_m", cfg),
+                 trials=1, out=tmp_path, sampler="grid")
+    r = CliRunner().invoke(app, ["optimize", "examples/paper_quadruped.toml", "--param", "gait.trot.frequency=1.5:2.5",
+                                 "--objective", "maximize distance_m", "--constraint", "distance_m > 100",
+                                 "--trials", "1", "--workers", "1", "--set", "simulation.duration=0.2",
+                                 "--out", str(tmp_path / "o")])
+    assert r.exit_code == 4 and "no feasible trial yet: relax a constraint or widen the ranges" in r.output
+
+
+@requires_rendering
+def test_video_errors(tmp_path):
+    from legsim.video import write_video
+
+    cfg = legsim.load_config(None, ["simulation.progress=false", "simulation.duration=0.1"])
+    r = legsim.simulate(cfg)
+    with pytest.raises(legsim.LegsimError, match="an mp4 needs an even width and height, got 161 x 120"):
+        write_video(r, tmp_path / "v.mp4", width=161, height=120, progress=False)
+    r.state = None
+    with pytest.raises(legsim.LegsimError, match="this result has no recorded states"):
+        write_video(r, tmp_path / "v.gif", progress=False)
