@@ -155,6 +155,11 @@ class SoilConfig(_Section):
         (-math.inf, math.inf), description="saturation of each tangential component, N"
     )
     normal_limit: Interval = Field((0.0, math.inf), description="saturation of the normal force, N")
+    friction: float | None = Field(
+        None, ge=0,
+        description="Coulomb bound |F_t| <= mu F_n on the tangential force (the foot slides); omitted = the "
+                    "paper's unbounded law",
+    )
 
     @field_validator("tangential_limit", "normal_limit")
     @classmethod

@@ -1,23 +1,23 @@
 """Simulation: the step loop that ties model, soil law, joint control and gait together.
 
-Each physics step (``simulation.timestep``)::
+Each physics step k, from t_k to t_k + h (``simulation.timestep``)::
 
-    mj_step1   positions and velocities of the current state (foot points,
-               actuator lengths and velocities)
-    soil       contact flag, touchdown point, spring force and damping
-               coefficient of every foot (the paper's equations 1 and 2),
-               written to the soil actuators' ctrl
+    mj_step1   positions and velocities at t_k (foot points, actuator lengths)
+    soil       the law's actuator rows from a guess of the step's velocity
+               (:class:`legsim.contact.SoilContact`)
     control    PD feed-forward from the gait reference, written to ctrl
-    record     every ``record_interval``, the MuJoCo integration state
+    record     every ``record_interval``, the MuJoCo integration state at t_k
     mj_step2   actuation, constraint forces, implicit integration
+    check      the soil force that acted against the law at the velocity the
+               step applied, and every joint torque against its limit; where
+               they disagree the state is restored and the step taken again
+    accumulate the acted foot forces, joint torques and joint work
 
-The soil damping and the PD derivative gains are actuator terms proportional to
-velocity, which MuJoCo's ``implicitfast`` integrator treats implicitly: this is
-what keeps soil damping of order 1e6 N s/m stable at a 1 ms step.
-
-Every signal of the :class:`~legsim.result.Result` is recomputed after the run
-from the recorded states with MuJoCo's forward kinematics and actuation, so the
-loop itself stays lean.
+Signals that describe what acted over time (``foot_force``, ``joint_torque``,
+``joint_power``) are the means over each sample's record interval
+``[t_i, t_i + record_interval)``, so impulses and work computed from the file are
+exact. Kinematic signals are the state at ``t_i``, recomputed after the run from
+the recorded states with MuJoCo's forward kinematics.
 """
 
 from __future__ import annotations
@@ -32,19 +32,26 @@ import numpy as np
 
 from legsim import __version__
 from legsim.config import Config, config_to_toml
+from legsim.contact import MAX_ITERATIONS, SoilContact
 from legsim.control import JointController
 from legsim.errors import OutOfReach, SimulationDiverged
 from legsim.gait import Gait, make_gait
 from legsim.model import RobotModel, build_model
+from legsim.resolution import energy_threshold, soil_resolution
 from legsim.result import Result, summarize
 from legsim.soil import SoilParams
 
-__all__ = ["simulate", "Simulation", "initial_state"]
+__all__ = ["simulate", "Simulation", "initial_state", "STEP_SIGNALS"]
 
 _STATE = mujoco.mjtState.mjSTATE_INTEGRATION
 _CHUNK = 2048  # gait references are evaluated this many steps at a time
 _CHECK_INTERVAL = 0.01  # s between fall / divergence checks
 _MAX_SPEED = 1e3  # m/s or rad/s: anything faster is a numerical blow-up
+_FORCE_SATURATION = 1e12  # N m: a feed-forward this large makes MuJoCo clamp the actuator at its limit
+
+#: signals the loop records, name -> shape in terms of (n, L, J)
+STEP_SIGNALS = ("foot_force", "foot_force_step", "foot_step_vel", "soil_anchor", "soil_damping",
+                "contact", "sliding", "slip", "joint_torque", "joint_power")
 
 
 def initial_state(robot: RobotModel, gait: Gait, clearance: float) -> mujoco.MjData:
@@ -72,6 +79,65 @@ class _Outcome:
     n_samples: int
     fell_at: float | None
     error: SimulationDiverged | OutOfReach | None
+    unresolved_steps: int = 0
+    resteps: int = 0
+    energy_created: float = 0.0
+
+
+class _Recorder:
+    """Per-sample arrays the loop fills: states, references and what acted over each interval."""
+
+    def __init__(self, n_rec: int, nstate: int, n_legs: int, n_joints: int, every: int):
+        L, J = n_legs, n_joints
+        self.every = every
+        self.states = np.zeros((n_rec, nstate))
+        self.refs = np.zeros((n_rec, J))
+        self.step = {
+            "foot_force": np.zeros((n_rec, L, 3)),
+            "foot_force_step": np.zeros((n_rec, L, 3)),
+            "foot_step_vel": np.zeros((n_rec, L, 3)),
+            "soil_anchor": np.zeros((n_rec, L, 2)),
+            "soil_damping": np.zeros((n_rec, L, 3)),
+            "contact": np.zeros((n_rec, L), dtype=bool),
+            "sliding": np.zeros((n_rec, L), dtype=bool),
+            "slip": np.zeros((n_rec, L)),
+            "joint_torque": np.zeros((n_rec, J)),
+            "joint_power": np.zeros((n_rec, J)),
+        }
+        self._impulse = np.zeros(3 * L)
+        self._torque = np.zeros(J)
+        self._work = np.zeros(J)
+
+    def first_step(self, i: int, soil: SoilContact | None) -> None:
+        """The law's inputs and force at the first step of sample i's interval."""
+        if soil is None:
+            return
+        L = soil.n
+        s = self.step
+        s["foot_force_step"][i] = np.reshape(soil.force, (L, 3))
+        s["foot_step_vel"][i] = np.reshape(soil.velocity, (L, 3))
+        s["soil_anchor"][i] = np.reshape(soil.anchor, (L, 2))
+        s["soil_damping"][i] = np.reshape(soil.damping, (L, 3))
+        s["contact"][i] = soil.contact
+        s["sliding"][i] = soil.sliding
+
+    def add(self, soil: SoilContact | None, torque: np.ndarray, work: np.ndarray) -> None:
+        if soil is not None:
+            self._impulse += soil.force
+        self._torque += torque
+        self._work += work
+
+    def close(self, i: int, soil: SoilContact | None, h: float) -> None:
+        """Sample i's interval is complete: store the means over it."""
+        s, R = self.step, self.every
+        if soil is not None:
+            s["foot_force"][i] = (self._impulse / R).reshape(-1, 3)
+            s["slip"][i] = soil.slip
+        s["joint_torque"][i] = self._torque / R
+        s["joint_power"][i] = self._work / (R * h)
+        self._impulse[:] = 0.0
+        self._torque[:] = 0.0
+        self._work[:] = 0.0
 
 
 class Simulation:
@@ -99,7 +165,9 @@ class Simulation:
         ``"diverged"`` and ``result.error`` is the :class:`SimulationDiverged`.
         A gait that cannot go on (an online CPG whose foot target leaves the
         workspace: :class:`legsim.errors.OutOfReach`) stops the run the same way,
-        with status ``"error"``.
+        with status ``"error"``. A soil the time step cannot resolve (see
+        :func:`legsim.resolution.soil_resolution`) is not simulated: status
+        ``"unresolved"``, with the message in ``summary["error"]``.
         """
         cfg, robot = self.config, self.robot
         m = robot.model
@@ -109,35 +177,50 @@ class Simulation:
         every = int(round(sim.record_interval / dt))
         n_rec = n_steps // every + 1
         nstate = mujoco.mj_stateSize(m, _STATE)
-        states = np.zeros((n_rec, nstate))
-        refs = np.zeros((n_rec, robot.n_joints))
-        qnext = np.full((n_rec, m.nv), np.nan)
+        rec = _Recorder(n_rec, nstate, robot.n_legs, robot.n_joints, every)
 
         d = initial_state(robot, self.gait, sim.initial_clearance)
+        resolution = soil_resolution(robot, d, self.soil, sim) if robot.has_ground else None
         wall0 = _time.perf_counter()
-        outcome = self._loop(d, n_steps, every, states, refs, qnext, hook)
-        states = states[: outcome.n_samples]
-        signals = self._signals(states, refs[: outcome.n_samples], qnext[: outcome.n_samples])
-        wall = _time.perf_counter() - wall0  # stepping and signal reconstruction
-        if isinstance(outcome.error, SimulationDiverged):
-            status = "diverged"
-        elif outcome.error is not None:
-            status = "error"
-        elif outcome.fell_at is not None:
-            status = "fell"
+        if resolution is not None and not resolution.resolved:
+            outcome = _Outcome(0, None, None)
         else:
-            status = "ok"
+            outcome = self._loop(d, n_steps, every, rec, hook)
+        n = outcome.n_samples
+        signals = self._signals(rec.states[:n])
+        signals["joint_ref"] = rec.refs[:n]
+        for k, v in rec.step.items():
+            signals[k] = v[:n]
+        wall = _time.perf_counter() - wall0  # stepping and signal reconstruction
+        if resolution is not None and not resolution.resolved:
+            status, error = "unresolved", resolution.message
+        elif isinstance(outcome.error, SimulationDiverged):
+            status, error = "diverged", str(outcome.error)
+        elif outcome.error is not None:
+            status, error = "error", str(outcome.error)
+        elif outcome.unresolved_steps > 0:
+            status = "unresolved"
+            error = (f"the soil contact did not settle within {MAX_ITERATIONS} active-set iterations in "
+                     f"{outcome.unresolved_steps} steps; try a smaller simulation.timestep")
+        elif outcome.fell_at is not None:
+            status, error = "fell", None
+        else:
+            status, error = "ok", None
         info = {
             "name": cfg.name,
             "status": status,
             "fell": outcome.fell_at is not None,
             "fell_at_s": outcome.fell_at,
             "diverged_at_s": outcome.error.time if isinstance(outcome.error, SimulationDiverged) else None,
-            "error": None if outcome.error is None else str(outcome.error),
+            "error": error,
             "total_mass_kg": robot.total_mass,
             "n_legs": robot.n_legs,
             "timestep_s": dt,
             "steps": int(round(signals["time"][-1] / dt)) if signals["time"].size else 0,
+            "contact_resteps": outcome.resteps,
+            "contact_unresolved_steps": outcome.unresolved_steps,
+            "energy_created_J": outcome.energy_created,
+            "soil_step_resolution": None if resolution is None else resolution.omega_h,
             "wall_time_s": wall,
             "legsim_version": __version__,
             "mujoco_version": mujoco.__version__,
@@ -150,14 +233,13 @@ class Simulation:
             spine_names=list(robot.spine_names),
             summary=summary,
             config_toml=config_to_toml(cfg),
-            state=states,
+            state=rec.states[:n],
             error=outcome.error,
         )
 
     # -- the step loop ----------------------------------------------------------------
 
-    def _loop(self, d: mujoco.MjData, n_steps: int, every: int, states: np.ndarray, refs: np.ndarray,
-              qnext: np.ndarray | None = None, hook=None) -> _Outcome:
+    def _loop(self, d: mujoco.MjData, n_steps: int, every: int, rec: _Recorder, hook=None) -> _Outcome:
         cfg, robot = self.config, self.robot
         m = robot.model
         dt = m.opt.timestep
@@ -167,158 +249,152 @@ class Simulation:
         stateful = controller.needs_state
         native_kd = controller.native_kd
         kp = gains.kp
+        limit = gains.torque_limit
+        limited = bool(np.isfinite(limit).any())
         online = getattr(self.gait, "online", False)
         stepper = self.gait.stepper(dt) if online else None
         kp_list, kd_list = kp.tolist(), native_kd.tolist()
+        integrator = cfg.simulation.integrator
+        # Where the PD actuator's position and velocity terms are taken (see the README's
+        # "what acted" section): discrete is implicit in both, implicitfast/implicit in velocity.
+        pd_position_next = integrator == "discrete"
+        pd_velocity_next = integrator != "euler"
 
         ctrl_pd = d.ctrl[:nj]
-        contacts = [False] * robot.n_legs
-        soil_kernel = self._soil_kernel(d, contacts) if robot.has_ground else None
-        step1, step2, get_state = mujoco.mj_step1, mujoco.mj_step2, mujoco.mj_getState
+        soil = None
+        if robot.has_ground:
+            soil = SoilContact(m, d, robot.soil_spring, robot.n_legs, self.soil,
+                               position_weight=0.0 if integrator == "euler" else 1.0,
+                               implicit=integrator != "euler")
+        contacts = soil.contact if soil is not None else [False] * robot.n_legs
+        step1, step2 = mujoco.mj_step1, mujoco.mj_step2
+        get_state, set_state = mujoco.mj_getState, mujoco.mj_setState
+        saved = np.zeros(mujoco.mj_stateSize(m, _STATE))
 
         fall = cfg.fall
         check_every = max(1, int(round(_CHECK_INTERVAL / dt)))
         blocks = robot.block_bodies
         xpos, xmat = d.xpos, d.xmat
-        qvel = d.qvel
+        qvel, qpos = d.qvel, d.qpos
         jq, jd = robot.joint_qpos, robot.joint_dof
         fell_at = None
-        stop_at = n_steps
+        last_sample = n_steps  # the last recorded step; its interval runs to last_sample + every
         n_rec = 0
+        resteps = unresolved = 0
         progress = _progress(cfg.simulation.progress, n_steps * dt)
+        energy = _EnergyMonitor(m, d, robot, self.soil, soil)
+        work_total = 0.0
 
         try:
-            for chunk0 in range(0, n_steps + 1, _CHUNK):
-                chunk1 = min(chunk0 + _CHUNK, n_steps + 1)
+            k = 0
+            while k < last_sample + every:
+                chunk0 = k
+                chunk1 = chunk0 + _CHUNK
                 if not online:
                     q_ref, dq_ref = self.gait.reference(np.arange(chunk0, chunk1) * dt)
                     ff = kp * q_ref + native_kd * dq_ref
-                for k in range(chunk0, chunk1):
-                    t_expected = k * dt
+                while k < chunk1 and k < last_sample + every:
                     step1(m, d)
-                    if d.time < t_expected - 0.5 * dt:
+                    if d.time < k * dt - 0.5 * dt:
                         # MuJoCo resets the data when it detects an instability.
-                        raise SimulationDiverged(t_expected, "MuJoCo detected a bad state and reset", _HINT)
-                    if soil_kernel is not None:
-                        soil_kernel()
+                        raise SimulationDiverged(k * dt, "MuJoCo detected a bad state and reset", _HINT)
+                    if soil is not None:
+                        soil.begin()
                     if online:
-                        qr, dqr = stepper.step(contacts)
+                        qr, dqr = stepper.step(soil.contact if soil is not None else contacts)
                         if stateful:
-                            ctrl_pd[:] = controller.feedforward(np.array(qr), np.array(dqr), d.qpos[jq], d.qvel[jd])
+                            ctrl_pd[:] = controller.feedforward(np.array(qr), np.array(dqr), qpos[jq], qvel[jd])
                         else:
                             ctrl_pd[:] = [a * q + b * v for a, q, b, v in zip(kp_list, qr, kd_list, dqr)]
                     else:
                         qr = q_ref[k - chunk0]
                         if stateful:
-                            ctrl_pd[:] = controller.feedforward(qr, dq_ref[k - chunk0], d.qpos[jq], d.qvel[jd])
+                            ctrl_pd[:] = controller.feedforward(qr, dq_ref[k - chunk0], qpos[jq], qvel[jd])
                         else:
                             ctrl_pd[:] = ff[k - chunk0]
-                    recorded = k % every == 0
+                    u = ctrl_pd.copy()
+                    q0, v0 = qpos[jq], qvel[jd]
+                    recorded = k % every == 0 and k <= last_sample
+                    get_state(m, d, saved, _STATE)
                     if recorded:
-                        get_state(m, d, states[n_rec], _STATE)
-                        refs[n_rec] = qr
+                        rec.states[n_rec] = saved
+                        rec.refs[n_rec] = qr
                         n_rec += 1
                     if k % check_every == 0:
                         if not np.isfinite(qvel).all() or np.abs(qvel).max() > _MAX_SPEED:
                             if recorded:
                                 n_rec -= 1  # this sample is already bad
                             raise SimulationDiverged(d.time, "velocities exceeded 1e3 (m/s or rad/s)", _HINT)
+                        created = energy.created(work_total)
+                        if created > energy.threshold:
+                            if recorded:
+                                n_rec -= 1
+                            raise SimulationDiverged(
+                                d.time, f"the mechanical energy rose {created:.3g} J above the work the joints "
+                                        f"did: the step creates energy", _HINT)
                         if fell_at is None:
                             height = xpos[blocks, 2].mean()
                             tilt = math.acos(max(-1.0, min(1.0, xmat[blocks[0], 8])))
                             if height < fall.min_height or tilt > fall.max_tilt:
                                 fell_at = round(d.time, 9)
-                                stop_at = min(n_steps, k + int(round(fall.stop_after / dt)))
+                                stop = min(n_steps, k + int(round(fall.stop_after / dt)))
+                                last_sample = min(last_sample, -(-stop // every) * every)
                         if progress is not None:
                             progress.update(check_every * dt)
                         if hook is not None and hook(d) is False:
-                            return _Outcome(n_rec, fell_at, None)
-                    if k >= stop_at:
-                        return _Outcome(n_rec, fell_at, None)
+                            n_rec = min(n_rec, k // every)  # drop samples whose interval is incomplete
+                            return _Outcome(n_rec, fell_at, None, unresolved, resteps, energy.worst)
                     step2(m, d)
-                    if recorded and qnext is not None:
-                        qnext[n_rec - 1] = qvel  # the velocity the recorded step produced
+                    iterations = 0
+                    while True:
+                        torque, forced = _acted_torque(d, u, kp, native_kd, limit, limited, q0, v0, jq, jd, dt,
+                                                       pd_position_next, pd_velocity_next)
+                        ok = True
+                        if soil is not None:
+                            ok = soil.retry(soil.applied_velocity())
+                        if ok and forced is None:
+                            break
+                        iterations += 1
+                        if iterations >= MAX_ITERATIONS:
+                            unresolved += 1
+                            break
+                        resteps += 1
+                        set_state(m, d, saved, _STATE)
+                        step1(m, d)
+                        if soil is not None:
+                            soil.rewrite()
+                        if forced is not None:
+                            u = np.where(forced != 0, forced * _FORCE_SATURATION, u)
+                        ctrl_pd[:] = u
+                        step2(m, d)
+                    if soil is not None:
+                        soil.accept(soil.applied_velocity())
+                    work = torque * (qpos[jq] - q0)
+                    work_total += float(work.sum())
+                    if recorded:
+                        rec.first_step(n_rec - 1, soil)
+                    rec.add(soil, torque, work)
+                    if (k + 1) % every == 0:
+                        rec.close(n_rec - 1, soil, dt)
+                    k += 1
         except (SimulationDiverged, OutOfReach) as err:
-            return _Outcome(n_rec, fell_at, err)
+            n_rec = min(n_rec, k // every)  # steps 0..k-1 were taken: drop samples whose interval is incomplete
+            return _Outcome(n_rec, fell_at, err, unresolved, resteps, energy.worst)
         finally:
             if progress is not None:
                 progress.close()
-        return _Outcome(n_rec, fell_at, None)
-
-    def _soil_kernel(self, d: mujoco.MjData, contacts: list[bool]):
-        """A closure that evaluates the soil law for every foot and writes ctrl.
-
-        It also sets ``contacts[i]`` (foot i inside the soil) for the gait's feedback.
-
-        Scalar Python on purpose: for a handful of feet it is several times faster
-        than NumPy on tiny arrays. Its output is checked against the reference
-        implementation :func:`legsim.soil.soil_force` by the tests.
-        """
-        robot = self.robot
-        n = robot.n_legs
-        s0, d0 = robot.soil_spring, robot.soil_damper
-        length = d.actuator_length[s0 : s0 + 3 * n]
-        velocity = d.actuator_velocity[s0 : s0 + 3 * n]
-        ctrl = d.ctrl[s0 : d0 + 3 * n]
-        p = self.soil
-        kx, bx, ky, by, mexp = p.kx, p.bx, p.ky, p.by, p.m
-        tlo, thi = p.t_limit
-        nlo, nhi = p.n_limit
-        anchor = [0.0] * (2 * n)
-        pos0 = length.tolist()
-        for i in range(n):
-            anchor[2 * i], anchor[2 * i + 1] = pos0[3 * i], pos0[3 * i + 1]
-        out = [0.0] * (6 * n)
-        off = 3 * n
-
-        def kernel():
-            L = length.tolist()
-            V = velocity.tolist()
-            for i in range(n):
-                j = 3 * i
-                z = L[j + 2]
-                contacts[i] = z < 0.0
-                if z < 0.0:
-                    # In contact: spring about the stored touchdown point.
-                    fx = -kx * (L[j] - anchor[2 * i])
-                    fy = -kx * (L[j + 1] - anchor[2 * i + 1])
-                    fz = -ky * z
-                    cx = cy = bx
-                    cz = by * (-z) ** mexp
-                    # Saturation: a clipped force no longer depends on velocity.
-                    tx = fx - cx * V[j]
-                    if tx < tlo or tx > thi:
-                        fx, cx = (tlo if tx < tlo else thi), 0.0
-                    ty = fy - cy * V[j + 1]
-                    if ty < tlo or ty > thi:
-                        fy, cy = (tlo if ty < tlo else thi), 0.0
-                    tz = fz - cz * V[j + 2]
-                    if tz < nlo or tz > nhi:
-                        fz, cz = (nlo if tz < nlo else nhi), 0.0
-                    out[j], out[j + 1], out[j + 2] = fx, fy, fz
-                    out[off + j], out[off + j + 1], out[off + j + 2] = cx, cy, cz
-                else:
-                    # Out of contact: the stored point tracks the foot.
-                    anchor[2 * i], anchor[2 * i + 1] = L[j], L[j + 1]
-                    out[j] = out[j + 1] = out[j + 2] = 0.0
-                    out[off + j] = out[off + j + 1] = out[off + j + 2] = 0.0
-            ctrl[:] = out
-
-        return kernel
+        step1(m, d)  # the state after the last interval, for the final checks
+        if not np.isfinite(qvel).all() or np.abs(qvel).max() > _MAX_SPEED:
+            return _Outcome(n_rec, fell_at, SimulationDiverged(d.time, "velocities exceeded 1e3 (m/s or rad/s) "
+                                                                      "at the end of the run", _HINT),
+                            unresolved, resteps, energy.worst)
+        energy.created(work_total)
+        return _Outcome(n_rec, fell_at, None, unresolved, resteps, energy.worst)
 
     # -- after the run ----------------------------------------------------------------
 
-    def _signals(self, states: np.ndarray, refs: np.ndarray, qnext: np.ndarray | None = None) -> dict[str, np.ndarray]:
-        """Recompute every recorded signal from the saved integration states.
-
-        ``refs`` (n, J) are the joint references the loop commanded at the samples.
-        ``qnext`` (n, nv) are the generalized velocities the step after each sample
-        produced (NaN where none followed). The integrator treats the soil damping
-        implicitly, so the force that acted over that step is
-        ``spring(x_k) - c_k J(q_k) v_{k+1}`` (J the foot Jacobian at the sample):
-        that is ``foot_force``. With the explicit velocity instead, touchdowns
-        would show spikes of 1e5 N that never acted.
-        """
+    def _signals(self, states: np.ndarray) -> dict[str, np.ndarray]:
+        """The kinematic signals at the samples, from the saved integration states."""
         robot = self.robot
         m = robot.model
         d = mujoco.MjData(m)
@@ -332,23 +408,18 @@ class Simulation:
             "trunk_height": np.zeros(n),
             "joint_angle": np.zeros((n, J)),
             "joint_velocity": np.zeros((n, J)),
-            "joint_torque": np.zeros((n, J)),
             "spine_angle": np.zeros((n, S)),
             "foot_pos": np.zeros((n, L, 3)),
             "hip_pos": np.zeros((n, L, 3)),
             "foot_vel": np.zeros((n, L, 3)),
-            "foot_force": np.zeros((n, L, 3)),
         }
         b0 = robot.block_bodies[0]
-        s0, d0 = robot.soil_spring, robot.soil_damper
         vel = np.zeros(6)
         hips = [m.joint(f"hip_{leg + 1}").id for leg in range(L)]
-        jacp = np.zeros((3, m.nv))
         for i in range(n):
             mujoco.mj_setState(m, d, states[i], _STATE)
-            mujoco.mj_fwdPosition(m, d)
-            mujoco.mj_fwdVelocity(m, d)
-            mujoco.mj_fwdActuation(m, d)
+            mujoco.mj_kinematics(m, d)
+            mujoco.mj_comPos(m, d)
             out["time"][i] = d.time
             out["base_pos"][i] = d.xpos[b0]
             out["base_quat"][i] = d.xquat[b0]
@@ -356,27 +427,89 @@ class Simulation:
             out["trunk_height"][i] = d.xpos[robot.block_bodies, 2].mean()
             out["joint_angle"][i] = d.qpos[robot.joint_qpos]
             out["joint_velocity"][i] = d.qvel[robot.joint_dof]
-            out["joint_torque"][i] = d.actuator_force[:J]
             out["spine_angle"][i] = d.qpos[robot.spine_qpos]
             out["foot_pos"][i] = d.site_xpos[robot.foot_sites]
             out["hip_pos"][i] = d.xanchor[hips]
-            if robot.has_ground:
-                v = d.actuator_velocity[s0 : s0 + 3 * L]
-                out["foot_vel"][i] = v.reshape(L, 3)
-                if qnext is not None and np.isfinite(qnext[i, 0]):
-                    v = np.empty(3 * L)
-                    for leg, site in enumerate(robot.foot_sites):
-                        mujoco.mj_jacSite(m, d, jacp, None, site)
-                        v[3 * leg : 3 * leg + 3] = jacp @ qnext[i]
-                out["foot_force"][i] = (d.actuator_force[s0 : s0 + 3 * L] - d.ctrl[d0 : d0 + 3 * L] * v).reshape(L, 3)
-            else:
-                for leg, site in enumerate(robot.foot_sites):
-                    mujoco.mj_objectVelocity(m, d, mujoco.mjtObj.mjOBJ_SITE, site, vel, 0)
-                    out["foot_vel"][i, leg] = vel[3:]
-        out["joint_ref"] = refs
+            for leg, site in enumerate(robot.foot_sites):
+                mujoco.mj_objectVelocity(m, d, mujoco.mjtObj.mjOBJ_SITE, site, vel, 0)
+                out["foot_vel"][i, leg] = vel[3:]
         out["foot_penetration"] = np.maximum(0.0, -out["foot_pos"][..., 2])
-        out["contact"] = out["foot_pos"][..., 2] < 0.0
         return out
+
+
+def _acted_torque(d, u, kp, kd, limit, limited, q0, v0, jq, jd, h, position_next, velocity_next):
+    """(J,) PD torques that acted over the step just taken, and the joints to force into saturation.
+
+    The actuator computes ``u - kp q - kd dq``; MuJoCo's integrators take q at the end
+    of the step (discrete) or the start, and dq at the end (implicit ones) or the
+    start (euler). An actuator whose start-of-step force is beyond its limit is
+    clamped by MuJoCo and has no implicit terms: its torque is the limit.
+
+    Returns:
+        torque (J,) in N m, and None or a (J,) array of -1/0/+1: joints whose torque
+        exceeded the limit and must be clamped (re-step).
+    """
+    q1, v1 = d.qpos[jq], d.qvel[jd]
+    law = u - kp * (q1 if position_next else q0) - kd * (v1 if velocity_next else v0)
+    if not limited:
+        return law, None
+    explicit = u - kp * q0 - kd * v0
+    clamped = np.abs(explicit) >= limit
+    torque = np.where(clamped, np.clip(explicit, -limit, limit), law)
+    over = (np.abs(torque) > limit) & ~clamped
+    if over.any():
+        return torque, np.where(over, np.sign(torque), 0.0)
+    return torque, None
+
+
+class _EnergyMonitor:
+    """Mechanical energy of the robot (kinetic, gravity, joint springs, soil springs) against joint work.
+
+    ``created(work)`` is how far the energy rose above its start plus the work the
+    joint actuators did: zero or negative for a correct step (soil damping, joint
+    damping and the implicit integrator only dissipate).
+    """
+
+    def __init__(self, m, d, robot, params: SoilParams, soil: SoilContact | None):
+        self.m, self.d, self.p, self.soil = m, d, params, soil
+        self.e0 = None
+        self.worst = 0.0
+        self.threshold = energy_threshold(robot, m)
+
+    def energy(self) -> float:
+        m, d = self.m, self.d
+        mujoco.mj_energyPos(m, d)
+        mujoco.mj_energyVel(m, d)
+        e = float(d.energy[0] + d.energy[1])
+        if self.soil is not None:
+            e += soil_potential(self.soil.positions(), self.soil.stored_anchor(), self.soil.in_contact(), self.p)
+        return e
+
+    def created(self, work: float) -> float:
+        e = self.energy()
+        if self.e0 is None:
+            self.e0 = e
+        created = e - self.e0 - work
+        self.worst = max(self.worst, created)
+        return created
+
+
+def soil_potential(foot_pos, anchor, contact, p: SoilParams) -> float:
+    """Energy stored in the soil springs, J: ``K_y d^2 / 2 + K_x |p_t - a|^2 / 2`` over the feet in contact.
+
+    Args:
+        foot_pos: (n, 3) or flat 3 n foot positions, m.
+        anchor: (n, 2) or flat 2 n stored touchdown points, m.
+        contact: (n,) feet in contact.
+        p: soil constants.
+    """
+    pos = np.reshape(foot_pos, (-1, 3))
+    a = np.reshape(anchor, (-1, 2))
+    c = np.asarray(contact, dtype=bool)
+    depth = np.maximum(0.0, -pos[:, 2])
+    stretch = pos[:, :2] - a
+    e = 0.5 * p.ky * depth**2 + 0.5 * p.kx * (stretch**2).sum(axis=1)
+    return float(e[c].sum())
 
 
 _HINT = (

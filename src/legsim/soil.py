@@ -24,7 +24,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-__all__ = ["SoilParams", "SoilState", "in_contact", "update_anchor", "soil_terms", "soil_force", "saturate"]
+__all__ = [
+    "SoilParams", "SoilState", "in_contact", "update_anchor", "soil_terms", "soil_force", "saturate",
+    "coulomb_bound", "touchdown_point", "StepForce", "step_force",
+]
 
 
 @dataclass(frozen=True)
@@ -39,6 +42,8 @@ class SoilParams:
         m: normal damping exponent, dimensionless.
         t_limit: (low, high) saturation of each tangential component, N.
         n_limit: (low, high) saturation of the normal component, N.
+        friction: Coulomb coefficient mu bounding |F_t| <= mu F_n, or None for the
+            paper's unbounded law.
     """
 
     kx: float
@@ -48,6 +53,7 @@ class SoilParams:
     m: float
     t_limit: tuple[float, float] = (-np.inf, np.inf)
     n_limit: tuple[float, float] = (0.0, np.inf)
+    friction: float | None = None
 
     @classmethod
     def from_config(cls, soil) -> "SoilParams":
@@ -60,6 +66,7 @@ class SoilParams:
             m=soil.normal_exponent,
             t_limit=tuple(soil.tangential_limit),
             n_limit=tuple(soil.normal_limit),
+            friction=soil.friction,
         )
 
 
@@ -159,3 +166,125 @@ def soil_force(
     force = spring - damping * np.asarray(foot_vel, dtype=float)
     contact = in_contact(foot_pos)
     return np.where(contact[:, None], saturate(force, p), 0.0)
+
+
+# -- the law over one physics step ------------------------------------------------------
+#
+# A time-stepped simulation applies one force per foot over each step [t_k, t_k + h].
+# legsim evaluates the law at the end of the step, as an implicit (backward Euler)
+# integrator does: with p the foot position at t_k and v the foot velocity the step
+# produces (J(q_k) v_{k+1}), the evaluation point is e = p + h v. Contact, the spring
+# and the saturations are decided there; the depth in the damping coefficient
+# B_y d^m is the depth at t_k. Evaluated this way the soil never creates energy:
+# over a step its springs store at most the work done on them.
+
+
+def coulomb_bound(tangential: np.ndarray, normal: np.ndarray, mu: float | None) -> tuple[np.ndarray, np.ndarray]:
+    """Project tangential forces onto the friction cone ``|F_t| <= mu F_n``.
+
+    Args:
+        tangential: (n, 2) tangential forces, N.
+        normal: (n,) normal forces, N (the cone is empty for F_n <= 0).
+        mu: friction coefficient, or None for no bound.
+
+    Returns:
+        (n, 2) bounded forces, and (n,) bool: which feet slide (the bound was active).
+    """
+    tangential = np.asarray(tangential, dtype=float)
+    if mu is None:
+        return tangential.copy(), np.zeros(tangential.shape[0], dtype=bool)
+    cap = mu * np.maximum(np.asarray(normal, dtype=float), 0.0)
+    norm = np.hypot(tangential[:, 0], tangential[:, 1])
+    slide = norm > cap
+    scale = np.where(slide, cap / np.where(norm > 0, norm, 1.0), 1.0)
+    return tangential * scale[:, None], slide
+
+
+def touchdown_point(foot_pos: np.ndarray, end_pos: np.ndarray) -> np.ndarray:
+    """(n, 2) horizontal point where the straight path ``foot_pos -> end_pos`` crosses z = 0.
+
+    ``foot_pos`` and ``end_pos`` are (n, 3), m. A path that starts inside the soil
+    (z <= 0) gives its start point.
+    """
+    foot_pos, end_pos = np.asarray(foot_pos, dtype=float), np.asarray(end_pos, dtype=float)
+    z0, z1 = foot_pos[:, 2], end_pos[:, 2]
+    drop = z0 - z1
+    frac = np.where((z0 > 0) & (drop > 0), z0 / np.where(drop > 0, drop, 1.0), 0.0)
+    frac = np.clip(frac, 0.0, 1.0)
+    return foot_pos[:, :2] + frac[:, None] * (end_pos[:, :2] - foot_pos[:, :2])
+
+
+@dataclass(frozen=True)
+class StepForce:
+    """The soil law over one step, for n feet.
+
+    Attributes:
+        force: (n, 3) force that acts on each foot over the step, world frame, N.
+        contact: (n,) bool, the evaluation point is inside the soil.
+        anchor: (n, 2) touchdown point the spring used, m.
+        damping: (n, 3) damping coefficients (B_x, B_x, B_y d^m), N s/m.
+        sliding: (n,) bool, the Coulomb bound was active.
+        next_anchor: (n, 2) the stored point for the next step, m: unchanged while
+            sticking, dragged so that the spring force lies on the cone while sliding,
+            the foot's end point out of contact.
+    """
+
+    force: np.ndarray
+    contact: np.ndarray
+    anchor: np.ndarray
+    damping: np.ndarray
+    sliding: np.ndarray
+    next_anchor: np.ndarray
+
+
+def step_force(
+    foot_pos: np.ndarray,
+    step_vel: np.ndarray,
+    anchor: np.ndarray,
+    was_in_contact: np.ndarray,
+    p: SoilParams,
+    dt: float,
+    position_weight: float = 1.0,
+) -> StepForce:
+    """The ground reaction over one physics step: equations (1) and (2) at the end of the step.
+
+    Args:
+        foot_pos: (n, 3) foot positions at the start of the step, m.
+        step_vel: (n, 3) foot velocities the force is applied with, m/s (for an
+            implicit integrator, the velocity at the end of the step).
+        anchor: (n, 2) stored touchdown points, m (used by feet that stay in contact).
+        was_in_contact: (n,) bool, the foot was in contact over the previous step.
+        p: soil constants.
+        dt: the step, s.
+        position_weight: theta in the evaluation point ``e = p + theta dt v``:
+            1 for backward Euler (legsim's implicit integrators), 0 for an
+            explicit spring (the ``euler`` integrator).
+
+    Returns:
+        The :class:`StepForce`. A foot that enters the soil in this step anchors at
+        the surface crossing of its straight path ``foot_pos -> e``, so its spring
+        starts unstretched.
+    """
+    foot_pos = np.asarray(foot_pos, dtype=float)
+    v = np.asarray(step_vel, dtype=float)
+    e = foot_pos + position_weight * dt * v
+    contact = e[:, 2] < 0.0
+    fresh = contact & ~np.asarray(was_in_contact, dtype=bool)
+    a = np.where(fresh[:, None], touchdown_point(foot_pos, e), np.asarray(anchor, dtype=float))
+    depth = np.maximum(0.0, -foot_pos[:, 2])
+    damping = np.zeros_like(foot_pos)
+    damping[:, :2] = p.bx
+    damping[:, 2] = p.by * depth**p.m
+    trial = np.empty_like(foot_pos)
+    trial[:, :2] = -p.kx * (e[:, :2] - a) - p.bx * v[:, :2]
+    trial[:, 2] = -p.ky * e[:, 2] - damping[:, 2] * v[:, 2]
+    trial = saturate(trial, p)
+    tangential, sliding = coulomb_bound(trial[:, :2], trial[:, 2], p.friction)
+    force = np.where(contact[:, None], np.column_stack([tangential, trial[:, 2]]), 0.0)
+    sliding &= contact
+    next_anchor = np.where(contact[:, None], a, e[:, :2])
+    if p.kx > 0:
+        dragged = e[:, :2] + tangential / p.kx
+        next_anchor = np.where(sliding[:, None], dragged, next_anchor)
+    return StepForce(force, contact, np.where(contact[:, None], a, e[:, :2]), np.where(contact[:, None], damping, 0.0),
+                     sliding, next_anchor)

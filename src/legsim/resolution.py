@@ -1,0 +1,90 @@
+"""Whether a time step resolves the soil, and how much energy a step may create before a run is diverged.
+
+The soil springs are integrated at the end of each step (backward Euler), which is
+stable for any stiffness but damps a spring whose natural frequency the step does
+not resolve. The stiffest mode is a single foot on the soil: its apparent mass
+along the normal, ``m_a = 1 / (J M^-1 J^T)_zz`` at the foot, on the normal
+stiffness ``K_y`` (and the tangential one on ``K_x``) gives ``omega = sqrt(K / m_a)``.
+A run with ``omega h`` above :data:`MAX_OMEGA_H` is refused as "unresolved": its
+figures would depend on the step, not on the soil.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import mujoco
+import numpy as np
+
+__all__ = ["MAX_OMEGA_H", "Resolution", "soil_resolution", "apparent_masses", "energy_threshold"]
+
+#: largest omega * h accepted (omega: the soil's stiffest natural frequency, rad/s)
+MAX_OMEGA_H = 50.0
+
+
+@dataclass(frozen=True)
+class Resolution:
+    """Attributes:
+        omega_h: omega * h of the stiffest soil mode, dimensionless.
+        omega: its natural frequency, rad/s.
+        constant: the config field of the stiffness that sets it.
+        max_timestep: the largest step that resolves it, s.
+        resolved: omega_h <= MAX_OMEGA_H.
+        message: what to change, when not resolved.
+    """
+
+    omega_h: float
+    omega: float
+    constant: str
+    max_timestep: float
+    resolved: bool
+    message: str | None
+
+
+def apparent_masses(robot, data: mujoco.MjData) -> np.ndarray:
+    """(n_legs, 3) apparent mass of each foot along x, y, z at the state in ``data``, kg.
+
+    ``1 / (J M^-1 J^T)_aa``: the mass a force on the foot along axis a accelerates.
+    """
+    m = robot.model
+    mujoco.mj_forward(m, data)
+    out = np.zeros((robot.n_legs, 3))
+    jac = np.zeros((3, m.nv))
+    for leg, site in enumerate(robot.foot_sites):
+        mujoco.mj_jacSite(m, data, jac, None, site)
+        minv_jt = np.zeros((3, m.nv))  # rows: M^-1 J_a^T
+        mujoco.mj_solveM(m, data, minv_jt, np.ascontiguousarray(jac))
+        out[leg] = 1.0 / np.einsum("an,an->a", jac, minv_jt)
+    return out
+
+
+def soil_resolution(robot, data: mujoco.MjData, params, sim) -> Resolution:
+    """How well ``sim.timestep`` resolves the soil of ``params`` on ``robot`` (state in ``data``)."""
+    h = float(robot.model.opt.timestep)
+    masses = apparent_masses(robot, data)
+    m_t = float(masses[:, :2].min())
+    m_n = float(masses[:, 2].min())
+    modes = [(math.sqrt(params.ky / m_n), "ground.soil.normal_stiffness", params.ky),
+             (math.sqrt(params.kx / m_t), "ground.soil.tangential_stiffness", params.kx)]
+    omega, field, value = max(modes)
+    omega_h = omega * h
+    max_dt = MAX_OMEGA_H / omega if omega > 0 else math.inf
+    resolved = omega_h <= MAX_OMEGA_H
+    message = None
+    if not resolved:
+        message = (f"{field} = {value:g} N/m is too stiff for simulation.timestep = {h:g} s: the foot's "
+                   f"natural frequency on it is {omega:.4g} rad/s and omega * timestep = {omega_h:.3g} > "
+                   f"{MAX_OMEGA_H:g}; use simulation.timestep <= {max_dt:.3g} s or a softer soil")
+    return Resolution(omega_h, omega, field, max_dt, resolved, message)
+
+
+def energy_threshold(robot, model: mujoco.MjModel) -> float:
+    """Energy (J) a run may gain beyond the joints' work before it counts as diverged.
+
+    5 % of the robot's weight times its leg length, at least 1 J: far above the
+    round-off of a correct step, far below a numerical blow-up.
+    """
+    g = float(np.linalg.norm(model.opt.gravity))
+    length = float(model.stat.extent) * 0.5
+    return max(1.0, 0.05 * robot.total_mass * max(g, 1.0) * length)
