@@ -83,7 +83,8 @@ def test_divergence_exit_code_and_files_kept(tmp_path):
     res = RUNNER.invoke(app, ["run", "examples/paper_quadruped.toml", "--out", str(tmp_path),
                               "--set", "simulation.integrator=euler", "--set", "simulation.timestep=0.005",
                               "--set", "simulation.record_interval=0.005",
-                              "--set", "ground.soil.normal_stiffness=1e9", "--set", "ground.soil.tangential_damping=1e8"])
+                              "--set", "robot.body.spine.stiffness=1e7", "--set", "ground.soil.normal_stiffness=1e4",
+                              "--set", "ground.soil.tangential_stiffness=1e4"])
     assert res.exit_code == 3
     assert "simulation diverged at t = " in res.output
     s = json.loads((tmp_path / "summary.json").read_text())

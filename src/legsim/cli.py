@@ -72,6 +72,9 @@ def run(
     if result.error is not None:
         typer.echo(f"error: {result.error}", err=True)
         raise typer.Exit(3)
+    if result.status == "unresolved":
+        typer.echo(f"error: {s['error']}", err=True)
+        raise typer.Exit(5)
 
 
 @app.command()

@@ -346,7 +346,10 @@ class GaitConfig(_Section):
 
 
 class SimulationConfig(_Section):
-    timestep: float = Field(0.001, gt=0, le=0.05, description="physics time step, s")
+    timestep: float = Field(
+        0.0005, gt=0, le=0.05,
+        description="physics time step, s (0.5 ms: the paper figures within 1 % of the small-step limit)",
+    )
     duration: float = Field(7.0, gt=0, description="simulated time, s")
     record_interval: float = Field(0.002, gt=0, description="time between recorded samples, s")
     integrator: Literal["discrete", "implicitfast", "implicit", "euler"] = Field(

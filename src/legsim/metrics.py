@@ -198,13 +198,19 @@ def _integral(time: np.ndarray, y: np.ndarray) -> float:
     return float(np.trapezoid(y, time)) if time.size > 1 else 0.0
 
 
-def energy_per_distance(time, torque, velocity, com) -> tuple[float, float, float]:
+def energy_per_distance(time, torque, velocity, com, power=None) -> tuple[float, float, float]:
     """(E in J, d in m, E/d in J/m): absolute mechanical energy of all joints per net distance.
 
+    With ``power`` (n, J), each sample's mean power over its record interval (the
+    ``joint_power`` signal), ``E = sum |P| dt_record``: the work the acted torques did
+    over the steps, exactly. Without it, the trapezoidal integral of ``|tau w|``.
     ``E/d`` is inf when the robot did not move (d < 1 mm).
     """
     time = np.asarray(time, dtype=float)
-    e = _integral(time, np.abs(mechanical_power(torque, velocity)).sum(axis=1))
+    if power is not None and time.size > 1:
+        e = float(np.abs(np.asarray(power)).sum() * (time[1] - time[0]))
+    else:
+        e = _integral(time, np.abs(mechanical_power(torque, velocity)).sum(axis=1))
     com = np.asarray(com)
     d = float(np.hypot(*(com[-1, :2] - com[0, :2]))) if len(com) else 0.0
     return e, d, (e / d if d > 1e-3 else math.inf)
@@ -345,7 +351,8 @@ def locomotion_metrics(
         return out
     tau, vel = signals["joint_torque"][w], signals["joint_velocity"][w]
     com = signals["com_pos"][w]
-    e, d, e_av = energy_per_distance(t, tau, vel, com)
+    acted_power = signals["joint_power"][w] if "joint_power" in signals else None
+    e, d, e_av = energy_per_distance(t, tau, vel, com, acted_power)
     span = float(t[-1] - t[0])
     out["mechanical_energy_J"] = e
     out["energy_per_distance_Jpm"] = e_av
@@ -367,7 +374,7 @@ def locomotion_metrics(
     roll, pitch = roll_pitch(signals["base_quat"][w])
     out["roll_rms_rad"] = float(_rms(roll - roll.mean()))
     out["pitch_rms_rad"] = float(_rms(pitch - pitch.mean()))
-    power = mechanical_power(tau, vel)
+    power = acted_power if acted_power is not None else mechanical_power(tau, vel)
     names = list(joint_names)
     out["joint_peak_torque_Nm"] = dict(zip(names, np.abs(tau).max(axis=0).tolist()))
     out["joint_rms_torque_Nm"] = dict(zip(names, _rms(tau).tolist()))

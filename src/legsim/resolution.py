@@ -19,8 +19,10 @@ import numpy as np
 
 __all__ = ["MAX_OMEGA_H", "Resolution", "soil_resolution", "apparent_masses", "energy_threshold"]
 
-#: largest omega * h accepted (omega: the soil's stiffest natural frequency, rad/s)
-MAX_OMEGA_H = 50.0
+#: largest omega * h accepted (omega: the soil's stiffest natural frequency, rad/s). Measured on
+#: the paper trot (benchmarks/convergence.py): at omega h = 1.0 (0.5 ms) every headline figure is
+#: within 0.4 % of the 1/8-step reference, at omega h = 2.0 (1 ms) peak torque is 14 % off.
+MAX_OMEGA_H = 1.2
 
 
 @dataclass(frozen=True)

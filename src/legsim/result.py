@@ -29,14 +29,24 @@ SIGNALS: dict[str, tuple[str, str, str]] = {
     "joint_angle": ("(n, J)", "rad", "leg joint angles, legsim convention"),
     "joint_velocity": ("(n, J)", "rad/s", "leg joint rates"),
     "joint_ref": ("(n, J)", "rad", "reference angles"),
-    "joint_torque": ("(n, J)", "N m", "actuator torques (after saturation)"),
+    "joint_torque": ("(n, J)", "N m", "torque that acted: mean over the sample's record interval (after saturation)"),
+    "joint_power": ("(n, J)", "W", "mean mechanical power over the interval: acted torque times the step's angle "
+                                   "change, summed, over the interval"),
     "spine_angle": ("(n, S)", "rad", "inter-block hinge angles"),
     "foot_pos": ("(n, L, 3)", "m", "foot points, world frame"),
     "hip_pos": ("(n, L, 3)", "m", "hip joint centres, world frame"),
     "foot_vel": ("(n, L, 3)", "m/s", "foot point velocities, world frame"),
-    "foot_force": ("(n, L, 3)", "N", "ground reaction on each foot, world frame"),
+    "foot_force": ("(n, L, 3)", "N", "ground reaction on each foot, world frame: mean over the sample's record "
+                                     "interval (its impulse divided by the interval)"),
+    "foot_force_step": ("(n, L, 3)", "N", "the force that acted over the sample's first physics step"),
+    "foot_step_vel": ("(n, L, 3)", "m/s", "velocity that force was applied with: J(q_k) v_(k+1), the end-of-step "
+                                          "foot velocity (the start-of-step one under euler)"),
+    "soil_anchor": ("(n, L, 2)", "m", "touchdown point (x, y) the tangential spring used over that step"),
+    "soil_damping": ("(n, L, 3)", "N s/m", "damping coefficients of that step: B_x, B_x, B_y d^m (d at the sample)"),
     "foot_penetration": ("(n, L)", "m", "depth of the foot below the ground (>= 0)"),
-    "contact": ("(n, L)", "bool", "foot inside the soil"),
+    "contact": ("(n, L)", "bool", "foot in the soil over the sample's first step (in at its start or end)"),
+    "sliding": ("(n, L)", "bool", "the Coulomb bound was active over that step (ground.soil.friction)"),
+    "slip": ("(n, L)", "m", "cumulative slip of each foot on the friction cone (anchor drag) up to the sample"),
 }
 
 

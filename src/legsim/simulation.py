@@ -47,7 +47,9 @@ _STATE = mujoco.mjtState.mjSTATE_INTEGRATION
 _CHUNK = 2048  # gait references are evaluated this many steps at a time
 _CHECK_INTERVAL = 0.01  # s between fall / divergence checks
 _MAX_SPEED = 1e3  # m/s or rad/s: anything faster is a numerical blow-up
-_FORCE_SATURATION = 1e12  # N m: a feed-forward this large makes MuJoCo clamp the actuator at its limit
+_FORCE_SATURATION = 1e8  # N m: a feed-forward this large makes MuJoCo clamp the actuator at its limit
+# MuJoCo's instability warnings: any of them makes the run "diverged"
+_BAD_WARNINGS = ("mjWARN_BADQACC", "mjWARN_BADQVEL", "mjWARN_BADQPOS", "mjWARN_BADCTRL")
 
 #: signals the loop records, name -> shape in terms of (n, L, J)
 STEP_SIGNALS = ("foot_force", "foot_force_step", "foot_step_vel", "soil_anchor", "soil_damping",
@@ -81,6 +83,8 @@ class _Outcome:
     error: SimulationDiverged | OutOfReach | None
     unresolved_steps: int = 0
     resteps: int = 0
+    inexact_steps: int = 0
+    warnings: dict | None = None
     energy_created: float = 0.0
 
 
@@ -186,6 +190,10 @@ class Simulation:
             outcome = _Outcome(0, None, None)
         else:
             outcome = self._loop(d, n_steps, every, rec, hook)
+        warnings = mujoco_warnings(d)
+        bad = {k: v for k, v in warnings.items() if k in _BAD_WARNINGS}
+        if bad and outcome.error is None:
+            outcome.error = SimulationDiverged(float(d.time), f"MuJoCo warned {bad}", _HINT)
         n = outcome.n_samples
         signals = self._signals(rec.states[:n])
         signals["joint_ref"] = rec.refs[:n]
@@ -219,6 +227,8 @@ class Simulation:
             "steps": int(round(signals["time"][-1] / dt)) if signals["time"].size else 0,
             "contact_resteps": outcome.resteps,
             "contact_unresolved_steps": outcome.unresolved_steps,
+            "contact_inexact_steps": outcome.inexact_steps,
+            "mujoco_warnings": warnings,
             "energy_created_J": outcome.energy_created,
             "soil_step_resolution": None if resolution is None else resolution.omega_h,
             "wall_time_s": wall,
@@ -343,7 +353,7 @@ class Simulation:
                             progress.update(check_every * dt)
                         if hook is not None and hook(d) is False:
                             n_rec = min(n_rec, k // every)  # drop samples whose interval is incomplete
-                            return _Outcome(n_rec, fell_at, None, unresolved, resteps, energy.worst)
+                            return _Outcome(n_rec, fell_at, None, unresolved, resteps, energy.worst, _inexact(soil))
                     step2(m, d)
                     iterations = 0
                     while True:
@@ -379,7 +389,7 @@ class Simulation:
                     k += 1
         except (SimulationDiverged, OutOfReach) as err:
             n_rec = min(n_rec, k // every)  # steps 0..k-1 were taken: drop samples whose interval is incomplete
-            return _Outcome(n_rec, fell_at, err, unresolved, resteps, energy.worst)
+            return _Outcome(n_rec, fell_at, err, unresolved, resteps, energy.worst, _inexact(soil))
         finally:
             if progress is not None:
                 progress.close()
@@ -387,9 +397,9 @@ class Simulation:
         if not np.isfinite(qvel).all() or np.abs(qvel).max() > _MAX_SPEED:
             return _Outcome(n_rec, fell_at, SimulationDiverged(d.time, "velocities exceeded 1e3 (m/s or rad/s) "
                                                                       "at the end of the run", _HINT),
-                            unresolved, resteps, energy.worst)
+                            unresolved, resteps, energy.worst, _inexact(soil))
         energy.created(work_total)
-        return _Outcome(n_rec, fell_at, None, unresolved, resteps, energy.worst)
+        return _Outcome(n_rec, fell_at, None, unresolved, resteps, energy.worst, _inexact(soil))
 
     # -- after the run ----------------------------------------------------------------
 
@@ -435,6 +445,22 @@ class Simulation:
                 out["foot_vel"][i, leg] = vel[3:]
         out["foot_penetration"] = np.maximum(0.0, -out["foot_pos"][..., 2])
         return out
+
+
+def mujoco_warnings(d: mujoco.MjData) -> dict[str, int]:
+    """MuJoCo's warning counters that fired during a run: name -> count."""
+    out = {}
+    for name, w in mujoco.mjtWarning.__members__.items():
+        if name == "mjNWARNING":
+            continue
+        count = int(d.warning[int(w)].number)
+        if count:
+            out[name] = count
+    return out
+
+
+def _inexact(soil: SoilContact | None) -> int:
+    return 0 if soil is None else soil.inexact_steps
 
 
 def _acted_torque(d, u, kp, kd, limit, limited, q0, v0, jq, jd, h, position_next, velocity_next):
