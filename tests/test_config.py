@@ -40,8 +40,8 @@ def test_bad_choice_lists_the_valid_ones(make_config):
 
 
 def test_rates_must_divide(make_config):
-    with pytest.raises(legsim.ConfigError, match=r"record_interval \(0.0015 s\) must be a whole multiple of timestep"):
-        make_config("simulation.record_interval=0.0015")
+    with pytest.raises(legsim.ConfigError, match=r"record_interval \(0.0007 s\) must be a whole multiple of timestep"):
+        make_config("simulation.record_interval=0.0007")
 
 
 def test_grid_needs_four_legs(make_config):

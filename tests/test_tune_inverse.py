@@ -74,8 +74,10 @@ def test_tune_command_writes_a_runnable_config(tmp_path):
     assert cfg.control.hip.kp > 10 and legsim.simulate(cfg).status == "ok"
 
 
-@pytest.mark.parametrize("integrator,tol", [("implicitfast", 1e-8), ("discrete", 2e-3)])
-def test_inverse_dynamics_reproduces_the_applied_torques(make_config, integrator, tol):
+@pytest.mark.parametrize("integrator", ["implicitfast", "discrete"])
+def test_inverse_dynamics_reproduces_the_acted_torques(make_config, integrator):
+    """Newton's law on the saved states, minus the acted soil forces, gives the recorded joint torque."""
+    tol = 1e-6  # the iterative solve of the discrete step (model tolerance 1e-11)
     cfg = make_config(f"simulation.integrator={integrator}", "simulation.duration=2")
     res = inverse_dynamics(cfg, "simulated")
     peak = np.abs(res.applied).max()

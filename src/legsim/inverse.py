@@ -3,15 +3,15 @@
 Two modes:
 
 * ``simulated``: the motion of a simulated run (recorded at every physics step).
-  MuJoCo's ``mj_inverse`` gives the generalized force that produces each step's
-  velocity change ``qacc = (v[k+1] - v[k]) / h`` with the flag ``invdiscrete``
-  (so that the integrator's implicit terms are undone). The soil acts on the
-  feet through actuators; their generalized force is subtracted, leaving the
-  torque each leg joint's motor must supply::
+  The equations of motion of each step, ``M(q_k) (v[k+1] - v[k]) / h + c(q_k, v_k)``
+  (MuJoCo's ``mj_inverse`` with actuation disabled), minus the soil forces that
+  acted on the feet (the run's ``foot_force``, through the foot Jacobians), leave
+  the torque each leg joint's motor supplied::
 
-      tau_j = qfrc_inverse[j] - (qfrc_actuator[j] - tau_motor_j)
+      tau_j = [M qacc + c - sum_feet J_foot^T F_foot]_j
 
-  where ``qfrc_actuator[j] - tau_motor_j`` is the soil's share at joint j.
+  It equals the run's ``joint_torque`` (the torque that acted) to round-off, which
+  the tests check: the two are one definition, closed by Newton's law.
 * ``fixed-base``: the reference motion of the gait with the trunk held still in
   the air (no ground): ``q = q_ref``, ``dq/dt = dq_ref/dt``, ``d2q/dt2`` by finite
   differences of the reference rates, free joint and spine at rest. This is the
@@ -107,43 +107,49 @@ class InverseResult:
         return fig
 
 
-def inverse_of_states(robot, states: np.ndarray, dt: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def inverse_of_states(robot, states: np.ndarray, dt: float,
+                      foot_force: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
     """Inverse dynamics of consecutive recorded states (one physics step apart).
 
     Args:
         robot: :class:`legsim.model.RobotModel` the states belong to.
         states: (n, nstate) ``mjSTATE_INTEGRATION`` rows, ``dt`` apart.
         dt: the physics step, s.
+        foot_force: (n, L, 3) soil force that acted on each foot over each step, N
+            (None: no ground).
 
     Returns:
-        (torque (n-1, J) N m, applied (n-1, J) N m, velocity (n-1, J) rad/s) at states 0 .. n-2.
+        (torque (n-1, J) N m, velocity (n-1, J) rad/s) at states 0 .. n-2.
     """
     m = robot.model
     d = mujoco.MjData(m)
     spec = mujoco.mjtState.mjSTATE_INTEGRATION
     J = robot.n_joints
     dof = robot.joint_dof
-    saved = m.opt.enableflags
-    m.opt.enableflags = saved | int(mujoco.mjtEnableBit.mjENBL_INVDISCRETE)
+    saved = m.opt.disableflags
+    m.opt.disableflags = saved | int(mujoco.mjtDisableBit.mjDSBL_ACTUATION)
+    jac = np.zeros((3, m.nv))
     try:
         n = states.shape[0] - 1
-        torque, applied, vel = np.zeros((n, J)), np.zeros((n, J)), np.zeros((n, J))
+        torque, vel = np.zeros((n, J)), np.zeros((n, J))
         v_next = np.zeros(m.nv)
         for k in range(n):
             mujoco.mj_setState(m, d, states[k + 1], spec)
             v_next[:] = d.qvel
             mujoco.mj_setState(m, d, states[k], spec)
             mujoco.mj_forward(m, d)
-            motor = d.actuator_force[:J].copy()
-            soil = d.qfrc_actuator[dof] - motor
             d.qacc[:] = (v_next - d.qvel) / dt
             mujoco.mj_inverse(m, d)
-            torque[k] = d.qfrc_inverse[dof] - soil
-            applied[k] = motor
+            soil = np.zeros(m.nv)
+            if foot_force is not None:
+                for leg, site in enumerate(robot.foot_sites):
+                    mujoco.mj_jacSite(m, d, jac, None, site)
+                    soil += jac.T @ foot_force[k, leg]
+            torque[k] = d.qfrc_inverse[dof] - soil[dof]
             vel[k] = d.qvel[dof]
     finally:
-        m.opt.enableflags = saved
-    return torque, applied, vel
+        m.opt.disableflags = saved
+    return torque, vel
 
 
 def inverse_dynamics(config, mode: str = "simulated") -> InverseResult:
@@ -166,9 +172,10 @@ def inverse_dynamics(config, mode: str = "simulated") -> InverseResult:
             update={"record_interval": config.simulation.timestep})})
         sim = Simulation(sim_cfg)
         result = sim.run()
-        torque, applied, vel = inverse_of_states(sim.robot, result.state, sim_cfg.simulation.timestep)
+        forces = result.signals["foot_force"] if sim.robot.has_ground else None
+        torque, vel = inverse_of_states(sim.robot, result.state, sim_cfg.simulation.timestep, forces)
         return InverseResult("simulated", result.signals["time"][:-1], list(sim.robot.joint_names), torque, vel,
-                             applied)
+                             result.signals["joint_torque"][:-1])
     if mode == "fixed-base":
         from legsim.gait import make_gait
         from legsim.model import build_model

@@ -177,6 +177,10 @@ def build_model(cfg: Config) -> RobotModel:
         "implicitfast": mujoco.mjtIntegrator.mjINT_IMPLICITFAST,
         "discrete": mujoco.mjtIntegrator.mjINT_DISCRETE,
     }[sim.integrator]
+    # The discrete integrator solves each step iteratively: at MuJoCo's default tolerance
+    # (1e-8) the acted torques miss Newton's law by up to 1e-2 N m; at 1e-11 by 4e-6 N m,
+    # at no extra cost here (tests/test_tune_inverse.py closes the equations of motion).
+    spec.option.tolerance = 1e-11
     spec.compiler.degree = False
     spec.visual.global_.offwidth = 1280
     spec.visual.global_.offheight = 720

@@ -1,0 +1,62 @@
+"""Convergence of the headline figures in the time step, for the README.
+
+Runs an example (default: the paper trot) at the default step and at 2, 4 and 8 times
+smaller steps, and prints a Markdown table of dt, distance, mean speed, E_av, minimum
+trunk height, peak torque and wall time, each figure's error against the smallest
+step, then ``name=value`` lines: ``worst_error_at_default`` (largest relative error
+of the default step's figures against the reference) and ``wall_per_sim_s`` at each step.
+
+    python benchmarks/convergence.py [CONFIG] [--set key=value ...]
+"""
+
+from __future__ import annotations
+
+import sys
+import time
+
+import legsim
+
+FIGURES = [
+    ("distance_m", "distance (m)"),
+    ("mean_forward_speed_mps", "mean speed (m/s)"),
+    ("energy_per_distance_Jpm", "E_av (J/m)"),
+    ("min_body_height_m", "min trunk height (m)"),
+    ("peak_joint_torque_Nm", "peak torque (N m)"),
+]
+
+
+def main(argv: list[str]) -> None:
+    config = argv[0] if argv and not argv[0].startswith("--") else "examples/paper_quadruped.toml"
+    overrides = [a for a in argv if "=" in a and not a.startswith("--")]
+    base = legsim.load_config(config, ["simulation.progress=false", *overrides])
+    dt0 = base.simulation.timestep
+    rows = []
+    for factor in (1, 2, 4, 8):
+        dt = dt0 / factor
+        cfg = legsim.load_config(config, ["simulation.progress=false", *overrides, f"simulation.timestep={dt}"])
+        t0 = time.perf_counter()
+        r = legsim.simulate(cfg)
+        wall = time.perf_counter() - t0
+        rows.append((dt, r.summary, wall))
+    ref = rows[-1][1]
+    print(f"{config}, integrator {base.simulation.integrator}, reference dt = {rows[-1][0] * 1e3:g} ms\n")
+    print("| dt (ms) | status | " + " | ".join(label for _, label in FIGURES) + " | wall (s) |")
+    print("|---" * (len(FIGURES) + 3) + "|")
+    worst = 0.0
+    for dt, s, wall in rows:
+        cells = []
+        for key, _ in FIGURES:
+            v, v_ref = s[key], ref[key]
+            err = abs(v - v_ref) / abs(v_ref) if v_ref else 0.0
+            if dt == dt0:
+                worst = max(worst, err)
+            cells.append(f"{v:.4g} ({100 * err:+.2f} %)" if dt != rows[-1][0] else f"{v:.4g}")
+        print(f"| {dt * 1e3:g} | {s['status']} | " + " | ".join(cells) + f" | {wall:.2f} |")
+    print()
+    print(f"worst_error_at_default={worst:.4f}")
+    for dt, s, wall in rows:
+        print(f"wall_per_sim_s_at_{dt * 1e3:g}ms={wall / s['duration_s']:.4f}")
+
+
+if __name__ == "__main__":
+    main(sys.argv[1:])
