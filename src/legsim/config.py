@@ -362,6 +362,11 @@ class SimulationConfig(_Section):
     gravity: float = Field(9.81, ge=0, description="gravitational acceleration, m/s^2")
     ground: bool = Field(True, description="false removes the ground (soil and plane): free fall")
     progress: bool = Field(True, description="show a progress bar on the terminal")
+    resolution_check: bool = Field(
+        True,
+        description="refuse a soil the step cannot resolve (status unresolved); false runs it anyway and "
+                    "records soil_step_resolution in the summary",
+    )
 
     @model_validator(mode="after")
     def _rates_divide(self) -> "SimulationConfig":

@@ -4,8 +4,8 @@ MuJoCo applies each foot's soil force through two actuators per axis: a force
 actuator (``ctrl = s``, explicit) and a damper (``force = -ctrl * v``), whose
 velocity MuJoCo's implicit integrators take at the end of the step. Any force of
 the form ``s - g v`` is therefore applied with ``v`` the velocity the step
-produces (``J(q_k) v_{k+1}``), which is what keeps 1e6 N s/m soils stable at 1 ms.
-For the law evaluated at the end of the step this means, per axis:
+produces (``J(q_k) v_{k+1}``), which is what keeps 1e6 N s/m soils stable. For the
+law evaluated at the end of the step this means, per axis:
 
     in the soil, unsaturated   s = -K (p - a),      g = c + theta h K
     saturated / sliding        s = the bound,       g = 0
@@ -18,7 +18,24 @@ applied and, where the guess was wrong (touchdown, lift-off, a saturation or the
 friction cone becoming active), restores the state and steps again with the
 corrected rows: an active-set iteration, typically one extra step at a touchdown.
 The accepted step is one where the force that acted equals the law at the applied
-velocity (to ``RTOL``) and every bound holds exactly.
+velocity (to :data:`RTOL` / :data:`ATOL`) and every bound holds exactly.
+
+**No consistent flag.** The paper's tangential force appears in full the moment a
+foot touches the soil (with B_x = 2e6 N s/m, ``B_x v`` is kilonewtons at mm/s), so a
+lightly loaded foot above the soil at the start of a step can have no consistent
+contact flag: touching, the tangential force lifts it out; free, it sinks in. Such a
+foot is held free for that step and, if it ends inside, enters the soil at the next
+step with its touchdown point at the crossing. That step does not obey the law
+exactly (``soil_exact`` is False, counted in ``contact_inexact_steps``), but its
+bounds hold. Resolving it on the surface instead (a Filippov fraction of the
+contact force, found by a secant) was tried: it cost 1.5 extra steps per step and
+left the paper trot 6 % short of its small-step limit at 0.5 ms, against 0.5 % for
+this rule. With a Coulomb bound (``ground.soil.friction``) the law is continuous
+and the case does not arise.
+
+A row that is neither consistent saturated nor linear (the feet's axes are coupled
+through the legs, so a pure active set can cycle) keeps its bound, which the force
+must not cross; that step is also counted as inexact.
 
 Scalar Python on purpose: for a handful of feet it is several times faster than
 NumPy on tiny arrays. :func:`legsim.soil.step_force` is the reference the tests
@@ -34,13 +51,16 @@ import numpy as np
 
 from legsim.soil import SoilParams
 
-__all__ = ["SoilContact", "RTOL", "MAX_ITERATIONS"]
+__all__ = ["SoilContact", "RTOL", "ATOL", "MAX_ITERATIONS"]
 
-#: relative (and absolute, in N) tolerance of the acted force against the law
-RTOL = 1e-7
+#: relative tolerance of the acted force against the law
+RTOL = 1e-6
+#: N: absolute tolerance. Forces of the form -c v with c ~ 1e6 N s/m are known to the
+#: precision of MuJoCo's iterative step (velocities to ~1e-11 m/s), about 1e-5 N.
+ATOL = 1e-5
 #: active-set iterations per step before the step is accepted as unresolved
-MAX_ITERATIONS = 8
-_SHRINK = 1.0 - 1e-9  # a sliding force is put this much inside the cone
+MAX_ITERATIONS = 16
+_SHRINK = 1.0 - 1e-8  # a sliding force is aimed this much inside the cone
 
 
 class SoilContact:
@@ -65,6 +85,8 @@ class SoilContact:
         contact: n flags, in the soil over the step.
         sliding: n flags, on the friction cone over the step.
         slip: n cumulative slip distances (anchor drag), m.
+        exact: the acted forces equal the law at the applied velocity.
+        inexact_steps: how many accepted steps were not exact.
     """
 
     def __init__(self, model: mujoco.MjModel, data: mujoco.MjData, first_spring: int, n_feet: int,
@@ -82,8 +104,19 @@ class SoilContact:
         self._data = data
         self._rows = np.arange(s0, s0 + 3 * n)
         pos = self._length.tolist()
+        self._pos: list[float] = pos
         self._stored = [pos[3 * i + a] for i in range(n) for a in (0, 1)]
-        self._was = [False] * n
+        self._was = [False] * n  # the last step ended inside the soil
+        self._s = [0.0] * (3 * n)
+        self._g = [0.0] * (3 * n)
+        self._used = [False] * n  # contact flag of the rows written
+        self._free = [False] * n  # feet held free for this step (no consistent flag)
+        self._seen: list[set] = [set() for _ in range(n)]  # flags tried in this step
+        self._lock: list[float | None] = [None] * (3 * n)
+        self._rows_seen: list[set] = [set() for _ in range(3 * n)]
+        self._slides: list[list] = [[] for _ in range(n)]  # (c, |F| - mu F_n) of this step's tries
+        self._slide_rows = [False] * n  # the rows written are a sliding damper
+        self._slide_c = [0.0] * n
         self.force = [0.0] * (3 * n)
         self.velocity = [0.0] * (3 * n)
         self.damping = [0.0] * (3 * n)
@@ -91,15 +124,7 @@ class SoilContact:
         self.contact = [False] * n
         self.sliding = [False] * n
         self.slip = [0.0] * n
-        self._next = list(self._stored)
-        self._s = [0.0] * (3 * n)
-        self._g = [0.0] * (3 * n)
-        self._pos: list[float] = pos
-        self._used = [False] * n  # contact flag of the rows written
-        self._free = [False] * n  # feet held free for this step (no consistent contact flag)
-        self._seen: list[set] = [set() for _ in range(n)]
-        self._rows_seen: list[set] = [set() for _ in range(3 * n)]
-        self._lock: list[float | None] = [None] * (3 * n)
+        self.exact = True
         self.inexact_steps = 0
 
     # -- one step ---------------------------------------------------------------------
@@ -107,10 +132,12 @@ class SoilContact:
     def begin(self) -> None:
         """Read the feet after ``mj_step1`` and write the first guess of the step's rows."""
         self._pos = self._length.tolist()
-        self._free = [False] * self.n
-        self._seen = [set() for _ in range(self.n)]
-        self._rows_seen = [set() for _ in range(3 * self.n)]
-        self._lock = [None] * (3 * self.n)
+        n = self.n
+        self._free = [False] * n
+        self._seen = [set() for _ in range(n)]
+        self._lock = [None] * (3 * n)
+        self._rows_seen = [set() for _ in range(3 * n)]
+        self._slides = [[] for _ in range(n)]
         self._apply_law(self._vel0.tolist())
 
     def rewrite(self) -> None:
@@ -128,7 +155,7 @@ class SoilContact:
         return self._stored
 
     def in_contact(self) -> list[bool]:
-        """n flags: the foot was in the soil over the last accepted step."""
+        """n flags: the last accepted step ended inside the soil."""
         return self._was
 
     def applied_velocity(self) -> list[float]:
@@ -151,23 +178,19 @@ class SoilContact:
         acted = [s - g * v for s, g, v in zip(self._s, self._g, velocity)]
         law = self._law(velocity)
         ok = self._consistent(acted, law[0])
-        for j in range(3 * self.n):
-            saturated = self._g[j] == 0.0 and self._used[j // 3]
-            self._rows_seen[j].add(saturated)
-            if (self._lock[j] is None and len(self._rows_seen[j]) == 2 and saturated
-                    and abs(acted[j] - law[0][j]) > RTOL * (1.0 + abs(law[0][j]))):
-                # Neither the saturated nor the linear row is consistent (the feet's axes
-                # are coupled through the legs): keep the bound, which the force must not
-                # cross. The step is then counted as inexact (see accept).
-                self._lock[j] = self._s[j]
+        self._lock_cycles(acted, law[0])
         for i in range(self.n):
+            j = 3 * i
+            if law[4][i] and self._slide_rows[i]:
+                # (coefficient tried, how far the force it gave is off the cone)
+                cap = math.hypot(law[0][j], law[0][j + 1])
+                self._slides[i].append((self._slide_c[i], math.hypot(acted[j], acted[j + 1]) - cap * _SHRINK))
+            else:
+                self._slides[i] = []
             used = self._used[i]
             self._seen[i].add(used)
             if law[1][i] != used and len(self._seen[i]) == 2 and not self._free[i]:
-                # A foot above the soil at the start that the tangential force lifts out
-                # whenever it touches: no consistent contact flag exists. It stays free
-                # for this step and, if it ends below the surface, enters at the next.
-                self._free[i] = True
+                self._free[i] = True  # no consistent flag (see the module docstring)
                 ok = False
         if ok:
             return True
@@ -179,9 +202,11 @@ class SoilContact:
         n, h, th = self.n, self.h, self.theta
         self.force = [s - g * v for s, g, v in zip(self._s, self._g, velocity)]
         self.velocity = list(velocity)
-        law, contact, anchor, damping, sliding, nxt = self._law(velocity)
+        _, contact, anchor, damping, sliding, nxt = self._law(velocity)
         self.contact, self.anchor, self.damping, self.sliding = contact, anchor, damping, sliding
-        if any(abs(f - g) > RTOL * (1.0 + abs(g)) for f, g in zip(self.force, law)):
+        pure = self._law(velocity, pure=True)[0]
+        self.exact = all(abs(f - g) <= ATOL + RTOL * abs(g) for f, g in zip(self.force, pure))
+        if not self.exact:
             self.inexact_steps += 1
         was = [False] * n
         for i in range(n):
@@ -190,8 +215,8 @@ class SoilContact:
             ez = pz + th * h * velocity[j + 2]
             if sliding[i]:
                 self.slip[i] += math.hypot(nxt[2 * i] - anchor[2 * i], nxt[2 * i + 1] - anchor[2 * i + 1])
-            if ez < 0.0 and not contact[i] and pz > 0.0:
-                # a free foot that ends inside (see retry): its touchdown point is the crossing
+            if self._free[i] and ez < 0.0 and pz > 0.0:
+                # held free but ending inside: it enters at the next step, anchored at the crossing
                 f = pz / (pz - ez)
                 nxt[2 * i] = self._pos[j] + f * th * h * velocity[j]
                 nxt[2 * i + 1] = self._pos[j + 1] + f * th * h * velocity[j + 1]
@@ -199,15 +224,43 @@ class SoilContact:
         self._stored = nxt
         self._was = was
 
+    def _slide_guess(self, i: int, c: float) -> float:
+        """The damper coefficient for a sliding foot's next try: a secant on ``c |v(c)| - mu F_n``.
+
+        Plain iteration (``c = mu F_n / |v|``) oscillates where the slip speed is small; the
+        secant on this step's tries converges in one or two.
+        """
+        hist = self._slides[i]
+        if len(hist) < 2:
+            return c
+        (c0, r0), (c1, r1) = hist[-2], hist[-1]
+        if r1 == r0:
+            return c
+        guess = c1 - r1 * (c1 - c0) / (r1 - r0)
+        return guess if guess > 0.0 else 0.5 * min(c0, c1)
+
+    def _lock_cycles(self, acted: list[float], law: list[float]) -> None:
+        """A row that was tried both saturated and linear and fits neither keeps its bound."""
+        for j in range(3 * self.n):
+            saturated = self._g[j] == 0.0 and self._used[j // 3]
+            self._rows_seen[j].add(saturated)
+            if (self._lock[j] is None and len(self._rows_seen[j]) == 2 and saturated
+                    and abs(acted[j] - law[j]) > ATOL + RTOL * abs(law[j])):
+                self._lock[j] = self._s[j]
+
     # -- the law, scalar ----------------------------------------------------------------
 
-    def _law(self, vel: list[float]):
-        """The law of :func:`legsim.soil.step_force` at velocities ``vel`` (flat lists)."""
+    def _law(self, vel: list[float], pure: bool = False):
+        """The law of :func:`legsim.soil.step_force` at velocities ``vel`` (flat lists).
+
+        Unless ``pure``, feet held free for this step get no force.
+        """
         p, h, th = self.p, self.h, self.theta
         kx, bx, ky, by, mexp, mu = p.kx, p.bx, p.ky, p.by, p.m, p.friction
         tlo, thi = p.t_limit
         nlo, nhi = p.n_limit
-        pos, stored, was, free = self._pos, self._stored, self._was, self._free
+        pos, stored, was = self._pos, self._stored, self._was
+        free = [False] * self.n if pure else self._free
         n = self.n
         force = [0.0] * (3 * n)
         damping = [0.0] * (3 * n)
@@ -227,9 +280,11 @@ class SoilContact:
             contact[i] = True
             if was[i]:
                 ax, ay = stored[2 * i], stored[2 * i + 1]
-            else:  # touchdown: anchor where the straight path crosses the surface
-                f = pz / (pz - ez) if pz > 0.0 else 0.0
+            elif pz > 0.0:  # touchdown: anchor where the straight path crosses the surface
+                f = pz / (pz - ez)
                 ax, ay = px + f * (ex - px), py + f * (ey - py)
+            else:
+                ax, ay = px, py
             cz = by * (-pz) ** mexp if pz < 0.0 else (by if mexp == 0.0 else 0.0)
             fx = -kx * (ex - ax) - bx * vx
             fy = -kx * (ey - ay) - bx * vy
@@ -237,20 +292,24 @@ class SoilContact:
             fx = tlo if fx < tlo else (thi if fx > thi else fx)
             fy = tlo if fy < tlo else (thi if fy > thi else fy)
             fz = nlo if fz < nlo else (nhi if fz > nhi else fz)
-            bx_i, by_i = ax, ay
+            nx, ny = ax, ay
             if mu is not None:
                 cap = mu * fz if fz > 0.0 else 0.0
                 norm = math.hypot(fx, fy)
                 if norm > cap:
+                    # sliding: mu F_n against the foot's velocity (along the trial force at rest)
                     sliding[i] = True
-                    scale = cap / norm
-                    fx, fy = fx * scale, fy * scale
+                    speed = math.hypot(vx, vy)
+                    if speed > 0.0:
+                        fx, fy = -cap * vx / speed, -cap * vy / speed
+                    else:
+                        fx, fy = fx * cap / norm, fy * cap / norm
                     if kx > 0.0:
-                        bx_i, by_i = ex + fx / kx, ey + fy / kx
+                        nx, ny = ex + fx / kx, ey + fy / kx
             force[j], force[j + 1], force[j + 2] = fx, fy, fz
             damping[j], damping[j + 1], damping[j + 2] = bx, bx, cz
             anchor[2 * i], anchor[2 * i + 1] = ax, ay
-            nxt[2 * i], nxt[2 * i + 1] = bx_i, by_i
+            nxt[2 * i], nxt[2 * i + 1] = nx, ny
         return force, contact, anchor, damping, sliding, nxt
 
     def _apply_law(self, vel: list[float]) -> None:
@@ -273,11 +332,24 @@ class SoilContact:
                 s[j + 2], g[j + 2] = fz, 0.0
             else:
                 s[j + 2], g[j + 2] = -p.ky * pos[j + 2], damping[j + 2] + th * h * p.ky
+            self._slide_rows[i] = False
+            if sliding[i]:
+                # Coulomb as an implicit damper -c v: the force MuJoCo applies then opposes the
+                # velocity the step produces; c is sized so that c |v| = mu F_n (see retry)
+                speed = math.hypot(vel[j], vel[j + 1])
+                cap = math.hypot(force[j], force[j + 1])
+                stick = damping[j] + th * h * p.kx
+                if speed > 0.0 and cap > 0.0:
+                    c = min(self._slide_guess(i, cap * _SHRINK / speed), stick)
+                    s[j], g[j], s[j + 1], g[j + 1] = 0.0, c, 0.0, c
+                    self._slide_rows[i] = True
+                    self._slide_c[i] = c
+                else:
+                    s[j], g[j], s[j + 1], g[j + 1] = force[j] * _SHRINK, 0.0, force[j + 1] * _SHRINK, 0.0
+                continue
             for a in (0, 1):
                 f = force[j + a]
-                if sliding[i]:
-                    s[j + a], g[j + a] = f * _SHRINK, 0.0
-                elif f <= tlo or f >= thi:
+                if f <= tlo or f >= thi:
                     s[j + a], g[j + a] = f, 0.0
                 else:
                     s[j + a] = -p.kx * (pos[j + a] - anchor[2 * i + a])
@@ -296,15 +368,15 @@ class SoilContact:
         mu = p.friction
         for i in range(self.n):
             j = 3 * i
-            fx, fy, fz = acted[j], acted[j + 1], acted[j + 2]
             for a in range(3):
-                if self._lock[j + a] is None and abs(acted[j + a] - law[j + a]) > RTOL * (1.0 + abs(law[j + a])):
+                if self._lock[j + a] is None and abs(acted[j + a] - law[j + a]) > ATOL + RTOL * abs(law[j + a]):
                     return False
             if not self._used[i]:
                 continue
+            fx, fy, fz = acted[j], acted[j + 1], acted[j + 2]
             if fz < nlo or fz > nhi or fx < tlo or fx > thi or fy < tlo or fy > thi:
                 return False
-            if mu is not None and math.hypot(fx, fy) > mu * max(fz, 0.0):
+            if mu is not None and math.hypot(fx, fy) > mu * max(fz, 0.0) * (1.0 + RTOL) + ATOL:
                 return False
         return True
 

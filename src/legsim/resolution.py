@@ -77,7 +77,7 @@ def soil_resolution(robot, data: mujoco.MjData, params, sim) -> Resolution:
     if not resolved:
         message = (f"{field} = {value:g} N/m is too stiff for simulation.timestep = {h:g} s: the foot's "
                    f"natural frequency on it is {omega:.4g} rad/s and omega * timestep = {omega_h:.3g} > "
-                   f"{MAX_OMEGA_H:g}; use simulation.timestep <= {max_dt:.3g} s or a softer soil")
+                   f"{MAX_OMEGA_H:g}; use simulation.timestep <= {max_dt:.3g} s or a softer soil (simulation.resolution_check = false runs it anyway)")
     return Resolution(omega_h, omega, field, max_dt, resolved, message)
 
 

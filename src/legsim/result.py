@@ -45,6 +45,8 @@ SIGNALS: dict[str, tuple[str, str, str]] = {
     "soil_damping": ("(n, L, 3)", "N s/m", "damping coefficients of that step: B_x, B_x, B_y d^m (d at the sample)"),
     "foot_penetration": ("(n, L)", "m", "depth of the foot below the ground (>= 0)"),
     "contact": ("(n, L)", "bool", "foot in the soil over the sample's first step (in at its start or end)"),
+    "soil_exact": ("(n,)", "bool", "that step's forces equal the law at foot_step_vel (False: the active set kept "
+                                   "a bound, see contact_inexact_steps)"),
     "sliding": ("(n, L)", "bool", "the Coulomb bound was active over that step (ground.soil.friction)"),
     "slip": ("(n, L)", "m", "cumulative slip of each foot on the friction cone (anchor drag) up to the sample"),
 }

@@ -53,7 +53,7 @@ _BAD_WARNINGS = ("mjWARN_BADQACC", "mjWARN_BADQVEL", "mjWARN_BADQPOS", "mjWARN_B
 
 #: signals the loop records, name -> shape in terms of (n, L, J)
 STEP_SIGNALS = ("foot_force", "foot_force_step", "foot_step_vel", "soil_anchor", "soil_damping",
-                "contact", "sliding", "slip", "joint_torque", "joint_power")
+                "contact", "soil_exact", "sliding", "slip", "joint_torque", "joint_power")
 
 
 def initial_state(robot: RobotModel, gait: Gait, clearance: float) -> mujoco.MjData:
@@ -103,6 +103,7 @@ class _Recorder:
             "soil_anchor": np.zeros((n_rec, L, 2)),
             "soil_damping": np.zeros((n_rec, L, 3)),
             "contact": np.zeros((n_rec, L), dtype=bool),
+            "soil_exact": np.ones(n_rec, dtype=bool),
             "sliding": np.zeros((n_rec, L), dtype=bool),
             "slip": np.zeros((n_rec, L)),
             "joint_torque": np.zeros((n_rec, J)),
@@ -123,6 +124,7 @@ class _Recorder:
         s["soil_anchor"][i] = np.reshape(soil.anchor, (L, 2))
         s["soil_damping"][i] = np.reshape(soil.damping, (L, 3))
         s["contact"][i] = soil.contact
+        s["soil_exact"][i] = soil.exact
         s["sliding"][i] = soil.sliding
 
     def add(self, soil: SoilContact | None, torque: np.ndarray, work: np.ndarray) -> None:
@@ -185,8 +187,9 @@ class Simulation:
 
         d = initial_state(robot, self.gait, sim.initial_clearance)
         resolution = soil_resolution(robot, d, self.soil, sim) if robot.has_ground else None
+        refused = resolution is not None and not resolution.resolved and sim.resolution_check
         wall0 = _time.perf_counter()
-        if resolution is not None and not resolution.resolved:
+        if refused:
             outcome = _Outcome(0, None, None)
         else:
             outcome = self._loop(d, n_steps, every, rec, hook)
@@ -200,7 +203,7 @@ class Simulation:
         for k, v in rec.step.items():
             signals[k] = v[:n]
         wall = _time.perf_counter() - wall0  # stepping and signal reconstruction
-        if resolution is not None and not resolution.resolved:
+        if refused:
             status, error = "unresolved", resolution.message
         elif isinstance(outcome.error, SimulationDiverged):
             status, error = "diverged", str(outcome.error)
@@ -353,7 +356,7 @@ class Simulation:
                             progress.update(check_every * dt)
                         if hook is not None and hook(d) is False:
                             n_rec = min(n_rec, k // every)  # drop samples whose interval is incomplete
-                            return _Outcome(n_rec, fell_at, None, unresolved, resteps, energy.worst, _inexact(soil))
+                            return _Outcome(n_rec, fell_at, None, unresolved, resteps, _inexact(soil), energy.worst)
                     step2(m, d)
                     iterations = 0
                     while True:
@@ -389,7 +392,7 @@ class Simulation:
                     k += 1
         except (SimulationDiverged, OutOfReach) as err:
             n_rec = min(n_rec, k // every)  # steps 0..k-1 were taken: drop samples whose interval is incomplete
-            return _Outcome(n_rec, fell_at, err, unresolved, resteps, energy.worst, _inexact(soil))
+            return _Outcome(n_rec, fell_at, err, unresolved, resteps, _inexact(soil), energy.worst)
         finally:
             if progress is not None:
                 progress.close()
@@ -397,9 +400,9 @@ class Simulation:
         if not np.isfinite(qvel).all() or np.abs(qvel).max() > _MAX_SPEED:
             return _Outcome(n_rec, fell_at, SimulationDiverged(d.time, "velocities exceeded 1e3 (m/s or rad/s) "
                                                                       "at the end of the run", _HINT),
-                            unresolved, resteps, energy.worst, _inexact(soil))
+                            unresolved, resteps, _inexact(soil), energy.worst)
         energy.created(work_total)
-        return _Outcome(n_rec, fell_at, None, unresolved, resteps, energy.worst, _inexact(soil))
+        return _Outcome(n_rec, fell_at, None, unresolved, resteps, _inexact(soil), energy.worst)
 
     # -- after the run ----------------------------------------------------------------
 

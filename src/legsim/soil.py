@@ -173,10 +173,11 @@ def soil_force(
 # A time-stepped simulation applies one force per foot over each step [t_k, t_k + h].
 # legsim evaluates the law at the end of the step, as an implicit (backward Euler)
 # integrator does: with p the foot position at t_k and v the foot velocity the step
-# produces (J(q_k) v_{k+1}), the evaluation point is e = p + h v. Contact, the spring
-# and the saturations are decided there; the depth in the damping coefficient
-# B_y d^m is the depth at t_k. Evaluated this way the soil never creates energy:
-# over a step its springs store at most the work done on them.
+# produces (J(q_k) v_{k+1}), the evaluation point is e = p + h v. The foot is in
+# contact over the step if it is inside the soil at its start or at its end; the
+# springs and the saturations are evaluated at e; the depth in the damping
+# coefficient B_y d^m is the depth at t_k. Evaluated this way the soil never creates
+# energy: over a step its springs store at most the work done on them.
 
 
 def coulomb_bound(tangential: np.ndarray, normal: np.ndarray, mu: float | None) -> tuple[np.ndarray, np.ndarray]:
@@ -223,10 +224,14 @@ class StepForce:
         contact: (n,) bool, the evaluation point is inside the soil.
         anchor: (n, 2) touchdown point the spring used, m.
         damping: (n, 3) damping coefficients (B_x, B_x, B_y d^m), N s/m.
-        sliding: (n,) bool, the Coulomb bound was active.
+        sliding: (n,) bool, the Coulomb bound was active (the trial force, spring plus
+            damper, was outside the cone): the tangential force is ``mu F_n`` against
+            the foot's tangential velocity (along the trial force if it is at rest).
         next_anchor: (n, 2) the stored point for the next step, m: unchanged while
             sticking, dragged so that the spring force lies on the cone while sliding,
             the foot's end point out of contact.
+        ends_inside: (n,) bool, the evaluation point is inside the soil: the next step
+            keeps ``next_anchor`` (otherwise its touchdown is fresh).
     """
 
     force: np.ndarray
@@ -235,6 +240,7 @@ class StepForce:
     damping: np.ndarray
     sliding: np.ndarray
     next_anchor: np.ndarray
+    ends_inside: np.ndarray
 
 
 def step_force(
@@ -253,7 +259,8 @@ def step_force(
         step_vel: (n, 3) foot velocities the force is applied with, m/s (for an
             implicit integrator, the velocity at the end of the step).
         anchor: (n, 2) stored touchdown points, m (used by feet that stay in contact).
-        was_in_contact: (n,) bool, the foot was in contact over the previous step.
+        was_in_contact: (n,) bool, the previous step ended inside the soil (its
+            ``ends_inside``): the foot keeps ``anchor``.
         p: soil constants.
         dt: the step, s.
         position_weight: theta in the evaluation point ``e = p + theta dt v``:
@@ -268,7 +275,7 @@ def step_force(
     foot_pos = np.asarray(foot_pos, dtype=float)
     v = np.asarray(step_vel, dtype=float)
     e = foot_pos + position_weight * dt * v
-    contact = e[:, 2] < 0.0
+    contact = (e[:, 2] < 0.0) | (foot_pos[:, 2] < 0.0)
     fresh = contact & ~np.asarray(was_in_contact, dtype=bool)
     a = np.where(fresh[:, None], touchdown_point(foot_pos, e), np.asarray(anchor, dtype=float))
     depth = np.maximum(0.0, -foot_pos[:, 2])
@@ -280,6 +287,12 @@ def step_force(
     trial[:, 2] = -p.ky * e[:, 2] - damping[:, 2] * v[:, 2]
     trial = saturate(trial, p)
     tangential, sliding = coulomb_bound(trial[:, :2], trial[:, 2], p.friction)
+    # a sliding foot: mu F_n against its velocity (along the trial force if at rest)
+    speed = np.hypot(v[:, 0], v[:, 1])
+    moving = sliding & (speed > 0)
+    cap = np.hypot(tangential[:, 0], tangential[:, 1])
+    tangential = np.where(moving[:, None], -cap[:, None] * v[:, :2] / np.where(speed > 0, speed, 1.0)[:, None],
+                          tangential)
     force = np.where(contact[:, None], np.column_stack([tangential, trial[:, 2]]), 0.0)
     sliding &= contact
     next_anchor = np.where(contact[:, None], a, e[:, :2])
@@ -287,4 +300,4 @@ def step_force(
         dragged = e[:, :2] + tangential / p.kx
         next_anchor = np.where(sliding[:, None], dragged, next_anchor)
     return StepForce(force, contact, np.where(contact[:, None], a, e[:, :2]), np.where(contact[:, None], damping, 0.0),
-                     sliding, next_anchor)
+                     sliding, next_anchor, e[:, 2] < 0.0)
