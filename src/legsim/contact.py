@@ -51,7 +51,7 @@ import numpy as np
 
 from legsim.soil import SoilParams
 
-__all__ = ["SoilContact", "RTOL", "ATOL", "MAX_ITERATIONS"]
+__all__ = ["SoilContact", "RTOL", "ATOL", "SLIDE_TOL", "MAX_ITERATIONS"]
 
 #: relative tolerance of the acted force against the law
 RTOL = 1e-6
@@ -59,8 +59,10 @@ RTOL = 1e-6
 #: precision of MuJoCo's iterative step (velocities to ~1e-11 m/s), about 1e-5 N.
 ATOL = 1e-5
 #: active-set iterations per step before the step is accepted as unresolved
-MAX_ITERATIONS = 16
-_SHRINK = 1.0 - 1e-8  # a sliding force is aimed this much inside the cone
+MAX_ITERATIONS = 40
+#: a sliding foot's force is accepted within this fraction below the cone (never above it)
+SLIDE_TOL = 1e-3
+_AIM = 1.0 - 0.5 * SLIDE_TOL  # where in that band a sliding foot's force is aimed
 
 
 class SoilContact:
@@ -115,8 +117,9 @@ class SoilContact:
         self._lock: list[float | None] = [None] * (3 * n)
         self._rows_seen: list[set] = [set() for _ in range(3 * n)]
         self._slides: list[list] = [[] for _ in range(n)]  # (c, |F| - mu F_n) of this step's tries
-        self._slide_rows = [False] * n  # the rows written are a sliding damper
+        self._slide_rows = [False] * n  # the rows written are the stick rows scaled by lambda
         self._slide_c = [0.0] * n
+        self._slid = [False] * n  # the law at the last applied velocity slides
         self.force = [0.0] * (3 * n)
         self.velocity = [0.0] * (3 * n)
         self.damping = [0.0] * (3 * n)
@@ -177,14 +180,15 @@ class SoilContact:
         """
         acted = [s - g * v for s, g, v in zip(self._s, self._g, velocity)]
         law = self._law(velocity)
+        self._slid = law[4]
         ok = self._consistent(acted, law[0])
         self._lock_cycles(acted, law[0])
         for i in range(self.n):
             j = 3 * i
-            if law[4][i] and self._slide_rows[i]:
-                # (coefficient tried, how far the force it gave is off the cone)
+            if law[4][i] and self._slide_rows[i] and self._slide_c[i] > 0.0:
+                # (1 / lambda tried, the force's size, the size aimed at)
                 cap = math.hypot(law[0][j], law[0][j + 1])
-                self._slides[i].append((self._slide_c[i], math.hypot(acted[j], acted[j + 1]) - cap * _SHRINK))
+                self._slides[i].append((1.0 / self._slide_c[i], math.hypot(acted[j], acted[j + 1]), cap * _AIM))
             else:
                 self._slides[i] = []
             used = self._used[i]
@@ -197,6 +201,46 @@ class SoilContact:
         self._apply_law(velocity)
         return False
 
+    def bounds_hold(self, velocity: list[float]) -> bool:
+        """Whether the force that acted in the last try obeys every saturation and the cone."""
+        p = self.p
+        tlo, thi = p.t_limit
+        nlo, nhi = p.n_limit
+        acted = [s - g * v for s, g, v in zip(self._s, self._g, velocity)]
+        for i in range(self.n):
+            if not self._used[i]:
+                continue
+            fx, fy, fz = acted[3 * i : 3 * i + 3]
+            if fz < nlo or fz > nhi or fx < tlo or fx > thi or fy < tlo or fy > thi:
+                return False
+            if p.friction is not None and math.hypot(fx, fy) > p.friction * max(fz, 0.0) * (1.0 + RTOL) + ATOL:
+                return False
+        return True
+
+    def clamp_to_bounds(self, velocity: list[float], margin: float = 0.9) -> None:
+        """Last resort for a step the iteration did not settle: constant forces inside the bounds.
+
+        Each foot gets the force of its last try, clipped to the saturations, with its
+        tangential part scaled to ``margin`` times the cone. Call :meth:`rewrite` after
+        restoring the state, then step once more.
+        """
+        p = self.p
+        tlo, thi = p.t_limit
+        nlo, nhi = p.n_limit
+        acted = [s - g * v for s, g, v in zip(self._s, self._g, velocity)]
+        for i in range(self.n):
+            j = 3 * i
+            if not self._used[i]:
+                continue
+            fz = min(max(acted[j + 2], nlo), nhi)
+            fx, fy = (min(max(f, tlo), thi) for f in acted[j : j + 2])
+            if p.friction is not None:
+                cap, size = p.friction * max(fz, 0.0) * margin, math.hypot(fx, fy)
+                if size > cap:
+                    fx, fy = fx * cap / size, fy * cap / size
+            self._s[j : j + 3] = [fx, fy, fz]
+            self._g[j : j + 3] = [0.0, 0.0, 0.0]
+
     def accept(self, velocity: list[float]) -> None:
         """Commit the accepted step: acted forces, anchors, slip."""
         n, h, th = self.n, self.h, self.theta
@@ -205,7 +249,14 @@ class SoilContact:
         _, contact, anchor, damping, sliding, nxt = self._law(velocity)
         self.contact, self.anchor, self.damping, self.sliding = contact, anchor, damping, sliding
         pure = self._law(velocity, pure=True)[0]
-        self.exact = all(abs(f - g) <= ATOL + RTOL * abs(g) for f, g in zip(self.force, pure))
+        self._slid = sliding
+        self.exact = all(abs(f - g) <= ATOL + RTOL * abs(g) for j, (f, g) in enumerate(zip(self.force, pure))
+                         if not (sliding[j // 3] and self._slide_rows[j // 3] and j % 3 < 2))
+        for i in range(n):
+            if sliding[i] and self._slide_rows[i]:
+                j = 3 * i
+                size, cap = math.hypot(self.force[j], self.force[j + 1]), math.hypot(pure[j], pure[j + 1])
+                self.exact = self.exact and (1.0 - SLIDE_TOL) * cap <= size <= cap * (1.0 + RTOL) + ATOL
         if not self.exact:
             self.inexact_steps += 1
         was = [False] * n
@@ -224,20 +275,37 @@ class SoilContact:
         self._stored = nxt
         self._was = was
 
-    def _slide_guess(self, i: int, c: float) -> float:
-        """The damper coefficient for a sliding foot's next try: a secant on ``c |v(c)| - mu F_n``.
+    def _slide_guess(self, i: int, lam: float) -> float:
+        """The scale lambda of a sliding foot's rows for the next try.
 
-        Plain iteration (``c = mu F_n / |v|``) oscillates where the slip speed is small; the
-        secant on this step's tries converges in one or two.
+        With the foot's tangential response ``v = w + a F`` the scaled rows give
+        ``F = lambda t(w) / (1 + lambda G a)``: ``1/|F|`` is affine in ``1/lambda``, so a
+        secant in those variables over this step's tries converges in one or two,
+        although ``|F|(lambda)`` is flat until lambda is tiny (the soil damper G = 2e6
+        holds the foot).
         """
         hist = self._slides[i]
-        if len(hist) < 2:
-            return c
-        (c0, r0), (c1, r1) = hist[-2], hist[-1]
-        if r1 == r0:
-            return c
-        guess = c1 - r1 * (c1 - c0) / (r1 - r0)
-        return guess if guess > 0.0 else 0.5 * min(c0, c1)
+        if not hist:
+            return lam
+        if hist[-1][2] <= 0.0:
+            return 0.0  # no normal force: no tangential force
+        if len(hist) == 1:
+            u0, f0, t0 = hist[0]
+            return t0 / (u0 * f0) if f0 > 0.0 else lam
+        (u0, f0, t0), (u1, f1, t1) = hist[-2], hist[-1]
+        r0 = 1.0 / f0 - 1.0 / t0 if f0 > 0.0 else math.inf
+        r1 = 1.0 / f1 - 1.0 / t1 if f1 > 0.0 else math.inf
+        if math.isfinite(r0) and math.isfinite(r1) and r1 != r0:
+            u = u1 - r1 * (u1 - u0) / (r1 - r0)
+        else:
+            u = u1 * f1 / t1 if f1 > 0.0 else u1
+        if u <= 1.0:
+            if f1 > t1 and u1 <= 1.0:
+                return 1.0 / (8.0 * max(u1, 1.0))  # the stick rows hold too much: step out
+            return 1.0  # the force cannot reach the cone: the foot sticks (the stick rows decide)
+        if f1 > t1 and u < u1 and abs(u - u1) < 1e-6 * u1:
+            u = 8.0 * u1  # flat: the damper still holds the foot, step out
+        return 1.0 / u
 
     def _lock_cycles(self, acted: list[float], law: list[float]) -> None:
         """A row that was tried both saturated and linear and fits neither keeps its bound."""
@@ -297,15 +365,15 @@ class SoilContact:
                 cap = mu * fz if fz > 0.0 else 0.0
                 norm = math.hypot(fx, fy)
                 if norm > cap:
-                    # sliding: mu F_n against the foot's velocity (along the trial force at rest)
+                    # sliding: the trial force returned radially onto the cone
                     sliding[i] = True
-                    speed = math.hypot(vx, vy)
-                    if speed > 0.0:
-                        fx, fy = -cap * vx / speed, -cap * vy / speed
-                    else:
-                        fx, fy = fx * cap / norm, fy * cap / norm
-                    if kx > 0.0:
-                        nx, ny = ex + fx / kx, ey + fy / kx
+                    fx, fy = fx * cap / norm, fy * cap / norm
+                    # the spring (a bristle with its damper in parallel) relaxes by backward
+                    # Euler under the sliding force; the anchor takes the rest (the slip)
+                    zx, zy = px - ax, py - ay
+                    k = h / (kx * h + bx) if kx * h + bx > 0.0 else 0.0
+                    zx, zy = zx - k * (fx + kx * zx), zy - k * (fy + kx * zy)
+                    nx, ny = ex - zx, ey - zy
             force[j], force[j + 1], force[j + 2] = fx, fy, fz
             damping[j], damping[j + 1], damping[j + 2] = bx, bx, cz
             anchor[2 * i], anchor[2 * i + 1] = ax, ay
@@ -334,18 +402,20 @@ class SoilContact:
                 s[j + 2], g[j + 2] = -p.ky * pos[j + 2], damping[j + 2] + th * h * p.ky
             self._slide_rows[i] = False
             if sliding[i]:
-                # Coulomb as an implicit damper -c v: the force MuJoCo applies then opposes the
-                # velocity the step produces; c is sized so that c |v| = mu F_n (see retry)
-                speed = math.hypot(vel[j], vel[j + 1])
+                # The stick rows scaled by lambda = mu F_n / |trial|: MuJoCo then applies
+                # lambda * trial(v) at the velocity the step produces, the radial return
+                # with its direction consistent by construction; lambda is sized in retry.
+                tx = -p.kx * (pos[j] - anchor[2 * i]) - (damping[j] + th * h * p.kx) * vel[j]
+                ty = -p.kx * (pos[j + 1] - anchor[2 * i + 1]) - (damping[j + 1] + th * h * p.kx) * vel[j + 1]
+                trial = math.hypot(tx, ty)
                 cap = math.hypot(force[j], force[j + 1])
-                stick = damping[j] + th * h * p.kx
-                if speed > 0.0 and cap > 0.0:
-                    c = min(self._slide_guess(i, cap * _SHRINK / speed), stick)
-                    s[j], g[j], s[j + 1], g[j + 1] = 0.0, c, 0.0, c
-                    self._slide_rows[i] = True
-                    self._slide_c[i] = c
-                else:
-                    s[j], g[j], s[j + 1], g[j + 1] = force[j] * _SHRINK, 0.0, force[j + 1] * _SHRINK, 0.0
+                lam = self._slide_guess(i, cap * _AIM / trial if trial > 0.0 else 0.0)
+                lam = min(1.0, max(0.0, lam))
+                self._slide_rows[i] = True
+                self._slide_c[i] = lam
+                for a in (0, 1):
+                    s[j + a] = -lam * p.kx * (pos[j + a] - anchor[2 * i + a])
+                    g[j + a] = lam * (damping[j + a] + th * h * p.kx)
                 continue
             for a in (0, 1):
                 f = force[j + a]
@@ -368,9 +438,14 @@ class SoilContact:
         mu = p.friction
         for i in range(self.n):
             j = 3 * i
+            on_cone = self._slide_rows[i] and self._slid[i]
             for a in range(3):
+                if on_cone and a < 2:
+                    continue  # the direction is the trial's by construction; the size is checked below
                 if self._lock[j + a] is None and abs(acted[j + a] - law[j + a]) > ATOL + RTOL * abs(law[j + a]):
                     return False
+            if on_cone and math.hypot(acted[j], acted[j + 1]) < (1.0 - SLIDE_TOL) * math.hypot(law[j], law[j + 1]):
+                return False
             if not self._used[i]:
                 continue
             fx, fy, fz = acted[j], acted[j + 1], acted[j + 2]

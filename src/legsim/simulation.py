@@ -211,8 +211,8 @@ class Simulation:
             status, error = "error", str(outcome.error)
         elif outcome.unresolved_steps > 0:
             status = "unresolved"
-            error = (f"the soil contact did not settle within {MAX_ITERATIONS} active-set iterations in "
-                     f"{outcome.unresolved_steps} steps; try a smaller simulation.timestep")
+            error = (f"in {outcome.unresolved_steps} steps the soil contact found no force within its bounds in "
+                     f"{MAX_ITERATIONS} active-set iterations; try a smaller simulation.timestep")
         elif outcome.fell_at is not None:
             status, error = "fell", None
         else:
@@ -369,7 +369,20 @@ class Simulation:
                             break
                         iterations += 1
                         if iterations >= MAX_ITERATIONS:
-                            unresolved += 1
+                            # accepted as it is: inexact (counted) if its bounds hold; else one more
+                            # step with constant forces inside them; unresolved if even that fails
+                            if soil is not None and not soil.bounds_hold(soil.applied_velocity()):
+                                soil.clamp_to_bounds(soil.applied_velocity())
+                                set_state(m, d, saved, _STATE)
+                                step1(m, d)
+                                soil.rewrite()
+                                ctrl_pd[:] = u
+                                step2(m, d)
+                                resteps += 1
+                                torque, _ = _acted_torque(d, u, kp, native_kd, limit, limited, q0, v0, jq, jd,
+                                                          dt, pd_position_next, pd_velocity_next)
+                                if not soil.bounds_hold(soil.applied_velocity()):
+                                    unresolved += 1
                             break
                         resteps += 1
                         set_state(m, d, saved, _STATE)

@@ -225,11 +225,12 @@ class StepForce:
         anchor: (n, 2) touchdown point the spring used, m.
         damping: (n, 3) damping coefficients (B_x, B_x, B_y d^m), N s/m.
         sliding: (n,) bool, the Coulomb bound was active (the trial force, spring plus
-            damper, was outside the cone): the tangential force is ``mu F_n`` against
-            the foot's tangential velocity (along the trial force if it is at rest).
+            damper, was outside the cone): the tangential force is the trial force
+            returned radially onto the cone (``mu F_n`` along the trial force).
         next_anchor: (n, 2) the stored point for the next step, m: unchanged while
-            sticking, dragged so that the spring force lies on the cone while sliding,
-            the foot's end point out of contact.
+            sticking; while sliding, moved with the foot less the spring's own relaxation
+            (backward Euler of the spring-damper in series with the Coulomb slider); the
+            foot's end point out of contact.
         ends_inside: (n,) bool, the evaluation point is inside the soil: the next step
             keeps ``next_anchor`` (otherwise its touchdown is fresh).
     """
@@ -287,17 +288,14 @@ def step_force(
     trial[:, 2] = -p.ky * e[:, 2] - damping[:, 2] * v[:, 2]
     trial = saturate(trial, p)
     tangential, sliding = coulomb_bound(trial[:, :2], trial[:, 2], p.friction)
-    # a sliding foot: mu F_n against its velocity (along the trial force if at rest)
-    speed = np.hypot(v[:, 0], v[:, 1])
-    moving = sliding & (speed > 0)
-    cap = np.hypot(tangential[:, 0], tangential[:, 1])
-    tangential = np.where(moving[:, None], -cap[:, None] * v[:, :2] / np.where(speed > 0, speed, 1.0)[:, None],
-                          tangential)
     force = np.where(contact[:, None], np.column_stack([tangential, trial[:, 2]]), 0.0)
     sliding &= contact
     next_anchor = np.where(contact[:, None], a, e[:, :2])
-    if p.kx > 0:
-        dragged = e[:, :2] + tangential / p.kx
-        next_anchor = np.where(sliding[:, None], dragged, next_anchor)
+    # sliding: the spring (a bristle with its damper in parallel) relaxes by backward Euler,
+    # -K_x z' - B_x (z' - z) / dt = F, and the anchor takes the rest of the motion (the slip)
+    z = foot_pos[:, :2] - a
+    rate = dt / (p.kx * dt + p.bx) if p.kx * dt + p.bx > 0 else 0.0
+    z_next = z - rate * (tangential + p.kx * z)
+    next_anchor = np.where(sliding[:, None], e[:, :2] - z_next, next_anchor)
     return StepForce(force, contact, np.where(contact[:, None], a, e[:, :2]), np.where(contact[:, None], damping, 0.0),
                      sliding, next_anchor, e[:, 2] < 0.0)
