@@ -346,7 +346,7 @@ class SoilContact:
                 nxt[2 * i], nxt[2 * i + 1] = ex, ey
                 continue
             contact[i] = True
-            if was[i]:
+            if was[i] and pz <= 0.0:
                 ax, ay = stored[2 * i], stored[2 * i + 1]
             elif pz > 0.0:  # touchdown: anchor where the straight path crosses the surface
                 f = pz / (pz - ez)

@@ -84,7 +84,6 @@ class _Outcome:
     unresolved_steps: int = 0
     resteps: int = 0
     inexact_steps: int = 0
-    warnings: dict | None = None
     energy_created: float = 0.0
 
 
@@ -328,23 +327,14 @@ class Simulation:
                     u = ctrl_pd.copy()
                     q0, v0 = qpos[jq], qvel[jd]
                     recorded = k % every == 0 and k <= last_sample
-                    get_state(m, d, saved, _STATE)
-                    if recorded:
-                        rec.states[n_rec] = saved
-                        rec.refs[n_rec] = qr
-                        n_rec += 1
                     if k % check_every == 0:
-                        if not np.isfinite(qvel).all() or np.abs(qvel).max() > _MAX_SPEED:
-                            if recorded:
-                                n_rec -= 1  # this sample is already bad
-                            raise SimulationDiverged(d.time, "velocities exceeded 1e3 (m/s or rad/s)", _HINT)
-                        created = energy.created(work_total)
+                        created = energy.created(work_total) if energy.enabled else 0.0
                         if created > energy.threshold:
-                            if recorded:
-                                n_rec -= 1
                             raise SimulationDiverged(
                                 d.time, f"the mechanical energy rose {created:.3g} J above the work the joints "
                                         f"did: the step creates energy", _HINT)
+                        if not np.isfinite(qvel).all() or np.abs(qvel).max() > _MAX_SPEED:
+                            raise SimulationDiverged(d.time, "velocities exceeded 1e3 (m/s or rad/s)", _HINT)
                         if fell_at is None:
                             height = xpos[blocks, 2].mean()
                             tilt = math.acos(max(-1.0, min(1.0, xmat[blocks[0], 8])))
@@ -356,7 +346,13 @@ class Simulation:
                             progress.update(check_every * dt)
                         if hook is not None and hook(d) is False:
                             n_rec = min(n_rec, k // every)  # drop samples whose interval is incomplete
-                            return _Outcome(n_rec, fell_at, None, unresolved, resteps, _inexact(soil), energy.worst)
+                            return _Outcome(n_rec, fell_at, None, unresolved, resteps, _inexact(soil),
+                                            energy_created=energy.worst)
+                    get_state(m, d, saved, _STATE)  # after the hook: what it applies is part of the step
+                    if recorded:
+                        rec.states[n_rec] = saved
+                        rec.refs[n_rec] = qr
+                        n_rec += 1
                     step2(m, d)
                     iterations = 0
                     while True:
@@ -397,6 +393,8 @@ class Simulation:
                         soil.accept(soil.applied_velocity())
                     work = torque * (qpos[jq] - q0)
                     work_total += float(work.sum())
+                    if d.xfrc_applied.any() or d.qfrc_applied.any():
+                        work_total += applied_power(m, d) * dt  # a hook's pushes are work done too
                     if recorded:
                         rec.first_step(n_rec - 1, soil)
                     rec.add(soil, torque, work)
@@ -405,7 +403,7 @@ class Simulation:
                     k += 1
         except (SimulationDiverged, OutOfReach) as err:
             n_rec = min(n_rec, k // every)  # steps 0..k-1 were taken: drop samples whose interval is incomplete
-            return _Outcome(n_rec, fell_at, err, unresolved, resteps, _inexact(soil), energy.worst)
+            return _Outcome(n_rec, fell_at, err, unresolved, resteps, _inexact(soil), energy_created=energy.worst)
         finally:
             if progress is not None:
                 progress.close()
@@ -413,9 +411,10 @@ class Simulation:
         if not np.isfinite(qvel).all() or np.abs(qvel).max() > _MAX_SPEED:
             return _Outcome(n_rec, fell_at, SimulationDiverged(d.time, "velocities exceeded 1e3 (m/s or rad/s) "
                                                                       "at the end of the run", _HINT),
-                            unresolved, resteps, _inexact(soil), energy.worst)
-        energy.created(work_total)
-        return _Outcome(n_rec, fell_at, None, unresolved, resteps, _inexact(soil), energy.worst)
+                            unresolved, resteps, _inexact(soil), energy_created=energy.worst)
+        if energy.enabled:
+            energy.created(work_total)
+        return _Outcome(n_rec, fell_at, None, unresolved, resteps, _inexact(soil), energy_created=energy.worst)
 
     # -- after the run ----------------------------------------------------------------
 
@@ -461,6 +460,17 @@ class Simulation:
                 out["foot_vel"][i, leg] = vel[3:]
         out["foot_penetration"] = np.maximum(0.0, -out["foot_pos"][..., 2])
         return out
+
+
+def applied_power(m: mujoco.MjModel, d: mujoco.MjData) -> float:
+    """Power of ``qfrc_applied`` and ``xfrc_applied`` (at the body centres of mass) at ``d.qvel``, W.
+
+    The kinematics in ``d`` must be those the forces act at (after ``mj_step1``).
+    """
+    qfrc = d.qfrc_applied.copy()
+    for body in np.nonzero(np.abs(d.xfrc_applied).sum(axis=1))[0]:
+        mujoco.mj_applyFT(m, d, d.xfrc_applied[body, :3], d.xfrc_applied[body, 3:], d.xipos[body], int(body), qfrc)
+    return float(qfrc @ d.qvel)
 
 
 def mujoco_warnings(d: mujoco.MjData) -> dict[str, int]:
@@ -517,6 +527,11 @@ class _EnergyMonitor:
         self.e0 = None
         self.worst = 0.0
         self.threshold = energy_threshold(robot, m)
+        # A saturated spring does not store what its force does (the paper's saturation
+        # blocks hold the anchor): the law is then not passive and the check is off.
+        saturating = (math.isfinite(params.t_limit[0]) or math.isfinite(params.t_limit[1])
+                      or math.isfinite(params.n_limit[1]))
+        self.enabled = soil is None or not saturating
 
     def energy(self) -> float:
         m, d = self.m, self.d

@@ -277,7 +277,8 @@ def step_force(
     v = np.asarray(step_vel, dtype=float)
     e = foot_pos + position_weight * dt * v
     contact = (e[:, 2] < 0.0) | (foot_pos[:, 2] < 0.0)
-    fresh = contact & ~np.asarray(was_in_contact, dtype=bool)
+    # a foot above the surface at the start touches down afresh in this step
+    fresh = contact & (~np.asarray(was_in_contact, dtype=bool) | (foot_pos[:, 2] > 0.0))
     a = np.where(fresh[:, None], touchdown_point(foot_pos, e), np.asarray(anchor, dtype=float))
     depth = np.maximum(0.0, -foot_pos[:, 2])
     damping = np.zeros_like(foot_pos)
