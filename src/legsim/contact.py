@@ -129,6 +129,7 @@ class SoilContact:
         self.slip = [0.0] * n
         self.exact = True
         self.inexact_steps = 0
+        self._last = None  # (velocity, law) of the last retry
 
     # -- one step ---------------------------------------------------------------------
 
@@ -141,6 +142,7 @@ class SoilContact:
         self._lock = [None] * (3 * n)
         self._rows_seen = [set() for _ in range(3 * n)]
         self._slides = [[] for _ in range(n)]
+        self._last = None
         self._apply_law(self._vel0.tolist())
 
     def rewrite(self) -> None:
@@ -180,6 +182,7 @@ class SoilContact:
         """
         acted = [s - g * v for s, g, v in zip(self._s, self._g, velocity)]
         law = self._law(velocity)
+        self._last = (velocity, law)
         self._slid = law[4]
         ok = self._consistent(acted, law[0])
         self._lock_cycles(acted, law[0])
@@ -246,9 +249,11 @@ class SoilContact:
         n, h, th = self.n, self.h, self.theta
         self.force = [s - g * v for s, g, v in zip(self._s, self._g, velocity)]
         self.velocity = list(velocity)
-        _, contact, anchor, damping, sliding, nxt = self._law(velocity)
+        last = self._last
+        law = last[1] if last is not None and last[0] == velocity else self._law(velocity)
+        _, contact, anchor, damping, sliding, nxt = law
         self.contact, self.anchor, self.damping, self.sliding = contact, anchor, damping, sliding
-        pure = self._law(velocity, pure=True)[0]
+        pure = self._law(velocity, pure=True)[0] if any(self._free) else law[0]
         self._slid = sliding
         self.exact = all(abs(f - g) <= ATOL + RTOL * abs(g) for j, (f, g) in enumerate(zip(self.force, pure))
                          if not (sliding[j // 3] and self._slide_rows[j // 3] and j % 3 < 2))

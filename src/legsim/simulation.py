@@ -282,6 +282,8 @@ class Simulation:
         step1, step2 = mujoco.mj_step1, mujoco.mj_step2
         get_state, set_state = mujoco.mj_getState, mujoco.mj_setState
         saved = np.zeros(mujoco.mj_stateSize(m, _STATE))
+        ctrl_bit = int(mujoco.mjtState.mjSTATE_CTRL)
+        ctrl_at = mujoco.mj_stateSize(m, int(_STATE) & (ctrl_bit - 1))  # where ctrl sits in a state row
 
         fall = cfg.fall
         check_every = max(1, int(round(_CHECK_INTERVAL / dt)))
@@ -360,7 +362,8 @@ class Simulation:
                                                        pd_position_next, pd_velocity_next)
                         ok = True
                         if soil is not None:
-                            ok = soil.retry(soil.applied_velocity())
+                            applied = soil.applied_velocity()
+                            ok = soil.retry(applied)
                         if ok and forced is None:
                             break
                         iterations += 1
@@ -390,7 +393,9 @@ class Simulation:
                         ctrl_pd[:] = u
                         step2(m, d)
                     if soil is not None:
-                        soil.accept(soil.applied_velocity())
+                        soil.accept(applied if iterations < MAX_ITERATIONS else soil.applied_velocity())
+                    if recorded and iterations:
+                        rec.states[n_rec - 1, ctrl_at : ctrl_at + m.nu] = d.ctrl  # the controls that acted
                     work = torque * (qpos[jq] - q0)
                     work_total += float(work.sum())
                     if d.xfrc_applied.any() or d.qfrc_applied.any():
