@@ -30,6 +30,8 @@ SIGNALS: dict[str, tuple[str, str, str]] = {
     "joint_velocity": ("(n, J)", "rad/s", "leg joint rates"),
     "joint_ref": ("(n, J)", "rad", "reference angles"),
     "joint_torque": ("(n, J)", "N m", "torque that acted: mean over the sample's record interval (after saturation)"),
+    "joint_torque_peak": ("(n, J)", "N m", "largest |mean torque| of the 2 ms blocks (from t = 0) that ended in the "
+                                           "interval: a peak that depends neither on record_interval nor on the step"),
     "joint_power": ("(n, J)", "W", "mean mechanical power over the interval: acted torque times the step's angle "
                                    "change, summed, over the interval"),
     "spine_angle": ("(n, S)", "rad", "inter-block hinge angles"),
@@ -233,7 +235,8 @@ def summarize(
         "lateral_drift_m": float(com[-1, 1] - com[0, 1]) if t.size else 0.0,
         "min_body_height_m": float(signals["trunk_height"].min()) if t.size else math.nan,
         "max_penetration_m": float(signals["foot_penetration"].max()) if t.size else 0.0,
-        "peak_joint_torque_Nm": float(np.abs(signals["joint_torque"]).max()) if t.size else 0.0,
+        "peak_joint_torque_Nm": float(np.abs(signals.get("joint_torque_peak", signals["joint_torque"])).max())
+        if t.size else 0.0,
     }
     out.update(gait_statistics(t, signals["contact"], settle_time))
     out["settle_time_s"] = settle_time

@@ -41,19 +41,20 @@ from legsim.resolution import energy_threshold, soil_resolution
 from legsim.result import Result, summarize
 from legsim.soil import SoilParams
 
-__all__ = ["simulate", "Simulation", "initial_state", "STEP_SIGNALS"]
+__all__ = ["simulate", "Simulation", "initial_state", "STEP_SIGNALS", "PEAK_WINDOW"]
 
 _STATE = mujoco.mjtState.mjSTATE_INTEGRATION
 _CHUNK = 2048  # gait references are evaluated this many steps at a time
 _CHECK_INTERVAL = 0.01  # s between fall / divergence checks
 _MAX_SPEED = 1e3  # m/s or rad/s: anything faster is a numerical blow-up
+PEAK_WINDOW = 0.002  # s: peak torques are of the torque averaged over blocks this long (see the README)
 _FORCE_SATURATION = 1e8  # N m: a feed-forward this large makes MuJoCo clamp the actuator at its limit
 # MuJoCo's instability warnings: any of them makes the run "diverged"
 _BAD_WARNINGS = ("mjWARN_BADQACC", "mjWARN_BADQVEL", "mjWARN_BADQPOS", "mjWARN_BADCTRL")
 
 #: signals the loop records, name -> shape in terms of (n, L, J)
 STEP_SIGNALS = ("foot_force", "foot_force_step", "foot_step_vel", "soil_anchor", "soil_damping",
-                "contact", "soil_exact", "sliding", "slip", "joint_torque", "joint_power")
+                "contact", "soil_exact", "sliding", "slip", "joint_torque", "joint_torque_peak", "joint_power")
 
 
 def initial_state(robot: RobotModel, gait: Gait, clearance: float) -> mujoco.MjData:
@@ -90,9 +91,12 @@ class _Outcome:
 class _Recorder:
     """Per-sample arrays the loop fills: states, references and what acted over each interval."""
 
-    def __init__(self, n_rec: int, nstate: int, n_legs: int, n_joints: int, every: int):
+    def __init__(self, n_rec: int, nstate: int, n_legs: int, n_joints: int, every: int, window: int):
         L, J = n_legs, n_joints
         self.every = every
+        self._window = max(1, window)  # steps per block of the peak torque
+        self._block = np.zeros(J)
+        self._block_n = 0
         self.states = np.zeros((n_rec, nstate))
         self.refs = np.zeros((n_rec, J))
         self.step = {
@@ -106,10 +110,12 @@ class _Recorder:
             "sliding": np.zeros((n_rec, L), dtype=bool),
             "slip": np.zeros((n_rec, L)),
             "joint_torque": np.zeros((n_rec, J)),
+            "joint_torque_peak": np.zeros((n_rec, J)),
             "joint_power": np.zeros((n_rec, J)),
         }
         self._impulse = np.zeros(3 * L)
         self._torque = np.zeros(J)
+        self._peak = np.zeros(J)
         self._work = np.zeros(J)
 
     def first_step(self, i: int, soil: SoilContact | None) -> None:
@@ -130,6 +136,12 @@ class _Recorder:
         if soil is not None:
             self._impulse += soil.force
         self._torque += torque
+        self._block += torque
+        self._block_n += 1
+        if self._block_n == self._window:  # a block of PEAK_WINDOW is complete: its mean counts
+            np.maximum(self._peak, np.abs(self._block) / self._window, out=self._peak)
+            self._block[:] = 0.0
+            self._block_n = 0
         self._work += work
 
     def close(self, i: int, soil: SoilContact | None, h: float) -> None:
@@ -139,9 +151,11 @@ class _Recorder:
             s["foot_force"][i] = (self._impulse / R).reshape(-1, 3)
             s["slip"][i] = soil.slip
         s["joint_torque"][i] = self._torque / R
+        s["joint_torque_peak"][i] = self._peak
         s["joint_power"][i] = self._work / (R * h)
         self._impulse[:] = 0.0
         self._torque[:] = 0.0
+        self._peak[:] = 0.0
         self._work[:] = 0.0
 
 
@@ -182,7 +196,7 @@ class Simulation:
         every = int(round(sim.record_interval / dt))
         n_rec = n_steps // every + 1
         nstate = mujoco.mj_stateSize(m, _STATE)
-        rec = _Recorder(n_rec, nstate, robot.n_legs, robot.n_joints, every)
+        rec = _Recorder(n_rec, nstate, robot.n_legs, robot.n_joints, every, int(round(PEAK_WINDOW / dt)))
 
         d = initial_state(robot, self.gait, sim.initial_clearance)
         resolution = soil_resolution(robot, d, self.soil, sim) if robot.has_ground else None
