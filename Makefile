@@ -30,6 +30,8 @@ test: setup
 bench: setup
 	$(BIN)/python benchmarks/step_cost.py
 	$(BIN)/python benchmarks/sweep_throughput.py
+	$(BIN)/python benchmarks/convergence.py
+	$(BIN)/python benchmarks/contact_study.py
 
 clean:
 	rm -rf $(VENV) out .pytest_cache

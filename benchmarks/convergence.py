@@ -1,10 +1,13 @@
 """Convergence of the headline figures in the time step, for the README.
 
-Runs an example (default: the paper trot) at the default step and at 2, 4 and 8 times
-smaller steps, and prints a Markdown table of dt, distance, mean speed, E_av, minimum
-trunk height, peak torque and wall time, each figure's error against the smallest
-step, then ``name=value`` lines: ``worst_error_at_default`` (largest relative error
-of the default step's figures against the reference) and ``wall_per_sim_s`` at each step.
+Runs an example (default: the paper trot) at twice the default step (with the
+resolution check off, to show what a coarser step does), at the default step and at 2, 4
+and 8 times smaller steps, and prints a Markdown table of dt, distance, mean speed, E_av,
+minimum trunk height, peak torque and wall time (and omega h, the step's resolution of the
+soil, see legsim.resolution), each figure's relative difference from
+the smallest step, then ``name=value`` lines: ``worst_error_at_default`` (largest
+relative error of the default step's figures against the reference) and
+``wall_per_sim_s`` at each step.
 
     python benchmarks/convergence.py [CONFIG] [--set key=value ...]
 """
@@ -31,27 +34,30 @@ def main(argv: list[str]) -> None:
     base = legsim.load_config(config, ["simulation.progress=false", *overrides])
     dt0 = base.simulation.timestep
     rows = []
-    for factor in (1, 2, 4, 8):
+    for factor in (0.5, 1, 2, 4, 8):
         dt = dt0 / factor
-        cfg = legsim.load_config(config, ["simulation.progress=false", *overrides, f"simulation.timestep={dt}"])
+        extra = ["simulation.resolution_check=false"] if factor < 1 else []
+        cfg = legsim.load_config(config, ["simulation.progress=false", *overrides, f"simulation.timestep={dt}",
+                                          *extra])
         t0 = time.perf_counter()
         r = legsim.simulate(cfg)
         wall = time.perf_counter() - t0
         rows.append((dt, r.summary, wall))
     ref = rows[-1][1]
     print(f"{config}, integrator {base.simulation.integrator}, reference dt = {rows[-1][0] * 1e3:g} ms\n")
-    print("| dt (ms) | status | " + " | ".join(label for _, label in FIGURES) + " | wall (s) |")
-    print("|---" * (len(FIGURES) + 3) + "|")
+    print("| dt (ms) | omega h | status | " + " | ".join(label for _, label in FIGURES) + " | wall (s) |")
+    print("|---" * (len(FIGURES) + 4) + "|")
     worst = 0.0
     for dt, s, wall in rows:
         cells = []
         for key, _ in FIGURES:
             v, v_ref = s[key], ref[key]
-            err = abs(v - v_ref) / abs(v_ref) if v_ref else 0.0
+            err = (v - v_ref) / abs(v_ref) if v_ref else 0.0
             if dt == dt0:
-                worst = max(worst, err)
+                worst = max(worst, abs(err))
             cells.append(f"{v:.4g} ({100 * err:+.2f} %)" if dt != rows[-1][0] else f"{v:.4g}")
-        print(f"| {dt * 1e3:g} | {s['status']} | " + " | ".join(cells) + f" | {wall:.2f} |")
+        label = f"{dt * 1e3:g}" + (" (default)" if dt == dt0 else "") + (" (check off)" if dt > dt0 else "")
+        print(f"| {label} | {s['soil_step_resolution']:.2f} | {s['status']} | " + " | ".join(cells) + f" | {wall:.2f} |")
     print()
     print(f"worst_error_at_default={worst:.4f}")
     for dt, s, wall in rows:

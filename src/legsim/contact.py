@@ -27,11 +27,10 @@ contact flag: touching, the tangential force lifts it out; free, it sinks in. Su
 foot is held free for that step and, if it ends inside, enters the soil at the next
 step with its touchdown point at the crossing. That step does not obey the law
 exactly (``soil_exact`` is False, counted in ``contact_inexact_steps``), but its
-bounds hold. Resolving it on the surface instead (a Filippov fraction of the
-contact force, found by a secant) was tried: it cost 1.5 extra steps per step and
-left the paper trot 6 % short of its small-step limit at 0.5 ms, against 0.5 % for
-this rule. With a Coulomb bound (``ground.soil.friction``) the law is continuous
-and the case does not arise.
+bounds hold. (Resolving it on the surface instead, with a Filippov fraction of the
+contact force, cost several extra steps per step and converged worse in the step.)
+With a Coulomb bound (``ground.soil.friction``) the law is continuous and the case
+does not arise.
 
 A row that is neither consistent saturated nor linear (the feet's axes are coupled
 through the legs, so a pure active set can cycle) keeps its bound, which the force
