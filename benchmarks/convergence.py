@@ -57,7 +57,8 @@ def main(argv: list[str]) -> None:
                 worst = max(worst, abs(err))
             cells.append(f"{v:.4g} ({100 * err:+.2f} %)" if dt != rows[-1][0] else f"{v:.4g}")
         label = f"{dt * 1e3:g}" + (" (default)" if dt == dt0 else "") + (" (check off)" if dt > dt0 else "")
-        print(f"| {label} | {s['soil_step_resolution']:.2f} | {s['status']} | " + " | ".join(cells) + f" | {wall:.2f} |")
+        status = s["status"] + (f" at {s['fell_at_s']:g} s, {s['fall_direction']}" if s["fell"] else "")
+        print(f"| {label} | {s['soil_step_resolution']:.2f} | {status} | " + " | ".join(cells) + f" | {wall:.2f} |")
     print()
     print(f"worst_error_at_default={worst:.4f}")
     for dt, s, wall in rows:
