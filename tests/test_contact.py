@@ -354,3 +354,12 @@ def test_the_paper_trot_converges_in_the_time_step(make_config):
         figures[dt] = r.summary
     for key in ("distance_m", "min_body_height_m"):
         assert figures[0.0005][key] == pytest.approx(figures[0.000125][key], rel=0.01), key
+
+
+def test_a_step_solve_that_does_not_converge_is_not_ok(make_config):
+    """16 legs on the chain body: MuJoCo's discrete solve reports an unconverged inertia."""
+    cfg = make_config("robot.body.layout=chain", "robot.body.n_blocks=8", "robot.legs.n_legs=16", "gait.type=cpg",
+                      "simulation.duration=0.1")
+    r = legsim.simulate(cfg)
+    assert r.summary["mujoco_warnings"].get("mjWARN_INERTIA", 0) > 0
+    assert r.status == "unresolved" and "did not converge" in r.summary["error"]

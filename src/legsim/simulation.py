@@ -51,6 +51,8 @@ PEAK_WINDOW = 0.002  # s: peak torques are of the torque averaged over blocks th
 _FORCE_SATURATION = 1e8  # N m: a feed-forward this large makes MuJoCo clamp the actuator at its limit
 # MuJoCo's instability warnings: any of them makes the run "diverged"
 _BAD_WARNINGS = ("mjWARN_BADQACC", "mjWARN_BADQVEL", "mjWARN_BADQPOS", "mjWARN_BADCTRL")
+# the step's solve failed (singular or unconverged effective inertia): the run is "unresolved"
+_SOLVE_WARNINGS = ("mjWARN_INERTIA",)
 
 #: signals the loop records, name -> shape in terms of (n, L, J)
 STEP_SIGNALS = ("foot_force", "foot_force_step", "foot_step_vel", "soil_anchor", "soil_damping",
@@ -222,6 +224,11 @@ class Simulation:
             status, error = "diverged", str(outcome.error)
         elif outcome.error is not None:
             status, error = "error", str(outcome.error)
+        elif any(k in warnings for k in _SOLVE_WARNINGS):
+            failed = {k: warnings[k] for k in _SOLVE_WARNINGS if k in warnings}
+            status = "unresolved"
+            error = (f"MuJoCo's step solve did not converge ({failed}, of {outcome.n_samples * every} steps): "
+                     f"the results are not those of the model; try a smaller simulation.timestep or fewer legs")
         elif outcome.unresolved_steps > 0:
             status = "unresolved"
             error = (f"in {outcome.unresolved_steps} steps the soil contact found no force within its bounds in "
