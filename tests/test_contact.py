@@ -363,3 +363,25 @@ def test_a_step_solve_that_does_not_converge_is_not_ok(make_config):
     r = legsim.simulate(cfg)
     assert r.summary["mujoco_warnings"].get("mjWARN_INERTIA", 0) > 0
     assert r.status == "unresolved" and "did not converge" in r.summary["error"]
+
+
+def test_with_the_coulomb_bound_the_trot_obeys_the_law_from_the_file(make_config):
+    """Sliding feet: the trial force returned onto the cone (within SLIDE_TOL below it); the rest exact."""
+    from legsim.contact import SLIDE_TOL
+
+    cfg = make_config("simulation.duration=1.5", "simulation.record_interval=0.0005", "ground.soil.friction=0.5")
+    sim = legsim.Simulation(cfg)
+    r = sim.run()
+    assert r.status == "ok", r.summary["error"]
+    expected = recompute_law(r, sim.soil, cfg.simulation.timestep)
+    f = r.foot_force_step
+    size, cap = np.hypot(f[..., 0], f[..., 1]), np.hypot(expected[..., 0], expected[..., 1])
+    assert np.all(size <= 0.5 * f[..., 2] * (1 + 1e-6) + 1e-5)  # never outside the cone
+    slide = r.sliding & r.soil_exact[:, None] & (cap > 1e-3)  # (a foot with no normal force has none)
+    assert slide.sum() > 100
+    assert np.all(size[slide] >= (1 - SLIDE_TOL) * cap[slide] - 1e-5)
+    direction = f[..., :2][slide] / size[slide][:, None] - expected[..., :2][slide] / cap[slide][:, None]
+    assert np.abs(direction).max() < 1e-4
+    stick = ~r.sliding & r.soil_exact[:, None]
+    np.testing.assert_allclose(f[stick], expected[stick], rtol=0, atol=1e-3)
+    np.testing.assert_allclose(f[..., 2], expected[..., 2], rtol=0, atol=1e-3)

@@ -33,7 +33,7 @@ from legsim.kinematics import LegGeometry
 from legsim.model import RobotModel, build_model, model_summary
 from legsim.result import SIGNALS, Result
 from legsim.simulation import Simulation, simulate
-from legsim.soil import SoilParams, soil_force
+from legsim.soil import SoilParams, soil_force, step_force
 
 # Heavier tools load on first use: legsim.tune_gains, legsim.run_sweep, ... (see _LAZY).
 # (tune_gains and run_optimization are named apart from their modules legsim.tune and
@@ -102,4 +102,5 @@ __all__ = [*_LAZY,
     "simulate",
     "SoilParams",
     "soil_force",
+    "step_force",
 ]

@@ -10,12 +10,17 @@ above the ground plane, negative inside the soil) with velocity ``v``:
 * each component passes through its saturation (``tangential_limit`` on each
   horizontal component, ``normal_limit`` on the normal one); zero out of contact.
 
-The touchdown point follows the paper's "Store Initial State" block: while the
-foot is out of the soil the stored point tracks the foot; while in contact it
-holds the last value it had, i.e. the foot position just before touchdown.
+Two forms:
 
-Everything here is a pure function of its arguments; the simulation loop keeps
-the state (:class:`SoilState`) and writes the forces into MuJoCo.
+* :func:`soil_force`, the continuous law at one instant, with the paper's "Store
+  Initial State" anchor (:func:`update_anchor`: the stored point tracks the foot
+  out of the soil and holds in it);
+* :func:`step_force`, the law over one physics step as the simulation applies it:
+  evaluated at the end of the step, anchored at the surface crossing, with an
+  optional Coulomb bound (:func:`coulomb_bound`). It is the reference that
+  :mod:`legsim.contact` (the kernel the simulation runs) is tested against.
+
+Everything here is a pure function of its arguments.
 """
 
 from __future__ import annotations
