@@ -36,9 +36,10 @@ A row that is neither consistent saturated nor linear (the feet's axes are coupl
 through the legs, so a pure active set can cycle) keeps its bound, which the force
 must not cross; that step is also counted as inexact.
 
-Scalar Python on purpose: for a handful of feet it is several times faster than
-NumPy on tiny arrays. :func:`legsim.soil.step_force` is the reference the tests
-compare it with.
+The per-step work (the law, the rows, the checks, the foot velocities) is compiled
+with numba (``_law_kernel`` and friends, on flat arrays); the rare paths (the
+Coulomb secant, the last-resort clamp) stay in Python. :func:`legsim.soil.step_force`
+is the reference the tests compare it with.
 """
 
 from __future__ import annotations
@@ -47,6 +48,7 @@ import math
 
 import mujoco
 import numpy as np
+from numba import njit
 
 from legsim.soil import SoilParams
 
@@ -64,6 +66,224 @@ SLIDE_TOL = 1e-3
 _AIM = 1.0 - 0.5 * SLIDE_TOL  # where in that band a sliding foot's force is aimed
 
 
+# -- compiled kernels (flat arrays: 3 n forces and velocities, 2 n anchors, n flags) -------
+#
+# prm = [kx, bx, ky, by, m, mu (< 0: no bound), tlo, thi, nlo, nhi, h, theta]
+
+
+@njit(cache=True)
+def _law_kernel(pos, vel, stored, was, free, prm):
+    """The law of legsim.soil.step_force at velocities vel; feet in ``free`` get no force."""
+    kx, bx, ky, by, mexp, mu = prm[0], prm[1], prm[2], prm[3], prm[4], prm[5]
+    tlo, thi, nlo, nhi, h, th = prm[6], prm[7], prm[8], prm[9], prm[10], prm[11]
+    n = was.shape[0]
+    force = np.zeros(3 * n)
+    damping = np.zeros(3 * n)
+    anchor = np.zeros(2 * n)
+    nxt = np.zeros(2 * n)
+    contact = np.zeros(n, dtype=np.bool_)
+    sliding = np.zeros(n, dtype=np.bool_)
+    for i in range(n):
+        j = 3 * i
+        px, py, pz = pos[j], pos[j + 1], pos[j + 2]
+        vx, vy, vz = vel[j], vel[j + 1], vel[j + 2]
+        ex, ey, ez = px + th * h * vx, py + th * h * vy, pz + th * h * vz
+        if (pz >= 0.0 and ez >= 0.0) or free[i]:
+            anchor[2 * i], anchor[2 * i + 1] = ex, ey
+            nxt[2 * i], nxt[2 * i + 1] = ex, ey
+            continue
+        contact[i] = True
+        if was[i] and pz <= 0.0:
+            ax, ay = stored[2 * i], stored[2 * i + 1]
+        elif pz > 0.0:  # touchdown: anchor where the straight path crosses the surface
+            f = pz / (pz - ez)
+            ax, ay = px + f * (ex - px), py + f * (ey - py)
+        else:
+            ax, ay = px, py
+        if pz < 0.0:
+            cz = by * (-pz) ** mexp
+        else:
+            cz = by if mexp == 0.0 else 0.0
+        fx = -kx * (ex - ax) - bx * vx
+        fy = -kx * (ey - ay) - bx * vy
+        fz = -ky * ez - cz * vz
+        fx = tlo if fx < tlo else (thi if fx > thi else fx)
+        fy = tlo if fy < tlo else (thi if fy > thi else fy)
+        fz = nlo if fz < nlo else (nhi if fz > nhi else fz)
+        nx, ny = ax, ay
+        if mu >= 0.0:
+            cap = mu * fz if fz > 0.0 else 0.0
+            norm = math.sqrt(fx * fx + fy * fy)
+            if norm > cap:
+                # sliding: the trial force returned radially onto the cone; the spring
+                # (bristle) relaxes through its damper, the anchor takes the rest (slip)
+                sliding[i] = True
+                fx, fy = fx * cap / norm, fy * cap / norm
+                zx, zy = px - ax, py - ay
+                k = h / (kx * h + bx) if kx * h + bx > 0.0 else 0.0
+                zx, zy = zx - k * (fx + kx * zx), zy - k * (fy + kx * zy)
+                nx, ny = ex - zx, ey - zy
+        force[j], force[j + 1], force[j + 2] = fx, fy, fz
+        damping[j], damping[j + 1], damping[j + 2] = bx, bx, cz
+        anchor[2 * i], anchor[2 * i + 1] = ax, ay
+        nxt[2 * i], nxt[2 * i + 1] = nx, ny
+    return force, contact, anchor, damping, sliding, nxt
+
+
+@njit(cache=True)
+def _rows_kernel(pos, force, contact, anchor, damping, sliding, lock, locked, prm, s, g, used):
+    """The actuator rows (s, g) reproducing the law; sliding feet are left to the caller."""
+    kx, ky = prm[0], prm[2]
+    tlo, thi, nlo, nhi, h, th = prm[6], prm[7], prm[8], prm[9], prm[10], prm[11]
+    n = contact.shape[0]
+    for i in range(n):
+        j = 3 * i
+        used[i] = contact[i]
+        if not contact[i]:
+            for a in range(3):
+                s[j + a] = 0.0
+                g[j + a] = 0.0
+            continue
+        fz = force[j + 2]
+        if fz <= nlo or fz >= nhi:  # a saturated normal force no longer depends on v
+            s[j + 2], g[j + 2] = fz, 0.0
+        else:
+            s[j + 2], g[j + 2] = -ky * pos[j + 2], damping[j + 2] + th * h * ky
+        if sliding[i]:
+            continue
+        for a in range(2):
+            f = force[j + a]
+            if f <= tlo or f >= thi:
+                s[j + a], g[j + a] = f, 0.0
+            else:
+                s[j + a] = -kx * (pos[j + a] - anchor[2 * i + a])
+                g[j + a] = damping[j + a] + th * h * kx
+    for j in range(3 * n):
+        if locked[j] and used[j // 3]:
+            s[j], g[j] = lock[j], 0.0
+
+
+@njit(cache=True)
+def _close(a, b):
+    return abs(a - b) <= ATOL + RTOL * abs(b)
+
+
+@njit(cache=True)
+def _consistent_kernel(acted, law, locked, used, slide_rows, slid, prm, slide_tol):
+    """The acted force equals the law (sliding feet: on the cone within slide_tol) and obeys the bounds."""
+    mu, tlo, thi, nlo, nhi = prm[5], prm[6], prm[7], prm[8], prm[9]
+    n = used.shape[0]
+    for i in range(n):
+        j = 3 * i
+        on_cone = slide_rows[i] and slid[i]
+        for a in range(3):
+            if on_cone and a < 2:
+                continue
+            if not locked[j + a] and not _close(acted[j + a], law[j + a]):
+                return False
+        if on_cone:
+            size = math.sqrt(acted[j] ** 2 + acted[j + 1] ** 2)
+            if size < (1.0 - slide_tol) * math.sqrt(law[j] ** 2 + law[j + 1] ** 2):
+                return False
+        if not used[i]:
+            continue
+        fx, fy, fz = acted[j], acted[j + 1], acted[j + 2]
+        if fz < nlo or fz > nhi or fx < tlo or fx > thi or fy < tlo or fy > thi:
+            return False
+        if mu >= 0.0 and math.sqrt(fx * fx + fy * fy) > mu * max(fz, 0.0) * (1.0 + RTOL) + ATOL:
+            return False
+    return True
+
+
+@njit(cache=True)
+def _lock_kernel(acted, law, s, g, used, seen_saturated, seen_linear, lock, locked):
+    """A row tried both saturated and linear that fits neither keeps its bound."""
+    for j in range(s.shape[0]):
+        saturated = g[j] == 0.0 and used[j // 3]
+        if saturated:
+            seen_saturated[j] = True
+        else:
+            seen_linear[j] = True
+        if (not locked[j] and seen_saturated[j] and seen_linear[j] and saturated
+                and not _close(acted[j], law[j])):
+            lock[j] = s[j]
+            locked[j] = True
+
+
+@njit(cache=True)
+def _moment_kernel(moment, rowadr, rownnz, colind, first, count, qvel):
+    """(count,) J qvel for actuators first .. first + count - 1, from MuJoCo's sparse moments."""
+    out = np.zeros(count)
+    for r in range(count):
+        a, k = rowadr[first + r], rownnz[first + r]
+        acc = 0.0
+        for c in range(a, a + k):
+            acc += moment[c] * qvel[colind[c]]
+        out[r] = acc
+    return out
+
+
+@njit(cache=True)
+def _retry_kernel(pos, vel, stored, was, free, prm, s, g, used, locked, lock, seen_sat, seen_lin, seen_in,
+                  seen_out, slide_rows):
+    """One check of a step: (consistent, acted force, law); updates locks and held-free feet in place."""
+    acted = s - g * vel
+    law = _law_kernel(pos, vel, stored, was, free, prm)
+    ok = _consistent_kernel(acted, law[0], locked, used, slide_rows, law[4], prm, SLIDE_TOL)
+    _lock_kernel(acted, law[0], s, g, used, seen_sat, seen_lin, lock, locked)
+    contact = law[1]
+    for i in range(used.shape[0]):
+        if used[i]:
+            seen_in[i] = True
+        else:
+            seen_out[i] = True
+        if contact[i] != used[i] and not free[i] and seen_in[i] and seen_out[i]:
+            free[i] = True  # no consistent flag (see the module docstring)
+            ok = False
+    return ok, acted, law
+
+
+@njit(cache=True)
+def _accept_kernel(pos, vel, stored, was, free, prm, s, g, law, slide_rows, slip):
+    """Commit a step: (acted force, exact, next stored anchors, next inside flags); slip in place."""
+    h, th = prm[10], prm[11]
+    n = was.shape[0]
+    force = s - g * vel
+    anchor, sliding, nxt = law[2], law[4], law[5].copy()
+    if free.any():
+        pure = _law_kernel(pos, vel, stored, was, np.zeros(n, dtype=np.bool_), prm)[0]
+    else:
+        pure = law[0]
+    exact = True
+    for i in range(n):
+        j = 3 * i
+        on_cone = sliding[i] and slide_rows[i]
+        for a in range(3):
+            if on_cone and a < 2:
+                continue
+            if not _close(force[j + a], pure[j + a]):
+                exact = False
+        if on_cone:
+            size = math.sqrt(force[j] ** 2 + force[j + 1] ** 2)
+            cap = math.sqrt(pure[j] ** 2 + pure[j + 1] ** 2)
+            if size < (1.0 - SLIDE_TOL) * cap or size > cap * (1.0 + RTOL) + ATOL:
+                exact = False
+        if sliding[i]:
+            slip[i] += math.sqrt((nxt[2 * i] - anchor[2 * i]) ** 2 + (nxt[2 * i + 1] - anchor[2 * i + 1]) ** 2)
+    inside = np.zeros(n, dtype=np.bool_)
+    for i in range(n):
+        j = 3 * i
+        pz = pos[j + 2]
+        ez = pz + th * h * vel[j + 2]
+        if free[i] and ez < 0.0 and pz > 0.0:
+            # held free but ending inside: it enters at the next step, anchored at the crossing
+            f = pz / (pz - ez)
+            nxt[2 * i] = pos[j] + f * th * h * vel[j]
+            nxt[2 * i + 1] = pos[j + 1] + f * th * h * vel[j + 1]
+        inside[i] = ez < 0.0
+    return force, exact, nxt, inside
+
+
 class SoilContact:
     """The soil state of every foot and the step-wise application of the law.
 
@@ -78,14 +298,14 @@ class SoilContact:
         implicit: whether the integrator applies the damper at the end-of-step
             velocity (all but ``euler``).
 
-    Attributes (per foot, flat lists, refreshed by :meth:`accept`):
-        force: 3 n acted force components, N.
-        velocity: 3 n velocities the force was applied with, m/s.
-        damping: 3 n damping coefficients (B_x, B_x, B_y d^m), N s/m.
-        anchor: 2 n touchdown points the springs used, m.
-        contact: n flags, in the soil over the step.
-        sliding: n flags, on the friction cone over the step.
-        slip: n cumulative slip distances (anchor drag), m.
+    Attributes (flat arrays, refreshed by :meth:`accept`):
+        force: (3 n,) acted force components, N.
+        velocity: (3 n,) velocities the force was applied with, m/s.
+        damping: (3 n,) damping coefficients (B_x, B_x, B_y d^m), N s/m.
+        anchor: (2 n,) touchdown points the springs used, m.
+        contact: (n,) in the soil over the step.
+        sliding: (n,) on the friction cone over the step.
+        slip: (n,) cumulative slip distances (anchor drag), m.
         exact: the acted forces equal the law at the applied velocity.
         inexact_steps: how many accepted steps were not exact.
     """
@@ -98,51 +318,59 @@ class SoilContact:
         self.h = float(model.opt.timestep)
         self.theta = float(position_weight)
         self.implicit = implicit
+        mu = -1.0 if params.friction is None else float(params.friction)
+        self._prm = np.array([params.kx, params.bx, params.ky, params.by, params.m, mu, params.t_limit[0],
+                              params.t_limit[1], params.n_limit[0], params.n_limit[1], self.h, self.theta])
         s0 = first_spring
+        self._first = s0
         self._length = data.actuator_length[s0 : s0 + 3 * n]
         self._vel0 = data.actuator_velocity[s0 : s0 + 3 * n]
         self._ctrl = data.ctrl[s0 : s0 + 6 * n]
         self._data = data
-        self._rows = np.arange(s0, s0 + 3 * n)
-        pos = self._length.tolist()
-        self._pos: list[float] = pos
-        self._stored = [pos[3 * i + a] for i in range(n) for a in (0, 1)]
-        self._was = [False] * n  # the last step ended inside the soil
-        self._s = [0.0] * (3 * n)
-        self._g = [0.0] * (3 * n)
-        self._used = [False] * n  # contact flag of the rows written
-        self._free = [False] * n  # feet held free for this step (no consistent flag)
-        self._seen: list[set] = [set() for _ in range(n)]  # flags tried in this step
-        self._lock: list[float | None] = [None] * (3 * n)
-        self._rows_seen: list[set] = [set() for _ in range(3 * n)]
-        self._slides: list[list] = [[] for _ in range(n)]  # (c, |F| - mu F_n) of this step's tries
-        self._slide_rows = [False] * n  # the rows written are the stick rows scaled by lambda
-        self._slide_c = [0.0] * n
-        self._slid = [False] * n  # the law at the last applied velocity slides
-        self.force = [0.0] * (3 * n)
-        self.velocity = [0.0] * (3 * n)
-        self.damping = [0.0] * (3 * n)
-        self.anchor = list(self._stored)
-        self.contact = [False] * n
-        self.sliding = [False] * n
-        self.slip = [0.0] * n
+        pos = self._length.copy()
+        self._pos = pos
+        self._stored = pos.reshape(n, 3)[:, :2].ravel().copy()
+        self._was = np.zeros(n, dtype=bool)  # the last step ended inside the soil
+        self._s = np.zeros(3 * n)
+        self._g = np.zeros(3 * n)
+        self._used = np.zeros(n, dtype=bool)  # contact flag of the rows written
+        self._free = np.zeros(n, dtype=bool)  # feet held free for this step (no consistent flag)
+        self._seen_in = np.zeros(n, dtype=bool)  # contact flags tried in this step
+        self._seen_out = np.zeros(n, dtype=bool)
+        self._lock = np.zeros(3 * n)
+        self._locked = np.zeros(3 * n, dtype=bool)
+        self._seen_sat = np.zeros(3 * n, dtype=bool)
+        self._seen_lin = np.zeros(3 * n, dtype=bool)
+        self._slides: list[list] = [[] for _ in range(n)]  # (1/lambda, |F|, aim) of this step's tries
+        self._slide_rows = np.zeros(n, dtype=bool)  # the rows written are the stick rows scaled by lambda
+        self._slide_c = np.zeros(n)
+        self._slid = np.zeros(n, dtype=bool)  # the law at the last applied velocity slides
+        self._last = None  # (velocity, law) of the last retry
+        self.force = np.zeros(3 * n)
+        self.velocity = np.zeros(3 * n)
+        self.damping = np.zeros(3 * n)
+        self.anchor = self._stored.copy()
+        self.contact = np.zeros(n, dtype=bool)
+        self.sliding = np.zeros(n, dtype=bool)
+        self.slip = np.zeros(n)
         self.exact = True
         self.inexact_steps = 0
-        self._last = None  # (velocity, law) of the last retry
 
     # -- one step ---------------------------------------------------------------------
 
     def begin(self) -> None:
         """Read the feet after ``mj_step1`` and write the first guess of the step's rows."""
-        self._pos = self._length.tolist()
-        n = self.n
-        self._free = [False] * n
-        self._seen = [set() for _ in range(n)]
-        self._lock = [None] * (3 * n)
-        self._rows_seen = [set() for _ in range(3 * n)]
-        self._slides = [[] for _ in range(n)]
+        self._pos = self._length.copy()
+        self._free[:] = False
+        self._seen_in[:] = False
+        self._seen_out[:] = False
+        self._locked[:] = False
+        self._seen_sat[:] = False
+        self._seen_lin[:] = False
+        if self.p.friction is not None:
+            self._slides = [[] for _ in range(self.n)]
         self._last = None
-        self._apply_law(self._vel0.tolist())
+        self._apply_law(self._vel0.copy())
 
     def rewrite(self) -> None:
         """Write the current actuator rows again (after the state, ctrl included, was restored)."""
@@ -150,25 +378,31 @@ class SoilContact:
         self._ctrl[:n3] = self._s
         self._ctrl[n3:] = self._g
 
-    def positions(self) -> list[float]:
-        """3 n foot positions at the start of the current step, m."""
+    def positions(self) -> np.ndarray:
+        """(3 n,) foot positions at the start of the current step, m."""
         return self._pos
 
-    def stored_anchor(self) -> list[float]:
-        """2 n stored points the next step starts from, m."""
+    def stored_anchor(self) -> np.ndarray:
+        """(2 n,) stored points the next step starts from, m."""
         return self._stored
 
-    def in_contact(self) -> list[bool]:
-        """n flags: the last accepted step ended inside the soil."""
+    def in_contact(self) -> np.ndarray:
+        """(n,) the last accepted step ended inside the soil."""
         return self._was
 
-    def applied_velocity(self) -> list[float]:
-        """3 n foot velocities the last ``mj_step2`` applied the dampers with, m/s."""
-        if not self.implicit:
-            return self._vel0.tolist()
-        return self._moment_times(self._data.qvel).tolist()
+    def applied_velocity(self) -> np.ndarray:
+        """(3 n,) foot velocities the last ``mj_step2`` applied the dampers with, m/s.
 
-    def retry(self, velocity: list[float]) -> bool:
+        MuJoCo's sparse actuator moments are read afresh at every call: their sparsity
+        pattern depends on the configuration (exact zeros are dropped).
+        """
+        if not self.implicit:
+            return self._vel0.copy()
+        d = self._data
+        return _moment_kernel(d.actuator_moment, d.moment_rowadr, d.moment_rownnz, d.moment_colind,
+                              self._first, 3 * self.n, d.qvel)
+
+    def retry(self, velocity: np.ndarray) -> bool:
         """After ``mj_step2``: is the step consistent? If not, prepare the rows for another try.
 
         Args:
@@ -179,47 +413,38 @@ class SoilContact:
             bounds (accept the step); False if the rows were changed (step again, after
             restoring the state and calling :meth:`rewrite`).
         """
-        acted = [s - g * v for s, g, v in zip(self._s, self._g, velocity)]
-        law = self._law(velocity)
+        ok, acted, law = _retry_kernel(self._pos, velocity, self._stored, self._was, self._free, self._prm, self._s,
+                                       self._g, self._used, self._locked, self._lock, self._seen_sat,
+                                       self._seen_lin, self._seen_in, self._seen_out, self._slide_rows)
         self._last = (velocity, law)
         self._slid = law[4]
-        ok = self._consistent(acted, law[0])
-        self._lock_cycles(acted, law[0])
-        for i in range(self.n):
-            j = 3 * i
-            if law[4][i] and self._slide_rows[i] and self._slide_c[i] > 0.0:
-                # (1 / lambda tried, the force's size, the size aimed at)
-                cap = math.hypot(law[0][j], law[0][j + 1])
-                self._slides[i].append((1.0 / self._slide_c[i], math.hypot(acted[j], acted[j + 1]), cap * _AIM))
-            else:
-                self._slides[i] = []
-            used = self._used[i]
-            self._seen[i].add(used)
-            if law[1][i] != used and len(self._seen[i]) == 2 and not self._free[i]:
-                self._free[i] = True  # no consistent flag (see the module docstring)
-                ok = False
+        if self.p.friction is not None:
+            for i in np.nonzero(law[4] | self._slide_rows)[0]:
+                j = 3 * i
+                if law[4][i] and self._slide_rows[i] and self._slide_c[i] > 0.0:
+                    cap = math.hypot(law[0][j], law[0][j + 1])
+                    self._slides[i].append((1.0 / self._slide_c[i], math.hypot(acted[j], acted[j + 1]), cap * _AIM))
+                else:
+                    self._slides[i] = []
         if ok:
             return True
         self._apply_law(velocity)
         return False
 
-    def bounds_hold(self, velocity: list[float]) -> bool:
+    def bounds_hold(self, velocity: np.ndarray) -> bool:
         """Whether the force that acted in the last try obeys every saturation and the cone."""
         p = self.p
         tlo, thi = p.t_limit
         nlo, nhi = p.n_limit
-        acted = [s - g * v for s, g, v in zip(self._s, self._g, velocity)]
-        for i in range(self.n):
-            if not self._used[i]:
-                continue
-            fx, fy, fz = acted[3 * i : 3 * i + 3]
-            if fz < nlo or fz > nhi or fx < tlo or fx > thi or fy < tlo or fy > thi:
-                return False
-            if p.friction is not None and math.hypot(fx, fy) > p.friction * max(fz, 0.0) * (1.0 + RTOL) + ATOL:
-                return False
+        acted = (self._s - self._g * velocity).reshape(-1, 3)[self._used]
+        fx, fy, fz = acted[:, 0], acted[:, 1], acted[:, 2]
+        if (fz < nlo).any() or (fz > nhi).any() or (acted[:, :2] < tlo).any() or (acted[:, :2] > thi).any():
+            return False
+        if p.friction is not None:
+            return bool((np.hypot(fx, fy) <= p.friction * np.maximum(fz, 0.0) * (1.0 + RTOL) + ATOL).all())
         return True
 
-    def clamp_to_bounds(self, velocity: list[float], margin: float = 0.9) -> None:
+    def clamp_to_bounds(self, velocity: np.ndarray, margin: float = 0.9) -> None:
         """Last resort for a step the iteration did not settle: constant forces inside the bounds.
 
         Each foot gets the force of its last try, clipped to the saturations, with its
@@ -229,7 +454,7 @@ class SoilContact:
         p = self.p
         tlo, thi = p.t_limit
         nlo, nhi = p.n_limit
-        acted = [s - g * v for s, g, v in zip(self._s, self._g, velocity)]
+        acted = self._s - self._g * velocity
         for i in range(self.n):
             j = 3 * i
             if not self._used[i]:
@@ -241,43 +466,63 @@ class SoilContact:
                 if size > cap:
                     fx, fy = fx * cap / size, fy * cap / size
             self._s[j : j + 3] = [fx, fy, fz]
-            self._g[j : j + 3] = [0.0, 0.0, 0.0]
+            self._g[j : j + 3] = 0.0
 
-    def accept(self, velocity: list[float]) -> None:
+    def accept(self, velocity: np.ndarray) -> None:
         """Commit the accepted step: acted forces, anchors, slip."""
-        n, h, th = self.n, self.h, self.theta
-        self.force = [s - g * v for s, g, v in zip(self._s, self._g, velocity)]
-        self.velocity = list(velocity)
         last = self._last
-        law = last[1] if last is not None and last[0] == velocity else self._law(velocity)
-        _, contact, anchor, damping, sliding, nxt = law
-        self.contact, self.anchor, self.damping, self.sliding = contact, anchor, damping, sliding
-        pure = self._law(velocity, pure=True)[0] if any(self._free) else law[0]
-        self._slid = sliding
-        self.exact = all(abs(f - g) <= ATOL + RTOL * abs(g) for j, (f, g) in enumerate(zip(self.force, pure))
-                         if not (sliding[j // 3] and self._slide_rows[j // 3] and j % 3 < 2))
-        for i in range(n):
-            if sliding[i] and self._slide_rows[i]:
-                j = 3 * i
-                size, cap = math.hypot(self.force[j], self.force[j + 1]), math.hypot(pure[j], pure[j + 1])
-                self.exact = self.exact and (1.0 - SLIDE_TOL) * cap <= size <= cap * (1.0 + RTOL) + ATOL
+        if last is not None and last[0] is velocity:
+            law = last[1]
+        else:
+            law = _law_kernel(self._pos, velocity, self._stored, self._was, self._free, self._prm)
+        self.force, self.exact, self._stored, self._was = _accept_kernel(
+            self._pos, velocity, self._stored, self._was, self._free, self._prm, self._s, self._g, law,
+            self._slide_rows, self.slip)
+        self.velocity = velocity
+        _, self.contact, self.anchor, self.damping, self.sliding, _ = law
+        self._slid = self.sliding
         if not self.exact:
             self.inexact_steps += 1
-        was = [False] * n
-        for i in range(n):
+
+    def _apply_law(self, vel: np.ndarray) -> None:
+        """Write the actuator rows (s, g) that reproduce the law evaluated at ``vel``."""
+        force, contact, anchor, damping, sliding, _ = _law_kernel(self._pos, vel, self._stored, self._was,
+                                                                  self._free, self._prm)
+        s, g = self._s, self._g
+        _rows_kernel(self._pos, force, contact, anchor, damping, sliding, self._lock, self._locked, self._prm,
+                     s, g, self._used)
+        self._slide_rows[:] = False
+        if sliding.any():
+            self._slide_rowsfor(vel, force, anchor, damping, sliding)
+        n3 = 3 * self.n
+        self._ctrl[:n3] = s
+        self._ctrl[n3:] = g
+
+    def _slide_rowsfor(self, vel, force, anchor, damping, sliding) -> None:
+        """Rows of the sliding feet: the stick rows scaled by lambda = mu F_n / |trial|.
+
+        MuJoCo then applies lambda * trial(v) at the velocity the step produces, the
+        radial return with its direction consistent by construction; lambda is sized by
+        :meth:`_slide_guess` over this step's tries.
+        """
+        p, h, th = self.p, self.h, self.theta
+        pos, s, g = self._pos, self._s, self._g
+        for i in np.nonzero(sliding)[0]:
             j = 3 * i
-            pz = self._pos[j + 2]
-            ez = pz + th * h * velocity[j + 2]
-            if sliding[i]:
-                self.slip[i] += math.hypot(nxt[2 * i] - anchor[2 * i], nxt[2 * i + 1] - anchor[2 * i + 1])
-            if self._free[i] and ez < 0.0 and pz > 0.0:
-                # held free but ending inside: it enters at the next step, anchored at the crossing
-                f = pz / (pz - ez)
-                nxt[2 * i] = self._pos[j] + f * th * h * velocity[j]
-                nxt[2 * i + 1] = self._pos[j + 1] + f * th * h * velocity[j + 1]
-            was[i] = ez < 0.0
-        self._stored = nxt
-        self._was = was
+            tx = -p.kx * (pos[j] - anchor[2 * i]) - (damping[j] + th * h * p.kx) * vel[j]
+            ty = -p.kx * (pos[j + 1] - anchor[2 * i + 1]) - (damping[j + 1] + th * h * p.kx) * vel[j + 1]
+            trial = math.hypot(tx, ty)
+            cap = math.hypot(force[j], force[j + 1])
+            lam = self._slide_guess(i, cap * _AIM / trial if trial > 0.0 else 0.0)
+            lam = min(1.0, max(0.0, lam))
+            self._slide_rows[i] = True
+            self._slide_c[i] = lam
+            for a in (0, 1):
+                s[j + a] = -lam * p.kx * (pos[j + a] - anchor[2 * i + a])
+                g[j + a] = lam * (damping[j + a] + th * h * p.kx)
+            for a in range(3):
+                if self._locked[j + a]:
+                    s[j + a], g[j + a] = self._lock[j + a], 0.0
 
     def _slide_guess(self, i: int, lam: float) -> float:
         """The scale lambda of a sliding foot's rows for the next try.
@@ -310,167 +555,3 @@ class SoilContact:
         if f1 > t1 and u < u1 and abs(u - u1) < 1e-6 * u1:
             u = 8.0 * u1  # flat: the damper still holds the foot, step out
         return 1.0 / u
-
-    def _lock_cycles(self, acted: list[float], law: list[float]) -> None:
-        """A row that was tried both saturated and linear and fits neither keeps its bound."""
-        for j in range(3 * self.n):
-            saturated = self._g[j] == 0.0 and self._used[j // 3]
-            self._rows_seen[j].add(saturated)
-            if (self._lock[j] is None and len(self._rows_seen[j]) == 2 and saturated
-                    and abs(acted[j] - law[j]) > ATOL + RTOL * abs(law[j])):
-                self._lock[j] = self._s[j]
-
-    # -- the law, scalar ----------------------------------------------------------------
-
-    def _law(self, vel: list[float], pure: bool = False):
-        """The law of :func:`legsim.soil.step_force` at velocities ``vel`` (flat lists).
-
-        Unless ``pure``, feet held free for this step get no force.
-        """
-        p, h, th = self.p, self.h, self.theta
-        kx, bx, ky, by, mexp, mu = p.kx, p.bx, p.ky, p.by, p.m, p.friction
-        tlo, thi = p.t_limit
-        nlo, nhi = p.n_limit
-        pos, stored, was = self._pos, self._stored, self._was
-        free = [False] * self.n if pure else self._free
-        n = self.n
-        force = [0.0] * (3 * n)
-        damping = [0.0] * (3 * n)
-        anchor = [0.0] * (2 * n)
-        nxt = [0.0] * (2 * n)
-        contact = [False] * n
-        sliding = [False] * n
-        for i in range(n):
-            j = 3 * i
-            px, py, pz = pos[j], pos[j + 1], pos[j + 2]
-            vx, vy, vz = vel[j], vel[j + 1], vel[j + 2]
-            ex, ey, ez = px + th * h * vx, py + th * h * vy, pz + th * h * vz
-            if (pz >= 0.0 and ez >= 0.0) or free[i]:
-                anchor[2 * i], anchor[2 * i + 1] = ex, ey
-                nxt[2 * i], nxt[2 * i + 1] = ex, ey
-                continue
-            contact[i] = True
-            if was[i] and pz <= 0.0:
-                ax, ay = stored[2 * i], stored[2 * i + 1]
-            elif pz > 0.0:  # touchdown: anchor where the straight path crosses the surface
-                f = pz / (pz - ez)
-                ax, ay = px + f * (ex - px), py + f * (ey - py)
-            else:
-                ax, ay = px, py
-            cz = by * (-pz) ** mexp if pz < 0.0 else (by if mexp == 0.0 else 0.0)
-            fx = -kx * (ex - ax) - bx * vx
-            fy = -kx * (ey - ay) - bx * vy
-            fz = -ky * ez - cz * vz
-            fx = tlo if fx < tlo else (thi if fx > thi else fx)
-            fy = tlo if fy < tlo else (thi if fy > thi else fy)
-            fz = nlo if fz < nlo else (nhi if fz > nhi else fz)
-            nx, ny = ax, ay
-            if mu is not None:
-                cap = mu * fz if fz > 0.0 else 0.0
-                norm = math.hypot(fx, fy)
-                if norm > cap:
-                    # sliding: the trial force returned radially onto the cone
-                    sliding[i] = True
-                    fx, fy = fx * cap / norm, fy * cap / norm
-                    # the spring (a bristle with its damper in parallel) relaxes by backward
-                    # Euler under the sliding force; the anchor takes the rest (the slip)
-                    zx, zy = px - ax, py - ay
-                    k = h / (kx * h + bx) if kx * h + bx > 0.0 else 0.0
-                    zx, zy = zx - k * (fx + kx * zx), zy - k * (fy + kx * zy)
-                    nx, ny = ex - zx, ey - zy
-            force[j], force[j + 1], force[j + 2] = fx, fy, fz
-            damping[j], damping[j + 1], damping[j + 2] = bx, bx, cz
-            anchor[2 * i], anchor[2 * i + 1] = ax, ay
-            nxt[2 * i], nxt[2 * i + 1] = nx, ny
-        return force, contact, anchor, damping, sliding, nxt
-
-    def _apply_law(self, vel: list[float]) -> None:
-        """Write the actuator rows (s, g) that reproduce the law evaluated at ``vel``."""
-        force, contact, anchor, damping, sliding, _ = self._law(vel)
-        p, h, th = self.p, self.h, self.theta
-        tlo, thi = p.t_limit
-        nlo, nhi = p.n_limit
-        pos = self._pos
-        s, g = self._s, self._g
-        for i in range(self.n):
-            j = 3 * i
-            self._used[i] = contact[i]
-            if not contact[i]:
-                s[j] = s[j + 1] = s[j + 2] = 0.0
-                g[j] = g[j + 1] = g[j + 2] = 0.0
-                continue
-            fz = force[j + 2]
-            if fz <= nlo or fz >= nhi:  # a saturated normal force no longer depends on v
-                s[j + 2], g[j + 2] = fz, 0.0
-            else:
-                s[j + 2], g[j + 2] = -p.ky * pos[j + 2], damping[j + 2] + th * h * p.ky
-            self._slide_rows[i] = False
-            if sliding[i]:
-                # The stick rows scaled by lambda = mu F_n / |trial|: MuJoCo then applies
-                # lambda * trial(v) at the velocity the step produces, the radial return
-                # with its direction consistent by construction; lambda is sized in retry.
-                tx = -p.kx * (pos[j] - anchor[2 * i]) - (damping[j] + th * h * p.kx) * vel[j]
-                ty = -p.kx * (pos[j + 1] - anchor[2 * i + 1]) - (damping[j + 1] + th * h * p.kx) * vel[j + 1]
-                trial = math.hypot(tx, ty)
-                cap = math.hypot(force[j], force[j + 1])
-                lam = self._slide_guess(i, cap * _AIM / trial if trial > 0.0 else 0.0)
-                lam = min(1.0, max(0.0, lam))
-                self._slide_rows[i] = True
-                self._slide_c[i] = lam
-                for a in (0, 1):
-                    s[j + a] = -lam * p.kx * (pos[j + a] - anchor[2 * i + a])
-                    g[j + a] = lam * (damping[j + a] + th * h * p.kx)
-                continue
-            for a in (0, 1):
-                f = force[j + a]
-                if f <= tlo or f >= thi:
-                    s[j + a], g[j + a] = f, 0.0
-                else:
-                    s[j + a] = -p.kx * (pos[j + a] - anchor[2 * i + a])
-                    g[j + a] = damping[j + a] + th * h * p.kx
-        for j, value in enumerate(self._lock):
-            if value is not None and self._used[j // 3]:
-                s[j], g[j] = value, 0.0
-        n3 = 3 * self.n
-        self._ctrl[:n3] = s
-        self._ctrl[n3:] = g
-
-    def _consistent(self, acted: list[float], law: list[float]) -> bool:
-        p = self.p
-        tlo, thi = p.t_limit
-        nlo, nhi = p.n_limit
-        mu = p.friction
-        for i in range(self.n):
-            j = 3 * i
-            on_cone = self._slide_rows[i] and self._slid[i]
-            for a in range(3):
-                if on_cone and a < 2:
-                    continue  # the direction is the trial's by construction; the size is checked below
-                if self._lock[j + a] is None and abs(acted[j + a] - law[j + a]) > ATOL + RTOL * abs(law[j + a]):
-                    return False
-            if on_cone and math.hypot(acted[j], acted[j + 1]) < (1.0 - SLIDE_TOL) * math.hypot(law[j], law[j + 1]):
-                return False
-            if not self._used[i]:
-                continue
-            fx, fy, fz = acted[j], acted[j + 1], acted[j + 2]
-            if fz < nlo or fz > nhi or fx < tlo or fx > thi or fy < tlo or fy > thi:
-                return False
-            if mu is not None and math.hypot(fx, fy) > mu * max(fz, 0.0) * (1.0 + RTOL) + ATOL:
-                return False
-        return True
-
-    # -- foot velocities from the transmission moments --------------------------------
-
-    def _moment_times(self, qvel: np.ndarray) -> np.ndarray:
-        """(3 n,) ``J(q_k) qvel`` for the soil actuators, from MuJoCo's sparse actuator moments.
-
-        The sparsity pattern depends on the configuration (MuJoCo drops exact zeros),
-        so it is read afresh at every call.
-        """
-        d = self._data
-        adr = d.moment_rowadr[self._rows]
-        nnz = d.moment_rownnz[self._rows]
-        starts = np.zeros(len(nnz), dtype=np.int64)
-        np.cumsum(nnz[:-1], out=starts[1:])
-        idx = np.repeat(adr - starts, nnz) + np.arange(int(nnz.sum()))
-        return np.add.reduceat(d.actuator_moment[idx] * qvel[d.moment_colind[idx]], starts)

@@ -29,6 +29,7 @@ from dataclasses import dataclass
 
 import mujoco
 import numpy as np
+from numba import njit
 
 from legsim import __version__
 from legsim.config import Config, config_to_toml
@@ -527,17 +528,31 @@ def _acted_torque(d, u, kp, kd, limit, limited, q0, v0, jq, jd, h, position_next
         torque (J,) in N m, and None or a (J,) array of -1/0/+1: joints whose torque
         exceeded the limit and must be clamped (re-step).
     """
-    q1, v1 = d.qpos[jq], d.qvel[jd]
-    law = u - kp * (q1 if position_next else q0) - kd * (v1 if velocity_next else v0)
-    if not limited:
-        return law, None
-    explicit = u - kp * q0 - kd * v0
-    clamped = np.abs(explicit) >= limit
-    torque = np.where(clamped, np.clip(explicit, -limit, limit), law)
-    over = (np.abs(torque) > limit) & ~clamped
-    if over.any():
-        return torque, np.where(over, np.sign(torque), 0.0)
-    return torque, None
+    torque, forced, over = _torque_kernel(d.qpos, d.qvel, jq, jd, u, kp, kd, limit, limited, q0, v0,
+                                          position_next, velocity_next)
+    return torque, (forced if over else None)
+
+
+@njit(cache=True)
+def _torque_kernel(qpos, qvel, jq, jd, u, kp, kd, limit, limited, q0, v0, position_next, velocity_next):
+    n = u.shape[0]
+    torque = np.empty(n)
+    forced = np.zeros(n)
+    over = False
+    for i in range(n):
+        q1 = qpos[jq[i]] if position_next else q0[i]
+        v1 = qvel[jd[i]] if velocity_next else v0[i]
+        law = u[i] - kp[i] * q1 - kd[i] * v1
+        if limited:
+            explicit = u[i] - kp[i] * q0[i] - kd[i] * v0[i]
+            if abs(explicit) >= limit[i]:
+                torque[i] = min(max(explicit, -limit[i]), limit[i])
+                continue
+            if abs(law) > limit[i]:
+                forced[i] = 1.0 if law > 0 else -1.0
+                over = True
+        torque[i] = law
+    return torque, forced, over
 
 
 class _EnergyMonitor:
