@@ -385,3 +385,12 @@ def test_with_the_coulomb_bound_the_trot_obeys_the_law_from_the_file(make_config
     stick = ~r.sliding & r.soil_exact[:, None]
     np.testing.assert_allclose(f[stick], expected[stick], rtol=0, atol=1e-3)
     np.testing.assert_allclose(f[..., 2], expected[..., 2], rtol=0, atol=1e-3)
+
+
+def test_simulate_refuses_a_robot_built_from_another_configuration(make_config):
+    cfg = make_config("simulation.duration=0.05")
+    robot = legsim.build_model(make_config("robot.legs.upper_length=0.25"))
+    with pytest.raises(legsim.ConfigError, match="built from another configuration"):
+        legsim.simulate(cfg, robot)
+    same = legsim.build_model(make_config("ground.soil.normal_stiffness=1e5", "simulation.record_interval=0.001"))
+    assert legsim.simulate(cfg, same).status == "ok"  # soil and recording are not part of the model

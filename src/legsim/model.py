@@ -30,7 +30,7 @@ from legsim.config import Config
 from legsim.control import JointGains, resolve_gains
 from legsim.errors import ModelError
 
-__all__ = ["RobotModel", "build_model", "box_inertia", "cylinder_inertia", "model_summary"]
+__all__ = ["RobotModel", "build_model", "model_key", "box_inertia", "cylinder_inertia", "model_summary"]
 
 # Collision filtering: the ground collides with the robot's collision geoms
 # (blocks, knees), robot geoms never collide with each other.
@@ -92,10 +92,31 @@ class RobotModel:
     total_mass: float
     has_ground: bool
     body_masses: dict[str, float] = field(default_factory=dict)
+    config_key: str = ""
 
     @property
     def n_joints(self) -> int:
         return len(self.joint_names)
+
+
+def model_key(cfg: Config) -> str:
+    """A fingerprint of the configuration fields the compiled model depends on.
+
+    The robot, MuJoCo's contact friction, the joint gains and the simulation's step,
+    integrator, gravity and ground flag; not the soil constants, the gait or the
+    recording (the simulation applies those itself).
+    """
+    import hashlib
+    import json
+
+    sim = cfg.simulation
+    parts = {
+        "robot": cfg.robot.model_dump(mode="json"),
+        "friction": cfg.ground.friction,
+        "control": cfg.control.model_dump(mode="json"),
+        "simulation": [sim.timestep, sim.integrator, sim.gravity, sim.ground],
+    }
+    return hashlib.sha256(json.dumps(parts, sort_keys=True, default=str).encode()).hexdigest()[:16]
 
 
 def _block_layout(cfg: Config):
@@ -351,6 +372,7 @@ def build_model(cfg: Config) -> RobotModel:
         total_mass=float(model.body_mass.sum()),
         has_ground=sim.ground,
         body_masses=masses,
+        config_key=model_key(cfg),
     )
 
 

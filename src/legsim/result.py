@@ -104,7 +104,7 @@ class Result:
         arrays["spine_names"] = np.array(self.spine_names, dtype=str)
         if self.state is not None:
             arrays["state"] = self.state
-        np.savez_compressed(out / "result.npz", **arrays)
+        np.savez(out / "result.npz", **arrays)  # uncompressed: no zlib pass on writing
         (out / "summary.json").write_text(json.dumps(json_ready(self.summary), indent=2) + "\n")
         (out / "config.toml").write_text(self.config_toml)
         return out

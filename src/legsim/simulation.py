@@ -35,9 +35,9 @@ from legsim import __version__
 from legsim.config import Config, config_to_toml
 from legsim.contact import MAX_ITERATIONS, SoilContact
 from legsim.control import JointController
-from legsim.errors import OutOfReach, SimulationDiverged
+from legsim.errors import ConfigError, OutOfReach, SimulationDiverged
 from legsim.gait import Gait, make_gait
-from legsim.model import RobotModel, build_model
+from legsim.model import RobotModel, build_model, model_key
 from legsim.resolution import energy_threshold, soil_resolution
 from legsim.result import Result, summarize
 from legsim.soil import SoilParams
@@ -168,10 +168,17 @@ class Simulation:
     Args:
         config: the resolved configuration.
         robot: a model built from it (built here if omitted).
+
+    Raises:
+        ConfigError: ``robot`` was built from a configuration whose model differs.
     """
 
     def __init__(self, config: Config, robot: RobotModel | None = None):
         self.config = config
+        if robot is not None and robot.config_key != model_key(config):
+            raise ConfigError(
+                "simulate: the robot was built from another configuration (robot, control or simulation step, "
+                "integrator, gravity or ground differ); build it with legsim.build_model(config) or leave it out")
         self.robot = robot if robot is not None else build_model(config)
         self.gait = make_gait(config, self.robot.joint_names)
         self.soil = SoilParams.from_config(config.ground.soil)
