@@ -32,13 +32,14 @@ from legsim.gait import StandGait, TableGait, TrotGait, make_gait, write_table
 from legsim.kinematics import LegGeometry
 from legsim.model import RobotModel, build_model, model_summary
 from legsim.result import SIGNALS, Result
-from legsim.simulation import Simulation, simulate
 from legsim.soil import SoilParams, soil_force, step_force
 
 # Heavier tools load on first use: legsim.tune_gains, legsim.run_sweep, ... (see _LAZY).
 # (tune_gains and run_optimization are named apart from their modules legsim.tune and
 # legsim.optimize, which Python binds to the same attribute names once imported.)
 _LAZY = {
+    "simulate": "legsim.simulation",  # (numba, for the contact kernel, loads with it)
+    "Simulation": "legsim.simulation",
     "tune_gains": ("legsim.tune", "tune"),
     "inverse_dynamics": "legsim.inverse",
     "metrics_of_result": "legsim.metrics",
@@ -98,8 +99,6 @@ __all__ = [*_LAZY,
     "model_summary",
     "Result",
     "SIGNALS",
-    "Simulation",
-    "simulate",
     "SoilParams",
     "soil_force",
     "step_force",
