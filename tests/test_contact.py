@@ -315,10 +315,13 @@ def test_the_acted_torques_and_forces_close_the_equations_of_motion(make_config)
 
 @pytest.mark.parametrize("k", ["1e7", "1e8", "1e9"])
 def test_stiff_soils_are_refused_with_a_status_and_exit_code_of_their_own(make_config, tmp_path, k):
-    cfg = make_config(f"ground.soil.normal_stiffness={k}", "gait.type=stand", "simulation.duration=1")
-    r = legsim.simulate(cfg)
-    assert r.status == "unresolved"
-    assert "ground.soil.normal_stiffness" in r.summary["error"] and "simulation.timestep = 0.0005 s" in r.summary["error"]
+    for dt in ("0.0005", "0.001"):
+        cfg = make_config(f"ground.soil.normal_stiffness={k}", "gait.type=stand", "simulation.duration=1",
+                          f"simulation.timestep={dt}")
+        r = legsim.simulate(cfg)
+        assert r.status == "unresolved"
+        assert "ground.soil.normal_stiffness" in r.summary["error"]
+        assert f"simulation.timestep = {dt} s" in r.summary["error"]
     res = CliRunner().invoke(app, ["run", "examples/paper_quadruped.toml", "--out", str(tmp_path),
                                    "--set", f"ground.soil.normal_stiffness={k}"])
     assert res.exit_code == 5, res.output

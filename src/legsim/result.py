@@ -30,8 +30,8 @@ SIGNALS: dict[str, tuple[str, str, str]] = {
     "joint_velocity": ("(n, J)", "rad/s", "leg joint rates"),
     "joint_ref": ("(n, J)", "rad", "reference angles"),
     "joint_torque": ("(n, J)", "N m", "torque that acted: mean over the sample's record interval (after saturation)"),
-    "joint_torque_peak": ("(n, J)", "N m", "largest |mean torque| of the 2 ms blocks (from t = 0) that ended in the "
-                                           "interval: a peak that depends neither on record_interval nor on the step"),
+    "joint_torque_peak": ("(n, J)", "N m", "largest absolute mean torque of the 2 ms blocks (from t = 0) that ended in "
+                                           "the interval: a peak that depends neither on record_interval nor on the step"),
     "joint_power": ("(n, J)", "W", "mean mechanical power over the interval: acted torque times the step's angle "
                                    "change, summed, over the interval"),
     "spine_angle": ("(n, S)", "rad", "inter-block hinge angles"),
@@ -47,8 +47,8 @@ SIGNALS: dict[str, tuple[str, str, str]] = {
     "soil_damping": ("(n, L, 3)", "N s/m", "damping coefficients of that step: B_x, B_x, B_y d^m (d at the sample)"),
     "foot_penetration": ("(n, L)", "m", "depth of the foot below the ground (>= 0)"),
     "contact": ("(n, L)", "bool", "foot in the soil over the sample's first step (in at its start or end)"),
-    "soil_exact": ("(n,)", "bool", "that step's forces equal the law at foot_step_vel (False: the active set kept "
-                                   "a bound, see contact_inexact_steps)"),
+    "soil_exact": ("(n,)", "bool", "that step's forces equal the law at foot_step_vel (False: a foot held free or a "
+                                   "row kept at its bound, see contact_inexact_steps)"),
     "sliding": ("(n, L)", "bool", "the Coulomb bound was active over that step (ground.soil.friction)"),
     "slip": ("(n, L)", "m", "cumulative slip of each foot on the friction cone (anchor drag) up to the sample"),
 }
