@@ -397,3 +397,28 @@ def test_simulate_refuses_a_robot_built_from_another_configuration(make_config):
         legsim.simulate(cfg, robot)
     same = legsim.build_model(make_config("ground.soil.normal_stiffness=1e5", "simulation.record_interval=0.001"))
     assert legsim.simulate(cfg, same).status == "ok"  # soil and recording are not part of the model
+
+
+@pytest.mark.parametrize("seed", [1, 2, 3, 4])
+def test_random_soils_keep_every_bound_on_the_force_that_acted(make_config, seed):
+    """Random constants, exponents, limits, friction and record intervals: never a force outside the law's bounds."""
+    rng = np.random.default_rng(seed)
+    over = [f"ground.soil.normal_stiffness={10 ** rng.uniform(4.5, 6.0)}",
+            f"ground.soil.tangential_stiffness={10 ** rng.uniform(4.0, 6.0)}",
+            f"ground.soil.normal_damping={10 ** rng.uniform(3, 6.5)}",
+            f"ground.soil.tangential_damping={10 ** rng.uniform(2, 6.5)}",
+            f"ground.soil.normal_exponent={rng.uniform(0, 2)}",
+            f"ground.soil.tangential_limit=[{-rng.uniform(20, 300)}, {rng.uniform(20, 300)}]",
+            f"ground.soil.normal_limit=[0, {rng.uniform(150, 600)}]",
+            f"simulation.record_interval={rng.choice([0.0005, 0.001, 0.002])}", "simulation.duration=0.4"]
+    if seed % 2:
+        over.append(f"ground.soil.friction={rng.uniform(0.2, 1.2)}")
+    cfg = make_config(*over)
+    r = legsim.simulate(cfg)
+    assert r.status in ("ok", "fell"), r.summary["error"]
+    p = SoilParams.from_config(cfg.ground.soil)
+    for f in (r.foot_force_step, r.foot_force):
+        assert p.n_limit[0] <= f[..., 2].min() and f[..., 2].max() <= p.n_limit[1]
+        assert p.t_limit[0] <= f[..., :2].min() and f[..., :2].max() <= p.t_limit[1]
+        if p.friction is not None:
+            assert np.all(np.hypot(f[..., 0], f[..., 1]) <= p.friction * f[..., 2] * (1 + 1e-6) + 1e-5)
