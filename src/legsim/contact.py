@@ -169,22 +169,31 @@ def _close(a, b):
 
 
 @njit(cache=True)
-def _consistent_kernel(acted, law, locked, used, slide_rows, slid, prm, slide_tol):
-    """The acted force equals the law (sliding feet: on the cone within slide_tol) and obeys the bounds."""
+def _foot_matches(acted, law, locked, j, on_cone, honour_locks):
+    """Foot j // 3's acted force equals the law (on the cone: within SLIDE_TOL below it, same direction)."""
+    for a in range(3):
+        if on_cone and a < 2:
+            continue  # the direction is the trial's by construction; the size is checked below
+        if honour_locks and locked[j + a]:
+            continue
+        if not _close(acted[j + a], law[j + a]):
+            return False
+    if on_cone:
+        size = math.sqrt(acted[j] ** 2 + acted[j + 1] ** 2)
+        cap = math.sqrt(law[j] ** 2 + law[j + 1] ** 2)
+        if size < (1.0 - SLIDE_TOL) * cap or size > cap * (1.0 + RTOL) + ATOL:
+            return False
+    return True
+
+
+@njit(cache=True)
+def _consistent_kernel(acted, law, locked, used, slide_rows, slid, prm):
+    """The acted force equals the law (sliding feet: on the cone) and obeys every bound."""
     mu, tlo, thi, nlo, nhi = prm[5], prm[6], prm[7], prm[8], prm[9]
-    n = used.shape[0]
-    for i in range(n):
+    for i in range(used.shape[0]):
         j = 3 * i
-        on_cone = slide_rows[i] and slid[i]
-        for a in range(3):
-            if on_cone and a < 2:
-                continue
-            if not locked[j + a] and not _close(acted[j + a], law[j + a]):
-                return False
-        if on_cone:
-            size = math.sqrt(acted[j] ** 2 + acted[j + 1] ** 2)
-            if size < (1.0 - slide_tol) * math.sqrt(law[j] ** 2 + law[j + 1] ** 2):
-                return False
+        if not _foot_matches(acted, law, locked, j, slide_rows[i] and slid[i], True):
+            return False
         if not used[i]:
             continue
         fx, fy, fz = acted[j], acted[j + 1], acted[j + 2]
@@ -229,7 +238,7 @@ def _retry_kernel(pos, vel, stored, was, free, prm, s, g, used, locked, lock, se
     """One check of a step: (consistent, acted force, law); updates locks and held-free feet in place."""
     acted = s - g * vel
     law = _law_kernel(pos, vel, stored, was, free, prm)
-    ok = _consistent_kernel(acted, law[0], locked, used, slide_rows, law[4], prm, SLIDE_TOL)
+    ok = _consistent_kernel(acted, law[0], locked, used, slide_rows, law[4], prm)
     _lock_kernel(acted, law[0], s, g, used, seen_sat, seen_lin, lock, locked)
     contact = law[1]
     for i in range(used.shape[0]):
@@ -255,19 +264,11 @@ def _accept_kernel(pos, vel, stored, was, free, prm, s, g, law, slide_rows, slip
     else:
         pure = law[0]
     exact = True
+    no_locks = np.zeros(3 * n, dtype=np.bool_)  # exactness is against the law itself
     for i in range(n):
         j = 3 * i
-        on_cone = sliding[i] and slide_rows[i]
-        for a in range(3):
-            if on_cone and a < 2:
-                continue
-            if not _close(force[j + a], pure[j + a]):
-                exact = False
-        if on_cone:
-            size = math.sqrt(force[j] ** 2 + force[j + 1] ** 2)
-            cap = math.sqrt(pure[j] ** 2 + pure[j + 1] ** 2)
-            if size < (1.0 - SLIDE_TOL) * cap or size > cap * (1.0 + RTOL) + ATOL:
-                exact = False
+        if not _foot_matches(force, pure, no_locks, j, sliding[i] and slide_rows[i], False):
+            exact = False
         if sliding[i]:
             slip[i] += math.sqrt((nxt[2 * i] - anchor[2 * i]) ** 2 + (nxt[2 * i + 1] - anchor[2 * i + 1]) ** 2)
     inside = np.zeros(n, dtype=np.bool_)
