@@ -164,6 +164,31 @@ def _rows_kernel(pos, force, contact, anchor, damping, sliding, lock, locked, pr
 
 
 @njit(cache=True)
+def _apply_kernel(pos, vel, stored, was, free, prm, lock, locked, s, g, used, slide_rows, ctrl):
+    """Law at vel, its rows into s, g and MuJoCo's ctrl; returns the law when a foot slides, else None."""
+    law = _law_kernel(pos, vel, stored, was, free, prm)
+    force, contact, anchor, damping, sliding = law[0], law[1], law[2], law[3], law[4]
+    _rows_kernel(pos, force, contact, anchor, damping, sliding, lock, locked, prm, s, g, used)
+    slide_rows[:] = False
+    n3 = s.shape[0]
+    ctrl[:n3] = s
+    ctrl[n3:] = g
+    return law, sliding.any()
+
+
+@njit(cache=True)
+def _begin_kernel(length, free, seen_in, seen_out, locked, seen_sat, seen_lin):
+    """The start of a step: the feet's positions, and this step's active-set memory cleared."""
+    free[:] = False
+    seen_in[:] = False
+    seen_out[:] = False
+    locked[:] = False
+    seen_sat[:] = False
+    seen_lin[:] = False
+    return length.copy()
+
+
+@njit(cache=True)
 def _close(a, b):
     return abs(a - b) <= ATOL + RTOL * abs(b)
 
@@ -361,13 +386,8 @@ class SoilContact:
 
     def begin(self) -> None:
         """Read the feet after ``mj_step1`` and write the first guess of the step's rows."""
-        self._pos = self._length.copy()
-        self._free[:] = False
-        self._seen_in[:] = False
-        self._seen_out[:] = False
-        self._locked[:] = False
-        self._seen_sat[:] = False
-        self._seen_lin[:] = False
+        self._pos = _begin_kernel(self._length, self._free, self._seen_in, self._seen_out, self._locked,
+                                  self._seen_sat, self._seen_lin)
         if self.p.friction is not None:
             self._slides = [[] for _ in range(self.n)]
         self._last = None
@@ -487,17 +507,12 @@ class SoilContact:
 
     def _apply_law(self, vel: np.ndarray) -> None:
         """Write the actuator rows (s, g) that reproduce the law evaluated at ``vel``."""
-        force, contact, anchor, damping, sliding, _ = _law_kernel(self._pos, vel, self._stored, self._was,
-                                                                  self._free, self._prm)
-        s, g = self._s, self._g
-        _rows_kernel(self._pos, force, contact, anchor, damping, sliding, self._lock, self._locked, self._prm,
-                     s, g, self._used)
-        self._slide_rows[:] = False
-        if sliding.any():
+        law, slides = _apply_kernel(self._pos, vel, self._stored, self._was, self._free, self._prm, self._lock,
+                                    self._locked, self._s, self._g, self._used, self._slide_rows, self._ctrl)
+        if slides:
+            force, _, anchor, damping, sliding, _ = law
             self._slide_rowsfor(vel, force, anchor, damping, sliding)
-        n3 = 3 * self.n
-        self._ctrl[:n3] = s
-        self._ctrl[n3:] = g
+            self.rewrite()
 
     def _slide_rowsfor(self, vel, force, anchor, damping, sliding) -> None:
         """Rows of the sliding feet: the stick rows scaled by lambda = mu F_n / |trial|.
