@@ -87,6 +87,18 @@ def recompute_law(r, p: SoilParams, h: float):
     return out
 
 
+def assert_status_follows_the_unresolved_impulse(r):
+    """Where the contact missed the law by more than UNRESOLVED_SHARE of the weight's impulse, the run says so."""
+    from legsim.simulation import UNRESOLVED_SHARE
+
+    s = r.summary
+    limit = UNRESOLVED_SHARE * s["total_mass_kg"] * 9.81 * s["duration_s"]
+    if s["contact_unresolved_impulse_Ns"] > limit:
+        assert r.status == "unresolved" and "could not match the law" in s["error"]
+    else:
+        assert r.status in ("ok", "fell"), s["error"]
+
+
 @pytest.mark.parametrize("m,limits", [
     (0.5, ()),
     (0.9, ("ground.soil.tangential_limit=[-100, 100]",)),
@@ -97,7 +109,7 @@ def test_saturations_hold_on_the_force_that_acted_and_it_is_the_law(make_config,
                       f"ground.soil.normal_exponent={m}", *limits)
     sim = legsim.Simulation(cfg)
     r = sim.run()
-    assert r.status in ("ok", "fell"), r.summary["error"]
+    assert_status_follows_the_unresolved_impulse(r)
     p, h = sim.soil, cfg.simulation.timestep
     lo, hi = p.n_limit
     tlo, thi = p.t_limit
@@ -346,7 +358,7 @@ def test_energy_created_by_the_step_is_diverged_not_fell(make_config):
                       "ground.soil.normal_stiffness=2e4", "ground.soil.tangential_stiffness=2e4")
     r = legsim.simulate(cfg)
     assert r.status == "diverged", r.summary
-    assert "energy" in r.summary["error"] or "velocities" in r.summary["error"]
+    assert "the mechanical energy rose" in r.summary["error"] and "the step creates energy" in r.summary["error"]
     assert r.summary["energy_created_J"] > 0
 
 
@@ -415,10 +427,29 @@ def test_random_soils_keep_every_bound_on_the_force_that_acted(make_config, seed
         over.append(f"ground.soil.friction={rng.uniform(0.2, 1.2)}")
     cfg = make_config(*over)
     r = legsim.simulate(cfg)
-    assert r.status in ("ok", "fell"), r.summary["error"]
+    assert_status_follows_the_unresolved_impulse(r)
     p = SoilParams.from_config(cfg.ground.soil)
     for f in (r.foot_force_step, r.foot_force):
         assert p.n_limit[0] <= f[..., 2].min() and f[..., 2].max() <= p.n_limit[1]
         assert p.t_limit[0] <= f[..., :2].min() and f[..., :2].max() <= p.t_limit[1]
         if p.friction is not None:
             assert np.all(np.hypot(f[..., 0], f[..., 1]) <= p.friction * f[..., 2] * (1 + 1e-6) + 1e-5)
+
+
+def test_a_saturated_trot_the_contact_cannot_resolve_says_so(tmp_path):
+    """Tangential limits of +-100 N: coupled saturations the active set cannot settle; exit 5 and a message."""
+    res = CliRunner().invoke(app, ["run", "examples/paper_quadruped.toml", "--out", str(tmp_path),
+                                   "--set", "ground.soil.tangential_limit=[-100, 100]", "--set", "simulation.duration=3"])
+    assert res.exit_code == 5, res.output
+    assert "could not match the law with its saturations" in res.output
+    assert "ground.soil.friction instead of ground.soil.tangential_limit" in res.output
+
+
+def test_a_step_no_force_within_the_bounds_can_settle_is_unresolved(make_config, monkeypatch):
+    """The report of the last resort: if even constant forces inside the bounds fail, the run says so."""
+    monkeypatch.setattr(SoilContact, "retry", lambda self, velocity: False)
+    monkeypatch.setattr(SoilContact, "bounds_hold", lambda self, velocity: False)
+    r = legsim.simulate(make_config("gait.type=stand", "simulation.duration=0.003"))
+    assert r.status == "unresolved"
+    assert r.summary["contact_unresolved_steps"] >= r.summary["steps"]  # every step taken
+    assert f"found no force within its bounds in {MAX_ITERATIONS} active-set iterations" in r.summary["error"]

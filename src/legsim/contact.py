@@ -279,7 +279,11 @@ def _retry_kernel(pos, vel, stored, was, free, prm, s, g, used, locked, lock, se
 
 @njit(cache=True)
 def _accept_kernel(pos, vel, stored, was, free, prm, s, g, law, slide_rows, slip):
-    """Commit a step: (acted force, exact, next stored anchors, next inside flags); slip in place."""
+    """Commit a step: (acted force, exact, unresolved force, next stored anchors, next inside flags).
+
+    The unresolved force (N) sums how far the feet not held free are from the law (zero
+    when exact); slip is updated in place.
+    """
     h, th = prm[10], prm[11]
     n = was.shape[0]
     force = s - g * vel
@@ -289,11 +293,14 @@ def _accept_kernel(pos, vel, stored, was, free, prm, s, g, law, slide_rows, slip
     else:
         pure = law[0]
     exact = True
+    unresolved = 0.0
     no_locks = np.zeros(3 * n, dtype=np.bool_)  # exactness is against the law itself
     for i in range(n):
         j = 3 * i
         if not _foot_matches(force, pure, no_locks, j, sliding[i] and slide_rows[i], False):
             exact = False
+            if not free[i]:  # (a foot held free follows the documented rule)
+                unresolved += abs(force[j] - pure[j]) + abs(force[j + 1] - pure[j + 1]) + abs(force[j + 2] - pure[j + 2])
         if sliding[i]:
             slip[i] += math.sqrt((nxt[2 * i] - anchor[2 * i]) ** 2 + (nxt[2 * i + 1] - anchor[2 * i + 1]) ** 2)
     inside = np.zeros(n, dtype=np.bool_)
@@ -307,7 +314,7 @@ def _accept_kernel(pos, vel, stored, was, free, prm, s, g, law, slide_rows, slip
             nxt[2 * i] = pos[j] + f * th * h * vel[j]
             nxt[2 * i + 1] = pos[j + 1] + f * th * h * vel[j + 1]
         inside[i] = ez < 0.0
-    return force, exact, nxt, inside
+    return force, exact, unresolved, nxt, inside
 
 
 class SoilContact:
@@ -334,6 +341,8 @@ class SoilContact:
         slip: (n,) cumulative slip distances (anchor drag), m.
         exact: the acted forces equal the law at the applied velocity.
         inexact_steps: how many accepted steps were not exact.
+        unresolved_impulse: N s, summed over the inexact steps: how far the force that
+            acted was from the law on the feet not held free (rows kept at a bound).
     """
 
     def __init__(self, model: mujoco.MjModel, data: mujoco.MjData, first_spring: int, n_feet: int,
@@ -370,7 +379,6 @@ class SoilContact:
         self._slides: list[list] = [[] for _ in range(n)]  # (1/lambda, |F|, aim) of this step's tries
         self._slide_rows = np.zeros(n, dtype=bool)  # the rows written are the stick rows scaled by lambda
         self._slide_c = np.zeros(n)
-        self._slid = np.zeros(n, dtype=bool)  # the law at the last applied velocity slides
         self._last = None  # (velocity, law) of the last retry
         self.force = np.zeros(3 * n)
         self.velocity = np.zeros(3 * n)
@@ -381,6 +389,7 @@ class SoilContact:
         self.slip = np.zeros(n)
         self.exact = True
         self.inexact_steps = 0
+        self.unresolved_impulse = 0.0
 
     # -- one step ---------------------------------------------------------------------
 
@@ -438,7 +447,6 @@ class SoilContact:
                                        self._g, self._used, self._locked, self._lock, self._seen_sat,
                                        self._seen_lin, self._seen_in, self._seen_out, self._slide_rows)
         self._last = (velocity, law)
-        self._slid = law[4]
         if self.p.friction is not None:
             for i in np.nonzero(law[4] | self._slide_rows)[0]:
                 j = 3 * i
@@ -465,7 +473,7 @@ class SoilContact:
             return bool((np.hypot(fx, fy) <= p.friction * np.maximum(fz, 0.0) * (1.0 + RTOL) + ATOL).all())
         return True
 
-    def clamp_to_bounds(self, velocity: np.ndarray, margin: float = 0.9) -> None:
+    def clamp_to_bounds(self, velocity: np.ndarray, margin: float = 0.999) -> None:
         """Last resort for a step the iteration did not settle: constant forces inside the bounds.
 
         Each foot gets the force of its last try, clipped to the saturations, with its
@@ -496,14 +504,14 @@ class SoilContact:
             law = last[1]
         else:
             law = _law_kernel(self._pos, velocity, self._stored, self._was, self._free, self._prm)
-        self.force, self.exact, self._stored, self._was = _accept_kernel(
+        self.force, self.exact, unresolved, self._stored, self._was = _accept_kernel(
             self._pos, velocity, self._stored, self._was, self._free, self._prm, self._s, self._g, law,
             self._slide_rows, self.slip)
         self.velocity = velocity
         _, self.contact, self.anchor, self.damping, self.sliding, _ = law
-        self._slid = self.sliding
         if not self.exact:
             self.inexact_steps += 1
+            self.unresolved_impulse += unresolved * self.h
 
     def _apply_law(self, vel: np.ndarray) -> None:
         """Write the actuator rows (s, g) that reproduce the law evaluated at ``vel``."""

@@ -42,7 +42,7 @@ from legsim.resolution import energy_threshold, soil_resolution
 from legsim.result import Result, summarize
 from legsim.soil import SoilParams
 
-__all__ = ["simulate", "Simulation", "initial_state", "STEP_SIGNALS", "PEAK_WINDOW"]
+__all__ = ["simulate", "Simulation", "initial_state", "PEAK_WINDOW", "UNRESOLVED_SHARE"]
 
 _STATE = mujoco.mjtState.mjSTATE_INTEGRATION
 _CHUNK = 2048  # gait references are evaluated this many steps at a time
@@ -52,12 +52,11 @@ PEAK_WINDOW = 0.002  # s: peak torques are of the torque averaged over blocks th
 _FORCE_SATURATION = 1e8  # N m: a feed-forward this large makes MuJoCo clamp the actuator at its limit
 # MuJoCo's instability warnings: any of them makes the run "diverged"
 _BAD_WARNINGS = ("mjWARN_BADQACC", "mjWARN_BADQVEL", "mjWARN_BADQPOS", "mjWARN_BADCTRL")
+# a run whose contact force missed the law by more than this share of the weight's impulse
+# (weight times simulated time) is "unresolved"
+UNRESOLVED_SHARE = 1e-4
 # the step's solve failed (singular or unconverged effective inertia): the run is "unresolved"
 _SOLVE_WARNINGS = ("mjWARN_INERTIA",)
-
-#: signals the loop records, name -> shape in terms of (n, L, J)
-STEP_SIGNALS = ("foot_force", "foot_force_step", "foot_step_vel", "soil_anchor", "soil_damping",
-                "contact", "soil_exact", "sliding", "slip", "joint_torque", "joint_torque_peak", "joint_power")
 
 
 def initial_state(robot: RobotModel, gait: Gait, clearance: float) -> mujoco.MjData:
@@ -87,8 +86,16 @@ class _Outcome:
     error: SimulationDiverged | OutOfReach | None
     unresolved_steps: int = 0
     resteps: int = 0
-    inexact_steps: int = 0
     energy_created: float = 0.0
+    soil: SoilContact | None = None  # its counters: inexact steps, unresolved impulse
+
+    @property
+    def inexact_steps(self) -> int:
+        return 0 if self.soil is None else self.soil.inexact_steps
+
+    @property
+    def unresolved_impulse(self) -> float:
+        return 0.0 if self.soil is None else self.soil.unresolved_impulse
 
 
 class _Recorder:
@@ -226,6 +233,7 @@ class Simulation:
         for k, v in rec.step.items():
             signals[k] = v[:n]
         wall = _time.perf_counter() - wall0  # stepping and signal reconstruction
+        simulated = float(signals["time"][-1]) if signals["time"].size else 0.0
         if refused:
             status, error = "unresolved", resolution.message
         elif isinstance(outcome.error, SimulationDiverged):
@@ -241,6 +249,13 @@ class Simulation:
             status = "unresolved"
             error = (f"in {outcome.unresolved_steps} steps the soil contact found no force within its bounds in "
                      f"{MAX_ITERATIONS} active-set iterations; try a smaller simulation.timestep")
+        elif outcome.unresolved_impulse > UNRESOLVED_SHARE * robot.total_mass * cfg.simulation.gravity * simulated:
+            status = "unresolved"
+            error = (f"in {outcome.inexact_steps} steps the soil contact could not match the law with its "
+                     f"saturations (rows kept at a bound); there the force that acted differs from the law by "
+                     f"{outcome.unresolved_impulse:.3g} N s in all, more than {100 * UNRESOLVED_SHARE:g} % of the "
+                     f"weight's impulse; try a smaller simulation.timestep, or ground.soil.friction instead of "
+                     f"ground.soil.tangential_limit")
         elif outcome.fell_at is not None:
             status, error = "fell", None
         else:
@@ -259,6 +274,7 @@ class Simulation:
             "contact_resteps": outcome.resteps,
             "contact_unresolved_steps": outcome.unresolved_steps,
             "contact_inexact_steps": outcome.inexact_steps,
+            "contact_unresolved_impulse_Ns": outcome.unresolved_impulse,
             "mujoco_warnings": warnings,
             "energy_created_J": outcome.energy_created,
             "soil_step_resolution": None if resolution is None else resolution.omega_h,
@@ -377,8 +393,7 @@ class Simulation:
                             progress.update(check_every * dt)
                         if hook is not None and hook(d) is False:
                             n_rec = min(n_rec, k // every)  # drop samples whose interval is incomplete
-                            return _Outcome(n_rec, fell_at, None, unresolved, resteps, _inexact(soil),
-                                            energy_created=energy.worst)
+                            return _Outcome(n_rec, fell_at, None, unresolved, resteps, energy.worst, soil)
                     get_state(m, d, saved, _STATE)  # after the hook: what it applies is part of the step
                     if recorded:
                         rec.states[n_rec] = saved
@@ -437,7 +452,7 @@ class Simulation:
                     k += 1
         except (SimulationDiverged, OutOfReach) as err:
             n_rec = min(n_rec, k // every)  # steps 0..k-1 were taken: drop samples whose interval is incomplete
-            return _Outcome(n_rec, fell_at, err, unresolved, resteps, _inexact(soil), energy_created=energy.worst)
+            return _Outcome(n_rec, fell_at, err, unresolved, resteps, energy.worst, soil)
         finally:
             if progress is not None:
                 progress.close()
@@ -445,10 +460,10 @@ class Simulation:
         if not np.isfinite(qvel).all() or np.abs(qvel).max() > _MAX_SPEED:
             return _Outcome(n_rec, fell_at, SimulationDiverged(d.time, "velocities exceeded 1e3 (m/s or rad/s) "
                                                                       "at the end of the run", _HINT),
-                            unresolved, resteps, _inexact(soil), energy_created=energy.worst)
+                            unresolved, resteps, energy.worst, soil)
         if energy.enabled:
             energy.created(work_total)
-        return _Outcome(n_rec, fell_at, None, unresolved, resteps, _inexact(soil), energy_created=energy.worst)
+        return _Outcome(n_rec, fell_at, None, unresolved, resteps, energy.worst, soil)
 
     # -- after the run ----------------------------------------------------------------
 
@@ -517,10 +532,6 @@ def mujoco_warnings(d: mujoco.MjData) -> dict[str, int]:
         if count:
             out[name] = count
     return out
-
-
-def _inexact(soil: SoilContact | None) -> int:
-    return 0 if soil is None else soil.inexact_steps
 
 
 def _acted_torque(d, u, kp, kd, limit, limited, q0, v0, jq, jd, h, position_next, velocity_next):
