@@ -519,10 +519,10 @@ class SoilContact:
                                     self._locked, self._s, self._g, self._used, self._slide_rows, self._ctrl)
         if slides:
             force, _, anchor, damping, sliding, _ = law
-            self._slide_rowsfor(vel, force, anchor, damping, sliding)
+            self._write_sliding_rows(vel, force, anchor, damping, sliding)
             self.rewrite()
 
-    def _slide_rowsfor(self, vel, force, anchor, damping, sliding) -> None:
+    def _write_sliding_rows(self, vel, force, anchor, damping, sliding) -> None:
         """Rows of the sliding feet: the stick rows scaled by lambda = mu F_n / |trial|.
 
         MuJoCo then applies lambda * trial(v) at the velocity the step produces, the

@@ -40,7 +40,7 @@ from legsim.gait import Gait, make_gait
 from legsim.model import RobotModel, build_model, model_key
 from legsim.resolution import energy_threshold, soil_resolution
 from legsim.result import Result, summarize
-from legsim.soil import SoilParams
+from legsim.soil import SoilParams, spring_energy
 
 __all__ = ["simulate", "Simulation", "initial_state", "PEAK_WINDOW", "UNRESOLVED_SHARE"]
 
@@ -323,7 +323,7 @@ class Simulation:
             soil = SoilContact(m, d, robot.soil_spring, robot.n_legs, self.soil,
                                position_weight=0.0 if integrator == "euler" else 1.0,
                                implicit=integrator != "euler")
-        contacts = soil.contact if soil is not None else [False] * robot.n_legs
+        no_contacts = [False] * robot.n_legs
         step1, step2 = mujoco.mj_step1, mujoco.mj_step2
         get_state, set_state = mujoco.mj_getState, mujoco.mj_setState
         saved = np.zeros(mujoco.mj_stateSize(m, _STATE))
@@ -360,7 +360,7 @@ class Simulation:
                     if soil is not None:
                         soil.begin()
                     if online:
-                        qr, dqr = stepper.step(soil.contact if soil is not None else contacts)
+                        qr, dqr = stepper.step(soil.contact if soil is not None else no_contacts)
                         if stateful:
                             ctrl_pd[:] = controller.feedforward(np.array(qr), np.array(dqr), qpos[jq], qvel[jd])
                         else:
@@ -414,8 +414,8 @@ class Simulation:
                         if iterations >= MAX_ITERATIONS:
                             # accepted as it is: inexact (counted) if its bounds hold; else one more
                             # step with constant forces inside them; unresolved if even that fails
-                            if soil is not None and not soil.bounds_hold(soil.applied_velocity()):
-                                soil.clamp_to_bounds(soil.applied_velocity())
+                            if soil is not None and not soil.bounds_hold(applied):
+                                soil.clamp_to_bounds(applied)
                                 set_state(m, d, saved, _STATE)
                                 step1(m, d)
                                 soil.rewrite()
@@ -424,7 +424,8 @@ class Simulation:
                                 resteps += 1
                                 torque, _ = _acted_torque(d, u, kp, native_kd, limit, limited, q0, v0, jq, jd,
                                                           dt, pd_position_next, pd_velocity_next)
-                                if not soil.bounds_hold(soil.applied_velocity()):
+                                applied = soil.applied_velocity()
+                                if not soil.bounds_hold(applied):
                                     unresolved += 1
                             break
                         resteps += 1
@@ -437,12 +438,12 @@ class Simulation:
                         ctrl_pd[:] = u
                         step2(m, d)
                     if soil is not None:
-                        soil.accept(applied if iterations < MAX_ITERATIONS else soil.applied_velocity())
+                        soil.accept(applied)
                     if recorded and iterations:
                         rec.states[n_rec - 1, ctrl_at : ctrl_at + m.nu] = d.ctrl  # the controls that acted
                     work = torque * (qpos[jq] - q0)
                     work_total += float(work.sum())
-                    if d.xfrc_applied.any() or d.qfrc_applied.any():
+                    if hook is not None and (d.xfrc_applied.any() or d.qfrc_applied.any()):
                         work_total += applied_power(m, d) * dt  # a hook's pushes are work done too
                     if recorded:
                         rec.first_step(n_rec - 1, soil)
@@ -598,7 +599,7 @@ class _EnergyMonitor:
         mujoco.mj_energyVel(m, d)
         e = float(d.energy[0] + d.energy[1])
         if self.soil is not None:
-            e += soil_potential(self.soil.positions(), self.soil.stored_anchor(), self.soil.in_contact(), self.p)
+            e += spring_energy(self.soil.positions(), self.soil.stored_anchor(), self.soil.in_contact(), self.p)
         return e
 
     def created(self, work: float) -> float:
@@ -608,24 +609,6 @@ class _EnergyMonitor:
         created = e - self.e0 - work
         self.worst = max(self.worst, created)
         return created
-
-
-def soil_potential(foot_pos, anchor, contact, p: SoilParams) -> float:
-    """Energy stored in the soil springs, J: ``K_y d^2 / 2 + K_x |p_t - a|^2 / 2`` over the feet in contact.
-
-    Args:
-        foot_pos: (n, 3) or flat 3 n foot positions, m.
-        anchor: (n, 2) or flat 2 n stored touchdown points, m.
-        contact: (n,) feet in contact.
-        p: soil constants.
-    """
-    pos = np.reshape(foot_pos, (-1, 3))
-    a = np.reshape(anchor, (-1, 2))
-    c = np.asarray(contact, dtype=bool)
-    depth = np.maximum(0.0, -pos[:, 2])
-    stretch = pos[:, :2] - a
-    e = 0.5 * p.ky * depth**2 + 0.5 * p.kx * (stretch**2).sum(axis=1)
-    return float(e[c].sum())
 
 
 _HINT = (

@@ -31,7 +31,7 @@ import numpy as np
 
 __all__ = [
     "SoilParams", "SoilState", "in_contact", "update_anchor", "soil_terms", "soil_force", "saturate",
-    "coulomb_bound", "touchdown_point", "StepForce", "step_force",
+    "coulomb_bound", "touchdown_point", "StepForce", "step_force", "spring_energy",
 ]
 
 
@@ -305,3 +305,21 @@ def step_force(
     next_anchor = np.where(sliding[:, None], e[:, :2] - z_next, next_anchor)
     return StepForce(force, contact, np.where(contact[:, None], a, e[:, :2]), np.where(contact[:, None], damping, 0.0),
                      sliding, next_anchor, e[:, 2] < 0.0)
+
+
+def spring_energy(foot_pos, anchor, contact, p: SoilParams) -> float:
+    """Energy stored in the soil springs, J: ``K_y d^2 / 2 + K_x |p_t - a|^2 / 2`` over the feet in contact.
+
+    Args:
+        foot_pos: (n, 3) or flat 3 n foot positions, m.
+        anchor: (n, 2) or flat 2 n stored touchdown points, m.
+        contact: (n,) feet in contact.
+        p: soil constants.
+    """
+    pos = np.reshape(foot_pos, (-1, 3))
+    a = np.reshape(anchor, (-1, 2))
+    c = np.asarray(contact, dtype=bool)
+    depth = np.maximum(0.0, -pos[:, 2])
+    stretch = pos[:, :2] - a
+    e = 0.5 * p.ky * depth**2 + 0.5 * p.kx * (stretch**2).sum(axis=1)
+    return float(e[c].sum())
