@@ -212,21 +212,32 @@ def _foot_matches(acted, law, locked, j, on_cone, honour_locks):
 
 
 @njit(cache=True)
+def _in_bounds(acted, j, prm):
+    """Foot j // 3's acted force obeys every saturation and the cone (to RTOL / ATOL)."""
+    mu, tlo, thi, nlo, nhi = prm[5], prm[6], prm[7], prm[8], prm[9]
+    fx, fy, fz = acted[j], acted[j + 1], acted[j + 2]
+    if fz < nlo or fz > nhi or fx < tlo or fx > thi or fy < tlo or fy > thi:
+        return False
+    return not (mu >= 0.0 and math.sqrt(fx * fx + fy * fy) > mu * max(fz, 0.0) * (1.0 + RTOL) + ATOL)
+
+
+@njit(cache=True)
+def _bounds_kernel(acted, used, prm):
+    """Every foot in contact obeys its bounds."""
+    for i in range(used.shape[0]):
+        if used[i] and not _in_bounds(acted, 3 * i, prm):
+            return False
+    return True
+
+
+@njit(cache=True)
 def _consistent_kernel(acted, law, locked, used, slide_rows, slid, prm):
     """The acted force equals the law (sliding feet: on the cone) and obeys every bound."""
-    mu, tlo, thi, nlo, nhi = prm[5], prm[6], prm[7], prm[8], prm[9]
     for i in range(used.shape[0]):
         j = 3 * i
         if not _foot_matches(acted, law, locked, j, slide_rows[i] and slid[i], True):
             return False
-        if not used[i]:
-            continue
-        fx, fy, fz = acted[j], acted[j + 1], acted[j + 2]
-        if fz < nlo or fz > nhi or fx < tlo or fx > thi or fy < tlo or fy > thi:
-            return False
-        if mu >= 0.0 and math.sqrt(fx * fx + fy * fy) > mu * max(fz, 0.0) * (1.0 + RTOL) + ATOL:
-            return False
-    return True
+    return _bounds_kernel(acted, used, prm)
 
 
 @njit(cache=True)
@@ -462,16 +473,7 @@ class SoilContact:
 
     def bounds_hold(self, velocity: np.ndarray) -> bool:
         """Whether the force that acted in the last try obeys every saturation and the cone."""
-        p = self.p
-        tlo, thi = p.t_limit
-        nlo, nhi = p.n_limit
-        acted = (self._s - self._g * velocity).reshape(-1, 3)[self._used]
-        fx, fy, fz = acted[:, 0], acted[:, 1], acted[:, 2]
-        if (fz < nlo).any() or (fz > nhi).any() or (acted[:, :2] < tlo).any() or (acted[:, :2] > thi).any():
-            return False
-        if p.friction is not None:
-            return bool((np.hypot(fx, fy) <= p.friction * np.maximum(fz, 0.0) * (1.0 + RTOL) + ATOL).all())
-        return True
+        return _bounds_kernel(self._s - self._g * velocity, self._used, self._prm)
 
     def clamp_to_bounds(self, velocity: np.ndarray, margin: float = 0.999) -> None:
         """Last resort for a step the iteration did not settle: constant forces inside the bounds.
