@@ -14,7 +14,8 @@ from typer.testing import CliRunner
 
 import legsim
 from legsim.cli import app
-from legsim.contact import MAX_ITERATIONS, SoilContact
+import legsim.contact
+from legsim.contact import MAX_ITERATIONS, SoilContact, box_qp
 from legsim.soil import SoilParams, coulomb_bound, step_force, touchdown_point
 
 STATE = mujoco.mjtState.mjSTATE_INTEGRATION
@@ -123,12 +124,10 @@ def test_saturations_hold_on_the_force_that_acted_and_it_is_the_law(make_config,
     close = np.abs(r.foot_force_step - expected) <= 1e-6 * scale
     obeys = close.all(axis=2)
     held_free = (np.abs(r.foot_force_step).max(axis=2) == 0) & (r.foot_pos[..., 2] >= 0)
-    # or a component that could be neither saturated nor linear kept exactly at its bound
-    bounds = np.array([[tlo, thi], [tlo, thi], [lo, hi]])
-    at_bound = (r.foot_force_step[..., :, None] == bounds).any(axis=-1)
-    assert np.all(obeys | held_free | (close | at_bound).all(axis=2))
+    assert np.all(obeys | held_free)
     assert np.array_equal(~r.soil_exact, ~obeys.all(axis=1))
     assert r.soil_exact.mean() > 0.9, r.summary["contact_inexact_steps"]
+    assert r.summary["contact_unresolved_impulse_Ns"] == 0.0
     np.testing.assert_allclose(r.soil_damping[..., 2][r.contact],
                                (p.by * np.maximum(0, -r.foot_pos[..., 2]) ** p.m)[r.contact], rtol=1e-12)
 
@@ -436,13 +435,51 @@ def test_random_soils_keep_every_bound_on_the_force_that_acted(make_config, seed
             assert np.all(np.hypot(f[..., 0], f[..., 1]) <= p.friction * f[..., 2] * (1 + 1e-6) + 1e-5)
 
 
-def test_a_saturated_trot_the_contact_cannot_resolve_says_so(tmp_path):
-    """Tangential limits of +-100 N: coupled saturations the active set cannot settle; exit 5 and a message."""
+def test_the_saturated_trot_is_the_law_from_the_saved_files(tmp_path):
+    """Tangential limits of +-100 N: saturations coupled through the legs (a row saturated at
+    -100 N asks for +100 N and back) are settled by the box solve; the files show the law."""
     res = CliRunner().invoke(app, ["run", "examples/paper_quadruped.toml", "--out", str(tmp_path),
-                                   "--set", "ground.soil.tangential_limit=[-100, 100]", "--set", "simulation.duration=3"])
-    assert res.exit_code == 5, res.output
-    assert "could not match the law with its saturations" in res.output
-    assert "ground.soil.friction instead of ground.soil.tangential_limit" in res.output
+                                   "--set", "ground.soil.tangential_limit=[-100, 100]", "--set", "simulation.duration=3",
+                                   "--set", "simulation.record_interval=0.0005"])
+    assert res.exit_code == 0, res.output
+    r = legsim.Result.load(tmp_path)
+    assert r.summary["contact_unresolved_impulse_Ns"] == 0.0
+    cfg = legsim.load_config(tmp_path / "config.toml")
+    p = legsim.SoilParams.from_config(cfg.ground.soil)
+    f = r.foot_force_step
+    expected = recompute_law(r, p, cfg.simulation.timestep)
+    obeys = (np.abs(f - expected) <= 1e-6 * np.abs(expected).max()).all(axis=2)
+    held_free = (np.abs(f).max(axis=2) == 0) & (r.foot_pos[..., 2] >= 0)
+    assert np.all(obeys | held_free)
+    assert (np.abs(f[..., :2]) == 100.0).sum() > 100  # the saturation is active, and exactly at its bound
+    assert np.abs(f[..., :2]).max() == 100.0
+
+
+def test_cycling_rows_kept_at_their_bound_make_the_run_unresolved(make_config, monkeypatch):
+    """Without the box solve (the last resort), rows kept at a bound miss the law: never "ok"."""
+    monkeypatch.setattr(legsim.contact, "MAX_COUPLED_SOLVES", 0)
+    r = legsim.simulate(make_config("ground.soil.tangential_limit=[-100, 100]", "simulation.duration=3"))
+    assert r.summary["contact_unresolved_impulse_Ns"] > 0.0
+    assert r.status == "unresolved"
+    assert "could not match the law with its saturations" in r.summary["error"]
+
+
+def test_box_qp_meets_its_optimality_conditions():
+    rng = np.random.default_rng(3)
+    for n in (1, 2, 5, 9):
+        a = rng.normal(size=(n, n))
+        hess = a @ a.T + 1e-3 * np.eye(n)
+        c = rng.normal(size=n) * 3
+        lo, hi = -np.ones(n), np.where(rng.random(n) < 0.3, np.inf, 1.0)
+        f = box_qp(hess, c, lo, hi)
+        grad = hess @ f - c
+        assert np.all(f >= lo) and np.all(f <= hi)
+        inner = (f > lo + 1e-9) & (f < hi - 1e-9)
+        np.testing.assert_allclose(grad[inner], 0.0, atol=1e-9)
+        assert np.all(grad[f <= lo + 1e-9] >= -1e-9) and np.all(grad[f >= hi - 1e-9] <= 1e-9)
+    assert box_qp(np.array([[2.0]]), np.array([6.0]), np.array([-1.0]), np.array([1.0]))[0] == 1.0
+    assert box_qp(np.array([[2.0]]), np.array([1.0]), np.array([-1.0]), np.array([1.0]))[0] == pytest.approx(0.5, rel=1e-14)
+    assert box_qp(np.array([[-1.0]]), np.array([1.0]), np.array([-1.0]), np.array([1.0])) is None
 
 
 def test_a_step_no_force_within_the_bounds_can_settle_is_unresolved(make_config, monkeypatch):

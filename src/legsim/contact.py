@@ -32,9 +32,14 @@ contact force, cost several extra steps per step and converged worse in the step
 With a Coulomb bound (``ground.soil.friction``) the law is continuous and the case
 does not arise.
 
-A row that is neither consistent saturated nor linear (the feet's axes are coupled
-through the legs, so a pure active set can cycle) keeps its bound, which the force
-must not cross; that step is also counted as inexact.
+**Coupled saturations.** The feet's axes are coupled through the legs, so the plain
+iteration can cycle: a row saturated at its lower bound asks for its upper one and
+back, or two rows each flip the other. When a row is off the law in two tries of a
+step, the rows off the law in that step get their active set from a box QP on their
+measured mobility (:meth:`SoilContact._solve_coupled`, :func:`box_qp`): strictly
+convex, so that set exists and is unique. Only if that fails
+:data:`MAX_COUPLED_SOLVES` times does a cycling row keep its bound (the force does
+not cross it, but misses the law; counted as inexact and as unresolved impulse).
 
 The per-step work (the law, the rows, the checks, the foot velocities) is compiled
 with numba (``_law_kernel`` and friends, on flat arrays); the rare paths (the
@@ -49,10 +54,12 @@ import math
 import mujoco
 import numpy as np
 from numba import njit
+from scipy.linalg import solve_triangular
+from scipy.optimize import lsq_linear
 
 from legsim.soil import SoilParams
 
-__all__ = ["SoilContact", "RTOL", "ATOL", "SLIDE_TOL", "MAX_ITERATIONS"]
+__all__ = ["SoilContact", "box_qp", "RTOL", "ATOL", "SLIDE_TOL", "MAX_ITERATIONS", "MAX_COUPLED_SOLVES", "COUPLED_PROBE"]
 
 #: relative tolerance of the acted force against the law
 RTOL = 1e-6
@@ -61,6 +68,10 @@ RTOL = 1e-6
 ATOL = 1e-5
 #: active-set iterations per step before the step is accepted as unresolved
 MAX_ITERATIONS = 40
+#: coupled box solves per step before cycling rows keep their bound
+MAX_COUPLED_SOLVES = 4
+#: N: the force step of the trial steps that measure the feet's mobility
+COUPLED_PROBE = 1.0
 #: a sliding foot's force is accepted within this fraction below the cone (never above it)
 SLIDE_TOL = 1e-3
 _AIM = 1.0 - 0.5 * SLIDE_TOL  # where in that band a sliding foot's force is aimed
@@ -177,8 +188,9 @@ def _apply_kernel(pos, vel, stored, was, free, prm, lock, locked, s, g, used, sl
 
 
 @njit(cache=True)
-def _begin_kernel(length, free, seen_in, seen_out, locked, seen_sat, seen_lin):
+def _begin_kernel(length, free, seen_in, seen_out, locked, seen_sat, seen_lin, seen_bad):
     """The start of a step: the feet's positions, and this step's active-set memory cleared."""
+    seen_bad[:] = False
     free[:] = False
     seen_in[:] = False
     seen_out[:] = False
@@ -241,18 +253,28 @@ def _consistent_kernel(acted, law, locked, used, slide_rows, slid, prm):
 
 
 @njit(cache=True)
-def _lock_kernel(acted, law, s, g, used, seen_saturated, seen_linear, lock, locked):
-    """A row tried both saturated and linear that fits neither keeps its bound."""
+def _lock_kernel(acted, law, s, g, used, seen_saturated, seen_linear, seen_bad, lock, locked, may_lock):
+    """Whether rows cycle: a row off the law now that was off it in an earlier try of this step.
+
+    ``seen_bad`` collects every row off the law in this step. With ``may_lock`` (the last
+    resort) a row tried both saturated and linear that fits neither keeps its bound.
+    """
+    cycling = False
     for j in range(s.shape[0]):
         saturated = g[j] == 0.0 and used[j // 3]
         if saturated:
             seen_saturated[j] = True
         else:
             seen_linear[j] = True
-        if (not locked[j] and seen_saturated[j] and seen_linear[j] and saturated
-                and not _close(acted[j], law[j])):
+        if locked[j] or _close(acted[j], law[j]) or not used[j // 3]:
+            continue
+        if seen_bad[j]:
+            cycling = True
+        seen_bad[j] = True
+        if may_lock and seen_saturated[j] and seen_linear[j] and saturated:
             lock[j] = s[j]
             locked[j] = True
+    return cycling
 
 
 @njit(cache=True)
@@ -269,13 +291,13 @@ def _moment_kernel(moment, rowadr, rownnz, colind, first, count, qvel):
 
 
 @njit(cache=True)
-def _retry_kernel(pos, vel, stored, was, free, prm, s, g, used, locked, lock, seen_sat, seen_lin, seen_in,
-                  seen_out, slide_rows):
-    """One check of a step: (consistent, acted force, law); updates locks and held-free feet in place."""
+def _retry_kernel(pos, vel, stored, was, free, prm, s, g, used, locked, lock, seen_sat, seen_lin, seen_bad,
+                  seen_in, seen_out, slide_rows, may_lock):
+    """One check of a step: (consistent, acted force, law, cycling rows); updates locks and held-free feet."""
     acted = s - g * vel
     law = _law_kernel(pos, vel, stored, was, free, prm)
     ok = _consistent_kernel(acted, law[0], locked, used, slide_rows, law[4], prm)
-    _lock_kernel(acted, law[0], s, g, used, seen_sat, seen_lin, lock, locked)
+    cycling = _lock_kernel(acted, law[0], s, g, used, seen_sat, seen_lin, seen_bad, lock, locked, may_lock)
     contact = law[1]
     for i in range(used.shape[0]):
         if used[i]:
@@ -285,7 +307,7 @@ def _retry_kernel(pos, vel, stored, was, free, prm, s, g, used, locked, lock, se
         if contact[i] != used[i] and not free[i] and seen_in[i] and seen_out[i]:
             free[i] = True  # no consistent flag (see the module docstring)
             ok = False
-    return ok, acted, law
+    return ok, acted, law, cycling
 
 
 @njit(cache=True)
@@ -326,6 +348,26 @@ def _accept_kernel(pos, vel, stored, was, free, prm, s, g, law, slide_rows, slip
             nxt[2 * i + 1] = pos[j + 1] + f * th * h * vel[j + 1]
         inside[i] = ez < 0.0
     return force, exact, unresolved, nxt, inside
+
+
+def box_qp(hessian: np.ndarray, linear: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> np.ndarray | None:
+    """argmin over lo <= f <= hi of ``f.H f / 2 - c.f`` for a symmetric positive definite H.
+
+    Args:
+        hessian: (n, n) H.
+        linear: (n,) c.
+        lo, hi: (n,) bounds (may be infinite).
+
+    Returns:
+        (n,) the minimiser, exact to rounding (bounded-variable least squares on the
+        Cholesky factor, ``|L^T f - L^-1 c|^2``), or None if H is not positive definite.
+    """
+    try:
+        factor = np.linalg.cholesky(hessian)
+    except np.linalg.LinAlgError:
+        return None
+    rhs = solve_triangular(factor, linear, lower=True)
+    return lsq_linear(factor.T, rhs, bounds=(lo, hi), method="bvls", tol=1e-14).x
 
 
 class SoilContact:
@@ -387,10 +429,14 @@ class SoilContact:
         self._locked = np.zeros(3 * n, dtype=bool)
         self._seen_sat = np.zeros(3 * n, dtype=bool)
         self._seen_lin = np.zeros(3 * n, dtype=bool)
+        self._seen_bad = np.zeros(3 * n, dtype=bool)  # rows off the law in a try of this step
         self._slides: list[list] = [[] for _ in range(n)]  # (1/lambda, |F|, aim) of this step's tries
         self._slide_rows = np.zeros(n, dtype=bool)  # the rows written are the stick rows scaled by lambda
         self._slide_c = np.zeros(n)
         self._last = None  # (velocity, law) of the last retry
+        self._step_again = None
+        self._solves = 0  # coupled solves in this step
+        self.probe_steps = 0
         self.force = np.zeros(3 * n)
         self.velocity = np.zeros(3 * n)
         self.damping = np.zeros(3 * n)
@@ -407,10 +453,11 @@ class SoilContact:
     def begin(self) -> None:
         """Read the feet after ``mj_step1`` and write the first guess of the step's rows."""
         self._pos = _begin_kernel(self._length, self._free, self._seen_in, self._seen_out, self._locked,
-                                  self._seen_sat, self._seen_lin)
+                                  self._seen_sat, self._seen_lin, self._seen_bad)
         if self.p.friction is not None:
             self._slides = [[] for _ in range(self.n)]
         self._last = None
+        self._solves = 0
         self._apply_law(self._vel0.copy())
 
     def rewrite(self) -> None:
@@ -454,9 +501,11 @@ class SoilContact:
             bounds (accept the step); False if the rows were changed (step again, after
             restoring the state and calling :meth:`rewrite`).
         """
-        ok, acted, law = _retry_kernel(self._pos, velocity, self._stored, self._was, self._free, self._prm, self._s,
-                                       self._g, self._used, self._locked, self._lock, self._seen_sat,
-                                       self._seen_lin, self._seen_in, self._seen_out, self._slide_rows)
+        may_lock = self._step_again is None or self._solves >= MAX_COUPLED_SOLVES
+        ok, acted, law, cycling = _retry_kernel(self._pos, velocity, self._stored, self._was, self._free, self._prm,
+                                                self._s, self._g, self._used, self._locked, self._lock,
+                                                self._seen_sat, self._seen_lin, self._seen_bad, self._seen_in,
+                                                self._seen_out, self._slide_rows, may_lock)
         self._last = (velocity, law)
         if self.p.friction is not None:
             for i in np.nonzero(law[4] | self._slide_rows)[0]:
@@ -468,8 +517,73 @@ class SoilContact:
                     self._slides[i] = []
         if ok:
             return True
+        if not may_lock and cycling:
+            rows = np.nonzero(self._seen_bad)[0]
+            rows = rows[self._used[rows // 3] & ~law[4][rows // 3] & ~self._slide_rows[rows // 3]]
+            if rows.size:
+                self._solves += 1
+                self._solve_coupled(rows, velocity, law)
+                return False
         self._apply_law(velocity)
         return False
+
+    def attach_stepper(self, step_again) -> None:
+        """Let the contact take trial steps of its own: ``step_again()`` restores the state
+        the current step started from, calls ``mj_step1``, :meth:`rewrite` and ``mj_step2``
+        (the same controls otherwise). Without it, cycling rows keep their bound at once."""
+        self._step_again = step_again
+
+    def _solve_coupled(self, rows: np.ndarray, velocity: np.ndarray, law) -> None:
+        """Rows that cycle between saturated and linear: their active set from a box QP.
+
+        With the other rows as the law at ``velocity`` gives them, the applied velocities
+        of the rows ``R`` are affine in their forces, ``v = w + A f`` (measured with
+        ``len(R) + 1`` trial steps of constant forces, 1 N apart). The law on them,
+        ``f = clip(sigma - gamma v, lo, hi)``, is then the minimiser of
+        ``f.(diag(1/gamma) + A) f / 2 - (sigma/gamma - w).f`` over the box (its KKT
+        conditions are exactly the law, and the problem is strictly convex: A is the
+        feet's mobility, symmetric positive semi-definite), solved exactly by bounded
+        least squares. Each row is written saturated or linear as that solution says,
+        and the step is taken again by the caller as usual: MuJoCo's implicit solve then
+        gives the forces to its own precision.
+        """
+        p, th, h = self.p, self.theta, self.h
+        _, _, anchor, damping, _, _ = law
+        axis = rows % 3
+        foot = rows // 3
+        normal = axis == 2
+        k = np.where(normal, p.ky, p.kx)
+        ref = np.where(normal, 0.0, anchor[2 * foot + np.minimum(axis, 1)])
+        sigma = -k * (self._pos[rows] - ref)
+        gamma = damping[rows] + th * h * k
+        lo = np.where(normal, p.n_limit[0], p.t_limit[0])
+        hi = np.where(normal, p.n_limit[1], p.t_limit[1])
+        self._apply_law(velocity)
+        start = np.clip(sigma - gamma * velocity[rows], lo, hi)
+        start = np.where(np.isfinite(start), start, 0.0)
+        n = rows.size
+        forces = np.repeat(start[None, :], n + 1, axis=0)
+        forces[1:] += np.eye(n) * COUPLED_PROBE
+        speeds = np.empty((n + 1, n))
+        s_rows, g_rows = self._s[rows].copy(), self._g[rows].copy()
+        for r in range(n + 1):
+            self._s[rows], self._g[rows] = forces[r], 0.0
+            self._step_again()
+            speeds[r] = self.applied_velocity()[rows]
+        self.probe_steps += n + 1
+        mobility = (speeds[1:] - speeds[0]).T / COUPLED_PROBE  # [:, r] = dv / df_r
+        offset = speeds[0] - mobility @ forces[0]
+        f = box_qp(np.diag(1.0 / gamma) + 0.5 * (mobility + mobility.T), sigma / gamma - offset, lo, hi)
+        if f is None:  # not positive definite: leave the rows to the plain iteration
+            self._s[rows], self._g[rows] = s_rows, g_rows
+            self.rewrite()
+            return
+        tol = 1e-9 * (1.0 + np.abs(f))
+        at_lo, at_hi = np.abs(f - lo) <= tol, np.abs(f - hi) <= tol
+        saturated = at_lo | at_hi
+        self._s[rows] = np.where(at_lo, lo, np.where(at_hi, hi, sigma))
+        self._g[rows] = np.where(saturated, 0.0, gamma)
+        self.rewrite()
 
     def bounds_hold(self, velocity: np.ndarray) -> bool:
         """Whether the force that acted in the last try obeys every saturation and the cone."""

@@ -85,9 +85,13 @@ class _Outcome:
     fell_at: float | None
     error: SimulationDiverged | OutOfReach | None
     unresolved_steps: int = 0
-    resteps: int = 0
+    resteps: int = 0  # the loop's re-steps; the contact's trial steps are added in all_resteps
     energy_created: float = 0.0
     soil: SoilContact | None = None  # its counters: inexact steps, unresolved impulse
+
+    @property
+    def all_resteps(self) -> int:
+        return self.resteps + (0 if self.soil is None else self.soil.probe_steps)
 
     @property
     def inexact_steps(self) -> int:
@@ -271,7 +275,7 @@ class Simulation:
             "n_legs": robot.n_legs,
             "timestep_s": dt,
             "steps": int(round(signals["time"][-1] / dt)) if signals["time"].size else 0,
-            "contact_resteps": outcome.resteps,
+            "contact_resteps": outcome.all_resteps,
             "contact_unresolved_steps": outcome.unresolved_steps,
             "contact_inexact_steps": outcome.inexact_steps,
             "contact_unresolved_impulse_Ns": outcome.unresolved_impulse,
@@ -343,6 +347,17 @@ class Simulation:
         progress = _progress(cfg.simulation.progress, n_steps * dt)
         energy = _EnergyMonitor(m, d, robot, self.soil, soil)
         work_total = 0.0
+
+        def step_again() -> None:
+            """The current step once more from its saved start, with the rows written now."""
+            set_state(m, d, saved, _STATE)
+            step1(m, d)
+            soil.rewrite()
+            ctrl_pd[:] = u
+            step2(m, d)
+
+        if soil is not None:
+            soil.attach_stepper(step_again)
 
         try:
             k = 0
