@@ -7,7 +7,9 @@ minimum trunk height, peak torque and wall time (and omega h, the step's resolut
 soil, see legsim.resolution), each figure's relative difference from
 the smallest step, then ``name=value`` lines: ``worst_error_at_default`` (largest
 relative error of the default step's figures against the reference) and
-``wall_per_sim_s`` at each step.
+``wall_per_sim_s`` at each step. For an example that falls, a second table gives the
+figures of the walk up to the fall (``legsim.metrics.figures_to_fall``), and
+``worst_error_at_default`` is theirs (the whole run's is ``worst_error_at_default_whole_run``).
 
     python benchmarks/convergence.py [CONFIG] [--set key=value ...]
 """
@@ -25,6 +27,14 @@ FIGURES = [
     ("energy_per_distance_Jpm", "E_av (J/m)"),
     ("min_body_height_m", "min trunk height (m)"),
     ("peak_joint_torque_Nm", "peak torque (N m)"),
+]
+FALL_FIGURES = [
+    ("fell_at_s", "fall (s)"),
+    ("distance_to_fall_m", "distance (m)"),
+    ("mean_speed_to_fall_mps", "mean speed (m/s)"),
+    ("energy_per_distance_to_fall_Jpm", "E_av (J/m)"),
+    ("min_body_height_to_fall_m", "min trunk height (m)"),
+    ("peak_joint_torque_to_fall_Nm", "peak torque (N m)"),
 ]
 
 
@@ -45,24 +55,36 @@ def main(argv: list[str]) -> None:
         rows.append((dt, r.summary, wall))
     ref = rows[-1][1]
     print(f"{config}, integrator {base.simulation.integrator}, reference dt = {rows[-1][0] * 1e3:g} ms\n")
-    print("| dt (ms) | omega h | status | " + " | ".join(label for _, label in FIGURES) + " | wall (s) |")
-    print("|---" * (len(FIGURES) + 4) + "|")
+    worst = table(rows, dt0, FIGURES)
+    if ref["fell"]:
+        print("\nUp to the fall (the walk; summary.json's *_to_fall figures):\n")
+        worst_walk = table(rows, dt0, FALL_FIGURES)
+        print(f"\nworst_error_at_default_whole_run={worst:.4f}")
+        worst = max(worst, worst_walk)
+    print()
+    print(f"worst_error_at_default={worst:.4f}")
+    for dt, s, wall in rows:
+        print(f"wall_per_sim_s_at_{dt * 1e3:g}ms={wall / s['duration_s']:.4f}")
+
+
+def table(rows, dt0: float, figures) -> float:
+    """Print the Markdown table of ``figures`` against the step; return the default step's worst error."""
+    ref = rows[-1][1]
+    print("| dt (ms) | omega h | status | " + " | ".join(label for _, label in figures) + " | wall (s) |")
+    print("|---" * (len(figures) + 4) + "|")
     worst = 0.0
     for dt, s, wall in rows:
         cells = []
-        for key, _ in FIGURES:
+        for key, _ in figures:
             v, v_ref = s[key], ref[key]
             err = (v - v_ref) / abs(v_ref) if v_ref else 0.0
             if dt == dt0:
                 worst = max(worst, abs(err))
             cells.append(f"{v:.4g} ({100 * err:+.2f} %)" if dt != rows[-1][0] else f"{v:.4g}")
         label = f"{dt * 1e3:g}" + (" (default)" if dt == dt0 else "") + (" (check off)" if dt > dt0 else "")
-        status = s["status"] + (f" at {s['fell_at_s']:g} s, {s['fall_direction']}" if s["fell"] else "")
+        status = s["status"] + (f" at {s['fell_at_s']:.4f} s, {s['fall_direction']}" if s["fell"] else "")
         print(f"| {label} | {s['soil_step_resolution']:.2f} | {status} | " + " | ".join(cells) + f" | {wall:.2f} |")
-    print()
-    print(f"worst_error_at_default={worst:.4f}")
-    for dt, s, wall in rows:
-        print(f"wall_per_sim_s_at_{dt * 1e3:g}ms={wall / s['duration_s']:.4f}")
+    return worst
 
 
 if __name__ == "__main__":

@@ -490,3 +490,19 @@ def test_a_step_no_force_within_the_bounds_can_settle_is_unresolved(make_config,
     assert r.status == "unresolved"
     assert r.summary["contact_unresolved_steps"] >= r.summary["steps"]  # every step taken
     assert f"found no force within its bounds in {MAX_ITERATIONS} active-set iterations" in r.summary["error"]
+
+
+def test_the_looptune_fall_and_what_follows_converge_in_the_time_step():
+    """The paper's looptune robot falls on its knees: MuJoCo's soft ground contacts
+    (ground.contact_timeconst) are resolved by the default step, so the fall and the
+    crawl after it move by under 1 % when the step is quartered."""
+    figures = {}
+    for dt in (0.0005, 0.000125):
+        cfg = legsim.load_config("examples/paper_quadruped_looptune.toml",
+                                 ["simulation.progress=false", f"simulation.timestep={dt}"])
+        figures[dt] = legsim.simulate(cfg).summary
+    coarse, fine = figures[0.0005], figures[0.000125]
+    assert coarse["status"] == fine["status"] == "fell"
+    for key in ("fell_at_s", "distance_m", "energy_per_distance_Jpm", "min_body_height_m", "peak_joint_torque_Nm",
+                "distance_to_fall_m", "energy_per_distance_to_fall_Jpm"):
+        assert coarse[key] == pytest.approx(fine[key], rel=0.01), key

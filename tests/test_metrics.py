@@ -141,3 +141,28 @@ def test_stride_frequency_survives_mid_stance_bounces():
     s = gait_statistics(t, np.stack([c, c], axis=1), settle_time=1.0)
     assert s["stride_frequency_hz"] == pytest.approx(f, rel=2e-3)
     assert s["duty_factor"] == pytest.approx([0.6 - 0.04 * f] * 2, abs=0.01)
+
+
+def test_the_fall_time_is_the_interpolated_crossing_and_the_walk_stops_there():
+    from legsim.metrics import fall_time, figures_to_fall
+
+    t = np.arange(0.0, 1.0, 0.01)
+    height = 0.3 - 0.5 * t  # crosses 0.12 at t = 0.36
+    upright = np.tile([1.0, 0.0, 0.0, 0.0], (t.size, 1))
+    assert fall_time(t, height, upright, 0.12, 1.0) == pytest.approx(0.36, abs=1e-12)
+    assert fall_time(t, np.full(t.size, 0.3), upright, 0.12, 1.0) is None
+    # tilting about y at 2 rad/s crosses 1 rad at t = 0.5, before the height would (0.36 -> later here)
+    angle = 2.0 * t
+    tilted = np.stack([np.cos(angle / 2), 0 * t, np.sin(angle / 2), 0 * t], axis=1)
+    assert fall_time(t, np.full(t.size, 0.3), tilted, 0.12, 1.0) == pytest.approx(0.5, abs=1e-3)
+    signals = {
+        "time": t, "trunk_height": height, "com_pos": np.stack([0.2 * t, 0 * t, height], axis=1),
+        "joint_power": np.ones((t.size, 2)), "joint_torque": np.zeros((t.size, 2)),
+        "joint_velocity": np.zeros((t.size, 2)), "joint_torque_peak": np.where(t[:, None] < 0.5, 3.0, 9.0) * np.ones(2),
+    }
+    f = figures_to_fall(signals, 0.36)
+    assert f["distance_to_fall_m"] == pytest.approx(0.072)
+    assert f["mean_speed_to_fall_mps"] == pytest.approx(0.2)
+    assert f["energy_per_distance_to_fall_Jpm"] == pytest.approx(2 * 0.36 / 0.072)  # 2 W for 0.36 s
+    assert f["min_body_height_to_fall_m"] == pytest.approx(0.12)
+    assert f["peak_joint_torque_to_fall_Nm"] == 3.0

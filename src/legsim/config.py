@@ -172,6 +172,13 @@ class GroundConfig(_Section):
     friction: float = Field(
         0.8, ge=0, description="Coulomb friction of MuJoCo contacts (body blocks, knees) with the ground"
     )
+    contact_timeconst: float = Field(
+        0.08, gt=0, description="time constant of MuJoCo's soft contacts (body blocks, knees) with the ground "
+                                "(solref[0]), s"
+    )
+    contact_dampratio: float = Field(
+        1.0, gt=0, description="damping ratio of those contacts (solref[1]); 1 = critical"
+    )
 
 
 # ---------------------------------------------------------------------------
@@ -383,7 +390,7 @@ class FallConfig(_Section):
     """When the robot counts as fallen."""
 
     min_height: float = Field(0.12, ge=0, description="fallen when the trunk centre is lower, m")
-    max_tilt: float = Field(1.0, gt=0, description="fallen when block 1 tilts more than this, rad")
+    max_tilt: float = Field(1.0, gt=0, le=math.pi, description="fallen when block 1 tilts more than this, rad")
     stop_after: float = Field(0.5, ge=0, description="keep simulating this long after a fall, s")
 
 

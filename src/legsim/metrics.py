@@ -51,6 +51,8 @@ import math
 import numpy as np
 
 __all__ = [
+    "fall_time",
+    "figures_to_fall",
     "runs",
     "debounce",
     "touchdowns",
@@ -303,6 +305,77 @@ def roll_pitch(quat: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     roll = np.arctan2(2 * (w * x + y * z), 1 - 2 * (x * x + y * y))
     pitch = np.arcsin(np.clip(2 * (w * y - z * x), -1, 1))
     return roll, pitch
+
+
+def fall_time(time, trunk_height, base_quat, min_height: float, max_tilt: float) -> float | None:
+    """When the robot fell, s: the first crossing of a fall criterion, interpolated between samples.
+
+    The criteria are the loop's (``fall.min_height``, ``fall.max_tilt``): the mean
+    block-centre height below ``min_height`` (m), or block 1's z axis tilted more than
+    ``max_tilt`` (rad) from the vertical. The loop checks them every 10 ms; this is the
+    crossing itself, linear between the two samples around it (so it does not jump by
+    a check interval when the step changes). None if neither criterion is crossed.
+
+    Args:
+        time: (n,) s. trunk_height: (n,) m. base_quat: (n, 4) w, x, y, z.
+    """
+    t = np.asarray(time, dtype=float)
+    h = np.asarray(trunk_height, dtype=float)
+    q = np.asarray(base_quat, dtype=float)
+    tilt = np.arccos(np.clip(1.0 - 2.0 * (q[:, 1] ** 2 + q[:, 2] ** 2), -1.0, 1.0))
+    margin = np.minimum(h - min_height, max_tilt - tilt)  # < 0: fallen
+    down = np.nonzero(margin < 0)[0]
+    if down.size == 0:
+        return None
+    i = int(down[0])
+    if i == 0:
+        return float(t[0])
+    crossings = []
+    for before, after in ((h[i - 1] - min_height, h[i] - min_height), (max_tilt - tilt[i - 1], max_tilt - tilt[i])):
+        if after < 0 <= before:
+            crossings.append(t[i - 1] + (t[i] - t[i - 1]) * before / (before - after))
+    return float(min(crossings)) if crossings else float(t[i])
+
+
+def figures_to_fall(signals: dict[str, np.ndarray], fell_at: float) -> dict:
+    """The headline figures of the walk up to the fall at ``fell_at`` (s, from :func:`fall_time`).
+
+    What follows a fall (the robot collapsing and crawling on its knees over MuJoCo's
+    soft contacts) is not the gait's performance, and does not converge in the step as
+    the walk does; these figures stop at the fall:
+
+    * ``distance_to_fall_m``: forward displacement of the centre of mass, interpolated at
+      the fall; ``mean_speed_to_fall_mps`` that over the time to the fall;
+    * ``energy_per_distance_to_fall_Jpm``: ``sum |P| dt`` of the acted joint power over
+      ``[t_0, fell_at]`` (the sample in which the fall happens counted in proportion)
+      per horizontal distance;
+    * ``min_body_height_to_fall_m``, ``peak_joint_torque_to_fall_Nm``: over the samples
+      up to the fall (the height also at the fall, interpolated).
+    """
+    t = np.asarray(signals["time"], dtype=float)
+    if t.size < 2:
+        return {}
+    dt_rec = float(t[1] - t[0])
+    com = signals["com_pos"]
+    span = fell_at - t[0]
+    x_f = np.array([np.interp(fell_at, t, com[:, a]) for a in range(2)])
+    distance = float(x_f[0] - com[0, 0])
+    power = signals.get("joint_power")
+    if power is None:
+        power = mechanical_power(signals["joint_torque"], signals["joint_velocity"])
+    share = np.clip((fell_at - t) / dt_rec, 0.0, 1.0)  # how much of each sample's interval precedes the fall
+    energy = float((np.abs(power).sum(axis=1) * share).sum() * dt_rec)
+    planar = float(np.hypot(*(x_f - com[0, :2])))
+    before = t <= fell_at
+    height = np.append(signals["trunk_height"][before], np.interp(fell_at, t, signals["trunk_height"]))
+    peak = signals.get("joint_torque_peak", signals["joint_torque"])
+    return {
+        "distance_to_fall_m": distance,
+        "mean_speed_to_fall_mps": distance / span if span > 0 else 0.0,
+        "energy_per_distance_to_fall_Jpm": energy / planar if planar > 1e-3 else math.inf,
+        "min_body_height_to_fall_m": float(height.min()),
+        "peak_joint_torque_to_fall_Nm": float(np.abs(peak[t < fell_at]).max()) if (t < fell_at).any() else 0.0,
+    }
 
 
 #: name -> (unit, meaning) of the scalar metrics (sweeps and optimisation refer to these)

@@ -223,6 +223,7 @@ def build_model(cfg: Config) -> RobotModel:
             contype=_GROUND_TYPE,
             conaffinity=_GROUND_AFFINITY,
             friction=[cfg.ground.friction, 0.005, 0.0001],
+            solref=[cfg.ground.contact_timeconst, cfg.ground.contact_dampratio],
             material="soil",
         )
 
@@ -261,6 +262,7 @@ def build_model(cfg: Config) -> RobotModel:
             contype=_ROBOT_TYPE,
             conaffinity=_ROBOT_AFFINITY,
             friction=[cfg.ground.friction, 0.005, 0.0001],
+            solref=[cfg.ground.contact_timeconst, cfg.ground.contact_dampratio],
             rgba=[0.25, 0.4, 0.7, 1] if i % 2 == 0 else [0.3, 0.5, 0.8, 1],
         )
         blocks.append(b)
@@ -288,6 +290,7 @@ def build_model(cfg: Config) -> RobotModel:
             contype=_ROBOT_TYPE,
             conaffinity=_ROBOT_AFFINITY,
             friction=[cfg.ground.friction, 0.005, 0.0001],
+            solref=[cfg.ground.contact_timeconst, cfg.ground.contact_dampratio],
             rgba=[0.4, 0.4, 0.45, 1],
         )
         feet.append(lower.add_site(name=f"foot_{leg}", pos=[0, 0, -legs.lower_length], size=[r, 0, 0]))

@@ -222,7 +222,7 @@ def summarize(
         :func:`legsim.metrics.locomotion_metrics`, ``settle_time_s``,
         ``real_time_factor`` and the run_info entries.
     """
-    from legsim.metrics import gait_statistics, locomotion_metrics
+    from legsim.metrics import figures_to_fall, gait_statistics, locomotion_metrics
 
     t = signals["time"]
     com = signals["com_pos"]
@@ -245,6 +245,8 @@ def summarize(
                                       out["stride_frequency_hz"]))
     out.update(run_info)
     out["fall_direction"] = fall_direction(signals, run_info.get("fell_at_s"))
+    if run_info.get("fell_at_s") is not None:
+        out.update(figures_to_fall(signals, run_info["fell_at_s"]))
     wall = run_info.get("wall_time_s")
     if wall:
         out["real_time_factor"] = duration / wall

@@ -37,6 +37,7 @@ from legsim.contact import MAX_ITERATIONS, SoilContact
 from legsim.control import JointController
 from legsim.errors import ConfigError, OutOfReach, SimulationDiverged
 from legsim.gait import Gait, make_gait
+from legsim.metrics import fall_time
 from legsim.model import RobotModel, build_model, model_key
 from legsim.resolution import energy_threshold, soil_resolution
 from legsim.result import Result, summarize
@@ -286,6 +287,11 @@ class Simulation:
             "legsim_version": __version__,
             "mujoco_version": mujoco.__version__,
         }
+        if outcome.fell_at is not None and signals["time"].size:
+            # the crossing itself, not the 10 ms check that saw it
+            crossed = fall_time(signals["time"], signals["trunk_height"], signals["base_quat"],
+                                cfg.fall.min_height, cfg.fall.max_tilt)
+            info["fell_at_s"] = outcome.fell_at if crossed is None else crossed
         summary = summarize(signals, settle_time=self.gait.settle_time, joint_names=robot.joint_names,
                             gravity=cfg.simulation.gravity, **info)
         return Result(
@@ -336,7 +342,9 @@ class Simulation:
 
         fall = cfg.fall
         check_every = max(1, int(round(_CHECK_INTERVAL / dt)))
-        blocks = robot.block_bodies
+        blocks = [int(b) for b in robot.block_bodies]
+        n_blocks = len(blocks)
+        cos_max_tilt = math.cos(fall.max_tilt)  # tilt > max_tilt (<= pi): the z axis' z component below this
         xpos, xmat = d.xpos, d.xmat
         qvel, qpos = d.qvel, d.qpos
         jq, jd = robot.joint_qpos, robot.joint_dof
@@ -389,6 +397,12 @@ class Simulation:
                     u = ctrl_pd.copy()
                     q0, v0 = qpos[jq], qvel[jd]
                     recorded = k % every == 0 and k <= last_sample
+                    if fell_at is None:  # at every step: the run's end must not jump with a check interval
+                        height = sum(xpos[b, 2] for b in blocks) / n_blocks
+                        if height < fall.min_height or xmat[blocks[0], 8] < cos_max_tilt:
+                            fell_at = round(d.time, 9)
+                            stop = min(n_steps, k + int(round(fall.stop_after / dt)))
+                            last_sample = min(last_sample, -(-stop // every) * every)
                     if k % check_every == 0:
                         created = energy.created(work_total) if energy.enabled else 0.0
                         if created > energy.threshold:
@@ -397,13 +411,6 @@ class Simulation:
                                         f"did: the step creates energy", _HINT)
                         if not np.isfinite(qvel).all() or np.abs(qvel).max() > _MAX_SPEED:
                             raise SimulationDiverged(d.time, "velocities exceeded 1e3 (m/s or rad/s)", _HINT)
-                        if fell_at is None:
-                            height = xpos[blocks, 2].mean()
-                            tilt = math.acos(max(-1.0, min(1.0, xmat[blocks[0], 8])))
-                            if height < fall.min_height or tilt > fall.max_tilt:
-                                fell_at = round(d.time, 9)
-                                stop = min(n_steps, k + int(round(fall.stop_after / dt)))
-                                last_sample = min(last_sample, -(-stop // every) * every)
                         if progress is not None:
                             progress.update(check_every * dt)
                         if hook is not None and hook(d) is False:
