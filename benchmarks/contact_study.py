@@ -21,7 +21,7 @@ from pathlib import Path
 import numpy as np
 
 import legsim
-from legsim.metrics import runs
+from legsim.analysis.metrics import runs
 
 EXAMPLE = Path(__file__).resolve().parent.parent / "examples" / "paper_quadruped.toml"
 

@@ -4,11 +4,11 @@ Runs an example (default: the paper trot) at twice the default step (with the
 resolution check off, to show what a coarser step does), at the default step and at 2, 4
 and 8 times smaller steps, and prints a Markdown table of dt, distance, mean speed, E_av,
 minimum trunk height, peak torque and wall time (and omega h, the step's resolution of the
-soil, see legsim.resolution), each figure's relative difference from
+soil, see legsim.physics.resolution), each figure's relative difference from
 the smallest step, then ``name=value`` lines: ``worst_error_at_default`` (largest
 relative error of the default step's figures against the reference) and
 ``wall_per_sim_s`` at each step. For an example that falls, a second table gives the
-figures of the walk up to the fall (``legsim.metrics.figures_to_fall``), and
+figures of the walk up to the fall (``legsim.analysis.metrics.figures_to_fall``), and
 ``worst_error_at_default`` is theirs (the whole run's is ``worst_error_at_default_whole_run``).
 
     python benchmarks/convergence.py [CONFIG] [--set key=value ...]

@@ -22,12 +22,12 @@ from pathlib import Path
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "src"))
 
 import legsim  # noqa: E402
-from legsim.executors import LocalExecutor  # noqa: E402
-from legsim.study import parse_param, run_sweep  # noqa: E402
+from legsim.studies.executors import LocalExecutor  # noqa: E402
+from legsim.studies.sweep import parse_param, run_sweep  # noqa: E402
 
 
 def _warm() -> int:
-    import legsim.simulation  # noqa: F401 - import MuJoCo and legsim in the worker
+    import legsim.physics.simulation  # noqa: F401 - import MuJoCo and legsim in the worker
 
     return os.getpid()
 

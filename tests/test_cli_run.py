@@ -104,7 +104,17 @@ def test_config_command_prints_the_resolved_config():
 def test_notebook_api_exports_resolve():
     import legsim
 
-    for name in legsim._LAZY:
-        assert callable(getattr(legsim, name)), name
-    assert legsim.tune_gains.__module__ == "legsim.tune" and legsim.run_optimization.__module__ == "legsim.optimize"
-    assert set(legsim._LAZY) <= set(legsim.__all__)
+    for name in legsim.__all__:
+        assert getattr(legsim, name) is not None, name
+        assert name in dir(legsim), name
+    assert legsim.tune_gains.__module__ == "legsim.analysis.tune" and legsim.run_optimization.__module__ == "legsim.studies.optimize"
+
+
+def test_importing_the_cli_loads_neither_pydantic_nor_mujoco_nor_numba():
+    """The CLI and ``import legsim`` stay cheap: heavy parts load with the first name that needs them."""
+    import subprocess
+    import sys
+
+    code = "import sys, legsim.cli; print(sorted(m for m in ('pydantic', 'mujoco', 'numba') if m in sys.modules))"
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
+    assert out.strip() == "[]"

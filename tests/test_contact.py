@@ -14,9 +14,9 @@ from typer.testing import CliRunner
 
 import legsim
 from legsim.cli import app
-import legsim.contact
-from legsim.contact import MAX_ITERATIONS, SoilContact, box_qp
-from legsim.soil import SoilParams, coulomb_bound, step_force, touchdown_point
+import legsim.physics.contact
+from legsim.physics.contact import MAX_ITERATIONS, SoilContact, box_qp
+from legsim.physics.soil import SoilParams, coulomb_bound, step_force, touchdown_point
 
 STATE = mujoco.mjtState.mjSTATE_INTEGRATION
 P = SoilParams(kx=1.2e6, bx=2.0e6, ky=1.2e6, by=2.0e6, m=0.9)
@@ -90,7 +90,7 @@ def recompute_law(r, p: SoilParams, h: float):
 
 def assert_status_follows_the_unresolved_impulse(r):
     """Where the contact missed the law by more than UNRESOLVED_SHARE of the weight's impulse, the run says so."""
-    from legsim.simulation import UNRESOLVED_SHARE
+    from legsim.physics.simulation import UNRESOLVED_SHARE
 
     s = r.summary
     limit = UNRESOLVED_SHARE * s["total_mass_kg"] * 9.81 * s["duration_s"]
@@ -118,7 +118,7 @@ def test_saturations_hold_on_the_force_that_acted_and_it_is_the_law(make_config,
         assert f[..., 2].min() >= lo and f[..., 2].max() <= hi
         assert f[..., :2].min() >= tlo and f[..., :2].max() <= thi
     # the law recomputed from the file: every foot at every step either obeys it, or is a foot
-    # above the soil held free for the step (no consistent contact flag, see legsim.contact)
+    # above the soil held free for the step (no consistent contact flag, see legsim.physics.contact)
     expected = recompute_law(r, p, h)
     scale = np.abs(expected).max()
     close = np.abs(r.foot_force_step - expected) <= 1e-6 * scale
@@ -142,7 +142,7 @@ def test_every_touchdown_starts_at_the_surface_with_the_spring_unstretched(make_
     i = i + 1
     assert i.size > 20
     # the surface is crossed in this step's path, or in the previous one's (a foot held free
-    # for a step, see legsim.contact, that ended inside)
+    # for a step, see legsim.physics.contact, that ended inside)
     here = r.foot_pos[i, leg, 2] > 0
     k = np.where(here, i, i - 1)
     start, stop = r.foot_pos[k, leg], end[k, leg]
@@ -381,7 +381,7 @@ def test_a_step_solve_that_does_not_converge_is_not_ok(make_config):
 
 def test_with_the_coulomb_bound_the_trot_obeys_the_law_from_the_file(make_config):
     """Sliding feet: the trial force returned onto the cone (within SLIDE_TOL below it); the rest exact."""
-    from legsim.contact import SLIDE_TOL
+    from legsim.physics.contact import SLIDE_TOL
 
     cfg = make_config("simulation.duration=1.5", "simulation.record_interval=0.0005", "ground.soil.friction=0.5")
     sim = legsim.Simulation(cfg)
@@ -457,7 +457,7 @@ def test_the_saturated_trot_is_the_law_from_the_saved_files(tmp_path):
 
 def test_cycling_rows_kept_at_their_bound_make_the_run_unresolved(make_config, monkeypatch):
     """Without the box solve (the last resort), rows kept at a bound miss the law: never "ok"."""
-    monkeypatch.setattr(legsim.contact, "MAX_COUPLED_SOLVES", 0)
+    monkeypatch.setattr(legsim.physics.contact, "MAX_COUPLED_SOLVES", 0)
     r = legsim.simulate(make_config("ground.soil.tangential_limit=[-100, 100]", "simulation.duration=3"))
     assert r.summary["contact_unresolved_impulse_Ns"] > 0.0
     assert r.status == "unresolved"

@@ -5,7 +5,8 @@ import numpy as np
 import pytest
 
 import legsim
-from legsim.control import JointController, JointGains, pid_torque, resolve_gains
+from legsim.physics.control import JointController, pid_torque
+from legsim.robots.actuators import JointGains, resolve_gains
 
 
 def gains(n=2, **kw):

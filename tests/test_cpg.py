@@ -7,7 +7,7 @@ import pytest
 from scipy.integrate import quad
 
 import legsim
-from legsim.cpg import (
+from legsim.gaits.cpg import (
     Oscillators,
     coupling_matrix,
     cpg_gait,

@@ -8,7 +8,7 @@ from typer.testing import CliRunner
 
 import legsim
 from legsim.cli import app
-from legsim.cpg import DEFAULT_DUTY, cpg_gait
+from legsim.gaits.cpg import DEFAULT_DUTY, cpg_gait
 
 
 @pytest.fixture(scope="module")

@@ -18,7 +18,7 @@ def test_gait_table_errors(tmp_path):
 
 
 def test_sweep_input_errors(tmp_path):
-    from legsim.study import load_results, parse_param, sample_points
+    from legsim.studies.sweep import load_results, parse_param, sample_points
 
     with pytest.raises(legsim.ConfigError, match="--method 'sobol': choose grid, random or lhs"):
         sample_points([parse_param("a=1,2")], "sobol")
@@ -29,7 +29,7 @@ def test_sweep_input_errors(tmp_path):
 
 
 def test_sweep_plot_unknown_axis(tmp_path):
-    from legsim.study import parse_param, run_sweep
+    from legsim.studies.sweep import parse_param, run_sweep
 
     cfg = legsim.load_config(None, ["simulation.progress=false", "simulation.duration=0.2"])
     with legsim.make_executor(1) as ex:
@@ -39,8 +39,8 @@ def test_sweep_plot_unknown_axis(tmp_path):
 
 
 def test_optimize_errors(tmp_path):
-    from legsim.optimize import optimize, parse_objective
-    from legsim.study import parse_param
+    from legsim.studies.optimize import optimize, parse_objective
+    from legsim.studies.sweep import parse_param
 
     cfg = legsim.load_config(None, ["simulation.progress=false", "simulation.duration=0.2"])
     with pytest.raises(legsim.ConfigError, match="--sampler 'grid': choose tpe or cmaes"):
@@ -55,7 +55,7 @@ def test_optimize_errors(tmp_path):
 
 @requires_rendering
 def test_video_errors(tmp_path):
-    from legsim.video import write_video
+    from legsim.seeing.video import write_video
 
     cfg = legsim.load_config(None, ["simulation.progress=false", "simulation.duration=0.1"])
     r = legsim.simulate(cfg)

@@ -7,7 +7,9 @@ import pytest
 from scipy.io import savemat
 
 import legsim
-from legsim.gait import TrotGait, load_joint_tables, make_gait
+from legsim.gaits.builtin import TrotGait
+from legsim.gaits.registry import make_gait
+from legsim.gaits.tables import load_joint_tables
 
 JOINTS = ("hip_1", "knee_1", "hip_2", "knee_2", "hip_3", "knee_3", "hip_4", "knee_4")
 

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 import legsim
-from legsim.kinematics import LegGeometry, forward, inverse, jacobian, joint_rates
+from legsim.robots.kinematics import LegGeometry, forward, inverse, jacobian, joint_rates
 
 GEOMS = [LegGeometry(0.2, 0.2, "forward"), LegGeometry(0.25, 0.15, "backward")]
 
@@ -90,7 +90,7 @@ def test_joint_rates_invert_the_jacobian():
 
 def test_cpg_foot_output_follows_its_path_through_ik(make_config):
     """The stepper's scalar IK puts every foot on x0 + (S/2) x, -H + C min(y, 0)^2."""
-    from legsim.cpg import cpg_gait
+    from legsim.gaits.cpg import cpg_gait
 
     cfg = make_config("gait.type=cpg", "gait.cpg.ramp_time=0", "gait.cpg.pattern=walk")
     gait = cpg_gait(cfg)

@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from legsim.metrics import debounce, gait_statistics, runs, touchdowns
+from legsim.analysis.metrics import debounce, gait_statistics, runs, touchdowns
 
 
 def square_contacts(t, f, duty, lag=0.0):
@@ -52,7 +52,7 @@ def test_standing_and_short_runs():
 
 # -- locomotion metrics on synthetic signals with known answers ---------------------------
 
-from legsim.metrics import (  # noqa: E402
+from legsim.analysis.metrics import (  # noqa: E402
     energy_per_distance,
     hip_trajectory_error,
     locomotion_metrics,
@@ -144,7 +144,8 @@ def test_stride_frequency_survives_mid_stance_bounces():
 
 
 def test_the_fall_time_is_the_interpolated_crossing_and_the_walk_stops_there():
-    from legsim.metrics import fall_time, figures_to_fall
+    from legsim.analysis.metrics import figures_to_fall
+    from legsim.result import fall_time
 
     t = np.arange(0.0, 1.0, 0.01)
     height = 0.3 - 0.5 * t  # crosses 0.12 at t = 0.36

@@ -10,7 +10,7 @@ from typer.testing import CliRunner
 
 import legsim
 from legsim.cli import app
-from legsim.model import box_inertia, cylinder_inertia
+from legsim.robots.model import box_inertia, cylinder_inertia
 
 EXAMPLE = "examples/paper_quadruped.toml"
 

@@ -5,7 +5,7 @@ from typer.testing import CliRunner
 
 import legsim
 from legsim.cli import app
-from legsim.plots import FIGURES
+from legsim.seeing.plots import FIGURES
 
 
 @pytest.fixture(scope="module")

@@ -13,7 +13,7 @@ from typer.testing import CliRunner
 
 import legsim
 from legsim.cli import app
-from legsim.video import footprints, frame_times, write_video
+from legsim.seeing.video import footprints, frame_times, write_video
 
 from conftest import requires_chromium, requires_rendering, requires_xvfb
 

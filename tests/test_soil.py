@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from legsim.soil import SoilParams, SoilState, in_contact, saturate, soil_force, soil_terms, update_anchor
+from legsim.physics.soil import SoilParams, SoilState, in_contact, saturate, soil_force, soil_terms, update_anchor
 
 P = SoilParams(kx=1.2e6, bx=2.0e6, ky=1.5e6, by=3.0e6, m=0.9)
 
@@ -81,3 +81,30 @@ def test_store_initial_state_tracks_in_the_air_and_holds_in_contact():
         a = update_anchor(np.array([p]), a)
         seen.append(a[0, 0])
     assert seen == [0.0, 0.01, 0.01, 0.01, 0.04]
+
+
+@pytest.mark.parametrize("friction", [None, 0.6])
+def test_the_compiled_law_is_the_reference_law(friction):
+    """step_force_kernel (what the simulation runs) against step_force (the definition)."""
+    from legsim.physics.soil import SoilParams, step_force, step_force_kernel
+
+    rng = np.random.default_rng(7)
+    p = SoilParams(kx=1.2e6, bx=2e6, ky=1.2e6, by=2e6, m=0.9, t_limit=(-300.0, 250.0), n_limit=(0.0, 900.0),
+                   friction=friction)
+    h = 5e-4
+    prm = np.array([p.kx, p.bx, p.ky, p.by, p.m, -1.0 if friction is None else friction, *p.t_limit, *p.n_limit, h,
+                    1.0])
+    for _ in range(50):
+        n = 4
+        pos = rng.normal(0, 1e-3, (n, 3))
+        vel = rng.normal(0, 0.2, (n, 3))
+        anchor = pos[:, :2] + rng.normal(0, 1e-4, (n, 2))
+        was = rng.random(n) < 0.5
+        ref = step_force(pos, vel, anchor, was, p, h)
+        force, contact, used, damping, sliding, nxt = step_force_kernel(
+            pos.ravel(), vel.ravel(), anchor.ravel(), was, np.zeros(n, bool), prm)
+        np.testing.assert_allclose(force.reshape(n, 3), ref.force, rtol=1e-12, atol=1e-9)
+        np.testing.assert_array_equal(contact, ref.contact)
+        np.testing.assert_allclose(used.reshape(n, 2)[ref.contact], ref.anchor[ref.contact], rtol=0, atol=1e-15)
+        np.testing.assert_array_equal(sliding, ref.sliding)
+        np.testing.assert_allclose(nxt.reshape(n, 2), ref.next_anchor, rtol=0, atol=1e-12)

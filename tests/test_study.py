@@ -10,8 +10,8 @@ from typer.testing import CliRunner
 
 import legsim
 from legsim.cli import app
-from legsim.executors import LocalExecutor
-from legsim.study import TIMING_COLUMNS, flatten_summary, parse_param, point_id, run_sweep, sample_points
+from legsim.studies.executors import LocalExecutor
+from legsim.studies.sweep import TIMING_COLUMNS, flatten_summary, parse_param, point_id, run_sweep, sample_points
 
 BASE = ["simulation.progress=false", "simulation.duration=1.0"]
 
@@ -34,7 +34,7 @@ def test_parse_param_forms_and_errors():
 
 
 def test_unknown_parameter_paths_fail_before_any_run(tmp_path):
-    from legsim.study import check_path
+    from legsim.studies.sweep import check_path
 
     check_path("robot.legs.upper_length")
     check_path("control.joints.knee_3.kp")  # a per-joint override: a dict section
@@ -68,7 +68,7 @@ def test_sampling_grid_random_lhs():
     rnd = sample_points([c], "random", samples=50, seed=1)
     assert all(10 <= p["c"] <= 20 for p in rnd) and len({p["c"] for p in rnd}) == 50
     assert point_id({"a": 1, "b": 2}) == point_id({"b": 2, "a": 1})
-    from legsim.study import resolve_params
+    from legsim.studies.sweep import resolve_params
 
     assert not resolve_params([parse_param("gait.trot.frequency=1:3")])[0].integer
     whole = sample_points(resolve_params([parse_param("robot.body.n_blocks=2:5")]), "random", samples=200, seed=0)
@@ -136,7 +136,7 @@ def test_sweep_table_failures_resume_and_crash(tmp_path):
 def test_same_results_for_any_executor_and_worker_count(tmp_path):
     from distributed import LocalCluster
 
-    from legsim.executors import DaskExecutor
+    from legsim.studies.executors import DaskExecutor
 
     cfg = base_config()
     params = [parse_param("gait.trot.frequency=1.6:2.4:3")]
@@ -207,7 +207,7 @@ def test_optimize_resumes_and_writes_the_best_config(tmp_path):
 
 
 def test_optimize_constraints_and_names(tmp_path):
-    from legsim.optimize import optimize, parse_constraint, parse_objective
+    from legsim.studies.optimize import optimize, parse_constraint, parse_objective
 
     cfg = base_config()
     with pytest.raises(legsim.ConfigError, match="valid names: distance_m"):

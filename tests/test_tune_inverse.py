@@ -8,8 +8,8 @@ from typer.testing import CliRunner
 
 import legsim
 from legsim.cli import app
-from legsim.inverse import inverse_dynamics
-from legsim.tune import design_gains, linearize_joints, tune
+from legsim.analysis.inverse import inverse_dynamics
+from legsim.analysis.tune import design_gains, linearize_joints, tune
 
 
 def leg_mass_matrix(cfg, hip, knee):
@@ -40,7 +40,7 @@ def test_design_meets_the_specification():
 def test_linearisation_gives_the_leg_inertia(make_config):
     cfg = make_config("gait.type=stand")
     plant = linearize_joints(cfg)
-    hip, knee = legsim.gait.nominal_posture(cfg.gait.posture, cfg.robot.legs)
+    hip, knee = legsim.gaits.base.nominal_posture(cfg.gait.posture, cfg.robot.legs)
     M, _ = leg_mass_matrix(cfg, hip, knee)
     det = np.linalg.det(M)
     # leg 1 hangs from block 1, which is welded: its joints see the two-link leg alone
@@ -88,7 +88,7 @@ def test_inverse_dynamics_reproduces_the_acted_torques(make_config, integrator):
 def test_fixed_base_inverse_of_a_held_posture_is_the_gravity_torque(make_config):
     cfg = make_config("gait.type=stand", "simulation.duration=0.1")
     res = inverse_dynamics(cfg, "fixed-base")
-    hip, knee = legsim.gait.nominal_posture(cfg.gait.posture, cfg.robot.legs)
+    hip, knee = legsim.gaits.base.nominal_posture(cfg.gait.posture, cfg.robot.legs)
     _, (m1, m2, L1, L2) = leg_mass_matrix(cfg, hip, knee)
     g = 9.81
     knee_t = m2 * g * (L2 / 2) * math.sin(hip + knee)

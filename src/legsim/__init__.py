@@ -17,10 +17,7 @@ if "MUJOCO_GL" not in _os.environ and not (_os.environ.get("DISPLAY") or _os.env
     _os.environ["MUJOCO_GL"] = "egl"
 
 from legsim._version import __version__  # noqa: E402
-from legsim.config import Config, apply_overrides, config_from_dict, config_to_toml, load_config
-from legsim.control import JointGains, pid_torque
-from legsim.cpg import PATTERNS, CPGGait, cpg_table
-from legsim.errors import (
+from legsim.errors import (  # noqa: E402
     ConfigError,
     GaitTableError,
     LegsimError,
@@ -28,33 +25,53 @@ from legsim.errors import (
     OutOfReach,
     SimulationDiverged,
 )
-from legsim.gait import StandGait, TableGait, TrotGait, make_gait, write_table
-from legsim.kinematics import LegGeometry
-from legsim.model import RobotModel, build_model, model_summary
-from legsim.result import SIGNALS, Result
-from legsim.soil import SoilParams, soil_force, step_force
 
-# Heavier tools load on first use: legsim.tune_gains, legsim.run_sweep, ... (see _LAZY).
-# (tune_gains and run_optimization are named apart from their modules legsim.tune and
-# legsim.optimize, which Python binds to the same attribute names once imported.)
+# Everything else loads on first use (see _LAZY), so that ``import legsim`` and the CLI
+# stay cheap: pydantic, MuJoCo and numba are imported by the first name that needs them.
+# (tune_gains and run_optimization are named apart from their modules legsim.analysis.tune and
+# legsim.studies.optimize, which Python binds to the same attribute names once imported.)
 _LAZY = {
-    "simulate": "legsim.simulation",  # (numba, for the contact kernel, loads with it)
-    "Simulation": "legsim.simulation",
-    "tune_gains": ("legsim.tune", "tune"),
-    "inverse_dynamics": "legsim.inverse",
-    "metrics_of_result": "legsim.metrics",
-    "locomotion_metrics": "legsim.metrics",
-    "gait_statistics": "legsim.metrics",
-    "run_sweep": "legsim.study",
-    "parse_param": "legsim.study",
-    "load_results": "legsim.study",
-    "run_optimization": ("legsim.optimize", "optimize"),
-    "parse_objective": "legsim.optimize",
-    "parse_constraint": "legsim.optimize",
-    "make_executor": "legsim.executors",
-    "write_video": "legsim.video",
-    "build_report": "legsim.report",
-    "view": "legsim.viewer",
+    "Config": "legsim.config",
+    "apply_overrides": "legsim.config",
+    "config_from_dict": "legsim.config",
+    "config_to_toml": "legsim.config",
+    "load_config": "legsim.config",
+    "JointGains": "legsim.robots.actuators",
+    "pid_torque": "legsim.physics.control",
+    "PATTERNS": "legsim.gaits.cpg",
+    "CPGGait": "legsim.gaits.cpg",
+    "cpg_table": "legsim.gaits.cpg",
+    "StandGait": "legsim.gaits.builtin",
+    "TrotGait": "legsim.gaits.builtin",
+    "make_gait": "legsim.gaits.registry",
+    "TableGait": "legsim.gaits.tables",
+    "write_table": "legsim.gaits.tables",
+    "LegGeometry": "legsim.robots.kinematics",
+    "RobotModel": "legsim.robots.model",
+    "build_model": "legsim.robots.model",
+    "model_summary": "legsim.robots.model",
+    "SIGNALS": "legsim.result",
+    "Result": "legsim.result",
+    "SoilParams": "legsim.physics.soil",  # (the soil law's compiled form loads numba)
+    "soil_force": "legsim.physics.soil",
+    "step_force": "legsim.physics.soil",
+    "simulate": "legsim.physics.simulation",  # (numba, for the contact kernel, loads with it)
+    "Simulation": "legsim.physics.simulation",
+    "tune_gains": ("legsim.analysis.tune", "tune"),
+    "inverse_dynamics": "legsim.analysis.inverse",
+    "metrics_of_result": "legsim.analysis.metrics",
+    "locomotion_metrics": "legsim.analysis.metrics",
+    "gait_statistics": "legsim.analysis.metrics",
+    "run_sweep": "legsim.studies.sweep",
+    "parse_param": "legsim.studies.sweep",
+    "load_results": "legsim.studies.sweep",
+    "run_optimization": ("legsim.studies.optimize", "optimize"),
+    "parse_objective": "legsim.studies.optimize",
+    "parse_constraint": "legsim.studies.optimize",
+    "make_executor": "legsim.studies.executors",
+    "write_video": "legsim.seeing.video",
+    "build_report": "legsim.seeing.report",
+    "view": "legsim.seeing.viewer",
 }
 
 
@@ -68,6 +85,10 @@ def __getattr__(name: str):
         globals()[name] = value
         return value
     raise AttributeError(f"module 'legsim' has no attribute {name!r}")
+
+
+def __dir__() -> list[str]:
+    return sorted(set(globals()) | set(_LAZY))
 
 
 __all__ = [*_LAZY, 
@@ -99,7 +120,4 @@ __all__ = [*_LAZY,
     "model_summary",
     "Result",
     "SIGNALS",
-    "SoilParams",
-    "soil_force",
-    "step_force",
 ]

@@ -9,7 +9,6 @@ from typing import Annotated, Optional
 
 import typer
 
-from legsim.config import load_config
 from legsim.errors import LegsimError
 
 app = typer.Typer(
@@ -25,6 +24,13 @@ SetOption = Annotated[
 ]
 
 
+def load_config(path, overrides=()):
+    """:func:`legsim.config.load_config`, imported when a command needs it (pydantic is not cheap)."""
+    from legsim.config import load_config as load
+
+    return load(path, overrides)
+
+
 def _fail(err: Exception, code: int = 2) -> None:
     typer.echo(f"error: {err}", err=True)
     raise typer.Exit(code)
@@ -38,7 +44,7 @@ def run(
     video: Annotated[bool, typer.Option("--video", help="also render DIR/video.mp4 at the end")] = False,
 ) -> None:
     """Simulate a configuration; write result.npz, summary.json and config.toml."""
-    from legsim.simulation import simulate
+    from legsim.physics.simulation import simulate
 
     try:
         cfg = load_config(config, set_ or [])
@@ -62,7 +68,7 @@ def run(
         typer.echo(f"  fell {s['fall_direction']} at t = {s['fell_at_s']:.2f} s")
     typer.echo(f"  results in {out}/")
     if video:
-        from legsim.video import write_video
+        from legsim.seeing.video import write_video
 
         try:
             path = write_video(result, out / "video.mp4")
@@ -85,7 +91,7 @@ def model(
     mjcf: Annotated[Optional[Path], typer.Option("--mjcf", help="write the model as MJCF XML")] = None,
 ) -> None:
     """Build the robot and describe it (masses, sizes), or export it as MJCF."""
-    from legsim.model import build_model, model_summary
+    from legsim.robots.model import build_model, model_summary
 
     try:
         robot = build_model(load_config(config, set_ or []))
@@ -112,7 +118,7 @@ def plot(
     out: Annotated[Optional[Path], typer.Option("--out", "-o", help="where to write (default DIR/plots)")] = None,
 ) -> None:
     """Draw the figures of a run: tracking, torques, forces, soil, trajectory, attitude, spine, gait."""
-    from legsim.plots import plot_all, save_figures
+    from legsim.seeing.plots import plot_all, save_figures
 
     result = _load_result(directory)
     try:
@@ -138,8 +144,8 @@ def gait(
     set_: SetOption = None,
 ) -> None:
     """Write the joint tables of a CPG gait, to inspect, edit and replay with gait.type = "table"."""
-    from legsim.cpg import cpg_table
-    from legsim.gait import write_table
+    from legsim.gaits.cpg import cpg_table
+    from legsim.gaits.tables import write_table
 
     overrides = [*(set_ or []), f'gait.cpg.pattern="{pattern}"']
     if frequency is not None:
@@ -173,7 +179,7 @@ def video_cmd(
     height: Annotated[int, typer.Option("--height", help="pixels")] = 480,
 ) -> None:
     """Render a run from its recorded states: tracking camera, force arrows, footprints by soil depth."""
-    from legsim.video import write_video
+    from legsim.seeing.video import write_video
 
     result = _load_result(directory)
     try:
@@ -190,7 +196,7 @@ def view(
     set_: SetOption = None,
 ) -> None:
     """Run the simulation live in MuJoCo's interactive viewer (needs a display)."""
-    from legsim.viewer import view as live
+    from legsim.seeing.viewer import view as live
 
     try:
         result = live(load_config(config, set_ or []), speed)
@@ -206,7 +212,7 @@ def report(
     video: Annotated[bool, typer.Option("--video/--no-video", help="embed the video (rendered if missing)")] = True,
 ) -> None:
     """One self-contained HTML page: summary, config, plots, video and an interactive 3D replay."""
-    from legsim.report import build_report
+    from legsim.seeing.report import build_report
 
     _load_result(directory)
     try:
@@ -230,7 +236,7 @@ def metrics(
     as_json: Annotated[bool, typer.Option("--json", help="print the metrics as JSON")] = False,
 ) -> None:
     """Locomotion metrics of one or more runs, side by side (formulas: README, Metrics)."""
-    from legsim.metrics import METRICS, metrics_of_result
+    from legsim.analysis.metrics import METRICS, metrics_of_result
     from legsim.result import format_value as _fmt
 
     results = {str(d): metrics_of_result(_load_result(d)) for d in directories}
@@ -265,7 +271,7 @@ def inverse(
     set_: SetOption = None,
 ) -> None:
     """Joint torques and power a gait needs, from MuJoCo's inverse dynamics (actuator sizing)."""
-    from legsim.inverse import inverse_dynamics
+    from legsim.analysis.inverse import inverse_dynamics
 
     if mode not in ("simulated", "fixed-base"):
         _fail(LegsimError(f"--mode {mode!r}: choose simulated or fixed-base"))
@@ -294,7 +300,7 @@ def tune(
 ) -> None:
     """Tune the hip and knee PD gains: a design from MuJoCo's linearisation, refined by simulation."""
     from legsim.config import config_to_toml
-    from legsim.tune import tune as run_tune
+    from legsim.analysis.tune import tune as run_tune
 
     def show(ev, i):
         track = "-" if ev.tracking_rms_rad is None else f"{ev.tracking_rms_rad:.4f}"
@@ -358,8 +364,8 @@ def sweep(
     set_: SetOption = None,
 ) -> None:
     """Run a parameter sweep; results.parquet / results.csv grow as runs finish (resumable)."""
-    from legsim.executors import make_executor
-    from legsim.study import parse_param, resolve_params, run_sweep
+    from legsim.studies.executors import make_executor
+    from legsim.studies.sweep import parse_param, resolve_params, run_sweep
 
     try:
         cfg = load_config(config, set_ or [])
@@ -394,10 +400,10 @@ def optimize(
     set_: SetOption = None,
 ) -> None:
     """Optimise configuration fields with Optuna; resumable; writes the best config and a history plot."""
-    from legsim.executors import make_executor
-    from legsim.optimize import optimize as run_optimize
-    from legsim.optimize import parse_constraint, parse_objective
-    from legsim.study import parse_param, resolve_params
+    from legsim.studies.executors import make_executor
+    from legsim.studies.optimize import optimize as run_optimize
+    from legsim.studies.optimize import parse_constraint, parse_objective
+    from legsim.studies.sweep import parse_param, resolve_params
 
     def show(number, row):
         value = row.get(obj.name)
@@ -439,7 +445,7 @@ def sweep_plot(
     out: Annotated[Optional[Path], typer.Option("--out", "-o", help="image file (default DIR/<metric>.png)")] = None,
 ) -> None:
     """A metric against one swept parameter, or a heatmap over two."""
-    from legsim.study import plot_sweep
+    from legsim.studies.sweep import plot_sweep
 
     try:
         fig = plot_sweep(directory, metric, x, y)

@@ -240,11 +240,13 @@ class TrotConfig(_Section):
     ramp_time: float = Field(1.0, ge=0, description="amplitudes ramp up linearly over this time, s")
 
 
-def _check_pattern(v: str) -> str:
-    from legsim.cpg import PATTERNS
+#: the CPG's gait patterns (their phase lags are legsim.gaits.cpg.PATTERNS)
+PATTERN_NAMES = ("walk", "trot", "pace", "bound", "gallop")
 
-    if v not in PATTERNS:
-        raise ValueError(f"unknown gait pattern {v!r}; valid patterns: {', '.join(PATTERNS)}")
+
+def _check_pattern(v: str) -> str:
+    if v not in PATTERN_NAMES:
+        raise ValueError(f"unknown gait pattern {v!r}; valid patterns: {', '.join(PATTERN_NAMES)}")
     return v
 
 
@@ -265,7 +267,7 @@ class ScheduleEntry(_Section):
 
 
 class CPGConfig(_Section):
-    """Coupled Hopf oscillators (Righetti-Ijspeert) driving the legs; see legsim.cpg."""
+    """Coupled Hopf oscillators (Righetti-Ijspeert) driving the legs; see legsim.gaits.cpg."""
 
     pattern: str = Field("trot", description="walk, trot, pace, bound or gallop")
     frequency: float = Field(2.0, gt=0, description="stride frequency, Hz")

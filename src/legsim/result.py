@@ -17,7 +17,7 @@ from pathlib import Path
 
 import numpy as np
 
-__all__ = ["Result", "SIGNALS", "summarize", "fall_direction", "json_ready", "format_value"]
+__all__ = ["Result", "SIGNALS", "summarize", "fall_time", "fall_direction", "json_ready", "format_value"]
 
 #: name -> (shape, unit, meaning); n = samples, J = leg joints, S = spine hinges, L = legs
 SIGNALS: dict[str, tuple[str, str, str]] = {
@@ -110,7 +110,7 @@ class Result:
         return out
 
     def plot(self, names: list[str] | None = None, save_dir: str | Path | None = None, fmt: str = "png") -> dict:
-        """Figures of the run (see :mod:`legsim.plots`): name -> matplotlib Figure.
+        """Figures of the run (see :mod:`legsim.seeing.plots`): name -> matplotlib Figure.
 
         Args:
             names: which figures, default all: tracking, torques, contact_forces,
@@ -118,7 +118,7 @@ class Result:
             save_dir: if given, also write ``<name>.<fmt>`` files there.
             fmt: png, svg or pdf.
         """
-        from legsim.plots import plot_all, save_figures
+        from legsim.seeing.plots import plot_all, save_figures
 
         figures = plot_all(self, names)
         if save_dir is not None:
@@ -165,6 +165,36 @@ def json_ready(value):
     return value
 
 
+def fall_time(time, trunk_height, base_quat, min_height: float, max_tilt: float) -> float | None:
+    """When the robot fell, s: the first crossing of a fall criterion, interpolated between samples.
+
+    The criteria are the loop's (``fall.min_height``, ``fall.max_tilt``): the mean
+    block-centre height below ``min_height`` (m), or block 1's z axis tilted more than
+    ``max_tilt`` (rad) from the vertical. The loop checks them every 10 ms; this is the
+    crossing itself, linear between the two samples around it (so it does not jump by
+    a check interval when the step changes). None if neither criterion is crossed.
+
+    Args:
+        time: (n,) s. trunk_height: (n,) m. base_quat: (n, 4) w, x, y, z.
+    """
+    t = np.asarray(time, dtype=float)
+    h = np.asarray(trunk_height, dtype=float)
+    q = np.asarray(base_quat, dtype=float)
+    tilt = np.arccos(np.clip(1.0 - 2.0 * (q[:, 1] ** 2 + q[:, 2] ** 2), -1.0, 1.0))
+    margin = np.minimum(h - min_height, max_tilt - tilt)  # < 0: fallen
+    down = np.nonzero(margin < 0)[0]
+    if down.size == 0:
+        return None
+    i = int(down[0])
+    if i == 0:
+        return float(t[0])
+    crossings = []
+    for before, after in ((h[i - 1] - min_height, h[i] - min_height), (max_tilt - tilt[i - 1], max_tilt - tilt[i])):
+        if after < 0 <= before:
+            crossings.append(t[i - 1] + (t[i] - t[i - 1]) * before / (before - after))
+    return float(min(crossings)) if crossings else float(t[i])
+
+
 def fall_direction(signals: dict[str, np.ndarray], fell_at: float | None) -> str | None:
     """Which way the robot fell: "forward", "backward", "left", "right" or "down".
 
@@ -178,7 +208,7 @@ def fall_direction(signals: dict[str, np.ndarray], fell_at: float | None) -> str
     if fell_at is None or t.size == 0:
         return None
     i = min(int(np.searchsorted(t, fell_at)), t.size - 1)
-    from legsim.metrics import roll_pitch
+    from legsim.analysis.metrics import roll_pitch
 
     roll, pitch = (float(a) for a in roll_pitch(signals["base_quat"][i]))
     if max(abs(pitch), abs(roll)) >= 0.3:
@@ -218,11 +248,11 @@ def summarize(
         ``lateral_drift_m``, ``min_body_height_m`` (lowest mean block-centre
         height), ``max_penetration_m``, ``peak_joint_torque_Nm``,
         ``duty_factor`` (list per leg) and ``stride_frequency_hz`` (see
-        :func:`legsim.metrics.gait_statistics`), the locomotion metrics of
-        :func:`legsim.metrics.locomotion_metrics`, ``settle_time_s``,
+        :func:`legsim.analysis.metrics.gait_statistics`), the locomotion metrics of
+        :func:`legsim.analysis.metrics.locomotion_metrics`, ``settle_time_s``,
         ``real_time_factor`` and the run_info entries.
     """
-    from legsim.metrics import figures_to_fall, gait_statistics, locomotion_metrics
+    from legsim.analysis.metrics import figures_to_fall, gait_statistics, locomotion_metrics
 
     t = signals["time"]
     com = signals["com_pos"]

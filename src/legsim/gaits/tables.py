@@ -11,7 +11,7 @@ Sources:
   copying of legs, interpolation and repetition of a one-cycle table.
 * :class:`TrotGait`: a built-in parametric trot (diagonal pairs in antiphase).
 * :class:`StandGait`: hold the nominal posture.
-* :class:`legsim.cpg.CPGGait`: references produced online by coupled oscillators.
+* :class:`legsim.gaits.cpg.CPGGait`: references produced online by coupled oscillators.
 
 Paper convention, converted by ``convention = "paper"``: the hip angle is
 measured from the horizontal body line pointing forward, counter-clockwise seen
@@ -26,149 +26,12 @@ import csv
 import math
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Protocol
 
 import numpy as np
 
-from legsim.errors import ConfigError, GaitTableError
+from legsim.errors import GaitTableError
 
-__all__ = [
-    "Gait",
-    "JointTable",
-    "TableGait",
-    "TrotGait",
-    "StandGait",
-    "nominal_posture",
-    "read_tables",
-    "write_table",
-    "make_gait",
-]
-
-
-class Gait(Protocol):
-    """Anything that gives joint references over time.
-
-    A gait whose ``online`` attribute is true (the CPG) also offers
-    ``stepper(dt)``, an object advanced once per physics step with the feet's
-    contact flags; the simulation then uses it instead of :meth:`reference`.
-    ``settle_time`` (s) is when the gait has reached its steady pattern, from
-    which gait statistics (duty factor, stride frequency) are measured.
-    """
-
-    joint_names: tuple[str, ...]
-    settle_time: float
-
-    def reference(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """References at times ``t`` (k,) in s: angles (k, n_joints) rad and rates (k, n_joints) rad/s."""
-        ...
-
-
-def nominal_posture(posture, legs) -> tuple[float, float]:
-    """(hip, knee) in rad: the configured posture; knee defaults to foot-under-hip.
-
-    Args:
-        posture: :class:`legsim.config.PostureConfig`.
-        legs: :class:`legsim.config.LegsConfig` (segment lengths, knee direction).
-    """
-    hip = posture.hip if legs.knee == "forward" else -posture.hip
-    if posture.knee is not None:
-        return hip, posture.knee
-    s = legs.upper_length * math.sin(hip) / legs.lower_length
-    if abs(s) > 1:
-        raise ConfigError(
-            f"gait.posture.hip = {posture.hip}: the foot cannot be put under the hip with "
-            f"upper/lower lengths {legs.upper_length}/{legs.lower_length} m; give gait.posture.knee"
-        )
-    return hip, -math.asin(s) - hip
-
-
-@dataclass(frozen=True)
-class StandGait:
-    """Hold the nominal posture on every leg."""
-
-    joint_names: tuple[str, ...]
-    hip: float
-    knee: float
-    settle_time = 0.0  # s: steady from the start
-
-    def reference(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        t = np.asarray(t, dtype=float)
-        q = np.array([self.hip if n.startswith("hip") else self.knee for n in self.joint_names])
-        return np.broadcast_to(q, (t.size, q.size)).copy(), np.zeros((t.size, q.size))
-
-
-def trot_phase_offsets(n_legs: int) -> np.ndarray:
-    """(n_legs,) phase offsets in rad: diagonal legs together, neighbours in antiphase."""
-    legs = np.arange(n_legs)
-    pair, side = legs // 2, legs % 2
-    return np.pi * ((pair + side) % 2)
-
-
-def _ramp(t: np.ndarray, duration: float) -> tuple[np.ndarray, np.ndarray]:
-    """Smooth 0 -> 1 ramp ``3x^2 - 2x^3`` (x = t / duration) and its rate, 1/s."""
-    if duration <= 0:
-        return np.ones_like(t), np.zeros_like(t)
-    x = np.clip(t / duration, 0.0, 1.0)
-    return x * x * (3 - 2 * x), 6 * x * (1 - x) / duration
-
-
-@dataclass(frozen=True)
-class TrotGait:
-    """Parametric trot in joint space.
-
-    Leg i runs through the cycle with phase ``u = frac(f t + psi_i / 2 pi)``;
-    ``u < beta`` (the duty factor) is stance, the rest swing. With
-    ``s`` the progress through the current phase (0 to 1) and the smooth
-    ramp ``a(t)`` from 0 to 1 over ``ramp_time`` (``3x^2 - 2x^3``)::
-
-        stance: hip = hip0 + a A cos(pi s),   knee = knee0
-        swing:  hip = hip0 - a A cos(pi s),   knee = knee0 + sigma a A_lift sin^2(pi s)
-
-    so the foot pushes back in stance and swings forward with the knee flexed
-    (``sigma = -1`` for a forward knee, +1 backward). Positions and rates are
-    continuous. Diagonal legs (1-4, 2-3) share a phase, the pairs are half a
-    cycle apart. At t = 0 the references equal the posture with zero rate, so a
-    run starts without a transient (the paper's JIC blocks).
-    """
-
-    joint_names: tuple[str, ...]
-    hip0: float
-    knee0: float
-    knee_sign: float
-    frequency: float
-    duty_factor: float
-    hip_amplitude: float
-    knee_lift: float
-    ramp_time: float
-
-    @property
-    def settle_time(self) -> float:
-        """Time after which the gait is steady (the ramp is done), s."""
-        return self.ramp_time
-
-    def reference(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        t = np.asarray(t, dtype=float)[:, None]
-        n_legs = len(self.joint_names) // 2
-        f, beta = self.frequency, self.duty_factor
-        u = np.mod(f * t + trot_phase_offsets(n_legs)[None, :] / (2 * np.pi), 1.0)
-        a, da = _ramp(t, self.ramp_time)
-        stance = u < beta
-        s = np.where(stance, u / beta, (u - beta) / (1.0 - beta))
-        ds = np.where(stance, f / beta, f / (1.0 - beta))  # ds/dt
-        sign = np.where(stance, 1.0, -1.0)
-        A, lift = self.hip_amplitude, self.knee_sign * self.knee_lift
-        cs, sn = np.cos(np.pi * s), np.sin(np.pi * s)
-        hip = self.hip0 + a * A * sign * cs
-        dhip = A * sign * (da * cs - a * np.pi * sn * ds)
-        bump = np.where(stance, 0.0, sn**2)
-        dbump = np.where(stance, 0.0, np.pi * np.sin(2 * np.pi * s) * ds)
-        knee = self.knee0 + lift * a * bump
-        dknee = lift * (da * bump + a * dbump)
-        q = np.empty((t.shape[0], 2 * n_legs))
-        dq = np.empty_like(q)
-        q[:, 0::2], q[:, 1::2] = hip, knee
-        dq[:, 0::2], dq[:, 1::2] = dhip, dknee
-        return q, dq
+__all__ = ["JointTable", "TableGait", "read_tables", "write_table", "load_joint_tables"]
 
 
 # ---------------------------------------------------------------------------
@@ -384,6 +247,10 @@ class TableGait:
     repeat: bool = False
     interpolation: str = "linear"
     settle_time = 0.0  # s: a table is taken as steady from its start
+    online = False
+
+    def stepper(self, dt: float) -> None:
+        return None
 
     def reference(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         t = np.asarray(t, dtype=float)
@@ -413,31 +280,3 @@ def _interpolate(tab: JointTable, t: np.ndarray, kind: str) -> tuple[np.ndarray,
     slope = np.diff(tab.angle) / np.diff(tab.time)
     seg = np.clip(np.searchsorted(tab.time, t, side="right") - 1, 0, slope.size - 1)
     return q, np.where(inside, slope[seg], 0.0)
-
-
-def make_gait(config, joint_names: tuple[str, ...]) -> Gait:
-    """The gait described by a :class:`legsim.config.Config` for the given joints."""
-    g = config.gait
-    legs = config.robot.legs
-    hip0, knee0 = nominal_posture(g.posture, legs)
-    if g.type == "stand":
-        return StandGait(joint_names, hip0, knee0)
-    if g.type == "cpg":
-        from legsim.cpg import CPGGait
-        from legsim.kinematics import LegGeometry
-
-        return CPGGait(joint_names, g.cpg, LegGeometry.from_config(legs), hip0, knee0, config.simulation.timestep)
-    if g.type == "trot":
-        return TrotGait(
-            joint_names,
-            hip0,
-            knee0,
-            knee_sign=-1.0 if legs.knee == "forward" else 1.0,
-            frequency=g.trot.frequency,
-            duty_factor=g.trot.duty_factor,
-            hip_amplitude=g.trot.hip_amplitude,
-            knee_lift=g.trot.knee_lift,
-            ramp_time=g.trot.ramp_time,
-        )
-    tables = load_joint_tables(g.table, joint_names, Path(config.base_dir))
-    return TableGait(joint_names, tables, g.table.repeat, g.table.interpolation)

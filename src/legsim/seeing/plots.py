@@ -99,7 +99,7 @@ def trajectory(result):
 
 def attitude(result):
     """Roll and pitch of block 1."""
-    from legsim.metrics import roll_pitch
+    from legsim.analysis.metrics import roll_pitch
 
     roll, pitch = roll_pitch(result.base_quat)
     fig, axes = _figure(1, "Trunk attitude (block 1)")

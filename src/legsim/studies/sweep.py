@@ -10,7 +10,7 @@ A sweep is a base configuration, a list of parameters and a sampling method:
   their values by those methods; ``grid`` takes the Cartesian product of lists and
   ranges (bounds need a sampling method).
 
-Each point runs in a worker (:mod:`legsim.executors`); its ``summary.json`` becomes a
+Each point runs in a worker (:mod:`legsim.studies.executors`); its ``summary.json`` becomes a
 row of the results table ``results.parquet`` and ``results.csv`` (lists flattened to
 ``name_1, name_2, ...``, per-joint dicts to ``name_hip_1, ...``). Each finished row is
 appended at once to the journal ``rows.jsonl``, so a crash loses nothing already done;
@@ -265,7 +265,7 @@ def run_point(base_toml: str, point: dict, save_dir: str | None = None) -> dict:
     """
     t0 = time.perf_counter()
     from legsim.config import apply_overrides, config_from_dict
-    from legsim.simulation import simulate
+    from legsim.physics.simulation import simulate
 
     try:
         data = apply_overrides(tomllib.loads(base_toml), [as_override(k, v) for k, v in point.items()])
@@ -376,11 +376,11 @@ def run_sweep(config, params: list[Param], out: str | Path, method: str = "grid"
     Args:
         config: the base :class:`legsim.config.Config`.
         params: from :func:`parse_param`.
-        executor: from :func:`legsim.executors.make_executor` (default: all local cores).
+        executor: from :func:`legsim.studies.executors.make_executor` (default: all local cores).
         save_runs: also write every run's files under ``out/runs/<point_id>/``.
     """
     from legsim.config import config_to_toml
-    from legsim.executors import make_executor
+    from legsim.studies.executors import make_executor
 
     params = resolve_params(params)
     points = sample_points(params, method, samples, seed)

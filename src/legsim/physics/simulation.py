@@ -4,7 +4,7 @@ Each physics step k, from t_k to t_k + h (``simulation.timestep``)::
 
     mj_step1   positions and velocities at t_k (foot points, actuator lengths)
     soil       the law's actuator rows from a guess of the step's velocity
-               (:class:`legsim.contact.SoilContact`)
+               (:class:`legsim.physics.contact.SoilContact`)
     control    PD feed-forward from the gait reference, written to ctrl
     record     every ``record_interval``, the MuJoCo integration state at t_k
     mj_step2   actuation, constraint forces, implicit integration
@@ -33,15 +33,15 @@ from numba import njit
 
 from legsim import __version__
 from legsim.config import Config, config_to_toml
-from legsim.contact import MAX_ITERATIONS, SoilContact
-from legsim.control import JointController
+from legsim.physics.contact import MAX_ITERATIONS, SoilContact
+from legsim.physics.control import JointController
 from legsim.errors import ConfigError, OutOfReach, SimulationDiverged
-from legsim.gait import Gait, make_gait
-from legsim.metrics import fall_time
-from legsim.model import RobotModel, build_model, model_key
-from legsim.resolution import energy_threshold, soil_resolution
-from legsim.result import Result, summarize
-from legsim.soil import SoilParams, spring_energy
+from legsim.gaits.base import Gait
+from legsim.gaits.registry import make_gait
+from legsim.robots.model import RobotModel, build_model, model_key
+from legsim.physics.resolution import energy_threshold, soil_resolution
+from legsim.result import Result, fall_time, summarize
+from legsim.physics.soil import SoilParams, spring_energy
 
 __all__ = ["simulate", "Simulation", "initial_state", "PEAK_WINDOW", "UNRESOLVED_SHARE"]
 
@@ -207,7 +207,7 @@ class Simulation:
         A gait that cannot go on (an online CPG whose foot target leaves the
         workspace: :class:`legsim.errors.OutOfReach`) stops the run the same way,
         with status ``"error"``. A soil the time step cannot resolve (see
-        :func:`legsim.resolution.soil_resolution`) is not simulated: status
+        :func:`legsim.physics.resolution.soil_resolution`) is not simulated: status
         ``"unresolved"``, with the message in ``summary["error"]``.
         """
         cfg, robot = self.config, self.robot

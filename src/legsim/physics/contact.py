@@ -1,4 +1,4 @@
-"""Soil contact over a physics step: the law of :func:`legsim.soil.step_force`, applied exactly.
+"""Soil contact over a physics step: the law of :func:`legsim.physics.soil.step_force`, applied exactly.
 
 MuJoCo applies each foot's soil force through two actuators per axis: a force
 actuator (``ctrl = s``, explicit) and a damper (``force = -ctrl * v``), whose
@@ -42,8 +42,8 @@ convex, so that set exists and is unique. Only if that fails
 not cross it, but misses the law; counted as inexact and as unresolved impulse).
 
 The per-step work (the law, the rows, the checks, the foot velocities) is compiled
-with numba (``_law_kernel`` and friends, on flat arrays); the rare paths (the
-Coulomb secant, the last-resort clamp) stay in Python. :func:`legsim.soil.step_force`
+with numba (:func:`legsim.physics.soil.step_force_kernel` and the kernels here, on flat arrays); the rare paths (the
+Coulomb secant, the last-resort clamp) stay in Python. :func:`legsim.physics.soil.step_force`
 is the reference the tests compare it with.
 """
 
@@ -57,7 +57,7 @@ from numba import njit
 from scipy.linalg import solve_triangular
 from scipy.optimize import lsq_linear
 
-from legsim.soil import SoilParams
+from legsim.physics.soil import SoilParams, step_force_kernel
 
 __all__ = ["SoilContact", "box_qp", "RTOL", "ATOL", "SLIDE_TOL", "MAX_ITERATIONS", "MAX_COUPLED_SOLVES", "COUPLED_PROBE"]
 
@@ -80,65 +80,6 @@ _AIM = 1.0 - 0.5 * SLIDE_TOL  # where in that band a sliding foot's force is aim
 # -- compiled kernels (flat arrays: 3 n forces and velocities, 2 n anchors, n flags) -------
 #
 # prm = [kx, bx, ky, by, m, mu (< 0: no bound), tlo, thi, nlo, nhi, h, theta]
-
-
-@njit(cache=True)
-def _law_kernel(pos, vel, stored, was, free, prm):
-    """The law of legsim.soil.step_force at velocities vel; feet in ``free`` get no force."""
-    kx, bx, ky, by, mexp, mu = prm[0], prm[1], prm[2], prm[3], prm[4], prm[5]
-    tlo, thi, nlo, nhi, h, th = prm[6], prm[7], prm[8], prm[9], prm[10], prm[11]
-    n = was.shape[0]
-    force = np.zeros(3 * n)
-    damping = np.zeros(3 * n)
-    anchor = np.zeros(2 * n)
-    nxt = np.zeros(2 * n)
-    contact = np.zeros(n, dtype=np.bool_)
-    sliding = np.zeros(n, dtype=np.bool_)
-    for i in range(n):
-        j = 3 * i
-        px, py, pz = pos[j], pos[j + 1], pos[j + 2]
-        vx, vy, vz = vel[j], vel[j + 1], vel[j + 2]
-        ex, ey, ez = px + th * h * vx, py + th * h * vy, pz + th * h * vz
-        if (pz >= 0.0 and ez >= 0.0) or free[i]:
-            anchor[2 * i], anchor[2 * i + 1] = ex, ey
-            nxt[2 * i], nxt[2 * i + 1] = ex, ey
-            continue
-        contact[i] = True
-        if was[i] and pz <= 0.0:
-            ax, ay = stored[2 * i], stored[2 * i + 1]
-        elif pz > 0.0:  # touchdown: anchor where the straight path crosses the surface
-            f = pz / (pz - ez)
-            ax, ay = px + f * (ex - px), py + f * (ey - py)
-        else:
-            ax, ay = px, py
-        if pz < 0.0:
-            cz = by * (-pz) ** mexp
-        else:
-            cz = by if mexp == 0.0 else 0.0
-        fx = -kx * (ex - ax) - bx * vx
-        fy = -kx * (ey - ay) - bx * vy
-        fz = -ky * ez - cz * vz
-        fx = tlo if fx < tlo else (thi if fx > thi else fx)
-        fy = tlo if fy < tlo else (thi if fy > thi else fy)
-        fz = nlo if fz < nlo else (nhi if fz > nhi else fz)
-        nx, ny = ax, ay
-        if mu >= 0.0:
-            cap = mu * fz if fz > 0.0 else 0.0
-            norm = math.sqrt(fx * fx + fy * fy)
-            if norm > cap:
-                # sliding: the trial force returned radially onto the cone; the spring
-                # (bristle) relaxes through its damper, the anchor takes the rest (slip)
-                sliding[i] = True
-                fx, fy = fx * cap / norm, fy * cap / norm
-                zx, zy = px - ax, py - ay
-                k = h / (kx * h + bx) if kx * h + bx > 0.0 else 0.0
-                zx, zy = zx - k * (fx + kx * zx), zy - k * (fy + kx * zy)
-                nx, ny = ex - zx, ey - zy
-        force[j], force[j + 1], force[j + 2] = fx, fy, fz
-        damping[j], damping[j + 1], damping[j + 2] = bx, bx, cz
-        anchor[2 * i], anchor[2 * i + 1] = ax, ay
-        nxt[2 * i], nxt[2 * i + 1] = nx, ny
-    return force, contact, anchor, damping, sliding, nxt
 
 
 @njit(cache=True)
@@ -177,7 +118,7 @@ def _rows_kernel(pos, force, contact, anchor, damping, sliding, lock, locked, pr
 @njit(cache=True)
 def _apply_kernel(pos, vel, stored, was, free, prm, lock, locked, s, g, used, slide_rows, ctrl):
     """Law at vel, its rows into s, g and MuJoCo's ctrl; returns the law when a foot slides, else None."""
-    law = _law_kernel(pos, vel, stored, was, free, prm)
+    law = step_force_kernel(pos, vel, stored, was, free, prm)
     force, contact, anchor, damping, sliding = law[0], law[1], law[2], law[3], law[4]
     _rows_kernel(pos, force, contact, anchor, damping, sliding, lock, locked, prm, s, g, used)
     slide_rows[:] = False
@@ -295,7 +236,7 @@ def _retry_kernel(pos, vel, stored, was, free, prm, s, g, used, locked, lock, se
                   seen_in, seen_out, slide_rows, may_lock):
     """One check of a step: (consistent, acted force, law, cycling rows); updates locks and held-free feet."""
     acted = s - g * vel
-    law = _law_kernel(pos, vel, stored, was, free, prm)
+    law = step_force_kernel(pos, vel, stored, was, free, prm)
     ok = _consistent_kernel(acted, law[0], locked, used, slide_rows, law[4], prm)
     cycling = _lock_kernel(acted, law[0], s, g, used, seen_sat, seen_lin, seen_bad, lock, locked, may_lock)
     contact = law[1]
@@ -322,7 +263,7 @@ def _accept_kernel(pos, vel, stored, was, free, prm, s, g, law, slide_rows, slip
     force = s - g * vel
     anchor, sliding, nxt = law[2], law[4], law[5].copy()
     if free.any():
-        pure = _law_kernel(pos, vel, stored, was, np.zeros(n, dtype=np.bool_), prm)[0]
+        pure = step_force_kernel(pos, vel, stored, was, np.zeros(n, dtype=np.bool_), prm)[0]
     else:
         pure = law[0]
     exact = True
@@ -374,7 +315,7 @@ class SoilContact:
     """The soil state of every foot and the step-wise application of the law.
 
     Args:
-        model: the compiled model (soil actuators laid out as in :mod:`legsim.model`).
+        model: the compiled model (soil actuators laid out as in :mod:`legsim.robots.model`).
         data: the run's MjData; the kernel reads and writes views of it.
         first_spring: actuator id of the first soil force actuator ((n_legs, 3) of them,
             then the (n_legs, 3) dampers).
@@ -619,7 +560,7 @@ class SoilContact:
         if last is not None and last[0] is velocity:
             law = last[1]
         else:
-            law = _law_kernel(self._pos, velocity, self._stored, self._was, self._free, self._prm)
+            law = step_force_kernel(self._pos, velocity, self._stored, self._was, self._free, self._prm)
         self.force, self.exact, unresolved, self._stored, self._was = _accept_kernel(
             self._pos, velocity, self._stored, self._was, self._free, self._prm, self._s, self._g, law,
             self._slide_rows, self.slip)

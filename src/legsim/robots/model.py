@@ -27,7 +27,7 @@ import mujoco
 import numpy as np
 
 from legsim.config import Config
-from legsim.control import JointGains, resolve_gains
+from legsim.robots.actuators import JointGains, resolve_gains
 from legsim.errors import ModelError
 
 __all__ = ["RobotModel", "build_model", "model_key", "box_inertia", "cylinder_inertia", "model_summary"]

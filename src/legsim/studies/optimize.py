@@ -56,7 +56,7 @@ class Constraint:
 
 def metric_names(config) -> list[str]:
     """Every scalar a run's summary has for this configuration (objective / constraint names)."""
-    from legsim.metrics import METRICS
+    from legsim.analysis.metrics import METRICS
 
     n_legs = config.robot.legs.n_legs
     joints = [f"{j}_{i}" for i in range(1, n_legs + 1) for j in ("hip", "knee")]
@@ -115,7 +115,7 @@ def optimize(config, params, objective: Objective, constraints=(), trials: int =
 
     Args:
         config: base configuration.
-        params: :class:`legsim.study.Param` list (bounds or values).
+        params: :class:`legsim.studies.sweep.Param` list (bounds or values).
         objective, constraints: from :func:`parse_objective`, :func:`parse_constraint`.
         trials: total number of trials in the study (finished ones count when resuming).
         storage: Optuna storage URL; default ``sqlite:///OUT/study.db``.
@@ -128,8 +128,8 @@ def optimize(config, params, objective: Objective, constraints=(), trials: int =
     from optuna.trial import TrialState
 
     from legsim.config import apply_overrides, config_from_dict, config_to_toml
-    from legsim.executors import make_executor
-    from legsim.study import as_override, resolve_params, run_point
+    from legsim.studies.executors import make_executor
+    from legsim.studies.sweep import as_override, resolve_params, run_point
 
     params = resolve_params(params)
     out = Path(out)

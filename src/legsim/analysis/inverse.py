@@ -112,7 +112,7 @@ def inverse_of_states(robot, states: np.ndarray, dt: float,
     """Inverse dynamics of consecutive recorded states (one physics step apart).
 
     Args:
-        robot: :class:`legsim.model.RobotModel` the states belong to.
+        robot: :class:`legsim.robots.model.RobotModel` the states belong to.
         states: (n, nstate) ``mjSTATE_INTEGRATION`` rows, ``dt`` apart.
         dt: the physics step, s.
         foot_force: (n, L, 3) soil force that acted on each foot over each step, N
@@ -166,7 +166,7 @@ def inverse_dynamics(config, mode: str = "simulated") -> InverseResult:
     from legsim.errors import ConfigError
 
     if mode == "simulated":
-        from legsim.simulation import Simulation
+        from legsim.physics.simulation import Simulation
 
         sim_cfg = config.model_copy(update={"simulation": config.simulation.model_copy(
             update={"record_interval": config.simulation.timestep})})
@@ -177,8 +177,8 @@ def inverse_dynamics(config, mode: str = "simulated") -> InverseResult:
         return InverseResult("simulated", result.signals["time"][:-1], list(sim.robot.joint_names), torque, vel,
                              result.signals["joint_torque"][:-1])
     if mode == "fixed-base":
-        from legsim.gait import make_gait
-        from legsim.model import build_model
+        from legsim.gaits.registry import make_gait
+        from legsim.robots.model import build_model
 
         air = config.model_copy(update={"simulation": config.simulation.model_copy(update={"ground": False})})
         robot = build_model(air)

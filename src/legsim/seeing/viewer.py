@@ -1,6 +1,6 @@
 """Live view: the simulation running in MuJoCo's interactive viewer, on a desktop.
 
-:func:`view` runs a configuration with :meth:`legsim.simulation.Simulation.run`,
+:func:`view` runs a configuration with :meth:`legsim.physics.simulation.Simulation.run`,
 handing the viewer the simulation's own ``MjData`` every 10 ms of simulated time and
 pacing the loop to real time (``speed`` times real time). Closing the window stops
 the run; the result up to then is returned.
@@ -42,7 +42,7 @@ def view(config, speed: float = 1.0):
         )
     import mujoco.viewer
 
-    from legsim.simulation import Simulation
+    from legsim.physics.simulation import Simulation
 
     sim = Simulation(config)
     state = {"viewer": None, "t0": None}

@@ -32,7 +32,7 @@ def replay_data(result, fps: float = 30.0) -> dict:
     """
     import mujoco
 
-    from legsim.model import build_model
+    from legsim.robots.model import build_model
 
     cfg = result.config()
     robot = build_model(cfg)
@@ -90,7 +90,7 @@ def build_report(directory: str | Path, out: str | Path | None = None, video: bo
     matplotlib.use("Agg", force=False)
     import matplotlib.pyplot as plt
 
-    from legsim.plots import plot_all
+    from legsim.seeing.plots import plot_all
     from legsim.result import Result
     from legsim.result import format_value as _fmt
 
@@ -108,7 +108,7 @@ def build_report(directory: str | Path, out: str | Path | None = None, video: bo
                        f'{base64.b64encode(buf.getvalue()).decode()}"><figcaption>{name}</figcaption></figure>')
     video_html = "<p>(no video: report built with --no-video)</p>"
     if video:
-        from legsim.video import VideoError, write_video
+        from legsim.seeing.video import VideoError, write_video
 
         path = directory / "video.mp4"
         try:

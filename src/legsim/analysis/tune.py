@@ -84,8 +84,8 @@ class _Hold:
 
 def linearize_joints(config) -> JointPlant:
     """Effective inertia, gravity stiffness and holding torque of every leg joint (stage 1)."""
-    from legsim.model import build_model
-    from legsim.simulation import Simulation
+    from legsim.robots.model import build_model
+    from legsim.physics.simulation import Simulation
 
     stiff = with_gains(config, 2000.0, 40.0, 2000.0, 40.0)
     stiff = stiff.model_copy(update={"simulation": stiff.simulation.model_copy(
@@ -174,7 +174,7 @@ def _cost(status: str, t_fail: float | None, tracking: float | None, cot: float 
 
 
 def _evaluate(config, gains) -> Evaluation:
-    from legsim.simulation import simulate
+    from legsim.physics.simulation import simulate
 
     cfg = with_gains(config, *gains)
     cfg = cfg.model_copy(update={"simulation": cfg.simulation.model_copy(update={"progress": False})})

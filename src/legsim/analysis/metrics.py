@@ -51,7 +51,6 @@ import math
 import numpy as np
 
 __all__ = [
-    "fall_time",
     "figures_to_fall",
     "runs",
     "debounce",
@@ -307,38 +306,8 @@ def roll_pitch(quat: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return roll, pitch
 
 
-def fall_time(time, trunk_height, base_quat, min_height: float, max_tilt: float) -> float | None:
-    """When the robot fell, s: the first crossing of a fall criterion, interpolated between samples.
-
-    The criteria are the loop's (``fall.min_height``, ``fall.max_tilt``): the mean
-    block-centre height below ``min_height`` (m), or block 1's z axis tilted more than
-    ``max_tilt`` (rad) from the vertical. The loop checks them every 10 ms; this is the
-    crossing itself, linear between the two samples around it (so it does not jump by
-    a check interval when the step changes). None if neither criterion is crossed.
-
-    Args:
-        time: (n,) s. trunk_height: (n,) m. base_quat: (n, 4) w, x, y, z.
-    """
-    t = np.asarray(time, dtype=float)
-    h = np.asarray(trunk_height, dtype=float)
-    q = np.asarray(base_quat, dtype=float)
-    tilt = np.arccos(np.clip(1.0 - 2.0 * (q[:, 1] ** 2 + q[:, 2] ** 2), -1.0, 1.0))
-    margin = np.minimum(h - min_height, max_tilt - tilt)  # < 0: fallen
-    down = np.nonzero(margin < 0)[0]
-    if down.size == 0:
-        return None
-    i = int(down[0])
-    if i == 0:
-        return float(t[0])
-    crossings = []
-    for before, after in ((h[i - 1] - min_height, h[i] - min_height), (max_tilt - tilt[i - 1], max_tilt - tilt[i])):
-        if after < 0 <= before:
-            crossings.append(t[i - 1] + (t[i] - t[i - 1]) * before / (before - after))
-    return float(min(crossings)) if crossings else float(t[i])
-
-
 def figures_to_fall(signals: dict[str, np.ndarray], fell_at: float) -> dict:
-    """The headline figures of the walk up to the fall at ``fell_at`` (s, from :func:`fall_time`).
+    """The headline figures of the walk up to the fall at ``fell_at`` (s, :func:`legsim.result.fall_time`).
 
     What follows a fall (the robot collapsing and crawling on its knees over MuJoCo's
     soft contacts) is not the gait's performance, and does not converge in the step as

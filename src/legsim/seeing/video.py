@@ -56,7 +56,7 @@ class Footprint:
 
 def footprints(signals: dict) -> list[Footprint]:
     """One footprint per stance (contact run) of every foot, at the foot's mean position."""
-    from legsim.metrics import runs
+    from legsim.analysis.metrics import runs
 
     t = signals["time"]
     out = []
@@ -123,7 +123,7 @@ def render_frames(result, fps: float = 30.0, speed: float = 1.0, width: int = 64
     """
     import mujoco
 
-    from legsim.model import build_model
+    from legsim.robots.model import build_model
 
     if result.state is None or len(result.state) == 0:
         raise VideoError("this result has no recorded states (result.npz without 'state'); rerun it")

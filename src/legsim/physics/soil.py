@@ -18,19 +18,21 @@ Two forms:
 * :func:`step_force`, the law over one physics step as the simulation applies it:
   evaluated at the end of the step, anchored at the surface crossing, with an
   optional Coulomb bound (:func:`coulomb_bound`). It is the reference that
-  :mod:`legsim.contact` (the kernel the simulation runs) is tested against.
+  :mod:`legsim.physics.contact` (the kernel the simulation runs) is tested against.
 
 Everything here is a pure function of its arguments.
 """
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
+from numba import njit
 
 __all__ = [
-    "SoilParams", "SoilState", "in_contact", "update_anchor", "soil_terms", "soil_force", "saturate",
+    "SoilParams", "SoilState", "step_force_kernel", "in_contact", "update_anchor", "soil_terms", "soil_force", "saturate",
     "coulomb_bound", "touchdown_point", "StepForce", "step_force", "spring_energy",
 ]
 
@@ -323,3 +325,78 @@ def spring_energy(foot_pos, anchor, contact, p: SoilParams) -> float:
     stretch = pos[:, :2] - a
     e = 0.5 * p.ky * depth**2 + 0.5 * p.kx * (stretch**2).sum(axis=1)
     return float(e[c].sum())
+
+
+# -- the compiled form ------------------------------------------------------------------
+
+
+@njit(cache=True)
+def step_force_kernel(pos, vel, stored, was, free, prm):
+    """:func:`step_force` for every foot at once, compiled: the form the simulation runs.
+
+    Args (flat arrays, n feet):
+        pos: (3 n,) foot positions at the start of the step, m.
+        vel: (3 n,) velocities the step applies the force with, m/s.
+        stored: (2 n,) stored anchors (touchdown points), m.
+        was: (n,) the previous step ended inside the soil.
+        free: (n,) feet held free for this step: no force.
+        prm: (12,) ``[kx, bx, ky, by, m, mu (< 0: no bound), tlo, thi, nlo, nhi, h, theta]``.
+
+    Returns:
+        (force (3 n,) N, contact (n,), anchor (2 n,) m, damping (3 n,) N s/m,
+        sliding (n,), next stored anchors (2 n,) m). Tested against :func:`step_force`.
+    """
+    kx, bx, ky, by, mexp, mu = prm[0], prm[1], prm[2], prm[3], prm[4], prm[5]
+    tlo, thi, nlo, nhi, h, th = prm[6], prm[7], prm[8], prm[9], prm[10], prm[11]
+    n = was.shape[0]
+    force = np.zeros(3 * n)
+    damping = np.zeros(3 * n)
+    anchor = np.zeros(2 * n)
+    nxt = np.zeros(2 * n)
+    contact = np.zeros(n, dtype=np.bool_)
+    sliding = np.zeros(n, dtype=np.bool_)
+    for i in range(n):
+        j = 3 * i
+        px, py, pz = pos[j], pos[j + 1], pos[j + 2]
+        vx, vy, vz = vel[j], vel[j + 1], vel[j + 2]
+        ex, ey, ez = px + th * h * vx, py + th * h * vy, pz + th * h * vz
+        if (pz >= 0.0 and ez >= 0.0) or free[i]:
+            anchor[2 * i], anchor[2 * i + 1] = ex, ey
+            nxt[2 * i], nxt[2 * i + 1] = ex, ey
+            continue
+        contact[i] = True
+        if was[i] and pz <= 0.0:
+            ax, ay = stored[2 * i], stored[2 * i + 1]
+        elif pz > 0.0:  # touchdown: anchor where the straight path crosses the surface
+            f = pz / (pz - ez)
+            ax, ay = px + f * (ex - px), py + f * (ey - py)
+        else:
+            ax, ay = px, py
+        if pz < 0.0:
+            cz = by * (-pz) ** mexp
+        else:
+            cz = by if mexp == 0.0 else 0.0
+        fx = -kx * (ex - ax) - bx * vx
+        fy = -kx * (ey - ay) - bx * vy
+        fz = -ky * ez - cz * vz
+        fx = tlo if fx < tlo else (thi if fx > thi else fx)
+        fy = tlo if fy < tlo else (thi if fy > thi else fy)
+        fz = nlo if fz < nlo else (nhi if fz > nhi else fz)
+        nx, ny = ax, ay
+        if mu >= 0.0:
+            cap = mu * fz if fz > 0.0 else 0.0
+            norm = math.sqrt(fx * fx + fy * fy)
+            if norm > cap:
+                # sliding: the trial force returned radially onto the cone; the spring
+                # (bristle) relaxes through its damper, the anchor takes the rest (slip)
+                sliding[i] = True
+                fx, fy = fx * cap / norm, fy * cap / norm
+                zx, zy = px - ax, py - ay
+                k = h / (kx * h + bx) if kx * h + bx > 0.0 else 0.0
+                zx, zy = zx - k * (fx + kx * zx), zy - k * (fy + kx * zy)
+                nx, ny = ex - zx, ey - zy
+        force[j], force[j + 1], force[j + 2] = fx, fy, fz
+        damping[j], damping[j + 1], damping[j + 2] = bx, bx, cz
+        anchor[2 * i], anchor[2 * i + 1] = ax, ay
+        nxt[2 * i], nxt[2 * i + 1] = nx, ny
+    return force, contact, anchor, damping, sliding, nxt

@@ -25,7 +25,7 @@ trot, pace, bound) is an exact time shift of the solution even though the
 phase speed is not uniform.
 
 Everything here is a pure function of explicit state; the gait that drives the
-joints from the oscillators is :class:`legsim.gait.CPGGait`.
+joints from the oscillators is :class:`legsim.gaits.cpg.CPGGait`.
 """
 
 from __future__ import annotations
@@ -35,6 +35,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from legsim.config import PATTERN_NAMES
 from legsim.errors import ConfigError, OutOfReach
 
 __all__ = [
@@ -84,6 +85,7 @@ def _gallop(n_legs: int) -> np.ndarray:
 
 #: name -> function n_legs -> (n_legs,) phase lags in cycles (leg order 1, 2, ...)
 PATTERNS = {"walk": _walk, "trot": _trot, "pace": _pace, "bound": _bound, "gallop": _gallop}
+assert tuple(PATTERNS) == PATTERN_NAMES  # the configuration's vocabulary
 
 #: duty factor of each pattern when the configuration gives none
 DEFAULT_DUTY = {"walk": 0.75, "trot": 0.7, "pace": 0.6, "bound": 0.5, "gallop": 0.45}
@@ -262,7 +264,7 @@ class CPGGait:
       ``x_f = x0 + a (S / 2) x``, ``z_f = -H + a (C (y-)^2 - D (y+)^2)`` (step
       length S, clearance C, stance depth D, body height H, ``y+ = max(y, 0)``),
       turned into joint angles by
-      :func:`legsim.kinematics.inverse`.
+      :func:`legsim.robots.kinematics.inverse`.
 
     Stance (``y > 0``) moves the foot from front to back. The oscillator state is
     explicit: :meth:`stepper` returns an object that owns it and advances it one
@@ -272,7 +274,7 @@ class CPGGait:
     Args:
         joint_names: hip_1, knee_1, ...
         cfg: :class:`legsim.config.CPGConfig`.
-        geometry: :class:`legsim.kinematics.LegGeometry` of every leg.
+        geometry: :class:`legsim.robots.kinematics.LegGeometry` of every leg.
         hip0, knee0: nominal posture of the joint output, rad (gait.posture).
         timestep: integration step of :meth:`reference`, s.
     """
@@ -315,9 +317,9 @@ class CPGGait:
         if a target is out of reach, the network is run offline (no feedback) through
         the ramp, the schedule and two more strides, so that the error names the first
         time it is asked for. Transients beyond the limit cycle stop a run with
-        status "error" (see :meth:`legsim.simulation.Simulation.run`).
+        status "error" (see :meth:`legsim.physics.simulation.Simulation.run`).
         """
-        from legsim.kinematics import inverse
+        from legsim.robots.kinematics import inverse
 
         cfg = self.cfg
         theta = np.linspace(0.0, 2 * math.pi, 721)
@@ -561,8 +563,8 @@ class CPGStepper:
 
 def cpg_gait(config) -> CPGGait:
     """The CPG gait of a configuration's ``[gait.cpg]`` section, whatever ``gait.type`` says."""
-    from legsim.gait import nominal_posture
-    from legsim.kinematics import LegGeometry
+    from legsim.gaits.base import nominal_posture
+    from legsim.robots.kinematics import LegGeometry
 
     legs = config.robot.legs
     names = tuple(f"{j}_{i}" for i in range(1, legs.n_legs + 1) for j in ("hip", "knee"))

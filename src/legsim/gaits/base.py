@@ -1,0 +1,61 @@
+"""The gait contract and the posture every gait starts from.
+
+A gait maps time to reference angles and rates for all leg joints, in legsim's
+angle convention (radians; hip from the downward vertical, knee relative to the
+extension of the upper segment, positive = distal end forward; see README).
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Protocol
+
+import numpy as np
+
+from legsim.errors import ConfigError
+
+__all__ = ["Gait", "nominal_posture"]
+
+
+class Gait(Protocol):
+    """Anything that gives joint references over time.
+
+    A gait whose ``online`` attribute is true (the CPG) also offers
+    ``stepper(dt)``, an object advanced once per physics step with the feet's
+    contact flags; the simulation then uses it instead of :meth:`reference`.
+    ``settle_time`` (s) is when the gait has reached its steady pattern, from
+    which gait statistics (duty factor, stride frequency) are measured.
+    """
+
+    joint_names: tuple[str, ...]
+    settle_time: float
+    #: the references depend on the run (contact feedback): step them with :meth:`stepper`
+    online: bool
+
+    def reference(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """References at times ``t`` (k,) in s: angles (k, n_joints) rad and rates (k, n_joints) rad/s."""
+        ...
+
+    def stepper(self, dt: float):
+        """For an online gait: an object whose ``step(contacts)`` returns the next step's
+        (angles, rates) given the feet's (n_legs,) contact flags; offline gaits return None."""
+        ...
+
+
+def nominal_posture(posture, legs) -> tuple[float, float]:
+    """(hip, knee) in rad: the configured posture; knee defaults to foot-under-hip.
+
+    Args:
+        posture: :class:`legsim.config.PostureConfig`.
+        legs: :class:`legsim.config.LegsConfig` (segment lengths, knee direction).
+    """
+    hip = posture.hip if legs.knee == "forward" else -posture.hip
+    if posture.knee is not None:
+        return hip, posture.knee
+    s = legs.upper_length * math.sin(hip) / legs.lower_length
+    if abs(s) > 1:
+        raise ConfigError(
+            f"gait.posture.hip = {posture.hip}: the foot cannot be put under the hip with "
+            f"upper/lower lengths {legs.upper_length}/{legs.lower_length} m; give gait.posture.knee"
+        )
+    return hip, -math.asin(s) - hip

@@ -1,0 +1,106 @@
+"""Built-in gaits: hold the posture (:class:`StandGait`) and a parametric trot (:class:`TrotGait`)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+__all__ = ["StandGait", "TrotGait", "trot_phase_offsets"]
+
+
+@dataclass(frozen=True)
+class StandGait:
+    """Hold the nominal posture on every leg."""
+
+    joint_names: tuple[str, ...]
+    hip: float
+    knee: float
+    settle_time = 0.0  # s: steady from the start
+    online = False
+
+    def stepper(self, dt: float) -> None:
+        return None
+
+    def reference(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        t = np.asarray(t, dtype=float)
+        q = np.array([self.hip if n.startswith("hip") else self.knee for n in self.joint_names])
+        return np.broadcast_to(q, (t.size, q.size)).copy(), np.zeros((t.size, q.size))
+
+
+def trot_phase_offsets(n_legs: int) -> np.ndarray:
+    """(n_legs,) phase offsets in rad: diagonal legs together, neighbours in antiphase."""
+    legs = np.arange(n_legs)
+    pair, side = legs // 2, legs % 2
+    return np.pi * ((pair + side) % 2)
+
+
+def _ramp(t: np.ndarray, duration: float) -> tuple[np.ndarray, np.ndarray]:
+    """Smooth 0 -> 1 ramp ``3x^2 - 2x^3`` (x = t / duration) and its rate, 1/s."""
+    if duration <= 0:
+        return np.ones_like(t), np.zeros_like(t)
+    x = np.clip(t / duration, 0.0, 1.0)
+    return x * x * (3 - 2 * x), 6 * x * (1 - x) / duration
+
+
+@dataclass(frozen=True)
+class TrotGait:
+    """Parametric trot in joint space.
+
+    Leg i runs through the cycle with phase ``u = frac(f t + psi_i / 2 pi)``;
+    ``u < beta`` (the duty factor) is stance, the rest swing. With
+    ``s`` the progress through the current phase (0 to 1) and the smooth
+    ramp ``a(t)`` from 0 to 1 over ``ramp_time`` (``3x^2 - 2x^3``)::
+
+        stance: hip = hip0 + a A cos(pi s),   knee = knee0
+        swing:  hip = hip0 - a A cos(pi s),   knee = knee0 + sigma a A_lift sin^2(pi s)
+
+    so the foot pushes back in stance and swings forward with the knee flexed
+    (``sigma = -1`` for a forward knee, +1 backward). Positions and rates are
+    continuous. Diagonal legs (1-4, 2-3) share a phase, the pairs are half a
+    cycle apart. At t = 0 the references equal the posture with zero rate, so a
+    run starts without a transient (the paper's JIC blocks).
+    """
+
+    joint_names: tuple[str, ...]
+    hip0: float
+    knee0: float
+    knee_sign: float
+    frequency: float
+    duty_factor: float
+    hip_amplitude: float
+    knee_lift: float
+    ramp_time: float
+    online = False
+
+    def stepper(self, dt: float) -> None:
+        return None
+
+    @property
+    def settle_time(self) -> float:
+        """Time after which the gait is steady (the ramp is done), s."""
+        return self.ramp_time
+
+    def reference(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        t = np.asarray(t, dtype=float)[:, None]
+        n_legs = len(self.joint_names) // 2
+        f, beta = self.frequency, self.duty_factor
+        u = np.mod(f * t + trot_phase_offsets(n_legs)[None, :] / (2 * np.pi), 1.0)
+        a, da = _ramp(t, self.ramp_time)
+        stance = u < beta
+        s = np.where(stance, u / beta, (u - beta) / (1.0 - beta))
+        ds = np.where(stance, f / beta, f / (1.0 - beta))  # ds/dt
+        sign = np.where(stance, 1.0, -1.0)
+        A, lift = self.hip_amplitude, self.knee_sign * self.knee_lift
+        cs, sn = np.cos(np.pi * s), np.sin(np.pi * s)
+        hip = self.hip0 + a * A * sign * cs
+        dhip = A * sign * (da * cs - a * np.pi * sn * ds)
+        bump = np.where(stance, 0.0, sn**2)
+        dbump = np.where(stance, 0.0, np.pi * np.sin(2 * np.pi * s) * ds)
+        knee = self.knee0 + lift * a * bump
+        dknee = lift * (da * bump + a * dbump)
+        q = np.empty((t.shape[0], 2 * n_legs))
+        dq = np.empty_like(q)
+        q[:, 0::2], q[:, 1::2] = hip, knee
+        dq[:, 0::2], dq[:, 1::2] = dhip, dknee
+        return q, dq

@@ -1,0 +1,1 @@
+"""Robots: the MuJoCo model built from a configuration (:mod:`legsim.robots.model`) and leg kinematics."""

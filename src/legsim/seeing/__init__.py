@@ -1,0 +1,1 @@
+"""Seeing a run: plots, video, the browser report and the live viewer."""

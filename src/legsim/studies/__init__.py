@@ -1,0 +1,1 @@
+"""Studies: parameter sweeps, optimisation and the executors that run their points."""
