@@ -36,7 +36,7 @@ does not arise.
 iteration can cycle: a row saturated at its lower bound asks for its upper one and
 back, or two rows each flip the other. When a row is off the law in two tries of a
 step, the rows off the law in that step get their active set from a box QP on their
-measured mobility (:meth:`SoilContact._solve_coupled`, :func:`box_qp`): strictly
+measured mobility (:func:`coupled_setup`, :func:`coupled_finish`, MuJoCo's ``mju_boxQP``): strictly
 convex, so that set exists and is unique. Only if that fails
 :data:`MAX_COUPLED_SOLVES` times does a cycling row keep its bound (the force does
 not cross it, but misses the law; counted as inexact and as unresolved impulse).
@@ -50,16 +50,18 @@ is the reference the tests compare it with.
 from __future__ import annotations
 
 import math
+from typing import NamedTuple
 
 import mujoco
 import numpy as np
 from numba import njit
-from scipy.linalg import solve_triangular
-from scipy.optimize import lsq_linear
 
+from legsim.physics.native import call_box_qp, functions
 from legsim.physics.soil import SoilParams, step_force_kernel
 
-__all__ = ["SoilContact", "box_qp", "RTOL", "ATOL", "SLIDE_TOL", "MAX_ITERATIONS", "MAX_COUPLED_SOLVES", "COUPLED_PROBE"]
+__all__ = ["SoilContact", "SoilBuffers", "soil_buffers", "box_qp", "box_qp_kernel", "begin_step", "check_step",
+           "coupled_setup", "set_trial", "coupled_finish", "accept_step", "bounds_hold", "clamp_to_bounds",
+           "applied_velocity", "write_ctrl", "ACCEPT", "RESTEP", "COUPLED", "RTOL", "ATOL", "SLIDE_TOL", "MAX_ITERATIONS", "MAX_COUPLED_SOLVES", "COUPLED_PROBE"]
 
 #: relative tolerance of the acted force against the law
 RTOL = 1e-6
@@ -291,6 +293,51 @@ def _accept_kernel(pos, vel, stored, was, free, prm, s, g, law, slide_rows, slip
     return force, exact, unresolved, nxt, inside
 
 
+@njit(cache=True)
+def box_qp_kernel(fn, hessian, linear, lo, hi):
+    """argmin over lo <= f <= hi of ``f.H f / 2 - c.f`` (H symmetric positive definite), by ``mju_boxQP``.
+
+    Args:
+        fn: the address of MuJoCo's ``mju_boxQP`` (:func:`legsim.physics.native.functions`).
+        hessian: (n, n) H. linear: (n,) c. lo, hi: (n,) bounds (may be infinite).
+
+    Returns:
+        ((n,) the minimiser, ok). The problem is solved on H scaled to a unit diagonal
+        (the feet's mobilities and the soil's 1 / damping differ by orders of magnitude).
+    """
+    n = linear.shape[0]
+    scale = np.empty(n)
+    for i in range(n):
+        if not hessian[i, i] > 0.0:
+            return np.zeros(n), False
+        scale[i] = 1.0 / math.sqrt(hessian[i, i])
+    h = np.empty((n, n))
+    for i in range(n):
+        for j in range(n):
+            h[i, j] = hessian[i, j] * scale[i] * scale[j]
+    g = np.empty(n)
+    low = np.empty(n)
+    high = np.empty(n)
+    for i in range(n):
+        g[i] = -linear[i] * scale[i]
+        low[i] = lo[i] / scale[i]
+        high[i] = hi[i] / scale[i]
+    res = np.zeros(n)
+    for i in range(n):
+        res[i] = min(max(0.0, low[i]), high[i])
+    r = np.zeros(n * (n + 7))
+    index = np.zeros(n, dtype=np.int32)
+    rank = call_box_qp(fn, res.ctypes.data, r.ctypes.data, index.ctypes.data, h.ctypes.data, g.ctypes.data, n,
+                       low.ctypes.data, high.ctypes.data)
+    out = res * scale
+    for i in range(n):  # exactly on a bound where the solver put it there
+        if res[i] <= low[i]:
+            out[i] = lo[i]
+        elif res[i] >= high[i]:
+            out[i] = hi[i]
+    return out, rank >= 0
+
+
 def box_qp(hessian: np.ndarray, linear: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> np.ndarray | None:
     """argmin over lo <= f <= hi of ``f.H f / 2 - c.f`` for a symmetric positive definite H.
 
@@ -300,19 +347,377 @@ def box_qp(hessian: np.ndarray, linear: np.ndarray, lo: np.ndarray, hi: np.ndarr
         lo, hi: (n,) bounds (may be infinite).
 
     Returns:
-        (n,) the minimiser, exact to rounding (bounded-variable least squares on the
-        Cholesky factor, ``|L^T f - L^-1 c|^2``), or None if H is not positive definite.
+        (n,) the minimiser (MuJoCo's ``mju_boxQP``, :func:`box_qp_kernel`), or None if
+        H is not positive definite.
     """
+    h = np.ascontiguousarray(hessian, dtype=float)
     try:
-        factor = np.linalg.cholesky(hessian)
+        np.linalg.cholesky(h)
     except np.linalg.LinAlgError:
         return None
-    rhs = solve_triangular(factor, linear, lower=True)
-    return lsq_linear(factor.T, rhs, bounds=(lo, hi), method="bvls", tol=1e-14).x
+    f, ok = box_qp_kernel(functions().box_qp, h, np.asarray(linear, dtype=float), np.asarray(lo, dtype=float),
+                          np.asarray(hi, dtype=float))
+    return f if ok else None
+
+
+# -- the soil state of a run, and the steps of the active set on it ----------------------
+
+
+class SoilBuffers(NamedTuple):
+    """Every array the active set works on (flat, n feet); compiled functions take it whole.
+
+    Inputs of the step: ``prm`` (12,) the constants (see :func:`step_force_kernel`),
+    ``pos`` (3 n,) the feet at the start of the step, ``stored`` (2 n,) anchors and
+    ``was`` (n,) inside-flags the step starts from. The rows written: ``s``, ``g``
+    (3 n,), ``used`` (n,) their contact flags. This step's memory: ``free`` (held-free
+    feet), ``seen_in``/``seen_out`` (n,), ``lock``/``locked``, ``seen_sat``/``seen_lin``/
+    ``seen_bad`` (3 n,), the sliding feet's ``slide_rows``, ``slide_c`` (n,) and their
+    secant history ``hist`` (n, 2, 3) of (1/lambda, |F|, aim) with ``hist_n`` (n,)
+    entries. Outputs of the accepted step: ``force``, ``velocity``, ``damping`` (3 n,),
+    ``anchor`` (2 n,), ``contact``, ``sliding``, ``slip`` (n,). ``count`` (5,):
+    exact (1/0), inexact steps, unresolved impulse (N s), trial steps of the coupled
+    solve, coupled solves in this step.
+    """
+
+    prm: np.ndarray
+    pos: np.ndarray
+    stored: np.ndarray
+    was: np.ndarray
+    s: np.ndarray
+    g: np.ndarray
+    used: np.ndarray
+    free: np.ndarray
+    seen_in: np.ndarray
+    seen_out: np.ndarray
+    lock: np.ndarray
+    locked: np.ndarray
+    seen_sat: np.ndarray
+    seen_lin: np.ndarray
+    seen_bad: np.ndarray
+    slide_rows: np.ndarray
+    slide_c: np.ndarray
+    hist: np.ndarray
+    hist_n: np.ndarray
+    force: np.ndarray
+    velocity: np.ndarray
+    damping: np.ndarray
+    anchor: np.ndarray
+    contact: np.ndarray
+    sliding: np.ndarray
+    slip: np.ndarray
+    count: np.ndarray
+
+
+def soil_buffers(n: int, params: SoilParams, h: float, theta: float, pos: np.ndarray) -> SoilBuffers:
+    """Fresh buffers for n feet at positions ``pos`` (3 n,) (all out of the soil)."""
+    mu = -1.0 if params.friction is None else float(params.friction)
+    prm = np.array([params.kx, params.bx, params.ky, params.by, params.m, mu, params.t_limit[0], params.t_limit[1],
+                    params.n_limit[0], params.n_limit[1], h, theta])
+    z3, z2, b1, b3 = np.zeros(3 * n), np.zeros(2 * n), np.zeros(n, dtype=np.bool_), np.zeros(3 * n, dtype=np.bool_)
+    return SoilBuffers(
+        prm=prm, pos=pos.copy(), stored=pos.reshape(n, 3)[:, :2].ravel().copy(), was=b1.copy(), s=z3.copy(),
+        g=z3.copy(), used=b1.copy(), free=b1.copy(), seen_in=b1.copy(), seen_out=b1.copy(), lock=z3.copy(),
+        locked=b3.copy(), seen_sat=b3.copy(), seen_lin=b3.copy(), seen_bad=b3.copy(), slide_rows=b1.copy(),
+        slide_c=np.zeros(n), hist=np.zeros((n, 2, 3)), hist_n=np.zeros(n, dtype=np.int64), force=z3.copy(),
+        velocity=z3.copy(), damping=z3.copy(), anchor=pos.reshape(n, 3)[:, :2].ravel().copy(), contact=b1.copy(),
+        sliding=b1.copy(), slip=np.zeros(n), count=np.array([1.0, 0.0, 0.0, 0.0, 0.0]))
+
+
+@njit(cache=True)
+def write_ctrl(b, ctrl):
+    """The rows (s, g) into MuJoCo's soil controls: (3 n,) force actuators, then (3 n,) dampers."""
+    n3 = b.s.shape[0]
+    ctrl[:n3] = b.s
+    ctrl[n3:] = b.g
+
+
+@njit(cache=True)
+def slide_guess(b, i, lam):
+    """The scale lambda of sliding foot i's rows for the next try.
+
+    With the foot's tangential response ``v = w + a F`` the scaled rows give
+    ``F = lambda t(w) / (1 + lambda G a)``: ``1/|F|`` is affine in ``1/lambda``, so a
+    secant in those variables over this step's tries converges in one or two,
+    although ``|F|(lambda)`` is flat until lambda is tiny (the soil damper G = 2e6
+    holds the foot).
+    """
+    k = b.hist_n[i]
+    if k == 0:
+        return lam
+    last = b.hist[i, k - 1]
+    if last[2] <= 0.0:
+        return 0.0  # no normal force: no tangential force
+    if k == 1:
+        u0, f0, t0 = last[0], last[1], last[2]
+        return t0 / (u0 * f0) if f0 > 0.0 else lam
+    u0, f0, t0 = b.hist[i, 0, 0], b.hist[i, 0, 1], b.hist[i, 0, 2]
+    u1, f1, t1 = b.hist[i, 1, 0], b.hist[i, 1, 1], b.hist[i, 1, 2]
+    r0 = 1.0 / f0 - 1.0 / t0 if f0 > 0.0 else math.inf
+    r1 = 1.0 / f1 - 1.0 / t1 if f1 > 0.0 else math.inf
+    if math.isfinite(r0) and math.isfinite(r1) and r1 != r0:
+        u = u1 - r1 * (u1 - u0) / (r1 - r0)
+    else:
+        u = u1 * f1 / t1 if f1 > 0.0 else u1
+    if u <= 1.0:
+        if f1 > t1 and u1 <= 1.0:
+            return 1.0 / (8.0 * max(u1, 1.0))  # the stick rows hold too much: step out
+        return 1.0  # the force cannot reach the cone: the foot sticks (the stick rows decide)
+    if f1 > t1 and u < u1 and abs(u - u1) < 1e-6 * u1:
+        u = 8.0 * u1  # flat: the damper still holds the foot, step out
+    return 1.0 / u
+
+
+@njit(cache=True)
+def remember_slide(b, i, u, size, aim):
+    """Append (1/lambda, |F|, aim) to foot i's secant history (the last two are kept)."""
+    if b.hist_n[i] == 2:
+        b.hist[i, 0] = b.hist[i, 1]
+        b.hist_n[i] = 1
+    k = b.hist_n[i]
+    b.hist[i, k, 0], b.hist[i, k, 1], b.hist[i, k, 2] = u, size, aim
+    b.hist_n[i] = k + 1
+
+
+@njit(cache=True)
+def write_sliding_rows(b, vel, force, anchor, damping, sliding):
+    """Rows of the sliding feet: the stick rows scaled by lambda = mu F_n / |trial|.
+
+    MuJoCo then applies lambda * trial(v) at the velocity the step produces, the
+    radial return with its direction consistent by construction; lambda is sized by
+    :func:`slide_guess` over this step's tries.
+    """
+    kx, h, th = b.prm[0], b.prm[10], b.prm[11]
+    pos, s, g = b.pos, b.s, b.g
+    for i in range(sliding.shape[0]):
+        if not sliding[i]:
+            continue
+        j = 3 * i
+        tx = -kx * (pos[j] - anchor[2 * i]) - (damping[j] + th * h * kx) * vel[j]
+        ty = -kx * (pos[j + 1] - anchor[2 * i + 1]) - (damping[j + 1] + th * h * kx) * vel[j + 1]
+        trial = math.sqrt(tx * tx + ty * ty)
+        cap = math.sqrt(force[j] ** 2 + force[j + 1] ** 2)
+        lam = slide_guess(b, i, cap * _AIM / trial if trial > 0.0 else 0.0)
+        lam = min(1.0, max(0.0, lam))
+        b.slide_rows[i] = True
+        b.slide_c[i] = lam
+        for a in range(2):
+            s[j + a] = -lam * kx * (pos[j + a] - anchor[2 * i + a])
+            g[j + a] = lam * (damping[j + a] + th * h * kx)
+        for a in range(3):
+            if b.locked[j + a]:
+                s[j + a], g[j + a] = b.lock[j + a], 0.0
+
+
+@njit(cache=True)
+def apply_law(b, vel, ctrl):
+    """Write the rows (s, g) that reproduce the law evaluated at ``vel``, and MuJoCo's controls."""
+    law, slides = _apply_kernel(b.pos, vel, b.stored, b.was, b.free, b.prm, b.lock, b.locked, b.s, b.g, b.used,
+                                b.slide_rows, ctrl)
+    if slides:
+        write_sliding_rows(b, vel, law[0], law[2], law[3], law[4])
+        write_ctrl(b, ctrl)
+
+
+@njit(cache=True)
+def begin_step(b, length, vel0, ctrl):
+    """After ``mj_step1``: read the feet (``length`` (3 n,)), clear this step's memory, write the first guess."""
+    b.pos[:] = _begin_kernel(length, b.free, b.seen_in, b.seen_out, b.locked, b.seen_sat, b.seen_lin, b.seen_bad)
+    b.hist_n[:] = 0
+    b.count[4] = 0.0
+    apply_law(b, vel0.copy(), ctrl)
+
+
+#: outcomes of :func:`check_step`
+ACCEPT, RESTEP, COUPLED = 0, 1, 2
+
+
+@njit(cache=True)
+def check_step(b, vel, ctrl, max_solves):
+    """After ``mj_step2``: is the step the law? ACCEPT; else the rows for another try (RESTEP),
+    or COUPLED: cycling rows to solve with :func:`coupled_setup` (at most ``max_solves`` times
+    per step; then a cycling row keeps its bound)."""
+    may_lock = b.count[4] >= max_solves
+    ok, acted, law, cycling = _retry_kernel(b.pos, vel, b.stored, b.was, b.free, b.prm, b.s, b.g, b.used, b.locked,
+                                            b.lock, b.seen_sat, b.seen_lin, b.seen_bad, b.seen_in, b.seen_out,
+                                            b.slide_rows, may_lock)
+    if b.prm[5] >= 0.0:  # the secant history of the sliding feet
+        for i in range(b.used.shape[0]):
+            j = 3 * i
+            if law[4][i] and b.slide_rows[i] and b.slide_c[i] > 0.0:
+                cap = math.sqrt(law[0][j] ** 2 + law[0][j + 1] ** 2)
+                remember_slide(b, i, 1.0 / b.slide_c[i], math.sqrt(acted[j] ** 2 + acted[j + 1] ** 2), cap * _AIM)
+            elif law[4][i] or b.slide_rows[i]:
+                b.hist_n[i] = 0
+    if ok:
+        return ACCEPT
+    if not may_lock and cycling:
+        for j in range(b.seen_bad.shape[0]):
+            i = j // 3
+            if b.seen_bad[j] and b.used[i] and not law[4][i] and not b.slide_rows[i]:
+                return COUPLED
+    apply_law(b, vel, ctrl)
+    return RESTEP
+
+
+@njit(cache=True)
+def coupled_setup(b, vel, ctrl):
+    """The cycling rows' law in linear form and the forces of the trial steps that measure them.
+
+    The other rows are written as the law at ``vel`` gives them. Returns (rows, sigma,
+    gamma, lo, hi, forces): the rows are those off the law in this step (feet in
+    contact, not on the cone), the law on them is ``f = clip(sigma - gamma v, lo, hi)``,
+    and ``forces`` (k + 1, k) the constant forces of the k + 1 trial steps, COUPLED_PROBE
+    apart. Write each with :func:`set_trial` before its step.
+    """
+    law = step_force_kernel(b.pos, vel, b.stored, b.was, b.free, b.prm)
+    anchor, damping, sliding = law[2], law[3], law[4]
+    k = 0
+    for j in range(b.seen_bad.shape[0]):
+        i = j // 3
+        if b.seen_bad[j] and b.used[i] and not sliding[i] and not b.slide_rows[i]:
+            k += 1
+    rows = np.empty(k, dtype=np.int64)
+    k = 0
+    for j in range(b.seen_bad.shape[0]):
+        i = j // 3
+        if b.seen_bad[j] and b.used[i] and not sliding[i] and not b.slide_rows[i]:
+            rows[k] = j
+            k += 1
+    apply_law(b, vel, ctrl)
+    h, th = b.prm[10], b.prm[11]
+    sigma, gamma, lo, hi = np.empty(k), np.empty(k), np.empty(k), np.empty(k)
+    forces = np.empty((k + 1, k))
+    for r in range(k):
+        j = rows[r]
+        axis, i = j % 3, j // 3
+        if axis == 2:
+            stiff, ref, lo[r], hi[r] = b.prm[2], 0.0, b.prm[8], b.prm[9]
+        else:
+            stiff, ref, lo[r], hi[r] = b.prm[0], anchor[2 * i + axis], b.prm[6], b.prm[7]
+        sigma[r] = -stiff * (b.pos[j] - ref)
+        gamma[r] = damping[j] + th * h * stiff
+        start = min(max(sigma[r] - gamma[r] * vel[j], lo[r]), hi[r])
+        forces[:, r] = start if math.isfinite(start) else 0.0
+    for r in range(k):
+        forces[r + 1, r] += COUPLED_PROBE
+    b.count[4] += 1.0
+    return rows, sigma, gamma, lo, hi, forces
+
+
+@njit(cache=True)
+def set_trial(b, rows, forces, ctrl):
+    """Rows ``rows`` as the constant forces ``forces`` (k,), the others as they are; into ctrl."""
+    for r in range(rows.shape[0]):
+        b.s[rows[r]] = forces[r]
+        b.g[rows[r]] = 0.0
+    write_ctrl(b, ctrl)
+    b.count[3] += 1.0
+
+
+@njit(cache=True)
+def coupled_finish(b, rows, sigma, gamma, lo, hi, forces, speeds, fn, ctrl):
+    """The cycling rows' active set from the box QP on their measured mobility; rows into ctrl.
+
+    With the other rows as they are, the rows' applied velocities are affine in their
+    forces, ``v = w + A f`` (``speeds`` (k + 1, k) measured at ``forces``). The law on
+    them, ``f = clip(sigma - gamma v, lo, hi)``, is the minimiser of
+    ``f.(diag(1/gamma) + A) f / 2 - (sigma/gamma - w).f`` over the box (its KKT
+    conditions are exactly the law; A, the feet's mobility, is symmetric positive
+    semi-definite, so the problem is strictly convex). Each row is written saturated
+    or linear as the solution says; MuJoCo's implicit step then gives the forces.
+    """
+    k = rows.shape[0]
+    mob = np.empty((k, k))
+    for r in range(k):
+        for c in range(k):
+            mob[c, r] = (speeds[r + 1, c] - speeds[0, c]) / COUPLED_PROBE
+    offset = speeds[0].copy()
+    for c in range(k):
+        for r in range(k):
+            offset[c] -= mob[c, r] * forces[0, r]
+    hess = np.empty((k, k))
+    for r in range(k):
+        for c in range(k):
+            hess[r, c] = 0.5 * (mob[r, c] + mob[c, r])
+        hess[r, r] += 1.0 / gamma[r]
+    f, ok = box_qp_kernel(fn, hess, sigma / gamma - offset, lo, hi)
+    for r in range(k):
+        j = rows[r]
+        if ok and f[r] <= lo[r]:
+            b.s[j], b.g[j] = lo[r], 0.0
+        elif ok and f[r] >= hi[r]:
+            b.s[j], b.g[j] = hi[r], 0.0
+        else:  # linear (also where the solve failed: the plain iteration goes on from there)
+            b.s[j], b.g[j] = sigma[r], gamma[r]
+    write_ctrl(b, ctrl)
+
+
+@njit(cache=True)
+def bounds_hold(b, vel):
+    """Whether the force that acted in the last try obeys every saturation and the cone."""
+    return _bounds_kernel(b.s - b.g * vel, b.used, b.prm)
+
+
+@njit(cache=True)
+def clamp_to_bounds(b, vel, margin, ctrl):
+    """Last resort for a step the iteration did not settle: constant forces inside the bounds.
+
+    Each foot gets the force of its last try, clipped to the saturations, with its
+    tangential part scaled to ``margin`` times the cone; restore the state and step
+    once more.
+    """
+    mu, tlo, thi, nlo, nhi = b.prm[5], b.prm[6], b.prm[7], b.prm[8], b.prm[9]
+    acted = b.s - b.g * vel
+    for i in range(b.used.shape[0]):
+        j = 3 * i
+        if not b.used[i]:
+            continue
+        fz = min(max(acted[j + 2], nlo), nhi)
+        fx = min(max(acted[j], tlo), thi)
+        fy = min(max(acted[j + 1], tlo), thi)
+        if mu >= 0.0:
+            cap, size = mu * max(fz, 0.0) * margin, math.sqrt(fx * fx + fy * fy)
+            if size > cap:
+                fx, fy = fx * cap / size, fy * cap / size
+        b.s[j], b.s[j + 1], b.s[j + 2] = fx, fy, fz
+        b.g[j], b.g[j + 1], b.g[j + 2] = 0.0, 0.0, 0.0
+    write_ctrl(b, ctrl)
+
+
+@njit(cache=True)
+def accept_step(b, vel):
+    """Commit the accepted step: acted forces, anchors, slip, exactness and its counters."""
+    law = step_force_kernel(b.pos, vel, b.stored, b.was, b.free, b.prm)
+    force, exact, unresolved, nxt, inside = _accept_kernel(b.pos, vel, b.stored, b.was, b.free, b.prm, b.s, b.g, law,
+                                                           b.slide_rows, b.slip)
+    b.force[:] = force
+    b.stored[:] = nxt
+    b.was[:] = inside
+    b.velocity[:] = vel
+    b.contact[:] = law[1]
+    b.anchor[:] = law[2]
+    b.damping[:] = law[3]
+    b.sliding[:] = law[4]
+    b.count[0] = 1.0 if exact else 0.0
+    if not exact:
+        b.count[1] += 1.0
+        b.count[2] += unresolved * b.prm[10]
+
+
+@njit(cache=True)
+def applied_velocity(moment, rowadr, rownnz, colind, first, count, qvel):
+    """(count,) the soil rows' velocities ``J(q_k) v_(k+1)`` the last ``mj_step2`` applied the dampers with.
+
+    MuJoCo's sparse actuator moments are read afresh at every call: their sparsity
+    pattern depends on the configuration (exact zeros are dropped).
+    """
+    return _moment_kernel(moment, rowadr, rownnz, colind, first, count, qvel)
 
 
 class SoilContact:
-    """The soil state of every foot and the step-wise application of the law.
+    """The soil state of every foot and the step-wise application of the law (a Python driver
+    over :class:`SoilBuffers` and the compiled steps above; :mod:`legsim.physics.engine` runs
+    the same steps compiled).
 
     Args:
         model: the compiled model (soil actuators laid out as in :mod:`legsim.robots.model`).
@@ -325,18 +730,10 @@ class SoilContact:
         implicit: whether the integrator applies the damper at the end-of-step
             velocity (all but ``euler``).
 
-    Attributes (flat arrays, refreshed by :meth:`accept`):
-        force: (3 n,) acted force components, N.
-        velocity: (3 n,) velocities the force was applied with, m/s.
-        damping: (3 n,) damping coefficients (B_x, B_x, B_y d^m), N s/m.
-        anchor: (2 n,) touchdown points the springs used, m.
-        contact: (n,) in the soil over the step.
-        sliding: (n,) on the friction cone over the step.
-        slip: (n,) cumulative slip distances (anchor drag), m.
-        exact: the acted forces equal the law at the applied velocity.
-        inexact_steps: how many accepted steps were not exact.
-        unresolved_impulse: N s, summed over the inexact steps: how far the force that
-            acted was from the law on the feet not held free (rows kept at a bound).
+    Attributes (views of the buffers, refreshed by :meth:`accept`): force, velocity,
+    damping (3 n,), anchor (2 n,), contact, sliding, slip (n,); exact, inexact_steps,
+    unresolved_impulse (N s, how far the force that acted was from the law on the feet
+    not held free), probe_steps (the coupled solve's trial steps).
     """
 
     def __init__(self, model: mujoco.MjModel, data: mujoco.MjData, first_spring: int, n_feet: int,
@@ -345,91 +742,63 @@ class SoilContact:
         self.n = n
         self.p = params
         self.h = float(model.opt.timestep)
-        self.theta = float(position_weight)
         self.implicit = implicit
-        mu = -1.0 if params.friction is None else float(params.friction)
-        self._prm = np.array([params.kx, params.bx, params.ky, params.by, params.m, mu, params.t_limit[0],
-                              params.t_limit[1], params.n_limit[0], params.n_limit[1], self.h, self.theta])
         s0 = first_spring
-        self._first = s0
+        self.first = s0
         self._length = data.actuator_length[s0 : s0 + 3 * n]
         self._vel0 = data.actuator_velocity[s0 : s0 + 3 * n]
         self._ctrl = data.ctrl[s0 : s0 + 6 * n]
         self._data = data
-        pos = self._length.copy()
-        self._pos = pos
-        self._stored = pos.reshape(n, 3)[:, :2].ravel().copy()
-        self._was = np.zeros(n, dtype=bool)  # the last step ended inside the soil
-        self._s = np.zeros(3 * n)
-        self._g = np.zeros(3 * n)
-        self._used = np.zeros(n, dtype=bool)  # contact flag of the rows written
-        self._free = np.zeros(n, dtype=bool)  # feet held free for this step (no consistent flag)
-        self._seen_in = np.zeros(n, dtype=bool)  # contact flags tried in this step
-        self._seen_out = np.zeros(n, dtype=bool)
-        self._lock = np.zeros(3 * n)
-        self._locked = np.zeros(3 * n, dtype=bool)
-        self._seen_sat = np.zeros(3 * n, dtype=bool)
-        self._seen_lin = np.zeros(3 * n, dtype=bool)
-        self._seen_bad = np.zeros(3 * n, dtype=bool)  # rows off the law in a try of this step
-        self._slides: list[list] = [[] for _ in range(n)]  # (1/lambda, |F|, aim) of this step's tries
-        self._slide_rows = np.zeros(n, dtype=bool)  # the rows written are the stick rows scaled by lambda
-        self._slide_c = np.zeros(n)
-        self._last = None  # (velocity, law) of the last retry
+        self.buffers = soil_buffers(n, params, self.h, float(position_weight), self._length.copy())
         self._step_again = None
-        self._solves = 0  # coupled solves in this step
-        self.probe_steps = 0
-        self.force = np.zeros(3 * n)
-        self.velocity = np.zeros(3 * n)
-        self.damping = np.zeros(3 * n)
-        self.anchor = self._stored.copy()
-        self.contact = np.zeros(n, dtype=bool)
-        self.sliding = np.zeros(n, dtype=bool)
-        self.slip = np.zeros(n)
-        self.exact = True
-        self.inexact_steps = 0
-        self.unresolved_impulse = 0.0
+        self._box_qp = functions().box_qp
 
-    # -- one step ---------------------------------------------------------------------
+    # views of the buffers
+    force = property(lambda self: self.buffers.force)
+    velocity = property(lambda self: self.buffers.velocity)
+    damping = property(lambda self: self.buffers.damping)
+    anchor = property(lambda self: self.buffers.anchor)
+    contact = property(lambda self: self.buffers.contact)
+    sliding = property(lambda self: self.buffers.sliding)
+    slip = property(lambda self: self.buffers.slip)
+    exact = property(lambda self: bool(self.buffers.count[0]))
+    inexact_steps = property(lambda self: int(self.buffers.count[1]))
+    unresolved_impulse = property(lambda self: float(self.buffers.count[2]))
+    probe_steps = property(lambda self: int(self.buffers.count[3]))
 
     def begin(self) -> None:
         """Read the feet after ``mj_step1`` and write the first guess of the step's rows."""
-        self._pos = _begin_kernel(self._length, self._free, self._seen_in, self._seen_out, self._locked,
-                                  self._seen_sat, self._seen_lin, self._seen_bad)
-        if self.p.friction is not None:
-            self._slides = [[] for _ in range(self.n)]
-        self._last = None
-        self._solves = 0
-        self._apply_law(self._vel0.copy())
+        begin_step(self.buffers, self._length, self._vel0, self._ctrl)
 
     def rewrite(self) -> None:
         """Write the current actuator rows again (after the state, ctrl included, was restored)."""
-        n3 = 3 * self.n
-        self._ctrl[:n3] = self._s
-        self._ctrl[n3:] = self._g
+        write_ctrl(self.buffers, self._ctrl)
 
     def positions(self) -> np.ndarray:
         """(3 n,) foot positions at the start of the current step, m."""
-        return self._pos
+        return self.buffers.pos
 
     def stored_anchor(self) -> np.ndarray:
         """(2 n,) stored points the next step starts from, m."""
-        return self._stored
+        return self.buffers.stored
 
     def in_contact(self) -> np.ndarray:
         """(n,) the last accepted step ended inside the soil."""
-        return self._was
+        return self.buffers.was
 
     def applied_velocity(self) -> np.ndarray:
-        """(3 n,) foot velocities the last ``mj_step2`` applied the dampers with, m/s.
-
-        MuJoCo's sparse actuator moments are read afresh at every call: their sparsity
-        pattern depends on the configuration (exact zeros are dropped).
-        """
+        """(3 n,) foot velocities the last ``mj_step2`` applied the dampers with, m/s."""
         if not self.implicit:
             return self._vel0.copy()
         d = self._data
-        return _moment_kernel(d.actuator_moment, d.moment_rowadr, d.moment_rownnz, d.moment_colind,
-                              self._first, 3 * self.n, d.qvel)
+        return applied_velocity(d.actuator_moment, d.moment_rowadr, d.moment_rownnz, d.moment_colind, self.first,
+                                3 * self.n, d.qvel)
+
+    def attach_stepper(self, step_again) -> None:
+        """Let the contact take trial steps of its own: ``step_again()`` restores the state
+        the current step started from, calls ``mj_step1``, :meth:`rewrite` and ``mj_step2``
+        (the same controls otherwise). Without it, cycling rows keep their bound at once."""
+        self._step_again = step_again
 
     def retry(self, velocity: np.ndarray) -> bool:
         """After ``mj_step2``: is the step consistent? If not, prepare the rows for another try.
@@ -442,197 +811,28 @@ class SoilContact:
             bounds (accept the step); False if the rows were changed (step again, after
             restoring the state and calling :meth:`rewrite`).
         """
-        may_lock = self._step_again is None or self._solves >= MAX_COUPLED_SOLVES
-        ok, acted, law, cycling = _retry_kernel(self._pos, velocity, self._stored, self._was, self._free, self._prm,
-                                                self._s, self._g, self._used, self._locked, self._lock,
-                                                self._seen_sat, self._seen_lin, self._seen_bad, self._seen_in,
-                                                self._seen_out, self._slide_rows, may_lock)
-        self._last = (velocity, law)
-        if self.p.friction is not None:
-            for i in np.nonzero(law[4] | self._slide_rows)[0]:
-                j = 3 * i
-                if law[4][i] and self._slide_rows[i] and self._slide_c[i] > 0.0:
-                    cap = math.hypot(law[0][j], law[0][j + 1])
-                    self._slides[i].append((1.0 / self._slide_c[i], math.hypot(acted[j], acted[j + 1]), cap * _AIM))
-                else:
-                    self._slides[i] = []
-        if ok:
+        b = self.buffers
+        outcome = check_step(b, velocity, self._ctrl, MAX_COUPLED_SOLVES if self._step_again is not None else 0)
+        if outcome == ACCEPT:
             return True
-        if not may_lock and cycling:
-            rows = np.nonzero(self._seen_bad)[0]
-            rows = rows[self._used[rows // 3] & ~law[4][rows // 3] & ~self._slide_rows[rows // 3]]
-            if rows.size:
-                self._solves += 1
-                self._solve_coupled(rows, velocity, law)
-                return False
-        self._apply_law(velocity)
+        if outcome == COUPLED:
+            rows, sigma, gamma, lo, hi, forces = coupled_setup(b, velocity, self._ctrl)
+            speeds = np.empty_like(forces)
+            for r in range(forces.shape[0]):
+                set_trial(b, rows, forces[r], self._ctrl)
+                self._step_again()
+                speeds[r] = self.applied_velocity()[rows]
+            coupled_finish(b, rows, sigma, gamma, lo, hi, forces, speeds, self._box_qp, self._ctrl)
         return False
-
-    def attach_stepper(self, step_again) -> None:
-        """Let the contact take trial steps of its own: ``step_again()`` restores the state
-        the current step started from, calls ``mj_step1``, :meth:`rewrite` and ``mj_step2``
-        (the same controls otherwise). Without it, cycling rows keep their bound at once."""
-        self._step_again = step_again
-
-    def _solve_coupled(self, rows: np.ndarray, velocity: np.ndarray, law) -> None:
-        """Rows that cycle between saturated and linear: their active set from a box QP.
-
-        With the other rows as the law at ``velocity`` gives them, the applied velocities
-        of the rows ``R`` are affine in their forces, ``v = w + A f`` (measured with
-        ``len(R) + 1`` trial steps of constant forces, 1 N apart). The law on them,
-        ``f = clip(sigma - gamma v, lo, hi)``, is then the minimiser of
-        ``f.(diag(1/gamma) + A) f / 2 - (sigma/gamma - w).f`` over the box (its KKT
-        conditions are exactly the law, and the problem is strictly convex: A is the
-        feet's mobility, symmetric positive semi-definite), solved exactly by bounded
-        least squares. Each row is written saturated or linear as that solution says,
-        and the step is taken again by the caller as usual: MuJoCo's implicit solve then
-        gives the forces to its own precision.
-        """
-        p, th, h = self.p, self.theta, self.h
-        _, _, anchor, damping, _, _ = law
-        axis = rows % 3
-        foot = rows // 3
-        normal = axis == 2
-        k = np.where(normal, p.ky, p.kx)
-        ref = np.where(normal, 0.0, anchor[2 * foot + np.minimum(axis, 1)])
-        sigma = -k * (self._pos[rows] - ref)
-        gamma = damping[rows] + th * h * k
-        lo = np.where(normal, p.n_limit[0], p.t_limit[0])
-        hi = np.where(normal, p.n_limit[1], p.t_limit[1])
-        self._apply_law(velocity)
-        start = np.clip(sigma - gamma * velocity[rows], lo, hi)
-        start = np.where(np.isfinite(start), start, 0.0)
-        n = rows.size
-        forces = np.repeat(start[None, :], n + 1, axis=0)
-        forces[1:] += np.eye(n) * COUPLED_PROBE
-        speeds = np.empty((n + 1, n))
-        s_rows, g_rows = self._s[rows].copy(), self._g[rows].copy()
-        for r in range(n + 1):
-            self._s[rows], self._g[rows] = forces[r], 0.0
-            self._step_again()
-            speeds[r] = self.applied_velocity()[rows]
-        self.probe_steps += n + 1
-        mobility = (speeds[1:] - speeds[0]).T / COUPLED_PROBE  # [:, r] = dv / df_r
-        offset = speeds[0] - mobility @ forces[0]
-        f = box_qp(np.diag(1.0 / gamma) + 0.5 * (mobility + mobility.T), sigma / gamma - offset, lo, hi)
-        if f is None:  # not positive definite: leave the rows to the plain iteration
-            self._s[rows], self._g[rows] = s_rows, g_rows
-            self.rewrite()
-            return
-        tol = 1e-9 * (1.0 + np.abs(f))
-        at_lo, at_hi = np.abs(f - lo) <= tol, np.abs(f - hi) <= tol
-        saturated = at_lo | at_hi
-        self._s[rows] = np.where(at_lo, lo, np.where(at_hi, hi, sigma))
-        self._g[rows] = np.where(saturated, 0.0, gamma)
-        self.rewrite()
 
     def bounds_hold(self, velocity: np.ndarray) -> bool:
         """Whether the force that acted in the last try obeys every saturation and the cone."""
-        return _bounds_kernel(self._s - self._g * velocity, self._used, self._prm)
+        return bounds_hold(self.buffers, velocity)
 
     def clamp_to_bounds(self, velocity: np.ndarray, margin: float = 0.999) -> None:
-        """Last resort for a step the iteration did not settle: constant forces inside the bounds.
-
-        Each foot gets the force of its last try, clipped to the saturations, with its
-        tangential part scaled to ``margin`` times the cone. Call :meth:`rewrite` after
-        restoring the state, then step once more.
-        """
-        p = self.p
-        tlo, thi = p.t_limit
-        nlo, nhi = p.n_limit
-        acted = self._s - self._g * velocity
-        for i in range(self.n):
-            j = 3 * i
-            if not self._used[i]:
-                continue
-            fz = min(max(acted[j + 2], nlo), nhi)
-            fx, fy = (min(max(f, tlo), thi) for f in acted[j : j + 2])
-            if p.friction is not None:
-                cap, size = p.friction * max(fz, 0.0) * margin, math.hypot(fx, fy)
-                if size > cap:
-                    fx, fy = fx * cap / size, fy * cap / size
-            self._s[j : j + 3] = [fx, fy, fz]
-            self._g[j : j + 3] = 0.0
+        """Last resort: constant forces inside the bounds (:func:`clamp_to_bounds`); then restore and step."""
+        clamp_to_bounds(self.buffers, velocity, margin, self._ctrl)
 
     def accept(self, velocity: np.ndarray) -> None:
         """Commit the accepted step: acted forces, anchors, slip."""
-        last = self._last
-        if last is not None and last[0] is velocity:
-            law = last[1]
-        else:
-            law = step_force_kernel(self._pos, velocity, self._stored, self._was, self._free, self._prm)
-        self.force, self.exact, unresolved, self._stored, self._was = _accept_kernel(
-            self._pos, velocity, self._stored, self._was, self._free, self._prm, self._s, self._g, law,
-            self._slide_rows, self.slip)
-        self.velocity = velocity
-        _, self.contact, self.anchor, self.damping, self.sliding, _ = law
-        if not self.exact:
-            self.inexact_steps += 1
-            self.unresolved_impulse += unresolved * self.h
-
-    def _apply_law(self, vel: np.ndarray) -> None:
-        """Write the actuator rows (s, g) that reproduce the law evaluated at ``vel``."""
-        law, slides = _apply_kernel(self._pos, vel, self._stored, self._was, self._free, self._prm, self._lock,
-                                    self._locked, self._s, self._g, self._used, self._slide_rows, self._ctrl)
-        if slides:
-            force, _, anchor, damping, sliding, _ = law
-            self._write_sliding_rows(vel, force, anchor, damping, sliding)
-            self.rewrite()
-
-    def _write_sliding_rows(self, vel, force, anchor, damping, sliding) -> None:
-        """Rows of the sliding feet: the stick rows scaled by lambda = mu F_n / |trial|.
-
-        MuJoCo then applies lambda * trial(v) at the velocity the step produces, the
-        radial return with its direction consistent by construction; lambda is sized by
-        :meth:`_slide_guess` over this step's tries.
-        """
-        p, h, th = self.p, self.h, self.theta
-        pos, s, g = self._pos, self._s, self._g
-        for i in np.nonzero(sliding)[0]:
-            j = 3 * i
-            tx = -p.kx * (pos[j] - anchor[2 * i]) - (damping[j] + th * h * p.kx) * vel[j]
-            ty = -p.kx * (pos[j + 1] - anchor[2 * i + 1]) - (damping[j + 1] + th * h * p.kx) * vel[j + 1]
-            trial = math.hypot(tx, ty)
-            cap = math.hypot(force[j], force[j + 1])
-            lam = self._slide_guess(i, cap * _AIM / trial if trial > 0.0 else 0.0)
-            lam = min(1.0, max(0.0, lam))
-            self._slide_rows[i] = True
-            self._slide_c[i] = lam
-            for a in (0, 1):
-                s[j + a] = -lam * p.kx * (pos[j + a] - anchor[2 * i + a])
-                g[j + a] = lam * (damping[j + a] + th * h * p.kx)
-            for a in range(3):
-                if self._locked[j + a]:
-                    s[j + a], g[j + a] = self._lock[j + a], 0.0
-
-    def _slide_guess(self, i: int, lam: float) -> float:
-        """The scale lambda of a sliding foot's rows for the next try.
-
-        With the foot's tangential response ``v = w + a F`` the scaled rows give
-        ``F = lambda t(w) / (1 + lambda G a)``: ``1/|F|`` is affine in ``1/lambda``, so a
-        secant in those variables over this step's tries converges in one or two,
-        although ``|F|(lambda)`` is flat until lambda is tiny (the soil damper G = 2e6
-        holds the foot).
-        """
-        hist = self._slides[i]
-        if not hist:
-            return lam
-        if hist[-1][2] <= 0.0:
-            return 0.0  # no normal force: no tangential force
-        if len(hist) == 1:
-            u0, f0, t0 = hist[0]
-            return t0 / (u0 * f0) if f0 > 0.0 else lam
-        (u0, f0, t0), (u1, f1, t1) = hist[-2], hist[-1]
-        r0 = 1.0 / f0 - 1.0 / t0 if f0 > 0.0 else math.inf
-        r1 = 1.0 / f1 - 1.0 / t1 if f1 > 0.0 else math.inf
-        if math.isfinite(r0) and math.isfinite(r1) and r1 != r0:
-            u = u1 - r1 * (u1 - u0) / (r1 - r0)
-        else:
-            u = u1 * f1 / t1 if f1 > 0.0 else u1
-        if u <= 1.0:
-            if f1 > t1 and u1 <= 1.0:
-                return 1.0 / (8.0 * max(u1, 1.0))  # the stick rows hold too much: step out
-            return 1.0  # the force cannot reach the cone: the foot sticks (the stick rows decide)
-        if f1 > t1 and u < u1 and abs(u - u1) < 1e-6 * u1:
-            u = 8.0 * u1  # flat: the damper still holds the foot, step out
-        return 1.0 / u
+        accept_step(self.buffers, velocity)

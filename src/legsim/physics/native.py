@@ -1,0 +1,130 @@
+"""MuJoCo's C functions called from compiled (numba) code.
+
+The engine's loop (:mod:`legsim.physics.engine`) steps MuJoCo itself: ``mj_step1``,
+``mj_step2``, ``mj_getState``, ``mj_setState`` and ``mju_boxQP`` are called through
+their addresses in the ``libmujoco`` the ``mujoco`` package ships, with the
+``mjModel`` / ``mjData`` pointers of the Python objects. The addresses are run-time
+arguments of the compiled functions (not constants baked into them), so numba caches
+the compiled code across processes.
+
+:class:`Native` holds the addresses for one model and data; the ``call_*`` intrinsics
+are what compiled code calls.
+"""
+
+from __future__ import annotations
+
+import ctypes
+import glob
+import os
+from dataclasses import dataclass
+
+import mujoco
+from llvmlite import ir
+from numba import types
+from numba.extending import intrinsic
+
+__all__ = ["Native", "functions", "call_model_data", "call_state", "call_box_qp"]
+
+_VOID_P = ir.IntType(8).as_pointer()
+_DOUBLE_P = ir.DoubleType().as_pointer()
+_INT_P = ir.IntType(32).as_pointer()
+
+
+def _library() -> ctypes.CDLL:
+    """The libmujoco the Python bindings use (the same process-wide copy)."""
+    here = os.path.dirname(mujoco.__file__)
+    found = sorted(glob.glob(os.path.join(here, "libmujoco.so*")) + glob.glob(os.path.join(here, "libmujoco*.dylib"))
+                   + glob.glob(os.path.join(here, "mujoco.dll")))
+    if not found:
+        raise ImportError(f"legsim's engine needs MuJoCo's shared library next to {mujoco.__file__}")
+    return ctypes.CDLL(found[0])
+
+
+_LIB = None
+
+
+@dataclass(frozen=True)
+class Functions:
+    """Addresses of the C functions the engine calls."""
+
+    step1: int
+    step2: int
+    get_state: int
+    set_state: int
+    box_qp: int
+
+
+def functions() -> Functions:
+    """The C functions' addresses (the library is opened once per process)."""
+    global _LIB
+    if _LIB is None:
+        _LIB = _library()
+
+    def addr(name: str) -> int:
+        return int(ctypes.cast(getattr(_LIB, name), ctypes.c_void_p).value)
+
+    return Functions(addr("mj_step1"), addr("mj_step2"), addr("mj_getState"), addr("mj_setState"),
+                     addr("mju_boxQP"))
+
+
+@dataclass(frozen=True)
+class Native:
+    """What compiled code needs to step one simulation: function addresses and the model/data pointers."""
+
+    fn: Functions
+    model: int
+    data: int
+
+    @classmethod
+    def of(cls, model: mujoco.MjModel, data: mujoco.MjData) -> "Native":
+        return cls(functions(), int(model._address), int(data._address))
+
+
+@intrinsic
+def call_model_data(typingctx, fn, model, data):
+    """``fn(model, data)`` for ``void fn(const mjModel*, mjData*)`` (mj_step1, mj_step2)."""
+    sig = types.void(types.int64, types.int64, types.int64)
+
+    def codegen(context, builder, signature, args):
+        f, m, d = args
+        fnty = ir.FunctionType(ir.VoidType(), [_VOID_P, _VOID_P])
+        builder.call(builder.inttoptr(f, fnty.as_pointer()), [builder.inttoptr(m, _VOID_P),
+                                                               builder.inttoptr(d, _VOID_P)])
+        return context.get_dummy_value()
+
+    return sig, codegen
+
+
+@intrinsic
+def call_state(typingctx, fn, model, data, state, spec):
+    """``fn(model, data, state, spec)`` for mj_getState / mj_setState; ``state`` is an array's address."""
+    sig = types.void(types.int64, types.int64, types.int64, types.int64, types.int64)
+
+    def codegen(context, builder, signature, args):
+        f, m, d, s, spec_ = args
+        fnty = ir.FunctionType(ir.VoidType(), [_VOID_P, _VOID_P, _DOUBLE_P, ir.IntType(32)])
+        builder.call(builder.inttoptr(f, fnty.as_pointer()),
+                     [builder.inttoptr(m, _VOID_P), builder.inttoptr(d, _VOID_P), builder.inttoptr(s, _DOUBLE_P),
+                      builder.trunc(spec_, ir.IntType(32))])
+        return context.get_dummy_value()
+
+    return sig, codegen
+
+
+@intrinsic
+def call_box_qp(typingctx, fn, res, r, index, hessian, g, n, lower, upper):
+    """``mju_boxQP(res, R, index, H, g, n, lower, upper)``, the pointers as addresses; returns its rank (-1: failed)."""
+    sig = types.int64(*([types.int64] * 9))
+
+    def codegen(context, builder, signature, args):
+        f, res_, r_, idx, h_, g_, n_, lo, hi = args
+        fnty = ir.FunctionType(ir.IntType(32), [_DOUBLE_P, _DOUBLE_P, _INT_P, _DOUBLE_P, _DOUBLE_P, ir.IntType(32),
+                                                _DOUBLE_P, _DOUBLE_P])
+        out = builder.call(builder.inttoptr(f, fnty.as_pointer()),
+                           [builder.inttoptr(res_, _DOUBLE_P), builder.inttoptr(r_, _DOUBLE_P),
+                            builder.inttoptr(idx, _INT_P), builder.inttoptr(h_, _DOUBLE_P),
+                            builder.inttoptr(g_, _DOUBLE_P), builder.trunc(n_, ir.IntType(32)),
+                            builder.inttoptr(lo, _DOUBLE_P), builder.inttoptr(hi, _DOUBLE_P)])
+        return builder.sext(out, ir.IntType(64))
+
+    return sig, codegen
