@@ -17,10 +17,11 @@ computed explicitly by :class:`JointController`.
 from __future__ import annotations
 
 import numpy as np
+from numba import njit
 
 from legsim.robots.actuators import JointGains
 
-__all__ = ["pid_torque", "JointController"]
+__all__ = ["pid_torque", "acted_pd_torque", "JointController"]
 
 
 def pid_torque(
@@ -99,3 +100,38 @@ class JointController:
             self.derivative = self.derivative + self._alpha * (de - self.derivative)
             u = u + np.where(self.filtered, g.kd * self.derivative, 0.0)
         return u
+
+
+@njit(cache=True, nogil=True)
+def acted_pd_torque(qpos, qvel, jq, jd, u, kp, kd, limit, limited, q0, v0, position_next, velocity_next):
+    """(J,) the PD actuators' torques over the step just taken; (J,) -1/0/+1 joints to clamp; any to clamp.
+
+    The actuator computes ``u - kp q - kd dq``; MuJoCo's integrators take q at the end
+    of the step (``position_next``: discrete) or the start, and dq at the end
+    (``velocity_next``: the implicit ones) or the start (euler). An actuator whose
+    start-of-step force is beyond its limit is clamped by MuJoCo and has no implicit
+    terms: its torque is the limit. One whose end-of-step law exceeds the limit must be
+    clamped (the step taken again with a feed-forward that saturates it).
+
+    Args: qpos, qvel: MjData's, after the step; jq, jd: (J,) the joints' addresses;
+    u: (J,) feed-forward; kp, kd, limit: (J,); limited: any finite limit; q0, v0: (J,)
+    the joints at the start of the step.
+    """
+    n = u.shape[0]
+    torque = np.empty(n)
+    forced = np.zeros(n)
+    over = False
+    for i in range(n):
+        q1 = qpos[jq[i]] if position_next else q0[i]
+        v1 = qvel[jd[i]] if velocity_next else v0[i]
+        law = u[i] - kp[i] * q1 - kd[i] * v1
+        if limited:
+            explicit = u[i] - kp[i] * q0[i] - kd[i] * v0[i]
+            if abs(explicit) >= limit[i]:
+                torque[i] = min(max(explicit, -limit[i]), limit[i])
+                continue
+            if abs(law) > limit[i]:
+                forced[i] = 1.0 if law > 0 else -1.0
+                over = True
+        torque[i] = law
+    return torque, forced, over

@@ -1,7 +1,8 @@
 """MuJoCo's C functions called from compiled (numba) code.
 
 The engine's loop (:mod:`legsim.physics.engine`) steps MuJoCo itself: ``mj_step1``,
-``mj_step2``, ``mj_getState``, ``mj_setState`` and ``mju_boxQP`` are called through
+``mj_step2``, ``mj_getState``, ``mj_setState``, ``mj_energyPos``, ``mj_energyVel`` and
+``mju_boxQP`` are called through
 their addresses in the ``libmujoco`` the ``mujoco`` package ships, with the
 ``mjModel`` / ``mjData`` pointers of the Python objects. The addresses are run-time
 arguments of the compiled functions (not constants baked into them), so numba caches
@@ -19,6 +20,7 @@ import os
 from dataclasses import dataclass
 
 import mujoco
+import numpy as np
 from llvmlite import ir
 from numba import types
 from numba.extending import intrinsic
@@ -52,6 +54,13 @@ class Functions:
     get_state: int
     set_state: int
     box_qp: int
+    energy_pos: int
+    energy_vel: int
+
+    def array(self) -> np.ndarray:
+        """(7,) int64: the order compiled code indexes them in."""
+        return np.array([self.step1, self.step2, self.get_state, self.set_state, self.box_qp, self.energy_pos,
+                         self.energy_vel], dtype=np.int64)
 
 
 def functions() -> Functions:
@@ -64,7 +73,7 @@ def functions() -> Functions:
         return int(ctypes.cast(getattr(_LIB, name), ctypes.c_void_p).value)
 
     return Functions(addr("mj_step1"), addr("mj_step2"), addr("mj_getState"), addr("mj_setState"),
-                     addr("mju_boxQP"))
+                     addr("mju_boxQP"), addr("mj_energyPos"), addr("mj_energyVel"))
 
 
 @dataclass(frozen=True)
@@ -78,6 +87,10 @@ class Native:
     @classmethod
     def of(cls, model: mujoco.MjModel, data: mujoco.MjData) -> "Native":
         return cls(functions(), int(model._address), int(data._address))
+
+    def as_tuple(self) -> tuple:
+        """(function addresses (7,), model, data): what compiled code takes."""
+        return self.fn.array(), self.model, self.data
 
 
 @intrinsic

@@ -29,12 +29,21 @@ from dataclasses import dataclass
 
 import mujoco
 import numpy as np
-from numba import njit
 
 from legsim import __version__
 from legsim.config import Config, config_to_toml
+from legsim.physics import contact
 from legsim.physics.contact import MAX_ITERATIONS, SoilContact
-from legsim.physics.control import JointController
+from legsim.physics.engine import (
+    DIVERGED_ENERGY,
+    DIVERGED_RESET,
+    DIVERGED_SPEED,
+    EngineSettings,
+    recording,
+    run_engine,
+)
+from legsim.physics.native import Native
+from legsim.physics.control import JointController, acted_pd_torque
 from legsim.errors import ConfigError, OutOfReach, SimulationDiverged
 from legsim.gaits.base import Gait
 from legsim.gaits.registry import make_gait
@@ -52,6 +61,11 @@ _MAX_SPEED = 1e3  # m/s or rad/s: anything faster is a numerical blow-up
 PEAK_WINDOW = 0.002  # s: peak torques are of the torque averaged over blocks this long (see the README)
 _FORCE_SATURATION = 1e8  # N m: a feed-forward this large makes MuJoCo clamp the actuator at its limit
 # MuJoCo's instability warnings: any of them makes the run "diverged"
+#: the signals the engine records during the run
+_RECORDED = ("time", "base_pos", "base_quat", "com_pos", "trunk_height", "joint_angle", "joint_velocity", "spine_angle",
+             "foot_pos", "hip_pos", "foot_vel", "foot_force", "foot_force_step", "foot_step_vel", "soil_anchor",
+             "soil_damping", "contact", "soil_exact", "sliding", "slip", "joint_torque", "joint_torque_peak",
+             "joint_power")
 _BAD_WARNINGS = ("mjWARN_BADQACC", "mjWARN_BADQVEL", "mjWARN_BADQPOS", "mjWARN_BADCTRL")
 # a run whose contact force missed the law by more than this share of the weight's impulse
 # (weight times simulated time) is "unresolved"
@@ -224,8 +238,11 @@ class Simulation:
         resolution = soil_resolution(robot, d, self.soil, sim) if robot.has_ground else None
         refused = resolution is not None and not resolution.resolved and sim.resolution_check
         wall0 = _time.perf_counter()
+        compiled = self.uses_engine(hook)
         if refused:
             outcome = _Outcome(0, None, None)
+        elif compiled:
+            outcome, recording_ = self._run_engine(d, n_steps, every, n_rec, nstate)
         else:
             outcome = self._loop(d, n_steps, every, rec, hook)
         warnings = mujoco_warnings(d)
@@ -233,10 +250,17 @@ class Simulation:
         if bad and outcome.error is None:
             outcome.error = SimulationDiverged(float(d.time), f"MuJoCo warned {bad}", _HINT)
         n = outcome.n_samples
-        signals = self._signals(rec.states[:n])
-        signals["joint_ref"] = rec.refs[:n]
-        for k, v in rec.step.items():
-            signals[k] = v[:n]
+        if compiled and not refused:
+            signals = {name: getattr(recording_, name)[:n] for name in _RECORDED}
+            signals["foot_penetration"] = np.maximum(0.0, -signals["foot_pos"][..., 2])
+            signals["joint_ref"] = recording_.refs[:n]
+            states = recording_.states[:n]
+        else:
+            signals = self._signals(rec.states[:n])
+            signals["joint_ref"] = rec.refs[:n]
+            for k, v in rec.step.items():
+                signals[k] = v[:n]
+            states = rec.states[:n]
         wall = _time.perf_counter() - wall0  # stepping and signal reconstruction
         simulated = float(signals["time"][-1]) if signals["time"].size else 0.0
         if refused:
@@ -300,11 +324,86 @@ class Simulation:
             spine_names=list(robot.spine_names),
             summary=summary,
             config_toml=config_to_toml(cfg),
-            state=rec.states[:n],
+            state=states,
             error=outcome.error,
         )
 
     # -- the step loop ----------------------------------------------------------------
+
+    def uses_engine(self, hook=None) -> bool:
+        """Whether :meth:`run` steps compiled (:mod:`legsim.physics.engine`): everything but an
+        online gait, a stateful controller (integral or filtered derivative), a hook, or no
+        ground; those run the Python loop over the same compiled steps."""
+        controller = JointController(self.robot.gains, self.robot.model.opt.timestep)
+        return (hook is None and self.robot.has_ground and not getattr(self.gait, "online", False)
+                and not controller.needs_state and self.python_loop is False)
+
+    #: set True to run the Python loop whatever :meth:`uses_engine` says (for comparison)
+    python_loop = False
+
+    def _run_engine(self, d: mujoco.MjData, n_steps: int, every: int, n_rec: int, nstate: int):
+        """The run through the compiled engine: (outcome, recording)."""
+        cfg, robot = self.config, self.robot
+        m = robot.model
+        dt = m.opt.timestep
+        integrator = cfg.simulation.integrator
+        gains = robot.gains
+        controller = JointController(gains, dt)
+        soil = SoilContact(m, d, robot.soil_spring, robot.n_legs, self.soil,
+                           position_weight=0.0 if integrator == "euler" else 1.0, implicit=integrator != "euler")
+        energy = _EnergyMonitor(m, d, robot, self.soil, soil)
+        total = n_steps + every
+        ff = np.empty((total, robot.n_joints))
+        qref = np.empty((total, robot.n_joints))
+        for c0 in range(0, total, _CHUNK):  # the Python loop's chunks: the same references bit for bit
+            q, dq = self.gait.reference(np.arange(c0, c0 + _CHUNK) * dt)
+            n = min(_CHUNK, total - c0)
+            qref[c0 : c0 + n] = q[:n]
+            ff[c0 : c0 + n] = (gains.kp * q + controller.native_kd * dq)[:n]
+        ctrl_bit = int(mujoco.mjtState.mjSTATE_CTRL)
+        settings = EngineSettings(
+            jq=np.asarray(robot.joint_qpos, dtype=np.int64), jd=np.asarray(robot.joint_dof, dtype=np.int64),
+            kp=np.asarray(gains.kp, dtype=float), kd=np.asarray(controller.native_kd, dtype=float),
+            limit=np.asarray(gains.torque_limit, dtype=float), limited=bool(np.isfinite(gains.torque_limit).any()),
+            position_next=integrator == "discrete", velocity_next=integrator != "euler",
+            soil_first=int(robot.soil_spring), n_legs=int(robot.n_legs), implicit=integrator != "euler",
+            blocks=np.asarray(robot.block_bodies, dtype=np.int64), feet=np.asarray(robot.foot_sites, dtype=np.int64),
+            hips=np.array([m.joint(f"hip_{leg + 1}").id for leg in range(robot.n_legs)], dtype=np.int64),
+            spine=np.asarray(robot.spine_qpos, dtype=np.int64), min_height=float(cfg.fall.min_height),
+            cos_max_tilt=math.cos(cfg.fall.max_tilt), stop_after=int(round(cfg.fall.stop_after / dt)),
+            check_every=max(1, int(round(_CHECK_INTERVAL / dt))), max_speed=_MAX_SPEED,
+            energy_threshold=float(energy.threshold), energy_on=bool(energy.enabled), every=every,
+            window=max(1, int(round(PEAK_WINDOW / dt))), spec=int(_STATE),
+            ctrl_at=mujoco.mj_stateSize(m, int(_STATE) & (ctrl_bit - 1)),
+            max_solves=contact.MAX_COUPLED_SOLVES,  # read at each run: a test switches the solve off
+            force_saturation=_FORCE_SATURATION, dt=dt)
+        rec = recording(n_rec, nstate, robot.n_legs, robot.n_joints, len(robot.spine_qpos))
+        progress = _progress(cfg.simulation.progress, n_steps * dt)
+        try:
+            out = run_engine(Native.of(m, d), d, settings, soil.buffers, rec, ff, qref, n_steps)
+        finally:
+            if progress is not None:
+                progress.update(n_steps * dt)
+                progress.close()
+        fell_at = None if out.fell_step is None else round(out.fell_step * dt, 9)
+        error = None
+        if out.code == DIVERGED_RESET:
+            error = SimulationDiverged(out.step * dt, "MuJoCo detected a bad state and reset", _HINT)
+        elif out.code == DIVERGED_SPEED:
+            error = SimulationDiverged(out.step * dt, "velocities exceeded 1e3 (m/s or rad/s)", _HINT)
+        elif out.code == DIVERGED_ENERGY:
+            error = SimulationDiverged(out.step * dt, f"the mechanical energy rose {out.detail:.3g} J above the work "
+                                                      f"the joints did: the step creates energy", _HINT)
+        worst = out.energy_created
+        if error is None:
+            mujoco.mj_step1(m, d)  # the state after the last interval, for the final checks
+            if not np.isfinite(d.qvel).all() or np.abs(d.qvel).max() > _MAX_SPEED:
+                error = SimulationDiverged(d.time, "velocities exceeded 1e3 (m/s or rad/s) at the end of the run",
+                                           _HINT)
+            elif energy.enabled and math.isfinite(rec.scalars[2]):
+                worst = max(worst, energy.energy() - rec.scalars[2] - rec.scalars[1])
+        outcome = _Outcome(out.n_samples, fell_at, error, out.unresolved_steps, out.resteps, worst, soil)
+        return outcome, rec
 
     def _loop(self, d: mujoco.MjData, n_steps: int, every: int, rec: _Recorder, hook=None) -> _Outcome:
         cfg, robot = self.config, self.robot
@@ -517,6 +616,7 @@ class Simulation:
             mujoco.mj_setState(m, d, states[i], _STATE)
             mujoco.mj_kinematics(m, d)
             mujoco.mj_comPos(m, d)
+            mujoco.mj_comVel(m, d)  # the body velocities mj_objectVelocity reads
             out["time"][i] = d.time
             out["base_pos"][i] = d.xpos[b0]
             out["base_quat"][i] = d.xquat[b0]
@@ -569,31 +669,9 @@ def _acted_torque(d, u, kp, kd, limit, limited, q0, v0, jq, jd, h, position_next
         torque (J,) in N m, and None or a (J,) array of -1/0/+1: joints whose torque
         exceeded the limit and must be clamped (re-step).
     """
-    torque, forced, over = _torque_kernel(d.qpos, d.qvel, jq, jd, u, kp, kd, limit, limited, q0, v0,
+    torque, forced, over = acted_pd_torque(d.qpos, d.qvel, jq, jd, u, kp, kd, limit, limited, q0, v0,
                                           position_next, velocity_next)
     return torque, (forced if over else None)
-
-
-@njit(cache=True)
-def _torque_kernel(qpos, qvel, jq, jd, u, kp, kd, limit, limited, q0, v0, position_next, velocity_next):
-    n = u.shape[0]
-    torque = np.empty(n)
-    forced = np.zeros(n)
-    over = False
-    for i in range(n):
-        q1 = qpos[jq[i]] if position_next else q0[i]
-        v1 = qvel[jd[i]] if velocity_next else v0[i]
-        law = u[i] - kp[i] * q1 - kd[i] * v1
-        if limited:
-            explicit = u[i] - kp[i] * q0[i] - kd[i] * v0[i]
-            if abs(explicit) >= limit[i]:
-                torque[i] = min(max(explicit, -limit[i]), limit[i])
-                continue
-            if abs(law) > limit[i]:
-                forced[i] = 1.0 if law > 0 else -1.0
-                over = True
-        torque[i] = law
-    return torque, forced, over
 
 
 class _EnergyMonitor:

@@ -32,7 +32,7 @@ import numpy as np
 from numba import njit
 
 __all__ = [
-    "SoilParams", "SoilState", "step_force_kernel", "in_contact", "update_anchor", "soil_terms", "soil_force", "saturate",
+    "SoilParams", "SoilState", "step_force_kernel", "spring_energy_kernel", "in_contact", "update_anchor", "soil_terms", "soil_force", "saturate",
     "coulomb_bound", "touchdown_point", "StepForce", "step_force", "spring_energy",
 ]
 
@@ -400,3 +400,18 @@ def step_force_kernel(pos, vel, stored, was, free, prm):
         anchor[2 * i], anchor[2 * i + 1] = ax, ay
         nxt[2 * i], nxt[2 * i + 1] = nx, ny
     return force, contact, anchor, damping, sliding, nxt
+
+
+@njit(cache=True, nogil=True)
+def spring_energy_kernel(pos, stored, was, prm):
+    """:func:`spring_energy` on flat arrays (pos (3 n,), stored (2 n,), was (n,), prm as
+    :func:`step_force_kernel`), compiled."""
+    kx, ky = prm[0], prm[2]
+    e = 0.0
+    for i in range(was.shape[0]):
+        if not was[i]:
+            continue
+        depth = max(0.0, -pos[3 * i + 2])
+        dx, dy = pos[3 * i] - stored[2 * i], pos[3 * i + 1] - stored[2 * i + 1]
+        e += 0.5 * ky * depth * depth + 0.5 * kx * (dx * dx + dy * dy)
+    return e

@@ -1,0 +1,457 @@
+"""The engine: a run's steps compiled, MuJoCo stepped from numba, nothing in Python per step.
+
+:func:`run_engine` takes a compiled robot, the joints' feed-forward for every step of
+a run (an offline gait and PD control) and a soil, and steps them: each step is
+``mj_step1``, the soil's first guess (:func:`legsim.physics.contact.begin_step`), the
+PD feed-forward, ``mj_step2``, then the contact's active set and the torque limits
+checked against what acted, the step restored and taken again where they do not hold,
+exactly as :class:`legsim.physics.simulation.Simulation`'s Python loop does with the
+same compiled steps (tested: the two give the same trajectory bit for bit). The run's
+signals are recorded as it goes: every ``every`` steps the state, the kinematics and the
+law's inputs, and over each interval the mean force, torque and power. Falls are
+tested at every step; energy and velocity (divergence) every ``check_every`` steps.
+
+What it does not run (an online gait, a stateful controller, a hook that pushes the
+robot, a robot without ground) stays with the Python loop.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import NamedTuple
+
+import mujoco
+import numpy as np
+from numba import njit
+
+from legsim.physics.contact import (
+    ACCEPT,
+    COUPLED,
+    MAX_ITERATIONS,
+    SoilBuffers,
+    accept_step,
+    applied_velocity,
+    begin_step,
+    bounds_hold,
+    check_step,
+    clamp_to_bounds,
+    coupled_finish,
+    coupled_setup,
+    set_trial,
+    write_ctrl,
+)
+from legsim.physics.control import acted_pd_torque
+from legsim.physics.native import Native, call_model_data, call_state
+from legsim.physics.soil import spring_energy_kernel
+
+__all__ = ["MjViews", "EngineSettings", "Recording", "recording", "run_engine", "EngineOutcome", "DONE", "DIVERGED_RESET",
+           "DIVERGED_SPEED", "DIVERGED_ENERGY"]
+
+#: outcome codes of :func:`run_engine`
+DONE, DIVERGED_RESET, DIVERGED_SPEED, DIVERGED_ENERGY = 0, 1, 2, 3
+
+_TIME = int(mujoco.mjtState.mjSTATE_TIME)
+
+
+class MjViews(NamedTuple):
+    """Views of the run's MjData the engine reads and writes (numpy views of MuJoCo's memory)."""
+
+    qpos: np.ndarray
+    qvel: np.ndarray
+    ctrl: np.ndarray
+    actuator_length: np.ndarray
+    actuator_velocity: np.ndarray
+    actuator_moment: np.ndarray
+    moment_rowadr: np.ndarray
+    moment_rownnz: np.ndarray
+    moment_colind: np.ndarray
+    xpos: np.ndarray
+    xquat: np.ndarray
+    xmat: np.ndarray
+    xanchor: np.ndarray
+    subtree_com: np.ndarray
+    site_xpos: np.ndarray
+    energy: np.ndarray
+
+    @classmethod
+    def of(cls, d: mujoco.MjData) -> "MjViews":
+        return cls(d.qpos, d.qvel, d.ctrl, d.actuator_length, d.actuator_velocity, d.actuator_moment,
+                   d.moment_rowadr, d.moment_rownnz, d.moment_colind, d.xpos, d.xquat, d.xmat, d.xanchor,
+                   d.subtree_com, d.site_xpos, d.energy)
+
+
+class EngineSettings(NamedTuple):
+    """The run's fixed numbers (indices as int64 arrays, flags as bools).
+
+    ``jq``, ``jd``: leg joints' qpos / dof addresses; ``kp``, ``kd``, ``limit``: PD gains
+    and torque limits; ``position_next`` / ``velocity_next``: where the integrator takes
+    the PD actuator's position and velocity (see :func:`acted_pd_torque`); ``soil_first``:
+    first soil actuator; ``n_legs``; ``implicit``: dampers at the end-of-step velocity;
+    ``blocks``, ``feet``, ``hips``, ``spine``: body, site, joint-anchor and qpos indices of
+    the recorded kinematics; ``min_height``, ``cos_max_tilt``, ``stop_after`` (steps): the
+    fall; ``check_every`` (steps), ``max_speed``, ``energy_threshold`` (J) and
+    ``energy_on``: the divergence checks; ``every`` (steps per sample), ``window``
+    (steps per peak-torque block); ``spec``: the recorded state's mjtState;
+    ``ctrl_at``: where ctrl sits in a state row; ``max_solves``: coupled solves per step;
+    ``force_saturation``: the feed-forward that clamps an actuator at its limit.
+    """
+
+    jq: np.ndarray
+    jd: np.ndarray
+    kp: np.ndarray
+    kd: np.ndarray
+    limit: np.ndarray
+    limited: bool
+    position_next: bool
+    velocity_next: bool
+    soil_first: int
+    n_legs: int
+    implicit: bool
+    blocks: np.ndarray
+    feet: np.ndarray
+    hips: np.ndarray
+    spine: np.ndarray
+    min_height: float
+    cos_max_tilt: float
+    stop_after: int
+    check_every: int
+    max_speed: float
+    energy_threshold: float
+    energy_on: bool
+    every: int
+    window: int
+    spec: int
+    ctrl_at: int
+    max_solves: int
+    force_saturation: float
+    dt: float
+
+
+class Recording(NamedTuple):
+    """The run's signals, one row per sample (see :data:`legsim.result.SIGNALS`), and the accumulators."""
+
+    states: np.ndarray
+    refs: np.ndarray
+    time: np.ndarray
+    base_pos: np.ndarray
+    base_quat: np.ndarray
+    com_pos: np.ndarray
+    trunk_height: np.ndarray
+    joint_angle: np.ndarray
+    joint_velocity: np.ndarray
+    spine_angle: np.ndarray
+    foot_pos: np.ndarray
+    hip_pos: np.ndarray
+    foot_vel: np.ndarray
+    foot_force: np.ndarray
+    foot_force_step: np.ndarray
+    foot_step_vel: np.ndarray
+    soil_anchor: np.ndarray
+    soil_damping: np.ndarray
+    contact: np.ndarray
+    soil_exact: np.ndarray
+    sliding: np.ndarray
+    slip: np.ndarray
+    joint_torque: np.ndarray
+    joint_torque_peak: np.ndarray
+    joint_power: np.ndarray
+    # accumulators over the current interval / block, and scalars:
+    # acc_impulse (3 L), acc_torque, acc_block, acc_peak, acc_work (J), scalars
+    # [block steps, work total, energy at start, worst energy created, fell step (-1)]
+    acc_impulse: np.ndarray
+    acc_torque: np.ndarray
+    acc_block: np.ndarray
+    acc_peak: np.ndarray
+    acc_work: np.ndarray
+    scalars: np.ndarray
+
+
+def recording(n_rec: int, nstate: int, n_legs: int, n_joints: int, n_spine: int) -> Recording:
+    """Zeroed signals for ``n_rec`` samples."""
+    L, J = n_legs, n_joints
+    z = np.zeros
+    return Recording(
+        states=z((n_rec, nstate)), refs=z((n_rec, J)), time=z(n_rec), base_pos=z((n_rec, 3)),
+        base_quat=z((n_rec, 4)), com_pos=z((n_rec, 3)), trunk_height=z(n_rec), joint_angle=z((n_rec, J)),
+        joint_velocity=z((n_rec, J)), spine_angle=z((n_rec, n_spine)), foot_pos=z((n_rec, L, 3)),
+        hip_pos=z((n_rec, L, 3)), foot_vel=z((n_rec, L, 3)), foot_force=z((n_rec, L, 3)),
+        foot_force_step=z((n_rec, L, 3)), foot_step_vel=z((n_rec, L, 3)), soil_anchor=z((n_rec, L, 2)),
+        soil_damping=z((n_rec, L, 3)), contact=z((n_rec, L), dtype=np.bool_), soil_exact=np.ones(n_rec, np.bool_),
+        sliding=z((n_rec, L), dtype=np.bool_), slip=z((n_rec, L)), joint_torque=z((n_rec, J)),
+        joint_torque_peak=z((n_rec, J)), joint_power=z((n_rec, J)), acc_impulse=z(3 * L), acc_torque=z(J),
+        acc_block=z(J), acc_peak=z(J), acc_work=z(J), scalars=np.array([0.0, 0.0, math.nan, 0.0, -1.0]))
+
+
+@dataclass
+class EngineOutcome:
+    """How :func:`run_engine` ended: ``code`` (DONE or a DIVERGED_*), the step it reached,
+    the samples recorded, the fall's step (None), and the counters."""
+
+    code: int
+    step: int
+    n_samples: int
+    fell_step: int | None
+    resteps: int
+    unresolved_steps: int
+    energy_created: float
+    detail: float  # the created energy (J) or the speed for a divergence
+
+
+@njit(cache=True, nogil=True)
+def _record_kinematics(v, c, r, i, saved, qref):
+    """Sample i: the state and kinematics after ``mj_step1`` (the start of its interval)."""
+    r.states[i] = saved
+    r.refs[i] = qref
+    r.time[i] = saved[0]
+    b0 = c.blocks[0]
+    r.base_pos[i] = v.xpos[b0]
+    r.base_quat[i] = v.xquat[b0]
+    r.com_pos[i] = v.subtree_com[0]
+    h = 0.0
+    for b in c.blocks:
+        h += v.xpos[b, 2]
+    r.trunk_height[i] = h / c.blocks.shape[0]
+    for j in range(c.jq.shape[0]):
+        r.joint_angle[i, j] = v.qpos[c.jq[j]]
+        r.joint_velocity[i, j] = v.qvel[c.jd[j]]
+    for j in range(c.spine.shape[0]):
+        r.spine_angle[i, j] = v.qpos[c.spine[j]]
+    for leg in range(c.n_legs):
+        r.foot_pos[i, leg] = v.site_xpos[c.feet[leg]]
+        r.hip_pos[i, leg] = v.xanchor[c.hips[leg]]
+        for a in range(3):  # the soil actuators' velocity: the foot's, world frame
+            r.foot_vel[i, leg, a] = v.actuator_velocity[c.soil_first + 3 * leg + a]
+
+
+@njit(cache=True, nogil=True)
+def _record_first_step(b, r, i, n_legs):
+    """Sample i: the law's inputs and force at the first step of its interval."""
+    for leg in range(n_legs):
+        for a in range(3):
+            j = 3 * leg + a
+            r.foot_force_step[i, leg, a] = b.force[j]
+            r.foot_step_vel[i, leg, a] = b.velocity[j]
+            r.soil_damping[i, leg, a] = b.damping[j]
+        r.soil_anchor[i, leg, 0] = b.anchor[2 * leg]
+        r.soil_anchor[i, leg, 1] = b.anchor[2 * leg + 1]
+        r.contact[i, leg] = b.contact[leg]
+        r.sliding[i, leg] = b.sliding[leg]
+    r.soil_exact[i] = b.count[0] != 0.0
+
+
+@njit(cache=True, nogil=True)
+def _record_add(b, r, torque, work, window):
+    r.acc_impulse[:] += b.force
+    r.acc_torque[:] += torque
+    r.acc_block[:] += torque
+    r.scalars[0] += 1.0
+    if r.scalars[0] == window:  # a peak-torque block is complete: its mean counts
+        for j in range(torque.shape[0]):
+            r.acc_peak[j] = max(r.acc_peak[j], abs(r.acc_block[j]) / window)
+        r.acc_block[:] = 0.0
+        r.scalars[0] = 0.0
+    r.acc_work[:] += work
+
+
+@njit(cache=True, nogil=True)
+def _record_close(b, r, i, every, dt, n_legs):
+    """Sample i's interval is complete: the means over it."""
+    for leg in range(n_legs):
+        for a in range(3):
+            r.foot_force[i, leg, a] = r.acc_impulse[3 * leg + a] / every
+        r.slip[i, leg] = b.slip[leg]
+    r.joint_torque[i] = r.acc_torque / every
+    r.joint_torque_peak[i] = r.acc_peak
+    r.joint_power[i] = r.acc_work / (every * dt)
+    r.acc_impulse[:] = 0.0
+    r.acc_torque[:] = 0.0
+    r.acc_peak[:] = 0.0
+    r.acc_work[:] = 0.0
+
+
+@njit(cache=True, nogil=True)
+def _applied(v, c):
+    n3 = 3 * c.n_legs
+    if not c.implicit:
+        return v.actuator_velocity[c.soil_first : c.soil_first + n3].copy()
+    return applied_velocity(v.actuator_moment, v.moment_rowadr, v.moment_rownnz, v.moment_colind, c.soil_first, n3,
+                            v.qvel)
+
+
+@njit(cache=True, nogil=True)
+def _step_again(nat, v, c, b, saved, u):
+    """The current step once more from its saved start, with the rows in ``b``."""
+    fn = nat[0]
+    call_state(fn[3], nat[1], nat[2], saved.ctypes.data, c.spec)
+    call_model_data(fn[0], nat[1], nat[2])
+    write_ctrl(b, v.ctrl[c.soil_first : c.soil_first + 6 * c.n_legs])
+    v.ctrl[: u.shape[0]] = u
+    call_model_data(fn[1], nat[1], nat[2])
+
+
+@njit(cache=True, nogil=True)
+def _energy(nat, v, b):
+    """Mechanical energy now (kinetic, gravity, joint springs) plus the soil springs', J."""
+    fn = nat[0]
+    call_model_data(fn[5], nat[1], nat[2])
+    call_model_data(fn[6], nat[1], nat[2])
+    return v.energy[0] + v.energy[1] + spring_energy_kernel(b.pos, b.stored, b.was, b.prm)
+
+
+@njit(cache=True, nogil=True)
+def engine_loop(nat, v, c, b, r, ff, qref, n_steps, counters):
+    """Step a run from t = 0 (see the module docstring).
+
+    Args:
+        nat: (function addresses (7,) int64: step1, step2, getState, setState, boxQP,
+            energyPos, energyVel; model; data).
+        v, c, b, r: :class:`MjViews`, :class:`EngineSettings`, the soil's
+            :class:`legsim.physics.contact.SoilBuffers`, the :class:`Recording`.
+        ff: (n_steps + every, J) feed-forward ``kp q_ref + kd dq_ref``; qref (same) q_ref.
+        n_steps: steps of the run (it runs one interval past the last sample).
+        counters: (4,) int64 out: resteps, unresolved steps, samples, steps taken.
+
+    Returns:
+        (code, detail): DONE, or a DIVERGED_* code with the speed / energy that tripped it.
+    """
+    fn = nat[0]
+    m, d = nat[1], nat[2]
+    nj = c.jq.shape[0]
+    every = c.every
+    soil_ctrl = v.ctrl[c.soil_first : c.soil_first + 6 * c.n_legs]
+    vel0 = v.actuator_velocity[c.soil_first : c.soil_first + 3 * c.n_legs]
+    length = v.actuator_length[c.soil_first : c.soil_first + 3 * c.n_legs]
+    saved = r.states[0].copy()
+    clock = np.zeros(1)
+    q0 = np.empty(nj)
+    v0 = np.empty(nj)
+    work = np.empty(nj)
+    last_sample = n_steps
+    n_rec = 0
+    resteps = 0
+    unresolved = 0
+    fell = -1
+    k = 0
+    while k < last_sample + every:
+        call_model_data(fn[0], m, d)
+        call_state(fn[2], m, d, clock.ctypes.data, _TIME)
+        if clock[0] < k * c.dt - 0.5 * c.dt:  # MuJoCo reset the data: it detected an instability
+            counters[0], counters[1], counters[2], counters[3] = resteps, unresolved, min(n_rec, k // every), k
+            return DIVERGED_RESET, 0.0
+        begin_step(b, length, vel0, soil_ctrl)
+        u = ff[k].copy()
+        v.ctrl[:nj] = u
+        for j in range(nj):
+            q0[j] = v.qpos[c.jq[j]]
+            v0[j] = v.qvel[c.jd[j]]
+        recorded = k % every == 0 and k <= last_sample
+        if fell < 0:  # at every step: the run's end must not jump with a check interval
+            h = 0.0
+            for blk in c.blocks:
+                h += v.xpos[blk, 2]
+            if h / c.blocks.shape[0] < c.min_height or v.xmat[c.blocks[0], 8] < c.cos_max_tilt:
+                fell = k
+                r.scalars[4] = k
+                stop = min(n_steps, k + c.stop_after)
+                last_sample = min(last_sample, -(-stop // every) * every)
+        if k % c.check_every == 0:
+            if c.energy_on:
+                e = _energy(nat, v, b)
+                if math.isnan(r.scalars[2]):
+                    r.scalars[2] = e
+                created = e - r.scalars[2] - r.scalars[1]
+                r.scalars[3] = max(r.scalars[3], created)
+                if created > c.energy_threshold:
+                    counters[0], counters[1], counters[2], counters[3] = resteps, unresolved, min(n_rec, k // every), k
+                    return DIVERGED_ENERGY, created
+            fastest = 0.0
+            for x in v.qvel:
+                if not math.isfinite(x):
+                    fastest = math.inf
+                    break
+                fastest = max(fastest, abs(x))
+            if fastest > c.max_speed:
+                counters[0], counters[1], counters[2], counters[3] = resteps, unresolved, min(n_rec, k // every), k
+                return DIVERGED_SPEED, fastest
+        call_state(fn[2], m, d, saved.ctypes.data, c.spec)
+        if recorded:
+            _record_kinematics(v, c, r, n_rec, saved, qref[k])
+            n_rec += 1
+        call_model_data(fn[1], m, d)
+        iterations = 0
+        while True:
+            torque, forced, over = acted_pd_torque(v.qpos, v.qvel, c.jq, c.jd, u, c.kp, c.kd, c.limit, c.limited, q0,
+                                                   v0, c.position_next, c.velocity_next)
+            applied = _applied(v, c)
+            outcome = check_step(b, applied, soil_ctrl, c.max_solves)
+            if outcome == COUPLED:
+                rows, sigma, gamma, lo, hi, forces = coupled_setup(b, applied, soil_ctrl)
+                speeds = np.empty_like(forces)
+                for t in range(forces.shape[0]):
+                    set_trial(b, rows, forces[t], soil_ctrl)
+                    _step_again(nat, v, c, b, saved, u)
+                    vel = _applied(v, c)
+                    for q in range(rows.shape[0]):
+                        speeds[t, q] = vel[rows[q]]
+                coupled_finish(b, rows, sigma, gamma, lo, hi, forces, speeds, fn[4], soil_ctrl)
+            if outcome == ACCEPT and not over:
+                break
+            iterations += 1
+            if iterations >= MAX_ITERATIONS:
+                # accepted as it is: inexact (counted) if its bounds hold; else one more step with
+                # constant forces inside them; unresolved if even that fails
+                if not bounds_hold(b, applied):
+                    clamp_to_bounds(b, applied, 0.999, soil_ctrl)
+                    _step_again(nat, v, c, b, saved, u)
+                    resteps += 1
+                    torque, forced, over = acted_pd_torque(v.qpos, v.qvel, c.jq, c.jd, u, c.kp, c.kd, c.limit,
+                                                           c.limited, q0, v0, c.position_next, c.velocity_next)
+                    applied = _applied(v, c)
+                    if not bounds_hold(b, applied):
+                        unresolved += 1
+                break
+            resteps += 1
+            if over:
+                for j in range(nj):
+                    if forced[j] != 0.0:
+                        u[j] = forced[j] * c.force_saturation
+            _step_again(nat, v, c, b, saved, u)
+        accept_step(b, applied)
+        if recorded and iterations:
+            r.states[n_rec - 1, c.ctrl_at : c.ctrl_at + v.ctrl.shape[0]] = v.ctrl  # the controls that acted
+        total = 0.0
+        for j in range(nj):
+            work[j] = torque[j] * (v.qpos[c.jq[j]] - q0[j])
+            total += work[j]
+        r.scalars[1] += total
+        if recorded:
+            _record_first_step(b, r, n_rec - 1, c.n_legs)
+        _record_add(b, r, torque, work, c.window)
+        if (k + 1) % every == 0:
+            _record_close(b, r, n_rec - 1, every, c.dt, c.n_legs)
+        k += 1
+    counters[0], counters[1], counters[2], counters[3] = resteps, unresolved, n_rec, k
+    return DONE, 0.0
+
+
+def run_engine(native: Native, d: mujoco.MjData, settings: EngineSettings, soil: SoilBuffers, rec: Recording,
+               feedforward: np.ndarray, reference: np.ndarray, n_steps: int) -> EngineOutcome:
+    """Step a run compiled (:func:`engine_loop`) and say how it ended.
+
+    Args:
+        native: the run's model and data for compiled code (:meth:`Native.of`).
+        d: the run's MjData, at t = 0 (its views are what the engine steps).
+        settings: the run's :class:`EngineSettings`.
+        soil: the soil's buffers (:func:`legsim.physics.contact.soil_buffers`).
+        rec: where the signals go (:func:`recording`, n_steps // every + 1 samples).
+        feedforward, reference: (n_steps + every, J) the PD feed-forward and q_ref of every step.
+        n_steps: the run's steps (it runs one interval past the last sample).
+    """
+    counters = np.zeros(4, dtype=np.int64)
+    code, detail = engine_loop(native.as_tuple(), MjViews.of(d), settings, soil, rec,
+                               np.ascontiguousarray(feedforward), np.ascontiguousarray(reference), n_steps, counters)
+    fell = int(rec.scalars[4])
+    return EngineOutcome(code=int(code), step=int(counters[3]), n_samples=int(counters[2]),
+                         fell_step=None if fell < 0 else fell, resteps=int(counters[0]),
+                         unresolved_steps=int(counters[1]), energy_created=float(rec.scalars[3]), detail=float(detail))

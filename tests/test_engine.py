@@ -1,0 +1,44 @@
+"""The compiled engine steps exactly what the Python loop steps, and records what acted during the run."""
+
+import numpy as np
+import pytest
+
+import legsim
+from legsim.physics.simulation import Simulation
+
+CASES = {
+    "paper trot": ("examples/paper_quadruped.toml", ["simulation.duration=1"]),
+    "saturated trot (coupled solve)": ("examples/paper_quadruped.toml",
+                                       ["simulation.duration=1", "ground.soil.tangential_limit=[-100, 100]"]),
+    "Coulomb trot": ("examples/paper_quadruped.toml", ["simulation.duration=1", "ground.soil.friction=0.5"]),
+    "looptune fall, torque limits": ("examples/paper_quadruped_looptune.toml", ["simulation.duration=1"]),
+    "implicitfast": ("examples/paper_quadruped.toml", ["simulation.duration=0.5", "simulation.integrator=implicitfast"]),
+}
+
+
+@pytest.mark.parametrize("case", CASES)
+def test_the_engine_is_the_python_loop_bit_for_bit(case):
+    path, over = CASES[case]
+    cfg = legsim.load_config(path, ["simulation.progress=false", *over])
+    compiled = Simulation(cfg)
+    assert compiled.uses_engine()
+    looped = Simulation(cfg)
+    looped.python_loop = True
+    a, b = compiled.run(), looped.run()
+    assert np.array_equal(a.state, b.state)
+    for name in a.signals:
+        if name == "foot_vel":  # the engine reads the soil actuators' velocity, the loop replays mj_objectVelocity
+            np.testing.assert_allclose(a.signals[name], b.signals[name], rtol=0, atol=1e-12)
+        else:
+            assert np.array_equal(a.signals[name], b.signals[name]), name
+    for key in ("status", "fell_at_s", "contact_resteps", "contact_inexact_steps", "contact_unresolved_impulse_Ns",
+                "energy_created_J", "distance_m", "peak_joint_torque_Nm"):
+        assert a.summary[key] == b.summary[key], key
+
+
+def test_foot_velocity_is_the_derivative_of_the_foot_position(make_config):
+    r = legsim.simulate(make_config("simulation.duration=1", "simulation.record_interval=0.0005"))
+    h = r.time[1] - r.time[0]
+    central = (r.foot_pos[2:] - r.foot_pos[:-2]) / (2 * h)
+    error = np.abs(r.foot_vel[1:-1] - central)
+    assert np.median(error) < 1e-3 * np.abs(central).max()
