@@ -370,13 +370,24 @@ def test_the_paper_trot_converges_in_the_time_step(make_config):
         assert figures[0.0005][key] == pytest.approx(figures[0.000125][key], rel=0.01), key
 
 
+SIXTEEN_LEGS = ("robot.body.layout=chain", "robot.body.n_blocks=8", "robot.legs.n_legs=16", "gait.type=cpg",
+                "simulation.duration=0.1")
+
+
 def test_a_step_solve_that_does_not_converge_is_not_ok(make_config):
-    """16 legs on the chain body: MuJoCo's discrete solve reports an unconverged inertia."""
-    cfg = make_config("robot.body.layout=chain", "robot.body.n_blocks=8", "robot.legs.n_legs=16", "gait.type=cpg",
-                      "simulation.duration=0.1")
-    r = legsim.simulate(cfg)
+    """16 legs with MuJoCo's default solver budget (100 iterations): the discrete step's
+    effective-metric solve runs out and MuJoCo warns at every step; the run says so."""
+    cfg = make_config(*SIXTEEN_LEGS)
+    robot = legsim.build_model(cfg)
+    robot.model.opt.iterations = 100
+    r = legsim.simulate(cfg, robot)
     assert r.summary["mujoco_warnings"].get("mjWARN_INERTIA", 0) > 0
     assert r.status == "unresolved" and "did not converge" in r.summary["error"]
+
+
+def test_sixteen_legs_step_without_solver_warnings(make_config):
+    r = legsim.simulate(make_config(*SIXTEEN_LEGS))
+    assert r.summary["mujoco_warnings"] == {} and r.status == "ok"
 
 
 def test_with_the_coulomb_bound_the_trot_obeys_the_law_from_the_file(make_config):

@@ -202,6 +202,11 @@ def build_model(cfg: Config) -> RobotModel:
     # (1e-8) the acted torques miss Newton's law by up to 1e-2 N m; at 1e-11 by 4e-6 N m,
     # at no extra cost here (tests/test_tune_inverse.py closes the equations of motion).
     spec.option.tolerance = 1e-11
+    # Its effective-metric solve (M + h D + h^2 K, with the soil dampers' couplings applied
+    # matrix-free) shares the solver's iteration budget: at MuJoCo's default 100 it runs
+    # out from 12 legs on (mjWARN_INERTIA at every step, "the M+K solve ran out of
+    # iterations"); 1000 converges at 16 legs, and a converged step stops far earlier.
+    spec.option.iterations = 1000
     spec.compiler.degree = False
     spec.visual.global_.offwidth = 1280
     spec.visual.global_.offheight = 720
