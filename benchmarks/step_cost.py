@@ -1,22 +1,38 @@
-"""Cost of a legsim physics step against the engine floor, measured in one run.
+"""Cost of a legsim step against the reference floor, and of the CLI around it, measured in one run.
 
-The floor is MuJoCo stepping the same compiled model with no Python in the loop:
-``mujoco.rollout`` replaying the controls that acted in a legsim run (recorded with
-every step), so that both step through the same 7 s trot; the script checks that the
-replay reproduces legsim's trajectory. legsim's step adds the soil contact kernel
-(with its re-steps where a touchdown, lift-off or saturation changes the law's rows),
-the PD feed-forward, recording and the fall, energy and divergence checks. Both are
-timed in alternating rounds and the best round of each is kept.
+The reference floor is the same robot with bodies, joints and PD actuators only (no
+soil actuators, no ground: ``simulation.ground = false``), stepped by
+``mujoco.rollout`` under ``implicitfast`` with the controls held: what MuJoCo itself
+costs for this robot. legsim's step is ``legsim.simulate`` on the paper trot at its
+default settings (the engine: the soil law and its active set, the PD feed-forward, the
+recording and the checks), timed in process. Each figure is the best of ``--rounds``
+alternating rounds.
 
-Prints figures as ``name=value`` lines: ``us_per_step_floor``, ``us_per_step_legsim``,
-``resteps_per_step``, ``rtf`` (in-process real-time factor of ``legsim.simulate`` on the
-7 s paper trot at its default settings) and ``ratio`` (legsim over floor, per step).
+Prints ``name=value`` lines:
+
+* ``us_per_step_floor``, ``us_per_step_legsim`` and their ``ratio``;
+* ``us_per_step_own_model``: legsim's own model (soil actuators, ground, its
+  integrator) replayed by ``mujoco.rollout`` with the controls that acted (checked to
+  reproduce legsim's trajectory), i.e. what the physics legsim simulates costs in MuJoCo,
+  and ``ratio_own_model`` (legsim over it);
+* ``resteps_per_step`` of the contact's active set;
+* ``rtf``: simulated over wall time of ``legsim.simulate`` on the 7 s trot;
+* ``cli_overhead_s``: ``legsim run`` from process start to files written, minus the
+  in-process simulate time;
+* ``import_ratio``: importing ``legsim.cli`` against importing ``mujoco`` alone (each in a
+  fresh interpreter, the interpreter's own start subtracted);
+* ``legs16_over_legs4``: the per-step cost of 16 legs (chain body) over 4 legs, both
+  trotting by CPG, and ``legs16_warnings``, MuJoCo's warnings in that run.
+
 Only public API is used.
 """
 
 from __future__ import annotations
 
 import argparse
+import subprocess
+import sys
+import tempfile
 import time
 from pathlib import Path
 
@@ -28,62 +44,133 @@ import legsim
 
 EXAMPLE = Path(__file__).resolve().parent.parent / "examples" / "paper_quadruped.toml"
 STATE = mujoco.mjtState.mjSTATE_INTEGRATION
+FULL = mujoco.mjtState.mjSTATE_FULLPHYSICS
 
 
-def _controls(m: mujoco.MjModel, states: np.ndarray) -> np.ndarray:
-    """(n, nu) ctrl vectors out of (n, nstate) mjSTATE_INTEGRATION rows."""
+def rollout_cost(m: mujoco.MjModel, x0: np.ndarray, controls: np.ndarray) -> float:
+    """Seconds per step of one ``mujoco.rollout`` of ``controls`` (1, n, nu) from x0 (1, nstate)."""
+    data = mujoco.MjData(m)
+    t0 = time.perf_counter()
+    rollout.rollout(m, data, x0, controls)
+    return (time.perf_counter() - t0) / controls.shape[1]
+
+
+def initial(m: mujoco.MjModel, d: mujoco.MjData) -> np.ndarray:
+    x0 = np.zeros((1, mujoco.mj_stateSize(m, FULL)))
+    mujoco.mj_getState(m, d, x0[0], FULL)
+    return x0
+
+
+def floor_inputs(cfg, n_steps: int):
+    """The reference floor's model, initial state and held controls."""
+    bare = legsim.load_config(EXAMPLE, ["simulation.progress=false", "simulation.ground=false",
+                                        "simulation.integrator=implicitfast"])
+    robot = legsim.build_model(bare)
+    m = robot.model
     d = mujoco.MjData(m)
-    out = np.zeros((states.shape[0], m.nu))
-    for i, x in enumerate(states):
+    d.qpos[3:7] = [1, 0, 0, 0]
+    mujoco.mj_forward(m, d)
+    hold = np.zeros(m.nu)
+    hold[: robot.n_joints] = robot.gains.kp * d.qpos[robot.joint_qpos]  # hold the posture
+    return m, initial(m, d), np.tile(hold, (1, n_steps, 1))
+
+
+def own_model_inputs(cfg):
+    """legsim's own model, its t = 0 state and the controls that acted at every step (from a run)."""
+    dt = cfg.simulation.timestep
+    every = legsim.load_config(EXAMPLE, ["simulation.progress=false", f"simulation.record_interval={dt}"])
+    sim = legsim.Simulation(every)
+    m = sim.robot.model
+    states = sim.run().state
+    d = mujoco.MjData(m)
+    controls = np.zeros((states.shape[0] - 1, m.nu))
+    for i, x in enumerate(states[:-1]):
         mujoco.mj_setState(m, d, x, STATE)
-        mujoco.mj_getState(m, d, out[i], mujoco.mjtState.mjSTATE_CTRL)
-    return out
+        mujoco.mj_getState(m, d, controls[i], mujoco.mjtState.mjSTATE_CTRL)
+    mujoco.mj_setState(m, d, states[0], STATE)
+    x0 = initial(m, d)
+    replay, _ = rollout.rollout(m, mujoco.MjData(m), x0, controls[None])
+    gap = float(np.abs(replay[0, -1, 1 : 1 + m.nq] - states[-1, 1 : 1 + m.nq]).max())
+    return m, x0, controls[None], gap
+
+
+def import_cost(module: str, rounds: int) -> float:
+    """Best seconds to import ``module`` in a fresh interpreter, the interpreter's start subtracted."""
+    code = f"import time; t = time.perf_counter(); import {module}; print(time.perf_counter() - t)"
+    best = np.inf
+    for _ in range(rounds):
+        out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
+        best = min(best, float(out))
+    return best
+
+
+def cli_wall(rounds: int) -> float:
+    """Best wall time of ``legsim run`` on the paper trot, process start to files written."""
+    best = np.inf
+    for _ in range(rounds):
+        with tempfile.TemporaryDirectory() as out:
+            t0 = time.perf_counter()
+            subprocess.run([sys.executable, "-m", "legsim.cli", "run", str(EXAMPLE), "--out", out,
+                            "--set", "simulation.progress=false"], check=True, capture_output=True)
+            best = min(best, time.perf_counter() - t0)
+    return best
+
+
+def per_step(over: list[str], rounds: int) -> tuple[float, dict]:
+    cfg = legsim.load_config(EXAMPLE, ["simulation.progress=false", *over])
+    best, summary = np.inf, None
+    for _ in range(rounds):
+        t0 = time.perf_counter()
+        r = legsim.simulate(cfg)
+        best = min(best, time.perf_counter() - t0)
+        summary = r.summary
+    return best / summary["steps"], summary
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--rounds", type=int, default=3)
-    parser.add_argument("--config", type=Path, default=EXAMPLE)
     args = parser.parse_args()
 
-    cfg = legsim.load_config(args.config, ["simulation.progress=false"])
-    dt = cfg.simulation.timestep
-    every_step = legsim.load_config(args.config, ["simulation.progress=false", f"simulation.record_interval={dt}"])
-    sim = legsim.Simulation(every_step)
-    m = sim.robot.model
-    recorded = sim.run()
-    assert recorded.status == "ok", recorded.summary["error"]
-    states = recorded.state
-    n_steps = states.shape[0] - 1
-    full = mujoco.mjtState.mjSTATE_FULLPHYSICS
-    d = mujoco.MjData(m)
-    mujoco.mj_setState(m, d, states[0], STATE)
-    x0 = np.zeros((1, mujoco.mj_stateSize(m, full)))
-    mujoco.mj_getState(m, d, x0[0], full)
-    controls = _controls(m, states[:n_steps])[None]
-    rollout_data = mujoco.MjData(m)
-    replay, _ = rollout.rollout(m, rollout_data, x0, controls)
-    gap = np.abs(replay[0, -1, 1 : 1 + m.nq] - states[n_steps, 1 : 1 + m.nq]).max()
-
-    legsim_best = floor_best = np.inf
+    cfg = legsim.load_config(EXAMPLE, ["simulation.progress=false"])
+    legsim.simulate(cfg)  # compile / load the cached kernels once
+    m_own, x_own, u_own, gap = own_model_inputs(cfg)
+    n_steps = u_own.shape[1]
+    m_floor, x_floor, u_floor = floor_inputs(cfg, n_steps)
+    legsim_best = floor_best = own_best = np.inf
     summary = None
     for _ in range(args.rounds):
-        run = legsim.Simulation(cfg, sim.robot if cfg == every_step else None)
         t0 = time.perf_counter()
-        result = run.run()
+        result = legsim.simulate(cfg)
         legsim_best = min(legsim_best, time.perf_counter() - t0)
         summary = result.summary
-        t0 = time.perf_counter()
-        rollout.rollout(m, rollout_data, x0, controls)
-        floor_best = min(floor_best, (time.perf_counter() - t0) / n_steps)
+        floor_best = min(floor_best, rollout_cost(m_floor, x_floor, u_floor))
+        own_best = min(own_best, rollout_cost(m_own, x_own, u_own))
     steps = summary["steps"]
-    print(f"model: nq={m.nq} nv={m.nv} nu={m.nu}, integrator {cfg.simulation.integrator}, dt={dt} s")
+    legsim_step = legsim_best / steps
+
+    four = ["gait.type=cpg", "simulation.duration=1"]
+    sixteen = ["robot.body.layout=chain", "robot.body.n_blocks=8", "robot.legs.n_legs=16", *four]
+    cost4, _ = per_step(four, args.rounds)
+    cost16, s16 = per_step(sixteen, args.rounds)
+
+    cli = cli_wall(args.rounds)
+    import_legsim, import_mujoco = import_cost("legsim.cli", 5), import_cost("mujoco", 5)
+
+    print(f"model: nq={m_own.nq} nv={m_own.nv} nu={m_own.nu}, integrator {cfg.simulation.integrator}, "
+          f"dt={cfg.simulation.timestep} s; floor model: nu={m_floor.nu}, implicitfast, no ground")
     print(f"replay check: rollout reproduces legsim's trajectory to {gap:.1e} (max |qpos| difference at the end)")
     print(f"us_per_step_floor={floor_best * 1e6:.2f}")
-    print(f"us_per_step_legsim={legsim_best / steps * 1e6:.2f}")
+    print(f"us_per_step_own_model={own_best * 1e6:.2f}")
+    print(f"us_per_step_legsim={legsim_step * 1e6:.2f}")
+    print(f"ratio={legsim_step / floor_best:.3f}")
+    print(f"ratio_own_model={legsim_step / own_best:.3f}")
     print(f"resteps_per_step={summary['contact_resteps'] / steps:.3f}")
     print(f"rtf={summary['duration_s'] / legsim_best:.2f}")
-    print(f"ratio={legsim_best / steps / floor_best:.3f}")
+    print(f"cli_overhead_s={cli - legsim_best:.3f}")
+    print(f"import_ratio={import_legsim / import_mujoco:.3f}")
+    print(f"legs16_over_legs4={cost16 / cost4:.2f}")
+    print(f"legs16_warnings={sum(s16['mujoco_warnings'].values())}")
 
 
 if __name__ == "__main__":
