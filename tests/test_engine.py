@@ -42,3 +42,14 @@ def test_foot_velocity_is_the_derivative_of_the_foot_position(make_config):
     central = (r.foot_pos[2:] - r.foot_pos[:-2]) / (2 * h)
     error = np.abs(r.foot_vel[1:-1] - central)
     assert np.median(error) < 1e-3 * np.abs(central).max()
+
+
+def test_the_saved_state_drops_its_zero_columns_and_loads_whole(make_config, tmp_path):
+    r = legsim.simulate(make_config("simulation.duration=0.2"))
+    r.save(tmp_path)
+    with np.load(tmp_path / "result.npz") as z:
+        stored, columns = z["state"], z["state_columns"]
+    assert stored.shape[1] < r.state.shape[1] and np.all(np.any(stored != 0, axis=0))
+    back = legsim.Result.load(tmp_path)
+    assert np.array_equal(back.state, r.state)
+    assert not list(tmp_path.glob(".*.tmp"))  # no temporary left behind

@@ -10,8 +10,10 @@ On disk a result is a directory with three files:
 
 from __future__ import annotations
 
+import contextlib
 import json
 import math
+import os
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -103,10 +105,20 @@ class Result:
         arrays["joint_names"] = np.array(self.joint_names, dtype=str)
         arrays["spine_names"] = np.array(self.spine_names, dtype=str)
         if self.state is not None:
-            arrays["state"] = self.state
-        np.savez(out / "result.npz", **arrays)  # uncompressed: no zlib pass on writing
-        (out / "summary.json").write_text(json.dumps(json_ready(self.summary), indent=2) + "\n")
-        (out / "config.toml").write_text(self.config_toml)
+            # only the state columns that are ever non-zero (applied forces, mocap, ... are
+            # zero in most runs): state_columns says where they go, state_size how wide a row is
+            used = np.nonzero(np.any(self.state != 0.0, axis=0))[0]
+            arrays["state"] = np.ascontiguousarray(self.state[:, used])
+            arrays["state_columns"] = used
+            arrays["state_size"] = np.array(self.state.shape[1])
+        # each file written to a temporary name and renamed: a partial file never looks valid
+        with _atomic(out / "result.npz") as tmp:
+            with open(tmp, "wb") as f:
+                np.savez(f, **arrays)  # uncompressed: no zlib pass on writing
+        with _atomic(out / "summary.json") as tmp:
+            tmp.write_text(json.dumps(json_ready(self.summary), indent=2) + "\n")
+        with _atomic(out / "config.toml") as tmp:
+            tmp.write_text(self.config_toml)
         return out
 
     def plot(self, names: list[str] | None = None, save_dir: str | Path | None = None, fmt: str = "png") -> dict:
@@ -134,6 +146,11 @@ class Result:
         joint_names = [str(s) for s in arrays.pop("joint_names")]
         spine_names = [str(s) for s in arrays.pop("spine_names")]
         state = arrays.pop("state", None)
+        columns, size = arrays.pop("state_columns", None), arrays.pop("state_size", None)
+        if state is not None and columns is not None:
+            full = np.zeros((state.shape[0], int(size)))
+            full[:, columns] = state
+            state = full
         summary = json.loads((d / "summary.json").read_text())
         return cls(arrays, joint_names, spine_names, summary, (d / "config.toml").read_text(), state)
 
@@ -163,6 +180,18 @@ def json_ready(value):
     if isinstance(value, np.bool_):
         return bool(value)
     return value
+
+
+@contextlib.contextmanager
+def _atomic(path: Path):
+    """A temporary path beside ``path``, renamed onto it when the block succeeds (removed if not)."""
+    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
+    try:
+        yield tmp
+        os.replace(tmp, path)
+    finally:
+        if tmp.exists():
+            tmp.unlink()
 
 
 def fall_time(time, trunk_height, base_quat, min_height: float, max_tilt: float) -> float | None:
