@@ -162,6 +162,19 @@ def test_same_results_for_any_executor_and_worker_count(tmp_path):
     assert (frames[0]["status"] == "ok").all()
 
 
+def test_batches_give_the_single_runs_bit_for_bit_and_keep_failures_apart(tmp_path):
+    """Points in batches of 3 on a worker's 2 threads: the same table as one point per task,
+    an invalid point is its own row, the rest of its batch runs."""
+    cfg = base_config()
+    params = [parse_param("robot.body.spine.stiffness=-1,300,3000"), parse_param("gait.trot.frequency=1.8,2.2")]
+    with LocalExecutor(2) as ex:
+        single = run_sweep(cfg, params, tmp_path / "single", executor=ex, progress=False)
+        batched = run_sweep(cfg, params, tmp_path / "batched", executor=ex, progress=False, batch=3, threads=2)
+    pd.testing.assert_frame_equal(comparable(batched), comparable(single))
+    assert (batched[batched["robot.body.spine.stiffness"] == -1]["status"] == "invalid").all()
+    assert batched[batched["robot.body.spine.stiffness"] > 0]["status"].isin(["ok", "fell"]).all()
+
+
 def test_unreachable_scheduler_is_a_clear_error(tmp_path):
     r = CliRunner().invoke(app, ["sweep", "examples/paper_quadruped.toml", "--param", "gait.trot.frequency=1,2",
                                  "--scheduler", "tcp://127.0.0.1:9", "--out", str(tmp_path)])

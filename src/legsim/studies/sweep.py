@@ -283,6 +283,27 @@ def run_point(base_toml: str, point: dict, save_dir: str | None = None) -> dict:
     return row
 
 
+def run_batch(base_toml: str, items: list[tuple[dict, str | None]], threads: int = 2) -> list[dict]:
+    """Run several points in one worker task, ``threads`` at a time (never raises).
+
+    legsim's engine steps with the GIL released (numba ``nogil``), so the simulations of
+    a batch run side by side on the worker's threads; model building and summaries
+    share the GIL. Each point is :func:`run_point`: a failure is that point's row, the
+    others go on. Results are those of single runs, bit for bit (the same code).
+
+    Args:
+        base_toml: the resolved base configuration as TOML text.
+        items: (point, save_dir or None) per run.
+        threads: simulations at once.
+    """
+    from concurrent.futures import ThreadPoolExecutor
+
+    if threads <= 1 or len(items) <= 1:
+        return [run_point(base_toml, point, save) for point, save in items]
+    with ThreadPoolExecutor(threads) as pool:
+        return list(pool.map(lambda item: run_point(base_toml, *item), items))
+
+
 class _Table:
     """The results of a study directory.
 
@@ -370,7 +391,8 @@ class _Progress:
 
 
 def run_sweep(config, params: list[Param], out: str | Path, method: str = "grid", samples: int | None = None,
-              seed: int = 0, executor=None, save_runs: bool = False, progress: bool = True):
+              seed: int = 0, executor=None, save_runs: bool = False, progress: bool = True, batch: int = 1,
+              threads: int = 2):
     """Run a sweep into ``out`` and return its results table (a pandas DataFrame).
 
     Args:
@@ -378,6 +400,8 @@ def run_sweep(config, params: list[Param], out: str | Path, method: str = "grid"
         params: from :func:`parse_param`.
         executor: from :func:`legsim.studies.executors.make_executor` (default: all local cores).
         save_runs: also write every run's files under ``out/runs/<point_id>/``.
+        batch: points per worker task (:func:`run_batch`); 1 sends every point on its own.
+        threads: simulations a worker runs at once within a batch.
     """
     from legsim.config import config_to_toml
     from legsim.studies.executors import make_executor
@@ -399,18 +423,25 @@ def run_sweep(config, params: list[Param], out: str | Path, method: str = "grid"
     bar = _Progress(len(todo), progress)
     try:
         handles = {}
-        for i, p in todo:
-            run_dir = str(out / "runs" / point_id(p)) if save_runs else None
-            handles[ex.submit(run_point, base, p, run_dir)] = (i, p)
+        size = max(1, int(batch))
+        for start in range(0, len(todo), size):
+            group = todo[start : start + size]
+            items = [(p, str(out / "runs" / point_id(p)) if save_runs else None) for _, p in group]
+            if size == 1:
+                handles[ex.submit(run_point, base, *items[0])] = group
+            else:
+                handles[ex.submit(run_batch, base, items, threads)] = group
         for h in ex.as_completed(list(handles)):
-            i, p = handles[h]
+            group = handles[h]
             try:
-                row = ex.result(h)
-            except Exception as e:  # the worker itself died
-                row = {"status": "error", "error": f"worker failed: {type(e).__name__}: {e}"}
-            row.update({"point_index": i, "point_id": point_id(p), **p})
-            table.add(row)
-            bar.update(row["status"])
+                rows = ex.result(h)
+                rows = [rows] if isinstance(rows, dict) else rows
+            except Exception as e:  # the worker itself died: every point of its task is an error row
+                rows = [{"status": "error", "error": f"worker failed: {type(e).__name__}: {e}"} for _ in group]
+            for (i, p), row in zip(group, rows):
+                row.update({"point_index": i, "point_id": point_id(p), **p})
+                table.add(row)
+                bar.update(row["status"])
     finally:
         table.close()
         bar.close()
