@@ -32,6 +32,7 @@ bench: setup
 	$(BIN)/python benchmarks/sweep_throughput.py
 	$(BIN)/python benchmarks/convergence.py
 	$(BIN)/python benchmarks/contact_study.py
+	$(BIN)/python benchmarks/integrators.py
 
 clean:
 	rm -rf $(VENV) out .pytest_cache

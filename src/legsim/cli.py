@@ -10,6 +10,7 @@ from typing import Annotated, Optional
 import typer
 
 from legsim.errors import LegsimError
+from legsim.result import Status
 
 app = typer.Typer(
     add_completion=False,
@@ -78,7 +79,7 @@ def run(
     if result.error is not None:
         typer.echo(f"error: {result.error}", err=True)
         raise typer.Exit(3)
-    if result.status == "unresolved":
+    if result.status == Status.UNRESOLVED:
         typer.echo(f"error: {s['error']}", err=True)
         raise typer.Exit(5)
 
@@ -322,7 +323,7 @@ def tune(
     def line(label, ev):
         e = "-" if ev.energy_per_distance_Jpm is None else f"{ev.energy_per_distance_Jpm:.1f}"
         t = "-" if ev.tracking_rms_rad is None else f"{ev.tracking_rms_rad:.4f}"
-        fell = f"fell at {ev.fell_at_s:.2f} s" if ev.status != "ok" else "walks"
+        fell = f"fell at {ev.fell_at_s:.2f} s" if ev.status != Status.OK else "walks"
         typer.echo(f"  {label:8s} hip kp {ev.gains[0]:8.1f} kd {ev.gains[1]:6.2f}  knee kp {ev.gains[2]:8.1f} "
                    f"kd {ev.gains[3]:6.2f}  tracking {t} rad  E_av {e} J/m  {ev.distance_m:.2f} m  {fell}")
 
@@ -334,7 +335,7 @@ def tune(
     out.parent.mkdir(parents=True, exist_ok=True)
     out.write_text(config_to_toml(tuned))
     typer.echo(f"wrote {out}: run it with `legsim run {out}`")
-    if res.best.status != "ok":
+    if res.best.status != Status.OK:
         typer.echo("warning: no candidate walked the whole run; try --evaluations or a different --bandwidth",
                    err=True)
         raise typer.Exit(4)

@@ -11,6 +11,7 @@ On disk a result is a directory with three files:
 from __future__ import annotations
 
 import contextlib
+import enum
 import json
 import math
 import os
@@ -19,7 +20,7 @@ from pathlib import Path
 
 import numpy as np
 
-__all__ = ["Result", "SIGNALS", "summarize", "fall_time", "fall_direction", "json_ready", "format_value"]
+__all__ = ["Result", "Status", "SIGNALS", "summarize", "fall_time", "fall_direction", "json_ready", "format_value"]
 
 #: name -> (shape, unit, meaning); n = samples, J = leg joints, S = spine hinges, L = legs
 SIGNALS: dict[str, tuple[str, str, str]] = {
@@ -94,8 +95,8 @@ class Result:
 
     @property
     def status(self) -> str:
-        """"ok", "fell", "diverged" or "error" (an online gait stopped the run)."""
-        return self.summary["status"]
+        """How the run ended (:class:`Status`)."""
+        return Status(self.summary["status"])
 
     def save(self, directory: str | Path) -> Path:
         """Write ``result.npz``, ``summary.json`` and ``config.toml`` into ``directory``."""
@@ -180,6 +181,33 @@ def json_ready(value):
     if isinstance(value, np.bool_):
         return bool(value)
     return value
+
+
+class Status(str, enum.Enum):
+    """How a run ended (``summary["status"]``; a ``str``, so it compares to and serialises as its value).
+
+    ``OK``: ran its duration; ``FELL``: a fall criterion was crossed (the run went on for
+    ``fall.stop_after``); ``DIVERGED``: an instability (MuJoCo's bad-state warnings,
+    velocities beyond 1e3, energy created by the step), exit code 3; ``UNRESOLVED``: the
+    step cannot resolve the soil, the contact missed the law or MuJoCo's step solve did
+    not converge, exit code 5; ``ERROR``: an online gait could not go on (or, in a study,
+    a run failed); ``INVALID``: a study point whose configuration was refused.
+    """
+
+    OK = "ok"
+    FELL = "fell"
+    DIVERGED = "diverged"
+    UNRESOLVED = "unresolved"
+    ERROR = "error"
+    INVALID = "invalid"
+
+    def __str__(self) -> str:
+        return self.value
+
+    @property
+    def completed(self) -> bool:
+        """The run is a result to use (walked its duration or fell, as physics says)."""
+        return self in (Status.OK, Status.FELL)
 
 
 @contextlib.contextmanager

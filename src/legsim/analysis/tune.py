@@ -38,6 +38,8 @@ from dataclasses import dataclass, field
 import mujoco
 import numpy as np
 
+from legsim.result import Status
+
 __all__ = ["JointPlant", "linearize_joints", "design_gains", "TuneResult", "tune", "with_gains"]
 
 
@@ -136,7 +138,7 @@ class Evaluation:
 
     gains: tuple[float, float, float, float]  # kp_hip, kd_hip, kp_knee, kd_knee
     cost: float
-    status: str
+    status: Status
     fell_at_s: float | None
     tracking_rms_rad: float | None
     energy_per_distance_Jpm: float | None
@@ -167,7 +169,7 @@ class TuneResult:
 
 def _cost(status: str, t_fail: float | None, tracking: float | None, cot: float | None, duration: float) -> float:
     """Refinement cost: tracking / 0.02 rad + cost of transport when walking; 10 + 10 (1 - t_fail / T) if not."""
-    if status != "ok":
+    if status != Status.OK:
         return 10.0 + 10.0 * (1.0 - (t_fail or 0.0) / duration)
     effort = cot if cot is not None and math.isfinite(cot) else 10.0
     return (tracking or 0.0) / 0.02 + effort
@@ -182,7 +184,7 @@ def _evaluate(config, gains) -> Evaluation:
     t_fail = s.get("fell_at_s") or s.get("diverged_at_s")
     track, e_av, cot = s.get("tracking_rms_rad"), s.get("energy_per_distance_Jpm"), s.get("cost_of_transport")
     cost = _cost(s["status"], t_fail, track, cot, cfg.simulation.duration)
-    return Evaluation(tuple(float(g) for g in gains), cost, s["status"], t_fail, track, e_av, cot,
+    return Evaluation(tuple(float(g) for g in gains), cost, Status(s["status"]), t_fail, track, e_av, cot,
                       s["distance_m"])
 
 

@@ -41,10 +41,12 @@ convex, so that set exists and is unique. Only if that fails
 :data:`MAX_COUPLED_SOLVES` times does a cycling row keep its bound (the force does
 not cross it, but misses the law; counted as inexact and as unresolved impulse).
 
-The per-step work (the law, the rows, the checks, the foot velocities) is compiled
-with numba (:func:`legsim.physics.soil.step_force_kernel` and the kernels here, on flat arrays); the rare paths (the
-Coulomb secant, the last-resort clamp) stay in Python. :func:`legsim.physics.soil.step_force`
-is the reference the tests compare it with.
+Every step of it is compiled with numba on one :class:`SoilBuffers` record
+(:func:`legsim.physics.soil.step_force_flat` and the functions here: the law, the
+rows, the checks, the Coulomb secant, the coupled solve, the last-resort clamp), so
+that :mod:`legsim.physics.engine` runs them inside its compiled loop and
+:class:`SoilContact` from Python. :func:`legsim.physics.soil.step_force` is the
+reference the tests compare the law with.
 """
 
 from __future__ import annotations
@@ -57,7 +59,7 @@ import numpy as np
 from numba import njit
 
 from legsim.physics.native import call_box_qp, functions
-from legsim.physics.soil import SoilParams, step_force_kernel
+from legsim.physics.soil import SoilParams, step_force_flat
 
 __all__ = ["SoilContact", "SoilBuffers", "soil_buffers", "box_qp", "box_qp_kernel", "begin_step", "check_step",
            "coupled_setup", "set_trial", "coupled_finish", "accept_step", "bounds_hold", "clamp_to_bounds",
@@ -120,7 +122,7 @@ def _rows_kernel(pos, force, contact, anchor, damping, sliding, lock, locked, pr
 @njit(cache=True)
 def _apply_kernel(pos, vel, stored, was, free, prm, lock, locked, s, g, used, slide_rows, ctrl):
     """Law at vel, its rows into s, g and MuJoCo's ctrl; returns the law when a foot slides, else None."""
-    law = step_force_kernel(pos, vel, stored, was, free, prm)
+    law = step_force_flat(pos, vel, stored, was, free, prm)
     force, contact, anchor, damping, sliding = law[0], law[1], law[2], law[3], law[4]
     _rows_kernel(pos, force, contact, anchor, damping, sliding, lock, locked, prm, s, g, used)
     slide_rows[:] = False
@@ -238,7 +240,7 @@ def _retry_kernel(pos, vel, stored, was, free, prm, s, g, used, locked, lock, se
                   seen_in, seen_out, slide_rows, may_lock):
     """One check of a step: (consistent, acted force, law, cycling rows); updates locks and held-free feet."""
     acted = s - g * vel
-    law = step_force_kernel(pos, vel, stored, was, free, prm)
+    law = step_force_flat(pos, vel, stored, was, free, prm)
     ok = _consistent_kernel(acted, law[0], locked, used, slide_rows, law[4], prm)
     cycling = _lock_kernel(acted, law[0], s, g, used, seen_sat, seen_lin, seen_bad, lock, locked, may_lock)
     contact = law[1]
@@ -265,7 +267,7 @@ def _accept_kernel(pos, vel, stored, was, free, prm, s, g, law, slide_rows, slip
     force = s - g * vel
     anchor, sliding, nxt = law[2], law[4], law[5].copy()
     if free.any():
-        pure = step_force_kernel(pos, vel, stored, was, np.zeros(n, dtype=np.bool_), prm)[0]
+        pure = step_force_flat(pos, vel, stored, was, np.zeros(n, dtype=np.bool_), prm)[0]
     else:
         pure = law[0]
     exact = True
@@ -366,7 +368,7 @@ def box_qp(hessian: np.ndarray, linear: np.ndarray, lo: np.ndarray, hi: np.ndarr
 class SoilBuffers(NamedTuple):
     """Every array the active set works on (flat, n feet); compiled functions take it whole.
 
-    Inputs of the step: ``prm`` (12,) the constants (see :func:`step_force_kernel`),
+    Inputs of the step: ``prm`` (12,) the constants (see :func:`step_force_flat`),
     ``pos`` (3 n,) the feet at the start of the step, ``stored`` (2 n,) anchors and
     ``was`` (n,) inside-flags the step starts from. The rows written: ``s``, ``g``
     (3 n,), ``used`` (n,) their contact flags. This step's memory: ``free`` (held-free
@@ -569,7 +571,7 @@ def coupled_setup(b, vel, ctrl):
     and ``forces`` (k + 1, k) the constant forces of the k + 1 trial steps, COUPLED_PROBE
     apart. Write each with :func:`set_trial` before its step.
     """
-    law = step_force_kernel(b.pos, vel, b.stored, b.was, b.free, b.prm)
+    law = step_force_flat(b.pos, vel, b.stored, b.was, b.free, b.prm)
     anchor, damping, sliding = law[2], law[3], law[4]
     k = 0
     for j in range(b.seen_bad.shape[0]):
@@ -687,7 +689,7 @@ def clamp_to_bounds(b, vel, margin, ctrl):
 @njit(cache=True)
 def accept_step(b, vel):
     """Commit the accepted step: acted forces, anchors, slip, exactness and its counters."""
-    law = step_force_kernel(b.pos, vel, b.stored, b.was, b.free, b.prm)
+    law = step_force_flat(b.pos, vel, b.stored, b.was, b.free, b.prm)
     force, exact, unresolved, nxt, inside = _accept_kernel(b.pos, vel, b.stored, b.was, b.free, b.prm, b.s, b.g, law,
                                                            b.slide_rows, b.slip)
     b.force[:] = force

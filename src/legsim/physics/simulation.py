@@ -49,7 +49,7 @@ from legsim.gaits.base import Gait
 from legsim.gaits.registry import make_gait
 from legsim.robots.model import RobotModel, build_model, model_key
 from legsim.physics.resolution import energy_threshold, soil_resolution
-from legsim.result import Result, fall_time, summarize
+from legsim.result import Result, Status, fall_time, summarize
 from legsim.physics.soil import SoilParams, spring_energy
 
 __all__ = ["simulate", "Simulation", "initial_state", "PEAK_WINDOW", "UNRESOLVED_SHARE"]
@@ -264,31 +264,31 @@ class Simulation:
         wall = _time.perf_counter() - wall0  # stepping and signal reconstruction
         simulated = float(signals["time"][-1]) if signals["time"].size else 0.0
         if refused:
-            status, error = "unresolved", resolution.message
+            status, error = Status.UNRESOLVED, resolution.message
         elif isinstance(outcome.error, SimulationDiverged):
-            status, error = "diverged", str(outcome.error)
+            status, error = Status.DIVERGED, str(outcome.error)
         elif outcome.error is not None:
-            status, error = "error", str(outcome.error)
+            status, error = Status.ERROR, str(outcome.error)
         elif any(k in warnings for k in _SOLVE_WARNINGS):
             failed = {k: warnings[k] for k in _SOLVE_WARNINGS if k in warnings}
-            status = "unresolved"
+            status = Status.UNRESOLVED
             error = (f"MuJoCo's step solve did not converge ({failed}, of {outcome.n_samples * every} steps): "
                      f"the results are not those of the model; try a smaller simulation.timestep or fewer legs")
         elif outcome.unresolved_steps > 0:
-            status = "unresolved"
+            status = Status.UNRESOLVED
             error = (f"in {outcome.unresolved_steps} steps the soil contact found no force within its bounds in "
                      f"{MAX_ITERATIONS} active-set iterations; try a smaller simulation.timestep")
         elif outcome.unresolved_impulse > UNRESOLVED_SHARE * robot.total_mass * cfg.simulation.gravity * simulated:
-            status = "unresolved"
+            status = Status.UNRESOLVED
             error = (f"in {outcome.inexact_steps} steps the soil contact could not match the law with its "
                      f"saturations (rows kept at a bound); there the force that acted differs from the law by "
                      f"{outcome.unresolved_impulse:.3g} N s in all, more than {100 * UNRESOLVED_SHARE:g} % of the "
                      f"weight's impulse; try a smaller simulation.timestep, or ground.soil.friction instead of "
                      f"ground.soil.tangential_limit")
         elif outcome.fell_at is not None:
-            status, error = "fell", None
+            status, error = Status.FELL, None
         else:
-            status, error = "ok", None
+            status, error = Status.OK, None
         info = {
             "name": cfg.name,
             "status": status,

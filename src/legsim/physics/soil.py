@@ -32,7 +32,7 @@ import numpy as np
 from numba import njit
 
 __all__ = [
-    "SoilParams", "SoilState", "step_force_kernel", "spring_energy_kernel", "in_contact", "update_anchor", "soil_terms", "soil_force", "saturate",
+    "SoilParams", "SoilState", "step_force_kernel", "step_force_flat", "spring_energy_kernel", "in_contact", "update_anchor", "soil_terms", "soil_force", "saturate",
     "coulomb_bound", "touchdown_point", "StepForce", "step_force", "spring_energy",
 ]
 
@@ -332,6 +332,16 @@ def spring_energy(foot_pos, anchor, contact, p: SoilParams) -> float:
 
 @njit(cache=True)
 def step_force_kernel(pos, vel, stored, was, free, prm):
+    """:func:`step_force` for every foot at once, compiled (:func:`step_force_flat`), to call from Python.
+
+    (A separate entry point: numba's cache mis-boxes the boolean arrays of a function
+    whose compiled code was first loaded as part of the engine's.)
+    """
+    return step_force_flat(pos, vel, stored, was, free, prm)
+
+
+@njit(cache=True, nogil=True)
+def step_force_flat(pos, vel, stored, was, free, prm):
     """:func:`step_force` for every foot at once, compiled: the form the simulation runs.
 
     Args (flat arrays, n feet):

@@ -25,6 +25,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from legsim.errors import ConfigError
+from legsim.result import Status
 
 __all__ = ["Objective", "Constraint", "parse_objective", "parse_constraint", "metric_names", "optimize"]
 
@@ -179,7 +180,7 @@ def optimize(config, params, objective: Objective, constraints=(), trials: int =
             for key in ("status", "error", "distance_m", "fell"):
                 if row.get(key) is not None:
                     trial.set_user_attr(key, row[key])
-            if row.get("status") in ("invalid", "error", "diverged") or broken or not _finite(value):
+            if row.get("status") in (Status.INVALID, Status.ERROR, Status.DIVERGED) or broken or not _finite(value):
                 reason = row.get("error") or (f"constraint {broken[0]!r} not met" if broken else
                                               f"{objective.name} = {value!r} is not a finite number")
                 trial.set_user_attr("failed_because", reason)

@@ -34,6 +34,7 @@ from pathlib import Path
 import numpy as np
 
 from legsim.errors import ConfigError, LegsimError
+from legsim.result import Status
 
 __all__ = [
     "Param",
@@ -276,9 +277,9 @@ def run_point(base_toml: str, point: dict, save_dir: str | None = None) -> dict:
         if save_dir is not None:
             result.save(save_dir)
     except LegsimError as e:
-        row = {"status": "invalid" if isinstance(e, ValueError) else "error", "error": str(e)}
+        row = {"status": (Status.INVALID if isinstance(e, ValueError) else Status.ERROR).value, "error": str(e)}
     except Exception as e:  # a bug or a MuJoCo failure: keep it as a row, the study goes on
-        row = {"status": "error", "error": f"{type(e).__name__}: {e}"}
+        row = {"status": Status.ERROR.value, "error": f"{type(e).__name__}: {e}"}
     row["task_time_s"] = time.perf_counter() - t0
     return row
 
@@ -375,7 +376,7 @@ class _Progress:
 
     def update(self, status: str) -> None:
         self.done += 1
-        self.failed += status not in ("ok", "fell")
+        self.failed += not Status(status).completed
         left = self.total - self.done
         if self.bar is not None:
             self.bar.set_postfix(finished=self.done, failed=self.failed, remaining=left)
@@ -437,7 +438,8 @@ def run_sweep(config, params: list[Param], out: str | Path, method: str = "grid"
                 rows = ex.result(h)
                 rows = [rows] if isinstance(rows, dict) else rows
             except Exception as e:  # the worker itself died: every point of its task is an error row
-                rows = [{"status": "error", "error": f"worker failed: {type(e).__name__}: {e}"} for _ in group]
+                rows = [{"status": Status.ERROR.value, "error": f"worker failed: {type(e).__name__}: {e}"}
+                        for _ in group]
             for (i, p), row in zip(group, rows):
                 row.update({"point_index": i, "point_id": point_id(p), **p})
                 table.add(row)
@@ -484,14 +486,14 @@ def plot_sweep(directory: str | Path, metric: str, x: str | None = None, y: str 
     for a in axes:
         if a not in swept:
             raise LegsimError(f"{a!r} is not a swept parameter; swept: {', '.join(swept)}")
-    ok = df["status"].isin(["ok", "fell"])
+    ok = df["status"].isin([Status.OK.value, Status.FELL.value])
     values = df[metric].astype(float).where(ok)
     fig, ax = plt.subplots(figsize=(7, 5))
     if len(axes) == 1:
         a = axes[0]
         order = np.argsort(df[a].to_numpy(dtype=float))
         ax.plot(df[a].to_numpy(dtype=float)[order], values.to_numpy()[order], "o-", label=metric)
-        fell = df["status"] == "fell"
+        fell = df["status"] == Status.FELL.value
         if fell.any():
             ax.plot(df.loc[fell, a].astype(float), values[fell], "rx", ms=9, label="fell")
         bad = ~ok
