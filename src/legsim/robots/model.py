@@ -179,15 +179,9 @@ def _add_segment(parent, name: str, pos, joint: str, length: float, limits, legs
     return body
 
 
-def build_model(cfg: Config) -> RobotModel:
-    """Build and compile the robot described by ``cfg``.
-
-    Raises:
-        ModelError: if MuJoCo rejects the model.
-    """
-    body_cfg, legs = cfg.robot.body, cfg.robot.legs
+def _new_spec(cfg: Config) -> mujoco.MjSpec:
+    """The spec with the simulation options, visuals, light and the world-origin site."""
     sim = cfg.simulation
-    d, w, h = body_cfg.block_size
     spec = mujoco.MjSpec()
     spec.modelname = "legsim_robot"
     spec.option.timestep = sim.timestep
@@ -210,7 +204,6 @@ def build_model(cfg: Config) -> RobotModel:
     spec.compiler.degree = False
     spec.visual.global_.offwidth = 1280
     spec.visual.global_.offheight = 720
-
     # visuals only (renderer and viewer): a sky and a checkered ground to see the motion
     spec.add_texture(name="sky", type=mujoco.mjtTexture.mjTEXTURE_SKYBOX, builtin=mujoco.mjtBuiltin.mjBUILTIN_GRADIENT,
                      rgb1=[0.62, 0.76, 0.9], rgb2=[0.97, 0.97, 1.0], width=128, height=128)
@@ -220,66 +213,66 @@ def build_model(cfg: Config) -> RobotModel:
     world = spec.worldbody
     world.add_light(pos=[0, 0, 4], dir=[0, 0, -1], type=mujoco.mjtLightType.mjLIGHT_DIRECTIONAL)
     world.add_site(name="world_origin", pos=[0, 0, 0], size=[0.005, 0, 0], group=5)
-    if sim.ground:
-        world.add_geom(
-            name="ground",
-            type=mujoco.mjtGeom.mjGEOM_PLANE,
-            size=[0, 0, 0.05],
-            contype=_GROUND_TYPE,
-            conaffinity=_GROUND_AFFINITY,
-            friction=[cfg.ground.friction, 0.005, 0.0001],
-            solref=[cfg.ground.contact_timeconst, cfg.ground.contact_dampratio],
-            material="soil",
-        )
+    return spec
 
-    centres, parents, joints, hosts, sides, leg_x = _block_layout(cfg)
-    blocks = []
-    spine_names = []
+
+def _contact(cfg: Config) -> dict:
+    """MuJoCo contact parameters of the geoms that meet the ground (the blocks, the knees, the plane)."""
+    g = cfg.ground
+    return {"friction": [g.friction, 0.005, 0.0001], "solref": [g.contact_timeconst, g.contact_dampratio]}
+
+
+def _add_ground(spec: mujoco.MjSpec, cfg: Config) -> None:
+    spec.worldbody.add_geom(name="ground", type=mujoco.mjtGeom.mjGEOM_PLANE, size=[0, 0, 0.05], contype=_GROUND_TYPE,
+                            conaffinity=_GROUND_AFFINITY, material="soil", **_contact(cfg))
+
+
+def _add_trunk(spec: mujoco.MjSpec, cfg: Config, centres, parents, joints) -> tuple[list, list[str]]:
+    """The body blocks (block 1 free, the others hinged to their parent by the spine): (bodies, spine joint names)."""
+    body_cfg = cfg.robot.body
+    d, w, h = body_cfg.block_size
+    blocks, spine_names = [], []
     for i, parent in enumerate(parents):
         name = f"block_{i + 1}"
         if parent < 0:
-            b = world.add_body(name=name, pos=[0, 0, 1.0])
+            b = spec.worldbody.add_body(name=name, pos=[0, 0, 1.0])
             b.add_freejoint(name="root")
         else:
             b = blocks[parent].add_body(name=name, pos=list(centres[i] - centres[parent]))
             if body_cfg.layout != "rigid":
-                anchor, axes = joints[i]
-                for ax in axes:
-                    jn = f"spine_{parent + 1}_{i + 1}_{ax}"
-                    spine = body_cfg.spine
-                    j = b.add_joint(
-                        name=jn,
-                        type=mujoco.mjtJoint.mjJNT_HINGE,
-                        pos=list(anchor),
-                        axis=list(_AXES[ax]),
-                        stiffness=spine.stiffness,
-                        damping=spine.damping,
-                    )
-                    if spine.range is not None:
-                        j.limited = mujoco.mjtLimited.mjLIMITED_TRUE
-                        j.range = list(spine.range)
-                    spine_names.append(jn)
-        b.add_geom(
-            name=f"{name}_box",
-            type=mujoco.mjtGeom.mjGEOM_BOX,
-            size=[d / 2, w / 2, h / 2],
-            density=body_cfg.density,
-            contype=_ROBOT_TYPE,
-            conaffinity=_ROBOT_AFFINITY,
-            friction=[cfg.ground.friction, 0.005, 0.0001],
-            solref=[cfg.ground.contact_timeconst, cfg.ground.contact_dampratio],
-            rgba=[0.25, 0.4, 0.7, 1] if i % 2 == 0 else [0.3, 0.5, 0.8, 1],
-        )
+                spine_names += _add_spine(b, body_cfg.spine, parent, i, *joints[i])
+        b.add_geom(name=f"{name}_box", type=mujoco.mjtGeom.mjGEOM_BOX, size=[d / 2, w / 2, h / 2],
+                   density=body_cfg.density, contype=_ROBOT_TYPE, conaffinity=_ROBOT_AFFINITY,
+                   rgba=[0.25, 0.4, 0.7, 1] if i % 2 == 0 else [0.3, 0.5, 0.8, 1], **_contact(cfg))
         blocks.append(b)
     blocks[0].add_camera(
         name="track", mode=mujoco.mjtCamLight.mjCAMLIGHT_TRACKCOM,
         pos=[float(centres[:, 0].mean()), float(centres[:, 1].mean()) - 2.0, 0.8],  # beside the trunk's centre
         xyaxes=[1, 0, 0, 0, 0.4, 1],
     )
+    return blocks, spine_names
 
-    joint_names = []
-    feet = []
+
+def _add_spine(body, spine, parent: int, i: int, anchor, axes) -> list[str]:
+    """The spine hinges (spring and damper in parallel) between block ``parent + 1`` and ``i + 1``."""
+    names = []
+    for ax in axes:
+        jn = f"spine_{parent + 1}_{i + 1}_{ax}"
+        j = body.add_joint(name=jn, type=mujoco.mjtJoint.mjJNT_HINGE, pos=list(anchor), axis=list(_AXES[ax]),
+                           stiffness=spine.stiffness, damping=spine.damping)
+        if spine.range is not None:
+            j.limited = mujoco.mjtLimited.mjLIMITED_TRUE
+            j.range = list(spine.range)
+        names.append(jn)
+    return names
+
+
+def _add_legs(cfg: Config, blocks, hosts, sides, leg_x) -> list[str]:
+    """Two-segment legs with hip and knee hinges, a knee contact sphere and a foot site: the joint names."""
+    legs = cfg.robot.legs
+    w = cfg.robot.body.block_size[1]
     r = legs.radius
+    joint_names = []
     for leg, (host, side, dx) in enumerate(zip(hosts, sides, leg_x), start=1):
         hip_pos = [dx, side * (w / 2 + r + 0.005), 0.0]
         upper = _add_segment(blocks[host], f"upper_leg_{leg}", hip_pos, f"hip_{leg}",
@@ -287,21 +280,16 @@ def build_model(cfg: Config) -> RobotModel:
         lower = _add_segment(upper, f"lower_leg_{leg}", [0, 0, -legs.upper_length], f"knee_{leg}",
                              legs.lower_length, legs.knee_range, legs, [0.65, 0.65, 0.7, 1])
         # Massless sphere at the knee: lets a fallen robot rest on its knees.
-        lower.add_geom(
-            name=f"knee_{leg}_contact",
-            type=mujoco.mjtGeom.mjGEOM_SPHERE,
-            size=[r * 1.05, 0, 0],
-            density=0.0,
-            contype=_ROBOT_TYPE,
-            conaffinity=_ROBOT_AFFINITY,
-            friction=[cfg.ground.friction, 0.005, 0.0001],
-            solref=[cfg.ground.contact_timeconst, cfg.ground.contact_dampratio],
-            rgba=[0.4, 0.4, 0.45, 1],
-        )
-        feet.append(lower.add_site(name=f"foot_{leg}", pos=[0, 0, -legs.lower_length], size=[r, 0, 0]))
+        lower.add_geom(name=f"knee_{leg}_contact", type=mujoco.mjtGeom.mjGEOM_SPHERE, size=[r * 1.05, 0, 0],
+                       density=0.0, contype=_ROBOT_TYPE, conaffinity=_ROBOT_AFFINITY, rgba=[0.4, 0.4, 0.45, 1],
+                       **_contact(cfg))
+        lower.add_site(name=f"foot_{leg}", pos=[0, 0, -legs.lower_length], size=[r, 0, 0])
         joint_names += [f"hip_{leg}", f"knee_{leg}"]
+    return joint_names
 
-    gains = resolve_gains(cfg.control, joint_names)
+
+def _add_pd_actuators(spec: mujoco.MjSpec, joint_names: list[str], gains: JointGains) -> None:
+    """One actuator per leg joint, ``tau = u - kp q - kd dq`` (kd native unless filtered), force-limited."""
     for k, jn in enumerate(joint_names):
         act = spec.add_actuator(name=f"pd_{jn}", target=jn, trntype=mujoco.mjtTrn.mjTRN_JOINT)
         act.gaintype = mujoco.mjtGain.mjGAIN_FIXED
@@ -318,51 +306,62 @@ def build_model(cfg: Config) -> RobotModel:
             act.forcelimited = mujoco.mjtLimited.mjLIMITED_TRUE
             act.forcerange = [-gains.torque_limit[k], gains.torque_limit[k]]
 
-    n_legs = len(feet)
-    soil_spring = soil_damper = -1
-    if sim.ground:
-        # Soil: per foot and axis, a position-force actuator (force = ctrl) and a
-        # damper (force = -ctrl * velocity) with a Cartesian site transmission
-        # from the world origin to the foot, so that the implicit integrators
-        # treat the soil damping implicitly.
-        soil_spring = len(joint_names)
-        soil_damper = soil_spring + 3 * n_legs
-        for kind in ("spring", "damper"):
-            for leg in range(1, n_legs + 1):
-                for k, ax in enumerate("xyz"):
-                    gear = np.zeros(6)
-                    gear[k] = 1.0
-                    act = spec.add_actuator(
-                        name=f"soil_{kind}_{leg}_{ax}",
-                        target=f"foot_{leg}",
-                        refsite="world_origin",
-                        trntype=mujoco.mjtTrn.mjTRN_SITE,
-                    )
-                    act.gear = gear
-                    act.ctrllimited = mujoco.mjtLimited.mjLIMITED_FALSE
-                    gp = np.zeros(10)
-                    if kind == "spring":
-                        act.gaintype = mujoco.mjtGain.mjGAIN_FIXED
-                        gp[0] = 1.0
-                    else:
-                        act.gaintype = mujoco.mjtGain.mjGAIN_AFFINE
-                        gp[2] = -1.0
-                    act.gainprm = gp
-                    act.biastype = mujoco.mjtBias.mjBIAS_NONE
-                    act.group = 5
 
+def _add_soil_actuators(spec: mujoco.MjSpec, n_legs: int) -> None:
+    """Soil: per foot and axis, a force actuator (force = ctrl) and a damper (force = -ctrl * velocity)
+    with a Cartesian site transmission from the world origin to the foot, so that the implicit
+    integrators treat the soil damping implicitly. All force actuators first, then the dampers."""
+    for kind in ("spring", "damper"):
+        for leg in range(1, n_legs + 1):
+            for k, ax in enumerate("xyz"):
+                gear = np.zeros(6)
+                gear[k] = 1.0
+                act = spec.add_actuator(name=f"soil_{kind}_{leg}_{ax}", target=f"foot_{leg}", refsite="world_origin",
+                                        trntype=mujoco.mjtTrn.mjTRN_SITE)
+                act.gear = gear
+                act.ctrllimited = mujoco.mjtLimited.mjLIMITED_FALSE
+                gp = np.zeros(10)
+                if kind == "spring":
+                    act.gaintype = mujoco.mjtGain.mjGAIN_FIXED
+                    gp[0] = 1.0
+                else:
+                    act.gaintype = mujoco.mjtGain.mjGAIN_AFFINE
+                    gp[2] = -1.0
+                act.gainprm = gp
+                act.biastype = mujoco.mjtBias.mjBIAS_NONE
+                act.group = 5
+
+
+def _ids(model: mujoco.MjModel, kind, names) -> list[int]:
+    return [mujoco.mj_name2id(model, kind, n) for n in names]
+
+
+def build_model(cfg: Config) -> RobotModel:
+    """Build and compile the robot described by ``cfg``.
+
+    Raises:
+        ModelError: if MuJoCo rejects the model.
+    """
+    spec = _new_spec(cfg)
+    if cfg.simulation.ground:
+        _add_ground(spec, cfg)
+    centres, parents, joints, hosts, sides, leg_x = _block_layout(cfg)
+    blocks, spine_names = _add_trunk(spec, cfg, centres, parents, joints)
+    joint_names = _add_legs(cfg, blocks, hosts, sides, leg_x)
+    gains = resolve_gains(cfg.control, joint_names)
+    _add_pd_actuators(spec, joint_names, gains)
+    n_legs = len(joint_names) // 2
+    soil_spring = soil_damper = -1
+    if cfg.simulation.ground:
+        soil_spring, soil_damper = len(joint_names), len(joint_names) + 3 * n_legs
+        _add_soil_actuators(spec, n_legs)
     try:
         model = spec.compile()
     except Exception as e:  # MuJoCo raises ValueError with its own message
         raise ModelError(f"MuJoCo could not compile the robot: {e}") from None
 
-    jid = [mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, n) for n in joint_names]
-    sid = [mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, n) for n in spine_names]
-    foot_ids = np.array([mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SITE, f"foot_{i + 1}") for i in range(n_legs)])
-    block_ids = np.array(
-        [mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, f"block_{i + 1}") for i in range(len(blocks))]
-    )
-    masses = {model.body(i).name: float(model.body_mass[i]) for i in range(1, model.nbody)}
+    jid = _ids(model, mujoco.mjtObj.mjOBJ_JOINT, joint_names)
+    sid = _ids(model, mujoco.mjtObj.mjOBJ_JOINT, spine_names)
     return RobotModel(
         model=model,
         spec=spec,
@@ -372,14 +371,14 @@ def build_model(cfg: Config) -> RobotModel:
         joint_dof=np.array([model.jnt_dofadr[j] for j in jid]),
         spine_names=tuple(spine_names),
         spine_qpos=np.array([model.jnt_qposadr[j] for j in sid], dtype=int),
-        block_bodies=block_ids,
-        foot_sites=foot_ids,
+        block_bodies=np.array(_ids(model, mujoco.mjtObj.mjOBJ_BODY, [f"block_{i + 1}" for i in range(len(blocks))])),
+        foot_sites=np.array(_ids(model, mujoco.mjtObj.mjOBJ_SITE, [f"foot_{i + 1}" for i in range(n_legs)])),
         soil_spring=soil_spring,
         soil_damper=soil_damper,
         gains=gains,
         total_mass=float(model.body_mass.sum()),
-        has_ground=sim.ground,
-        body_masses=masses,
+        has_ground=cfg.simulation.ground,
+        body_masses={model.body(i).name: float(model.body_mass[i]) for i in range(1, model.nbody)},
         config_key=model_key(cfg),
     )
 
