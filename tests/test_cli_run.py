@@ -9,13 +9,12 @@ from typer.testing import CliRunner
 
 import legsim
 from legsim.cli import app
+from legsim.result import SUMMARY
 
 RUNNER = CliRunner()
 NPZ_KEYS = {"time", "base_pos", "base_quat", "joint_angle", "joint_ref", "joint_torque", "spine_angle",
             "foot_pos", "foot_force", "foot_penetration", "contact", "joint_names"}
-SUMMARY_KEYS = {"total_mass_kg", "duration_s", "distance_m", "mean_forward_speed_mps", "fell", "fell_at_s",
-                "min_body_height_m", "max_penetration_m", "peak_joint_torque_Nm", "wall_time_s",
-                "real_time_factor", "status", "legsim_version", "mujoco_version"}
+SUMMARY_KEYS = set(SUMMARY)
 
 
 @pytest.fixture(scope="module")

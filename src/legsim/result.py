@@ -20,7 +20,7 @@ from pathlib import Path
 
 import numpy as np
 
-__all__ = ["Result", "Status", "SIGNALS", "summarize", "fall_time", "fall_direction", "json_ready", "format_value"]
+__all__ = ["Result", "Status", "Summary", "SUMMARY", "FALL_SUMMARY", "SIGNALS", "summarize", "fall_time", "fall_direction", "json_ready", "format_value"]
 
 #: name -> (shape, unit, meaning); n = samples, J = leg joints, S = spine hinges, L = legs
 SIGNALS: dict[str, tuple[str, str, str]] = {
@@ -74,7 +74,7 @@ class Result:
     signals: dict[str, np.ndarray]
     joint_names: list[str]
     spine_names: list[str]
-    summary: dict
+    summary: Summary
     config_toml: str
     state: np.ndarray | None = None
     error: Exception | None = field(default=None, repr=False)
@@ -152,7 +152,7 @@ class Result:
             full = np.zeros((state.shape[0], int(size)))
             full[:, columns] = state
             state = full
-        summary = json.loads((d / "summary.json").read_text())
+        summary = Summary(json.loads((d / "summary.json").read_text()))
         return cls(arrays, joint_names, spine_names, summary, (d / "config.toml").read_text(), state)
 
 
@@ -281,6 +281,64 @@ def fall_direction(signals: dict[str, np.ndarray], fell_at: float | None) -> str
     return "left" if dy > 0 else "right"
 
 
+#: name -> (unit, meaning) of the run's own figures in every summary (the metrics of
+#: :data:`legsim.analysis.metrics.METRICS` and the gait statistics come beside them)
+SUMMARY: dict[str, tuple[str, str]] = {
+    "distance_m": ("m", "forward (x) displacement of the centre of mass"),
+    "mean_forward_speed_mps": ("m/s", "distance_m / duration_s"),
+    "lateral_drift_m": ("m", "sideways (y) displacement of the centre of mass"),
+    "min_body_height_m": ("m", "lowest mean block-centre height"),
+    "max_penetration_m": ("m", "deepest foot in the soil"),
+    "peak_joint_torque_Nm": ("N m", "largest |torque| of the 2 ms blocks, all joints"),
+    "duration_s": ("s", "simulated time"),
+    "name": ("-", "the configuration's name"),
+    "status": ("-", "how the run ended (Status: ok, fell, diverged, unresolved, error)"),
+    "error": ("-", "the message of a run that did not end ok or fell, else null"),
+    "fell": ("-", "a fall criterion was crossed"),
+    "fell_at_s": ("s", "when (interpolated between samples), else null"),
+    "fall_direction": ("-", "forward, backward, left, right or down, else null"),
+    "diverged_at_s": ("s", "when the run diverged, else null"),
+    "total_mass_kg": ("kg", "the robot's mass"),
+    "n_legs": ("-", "legs"),
+    "timestep_s": ("s", "the physics step"),
+    "steps": ("-", "physics steps taken"),
+    "settle_time_s": ("s", "when the gait is steady (gait statistics and metrics start there)"),
+    "contact_resteps": ("-", "the contact's re-steps and trial steps"),
+    "contact_inexact_steps": ("-", "steps whose force is not exactly the law (held-free feet, rows at a bound)"),
+    "contact_unresolved_impulse_Ns": ("N s", "how far the force missed the law on rows kept at a bound"),
+    "contact_unresolved_steps": ("-", "steps with no force inside the bounds"),
+    "energy_created_J": ("J", "the most the mechanical energy rose above the joints' work"),
+    "soil_step_resolution": ("-", "omega h: the soil's natural frequency times the step"),
+    "mujoco_warnings": ("-", "MuJoCo's warning counters that fired: name -> count"),
+    "wall_time_s": ("s", "stepping and recording"),
+    "real_time_factor": ("-", "duration_s / wall_time_s"),
+    "legsim_version": ("-", "legsim's version"),
+    "mujoco_version": ("-", "MuJoCo's version"),
+}
+
+#: the walk's figures up to a fall (only in the summary of a run that fell)
+FALL_SUMMARY: dict[str, tuple[str, str]] = {
+    "distance_to_fall_m": ("m", "forward displacement of the centre of mass at the fall"),
+    "mean_speed_to_fall_mps": ("m/s", "that over the time to the fall"),
+    "energy_per_distance_to_fall_Jpm": ("J/m", "E_av up to the fall"),
+    "min_body_height_to_fall_m": ("m", "lowest trunk height up to the fall"),
+    "peak_joint_torque_to_fall_Nm": ("N m", "peak torque up to the fall"),
+}
+
+
+class Summary(dict):
+    """A run's scalar figures: a ``dict`` (as ``summary.json`` holds it) whose fields are
+    also attributes (``summary.distance_m``), with :attr:`status` a :class:`Status`.
+    The fields are those of :data:`SUMMARY`, :data:`FALL_SUMMARY` and the metrics."""
+
+    def __getattr__(self, name: str):
+        try:
+            value = self[name]
+        except KeyError:
+            raise AttributeError(f"the summary has no field {name!r}") from None
+        return Status(value) if name == "status" else value
+
+
 def summarize(
     signals: dict[str, np.ndarray],
     settle_time: float = 0.0,
@@ -334,6 +392,7 @@ def summarize(
     out["fall_direction"] = fall_direction(signals, run_info.get("fell_at_s"))
     if run_info.get("fell_at_s") is not None:
         out.update(figures_to_fall(signals, run_info["fell_at_s"]))
+    out = Summary(out)
     wall = run_info.get("wall_time_s")
     if wall:
         out["real_time_factor"] = duration / wall

@@ -63,7 +63,7 @@ from legsim.physics.soil import SoilParams, step_force_flat
 
 __all__ = ["SoilContact", "SoilBuffers", "soil_buffers", "box_qp", "box_qp_kernel", "begin_step", "check_step",
            "coupled_setup", "set_trial", "coupled_finish", "accept_step", "bounds_hold", "clamp_to_bounds",
-           "applied_velocity", "write_ctrl", "ACCEPT", "RESTEP", "COUPLED", "RTOL", "ATOL", "SLIDE_TOL", "MAX_ITERATIONS", "MAX_COUPLED_SOLVES", "COUPLED_PROBE"]
+           "applied_velocity", "rows_velocity", "box_qp_solve", "coupled_setup_entry", "write_ctrl", "ACCEPT", "RESTEP", "COUPLED", "RTOL", "ATOL", "SLIDE_TOL", "MAX_ITERATIONS", "MAX_COUPLED_SOLVES", "COUPLED_PROBE"]
 
 #: relative tolerance of the acted force against the law
 RTOL = 1e-6
@@ -295,8 +295,8 @@ def _accept_kernel(pos, vel, stored, was, free, prm, s, g, law, slide_rows, slip
     return force, exact, unresolved, nxt, inside
 
 
-@njit(cache=True)
-def box_qp_kernel(fn, hessian, linear, lo, hi):
+@njit(cache=True, nogil=True)
+def box_qp_solve(fn, hessian, linear, lo, hi):
     """argmin over lo <= f <= hi of ``f.H f / 2 - c.f`` (H symmetric positive definite), by ``mju_boxQP``.
 
     Args:
@@ -338,6 +338,12 @@ def box_qp_kernel(fn, hessian, linear, lo, hi):
         elif res[i] >= high[i]:
             out[i] = hi[i]
     return out, rank >= 0
+
+
+@njit(cache=True)
+def box_qp_kernel(fn, hessian, linear, lo, hi):
+    """:func:`box_qp_solve`, from Python."""
+    return box_qp_solve(fn, hessian, linear, lo, hi)
 
 
 def box_qp(hessian: np.ndarray, linear: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> np.ndarray | None:
@@ -642,7 +648,7 @@ def coupled_finish(b, rows, sigma, gamma, lo, hi, forces, speeds, fn, ctrl):
         for c in range(k):
             hess[r, c] = 0.5 * (mob[r, c] + mob[c, r])
         hess[r, r] += 1.0 / gamma[r]
-    f, ok = box_qp_kernel(fn, hess, sigma / gamma - offset, lo, hi)
+    f, ok = box_qp_solve(fn, hess, sigma / gamma - offset, lo, hi)
     for r in range(k):
         j = rows[r]
         if ok and f[r] <= lo[r]:
@@ -706,14 +712,32 @@ def accept_step(b, vel):
         b.count[2] += unresolved * b.prm[10]
 
 
-@njit(cache=True)
-def applied_velocity(moment, rowadr, rownnz, colind, first, count, qvel):
+@njit(cache=True, nogil=True)
+def rows_velocity(moment, rowadr, rownnz, colind, first, count, qvel):
     """(count,) the soil rows' velocities ``J(q_k) v_(k+1)`` the last ``mj_step2`` applied the dampers with.
 
     MuJoCo's sparse actuator moments are read afresh at every call: their sparsity
-    pattern depends on the configuration (exact zeros are dropped).
+    pattern depends on the configuration (exact zeros are dropped). (Compiled code
+    calls this; Python calls :func:`applied_velocity`.)
     """
     return _moment_kernel(moment, rowadr, rownnz, colind, first, count, qvel)
+
+
+# Python's entry points to compiled functions that return arrays and that the engine's
+# compiled code also contains are separate functions: numba's cache mis-boxes the arrays
+# a function returns to Python when its code was first loaded as part of another's.
+
+
+@njit(cache=True)
+def applied_velocity(moment, rowadr, rownnz, colind, first, count, qvel):
+    """:func:`rows_velocity`, from Python."""
+    return rows_velocity(moment, rowadr, rownnz, colind, first, count, qvel)
+
+
+@njit(cache=True)
+def coupled_setup_entry(b, vel, ctrl):
+    """:func:`coupled_setup`, from Python."""
+    return coupled_setup(b, vel, ctrl)
 
 
 class SoilContact:
@@ -818,7 +842,7 @@ class SoilContact:
         if outcome == ACCEPT:
             return True
         if outcome == COUPLED:
-            rows, sigma, gamma, lo, hi, forces = coupled_setup(b, velocity, self._ctrl)
+            rows, sigma, gamma, lo, hi, forces = coupled_setup_entry(b, velocity, self._ctrl)
             speeds = np.empty_like(forces)
             for r in range(forces.shape[0]):
                 set_trial(b, rows, forces[r], self._ctrl)

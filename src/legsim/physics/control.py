@@ -21,7 +21,7 @@ from numba import njit
 
 from legsim.robots.actuators import JointGains
 
-__all__ = ["pid_torque", "acted_pd_torque", "JointController"]
+__all__ = ["pid_torque", "acted_pd_torque", "acted_pd_torque_entry", "JointController"]
 
 
 def pid_torque(
@@ -135,3 +135,10 @@ def acted_pd_torque(qpos, qvel, jq, jd, u, kp, kd, limit, limited, q0, v0, posit
                 over = True
         torque[i] = law
     return torque, forced, over
+
+
+@njit(cache=True)
+def acted_pd_torque_entry(qpos, qvel, jq, jd, u, kp, kd, limit, limited, q0, v0, position_next, velocity_next):
+    """:func:`acted_pd_torque`, from Python (a separate entry point: numba's cache mis-boxes
+    the arrays a function returns to Python when its code was first loaded inside another's)."""
+    return acted_pd_torque(qpos, qvel, jq, jd, u, kp, kd, limit, limited, q0, v0, position_next, velocity_next)

@@ -31,13 +31,13 @@ from legsim.physics.contact import (
     MAX_ITERATIONS,
     SoilBuffers,
     accept_step,
-    applied_velocity,
     begin_step,
     bounds_hold,
     check_step,
     clamp_to_bounds,
     coupled_finish,
     coupled_setup,
+    rows_velocity,
     set_trial,
     write_ctrl,
 )
@@ -275,8 +275,8 @@ def _applied(v, c):
     n3 = 3 * c.n_legs
     if not c.implicit:
         return v.actuator_velocity[c.soil_first : c.soil_first + n3].copy()
-    return applied_velocity(v.actuator_moment, v.moment_rowadr, v.moment_rownnz, v.moment_colind, c.soil_first, n3,
-                            v.qvel)
+    return rows_velocity(v.actuator_moment, v.moment_rowadr, v.moment_rownnz, v.moment_colind, c.soil_first, n3,
+                         v.qvel)
 
 
 @njit(cache=True, nogil=True)

@@ -43,7 +43,7 @@ from legsim.physics.engine import (
     run_engine,
 )
 from legsim.physics.native import Native
-from legsim.physics.control import JointController, acted_pd_torque
+from legsim.physics.control import JointController, acted_pd_torque_entry
 from legsim.errors import ConfigError, OutOfReach, SimulationDiverged
 from legsim.gaits.base import Gait
 from legsim.gaits.registry import make_gait
@@ -669,7 +669,7 @@ def _acted_torque(d, u, kp, kd, limit, limited, q0, v0, jq, jd, h, position_next
         torque (J,) in N m, and None or a (J,) array of -1/0/+1: joints whose torque
         exceeded the limit and must be clamped (re-step).
     """
-    torque, forced, over = acted_pd_torque(d.qpos, d.qvel, jq, jd, u, kp, kd, limit, limited, q0, v0,
+    torque, forced, over = acted_pd_torque_entry(d.qpos, d.qvel, jq, jd, u, kp, kd, limit, limited, q0, v0,
                                           position_next, velocity_next)
     return torque, (forced if over else None)
 
