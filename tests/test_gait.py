@@ -187,3 +187,19 @@ def test_unreachable_posture_is_a_config_error(make_config):
     cfg = make_config("robot.legs.lower_length=0.05", "gait.posture.hip=1.2")
     with pytest.raises(legsim.ConfigError, match="gait.posture.hip = 1.2: the foot cannot be put under the hip"):
         make_gait(cfg, JOINTS)
+
+
+def test_every_gait_type_of_the_config_has_a_builder_and_declares_its_contract():
+    import typing
+
+    from legsim.config import GaitConfig
+    from legsim.gaits.registry import GAIT_BUILDERS
+
+    types = typing.get_args(GaitConfig.model_fields["type"].annotation)
+    assert set(types) == set(GAIT_BUILDERS)
+    cfg = legsim.load_config("examples/paper_quadruped.toml", ["gait.type=cpg"])
+    for kind in ("stand", "trot", "cpg"):
+        gait = make_gait(cfg.model_copy(update={"gait": cfg.gait.model_copy(update={"type": kind})}),
+                         tuple(f"{j}_{i}" for i in range(1, 5) for j in ("hip", "knee")))
+        assert isinstance(gait.online, bool) and gait.online == (kind == "cpg")
+        assert (gait.stepper(0.0005) is None) == (not gait.online)
