@@ -53,3 +53,17 @@ def test_the_saved_state_drops_its_zero_columns_and_loads_whole(make_config, tmp
     back = legsim.Result.load(tmp_path)
     assert np.array_equal(back.state, r.state)
     assert not list(tmp_path.glob(".*.tmp"))  # no temporary left behind
+
+
+def test_a_ten_second_fall_and_lie_stays_stable():
+    """The looptune robot falls and lies for 10 s on its knees and blocks, feet in the soil:
+    the discrete step neither diverges nor creates energy."""
+    cfg = legsim.load_config("examples/paper_quadruped_looptune.toml",
+                             ["simulation.progress=false", "simulation.duration=10", "fall.stop_after=10"])
+    r = legsim.simulate(cfg)
+    assert r.status == "fell" and r.summary["duration_s"] == pytest.approx(10.0, abs=0.01)
+    assert r.summary["mujoco_warnings"] == {}
+    lying = r.time > 5.0
+    speed = np.abs(np.diff(r.com_pos[lying], axis=0)).max() / (r.time[1] - r.time[0])
+    assert speed < 0.05  # m/s: it lies (the gait still paddles the legs), no drift, no shaking
+    assert np.ptp(r.com_pos[lying], axis=0).max() < 0.005
