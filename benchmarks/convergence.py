@@ -43,7 +43,8 @@ def main(argv: list[str]) -> None:
     overrides = [a for a in argv if "=" in a and not a.startswith("--")]
     base = legsim.load_config(config, ["simulation.progress=false", *overrides])
     dt0 = base.simulation.timestep
-    rows = []
+    legsim.simulate(legsim.load_config(config, ["simulation.progress=false", "simulation.duration=0.01", *overrides]))
+    rows = []  # (the run above loads the compiled engine, so that no timed run pays for it)
     for factor in (0.5, 1, 2, 4, 8):
         dt = dt0 / factor
         extra = ["simulation.resolution_check=false"] if factor < 1 else []
