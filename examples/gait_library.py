@@ -10,7 +10,7 @@ import argparse
 from concurrent.futures import ProcessPoolExecutor
 
 import legsim
-from legsim.cpg import DEFAULT_DUTY, PATTERNS
+from legsim.gaits.cpg import DEFAULT_DUTY, PATTERNS
 
 
 def run(args: tuple[str, list[str]]) -> dict:
