@@ -143,3 +143,36 @@ def test_a_gait_failing_mid_run_stops_it_and_keeps_the_data(make_config, tmp_pat
     assert r.time[-1] == pytest.approx(0.5, abs=0.003) and np.isfinite(r.com_pos).all()
     r.save(tmp_path)
     assert json.loads((tmp_path / "summary.json").read_text())["status"] == "error"
+
+
+def test_offline_references_out_of_reach_fall_back_to_the_stepper(make_config):
+    """A gait stepped compiled whose references leave the workspace at 0.5 s: the run is
+    stepped again in Python up to the step that asks for the target (status "error")."""
+    cfg = make_config("gait.type=cpg", "simulation.duration=2")
+    sim = legsim.Simulation(cfg)
+    real = sim.gait
+
+    class Failing:
+        online, settle_time, joint_names = False, 0.0, real.joint_names
+
+        def reference(self, t):
+            if np.max(t) >= 0.5:
+                raise legsim.OutOfReach(2, 0.5, (0.3, -0.4), 0.0, 0.4)
+            return real.reference(t)
+
+        def stepper(self, dt):
+            inner = real.stepper(dt)
+
+            class S:
+                def step(self, contact=None):
+                    if inner.time >= 0.5:
+                        raise legsim.OutOfReach(2, inner.time, (0.3, -0.4), 0.0, 0.4)
+                    return inner.step(contact)
+
+            return S()
+
+    sim.gait = Failing()
+    assert sim.uses_engine()
+    r = sim.run()
+    assert r.status == "error" and r.time[-1] == pytest.approx(0.5, abs=0.003)
+

@@ -13,6 +13,8 @@ CASES = {
     "Coulomb trot": ("examples/paper_quadruped.toml", ["simulation.duration=1", "ground.soil.friction=0.5"]),
     "looptune fall, torque limits": ("examples/paper_quadruped_looptune.toml", ["simulation.duration=1"]),
     "implicitfast": ("examples/paper_quadruped.toml", ["simulation.duration=0.5", "simulation.integrator=implicitfast"]),
+    "CPG walk to trot (offline references against the stepper)": ("examples/cpg_walk_trot.toml",
+                                                                   ["simulation.duration=6"]),
 }
 
 
@@ -24,6 +26,7 @@ def test_the_engine_is_the_python_loop_bit_for_bit(case):
     assert compiled.uses_engine()
     looped = Simulation(cfg)
     looped.python_loop = True
+    looped.step_gait = True  # a CPG without feedback: stepped at every step, as an online gait
     a, b = compiled.run(), looped.run()
     assert np.array_equal(a.state, b.state)
     for name in a.signals:

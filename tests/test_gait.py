@@ -197,9 +197,11 @@ def test_every_gait_type_of_the_config_has_a_builder_and_declares_its_contract()
 
     types = typing.get_args(GaitConfig.model_fields["type"].annotation)
     assert set(types) == set(GAIT_BUILDERS)
-    cfg = legsim.load_config("examples/paper_quadruped.toml", ["gait.type=cpg"])
-    for kind in ("stand", "trot", "cpg"):
-        gait = make_gait(cfg.model_copy(update={"gait": cfg.gait.model_copy(update={"type": kind})}),
-                         tuple(f"{j}_{i}" for i in range(1, 5) for j in ("hip", "knee")))
-        assert isinstance(gait.online, bool) and gait.online == (kind == "cpg")
-        assert (gait.stepper(0.0005) is None) == (not gait.online)
+    names = tuple(f"{j}_{i}" for i in range(1, 5) for j in ("hip", "knee"))
+    for feedback in (False, True):
+        cfg = legsim.load_config("examples/paper_quadruped.toml", ["gait.type=cpg", f"gait.cpg.feedback={feedback}"])
+        for kind in ("stand", "trot", "cpg"):
+            gait = make_gait(cfg.model_copy(update={"gait": cfg.gait.model_copy(update={"type": kind})}), names)
+            # only contact feedback makes references depend on the run
+            assert isinstance(gait.online, bool) and gait.online == (kind == "cpg" and feedback)
+            assert (gait.stepper(0.0005) is None) == (kind != "cpg")

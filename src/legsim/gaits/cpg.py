@@ -279,11 +279,13 @@ class CPGGait:
         timestep: integration step of :meth:`reference`, s.
     """
 
-    online = True
-
     def __init__(self, joint_names, cfg, geometry, hip0: float, knee0: float, timestep: float):
         self.joint_names = tuple(joint_names)
         self.cfg = cfg
+        # Only contact feedback makes the references depend on the run: without it the
+        # offline :meth:`reference` is the stepper's sequence exactly (same steps, read at
+        # the grid points), so the run can take it whole and step compiled.
+        self.online = bool(cfg.feedback)
         self.n_legs = len(self.joint_names) // 2
         self.geometry = geometry
         self.hip0, self.knee0 = hip0, knee0

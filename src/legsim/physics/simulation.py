@@ -238,19 +238,25 @@ class Simulation:
         resolution = soil_resolution(robot, d, self.soil, sim) if robot.has_ground else None
         refused = resolution is not None and not resolution.resolved and sim.resolution_check
         wall0 = _time.perf_counter()
-        compiled = self.uses_engine(hook)
+        compiled = self.uses_engine(hook) and not refused
+        stepped = self.step_gait
+        if compiled:
+            try:
+                references = self._references(n_steps + every)
+            except OutOfReach:  # a CPG target leaves the workspace: stop where the stepper asks for it
+                compiled, stepped = False, True
         if refused:
             outcome = _Outcome(0, None, None)
         elif compiled:
-            outcome, recording_ = self._run_engine(d, n_steps, every, n_rec, nstate)
+            outcome, recording_ = self._run_engine(d, n_steps, every, n_rec, nstate, references)
         else:
-            outcome = self._loop(d, n_steps, every, rec, hook)
+            outcome = self._loop(d, n_steps, every, rec, hook, stepped)
         warnings = mujoco_warnings(d)
         bad = {k: v for k, v in warnings.items() if k in _BAD_WARNINGS}
         if bad and outcome.error is None:
             outcome.error = SimulationDiverged(float(d.time), f"MuJoCo warned {bad}", _HINT)
         n = outcome.n_samples
-        if compiled and not refused:
+        if compiled:
             signals = {name: getattr(recording_, name)[:n] for name in _RECORDED}
             signals["foot_penetration"] = np.maximum(0.0, -signals["foot_pos"][..., 2])
             signals["joint_ref"] = recording_.refs[:n]
@@ -336,12 +342,30 @@ class Simulation:
         ground; those run the Python loop over the same compiled steps."""
         controller = JointController(self.robot.gains, self.robot.model.opt.timestep)
         return (hook is None and self.robot.has_ground and not getattr(self.gait, "online", False)
-                and not controller.needs_state and self.python_loop is False)
+                and not controller.needs_state and not self.python_loop and not self.step_gait)
 
     #: set True to run the Python loop whatever :meth:`uses_engine` says (for comparison)
     python_loop = False
+    #: set True to advance a gait's stepper at every step even when it is not online (the
+    #: Python loop; a run whose offline references raise OutOfReach falls back to it)
+    step_gait = False
 
-    def _run_engine(self, d: mujoco.MjData, n_steps: int, every: int, n_rec: int, nstate: int):
+    def _references(self, total: int) -> tuple[np.ndarray, np.ndarray]:
+        """(feed-forward, q_ref), (total, J) each: the gait's references of every step, in the
+        Python loop's chunks (so that they are the same bit for bit)."""
+        robot = self.robot
+        dt = robot.model.opt.timestep
+        controller = JointController(robot.gains, dt)
+        ff = np.empty((total, robot.n_joints))
+        qref = np.empty((total, robot.n_joints))
+        for c0 in range(0, total, _CHUNK):
+            q, dq = self.gait.reference(np.arange(c0, c0 + _CHUNK) * dt)
+            n = min(_CHUNK, total - c0)
+            qref[c0 : c0 + n] = q[:n]
+            ff[c0 : c0 + n] = (robot.gains.kp * q + controller.native_kd * dq)[:n]
+        return ff, qref
+
+    def _run_engine(self, d: mujoco.MjData, n_steps: int, every: int, n_rec: int, nstate: int, references):
         """The run through the compiled engine: (outcome, recording)."""
         cfg, robot = self.config, self.robot
         m = robot.model
@@ -352,14 +376,7 @@ class Simulation:
         soil = SoilContact(m, d, robot.soil_spring, robot.n_legs, self.soil,
                            position_weight=0.0 if integrator == "euler" else 1.0, implicit=integrator != "euler")
         energy = _EnergyMonitor(m, d, robot, self.soil, soil)
-        total = n_steps + every
-        ff = np.empty((total, robot.n_joints))
-        qref = np.empty((total, robot.n_joints))
-        for c0 in range(0, total, _CHUNK):  # the Python loop's chunks: the same references bit for bit
-            q, dq = self.gait.reference(np.arange(c0, c0 + _CHUNK) * dt)
-            n = min(_CHUNK, total - c0)
-            qref[c0 : c0 + n] = q[:n]
-            ff[c0 : c0 + n] = (gains.kp * q + controller.native_kd * dq)[:n]
+        ff, qref = references
         ctrl_bit = int(mujoco.mjtState.mjSTATE_CTRL)
         settings = EngineSettings(
             jq=np.asarray(robot.joint_qpos, dtype=np.int64), jd=np.asarray(robot.joint_dof, dtype=np.int64),
@@ -405,7 +422,8 @@ class Simulation:
         outcome = _Outcome(out.n_samples, fell_at, error, out.unresolved_steps, out.resteps, worst, soil)
         return outcome, rec
 
-    def _loop(self, d: mujoco.MjData, n_steps: int, every: int, rec: _Recorder, hook=None) -> _Outcome:
+    def _loop(self, d: mujoco.MjData, n_steps: int, every: int, rec: _Recorder, hook=None,
+              stepped: bool = False) -> _Outcome:
         cfg, robot = self.config, self.robot
         m = robot.model
         dt = m.opt.timestep
@@ -417,8 +435,9 @@ class Simulation:
         kp = gains.kp
         limit = gains.torque_limit
         limited = bool(np.isfinite(limit).any())
-        online = getattr(self.gait, "online", False)
+        online = getattr(self.gait, "online", False) or stepped
         stepper = self.gait.stepper(dt) if online else None
+        online = stepper is not None  # (an offline gait has no stepper to force)
         kp_list, kd_list = kp.tolist(), native_kd.tolist()
         integrator = cfg.simulation.integrator
         # Where the PD actuator's position and velocity terms are taken (see the README's
