@@ -497,7 +497,7 @@ def test_a_step_no_force_within_the_bounds_can_settle_is_unresolved(make_config,
     """The report of the last resort: if even constant forces inside the bounds fail, the run says so."""
     monkeypatch.setattr(SoilContact, "retry", lambda self, velocity: False)
     monkeypatch.setattr(SoilContact, "bounds_hold", lambda self, velocity: False)
-    sim = legsim.Simulation(make_config("gait.type=stand", "simulation.duration=0.003"))
+    sim = legsim.Simulation(make_config("gait.type=stand", "simulation.duration=0.004"))
     sim.python_loop = True  # (the engine runs the same compiled steps, which cannot be patched)
     r = sim.run()
     assert r.status == "unresolved"

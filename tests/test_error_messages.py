@@ -64,3 +64,43 @@ def test_video_errors(tmp_path):
     r.state = None
     with pytest.raises(legsim.LegsimError, match="this result has no recorded states"):
         write_video(r, tmp_path / "v.gif", progress=False)
+
+
+@pytest.mark.parametrize("field", ["gait.trot.frequency", "simulation.duration", "ground.soil.normal_stiffness",
+                                   "control.knee.kd", "robot.body.density", "simulation.gravity"])
+@pytest.mark.parametrize("value", ["inf", "nan", "-inf"])
+def test_non_finite_numbers_are_refused_naming_the_field(field, value):
+    with pytest.raises(legsim.ConfigError, match=field.replace(".", r"\.")):
+        legsim.load_config("examples/paper_quadruped.toml", [f"{field}={value}"])
+
+
+def test_infinite_bounds_stay_allowed_where_they_mean_no_limit():
+    cfg = legsim.load_config("examples/paper_quadruped.toml", [
+        "control.hip.torque_limit=inf", "control.joints.knee_1.torque_limit=inf",
+        "ground.soil.tangential_limit=[-inf, 100]", "ground.soil.normal_limit=[0, inf]"])
+    assert cfg.ground.soil.tangential_limit == (-np.inf, 100.0)
+    with pytest.raises(legsim.ConfigError, match="tangential_limit"):
+        legsim.load_config("examples/paper_quadruped.toml", ["ground.soil.tangential_limit=[nan, 100]"])
+
+
+def test_a_duration_that_is_not_whole_record_intervals_is_refused_with_the_nearest_ones(tmp_path):
+    r = CliRunner().invoke(app, ["run", "examples/paper_quadruped.toml", "--out", str(tmp_path),
+                                 "--set", "simulation.duration=1", "--set", "simulation.record_interval=0.3"])
+    assert r.exit_code == 2 and "Traceback" not in r.output
+    assert "use duration = 0.9 or 1.2" in r.output
+
+
+def test_absurd_sizes_are_refused_before_running(tmp_path):
+    with pytest.raises(legsim.ConfigError, match="timestep"):
+        legsim.load_config("examples/paper_quadruped.toml", ["simulation.timestep=1e-300"])
+    with pytest.raises(legsim.ConfigError, match="steps is more than"):
+        legsim.load_config("examples/paper_quadruped.toml", ["simulation.duration=1e7", "simulation.record_interval=1"])
+    r = CliRunner().invoke(app, ["run", "examples/paper_quadruped.toml", "--out", str(tmp_path), "--set",
+                                 "simulation.duration=100000", "--set", "simulation.record_interval=0.0005"])
+    assert r.exit_code == 2 and "raise simulation.record_interval" in r.output and "Traceback" not in r.output
+
+
+def test_version():
+    r = CliRunner().invoke(app, ["--version"])
+    assert r.exit_code == 0 and r.output.startswith(f"legsim {legsim.__version__} (MuJoCo ")
+

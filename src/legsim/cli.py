@@ -19,6 +19,28 @@ app = typer.Typer(
     help="legsim: multi-legged walking robots with a soil-mechanics foot-ground model, on MuJoCo.",
 )
 
+def _version(value: bool) -> None:
+    if value:
+        import importlib.metadata
+
+        from legsim import __version__
+
+        try:
+            mujoco_version = importlib.metadata.version("mujoco")
+        except importlib.metadata.PackageNotFoundError:
+            mujoco_version = "not installed"
+        typer.echo(f"legsim {__version__} (MuJoCo {mujoco_version})")
+        raise typer.Exit()
+
+
+@app.callback()
+def main(
+    version: Annotated[Optional[bool], typer.Option("--version", callback=_version, is_eager=True,
+                                                    help="print legsim's and MuJoCo's versions")] = None,
+) -> None:
+    """legsim: multi-legged walking robots with a soil-mechanics foot-ground model, on MuJoCo."""
+
+
 SetOption = Annotated[
     Optional[list[str]],
     typer.Option("--set", "-s", help="override a field: path.to.field=value (repeatable)"),

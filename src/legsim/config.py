@@ -13,10 +13,10 @@ from __future__ import annotations
 import math
 import tomllib
 from pathlib import Path
-from typing import Any, Literal
+from typing import Annotated, Any, Literal
 
 import tomli_w
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
+from pydantic import AllowInfNan, BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
 
 from legsim.errors import ConfigError
 
@@ -30,12 +30,15 @@ __all__ = [
 
 
 class _Section(BaseModel):
-    """Common settings: reject unknown keys, immutable once resolved."""
+    """Common settings: reject unknown keys, immutable once resolved, every number finite
+    (``inf`` and ``nan`` are refused with the field's name) unless the field says otherwise."""
 
-    model_config = ConfigDict(extra="forbid", frozen=True, validate_default=True)
+    model_config = ConfigDict(extra="forbid", frozen=True, validate_default=True, allow_inf_nan=False)
 
 
-Interval = tuple[float, float]
+#: a bound that may be infinite (no saturation): ``inf`` allowed, ``nan`` refused below
+Bound = Annotated[float, AllowInfNan(True)]
+Interval = tuple[Bound, Bound]
 
 
 def _check_interval(value: Interval, what: str) -> Interval:
@@ -192,7 +195,7 @@ class GainsConfig(_Section):
     kp: float = Field(..., ge=0, description="proportional gain, N m/rad")
     kd: float = Field(..., ge=0, description="derivative gain, N m s/rad")
     ki: float = Field(0.0, ge=0, description="integral gain, N m/(rad s)")
-    torque_limit: float = Field(math.inf, gt=0, description="torque saturation |tau| <= limit, N m")
+    torque_limit: Bound = Field(math.inf, gt=0, description="torque saturation |tau| <= limit, N m (inf: none)")
     derivative_filter: float = Field(
         0.0, ge=0, description="time constant of a first-order filter on the error derivative, s; 0 = none"
     )
@@ -204,7 +207,7 @@ class PartialGainsConfig(_Section):
     kp: float | None = Field(None, ge=0)
     kd: float | None = Field(None, ge=0)
     ki: float | None = Field(None, ge=0)
-    torque_limit: float | None = Field(None, gt=0)
+    torque_limit: Bound | None = Field(None, gt=0)
     derivative_filter: float | None = Field(None, ge=0)
 
 
@@ -354,9 +357,13 @@ class GaitConfig(_Section):
 # ---------------------------------------------------------------------------
 
 
+#: the most physics steps a run may take (1e9 steps of ~40 us: about 11 hours)
+MAX_STEPS = 1e9
+
+
 class SimulationConfig(_Section):
     timestep: float = Field(
-        0.0005, gt=0, le=0.05,
+        0.0005, ge=1e-6, le=0.05,
         description="physics time step, s (0.5 ms: the paper figures within 1 % of the small-step limit)",
     )
     duration: float = Field(7.0, gt=0, description="simulated time, s")
@@ -385,6 +392,17 @@ class SimulationConfig(_Section):
                 f"record_interval ({self.record_interval} s) must be a whole multiple of timestep "
                 f"({self.timestep} s)"
             )
+        samples = self.duration / self.record_interval
+        if abs(samples - round(samples)) > 1e-6 * max(1.0, samples):
+            whole = max(1, math.floor(samples + 1e-9)) * self.record_interval
+            raise ValueError(
+                f"duration ({self.duration} s) must be a whole number of record_interval ({self.record_interval} s), "
+                f"so that the run ends where it says; use duration = {whole:g} or {whole + self.record_interval:g}"
+            )
+        steps = self.duration / self.timestep
+        if steps > MAX_STEPS:
+            raise ValueError(f"duration / timestep = {steps:.3g} steps is more than {MAX_STEPS:.0e}: "
+                             "use a larger timestep or a shorter duration")
         return self
 
 

@@ -23,6 +23,7 @@ the recorded states with MuJoCo's forward kinematics.
 from __future__ import annotations
 
 import math
+import os
 import sys
 import time as _time
 from dataclasses import dataclass
@@ -232,6 +233,7 @@ class Simulation:
         every = int(round(sim.record_interval / dt))
         n_rec = n_steps // every + 1
         nstate = mujoco.mj_stateSize(m, _STATE)
+        _check_memory(n_rec, nstate, robot)
         rec = _Recorder(n_rec, nstate, robot.n_legs, robot.n_joints, every, int(round(PEAK_WINDOW / dt)))
 
         d = initial_state(robot, self.gait, sim.initial_clearance)
@@ -651,6 +653,20 @@ class Simulation:
                 out["foot_vel"][i, leg] = vel[3:]
         out["foot_penetration"] = np.maximum(0.0, -out["foot_pos"][..., 2])
         return out
+
+
+def _check_memory(n_rec: int, nstate: int, robot: RobotModel) -> None:
+    """Refuse a run whose recording cannot fit in half the machine's memory (ConfigError)."""
+    per_sample = nstate + 4 * robot.n_joints + len(robot.spine_qpos) + 26 * robot.n_legs + 12  # float64s
+    need = 8.0 * per_sample * n_rec * 2  # (the signals and their copy in the result)
+    try:
+        have = os.sysconf("SC_PHYS_PAGES") * os.sysconf("SC_PAGE_SIZE")
+    except (ValueError, OSError, AttributeError):
+        return
+    if need > 0.5 * have:
+        raise ConfigError(
+            f"the recording of this run needs about {need / 2**30:.1f} GiB ({n_rec} samples), more than half of "
+            f"this machine's {have / 2**30:.1f} GiB: raise simulation.record_interval or shorten simulation.duration")
 
 
 def applied_power(m: mujoco.MjModel, d: mujoco.MjData) -> float:
