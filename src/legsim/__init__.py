@@ -23,6 +23,7 @@ from legsim.errors import (  # noqa: E402
     LegsimError,
     ModelError,
     OutOfReach,
+    OutputError,
     SimulationDiverged,
 )
 
@@ -106,6 +107,7 @@ __all__ = [*_LAZY,
     "ModelError",
     "SimulationDiverged",
     "OutOfReach",
+    "OutputError",
     "PATTERNS",
     "CPGGait",
     "cpg_table",

@@ -68,13 +68,17 @@ def run(
 ) -> None:
     """Simulate a configuration; write result.npz, summary.json and config.toml."""
     from legsim.physics.simulation import simulate
+    from legsim.rundir import RunDirectory
 
+    target = RunDirectory(out)
     try:
         cfg = load_config(config, set_ or [])
-        result = simulate(cfg)
+        target.check()  # before simulating
+        with target:  # a second writer to the same directory fails now, not after its run
+            result = simulate(cfg)
+            target.commit(result.save)
     except LegsimError as err:
         _fail(err)
-    result.save(out)
     s = result.summary
     typer.echo(
         f"{cfg.name}: {s['status']} after {s['duration_s']:.2f} s simulated "
@@ -250,7 +254,10 @@ def _load_result(directory: Path):
 
     if not (directory / "result.npz").exists():
         _fail(LegsimError(f"{directory}: no result.npz here; run `legsim run CONFIG --out {directory}` first"))
-    return Result.load(directory)
+    try:
+        return Result.load(directory)
+    except LegsimError as err:
+        _fail(err)
 
 
 @app.command()

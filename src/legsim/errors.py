@@ -30,6 +30,10 @@ class ModelError(LegsimError, ValueError):
     """The robot described by a configuration cannot be built."""
 
 
+class OutputError(LegsimError, OSError):
+    """Results cannot be written (a bad, busy or full output location) or read (a damaged file)."""
+
+
 class SimulationDiverged(LegsimError, RuntimeError):
     """The simulation became numerically unstable.
 

@@ -15,10 +15,13 @@ import enum
 import json
 import math
 import os
+import zipfile
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
+
+from legsim.errors import OutputError
 
 __all__ = ["Result", "Status", "Summary", "SUMMARY", "FALL_SUMMARY", "SIGNALS", "summarize", "fall_time", "fall_direction", "json_ready", "format_value"]
 
@@ -142,18 +145,26 @@ class Result:
     def load(cls, directory: str | Path) -> "Result":
         """Read a result written by :meth:`save`."""
         d = Path(directory)
-        with np.load(d / "result.npz", allow_pickle=False) as z:
-            arrays = {k: z[k] for k in z.files}
-        joint_names = [str(s) for s in arrays.pop("joint_names")]
-        spine_names = [str(s) for s in arrays.pop("spine_names")]
+        try:
+            with np.load(d / "result.npz", allow_pickle=False) as z:
+                arrays = {k: z[k] for k in z.files}
+            joint_names = [str(s) for s in arrays.pop("joint_names")]
+            spine_names = [str(s) for s in arrays.pop("spine_names")]
+            summary = Summary(json.loads((d / "summary.json").read_text()))
+            config_toml = (d / "config.toml").read_text()
+        except FileNotFoundError as e:
+            raise OutputError(f"{d}: {Path(e.filename).name} is missing; this is not a complete legsim run "
+                              f"(rerun `legsim run CONFIG --out {d}`)") from None
+        except (OSError, ValueError, KeyError, EOFError, zipfile.BadZipFile) as e:
+            raise OutputError(f"{d}: the result files are damaged ({type(e).__name__}: {e}); "
+                              f"rerun `legsim run CONFIG --out {d}`") from None
         state = arrays.pop("state", None)
         columns, size = arrays.pop("state_columns", None), arrays.pop("state_size", None)
         if state is not None and columns is not None:
             full = np.zeros((state.shape[0], int(size)))
             full[:, columns] = state
             state = full
-        summary = Summary(json.loads((d / "summary.json").read_text()))
-        return cls(arrays, joint_names, spine_names, summary, (d / "config.toml").read_text(), state)
+        return cls(arrays, joint_names, spine_names, summary, config_toml, state)
 
 
 def format_value(v) -> str:

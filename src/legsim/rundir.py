@@ -1,0 +1,104 @@
+"""A run directory holds one run: checked before simulating, locked while written, replaced whole.
+
+``legsim run --out DIR`` writes its files through :class:`RunDirectory`:
+
+* :meth:`RunDirectory.check`, before the simulation: DIR is not a file, its parent can be
+  written, and DIR is new, empty or a previous legsim run (so that replacing it loses
+  nothing else);
+* the lock (``with RunDirectory(DIR):``): a second writer to the same DIR fails at once with
+  a message, instead of both writing the same files;
+* :meth:`RunDirectory.commit`: the new run is written into a temporary directory beside
+  DIR, then swapped in by renames; the old run stays intact until the new one is complete,
+  and its other artifacts (a video, a report, plots) go with it. A full disk or another
+  write error leaves the previous run as it was and raises :class:`OutputError`.
+"""
+
+from __future__ import annotations
+
+import os
+import shutil
+from pathlib import Path
+
+from legsim.errors import OutputError
+
+__all__ = ["RunDirectory", "RUN_FILES"]
+
+#: what a legsim run directory may hold
+RUN_FILES = {"result.npz", "summary.json", "config.toml", "video.mp4", "report.html", "plots", "inverse.npz",
+             "inverse.json"}
+
+
+class RunDirectory:
+    """The output directory of one run (see the module docstring)."""
+
+    def __init__(self, path: str | Path):
+        self.path = Path(path)
+        self._lock = None
+
+    def check(self) -> None:
+        """Raise :class:`OutputError` if the run could not be written to this directory."""
+        p = self.path
+        if p.exists() and not p.is_dir():
+            raise OutputError(f"--out {p}: this is a file, not a directory; choose a directory for the results")
+        parent = p.parent if str(p.parent) else Path(".")
+        probe = parent
+        while not probe.exists():
+            probe = probe.parent
+        if not os.access(probe, os.W_OK | os.X_OK) or str(p.resolve()).startswith("/proc"):
+            raise OutputError(f"--out {p}: cannot write under {probe}; choose a writable directory")
+        if p.is_dir():
+            others = sorted(e.name for e in p.iterdir() if e.name not in RUN_FILES and not e.name.startswith("."))
+            if others:
+                raise OutputError(f"--out {p}: the directory holds other files ({', '.join(others[:3])}"
+                                  f"{', ...' if len(others) > 3 else ''}), not a legsim run; a run replaces its "
+                                  "directory whole, so choose a new or empty one")
+
+    def __enter__(self) -> "RunDirectory":
+        self.check()
+        try:
+            import fcntl
+        except ImportError:  # (no advisory locks on this platform)
+            return self
+        parent = self.path.parent if str(self.path.parent) else Path(".")
+        parent.mkdir(parents=True, exist_ok=True)
+        lock = open(parent / f".{self.path.name}.lock", "w")
+        try:
+            fcntl.flock(lock, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except OSError:
+            lock.close()
+            raise OutputError(f"--out {self.path}: another legsim process is writing this directory now; "
+                              "wait for it or choose another --out") from None
+        self._lock = lock
+        return self
+
+    def __exit__(self, *exc) -> None:
+        if self._lock is not None:
+            self._lock.close()  # (closing releases the lock)
+            self._lock = None
+
+    def commit(self, write) -> Path:
+        """``write(tmp_dir)`` writes the run; then it replaces this directory whole.
+
+        Raises:
+            OutputError: the run could not be written (a full disk, permissions); the
+                previous run, if any, is untouched.
+        """
+        p = self.path
+        p.parent.mkdir(parents=True, exist_ok=True)
+        tmp = p.parent / f".{p.name}.new-{os.getpid()}"
+        old = p.parent / f".{p.name}.old-{os.getpid()}"
+        shutil.rmtree(tmp, ignore_errors=True)
+        try:
+            tmp.mkdir()
+            write(tmp)
+            if p.exists():
+                os.replace(p, old)
+            os.replace(tmp, p)
+        except OSError as e:
+            shutil.rmtree(tmp, ignore_errors=True)
+            if old.exists() and not p.exists():
+                os.replace(old, p)  # put the previous run back
+            raise OutputError(f"could not write the results to {p}: {e.strerror or e}; "
+                              "the previous results there, if any, are untouched") from None
+        shutil.rmtree(old, ignore_errors=True)
+        return p

@@ -1,0 +1,87 @@
+"""Files you can trust: a run directory holds one run, written whole or not at all."""
+
+import errno
+import json
+
+import numpy as np
+import pytest
+from typer.testing import CliRunner
+
+import legsim
+from legsim.cli import app
+from legsim.rundir import RunDirectory
+
+SHORT = ["--set", "simulation.duration=0.2", "--set", "simulation.progress=false"]
+
+
+def run(out, *extra):
+    return CliRunner().invoke(app, ["run", "examples/paper_quadruped.toml", "--out", str(out), *SHORT, *extra])
+
+
+def test_a_new_run_replaces_the_directory_whole_and_drops_stale_artifacts(tmp_path):
+    out = tmp_path / "run"
+    assert run(out).exit_code == 0
+    (out / "video.mp4").write_bytes(b"an old run's video")
+    (out / "plots").mkdir()
+    r = run(out, "--set", "simulation.duration=0.4")
+    assert r.exit_code == 0, r.output
+    assert not (out / "video.mp4").exists() and not (out / "plots").exists()
+    assert json.loads((out / "summary.json").read_text())["duration_s"] == pytest.approx(0.4)
+    assert sorted(p.name for p in tmp_path.iterdir() if not p.name.endswith(".lock")) == ["run"]
+
+
+def test_bad_output_locations_are_refused_before_simulating(tmp_path):
+    afile = tmp_path / "afile"
+    afile.write_text("x")
+    r = run(afile)
+    assert r.exit_code == 2 and "this is a file" in r.output and "Traceback" not in r.output
+    busy = tmp_path / "mine"
+    busy.mkdir()
+    (busy / "thesis.tex").write_text("precious")
+    r = run(busy)
+    assert r.exit_code == 2 and "holds other files (thesis.tex)" in r.output
+    assert (busy / "thesis.tex").read_text() == "precious"
+    r = run("/proc/legsim_out")
+    assert r.exit_code == 2 and "cannot write" in r.output
+
+
+def test_a_second_writer_to_the_same_directory_fails_with_a_message(tmp_path):
+    out = tmp_path / "run"
+    with RunDirectory(out):  # another process holding the directory
+        r = run(out)
+    assert r.exit_code == 2 and "another legsim process is writing" in r.output
+    assert not out.exists()
+
+
+def test_a_full_disk_leaves_the_previous_run_readable(tmp_path, monkeypatch):
+    out = tmp_path / "run"
+    assert run(out).exit_code == 0
+    before = (out / "result.npz").read_bytes()
+
+    def full(self, directory):
+        (directory / "result.npz").write_bytes(b"PK\x03\x04 truncated")
+        raise OSError(errno.ENOSPC, "No space left on device")
+
+    monkeypatch.setattr(legsim.Result, "save", full)
+    r = run(out, "--set", "simulation.duration=0.4")
+    assert r.exit_code == 2 and "No space left on device" in r.output and "untouched" in r.output
+    assert (out / "result.npz").read_bytes() == before
+    assert legsim.Result.load(out).summary["duration_s"] == pytest.approx(0.2)
+    assert [p.name for p in tmp_path.iterdir() if p.name.startswith(".run.")] == [".run.lock"]
+
+
+@pytest.mark.parametrize("damage", ["truncate", "empty", "no summary"])
+def test_damaged_results_are_a_message_not_a_traceback(tmp_path, damage):
+    out = tmp_path / "run"
+    assert run(out).exit_code == 0
+    npz = out / "result.npz"
+    if damage == "truncate":
+        npz.write_bytes(npz.read_bytes()[: npz.stat().st_size // 2])
+    elif damage == "empty":
+        npz.write_bytes(b"")
+    else:
+        (out / "summary.json").unlink()
+    with pytest.raises(legsim.OutputError, match="rerun `legsim run"):
+        legsim.Result.load(out)
+    r = CliRunner().invoke(app, ["metrics", str(out)])
+    assert r.exit_code == 2 and "Traceback" not in r.output and "rerun `legsim run" in r.output
