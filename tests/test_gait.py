@@ -164,6 +164,7 @@ def test_trot_pairs_diagonal_legs_and_duty_factor():
          "gait.table.copy_legs copies leg_2 but column 'hip_2' is missing"),
         ("time," + ",".join(JOINTS) + "\n0" + ",0" * 8 + "\n", ("gait.table.repeat=true",),
          "column 'hip_1': a repeated table needs at least 2 rows"),
+        ("time,hip_1,knee_1,hip_1\n0,0,0,1\n", (), "column 'hip_1' appears 2 times in the header"),
     ],
 )
 def test_more_table_errors(tmp_path, make_config, rows, options, message):

@@ -58,6 +58,10 @@ def _columns_from_csv(path: Path) -> dict[str, tuple[np.ndarray, np.ndarray]]:
     if not rows:
         raise GaitTableError(f"{path}: empty file; expected a header row such as time,hip_1,knee_1,...")
     header = [h.strip() for h in rows[0]]
+    twice = sorted({h for h in header if header.count(h) > 1})
+    if twice:
+        raise GaitTableError(f"{path}: column {twice[0]!r} appears {header.count(twice[0])} times in the header; "
+                             "each joint (and time) must have exactly one column")
     if "time" not in header:
         raise GaitTableError(
             f"{path}: no 'time' column in the header {header}; the first row must name the columns, "
