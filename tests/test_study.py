@@ -238,3 +238,39 @@ def test_optimize_constraints_and_names(tmp_path):
     assert all(t.state == TrialState.FAIL for t in st.trials)
     assert "constraint 'distance_m > 100' not met" in st.trials[0].user_attrs["failed_because"]
     assert not (tmp_path / "best.toml").exists()
+
+
+def test_a_torn_last_journal_line_is_dropped_and_its_point_rerun(tmp_path):
+    cfg = base_config()
+    params = [parse_param("gait.trot.frequency=1.8,2.0,2.2")]
+    out = tmp_path / "sweep"
+    with CountingExecutor(2) as ex:
+        run_sweep(cfg, params, out, executor=ex, progress=False)
+    journal = out / "rows.jsonl"
+    lines = journal.read_text().splitlines()
+    journal.write_text("\n".join(lines[:2]) + "\n" + lines[2][: len(lines[2]) // 2])  # what a full disk leaves
+    with CountingExecutor(2) as ex:
+        df = run_sweep(cfg, params, out, executor=ex, progress=False)
+        assert ex.submitted == 1  # only the torn point
+    assert len(df) == 3 and df["status"].eq("ok").all()
+    assert all(json.loads(line) for line in journal.read_text().splitlines())
+
+
+def test_a_study_is_its_definition(tmp_path):
+    """Another study into the same directory is refused, naming what differs; --overwrite replaces it."""
+    out = tmp_path / "sweep"
+    params = [parse_param("gait.trot.frequency=1.8,2.2")]
+    with CountingExecutor(2) as ex:
+        run_sweep(base_config(), params, out, executor=ex, progress=False)
+        longer = legsim.load_config("examples/paper_quadruped.toml", [*BASE, "simulation.duration=1.5"])
+        with pytest.raises(legsim.ConfigError, match="differs in the base configuration"):
+            run_sweep(longer, params, out, executor=ex, progress=False)
+        with pytest.raises(legsim.ConfigError, match="differs in params"):
+            run_sweep(base_config(), [parse_param("gait.trot.frequency=1.6,2.4")], out, executor=ex, progress=False)
+        before = ex.submitted
+        df = run_sweep(longer, params, out, executor=ex, progress=False, overwrite=True)
+        assert ex.submitted - before == 2
+    assert df["duration_s"].tolist() == pytest.approx([1.5, 1.5])
+    r = CliRunner().invoke(app, ["sweep", "examples/paper_quadruped.toml", "--param", "gait.trot.frequency=1.8,2.2",
+                                 "--out", str(out), "--workers", "1", *sum((["--set", s] for s in BASE), [])])
+    assert r.exit_code == 2 and "holds another study" in r.output and "--overwrite" in r.output

@@ -391,6 +391,7 @@ def sweep(
     scheduler: SchedulerOption = None,
     out: Annotated[Path, typer.Option("--out", "-o", help="study directory")] = Path("out/sweep"),
     save_runs: Annotated[bool, typer.Option("--save-runs", help="also keep every run's files in OUT/runs/")] = False,
+    overwrite: Annotated[bool, typer.Option("--overwrite", help="replace a different study found in OUT")] = False,
     batch: Annotated[int, typer.Option("--batch", min=1, help="points per worker task, run on its threads")] = 1,
     threads: Annotated[int, typer.Option("--threads", min=1, help="simulations a worker runs at once")] = 2,
     set_: SetOption = None,
@@ -404,7 +405,8 @@ def sweep(
         params = resolve_params([parse_param(p) for p in param])
         with make_executor(workers, scheduler) as ex:
             typer.echo(f"sweep of {config} on {ex.describe()} into {out}/", err=True)
-            df = run_sweep(cfg, params, out, method, samples, seed, ex, save_runs, batch=batch, threads=threads)
+            df = run_sweep(cfg, params, out, method, samples, seed, ex, save_runs, batch=batch, threads=threads,
+                           overwrite=overwrite)
     except LegsimError as err:
         _fail(err)
     counts = df["status"].value_counts().to_dict() if len(df) else {}

@@ -25,6 +25,7 @@ from __future__ import annotations
 import hashlib
 import itertools
 import json
+import shutil
 import sys
 import time
 import tomllib
@@ -322,11 +323,26 @@ class _Table:
         self._written = 0.0
         journal = directory / "rows.jsonl"
         if journal.exists():
-            for line in journal.read_text().splitlines():
-                if line.strip():
-                    rec = json.loads(line)
-                    self.rows[rec["point_id"]] = rec
+            self._read_journal(journal)
         self._journal = journal.open("a")
+
+    def _read_journal(self, journal: Path) -> None:
+        """The finished rows; a torn line (a crash or a full disk mid-write) is dropped, so its point reruns."""
+        text = journal.read_text(errors="replace")
+        good, torn = [], 0
+        for line in text.splitlines():
+            if not line.strip():
+                continue
+            try:
+                rec = json.loads(line)
+                self.rows[rec["point_id"]] = rec
+                good.append(line)
+            except (json.JSONDecodeError, KeyError, TypeError):
+                torn += 1
+        if torn or (text and not text.endswith("\n")):
+            tmp = journal.with_name(journal.name + ".tmp")
+            tmp.write_text("".join(line + "\n" for line in good))
+            tmp.replace(journal)  # the journal again ends with a whole line
 
     def add(self, row: dict) -> None:
         from legsim.result import json_ready
@@ -391,9 +407,47 @@ class _Progress:
             self.bar.close()
 
 
+#: the files a sweep writes into its directory
+SWEEP_FILES = ("rows.jsonl", "results.parquet", "results.csv", "sweep.json", "base_config.toml", "runs")
+
+
+def study_hash(base_toml: str, definition: dict) -> str:
+    """A study's identity: the hash of its resolved base configuration and its definition."""
+    text = base_toml + "\n" + json.dumps(definition, sort_keys=True)
+    return hashlib.sha256(text.encode()).hexdigest()[:16]
+
+
+def _claim(out: Path, base_toml: str, definition: dict, overwrite: bool) -> None:
+    """Resume only the same study: a different one in ``out`` is refused (or, with overwrite, removed)."""
+    old = out / "sweep.json"
+    if not old.exists():
+        return
+    try:
+        stored = json.loads(old.read_text())
+    except (OSError, ValueError):
+        stored = {}
+    same = stored.get("study_hash") == study_hash(base_toml, definition)
+    if same:
+        return
+    if overwrite:
+        for name in SWEEP_FILES:
+            target = out / name
+            if target.is_dir():
+                shutil.rmtree(target)
+            elif target.exists():
+                target.unlink()
+        return
+    differs = [k for k in ("params", "method", "samples", "seed") if stored.get(k) != definition[k]]
+    old_base = (out / "base_config.toml").read_text() if (out / "base_config.toml").exists() else None
+    if old_base != base_toml:
+        differs.append("the base configuration (the config file or --set)")
+    raise ConfigError(f"{out} holds another study (it differs in {', '.join(differs) or 'its definition'}); "
+                      "choose a new --out, or pass --overwrite to replace it")
+
+
 def run_sweep(config, params: list[Param], out: str | Path, method: str = "grid", samples: int | None = None,
               seed: int = 0, executor=None, save_runs: bool = False, progress: bool = True, batch: int = 1,
-              threads: int = 2):
+              threads: int = 2, overwrite: bool = False):
     """Run a sweep into ``out`` and return its results table (a pandas DataFrame).
 
     Args:
@@ -403,6 +457,8 @@ def run_sweep(config, params: list[Param], out: str | Path, method: str = "grid"
         save_runs: also write every run's files under ``out/runs/<point_id>/``.
         batch: points per worker task (:func:`run_batch`); 1 sends every point on its own.
         threads: simulations a worker runs at once within a batch.
+        overwrite: replace a different study found in ``out`` (else it is refused; the
+            same study resumes).
     """
     from legsim.config import config_to_toml
     from legsim.studies.executors import make_executor
@@ -410,12 +466,13 @@ def run_sweep(config, params: list[Param], out: str | Path, method: str = "grid"
     params = resolve_params(params)
     points = sample_points(params, method, samples, seed)
     out = Path(out)
-    out.mkdir(parents=True, exist_ok=True)
     base = config_to_toml(config)
+    definition = {"params": [p.text for p in params], "method": method, "samples": samples, "seed": seed}
+    _claim(out, base, definition, overwrite)
+    out.mkdir(parents=True, exist_ok=True)
     (out / "base_config.toml").write_text(base)
-    (out / "sweep.json").write_text(json.dumps({
-        "params": [p.text for p in params], "method": method, "samples": samples, "seed": seed,
-        "points": len(points)}, indent=2) + "\n")
+    (out / "sweep.json").write_text(json.dumps({**definition, "points": len(points),
+                                                "study_hash": study_hash(base, definition)}, indent=2) + "\n")
     names = [p.path for p in params]
     table = _Table(out, names)
     todo = [(i, p) for i, p in enumerate(points) if point_id(p) not in table.rows]
