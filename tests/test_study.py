@@ -212,6 +212,10 @@ def test_optimize_resumes_and_writes_the_best_config(tmp_path):
 
     study = optuna.load_study(study_name="legsim", storage=f"sqlite:///{out / 'study.db'}")
     assert len(study.trials) == 6
+    points = [tuple(sorted(t.params.items())) for t in study.trials]
+    assert len(set(points)) == 6  # the extension repeated none of the first trials
+    r = CliRunner().invoke(app, [*args, "--trials", "7", "--set", "simulation.duration=1.5"])
+    assert r.exit_code == 2 and "another optimisation" in r.output and "base configuration" in r.output
     best = legsim.load_config(out / "best.toml")
     assert best.gait.trot.frequency == pytest.approx(study.best_trial.params["gait.trot.frequency"])
     assert (out / "history.png").exists() and (out / "trials.csv").exists()

@@ -130,19 +130,40 @@ def optimize(config, params, objective: Objective, constraints=(), trials: int =
 
     from legsim.config import apply_overrides, config_from_dict, config_to_toml
     from legsim.studies.executors import make_executor
-    from legsim.studies.sweep import as_override, resolve_params, run_point
+    from legsim.studies.sweep import as_override, resolve_params, run_point, study_hash
 
     params = resolve_params(params)
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     storage = storage or f"sqlite:///{(out / 'study.db').resolve()}"
     optuna.logging.set_verbosity(optuna.logging.WARNING)
+    base = config_to_toml(config)
+    definition = {"params": [p.text for p in params], "objective": f"{objective.direction} {objective.name}",
+                  "constraints": [c.text for c in constraints], "sampler": sampler, "seed": seed}
+    identity = study_hash(base, definition)
     study = optuna.create_study(study_name=study_name, storage=storage, direction=objective.direction,
                                 sampler=_sampler(sampler, seed), load_if_exists=True)
+    stored = study.user_attrs.get("legsim_study")
+    if stored is None and not study.trials:
+        study.set_user_attr("legsim_study", identity)
+        study.set_user_attr("legsim_definition", definition)
+        (out / "base_config.toml").write_text(base)
+    elif stored != identity:
+        old = study.user_attrs.get("legsim_definition", {})
+        differs = [k for k in definition if old.get(k) != definition[k]]
+        old_base = out / "base_config.toml"
+        if not old_base.exists() or old_base.read_text() != base:
+            differs.append("the base configuration (the config file or --set)")
+        raise ConfigError(f"study {study_name!r} in {storage} is another optimisation (it differs in "
+                          f"{', '.join(differs) or 'its definition'}); choose a new --out or --study")
+    elif study.trials:
+        # a resumed or extended study: the sampler continues from the stored history, with
+        # a seed of its own so that its random draws do not repeat the first session's
+        study = optuna.load_study(study_name=study_name, storage=storage,
+                                  sampler=_sampler(sampler, seed + 7919 * len(study.trials)))
     for t in study.trials:  # trials cut off by an interruption are lost work: mark them failed
         if t.state == TrialState.RUNNING:
             study.tell(t.number, state=TrialState.FAIL)
-    base = config_to_toml(config)
 
     def distributions():
         d = {}
