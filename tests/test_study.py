@@ -278,3 +278,68 @@ def test_a_study_is_its_definition(tmp_path):
     r = CliRunner().invoke(app, ["sweep", "examples/paper_quadruped.toml", "--param", "gait.trot.frequency=1.8,2.2",
                                  "--out", str(out), "--workers", "1", *sum((["--set", s] for s in BASE), [])])
     assert r.exit_code == 2 and "holds another study" in r.output and "--overwrite" in r.output
+
+
+def die(marker, always, fn, *args):
+    """In a worker: kill the process when it is asked for the 2.0 Hz point (once, or always)."""
+    import os
+    from pathlib import Path
+
+    if args[1].get("gait.trot.frequency") == 2.0 and (always or not Path(marker).exists()):
+        Path(marker).write_text("died")
+        os._exit(1)
+    return fn(*args)
+
+
+class DyingExecutor(LocalExecutor):
+    def __init__(self, workers, marker, always=False):
+        super().__init__(workers)
+        self.marker, self.always = str(marker), always
+
+    def submit(self, fn, *args):
+        return super().submit(die, self.marker, self.always, fn, *args)
+
+
+def test_a_dead_worker_loses_no_point(tmp_path):
+    """A worker killed mid-study: its point and the others the broken pool held are run again
+    on a fresh pool; none becomes an error row."""
+    cfg = base_config()
+    params = [parse_param("gait.trot.frequency=1.8,1.9,2.0,2.1,2.2")]
+    with DyingExecutor(2, tmp_path / "marker") as ex:
+        df = run_sweep(cfg, params, tmp_path / "sweep", executor=ex, progress=False)
+    assert (tmp_path / "marker").exists()  # a worker did die
+    assert len(df) == 5 and df["status"].eq("ok").all(), df[["status", "error"]]
+
+
+def test_a_point_that_always_kills_its_worker_is_lost_and_rerun_on_resume(tmp_path):
+    cfg = base_config()
+    params = [parse_param("gait.trot.frequency=1.8,2.0")]
+    out = tmp_path / "sweep"
+    with DyingExecutor(1, tmp_path / "marker", always=True) as ex:
+        df = run_sweep(cfg, params, out, executor=ex, progress=False)
+    row = df[df["gait.trot.frequency"] == 2.0].iloc[0]
+    assert row["status"] == "error" and row["lost"] and "died 3 times" in row["error"]
+    assert df[df["gait.trot.frequency"] == 1.8]["status"].eq("ok").all()
+    with CountingExecutor(1) as ex:
+        df = run_sweep(cfg, params, out, executor=ex, progress=False)
+        assert ex.submitted == 1  # only the lost point
+    assert df["status"].eq("ok").all()
+
+
+def test_optimize_survives_a_dead_worker(tmp_path):
+    """The trial whose worker died is failed and its point queued again; the study goes on."""
+    from optuna.trial import TrialState
+
+    from legsim.studies.optimize import optimize, parse_objective
+
+    cfg = base_config()
+    params = [parse_param("gait.trot.frequency=1.8,2.0,2.2")]
+    with DyingExecutor(2, tmp_path / "marker") as ex:
+        study = optimize(cfg, params, parse_objective("maximize distance_m", cfg), trials=4, out=tmp_path / "opt",
+                         executor=ex, seed=1)
+    assert (tmp_path / "marker").exists()
+    assert not [t for t in study.trials if t.state == TrialState.RUNNING]
+    died = [t for t in study.trials if "worker died" in t.user_attrs.get("failed_because", "")]
+    retried = [t for t in study.trials if t.user_attrs.get("worker_lost")]
+    assert died and len(retried) >= len([t for t in died if t.params["gait.trot.frequency"] == 2.0])
+    assert sum(t.state == TrialState.COMPLETE for t in study.trials) >= 4

@@ -18,7 +18,21 @@ import multiprocessing
 import os
 from concurrent import futures
 
-__all__ = ["make_executor", "LocalExecutor", "DaskExecutor"]
+__all__ = ["make_executor", "LocalExecutor", "DaskExecutor", "exit_with_parent"]
+
+
+def exit_with_parent(parent: int, every: float = 1.0) -> None:
+    """In a worker process: exit when the process that started it is gone (no orphans after a kill -9)."""
+    import threading
+    import time
+
+    def watch() -> None:
+        while True:
+            time.sleep(every)
+            if os.getppid() != parent:
+                os._exit(1)
+
+    threading.Thread(target=watch, daemon=True, name="legsim-parent-watch").start()
 
 
 class _Executor:
@@ -38,7 +52,16 @@ class LocalExecutor(_Executor):
 
     def __init__(self, workers: int | None = None):
         self.workers = workers or os.cpu_count() or 1
-        self._pool = futures.ProcessPoolExecutor(self.workers, mp_context=multiprocessing.get_context("spawn"))
+        self._pool = self._new_pool()
+
+    def _new_pool(self) -> futures.ProcessPoolExecutor:
+        return futures.ProcessPoolExecutor(self.workers, mp_context=multiprocessing.get_context("spawn"),
+                                           initializer=exit_with_parent, initargs=(os.getpid(),))
+
+    def restart(self) -> None:
+        """A fresh pool after a worker died (the broken pool fails every task it still held)."""
+        self._pool.shutdown(wait=False, cancel_futures=True)
+        self._pool = self._new_pool()
 
     def submit(self, fn, *args):
         return self._pool.submit(fn, *args)

@@ -130,7 +130,7 @@ def optimize(config, params, objective: Objective, constraints=(), trials: int =
 
     from legsim.config import apply_overrides, config_from_dict, config_to_toml
     from legsim.studies.executors import make_executor
-    from legsim.studies.sweep import as_override, resolve_params, run_point, study_hash
+    from legsim.studies.sweep import WORKER_ATTEMPTS, as_override, resolve_params, run_point, study_hash
 
     params = resolve_params(params)
     out = Path(out)
@@ -184,8 +184,13 @@ def optimize(config, params, objective: Objective, constraints=(), trials: int =
     try:
         pending = {}
         asked = 0
+        broken = False  # a worker died: collect what the pool held, then renew it
         while asked < remaining or pending:
-            while asked < remaining and len(pending) < max(1, ex.workers):
+            if broken and not pending:
+                if hasattr(ex, "restart"):
+                    ex.restart()
+                broken = False
+            while not broken and asked < remaining and len(pending) < max(1, ex.workers):
                 trial = study.ask(dist)
                 point = {k: trial.params[k] for k in dist}
                 pending[ex.submit(run_point, base, point, None)] = trial
@@ -194,8 +199,15 @@ def optimize(config, params, objective: Objective, constraints=(), trials: int =
             trial = pending.pop(h)
             try:
                 row = ex.result(h)
-            except Exception as e:
-                row = {"status": "error", "error": f"worker failed: {type(e).__name__}: {e}"}
+            except Exception as e:  # run_point never raises: the worker process died
+                lost = trial.user_attrs.get("worker_lost", 0) + 1
+                trial.set_user_attr("failed_because", f"worker died: {type(e).__name__}: {e}")
+                study.tell(trial, state=TrialState.FAIL)
+                broken = True
+                if lost < WORKER_ATTEMPTS:  # the point itself did not fail: try it again
+                    study.enqueue_trial(trial.params, user_attrs={"worker_lost": lost})
+                    remaining += 1
+                continue
             value = row.get(objective.name)
             broken = [c.text for c in constraints if not c.holds(row)]
             for key in ("status", "error", "distance_m", "fell"):

@@ -407,6 +407,8 @@ class _Progress:
             self.bar.close()
 
 
+#: how many times a point lost to a dead worker is tried before it is recorded as lost
+WORKER_ATTEMPTS = 3
 #: the files a sweep writes into its directory
 SWEEP_FILES = ("rows.jsonl", "results.parquet", "results.csv", "sweep.json", "base_config.toml", "runs")
 
@@ -475,32 +477,28 @@ def run_sweep(config, params: list[Param], out: str | Path, method: str = "grid"
                                                 "study_hash": study_hash(base, definition)}, indent=2) + "\n")
     names = [p.path for p in params]
     table = _Table(out, names)
-    todo = [(i, p) for i, p in enumerate(points) if point_id(p) not in table.rows]
+    # points to run: new ones, and those a dead worker lost in an earlier session
+    todo = [(i, p) for i, p in enumerate(points)
+            if point_id(p) not in table.rows or table.rows[point_id(p)].get("lost")]
     own = executor is None
     ex = make_executor() if own else executor
     bar = _Progress(len(todo), progress)
     try:
-        handles = {}
         size = max(1, int(batch))
-        for start in range(0, len(todo), size):
-            group = todo[start : start + size]
-            items = [(p, str(out / "runs" / point_id(p)) if save_runs else None) for _, p in group]
-            if size == 1:
-                handles[ex.submit(run_point, base, *items[0])] = group
+        for attempt in range(1, WORKER_ATTEMPTS + 1):
+            lost, cause = _run_groups(ex, base, todo, size, threads, out, save_runs, table, bar, attempt)
+            if not lost:
+                break
+            todo = lost  # lost to a dead worker, not failed: a fresh pool tries them again
+            if attempt < WORKER_ATTEMPTS and hasattr(ex, "restart"):
+                ex.restart()
             else:
-                handles[ex.submit(run_batch, base, items, threads)] = group
-        for h in ex.as_completed(list(handles)):
-            group = handles[h]
-            try:
-                rows = ex.result(h)
-                rows = [rows] if isinstance(rows, dict) else rows
-            except Exception as e:  # the worker itself died: every point of its task is an error row
-                rows = [{"status": Status.ERROR.value, "error": f"worker failed: {type(e).__name__}: {e}"}
-                        for _ in group]
-            for (i, p), row in zip(group, rows):
-                row.update({"point_index": i, "point_id": point_id(p), **p})
-                table.add(row)
-                bar.update(row["status"])
+                break
+        for i, p in lost:
+            row = {"status": Status.ERROR.value, "lost": True, "point_index": i, "point_id": point_id(p), **p,
+                   "error": f"the worker running it died {WORKER_ATTEMPTS} times ({cause}); a rerun tries it again"}
+            table.add(row)
+            bar.update(row["status"])
     finally:
         table.close()
         bar.close()
@@ -509,6 +507,36 @@ def run_sweep(config, params: list[Param], out: str | Path, method: str = "grid"
     if not table.rows:
         return table.frame()
     return load_results(out)  # as stored: the same types whether resumed or not
+
+
+def _run_groups(ex, base, todo, size, threads, out, save_runs, table, bar, attempt):
+    """Submit ``todo`` in groups of ``size`` and record every finished row; return the points
+    a dead worker lost (the run did not fail: its worker did), and why."""
+    handles = {}
+    for start in range(0, len(todo), size):
+        group = todo[start : start + size]
+        items = [(p, str(out / "runs" / point_id(p)) if save_runs else None) for _, p in group]
+        if size == 1:
+            handles[ex.submit(run_point, base, *items[0])] = group
+        else:
+            handles[ex.submit(run_batch, base, items, threads)] = group
+    lost, cause = [], ""
+    for h in ex.as_completed(list(handles)):
+        group = handles[h]
+        try:
+            rows = ex.result(h)
+        except Exception as e:  # run_point never raises: the worker process itself died
+            lost += group
+            cause = f"{type(e).__name__}: {e}"
+            continue
+        rows = [rows] if isinstance(rows, dict) else rows
+        for (i, p), row in zip(group, rows):
+            row.update({"point_index": i, "point_id": point_id(p), **p})
+            if attempt > 1:
+                row["attempts"] = attempt
+            table.add(row)
+            bar.update(row["status"])
+    return lost, cause
 
 
 def load_results(directory: str | Path):
