@@ -104,3 +104,15 @@ def test_version():
     r = CliRunner().invoke(app, ["--version"])
     assert r.exit_code == 0 and r.output.startswith(f"legsim {legsim.__version__} (MuJoCo ")
 
+
+def test_study_sizes_and_objectives_are_checked_before_any_run(tmp_path):
+    from legsim.studies.optimize import parse_objective
+    from legsim.studies.sweep import parse_param, sample_points
+
+    with pytest.raises(legsim.ConfigError, match="more than a study may have"):
+        parse_param("gait.trot.frequency=1:2:1000000000")
+    with pytest.raises(legsim.ConfigError, match="the grid has 1000000 points"):
+        sample_points([parse_param("a=1:2:1000"), parse_param("b=1:2:1000")], "grid")
+    with pytest.raises(legsim.ConfigError, match="status is not a number"):
+        parse_objective("maximize status", legsim.load_config(None, []))
+

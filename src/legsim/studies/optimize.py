@@ -82,6 +82,9 @@ def parse_objective(text: str, config) -> Objective:
     if len(parts) != 2 or parts[0] not in ("minimize", "maximize"):
         raise ConfigError(f'--objective {text!r}: write "minimize NAME" or "maximize NAME"')
     _check_name(parts[1], config, "--objective")
+    if parts[1] == "status":
+        raise ConfigError(f"--objective {text!r}: status is not a number; optimise a metric and constrain the "
+                          'status instead, e.g. --constraint "fell == false"')
     return Objective(parts[0], parts[1])
 
 

@@ -25,6 +25,7 @@ from __future__ import annotations
 import hashlib
 import itertools
 import json
+import math
 import shutil
 import sys
 import time
@@ -36,6 +37,9 @@ import numpy as np
 
 from legsim.errors import ConfigError, LegsimError
 from legsim.result import Status
+
+#: the most points a study may have (each is a run and a row)
+MAX_POINTS = 100_000
 
 __all__ = [
     "Param",
@@ -100,6 +104,9 @@ def parse_param(text: str) -> Param:
             return Param(path, bounds=(lo, hi), text=text)
         if len(parts) == 3:
             lo, hi, n = nums
+            if n > MAX_POINTS:
+                raise ConfigError(f"--param {text!r}: {n:g} values is more than a study may have ({MAX_POINTS}); "
+                                  "use fewer, or --method random / lhs with --samples N")
             if n < 1 or n != int(n):
                 raise ConfigError(f"--param {text!r}: the number of points must be a whole number >= 1, got {n}")
             return Param(path, values=tuple(float(v) for v in np.linspace(lo, hi, int(n))), text=text)
@@ -201,9 +208,15 @@ def sample_points(params: list[Param], method: str = "grid", samples: int | None
         if bad:
             raise ConfigError(f"--param {bad[0]!r} gives bounds; use --method random or lhs with --samples N, "
                               "or give values (a,b,c) or a range (lo:hi:n)")
+        size = math.prod(len(p.values) for p in params)
+        if size > MAX_POINTS:
+            raise ConfigError(f"the grid has {size} points, more than a study may have ({MAX_POINTS}); "
+                              "use fewer values, or --method random / lhs with --samples N")
         return [dict(zip((p.path for p in params), combo)) for combo in itertools.product(*(p.values for p in params))]
     if not samples or samples < 1:
         raise ConfigError(f"--method {method} needs --samples N (N >= 1)")
+    if samples > MAX_POINTS:
+        raise ConfigError(f"--samples {samples}: more than a study may have ({MAX_POINTS})")
     rng = np.random.default_rng(seed)
     if method == "lhs":
         from scipy.stats import qmc
