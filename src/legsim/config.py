@@ -539,9 +539,15 @@ def load_config(
         p = Path(path)
         source = str(p)
         try:
-            data = tomllib.loads(p.read_text())
+            data = tomllib.loads(p.read_text(encoding="utf-8"))
         except FileNotFoundError:
             raise ConfigError(f"configuration file not found: {p}") from None
+        except IsADirectoryError:
+            raise ConfigError(f"{p} is a directory; give a TOML configuration file") from None
+        except UnicodeDecodeError:
+            raise ConfigError(f"{p}: not a text file (not UTF-8); give a TOML configuration file") from None
+        except OSError as e:
+            raise ConfigError(f"cannot read the configuration {p}: {e.strerror or e}") from None
         except tomllib.TOMLDecodeError as e:
             raise ConfigError(f"{p}: not valid TOML: {e}") from None
         base = p.resolve().parent
