@@ -116,3 +116,15 @@ def test_study_sizes_and_objectives_are_checked_before_any_run(tmp_path):
     with pytest.raises(legsim.ConfigError, match="status is not a number"):
         parse_objective("maximize status", legsim.load_config(None, []))
 
+
+def test_inverse_dynamics_of_a_run_that_cannot_be_resolved_is_refused(tmp_path):
+    r = CliRunner().invoke(app, ["inverse", "examples/paper_quadruped.toml", "--mode", "simulated", "--out",
+                                 str(tmp_path), "--set", "ground.soil.normal_stiffness=1e8", "--set",
+                                 "simulation.duration=0.1"])
+    assert r.exit_code == 2 and "ended unresolved" in r.output and "Traceback" not in r.output
+
+
+def test_video_sizes_are_checked(tmp_path):
+    r = CliRunner().invoke(app, ["video", str(tmp_path), "--width", "0"])
+    assert r.exit_code == 2 and "--width" in r.output
+

@@ -88,7 +88,7 @@ def test_energy_per_distance_and_cost_of_transport():
     assert e == pytest.approx(96.0, rel=1e-5) and d == pytest.approx(1.0) and e_av == pytest.approx(96.0, rel=1e-5)
     m = locomotion_metrics(s, [f"j{k}" for k in range(8)], mass=10.0, gravity=9.81)
     assert m["cost_of_transport"] == pytest.approx(96.0 / (10 * 9.81 * 1.0), rel=1e-5)
-    assert m["mean_speed_mps"] == pytest.approx(0.25)
+    assert m["steady_speed_mps"] == pytest.approx(0.25)
     assert m["joint_peak_torque_Nm"]["j0"] == pytest.approx(2.0, rel=1e-5)
     assert m["joint_rms_torque_Nm"]["j3"] == pytest.approx(2.0 / np.sqrt(2), rel=1e-3)
     assert m["joint_peak_power_W"]["j0"] == pytest.approx(6.0, rel=1e-5)

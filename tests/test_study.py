@@ -343,3 +343,18 @@ def test_optimize_survives_a_dead_worker(tmp_path):
     retried = [t for t in study.trials if t.user_attrs.get("worker_lost")]
     assert died and len(retried) >= len([t for t in died if t.params["gait.trot.frequency"] == 2.0])
     assert sum(t.state == TrialState.COMPLETE for t in study.trials) >= 4
+
+
+def test_a_script_without_the_main_guard_gets_told(tmp_path):
+    script = tmp_path / "study.py"
+    script.write_text(
+        "import legsim\n"
+        f"cfg = legsim.load_config({str(legsim.__file__).replace('src/legsim/__init__.py', 'examples/paper_quadruped.toml')!r},"
+        " ['simulation.duration=0.2', 'simulation.progress=false'])\n"
+        "from legsim.studies.executors import LocalExecutor\n"
+        "with LocalExecutor(1) as ex:\n"
+        f"    df = legsim.run_sweep(cfg, [legsim.parse_param('gait.trot.frequency=1.8,2.2')], {str(tmp_path / 'out')!r},"
+        " executor=ex, progress=False)\n"
+        "print(df['error'].iloc[0])\n")
+    r = subprocess.run([sys.executable, str(script)], capture_output=True, text=True, timeout=300, cwd=tmp_path)
+    assert 'if __name__ == "__main__"' in r.stdout, (r.stdout, r.stderr[-2000:])

@@ -9,7 +9,7 @@ from typing import Annotated, Optional
 
 import typer
 
-from legsim.errors import LegsimError
+from legsim.errors import LegsimError, SimulationDiverged
 from legsim.result import Status
 
 app = typer.Typer(
@@ -193,17 +193,19 @@ def gait(
         _fail(err)
     typer.echo(f"wrote {path}: {t.size} rows, {t[-1]:.3f} s, columns time, {', '.join(names)}")
     repeat = " and gait.table.repeat = true" if steady else ""
-    typer.echo(f'  replay it with gait.type = "table", gait.table.file = "{path}"{repeat}')
+    typer.echo(f'  replay it with gait.type = "table", gait.table.file = "{path.resolve()}"{repeat}')
+    typer.echo("  (table paths in a configuration are relative to that configuration file's directory; "
+               "this one is absolute)")
 
 
 @app.command("video")
 def video_cmd(
     directory: Annotated[Path, typer.Argument(help="a result directory written by `legsim run`")],
     out: Annotated[Optional[Path], typer.Option("--out", "-o", help="FILE.mp4 or FILE.gif (default DIR/video.mp4)")] = None,
-    fps: Annotated[float, typer.Option("--fps", help="frames per second")] = 30.0,
-    speed: Annotated[float, typer.Option("--speed", help="simulated seconds per second of video")] = 1.0,
-    width: Annotated[int, typer.Option("--width", help="pixels")] = 640,
-    height: Annotated[int, typer.Option("--height", help="pixels")] = 480,
+    fps: Annotated[float, typer.Option("--fps", min=1.0, max=240.0, help="frames per second")] = 30.0,
+    speed: Annotated[float, typer.Option("--speed", min=1e-3, max=1e3, help="simulated seconds per second of video")] = 1.0,
+    width: Annotated[int, typer.Option("--width", min=16, max=7680, help="pixels")] = 640,
+    height: Annotated[int, typer.Option("--height", min=16, max=4320, help="pixels")] = 480,
 ) -> None:
     """Render a run from its recorded states: tracking camera, force arrows, footprints by soil depth."""
     from legsim.seeing.video import write_video
@@ -307,6 +309,8 @@ def inverse(
         _fail(LegsimError(f"--mode {mode!r}: choose simulated or fixed-base"))
     try:
         res = inverse_dynamics(load_config(config, set_ or []), mode)
+    except SimulationDiverged as err:
+        _fail(err, 3)
     except LegsimError as err:
         _fail(err)
     paths = res.save(out)

@@ -172,6 +172,12 @@ def inverse_dynamics(config, mode: str = "simulated") -> InverseResult:
             update={"record_interval": config.simulation.timestep})})
         sim = Simulation(sim_cfg)
         result = sim.run()
+        if result.status in ("diverged", "unresolved", "error"):
+            from legsim.errors import SimulationDiverged
+
+            if isinstance(result.error, SimulationDiverged):
+                raise result.error
+            raise ConfigError(f"inverse dynamics of a run that ended {result.status}: {result.summary['error']}")
         forces = result.signals["foot_force"] if sim.robot.has_ground else None
         torque, vel = inverse_of_states(sim.robot, result.state, sim_cfg.simulation.timestep, forces)
         return InverseResult("simulated", result.signals["time"][:-1], list(sim.robot.joint_names), torque, vel,

@@ -14,7 +14,7 @@ displacement of the centre of mass over the window:
   straight horizontal line at the hip's mean height, run at constant velocity
   (least-squares fit of x(t), y(t)); and ``hip_trajectory_error_mean_m``
 * ``tracking_rms_rad``             RMS over joints and samples of ``q_ref - q``
-* ``mean_speed_mps``               ``d / T`` over the window
+* ``steady_speed_mps``               ``d / T`` over the window
 * ``stride_length_m``              ``mean_speed / stride_frequency``
 * ``slip_m``                       per foot, horizontal distance travelled while in contact
 * ``body_height_rms_m``            RMS of the trunk height about its mean
@@ -354,7 +354,7 @@ METRICS: dict[str, tuple[str, str]] = {
     "cost_of_transport": ("-", "E / (m g d)"),
     "hip_trajectory_error_mean_m": ("m", "mean over hips of the RMS deviation from a straight path"),
     "tracking_rms_rad": ("rad", "RMS joint tracking error q_ref - q"),
-    "mean_speed_mps": ("m/s", "net horizontal speed over the steady window"),
+    "steady_speed_mps": ("m/s", "net horizontal speed over the steady window (mean_forward_speed_mps: the whole run)"),
     "stride_length_m": ("m", "mean speed / stride frequency"),
     "slip_total_m": ("m", "sum over feet of the slip distance"),
     "body_height_rms_m": ("m", "RMS of the trunk height about its mean"),
@@ -402,7 +402,7 @@ def locomotion_metrics(
     speed = d / span if span > 0 else 0.0
     if "joint_ref" in signals:
         out["tracking_rms_rad"] = float(_rms((signals["joint_ref"][w] - signals["joint_angle"][w]).ravel()))
-    out["mean_speed_mps"] = speed
+    out["steady_speed_mps"] = speed
     out["stride_length_m"] = speed / stride_frequency if stride_frequency > 0 else None
     if "hip_pos" in signals:
         hip_err = hip_trajectory_error(t, signals["hip_pos"][w])

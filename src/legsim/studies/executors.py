@@ -51,6 +51,13 @@ class LocalExecutor(_Executor):
     kind = "local"
 
     def __init__(self, workers: int | None = None):
+        if multiprocessing.parent_process() is not None and multiprocessing.current_process().name != "MainProcess":
+            from legsim.errors import LegsimError
+
+            raise LegsimError(
+                "a study was started inside one of its own worker processes: worker processes are spawned and "
+                "re-import the script that started them, so put the code that runs the study under "
+                '`if __name__ == "__main__":`')
         self.workers = workers or os.cpu_count() or 1
         self._pool = self._new_pool()
 

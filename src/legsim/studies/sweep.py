@@ -509,7 +509,9 @@ def run_sweep(config, params: list[Param], out: str | Path, method: str = "grid"
                 break
         for i, p in lost:
             row = {"status": Status.ERROR.value, "lost": True, "point_index": i, "point_id": point_id(p), **p,
-                   "error": f"the worker running it died {WORKER_ATTEMPTS} times ({cause}); a rerun tries it again"}
+                   "error": f"the worker running it died {WORKER_ATTEMPTS} times ({cause}); a rerun tries it again"
+                            + ("; every point was lost: if the study runs from a script, is it under "
+                               '`if __name__ == "__main__":`?' if len(lost) == len(points) else "")}
             table.add(row)
             bar.update(row["status"])
     finally:
