@@ -16,6 +16,7 @@ import html
 import io
 import json
 import warnings
+import os
 from pathlib import Path
 
 import numpy as np
@@ -131,7 +132,9 @@ def build_report(directory: str | Path, out: str | Path | None = None, video: bo
         script=_SCRIPT,
     )
     out = Path(out) if out is not None else directory / "report.html"
-    out.write_text(page)
+    tmp = out.with_name(f".{out.name}.{os.getpid()}.tmp")
+    tmp.write_text(page)
+    os.replace(tmp, out)  # a partial page never looks like the report
     return out
 
 

@@ -20,6 +20,7 @@ the ffmpeg binary that ships in the ``imageio-ffmpeg`` wheel, GIF with Pillow.
 
 from __future__ import annotations
 
+import os
 import sys
 from dataclasses import dataclass
 from pathlib import Path
@@ -207,14 +208,21 @@ def write_video(result, out: str | Path, fps: float = 30.0, speed: float = 1.0, 
     if suffix == ".mp4" and (width % 2 or height % 2):
         raise VideoError(f"an mp4 needs an even width and height, got {width} x {height}")
     out.parent.mkdir(parents=True, exist_ok=True)
+    tmp = out.with_name(f".{out.stem}.{os.getpid()}.tmp{suffix}")  # renamed onto out once complete
     if suffix == ".mp4":
-        writer = imageio.get_writer(out, fps=fps, codec="libx264", quality=7, macro_block_size=2,
+        writer = imageio.get_writer(tmp, fps=fps, codec="libx264", quality=7, macro_block_size=2,
                                     ffmpeg_log_level="error")
     else:
-        writer = imageio.get_writer(out, mode="I", duration=1000.0 / fps, loop=0)
+        writer = imageio.get_writer(tmp, mode="I", duration=1000.0 / fps, loop=0)
+    done = False
     try:
         for frame in render_frames(result, fps, speed, width, height, progress=progress):
             writer.append_data(frame)
+        done = True
     finally:
         writer.close()
+        if done:
+            os.replace(tmp, out)
+        elif tmp.exists():
+            tmp.unlink()
     return out

@@ -164,9 +164,11 @@ def optimize(config, params, objective: Objective, constraints=(), trials: int =
         # a seed of its own so that its random draws do not repeat the first session's
         study = optuna.load_study(study_name=study_name, storage=storage,
                                   sampler=_sampler(sampler, seed + 7919 * len(study.trials)))
-    for t in study.trials:  # trials cut off by an interruption are lost work: mark them failed
+    for t in study.trials:  # trials cut off by an interruption: failed, and their points queued again
         if t.state == TrialState.RUNNING:
             study.tell(t.number, state=TrialState.FAIL)
+            study.enqueue_trial(t.params, user_attrs={"requeued_from": t.number})
+            trials += 1
 
     def distributions():
         d = {}
