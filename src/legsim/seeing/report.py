@@ -15,8 +15,8 @@ import base64
 import html
 import io
 import json
-import warnings
 import os
+import warnings
 from pathlib import Path
 
 import numpy as np
