@@ -167,3 +167,16 @@ def test_the_fall_time_is_the_interpolated_crossing_and_the_walk_stops_there():
     assert f["energy_per_distance_to_fall_Jpm"] == pytest.approx(2 * 0.36 / 0.072)  # 2 W for 0.36 s
     assert f["min_body_height_to_fall_m"] == pytest.approx(0.12)
     assert f["peak_joint_torque_to_fall_Nm"] == 3.0
+
+
+def test_the_metrics_of_a_fallen_run_stop_at_the_fall():
+    import legsim
+
+    r = legsim.simulate(legsim.load_config("examples/paper_quadruped_looptune.toml", ["simulation.progress=false"]))
+    s = r.summary
+    assert s["metrics_until_fall"] and s["metrics_window_s"][1] == pytest.approx(s["fell_at_s"], abs=0.003)
+    assert s["duration_s"] > s["fell_at_s"] + 0.9  # the run went on, its metrics did not
+    t0, t1 = s["metrics_window_s"]
+    window = (r.time >= t0 - 1e-9) & (r.time <= t1 + 1e-9)
+    energy = np.abs(r.joint_power[window]).sum() * (r.time[1] - r.time[0])  # recomputed from the file
+    assert s["mechanical_energy_J"] == pytest.approx(energy, rel=1e-9)

@@ -314,6 +314,8 @@ SUMMARY: dict[str, tuple[str, str]] = {
     "timestep_s": ("s", "the physics step"),
     "steps": ("-", "physics steps taken"),
     "settle_time_s": ("s", "when the gait is steady (gait statistics and metrics start there)"),
+    "metrics_window_s": ("s", "[start, end] of the window the gait statistics and locomotion metrics cover"),
+    "metrics_until_fall": ("-", "the run fell: that window ends at the fall"),
     "contact_resteps": ("-", "the contact's re-steps and trial steps"),
     "contact_inexact_steps": ("-", "steps whose force is not exactly the law (held-free feet, rows at a bound)"),
     "contact_unresolved_impulse_Ns": ("N s", "how far the force missed the law on rows kept at a bound"),
@@ -378,7 +380,7 @@ def summarize(
         :func:`legsim.analysis.metrics.locomotion_metrics`, ``settle_time_s``,
         ``real_time_factor`` and the run_info entries.
     """
-    from legsim.analysis.metrics import figures_to_fall, gait_statistics, locomotion_metrics
+    from legsim.analysis.metrics import figures_to_fall, gait_statistics, locomotion_metrics, steady_start
 
     t = signals["time"]
     com = signals["com_pos"]
@@ -394,10 +396,20 @@ def summarize(
         "peak_joint_torque_Nm": float(np.abs(signals.get("joint_torque_peak", signals["joint_torque"])).max())
         if t.size else 0.0,
     }
-    out.update(gait_statistics(t, signals["contact"], settle_time))
+    # the gait statistics and locomotion metrics are of the walk: for a fallen run they
+    # stop at the fall (what follows is the robot collapsing or lying, not its gait)
+    fell_at = run_info.get("fell_at_s")
+    walk = signals
+    if fell_at is not None and t.size:
+        keep = max(2, int(np.searchsorted(t, fell_at, side="right")))
+        walk = {k: v[:keep] for k, v in signals.items()}
+    tw = walk["time"]
+    out.update(gait_statistics(tw, walk["contact"], settle_time))
     out["settle_time_s"] = settle_time
+    out["metrics_window_s"] = [float(tw[steady_start(tw, settle_time)]), float(tw[-1])] if tw.size else None
+    out["metrics_until_fall"] = fell_at is not None
     if joint_names is not None and "total_mass_kg" in run_info:
-        out.update(locomotion_metrics(signals, joint_names, run_info["total_mass_kg"], gravity, settle_time,
+        out.update(locomotion_metrics(walk, joint_names, run_info["total_mass_kg"], gravity, settle_time,
                                       out["stride_frequency_hz"]))
     out.update(run_info)
     out["fall_direction"] = fall_direction(signals, run_info.get("fell_at_s"))

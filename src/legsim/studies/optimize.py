@@ -62,7 +62,8 @@ def metric_names(config) -> list[str]:
 
     n_legs = config.robot.legs.n_legs
     joints = [f"{j}_{i}" for i in range(1, n_legs + 1) for j in ("hip", "knee")]
-    textual = {"name", "status", "error", "fall_direction", "mujoco_warnings", "legsim_version", "mujoco_version"}
+    textual = {"name", "status", "error", "fall_direction", "mujoco_warnings", "legsim_version", "mujoco_version",
+               "metrics_window_s"}
     base = [k for k in SUMMARY if k not in textual] + list(FALL_SUMMARY) + ["stride_frequency_hz", *METRICS]
     per_leg = [f"{k}_{i}" for k in ("duty_factor", "slip_m", "hip_trajectory_error_m") for i in range(1, n_legs + 1)]
     per_joint = [f"{k}_{j}" for k in ("joint_peak_torque_Nm", "joint_rms_torque_Nm", "joint_peak_power_W",
@@ -198,8 +199,17 @@ def optimize(config, params, objective: Objective, constraints=(), trials: int =
             while not broken and asked < remaining and len(pending) < max(1, ex.workers):
                 trial = study.ask(dist)
                 point = {k: trial.params[k] for k in dist}
-                pending[ex.submit(run_point, base, point, None)] = trial
                 asked += 1
+                try:
+                    pending[ex.submit(run_point, base, point, None)] = trial
+                except Exception as e:  # the pool broke (a worker died) before it took this trial
+                    trial.set_user_attr("failed_because", f"worker died: {type(e).__name__}: {e}")
+                    study.tell(trial, state=TrialState.FAIL)
+                    study.enqueue_trial(trial.params, user_attrs={"worker_lost": 1})
+                    remaining += 1
+                    broken = True
+            if not pending:
+                continue
             h = next(iter(ex.as_completed(list(pending))))
             trial = pending.pop(h)
             try:

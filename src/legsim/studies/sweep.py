@@ -528,14 +528,19 @@ def _run_groups(ex, base, todo, size, threads, out, save_runs, table, bar, attem
     """Submit ``todo`` in groups of ``size`` and record every finished row; return the points
     a dead worker lost (the run did not fail: its worker did), and why."""
     handles = {}
+    lost, cause = [], ""
     for start in range(0, len(todo), size):
         group = todo[start : start + size]
         items = [(p, str(out / "runs" / point_id(p)) if save_runs else None) for _, p in group]
-        if size == 1:
-            handles[ex.submit(run_point, base, *items[0])] = group
-        else:
-            handles[ex.submit(run_batch, base, items, threads)] = group
-    lost, cause = [], ""
+        try:
+            if size == 1:
+                handles[ex.submit(run_point, base, *items[0])] = group
+            else:
+                handles[ex.submit(run_batch, base, items, threads)] = group
+        except Exception as e:  # the pool broke (a worker died) before it took these points
+            lost += todo[start:]
+            cause = f"{type(e).__name__}: {e}"
+            break
     for h in ex.as_completed(list(handles)):
         group = handles[h]
         try:
