@@ -4,6 +4,7 @@ import json
 import subprocess
 import sys
 
+import numpy as np
 import pandas as pd
 import pytest
 from typer.testing import CliRunner
@@ -195,6 +196,18 @@ def test_sweep_plot_line_and_heatmap(tmp_path):
     assert r.exit_code == 0 and (tmp_path / "line.png").exists()
     r = CliRunner().invoke(app, ["sweep-plot", str(tmp_path / "two"), "--metric", "distanse"])
     assert r.exit_code == 2 and "metrics in this sweep: " in r.output and "distance_m" in r.output
+    from legsim.studies.sweep import plot_sweep
+
+    line = plot_sweep(tmp_path / "two", "distance_m", x="gait.trot.frequency")
+    curves = [c for c in line.axes[0].lines if c.get_linestyle() == "-"]
+    assert len(curves) == 2 and all(len(c.get_xdata()) == 2 for c in curves)  # one per stiffness, no zig-zag
+    with LocalExecutor(2) as ex:
+        run_sweep(cfg, [parse_param("gait.trot.frequency=1.8,2.2"), parse_param("robot.body.spine.stiffness=-1,2000")],
+                  tmp_path / "bad", executor=ex, progress=False)
+    heat = plot_sweep(tmp_path / "bad", "distance_m")
+    image = heat.axes[0].images[0].get_array()
+    assert np.ma.getmaskarray(image).sum() == 2  # the failed runs are not painted
+    assert "failed" in [t.get_text() for t in heat.axes[0].get_legend().get_texts()]
 
 
 def test_optimize_resumes_and_writes_the_best_config(tmp_path):

@@ -591,22 +591,29 @@ def plot_sweep(directory: str | Path, metric: str, x: str | None = None, y: str 
     for a in axes:
         if a not in swept:
             raise LegsimError(f"{a!r} is not a swept parameter; swept: {', '.join(swept)}")
-    ok = df["status"].isin([Status.OK.value, Status.FELL.value])
-    values = df[metric].astype(float).where(ok)
+    walked = df["status"] == Status.OK.value
+    fell = df["status"] == Status.FELL.value
+    failed = ~(walked | fell)
+    raw = df[metric].astype(float)
+    values = raw.where(walked)  # the colour / line scale holds the runs that walked their duration
     fig, ax = plt.subplots(figsize=(7, 5))
     if len(axes) == 1:
         a = axes[0]
-        order = np.argsort(df[a].to_numpy(dtype=float))
-        ax.plot(df[a].to_numpy(dtype=float)[order], values.to_numpy()[order], "o-", label=metric)
-        fell = df["status"] == Status.FELL.value
+        others = [s for s in swept if s != a]
+        groups = df.groupby(others, sort=True) if others else [((), df)]
+        for key, part in groups:  # one line per value of the other swept parameters (no zig-zag)
+            key = key if isinstance(key, tuple) else (key,)
+            label = ", ".join(f"{o} = {v:.4g}" if isinstance(v, float) else f"{o} = {v}" for o, v in zip(others, key))
+            order = np.argsort(part[a].to_numpy(dtype=float))
+            ax.plot(part[a].to_numpy(dtype=float)[order], values[part.index].to_numpy()[order], "o-",
+                    label=label or metric)
         if fell.any():
-            ax.plot(df.loc[fell, a].astype(float), values[fell], "rx", ms=9, label="fell")
-        bad = ~ok
-        for xv in df.loc[bad, a].astype(float):
+            ax.plot(df.loc[fell, a].astype(float), raw[fell], "rx", ms=9, label="fell (not on the lines)")
+        for xv in df.loc[failed, a].astype(float):
             ax.axvline(xv, color="0.7", ls=":", lw=1)
         ax.set_xlabel(a)
         ax.set_ylabel(metric)
-        ax.legend()
+        ax.legend(fontsize="small")
     else:
         a, b = axes[:2]
         xs, ys = np.unique(df[a].astype(float)), np.unique(df[b].astype(float))
@@ -614,17 +621,26 @@ def plot_sweep(directory: str | Path, metric: str, x: str | None = None, y: str 
             grid = np.full((ys.size, xs.size), np.nan)
             for xv, yv, v in zip(df[a].astype(float), df[b].astype(float), values):
                 grid[np.searchsorted(ys, yv), np.searchsorted(xs, xv)] = v
-            im = ax.imshow(grid, origin="lower", aspect="auto", cmap="viridis",
-                           extent=None)
+            im = ax.imshow(grid, origin="lower", aspect="auto", cmap="viridis", extent=None)
             ax.set_xticks(range(xs.size), [f"{v:.3g}" for v in xs])
             ax.set_yticks(range(ys.size), [f"{v:.3g}" for v in ys])
+            cell = lambda rows: (np.searchsorted(xs, df.loc[rows, a].astype(float)),
+                                 np.searchsorted(ys, df.loc[rows, b].astype(float)))
         else:
             im = ax.scatter(df[a].astype(float), df[b].astype(float), c=values, cmap="viridis")
-        fig.colorbar(im, ax=ax, label=metric)
+            cell = lambda rows: (df.loc[rows, a].astype(float), df.loc[rows, b].astype(float))
+        if fell.any():  # fallen and failed runs are marked, never painted in the scale's colours
+            ax.plot(*cell(fell), "rx", ms=12, mew=2, label="fell")
+        if failed.any():
+            ax.plot(*cell(failed), "ks", mfc="none", ms=12, label="failed")
+        if fell.any() or failed.any():
+            ax.legend(fontsize="small", loc="upper right")
+        fig.colorbar(im, ax=ax, label=metric + " (runs that walked)")
         ax.set_xlabel(a)
         ax.set_ylabel(b)
-    n_bad = int((~ok).sum())
-    ax.set_title(f"{metric} over the sweep" + (f" ({n_bad} failed runs not shown)" if n_bad else ""))
+    counts = [f"{int(fell.sum())} fell" if fell.any() else "", f"{int(failed.sum())} failed" if failed.any() else ""]
+    counts = ", ".join(c for c in counts if c)
+    ax.set_title(f"{metric} over the sweep" + (f" ({counts}: marked, not in the scale)" if counts else ""))
     fig.tight_layout()
     return fig
 
