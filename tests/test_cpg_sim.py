@@ -113,30 +113,36 @@ def test_hexapod_tripod_walks(make_config):
     assert s["status"] == "ok" and s["distance_m"] > 0.5 and len(s["duty_factor"]) == 6
 
 
+class FailingGait:
+    """A CPG whose foot target leaves the workspace at 0.5 s: online (its stepper fails) or
+    offline (its references fail too, so the run falls back to the stepper)."""
+
+    settle_time = 0.0
+
+    def __init__(self, real, online: bool):
+        self.real, self.online, self.joint_names = real, online, real.joint_names
+
+    def reference(self, t):
+        if not self.online and np.max(t) >= 0.5:
+            raise legsim.OutOfReach(2, 0.5, (0.3, -0.4), 0.0, 0.4)
+        return self.real.reference(t)
+
+    def stepper(self, dt):
+        inner = self.real.stepper(dt)
+
+        class Stepper:
+            def step(self, contact=None):
+                if inner.time >= 0.5:
+                    raise legsim.OutOfReach(2, inner.time, (0.3, -0.4), 0.0, 0.4)
+                return inner.step(contact)
+
+        return Stepper()
+
+
 def test_a_gait_failing_mid_run_stops_it_and_keeps_the_data(make_config, tmp_path):
     """An online gait whose target leaves the workspace at t = 0.5 s: status "error", data kept."""
-    cfg = make_config("gait.type=cpg", "simulation.duration=2")
-    sim = legsim.Simulation(cfg)
-    real = sim.gait
-
-    class Failing:
-        online, settle_time, joint_names = True, 0.0, real.joint_names
-
-        def reference(self, t):
-            return real.reference(t)
-
-        def stepper(self, dt):
-            inner = real.stepper(dt)
-
-            class S:
-                def step(self, contact=None):
-                    if inner.time >= 0.5:
-                        raise legsim.OutOfReach(2, inner.time, (0.3, -0.4), 0.0, 0.4)
-                    return inner.step(contact)
-
-            return S()
-
-    sim.gait = Failing()
+    sim = legsim.Simulation(make_config("gait.type=cpg", "simulation.duration=2"))
+    sim.gait = FailingGait(sim.gait, online=True)
     r = sim.run()
     assert r.status == "error" and isinstance(r.error, legsim.OutOfReach)
     assert "leg 2 at t = 0.5000 s" in r.summary["error"] and r.summary["diverged_at_s"] is None
@@ -148,30 +154,8 @@ def test_a_gait_failing_mid_run_stops_it_and_keeps_the_data(make_config, tmp_pat
 def test_offline_references_out_of_reach_fall_back_to_the_stepper(make_config):
     """A gait stepped compiled whose references leave the workspace at 0.5 s: the run is
     stepped again in Python up to the step that asks for the target (status "error")."""
-    cfg = make_config("gait.type=cpg", "simulation.duration=2")
-    sim = legsim.Simulation(cfg)
-    real = sim.gait
-
-    class Failing:
-        online, settle_time, joint_names = False, 0.0, real.joint_names
-
-        def reference(self, t):
-            if np.max(t) >= 0.5:
-                raise legsim.OutOfReach(2, 0.5, (0.3, -0.4), 0.0, 0.4)
-            return real.reference(t)
-
-        def stepper(self, dt):
-            inner = real.stepper(dt)
-
-            class S:
-                def step(self, contact=None):
-                    if inner.time >= 0.5:
-                        raise legsim.OutOfReach(2, inner.time, (0.3, -0.4), 0.0, 0.4)
-                    return inner.step(contact)
-
-            return S()
-
-    sim.gait = Failing()
+    sim = legsim.Simulation(make_config("gait.type=cpg", "simulation.duration=2"))
+    sim.gait = FailingGait(sim.gait, online=False)
     assert sim.uses_engine()
     r = sim.run()
     assert r.status == "error" and r.time[-1] == pytest.approx(0.5, abs=0.003)
