@@ -85,3 +85,26 @@ def test_damaged_results_are_a_message_not_a_traceback(tmp_path, damage):
         legsim.Result.load(out)
     r = CliRunner().invoke(app, ["metrics", str(out)])
     assert r.exit_code == 2 and "Traceback" not in r.output and "rerun `legsim run" in r.output
+
+
+def test_tune_and_inverse_check_their_output_before_running(tmp_path, monkeypatch):
+    import legsim.analysis.inverse
+    import legsim.analysis.tune
+
+    def never(*args, **kwargs):
+        raise AssertionError("ran before checking its output")
+
+    with monkeypatch.context() as m:
+        m.setattr(legsim.analysis.tune, "tune", never)
+        m.setattr(legsim.analysis.inverse, "inverse_dynamics", never)
+        r = CliRunner().invoke(app, ["tune", "examples/paper_quadruped_looptune.toml", "--out", str(tmp_path)])
+        assert r.exit_code == 2 and "this is a directory" in r.output
+        afile = tmp_path / "afile"
+        afile.write_text("x")
+        r = CliRunner().invoke(app, ["inverse", "examples/paper_quadruped.toml", "--out", str(afile)])
+        assert r.exit_code == 2 and "this is a file" in r.output
+    out = tmp_path / "inv"
+    for _ in range(2):  # its own files do not make the directory "hold other files"
+        r = CliRunner().invoke(app, ["inverse", "examples/paper_quadruped.toml", "--mode", "fixed-base", "--out",
+                                     str(out), "--set", "simulation.duration=0.2"])
+        assert r.exit_code == 0, r.output

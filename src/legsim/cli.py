@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import os
 import sys
 from pathlib import Path
 from typing import Annotated, Optional
@@ -52,6 +53,19 @@ def load_config(path, overrides=()):
     from legsim.config import load_config as load
 
     return load(path, overrides)
+
+
+def _check_output_file(path: Path) -> None:
+    """An output file's place, checked before the work that fills it (OutputError)."""
+    from legsim.errors import OutputError
+
+    if path.is_dir():
+        raise OutputError(f"--out {path}: this is a directory; give a file name, e.g. {path / 'tuned.toml'}")
+    probe = path.parent
+    while not probe.exists():
+        probe = probe.parent
+    if not os.access(probe, os.W_OK | os.X_OK) or str(path.resolve()).startswith("/proc"):
+        raise OutputError(f"--out {path}: cannot write under {probe}; choose a writable place")
 
 
 def _fail(err: Exception, code: int = 2) -> None:
@@ -308,7 +322,11 @@ def inverse(
     if mode not in ("simulated", "fixed-base"):
         _fail(LegsimError(f"--mode {mode!r}: choose simulated or fixed-base"))
     try:
-        res = inverse_dynamics(load_config(config, set_ or []), mode)
+        cfg = load_config(config, set_ or [])
+        from legsim.rundir import RunDirectory
+
+        RunDirectory(out).check()  # before the run
+        res = inverse_dynamics(cfg, mode)
     except SimulationDiverged as err:
         _fail(err, 3)
     except LegsimError as err:
@@ -344,6 +362,7 @@ def tune(
 
     try:
         cfg = load_config(config, set_ or [])
+        _check_output_file(out)  # before the runs, not after them
         typer.echo(f"tuning {config}: linearising about the posture, then up to {evaluations} runs "
                    f"of {cfg.simulation.duration:g} s", err=True)
         res = run_tune(cfg, bandwidth, damping, max_error, evaluations, progress=show)
@@ -366,7 +385,9 @@ def tune(
     line("tuned", res.best)
     tuned = res.config.model_copy(update={"name": f"{cfg.name} (tuned)"})
     out.parent.mkdir(parents=True, exist_ok=True)
-    out.write_text(config_to_toml(tuned))
+    tmp = out.with_name(f".{out.name}.tmp")
+    tmp.write_text(config_to_toml(tuned))
+    tmp.replace(out)
     typer.echo(f"wrote {out}: run it with `legsim run {out}`")
     if res.best.status != Status.OK:
         typer.echo("warning: no candidate walked the whole run; try --evaluations or a different --bandwidth",

@@ -25,7 +25,7 @@ __all__ = ["RunDirectory", "RUN_FILES"]
 
 #: what a legsim run directory may hold
 RUN_FILES = {"result.npz", "summary.json", "config.toml", "video.mp4", "report.html", "plots", "inverse.npz",
-             "inverse.json"}
+             "inverse.csv", "inverse.png", "inverse.json"}
 
 
 class RunDirectory:
