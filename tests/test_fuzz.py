@@ -108,6 +108,15 @@ HOSTILE = [
     (["optimize", "examples/paper_quadruped.toml", "--param", "gait.trot.frequency=1:2", "--objective",
       "maximize status"], "status is not a number"),
     (["metrics", "tests"], "no result.npz"),
+    (["sweep", "examples/paper_quadruped.toml", "--param", "gait.trot.frequency=1,2", "--workers", "-3"], "--workers"),
+    (["sweep", "examples/paper_quadruped.toml", "--param", "gait.trot.frequency=1,2", "--param",
+      "gait.trot.frequency=3,4"], "given 2 times"),
+    (["optimize", "examples/paper_quadruped.toml", "--param", "gait.trot.frequency=1:2", "--objective",
+      "minimize distance_m", "--storage", "bogus://x"], "cannot open the study"),
+    (["run", "examples/paper_quadruped.toml", "--set", "nosuch.field=1"], "unknown field"),
+    (["run", "examples/paper_quadruped.toml", "--set", "gait.trot.frequency"], "must look like path.to.field=value"),
+    (["inverse", "examples/paper_quadruped.toml", "--mode", "bogus"], "choose simulated or fixed-base"),
+    (["video", "tests"], "no result.npz"),
 ]
 
 

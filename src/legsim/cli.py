@@ -399,7 +399,8 @@ ParamOption = Annotated[
     list[str],
     typer.Option("--param", "-p", help="PATH=a,b,c | PATH=lo:hi:n | PATH=lo:hi (repeatable)"),
 ]
-WorkersOption = Annotated[Optional[int], typer.Option("--workers", "-w", help="local worker processes (default: all cores)")]
+WorkersOption = Annotated[Optional[int], typer.Option("--workers", "-w", min=1,
+                                                      help="local worker processes (default: all cores)")]
 SchedulerOption = Annotated[
     Optional[str], typer.Option("--scheduler", help="Dask scheduler address, e.g. tcp://10.0.0.5:8786")
 ]

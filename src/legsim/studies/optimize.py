@@ -145,8 +145,14 @@ def optimize(config, params, objective: Objective, constraints=(), trials: int =
     definition = {"params": [p.text for p in params], "objective": f"{objective.direction} {objective.name}",
                   "constraints": [c.text for c in constraints], "sampler": sampler, "seed": seed}
     identity = study_hash(base, definition)
-    study = optuna.create_study(study_name=study_name, storage=storage, direction=objective.direction,
-                                sampler=_sampler(sampler, seed), load_if_exists=True)
+    try:
+        study = optuna.create_study(study_name=study_name, storage=storage, direction=objective.direction,
+                                    sampler=_sampler(sampler, seed), load_if_exists=True)
+    except ValueError:
+        raise  # (a direction clash and the like: Optuna's message names it)
+    except Exception as e:  # an unreachable or malformed storage: SQLAlchemy's errors
+        raise ConfigError(f"--storage {storage}: cannot open the study there ({type(e).__name__}: {e}); give an "
+                          "Optuna RDB URL such as sqlite:///study.db or postgresql://user@host/db") from None
     stored = study.user_attrs.get("legsim_study")
     if stored is None and not study.trials:
         study.set_user_attr("legsim_study", identity)

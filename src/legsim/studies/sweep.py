@@ -189,6 +189,11 @@ def resolve_params(params: list[Param]) -> list[Param]:
     """Check every parameter's path and mark those that name integer fields (bounds give whole numbers)."""
     from dataclasses import replace
 
+    paths = [p.path for p in params]
+    twice = sorted({q for q in paths if paths.count(q) > 1})
+    if twice:
+        raise ConfigError(f"--param {twice[0]}: given {paths.count(twice[0])} times; give each field once, with all "
+                          "its values (a,b,c) or its range")
     return [replace(p, integer=check_path(p.path) is int) for p in params]
 
 
