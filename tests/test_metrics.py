@@ -1,6 +1,8 @@
 """Gait statistics from contacts: debounce, duty factor, stride frequency on synthetic signals."""
 
 import numpy as np
+
+import legsim
 import pytest
 
 from legsim.analysis.metrics import debounce, gait_statistics, runs, touchdowns
@@ -180,3 +182,22 @@ def test_the_metrics_of_a_fallen_run_stop_at_the_fall():
     window = (r.time >= t0 - 1e-9) & (r.time <= t1 + 1e-9)
     energy = np.abs(r.joint_power[window]).sum() * (r.time[1] - r.time[0])  # recomputed from the file
     assert s["mechanical_energy_J"] == pytest.approx(energy, rel=1e-9)
+
+
+def test_block_peak_is_the_largest_block_mean():
+    from legsim.analysis.metrics import block_peak
+
+    t = np.arange(8) * 0.0005
+    series = np.array([[1.0], [3.0], [-10.0], [-2.0], [0.0], [0.0], [5.0], [5.0]])
+    assert block_peak(t, series, 0.001).tolist() == [6.0]  # blocks of 2: means 2, -6, 0, 5
+    assert block_peak(t, series, 0.002).tolist() == [2.5]  # blocks of 4: means -2, 2.5
+
+
+def test_inverse_dynamics_and_the_run_share_one_peak_torque(make_config):
+    from legsim.analysis.inverse import inverse_dynamics
+
+    cfg = make_config("simulation.duration=1")
+    table = inverse_dynamics(cfg, "simulated").table()
+    run = legsim.simulate(cfg).summary["peak_joint_torque_Nm"]
+    assert max(row["peak_torque_Nm"] for row in table.values()) == pytest.approx(run, abs=1e-4)
+    assert all(row["peak_step_torque_Nm"] >= row["peak_torque_Nm"] - 1e-9 for row in table.values())

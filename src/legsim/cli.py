@@ -333,10 +333,12 @@ def inverse(
         _fail(err)
     paths = res.save(out)
     typer.echo(f"inverse dynamics ({mode}), {res.time[-1]:.2f} s:")
-    typer.echo(f"  {'joint':8s} {'peak |tau| N m':>15s} {'RMS tau N m':>12s} {'peak |P| W':>11s} {'RMS P W':>9s}")
+    typer.echo(f"  {'joint':8s} {'peak |tau| N m':>15s} {'(one step)':>11s} {'RMS tau N m':>12s} {'peak |P| W':>11s} "
+               f"{'RMS P W':>9s}")
     for j, row in res.table().items():
-        typer.echo(f"  {j:8s} {row['peak_torque_Nm']:15.2f} {row['rms_torque_Nm']:12.2f} "
-                   f"{row['peak_power_W']:11.2f} {row['rms_power_W']:9.2f}")
+        typer.echo(f"  {j:8s} {row['peak_torque_Nm']:15.2f} {row['peak_step_torque_Nm']:11.2f} "
+                   f"{row['rms_torque_Nm']:12.2f} {row['peak_power_W']:11.2f} {row['rms_power_W']:9.2f}")
+    typer.echo("  (peak |tau|: of the 2 ms block means, as the run's peak_joint_torque_Nm; one step: of single steps)")
     typer.echo("  wrote " + ", ".join(str(p) for p in paths))
 
 

@@ -23,7 +23,7 @@ import numpy as np
 
 from legsim.errors import OutputError
 
-__all__ = ["Result", "Status", "Summary", "SUMMARY", "FALL_SUMMARY", "SIGNALS", "summarize", "fall_time", "fall_direction", "json_ready", "format_value"]
+__all__ = ["Result", "Status", "Summary", "SUMMARY", "FALL_SUMMARY", "PEAK_WINDOW", "SIGNALS", "summarize", "fall_time", "fall_direction", "json_ready", "format_value"]
 
 #: name -> (shape, unit, meaning); n = samples, J = leg joints, S = spine hinges, L = legs
 SIGNALS: dict[str, tuple[str, str, str]] = {
@@ -291,6 +291,11 @@ def fall_direction(signals: dict[str, np.ndarray], fell_at: float | None) -> str
         return "forward" if dx > 0 else "backward"
     return "left" if dy > 0 else "right"
 
+
+#: s: peak torques are those of the torque averaged over blocks this long from t = 0 (a
+#: peak that depends neither on record_interval nor on the step); the run's
+#: peak_joint_torque_Nm and the inverse-dynamics table use it alike
+PEAK_WINDOW = 0.002
 
 #: name -> (unit, meaning) of the run's own figures in every summary (the metrics of
 #: :data:`legsim.analysis.metrics.METRICS` and the gait statistics come beside them)

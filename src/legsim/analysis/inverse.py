@@ -57,12 +57,18 @@ class InverseResult:
         return self.torque * self.velocity
 
     def table(self) -> dict[str, dict[str, float]]:
-        """joint -> peak_torque_Nm, rms_torque_Nm, peak_power_W, rms_power_W."""
+        """joint -> peak_torque_Nm (of the 2 ms block means, :data:`legsim.result.PEAK_WINDOW`, the run's
+        definition), peak_step_torque_Nm (of single samples), rms_torque_Nm, peak_power_W, rms_power_W."""
+        from legsim.analysis.metrics import block_peak
+        from legsim.result import PEAK_WINDOW
+
         p = self.power
+        blocks = block_peak(self.time, self.torque, PEAK_WINDOW)
         out = {}
         for k, j in enumerate(self.joint_names):
             out[j] = {
-                "peak_torque_Nm": float(np.abs(self.torque[:, k]).max()),
+                "peak_torque_Nm": float(blocks[k]),  # over 2 ms blocks, as the run's peak_joint_torque_Nm
+                "peak_step_torque_Nm": float(np.abs(self.torque[:, k]).max()),
                 "rms_torque_Nm": float(np.sqrt(np.mean(self.torque[:, k] ** 2))),
                 "peak_power_W": float(np.abs(p[:, k]).max()),
                 "rms_power_W": float(np.sqrt(np.mean(p[:, k] ** 2))),
@@ -80,7 +86,7 @@ class InverseResult:
         np.savez_compressed(out / "inverse.npz", **arrays)
         with (out / "inverse.csv").open("w", newline="") as f:
             w = csv.writer(f)
-            w.writerow(["joint", "peak_torque_Nm", "rms_torque_Nm", "peak_power_W", "rms_power_W"])
+            w.writerow(["joint", "peak_torque_Nm", "peak_step_torque_Nm", "rms_torque_Nm", "peak_power_W", "rms_power_W"])
             for j, row in self.table().items():
                 w.writerow([j, *(f"{v:.6g}" for v in row.values())])
         self.figure().savefig(out / "inverse.png", dpi=110)

@@ -51,6 +51,7 @@ import math
 import numpy as np
 
 __all__ = [
+    "block_peak",
     "figures_to_fall",
     "runs",
     "debounce",
@@ -304,6 +305,25 @@ def roll_pitch(quat: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     roll = np.arctan2(2 * (w * x + y * z), 1 - 2 * (x * x + y * y))
     pitch = np.arcsin(np.clip(2 * (w * y - z * x), -1, 1))
     return roll, pitch
+
+
+def block_peak(time: np.ndarray, series: np.ndarray, window: float) -> np.ndarray:
+    """(J,) the largest |mean| of ``series`` (n, J) over consecutive blocks ``window`` long from t = 0.
+
+    The samples are taken as evenly spaced (``time`` (n,), s); a block is
+    ``round(window / spacing)`` samples (at least one), the last incomplete block left out
+    unless it is the only one.
+    """
+    series = np.asarray(series, dtype=float)
+    if series.shape[0] == 0:
+        return np.zeros(series.shape[1:])
+    spacing = float(time[1] - time[0]) if len(time) > 1 else window
+    size = max(1, int(round(window / spacing)))
+    blocks = series.shape[0] // size
+    if blocks == 0:
+        return np.abs(series.mean(axis=0))
+    means = series[: blocks * size].reshape(blocks, size, *series.shape[1:]).mean(axis=1)
+    return np.abs(means).max(axis=0)
 
 
 def figures_to_fall(signals: dict[str, np.ndarray], fell_at: float) -> dict:

@@ -50,7 +50,7 @@ from legsim.gaits.base import Gait
 from legsim.gaits.registry import make_gait
 from legsim.robots.model import RobotModel, build_model, model_key
 from legsim.physics.resolution import energy_threshold, soil_resolution
-from legsim.result import Result, Status, fall_time, summarize
+from legsim.result import PEAK_WINDOW, Result, Status, fall_time, summarize
 from legsim.physics.soil import SoilParams, spring_energy
 
 __all__ = ["simulate", "Simulation", "initial_state", "PEAK_WINDOW", "UNRESOLVED_SHARE"]
@@ -59,7 +59,6 @@ _STATE = mujoco.mjtState.mjSTATE_INTEGRATION
 _CHUNK = 2048  # gait references are evaluated this many steps at a time
 _CHECK_INTERVAL = 0.01  # s between fall / divergence checks
 _MAX_SPEED = 1e3  # m/s or rad/s: anything faster is a numerical blow-up
-PEAK_WINDOW = 0.002  # s: peak torques are of the torque averaged over blocks this long (see the README)
 _FORCE_SATURATION = 1e8  # N m: a feed-forward this large makes MuJoCo clamp the actuator at its limit
 # MuJoCo's instability warnings: any of them makes the run "diverged"
 #: the signals the engine records during the run
