@@ -1,10 +1,9 @@
 """Gait statistics from contacts: debounce, duty factor, stride frequency on synthetic signals."""
 
 import numpy as np
-
-import legsim
 import pytest
 
+import legsim
 from legsim.analysis.metrics import debounce, gait_statistics, runs, touchdowns
 
 
