@@ -56,14 +56,31 @@ def test_result_files_have_the_documented_shapes(paper_run):
     assert r.summary["status"] == "ok" and r.foot_force.shape == (n, 4, 3)
 
 
-def test_looptune_gains_lose_control_and_fall_forward(tmp_path):
+def test_looptune_gains_lose_control_and_collapse_rear_first(tmp_path):
+    """The paper's robot "began to fall forward"; ours collapses onto its rear legs (the trunk
+    tips nose-up) while its centre of mass moves forward: fall_direction is the tipping."""
+    import mujoco
+
     res = RUNNER.invoke(app, ["run", "examples/paper_quadruped_looptune.toml", "--out", str(tmp_path)])
     assert res.exit_code == 0, res.output
     s = json.loads((tmp_path / "summary.json").read_text())
     assert s["status"] == "fell" and s["fell"] is True
     assert s["fell_at_s"] < 1.0  # "at the initial instants"
-    assert s["fall_direction"] == "forward"
-    assert "fell forward at t = " in res.output
+    assert s["fall_direction"] == "backward" and "fell backward at t = " in res.output
+    # from the saved states alone: the rear blocks dropped more than the front ones by the fall
+    r = legsim.Result.load(tmp_path)
+    cfg = legsim.load_config(tmp_path / "config.toml")
+    robot = legsim.build_model(cfg)
+    d = mujoco.MjData(robot.model)
+    heights = []
+    for i in (0, int(np.searchsorted(r.time, s["fell_at_s"]))):
+        mujoco.mj_setState(robot.model, d, r.state[i], mujoco.mjtState.mjSTATE_INTEGRATION)
+        mujoco.mj_kinematics(robot.model, d)
+        heights.append(d.xpos[robot.block_bodies].copy())
+    x0 = heights[0][:, 0]
+    drop = heights[0][:, 2] - heights[1][:, 2]
+    assert drop[x0 < x0.mean()].mean() > drop[x0 > x0.mean()].mean() + 0.02
+    assert r.com_pos[int(np.searchsorted(r.time, s["fell_at_s"])), 0] > r.com_pos[0, 0]  # while moving forward
 
 
 def test_overrides_and_bad_config_message_without_traceback(tmp_path):

@@ -312,7 +312,7 @@ SUMMARY: dict[str, tuple[str, str]] = {
     "error": ("-", "the message of a run that did not end ok or fell, else null"),
     "fell": ("-", "a fall criterion was crossed"),
     "fell_at_s": ("s", "when (interpolated between samples), else null"),
-    "fall_direction": ("-", "forward, backward, left, right or down, else null"),
+    "fall_direction": ("-", "the way the trunk tipped as it fell: forward, backward, left, right or down, else null"),
     "diverged_at_s": ("s", "when the run diverged, else null"),
     "total_mass_kg": ("kg", "the robot's mass"),
     "n_legs": ("-", "legs"),
@@ -417,7 +417,8 @@ def summarize(
         out.update(locomotion_metrics(walk, joint_names, run_info["total_mass_kg"], gravity, settle_time,
                                       out["stride_frequency_hz"]))
     out.update(run_info)
-    out["fall_direction"] = fall_direction(signals, run_info.get("fell_at_s"))
+    if run_info.get("fall_direction") is None:  # (the simulation gives it from the tipping motion)
+        out["fall_direction"] = fall_direction(signals, run_info.get("fell_at_s"))
     if run_info.get("fell_at_s") is not None:
         out.update(figures_to_fall(signals, run_info["fell_at_s"]))
     out = Summary(out)

@@ -323,6 +323,7 @@ class Simulation:
             crossed = fall_time(signals["time"], signals["trunk_height"], signals["base_quat"],
                                 cfg.fall.min_height, cfg.fall.max_tilt)
             info["fell_at_s"] = outcome.fell_at if crossed is None else crossed
+            info["fall_direction"] = tipping_direction(robot, states, signals["time"], info["fell_at_s"])
         summary = summarize(signals, settle_time=self.gait.settle_time, joint_names=robot.joint_names,
                             gravity=cfg.simulation.gravity, **info)
         return Result(
@@ -652,6 +653,51 @@ class Simulation:
                 out["foot_vel"][i, leg] = vel[3:]
         out["foot_penetration"] = np.maximum(0.0, -out["foot_pos"][..., 2])
         return out
+
+
+#: rad: a trunk tilted less than this at the fall collapsed "down", not towards a side
+TIP_ANGLE = 0.1
+
+
+def tipping_direction(robot: RobotModel, states: np.ndarray, time: np.ndarray, fell_at: float) -> str:
+    """Which way the trunk tipped as it fell: "forward", "backward", "left", "right" or "down".
+
+    From the body blocks' heights at the fall against t = 0 (MuJoCo's kinematics of the
+    recorded states): the trunk's pitch is the difference of the front and rear blocks'
+    drops over their distance, its roll that of the left and right blocks (for a body
+    without lateral extent, block 1's roll). The larger tilt names the direction if it
+    exceeds :data:`TIP_ANGLE`; else the robot sank "down" more or less level.
+    """
+    m = robot.model
+    d = mujoco.MjData(m)
+    i = min(int(np.searchsorted(time, fell_at)), len(states) - 1)
+    pos, roll = [], 0.0
+    for k in (0, i):
+        mujoco.mj_setState(m, d, states[k], _STATE)
+        mujoco.mj_kinematics(m, d)
+        pos.append(d.xpos[robot.block_bodies].copy())
+        if k == i:
+            r = d.xmat[robot.block_bodies[0]].reshape(3, 3)
+            roll = math.atan2(r[2, 1], r[2, 2])
+    start, now = pos
+    drop = start[:, 2] - now[:, 2]
+    x, y = start[:, 0] - start[:, 0].mean(), start[:, 1] - start[:, 1].mean()
+
+    def tilt(coord):
+        ahead, behind = coord > 1e-6, coord < -1e-6
+        if not ahead.any() or not behind.any():
+            return None
+        span = coord[ahead].mean() - coord[behind].mean()
+        return math.atan2(drop[ahead].mean() - drop[behind].mean(), span)
+
+    pitch = tilt(x) or 0.0  # > 0: the front dropped more
+    side = tilt(y)
+    side = -roll if side is None else side  # > 0: the left dropped more (roll about +x lifts the left)
+    if max(abs(pitch), abs(side)) < TIP_ANGLE:
+        return "down"
+    if abs(pitch) >= abs(side):
+        return "forward" if pitch > 0 else "backward"
+    return "left" if side > 0 else "right"
 
 
 def _check_memory(n_rec: int, nstate: int, robot: RobotModel) -> None:
