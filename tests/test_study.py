@@ -371,3 +371,30 @@ def test_a_script_without_the_main_guard_gets_told(tmp_path):
         "print(df['error'].iloc[0])\n")
     r = subprocess.run([sys.executable, str(script)], capture_output=True, text=True, timeout=300, cwd=tmp_path)
     assert 'if __name__ == "__main__"' in r.stdout, (r.stdout, r.stderr[-2000:])
+
+
+def test_pool_workers_exit_when_their_parent_is_killed(tmp_path):
+    import os
+    import signal
+    import time
+
+    script = tmp_path / "parent.py"
+    script.write_text(
+        "import os, sys, time\n"
+        "from legsim.studies.executors import LocalExecutor\n"
+        "if __name__ == '__main__':\n"
+        "    ex = LocalExecutor(1)\n"
+        "    print(ex.submit(os.getpid).result(), flush=True)\n"
+        "    time.sleep(600)\n")
+    parent = subprocess.Popen([sys.executable, str(script)], stdout=subprocess.PIPE, text=True)
+    worker = int(parent.stdout.readline())
+    os.kill(parent.pid, signal.SIGKILL)
+    parent.wait()
+    for _ in range(100):  # the worker's watch notices within about a second
+        try:
+            os.kill(worker, 0)
+        except ProcessLookupError:
+            return
+        time.sleep(0.1)
+    os.kill(worker, signal.SIGKILL)
+    raise AssertionError("the pool worker outlived its killed parent")
