@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import json
-import os
 import sys
 from pathlib import Path
 from typing import Annotated, Optional
@@ -53,19 +52,6 @@ def load_config(path, overrides=()):
     from legsim.config import load_config as load
 
     return load(path, overrides)
-
-
-def _check_output_file(path: Path) -> None:
-    """An output file's place, checked before the work that fills it (OutputError)."""
-    from legsim.errors import OutputError
-
-    if path.is_dir():
-        raise OutputError(f"--out {path}: this is a directory; give a file name, e.g. {path / 'tuned.toml'}")
-    probe = path.parent
-    while not probe.exists():
-        probe = probe.parent
-    if not os.access(probe, os.W_OK | os.X_OK) or str(path.resolve()).startswith("/proc"):
-        raise OutputError(f"--out {path}: cannot write under {probe}; choose a writable place")
 
 
 def _fail(err: Exception, code: int = 2) -> None:
@@ -364,7 +350,9 @@ def tune(
 
     try:
         cfg = load_config(config, set_ or [])
-        _check_output_file(out)  # before the runs, not after them
+        from legsim.rundir import check_output_file
+
+        check_output_file(out)  # before the runs, not after them
         typer.echo(f"tuning {config}: linearising about the posture, then up to {evaluations} runs "
                    f"of {cfg.simulation.duration:g} s", err=True)
         res = run_tune(cfg, bandwidth, damping, max_error, evaluations, progress=show)

@@ -23,7 +23,7 @@ import numpy as np
 
 from legsim.errors import OutputError
 
-__all__ = ["Result", "Status", "Summary", "SUMMARY", "FALL_SUMMARY", "PEAK_WINDOW", "SIGNALS", "summarize", "fall_time", "fall_direction", "json_ready", "format_value"]
+__all__ = ["Result", "Status", "Summary", "SUMMARY", "FALL_SUMMARY", "PEAK_WINDOW", "SIGNALS", "summarize", "fall_time", "json_ready", "format_value"]
 
 #: name -> (shape, unit, meaning); n = samples, J = leg joints, S = spine hinges, L = legs
 SIGNALS: dict[str, tuple[str, str, str]] = {
@@ -263,35 +263,6 @@ def fall_time(time, trunk_height, base_quat, min_height: float, max_tilt: float)
     return float(min(crossings)) if crossings else float(t[i])
 
 
-def fall_direction(signals: dict[str, np.ndarray], fell_at: float | None) -> str | None:
-    """Which way the robot fell: "forward", "backward", "left", "right" or "down".
-
-    If the trunk (block 1) tipped over by more than 0.3 rad, the direction it
-    tipped: nose down (positive pitch about +y) is forward, left side down is left.
-    Otherwise the direction its centre of mass moved horizontally from 0.5 s
-    before the fall to the end of the run, if more than 5 cm; else "down" (it
-    sank in place). None if the robot did not fall.
-    """
-    t = signals["time"]
-    if fell_at is None or t.size == 0:
-        return None
-    i = min(int(np.searchsorted(t, fell_at)), t.size - 1)
-    from legsim.analysis.metrics import roll_pitch
-
-    roll, pitch = (float(a) for a in roll_pitch(signals["base_quat"][i]))
-    if max(abs(pitch), abs(roll)) >= 0.3:
-        if abs(pitch) >= abs(roll):
-            return "forward" if pitch > 0 else "backward"
-        return "left" if roll < 0 else "right"
-    j = int(np.searchsorted(t, fell_at - 0.5))
-    dx, dy = signals["com_pos"][-1, :2] - signals["com_pos"][j, :2]
-    if math.hypot(dx, dy) < 0.05:
-        return "down"
-    if abs(dx) >= abs(dy):
-        return "forward" if dx > 0 else "backward"
-    return "left" if dy > 0 else "right"
-
-
 #: s: peak torques are those of the torque averaged over blocks this long from t = 0 (a
 #: peak that depends neither on record_interval nor on the step); the run's
 #: peak_joint_torque_Nm and the inverse-dynamics table use it alike
@@ -417,8 +388,7 @@ def summarize(
         out.update(locomotion_metrics(walk, joint_names, run_info["total_mass_kg"], gravity, settle_time,
                                       out["stride_frequency_hz"]))
     out.update(run_info)
-    if run_info.get("fall_direction") is None:  # (the simulation gives it from the tipping motion)
-        out["fall_direction"] = fall_direction(signals, run_info.get("fell_at_s"))
+    out.setdefault("fall_direction", None)  # (the simulation gives it, from the tipping motion)
     if run_info.get("fell_at_s") is not None:
         out.update(figures_to_fall(signals, run_info["fell_at_s"]))
     out = Summary(out)

@@ -21,11 +21,28 @@ from pathlib import Path
 
 from legsim.errors import OutputError
 
-__all__ = ["RunDirectory", "RUN_FILES"]
+__all__ = ["RunDirectory", "RUN_FILES", "check_writable", "check_output_file"]
 
 #: what a legsim run directory may hold
 RUN_FILES = {"result.npz", "summary.json", "config.toml", "video.mp4", "report.html", "plots", "inverse.npz",
              "inverse.csv", "inverse.png", "inverse.json"}
+
+
+def check_writable(path: Path) -> None:
+    """Raise :class:`OutputError` unless ``path`` could be created or replaced (its nearest existing
+    parent is a writable directory, outside /proc)."""
+    probe = path.parent
+    while not probe.exists():
+        probe = probe.parent
+    if not os.access(probe, os.W_OK | os.X_OK) or str(path.resolve()).startswith("/proc"):
+        raise OutputError(f"--out {path}: cannot write under {probe}; choose a writable place")
+
+
+def check_output_file(path: Path) -> None:
+    """An output file's place, checked before the work that fills it (:class:`OutputError`)."""
+    if path.is_dir():
+        raise OutputError(f"--out {path}: this is a directory; give a file name, e.g. {path / 'tuned.toml'}")
+    check_writable(path)
 
 
 class RunDirectory:
@@ -40,12 +57,7 @@ class RunDirectory:
         p = self.path
         if p.exists() and not p.is_dir():
             raise OutputError(f"--out {p}: this is a file, not a directory; choose a directory for the results")
-        parent = p.parent if str(p.parent) else Path(".")
-        probe = parent
-        while not probe.exists():
-            probe = probe.parent
-        if not os.access(probe, os.W_OK | os.X_OK) or str(p.resolve()).startswith("/proc"):
-            raise OutputError(f"--out {p}: cannot write under {probe}; choose a writable directory")
+        check_writable(p)
         if p.is_dir():
             others = sorted(e.name for e in p.iterdir() if e.name not in RUN_FILES and not e.name.startswith("."))
             if others:
