@@ -291,6 +291,7 @@ class CPGGait:
         self.hip0, self.knee0 = hip0, knee0
         self.timestep = timestep
         self.segments = _segments(cfg, self.n_legs)
+        self._offline_run = None  # (stepper, angles, rates) of the offline integration so far
         self.knee_sign = -1.0 if geometry.knee == "forward" else 1.0
         self.foot_x0 = cfg.foot_offset
         self.body_height = cfg.body_height
@@ -346,23 +347,32 @@ class CPGGait:
         """References at times ``t`` (k,), s, from an offline run without feedback.
 
         The network is integrated at ``timestep`` from 0 to ``max(t)``; samples
-        between grid points are interpolated linearly.
+        between grid points are interpolated linearly. The integration is kept and
+        continued by later calls (a run asks for its references chunk by chunk), so each
+        step of the network is taken once.
         """
         t = np.asarray(t, dtype=float)
         nj = len(self.joint_names)
         if t.size == 0:
             return np.zeros((0, nj)), np.zeros((0, nj))
         n = int(math.ceil(max(float(t.max()), 0.0) / self.timestep - 1e-9)) + 1
-        st = self.stepper(self.timestep)
-        q = np.empty((n, nj))
-        dq = np.empty((n, nj))
-        for k in range(n):
-            q[k], dq[k] = st.step()
-        grid = np.arange(n) * self.timestep
+        q, dq = self._offline(n)
+        grid = np.arange(q.shape[0]) * self.timestep
         qi = np.stack([np.interp(t, grid, q[:, j]) for j in range(nj)], axis=1)
         dqi = np.stack([np.interp(t, grid, dq[:, j]) for j in range(nj)], axis=1)
         return qi, dqi
 
+
+    def _offline(self, n: int) -> tuple[np.ndarray, np.ndarray]:
+        """(angles, rates), (>= n, J): the offline run's first steps, integrated once and kept."""
+        stepper, q, dq = self._offline_run if self._offline_run is not None else (
+            self.stepper(self.timestep), np.empty((0, len(self.joint_names))), np.empty((0, len(self.joint_names))))
+        if q.shape[0] < n:
+            rows = [stepper.step() for _ in range(n - q.shape[0])]
+            q = np.concatenate([q, np.array([r[0] for r in rows])])
+            dq = np.concatenate([dq, np.array([r[1] for r in rows])])
+            self._offline_run = (stepper, q, dq)
+        return q, dq
 
     def table(self, cycles: int, dt: float, steady: bool = False) -> tuple[np.ndarray, np.ndarray]:
         """Joint reference table of the network without feedback.
