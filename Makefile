@@ -33,6 +33,7 @@ bench: setup
 	$(BIN)/python benchmarks/convergence.py
 	$(BIN)/python benchmarks/contact_study.py
 	$(BIN)/python benchmarks/integrators.py
+	$(BIN)/python benchmarks/video.py
 
 clean:
 	rm -rf $(VENV) out .pytest_cache

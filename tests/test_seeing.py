@@ -160,3 +160,51 @@ def test_both_headless_backends_render(short_run, tmp_path, backend):
     assert r.returncode == 0, r.stderr
     frames = read_frames(tmp_path / "c.gif")
     assert len(frames) == 4 and frames[0].std() > 10
+
+
+@requires_rendering
+def test_frames_rendered_in_parallel_are_the_sequential_frames_bit_for_bit(short_run):
+    from legsim.seeing.video import CHUNK_FRAMES, render_frames
+
+    _, r = short_run
+    one = list(render_frames(r, fps=16, width=160, height=120, progress=False, workers=1))
+    two = list(render_frames(r, fps=16, width=160, height=120, progress=False, workers=2))
+    assert len(one) == len(two) == len(frame_times(1.5, 16, 1.0)) > 2 * CHUNK_FRAMES
+    assert all(np.array_equal(a, b) for a, b in zip(one, two))
+
+
+def test_render_workers_default_uses_the_cores_only_for_long_videos():
+    from legsim.seeing.video import render_workers
+
+    assert render_workers(10) == 1  # a few frames: starting processes would cost more
+    assert render_workers(10 ** 6) == len(os.sched_getaffinity(0))
+    assert render_workers(10, 3) == 3
+    with pytest.raises(legsim.LegsimError, match="workers must be >= 1"):
+        render_workers(10, 0)
+
+
+@requires_rendering
+def test_report_embeds_the_runs_own_video_whatever_its_name(short_run, tmp_path):
+    import base64
+
+    out, _ = short_run
+    run = tmp_path / "run"
+    shutil.copytree(out, run)
+    for old in list(run.glob("*.mp4")) + list(run.glob("video.json")):
+        old.unlink()
+    clip = tmp_path / "elsewhere" / "walk.gif"
+    res = CliRunner().invoke(app, ["video", str(run), "--out", str(clip), "--fps", "4", "--width", "64",
+                                   "--height", "48"])
+    assert res.exit_code == 0, res.output
+    res = CliRunner().invoke(app, ["report", str(run), "--out", str(tmp_path / "r.html")])
+    assert res.exit_code == 0, res.output
+    page = (tmp_path / "r.html").read_text()
+    assert base64.b64encode(clip.read_bytes()).decode() in page
+    assert not (run / "video.mp4").exists()  # reused, not rendered again
+    # a note left by another run (its summary differs) is not this run's video: a video in DIR is used
+    (run / "summary.json").write_text((run / "summary.json").read_text().replace("{", '{"x": 1, ', 1))
+    own = run / "mine.mp4"
+    own.write_bytes(b"\x00\x00\x00\x18ftypmp42 not a real video but this run's file")
+    from legsim.seeing.video import run_video
+
+    assert run_video(run) == own

@@ -398,3 +398,30 @@ def test_pool_workers_exit_when_their_parent_is_killed(tmp_path):
         time.sleep(0.1)
     os.kill(worker, signal.SIGKILL)
     raise AssertionError("the pool worker outlived its killed parent")
+
+
+def test_a_point_dask_gave_up_on_is_tried_again(tmp_path):
+    """Dask raises KilledWorker once a task's workers died ``allowed-failures`` times (0 here: at
+    the first death); the sweep waits for the nanny's new worker and runs the point again."""
+    import cloudpickle
+    import dask
+    from distributed import LocalCluster
+
+    from legsim.studies.executors import DaskExecutor
+
+    class DyingDask(DaskExecutor):
+        def submit(self, fn, *args):
+            return super().submit(die, str(tmp_path / "marker"), False, fn, *args)
+
+    cloudpickle.register_pickle_by_value(sys.modules[__name__])  # (the workers cannot import the tests)
+    try:
+        with dask.config.set({"distributed.scheduler.allowed-failures": 0}), \
+                LocalCluster(n_workers=1, threads_per_worker=1, processes=True, host="127.0.0.1",
+                             dashboard_address=None) as cluster, DyingDask(cluster.scheduler_address) as ex:
+            df = run_sweep(base_config(), [parse_param("gait.trot.frequency=1.8,2.0")], tmp_path / "sweep",
+                           executor=ex, progress=False)
+    finally:
+        cloudpickle.unregister_pickle_by_value(sys.modules[__name__])
+    assert (tmp_path / "marker").exists()  # the worker did die
+    assert df["status"].eq("ok").all(), df[["status", "error"]]
+    assert df.set_index("gait.trot.frequency").loc[2.0, "attempts"] == 2

@@ -208,13 +208,16 @@ def video_cmd(
     height: Annotated[int, typer.Option("--height", min=16, max=4320, help="pixels")] = 480,
 ) -> None:
     """Render a run from its recorded states: tracking camera, force arrows, footprints by soil depth."""
-    from legsim.seeing.video import write_video
+    from legsim.seeing.video import record_video, write_video
 
     result = _load_result(directory)
     try:
         path = write_video(result, out or directory / "video.mp4", fps, speed, width, height)
+        record_video(directory, path)  # (so that `legsim report` embeds this one)
     except LegsimError as err:
         _fail(err)
+    except OSError as err:
+        _fail(LegsimError(f"could not write the video: {err}"))
     typer.echo(f"wrote {path}")
 
 

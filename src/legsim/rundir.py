@@ -21,11 +21,13 @@ from pathlib import Path
 
 from legsim.errors import OutputError
 
-__all__ = ["RunDirectory", "RUN_FILES", "check_writable", "check_output_file"]
+__all__ = ["RunDirectory", "RUN_FILES", "RUN_SUFFIXES", "check_writable", "check_output_file"]
 
 #: what a legsim run directory may hold
 RUN_FILES = {"result.npz", "summary.json", "config.toml", "video.mp4", "report.html", "plots", "inverse.npz",
-             "inverse.csv", "inverse.png", "inverse.json"}
+             "inverse.csv", "inverse.png", "inverse.json", "video.json"}
+#: file kinds a run directory may also hold (videos of its run, under any name)
+RUN_SUFFIXES = {".mp4", ".gif"}
 
 
 def check_writable(path: Path) -> None:
@@ -45,6 +47,10 @@ def check_output_file(path: Path) -> None:
     check_writable(path)
 
 
+def _run_file(entry: Path) -> bool:
+    return (entry.name in RUN_FILES or entry.suffix.lower() in RUN_SUFFIXES) or entry.name.startswith(".")
+
+
 class RunDirectory:
     """The output directory of one run (see the module docstring)."""
 
@@ -59,7 +65,7 @@ class RunDirectory:
             raise OutputError(f"--out {p}: this is a file, not a directory; choose a directory for the results")
         check_writable(p)
         if p.is_dir():
-            others = sorted(e.name for e in p.iterdir() if e.name not in RUN_FILES and not e.name.startswith("."))
+            others = sorted(e.name for e in p.iterdir() if not _run_file(e))
             if others:
                 raise OutputError(f"--out {p}: the directory holds other files ({', '.join(others[:3])}"
                                   f"{', ...' if len(others) > 3 else ''}), not a legsim run; a run replaces its "

@@ -84,7 +84,9 @@ def build_report(directory: str | Path, out: str | Path | None = None, video: bo
     """Write ``report.html`` for a result directory (or ``out``); returns its path.
 
     Args:
-        video: embed ``DIR/video.mp4``, rendering it first (480 x 360, 20 fps) if it is missing.
+        video: embed the run's video (:func:`legsim.seeing.video.run_video`: the one ``legsim video``
+            wrote, whatever its name, or a video in DIR), rendering ``DIR/video.mp4`` first
+            (480 x 360, 20 fps) if there is none.
     """
     import matplotlib
 
@@ -109,14 +111,18 @@ def build_report(directory: str | Path, out: str | Path | None = None, video: bo
                        f'{base64.b64encode(buf.getvalue()).decode()}"><figcaption>{name}</figcaption></figure>')
     video_html = "<p>(no video: report built with --no-video)</p>"
     if video:
-        from legsim.seeing.video import VideoError, write_video
+        from legsim.seeing.video import VideoError, run_video, write_video
 
-        path = directory / "video.mp4"
         try:
-            if not path.exists():
-                write_video(result, path, fps=20, width=480, height=360)
-            video_html = ('<video id="video" controls muted playsinline width="640" src="data:video/mp4;base64,'
-                          f'{base64.b64encode(path.read_bytes()).decode()}"></video>')
+            path = run_video(directory)
+            if path is None:
+                path = write_video(result, directory / "video.mp4", fps=20, width=480, height=360)
+            data64 = base64.b64encode(path.read_bytes()).decode()
+            if path.suffix.lower() == ".gif":
+                video_html = f'<img id="video" alt="video" width="640" src="data:image/gif;base64,{data64}">'
+            else:
+                video_html = ('<video id="video" controls muted playsinline width="640" '
+                              f'src="data:video/mp4;base64,{data64}"></video>')
         except VideoError as e:  # no OpenGL here: the rest of the report is still worth having
             warnings.warn(f"report without video: {e}", stacklevel=2)
             video_html = f"<p>(no video: {html.escape(str(e))})</p>"

@@ -29,7 +29,11 @@ import numpy as np
 
 from legsim.errors import LegsimError
 
-__all__ = ["VideoError", "frame_times", "render_frames", "write_video", "footprints"]
+__all__ = ["VideoError", "FrameRenderer", "frame_times", "render_frames", "render_workers", "write_video",
+           "footprints", "CHUNK_FRAMES", "VIDEO_RECORD", "record_video", "run_video"]
+
+#: the file in a run directory naming the run's video (written by ``legsim video``)
+VIDEO_RECORD = "video.json"
 
 
 class VideoError(LegsimError, RuntimeError):
@@ -51,6 +55,7 @@ class Footprint:
     end: float  # s
     x: float
     y: float
+    z: float  # height of the ground under the footprint, m
     depth: np.ndarray  # penetration over the stance, m
     times: np.ndarray
 
@@ -68,7 +73,8 @@ def footprints(signals: dict) -> list[Footprint]:
                 continue
             sl = slice(s, s + n)
             xy = signals["foot_pos"][sl, leg, :2].mean(axis=0)
-            out.append(Footprint(leg, float(t[s]), float(t[s + n - 1]), float(xy[0]), float(xy[1]),
+            z = float((signals["foot_pos"][sl, leg, 2] + signals["foot_penetration"][sl, leg]).mean())
+            out.append(Footprint(leg, float(t[s]), float(t[s + n - 1]), float(xy[0]), float(xy[1]), z,
                                  signals["foot_penetration"][sl, leg], t[sl]))
     return out
 
@@ -115,86 +121,184 @@ def _overlay(img: np.ndarray, lines: list[str]) -> np.ndarray:
     return np.asarray(im)
 
 
-def render_frames(result, fps: float = 30.0, speed: float = 1.0, width: int = 640, height: int = 480,
-                  arrow_length: float = 0.5, progress: bool = True):
-    """Yield the RGB frames (height, width, 3) uint8 of a :class:`legsim.result.Result`.
+class FrameRenderer:
+    """Renders the frames of one result in this process (one OpenGL context).
+
+    Args:
+        result: a :class:`legsim.result.Result` with recorded states.
+        width, height: pixels.
+        speed: simulated seconds per second of video (shown in the overlay).
+        arrow_length: length of an arrow as large as the robot's weight, m.
 
     Raises:
         VideoError: the result has no recorded states, or OpenGL is unavailable.
     """
-    import mujoco
 
-    from legsim.robots.model import build_model
+    def __init__(self, result, width: int, height: int, speed: float = 1.0, arrow_length: float = 0.5):
+        import mujoco
 
+        from legsim.robots.model import build_model
+
+        if result.state is None or len(result.state) == 0:
+            raise VideoError("this result has no recorded states (result.npz without 'state'); rerun it")
+        self.robot = build_model(result.config())
+        m = self.robot.model
+        m.vis.global_.offwidth = max(m.vis.global_.offwidth, width)
+        m.vis.global_.offheight = max(m.vis.global_.offheight, height)
+        try:
+            self.renderer = mujoco.Renderer(m, height, width)
+        except Exception as e:
+            raise VideoError(
+                f"cannot create an OpenGL context for rendering ({type(e).__name__}: {e}). On a headless machine "
+                "install EGL or OSMesa (apt-get install -y libegl1 libgl1-mesa-dri libosmesa6) and set "
+                "MUJOCO_GL=egl or MUJOCO_GL=osmesa before starting Python"
+            ) from None
+        self.result, self.speed, self.arrow_length = result, speed, arrow_length
+        sig = result.signals
+        self.scale = arrow_length / (result.summary.get("total_mass_kg", 40.0) * 9.81)
+        self.prints = footprints(sig)
+        self.max_depth = max(float(sig["foot_penetration"].max()), 1e-9)
+        self.data = mujoco.MjData(m)
+
+    def frame(self, t: float) -> np.ndarray:
+        """The RGB image (height, width, 3) uint8 at simulated time ``t``, s (the recorded state nearest it)."""
+        import mujoco
+
+        m, d, sig = self.robot.model, self.data, self.result.signals
+        t_rec = sig["time"]
+        i = min(int(np.searchsorted(t_rec, t - 1e-9)), len(t_rec) - 1)
+        mujoco.mj_setState(m, d, self.result.state[i], mujoco.mjtState.mjSTATE_INTEGRATION)
+        mujoco.mj_forward(m, d)
+        self.renderer.update_scene(d, camera="track")
+        scene = self.renderer.scene
+        for fp in self.prints:
+            if fp.start > t:
+                continue
+            current = fp.end >= t
+            depth = float(np.interp(t, fp.times, fp.depth)) if current else float(fp.depth.max())
+            _add_geom(scene, mujoco.mjtGeom.mjGEOM_CYLINDER, [0.03, 0.0008, 0],
+                      [fp.x, fp.y, fp.z + (0.0009 if current else 0.0006)],
+                      _depth_color(depth / self.max_depth, 1.0 if current else 0.45))
+        centre_y = sig["com_pos"][i, 1]
+        for leg in range(self.robot.n_legs):
+            if sig["contact"][i, leg]:
+                # drawn 5 cm outboard of the foot, so that the leg does not hide it
+                p = sig["foot_pos"][i, leg] + [0, 0.05 * np.sign(sig["foot_pos"][i, leg, 1] - centre_y), 0]
+                _add_arrow(scene, p, p + sig["foot_force"][i, leg] * self.scale, [0.1, 0.85, 0.2, 1.0], width=0.012)
+        img = self.renderer.render()
+        lines = [f"t = {t:5.2f} s" + (f"  (x{self.speed:g})" if self.speed != 1 else ""),
+                 f"arrows: ground force ({self.arrow_length:g} m = weight)",
+                 f"footprints: soil penetration 0 (yellow) .. {self.max_depth * 1e3:.2f} mm (red)"]
+        return _overlay(img, lines)
+
+    def close(self) -> None:
+        self.renderer.close()
+
+
+# one renderer per pool worker process (set by the pool's initializer)
+_worker_renderer: FrameRenderer | None = None
+
+
+def _start_worker(result, width: int, height: int, speed: float, arrow_length: float) -> None:
+    global _worker_renderer
+    # Mesa's software rasteriser (llvmpipe, what EGL/OSMesa use without a GPU) runs threads of
+    # its own; with one process per core those threads would only contend (benchmarks/video.py
+    # measures both). A GPU driver ignores the variable.
+    os.environ.setdefault("LP_NUM_THREADS", "1")
+    _worker_renderer = FrameRenderer(result, width, height, speed, arrow_length)
+
+
+def _render_chunk(times: np.ndarray, before: float) -> np.ndarray:
+    """The frames at ``times``; the frame at ``before`` (the one preceding the chunk) is rendered first
+    and dropped: an image's last bit in a few pixels depends on the image the context drew before."""
+    _worker_renderer.frame(before)
+    return np.stack([_worker_renderer.frame(float(t)) for t in times])
+
+
+#: frames rendered per task of the parallel renderer
+CHUNK_FRAMES = 8
+
+
+def render_workers(n_frames: int, workers: int | None = None) -> int:
+    """How many processes render ``n_frames`` frames: ``workers``, or by default every core, but
+    only where each process gets at least 4 tasks (a worker costs about a second to start)."""
+    if workers is not None:
+        if workers < 1:
+            raise VideoError(f"workers must be >= 1, got {workers}")
+        return workers
+    cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (os.cpu_count() or 1)
+    return max(1, min(cores, n_frames // (4 * CHUNK_FRAMES)))
+
+
+def render_frames(result, fps: float = 30.0, speed: float = 1.0, width: int = 640, height: int = 480,
+                  arrow_length: float = 0.5, progress: bool = True, workers: int | None = None):
+    """Yield the RGB frames (height, width, 3) uint8 of a :class:`legsim.result.Result`, in order.
+
+    Frames are rendered in ``workers`` processes (default: see :func:`render_workers`), each
+    with its own OpenGL context, ``CHUNK_FRAMES`` at a time; the frames are the same whatever
+    the number of workers.
+
+    Raises:
+        VideoError: the result has no recorded states, or OpenGL is unavailable.
+    """
     if result.state is None or len(result.state) == 0:
         raise VideoError("this result has no recorded states (result.npz without 'state'); rerun it")
-    robot = build_model(result.config())
-    m = robot.model
-    m.vis.global_.offwidth = max(m.vis.global_.offwidth, width)
-    m.vis.global_.offheight = max(m.vis.global_.offheight, height)
-    try:
-        renderer = mujoco.Renderer(m, height, width)
-    except Exception as e:
-        raise VideoError(
-            f"cannot create an OpenGL context for rendering ({type(e).__name__}: {e}). On a headless machine "
-            "install EGL or OSMesa (apt-get install -y libegl1 libgl1-mesa-dri libosmesa6) and set "
-            "MUJOCO_GL=egl or MUJOCO_GL=osmesa before starting Python"
-        ) from None
-    sig = result.signals
-    t_rec = sig["time"]
+    t_rec = result.signals["time"]
     times = frame_times(float(t_rec[-1] - t_rec[0]), fps, speed) + t_rec[0]
-    weight = result.summary.get("total_mass_kg", 40.0) * 9.81
-    scale = arrow_length / weight
-    prints = footprints(sig)
-    max_depth = max(float(sig["foot_penetration"].max()), 1e-9)
-    d = mujoco.MjData(m)
-    spec = mujoco.mjtState.mjSTATE_INTEGRATION
+    n = render_workers(len(times), workers)
     bar = None
     if progress and sys.stderr.isatty():
         from tqdm import tqdm
 
         bar = tqdm(total=len(times), unit="frame", file=sys.stderr, leave=False)
     try:
-        for t in times:
-            i = min(int(np.searchsorted(t_rec, t - 1e-9)), len(t_rec) - 1)
-            mujoco.mj_setState(m, d, result.state[i], spec)
-            mujoco.mj_forward(m, d)
-            renderer.update_scene(d, camera="track")
-            scene = renderer.scene
-            for fp in prints:
-                if fp.start > t:
-                    continue
-                current = fp.end >= t
-                if current:
-                    depth = float(np.interp(t, fp.times, fp.depth))
-                else:
-                    depth = float(fp.depth.max())
-                _add_geom(scene, mujoco.mjtGeom.mjGEOM_CYLINDER, [0.03, 0.0008, 0],
-                          [fp.x, fp.y, 0.0009 if current else 0.0006],
-                          _depth_color(depth / max_depth, 1.0 if current else 0.45))
-            centre_y = sig["com_pos"][i, 1]
-            for leg in range(robot.n_legs):
-                f = sig["foot_force"][i, leg]
-                if sig["contact"][i, leg]:
-                    # drawn 5 cm outboard of the foot, so that the leg does not hide it
-                    p = sig["foot_pos"][i, leg] + [0, 0.05 * np.sign(sig["foot_pos"][i, leg, 1] - centre_y), 0]
-                    _add_arrow(scene, p, p + f * scale, [0.1, 0.85, 0.2, 1.0], width=0.012)
-            img = renderer.render()
-            lines = [f"t = {t:5.2f} s" + (f"  (x{speed:g})" if speed != 1 else ""),
-                     f"arrows: ground force ({arrow_length:g} m = weight)",
-                     f"footprints: soil penetration 0 (yellow) .. {max_depth * 1e3:.2f} mm (red)"]
-            yield _overlay(img, lines)
-            if bar is not None:
-                bar.update(1)
+        if n == 1:
+            renderer = FrameRenderer(result, width, height, speed, arrow_length)
+            try:
+                renderer.frame(float(times[0]))  # (as each parallel chunk: see _render_chunk)
+                for t in times:
+                    yield renderer.frame(float(t))
+                    if bar is not None:
+                        bar.update(1)
+            finally:
+                renderer.close()
+            return
+        yield from _render_parallel(result, times, n, width, height, speed, arrow_length, bar)
     finally:
         if bar is not None:
             bar.close()
-        renderer.close()
+
+
+def _render_parallel(result, times, n, width, height, speed, arrow_length, bar):
+    import multiprocessing as mp
+    from concurrent.futures import ProcessPoolExecutor
+    from concurrent.futures.process import BrokenProcessPool
+
+    if mp.parent_process() is not None and mp.current_process().name != "MainProcess":
+        raise VideoError("a spawned process tried to render a video in parallel: the script that renders "
+                         'must start under `if __name__ == "__main__":` (the rendering workers are spawned '
+                         "and import it again)")
+    chunks = [times[k:k + CHUNK_FRAMES] for k in range(0, len(times), CHUNK_FRAMES)]
+    # spawn: a forked OpenGL context is not usable in the child
+    with ProcessPoolExecutor(n, mp_context=mp.get_context("spawn"), initializer=_start_worker,
+                             initargs=(result, width, height, speed, arrow_length)) as pool:
+        try:
+            befores = [float(times[max(k - 1, 0)]) for k in range(0, len(times), CHUNK_FRAMES)]
+            for frames in pool.map(_render_chunk, chunks, befores):
+                for frame in frames:
+                    yield frame
+                    if bar is not None:
+                        bar.update(1)
+        except BrokenProcessPool:
+            raise VideoError("a rendering process died (its initializer failed or it was killed); "
+                             "render with workers=1 to see why; a script that renders must start under "
+                             "`if __name__ == \"__main__\":` (the workers are spawned)") from None
 
 
 def write_video(result, out: str | Path, fps: float = 30.0, speed: float = 1.0, width: int = 640,
-                height: int = 480, progress: bool = True) -> Path:
-    """Render a result to ``out`` (.mp4 or .gif); returns the path.
+                height: int = 480, progress: bool = True, workers: int | None = None) -> Path:
+    """Render a result to ``out`` (.mp4 or .gif) in ``workers`` processes (default: every core
+    for long videos, see :func:`render_workers`); returns the path.
 
     Raises:
         VideoError: unknown format, or rendering is not possible.
@@ -216,7 +320,7 @@ def write_video(result, out: str | Path, fps: float = 30.0, speed: float = 1.0, 
         writer = imageio.get_writer(tmp, mode="I", duration=1000.0 / fps, loop=0)
     done = False
     try:
-        for frame in render_frames(result, fps, speed, width, height, progress=progress):
+        for frame in render_frames(result, fps, speed, width, height, progress=progress, workers=workers):
             writer.append_data(frame)
         done = True
     finally:
@@ -226,3 +330,40 @@ def write_video(result, out: str | Path, fps: float = 30.0, speed: float = 1.0, 
         elif tmp.exists():
             tmp.unlink()
     return out
+
+
+def _run_identity(directory: Path) -> str:
+    """A run's identity: the SHA-256 of its ``summary.json`` (a new run writes a new one)."""
+    import hashlib
+
+    return hashlib.sha256((directory / "summary.json").read_bytes()).hexdigest()
+
+
+def record_video(directory: str | Path, video: str | Path) -> None:
+    """Note in run directory ``directory`` that ``video`` (any name or place) is its run's video."""
+    import json
+
+    directory = Path(directory)
+    text = json.dumps({"video": str(Path(video).resolve()), "run": _run_identity(directory)})
+    tmp = directory / f".{VIDEO_RECORD}.{os.getpid()}.tmp"
+    tmp.write_text(text)
+    os.replace(tmp, directory / VIDEO_RECORD)
+
+
+def run_video(directory: str | Path) -> Path | None:
+    """The video of the run in ``directory``, or None: the one :func:`record_video` noted, if it
+    still exists and was rendered from this run; else a video file in the directory (a run
+    directory is replaced whole by a new run, so any video in it is its run's), ``video.mp4`` first."""
+    import json
+
+    directory = Path(directory)
+    try:
+        note = json.loads((directory / VIDEO_RECORD).read_text())
+        path = Path(note["video"])
+        if note["run"] == _run_identity(directory) and path.is_file():
+            return path
+    except (OSError, ValueError, KeyError, TypeError):
+        pass
+    found = sorted((p for p in directory.iterdir() if p.suffix.lower() in (".mp4", ".gif") and p.is_file()
+                    and not p.name.startswith(".")), key=lambda p: (p.name != "video.mp4", p.name))
+    return found[0] if found else None

@@ -65,10 +65,12 @@ class LocalExecutor(_Executor):
         return futures.ProcessPoolExecutor(self.workers, mp_context=multiprocessing.get_context("spawn"),
                                            initializer=exit_with_parent, initargs=(os.getpid(),))
 
-    def restart(self) -> None:
-        """A fresh pool after a worker died (the broken pool fails every task it still held)."""
+    def restart(self) -> bool:
+        """A fresh pool after a worker died (the broken pool fails every task it still held);
+        True: the lost points can be tried again."""
         self._pool.shutdown(wait=False, cancel_futures=True)
         self._pool = self._new_pool()
+        return True
 
     def submit(self, fn, *args):
         return self._pool.submit(fn, *args)
@@ -84,6 +86,10 @@ class LocalExecutor(_Executor):
 
     def describe(self) -> str:
         return f"{self.workers} local worker process{'es' if self.workers != 1 else ''}"
+
+
+#: how long a study waits for a Dask worker after losing one, s
+DASK_WORKER_WAIT = 60.0
 
 
 class DaskExecutor(_Executor):
@@ -109,6 +115,16 @@ class DaskExecutor(_Executor):
     def workers(self) -> int:
         info = self._client.scheduler_info()
         return sum(w.get("nthreads", 1) for w in info.get("workers", {}).values())
+
+    def restart(self) -> bool:
+        """After Dask gave up on a task (``KilledWorker``: its workers died ``allowed-failures``
+        times): wait up to ``DASK_WORKER_WAIT`` s for a live worker (a nanny restarts dead ones);
+        True if there is one to try the lost points again on."""
+        try:
+            self._client.wait_for_workers(1, timeout=DASK_WORKER_WAIT)
+        except Exception:  # (distributed raises TimeoutError, or OSError when the scheduler is gone)
+            return False
+        return True
 
     def submit(self, fn, *args):
         return self._client.submit(fn, *args, pure=False)

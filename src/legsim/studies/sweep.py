@@ -508,9 +508,7 @@ def run_sweep(config, params: list[Param], out: str | Path, method: str = "grid"
             if not lost:
                 break
             todo = lost  # lost to a dead worker, not failed: a fresh pool tries them again
-            if attempt < WORKER_ATTEMPTS and hasattr(ex, "restart"):
-                ex.restart()
-            else:
+            if attempt == WORKER_ATTEMPTS or not (hasattr(ex, "restart") and ex.restart()):
                 break
         for i, p in lost:
             row = {"status": Status.ERROR.value, "lost": True, "point_index": i, "point_id": point_id(p), **p,
