@@ -117,15 +117,71 @@ HOSTILE = [
     (["run", "examples/paper_quadruped.toml", "--set", "gait.trot.frequency"], "must look like path.to.field=value"),
     (["inverse", "examples/paper_quadruped.toml", "--mode", "bogus"], "choose simulated or fixed-base"),
     (["video", "tests"], "no result.npz"),
+    (["video", "RUN", "--out", "/proc/legsim.mp4"], "cannot write under /proc"),
+    (["video", "RUN", "--width", "161", "--height", "120"], "even width and height"),
+    (["video", "RUN", "--width", "0"], "--width"),
+    (["metrics", "CORRUPT"], "the result files are damaged"),
+    (["metrics", "EMPTY"], "the result files are damaged"),
+    (["report", "NOSUMMARY"], "summary.json is missing"),
+    (["plot", "BADSUMMARY"], "the result files are damaged"),
+    (["run", "examples/paper_quadruped.toml", "--out", "AFILE"], "this is a file, not a directory"),
+    (["run", "examples/paper_quadruped.toml", "--out", "/proc/legsim"], "cannot write under /proc"),
+    (["inverse", "examples/paper_quadruped.toml", "--out", "AFILE"], "this is a file, not a directory"),
+    (["tune", "examples/paper_quadruped_looptune.toml", "--out", "tests"], "this is a directory"),
+    (["sweep", "examples/paper_quadruped.toml", "--param", "gait.trot.frequency=1,2", "--out", "AFILE"],
+     "this is a file, not a directory"),
+    (["optimize", "examples/paper_quadruped.toml", "--param", "gait.trot.frequency=1:2", "--objective",
+      "maximize distance_m", "--out", "AFILE"], "this is a file, not a directory"),
+    (["optimize", "examples/paper_quadruped.toml", "--param", "gait.trot.frequency=1:2", "--objective",
+      "maximize distance_m", "--trials", "0"], "--trials"),
+    (["optimize", "examples/paper_quadruped.toml", "--param", "gait.trot.frequency=1:2", "--objective",
+      "maximize distance_m", "--constraint", "fell ==== 0"], "is not a value"),
+    (["sweep", "examples/paper_quadruped.toml", "--param", "gait.trot.frequency=1:2:0"], "whole number >= 1"),
+    (["sweep", "examples/paper_quadruped.toml", "--param", "gait.trot.frequency=a:b"], "not numbers separated"),
+    (["sweep", "examples/paper_quadruped.toml", "--param", "gait.trot.frequency=1:2", "--method", "random"],
+     "needs --samples"),
+    (["sweep", "examples/paper_quadruped.toml", "--param", "gait.trot.frequency=1,2", "--scheduler",
+      "tcp://127.0.0.1:1"], "cannot reach the Dask scheduler"),
+    (["run", "LATIN1"], "not a text file (not UTF-8)"),
+    (["run", "TOMLERR"], "not valid TOML"),
 ]
 
 
+@pytest.fixture(scope="module")
+def damaged_runs(tmp_path_factory):
+    """A real short run, and copies of it damaged as a full disk or a careless user leaves them."""
+    import shutil
+
+    root = tmp_path_factory.mktemp("runs")
+    run = root / "run"
+    r = CliRunner().invoke(app, ["run", "examples/paper_quadruped.toml", "--set", "simulation.duration=0.1",
+                                 "--out", str(run)])
+    assert r.exit_code == 0, r.output
+
+    def damaged(name, how):
+        d = root / name
+        shutil.copytree(run, d)
+        how(d)
+        return d
+
+    return {"RUN": run,
+            "CORRUPT": damaged("corrupt", lambda d: (d / "result.npz").write_bytes((d / "result.npz").read_bytes()[:5000])),
+            "EMPTY": damaged("empty", lambda d: (d / "result.npz").write_bytes(b"")),
+            "NOSUMMARY": damaged("nosummary", lambda d: (d / "summary.json").unlink()),
+            "BADSUMMARY": damaged("badsummary", lambda d: (d / "summary.json").write_text("{"))}
+
+
 @pytest.mark.parametrize("args, message", HOSTILE, ids=[" ".join(a[2:4]) or a[0] for a, _ in HOSTILE])
-def test_hostile_commands_exit_2_with_a_message(args, message, tmp_path):
-    extra = ["--out", str(tmp_path / "out")] if args[0] in ("run", "sweep", "optimize") else []
+def test_hostile_commands_exit_2_with_a_message(args, message, tmp_path, damaged_runs):
+    extra = ["--out", str(tmp_path / "out")] if args[0] in ("run", "sweep", "optimize") and "--out" not in args else []
     binary = tmp_path / "binary.toml"
     binary.write_bytes(b"\x89PNG\r\n\x1a\n\x00\xff\xfe")
-    args = [str(binary) if a == "BINARY" else a for a in args]
+    (tmp_path / "afile").write_text("not a directory")
+    (tmp_path / "latin1.toml").write_bytes("name = 'caf\xe9'\n".encode("latin-1"))
+    (tmp_path / "tomlerr.toml").write_text("[simulation\nduration = 1\n")
+    files = {"BINARY": binary, "AFILE": tmp_path / "afile", "LATIN1": tmp_path / "latin1.toml",
+             "TOMLERR": tmp_path / "tomlerr.toml", **damaged_runs}
+    args = [str(files.get(a, a)) for a in args]
     r = CliRunner().invoke(app, [*args, *extra])
     assert r.exit_code == 2, r.output
     assert "Traceback" not in r.output and message in r.output

@@ -358,6 +358,26 @@ def test_optimize_survives_a_dead_worker(tmp_path):
     assert sum(t.state == TrialState.COMPLETE for t in study.trials) >= 4
 
 
+def test_optimize_whose_workers_always_die_stops_with_a_message(tmp_path):
+    """Every trial kills its worker: the study stops after a bounded number of fresh pools
+    (it looped without end when the pool broke at every submission) and keeps its trials."""
+    from optuna.trial import TrialState
+
+    from legsim.studies.optimize import optimize, parse_objective
+    from legsim.studies.sweep import WORKER_ATTEMPTS
+
+    cfg = base_config()
+    with DyingExecutor(1, tmp_path / "marker", always=True) as ex, \
+            pytest.raises(legsim.LegsimError, match="the workers died .* times in a row before any trial finished"):
+        optimize(cfg, [parse_param("gait.trot.frequency=2.0")], parse_objective("maximize distance_m", cfg),
+                 trials=4, out=tmp_path / "opt", executor=ex, seed=1)
+    import optuna
+
+    study = optuna.load_study(study_name="legsim", storage=f"sqlite:///{tmp_path / 'opt' / 'study.db'}")
+    assert not [t for t in study.trials if t.state == TrialState.RUNNING]
+    assert 0 < len(study.trials) <= 4 * WORKER_ATTEMPTS
+
+
 def test_a_script_without_the_main_guard_gets_told(tmp_path):
     script = tmp_path / "study.py"
     script.write_text(

@@ -210,8 +210,11 @@ def video_cmd(
     """Render a run from its recorded states: tracking camera, force arrows, footprints by soil depth."""
     from legsim.seeing.video import record_video, write_video
 
+    from legsim.rundir import check_output_file
+
     result = _load_result(directory)
     try:
+        check_output_file(out or directory / "video.mp4")
         path = write_video(result, out or directory / "video.mp4", fps, speed, width, height)
         record_video(directory, path)  # (so that `legsim report` embeds this one)
     except LegsimError as err:
@@ -441,7 +444,7 @@ def optimize(
     constraint: Annotated[
         Optional[list[str]], typer.Option("--constraint", help='"NAME OP VALUE", e.g. "fell == false" (repeatable)')
     ] = None,
-    trials: Annotated[int, typer.Option("--trials", "-n", help="total trials in the study")] = 50,
+    trials: Annotated[int, typer.Option("--trials", "-n", min=1, help="total trials in the study")] = 50,
     sampler: Annotated[str, typer.Option("--sampler", help="tpe or cmaes")] = "tpe",
     storage: Annotated[Optional[str], typer.Option("--storage", help="Optuna storage URL (default sqlite in OUT)")] = None,
     study: Annotated[str, typer.Option("--study", help="study name in the storage")] = "legsim",

@@ -21,7 +21,7 @@ from pathlib import Path
 
 from legsim.errors import OutputError
 
-__all__ = ["RunDirectory", "RUN_FILES", "RUN_SUFFIXES", "check_writable", "check_output_file"]
+__all__ = ["RunDirectory", "RUN_FILES", "RUN_SUFFIXES", "check_writable", "check_output_file", "check_directory"]
 
 #: what a legsim run directory may hold
 RUN_FILES = {"result.npz", "summary.json", "config.toml", "video.mp4", "report.html", "plots", "inverse.npz",
@@ -38,6 +38,14 @@ def check_writable(path: Path) -> None:
         probe = probe.parent
     if not os.access(probe, os.W_OK | os.X_OK) or str(path.resolve()).startswith("/proc"):
         raise OutputError(f"--out {path}: cannot write under {probe}; choose a writable place")
+
+
+def check_directory(path: Path) -> None:
+    """An output directory's place (a study's, a run's), checked before the work that fills it
+    (:class:`OutputError`): not a file, and writable."""
+    if path.exists() and not path.is_dir():
+        raise OutputError(f"--out {path}: this is a file, not a directory; choose a directory for the results")
+    check_writable(path)
 
 
 def check_output_file(path: Path) -> None:
@@ -61,9 +69,7 @@ class RunDirectory:
     def check(self) -> None:
         """Raise :class:`OutputError` if the run could not be written to this directory."""
         p = self.path
-        if p.exists() and not p.is_dir():
-            raise OutputError(f"--out {p}: this is a file, not a directory; choose a directory for the results")
-        check_writable(p)
+        check_directory(p)
         if p.is_dir():
             others = sorted(e.name for e in p.iterdir() if not _run_file(e))
             if others:

@@ -24,8 +24,9 @@ import tomllib
 from dataclasses import dataclass
 from pathlib import Path
 
-from legsim.errors import ConfigError
+from legsim.errors import ConfigError, LegsimError
 from legsim.result import Status
+from legsim.rundir import check_directory
 
 __all__ = ["Objective", "Constraint", "parse_objective", "parse_constraint", "metric_names", "optimize"]
 
@@ -99,7 +100,10 @@ def parse_constraint(text: str, config) -> Constraint:
     try:
         value = tomllib.loads(f"v = {raw}")["v"]
     except tomllib.TOMLDecodeError:
-        value = raw
+        if re.fullmatch(r"[A-Za-z_]\w*", raw):  # a bare word: a status, e.g. "status == ok"
+            return Constraint(name, op, raw, text)
+        raise ConfigError(f"--constraint {text!r}: {raw!r} is not a value; write a number, true/false or a "
+                          'quoted string, e.g. "fell == false" or "distance_m >= 1.0"') from None
     return Constraint(name, op, value, text)
 
 
@@ -138,6 +142,7 @@ def optimize(config, params, objective: Objective, constraints=(), trials: int =
 
     params = resolve_params(params)
     out = Path(out)
+    check_directory(out)
     out.mkdir(parents=True, exist_ok=True)
     storage = storage or f"sqlite:///{(out / 'study.db').resolve()}"
     optuna.logging.set_verbosity(optuna.logging.WARNING)
@@ -197,10 +202,16 @@ def optimize(config, params, objective: Objective, constraints=(), trials: int =
         pending = {}
         asked = 0
         broken = False  # a worker died: collect what the pool held, then renew it
+        stalls = 0  # pools renewed since a trial last came back from a worker
+        lost_cause = ""
         while asked < remaining or pending:
             if broken and not pending:
-                if hasattr(ex, "restart"):
-                    ex.restart()
+                stalls += 1
+                if stalls > WORKER_ATTEMPTS or not (hasattr(ex, "restart") and ex.restart()):
+                    raise LegsimError(
+                        f"the workers died {stalls} times in a row before any trial finished ({lost_cause}); "
+                        "the study is kept (rerun to resume). If it runs from a script, is the code under "
+                        '`if __name__ == "__main__":`?')
                 broken = False
             while not broken and asked < remaining and len(pending) < max(1, ex.workers):
                 trial = study.ask(dist)
@@ -209,10 +220,13 @@ def optimize(config, params, objective: Objective, constraints=(), trials: int =
                 try:
                     pending[ex.submit(run_point, base, point, None)] = trial
                 except Exception as e:  # the pool broke (a worker died) before it took this trial
-                    trial.set_user_attr("failed_because", f"worker died: {type(e).__name__}: {e}")
+                    lost_cause = f"{type(e).__name__}: {e}"
+                    lost = trial.user_attrs.get("worker_lost", 0) + 1
+                    trial.set_user_attr("failed_because", f"worker died: {lost_cause}")
                     study.tell(trial, state=TrialState.FAIL)
-                    study.enqueue_trial(trial.params, user_attrs={"worker_lost": 1})
-                    remaining += 1
+                    if lost < WORKER_ATTEMPTS:
+                        study.enqueue_trial(trial.params, user_attrs={"worker_lost": lost})
+                        remaining += 1
                     broken = True
             if not pending:
                 continue
@@ -221,14 +235,16 @@ def optimize(config, params, objective: Objective, constraints=(), trials: int =
             try:
                 row = ex.result(h)
             except Exception as e:  # run_point never raises: the worker process died
+                lost_cause = f"{type(e).__name__}: {e}"
                 lost = trial.user_attrs.get("worker_lost", 0) + 1
-                trial.set_user_attr("failed_because", f"worker died: {type(e).__name__}: {e}")
+                trial.set_user_attr("failed_because", f"worker died: {lost_cause}")
                 study.tell(trial, state=TrialState.FAIL)
                 broken = True
                 if lost < WORKER_ATTEMPTS:  # the point itself did not fail: try it again
                     study.enqueue_trial(trial.params, user_attrs={"worker_lost": lost})
                     remaining += 1
                 continue
+            stalls = 0
             value = row.get(objective.name)
             broken = [c.text for c in constraints if not c.holds(row)]
             for key in ("status", "error", "distance_m", "fell"):

@@ -37,6 +37,7 @@ import numpy as np
 
 from legsim.errors import ConfigError, LegsimError
 from legsim.result import Status
+from legsim.rundir import check_directory
 
 #: the most points a study may have (each is a run and a row)
 MAX_POINTS = 100_000
@@ -488,6 +489,7 @@ def run_sweep(config, params: list[Param], out: str | Path, method: str = "grid"
     out = Path(out)
     base = config_to_toml(config)
     definition = {"params": [p.text for p in params], "method": method, "samples": samples, "seed": seed}
+    check_directory(out)
     _claim(out, base, definition, overwrite)
     out.mkdir(parents=True, exist_ok=True)
     (out / "base_config.toml").write_text(base)
