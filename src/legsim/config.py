@@ -170,8 +170,53 @@ class SoilConfig(_Section):
         return _check_interval(v, "limit")
 
 
+TERRAIN_TYPES = ("flat", "slope", "steps", "heightfield", "rough")
+
+
+class TerrainConfig(_Section):
+    """The shape of the ground (``[ground.terrain]``); the soil law acts along its local normal.
+
+    Heights are world z, m; the terrain passes through z = 0 at the origin (slope), starts
+    from z = 0 (steps), or is the file's or the noise's heights (heightfield, rough).
+    """
+
+    type: Literal["flat", "slope", "steps", "heightfield", "rough"] = Field("flat", description="terrain kind")
+    slope_deg: float = Field(10.0, ge=-45, le=45, description="slope: inclination, deg (> 0: uphill along direction)")
+    direction_deg: float = Field(0.0, ge=-360, le=360, description="slope: direction of ascent in the ground plane, "
+                                                                     "deg from +x towards +y")
+    step_height: float = Field(0.03, gt=0, le=0.5, description="steps: rise of each step, m")
+    step_width: float = Field(0.3, gt=0.01, le=10, description="steps: run (tread length along x) of each step, m")
+    n_steps: int = Field(3, ge=1, le=100, description="steps: steps up, then as many down")
+    steps_start: float = Field(0.5, description="steps: x where the first step rises, m")
+    landing: float = Field(0.6, ge=0, description="steps: length of the top landing, m")
+    file: str | None = Field(None, description="heightfield: PNG (grey levels 0..1), NPY or CSV of heights, "
+                                               "relative to the config file; row 0 at the smallest y")
+    size: tuple[float, float] = Field((8.0, 3.0), description="heightfield, rough: extent along x and y, m")
+    center: tuple[float, float] = Field((2.5, 0.0), description="heightfield, rough: centre of the extent, m")
+    height_scale: float = Field(1.0, gt=0, description="heightfield: metres per file unit (PNG: per full grey)")
+    amplitude: float = Field(0.01, ge=0, le=0.5, description="rough: RMS height of the noise, m")
+    wavelength: float = Field(0.4, gt=0.01, description="rough: longest wavelength of the noise, m")
+    octaves: int = Field(3, ge=1, le=8, description="rough: noise octaves (each half the wavelength and amplitude)")
+    resolution: float = Field(0.02, gt=0.001, description="rough: grid spacing, m")
+    seed: int = Field(0, ge=0, description="rough: random seed")
+
+    @field_validator("size")
+    @classmethod
+    def _size(cls, v):
+        if min(v) <= 0:
+            raise ValueError(f"size must be two lengths > 0 (x, y extent, m), got {list(v)}")
+        return v
+
+    @model_validator(mode="after")
+    def _file_given(self):
+        if self.type == "heightfield" and not self.file:
+            raise ValueError("type = 'heightfield' needs file = 'heights.png' (or .npy, .csv)")
+        return self
+
+
 class GroundConfig(_Section):
     soil: SoilConfig = SoilConfig()
+    terrain: TerrainConfig = TerrainConfig()
     friction: float = Field(
         0.8, ge=0, description="Coulomb friction of MuJoCo contacts (body blocks, knees) with the ground"
     )

@@ -44,6 +44,7 @@ from legsim.physics.contact import (
 from legsim.physics.control import acted_pd_torque
 from legsim.physics.native import Native, call_model_data, call_state
 from legsim.physics.soil import spring_energy_kernel
+from legsim.robots.terrain import FLAT, place_frames, surface
 
 __all__ = ["MjViews", "EngineSettings", "Recording", "recording", "run_engine", "EngineOutcome", "DONE", "DIVERGED_RESET",
            "DIVERGED_SPEED", "DIVERGED_ENERGY"]
@@ -73,12 +74,15 @@ class MjViews(NamedTuple):
     subtree_com: np.ndarray
     site_xpos: np.ndarray
     energy: np.ndarray
+    site_xmat: np.ndarray
+    mocap_pos: np.ndarray
+    mocap_quat: np.ndarray
 
     @classmethod
     def of(cls, d: mujoco.MjData) -> "MjViews":
         return cls(d.qpos, d.qvel, d.ctrl, d.actuator_length, d.actuator_velocity, d.actuator_moment,
                    d.moment_rowadr, d.moment_rownnz, d.moment_colind, d.xpos, d.xquat, d.xmat, d.xanchor,
-                   d.subtree_com, d.site_xpos, d.energy)
+                   d.subtree_com, d.site_xpos, d.energy, d.site_xmat, d.mocap_pos, d.mocap_quat)
 
 
 class EngineSettings(NamedTuple):
@@ -94,7 +98,10 @@ class EngineSettings(NamedTuple):
     ``energy_on``: the divergence checks; ``every`` (steps per sample), ``window``
     (steps per peak-torque block); ``spec``: the recorded state's mjtState;
     ``ctrl_at``: where ctrl sits in a state row; ``max_solves``: coupled solves per step;
-    ``force_saturation``: the feed-forward that clamps an actuator at its limit.
+    ``force_saturation``: the feed-forward that clamps an actuator at its limit;
+    ``t_kind``, ``t_prm``, ``t_grid``: the terrain (:func:`legsim.robots.terrain.surface`);
+    ``frames``: the soil acts in per-foot frames (``frame_sites``: their site ids; the
+    mocap bodies are the model's first ``n_legs``), placed on the terrain while a foot is free.
     """
 
     jq: np.ndarray
@@ -126,6 +133,11 @@ class EngineSettings(NamedTuple):
     max_solves: int
     force_saturation: float
     dt: float
+    t_kind: int
+    t_prm: np.ndarray
+    t_grid: np.ndarray
+    frames: bool
+    frame_sites: np.ndarray
 
 
 class Recording(NamedTuple):
@@ -208,10 +220,7 @@ def _record_kinematics(v, c, r, i, saved, qref):
     r.base_pos[i] = v.xpos[b0]
     r.base_quat[i] = v.xquat[b0]
     r.com_pos[i] = v.subtree_com[0]
-    h = 0.0
-    for b in c.blocks:
-        h += v.xpos[b, 2]
-    r.trunk_height[i] = h / c.blocks.shape[0]
+    r.trunk_height[i] = _clearance(v, c)
     for j in range(c.jq.shape[0]):
         r.joint_angle[i, j] = v.qpos[c.jq[j]]
         r.joint_velocity[i, j] = v.qvel[c.jd[j]]
@@ -220,8 +229,26 @@ def _record_kinematics(v, c, r, i, saved, qref):
     for leg in range(c.n_legs):
         r.foot_pos[i, leg] = v.site_xpos[c.feet[leg]]
         r.hip_pos[i, leg] = v.xanchor[c.hips[leg]]
-        for a in range(3):  # the soil actuators' velocity: the foot's, world frame
-            r.foot_vel[i, leg, a] = v.actuator_velocity[c.soil_first + 3 * leg + a]
+        j = c.soil_first + 3 * leg
+        if c.frames:  # the soil actuators' velocity is the foot's in its soil frame: to world axes
+            R = v.site_xmat[c.frame_sites[leg]]
+            for a in range(3):
+                r.foot_vel[i, leg, a] = (R[3 * a] * v.actuator_velocity[j] + R[3 * a + 1] * v.actuator_velocity[j + 1]
+                                         + R[3 * a + 2] * v.actuator_velocity[j + 2])
+        else:
+            for a in range(3):  # the soil actuators' velocity: the foot's, world frame
+                r.foot_vel[i, leg, a] = v.actuator_velocity[j + a]
+
+
+@njit(cache=True, nogil=True)
+def _clearance(v, c):
+    """Mean height of the block centres above the terrain under each, m."""
+    h = 0.0
+    for b in c.blocks:
+        h += v.xpos[b, 2]
+        if c.t_kind != FLAT:
+            h -= surface(c.t_kind, c.t_prm, c.t_grid, v.xpos[b, 0], v.xpos[b, 1])[0]
+    return h / c.blocks.shape[0]
 
 
 @njit(cache=True, nogil=True)
@@ -241,8 +268,15 @@ def _record_first_step(b, r, i, n_legs):
 
 
 @njit(cache=True, nogil=True)
-def _record_add(b, r, torque, work, window):
-    r.acc_impulse[:] += b.force
+def _record_add(b, r, torque, work, window, v, c):
+    if c.frames:  # each step's force in world axes (its frames are the step's)
+        for leg in range(c.n_legs):
+            R = v.site_xmat[c.frame_sites[leg]]
+            j = 3 * leg
+            for a in range(3):
+                r.acc_impulse[j + a] += R[3 * a] * b.force[j] + R[3 * a + 1] * b.force[j + 1] + R[3 * a + 2] * b.force[j + 2]
+    else:
+        r.acc_impulse[:] += b.force
     r.acc_torque[:] += torque
     r.acc_block[:] += torque
     r.scalars[0] += 1.0
@@ -323,6 +357,7 @@ def engine_loop(nat, v, c, b, r, ff, qref, n_steps, counters):
     vel0 = v.actuator_velocity[c.soil_first : c.soil_first + 3 * c.n_legs]
     length = v.actuator_length[c.soil_first : c.soil_first + 3 * c.n_legs]
     saved = r.states[0].copy()
+    movable = np.zeros(c.n_legs, dtype=np.bool_)
     clock = np.zeros(1)
     q0 = np.empty(nj)
     v0 = np.empty(nj)
@@ -347,10 +382,7 @@ def engine_loop(nat, v, c, b, r, ff, qref, n_steps, counters):
             v0[j] = v.qvel[c.jd[j]]
         recorded = k % every == 0 and k <= last_sample
         if fell < 0:  # at every step: the run's end must not jump with a check interval
-            h = 0.0
-            for blk in c.blocks:
-                h += v.xpos[blk, 2]
-            if h / c.blocks.shape[0] < c.min_height or v.xmat[c.blocks[0], 8] < c.cos_max_tilt:
+            if _clearance(v, c) < c.min_height or v.xmat[c.blocks[0], 8] < c.cos_max_tilt:
                 fell = k
                 r.scalars[4] = k
                 stop = min(n_steps, k + c.stop_after)
@@ -427,7 +459,11 @@ def engine_loop(nat, v, c, b, r, ff, qref, n_steps, counters):
         r.scalars[1] += total
         if recorded:
             _record_first_step(b, r, n_rec - 1, c.n_legs)
-        _record_add(b, r, torque, work, c.window)
+        _record_add(b, r, torque, work, c.window, v, c)
+        if c.frames:  # free feet: their frames onto the terrain under them, for the next step
+            for leg in range(c.n_legs):
+                movable[leg] = not b.was[leg] and not b.contact[leg]
+            place_frames(c.t_kind, c.t_prm, c.t_grid, v.site_xpos, c.feet, movable, v.mocap_pos, v.mocap_quat)
         if (k + 1) % every == 0:
             _record_close(b, r, n_rec - 1, every, c.dt, c.n_legs)
         k += 1

@@ -34,6 +34,7 @@ import numpy as np
 from legsim import __version__
 from legsim.config import Config, config_to_toml
 from legsim.physics import contact
+from legsim.robots.terrain import place_frames
 from legsim.physics.contact import MAX_ITERATIONS, SoilContact
 from legsim.physics.engine import (
     DIVERGED_ENERGY,
@@ -90,8 +91,31 @@ def initial_state(robot: RobotModel, gait: Gait, clearance: float) -> mujoco.MjD
     lowest = d.site_xpos[robot.foot_sites, 2].min() - d.qpos[2]
     d.qpos[0:2] = -centre[:2]
     d.qpos[2] = clearance - lowest
+    terrain = robot.terrain
+    if not terrain.flat:  # the lowest foot ``clearance`` above the terrain under it
+        mujoco.mj_kinematics(m, d)
+        feet = d.site_xpos[robot.foot_sites]
+        d.qpos[2] += clearance - float((feet[:, 2] - terrain.height(feet[:, 0], feet[:, 1])).min())
+        mujoco.mj_kinematics(m, d)
+        place_frames(terrain.kind, terrain.prm, terrain.grid, d.site_xpos, np.asarray(robot.foot_sites, np.int64),
+                     np.ones(robot.n_legs, dtype=bool), d.mocap_pos, d.mocap_quat)
     mujoco.mj_forward(m, d)
+    if not terrain.flat:
+        _check_start(robot, d)
     return d
+
+
+def _check_start(robot: RobotModel, d: mujoco.MjData) -> None:
+    """Raise :class:`ConfigError` if a block or knee starts inside the terrain (the feet start above it)."""
+    m = robot.model
+    for c in d.contact[: d.ncon]:
+        if c.dist < -1e-4:
+            names = [m.geom(g).name for g in (c.geom1, c.geom2)]
+            part = next(n for n in names if not (n == "ground" or n.startswith("step_")))
+            raise ConfigError(
+                f"ground.terrain: the robot starts with {part} {-c.dist * 1e3:.1f} mm inside the terrain at "
+                f"x = {c.pos[0]:.3f}, y = {c.pos[1]:.3f} m (the feet are placed on it, the rest must clear it); "
+                "move the terrain away from the start (steps_start, center) or flatten it there")
 
 
 @dataclass
@@ -161,9 +185,13 @@ class _Recorder:
         s["soil_exact"][i] = soil.exact
         s["sliding"][i] = soil.sliding
 
-    def add(self, soil: SoilContact | None, torque: np.ndarray, work: np.ndarray) -> None:
+    def add(self, soil: SoilContact | None, torque: np.ndarray, work: np.ndarray, axes=None) -> None:
+        """One step: its soil force (in its frames' ``axes`` (L, 3, 3) if given, to world axes), torque, work."""
         if soil is not None:
-            self._impulse += soil.force
+            if axes is None:
+                self._impulse += soil.force
+            else:
+                self._impulse += np.einsum("lab,lb->la", axes, np.reshape(soil.force, (-1, 3))).ravel()
         self._torque += torque
         self._block += torque
         self._block_n += 1
@@ -259,7 +287,7 @@ class Simulation:
         n = outcome.n_samples
         if compiled:
             signals = {name: getattr(recording_, name)[:n] for name in _RECORDED}
-            signals["foot_penetration"] = np.maximum(0.0, -signals["foot_pos"][..., 2])
+            signals["foot_penetration"] = penetration(robot, signals["foot_pos"])
             signals["joint_ref"] = recording_.refs[:n]
             states = recording_.states[:n]
         else:
@@ -268,6 +296,12 @@ class Simulation:
             for k, v in rec.step.items():
                 signals[k] = v[:n]
             states = rec.states[:n]
+        if len(robot.soil_frames):
+            signals.update(soil_frames(robot, states))
+            # along each foot's soil frame normal: the tread's or, against a step, the riser's
+            rel = signals["foot_pos"] - signals["soil_frame_origin"]
+            signals["foot_penetration"] = np.maximum(0.0, -np.einsum("nla,nla->nl", rel,
+                                                                     signals["soil_frame_axes"][..., 2]))
         wall = _time.perf_counter() - wall0  # stepping and signal reconstruction
         simulated = float(signals["time"][-1]) if signals["time"].size else 0.0
         if refused:
@@ -395,7 +429,9 @@ class Simulation:
             window=max(1, int(round(PEAK_WINDOW / dt))), spec=int(_STATE),
             ctrl_at=mujoco.mj_stateSize(m, int(_STATE) & (ctrl_bit - 1)),
             max_solves=contact.MAX_COUPLED_SOLVES,  # read at each run: a test switches the solve off
-            force_saturation=_FORCE_SATURATION, dt=dt)
+            force_saturation=_FORCE_SATURATION, dt=dt, t_kind=int(robot.terrain.kind),
+            t_prm=np.asarray(robot.terrain.prm, dtype=float), t_grid=np.ascontiguousarray(robot.terrain.grid, dtype=float),
+            frames=bool(len(robot.soil_frames)), frame_sites=frame_sites(robot))
         rec = recording(n_rec, nstate, robot.n_legs, robot.n_joints, len(robot.spine_qpos))
         progress = _progress(cfg.simulation.progress, n_steps * dt)
         try:
@@ -461,6 +497,9 @@ class Simulation:
         ctrl_at = mujoco.mj_stateSize(m, int(_STATE) & (ctrl_bit - 1))  # where ctrl sits in a state row
 
         fall = cfg.fall
+        terrain = robot.terrain
+        frames = frame_sites(robot)
+        feet = np.asarray(robot.foot_sites, dtype=np.int64)
         check_every = max(1, int(round(_CHECK_INTERVAL / dt)))
         blocks = [int(b) for b in robot.block_bodies]
         n_blocks = len(blocks)
@@ -519,6 +558,8 @@ class Simulation:
                     recorded = k % every == 0 and k <= last_sample
                     if fell_at is None:  # at every step: the run's end must not jump with a check interval
                         height = sum(xpos[b, 2] for b in blocks) / n_blocks
+                        if not terrain.flat:
+                            height -= float(terrain.height(xpos[blocks, 0], xpos[blocks, 1]).mean())
                         if height < fall.min_height or xmat[blocks[0], 8] < cos_max_tilt:
                             fell_at = round(d.time, 9)
                             stop = min(n_steps, k + int(round(fall.stop_after / dt)))
@@ -581,6 +622,12 @@ class Simulation:
                         step2(m, d)
                     if soil is not None:
                         soil.accept(applied)
+                    axes = None
+                    if frames.size:  # the step's soil frames (for its force in world axes), then the next ones
+                        axes = d.site_xmat[frames].reshape(-1, 3, 3).copy()
+                        movable = ~(soil.buffers.was | soil.buffers.contact)
+                        place_frames(terrain.kind, terrain.prm, terrain.grid, d.site_xpos, feet, movable, d.mocap_pos,
+                                     d.mocap_quat)
                     if recorded and iterations:
                         rec.states[n_rec - 1, ctrl_at : ctrl_at + m.nu] = d.ctrl  # the controls that acted
                     work = torque * (qpos[jq] - q0)
@@ -589,7 +636,7 @@ class Simulation:
                         work_total += applied_power(m, d) * dt  # a hook's pushes are work done too
                     if recorded:
                         rec.first_step(n_rec - 1, soil)
-                    rec.add(soil, torque, work)
+                    rec.add(soil, torque, work, axes)
                     if (k + 1) % every == 0:
                         rec.close(n_rec - 1, soil, dt)
                     k += 1
@@ -643,6 +690,9 @@ class Simulation:
             out["base_quat"][i] = d.xquat[b0]
             out["com_pos"][i] = d.subtree_com[0]
             out["trunk_height"][i] = d.xpos[robot.block_bodies, 2].mean()
+            if not robot.terrain.flat:
+                xb = d.xpos[robot.block_bodies]
+                out["trunk_height"][i] -= robot.terrain.height(xb[:, 0], xb[:, 1]).mean()
             out["joint_angle"][i] = d.qpos[robot.joint_qpos]
             out["joint_velocity"][i] = d.qvel[robot.joint_dof]
             out["spine_angle"][i] = d.qpos[robot.spine_qpos]
@@ -651,8 +701,42 @@ class Simulation:
             for leg, site in enumerate(robot.foot_sites):
                 mujoco.mj_objectVelocity(m, d, mujoco.mjtObj.mjOBJ_SITE, site, vel, 0)
                 out["foot_vel"][i, leg] = vel[3:]
-        out["foot_penetration"] = np.maximum(0.0, -out["foot_pos"][..., 2])
+        out["foot_penetration"] = penetration(robot, out["foot_pos"])
         return out
+
+
+def frame_sites(robot: RobotModel) -> np.ndarray:
+    """(L,) site ids of the feet's soil frames (empty on flat ground)."""
+    m = robot.model
+    if not len(robot.soil_frames):
+        return np.zeros(0, dtype=np.int64)
+    return np.array([m.site(f"soil_frame_{leg + 1}").id for leg in range(robot.n_legs)], dtype=np.int64)
+
+
+def penetration(robot: RobotModel, foot_pos: np.ndarray) -> np.ndarray:
+    """(n, L) depth of the feet in the ground along its local normal, m (>= 0): ``(h(x, y) - z) n_z``,
+    the distance to the tangent plane under the foot."""
+    if robot.terrain.flat:
+        return np.maximum(0.0, -foot_pos[..., 2])
+    s = robot.terrain.normal(foot_pos[..., 0], foot_pos[..., 1])[..., 2]
+    return np.maximum(0.0, (robot.terrain.height(foot_pos[..., 0], foot_pos[..., 1]) - foot_pos[..., 2]) * s)
+
+
+def soil_frames(robot: RobotModel, states: np.ndarray) -> dict[str, np.ndarray]:
+    """The feet's soil frames at the samples, from the saved states: ``soil_frame_origin`` (n, L, 3), m,
+    and ``soil_frame_axes`` (n, L, 3, 3), columns = the frame's x, y, z (normal) axes in world."""
+    m = robot.model
+    d = mujoco.MjData(m)
+    n, L = states.shape[0], robot.n_legs
+    origin, axes = np.zeros((n, L, 3)), np.zeros((n, L, 3, 3))
+    mat = np.zeros(9)
+    for i in range(n):
+        mujoco.mj_setState(m, d, states[i], _STATE)
+        for leg, k in enumerate(robot.soil_frames):
+            origin[i, leg] = d.mocap_pos[k]
+            mujoco.mju_quat2Mat(mat, d.mocap_quat[k])
+            axes[i, leg] = mat.reshape(3, 3)
+    return {"soil_frame_origin": origin, "soil_frame_axes": axes}
 
 
 #: rad: a trunk tilted less than this at the fall collapsed "down", not towards a side

@@ -22,12 +22,14 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from pathlib import Path
 
 import mujoco
 import numpy as np
 
-from legsim.config import Config
+from legsim.config import Config, TerrainConfig
 from legsim.robots.actuators import JointGains, resolve_gains
+from legsim.robots.terrain import FLAT, GRID, PLANE, STEPS, Terrain, build_terrain, frame_quat
 from legsim.errors import ModelError
 
 __all__ = ["RobotModel", "build_model", "model_key", "box_inertia", "cylinder_inertia", "model_summary"]
@@ -74,6 +76,10 @@ class RobotModel:
         gains: resolved joint gains.
         total_mass: kg.
         has_ground: whether the ground plane and soil exist.
+        terrain: the ground's surface (:class:`legsim.robots.terrain.Terrain`).
+        soil_frames: (n_legs,) mocap indices of the feet's soil frames (the soil actuators'
+            reference sites, placed on the terrain under each free foot); empty on flat
+            ground, where the soil acts along the world axes.
     """
 
     model: mujoco.MjModel
@@ -93,6 +99,8 @@ class RobotModel:
     has_ground: bool
     body_masses: dict[str, float] = field(default_factory=dict)
     config_key: str = ""
+    terrain: Terrain = field(default_factory=lambda: Terrain(FLAT, np.zeros(1), np.zeros((1, 1))))
+    soil_frames: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=int))
 
     @property
     def n_joints(self) -> int:
@@ -115,6 +123,7 @@ def model_key(cfg: Config) -> str:
         "friction": cfg.ground.friction,
         "control": cfg.control.model_dump(mode="json"),
         "simulation": [sim.timestep, sim.integrator, sim.gravity, sim.ground],
+        "terrain": cfg.ground.terrain.model_dump(mode="json"),
     }
     return hashlib.sha256(json.dumps(parts, sort_keys=True, default=str).encode()).hexdigest()[:16]
 
@@ -222,9 +231,38 @@ def _contact(cfg: Config) -> dict:
     return {"friction": [g.friction, 0.005, 0.0001], "solref": [g.contact_timeconst, g.contact_dampratio]}
 
 
-def _add_ground(spec: mujoco.MjSpec, cfg: Config) -> None:
-    spec.worldbody.add_geom(name="ground", type=mujoco.mjtGeom.mjGEOM_PLANE, size=[0, 0, 0.05], contype=_GROUND_TYPE,
-                            conaffinity=_GROUND_AFFINITY, material="soil", **_contact(cfg))
+def _add_ground(spec: mujoco.MjSpec, cfg: Config, terrain: Terrain, heights: np.ndarray | None) -> None:
+    """The ground's geoms: a plane (flat, steps: with a box per step; slope: tilted) or a height field."""
+    ground = {"contype": _GROUND_TYPE, "conaffinity": _GROUND_AFFINITY, "material": "soil", **_contact(cfg)}
+    world = spec.worldbody
+    t = cfg.ground.terrain
+    if terrain.kind == PLANE:
+        q = np.zeros(4)
+        n = terrain.normal(0.0, 0.0)
+        frame_quat(float(n[0]), float(n[1]), float(n[2]), q)
+        world.add_geom(name="ground", type=mujoco.mjtGeom.mjGEOM_PLANE, size=[0, 0, 0.05], quat=q, **ground)
+    elif terrain.kind == GRID:
+        lo, hi = float(heights.min()), float(heights.max())
+        rise = max(hi - lo, 1e-6)
+        spec.add_hfield(name="terrain", size=[t.size[0] / 2, t.size[1] / 2, rise, 0.1], nrow=heights.shape[0],
+                        ncol=heights.shape[1], userdata=((heights - lo) / rise).ravel().tolist())
+        world.add_geom(name="ground", type=mujoco.mjtGeom.mjGEOM_HFIELD, hfieldname="terrain",
+                       pos=[t.center[0], t.center[1], lo], **ground)
+    else:
+        world.add_geom(name="ground", type=mujoco.mjtGeom.mjGEOM_PLANE, size=[0, 0, 0.05], **ground)
+    if terrain.kind == STEPS:
+        k = int(terrain.prm[0])
+        xs, zs = terrain.prm[1:1 + k], terrain.prm[1 + k:]
+        for i in range(k // 2):  # step i+1: a box from its riser up to its riser down, stacked
+            x0, x1, top = xs[i], xs[k - 1 - i], zs[i + 1]
+            below = zs[i]
+            world.add_geom(name=f"step_{i + 1}", type=mujoco.mjtGeom.mjGEOM_BOX,
+                           size=[(x1 - x0) / 2, t.size[1] / 2, (top - below) / 2],
+                           pos=[(x0 + x1) / 2, 0.0, (top + below) / 2], **ground)
+    if terrain.kind != FLAT:  # the feet's soil frames (mocap: placed on the surface while a foot is free)
+        for leg in range(1, cfg.robot.legs.n_legs + 1):
+            frame = world.add_body(name=f"soil_frame_{leg}", mocap=True)
+            frame.add_site(name=f"soil_frame_{leg}", size=[0.005, 0, 0], group=5)
 
 
 def _add_trunk(spec: mujoco.MjSpec, cfg: Config, centres, parents, joints) -> tuple[list, list[str]]:
@@ -307,16 +345,19 @@ def _add_pd_actuators(spec: mujoco.MjSpec, joint_names: list[str], gains: JointG
             act.forcerange = [-gains.torque_limit[k], gains.torque_limit[k]]
 
 
-def _add_soil_actuators(spec: mujoco.MjSpec, n_legs: int) -> None:
+def _add_soil_actuators(spec: mujoco.MjSpec, n_legs: int, terrain_frames: bool) -> None:
     """Soil: per foot and axis, a force actuator (force = ctrl) and a damper (force = -ctrl * velocity)
-    with a Cartesian site transmission from the world origin to the foot, so that the implicit
-    integrators treat the soil damping implicitly. All force actuators first, then the dampers."""
+    with a Cartesian site transmission to the foot from the world origin (flat ground: world
+    axes) or from the foot's soil frame (terrain: normal = the frame's z), so that the
+    implicit integrators treat the soil damping implicitly. All force actuators first, then
+    the dampers."""
     for kind in ("spring", "damper"):
         for leg in range(1, n_legs + 1):
             for k, ax in enumerate("xyz"):
                 gear = np.zeros(6)
                 gear[k] = 1.0
-                act = spec.add_actuator(name=f"soil_{kind}_{leg}_{ax}", target=f"foot_{leg}", refsite="world_origin",
+                ref = f"soil_frame_{leg}" if terrain_frames else "world_origin"
+                act = spec.add_actuator(name=f"soil_{kind}_{leg}_{ax}", target=f"foot_{leg}", refsite=ref,
                                         trntype=mujoco.mjtTrn.mjTRN_SITE)
                 act.gear = gear
                 act.ctrllimited = mujoco.mjtLimited.mjLIMITED_FALSE
@@ -343,8 +384,11 @@ def build_model(cfg: Config) -> RobotModel:
         ModelError: if MuJoCo rejects the model.
     """
     spec = _new_spec(cfg)
+    terrain, heights = build_terrain(cfg.ground.terrain, Path(cfg.base_dir))
+    if not cfg.simulation.ground:
+        terrain, heights = build_terrain(TerrainConfig(), Path("."))
     if cfg.simulation.ground:
-        _add_ground(spec, cfg)
+        _add_ground(spec, cfg, terrain, heights)
     centres, parents, joints, hosts, sides, leg_x = _block_layout(cfg)
     blocks, spine_names = _add_trunk(spec, cfg, centres, parents, joints)
     joint_names = _add_legs(cfg, blocks, hosts, sides, leg_x)
@@ -354,12 +398,20 @@ def build_model(cfg: Config) -> RobotModel:
     soil_spring = soil_damper = -1
     if cfg.simulation.ground:
         soil_spring, soil_damper = len(joint_names), len(joint_names) + 3 * n_legs
-        _add_soil_actuators(spec, n_legs)
+        _add_soil_actuators(spec, n_legs, not terrain.flat)
     try:
         model = spec.compile()
     except Exception as e:  # MuJoCo raises ValueError with its own message
         raise ModelError(f"MuJoCo could not compile the robot: {e}") from None
 
+    if terrain.kind == GRID:  # MuJoCo's own heights: the surface the blocks and knees meet
+        h = model.hfield(0)
+        heights = model.hfield_data[: h.nrow[0] * h.ncol[0]].reshape(h.nrow[0], h.ncol[0]) * h.size[2] + terrain.base
+        terrain = Terrain(GRID, terrain.prm, heights.astype(float), terrain.base)
+    frames = np.zeros(0, dtype=int)
+    if not terrain.flat and cfg.simulation.ground:
+        frames = np.array([model.body_mocapid[mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, f"soil_frame_{i + 1}")]
+                           for i in range(n_legs)])
     jid = _ids(model, mujoco.mjtObj.mjOBJ_JOINT, joint_names)
     sid = _ids(model, mujoco.mjtObj.mjOBJ_JOINT, spine_names)
     return RobotModel(
@@ -380,6 +432,8 @@ def build_model(cfg: Config) -> RobotModel:
         has_ground=cfg.simulation.ground,
         body_masses={model.body(i).name: float(model.body_mass[i]) for i in range(1, model.nbody)},
         config_key=model_key(cfg),
+        terrain=terrain,
+        soil_frames=frames,
     )
 
 
