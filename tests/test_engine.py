@@ -15,6 +15,10 @@ CASES = {
     "implicitfast": ("examples/paper_quadruped.toml", ["simulation.duration=0.5", "simulation.integrator=implicitfast"]),
     "CPG walk to trot (offline references against the stepper)": ("examples/cpg_walk_trot.toml",
                                                                    ["simulation.duration=6"]),
+    "slope with a Coulomb bound": ("examples/paper_quadruped.toml",
+                                   ["simulation.duration=1", "ground.terrain.type='slope'", "ground.soil.friction=0.5"]),
+    "steps (a riser met)": ("examples/paper_quadruped.toml", ["simulation.duration=2", "ground.terrain.type='steps'"]),
+    "rough ground": ("examples/paper_quadruped.toml", ["simulation.duration=1", "ground.terrain.type='rough'"]),
 }
 
 

@@ -44,7 +44,7 @@ from legsim.physics.contact import (
 from legsim.physics.control import acted_pd_torque
 from legsim.physics.native import Native, call_model_data, call_state
 from legsim.physics.soil import spring_energy_kernel
-from legsim.robots.terrain import FLAT, place_frames, surface
+from legsim.robots.terrain import mean_clearance, place_frames
 
 __all__ = ["MjViews", "EngineSettings", "Recording", "recording", "run_engine", "EngineOutcome", "DONE", "DIVERGED_RESET",
            "DIVERGED_SPEED", "DIVERGED_ENERGY"]
@@ -243,12 +243,7 @@ def _record_kinematics(v, c, r, i, saved, qref):
 @njit(cache=True, nogil=True)
 def _clearance(v, c):
     """Mean height of the block centres above the terrain under each, m."""
-    h = 0.0
-    for b in c.blocks:
-        h += v.xpos[b, 2]
-        if c.t_kind != FLAT:
-            h -= surface(c.t_kind, c.t_prm, c.t_grid, v.xpos[b, 0], v.xpos[b, 1])[0]
-    return h / c.blocks.shape[0]
+    return mean_clearance(c.t_kind, c.t_prm, c.t_grid, v.xpos, c.blocks)
 
 
 @njit(cache=True, nogil=True)

@@ -34,7 +34,7 @@ import numpy as np
 from legsim import __version__
 from legsim.config import Config, config_to_toml
 from legsim.physics import contact
-from legsim.robots.terrain import place_frames
+from legsim.robots.terrain import mean_clearance, place_frames
 from legsim.physics.contact import MAX_ITERATIONS, SoilContact
 from legsim.physics.engine import (
     DIVERGED_ENERGY,
@@ -191,7 +191,9 @@ class _Recorder:
             if axes is None:
                 self._impulse += soil.force
             else:
-                self._impulse += np.einsum("lab,lb->la", axes, np.reshape(soil.force, (-1, 3))).ravel()
+                f = np.reshape(soil.force, (-1, 3))  # (the engine's sum, term by term)
+                world = axes[:, :, 0] * f[:, 0:1] + axes[:, :, 1] * f[:, 1:2] + axes[:, :, 2] * f[:, 2:3]
+                self._impulse += world.ravel()
         self._torque += torque
         self._block += torque
         self._block_n += 1
@@ -502,6 +504,7 @@ class Simulation:
         feet = np.asarray(robot.foot_sites, dtype=np.int64)
         check_every = max(1, int(round(_CHECK_INTERVAL / dt)))
         blocks = [int(b) for b in robot.block_bodies]
+        block_ids = np.asarray(blocks, dtype=np.int64)
         n_blocks = len(blocks)
         cos_max_tilt = math.cos(fall.max_tilt)  # tilt > max_tilt (<= pi): the z axis' z component below this
         xpos, xmat = d.xpos, d.xmat
@@ -557,9 +560,8 @@ class Simulation:
                     q0, v0 = qpos[jq], qvel[jd]
                     recorded = k % every == 0 and k <= last_sample
                     if fell_at is None:  # at every step: the run's end must not jump with a check interval
-                        height = sum(xpos[b, 2] for b in blocks) / n_blocks
-                        if not terrain.flat:
-                            height -= float(terrain.height(xpos[blocks, 0], xpos[blocks, 1]).mean())
+                        height = (sum(xpos[b, 2] for b in blocks) / n_blocks if terrain.flat else
+                                  mean_clearance(terrain.kind, terrain.prm, terrain.grid, xpos, block_ids))
                         if height < fall.min_height or xmat[blocks[0], 8] < cos_max_tilt:
                             fell_at = round(d.time, 9)
                             stop = min(n_steps, k + int(round(fall.stop_after / dt)))
@@ -678,6 +680,7 @@ class Simulation:
             "foot_vel": np.zeros((n, L, 3)),
         }
         b0 = robot.block_bodies[0]
+        block_ids = np.asarray(robot.block_bodies, dtype=np.int64)
         vel = np.zeros(6)
         hips = [m.joint(f"hip_{leg + 1}").id for leg in range(L)]
         for i in range(n):
@@ -689,10 +692,11 @@ class Simulation:
             out["base_pos"][i] = d.xpos[b0]
             out["base_quat"][i] = d.xquat[b0]
             out["com_pos"][i] = d.subtree_com[0]
-            out["trunk_height"][i] = d.xpos[robot.block_bodies, 2].mean()
-            if not robot.terrain.flat:
-                xb = d.xpos[robot.block_bodies]
-                out["trunk_height"][i] -= robot.terrain.height(xb[:, 0], xb[:, 1]).mean()
+            if robot.terrain.flat:
+                out["trunk_height"][i] = d.xpos[robot.block_bodies, 2].mean()
+            else:
+                t = robot.terrain
+                out["trunk_height"][i] = mean_clearance(t.kind, t.prm, t.grid, d.xpos, block_ids)
             out["joint_angle"][i] = d.qpos[robot.joint_qpos]
             out["joint_velocity"][i] = d.qvel[robot.joint_dof]
             out["spine_angle"][i] = d.qpos[robot.spine_qpos]

@@ -29,7 +29,7 @@ from numba import njit
 from legsim.errors import ConfigError
 
 __all__ = ["Terrain", "FLAT", "PLANE", "STEPS", "GRID", "build_terrain", "surface", "surface_many", "frame_quat",
-           "place_frames", "heights_from_file", "rough_heights"]
+           "place_frames", "mean_clearance", "heights_from_file", "rough_heights"]
 
 FLAT, PLANE, STEPS, GRID = 0, 1, 2, 3
 
@@ -173,6 +173,17 @@ def _nearest_riser(prm, x, z):
         if max(prm[1 + k + r], prm[2 + k + r]) > z and abs(x - prm[1 + r]) < best:
             best, where = abs(x - prm[1 + r]), r
     return where
+
+
+@njit(cache=True, nogil=True)
+def mean_clearance(kind, prm, grid, xpos, bodies):
+    """Mean height of the bodies' centres above the terrain under each, m (``xpos`` (nbody, 3))."""
+    h = 0.0
+    for b in bodies:
+        h += xpos[b, 2]
+        if kind != FLAT:
+            h -= surface(kind, prm, grid, xpos[b, 0], xpos[b, 1])[0]
+    return h / bodies.shape[0]
 
 
 # -- building a terrain from its configuration ------------------------------------

@@ -1,0 +1,236 @@
+"""Terrain: the surface against MuJoCo's own geometry and closed forms, the soil law in the local
+frame recomputed from the saved files, equilibrium and sliding on a slope, steps, bad input."""
+
+import math
+from types import SimpleNamespace
+
+import mujoco
+import numpy as np
+import pytest
+from typer.testing import CliRunner
+
+import legsim
+from legsim.cli import app
+from legsim.robots.model import build_model
+from legsim.robots.terrain import frame_quat
+from legsim.physics.soil import step_force
+
+from conftest import requires_rendering
+from test_contact import recompute_law
+
+
+def terrain(*over):
+    return legsim.load_config(None, ["simulation.progress=false", *over])
+
+
+def test_the_feet_surface_is_the_surface_mujoco_collides_with():
+    """Heights under random points equal a vertical ray cast on the compiled model's geoms."""
+    for over in (["ground.terrain.type='rough'", "ground.terrain.amplitude=0.02"],
+                 ["ground.terrain.type='slope'", "ground.terrain.slope_deg=-12", "ground.terrain.direction_deg=30"],
+                 ["ground.terrain.type='steps'"]):
+        robot = build_model(terrain(*over))
+        m = robot.model
+        d = mujoco.MjData(m)
+        d.qpos[0] = -100.0  # the robot out of the way
+        mujoco.mj_forward(m, d)
+        rng = np.random.default_rng(0)
+        for x, y in rng.uniform([-1, -1], [5, 1], size=(200, 2)):
+            if robot.terrain.kind == 2 and np.min(np.abs(robot.terrain.prm[1:1 + int(robot.terrain.prm[0])] - x)) < 1e-6:
+                continue
+            geom = np.array([-1], dtype=np.int32)
+            dist = mujoco.mj_ray(m, d, np.array([x, y, 2.0]), np.array([0.0, 0.0, -1.0]), None, 1, -1, geom)
+            assert abs((2.0 - dist) - robot.terrain.height(x, y)) < 1e-9, (over, x, y)
+
+
+def test_slope_and_steps_in_closed_form():
+    t = build_model(terrain("ground.terrain.type='slope'", "ground.terrain.slope_deg=10",
+                            "ground.terrain.direction_deg=90")).terrain
+    assert t.height(3.0, 2.0) == pytest.approx(2.0 * math.tan(math.radians(10)))
+    np.testing.assert_allclose(t.normal(1.0, 1.0), [0, -math.sin(math.radians(10)), math.cos(math.radians(10))],
+                               atol=1e-12)
+    s = build_model(terrain("ground.terrain.type='steps'", "ground.terrain.n_steps=2", "ground.terrain.step_width=0.3",
+                            "ground.terrain.steps_start=0.5", "ground.terrain.landing=0.4",
+                            "ground.terrain.step_height=0.05")).terrain
+    x = np.array([0.4, 0.6, 0.9, 1.3, 1.5, 1.8, 2.0])
+    np.testing.assert_allclose(s.height(x, 0.0), [0, 0.05, 0.10, 0.10, 0.05, 0, 0])
+
+
+@pytest.mark.parametrize("normal", [(0, 0, 1), (0.3, -0.2, 0.9), (-1, 0, 0), (1, 0, 0), (0, 0.6, 0.8)])
+def test_a_soil_frame_is_a_rotation_with_the_normal_as_its_z_axis(normal):
+    n = np.asarray(normal, float) / np.linalg.norm(normal)
+    q = np.zeros(4)
+    frame_quat(*n, q)
+    R = np.zeros(9)
+    mujoco.mju_quat2Mat(R, q)
+    R = R.reshape(3, 3)
+    np.testing.assert_allclose(R.T @ R, np.eye(3), atol=1e-12)
+    assert np.linalg.det(R) == pytest.approx(1.0)
+    np.testing.assert_allclose(R[:, 2], n, atol=1e-12)
+
+
+def local(r):
+    """The result seen in each foot's soil frame: foot positions in it (the law's inputs)."""
+    rel = r.foot_pos - r.signals["soil_frame_origin"]
+    pos = np.einsum("nlab,nla->nlb", r.signals["soil_frame_axes"], rel)
+    return SimpleNamespace(time=r.time, foot_pos=pos, foot_step_vel=r.foot_step_vel)
+
+
+@pytest.mark.parametrize("over", [
+    ["ground.terrain.type='slope'", "ground.terrain.slope_deg=8"],
+    ["ground.terrain.type='rough'"],
+    ["ground.terrain.type='slope'", "ground.terrain.slope_deg=-6", "ground.soil.tangential_limit=[-150, 150]"],
+])
+def test_on_terrain_every_step_is_the_law_in_the_local_frame_from_the_files(over):
+    """Positions taken into each foot's frame from the saved frames: the force of every step is
+    equations (1) and (2) there (or a documented held-free step), the bounds hold, and the force
+    recorded in world axes is that force turned by the frame."""
+    cfg = legsim.load_config("examples/paper_quadruped.toml", ["simulation.progress=false", "simulation.duration=1.5",
+                                                                "simulation.record_interval=0.0005", *over])
+    sim = legsim.Simulation(cfg)
+    r = sim.run()
+    assert r.status == "ok", r.summary["error"]
+    lr = local(r)
+    expected = recompute_law(lr, sim.soil, cfg.simulation.timestep)
+    close = np.abs(r.foot_force_step - expected) <= 1e-6 * np.abs(expected).max()
+    held_free = (np.abs(r.foot_force_step).max(axis=2) == 0) & (lr.foot_pos[..., 2] >= 0)
+    assert np.all(close.all(axis=2) | held_free)
+    assert r.soil_exact.mean() > 0.9
+    lo, hi = sim.soil.t_limit
+    assert r.foot_force_step[..., :2].min() >= lo and r.foot_force_step[..., :2].max() <= hi
+    # with one step per sample the interval force is the step force, in world axes
+    world = np.einsum("nlab,nlb->nla", r.signals["soil_frame_axes"], r.foot_force_step)
+    np.testing.assert_allclose(r.foot_force, world, rtol=0, atol=1e-9 * np.abs(world).max())
+    # every touchdown on the local surface: the anchor of a foot entering is on the frame's plane
+    entering = r.contact[1:] & ~r.contact[:-1]
+    assert entering.sum() > 4
+    depth = r.foot_penetration
+    np.testing.assert_allclose(depth, np.maximum(0, -lr.foot_pos[..., 2]), atol=1e-12)
+
+
+def test_standing_on_a_slope_the_forces_balance_gravity_along_the_normal_and_the_slope():
+    theta = math.radians(10)
+    r = legsim.simulate(terrain("simulation.duration=4", "gait.type='stand'", "ground.terrain.type='slope'",
+                                "ground.terrain.slope_deg=10"))
+    assert r.status == "ok"
+    weight = r.summary["total_mass_kg"] * 9.81
+    last = r.time > 3.0
+    total = r.foot_force[last].sum(axis=1).mean(axis=0)
+    np.testing.assert_allclose(total / weight, [0, 0, 1], atol=1e-4)
+    normal = np.array([-math.sin(theta), 0, math.cos(theta)])
+    uphill = np.array([math.cos(theta), 0, math.sin(theta)])
+    assert total @ normal / weight == pytest.approx(math.cos(theta), abs=1e-4)
+    assert total @ uphill / weight == pytest.approx(math.sin(theta), abs=1e-4)  # the soil holds it up the slope
+
+
+@pytest.mark.parametrize("mu", [0.12, 0.25])
+def test_with_the_coulomb_bound_the_robot_slides_exactly_when_tan_theta_exceeds_mu(mu):
+    theta = math.radians(10)  # tan = 0.176
+    r = legsim.simulate(terrain("simulation.duration=1.5", "gait.type='stand'", "ground.terrain.type='slope'",
+                                "ground.terrain.slope_deg=10", f"ground.soil.friction={mu}"))
+    assert r.status == "ok", r.summary["error"]
+    t, x = r.time, r.com_pos[:, 0]
+    late = t > 1.0
+    accel = 2 * np.polyfit(t[late], x[late], 2)[0]
+    if mu < math.tan(theta):  # slides down the slope at g (sin - mu cos) (a body on a slope)
+        assert accel == pytest.approx(-9.81 * (math.sin(theta) - mu * math.cos(theta)), rel=0.03)
+        assert r.sliding[late].all()
+    else:  # held: no acceleration, no sliding foot
+        assert abs(accel) < 0.02
+        assert not r.sliding[late].any()
+
+
+def test_a_foot_resting_on_a_step_edge_carries_its_share_on_the_tread():
+    """The front feet 5 mm behind the edge of a 3 cm step, the rear feet on the ground: the feet
+    stand on their treads (frames at their heights, normal up) and carry the weight."""
+    cfg = terrain("gait.type='stand'", "simulation.duration=2")
+    d = legsim.Simulation(cfg)
+    front_x = float(d.run().foot_pos[0, 0, 0])
+    r = legsim.simulate(terrain("gait.type='stand'", "simulation.duration=2", "ground.terrain.type='steps'",
+                                "ground.terrain.n_steps=1", "ground.terrain.step_width=1.0",
+                                f"ground.terrain.steps_start={front_x - 0.005}"))
+    assert r.status == "ok"
+    origin, axes = r.signals["soil_frame_origin"][-1], r.signals["soil_frame_axes"][-1]
+    np.testing.assert_allclose(origin[:2, 2], 0.03)  # front feet (legs 1, 2) on the step
+    np.testing.assert_allclose(origin[2:, 2], 0.0)
+    np.testing.assert_allclose(axes[:, :, 2], [[0, 0, 1]] * 4, atol=1e-12)
+    assert np.all(r.foot_pos[-1, :2, 0] > front_x - 0.005)  # still on the tread
+    weight = r.summary["total_mass_kg"] * 9.81
+    late = r.time > 1.5
+    np.testing.assert_allclose(r.foot_force[late].sum(axis=1).mean(axis=0) / weight, [0, 0, 1], atol=2e-3)
+    assert r.foot_force[late][:, :2, 2].mean() > 0.1 * weight
+
+
+def test_a_heightfield_that_is_a_plane_gives_the_flat_run(tmp_path):
+    np.save(tmp_path / "zero.npy", np.zeros((20, 40)))
+    (tmp_path / "tilted.csv").write_text(
+        "\n".join(",".join(f"{math.tan(math.radians(5)) * x:.17g}" for x in np.linspace(-1.5, 6.5, 41))
+                  for _ in range(21)))
+    base = ["simulation.progress=false", "simulation.duration=1.5"]
+    flat = legsim.simulate(legsim.load_config("examples/paper_quadruped.toml", base))
+    plane = legsim.simulate(legsim.load_config("examples/paper_quadruped.toml", [
+        *base, "ground.terrain.type='heightfield'", f"ground.terrain.file='{tmp_path / 'zero.npy'}'"]))
+    np.testing.assert_allclose(plane.com_pos, flat.com_pos, rtol=0, atol=1e-9)
+    np.testing.assert_allclose(plane.foot_force, flat.foot_force, rtol=0, atol=1e-4)  # (of ~100 N)
+    slope = legsim.simulate(legsim.load_config("examples/paper_quadruped.toml", [
+        *base, "ground.terrain.type='slope'", "ground.terrain.slope_deg=5"]))
+    field = legsim.simulate(legsim.load_config("examples/paper_quadruped.toml", [
+        *base, "ground.terrain.type='heightfield'", f"ground.terrain.file='{tmp_path / 'tilted.csv'}'",
+        "ground.terrain.size=[8, 3]", "ground.terrain.center=[2.5, 0]"]))
+    np.testing.assert_allclose(field.com_pos, slope.com_pos, rtol=0, atol=1e-7)
+
+
+def test_flat_terrain_is_the_flat_run_bit_for_bit():
+    base = ["simulation.progress=false", "simulation.duration=1"]
+    a = legsim.simulate(legsim.load_config("examples/paper_quadruped.toml", base))
+    b = legsim.simulate(legsim.load_config("examples/paper_quadruped.toml", [*base, "ground.terrain.type='flat'",
+                                                                             "ground.terrain.slope_deg=20"]))
+    assert np.array_equal(a.state, b.state)
+    assert "soil_frame_origin" not in a.signals
+
+
+def test_fall_and_height_are_measured_from_the_terrain():
+    """On an 8 degree slope the trunk height is above the ground under the blocks, not above z = 0."""
+    r = legsim.simulate(terrain("gait.type='stand'", "simulation.duration=1", "ground.terrain.type='slope'",
+                                "ground.terrain.slope_deg=8", "ground.terrain.direction_deg=90"))
+    flat = legsim.simulate(terrain("gait.type='stand'", "simulation.duration=1"))
+    assert r.status == "ok" and not r.summary["fell"]
+    assert r.trunk_height[-1] == pytest.approx(flat.trunk_height[-1], abs=0.02)
+
+
+def write(path, text):
+    path.write_text(text)
+    return path
+
+
+@pytest.mark.parametrize("setup, message", [
+    (lambda p: ("type='heightfield'\nfile='missing.png'", None), "no such file"),
+    (lambda p: ("type='heightfield'\nfile='row.csv'", write(p / "row.csv", "1,2,3\n")), "at least 2 x 2"),
+    (lambda p: ("type='heightfield'\nfile='nan.csv'", write(p / "nan.csv", "0,0\n0,nan\n")), "not finite"),
+    (lambda p: ("type='heightfield'\nfile='bad.png'", write(p / "bad.png", "not a png")), "cannot read it"),
+    (lambda p: ("type='heightfield'", None), "needs file"),
+    (lambda p: ("type='heightfield'\nfile='a.txt'", write(p / "a.txt", "1")), "give a .png, .npy or .csv"),
+    (lambda p: ("type='steps'\nstep_height=0.2\nn_steps=1\nstep_width=0.07\nlanding=0\nsteps_start=-0.09", None),
+     "mm inside the terrain"),
+    (lambda p: ("type='slope'\nslope_deg=70", None), "slope_deg"),
+])
+def test_bad_terrain_is_a_message_naming_it(tmp_path, setup, message):
+    section, _ = setup(tmp_path)
+    config = write(tmp_path / "t.toml", f"[simulation]\nduration = 0.2\nprogress = false\n[ground.terrain]\n{section}\n")
+    r = CliRunner().invoke(app, ["run", str(config), "--out", str(tmp_path / "out")])
+    assert r.exit_code == 2, r.output
+    assert message in r.output and "Traceback" not in r.output
+
+
+@requires_rendering
+def test_the_terrain_appears_in_a_rendered_frame():
+    from legsim.seeing.video import FrameRenderer
+
+    images = []
+    for over in ([], ["ground.terrain.type='steps'", "ground.terrain.steps_start=0.6",
+                      "ground.terrain.step_height=0.1"]):
+        r = legsim.simulate(terrain("gait.type='stand'", "simulation.duration=0.1", *over))
+        renderer = FrameRenderer(r, 160, 120)
+        images.append(renderer.frame(0.0).astype(int))
+        renderer.close()
+    changed = np.abs(images[0] - images[1]).max(axis=2) > 30
+    assert changed.mean() > 0.02  # the steps are drawn
