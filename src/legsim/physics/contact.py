@@ -61,7 +61,7 @@ from numba import njit
 from legsim.physics.native import call_box_qp, functions
 from legsim.physics.soil import SoilParams, step_force_flat
 
-__all__ = ["SoilContact", "SoilBuffers", "soil_buffers", "box_qp", "box_qp_kernel", "begin_step", "check_step",
+__all__ = ["SoilContact", "SoilBuffers", "soil_buffers", "soil_row", "box_qp", "box_qp_kernel", "begin_step", "check_step",
            "coupled_setup", "set_trial", "coupled_finish", "accept_step", "bounds_hold", "clamp_to_bounds",
            "applied_velocity", "rows_velocity", "box_qp_solve", "coupled_setup_entry", "write_ctrl", "ACCEPT", "RESTEP", "COUPLED", "RTOL", "ATOL", "SLIDE_TOL", "MAX_ITERATIONS", "MAX_COUPLED_SOLVES", "COUPLED_PROBE"]
 
@@ -89,10 +89,10 @@ _AIM = 1.0 - 0.5 * SLIDE_TOL  # where in that band a sliding foot's force is aim
 @njit(cache=True)
 def _rows_kernel(pos, force, contact, anchor, damping, sliding, lock, locked, prm, s, g, used):
     """The actuator rows (s, g) reproducing the law; sliding feet are left to the caller."""
-    kx, ky = prm[0], prm[2]
-    tlo, thi, nlo, nhi, h, th = prm[6], prm[7], prm[8], prm[9], prm[10], prm[11]
     n = contact.shape[0]
     for i in range(n):
+        kx, ky = prm[i, 0], prm[i, 2]
+        tlo, thi, nlo, nhi, h, th = prm[i, 6], prm[i, 7], prm[i, 8], prm[i, 9], prm[i, 10], prm[i, 11]
         j = 3 * i
         used[i] = contact[i]
         if not contact[i]:
@@ -171,7 +171,8 @@ def _foot_matches(acted, law, locked, j, on_cone, honour_locks):
 @njit(cache=True)
 def _in_bounds(acted, j, prm):
     """Foot j // 3's acted force obeys every saturation and the cone (to RTOL / ATOL)."""
-    mu, tlo, thi, nlo, nhi = prm[5], prm[6], prm[7], prm[8], prm[9]
+    i = j // 3
+    mu, tlo, thi, nlo, nhi = prm[i, 5], prm[i, 6], prm[i, 7], prm[i, 8], prm[i, 9]
     fx, fy, fz = acted[j], acted[j + 1], acted[j + 2]
     if fz < nlo or fz > nhi or fx < tlo or fx > thi or fy < tlo or fy > thi:
         return False
@@ -262,8 +263,8 @@ def _accept_kernel(pos, vel, stored, was, free, prm, s, g, law, slide_rows, slip
     The unresolved force (N) sums how far the feet not held free are from the law (zero
     when exact); slip is updated in place.
     """
-    h, th = prm[10], prm[11]
     n = was.shape[0]
+    h, th = prm[0, 10], prm[0, 11]
     force = s - g * vel
     anchor, sliding, nxt = law[2], law[4], law[5].copy()
     if free.any():
@@ -374,7 +375,7 @@ def box_qp(hessian: np.ndarray, linear: np.ndarray, lo: np.ndarray, hi: np.ndarr
 class SoilBuffers(NamedTuple):
     """Every array the active set works on (flat, n feet); compiled functions take it whole.
 
-    Inputs of the step: ``prm`` (12,) the constants (see :func:`step_force_flat`),
+    Inputs of the step: ``prm`` (n, 12) each foot's soil constants (see :func:`step_force_flat`),
     ``pos`` (3 n,) the feet at the start of the step, ``stored`` (2 n,) anchors and
     ``was`` (n,) inside-flags the step starts from. The rows written: ``s``, ``g``
     (3 n,), ``used`` (n,) their contact flags. This step's memory: ``free`` (held-free
@@ -416,11 +417,16 @@ class SoilBuffers(NamedTuple):
     count: np.ndarray
 
 
-def soil_buffers(n: int, params: SoilParams, h: float, theta: float, pos: np.ndarray) -> SoilBuffers:
-    """Fresh buffers for n feet at positions ``pos`` (3 n,) (all out of the soil)."""
+def soil_row(params: SoilParams, h: float, theta: float) -> np.ndarray:
+    """(12,) one soil's row of ``SoilBuffers.prm`` (see :func:`legsim.physics.soil.step_force_flat`)."""
     mu = -1.0 if params.friction is None else float(params.friction)
-    prm = np.array([params.kx, params.bx, params.ky, params.by, params.m, mu, params.t_limit[0], params.t_limit[1],
-                    params.n_limit[0], params.n_limit[1], h, theta])
+    return np.array([params.kx, params.bx, params.ky, params.by, params.m, mu, params.t_limit[0], params.t_limit[1],
+                     params.n_limit[0], params.n_limit[1], h, theta])
+
+
+def soil_buffers(n: int, params: SoilParams, h: float, theta: float, pos: np.ndarray) -> SoilBuffers:
+    """Fresh buffers for n feet at positions ``pos`` (3 n,) (all out of the soil), every foot on ``params``."""
+    prm = np.repeat(soil_row(params, h, theta).reshape(1, -1), n, axis=0)
     z3, z2, b1, b3 = np.zeros(3 * n), np.zeros(2 * n), np.zeros(n, dtype=np.bool_), np.zeros(3 * n, dtype=np.bool_)
     return SoilBuffers(
         prm=prm, pos=pos.copy(), stored=pos.reshape(n, 3)[:, :2].ravel().copy(), was=b1.copy(), s=z3.copy(),
@@ -494,11 +500,11 @@ def write_sliding_rows(b, vel, force, anchor, damping, sliding):
     radial return with its direction consistent by construction; lambda is sized by
     :func:`slide_guess` over this step's tries.
     """
-    kx, h, th = b.prm[0], b.prm[10], b.prm[11]
     pos, s, g = b.pos, b.s, b.g
     for i in range(sliding.shape[0]):
         if not sliding[i]:
             continue
+        kx, h, th = b.prm[i, 0], b.prm[i, 10], b.prm[i, 11]
         j = 3 * i
         tx = -kx * (pos[j] - anchor[2 * i]) - (damping[j] + th * h * kx) * vel[j]
         ty = -kx * (pos[j + 1] - anchor[2 * i + 1]) - (damping[j + 1] + th * h * kx) * vel[j + 1]
@@ -548,7 +554,7 @@ def check_step(b, vel, ctrl, max_solves):
     ok, acted, law, cycling = _retry_kernel(b.pos, vel, b.stored, b.was, b.free, b.prm, b.s, b.g, b.used, b.locked,
                                             b.lock, b.seen_sat, b.seen_lin, b.seen_bad, b.seen_in, b.seen_out,
                                             b.slide_rows, may_lock)
-    if b.prm[5] >= 0.0:  # the secant history of the sliding feet
+    if b.prm[:, 5].max() >= 0.0:  # the secant history of the sliding feet
         for i in range(b.used.shape[0]):
             j = 3 * i
             if law[4][i] and b.slide_rows[i] and b.slide_c[i] > 0.0:
@@ -592,16 +598,16 @@ def coupled_setup(b, vel, ctrl):
             rows[k] = j
             k += 1
     apply_law(b, vel, ctrl)
-    h, th = b.prm[10], b.prm[11]
+    h, th = b.prm[0, 10], b.prm[0, 11]
     sigma, gamma, lo, hi = np.empty(k), np.empty(k), np.empty(k), np.empty(k)
     forces = np.empty((k + 1, k))
     for r in range(k):
         j = rows[r]
         axis, i = j % 3, j // 3
         if axis == 2:
-            stiff, ref, lo[r], hi[r] = b.prm[2], 0.0, b.prm[8], b.prm[9]
+            stiff, ref, lo[r], hi[r] = b.prm[i, 2], 0.0, b.prm[i, 8], b.prm[i, 9]
         else:
-            stiff, ref, lo[r], hi[r] = b.prm[0], anchor[2 * i + axis], b.prm[6], b.prm[7]
+            stiff, ref, lo[r], hi[r] = b.prm[i, 0], anchor[2 * i + axis], b.prm[i, 6], b.prm[i, 7]
         sigma[r] = -stiff * (b.pos[j] - ref)
         gamma[r] = damping[j] + th * h * stiff
         start = min(max(sigma[r] - gamma[r] * vel[j], lo[r]), hi[r])
@@ -674,12 +680,12 @@ def clamp_to_bounds(b, vel, margin, ctrl):
     tangential part scaled to ``margin`` times the cone; restore the state and step
     once more.
     """
-    mu, tlo, thi, nlo, nhi = b.prm[5], b.prm[6], b.prm[7], b.prm[8], b.prm[9]
     acted = b.s - b.g * vel
     for i in range(b.used.shape[0]):
         j = 3 * i
         if not b.used[i]:
             continue
+        mu, tlo, thi, nlo, nhi = b.prm[i, 5], b.prm[i, 6], b.prm[i, 7], b.prm[i, 8], b.prm[i, 9]
         fz = min(max(acted[j + 2], nlo), nhi)
         fx = min(max(acted[j], tlo), thi)
         fy = min(max(acted[j + 1], tlo), thi)
@@ -709,7 +715,7 @@ def accept_step(b, vel):
     b.count[0] = 1.0 if exact else 0.0
     if not exact:
         b.count[1] += 1.0
-        b.count[2] += unresolved * b.prm[10]
+        b.count[2] += unresolved * b.prm[0, 10]
 
 
 @njit(cache=True, nogil=True)

@@ -331,13 +331,21 @@ def spring_energy(foot_pos, anchor, contact, p: SoilParams) -> float:
 
 
 @njit(cache=True)
+def _step_force_entry(pos, vel, stored, was, free, prm):
+    return step_force_flat(pos, vel, stored, was, free, prm)
+
+
 def step_force_kernel(pos, vel, stored, was, free, prm):
-    """:func:`step_force` for every foot at once, compiled (:func:`step_force_flat`), to call from Python.
+    """:func:`step_force` for every foot at once, compiled (:func:`step_force_flat`), to call from
+    Python; ``prm`` (12,) is one soil for every foot, (n, 12) a soil per foot.
 
     (A separate entry point: numba's cache mis-boxes the boolean arrays of a function
     whose compiled code was first loaded as part of the engine's.)
     """
-    return step_force_flat(pos, vel, stored, was, free, prm)
+    prm = np.asarray(prm, dtype=float)
+    if prm.ndim == 1:
+        prm = np.repeat(prm.reshape(1, -1), was.shape[0], axis=0)
+    return _step_force_entry(pos, vel, stored, was, free, np.ascontiguousarray(prm))
 
 
 @njit(cache=True, nogil=True)
@@ -350,14 +358,13 @@ def step_force_flat(pos, vel, stored, was, free, prm):
         stored: (2 n,) stored anchors (touchdown points), m.
         was: (n,) the previous step ended inside the soil.
         free: (n,) feet held free for this step: no force.
-        prm: (12,) ``[kx, bx, ky, by, m, mu (< 0: no bound), tlo, thi, nlo, nhi, h, theta]``.
+        prm: (n, 12) each foot's ``[kx, bx, ky, by, m, mu (< 0: no bound), tlo, thi, nlo, nhi, h, theta]``
+            (its soil; h and theta are the same on every row).
 
     Returns:
         (force (3 n,) N, contact (n,), anchor (2 n,) m, damping (3 n,) N s/m,
         sliding (n,), next stored anchors (2 n,) m). Tested against :func:`step_force`.
     """
-    kx, bx, ky, by, mexp, mu = prm[0], prm[1], prm[2], prm[3], prm[4], prm[5]
-    tlo, thi, nlo, nhi, h, th = prm[6], prm[7], prm[8], prm[9], prm[10], prm[11]
     n = was.shape[0]
     force = np.zeros(3 * n)
     damping = np.zeros(3 * n)
@@ -366,6 +373,8 @@ def step_force_flat(pos, vel, stored, was, free, prm):
     contact = np.zeros(n, dtype=np.bool_)
     sliding = np.zeros(n, dtype=np.bool_)
     for i in range(n):
+        kx, bx, ky, by, mexp, mu = prm[i, 0], prm[i, 1], prm[i, 2], prm[i, 3], prm[i, 4], prm[i, 5]
+        tlo, thi, nlo, nhi, h, th = prm[i, 6], prm[i, 7], prm[i, 8], prm[i, 9], prm[i, 10], prm[i, 11]
         j = 3 * i
         px, py, pz = pos[j], pos[j + 1], pos[j + 2]
         vx, vy, vz = vel[j], vel[j + 1], vel[j + 2]
@@ -414,13 +423,13 @@ def step_force_flat(pos, vel, stored, was, free, prm):
 
 @njit(cache=True, nogil=True)
 def spring_energy_kernel(pos, stored, was, prm):
-    """:func:`spring_energy` on flat arrays (pos (3 n,), stored (2 n,), was (n,), prm as
-    :func:`step_force_kernel`), compiled."""
-    kx, ky = prm[0], prm[2]
+    """:func:`spring_energy` on flat arrays (pos (3 n,), stored (2 n,), was (n,), prm (n, 12) as
+    :func:`step_force_flat`), compiled."""
     e = 0.0
     for i in range(was.shape[0]):
         if not was[i]:
             continue
+        kx, ky = prm[i, 0], prm[i, 2]
         depth = max(0.0, -pos[3 * i + 2])
         dx, dy = pos[3 * i] - stored[2 * i], pos[3 * i + 1] - stored[2 * i + 1]
         e += 0.5 * ky * depth * depth + 0.5 * kx * (dx * dx + dy * dy)
