@@ -142,12 +142,26 @@ class RobotConfig(_Section):
 # ---------------------------------------------------------------------------
 
 
-class SoilConfig(_Section):
-    """The paper's foot-ground law, equations (1) and (2).
+class SoilLaw(_Section):
+    """The paper's foot-ground law, equations (1) and (2), with one soil's constants.
 
     F_t = -K_x (x - x0) - B_x dx/dt on both horizontal axes,
     F_n = -K_y y - B_y (-y)^m dy/dt, with y the foot height (negative inside the soil).
+    ``preset`` sets the constants of a real soil (:data:`legsim.soils.SOIL_PRESETS`); the
+    fields given beside it win.
     """
+
+    preset: Literal["firm_ground", "dry_sand", "clay"] | None = Field(
+        None, description="a real soil's constants (see legsim.soils): firm_ground, dry_sand, clay")
+
+    @model_validator(mode="before")
+    @classmethod
+    def _apply_preset(cls, data):
+        from legsim.soils import SOIL_PRESETS
+
+        if isinstance(data, dict) and data.get("preset") in SOIL_PRESETS:
+            data = {**SOIL_PRESETS[data["preset"]], **data}
+        return data
 
     tangential_stiffness: float = Field(1.2e6, ge=0, description="K_x, N/m")
     tangential_damping: float = Field(2.0e6, ge=0, description="B_x, N s/m")
@@ -168,6 +182,51 @@ class SoilConfig(_Section):
     @classmethod
     def _limit(cls, v: Interval) -> Interval:
         return _check_interval(v, "limit")
+
+
+
+
+class SoilRegion(SoilLaw):
+    """A patch of the ground plane with a soil of its own (``[[ground.soil.regions]]``): a
+    ``rectangle = [x_min, y_min, x_max, y_max]`` or a ``polygon = [[x, y], ...]`` (m)."""
+
+    name: str = Field("", description="a label for the region (its metrics are reported by name)")
+    rectangle: tuple[float, float, float, float] | None = Field(None, description="[x_min, y_min, x_max, y_max], m")
+    polygon: list[tuple[float, float]] | None = Field(None, description="vertices [[x, y], ...] in order, m")
+
+    @model_validator(mode="after")
+    def _shape(self):
+        if (self.rectangle is None) == (self.polygon is None):
+            raise ValueError("give a region either rectangle = [x_min, y_min, x_max, y_max] or polygon = [[x, y], ...]")
+        if self.rectangle is not None:
+            x0, y0, x1, y1 = self.rectangle
+            if not (x1 > x0 and y1 > y0):
+                raise ValueError(f"rectangle must be [x_min, y_min, x_max, y_max] with max > min, got "
+                                 f"{list(self.rectangle)}")
+        else:
+            pts = self.polygon
+            area = 0.5 * sum(a[0] * b[1] - b[0] * a[1] for a, b in zip(pts, pts[1:] + pts[:1]))
+            if len(pts) < 3 or abs(area) < 1e-12:
+                raise ValueError(f"polygon needs at least 3 vertices enclosing an area, got {pts}")
+        return self
+
+    def vertices(self) -> list[tuple[float, float]]:
+        """The region's outline, m."""
+        if self.rectangle is not None:
+            x0, y0, x1, y1 = self.rectangle
+            return [(x0, y0), (x1, y0), (x1, y1), (x0, y1)]
+        return list(self.polygon)
+
+
+class SoilConfig(SoilLaw):
+    """The ground's soil (the paper's law), and patches of other soils on it."""
+
+    regions: list[SoilRegion] = Field(
+        default_factory=list, description="patches with their own soil; the first region containing a foot applies")
+
+    def region_names(self) -> list[str]:
+        """Names of the soil table's rows: the ground's soil, then each region's (its name or "region k")."""
+        return ["ground"] + [r.name or f"region {k + 1}" for k, r in enumerate(self.regions)]
 
 
 TERRAIN_TYPES = ("flat", "slope", "steps", "heightfield", "rough")
@@ -544,6 +603,8 @@ def apply_overrides(data: dict[str, Any], overrides: list[str] | tuple[str, ...]
     import copy
 
     out = copy.deepcopy(data)
+    # a preset first, so that a field set beside it wins whatever the order
+    overrides = sorted(overrides, key=lambda item: not item.split("=", 1)[0].strip().endswith(".preset"))
     for item in overrides:
         if "=" not in item:
             raise ConfigError(f"override {item!r} must look like path.to.field=value")
@@ -560,7 +621,22 @@ def apply_overrides(data: dict[str, Any], overrides: list[str] | tuple[str, ...]
                 raise ConfigError(f"override {item!r}: {k!r} is a value, not a section")
             node = child
         node[keys[-1]] = _parse_value(text.strip())
+        if keys[-1] == "preset":
+            _expand_preset(node, force=True)
     return out
+
+
+def _expand_preset(section: dict, force: bool = False) -> None:
+    """Set a soil section's constants from its ``preset`` (all of them if ``force``, else only
+    those the section does not give)."""
+    from legsim.soils import SOIL_PRESETS
+
+    values = SOIL_PRESETS.get(section.get("preset"))
+    if values is None:
+        return
+    for key, value in values.items():
+        if force or key not in section:
+            section[key] = value
 
 
 def load_config(
@@ -598,6 +674,9 @@ def load_config(
         base = p.resolve().parent
         if "base_dir" in data:
             raise ConfigError(f"{p}: base_dir is set by the loader, remove it from the file")
+        soil = (data.get("ground") or {}).get("soil")
+        if isinstance(soil, dict):  # the file's preset, before the defaults fill the fields it leaves out
+            _expand_preset(soil)
     data = apply_overrides(_merge(defaults, data), overrides)
     data.setdefault("base_dir", str(base))
     if overrides:

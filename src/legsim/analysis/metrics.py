@@ -10,6 +10,13 @@ displacement of the centre of mass over the window:
 * ``mechanical_energy_J``          ``E = integral sum_j |P_j| dt``  (J)
 * ``energy_per_distance_Jpm``      ``E_av = E / d``  (J/m), the research group's index
 * ``cost_of_transport``            ``E / (m g d)``  (-)
+* ``climb_m``                      rise of the centre of mass over the window, m (terrain)
+* ``cost_of_transport_level``      ``(E - m g climb) / (m g d)``: the work beyond lifting the
+  robot (up a slope) or with what descending gave back (down one); equals
+  ``cost_of_transport`` on level ground
+* ``soil_regions``                 with ``[[ground.soil.regions]]``: per region (and the ground
+  outside them) ``contact_samples``, ``max_sinkage_m``, ``mean_sinkage_m`` (foot penetration
+  while in contact there) and ``slip_m`` (horizontal travel of the feet in contact there)
 * ``hip_trajectory_error_m``       per hip, RMS distance from its intended path: the
   straight horizontal line at the hip's mean height, run at constant velocity
   (least-squares fit of x(t), y(t)); and ``hip_trajectory_error_mean_m``
@@ -251,6 +258,25 @@ def slip_distance(foot_pos: np.ndarray, contact: np.ndarray) -> np.ndarray:
     return (step * both).sum(axis=0)
 
 
+def region_metrics(foot_pos, penetration, contact, region, names) -> dict:
+    """Sinkage and slip per soil region: ``{name: {contact_samples, max_sinkage_m, mean_sinkage_m,
+    slip_m}}`` for each region a foot stood in (``region`` (n, L) the row of each foot's soil)."""
+    p = np.asarray(foot_pos, dtype=float)
+    c = np.asarray(contact, dtype=bool)
+    region = np.asarray(region)
+    step = np.linalg.norm(np.diff(p[:, :, :2], axis=0), axis=2) if p.shape[0] > 1 else np.zeros((0, p.shape[1]))
+    out = {}
+    for k, name in enumerate(names):
+        here = c & (region == k)
+        if not here.any():
+            continue
+        depth = np.asarray(penetration)[here]
+        both = here[1:] & here[:-1]
+        out[name] = {"contact_samples": int(here.sum()), "max_sinkage_m": float(depth.max()),
+                     "mean_sinkage_m": float(depth.mean()), "slip_m": float((step * both).sum())}
+    return out
+
+
 def _hull(points: np.ndarray) -> np.ndarray:
     """Convex hull of 2-D points, counter-clockwise (Andrew's monotone chain)."""
     pts = sorted(map(tuple, points.tolist()))
@@ -372,6 +398,8 @@ METRICS: dict[str, tuple[str, str]] = {
     "mechanical_energy_J": ("J", "integral of sum |tau w| over the steady window"),
     "energy_per_distance_Jpm": ("J/m", "E_av: mechanical energy per net distance"),
     "cost_of_transport": ("-", "E / (m g d)"),
+    "climb_m": ("m", "rise of the centre of mass over the steady window"),
+    "cost_of_transport_level": ("-", "(E - m g climb) / (m g d): corrected for the slope"),
     "hip_trajectory_error_mean_m": ("m", "mean over hips of the RMS deviation from a straight path"),
     "tracking_rms_rad": ("rad", "RMS joint tracking error q_ref - q"),
     "steady_speed_mps": ("m/s", "net horizontal speed over the steady window (mean_forward_speed_mps: the whole run)"),
@@ -392,6 +420,7 @@ def locomotion_metrics(
     gravity: float = 9.81,
     settle_time: float = 0.0,
     stride_frequency: float = 0.0,
+    region_names: list[str] | None = None,
 ) -> dict:
     """All the metrics of the module docstring, as a JSON-ready dict.
 
@@ -403,6 +432,7 @@ def locomotion_metrics(
         mass: robot mass, kg. gravity: m/s^2.
         settle_time: start of the steady window, s.
         stride_frequency: Hz (from :func:`gait_statistics`), for the stride length.
+        region_names: the soil regions' names, row 0 the ground's (for ``soil_regions``).
     """
     t = np.asarray(signals["time"], dtype=float)
     i0 = steady_start(t, settle_time)
@@ -419,6 +449,13 @@ def locomotion_metrics(
     out["mechanical_energy_J"] = e
     out["energy_per_distance_Jpm"] = e_av
     out["cost_of_transport"] = e / (mass * gravity * d) if d > 1e-3 and gravity > 0 else math.inf
+    climb = float(com[-1, 2] - com[0, 2])
+    out["climb_m"] = climb
+    out["cost_of_transport_level"] = ((e - mass * gravity * climb) / (mass * gravity * d)
+                                      if d > 1e-3 and gravity > 0 else math.inf)
+    if "soil_region" in signals and region_names:
+        out["soil_regions"] = region_metrics(signals["foot_pos"][w], signals["foot_penetration"][w],
+                                             signals["contact"][w], signals["soil_region"][w], region_names)
     speed = d / span if span > 0 else 0.0
     if "joint_ref" in signals:
         out["tracking_rms_rad"] = float(_rms((signals["joint_ref"][w] - signals["joint_angle"][w]).ravel()))
@@ -461,6 +498,7 @@ def metrics_of_result(result) -> dict:
     gravity = result.config().simulation.gravity
     out = {"status": s.get("status")}
     out.update(gait_statistics(result.signals["time"], result.signals["contact"], settle))
+    names = result.config().ground.soil.region_names()
     out.update(locomotion_metrics(result.signals, result.joint_names, s["total_mass_kg"], gravity, settle,
-                                  out["stride_frequency_hz"]))
+                                  out["stride_frequency_hz"], names))
     return out

@@ -44,6 +44,7 @@ from legsim.physics.contact import (
 from legsim.physics.control import acted_pd_torque
 from legsim.physics.native import Native, call_model_data, call_state
 from legsim.physics.soil import spring_energy_kernel
+from legsim.physics.regions import choose_soils
 from legsim.robots.terrain import mean_clearance, place_frames
 
 __all__ = ["MjViews", "EngineSettings", "Recording", "recording", "run_engine", "EngineOutcome", "DONE", "DIVERGED_RESET",
@@ -101,7 +102,9 @@ class EngineSettings(NamedTuple):
     ``force_saturation``: the feed-forward that clamps an actuator at its limit;
     ``t_kind``, ``t_prm``, ``t_grid``: the terrain (:func:`legsim.robots.terrain.surface`);
     ``frames``: the soil acts in per-foot frames (``frame_sites``: their site ids; the
-    mocap bodies are the model's first ``n_legs``), placed on the terrain while a foot is free.
+    mocap bodies are the model's first ``n_legs``), placed on the terrain while a foot is free;
+    ``regions``, ``reg_start``, ``reg_xy``, ``reg_rows``: the soil regions
+    (:class:`legsim.physics.regions.SoilTable`), ``region`` (n_legs,) each foot's (written).
     """
 
     jq: np.ndarray
@@ -138,6 +141,11 @@ class EngineSettings(NamedTuple):
     t_grid: np.ndarray
     frames: bool
     frame_sites: np.ndarray
+    regions: bool
+    reg_start: np.ndarray
+    reg_xy: np.ndarray
+    reg_rows: np.ndarray
+    region: np.ndarray
 
 
 class Recording(NamedTuple):
@@ -168,6 +176,7 @@ class Recording(NamedTuple):
     joint_torque: np.ndarray
     joint_torque_peak: np.ndarray
     joint_power: np.ndarray
+    soil_region: np.ndarray
     # accumulators over the current interval / block, and scalars:
     # acc_impulse (3 L), acc_torque, acc_block, acc_peak, acc_work (J), scalars
     # [block steps, work total, energy at start, worst energy created, fell step (-1)]
@@ -191,7 +200,7 @@ def recording(n_rec: int, nstate: int, n_legs: int, n_joints: int, n_spine: int)
         foot_force_step=z((n_rec, L, 3)), foot_step_vel=z((n_rec, L, 3)), soil_anchor=z((n_rec, L, 2)),
         soil_damping=z((n_rec, L, 3)), contact=z((n_rec, L), dtype=np.bool_), soil_exact=np.ones(n_rec, np.bool_),
         sliding=z((n_rec, L), dtype=np.bool_), slip=z((n_rec, L)), joint_torque=z((n_rec, J)),
-        joint_torque_peak=z((n_rec, J)), joint_power=z((n_rec, J)), acc_impulse=z(3 * L), acc_torque=z(J),
+        joint_torque_peak=z((n_rec, J)), joint_power=z((n_rec, J)), soil_region=z((n_rec, L), dtype=np.int64), acc_impulse=z(3 * L), acc_torque=z(J),
         acc_block=z(J), acc_peak=z(J), acc_work=z(J), scalars=np.array([0.0, 0.0, math.nan, 0.0, -1.0]))
 
 
@@ -454,11 +463,16 @@ def engine_loop(nat, v, c, b, r, ff, qref, n_steps, counters):
         r.scalars[1] += total
         if recorded:
             _record_first_step(b, r, n_rec - 1, c.n_legs)
+            for leg in range(c.n_legs):
+                r.soil_region[n_rec - 1, leg] = c.region[leg]
         _record_add(b, r, torque, work, c.window, v, c)
-        if c.frames:  # free feet: their frames onto the terrain under them, for the next step
+        if c.frames or c.regions:  # free feet: their frames onto the terrain and their soils, for the next step
             for leg in range(c.n_legs):
                 movable[leg] = not b.was[leg] and not b.contact[leg]
-            place_frames(c.t_kind, c.t_prm, c.t_grid, v.site_xpos, c.feet, movable, v.mocap_pos, v.mocap_quat)
+            if c.frames:
+                place_frames(c.t_kind, c.t_prm, c.t_grid, v.site_xpos, c.feet, movable, v.mocap_pos, v.mocap_quat)
+            if c.regions:
+                choose_soils(c.reg_start, c.reg_xy, c.reg_rows, v.site_xpos, c.feet, movable, b.prm, c.region)
         if (k + 1) % every == 0:
             _record_close(b, r, n_rec - 1, every, c.dt, c.n_legs)
         k += 1

@@ -34,6 +34,7 @@ import numpy as np
 from legsim import __version__
 from legsim.config import Config, config_to_toml
 from legsim.physics import contact
+from legsim.physics.regions import choose_soils, soil_table
 from legsim.robots.terrain import mean_clearance, place_frames
 from legsim.physics.contact import MAX_ITERATIONS, SoilContact
 from legsim.physics.engine import (
@@ -52,7 +53,7 @@ from legsim.gaits.registry import make_gait
 from legsim.robots.model import RobotModel, build_model, model_key
 from legsim.physics.resolution import energy_threshold, soil_resolution
 from legsim.result import PEAK_WINDOW, Result, Status, fall_time, summarize
-from legsim.physics.soil import SoilParams, spring_energy
+from legsim.physics.soil import SoilParams, spring_energy, spring_energy_kernel
 
 __all__ = ["simulate", "Simulation", "initial_state", "PEAK_WINDOW", "UNRESOLVED_SHARE"]
 
@@ -165,16 +166,19 @@ class _Recorder:
             "joint_torque": np.zeros((n_rec, J)),
             "joint_torque_peak": np.zeros((n_rec, J)),
             "joint_power": np.zeros((n_rec, J)),
+            "soil_region": np.zeros((n_rec, L), dtype=np.int64),
         }
         self._impulse = np.zeros(3 * L)
         self._torque = np.zeros(J)
         self._peak = np.zeros(J)
         self._work = np.zeros(J)
 
-    def first_step(self, i: int, soil: SoilContact | None) -> None:
-        """The law's inputs and force at the first step of sample i's interval."""
+    def first_step(self, i: int, soil: SoilContact | None, region: np.ndarray | None = None) -> None:
+        """The law's inputs and force at the first step of sample i's interval (and each foot's soil region)."""
         if soil is None:
             return
+        if region is not None:
+            self.step["soil_region"][i] = region
         L = soil.n
         s = self.step
         s["foot_force_step"][i] = np.reshape(soil.force, (L, 3))
@@ -266,7 +270,10 @@ class Simulation:
         rec = _Recorder(n_rec, nstate, robot.n_legs, robot.n_joints, every, int(round(PEAK_WINDOW / dt)))
 
         d = initial_state(robot, self.gait, sim.initial_clearance)
-        resolution = soil_resolution(robot, d, self.soil, sim) if robot.has_ground else None
+        resolution = None
+        if robot.has_ground:  # the stiffest soil decides (the ground's or a region's)
+            soils = [self.soil] + [SoilParams.from_config(r) for r in cfg.ground.soil.regions]
+            resolution = max((soil_resolution(robot, d, p, sim) for p in soils), key=lambda r: r.omega_h)
         refused = resolution is not None and not resolution.resolved and sim.resolution_check
         wall0 = _time.perf_counter()
         compiled = self.uses_engine(hook) and not refused
@@ -298,6 +305,10 @@ class Simulation:
             for k, v in rec.step.items():
                 signals[k] = v[:n]
             states = rec.states[:n]
+        if compiled:
+            signals["soil_region"] = recording_.soil_region[:n]
+        if not self._table_has_regions():
+            signals.pop("soil_region", None)
         if len(robot.soil_frames):
             signals.update(soil_frames(robot, states))
             # along each foot's soil frame normal: the tread's or, against a step, the riser's
@@ -374,6 +385,18 @@ class Simulation:
 
     # -- the step loop ----------------------------------------------------------------
 
+    def _soils(self, soil: SoilContact, d: mujoco.MjData):
+        """The run's soil table and each foot's region (chosen now from where the feet start)."""
+        table = soil_table(self.config.ground.soil, soil.h, float(soil.buffers.prm[0, 11]))
+        region = np.zeros(self.robot.n_legs, dtype=np.int64)
+        if table.has_regions:
+            choose_soils(table.start, table.xy, table.rows, d.site_xpos, np.asarray(self.robot.foot_sites, np.int64),
+                         np.ones(self.robot.n_legs, dtype=bool), soil.buffers.prm, region)
+        return table, region
+
+    def _table_has_regions(self) -> bool:
+        return bool(self.config.ground.soil.regions) and self.robot.has_ground
+
     def uses_engine(self, hook=None) -> bool:
         """Whether :meth:`run` steps compiled (:mod:`legsim.physics.engine`): everything but an
         online gait, a stateful controller (integral or filtered derivative), a hook, or no
@@ -413,7 +436,8 @@ class Simulation:
         controller = JointController(gains, dt)
         soil = SoilContact(m, d, robot.soil_spring, robot.n_legs, self.soil,
                            position_weight=0.0 if integrator == "euler" else 1.0, implicit=integrator != "euler")
-        energy = _EnergyMonitor(m, d, robot, self.soil, soil)
+        table, region = self._soils(soil, d)
+        energy = _EnergyMonitor(m, d, robot, self.soil, soil, table)
         ff, qref = references
         ctrl_bit = int(mujoco.mjtState.mjSTATE_CTRL)
         settings = EngineSettings(
@@ -433,7 +457,8 @@ class Simulation:
             max_solves=contact.MAX_COUPLED_SOLVES,  # read at each run: a test switches the solve off
             force_saturation=_FORCE_SATURATION, dt=dt, t_kind=int(robot.terrain.kind),
             t_prm=np.asarray(robot.terrain.prm, dtype=float), t_grid=np.ascontiguousarray(robot.terrain.grid, dtype=float),
-            frames=bool(len(robot.soil_frames)), frame_sites=frame_sites(robot))
+            frames=bool(len(robot.soil_frames)), frame_sites=frame_sites(robot), regions=table.has_regions,
+            reg_start=table.start, reg_xy=np.ascontiguousarray(table.xy), reg_rows=table.rows, region=region)
         rec = recording(n_rec, nstate, robot.n_legs, robot.n_joints, len(robot.spine_qpos))
         progress = _progress(cfg.simulation.progress, n_steps * dt)
         try:
@@ -491,6 +516,7 @@ class Simulation:
             soil = SoilContact(m, d, robot.soil_spring, robot.n_legs, self.soil,
                                position_weight=0.0 if integrator == "euler" else 1.0,
                                implicit=integrator != "euler")
+        table, region = self._soils(soil, d) if soil is not None else (None, np.zeros(robot.n_legs, np.int64))
         no_contacts = [False] * robot.n_legs
         step1, step2 = mujoco.mj_step1, mujoco.mj_step2
         get_state, set_state = mujoco.mj_getState, mujoco.mj_setState
@@ -515,7 +541,7 @@ class Simulation:
         n_rec = 0
         resteps = unresolved = 0
         progress = _progress(cfg.simulation.progress, n_steps * dt)
-        energy = _EnergyMonitor(m, d, robot, self.soil, soil)
+        energy = _EnergyMonitor(m, d, robot, self.soil, soil, table)
         work_total = 0.0
 
         def step_again() -> None:
@@ -625,19 +651,24 @@ class Simulation:
                     if soil is not None:
                         soil.accept(applied)
                     axes = None
-                    if frames.size:  # the step's soil frames (for its force in world axes), then the next ones
+                    if frames.size:  # the step's soil frames (for its force in world axes)
                         axes = d.site_xmat[frames].reshape(-1, 3, 3).copy()
+                    if recorded:
+                        rec.first_step(n_rec - 1, soil, region)
+                    if frames.size or (table is not None and table.has_regions):  # the free feet's next frames, soils
                         movable = ~(soil.buffers.was | soil.buffers.contact)
-                        place_frames(terrain.kind, terrain.prm, terrain.grid, d.site_xpos, feet, movable, d.mocap_pos,
-                                     d.mocap_quat)
+                        if frames.size:
+                            place_frames(terrain.kind, terrain.prm, terrain.grid, d.site_xpos, feet, movable,
+                                         d.mocap_pos, d.mocap_quat)
+                        if table.has_regions:
+                            choose_soils(table.start, table.xy, table.rows, d.site_xpos, feet, movable,
+                                         soil.buffers.prm, region)
                     if recorded and iterations:
                         rec.states[n_rec - 1, ctrl_at : ctrl_at + m.nu] = d.ctrl  # the controls that acted
                     work = torque * (qpos[jq] - q0)
                     work_total += float(work.sum())
                     if hook is not None and (d.xfrc_applied.any() or d.qfrc_applied.any()):
                         work_total += applied_power(m, d) * dt  # a hook's pushes are work done too
-                    if recorded:
-                        rec.first_step(n_rec - 1, soil)
                     rec.add(soil, torque, work, axes)
                     if (k + 1) % every == 0:
                         rec.close(n_rec - 1, soil, dt)
@@ -850,16 +881,18 @@ class _EnergyMonitor:
     damping and the implicit integrator only dissipate).
     """
 
-    def __init__(self, m, d, robot, params: SoilParams, soil: SoilContact | None):
+    def __init__(self, m, d, robot, params: SoilParams, soil: SoilContact | None, table=None):
         self.m, self.d, self.p, self.soil = m, d, params, soil
         self.e0 = None
         self.worst = 0.0
         self.threshold = energy_threshold(robot, m)
         # A saturated spring does not store what its force does (the paper's saturation
         # blocks hold the anchor): the law is then not passive and the check is off.
-        saturating = (math.isfinite(params.t_limit[0]) or math.isfinite(params.t_limit[1])
-                      or math.isfinite(params.n_limit[1]))
+        every = [params] if table is None else table.params
+        saturating = any(math.isfinite(p.t_limit[0]) or math.isfinite(p.t_limit[1]) or math.isfinite(p.n_limit[1])
+                         for p in every)
         self.enabled = soil is None or not saturating
+        self.per_foot = table is not None and table.has_regions
 
     def energy(self) -> float:
         m, d = self.m, self.d
@@ -867,7 +900,11 @@ class _EnergyMonitor:
         mujoco.mj_energyVel(m, d)
         e = float(d.energy[0] + d.energy[1])
         if self.soil is not None:
-            e += spring_energy(self.soil.positions(), self.soil.stored_anchor(), self.soil.in_contact(), self.p)
+            if self.per_foot:  # each foot on its own soil
+                b = self.soil.buffers
+                e += spring_energy_kernel(b.pos, b.stored, b.was, b.prm)
+            else:
+                e += spring_energy(self.soil.positions(), self.soil.stored_anchor(), self.soil.in_contact(), self.p)
         return e
 
     def created(self, work: float) -> float:
