@@ -234,3 +234,106 @@ def test_the_terrain_appears_in_a_rendered_frame():
         renderer.close()
     changed = np.abs(images[0] - images[1]).max(axis=2) > 30
     assert changed.mean() > 0.02  # the steps are drawn
+
+
+# -- soil regions and presets --------------------------------------------------------------
+
+
+def recompute_law_per_foot(r, soils, h):
+    """:func:`test_contact.recompute_law` with each foot on the soil the file says it stood on."""
+    n, L = r.time.size, r.foot_pos.shape[1]
+    out = np.zeros((n, L, 3))
+    anchor = r.foot_pos[0, :, :2].copy()
+    inside = np.zeros(L, bool)
+    for i in range(n):
+        for leg in range(L):
+            p = soils[r.soil_region[i, leg]]
+            sf = step_force(r.foot_pos[i, leg:leg + 1], r.foot_step_vel[i, leg:leg + 1], anchor[leg:leg + 1],
+                            inside[leg:leg + 1], p, h)
+            out[i, leg] = sf.force[0]
+            anchor[leg], inside[leg] = sf.next_anchor[0], sf.ends_inside[0]
+    return out
+
+
+def test_the_law_switches_at_a_patch_boundary_and_each_foot_obeys_its_own_soil():
+    """The trot across a strip of clay, every step recorded: each foot's force is the law with the
+    constants of the soil the file says it stood on, and a foot changes soil only while out of it."""
+    from legsim.physics.soil import SoilParams
+
+    cfg = legsim.load_config("examples/terrain_soft_patch.toml", [
+        "simulation.progress=false", "simulation.duration=2.5", "simulation.record_interval=0.0005"])
+    r = legsim.simulate(cfg)
+    assert r.status in ("ok", "fell"), r.summary["error"]
+    region = r.signals["soil_region"]
+    assert set(np.unique(region)) == {0, 1}  # feet on both soils
+    soils = [SoilParams.from_config(cfg.ground.soil)] + [SoilParams.from_config(g) for g in cfg.ground.soil.regions]
+    assert soils[1].ky == pytest.approx(16150.0)  # the clay preset
+    lr = SimpleNamespace(time=r.time, foot_pos=r.foot_pos, foot_step_vel=r.foot_step_vel, soil_region=region)
+    expected = recompute_law_per_foot(lr, soils, cfg.simulation.timestep)
+    close = np.abs(r.foot_force_step - expected) <= 1e-6 * np.abs(expected).max() + 1e-9
+    held_free = (np.abs(r.foot_force_step).max(axis=2) == 0) & (r.foot_pos[..., 2] >= 0)
+    assert np.all(close.all(axis=2) | held_free)
+    changed = region[1:] != region[:-1]
+    assert changed.any()
+    assert not (changed & r.contact[:-1]).any()  # never in the middle of a stance
+    # which soil: the one under the foot where it last was free (the strip is 0.4 <= x < 1.0)
+    x = r.foot_pos[:-1, :, 0][changed]
+    assert np.all((region[1:][changed] == 1) == ((x >= 0.4) & (x < 1.0)))
+
+
+def test_a_preset_soil_sinks_the_standing_robot_as_deep_as_bekker_says():
+    """Clay (Wong's Bekker constants): the secant spring carries a quarter of the weight at the
+    Bekker sinkage, so the feet's mean depth at rest is that sinkage."""
+    from legsim.soils import BEKKER, from_bekker
+
+    r = legsim.simulate(terrain("gait.type='stand'", "simulation.duration=5", 'ground.soil.preset="clay"'))
+    assert r.status == "ok"
+    late = r.time > 3.5
+    weight = r.summary["total_mass_kg"] * 9.81
+    np.testing.assert_allclose(r.foot_force[late][..., 2].sum(axis=1).mean(), weight, rtol=2e-3)
+    b = BEKKER["clay"]
+    sinkage = from_bekker(b["n"], b["k_c"], b["k_phi"], b["phi"], mass=r.summary["total_mass_kg"])["static_sinkage_m"]
+    assert r.foot_penetration[late].mean() == pytest.approx(sinkage, rel=5e-3)
+    cfg = r.config().ground.soil
+    assert cfg.friction == pytest.approx(math.tan(math.radians(13.0)), rel=1e-3)
+
+
+def test_a_preset_set_beside_fields_leaves_them_to_the_fields():
+    a = terrain('ground.soil.preset="dry_sand"', "ground.soil.normal_exponent=0.5").ground.soil
+    b = terrain("ground.soil.normal_exponent=0.5", 'ground.soil.preset="dry_sand"').ground.soil
+    assert a.normal_exponent == b.normal_exponent == 0.5
+    assert a.normal_stiffness == b.normal_stiffness == 1493.0
+    assert terrain().ground.soil.normal_stiffness == 1.2e6  # the paper's constants stay the default
+
+
+@pytest.mark.parametrize("region, message", [
+    ("{rectangle=[1, 0, 0, 1]}", "max > min"),
+    ("{polygon=[[0, 0], [1, 1], [2, 2]]}", "enclosing an area"),
+    ("{rectangle=[0, 0, 1, 1], polygon=[[0, 0], [1, 0], [0, 1]]}", "either rectangle"),
+    ('{rectangle=[0, 0, 1, 1], preset="mud"}', "preset"),
+])
+def test_bad_regions_are_refused_naming_them(region, message):
+    with pytest.raises(legsim.ConfigError, match=message):
+        terrain(f"ground.soil.regions=[{region}]")
+
+
+def test_region_metrics_report_sinkage_and_slip_per_soil():
+    r = legsim.simulate(legsim.load_config("examples/terrain_soft_patch.toml", ["simulation.progress=false",
+                                                                               "simulation.duration=3"]))
+    m = legsim.metrics_of_result(r)["soil_regions"]
+    assert set(m) == {"ground", "clay strip"}
+    assert m["clay strip"]["max_sinkage_m"] > 10 * m["ground"]["max_sinkage_m"]
+    on_clay = r.contact & (r.signals["soil_region"] == 1)
+    assert m["clay strip"]["max_sinkage_m"] == pytest.approx(r.foot_penetration[on_clay].max())
+
+
+def test_the_reports_replay_carries_the_terrain():
+    from legsim.seeing.report import replay_data
+
+    r = legsim.simulate(legsim.load_config("examples/terrain_steps.toml", ["simulation.progress=false",
+                                                                          "simulation.duration=0.5"]))
+    g = replay_data(r, fps=5)["ground"]
+    z = np.array(g["z"])
+    assert z.max() == pytest.approx(0.09) and z.min() == 0.0  # three 3 cm steps
+    x = g["x0"] + g["step"] * np.arange(z.shape[0])
+    np.testing.assert_allclose(z[:, 0], build_model(r.config()).terrain.height(x, g["y0"]), atol=1e-4)

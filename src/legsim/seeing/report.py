@@ -29,7 +29,8 @@ def replay_data(result, fps: float = 30.0) -> dict:
 
     Returns a JSON-ready dict: ``t`` (k,), ``blocks`` (k, B, 12: centre xyz then the rotation
     matrix row-major), ``half`` (B, 3) block half sizes, ``legs`` (k, L, 9: hip, knee, foot),
-    ``force`` (k, L, 3) N, ``contact`` (k, L), ``weight`` N. Positions in m, world frame.
+    ``force`` (k, L, 3) N, ``contact`` (k, L), ``weight`` N, ``ground``: the terrain's heights
+    ``z`` (nx, ny) on a 0.1 m grid from ``(x0, y0)`` around the run. Positions in m, world frame.
     """
     import mujoco
 
@@ -55,7 +56,14 @@ def replay_data(result, fps: float = 30.0) -> dict:
         blocks.append(np.concatenate([d.geom_xpos[geoms], d.geom_xmat[geoms]], axis=1).round(5).tolist())
         legs.append(np.concatenate([d.xanchor[hips], d.xanchor[knees], d.site_xpos[robot.foot_sites]],
                                    axis=1).round(5).tolist())
+    com = sig["com_pos"][idx] if len(idx) else np.zeros((1, 3))
+    lo, hi = np.floor(com[:, :2].min(axis=0) - 3.0), np.ceil(com[:, :2].max(axis=0) + 3.0)
+    step = 0.1
+    gx = np.arange(lo[0], hi[0] + 1e-9, step)
+    gy = np.arange(lo[1], hi[1] + 1e-9, step)
+    heights = robot.terrain.height(*np.meshgrid(gx, gy, indexing="ij"))  # (nx, ny), m
     return {
+        "ground": {"x0": float(gx[0]), "y0": float(gy[0]), "step": step, "z": np.round(heights, 4).tolist()},
         "t": np.round(times, 4).tolist(),
         "blocks": blocks,
         "half": m.geom_size[geoms].round(5).tolist(),
@@ -230,11 +238,15 @@ _SCRIPT = r"""
     ctx.moveTo(p[0], p[1]); ctx.lineTo(q[0], q[1]); ctx.stroke();
   }
   function drawGround(cam, c) {
-    const step = 0.25, span = 3.0;
-    const x0 = Math.floor((c[0] - span) / step) * step, y0 = Math.floor((c[1] - span) / step) * step;
-    for (let i = 0; i <= 2 * span / step; i++) {
-      line(cam, [x0 + i * step, y0, 0], [x0 + i * step, y0 + 2 * span, 0], "rgba(110,90,60,0.35)", 1);
-      line(cam, [x0, y0 + i * step, 0], [x0 + 2 * span, y0 + i * step, 0], "rgba(110,90,60,0.35)", 1);
+    // the terrain's grid lines (every 0.2 m) within 3 m of the robot, at the terrain's heights
+    const g = D.ground, span = 3.0, every = 2, color = "rgba(110,90,60,0.35)";
+    const nx = g.z.length, ny = g.z[0].length;
+    const i0 = Math.max(0, Math.floor((c[0] - span - g.x0) / g.step)), i1 = Math.min(nx - 1, Math.ceil((c[0] + span - g.x0) / g.step));
+    const j0 = Math.max(0, Math.floor((c[1] - span - g.y0) / g.step)), j1 = Math.min(ny - 1, Math.ceil((c[1] + span - g.y0) / g.step));
+    const P = (i, j) => [g.x0 + i * g.step, g.y0 + j * g.step, g.z[i][j]];
+    for (let i = i0; i <= i1; i++) for (let j = j0; j <= j1; j++) {
+      if (i % every === 0 && j < j1) line(cam, P(i, j), P(i, j + 1), color, 1);
+      if (j % every === 0 && i < i1) line(cam, P(i, j), P(i + 1, j), color, 1);
     }
   }
   function boxFaces(blk, half) {
