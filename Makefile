@@ -34,6 +34,8 @@ bench: setup
 	$(BIN)/python benchmarks/contact_study.py
 	$(BIN)/python benchmarks/integrators.py
 	$(BIN)/python benchmarks/video.py
+	$(BIN)/python benchmarks/soil_presets.py
+	$(BIN)/python benchmarks/terrain_examples.py
 
 clean:
 	rm -rf $(VENV) out .pytest_cache

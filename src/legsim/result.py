@@ -31,7 +31,7 @@ SIGNALS: dict[str, tuple[str, str, str]] = {
     "base_pos": ("(n, 3)", "m", "position of block 1 (the free-joint body)"),
     "base_quat": ("(n, 4)", "-", "orientation of block 1, quaternion w, x, y, z"),
     "com_pos": ("(n, 3)", "m", "centre of mass of the whole robot"),
-    "trunk_height": ("(n,)", "m", "mean height of the block centres"),
+    "trunk_height": ("(n,)", "m", "mean height of the block centres above the terrain under each"),
     "joint_angle": ("(n, J)", "rad", "leg joint angles, legsim convention"),
     "joint_velocity": ("(n, J)", "rad/s", "leg joint rates"),
     "joint_ref": ("(n, J)", "rad", "reference angles"),
@@ -51,12 +51,19 @@ SIGNALS: dict[str, tuple[str, str, str]] = {
                                           "foot velocity (the start-of-step one under euler)"),
     "soil_anchor": ("(n, L, 2)", "m", "touchdown point (x, y) the tangential spring used over that step"),
     "soil_damping": ("(n, L, 3)", "N s/m", "damping coefficients of that step: B_x, B_x, B_y d^m (d at the sample)"),
-    "foot_penetration": ("(n, L)", "m", "depth of the foot below the ground (>= 0)"),
+    "foot_penetration": ("(n, L)", "m", "depth of the foot in the ground along its soil frame's normal (>= 0)"),
     "contact": ("(n, L)", "bool", "foot in the soil over the sample's first step (in at its start or end)"),
     "soil_exact": ("(n,)", "bool", "that step's forces equal the law at foot_step_vel (False: a foot held free or a "
                                    "row kept at its bound, see contact_inexact_steps)"),
     "sliding": ("(n, L)", "bool", "the Coulomb bound was active over that step (ground.soil.friction)"),
     "slip": ("(n, L)", "m", "cumulative slip of each foot on the friction cone (anchor drag) up to the sample"),
+    "soil_frame_origin": ("(n, L, 3)", "m", "terrain only: origin of each foot's soil frame (on the surface under "
+                                            "the foot when it was last free), world frame"),
+    "soil_frame_axes": ("(n, L, 3, 3)", "-", "terrain only: the frame's axes as columns (x, y, normal) in world "
+                                             "axes; foot_force_step, foot_step_vel, soil_anchor, soil_damping are "
+                                             "in this frame"),
+    "soil_region": ("(n, L)", "-", "with soil regions only: the soil each foot stood on (0 the ground's, k the "
+                                   "k-th region)"),
 }
 
 
