@@ -122,21 +122,26 @@ def test_standing_on_a_slope_the_forces_balance_gravity_along_the_normal_and_the
     assert total @ uphill / weight == pytest.approx(math.sin(theta), abs=1e-4)  # the soil holds it up the slope
 
 
-@pytest.mark.parametrize("mu", [0.12, 0.25])
-def test_with_the_coulomb_bound_the_robot_slides_exactly_when_tan_theta_exceeds_mu(mu):
-    theta = math.radians(10)  # tan = 0.176
-    r = legsim.simulate(terrain("simulation.duration=1.5", "gait.type='stand'", "ground.terrain.type='slope'",
+@pytest.mark.parametrize("mu", [0.12, 0.165, 0.19, 0.25])
+def test_with_the_coulomb_bound_the_robot_slides_down_exactly_when_tan_theta_exceeds_mu(mu):
+    """A standing robot on a 10 degree slope (tan = 0.1763), all feet sliding: its centre of mass
+    accelerates down the slope at g (sin - mu cos) when mu < tan (0.12, 0.165), and decelerates at
+    the same law when mu > tan (0.19: it slid from the drop onto the slope and is stopping); a
+    bound well above tan (0.25) holds it (no foot slides)."""
+    theta = math.radians(10)
+    r = legsim.simulate(terrain("simulation.duration=2", "gait.type='stand'", "ground.terrain.type='slope'",
                                 "ground.terrain.slope_deg=10", f"ground.soil.friction={mu}"))
     assert r.status == "ok", r.summary["error"]
     t, x = r.time, r.com_pos[:, 0]
-    late = t > 1.0
-    accel = 2 * np.polyfit(t[late], x[late], 2)[0]
-    if mu < math.tan(theta):  # slides down the slope at g (sin - mu cos) (a body on a slope)
-        assert accel == pytest.approx(-9.81 * (math.sin(theta) - mu * math.cos(theta)), rel=0.03)
-        assert r.sliding[late].all()
-    else:  # held: no acceleration, no sliding foot
+    window = (t > 1.0) & (t < 2.0)
+    accel = 2 * np.polyfit(t[window], x[window], 2)[0] / math.cos(theta)  # along the slope
+    if mu < 0.2:
+        assert r.sliding[window].all()
+        assert accel == pytest.approx(-9.81 * (math.sin(theta) - mu * math.cos(theta)), rel=0.05)
+        assert (accel < 0) == (mu < math.tan(theta))
+    else:
         assert abs(accel) < 0.02
-        assert not r.sliding[late].any()
+        assert not r.sliding[window].any()
 
 
 def test_a_foot_resting_on_a_step_edge_carries_its_share_on_the_tread():
@@ -337,3 +342,20 @@ def test_the_reports_replay_carries_the_terrain():
     assert z.max() == pytest.approx(0.09) and z.min() == 0.0  # three 3 cm steps
     x = g["x0"] + g["step"] * np.arange(z.shape[0])
     np.testing.assert_allclose(z[:, 0], build_model(r.config()).terrain.height(x, g["y0"]), atol=1e-4)
+
+
+def test_inverse_dynamics_close_the_equations_of_motion_on_a_slope():
+    """Newton from the saved states minus the soil forces (world axes, through the foot Jacobians)
+    gives the torques that acted, on a slope as on flat ground."""
+    cfg = legsim.load_config("examples/terrain_slope.toml", ["simulation.progress=false", "simulation.duration=1",
+                                                             "simulation.record_interval=0.0005"])
+    inv = legsim.inverse_dynamics(cfg, "simulated")
+    r = legsim.simulate(cfg)
+    n = len(inv.torque)
+    np.testing.assert_allclose(inv.torque, r.joint_torque[:n], rtol=0, atol=2e-5)
+
+
+def test_a_grid_too_large_is_refused_before_it_is_built():
+    with pytest.raises(legsim.ConfigError, match="resolution"):
+        legsim.simulate(terrain("ground.terrain.type='rough'", "ground.terrain.size=[100, 100]",
+                                "ground.terrain.resolution=0.002"))

@@ -151,8 +151,6 @@ class SoilLaw(_Section):
     fields given beside it win.
     """
 
-    preset: Literal["firm_ground", "dry_sand", "clay"] | None = Field(
-        None, description="a real soil's constants (see legsim.soils): firm_ground, dry_sand, clay")
 
     @model_validator(mode="before")
     @classmethod
@@ -177,6 +175,8 @@ class SoilLaw(_Section):
         description="Coulomb bound |F_t| <= mu F_n on the tangential force (the foot slides); omitted = the "
                     "paper's unbounded law",
     )
+    preset: Literal["firm_ground", "dry_sand", "clay"] | None = Field(
+        None, description="a real soil's constants (see legsim.soils): firm_ground, dry_sand, clay")
 
     @field_validator("tangential_limit", "normal_limit")
     @classmethod

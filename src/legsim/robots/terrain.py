@@ -32,6 +32,8 @@ __all__ = ["Terrain", "FLAT", "PLANE", "STEPS", "GRID", "build_terrain", "surfac
            "place_frames", "mean_clearance", "heights_from_file", "rough_heights"]
 
 FLAT, PLANE, STEPS, GRID = 0, 1, 2, 3
+#: the most heights a height field may have (MuJoCo's model holds them as float32)
+MAX_NODES = 4_000_000
 
 
 @dataclass(frozen=True)
@@ -218,6 +220,8 @@ def heights_from_file(path: Path, height_scale: float) -> np.ndarray:
     except Exception as e:  # Pillow's, NumPy's own errors for damaged files
         raise ConfigError(f"{where}: cannot read it ({type(e).__name__}: {e})") from None
     data = np.asarray(data, dtype=float)
+    if data.size > MAX_NODES:
+        raise ConfigError(f"{where}: {data.shape} heights, more than {MAX_NODES:.0e}; resample it coarser")
     if data.ndim != 2 or min(data.shape) < 2:
         raise ConfigError(f"{where}: heights must be a 2-D grid of at least 2 x 2 values, got shape {data.shape}")
     bad = np.argwhere(~np.isfinite(data))
@@ -239,6 +243,9 @@ def rough_heights(size: tuple[float, float], resolution: float, amplitude: float
     rng = np.random.default_rng(seed)
     ncol = int(round(size[0] / resolution)) + 1
     nrow = int(round(size[1] / resolution)) + 1
+    if nrow * ncol > MAX_NODES:
+        raise ConfigError(f"ground.terrain: size {list(size)} m at resolution {resolution} m is {nrow} x {ncol} "
+                          f"heights, more than {MAX_NODES:.0e}; choose a coarser resolution or a smaller size")
     yy, xx = np.meshgrid(np.linspace(0, size[1], nrow), np.linspace(0, size[0], ncol), indexing="ij")
     z = np.zeros((nrow, ncol))
     for o in range(octaves):
