@@ -359,3 +359,28 @@ def test_a_grid_too_large_is_refused_before_it_is_built():
     with pytest.raises(legsim.ConfigError, match="resolution"):
         legsim.simulate(terrain("ground.terrain.type='rough'", "ground.terrain.size=[100, 100]",
                                 "ground.terrain.resolution=0.002"))
+
+
+def test_regions_contain_their_points_and_tiles_do_not_overlap():
+    from legsim.physics.regions import region_at, soil_table
+
+    cfg = terrain("ground.soil.regions=[{rectangle=[0, 0, 1, 1]}, {rectangle=[1, 0, 2, 1]}, "
+                  "{polygon=[[0, 2], [2, 2], [0, 4]]}]").ground.soil
+    t = soil_table(cfg, 5e-4, 1.0)
+    at = lambda x, y: region_at(t.start, t.xy, x, y)  # noqa: E731
+    assert [at(0.5, 0.5), at(1.5, 0.5), at(1.0, 0.5), at(0.0, 0.0), at(2.0, 0.5), at(0.5, 1.0)] == [1, 2, 2, 1, 0, 0]
+    assert [at(0.5, 2.5), at(1.5, 3.5), at(-0.1, 3.0)] == [3, 0, 0]  # inside the triangle, beyond its slant, left
+    assert t.names == ["ground", "region 1", "region 2", "region 3"]
+
+
+def test_a_png_heightfield_reads_as_a_map(tmp_path):
+    from PIL import Image
+
+    grey = np.zeros((3, 4), dtype=np.uint8)
+    grey[0, :] = 255  # the image's top row: the largest y
+    Image.fromarray(grey).save(tmp_path / "map.png")
+    t = build_model(terrain("ground.terrain.type='heightfield'", f"ground.terrain.file='{tmp_path / 'map.png'}'",
+                            "ground.terrain.size=[3, 2]", "ground.terrain.center=[0, 0]",
+                            "ground.terrain.height_scale=0.05")).terrain
+    assert t.height(0.0, 1.0) == pytest.approx(0.05)  # top edge (y = +1) high
+    assert t.height(0.0, -1.0) == pytest.approx(0.0)
