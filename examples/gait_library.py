@@ -10,7 +10,7 @@ import argparse
 from concurrent.futures import ProcessPoolExecutor
 
 import legsim
-from legsim.gaits.cpg import DEFAULT_DUTY, PATTERNS
+from legsim.gaits.cpg import DEFAULT_DUTY, PATTERNS, phase_offsets
 
 
 def run(args: tuple[str, list[str]]) -> dict:
@@ -28,12 +28,15 @@ def main() -> None:
     a = ap.parse_args()
     with ProcessPoolExecutor(a.workers) as ex:
         rows = list(ex.map(run, [(p, a.set) for p in PATTERNS]))
-    print("| gait | commanded duty | measured duty (legs 1-4) | stride Hz | speed m/s | distance m | fell |")
-    print("|---|---|---|---|---|---|---|")
+    print("| gait | commanded duty | measured duty (legs 1-4) | commanded phase lag | measured phase lag | "
+          "stride Hz | speed m/s | distance m | fell |")
+    print("|---|---|---|---|---|---|---|---|---|")
     for r in rows:
         duty = ", ".join(f"{d:.2f}" for d in r["duty_factor"])
+        lags = ", ".join("-" if x is None else f"{x:.2f}" for x in r["phase_lag"])
+        commanded = ", ".join(f"{x:.2f}" for x in phase_offsets(r["pattern"], len(r["phase_lag"])))
         fell = f"yes, {r['fall_direction']} at {r['fell_at_s']:.1f} s" if r["fell"] else "no"
-        print(f"| {r['pattern']} | {r['duty']:.2f} | {duty} | {r['stride_frequency_hz']:.2f} | "
+        print(f"| {r['pattern']} | {r['duty']:.2f} | {duty} | {commanded} | {lags} | {r['stride_frequency_hz']:.2f} | "
               f"{r['mean_forward_speed_mps']:.3f} | {r['distance_m']:.2f} | {fell} |")
 
 

@@ -39,12 +39,21 @@ def test_duty_factor_and_stride_frequency_of_a_square_wave(duty, f):
     s = gait_statistics(t, contact, settle_time=1.0)
     assert s["stride_frequency_hz"] == pytest.approx(f, rel=1e-3)
     assert s["duty_factor"] == pytest.approx([duty] * 4, abs=0.004)
+    assert s["phase_lag"] == pytest.approx([0.0, 0.5, 0.25, 0.75], abs=0.004)
+
+
+def test_phase_lags_wrap_around_the_cycle():
+    """A leg touching down just before leg 1 lags by almost a whole cycle, not a negative one."""
+    t = np.arange(0, 8, 0.002)
+    contact = np.stack([square_contacts(t, 2.0, 0.5, lag) for lag in (0.0, 0.97, 0.03)], axis=1)
+    s = gait_statistics(t, contact, settle_time=1.0)
+    assert s["phase_lag"] == pytest.approx([0.0, 0.97, 0.03], abs=0.004)
 
 
 def test_standing_and_short_runs():
     t = np.arange(0, 3, 0.002)
     s = gait_statistics(t, np.ones((t.size, 4), bool), settle_time=1.0)
-    assert s == {"duty_factor": [1.0] * 4, "stride_frequency_hz": 0.0}
+    assert s == {"duty_factor": [1.0] * 4, "stride_frequency_hz": 0.0, "phase_lag": [None] * 4}
     # settle time beyond the end: the last half of the run is used
     s = gait_statistics(t, np.stack([square_contacts(t, 2.0, 0.5)] * 2, axis=1), settle_time=5.0)
     assert s["duty_factor"] == pytest.approx([0.5, 0.5], abs=0.01)

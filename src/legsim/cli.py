@@ -90,7 +90,9 @@ def run(
         f"{s['max_penetration_m'] * 1e3:.3f} mm, peak torque {s['peak_joint_torque_Nm']:.1f} N m"
     )
     duty = ", ".join("-" if d is None else f"{d:.2f}" for d in s["duty_factor"])
-    typer.echo(f"  duty factor per leg {duty}, stride frequency {s['stride_frequency_hz']:.2f} Hz")
+    lag = ", ".join("-" if x is None else f"{x:.2f}" for x in s.get("phase_lag") or [])
+    typer.echo(f"  duty factor per leg {duty}, stride frequency {s['stride_frequency_hz']:.2f} Hz, "
+               f"phase lag after leg 1 {lag} cycle")
     if s["fell"]:
         typer.echo(f"  fell {s['fall_direction']} at t = {s['fell_at_s']:.2f} s")
     typer.echo(f"  results in {out}/")

@@ -68,6 +68,7 @@ __all__ = [
     "steady_start",
     "mechanical_power",
     "energy_per_distance",
+    "phase_lags",
     "hip_trajectory_error",
     "slip_distance",
     "support_margin",
@@ -166,19 +167,24 @@ def gait_statistics(
 
     Returns:
         ``duty_factor``: list of L floats (None for a leg never seen);
-        ``stride_frequency_hz``: mean over the legs with a stride period, 0.0 if none has.
+        ``stride_frequency_hz``: mean over the legs with a stride period, 0.0 if none has;
+        ``phase_lag``: list of L floats in [0, 1), cycles: how long after leg 1's touchdown
+        each leg touches down, as a fraction of the mean stride period (the circular mean
+        over its touchdowns, each against leg 1's latest before it); leg 1's is 0, None
+        without a stride period or touchdowns.
     """
     time = np.asarray(time, dtype=float)
     contact = np.asarray(contact, dtype=bool)
     n_legs = contact.shape[1] if contact.ndim == 2 else 0
     if time.size < 3:
-        return {"duty_factor": [None] * n_legs, "stride_frequency_hz": 0.0}
+        return {"duty_factor": [None] * n_legs, "stride_frequency_hz": 0.0, "phase_lag": [None] * n_legs}
     dt = float(time[1] - time[0])
     i0 = steady_start(time, settle_time)
     min_samples = max(1, int(round(min_duration / dt)))
-    duty, freqs = [], []
+    duty, freqs, series = [], [], []
     for leg in range(n_legs):
         c = debounce(contact[i0:, leg], min_samples)
+        series.append(c)
         period = stride_period(c, dt)
         if period is None:
             duty.append(float(c.mean()) if c.size else None)
@@ -186,7 +192,36 @@ def gait_statistics(
         whole = int(round(int(c.size * dt / period) * period / dt))
         duty.append(float(c[:whole].mean()) if whole > 0 else float(c.mean()))
         freqs.append(1.0 / period)
-    return {"duty_factor": duty, "stride_frequency_hz": float(np.mean(freqs)) if freqs else 0.0}
+    frequency = float(np.mean(freqs)) if freqs else 0.0
+    return {"duty_factor": duty, "stride_frequency_hz": frequency,
+            "phase_lag": phase_lags(series, dt, 1.0 / frequency if frequency > 0 else None)}
+
+
+def phase_lags(series: list[np.ndarray], dt: float, period: float | None) -> list[float | None]:
+    """Per leg, the phase of its touchdowns after leg 1's, cycles in [0, 1) (see :func:`gait_statistics`).
+
+    Args:
+        series: per leg, its (debounced) contact flags, evenly sampled every ``dt`` s.
+        period: the stride period, s (None: no lags).
+    """
+    if period is None or not series:
+        return [None] * len(series)
+    downs = [np.flatnonzero(c[1:] & ~c[:-1]) + 1 for c in series]
+    ref = downs[0]
+    out: list[float | None] = []
+    for leg, d in enumerate(downs):
+        if leg == 0:
+            out.append(0.0 if ref.size else None)
+            continue
+        k = np.searchsorted(ref, d, side="right") - 1
+        d, k = d[k >= 0], k[k >= 0]
+        if d.size == 0:
+            out.append(None)
+            continue
+        angle = 2 * np.pi * np.mod((d - ref[k]) * dt / period, 1.0)
+        mean = math.atan2(np.sin(angle).mean(), np.cos(angle).mean()) / (2 * np.pi)
+        out.append(float(mean % 1.0))
+    return out
 
 
 def steady_start(time: np.ndarray, settle_time: float) -> int:
