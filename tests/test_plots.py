@@ -29,13 +29,29 @@ def test_every_figure_has_title_units_and_legend(short_run):
 
 def test_gait_diagram_bars_are_the_stance_phases(short_run):
     r = legsim.Result.load(short_run)
+    from legsim.seeing.plots import commanded_stance
+
     ax = r.plot(["gait_diagram"])["gait_diagram"].axes[0]
     bars = ax.collections
-    assert len(bars) == 4
-    for leg, coll in enumerate(bars):
-        stance = sum(p.get_extents().width for p in coll.get_paths())
-        dt = r.time[1] - r.time[0]
+    assert len(bars) == 8  # per leg: its stance, then the commanded stance
+    dt = r.time[1] - r.time[0]
+    commanded = commanded_stance(r)
+    for leg in range(4):
+        stance = sum(p.get_extents().width for p in bars[2 * leg].get_paths())
         assert stance == pytest.approx(r.contact[:, leg].sum() * dt, rel=1e-6)
+        command = sum(p.get_extents().width for p in bars[2 * leg + 1].get_paths())
+        assert command == pytest.approx(commanded[:, leg].sum() * dt, rel=1e-6)
+
+
+def test_the_commanded_stance_is_the_reference_foot_moving_back_at_the_commanded_duty():
+    """CPG walk (duty 0.75) and trot (0.7) with foot output: the stance of the reference is the commanded one."""
+    from legsim.seeing.plots import commanded_stance
+
+    for pattern, duty in (("walk", 0.75), ("trot", 0.7)):
+        r = legsim.simulate(legsim.load_config(None, ["simulation.progress=false", "simulation.duration=3",
+                                                      "gait.type='cpg'", f"gait.cpg.pattern='{pattern}'"]))
+        c = commanded_stance(r)[r.time > 1.5]
+        assert c.mean(axis=0) == pytest.approx([duty] * 4, abs=0.025)
 
 
 @pytest.mark.parametrize("fmt", ["png", "svg"])

@@ -123,20 +123,43 @@ def spine(result):
     return fig
 
 
+def _spans(t: np.ndarray, flags: np.ndarray, dt: float) -> list[tuple[float, float]]:
+    """(start, length) of each run of True in ``flags`` sampled at ``t``."""
+    edges = np.flatnonzero(np.diff(np.concatenate([[0], flags.astype(int), [0]])))
+    return [(t[a], (t[b - 1] - t[a]) + dt) for a, b in zip(edges[::2], edges[1::2])]
+
+
+def commanded_stance(result) -> np.ndarray | None:
+    """(n, L) the commanded stance of each leg: the reference foot (the forward kinematics of
+    ``joint_ref``) moving rearwards relative to its hip; None without references."""
+    from legsim.robots.kinematics import LegGeometry, forward
+
+    sig, names = result.signals, list(result.joint_names)
+    if "joint_ref" not in sig or result.time.size < 3:
+        return None
+    geom = LegGeometry.from_config(result.config().robot.legs)
+    ref = sig["joint_ref"]
+    hips = ref[:, [names.index(f"hip_{leg + 1}") for leg in range(_legs(result))]]
+    knees = ref[:, [names.index(f"knee_{leg + 1}") for leg in range(_legs(result))]]
+    x, _ = forward(geom, hips, knees)
+    return np.gradient(x, result.time, axis=0) < 0
+
+
 def gait_diagram(result):
-    """Stance bars per leg over time: the footfall pattern."""
+    """Stance bars per leg over time (the footfall pattern), under a thin bar of the commanded stance."""
     n = _legs(result)
-    fig, axes = _figure(1, "Gait diagram: stance phases (foot in the soil)", height=0.45 * n + 1)
+    fig, axes = _figure(1, "Gait diagram: stance (foot in the soil); black: commanded stance", height=0.45 * n + 1)
     ax = axes[0]
     t = result.time
     dt = np.diff(t).mean() if t.size > 1 else 0.0
+    commanded = commanded_stance(result)
     for leg in range(n):
-        c = result.contact[:, leg].astype(int)
-        edges = np.flatnonzero(np.diff(np.concatenate([[0], c, [0]])))
-        spans = [(t[a], (t[b - 1] - t[a]) + dt) for a, b in zip(edges[::2], edges[1::2])]
-        ax.broken_barh(spans, (leg + 0.6, 0.8), color=f"C{leg}", label=f"leg {leg + 1}")
+        ax.broken_barh(_spans(t, result.contact[:, leg], dt), (leg + 0.6, 0.8), color=f"C{leg}", label=f"leg {leg + 1}")
+        if commanded is not None:
+            ax.broken_barh(_spans(t, commanded[:, leg], dt), (leg + 0.45, 0.12), color="k", alpha=0.7,
+                           label="commanded stance (reference foot moving back)" if leg == 0 else None)
     ax.set_yticks(np.arange(1, n + 1), [f"leg {i}" for i in range(1, n + 1)])
-    ax.set_ylim(n + 0.5, 0.5)
+    ax.set_ylim(n + 0.5, 0.35)
     ax.set_ylabel("leg")
     ax.legend(fontsize="small", loc="upper left", bbox_to_anchor=(1.0, 1.0))
     return fig
