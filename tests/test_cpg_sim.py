@@ -30,6 +30,18 @@ def test_walk_and_trot_move_forward_with_the_commanded_duty_factor(runs, pattern
     assert s["stride_frequency_hz"] == pytest.approx(cfg.gait.cpg.frequency, rel=0.05)
 
 
+def test_the_summary_sets_the_measured_pattern_beside_the_commanded_one(runs):
+    """The walk holds its pattern (lags 0, 0.5, 0.75, 0.25 within 0.02 cycle); the errors are the
+    largest differences, on the cycle for the lags."""
+    _, r = runs["walk"]
+    s = r.summary
+    assert s["commanded_phase_lag"] == [0.0, 0.5, 0.75, 0.25] and s["commanded_duty_factor"] == 0.75
+    assert s["phase_lag"] == pytest.approx([0.0, 0.5, 0.75, 0.25], abs=0.02)
+    lag = np.array(s["phase_lag"]) - np.array(s["commanded_phase_lag"])
+    assert s["phase_lag_error"] == pytest.approx(np.abs((lag + 0.5) % 1.0 - 0.5).max())
+    assert s["duty_factor_error"] == pytest.approx(np.abs(np.array(s["duty_factor"]) - 0.75).max())
+
+
 def test_recorded_references_are_the_cpg_output(runs):
     cfg, r = runs["walk"]
     q, _ = cpg_gait(cfg).reference(r.time)

@@ -310,6 +310,12 @@ SUMMARY: dict[str, tuple[str, str]] = {
     "real_time_factor": ("-", "duration_s / wall_time_s"),
     "legsim_version": ("-", "legsim's version"),
     "mujoco_version": ("-", "MuJoCo's version"),
+    "commanded_duty_factor": ("-", "CPG gaits: the duty factor commanded (at the end of the schedule)"),
+    "commanded_phase_lag": ("cycles", "CPG gaits: the phase lags commanded, per leg"),
+    "duty_factor_error": ("-", "CPG gaits: largest |measured - commanded| duty factor over the legs (inf: a leg "
+                               "without strides)"),
+    "phase_lag_error": ("cycles", "CPG gaits: largest distance on the cycle between measured and commanded phase "
+                                  "lag over the legs (inf: a leg without strides)"),
 }
 
 #: the walk's figures up to a fall (only in the summary of a run that fell)

@@ -41,6 +41,7 @@ from legsim.errors import ConfigError, OutOfReach
 __all__ = [
     "PATTERNS",
     "DEFAULT_DUTY",
+    "commanded_pattern",
     "phase_offsets",
     "coupling_matrix",
     "Oscillators",
@@ -250,6 +251,13 @@ def _segments(cfg, n_legs: int) -> list[_Segment]:
         osc = Oscillators(f, beta, coupling_matrix(phi, cfg.coupling), 1.0, cfg.convergence, cfg.switch_steepness)
         out.append(_Segment(start, pattern, osc, phi, cfg.coupling))
     return out
+
+
+def commanded_pattern(cfg, n_legs: int) -> tuple[np.ndarray, float]:
+    """The phase lags (n_legs,), cycles, and duty factor the CPG of ``cfg`` (a
+    :class:`legsim.config.CPGConfig`) commands at the end of its schedule."""
+    last = _segments(cfg, n_legs)[-1]
+    return last.offsets.copy(), float(last.osc.duty_factor)
 
 
 class CPGGait:

@@ -49,6 +49,7 @@ from legsim.physics.native import Native
 from legsim.physics.control import JointController, acted_pd_torque_entry
 from legsim.errors import ConfigError, OutOfReach, SimulationDiverged
 from legsim.gaits.base import Gait
+from legsim.gaits.cpg import commanded_pattern
 from legsim.gaits.registry import make_gait
 from legsim.robots.model import RobotModel, build_model, model_key
 from legsim.physics.resolution import energy_threshold, soil_resolution
@@ -373,6 +374,8 @@ class Simulation:
             info["fall_direction"] = tipping_direction(robot, states, signals["time"], info["fell_at_s"])
         summary = summarize(signals, settle_time=self.gait.settle_time, joint_names=robot.joint_names,
                             gravity=cfg.simulation.gravity, **info)
+        if cfg.gait.type == "cpg":
+            summary.update(pattern_errors(summary, *commanded_pattern(cfg.gait.cpg, robot.n_legs)))
         return Result(
             signals=signals,
             joint_names=list(robot.joint_names),
@@ -738,6 +741,18 @@ class Simulation:
                 out["foot_vel"][i, leg] = vel[3:]
         out["foot_penetration"] = penetration(robot, out["foot_pos"])
         return out
+
+
+def pattern_errors(summary: dict, lags: np.ndarray, duty: float) -> dict:
+    """The commanded pattern beside the measured one: ``commanded_duty_factor``, ``commanded_phase_lag``,
+    ``duty_factor_error`` (largest |measured - commanded|) and ``phase_lag_error`` (largest distance on
+    the cycle), inf where a leg has no measured value."""
+    measured_duty, measured_lag = summary.get("duty_factor") or [], summary.get("phase_lag") or []
+    duty_err = max((abs(d - duty) if d is not None else math.inf for d in measured_duty), default=math.inf)
+    lag_err = max((min(abs(m - c) % 1.0, 1.0 - abs(m - c) % 1.0) if m is not None else math.inf
+                   for m, c in zip(measured_lag, lags)), default=math.inf)
+    return {"commanded_duty_factor": duty, "commanded_phase_lag": [float(x) for x in lags],
+            "duty_factor_error": float(duty_err), "phase_lag_error": float(lag_err)}
 
 
 def frame_sites(robot: RobotModel) -> np.ndarray:
