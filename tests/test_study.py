@@ -445,3 +445,23 @@ def test_a_point_dask_gave_up_on_is_tried_again(tmp_path):
     assert (tmp_path / "marker").exists()  # the worker did die
     assert df["status"].eq("ok").all(), df[["status", "error"]]
     assert df.set_index("gait.trot.frequency").loc[2.0, "attempts"] == 2
+
+
+def test_objective_expressions_of_metrics():
+    from legsim.studies.optimize import parse_objective
+
+    cfg = base_config()
+    obj = parse_objective("maximize distance_m - 5 * duty_factor_error - max(phase_lag_error, 0.1) / 2", cfg)
+    row = {"distance_m": 1.5, "duty_factor_error": 0.02, "phase_lag_error": 0.3}
+    assert obj.value(row) == pytest.approx(1.5 - 0.1 - 0.15)
+    assert obj.value({"distance_m": 1.0}) is None  # a metric it uses is missing: the trial fails
+    assert parse_objective("minimize abs(lateral_drift_m)", cfg).value({"lateral_drift_m": -0.2}) == 0.2
+    for bad, message in [("maximize distance_m ** 2", "use \\+ - \\* / only"),
+                         ("maximize __import__('os')", "only abs"),
+                         ("maximize distance_m +", "not an expression"),
+                         ("maximize distance_m + nosuch", "unknown metric 'nosuch'"),
+                         ("maximize distance_m * status", "status is not a number"),
+                         ("maximize 'a'", "is not a number"),
+                         ("maximize distance_m if fell else 0", "use metric names")]:
+        with pytest.raises(legsim.ConfigError, match=message):
+            parse_objective(bad, cfg)

@@ -17,6 +17,7 @@ large as the number of workers and evaluated in parallel.
 
 from __future__ import annotations
 
+import ast
 import math
 import operator
 import re
@@ -35,8 +36,71 @@ _OPS = {"==": operator.eq, "!=": operator.ne, "<=": operator.le, ">=": operator.
 
 @dataclass(frozen=True)
 class Objective:
-    direction: str  # "minimize" or "maximize"
+    """What a study optimises: ``direction`` ("minimize" or "maximize") of ``name``, a metric or an
+    arithmetic expression of metrics (``+ - * /``, numbers, ``abs``, ``min``, ``max``)."""
+
+    direction: str
     name: str
+
+    def value(self, row: dict):
+        """The objective for a run's summary row: a number, or None where a metric it uses is missing
+        or not a number (the trial fails, naming the metric)."""
+        return _evaluate(ast.parse(self.name, mode="eval").body, row)
+
+
+_BINARY = {ast.Add: operator.add, ast.Sub: operator.sub, ast.Mult: operator.mul, ast.Div: operator.truediv}
+_CALLS = {"abs": abs, "min": min, "max": max}
+
+
+def _evaluate(node, row: dict):
+    if isinstance(node, ast.Constant):
+        return node.value
+    if isinstance(node, ast.Name):
+        v = row.get(node.id)
+        return v if isinstance(v, (int, float)) and not isinstance(v, bool) else None
+    if isinstance(node, ast.UnaryOp):
+        v = _evaluate(node.operand, row)
+        return None if v is None else -v
+    if isinstance(node, ast.BinOp):
+        a, b = _evaluate(node.left, row), _evaluate(node.right, row)
+        if a is None or b is None:
+            return None
+        try:
+            return _BINARY[type(node.op)](a, b)
+        except ZeroDivisionError:
+            return math.inf
+    if isinstance(node, ast.Call):
+        args = [_evaluate(a, row) for a in node.args]
+        return None if any(a is None for a in args) else _CALLS[node.func.id](*args)
+    raise TypeError(type(node).__name__)  # (parse_objective admits nothing else)
+
+
+def _expression_names(text: str, what: str) -> list[str]:
+    """The metric names an objective expression uses; ConfigError if it is not one."""
+    try:
+        tree = ast.parse(text, mode="eval")
+    except SyntaxError:
+        raise ConfigError(f"{what} {text!r}: not an expression of metrics; write e.g. \"maximize distance_m\" or "
+                          "\"maximize distance_m - 5 * duty_factor_error\"") from None
+    names = []
+    for node in ast.walk(tree):
+        if isinstance(node, ast.Name):
+            names.append(node.id)
+        elif isinstance(node, ast.Call):
+            if not (isinstance(node.func, ast.Name) and node.func.id in _CALLS and not node.keywords):
+                raise ConfigError(f"{what} {text!r}: only abs(), min() and max() may be called")
+        elif isinstance(node, ast.Constant):
+            if not isinstance(node.value, (int, float)) or isinstance(node.value, bool):
+                raise ConfigError(f"{what} {text!r}: {node.value!r} is not a number")
+        elif isinstance(node, ast.BinOp):
+            if type(node.op) not in _BINARY:
+                raise ConfigError(f"{what} {text!r}: use + - * / only")
+        elif isinstance(node, ast.UnaryOp):
+            if not isinstance(node.op, ast.USub):
+                raise ConfigError(f"{what} {text!r}: use + - * / only")
+        elif not isinstance(node, (ast.Expression, ast.Load, ast.operator, ast.unaryop)):
+            raise ConfigError(f"{what} {text!r}: use metric names, numbers, + - * / and abs(), min(), max()")
+    return [n for n in names if n not in _CALLS]
 
 
 @dataclass(frozen=True)
@@ -79,15 +143,18 @@ def _check_name(name: str, config, what: str) -> None:
 
 
 def parse_objective(text: str, config) -> Objective:
-    """``"minimize NAME"`` or ``"maximize NAME"``."""
-    parts = text.split()
+    """``"minimize EXPR"`` or ``"maximize EXPR"``: EXPR a metric name, or an expression of them
+    (``+ - * /``, numbers, ``abs``, ``min``, ``max``), e.g. ``maximize distance_m - 5 * duty_factor_error``."""
+    parts = text.split(maxsplit=1)
     if len(parts) != 2 or parts[0] not in ("minimize", "maximize"):
         raise ConfigError(f'--objective {text!r}: write "minimize NAME" or "maximize NAME"')
-    _check_name(parts[1], config, "--objective")
-    if parts[1] == "status":
-        raise ConfigError(f"--objective {text!r}: status is not a number; optimise a metric and constrain the "
-                          'status instead, e.g. --constraint "fell == false"')
-    return Objective(parts[0], parts[1])
+    expression = parts[1].strip()
+    for name in _expression_names(expression, "--objective"):
+        _check_name(name, config, "--objective")
+        if name == "status":
+            raise ConfigError(f"--objective {text!r}: status is not a number; optimise a metric and constrain the "
+                              'status instead, e.g. --constraint "fell == false"')
+    return Objective(parts[0], expression)
 
 
 def parse_constraint(text: str, config) -> Constraint:
@@ -245,7 +312,7 @@ def optimize(config, params, objective: Objective, constraints=(), trials: int =
                     remaining += 1
                 continue
             stalls = 0
-            value = row.get(objective.name)
+            value = objective.value(row)
             broken = [c.text for c in constraints if not c.holds(row)]
             for key in ("status", "error", "distance_m", "fell"):
                 if row.get(key) is not None:
