@@ -172,3 +172,21 @@ def test_offline_references_out_of_reach_fall_back_to_the_stepper(make_config):
     r = sim.run()
     assert r.status == "error" and r.time[-1] == pytest.approx(0.5, abs=0.003)
 
+
+
+def test_the_resolved_configuration_holds_the_commanded_duty_factor(tmp_path):
+    """Left out, the duty factor is the pattern's, written in the run's config.toml; a pattern set
+    with --set or --param takes its own; a schedule entry keeps gait.cpg's if given, else its pattern's."""
+    from legsim.config import apply_overrides, config_to_toml
+    import tomllib
+
+    cfg = legsim.load_config("examples/cpg_walk_trot.toml", ["simulation.progress=false"])
+    assert cfg.gait.cpg.duty_factor == 0.75 and cfg.gait.cpg.schedule[0].duty_factor == 0.7
+    text = config_to_toml(cfg)
+    assert tomllib.loads(text)["gait"]["cpg"]["duty_factor"] == 0.75
+    point = apply_overrides(tomllib.loads(text), ["gait.cpg.pattern=pace"])  # a sweep point on the resolved config
+    assert legsim.config.config_from_dict(point, "point").gait.cpg.duty_factor == DEFAULT_DUTY["pace"]
+    given = legsim.load_config("examples/cpg_walk_trot.toml", ["gait.cpg.duty_factor=0.65"])
+    assert given.gait.cpg.schedule[0].duty_factor == 0.65
+    both = legsim.load_config(None, ["gait.cpg.duty_factor=0.5", "gait.cpg.pattern=walk"])
+    assert both.gait.cpg.duty_factor == 0.5  # a field set beside the pattern wins, in either order

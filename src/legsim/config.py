@@ -417,6 +417,30 @@ class CPGConfig(_Section):
     def _pattern(cls, v: str) -> str:
         return _check_pattern(v)
 
+    @model_validator(mode="before")
+    @classmethod
+    def _commanded_duty(cls, data):
+        """A duty factor left out is the pattern's (legsim.gait_presets), written out explicitly;
+        a schedule entry's left out is gait.cpg's if that is given, else its own pattern's."""
+        from legsim.gait_presets import PATTERN_PRESETS
+
+        if not isinstance(data, dict):
+            return data
+        given = data.get("duty_factor")
+        schedule = []
+        for entry in data.get("schedule") or []:  # an entry without one keeps gait.cpg's, else its pattern's
+            if isinstance(entry, dict) and entry.get("duty_factor") is None:
+                preset = PATTERN_PRESETS.get(entry.get("pattern"))
+                duty = given if given is not None else (preset or {}).get("duty_factor")
+                entry = {**entry, "duty_factor": duty}
+            schedule.append(entry)
+        data = {**data, "schedule": schedule} if "schedule" in data else dict(data)
+        if given is None:
+            preset = PATTERN_PRESETS.get(data.get("pattern", "trot"))
+            if preset is not None:
+                data["duty_factor"] = preset["duty_factor"]
+        return data
+
     @field_validator("schedule")
     @classmethod
     def _increasing(cls, v: list[ScheduleEntry]) -> list[ScheduleEntry]:
@@ -603,8 +627,9 @@ def apply_overrides(data: dict[str, Any], overrides: list[str] | tuple[str, ...]
     import copy
 
     out = copy.deepcopy(data)
-    # a preset first, so that a field set beside it wins whatever the order
-    overrides = sorted(overrides, key=lambda item: not item.split("=", 1)[0].strip().endswith(".preset"))
+    # a preset (or a CPG pattern, which selects its preset) first, so that a field set beside
+    # it wins whatever the order
+    overrides = sorted(overrides, key=lambda item: not item.split("=", 1)[0].strip().endswith((".preset", "cpg.pattern")))
     for item in overrides:
         if "=" not in item:
             raise ConfigError(f"override {item!r} must look like path.to.field=value")
@@ -623,7 +648,21 @@ def apply_overrides(data: dict[str, Any], overrides: list[str] | tuple[str, ...]
         node[keys[-1]] = _parse_value(text.strip())
         if keys[-1] == "preset":
             _expand_preset(node, force=True)
+        elif keys[-2:] == ["cpg", "pattern"]:
+            _expand_pattern(node, force=True)
     return out
+
+
+def _expand_pattern(section: dict, force: bool = False) -> None:
+    """Set a ``[gait.cpg]`` section's fields from its pattern's preset (all if ``force``, else the missing)."""
+    from legsim.gait_presets import PATTERN_PRESETS
+
+    for key, value in PATTERN_PRESETS.get(section.get("pattern", "trot"), {}).items():
+        if key == "duty_factor":  # resolved by CPGConfig (with the schedule's): here only forgotten if forced
+            if force:
+                section[key] = None
+        elif force or section.get(key) is None:
+            section[key] = value
 
 
 def _expand_preset(section: dict, force: bool = False) -> None:
@@ -655,6 +694,7 @@ def load_config(
     source = "defaults"
     defaults = _plain(Config().model_dump(mode="python"))
     defaults.pop("base_dir")
+    defaults["gait"]["cpg"].pop("duty_factor")  # (the default CPG's resolved one: a file's pattern picks its own)
     base = Path.cwd()
     if path is not None:
         p = Path(path)
@@ -677,6 +717,9 @@ def load_config(
         soil = (data.get("ground") or {}).get("soil")
         if isinstance(soil, dict):  # the file's preset, before the defaults fill the fields it leaves out
             _expand_preset(soil)
+        cpg = (data.get("gait") or {}).get("cpg")
+        if isinstance(cpg, dict):  # the same for its CPG pattern
+            _expand_pattern(cpg)
     data = apply_overrides(_merge(defaults, data), overrides)
     data.setdefault("base_dir", str(base))
     if overrides:

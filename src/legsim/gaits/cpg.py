@@ -36,6 +36,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from legsim.config import PATTERN_NAMES
+from legsim.gait_presets import PATTERN_PRESETS
 from legsim.errors import ConfigError, OutOfReach
 
 __all__ = [
@@ -89,7 +90,7 @@ PATTERNS = {"walk": _walk, "trot": _trot, "pace": _pace, "bound": _bound, "gallo
 assert tuple(PATTERNS) == PATTERN_NAMES  # the configuration's vocabulary
 
 #: duty factor of each pattern when the configuration gives none
-DEFAULT_DUTY = {"walk": 0.75, "trot": 0.7, "pace": 0.6, "bound": 0.5, "gallop": 0.45}
+DEFAULT_DUTY = {pattern: preset["duty_factor"] for pattern, preset in PATTERN_PRESETS.items()}
 
 
 def phase_offsets(pattern: str, n_legs: int) -> np.ndarray:
