@@ -115,6 +115,10 @@ def test_pattern_library_offsets_and_errors():
     assert phase_offsets("bound", 4).tolist() == [0, 0, 0.5, 0.5]
     assert phase_offsets("walk", 4).tolist() == [0, 0.5, 0.75, 0.25]  # LF, RF, LH, RH: lateral sequence
     assert phase_offsets("trot", 6).tolist() == [0, 0.5, 0.5, 0, 0, 0.5]  # hexapod tripod
+    assert phase_offsets("tripod", 6).tolist() == [0, 0.5, 0.5, 0, 0, 0.5]
+    np.testing.assert_allclose(phase_offsets("wave", 6), [0, 1 / 2, 5 / 6, 1 / 3, 2 / 3, 1 / 6])
+    np.testing.assert_allclose(phase_offsets("ripple", 6), [0, 1 / 2, 2 / 3, 1 / 6, 1 / 3, 5 / 6])
+    np.testing.assert_allclose(phase_offsets("ripple", 4), phase_offsets("trot", 4))
     walk6 = phase_offsets("walk", 6)
     assert sorted(np.round(walk6, 6)) == sorted(np.round(np.arange(6) / 6, 6))  # a wave, 1/6 apart
     with pytest.raises(legsim.ConfigError, match="valid patterns: walk, trot, pace, bound, gallop"):

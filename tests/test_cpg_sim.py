@@ -113,16 +113,19 @@ def test_steady_table_is_one_periodic_stride(tmp_path):
 
 def test_gait_command_errors(tmp_path):
     res = CliRunner().invoke(app, ["gait", "amble", "--out", str(tmp_path / "x.csv")])
-    assert res.exit_code == 2 and "valid patterns: walk, trot, pace, bound, gallop" in res.output
+    assert res.exit_code == 2 and "valid patterns: walk, trot, pace, bound, gallop, tripod, wave, ripple" in res.output
     res = CliRunner().invoke(app, ["gait", "trot", "--duty", "1.2", "--out", str(tmp_path / "x.csv")])
     assert res.exit_code == 2 and "gait.cpg.duty_factor" in res.output
 
 
-def test_hexapod_tripod_walks(make_config):
-    cfg = make_config("robot.body.layout=chain", "robot.legs.n_legs=6", "robot.body.n_blocks=3",
-                      "gait.type=cpg", "gait.cpg.pattern=trot", "simulation.duration=4")
+@pytest.mark.parametrize("legs,pattern", [(6, "tripod"), (6, "wave"), (6, "ripple"), (8, "ripple")])
+def test_more_legs_walk_a_metre_in_ten_seconds(make_config, legs, pattern):
+    cfg = make_config("robot.body.layout=chain", f"robot.legs.n_legs={legs}", f"robot.body.n_blocks={legs // 2}",
+                      "gait.type=cpg", f"gait.cpg.pattern={pattern}", "simulation.duration=10")
     s = legsim.simulate(cfg).summary
-    assert s["status"] == "ok" and s["distance_m"] > 0.5 and len(s["duty_factor"]) == 6
+    assert s["status"] == "ok" and not s["fell"] and s["distance_m"] > 1.0 and len(s["duty_factor"]) == legs
+    if pattern == "ripple" and legs == 6:  # it holds its pattern
+        assert s["phase_lag_error"] < 0.05 and s["duty_factor_error"] < 0.05
 
 
 class FailingGait:

@@ -348,7 +348,7 @@ class TrotConfig(_Section):
 
 
 #: the CPG's gait patterns (their phase lags are legsim.gaits.cpg.PATTERNS)
-PATTERN_NAMES = ("walk", "trot", "pace", "bound", "gallop")
+PATTERN_NAMES = ("walk", "trot", "pace", "bound", "gallop", "tripod", "wave", "ripple")
 
 
 def _check_pattern(v: str) -> str:
@@ -376,7 +376,8 @@ class ScheduleEntry(_Section):
 class CPGConfig(_Section):
     """Coupled Hopf oscillators (Righetti-Ijspeert) driving the legs; see legsim.gaits.cpg."""
 
-    pattern: str = Field("trot", description="walk, trot, pace, bound or gallop")
+    pattern: str = Field("trot", description="walk, trot, pace, bound, gallop; for more legs also tripod, wave, "
+                                              "ripple")
     frequency: float = Field(2.0, gt=0, description="stride frequency, Hz")
     duty_factor: float | None = Field(
         None, gt=0, lt=1, description="fraction of the cycle in stance; omitted = the pattern's default"

@@ -19,4 +19,7 @@ PATTERN_PRESETS: dict[str, dict] = {
     "pace": {"duty_factor": 0.6},
     "bound": {"duty_factor": 0.5},
     "gallop": {"duty_factor": 0.45},
+    "tripod": {"duty_factor": 0.6},
+    "wave": {"duty_factor": 0.8},
+    "ripple": {"duty_factor": 0.65},
 }

@@ -85,8 +85,19 @@ def _gallop(n_legs: int) -> np.ndarray:
     return np.array([0.0, 0.1, 0.6, 0.5])
 
 
-#: name -> function n_legs -> (n_legs,) phase lags in cycles (leg order 1, 2, ...)
-PATTERNS = {"walk": _walk, "trot": _trot, "pace": _pace, "bound": _bound, "gallop": _gallop}
+def _ripple(n_legs: int) -> np.ndarray:
+    # Each side a metachronal wave from the back to the front, its legs 1 / (pairs) of a
+    # cycle apart; left and right half a cycle apart (for four legs: the trot).
+    pairs = n_legs // 2
+    p, s = np.arange(n_legs) // 2, np.arange(n_legs) % 2
+    return np.mod((pairs - 1 - p) / pairs + 0.5 * s, 1.0)
+
+
+#: name -> function n_legs -> (n_legs,) phase lags in cycles (leg order 1, 2, ...). For more
+#: legs: ``tripod`` is the trot's alternation (legs 1, 4, 5 against 2, 3, 6 on a hexapod),
+#: ``wave`` the walk's lateral-sequence wave (one leg at a time, back to front, left then right)
+PATTERNS = {"walk": _walk, "trot": _trot, "pace": _pace, "bound": _bound, "gallop": _gallop,
+            "tripod": _trot, "wave": _walk, "ripple": _ripple}
 assert tuple(PATTERNS) == PATTERN_NAMES  # the configuration's vocabulary
 
 #: duty factor of each pattern when the configuration gives none
