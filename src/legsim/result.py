@@ -23,7 +23,7 @@ import numpy as np
 
 from legsim.errors import OutputError
 
-__all__ = ["Result", "Status", "Summary", "SUMMARY", "FALL_SUMMARY", "PEAK_WINDOW", "SIGNALS", "summarize", "fall_time", "json_ready", "format_value"]
+__all__ = ["Result", "Status", "Summary", "SUMMARY", "FALL_SUMMARY", "CPG_SUMMARY", "PEAK_WINDOW", "SIGNALS", "summarize", "fall_time", "json_ready", "format_value"]
 
 #: name -> (shape, unit, meaning); n = samples, J = leg joints, S = spine hinges, L = legs
 SIGNALS: dict[str, tuple[str, str, str]] = {
@@ -310,12 +310,16 @@ SUMMARY: dict[str, tuple[str, str]] = {
     "real_time_factor": ("-", "duration_s / wall_time_s"),
     "legsim_version": ("-", "legsim's version"),
     "mujoco_version": ("-", "MuJoCo's version"),
-    "commanded_duty_factor": ("-", "CPG gaits: the duty factor commanded (at the end of the schedule)"),
-    "commanded_phase_lag": ("cycles", "CPG gaits: the phase lags commanded, per leg"),
-    "duty_factor_error": ("-", "CPG gaits: largest |measured - commanded| duty factor over the legs (inf: a leg "
-                               "without strides)"),
-    "phase_lag_error": ("cycles", "CPG gaits: largest distance on the cycle between measured and commanded phase "
-                                  "lag over the legs (inf: a leg without strides)"),
+}
+
+#: the commanded pattern beside the measured one (only in the summary of a CPG run)
+CPG_SUMMARY: dict[str, tuple[str, str]] = {
+    "commanded_duty_factor": ("-", "the duty factor commanded (at the end of the schedule)"),
+    "commanded_phase_lag": ("cycles", "the phase lags commanded, per leg"),
+    "duty_factor_error": ("-", "largest |measured - commanded| duty factor over the legs (inf: a leg without "
+                               "strides)"),
+    "phase_lag_error": ("cycles", "largest distance on the cycle between measured and commanded phase lag over the "
+                                  "legs (inf: a leg without strides)"),
 }
 
 #: the walk's figures up to a fall (only in the summary of a run that fell)

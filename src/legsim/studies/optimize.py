@@ -123,14 +123,16 @@ class Constraint:
 def metric_names(config) -> list[str]:
     """Every scalar a run's summary has for this configuration (objective / constraint names)."""
     from legsim.analysis.metrics import METRICS
-    from legsim.result import FALL_SUMMARY, SUMMARY
+    from legsim.result import CPG_SUMMARY, FALL_SUMMARY, SUMMARY
 
     n_legs = config.robot.legs.n_legs
     joints = [f"{j}_{i}" for i in range(1, n_legs + 1) for j in ("hip", "knee")]
     textual = {"name", "status", "error", "fall_direction", "mujoco_warnings", "legsim_version", "mujoco_version",
                "metrics_window_s"}
-    base = [k for k in SUMMARY if k not in textual] + list(FALL_SUMMARY) + ["stride_frequency_hz", *METRICS]
-    per_leg = [f"{k}_{i}" for k in ("duty_factor", "slip_m", "hip_trajectory_error_m") for i in range(1, n_legs + 1)]
+    base = ([k for k in SUMMARY if k not in textual] + list(FALL_SUMMARY) + ["stride_frequency_hz", *METRICS]
+            + [k for k in CPG_SUMMARY if k != "commanded_phase_lag"])
+    per_leg = [f"{k}_{i}" for k in ("duty_factor", "phase_lag", "slip_m", "hip_trajectory_error_m")
+               for i in range(1, n_legs + 1)]
     per_joint = [f"{k}_{j}" for k in ("joint_peak_torque_Nm", "joint_rms_torque_Nm", "joint_peak_power_W",
                                        "joint_rms_power_W") for j in joints]
     return base + per_leg + per_joint + ["status"]
