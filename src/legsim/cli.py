@@ -446,6 +446,10 @@ def optimize(
     constraint: Annotated[
         Optional[list[str]], typer.Option("--constraint", help='"NAME OP VALUE", e.g. "fell == false" (repeatable)')
     ] = None,
+    scenario: Annotated[
+        Optional[list[str]], typer.Option("--scenario", help='"NAME=path=value;..." every trial also runs; its '
+                                                             'metrics are NAME_metric (repeatable)')
+    ] = None,
     trials: Annotated[int, typer.Option("--trials", "-n", min=1, help="total trials in the study")] = 50,
     sampler: Annotated[str, typer.Option("--sampler", help="tpe or cmaes")] = "tpe",
     storage: Annotated[Optional[str], typer.Option("--storage", help="Optuna storage URL (default sqlite in OUT)")] = None,
@@ -460,23 +464,24 @@ def optimize(
     """Optimise configuration fields with Optuna; resumable; writes the best config and a history plot."""
     from legsim.studies.executors import make_executor
     from legsim.studies.optimize import optimize as run_optimize
-    from legsim.studies.optimize import parse_constraint, parse_objective
+    from legsim.studies.optimize import parse_constraint, parse_objective, parse_scenario
     from legsim.studies.sweep import parse_param, resolve_params
 
     def show(number, row):
-        value = row.get(obj.name)
+        value = obj.value(row)
         shown = "-" if value is None else f"{value:.5g}" if isinstance(value, float) else str(value)
         typer.echo(f"  trial {number:4d} {row.get('status', '?'):8s} {obj.name} = {shown}", err=True)
 
     try:
         cfg = load_config(config, set_ or [])
         params = resolve_params([parse_param(p) for p in param])
-        obj = parse_objective(objective, cfg)
-        cons = [parse_constraint(c, cfg) for c in constraint or []]
+        scenarios = [parse_scenario(sc, cfg) for sc in scenario or []]
+        obj = parse_objective(objective, cfg, scenarios)
+        cons = [parse_constraint(c, cfg, scenarios) for c in constraint or []]
         with make_executor(workers, scheduler) as ex:
             typer.echo(f"optimising {obj.direction} {obj.name} over {', '.join(p.path for p in params)} "
                        f"on {ex.describe()}", err=True)
-            st = run_optimize(cfg, params, obj, cons, trials, out, storage, study, sampler, seed, ex, show)
+            st = run_optimize(cfg, params, obj, cons, trials, out, storage, study, sampler, seed, ex, show, scenarios)
     except LegsimError as err:
         _fail(err)
     from optuna.trial import TrialState

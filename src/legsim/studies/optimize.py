@@ -29,7 +29,8 @@ from legsim.errors import ConfigError, LegsimError
 from legsim.result import Status
 from legsim.rundir import check_directory
 
-__all__ = ["Objective", "Constraint", "parse_objective", "parse_constraint", "metric_names", "optimize"]
+__all__ = ["Objective", "Constraint", "Scenario", "parse_objective", "parse_constraint", "parse_scenario", "run_scenarios",
+           "metric_names", "optimize"]
 
 _OPS = {"==": operator.eq, "!=": operator.ne, "<=": operator.le, ">=": operator.ge, "<": operator.lt, ">": operator.gt}
 
@@ -120,7 +121,43 @@ class Constraint:
             return False
 
 
-def metric_names(config) -> list[str]:
+@dataclass(frozen=True)
+class Scenario:
+    """A variant every trial also runs: the point with ``overrides`` on top (e.g. another soil). Its
+    metrics join the trial's row as ``NAME_metric`` (``coulomb_distance_m``) for the objective and
+    the constraints."""
+
+    name: str
+    overrides: tuple[str, ...]
+    text: str
+
+
+def parse_scenario(text: str, config) -> Scenario:
+    """``"NAME=path=value[;path=value ...]"``; the overrides are checked on ``config`` now."""
+    from legsim.config import apply_overrides, config_from_dict, config_to_toml
+
+    name, _, rest = text.partition("=")
+    name = name.strip()
+    if not re.fullmatch(r"[a-z][a-z0-9]*", name) or not rest.strip():
+        raise ConfigError(f'--scenario {text!r}: write "NAME=path=value[;path=value ...]" with NAME lowercase '
+                          'letters and digits, e.g. "coulomb=ground.soil.friction=0.5"')
+    overrides = tuple(o.strip() for o in rest.split(";") if o.strip())
+    config_from_dict(apply_overrides(tomllib.loads(config_to_toml(config)), list(overrides)), f"--scenario {name}")
+    return Scenario(name, overrides, text)
+
+
+def run_scenarios(bases: list[tuple[str, str]], point: dict) -> dict:
+    """One trial in a worker: the point on the base (``bases[0]``, name "") and on each scenario's
+    base TOML, the scenarios' rows merged in as ``NAME_key``. Never raises (rows, as run_point)."""
+    from legsim.studies.sweep import run_point
+
+    row = run_point(bases[0][1], point)
+    for name, toml_text in bases[1:]:
+        row.update({f"{name}_{k}": v for k, v in run_point(toml_text, point).items()})
+    return row
+
+
+def metric_names(config, scenarios=()) -> list[str]:
     """Every scalar a run's summary has for this configuration (objective / constraint names)."""
     from legsim.analysis.metrics import METRICS
     from legsim.result import CPG_SUMMARY, FALL_SUMMARY, SUMMARY
@@ -135,16 +172,17 @@ def metric_names(config) -> list[str]:
                for i in range(1, n_legs + 1)]
     per_joint = [f"{k}_{j}" for k in ("joint_peak_torque_Nm", "joint_rms_torque_Nm", "joint_peak_power_W",
                                        "joint_rms_power_W") for j in joints]
-    return base + per_leg + per_joint + ["status"]
+    names = base + per_leg + per_joint + ["status"]
+    return names + [f"{sc.name}_{n}" for sc in scenarios for n in names]
 
 
-def _check_name(name: str, config, what: str) -> None:
-    valid = metric_names(config)
+def _check_name(name: str, config, what: str, scenarios=()) -> None:
+    valid = metric_names(config, scenarios)
     if name not in valid:
         raise ConfigError(f"{what}: unknown metric {name!r}; valid names: {', '.join(valid)}")
 
 
-def parse_objective(text: str, config) -> Objective:
+def parse_objective(text: str, config, scenarios=()) -> Objective:
     """``"minimize EXPR"`` or ``"maximize EXPR"``: EXPR a metric name, or an expression of them
     (``+ - * /``, numbers, ``abs``, ``min``, ``max``), e.g. ``maximize distance_m - 5 * duty_factor_error``."""
     parts = text.split(maxsplit=1)
@@ -152,20 +190,20 @@ def parse_objective(text: str, config) -> Objective:
         raise ConfigError(f'--objective {text!r}: write "minimize NAME" or "maximize NAME"')
     expression = parts[1].strip()
     for name in _expression_names(expression, "--objective"):
-        _check_name(name, config, "--objective")
-        if name == "status":
+        _check_name(name, config, "--objective", scenarios)
+        if name == "status" or name.endswith("_status") and name[: -len("_status")] in {sc.name for sc in scenarios}:
             raise ConfigError(f"--objective {text!r}: status is not a number; optimise a metric and constrain the "
                               'status instead, e.g. --constraint "fell == false"')
     return Objective(parts[0], expression)
 
 
-def parse_constraint(text: str, config) -> Constraint:
+def parse_constraint(text: str, config, scenarios=()) -> Constraint:
     """``"NAME OP VALUE"`` with OP in == != < <= > >=."""
     m = re.fullmatch(r"\s*([\w.]+)\s*(==|!=|<=|>=|<|>)\s*(.+?)\s*", text)
     if not m:
         raise ConfigError(f'--constraint {text!r}: write "NAME OP VALUE", e.g. "fell == false"')
     name, op, raw = m.groups()
-    _check_name(name, config, "--constraint")
+    _check_name(name, config, "--constraint", scenarios)
     try:
         value = tomllib.loads(f"v = {raw}")["v"]
     except tomllib.TOMLDecodeError:
@@ -188,7 +226,7 @@ def _sampler(name: str, seed: int):
 
 def optimize(config, params, objective: Objective, constraints=(), trials: int = 50, out: str | Path = "out/opt",
              storage: str | None = None, study_name: str = "legsim", sampler: str = "tpe", seed: int = 0,
-             executor=None, progress=None):
+             executor=None, progress=None, scenarios=()):
     """Run (or resume) an Optuna study; write the best configuration and a history plot.
 
     Args:
@@ -198,6 +236,7 @@ def optimize(config, params, objective: Objective, constraints=(), trials: int =
         trials: total number of trials in the study (finished ones count when resuming).
         storage: Optuna storage URL; default ``sqlite:///OUT/study.db``.
         progress: optional callable(trial_number, row) after each trial.
+        scenarios: :class:`Scenario` list every trial also runs (:func:`parse_scenario`).
 
     Returns:
         The ``optuna.Study``.
@@ -218,6 +257,10 @@ def optimize(config, params, objective: Objective, constraints=(), trials: int =
     base = config_to_toml(config)
     definition = {"params": [p.text for p in params], "objective": f"{objective.direction} {objective.name}",
                   "constraints": [c.text for c in constraints], "sampler": sampler, "seed": seed}
+    if scenarios:
+        definition["scenarios"] = [sc.text for sc in scenarios]
+    bases = [("", base)] + [(sc.name, config_to_toml(config_from_dict(
+        apply_overrides(tomllib.loads(base), list(sc.overrides)), f"--scenario {sc.name}"))) for sc in scenarios]
     identity = study_hash(base, definition)
     try:
         study = optuna.create_study(study_name=study_name, storage=storage, direction=objective.direction,
@@ -287,7 +330,8 @@ def optimize(config, params, objective: Objective, constraints=(), trials: int =
                 point = {k: trial.params[k] for k in dist}
                 asked += 1
                 try:
-                    pending[ex.submit(run_point, base, point, None)] = trial
+                    pending[ex.submit(run_scenarios, bases, point) if scenarios else
+                            ex.submit(run_point, base, point, None)] = trial
                 except Exception as e:  # the pool broke (a worker died) before it took this trial
                     lost_cause = f"{type(e).__name__}: {e}"
                     lost = trial.user_attrs.get("worker_lost", 0) + 1
@@ -319,9 +363,12 @@ def optimize(config, params, objective: Objective, constraints=(), trials: int =
             for key in ("status", "error", "distance_m", "fell"):
                 if row.get(key) is not None:
                     trial.set_user_attr(key, row[key])
-            if row.get("status") in (Status.INVALID, Status.ERROR, Status.DIVERGED) or broken or not _finite(value):
-                reason = row.get("error") or (f"constraint {broken[0]!r} not met" if broken else
-                                              f"{objective.name} = {value!r} is not a finite number")
+            failed = [prefix for prefix in [""] + [f"{sc.name}_" for sc in scenarios]
+                      if row.get(f"{prefix}status") in (Status.INVALID, Status.ERROR, Status.DIVERGED)]
+            if failed or broken or not _finite(value):
+                reason = ((row.get(f"{failed[0]}error") or f"{failed[0] or 'the'} run failed") if failed else
+                          f"constraint {broken[0]!r} not met" if broken else
+                          f"{objective.name} = {value!r} is not a finite number")
                 trial.set_user_attr("failed_because", reason)
                 study.tell(trial, state=TrialState.FAIL)
             else:
