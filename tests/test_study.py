@@ -465,3 +465,43 @@ def test_objective_expressions_of_metrics():
                          ("maximize distance_m if fell else 0", "use metric names")]:
         with pytest.raises(legsim.ConfigError, match=message):
             parse_objective(bad, cfg)
+
+
+def test_scenarios_run_every_trial_on_a_variant_too(tmp_path):
+    """Each trial runs its point on the base and on each scenario; the scenario's metrics join the
+    row as NAME_metric (the same run as a direct simulation of the variant), the objective and the
+    constraints may name them, and a variant that fails fails the trial."""
+    from optuna.trial import TrialState
+
+    from legsim.studies.optimize import optimize, parse_constraint, parse_objective, parse_scenario
+
+    cfg = base_config()
+    coulomb = parse_scenario("coulomb=ground.soil.friction=0.5", cfg)
+    assert coulomb.overrides == ("ground.soil.friction=0.5",)
+    obj = parse_objective("maximize min(distance_m, coulomb_distance_m)", cfg, [coulomb])
+    cons = [parse_constraint("coulomb_fell == false", cfg, [coulomb])]
+    with LocalExecutor(1) as ex:
+        study = optimize(cfg, [parse_param("gait.trot.frequency=1.8,2.2")], obj, cons, trials=2,
+                         out=tmp_path / "opt", executor=ex, seed=0, scenarios=[coulomb])
+    done = [t for t in study.trials if t.state == TrialState.COMPLETE]
+    assert len(done) == 2
+    for t in done:
+        f = t.params["gait.trot.frequency"]
+        paper = "examples/paper_quadruped.toml"
+        base = legsim.simulate(legsim.load_config(paper, [*BASE, f"gait.trot.frequency={f}"])).summary
+        variant = legsim.simulate(legsim.load_config(paper, [*BASE, f"gait.trot.frequency={f}",
+                                                             "ground.soil.friction=0.5"])).summary
+        assert t.value == min(base["distance_m"], variant["distance_m"])
+    # a step the soil cannot be resolved with: the variant is "unresolved", and so is not a result
+    broken = parse_scenario("bad=simulation.timestep=0.05;simulation.record_interval=0.05", cfg)
+    with LocalExecutor(1) as ex:
+        study = optimize(cfg, [parse_param("gait.trot.frequency=2.0")], parse_objective("maximize distance_m", cfg),
+                         trials=1, out=tmp_path / "bad", executor=ex, scenarios=[broken])
+    assert study.trials[0].state == TrialState.FAIL
+    assert "too stiff for simulation.timestep" in study.trials[0].user_attrs["failed_because"]
+    for bad, message in [("Coulomb=ground.soil.friction=0.5", "NAME lowercase"),
+                         ("x=nosuch.field=1", "unknown field"), ("x=", "NAME lowercase")]:
+        with pytest.raises(legsim.ConfigError, match=message):
+            parse_scenario(bad, cfg)
+    with pytest.raises(legsim.ConfigError, match="unknown metric 'coulomb_distance_m'"):
+        parse_objective("maximize coulomb_distance_m", cfg)  # no such scenario

@@ -364,7 +364,8 @@ def optimize(config, params, objective: Objective, constraints=(), trials: int =
                 if row.get(key) is not None:
                     trial.set_user_attr(key, row[key])
             failed = [prefix for prefix in [""] + [f"{sc.name}_" for sc in scenarios]
-                      if row.get(f"{prefix}status") in (Status.INVALID, Status.ERROR, Status.DIVERGED)]
+                      if row.get(f"{prefix}status") in (Status.INVALID, Status.ERROR, Status.DIVERGED,
+                                                         Status.UNRESOLVED)]
             if failed or broken or not _finite(value):
                 reason = ((row.get(f"{failed[0]}error") or f"{failed[0] or 'the'} run failed") if failed else
                           f"constraint {broken[0]!r} not met" if broken else
