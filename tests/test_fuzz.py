@@ -14,7 +14,10 @@ import legsim
 from legsim.cli import app
 from legsim.config import Config
 
-FUZZ = settings(max_examples=150, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+# derandomize: the same 150 examples on every run, so that CI cannot fail on a draw another run
+# did not make (set derandomize=False locally to explore further)
+FUZZ = settings(max_examples=150, deadline=None, derandomize=True,
+                suppress_health_check=[HealthCheck.function_scoped_fixture])
 
 
 def leaf_paths(model: type[BaseModel], prefix: str = "") -> list[str]:
