@@ -54,7 +54,7 @@ from legsim.gaits.registry import make_gait
 from legsim.robots.model import RobotModel, build_model, model_key
 from legsim.physics.resolution import energy_threshold, soil_resolution
 from legsim.result import PEAK_WINDOW, Result, Status, fall_time, summarize
-from legsim.physics.soil import SoilParams, spring_energy, spring_energy_kernel
+from legsim.physics.soil import SoilParams, spring_energy_kernel
 
 __all__ = ["simulate", "Simulation", "initial_state", "PEAK_WINDOW", "UNRESOLVED_SHARE"]
 
@@ -297,7 +297,7 @@ class Simulation:
         n = outcome.n_samples
         if compiled:
             signals = {name: getattr(recording_, name)[:n] for name in _RECORDED}
-            signals["foot_penetration"] = penetration(robot, signals["foot_pos"])
+            signals["foot_penetration"] = np.maximum(0.0, -signals["foot_pos"][..., 2])
             signals["joint_ref"] = recording_.refs[:n]
             states = recording_.states[:n]
         else:
@@ -312,10 +312,8 @@ class Simulation:
             signals.pop("soil_region", None)
         if len(robot.soil_frames):
             signals.update(soil_frames(robot, states))
-            # along each foot's soil frame normal: the tread's or, against a step, the riser's
-            rel = signals["foot_pos"] - signals["soil_frame_origin"]
-            signals["foot_penetration"] = np.maximum(0.0, -np.einsum("nla,nla->nl", rel,
-                                                                     signals["soil_frame_axes"][..., 2]))
+            signals["foot_penetration"] = frame_penetration(signals["foot_pos"], signals["soil_frame_origin"],
+                                                            signals["soil_frame_axes"])
         wall = _time.perf_counter() - wall0  # stepping and signal reconstruction
         simulated = float(signals["time"][-1]) if signals["time"].size else 0.0
         if refused:
@@ -739,7 +737,7 @@ class Simulation:
             for leg, site in enumerate(robot.foot_sites):
                 mujoco.mj_objectVelocity(m, d, mujoco.mjtObj.mjOBJ_SITE, site, vel, 0)
                 out["foot_vel"][i, leg] = vel[3:]
-        out["foot_penetration"] = penetration(robot, out["foot_pos"])
+        out["foot_penetration"] = np.maximum(0.0, -out["foot_pos"][..., 2])  # (on terrain: along the frames, later)
         return out
 
 
@@ -763,13 +761,10 @@ def frame_sites(robot: RobotModel) -> np.ndarray:
     return np.array([m.site(f"soil_frame_{leg + 1}").id for leg in range(robot.n_legs)], dtype=np.int64)
 
 
-def penetration(robot: RobotModel, foot_pos: np.ndarray) -> np.ndarray:
-    """(n, L) depth of the feet in the ground along its local normal, m (>= 0): ``(h(x, y) - z) n_z``,
-    the distance to the tangent plane under the foot."""
-    if robot.terrain.flat:
-        return np.maximum(0.0, -foot_pos[..., 2])
-    s = robot.terrain.normal(foot_pos[..., 0], foot_pos[..., 1])[..., 2]
-    return np.maximum(0.0, (robot.terrain.height(foot_pos[..., 0], foot_pos[..., 1]) - foot_pos[..., 2]) * s)
+def frame_penetration(foot_pos: np.ndarray, origin: np.ndarray, axes: np.ndarray) -> np.ndarray:
+    """(n, L) depth of the feet along their soil frames' normals, m (>= 0): on terrain the tread's
+    or, against a step, the riser's (``origin`` (n, L, 3), ``axes`` (n, L, 3, 3) from :func:`soil_frames`)."""
+    return np.maximum(0.0, -np.einsum("nla,nla->nl", foot_pos - origin, axes[..., 2]))
 
 
 def soil_frames(robot: RobotModel, states: np.ndarray) -> dict[str, np.ndarray]:
@@ -897,7 +892,7 @@ class _EnergyMonitor:
     """
 
     def __init__(self, m, d, robot, params: SoilParams, soil: SoilContact | None, table=None):
-        self.m, self.d, self.p, self.soil = m, d, params, soil
+        self.m, self.d, self.soil = m, d, soil
         self.e0 = None
         self.worst = 0.0
         self.threshold = energy_threshold(robot, m)
@@ -907,7 +902,6 @@ class _EnergyMonitor:
         saturating = any(math.isfinite(p.t_limit[0]) or math.isfinite(p.t_limit[1]) or math.isfinite(p.n_limit[1])
                          for p in every)
         self.enabled = soil is None or not saturating
-        self.per_foot = table is not None and table.has_regions
 
     def energy(self) -> float:
         m, d = self.m, self.d
@@ -915,11 +909,8 @@ class _EnergyMonitor:
         mujoco.mj_energyVel(m, d)
         e = float(d.energy[0] + d.energy[1])
         if self.soil is not None:
-            if self.per_foot:  # each foot on its own soil
-                b = self.soil.buffers
-                e += spring_energy_kernel(b.pos, b.stored, b.was, b.prm)
-            else:
-                e += spring_energy(self.soil.positions(), self.soil.stored_anchor(), self.soil.in_contact(), self.p)
+            b = self.soil.buffers  # (each foot on its own soil's constants, as the engine counts it)
+            e += spring_energy_kernel(b.pos, b.stored, b.was, b.prm)
         return e
 
     def created(self, work: float) -> float:
