@@ -384,3 +384,21 @@ def test_a_png_heightfield_reads_as_a_map(tmp_path):
                             "ground.terrain.height_scale=0.05")).terrain
     assert t.height(0.0, 1.0) == pytest.approx(0.05)  # top edge (y = +1) high
     assert t.height(0.0, -1.0) == pytest.approx(0.0)
+
+
+def test_a_foot_leaving_the_height_field_ends_the_run_as_an_error(tmp_path):
+    """Beyond the grid MuJoCo has no ground: a run whose feet walk off it is not ok (status error,
+    exit 3, the time named)."""
+    np.save(tmp_path / "small.npy", np.zeros((5, 5)))
+    over = ["ground.terrain.type='heightfield'", f"ground.terrain.file='{tmp_path / 'small.npy'}'",
+            "ground.terrain.size=[0.8, 1.0]", "ground.terrain.center=[0.1, 0]", "simulation.duration=3"]
+    r = CliRunner().invoke(app, ["run", "examples/paper_quadruped.toml", "--out", str(tmp_path / "out"),
+                                 *sum((["--set", o] for o in over), [])])
+    assert r.exit_code == 3, r.output
+    assert "a foot left the height field at t = " in r.output and "enlarge ground.terrain.size" in r.output
+    s = legsim.Result.load(tmp_path / "out").summary
+    assert s["status"] == "error"
+    inside = legsim.simulate(legsim.load_config("examples/paper_quadruped.toml", [
+        "simulation.progress=false", *over[:2], "ground.terrain.size=[8, 3]", "ground.terrain.center=[2.5, 0]",
+        "simulation.duration=1"]))
+    assert inside.status == "ok"

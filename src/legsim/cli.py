@@ -110,6 +110,9 @@ def run(
     if result.status == Status.UNRESOLVED:
         typer.echo(f"error: {s['error']}", err=True)
         raise typer.Exit(5)
+    if result.status == Status.ERROR:  # (a run that ended without an exception but is not a result)
+        typer.echo(f"error: {s['error']}", err=True)
+        raise typer.Exit(3)
 
 
 @app.command()

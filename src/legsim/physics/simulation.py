@@ -315,6 +315,9 @@ class Simulation:
             signals["foot_penetration"] = frame_penetration(signals["foot_pos"], signals["soil_frame_origin"],
                                                             signals["soil_frame_axes"])
         wall = _time.perf_counter() - wall0  # stepping and signal reconstruction
+        feet = signals["foot_pos"]
+        left = robot.terrain.outside(feet[..., 0], feet[..., 1]).any(axis=1)
+        off_grid = float(signals["time"][np.argmax(left)]) if left.any() else None
         simulated = float(signals["time"][-1]) if signals["time"].size else 0.0
         if refused:
             status, error = Status.UNRESOLVED, resolution.message
@@ -338,6 +341,11 @@ class Simulation:
                      f"{outcome.unresolved_impulse:.3g} N s in all, more than {100 * UNRESOLVED_SHARE:g} % of the "
                      f"weight's impulse; try a smaller simulation.timestep, or ground.soil.friction instead of "
                      f"ground.soil.tangential_limit")
+        elif off_grid is not None:
+            status = Status.ERROR
+            error = (f"a foot left the height field at t = {off_grid:.3f} s (there MuJoCo has no ground and the "
+                     "soil only continues the border cells); enlarge ground.terrain.size or move "
+                     "ground.terrain.center")
         elif outcome.fell_at is not None:
             status, error = Status.FELL, None
         else:

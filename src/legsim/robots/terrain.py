@@ -61,6 +61,16 @@ class Terrain:
         """Surface height under world points (x, y) (arrays of one shape), m."""
         return surface_many(self.kind, self.prm, self.grid, np.asarray(x, float), np.asarray(y, float))[..., 0]
 
+    def outside(self, x, y) -> np.ndarray:
+        """Whether world points (x, y) lie beyond a height field's grid (where MuJoCo has no
+        ground and the feet's surface only continues the border cells); False for the other kinds."""
+        x, y = np.asarray(x, float), np.asarray(y, float)
+        if self.kind != GRID:
+            return np.zeros(np.broadcast(x, y).shape, dtype=bool)
+        x0, y0, dx, dy = self.prm
+        nrow, ncol = self.grid.shape
+        return (x < x0) | (x > x0 + (ncol - 1) * dx) | (y < y0) | (y > y0 + (nrow - 1) * dy)
+
     def normal(self, x, y) -> np.ndarray:
         """Unit normals (..., 3) of the surface under (x, y)."""
         return surface_many(self.kind, self.prm, self.grid, np.asarray(x, float), np.asarray(y, float))[..., 1:]
