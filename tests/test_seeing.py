@@ -208,3 +208,4 @@ def test_report_embeds_the_runs_own_video_whatever_its_name(short_run, tmp_path)
     from legsim.seeing.video import run_video
 
     assert run_video(run) == own
+

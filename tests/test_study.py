@@ -505,3 +505,18 @@ def test_scenarios_run_every_trial_on_a_variant_too(tmp_path):
             parse_scenario(bad, cfg)
     with pytest.raises(legsim.ConfigError, match="unknown metric 'coulomb_distance_m'"):
         parse_objective("maximize coulomb_distance_m", cfg)  # no such scenario
+
+
+def test_a_spawned_process_knows_it_is_one():
+    """The check that refuses to start workers inside a worker: false here (where the alias
+    __mp_main__, once multiprocessing is loaded, is this process's own main module), true in a
+    spawned process."""
+    import multiprocessing as mp
+    from concurrent.futures import ProcessPoolExecutor
+
+    from legsim.processes import in_spawned_process
+
+    mp.get_context("spawn")
+    assert not in_spawned_process()
+    with ProcessPoolExecutor(1, mp_context=mp.get_context("spawn")) as pool:
+        assert pool.submit(in_spawned_process).result(timeout=120)

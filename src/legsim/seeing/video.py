@@ -28,6 +28,7 @@ from pathlib import Path
 import numpy as np
 
 from legsim.errors import LegsimError
+from legsim.processes import in_spawned_process
 
 __all__ = ["VideoError", "FrameRenderer", "frame_times", "render_frames", "render_workers", "write_video",
            "footprints", "CHUNK_FRAMES", "VIDEO_RECORD", "record_video", "run_video"]
@@ -274,7 +275,7 @@ def _render_parallel(result, times, n, width, height, speed, arrow_length, bar):
     from concurrent.futures import ProcessPoolExecutor
     from concurrent.futures.process import BrokenProcessPool
 
-    if mp.parent_process() is not None and mp.current_process().name != "MainProcess":
+    if in_spawned_process():  # (re-)importing the script that started it: starting workers here never ends
         raise VideoError("a spawned process tried to render a video in parallel: the script that renders "
                          'must start under `if __name__ == "__main__":` (the rendering workers are spawned '
                          "and import it again)")

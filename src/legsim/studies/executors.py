@@ -18,6 +18,8 @@ import multiprocessing
 import os
 from concurrent import futures
 
+from legsim.processes import in_spawned_process
+
 __all__ = ["make_executor", "LocalExecutor", "DaskExecutor", "exit_with_parent"]
 
 
@@ -51,7 +53,7 @@ class LocalExecutor(_Executor):
     kind = "local"
 
     def __init__(self, workers: int | None = None):
-        if multiprocessing.parent_process() is not None and multiprocessing.current_process().name != "MainProcess":
+        if in_spawned_process():
             from legsim.errors import LegsimError
 
             raise LegsimError(
