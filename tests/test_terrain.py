@@ -402,3 +402,12 @@ def test_a_foot_leaving_the_height_field_ends_the_run_as_an_error(tmp_path):
         "simulation.progress=false", *over[:2], "ground.terrain.size=[8, 3]", "ground.terrain.center=[2.5, 0]",
         "simulation.duration=1"]))
     assert inside.status == "ok"
+
+
+def test_a_heightfield_file_too_large_is_refused_naming_it(tmp_path, monkeypatch):
+    import legsim.robots.terrain as terrain_module
+
+    monkeypatch.setattr(terrain_module, "MAX_NODES", 10)
+    np.save(tmp_path / "big.npy", np.zeros((4, 4)))
+    with pytest.raises(legsim.ConfigError, match=r"big.npy.*\(4, 4\) heights, more than 1e\+01; resample it coarser"):
+        terrain_module.heights_from_file(tmp_path / "big.npy", 1.0)
