@@ -111,6 +111,10 @@ class LegsConfig(_Section):
     hip_range: Interval | None = Field(None, description="hip limits [low, high], rad")
     knee_range: Interval | None = Field(None, description="knee limits [low, high], rad")
     armature: float = Field(0.0, ge=0, description="rotor inertia added at each joint, kg m^2")
+    dof: Literal[2, 3] = Field(2, description="joints per leg: 2 (hip flexion, knee) or 3 (hip abduction/adduction "
+                                              "about the body axis, hip flexion, knee); an imported robot's come from "
+                                              "its mapping")
+    abduction_range: Interval | None = Field(None, description="3-DOF legs: hip abduction limits [low, high], rad")
 
     @field_validator("n_legs")
     @classmethod
@@ -119,19 +123,72 @@ class LegsConfig(_Section):
             raise ValueError(f"legs come in left/right pairs: n_legs must be even, got {v}")
         return v
 
-    @field_validator("hip_range", "knee_range")
+    @field_validator("hip_range", "knee_range", "abduction_range")
     @classmethod
     def _range(cls, v: Interval | None) -> Interval | None:
         return None if v is None else _check_interval(v, "range")
 
 
+class LegMapping(_Section):
+    """One leg of an imported robot: its joints and its foot."""
+
+    joints: list[str] = Field(..., min_length=2, max_length=3,
+                              description="the file's joint names from hip to knee: [hip flexion, knee] or [hip "
+                                          "abduction, hip flexion, knee]")
+    foot: str = Field(..., min_length=1, description="the file's site or body that is the foot")
+    foot_offset: tuple[float, float, float] = Field(
+        (0.0, 0.0, 0.0), description="the foot's contact point in that site's or body's frame, m")
+
+
+class MappingConfig(_Section):
+    """How an imported robot's parts are legsim's: which joints make each leg, which point is its foot."""
+
+    legs: list[LegMapping] = Field(default_factory=list, description="the legs in legsim's order: pairs from the "
+                                   "front, left first (1 front left, 2 front right, 3 ...)")
+    base: str | None = Field(None, description="the trunk body; omitted = the body of the file's free joint")
+    actuators: Literal["legsim", "file"] = Field(
+        "legsim", description="legsim: PD actuators with control.* gains; file: the gains and torque limits of the "
+                              "file's position actuators on the mapped joints (replaced by legsim's with them)")
+
+
 class RobotConfig(_Section):
+    source: Literal["builtin", "mjcf", "urdf"] = Field(
+        "builtin", description="builtin: legsim's robot of body and legs; mjcf or urdf: the robot in file, with "
+                               "mapping")
+    file: str | None = Field(None, description="mjcf/urdf: the robot's file, relative to the config's directory")
     body: BodyConfig = BodyConfig()
     legs: LegsConfig = LegsConfig()
+    mapping: MappingConfig = MappingConfig()
+
+    @model_validator(mode="after")
+    def _imported(self) -> "RobotConfig":
+        if self.source == "builtin":
+            if self.mapping.legs:
+                raise ValueError('robot.mapping: the built-in robot takes no mapping; set robot.source = "mjcf" or '
+                                 '"urdf" with robot.file, or remove [robot.mapping]')
+            return self
+        if not self.file:
+            raise ValueError(f'robot.source = "{self.source}" needs robot.file, the robot\'s {self.source.upper()} '
+                             "file")
+        legs = self.mapping.legs
+        if not legs or len(legs) % 2:
+            raise ValueError(f"robot.mapping.legs: an imported robot needs its legs mapped in left/right pairs "
+                             f"(an even number, at least 2), got {len(legs)}")
+        dof = {len(leg.joints) for leg in legs}
+        if len(dof) > 1:
+            raise ValueError(f"robot.mapping.legs: every leg needs the same number of joints, got "
+                             f"{[len(leg.joints) for leg in legs]}")
+        names = [j for leg in legs for j in leg.joints]
+        twice = sorted({j for j in names if names.count(j) > 1})
+        if twice:
+            raise ValueError(f"robot.mapping.legs: joint {twice[0]!r} is mapped to more than one place")
+        # the leg count and joints per leg are the mapping's (robot.legs' own values are for the built-in robot)
+        return self.model_copy(update={"legs": self.legs.model_copy(update={"n_legs": len(legs),
+                                                                             "dof": dof.pop()})})
 
     @model_validator(mode="after")
     def _layout_legs(self) -> "RobotConfig":
-        if self.body.layout in ("grid", "rigid") and self.legs.n_legs != 4:
+        if self.source == "builtin" and self.body.layout in ("grid", "rigid") and self.legs.n_legs != 4:
             raise ValueError(
                 f"the {self.body.layout} layout carries exactly 4 legs, got legs.n_legs = "
                 f"{self.legs.n_legs}; use body.layout = \"chain\" for other leg counts"
@@ -348,10 +405,11 @@ class PartialGainsConfig(_Section):
 
 
 class ControlConfig(_Section):
+    abduction: GainsConfig = GainsConfig(kp=600.0, kd=15.0, torque_limit=100.0)
     hip: GainsConfig = GainsConfig(kp=600.0, kd=15.0, torque_limit=100.0)
     knee: GainsConfig = GainsConfig(kp=600.0, kd=15.0, torque_limit=100.0)
     joints: dict[str, PartialGainsConfig] = Field(
-        default_factory=dict, description="per-joint overrides, keyed hip_1, knee_3, ..."
+        default_factory=dict, description="per-joint overrides, keyed hip_1, knee_3, abd_2, ..."
     )
 
 
@@ -364,6 +422,7 @@ class PostureConfig(_Section):
     """Nominal joint angles in legsim's convention (see README), rad."""
 
     hip: float = Field(0.5, description="hip angle from the downward vertical, rad, + = foot forward")
+    abduction: float = Field(0.0, description="3-DOF legs: hip abduction angle, rad, + = foot to the left (+y)")
     knee: float | None = Field(
         None, description="knee angle, rad; omitted = the angle that puts the foot under the hip"
     )
@@ -446,6 +505,8 @@ class CPGConfig(_Section):
         "rear ones (linear over the leg pairs, body_height their mean): a pitch of the trunk, m"
     )
     foot_offset: float = Field(-0.01, description="foot output: foot x ahead of the hip at mid-stride, m")
+    stance_width: float = Field(0.0, description="foot output, 3-DOF legs: every foot this far outward (away from "
+                                                 "the body's midline) of where it stands at the leg's zero pose, m")
     ramp_time: float = Field(1.0, ge=0, description="output amplitudes ramp up smoothly over this time, s")
     initial_phases: Literal["pattern", "random"] = Field(
         "pattern", description="oscillators start on the pattern, or at random phases (seeded)"
@@ -808,4 +869,6 @@ def config_to_toml(config: Config) -> str:
     table = data.get("gait", {}).get("table")
     if table is not None:  # keep the written config runnable from anywhere
         table["file"] = str(config.resolve_path(table["file"]).resolve())
+    if config.robot.file is not None:
+        data["robot"]["file"] = str(config.resolve_path(config.robot.file).resolve())
     return "# resolved legsim configuration: every field, defaults included\n" + tomli_w.dumps(data)

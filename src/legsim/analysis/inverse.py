@@ -194,7 +194,7 @@ def inverse_dynamics(config, mode: str = "simulated") -> InverseResult:
 
         air = config.model_copy(update={"simulation": config.simulation.model_copy(update={"ground": False})})
         robot = build_model(air)
-        gait = make_gait(air, robot.joint_names)
+        gait = make_gait(air, robot)
         h = config.simulation.record_interval
         t = np.arange(int(round(config.simulation.duration / h)) + 1) * h
         q, dq = gait.reference(t)

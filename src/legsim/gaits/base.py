@@ -47,15 +47,26 @@ def nominal_posture(posture, legs) -> tuple[float, float]:
 
     Args:
         posture: :class:`legsim.config.PostureConfig`.
-        legs: :class:`legsim.config.LegsConfig` (segment lengths, knee direction).
+        legs: the legs' :class:`legsim.robots.kinematics.LegGeometry` (segment lengths, knee
+            direction), or a :class:`legsim.config.LegsConfig`; None for legs without closed-form
+            kinematics, which then need ``gait.posture.knee``.
     """
-    hip = posture.hip if legs.knee == "forward" else -posture.hip
+    if legs is not None and hasattr(legs, "upper_length"):
+        from legsim.robots.kinematics import LegGeometry
+
+        legs = LegGeometry.from_config(legs)
+    knee_dir = "forward" if legs is None else legs.knee
+    hip = posture.hip if knee_dir == "forward" else -posture.hip
     if posture.knee is not None:
         return hip, posture.knee
-    s = legs.upper_length * math.sin(hip) / legs.lower_length
+    if legs is None:
+        raise ConfigError("gait.posture.knee: this robot's legs are not of legsim's form (hip and knee about -y, "
+                          "foot below the knee), so the knee that puts the foot under the hip is not known; give "
+                          "gait.posture.knee")
+    s = legs.upper * math.sin(hip) / legs.lower
     if abs(s) > 1:
         raise ConfigError(
             f"gait.posture.hip = {posture.hip}: the foot cannot be put under the hip with "
-            f"upper/lower lengths {legs.upper_length}/{legs.lower_length} m; give gait.posture.knee"
+            f"upper/lower lengths {legs.upper}/{legs.lower} m; give gait.posture.knee"
         )
     return hip, -math.asin(s) - hip

@@ -6,6 +6,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from legsim.robots.kinematics import joint_role
+
 __all__ = ["StandGait", "TrotGait", "trot_phase_offsets"]
 
 
@@ -16,6 +18,7 @@ class StandGait:
     joint_names: tuple[str, ...]
     hip: float
     knee: float
+    abduction: float = 0.0
     settle_time = 0.0  # s: steady from the start
     online = False
 
@@ -24,7 +27,8 @@ class StandGait:
 
     def reference(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         t = np.asarray(t, dtype=float)
-        q = np.array([self.hip if n.startswith("hip") else self.knee for n in self.joint_names])
+        value = {"hip": self.hip, "knee": self.knee, "abd": self.abduction}
+        q = np.array([value[joint_role(n)] for n in self.joint_names])
         return np.broadcast_to(q, (t.size, q.size)).copy(), np.zeros((t.size, q.size))
 
 
@@ -55,7 +59,7 @@ class TrotGait:
         stance: hip = hip0 + a A cos(pi s),   knee = knee0
         swing:  hip = hip0 - a A cos(pi s),   knee = knee0 + sigma a A_lift sin^2(pi s)
 
-    so the foot pushes back in stance and swings forward with the knee flexed
+    (a three-joint leg holds its abduction), so the foot pushes back in stance and swings forward with the knee flexed
     (``sigma = -1`` for a forward knee, +1 backward). Positions and rates are
     continuous. Diagonal legs (1-4, 2-3) share a phase, the pairs are half a
     cycle apart. At t = 0 the references equal the posture with zero rate, so a
@@ -71,6 +75,7 @@ class TrotGait:
     hip_amplitude: float
     knee_lift: float
     ramp_time: float
+    abduction: float = 0.0
     online = False
 
     def stepper(self, dt: float) -> None:
@@ -83,7 +88,8 @@ class TrotGait:
 
     def reference(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         t = np.asarray(t, dtype=float)[:, None]
-        n_legs = len(self.joint_names) // 2
+        roles = [joint_role(n) for n in self.joint_names]
+        n_legs = roles.count("hip")
         f, beta = self.frequency, self.duty_factor
         u = np.mod(f * t + trot_phase_offsets(n_legs)[None, :] / (2 * np.pi), 1.0)
         a, da = _ramp(t, self.ramp_time)
@@ -99,8 +105,9 @@ class TrotGait:
         dbump = np.where(stance, 0.0, np.pi * np.sin(2 * np.pi * s) * ds)
         knee = self.knee0 + lift * a * bump
         dknee = lift * (da * bump + a * dbump)
-        q = np.empty((t.shape[0], 2 * n_legs))
-        dq = np.empty_like(q)
-        q[:, 0::2], q[:, 1::2] = hip, knee
-        dq[:, 0::2], dq[:, 1::2] = dhip, dknee
+        q = np.full((t.shape[0], len(roles)), self.abduction)  # (3-joint legs: the abduction is held)
+        dq = np.zeros_like(q)
+        dof = len(roles) // n_legs
+        q[:, dof - 2::dof], q[:, dof - 1::dof] = hip, knee
+        dq[:, dof - 2::dof], dq[:, dof - 1::dof] = dhip, dknee
         return q, dq

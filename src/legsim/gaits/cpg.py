@@ -343,7 +343,14 @@ class CPGGait:
       ``x_f = x0 + a (S / 2) x``, ``z_f = -H + a (C (y-)^2 - D (y+)^2)`` (step
       length S, clearance C, stance depth D, body height H, ``y+ = max(y, 0)``),
       turned into joint angles by
-      :func:`legsim.robots.kinematics.inverse`.
+      :func:`legsim.robots.kinematics.inverse`; on three-joint legs also
+      ``y_f = +-W`` (``stance_width``, outward), by
+      :func:`legsim.robots.kinematics.inverse_3d`. Legs without closed-form
+      kinematics (an imported robot's of another form) are solved by ``solver``
+      (:class:`legsim.robots.numeric_legs.NumericLegs`), their targets relative to
+      where each foot stands at the leg's zero pose, laterally.
+
+    A three-joint leg's abduction is held at ``abd0`` by the joint output.
 
     Stance (``y > 0``) moves the foot from front to back. The oscillator state is
     explicit: :meth:`stepper` returns an object that owns it and advances it one
@@ -356,23 +363,41 @@ class CPGGait:
         geometry: :class:`legsim.robots.kinematics.LegGeometry` of every leg.
         hip0, knee0: nominal posture of the joint output, rad (gait.posture).
         timestep: integration step of :meth:`reference`, s.
+        abd0: three-joint legs: the abduction the joint output holds, rad.
+        solver: legs without closed-form kinematics (``geometry`` None): their numeric
+            inverse kinematics, for the foot output.
     """
 
-    def __init__(self, joint_names, cfg, geometry, hip0: float, knee0: float, timestep: float):
+    def __init__(self, joint_names, cfg, geometry, hip0: float, knee0: float, timestep: float,
+                 abd0: float = 0.0, solver=None):
+        from legsim.robots.kinematics import joint_role
+
         self.joint_names = tuple(joint_names)
         self.cfg = cfg
         # Only contact feedback makes the references depend on the run: without it the
         # offline :meth:`reference` is the stepper's sequence exactly (same steps, read at
         # the grid points), so the run can take it whole and step compiled.
         self.online = bool(cfg.feedback)
-        self.n_legs = len(self.joint_names) // 2
+        self.n_legs = sum(joint_role(n) == "hip" for n in self.joint_names)
+        self.dof = len(self.joint_names) // self.n_legs
         self.geometry = geometry
-        self.hip0, self.knee0 = hip0, knee0
+        self.solver = solver
+        self.hip0, self.knee0, self.abd0 = hip0, knee0, abd0
         self.timestep = timestep
         self.segments = _segments(cfg, self.n_legs)
         self._offline_run = None  # (stepper, angles, rates) of the offline integration so far
-        self.knee_sign = -1.0 if geometry.knee == "forward" else 1.0
+        self.knee_sign = -1.0 if geometry is None or geometry.knee == "forward" else 1.0
+        #: three-joint legs: each foot's lateral target from the hip, m (outward: left legs +y)
+        self.lateral = [(1.0 if i % 2 == 0 else -1.0) * cfg.stance_width for i in range(self.n_legs)]
         if cfg.output == "foot":
+            if cfg.stance_width != 0.0 and self.dof != 3:
+                raise ConfigError(f"gait.cpg.stance_width = {cfg.stance_width}: a lateral foot target needs "
+                                  "three-joint legs (robot.legs.dof = 3); set it to 0")
+            if geometry is None and solver is None:
+                raise ConfigError("gait.cpg.output = \"foot\": this robot's legs have no closed-form kinematics "
+                                  "and no numeric solver was given; use output = \"joint\"")
+            if solver is not None:  # the numeric solve starts from the posture (and so picks its knee branch)
+                solver.last[:] = ([abd0] if self.dof == 3 else []) + [hip0, knee0]
             self._check_reach()
 
     @property
@@ -399,7 +424,7 @@ class CPGGait:
         time it is asked for. Transients beyond the limit cycle stop a run with
         status "error" (see :meth:`legsim.physics.simulation.Simulation.run`).
         """
-        from legsim.robots.kinematics import inverse
+        from legsim.robots.kinematics import inverse, inverse_3d
 
         theta = np.linspace(0.0, 2 * math.pi, 721)
         x, y = np.cos(theta), np.sin(theta)
@@ -409,7 +434,12 @@ class CPGGait:
                 xs = path.x0 + x * path.half
                 zs = path.clearance * np.minimum(y, 0) ** 2 - path.depth * np.maximum(y, 0) ** 2
                 for leg in range(1, self.n_legs + 1):
-                    inverse(self.geometry, xs, zs - path.heights[leg - 1], leg=leg)
+                    if self.geometry is None:
+                        self.solver.check_reach(leg - 1, xs, self.lateral[leg - 1], zs - path.heights[leg - 1])
+                    elif self.dof == 3:
+                        inverse_3d(self.geometry, xs, self.lateral[leg - 1], zs - path.heights[leg - 1], leg=leg)
+                    else:
+                        inverse(self.geometry, xs, zs - path.heights[leg - 1], leg=leg)
         except OutOfReach:
             horizon = self.settle_time + 2.0 / min(seg.osc.frequency for seg in self.segments)
             st = self.stepper(max(self.timestep, 1e-3))
@@ -618,25 +648,30 @@ class CPGStepper:
         else:
             a, da = 1.0, 0.0
         q, dq = [], []
+        three = gait.dof == 3
         if cfg.output == "joint":
             A, lift = cfg.hip_amplitude, gait.knee_sign * cfg.knee_lift
             for z, dz in zip(Z, dZ):
                 x, y = z.real, z.imag
                 ym = y if y < 0.0 else 0.0
                 dym = dz.imag if y < 0.0 else 0.0
+                if three:
+                    q.append(gait.abd0)
+                    dq.append(0.0)
                 q.append(gait.hip0 + a * A * x)
                 dq.append(A * (da * x + a * dz.real))
                 q.append(gait.knee0 + lift * a * ym * ym)
                 dq.append(lift * (da * ym * ym + 2 * a * ym * dym))
             return q, dq
         geo = gait.geometry
-        L1, L2 = geo.upper, geo.lower
         path, rate = self._path_at(t)
         half, C, D, heights, x0 = path.values()
         dhalf, dC, dD, dheights, dx0 = rate.values() if rate is not None else (0.0, 0.0, 0.0, None, 0.0)
-        lo, hi = geo.reach
-        lo2, hi2 = lo * lo, hi * hi
-        sgn = -1.0 if geo.knee == "forward" else 1.0
+        if geo is not None:
+            L1, L2 = geo.upper, geo.lower
+            lo, hi = geo.reach
+            lo2, hi2 = lo * lo, hi * hi
+            sgn = -1.0 if geo.knee == "forward" else 1.0
         for i, (z, dz) in enumerate(zip(Z, dZ)):
             x, y = z.real, z.imag
             ym = y if y < 0.0 else 0.0
@@ -650,6 +685,19 @@ class CPGStepper:
             if rate is not None:  # blending between two parts of the schedule
                 vx += dx0 + a * dhalf * x
                 vz += -dheights[i] + a * (dC * ym * ym - dD * yp * yp)
+            if geo is None:  # numeric inverse kinematics
+                qi, dqi = gait.solver.solve(i, t, (px, gait.lateral[i], pz), (vx, 0.0, vz))
+                q += qi
+                dq += dqi
+                continue
+            if three:  # the abduction turns the leg's plane through the target (x, W, z): the plane's (x, -r)
+                py = gait.lateral[i]
+                r2 = py * py + pz * pz
+                q.append(math.atan2(py, -pz))
+                dq.append(py * vz / r2)  # (the lateral target is constant)
+                r = math.sqrt(r2)
+                vz = -pz * vz / r  # d(-r)/dt
+                pz = -r
             d2 = px * px + pz * pz
             if d2 > hi * hi * (1 + 1e-12) or d2 < lo * lo * (1 - 1e-12):
                 raise OutOfReach(i + 1, t, (px, pz), lo, hi)
@@ -673,12 +721,19 @@ class CPGStepper:
 def cpg_gait(config) -> CPGGait:
     """The CPG gait of a configuration's ``[gait.cpg]`` section, whatever ``gait.type`` says."""
     from legsim.gaits.base import nominal_posture
-    from legsim.robots.kinematics import LegGeometry
+    from legsim.robots.kinematics import LegGeometry, leg_joint_names
 
     legs = config.robot.legs
-    names = tuple(f"{j}_{i}" for i in range(1, legs.n_legs + 1) for j in ("hip", "knee"))
+    if config.robot.source != "builtin":  # the legs' kinematics are the file's
+        from legsim.gaits.registry import make_gait
+        from legsim.robots.model import build_model
+
+        return make_gait(config.model_copy(update={"gait": config.gait.model_copy(update={"type": "cpg"})}),
+                         build_model(config))
+    names = leg_joint_names(legs.n_legs, legs.dof)
     hip0, knee0 = nominal_posture(config.gait.posture, legs)
-    return CPGGait(names, config.gait.cpg, LegGeometry.from_config(legs), hip0, knee0, config.simulation.timestep)
+    return CPGGait(names, config.gait.cpg, LegGeometry.from_config(legs), hip0, knee0, config.simulation.timestep,
+                   abd0=config.gait.posture.abduction)
 
 
 def cpg_table(config, cycles: int = 4, dt: float | None = None, steady: bool = False):

@@ -14,33 +14,49 @@ from legsim.robots.kinematics import LegGeometry
 __all__ = ["make_gait", "GAIT_BUILDERS"]
 
 
-def _stand(config, joint_names, hip0, knee0) -> Gait:
-    return StandGait(joint_names, hip0, knee0)
+def _stand(config, joint_names, hip0, knee0, legs) -> Gait:
+    return StandGait(joint_names, hip0, knee0, config.gait.posture.abduction)
 
 
-def _trot(config, joint_names, hip0, knee0) -> Gait:
-    g, legs = config.gait.trot, config.robot.legs
-    return TrotGait(joint_names, hip0, knee0, knee_sign=-1.0 if legs.knee == "forward" else 1.0,
+def _trot(config, joint_names, hip0, knee0, legs) -> Gait:
+    g = config.gait.trot
+    return TrotGait(joint_names, hip0, knee0, knee_sign=-1.0 if config.robot.legs.knee == "forward" else 1.0,
                     frequency=g.frequency, duty_factor=g.duty_factor, hip_amplitude=g.hip_amplitude,
-                    knee_lift=g.knee_lift, ramp_time=g.ramp_time)
+                    knee_lift=g.knee_lift, ramp_time=g.ramp_time, abduction=config.gait.posture.abduction)
 
 
-def _table(config, joint_names, hip0, knee0) -> Gait:
+def _table(config, joint_names, hip0, knee0, legs) -> Gait:
     tab = config.gait.table
     tables = load_joint_tables(tab, joint_names, Path(config.base_dir))
     return TableGait(joint_names, tables, tab.repeat, tab.interpolation)
 
 
-def _cpg(config, joint_names, hip0, knee0) -> Gait:
-    return CPGGait(joint_names, config.gait.cpg, LegGeometry.from_config(config.robot.legs), hip0, knee0,
-                   config.simulation.timestep)
+def _cpg(config, joint_names, hip0, knee0, legs) -> Gait:
+    geometry, solver = legs
+    return CPGGait(joint_names, config.gait.cpg, geometry, hip0, knee0, config.simulation.timestep,
+                   abd0=config.gait.posture.abduction, solver=solver)
 
 
-#: gait.type -> builder(config, joint_names, hip0, knee0); the config's ``gait.type`` values
+#: gait.type -> builder(config, joint_names, hip0, knee0, (geometry, solver)); the config's ``gait.type`` values
 GAIT_BUILDERS: dict[str, Callable[..., Gait]] = {"stand": _stand, "trot": _trot, "table": _table, "cpg": _cpg}
 
 
-def make_gait(config, joint_names: tuple[str, ...]) -> Gait:
-    """The gait described by a :class:`legsim.config.Config` for the given joints."""
-    hip0, knee0 = nominal_posture(config.gait.posture, config.robot.legs)
-    return GAIT_BUILDERS[config.gait.type](config, joint_names, hip0, knee0)
+def make_gait(config, robot) -> Gait:
+    """The gait described by a :class:`legsim.config.Config` for a robot.
+
+    Args:
+        config: the configuration.
+        robot: the :class:`legsim.robots.model.RobotModel` (its joints and leg kinematics),
+            or the joint names of a built-in robot (its kinematics are the configuration's).
+    """
+    if hasattr(robot, "joint_names"):
+        names, geometry = robot.joint_names, robot.geometry
+        solver = None
+        if geometry is None and config.gait.type == "cpg" and config.gait.cpg.output == "foot":
+            from legsim.robots.numeric_legs import NumericLegs
+
+            solver = NumericLegs(robot)
+    else:
+        names, geometry, solver = tuple(robot), LegGeometry.from_config(config.robot.legs), None
+    hip0, knee0 = nominal_posture(config.gait.posture, geometry)
+    return GAIT_BUILDERS[config.gait.type](config, names, hip0, knee0, (geometry, solver))

@@ -29,6 +29,7 @@ from pathlib import Path
 
 import numpy as np
 
+from legsim.robots.kinematics import joint_role
 from legsim.errors import GaitTableError
 
 __all__ = ["JointTable", "TableGait", "read_tables", "write_table", "load_joint_tables"]
@@ -198,7 +199,8 @@ def load_joint_tables(table_cfg, joint_names: tuple[str, ...], base: Path) -> di
     if not path.is_absolute():
         path = base / path
     raw = read_tables(path)
-    n_legs = len(joint_names) // 2
+    roles = list(dict.fromkeys(joint_role(j) for j in joint_names))  # hip, knee (abd first on 3-joint legs)
+    n_legs = len(joint_names) // len(roles)
     valid_legs = [f"leg_{i + 1}" for i in range(n_legs)]
     unknown = [k for k in raw if k not in joint_names]
     if unknown:
@@ -213,7 +215,7 @@ def load_joint_tables(table_cfg, joint_names: tuple[str, ...], base: Path) -> di
                 raise GaitTableError(
                     f"gait.table.copy_legs: unknown leg {leg!r}; choose from {', '.join(valid_legs)}"
                 )
-        for j in ("hip", "knee"):
+        for j in roles:
             s_name, d_name = f"{j}_{src.split('_')[1]}", f"{j}_{dst.split('_')[1]}"
             if s_name not in raw:
                 raise GaitTableError(f"{path}: gait.table.copy_legs copies {src} but column {s_name!r} is missing")
@@ -229,7 +231,7 @@ def load_joint_tables(table_cfg, joint_names: tuple[str, ...], base: Path) -> di
     for j in joint_names:
         t, v = raw[j]
         a = v * scale
-        if table_cfg.convention == "paper" and j.startswith("hip"):
+        if table_cfg.convention == "paper" and joint_role(j) == "hip":
             a = a + math.pi / 2
         out[j] = JointTable(time=t * table_cfg.time_scale, angle=a)
         if table_cfg.repeat and t.size < 2:

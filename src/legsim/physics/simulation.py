@@ -241,7 +241,7 @@ class Simulation:
                 "simulate: the robot was built from another configuration (robot, control or simulation step, "
                 "integrator, gravity or ground differ); build it with legsim.build_model(config) or leave it out")
         self.robot = robot if robot is not None else build_model(config)
-        self.gait = make_gait(config, self.robot.joint_names)
+        self.gait = make_gait(config, self.robot)
         self.soil = SoilParams.from_config(config.ground.soil, config.robot.legs.foot_radius)
 
     def run(self, hook=None) -> Result:

@@ -11,6 +11,9 @@ from dataclasses import dataclass
 import numpy as np
 
 from legsim.errors import ConfigError
+from legsim.robots.kinematics import joint_role
+
+_ROLE_GAINS = {"hip": "hip", "knee": "knee", "abd": "abduction"}  # joint role -> its control section
 
 __all__ = ["JointGains", "resolve_gains"]
 
@@ -38,7 +41,8 @@ def resolve_gains(control, joint_names: list[str]) -> JointGains:
     """Gains per joint from a :class:`legsim.config.ControlConfig`.
 
     Joint ``hip_i`` starts from ``control.hip``, ``knee_i`` from ``control.knee``,
-    then ``control.joints[name]`` overrides any field it sets.
+    ``abd_i`` from ``control.abduction``, then ``control.joints[name]`` overrides any
+    field it sets.
 
     Raises:
         ConfigError: an override names a joint that does not exist.
@@ -51,7 +55,7 @@ def resolve_gains(control, joint_names: list[str]) -> JointGains:
     fields = ("kp", "kd", "ki", "torque_limit", "derivative_filter")
     values = {f: [] for f in fields}
     for name in joint_names:
-        base = control.hip if name.startswith("hip") else control.knee
+        base = getattr(control, _ROLE_GAINS[joint_role(name)])
         over = control.joints.get(name)
         for f in fields:
             v = getattr(over, f) if over is not None else None

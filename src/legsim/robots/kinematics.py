@@ -19,6 +19,16 @@ Forward kinematics, with upper and lower segment lengths ``L1`` and ``L2``::
 
 A forward knee (the knee points forward when the leg bends) has ``k <= 0``, a
 backward knee ``k >= 0``; the inverse picks the matching branch.
+
+Three-joint legs (``robot.legs.dof = 3``) put a hip abduction hinge about the body's
+``x`` axis before the flexion hinge, at the same point: an abduction angle ``a``
+turns the leg's plane about ``x``, positive moving the foot to the robot's left
+(``+y``). With the planar foot point ``(x, z')`` of the hip and knee angles::
+
+    (x, y, z) = (x, -z' sin(a), z' cos(a)),  so  a = atan2(y, -z),  z' = -sqrt(y^2 + z^2)
+
+Joints are named by role and leg: ``hip_i`` and ``knee_i``, and ``abd_i`` before them
+on three-joint legs (:func:`leg_joint_names`).
 """
 
 from __future__ import annotations
@@ -30,7 +40,21 @@ import numpy as np
 
 from legsim.errors import OutOfReach
 
-__all__ = ["LegGeometry", "forward", "inverse", "jacobian", "joint_rates", "to_paper", "from_paper"]
+__all__ = ["LegGeometry", "forward", "inverse", "jacobian", "joint_rates", "to_paper", "from_paper",
+           "leg_joint_names", "joint_role", "forward_3d", "inverse_3d", "joint_rates_3d"]
+
+#: the joint roles of a leg, from the hip down, by joints per leg
+LEG_ROLES = {2: ("hip", "knee"), 3: ("abd", "hip", "knee")}
+
+
+def leg_joint_names(n_legs: int, dof: int = 2) -> tuple[str, ...]:
+    """legsim's joint names in actuator order: hip_1, knee_1, hip_2, ... (abd_i first on 3-joint legs)."""
+    return tuple(f"{role}_{leg}" for leg in range(1, n_legs + 1) for role in LEG_ROLES[dof])
+
+
+def joint_role(name: str) -> str:
+    """"hip", "knee" or "abd" of a legsim joint name such as ``knee_3``."""
+    return name.rsplit("_", 1)[0]
 
 _HALF_PI = math.pi / 2
 
@@ -139,3 +163,32 @@ def joint_rates(geom: LegGeometry, hip, knee, dx, dz) -> tuple[np.ndarray, np.nd
     dp = np.stack(np.broadcast_arrays(np.asarray(dx, dtype=float), np.asarray(dz, dtype=float)), axis=-1)
     dq = (np.linalg.pinv(J) @ dp[..., None])[..., 0]
     return dq[..., 0], dq[..., 1]
+
+
+def forward_3d(geom: LegGeometry, abd, hip, knee) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Foot position (x, y, z) relative to the hip of a three-joint leg, m (legsim angles, rad)."""
+    x, zp = forward(geom, hip, knee)
+    abd = np.asarray(abd, dtype=float)
+    return x, -np.sin(abd) * zp, np.cos(abd) * zp
+
+
+def inverse_3d(geom: LegGeometry, x, y, z, *, leg: int | str | None = None, time=None):
+    """Abduction, hip and knee angles (rad) that put a three-joint leg's foot at (x, y, z) m.
+
+    The abduction turns the leg's plane through the foot (``a = atan2(y, -z)``), the hip
+    and knee are :func:`inverse` in that plane. Raises :class:`OutOfReach` as :func:`inverse`.
+    """
+    x, y, z = np.broadcast_arrays(*(np.asarray(v, dtype=float) for v in (x, y, z)))
+    abd = np.arctan2(y, -z)
+    hip, knee = inverse(geom, x, -np.hypot(y, z), leg=leg, time=time)
+    return abd, hip, knee
+
+
+def joint_rates_3d(geom: LegGeometry, abd, hip, knee, dx, dy, dz):
+    """Joint rates (rad/s) of a three-joint leg that move its foot at (dx, dy, dz) m/s."""
+    x, y, z = forward_3d(geom, abd, hip, knee)
+    r2 = np.maximum(y * y + z * z, 1e-300)
+    dabd = (-z * dy + y * dz) / r2
+    dr = (y * dy + z * dz) / np.sqrt(r2)
+    dhip, dknee = joint_rates(geom, hip, knee, dx, -dr)
+    return dabd, dhip, dknee

@@ -15,7 +15,11 @@ Conventions (also in the README):
   centres.
 * Hip and knee are hinges about -y: angle 0 is the segment pointing straight
   down (hip) or continuing the upper segment (knee); a positive angle swings the
-  distal end forward.
+  distal end forward. Three-joint legs (``robot.legs.dof = 3``) first turn the leg
+  about +x at the hip (``abd_i``, in the same body: no mass is added), positive
+  moving the foot to the left.
+* A robot from a file (``robot.source = "mjcf"`` or ``"urdf"``) is the file's, made
+  ready by :mod:`legsim.robots.imported`; its trunk is its free joint's body.
 """
 
 from __future__ import annotations
@@ -29,10 +33,13 @@ import numpy as np
 
 from legsim.config import Config, TerrainConfig
 from legsim.robots.actuators import JointGains, resolve_gains
+from legsim.robots.imported import ImportedRobot, load_robot
+from legsim.robots.kinematics import LEG_ROLES, LegGeometry
 from legsim.robots.terrain import FLAT, GRID, PLANE, STEPS, Terrain, build_terrain, frame_quat
 from legsim.errors import ModelError
 
-__all__ = ["RobotModel", "build_model", "model_key", "box_inertia", "cylinder_inertia", "model_summary"]
+__all__ = ["RobotModel", "build_model", "model_key", "box_inertia", "cylinder_inertia", "model_summary",
+           "leg_geometry"]
 
 # Collision filtering: the ground collides with the robot's collision geoms
 # (blocks, knees), robot geoms never collide with each other.
@@ -41,6 +48,7 @@ _ROBOT_TYPE, _ROBOT_AFFINITY = 2, 1
 
 _AXES = {"x": (1.0, 0.0, 0.0), "y": (0.0, 1.0, 0.0), "z": (0.0, 0.0, 1.0)}
 _JOINT_AXIS = (0.0, -1.0, 0.0)  # hip and knee: positive = distal end forward
+_ABD_AXIS = (1.0, 0.0, 0.0)  # hip abduction: positive = foot to the left
 
 
 def box_inertia(mass: float, size: tuple[float, float, float]) -> np.ndarray:
@@ -80,6 +88,11 @@ class RobotModel:
         soil_frames: (n_legs,) mocap indices of the feet's soil frames (the soil actuators'
             reference sites, placed on the terrain under each free foot); empty on flat
             ground, where the soil acts along the world axes.
+        geometry: the legs' closed-form kinematics (:class:`LegGeometry`: segment lengths,
+            knee direction) when every leg has legsim's form, else None (an imported leg
+            of another form: the CPG's foot output then solves it numerically).
+        joint_map: legsim joint name -> the file's name (imported robots; empty otherwise).
+        removed: what legsim took out of an imported robot's file (actuators, keyframes, ground).
     """
 
     model: mujoco.MjModel
@@ -101,10 +114,18 @@ class RobotModel:
     config_key: str = ""
     terrain: Terrain = field(default_factory=lambda: Terrain(FLAT, np.zeros(1), np.zeros((1, 1))))
     soil_frames: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=int))
+    geometry: LegGeometry | None = None
+    joint_map: dict[str, str] = field(default_factory=dict)
+    removed: dict[str, list[str]] = field(default_factory=dict)
 
     @property
     def n_joints(self) -> int:
         return len(self.joint_names)
+
+    @property
+    def dof(self) -> int:
+        """Joints per leg (2 or 3)."""
+        return self.n_joints // self.n_legs
 
 
 def model_key(cfg: Config) -> str:
@@ -118,8 +139,12 @@ def model_key(cfg: Config) -> str:
     import json
 
     sim = cfg.simulation
+    robot = cfg.robot.model_dump(mode="json")
+    if cfg.robot.file is not None:  # the file's content, not only its name
+        path = cfg.resolve_path(cfg.robot.file)
+        robot["file"] = hashlib.sha256(path.read_bytes()).hexdigest() if path.is_file() else str(path)
     parts = {
-        "robot": cfg.robot.model_dump(mode="json"),
+        "robot": robot,
         "friction": cfg.ground.friction,
         "control": cfg.control.model_dump(mode="json"),
         "simulation": [sim.timestep, sim.integrator, sim.gravity, sim.ground],
@@ -167,9 +192,16 @@ def _block_layout(cfg: Config):
     return centres, parents, joints, hosts, sides, leg_x
 
 
-def _add_segment(parent, name: str, pos, joint: str, length: float, limits, legs, rgba):
-    """A leg segment: a body with a hinge about -y at its top and a solid cylinder hanging below."""
+def _add_segment(parent, name: str, pos, joint: str, length: float, limits, legs, rgba, abduction: str | None = None):
+    """A leg segment: a body with a hinge about -y at its top (after one about +x if
+    ``abduction`` names it) and a solid cylinder hanging below."""
     body = parent.add_body(name=name, pos=list(pos))
+    if abduction is not None:
+        a = body.add_joint(name=abduction, type=mujoco.mjtJoint.mjJNT_HINGE, axis=list(_ABD_AXIS),
+                           armature=legs.armature)
+        if legs.abduction_range is not None:
+            a.limited = mujoco.mjtLimited.mjLIMITED_TRUE
+            a.range = list(legs.abduction_range)
     j = body.add_joint(name=joint, type=mujoco.mjtJoint.mjJNT_HINGE, axis=list(_JOINT_AXIS),
                        armature=legs.armature)
     if limits is not None:
@@ -189,10 +221,18 @@ def _add_segment(parent, name: str, pos, joint: str, length: float, limits, legs
 
 
 def _new_spec(cfg: Config) -> mujoco.MjSpec:
-    """The spec with the simulation options, visuals, light and the world-origin site."""
-    sim = cfg.simulation
+    """The built-in robot's spec: the simulation options, visuals, light and the world-origin site."""
     spec = mujoco.MjSpec()
     spec.modelname = "legsim_robot"
+    spec.compiler.degree = False
+    _set_options(spec, cfg)
+    _add_scene(spec)
+    return spec
+
+
+def _set_options(spec: mujoco.MjSpec, cfg: Config) -> None:
+    """The simulation's step, integrator, gravity and solver settings (over a file's own)."""
+    sim = cfg.simulation
     spec.option.timestep = sim.timestep
     spec.option.gravity = [0.0, 0.0, -sim.gravity]
     spec.option.integrator = {
@@ -210,19 +250,22 @@ def _new_spec(cfg: Config) -> mujoco.MjSpec:
     # out from 12 legs on (mjWARN_INERTIA at every step, "the M+K solve ran out of
     # iterations"); 1000 converges at 16 legs, and a converged step stops far earlier.
     spec.option.iterations = 1000
-    spec.compiler.degree = False
     spec.visual.global_.offwidth = 1280
     spec.visual.global_.offheight = 720
-    # visuals only (renderer and viewer): a sky and a checkered ground to see the motion
-    spec.add_texture(name="sky", type=mujoco.mjtTexture.mjTEXTURE_SKYBOX, builtin=mujoco.mjtBuiltin.mjBUILTIN_GRADIENT,
-                     rgb1=[0.62, 0.76, 0.9], rgb2=[0.97, 0.97, 1.0], width=128, height=128)
-    spec.add_texture(name="soil", type=mujoco.mjtTexture.mjTEXTURE_2D, builtin=mujoco.mjtBuiltin.mjBUILTIN_CHECKER,
+
+
+def _add_scene(spec: mujoco.MjSpec) -> None:
+    """Visuals only (renderer and viewer): a sky, a checkered ground, a light; and the world-origin site."""
+    if not any(t.type == mujoco.mjtTexture.mjTEXTURE_SKYBOX for t in spec.textures):
+        spec.add_texture(name="sky", type=mujoco.mjtTexture.mjTEXTURE_SKYBOX,
+                         builtin=mujoco.mjtBuiltin.mjBUILTIN_GRADIENT, rgb1=[0.62, 0.76, 0.9], rgb2=[0.97, 0.97, 1.0],
+                         width=128, height=128)
+    spec.add_texture(name="legsim_soil", type=mujoco.mjtTexture.mjTEXTURE_2D, builtin=mujoco.mjtBuiltin.mjBUILTIN_CHECKER,
                      rgb1=[0.58, 0.47, 0.34], rgb2=[0.5, 0.4, 0.29], width=256, height=256)
-    spec.add_material(name="soil", textures=["", "soil"], texrepeat=[4, 4], texuniform=True)
+    spec.add_material(name="legsim_soil", textures=["", "legsim_soil"], texrepeat=[4, 4], texuniform=True)
     world = spec.worldbody
     world.add_light(pos=[0, 0, 4], dir=[0, 0, -1], type=mujoco.mjtLightType.mjLIGHT_DIRECTIONAL)
     world.add_site(name="world_origin", pos=[0, 0, 0], size=[0.005, 0, 0], group=5)
-    return spec
 
 
 def _contact(cfg: Config) -> dict:
@@ -233,7 +276,7 @@ def _contact(cfg: Config) -> dict:
 
 def _add_ground(spec: mujoco.MjSpec, cfg: Config, terrain: Terrain, heights: np.ndarray | None) -> None:
     """The ground's geoms: a plane (flat, steps: with a box per step; slope: tilted) or a height field."""
-    ground = {"contype": _GROUND_TYPE, "conaffinity": _GROUND_AFFINITY, "material": "soil", **_contact(cfg)}
+    ground = {"contype": _GROUND_TYPE, "conaffinity": _GROUND_AFFINITY, "material": "legsim_soil", **_contact(cfg)}
     world = spec.worldbody
     t = cfg.ground.terrain
     if terrain.kind == PLANE:
@@ -283,12 +326,14 @@ def _add_trunk(spec: mujoco.MjSpec, cfg: Config, centres, parents, joints) -> tu
                    density=body_cfg.density, contype=_ROBOT_TYPE, conaffinity=_ROBOT_AFFINITY,
                    rgba=[0.25, 0.4, 0.7, 1] if i % 2 == 0 else [0.3, 0.5, 0.8, 1], **_contact(cfg))
         blocks.append(b)
-    blocks[0].add_camera(
-        name="track", mode=mujoco.mjtCamLight.mjCAMLIGHT_TRACKCOM,
-        pos=[float(centres[:, 0].mean()), float(centres[:, 1].mean()) - 2.0, 0.8],  # beside the trunk's centre
-        xyaxes=[1, 0, 0, 0, 0.4, 1],
-    )
+    _add_camera(blocks[0], float(centres[:, 0].mean()), float(centres[:, 1].mean()))
     return blocks, spine_names
+
+
+def _add_camera(body, x: float, y: float) -> None:
+    """The video's camera "track": 2 m to the right of the trunk's centre (x, y in ``body``'s frame), following it."""
+    body.add_camera(name="track", mode=mujoco.mjtCamLight.mjCAMLIGHT_TRACKCOM, pos=[x, y - 2.0, 0.8],
+                    xyaxes=[1, 0, 0, 0, 0.4, 1])
 
 
 def _add_spine(body, spine, parent: int, i: int, anchor, axes) -> list[str]:
@@ -314,7 +359,8 @@ def _add_legs(cfg: Config, blocks, hosts, sides, leg_x) -> list[str]:
     for leg, (host, side, dx) in enumerate(zip(hosts, sides, leg_x), start=1):
         hip_pos = [dx, side * (w / 2 + r + 0.005), 0.0]
         upper = _add_segment(blocks[host], f"upper_leg_{leg}", hip_pos, f"hip_{leg}",
-                             legs.upper_length, legs.hip_range, legs, [0.75, 0.75, 0.78, 1])
+                             legs.upper_length, legs.hip_range, legs, [0.75, 0.75, 0.78, 1],
+                             abduction=f"abd_{leg}" if legs.dof == 3 else None)
         lower = _add_segment(upper, f"lower_leg_{leg}", [0, 0, -legs.upper_length], f"knee_{leg}",
                              legs.lower_length, legs.knee_range, legs, [0.65, 0.65, 0.7, 1])
         # Massless sphere at the knee: lets a fallen robot rest on its knees.
@@ -322,7 +368,7 @@ def _add_legs(cfg: Config, blocks, hosts, sides, leg_x) -> list[str]:
                        density=0.0, contype=_ROBOT_TYPE, conaffinity=_ROBOT_AFFINITY, rgba=[0.4, 0.4, 0.45, 1],
                        **_contact(cfg))
         lower.add_site(name=f"foot_{leg}", pos=[0, 0, -legs.lower_length], size=[r, 0, 0])
-        joint_names += [f"hip_{leg}", f"knee_{leg}"]
+        joint_names += [f"{role}_{leg}" for role in LEG_ROLES[legs.dof]]
     return joint_names
 
 
@@ -377,24 +423,93 @@ def _ids(model: mujoco.MjModel, kind, names) -> list[int]:
     return [mujoco.mj_name2id(model, kind, n) for n in names]
 
 
+def _prepare_import(cfg: Config) -> ImportedRobot:
+    """An imported robot's spec with legsim's options, scene, camera and collision groups."""
+    imported = load_robot(cfg, cfg.resolve_path(cfg.robot.file))
+    spec = imported.spec
+    spec.compiler.discardvisual = False  # (URDF's default: it would drop the legs' geoms legsim stops colliding)
+    _set_options(spec, cfg)
+    _add_scene(spec)
+    for cam in spec.cameras:
+        if cam.name == "track":
+            cam.name = "file_track"
+    _add_camera(spec.body(imported.base), 0.0, 0.0)
+    contact = _contact(cfg)
+    for g in spec.geoms:  # legs: the soil acts on the feet; the rest of the robot meets the ground
+        leg = g.parent.name in imported.leg_bodies
+        if leg and not g.name.startswith("knee_"):
+            g.contype, g.conaffinity = 0, 0
+        elif g.contype or g.conaffinity or g.name.startswith("knee_"):
+            g.contype, g.conaffinity = _ROBOT_TYPE, _ROBOT_AFFINITY
+            g.friction, g.solref = contact["friction"], contact["solref"]
+    return imported
+
+
+def leg_geometry(model: mujoco.MjModel, joint_names, foot_sites, n_legs: int, knee: str) -> LegGeometry | None:
+    """The closed-form geometry of the legs, if every leg has legsim's form, else None.
+
+    legsim's form, at zero joint angles with the trunk level: the hip and knee axes are -y
+    (and an abduction axis +x at the hip's point), the knee straight below the hip and the
+    foot straight below the knee, every leg with the same two lengths.
+    """
+    d = mujoco.MjData(model)
+    mujoco.mj_kinematics(model, d)  # qpos0: the trunk at the file's pose, joints at 0
+    jid = np.array(_ids(model, mujoco.mjtObj.mjOBJ_JOINT, joint_names)).reshape(n_legs, -1)
+    base = model.jnt_bodyid[jid[0, 0]]
+    while model.body_parentid[base] != 0:
+        base = model.body_parentid[base]
+    rot = d.xmat[base].reshape(3, 3)  # trunk axes
+    lengths = []
+    for leg in range(n_legs):
+        anchors = (d.xanchor[jid[leg]] - d.xpos[base]) @ rot
+        axes = d.xaxis[jid[leg]] @ rot
+        foot = (d.site_xpos[foot_sites[leg]] - d.xpos[base]) @ rot
+        hip, kn = anchors[-2], anchors[-1]
+        scale = float(np.linalg.norm(foot - hip)) or 1.0
+        tol = 1e-6 * scale
+        ok = np.allclose(axes[-2:], _JOINT_AXIS, atol=1e-6) and np.allclose(kn[:2], hip[:2], atol=tol) and \
+            np.allclose(foot[:2], kn[:2], atol=tol) and kn[2] < hip[2] and foot[2] < kn[2]
+        if axes.shape[0] == 3:
+            ok = ok and np.allclose(axes[0], _ABD_AXIS, atol=1e-6) and np.allclose(anchors[0], hip, atol=tol)
+        if not ok:
+            return None
+        lengths.append((hip[2] - kn[2], kn[2] - foot[2]))
+    lengths = np.array(lengths)
+    if np.ptp(lengths, axis=0).max() > 1e-6 * lengths.max():
+        return None
+    return LegGeometry(float(lengths[0, 0]), float(lengths[0, 1]), knee)
+
+
 def build_model(cfg: Config) -> RobotModel:
     """Build and compile the robot described by ``cfg``.
 
     Raises:
-        ModelError: if MuJoCo rejects the model.
+        ModelError: if the robot file or its mapping is wrong, or MuJoCo rejects the model.
     """
-    spec = _new_spec(cfg)
+    imported = None
+    if cfg.robot.source == "builtin":
+        spec = _new_spec(cfg)
+    else:
+        imported = _prepare_import(cfg)
+        spec = imported.spec
     terrain, heights = build_terrain(cfg.ground.terrain, Path(cfg.base_dir))
     if not cfg.simulation.ground:
         terrain, heights = build_terrain(TerrainConfig(), Path("."))
     if cfg.simulation.ground:
         _add_ground(spec, cfg, terrain, heights)
-    centres, parents, joints, hosts, sides, leg_x = _block_layout(cfg)
-    blocks, spine_names = _add_trunk(spec, cfg, centres, parents, joints)
-    joint_names = _add_legs(cfg, blocks, hosts, sides, leg_x)
-    gains = resolve_gains(cfg.control, joint_names)
+    if imported is None:
+        centres, parents, joints, hosts, sides, leg_x = _block_layout(cfg)
+        blocks, spine_names = _add_trunk(spec, cfg, centres, parents, joints)
+        joint_names = _add_legs(cfg, blocks, hosts, sides, leg_x)
+        block_names = [f"block_{i + 1}" for i in range(len(blocks))]
+    else:
+        joint_names, spine_names, block_names = imported.joint_names, imported.other_joints, [imported.base]
+    gains = resolve_gains(cfg.control, joint_names) if imported is None or imported.gains is None else imported.gains
+    if imported is not None and imported.gains is not None and cfg.control.joints:
+        raise ModelError('control.joints: robot.mapping.actuators = "file" takes every gain from the file; remove '
+                         'control.joints or set robot.mapping.actuators = "legsim"')
     _add_pd_actuators(spec, joint_names, gains)
-    n_legs = len(joint_names) // 2
+    n_legs = cfg.robot.legs.n_legs
     soil_spring = soil_damper = -1
     if cfg.simulation.ground:
         soil_spring, soil_damper = len(joint_names), len(joint_names) + 3 * n_legs
@@ -403,6 +518,9 @@ def build_model(cfg: Config) -> RobotModel:
         model = spec.compile()
     except Exception as e:  # MuJoCo raises ValueError with its own message
         raise ModelError(f"MuJoCo could not compile the robot: {e}") from None
+    if imported is not None and model.jnt_qposadr[model.body_jntadr[model.body(imported.base).id]] != 0:
+        raise ModelError(f"{cfg.robot.file}: the trunk {imported.base!r} must be the first body with joints in the "
+                         "file (its free joint first in qpos)")
 
     if terrain.kind == GRID:  # MuJoCo's own heights: the surface the blocks and knees meet
         h = model.hfield(0)
@@ -414,6 +532,9 @@ def build_model(cfg: Config) -> RobotModel:
                            for i in range(n_legs)])
     jid = _ids(model, mujoco.mjtObj.mjOBJ_JOINT, joint_names)
     sid = _ids(model, mujoco.mjtObj.mjOBJ_JOINT, spine_names)
+    feet = np.array(_ids(model, mujoco.mjtObj.mjOBJ_SITE, [f"foot_{i + 1}" for i in range(n_legs)]))
+    geometry = LegGeometry.from_config(cfg.robot.legs) if imported is None else leg_geometry(
+        model, joint_names, feet, n_legs, cfg.robot.legs.knee)
     return RobotModel(
         model=model,
         spec=spec,
@@ -423,8 +544,8 @@ def build_model(cfg: Config) -> RobotModel:
         joint_dof=np.array([model.jnt_dofadr[j] for j in jid]),
         spine_names=tuple(spine_names),
         spine_qpos=np.array([model.jnt_qposadr[j] for j in sid], dtype=int),
-        block_bodies=np.array(_ids(model, mujoco.mjtObj.mjOBJ_BODY, [f"block_{i + 1}" for i in range(len(blocks))])),
-        foot_sites=np.array(_ids(model, mujoco.mjtObj.mjOBJ_SITE, [f"foot_{i + 1}" for i in range(n_legs)])),
+        block_bodies=np.array(_ids(model, mujoco.mjtObj.mjOBJ_BODY, block_names)),
+        foot_sites=feet,
         soil_spring=soil_spring,
         soil_damper=soil_damper,
         gains=gains,
@@ -434,6 +555,9 @@ def build_model(cfg: Config) -> RobotModel:
         config_key=model_key(cfg),
         terrain=terrain,
         soil_frames=frames,
+        geometry=geometry,
+        joint_map={} if imported is None else imported.joint_map,
+        removed={} if imported is None else imported.removed,
     )
 
 
@@ -451,5 +575,8 @@ def model_summary(robot: RobotModel) -> dict:
         "body_mass_kg": robot.body_masses,
         "joints": list(robot.joint_names),
         "spine_joints": list(robot.spine_names),
+        "joints_per_leg": robot.dof,
+        "file_joints": robot.joint_map,
+        "removed_from_file": robot.removed,
         "actuators": [m.actuator(i).name for i in range(m.nu)],
     }

@@ -1,0 +1,284 @@
+"""Robots from files: an MJCF or URDF robot, mapped onto legsim's legs and feet.
+
+MuJoCo parses the file (URDF through its own URDF compiler) into a ``mujoco.MjSpec``;
+:func:`load_robot` then makes it a legsim robot, on the spec, before legsim adds its
+ground, PD actuators and soil actuators (:func:`legsim.robots.model.build_model`):
+
+* the mapped joints are renamed to legsim's names (``abd_i``, ``hip_i``, ``knee_i``,
+  :func:`legsim.robots.kinematics.leg_joint_names`), so gait tables, gains, signals and
+  plots name them as they name the built-in robot's; the file's names are kept in
+  :attr:`ImportedRobot.joint_map`;
+* a site ``foot_i`` is put at each foot's contact point, where the soil acts;
+* the file's actuators and keyframes are removed (legsim's PD actuators drive the mapped
+  joints; with ``mapping.actuators = "file"`` they take the gains and torque limits of
+  the file's position actuators), and so are ground planes and height fields in the
+  world body (legsim adds its own ground);
+* joint-level actuator force limits (``actuatorfrcrange``, which URDF's ``effort`` becomes)
+  are removed: legsim's soil actuators act on the feet through the joints, and MuJoCo's
+  joint limit would clip the soil's force with the motor's; a mapped joint's torque limit
+  is its PD actuator's (with ``mapping.actuators = "file"`` the tighter of the two);
+* the legs' geoms stop colliding (the soil law acts on the feet), the other colliding
+  geoms meet legsim's ground with its contact parameters, and a massless sphere at each
+  knee lets a fallen robot rest on its knees, as the built-in robot does.
+
+Every problem with the file or the mapping is a :class:`legsim.errors.ModelError` that
+names the file, the element and what to change.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import mujoco
+import numpy as np
+
+from legsim.errors import ModelError
+from legsim.robots.actuators import JointGains
+from legsim.robots.kinematics import LEG_ROLES
+
+__all__ = ["ImportedRobot", "load_robot", "file_gains"]
+
+_HINGE = mujoco.mjtJoint.mjJNT_HINGE
+_FREE = mujoco.mjtJoint.mjJNT_FREE
+_GROUND_GEOMS = (mujoco.mjtGeom.mjGEOM_PLANE, mujoco.mjtGeom.mjGEOM_HFIELD)
+
+
+@dataclass
+class ImportedRobot:
+    """A robot file made ready for legsim (see the module docstring).
+
+    Attributes:
+        spec: the file's spec, changed as described above (not yet compiled).
+        base: name of the trunk body (the free joint's).
+        joint_names: legsim's names of the mapped joints, in actuator order.
+        joint_map: legsim name -> the file's name, for each mapped joint.
+        other_joints: the file's unmapped hinge and slide joints (passive: no actuator).
+        removed: what was taken out of the file, e.g. ``{"actuators": [...]}``.
+        gains: the file's servo gains of the mapped joints (``mapping.actuators = "file"``), else None.
+        leg_bodies: names of the bodies that move with the legs (from each leg's first joint down).
+    """
+
+    spec: mujoco.MjSpec
+    base: str
+    joint_names: list[str]
+    joint_map: dict[str, str]
+    other_joints: list[str]
+    removed: dict[str, list[str]] = field(default_factory=dict)
+    gains: JointGains | None = None
+    leg_bodies: set[str] = field(default_factory=set)
+
+
+def _fail(path: Path, what: str) -> ModelError:
+    return ModelError(f"{path}: {what}")
+
+
+def _parse(path: Path, source: str) -> mujoco.MjSpec:
+    if not path.is_file():
+        raise ModelError(f"robot.file: {path} does not exist; give the path of the robot's {source.upper()} file "
+                         "(relative to the configuration's directory)")
+    text = path.read_text(encoding="utf-8", errors="replace").lstrip()
+    root = "<robot" if source == "urdf" else "<mujoco"
+    if root not in text[:4096]:
+        raise ModelError(f"robot.file: {path} is not a{'n' if source == 'mjcf' else ''} {source.upper()} file (no "
+                         f"{root}> element); check robot.source ({source!r}) and robot.file")
+    try:
+        return mujoco.MjSpec.from_file(str(path))
+    except Exception as e:  # MuJoCo's parser raises ValueError with the line
+        raise ModelError(f"robot.file: MuJoCo could not read {path}: {e}") from None
+
+
+def _names(items) -> list[str]:
+    return [x.name for x in items if x.name]
+
+
+def _subtree(body) -> list:
+    """The body and every body below it."""
+    out, todo = [], [body]
+    while todo:
+        b = todo.pop()
+        out.append(b)
+        todo.extend(b.bodies)
+    return out
+
+
+def _ancestors(body) -> list[str]:
+    out = []
+    while body is not None and body.name != "world":
+        out.append(body.name)
+        body = body.parent
+    return out
+
+
+def _free_body(spec: mujoco.MjSpec, path: Path, base: str | None):
+    free = [j for j in spec.joints if j.type == _FREE]
+    if not free:
+        raise _fail(path, "the robot has no free joint, so it could not walk: give its trunk a <freejoint/> (MJCF) "
+                          "or a joint of type=\"floating\" from a \"world\" link (URDF)")
+    if len(free) > 1:
+        raise _fail(path, f"{len(free)} free joints ({', '.join(j.name or '?' for j in free)}); legsim simulates "
+                          "one robot: remove the other free bodies")
+    body = free[0].parent
+    if body.parent is None or body.parent.name != "world":
+        raise _fail(path, f"the free joint's body {body.name!r} is not a child of the world body")
+    if base is not None and base != body.name:
+        raise _fail(path, f"robot.mapping.base = {base!r}, but the free joint is on body {body.name!r}; "
+                          f"set robot.mapping.base = {body.name!r} or leave it out")
+    return body
+
+
+def _leg_joints(spec: mujoco.MjSpec, path: Path, leg_no: int, leg, base_name: str):
+    """The mapped joints of one leg, checked: hinges, each below the one before, under the trunk."""
+    joints = []
+    hinges = [j.name for j in spec.joints if j.type == _HINGE and j.name]
+    for name in leg.joints:
+        j = spec.joint(name)
+        if j is None:
+            raise _fail(path, f"robot.mapping.legs[{leg_no - 1}].joints: no joint {name!r} in the file; its hinge "
+                              f"joints are: {', '.join(hinges) or 'none'}")
+        if j.type != _HINGE:
+            raise _fail(path, f"robot.mapping.legs[{leg_no - 1}].joints: joint {name!r} is not a hinge "
+                              f"({mujoco.mjtJoint(j.type).name}); leg joints must be hinges")
+        up = _ancestors(j.parent)
+        if base_name not in up:
+            raise _fail(path, f"robot.mapping.legs[{leg_no - 1}].joints: joint {name!r} is not on the trunk "
+                              f"{base_name!r}'s tree")
+        if joints and joints[-1].parent.name not in up:
+            raise _fail(path, f"robot.mapping.legs[{leg_no - 1}].joints: joint {name!r} is not below "
+                              f"{joints[-1].name!r}; list a leg's joints from the hip down")
+        if j.parent.name == base_name:
+            raise _fail(path, f"robot.mapping.legs[{leg_no - 1}].joints: joint {name!r} moves the trunk "
+                              f"{base_name!r} itself, not a leg")
+        joints.append(j)
+    return joints
+
+
+def _foot(spec: mujoco.MjSpec, path: Path, leg_no: int, leg, knee) -> tuple:
+    """(body, position in the body's frame) of a leg's foot point."""
+    site, body = spec.site(leg.foot), spec.body(leg.foot)
+    offset = np.asarray(leg.foot_offset, dtype=float)
+    if site is not None:
+        rot = np.zeros(9)
+        mujoco.mju_quat2Mat(rot, np.asarray(site.quat, dtype=float))
+        where, pos = site.parent, np.asarray(site.pos, dtype=float) + rot.reshape(3, 3) @ offset
+    elif body is not None and body.name != "world":
+        where, pos = body, offset
+    else:
+        raise _fail(path, f"robot.mapping.legs[{leg_no - 1}].foot: no site or body {leg.foot!r} in the file; its "
+                          f"sites are: {', '.join(_names(spec.sites)) or 'none'}")
+    if knee.parent.name not in _ancestors(where):
+        raise _fail(path, f"robot.mapping.legs[{leg_no - 1}].foot: {leg.foot!r} is not below the leg's last joint "
+                          f"{knee.name!r}")
+    return where, pos
+
+
+def file_gains(spec: mujoco.MjSpec, path: Path, joints: list[str]) -> JointGains:
+    """The gains of the file's position servos on ``joints`` (file names): kp, kv and force range.
+
+    A position servo is MuJoCo's ``tau = kp (ctrl - q) - kv dq``: fixed gain kp and affine
+    bias (0, -kp, -kv), legsim's PD law with the reference in ctrl.
+    """
+    kp, kd, limit = [], [], []
+    for name in joints:
+        acts = [a for a in spec.actuators if a.trntype == mujoco.mjtTrn.mjTRN_JOINT and a.target == name]
+        if len(acts) != 1:
+            raise _fail(path, f"robot.mapping.actuators = \"file\": joint {name!r} has {len(acts)} actuators in the "
+                              "file, need exactly one position servo; or set robot.mapping.actuators = \"legsim\" "
+                              "and give control.* gains")
+        a = acts[0]
+        g, b = np.asarray(a.gainprm, dtype=float), np.asarray(a.biasprm, dtype=float)
+        servo = (a.gaintype == mujoco.mjtGain.mjGAIN_FIXED and a.biastype == mujoco.mjtBias.mjBIAS_AFFINE
+                 and g[0] > 0 and math.isclose(b[1], -g[0]) and b[0] == 0 and float(np.ptp(a.gear[:1])) == 0
+                 and a.gear[0] == 1.0)
+        if not servo:
+            raise _fail(path, f"robot.mapping.actuators = \"file\": actuator {a.name or '?'!r} on joint {name!r} is "
+                              "not a position servo (gain kp, bias 0 -kp -kv, gear 1); set robot.mapping.actuators = "
+                              "\"legsim\" and give control.* gains")
+        kp.append(g[0])
+        kd.append(-b[2])
+        limited = a.forcelimited == mujoco.mjtLimited.mjLIMITED_TRUE or (
+            a.forcelimited == mujoco.mjtLimited.mjLIMITED_AUTO and a.forcerange[0] < a.forcerange[1])
+        cap = max(abs(a.forcerange[0]), abs(a.forcerange[1])) if limited else math.inf
+        j = spec.joint(name)
+        if j.actfrclimited == mujoco.mjtLimited.mjLIMITED_TRUE or (
+                j.actfrclimited == mujoco.mjtLimited.mjLIMITED_AUTO and j.actfrcrange[0] < j.actfrcrange[1]):
+            cap = min(cap, max(abs(j.actfrcrange[0]), abs(j.actfrcrange[1])))
+        limit.append(cap)
+    n = len(joints)
+    return JointGains(kp=np.array(kp), kd=np.array(kd), ki=np.zeros(n), torque_limit=np.array(limit),
+                      derivative_filter=np.zeros(n))
+
+
+def _rename(spec: mujoco.MjSpec, renames: dict[str, str], kind: str) -> None:
+    """Rename joints or sites (old -> new) and the sensors that name them, through unique temporary names."""
+    find = spec.joint if kind == "joint" else spec.site
+    objtype = mujoco.mjtObj.mjOBJ_JOINT if kind == "joint" else mujoco.mjtObj.mjOBJ_SITE
+    items = {old: find(old) for old in renames}
+    for i, (old, item) in enumerate(items.items()):
+        item.name = f"__legsim_{kind}_{i}"
+    for old, item in items.items():
+        item.name = renames[old]
+    for s in spec.sensors:
+        if s.objtype == objtype and s.objname in renames:
+            s.objname = renames[s.objname]
+
+
+def load_robot(cfg, path: Path) -> ImportedRobot:
+    """Read ``robot.file`` and make it a legsim robot (see the module docstring).
+
+    Args:
+        cfg: the :class:`legsim.config.Config` (``robot.source``, ``robot.mapping``, ``ground``).
+        path: the robot file, resolved.
+
+    Raises:
+        ModelError: the file cannot be read, or the mapping does not fit it.
+    """
+    rc = cfg.robot
+    mapping = rc.mapping
+    spec = _parse(path, rc.source)
+    base = _free_body(spec, path, mapping.base)
+    dof = len(mapping.legs[0].joints)
+    legs = []
+    for n, leg in enumerate(mapping.legs, start=1):
+        joints = _leg_joints(spec, path, n, leg, base.name)
+        legs.append((joints, _foot(spec, path, n, leg, joints[-1])))
+    file_joints = [j.name for joints, _ in legs for j in joints]
+    gains = file_gains(spec, path, file_joints) if mapping.actuators == "file" else None
+    removed: dict[str, list[str]] = {}
+    for kind, items in (("actuators", list(spec.actuators)), ("keyframes", list(spec.keys))):
+        if items:
+            removed[kind] = [x.name or "?" for x in items]
+            for x in items:
+                spec.delete(x)
+    clipped = [j for j in spec.joints if j.actfrclimited == mujoco.mjtLimited.mjLIMITED_TRUE or (
+        j.actfrclimited == mujoco.mjtLimited.mjLIMITED_AUTO and j.actfrcrange[0] < j.actfrcrange[1])]
+    if clipped:
+        removed["joint_actuatorfrcrange"] = [j.name for j in clipped]
+        for j in clipped:
+            j.actfrclimited = mujoco.mjtLimited.mjLIMITED_FALSE
+    grounds = [g for g in spec.worldbody.geoms if g.type in _GROUND_GEOMS]
+    if grounds:
+        removed["ground_geoms"] = [g.name or "?" for g in grounds]
+        for g in grounds:
+            spec.delete(g)
+    # legsim's names: the mapped joints; anything in the file that already uses one is renamed aside
+    names = [f"{role}_{leg}" for leg in range(1, len(legs) + 1) for role in LEG_ROLES[dof]]
+    renames = dict(zip(file_joints, names))
+    taken = {j.name for j in spec.joints if j.name} - set(file_joints)
+    renames.update({old: f"file_{old}" for old in taken & set(names)})
+    _rename(spec, renames, "joint")
+    feet = {f"foot_{leg}" for leg in range(1, len(legs) + 1)}
+    taken_sites = feet & set(_names(spec.sites))
+    if taken_sites:
+        _rename(spec, {old: f"file_{old}" for old in taken_sites}, "site")
+    legs_bodies = set()
+    for leg, (joints, (foot_body, foot_pos)) in enumerate(legs, start=1):
+        foot_body.add_site(name=f"foot_{leg}", pos=foot_pos.tolist(), size=[cfg.robot.legs.foot_radius, 0, 0])
+        knee = joints[-1]
+        knee.parent.add_geom(name=f"knee_{leg}_contact", type=mujoco.mjtGeom.mjGEOM_SPHERE,
+                             size=[cfg.robot.legs.foot_radius, 0, 0], pos=list(knee.pos), density=0.0, rgba=[0.4, 0.4, 0.45, 1])
+        legs_bodies.update(b.name for b in _subtree(joints[0].parent))
+    other = [j.name for j in spec.joints if j.type != _FREE and j.name not in names]
+    return ImportedRobot(spec=spec, base=base.name, joint_names=names, joint_map=dict(zip(names, file_joints)),
+                         other_joints=other, removed=removed, gains=gains, leg_bodies=legs_bodies)
