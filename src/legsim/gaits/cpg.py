@@ -724,16 +724,18 @@ def cpg_gait(config) -> CPGGait:
     from legsim.robots.kinematics import LegGeometry, leg_joint_names
 
     legs = config.robot.legs
+    names, geometry, solver = leg_joint_names(legs.n_legs, legs.dof), LegGeometry.from_config(legs), None
     if config.robot.source != "builtin":  # the legs' kinematics are the file's
-        from legsim.gaits.registry import make_gait
         from legsim.robots.model import build_model
+        from legsim.robots.numeric_legs import NumericLegs
 
-        return make_gait(config.model_copy(update={"gait": config.gait.model_copy(update={"type": "cpg"})}),
-                         build_model(config))
-    names = leg_joint_names(legs.n_legs, legs.dof)
-    hip0, knee0 = nominal_posture(config.gait.posture, legs)
-    return CPGGait(names, config.gait.cpg, LegGeometry.from_config(legs), hip0, knee0, config.simulation.timestep,
-                   abd0=config.gait.posture.abduction)
+        robot = build_model(config)
+        names, geometry = robot.joint_names, robot.geometry
+        if geometry is None and config.gait.cpg.output == "foot":
+            solver = NumericLegs(robot)
+    hip0, knee0 = nominal_posture(config.gait.posture, geometry)
+    return CPGGait(names, config.gait.cpg, geometry, hip0, knee0, config.simulation.timestep,
+                   abd0=config.gait.posture.abduction, solver=solver)
 
 
 def cpg_table(config, cycles: int = 4, dt: float | None = None, steady: bool = False):

@@ -27,6 +27,7 @@ import os
 import sys
 import time as _time
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import mujoco
 import numpy as np
@@ -221,6 +222,14 @@ class _Recorder:
         self._torque[:] = 0.0
         self._peak[:] = 0.0
         self._work[:] = 0.0
+
+
+class EngineSetup(NamedTuple):
+    """A run's soil contact, engine settings and energy monitor (:meth:`Simulation.engine_setup`)."""
+
+    soil: SoilContact
+    settings: EngineSettings
+    energy: object  # the run's energy monitor (its threshold, initial energy)
 
 
 class Simulation:
@@ -438,8 +447,11 @@ class Simulation:
             ff[c0 : c0 + n] = (robot.gains.kp * q + controller.native_kd * dq)[:n]
         return ff, qref
 
-    def _run_engine(self, d: mujoco.MjData, n_steps: int, every: int, n_rec: int, nstate: int, references):
-        """The run through the compiled engine: (outcome, recording)."""
+    def engine_setup(self, d: mujoco.MjData, every: int) -> "EngineSetup":
+        """What the compiled engine needs to step this run from ``d``: its soil, settings and
+        energy monitor (``every``: steps per recorded sample). Also for stepping a run in
+        parts, as :mod:`legsim.gym` does (:func:`legsim.physics.engine.run_engine` with
+        ``n_steps = 0`` steps one interval)."""
         cfg, robot = self.config, self.robot
         m = robot.model
         dt = m.opt.timestep
@@ -452,7 +464,6 @@ class Simulation:
             copy_frames(soil.buffers, d.mocap_pos, d.mocap_quat)
         table, region = self._soils(soil, d)
         energy = _EnergyMonitor(m, d, robot, self.soil, soil, table)
-        ff, qref = references
         ctrl_bit = int(mujoco.mjtState.mjSTATE_CTRL)
         settings = EngineSettings(
             jq=np.asarray(robot.joint_qpos, dtype=np.int64), jd=np.asarray(robot.joint_dof, dtype=np.int64),
@@ -473,6 +484,15 @@ class Simulation:
             t_prm=np.asarray(robot.terrain.prm, dtype=float), t_grid=np.ascontiguousarray(robot.terrain.grid, dtype=float),
             frames=bool(len(robot.soil_frames)), frame_sites=frame_sites(robot), regions=table.has_regions,
             reg_start=table.start, reg_xy=np.ascontiguousarray(table.xy), reg_rows=table.rows, region=region)
+        return EngineSetup(soil, settings, energy)
+
+    def _run_engine(self, d: mujoco.MjData, n_steps: int, every: int, n_rec: int, nstate: int, references):
+        """The run through the compiled engine: (outcome, recording)."""
+        cfg, robot = self.config, self.robot
+        m = robot.model
+        dt = m.opt.timestep
+        soil, settings, energy = self.engine_setup(d, every)
+        ff, qref = references
         rec = recording(n_rec, nstate, robot.n_legs, robot.n_joints, len(robot.spine_qpos))
         progress = _progress(cfg.simulation.progress, n_steps * dt)
         try:

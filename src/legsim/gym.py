@@ -1,0 +1,366 @@
+"""Gymnasium environments: any legsim robot on its soil, stepped by the compiled engine.
+
+``import legsim.gym`` registers ``legsim/Quadruped-v0``::
+
+    import gymnasium, legsim.gym
+    env = gymnasium.make("legsim/Quadruped-v0", config="examples/mjcf_quadruped.toml")
+    envs = gymnasium.make_vec("legsim/Quadruped-v0", num_envs=8, vectorization_mode="vector_entry_point")
+
+Each ``step`` holds the action for ``control_interval`` seconds of physics: the engine's
+steps (:func:`legsim.physics.engine.run_engine`, one recorded interval), with the soil law
+exact at every step and every check of a run (falls, divergence, MuJoCo's warnings).
+
+Action (``action=``), shape (n_joints,) in legsim's joint order (``env.joint_names``):
+
+* ``"target"``: joint angle targets, rad, for legsim's PD actuators (``control.*`` gains
+  and torque limits); the range is each joint's limits, or [-pi, pi] for an unlimited one;
+* ``"torque"``: joint torques, N m, within ``control.*.torque_limit`` (which must be
+  finite); the PD gains are set to 0.
+
+With ``normalize_actions=True`` the action space is [-1, 1] per joint, mapped linearly onto
+those ranges (-1 the low end, 1 the high end). Actions outside the space are clipped to it,
+and ``info["action_clipped"]`` says so.
+
+Observation, float64, in this order:
+
+* joint angles (n_joints) rad and rates (n_joints) rad/s;
+* the trunk's orientation quaternion (4: w, x, y, z, world frame) and height (1, m, world z);
+* the trunk's linear velocity (3, m/s) and angular velocity (3, rad/s), in the trunk's frame;
+* foot contacts (n_legs: 1 in the soil, else 0) and the soil's force on each foot (3 n_legs,
+  N, world axes), its mean over the control interval (what acted).
+
+Reward: a weighted sum of ``forward_speed`` (the trunk's x travel over the interval / its
+duration, m/s), ``energy`` (minus the joints' absolute mechanical power summed, over the
+weight m g: m/s), ``stability`` (minus roll^2 + pitch^2 of the trunk, rad^2) and ``alive``
+(1 per step). ``reward=`` is a name of :data:`REWARDS` or a dict of weights; each term is in
+``info["reward_terms"]``.
+
+An episode terminates when the robot falls (``fall.*``), when the run diverges or the soil
+contact cannot be resolved (``info["status"]`` says which, with ``info["error"]``); it is
+truncated after ``episode_time`` seconds.
+"""
+
+from __future__ import annotations
+
+import math
+from concurrent.futures import ThreadPoolExecutor
+from pathlib import Path
+
+import gymnasium
+import mujoco
+import numpy as np
+from gymnasium import spaces
+from gymnasium.vector import AutoresetMode, VectorEnv
+
+from legsim.config import Config, load_config
+from legsim.errors import ConfigError
+from legsim.physics.engine import DONE, recording, run_engine
+from legsim.physics.native import Native
+from legsim.physics.resolution import soil_resolution
+from legsim.physics.simulation import Simulation, initial_state, mujoco_warnings
+
+__all__ = ["QuadrupedEnv", "QuadrupedVectorEnv", "REWARDS", "ENV_ID"]
+
+ENV_ID = "legsim/Quadruped-v0"
+
+#: named reward weights
+REWARDS = {
+    "speed": {"forward_speed": 1.0},
+    "speed_energy": {"forward_speed": 1.0, "energy": 1.0},
+    "speed_stability": {"forward_speed": 1.0, "stability": 1.0, "alive": 0.1},
+}
+_TERMS = ("forward_speed", "energy", "stability", "alive")
+_BAD = ("mjWARN_BADQACC", "mjWARN_BADQVEL", "mjWARN_BADQPOS", "mjWARN_BADCTRL", "mjWARN_INERTIA")
+_STATE = mujoco.mjtState.mjSTATE_INTEGRATION
+
+
+def _config(config, overrides) -> Config:
+    if isinstance(config, Config):
+        return _with(config, overrides) if overrides else config
+    return load_config(None if config is None else Path(config), list(overrides))
+
+
+def _with(config: Config, overrides) -> Config:
+    from legsim.config import apply_overrides, config_from_dict
+
+    data = config.model_dump(mode="python")
+    return config_from_dict(apply_overrides(data, list(overrides)), "QuadrupedEnv config with overrides")
+
+
+def _weights(reward) -> dict[str, float]:
+    if isinstance(reward, str):
+        if reward not in REWARDS:
+            raise ConfigError(f"reward {reward!r}: choose from {', '.join(REWARDS)}, or give a dict of weights")
+        reward = REWARDS[reward]
+    unknown = sorted(set(reward) - set(_TERMS))
+    if unknown:
+        raise ConfigError(f"reward term {unknown[0]!r}: the terms are {', '.join(_TERMS)}")
+    return {k: float(reward.get(k, 0.0)) for k in _TERMS}
+
+
+class QuadrupedEnv(gymnasium.Env):
+    """A legsim robot as a Gymnasium environment (see the module docstring).
+
+    Args:
+        config: a TOML file, a :class:`legsim.config.Config`, or None (the paper's quadruped).
+        overrides: ``path.to.field=value`` strings applied to it.
+        action: "target" (joint angles, rad) or "torque" (N m).
+        reward: a name of :data:`REWARDS` or a dict of term weights.
+        control_interval: seconds of physics per step (a multiple of ``simulation.timestep``).
+        episode_time: episode length, s (then truncated).
+        reset_noise: the joint angles start within +-this of the posture, rad (uniform).
+        render_mode: None or "rgb_array" (the video's camera; needs ``MUJOCO_GL``).
+        normalize_actions: the action space is [-1, 1] per joint, mapped onto the ranges.
+
+    Raises:
+        ConfigError: a bad argument or configuration, or a soil the time step cannot resolve.
+    """
+
+    metadata = {"render_modes": ["rgb_array"], "render_fps": 50}
+
+    def __init__(self, config=None, overrides=(), action: str = "target", reward="speed",
+                 control_interval: float = 0.02, episode_time: float = 10.0, reset_noise: float = 0.02,
+                 render_mode: str | None = None, normalize_actions: bool = False):
+        cfg = _config(config, overrides)
+        if action not in ("target", "torque"):
+            raise ConfigError(f"action {action!r}: choose target (joint angles, rad) or torque (N m)")
+        if render_mode not in (None, "rgb_array"):
+            raise ConfigError(f"render_mode {render_mode!r}: choose None or 'rgb_array'")
+        for role in ("abduction", "hip", "knee"):
+            g = getattr(cfg.control, role)
+            if g.ki != 0 or g.derivative_filter != 0:
+                raise ConfigError(f"control.{role}: the environment steps the compiled engine, which has no "
+                                  "integral term or derivative filter; set ki and derivative_filter to 0")
+        if cfg.control.joints and any(o.ki or o.derivative_filter for o in cfg.control.joints.values()):
+            raise ConfigError("control.joints: set ki and derivative_filter to 0 (the compiled engine has neither)")
+        if action == "torque":
+            zero = {r: getattr(cfg.control, r).model_copy(update={"kp": 0.0, "kd": 0.0})
+                    for r in ("abduction", "hip", "knee")}
+            cfg = cfg.model_copy(update={"control": cfg.control.model_copy(update={**zero, "joints": {}})})
+        # the gait only gives the posture the episodes start from
+        cfg = cfg.model_copy(update={"gait": cfg.gait.model_copy(update={"type": "stand"}),
+                                     "simulation": cfg.simulation.model_copy(update={"progress": False})})
+        if not cfg.simulation.ground:
+            raise ConfigError("simulation.ground = false: the environment needs the ground and its soil")
+        self.config = cfg
+        self.sim = Simulation(cfg)
+        robot = self.sim.robot
+        self.robot = robot
+        self.model = robot.model
+        dt = self.model.opt.timestep
+        self.substeps = int(round(control_interval / dt))
+        if self.substeps < 1 or abs(self.substeps * dt - control_interval) > 1e-9 * max(control_interval, 1.0):
+            raise ConfigError(f"control_interval = {control_interval} s must be a whole number of simulation "
+                              f"steps ({dt} s)")
+        if episode_time <= 0 or reset_noise < 0:
+            raise ConfigError(f"episode_time ({episode_time}) must be > 0 and reset_noise ({reset_noise}) >= 0")
+        self.action_mode, self.weights = action, _weights(reward)
+        self.episode_time, self.reset_noise, self.render_mode = float(episode_time), float(reset_noise), render_mode
+        self.joint_names = robot.joint_names
+        J, L = robot.n_joints, robot.n_legs
+        if action == "target":
+            low, high = self._joint_ranges()
+        else:
+            limit = robot.gains.torque_limit
+            if not np.isfinite(limit).all():
+                bad = robot.joint_names[int(np.flatnonzero(~np.isfinite(limit))[0])]
+                raise ConfigError(f"action = \"torque\" needs finite torque limits: {bad} has none; set "
+                                  "control.*.torque_limit")
+            low, high = -limit, limit
+        #: the physical range of each action (rad or N m)
+        self.action_low, self.action_high = low.astype(np.float64), high.astype(np.float64)
+        self.normalized = bool(normalize_actions)
+        if self.normalized:
+            self.action_space = spaces.Box(-1.0, 1.0, shape=low.shape, dtype=np.float64)
+        else:
+            self.action_space = spaces.Box(low=self.action_low, high=self.action_high, dtype=np.float64)
+        n_obs = 2 * J + 4 + 1 + 6 + 4 * L
+        self.observation_space = spaces.Box(-np.inf, np.inf, shape=(n_obs,), dtype=np.float64)
+        self.weight = robot.total_mass * cfg.simulation.gravity
+        self._data = None
+        self._renderer = None
+        self._check_resolution()
+
+    def _joint_ranges(self) -> tuple[np.ndarray, np.ndarray]:
+        m = self.model
+        jid = [mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, n) for n in self.joint_names]
+        low = np.array([m.jnt_range[j, 0] if m.jnt_limited[j] else -math.pi for j in jid])
+        high = np.array([m.jnt_range[j, 1] if m.jnt_limited[j] else math.pi for j in jid])
+        return low, high
+
+    def _check_resolution(self) -> None:
+        cfg = self.config
+        d = initial_state(self.robot, self.sim.gait, cfg.simulation.initial_clearance)
+        res = soil_resolution(self.robot, d, self.sim.soil, cfg.simulation)
+        if not res.resolved and cfg.simulation.resolution_check:
+            raise ConfigError(res.message)
+
+    # -- the episode -------------------------------------------------------------------
+
+    def reset(self, *, seed: int | None = None, options: dict | None = None):
+        super().reset(seed=seed)
+        robot, cfg = self.robot, self.config
+        d = initial_state(robot, self.sim.gait, cfg.simulation.initial_clearance)
+        if self.reset_noise > 0:
+            d.qpos[robot.joint_qpos] += self.np_random.uniform(-self.reset_noise, self.reset_noise, robot.n_joints)
+            mujoco.mj_forward(self.model, d)
+        self._data = d
+        self._setup = self.sim.engine_setup(d, self.substeps)
+        self._rec = recording(1, mujoco.mj_stateSize(self.model, _STATE), robot.n_legs, robot.n_joints,
+                              len(robot.spine_qpos))
+        self._native = Native.of(self.model, d)
+        self._done = False
+        return self._observation(), {"time": float(d.time), "status": "ok"}
+
+    def step(self, action):
+        if self._data is None:
+            raise RuntimeError("call reset() before step()")
+        if self._done:
+            raise RuntimeError("the episode has ended: call reset()")
+        robot, d, rec = self.robot, self._data, self._rec
+        a = np.asarray(action, dtype=np.float64).reshape(self.action_space.shape)
+        clipped = bool(((a < self.action_space.low) | (a > self.action_space.high)).any())
+        a = np.clip(a, self.action_space.low, self.action_space.high)
+        if self.normalized:
+            a = self.action_low + 0.5 * (a + 1.0) * (self.action_high - self.action_low)
+        if self.action_mode == "target":
+            ff = robot.gains.kp * a
+            ref = a
+        else:
+            ff, ref = a, d.qpos[robot.joint_qpos].copy()
+        n = self.substeps
+        ff = np.ascontiguousarray(np.broadcast_to(ff, (n, a.size)))
+        ref = np.ascontiguousarray(np.broadcast_to(ref, (n, a.size)))
+        x0 = float(d.xpos[robot.block_bodies[0], 0])
+        out = run_engine(self._native, d, self._setup.settings, self._setup.soil.buffers, rec, ff, ref, 0)
+        mujoco.mj_step1(self.model, d)  # the kinematics of the state the interval ended in
+        status, error = "ok", None
+        warned = {k: v for k, v in mujoco_warnings(d).items() if k in _BAD}
+        if out.code != DONE or warned or not np.isfinite(d.qvel).all():
+            status, error = "diverged", f"the run diverged (code {out.code}, MuJoCo warnings {warned})"
+        elif out.unresolved_steps:
+            status, error = "unresolved", (f"in {out.unresolved_steps} steps the soil contact found no force within "
+                                          "its bounds; try a smaller simulation.timestep")
+        fell = out.fell_step is not None or self._fallen()
+        if fell and status == "ok":
+            status = "fell"
+        terms = self._terms(x0)
+        reward = sum(self.weights[k] * terms[k] for k in _TERMS) if status in ("ok", "fell") else 0.0
+        terminated = status != "ok"
+        truncated = not terminated and d.time >= self.episode_time - 1e-9
+        self._done = terminated or truncated
+        info = {"time": float(d.time), "status": status, "error": error, "reward_terms": terms,
+                "action_clipped": clipped, "contact_resteps": out.resteps}
+        return self._observation(), float(reward), terminated, truncated, info
+
+    def _fallen(self) -> bool:
+        d, robot, fall = self._data, self.robot, self.config.fall
+        blocks = robot.block_bodies
+        height = float(d.xpos[blocks, 2].mean() - robot.terrain.height(d.xpos[blocks, 0], d.xpos[blocks, 1]).mean())
+        return height < fall.min_height or d.xmat[blocks[0], 8] < math.cos(fall.max_tilt)
+
+    def _terms(self, x0: float) -> dict[str, float]:
+        d, rec = self._data, self._rec
+        dt = self.substeps * self.model.opt.timestep
+        R = d.xmat[self.robot.block_bodies[0]].reshape(3, 3)
+        roll, pitch = math.atan2(R[2, 1], R[2, 2]), math.asin(max(-1.0, min(1.0, -R[2, 0])))
+        return {
+            "forward_speed": (float(d.xpos[self.robot.block_bodies[0], 0]) - x0) / dt,
+            "energy": -float(np.abs(rec.joint_power[0]).sum()) / self.weight,
+            "stability": -(roll * roll + pitch * pitch),
+            "alive": 1.0,
+        }
+
+    def _observation(self) -> np.ndarray:
+        d, robot, rec = self._data, self.robot, self._rec
+        b = robot.block_bodies[0]
+        R = d.xmat[b].reshape(3, 3)
+        vel = np.zeros(6)
+        mujoco.mj_objectVelocity(self.model, d, mujoco.mjtObj.mjOBJ_BODY, int(b), vel, 1)  # (rot, lin), local
+        contact = self._setup.soil.buffers.contact.astype(np.float64)
+        return np.concatenate([
+            d.qpos[robot.joint_qpos], d.qvel[robot.joint_dof], d.xquat[b], [d.xpos[b, 2]], vel[3:], vel[:3],
+            contact, rec.foot_force[0].ravel(),
+        ]).astype(np.float64)
+
+    def render(self):
+        if self.render_mode != "rgb_array" or self._data is None:
+            return None
+        if self._renderer is None:
+            self._renderer = mujoco.Renderer(self.model, 480, 640)
+        self._renderer.update_scene(self._data, camera="track")
+        return self._renderer.render()
+
+    def close(self):
+        if self._renderer is not None:
+            self._renderer.close()
+            self._renderer = None
+
+
+class QuadrupedVectorEnv(VectorEnv):
+    """``num_envs`` :class:`QuadrupedEnv` stepped side by side on threads (the engine releases
+    the GIL), with Gymnasium's next-step autoreset: the step after an episode ends resets it
+    and returns its first observation with reward 0.
+
+    Args:
+        num_envs: number of environments.
+        threads: threads stepping them (default: one per core, at most ``num_envs``).
+        **kwargs: :class:`QuadrupedEnv`'s arguments.
+    """
+
+    metadata = {"render_modes": [], "autoreset_mode": AutoresetMode.NEXT_STEP}
+
+    def __init__(self, num_envs: int, threads: int | None = None, **kwargs):
+        import os
+
+        if num_envs < 1:
+            raise ConfigError(f"num_envs = {num_envs}: need at least 1")
+        kwargs.pop("render_mode", None)
+        self.envs = [QuadrupedEnv(**kwargs) for _ in range(num_envs)]
+        self.num_envs = num_envs
+        self.single_action_space = self.envs[0].action_space
+        self.single_observation_space = self.envs[0].observation_space
+        self.action_space = gymnasium.vector.utils.batch_space(self.single_action_space, num_envs)
+        self.observation_space = gymnasium.vector.utils.batch_space(self.single_observation_space, num_envs)
+        self._pool = ThreadPoolExecutor(threads or min(num_envs, os.cpu_count() or 1))
+        self._ended = np.zeros(num_envs, dtype=bool)
+
+    def reset(self, *, seed=None, options=None):
+        seeds = [None] * self.num_envs if seed is None else (
+            [seed + i for i in range(self.num_envs)] if isinstance(seed, int) else list(seed))
+        out = [env.reset(seed=s) for env, s in zip(self.envs, seeds)]
+        self._ended[:] = False
+        return np.stack([o for o, _ in out]), self._infos([i for _, i in out])
+
+    def step(self, actions):
+        actions = np.asarray(actions, dtype=np.float64)
+
+        def one(i):
+            env = self.envs[i]
+            if self._ended[i]:
+                obs, info = env.reset()
+                return obs, 0.0, False, False, info
+            return env.step(actions[i])
+
+        out = list(self._pool.map(one, range(self.num_envs)))
+        obs = np.stack([o[0] for o in out])
+        rewards = np.array([o[1] for o in out])
+        terminated = np.array([o[2] for o in out])
+        truncated = np.array([o[3] for o in out])
+        self._ended = terminated | truncated
+        return obs, rewards, terminated, truncated, self._infos([o[4] for o in out])
+
+    def _infos(self, infos: list[dict]) -> dict:
+        merged = {}
+        for i, info in enumerate(infos):
+            merged = self._add_info(merged, info, i)
+        return merged
+
+    def close_extras(self, **kwargs):
+        self._pool.shutdown()
+        for env in self.envs:
+            env.close()
+
+
+gymnasium.register(id=ENV_ID, entry_point="legsim.gym:QuadrupedEnv",
+                   vector_entry_point="legsim.gym:QuadrupedVectorEnv")
