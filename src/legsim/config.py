@@ -689,7 +689,8 @@ def _format_validation_error(err: ValidationError, source: str) -> str:
             parent = e["loc"][:-1]
             msg = f"unknown field; {_valid_keys(parent)}"
         given = e.get("input")
-        shown = "" if e["type"] in ("extra_forbidden", "missing") else f" (got {given!r})"
+        # (a whole section's check names its own values)
+        shown = "" if e["type"] in ("extra_forbidden", "missing") or isinstance(given, dict) else f" (got {given!r})"
         lines.append(f"  {path or '<root>'}: {msg}{shown}")
     return "\n".join(lines)
 

@@ -435,7 +435,7 @@ class CPGGait:
                 zs = path.clearance * np.minimum(y, 0) ** 2 - path.depth * np.maximum(y, 0) ** 2
                 for leg in range(1, self.n_legs + 1):
                     if self.geometry is None:
-                        self.solver.check_reach(leg - 1, xs, self.lateral[leg - 1], zs - path.heights[leg - 1])
+                        self.solver.check_reach(leg - 1, xs, self.cfg.stance_width, zs - path.heights[leg - 1])
                     elif self.dof == 3:
                         inverse_3d(self.geometry, xs, self.lateral[leg - 1], zs - path.heights[leg - 1], leg=leg)
                     else:
@@ -686,7 +686,7 @@ class CPGStepper:
                 vx += dx0 + a * dhalf * x
                 vz += -dheights[i] + a * (dC * ym * ym - dD * yp * yp)
             if geo is None:  # numeric inverse kinematics
-                qi, dqi = gait.solver.solve(i, t, (px, gait.lateral[i], pz), (vx, 0.0, vz))
+                qi, dqi = gait.solver.solve(i, t, (px, cfg.stance_width, pz), (vx, 0.0, vz))  # (y outward)
                 q += qi
                 dq += dqi
                 continue

@@ -175,8 +175,9 @@ def forward_3d(geom: LegGeometry, abd, hip, knee) -> tuple[np.ndarray, np.ndarra
 def inverse_3d(geom: LegGeometry, x, y, z, *, leg: int | str | None = None, time=None):
     """Abduction, hip and knee angles (rad) that put a three-joint leg's foot at (x, y, z) m.
 
-    The abduction turns the leg's plane through the foot (``a = atan2(y, -z)``), the hip
-    and knee are :func:`inverse` in that plane. Raises :class:`OutOfReach` as :func:`inverse`.
+    The abduction turns the leg's plane through the foot with the foot below the hip
+    (``a = atan2(y, -z)``, |a| < pi/2 for z < 0), the hip and knee are :func:`inverse` in
+    that plane. Raises :class:`OutOfReach` as :func:`inverse`.
     """
     x, y, z = np.broadcast_arrays(*(np.asarray(v, dtype=float) for v in (x, y, z)))
     abd = np.arctan2(y, -z)

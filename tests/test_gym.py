@@ -1,0 +1,124 @@
+"""The Gymnasium environment: the checker, random and held rollouts, the vector variant."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import gymnasium
+import numpy as np
+import pytest
+from gymnasium.utils.env_checker import check_env
+
+import legsim
+import legsim.gym
+from legsim.gym import ENV_ID, QuadrupedEnv
+
+ROOT = Path(__file__).resolve().parents[1]
+MJCF = ROOT / "examples" / "mjcf_quadruped.toml"
+
+
+@pytest.mark.filterwarnings("ignore:.*(symmetric and normalized|infinity).*")
+@pytest.mark.parametrize("kwargs", [{}, {"action": "torque", "normalize_actions": True},
+                                    {"config": str(MJCF), "reward": "speed_stability"}])
+def test_the_environment_passes_gymnasiums_checker(kwargs):
+    env = gymnasium.make(ENV_ID, **kwargs)
+    check_env(env.unwrapped)
+    env.close()
+
+
+def test_a_random_rollout_ends_in_a_fall_with_finite_observations():
+    env = gymnasium.make(ENV_ID, episode_time=5.0)
+    obs, info = env.reset(seed=3)
+    env.action_space.seed(3)
+    steps, total = 0, 0.0
+    while True:
+        obs, reward, terminated, truncated, info = env.step(env.action_space.sample())
+        steps += 1
+        total += reward
+        assert np.isfinite(obs).all() and env.observation_space.contains(obs)
+        assert set(info["reward_terms"]) == {"forward_speed", "energy", "stability", "alive"}
+        if terminated or truncated:
+            break
+    # random joint targets over the whole range throw the robot over within the episode
+    assert terminated and info["status"] == "fell" and steps < 250
+    with pytest.raises(RuntimeError, match="reset"):
+        env.step(env.action_space.sample())
+
+
+def test_holding_the_posture_stands_and_the_observation_is_the_state():
+    env = QuadrupedEnv(episode_time=1.0, reset_noise=0.0)
+    obs, _ = env.reset(seed=0)
+    J, L = env.robot.n_joints, env.robot.n_legs
+    hold = obs[:J].copy()
+    weight = env.robot.total_mass * env.config.simulation.gravity
+    for _ in range(50):
+        obs, reward, terminated, truncated, info = env.step(hold)
+        assert not terminated
+    assert truncated and info["status"] == "ok" and info["time"] == pytest.approx(1.0)
+    d = env._data  # (the test reads the state the observation describes)
+    np.testing.assert_array_equal(obs[:J], d.qpos[env.robot.joint_qpos])
+    np.testing.assert_array_equal(obs[2 * J + 4], d.xpos[env.robot.block_bodies[0], 2])
+    contacts, forces = obs[2 * J + 11:2 * J + 11 + L], obs[2 * J + 11 + L:].reshape(L, 3)
+    assert (contacts == 1).all()
+    # standing still: the feet carry the weight (the mean soil force over the last interval)
+    assert forces[:, 2].sum() == pytest.approx(weight, rel=2e-3)
+    assert abs(reward) < 1e-3  # no forward speed
+
+
+def test_targets_move_the_joints_and_torques_act_directly():
+    env = QuadrupedEnv(reset_noise=0.0)
+    obs, _ = env.reset(seed=0)
+    J = env.robot.n_joints
+    target = obs[:J].copy()
+    target[0] += 0.2  # hip_1 forward
+    for _ in range(10):
+        obs, *_ = env.step(target)
+    assert obs[0] - target[0] + 0.2 > 0.1  # it moved most of the way
+    torque = QuadrupedEnv(action="torque")
+    assert torque.robot.gains.kp.max() == 0.0 and torque.action_space.high[0] == 100.0
+    obs, _ = torque.reset(seed=0)
+    h0 = obs[2 * J + 4]
+    for _ in range(25):  # no torque: the legs fold and the trunk drops
+        obs, reward, terminated, truncated, info = torque.step(np.zeros(J))
+        if terminated:
+            break
+    assert info["status"] in ("ok", "fell") and obs[2 * J + 4] < h0 - 0.05
+
+
+def test_the_vector_environment_equals_single_environments():
+    vec = gymnasium.make_vec(ENV_ID, num_envs=3, vectorization_mode="vector_entry_point", episode_time=0.2)
+    singles = [QuadrupedEnv(episode_time=0.2) for _ in range(3)]
+    obs, _ = vec.reset(seed=10)
+    for i, env in enumerate(singles):
+        o, _ = env.reset(seed=10 + i)
+        np.testing.assert_array_equal(obs[i], o)
+    rng = np.random.default_rng(0)
+    for step in range(12):  # past the end (10 steps): next-step autoreset
+        a = rng.uniform(-0.2, 0.2, (3, singles[0].robot.n_joints)) + obs[:, :singles[0].robot.n_joints]
+        obs, rewards, terminated, truncated, _ = vec.step(a)
+        for i, env in enumerate(singles):
+            if step == 10:
+                o, _ = env.reset()
+                r = 0.0
+            else:
+                o, r, *_ = env.step(a[i])
+            if step < 10:
+                np.testing.assert_array_equal(obs[i], o)
+                assert rewards[i] == r
+        if step == 9:
+            assert truncated.all()
+    vec.close()
+
+
+@pytest.mark.parametrize("kwargs, message", [
+    ({"action": "velocity"}, "choose target"),
+    ({"reward": "fastest"}, "choose from speed"),
+    ({"reward": {"speed": 1.0}}, "reward term 'speed'"),
+    ({"control_interval": 0.0003}, "whole number of simulation steps"),
+    ({"overrides": ["control.hip.ki=1"]}, "integral term"),
+    ({"overrides": ["simulation.ground=false"]}, "needs the ground"),
+    ({"action": "torque", "overrides": ["control.knee.torque_limit=inf"]}, "finite torque limits"),
+])
+def test_bad_environment_arguments_are_config_errors(kwargs, message):
+    with pytest.raises(legsim.ConfigError, match=message):
+        QuadrupedEnv(**kwargs)

@@ -1,0 +1,224 @@
+"""Robots from files (MJCF, URDF): the shipped quadruped both ways, the mapping's checks, the
+file's servos, legs of other forms (numeric inverse kinematics) and everything downstream."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import mujoco
+import numpy as np
+import pytest
+from typer.testing import CliRunner
+
+import legsim
+from legsim.cli import app
+from legsim.robots.kinematics import LegGeometry, forward_3d, inverse_3d
+from legsim.robots.numeric_legs import NumericLegs
+
+ROOT = Path(__file__).resolve().parents[1]
+MJCF = ROOT / "examples" / "mjcf_quadruped.toml"
+URDF = ROOT / "examples" / "urdf_quadruped.toml"
+XML = ROOT / "examples" / "robots" / "quadruped3.xml"
+
+
+def load(path, *overrides):
+    return legsim.load_config(path, ["simulation.progress=false", *overrides])
+
+
+def variant(tmp_path: Path, name: str, *replacements: tuple[str, str]) -> Path:
+    """A copy of the shipped MJCF robot with text replaced (each replacement must occur)."""
+    text = XML.read_text()
+    for old, new in replacements:
+        assert old in text, old
+        text = text.replace(old, new)
+    out = tmp_path / name
+    out.write_text(text)
+    return out
+
+
+def test_both_files_give_the_same_robot_masses_and_inertias():
+    a, b = (legsim.build_model(load(p)) for p in (MJCF, URDF))
+    assert a.body_masses == b.body_masses
+    # the file's values: trunk 30 kg, per leg a 0.3 kg hip link and two 0.7 kg segments
+    assert a.body_masses["trunk"] == 30.0 and a.body_masses["fl_shank"] == 0.7
+    assert a.total_mass == pytest.approx(30.0 + 4 * 1.7, abs=1e-12)
+    np.testing.assert_array_equal(a.model.body_inertia, b.model.body_inertia)
+    np.testing.assert_array_equal(a.model.body_ipos, b.model.body_ipos)
+    # legsim's names for the mapped joints, the file's kept beside them
+    assert a.joint_names[:3] == ("abd_1", "hip_1", "knee_1") and a.dof == 3
+    assert a.joint_map["knee_4"] == "rr_knee" and b.joint_map["abd_2"] == "fr_abduction"
+    # legsim's ground replaced the file's floor; the file's servos gave the gains
+    assert a.removed["ground_geoms"] == ["floor"] and len(a.removed["actuators"]) == 12
+    np.testing.assert_array_equal(a.gains.kp, 600.0)
+    np.testing.assert_array_equal(a.gains.torque_limit, 100.0)
+    # URDF's effort became joint force limits, which would clip the soil's force: removed
+    assert len(b.removed["joint_actuatorfrcrange"]) == 12
+    assert not b.model.jnt_actfrclimited.any()
+    assert a.geometry == b.geometry == LegGeometry(0.2, 0.2, "forward")
+
+
+def test_both_files_trot_the_same_on_the_paper_soil():
+    results = [legsim.simulate(load(p, "simulation.duration=4")) for p in (MJCF, URDF)]
+    for r in results:
+        assert r.status == "ok" and not r.summary["fell"]
+        assert r.summary["distance_m"] > 0.5
+        assert r.summary["phase_lag_error"] < 0.08 and r.summary["duty_factor_error"] < 0.08  # the trot's pattern
+    a, b = results
+    np.testing.assert_allclose(a.signals["base_pos"], b.signals["base_pos"], atol=1e-9)
+    np.testing.assert_allclose(a.signals["foot_force"], b.signals["foot_force"], atol=1e-6)
+
+
+def test_the_soil_acts_at_the_mapped_foot_point():
+    """The foot site legsim adds is the file's site (MJCF) and the body point with its offset (URDF)."""
+    for path in (MJCF, URDF):
+        robot = legsim.build_model(load(path))
+        d = mujoco.MjData(robot.model)
+        d.qpos[robot.joint_qpos] = np.linspace(-0.4, 0.4, robot.n_joints)
+        mujoco.mj_kinematics(robot.model, d)
+        shank = robot.model.body("fl_shank").id
+        expected = d.xpos[shank] + d.xmat[shank].reshape(3, 3) @ np.array([0, 0, -0.2])
+        np.testing.assert_allclose(d.site_xpos[robot.foot_sites[0]], expected, atol=1e-12)
+
+
+def test_file_servo_gains_are_read_and_other_actuators_refused(tmp_path):
+    f = variant(tmp_path, "kp.xml", ('<position name="fl_knee_servo" joint="fl_knee" kp="600" kv="15"',
+                                     '<position name="fl_knee_servo" joint="fl_knee" kp="450" kv="9"'))
+    robot = legsim.build_model(load(MJCF, f'robot.file="{f}"'))
+    k = robot.joint_names.index("knee_1")
+    assert robot.gains.kp[k] == 450.0 and robot.gains.kd[k] == 9.0
+    assert robot.gains.kp[k + 3] == 600.0
+    motor = variant(tmp_path, "motor.xml", ('<position name="fl_knee_servo" joint="fl_knee" kp="600" kv="15" '
+                                            'forcerange="-100 100"/>', '<motor name="fl_knee_motor" joint="fl_knee"/>'))
+    with pytest.raises(legsim.ModelError, match="fl_knee_motor.*not a position servo"):
+        legsim.build_model(load(MJCF, f'robot.file="{motor}"'))
+    # with legsim's actuators the file's are ignored and control.* gives the gains
+    robot = legsim.build_model(load(MJCF, f'robot.file="{motor}"', 'robot.mapping.actuators="legsim"',
+                                    "control.knee.kp=321"))
+    assert robot.gains.kp[k] == 321.0
+
+
+def test_sensors_on_renamed_joints_and_clashing_names_compile(tmp_path):
+    f = variant(tmp_path, "sensor.xml",
+                ("  <actuator>", '  <sensor><jointpos name="knee_sensor" joint="fl_knee"/></sensor>\n  <actuator>'),
+                ('<joint name="rr_knee"', '<joint name="hip_1"'), ('joint="rr_knee"', 'joint="hip_1"'))
+    legs = ("[{joints = ['fl_abduction', 'fl_hip_flexion', 'fl_knee'], foot = 'fl_foot'},"
+            "{joints = ['fr_abduction', 'fr_hip_flexion', 'fr_knee'], foot = 'fr_foot'},"
+            "{joints = ['rl_abduction', 'rl_hip_flexion', 'rl_knee'], foot = 'rl_foot'},"
+            "{joints = ['rr_abduction', 'rr_hip_flexion', 'hip_1'], foot = 'rr_foot'}]")
+    robot = legsim.build_model(load(MJCF, f'robot.file="{f}"', f"robot.mapping.legs={legs}",
+                                    'robot.mapping.actuators="legsim"'))
+    m = robot.model
+    assert robot.joint_map["knee_4"] == "hip_1" and robot.joint_map["hip_1"] == "fl_hip_flexion"
+    assert m.sensor_objid[0] == m.joint("knee_1").id
+
+
+@pytest.mark.parametrize("xml_change, toml_change, message", [
+    (None, ('foot = "fl_foot"', 'foot = "fl_toe"'), "no site or body 'fl_toe'.*sites are: fl_foot"),
+    (None, ('"fr_hip_flexion"', '"fr_hip"'), "no joint 'fr_hip' in the file"),
+    (None, ('["fl_abduction", "fl_hip_flexion", "fl_knee"]', '["fl_knee", "fl_hip_flexion", "fl_abduction"]'),
+     "not below 'fl_knee'"),
+    (None, ('foot = "fl_foot"', 'foot = "fr_foot"'), "'fr_foot' is not below the leg's last joint"),
+    (('<freejoint name="root"/>', ''), None, "no free joint"),
+    (None, ('base = "trunk"', 'base = "fl_hip"'), "the free joint is on body 'trunk'"),
+])
+def test_bad_robot_files_and_mappings_name_what_is_wrong(tmp_path, xml_change, toml_change, message):
+    f = variant(tmp_path, "bad.xml", *([xml_change] if xml_change else []))
+    text = MJCF.read_text().replace('file = "robots/quadruped3.xml"', f'file = "{f}"')
+    if toml_change:
+        assert toml_change[0] in text
+        text = text.replace(*toml_change, 1)
+    cfg_file = tmp_path / "bad.toml"
+    cfg_file.write_text(text)
+    with pytest.raises(legsim.ModelError, match=message):
+        legsim.build_model(load(cfg_file))
+    r = CliRunner().invoke(app, ["run", str(cfg_file), "--out", str(tmp_path / "out")])
+    assert r.exit_code == 2 and "Traceback" not in r.output
+    assert "error" in r.output and not (tmp_path / "out" / "summary.json").exists()
+
+
+@pytest.mark.parametrize("overrides, message", [
+    (['robot.file="missing.xml"'], "missing.xml does not exist"),
+    (['robot.source="urdf"'], "not a URDF file"),
+    (["robot.mapping.legs=[]"], "legs mapped in left/right pairs"),
+])
+def test_bad_robot_configs_are_config_or_model_errors(overrides, message):
+    with pytest.raises((legsim.ConfigError, legsim.ModelError), match=message):
+        legsim.build_model(load(MJCF, *overrides))
+
+
+def test_builtin_robot_refuses_a_mapping():
+    with pytest.raises(legsim.ConfigError, match="the built-in robot takes no mapping"):
+        legsim.load_config(None, ['robot.mapping.legs=[{joints = ["a", "b"], foot = "f"}]'])
+
+
+def test_numeric_inverse_kinematics_agrees_with_the_closed_form():
+    robot = legsim.build_model(load(MJCF))
+    legs = NumericLegs(robot)
+    geom = robot.geometry
+    rng = np.random.default_rng(3)
+    for leg in range(4):
+        side = 1.0 if leg % 2 == 0 else -1.0
+        legs.last[leg] = [0.0, 0.5, -1.0]
+        for _ in range(5):
+            x, w, z = rng.uniform(-0.08, 0.08), rng.uniform(-0.04, 0.04), rng.uniform(-0.34, -0.26)
+            q, dq = legs.solve(leg, 0.0, (x, w, z), (0.1, 0.0, -0.05))
+            closed = inverse_3d(geom, x, side * w, z)
+            np.testing.assert_allclose(q, [float(c) for c in closed], atol=1e-8)
+            # the rates move the foot at the asked velocity (finite difference of the closed form)
+            h = 1e-6
+            p1 = np.array(forward_3d(geom, *(np.array(q) + h * np.array(dq))))
+            p0 = np.array(forward_3d(geom, *q))
+            np.testing.assert_allclose((p1 - p0) / h, [0.1, 0.0, -0.05], atol=1e-5)
+
+
+def test_a_leg_of_another_form_walks_on_numeric_inverse_kinematics(tmp_path):
+    """Menagerie-like legs: flexion and knee axes +y, the thigh 5 cm outward of the abduction axis."""
+    reps = [('axis="0 -1 0"', 'axis="0 1 0"'), ('range="-2.6 0.4"', 'range="-0.4 2.6"')]
+    for n, s in (("fl", 1), ("fr", -1), ("rl", 1), ("rr", -1)):
+        reps.append((f'<body name="{n}_thigh">', f'<body name="{n}_thigh" pos="0 {0.05 * s} 0">'))
+    f = variant(tmp_path, "offset.xml", *reps)
+    cfg = load(MJCF, f'robot.file="{f}"', "gait.posture.hip=-0.5", "gait.posture.knee=1.0",
+               "simulation.duration=3")
+    robot = legsim.build_model(cfg)
+    assert robot.geometry is None
+    r = legsim.simulate(cfg, robot)
+    assert r.status == "ok" and r.summary["distance_m"] > 0.3
+    # the references put each foot on its target: recompute the foot from the commanded angles
+    legs = NumericLegs(robot)
+    t = r.signals["time"]
+    k = np.searchsorted(t, 2.0)
+    gait = legsim.make_gait(cfg, robot)
+    q, _ = gait.reference(t[k:k + 1])
+    for leg in range(4):
+        p, _ = legs.forward(leg, q[0, 3 * leg:3 * leg + 3])
+        assert abs(p[1] - cfg.gait.cpg.stance_width) < 1e-8  # the lateral target, outward
+        assert -0.40 < p[2] < -0.2
+    with pytest.raises(legsim.ConfigError, match="give gait.posture.knee"):
+        legsim.simulate(load(MJCF, f'robot.file="{f}"', "simulation.duration=0.1"))
+
+
+def test_downstream_tools_work_on_an_imported_robot(tmp_path):
+    """run, plot, tune, inverse and a sweep over mapped parameters, from the CLI."""
+    out = tmp_path / "run"
+    runner = CliRunner()
+    r = runner.invoke(app, ["run", str(URDF), "--out", str(out), "--set", "simulation.duration=1",
+                            "--set", "simulation.progress=false"])
+    assert r.exit_code == 0, r.output
+    assert runner.invoke(app, ["plot", str(out)]).exit_code == 0
+    assert (out / "plots" / "tracking.png").exists()
+    res = legsim.Result.load(out)
+    assert res.joint_names[:3] == ["abd_1", "hip_1", "knee_1"]
+    # Newton's law on the saved states, minus the acted soil forces, gives the recorded torques
+    inv = legsim.inverse_dynamics(load(URDF, "simulation.duration=1"))
+    assert np.abs(inv.torque - inv.applied).max() < 1e-6 * np.abs(inv.applied).max()
+    sweep = tmp_path / "sweep"
+    r = runner.invoke(app, ["sweep", str(URDF), "--param", "control.knee.kp=400,700", "--param",
+                            "ground.soil.normal_stiffness=1e6", "--out", str(sweep), "--workers", "1",
+                            "--set", "simulation.duration=0.5"])
+    assert r.exit_code == 0, r.output
+    import pandas as pd
+
+    df = pd.read_csv(sweep / "results.csv")
+    assert len(df) == 2 and (df["status"] == "ok").all()
+    assert df["distance_m"].nunique() == 2  # the gains reached the robot
