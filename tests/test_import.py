@@ -222,3 +222,27 @@ def test_downstream_tools_work_on_an_imported_robot(tmp_path):
     df = pd.read_csv(sweep / "results.csv")
     assert len(df) == 2 and (df["status"] == "ok").all()
     assert df["distance_m"].nunique() == 2  # the gains reached the robot
+
+
+def test_masses_of_a_file_can_be_set_and_swept():
+    base = legsim.build_model(load(URDF))
+    heavy = legsim.build_model(load(URDF, "robot.mapping.masses.trunk=45", "robot.mapping.masses.fl_shank=1.4"))
+    i = base.model.body("trunk").id
+    assert heavy.body_masses["trunk"] == 45.0 and heavy.body_masses["fl_shank"] == 1.4
+    assert heavy.total_mass == pytest.approx(base.total_mass + 15.7, abs=1e-12)
+    np.testing.assert_allclose(heavy.model.body_inertia[i], 1.5 * base.model.body_inertia[i], rtol=1e-12)
+    np.testing.assert_array_equal(heavy.model.body_ipos[i], base.model.body_ipos[i])
+    with pytest.raises(legsim.ModelError, match="no body 'torso'.*trunk"):
+        legsim.build_model(load(URDF, "robot.mapping.masses.torso=3"))
+    # a heavier trunk sinks the standing robot deeper into the paper's soil
+    stand = [legsim.simulate(load(URDF, *o, "gait.type=stand", "gait.posture.knee=-1.0", "simulation.duration=1"))
+             for o in ([], ["robot.mapping.masses.trunk=45"])]
+    assert stand[1].summary["max_penetration_m"] > stand[0].summary["max_penetration_m"] * 1.2
+
+
+def test_tune_on_an_imported_robot():
+    with pytest.raises(legsim.ConfigError, match='actuators = "file"'):
+        legsim.tune_gains(load(MJCF, "simulation.duration=0.5"))
+    res = legsim.tune_gains(load(URDF, "simulation.duration=1"), evaluations=2)
+    assert res.best.cost <= res.before.cost
+    assert len(res.plant.joint_names) == 12 and (res.plant.inertia > 0).all()

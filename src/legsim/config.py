@@ -149,6 +149,10 @@ class MappingConfig(_Section):
     actuators: Literal["legsim", "file"] = Field(
         "legsim", description="legsim: PD actuators with control.* gains; file: the gains and torque limits of the "
                               "file's position actuators on the mapped joints (replaced by legsim's with them)")
+    masses: dict[str, Annotated[float, Field(gt=0)]] = Field(
+        default_factory=dict, description="body name -> mass, kg, replacing the file's (the inertia scales with it, "
+                                          "the centre of mass stays): e.g. {trunk = 25.0}; sweepable as "
+                                          "robot.mapping.masses.trunk")
 
 
 class RobotConfig(_Section):

@@ -9,6 +9,7 @@ ground, PD actuators and soil actuators (:func:`legsim.robots.model.build_model`
   plots name them as they name the built-in robot's; the file's names are kept in
   :attr:`ImportedRobot.joint_map`;
 * a site ``foot_i`` is put at each foot's contact point, where the soil acts;
+* bodies named in ``mapping.masses`` get those masses (inertia scaled alike);
 * the file's actuators and keyframes are removed (legsim's PD actuators drive the mapped
   joints; with ``mapping.actuators = "file"`` they take the gains and torque limits of
   the file's position actuators), and so are ground planes and height fields in the
@@ -224,6 +225,28 @@ def _rename(spec: mujoco.MjSpec, renames: dict[str, str], kind: str) -> None:
             s.objname = renames[s.objname]
 
 
+def _set_masses(spec: mujoco.MjSpec, path: Path, masses: dict[str, float]) -> None:
+    """Give bodies new masses, their inertia scaled by the same factor about the same centre of mass."""
+    try:
+        model = spec.compile()
+    except Exception as e:
+        raise ModelError(f"robot.file: MuJoCo could not compile {path}: {e}") from None
+    for name, kg in masses.items():
+        body = spec.body(name)
+        if body is None or name == "world":
+            raise _fail(path, f"robot.mapping.masses: no body {name!r} in the file; its bodies are: "
+                              f"{', '.join(_names(spec.bodies)[1:])}")
+        i = model.body(name).id
+        old = float(model.body_mass[i])
+        if old <= 0:
+            raise _fail(path, f"robot.mapping.masses: body {name!r} has no mass in the file to scale")
+        body.explicitinertial = True
+        body.mass = kg
+        body.ipos, body.iquat = model.body_ipos[i], model.body_iquat[i]
+        body.inertia = model.body_inertia[i] * (kg / old)
+        body.fullinertia = np.full(6, np.nan)  # (the principal inertia above, not the file's full tensor)
+
+
 def load_robot(cfg, path: Path) -> ImportedRobot:
     """Read ``robot.file`` and make it a legsim robot (see the module docstring).
 
@@ -238,6 +261,8 @@ def load_robot(cfg, path: Path) -> ImportedRobot:
     mapping = rc.mapping
     spec = _parse(path, rc.source)
     base = _free_body(spec, path, mapping.base)
+    if mapping.masses:
+        _set_masses(spec, path, mapping.masses)
     dof = len(mapping.legs[0].joints)
     legs = []
     for n, leg in enumerate(mapping.legs, start=1):
