@@ -246,3 +246,22 @@ def test_tune_on_an_imported_robot():
     res = legsim.tune_gains(load(URDF, "simulation.duration=1"), evaluations=2)
     assert res.best.cost <= res.before.cost
     assert len(res.plant.joint_names) == 12 and (res.plant.inertia > 0).all()
+
+
+GO1 = ROOT / "tests" / "data" / "go1_like.toml"
+
+
+def test_the_menagerie_go1_mapping_on_its_stand_in():
+    """docs/robots.md's mapping for Menagerie's Go1, on a shipped file with the Go1's names and legs:
+    an unnamed free joint, class defaults, servos without kv, a keyframe, knees bending backward,
+    +y axes and an abduction offset (numeric inverse kinematics)."""
+    cfg = load(GO1)
+    robot = legsim.build_model(cfg)
+    assert robot.geometry is None and robot.removed["keyframes"] == ["home"]
+    assert robot.joint_map["hip_2"] == "FR_thigh_joint"
+    servo = legsim.build_model(load(GO1, 'robot.mapping.actuators="file"'))
+    np.testing.assert_array_equal(servo.gains.kp, 100.0)
+    np.testing.assert_array_equal(servo.gains.kd, 0.0)
+    np.testing.assert_array_equal(servo.gains.torque_limit[:3], [23.7, 23.7, 35.55])
+    r = legsim.simulate(cfg, robot)
+    assert r.status == "ok" and not r.summary["fell"] and r.summary["distance_m"] > 0.15
