@@ -36,6 +36,8 @@ bench: setup
 	$(BIN)/python benchmarks/video.py
 	$(BIN)/python benchmarks/soil_presets.py
 	$(BIN)/python benchmarks/terrain_examples.py
+	$(BIN)/python benchmarks/imported_robots.py
+	$(BIN)/python benchmarks/gym_throughput.py
 
 clean:
 	rm -rf $(VENV) out .pytest_cache

@@ -6,6 +6,8 @@ Runs ``examples/mjcf_quadruped.toml`` and ``examples/urdf_quadruped.toml`` (10 s
 3-D foot targets), prints ``NAME_FIELD=value`` lines for the README (status, distance, speed,
 duty factor and phase-lag errors, the largest difference between the two runs' trunk
 paths) and writes ``docs/images/imported_quadruped.png`` (the MJCF run at 5 s, 480 x 360).
+It also runs the paper's robot with three-joint legs (``robot.legs.dof = 3``, the CPG trot with
+``gait.cpg.stance_width = 0.03``) and its two-joint original, 10 s each (``builtin3``, ``builtin2``).
 """
 
 from __future__ import annotations
@@ -27,8 +29,14 @@ def main() -> None:
     from legsim.seeing.video import save_picture
 
     runs = {}
-    for name in ("mjcf", "urdf"):
-        cfg = legsim.load_config(ROOT / "examples" / f"{name}_quadruped.toml", ["simulation.progress=false"])
+    trot = ["simulation.progress=false", "gait.type=cpg", "simulation.duration=10"]
+    configs = {
+        "mjcf": legsim.load_config(ROOT / "examples" / "mjcf_quadruped.toml", ["simulation.progress=false"]),
+        "urdf": legsim.load_config(ROOT / "examples" / "urdf_quadruped.toml", ["simulation.progress=false"]),
+        "builtin2": legsim.load_config(None, trot),
+        "builtin3": legsim.load_config(None, [*trot, "robot.legs.dof=3", "gait.cpg.stance_width=0.03"]),
+    }
+    for name, cfg in configs.items():
         r = runs[name] = legsim.simulate(cfg)
         s = r.summary
         print(f"{name}_status={s['status']}")

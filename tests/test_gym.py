@@ -55,7 +55,7 @@ def test_holding_the_posture_stands_and_the_observation_is_the_state():
         obs, reward, terminated, truncated, info = env.step(hold)
         assert not terminated
     assert truncated and info["status"] == "ok" and info["time"] == pytest.approx(1.0)
-    d = env._data  # (the test reads the state the observation describes)
+    d = env.data  # the state the observation describes
     np.testing.assert_array_equal(obs[:J], d.qpos[env.robot.joint_qpos])
     np.testing.assert_array_equal(obs[2 * J + 4], d.xpos[env.robot.block_bodies[0], 2])
     contacts, forces = obs[2 * J + 11:2 * J + 11 + L], obs[2 * J + 11 + L:].reshape(L, 3)

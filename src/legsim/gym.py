@@ -181,6 +181,11 @@ class QuadrupedEnv(gymnasium.Env):
         self._renderer = None
         self._check_resolution()
 
+    @property
+    def data(self) -> mujoco.MjData | None:
+        """The episode's MuJoCo data (the state the last observation describes), None before reset."""
+        return self._data
+
     def _joint_ranges(self) -> tuple[np.ndarray, np.ndarray]:
         m = self.model
         jid = [mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, n) for n in self.joint_names]
