@@ -15,6 +15,7 @@ import legsim
 from legsim.cli import app
 from legsim.robots.kinematics import LegGeometry, forward_3d, inverse_3d
 from legsim.robots.numeric_legs import NumericLegs
+from conftest import requires_rendering
 
 ROOT = Path(__file__).resolve().parents[1]
 MJCF = ROOT / "examples" / "mjcf_quadruped.toml"
@@ -265,3 +266,23 @@ def test_the_menagerie_go1_mapping_on_its_stand_in():
     np.testing.assert_array_equal(servo.gains.torque_limit[:3], [23.7, 23.7, 35.55])
     r = legsim.simulate(cfg, robot)
     assert r.status == "ok" and not r.summary["fell"] and r.summary["distance_m"] > 0.15
+
+
+@requires_rendering
+def test_video_frames_and_report_of_an_imported_robot(tmp_path):
+    import imageio.v2 as imageio
+
+    from legsim.seeing.report import replay_data
+    from legsim.seeing.video import save_picture
+
+    r = legsim.simulate(load(MJCF, "simulation.duration=1"))
+    image = imageio.imread(save_picture(r, tmp_path / "p.png", t=0.5, width=160, height=120))
+    rgb = image[..., :3].astype(int)
+    trunk = (abs(rgb[..., 2] - rgb[..., 0]) > 60).sum()  # the blue trunk (0.3, 0.45, 0.75)
+    assert trunk > 100
+    data = replay_data(r, fps=10)
+    assert np.allclose(data["half"][0], [0.3, 0.15, 0.075])  # the trunk's box
+    assert len(data["legs"][0]) == 4
+    r.save(tmp_path / "run")
+    page = legsim.build_report(tmp_path / "run", video=False)
+    assert page.stat().st_size > 10_000

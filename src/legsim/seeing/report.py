@@ -24,6 +24,16 @@ import numpy as np
 __all__ = ["replay_data", "build_report"]
 
 
+def _block_geom(m, body: int) -> int:
+    """The geom that draws a trunk block in the replay: its first box (an imported trunk may have
+    other shapes first), else its first geom (drawn as its bounding box)."""
+    import mujoco
+
+    own = np.flatnonzero(m.geom_bodyid == body)
+    boxes = [g for g in own if m.geom_type[g] == mujoco.mjtGeom.mjGEOM_BOX]
+    return int(boxes[0] if boxes else own[0])
+
+
 def replay_data(result, fps: float = 30.0) -> dict:
     """Poses for the replay, sampled at ``fps``: blocks (centre, rotation), legs (hip, knee, foot), forces.
 
@@ -50,7 +60,7 @@ def replay_data(result, fps: float = 30.0) -> dict:
     idx = np.minimum(np.searchsorted(t_rec, times - 1e-9), t_rec.size - 1)
     hips = [m.joint(f"hip_{i + 1}").id for i in range(robot.n_legs)]
     knees = [m.joint(f"knee_{i + 1}").id for i in range(robot.n_legs)]
-    geoms = [int(np.flatnonzero(m.geom_bodyid == b)[0]) for b in robot.block_bodies]
+    geoms = [_block_geom(m, b) for b in robot.block_bodies]
     blocks, legs = [], []
     spec = mujoco.mjtState.mjSTATE_INTEGRATION
     for i in idx:
@@ -69,7 +79,8 @@ def replay_data(result, fps: float = 30.0) -> dict:
         "ground": {"x0": float(gx[0]), "y0": float(gy[0]), "step": step, "z": np.round(heights, 4).tolist()},
         "t": np.round(times, 4).tolist(),
         "blocks": blocks,
-        "half": m.geom_size[geoms].round(5).tolist(),
+        "half": np.array([m.geom_size[g] if m.geom_type[g] == mujoco.mjtGeom.mjGEOM_BOX else m.geom_aabb[g, 3:]
+                          for g in geoms]).round(5).tolist(),
         "legs": legs,
         "force": np.round(sig["foot_force"][idx], 2).tolist(),
         "contact": sig["contact"][idx].astype(int).tolist(),
