@@ -59,6 +59,7 @@ class ImportedRobot:
         removed: what was taken out of the file, e.g. ``{"actuators": [...]}``.
         gains: the file's servo gains of the mapped joints (``mapping.actuators = "file"``), else None.
         leg_bodies: names of the bodies that move with the legs (from each leg's first joint down).
+        knee_geoms: names of the knee contact spheres legsim added.
     """
 
     spec: mujoco.MjSpec
@@ -69,6 +70,7 @@ class ImportedRobot:
     removed: dict[str, list[str]] = field(default_factory=dict)
     gains: JointGains | None = None
     leg_bodies: set[str] = field(default_factory=set)
+    knee_geoms: set[str] = field(default_factory=set)
 
 
 def _fail(path: Path, what: str) -> ModelError:
@@ -190,8 +192,8 @@ def file_gains(spec: mujoco.MjSpec, path: Path, joints: list[str]) -> JointGains
         a = acts[0]
         g, b = np.asarray(a.gainprm, dtype=float), np.asarray(a.biasprm, dtype=float)
         servo = (a.gaintype == mujoco.mjtGain.mjGAIN_FIXED and a.biastype == mujoco.mjtBias.mjBIAS_AFFINE
-                 and g[0] > 0 and math.isclose(b[1], -g[0]) and b[0] == 0 and float(np.ptp(a.gear[:1])) == 0
-                 and a.gear[0] == 1.0)
+                 and g[0] > 0 and math.isclose(b[1], -g[0]) and b[0] == 0 and a.gear[0] == 1.0
+                 and not np.any(a.gear[1:]))
         if not servo:
             raise _fail(path, f"robot.mapping.actuators = \"file\": actuator {a.name or '?'!r} on joint {name!r} is "
                               "not a position servo (gain kp, bias 0 -kp -kv, gear 1); set robot.mapping.actuators = "
@@ -306,4 +308,5 @@ def load_robot(cfg, path: Path) -> ImportedRobot:
         legs_bodies.update(b.name for b in _subtree(joints[0].parent))
     other = [j.name for j in spec.joints if j.type != _FREE and j.name not in names]
     return ImportedRobot(spec=spec, base=base.name, joint_names=names, joint_map=dict(zip(names, file_joints)),
-                         other_joints=other, removed=removed, gains=gains, leg_bodies=legs_bodies)
+                         other_joints=other, removed=removed, gains=gains, leg_bodies=legs_bodies,
+                         knee_geoms={f"knee_{leg}_contact" for leg in range(1, len(legs) + 1)})

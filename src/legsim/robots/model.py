@@ -436,10 +436,10 @@ def _prepare_import(cfg: Config) -> ImportedRobot:
     _add_camera(spec.body(imported.base), 0.0, 0.0)
     contact = _contact(cfg)
     for g in spec.geoms:  # legs: the soil acts on the feet; the rest of the robot meets the ground
-        leg = g.parent.name in imported.leg_bodies
-        if leg and not g.name.startswith("knee_"):
+        knee = g.name in imported.knee_geoms
+        if g.parent.name in imported.leg_bodies and not knee:
             g.contype, g.conaffinity = 0, 0
-        elif g.contype or g.conaffinity or g.name.startswith("knee_"):
+        elif g.contype or g.conaffinity or knee:
             g.contype, g.conaffinity = _ROBOT_TYPE, _ROBOT_AFFINITY
             g.friction, g.solref = contact["friction"], contact["solref"]
     return imported
