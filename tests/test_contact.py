@@ -385,6 +385,18 @@ def test_a_step_solve_that_does_not_converge_is_not_ok(make_config):
     assert r.status == "unresolved" and "did not converge" in r.summary["error"]
 
 
+def test_contacts_mujoco_dropped_make_the_run_unresolved(make_config):
+    """MuJoCo's CONTACTFULL / CNSTRFULL (its arena full, contacts dropped) are never an "ok" run. A model
+    that small dies in MuJoCo before it warns, so the counter is raised from a hook, as MuJoCo would."""
+    cfg = make_config("simulation.duration=0.2")
+    for name in ("mjWARN_CONTACTFULL", "mjWARN_CNSTRFULL"):
+        def hook(d, name=name):
+            if d.time > 0.1:
+                d.warning[int(getattr(mujoco.mjtWarning, name))].number += 1
+        r = legsim.Simulation(cfg).run(hook)
+        assert r.status == "unresolved" and name in r.summary["error"] and "dropped" in r.summary["error"]
+
+
 def test_sixteen_legs_step_without_solver_warnings(make_config):
     r = legsim.simulate(make_config(*SIXTEEN_LEGS))
     assert r.summary["mujoco_warnings"] == {} and r.status == "ok"

@@ -70,7 +70,8 @@ REWARDS = {
     "speed_stability": {"forward_speed": 1.0, "stability": 1.0, "alive": 0.1},
 }
 _TERMS = ("forward_speed", "energy", "stability", "alive")
-_BAD = ("mjWARN_BADQACC", "mjWARN_BADQVEL", "mjWARN_BADQPOS", "mjWARN_BADCTRL", "mjWARN_INERTIA")
+_BAD = ("mjWARN_BADQACC", "mjWARN_BADQVEL", "mjWARN_BADQPOS", "mjWARN_BADCTRL", "mjWARN_INERTIA",
+        "mjWARN_CONTACTFULL", "mjWARN_CNSTRFULL")
 _STATE = mujoco.mjtState.mjSTATE_INTEGRATION
 
 

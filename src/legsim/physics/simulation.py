@@ -76,6 +76,8 @@ _BAD_WARNINGS = ("mjWARN_BADQACC", "mjWARN_BADQVEL", "mjWARN_BADQPOS", "mjWARN_B
 UNRESOLVED_SHARE = 1e-4
 # the step's solve failed (singular or unconverged effective inertia): the run is "unresolved"
 _SOLVE_WARNINGS = ("mjWARN_INERTIA",)
+# MuJoCo dropped contacts or constraints (its arena is full): the run is "unresolved"
+_FULL_WARNINGS = ("mjWARN_CONTACTFULL", "mjWARN_CNSTRFULL")
 
 
 def initial_state(robot: RobotModel, gait: Gait, clearance: float) -> mujoco.MjData:
@@ -334,6 +336,12 @@ class Simulation:
             status, error = Status.DIVERGED, str(outcome.error)
         elif outcome.error is not None:
             status, error = Status.ERROR, str(outcome.error)
+        elif any(k in warnings for k in _FULL_WARNINGS):
+            full = {k: warnings[k] for k in _FULL_WARNINGS if k in warnings}
+            status = Status.UNRESOLVED
+            error = (f"MuJoCo ran out of room for contacts or constraints ({full}) and dropped some: the results "
+                     f"are not those of the model; raise the model's memory (legsim model --mjcf, <size memory>) "
+                     f"or keep the trunk and knees off the ground")
         elif any(k in warnings for k in _SOLVE_WARNINGS):
             failed = {k: warnings[k] for k in _SOLVE_WARNINGS if k in warnings}
             status = Status.UNRESOLVED
