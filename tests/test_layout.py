@@ -47,8 +47,8 @@ def test_no_import_cycles():
             visit(node, [])
 
 
-LAYERS = ["legsim.errors", "legsim.config", "legsim.robots", "legsim.gaits", "legsim.physics", "legsim.analysis",
-          "legsim.studies", "legsim.seeing", "legsim.cli"]
+LAYERS = ["legsim.kernel_cache", "legsim.errors", "legsim.config", "legsim.robots", "legsim.gaits", "legsim.physics", "legsim.analysis",
+          "legsim.studies", "legsim.seeing", "legsim.gym", "legsim.cli"]
 
 
 def layer(module: str) -> int | None:
@@ -69,3 +69,31 @@ def test_imports_run_one_way_through_the_layers():
                     {LAYERS[here], LAYERS[there]} == {"legsim.studies", "legsim.seeing"}):
                 wrong.append(f"{module} imports {dep}")
     assert not wrong, wrong
+
+
+def test_a_changed_kernel_module_invalidates_the_cached_kernels(tmp_path):
+    """numba checks only a cached function's own module: legsim drops every cached kernel when
+    any kernel module (or numba, or Python) changes, and keeps them otherwise."""
+    from legsim.kernel_cache import KERNEL_MODULES, STAMP, refresh
+
+    for rel in KERNEL_MODULES:
+        (tmp_path / rel).parent.mkdir(parents=True, exist_ok=True)
+        (tmp_path / rel).write_text(f"# {rel}\n")
+    cached = [tmp_path / "physics" / "__pycache__" / "engine.loop-1.py311.nbi",
+              tmp_path / "robots" / "__pycache__" / "terrain.height-2.py311.nbc"]
+
+    def cache():
+        for c in cached:
+            c.parent.mkdir(parents=True, exist_ok=True)
+            c.write_bytes(b"compiled")
+
+    cache()
+    assert refresh(tmp_path) and not any(c.exists() for c in cached)  # no stamp yet: unknown sources
+    assert (tmp_path / "physics" / "__pycache__" / STAMP).exists()
+    cache()
+    assert not refresh(tmp_path) and all(c.exists() for c in cached)  # unchanged: kept
+    (tmp_path / "physics" / "soil.py").write_text("# soil, edited\n")  # a callee changes
+    assert refresh(tmp_path) and not any(c.exists() for c in cached)
+    (tmp_path / "physics" / "__pycache__" / "unrelated.pyc").write_bytes(b"x")
+    cache()
+    assert not refresh(tmp_path) and (tmp_path / "physics" / "__pycache__" / "unrelated.pyc").exists()

@@ -26,7 +26,10 @@ from pathlib import Path
 import numpy as np
 from numba import njit
 
+from legsim import kernel_cache
 from legsim.errors import ConfigError
+
+kernel_cache.refresh()  # before any kernel compiles (see legsim.kernel_cache)
 
 __all__ = ["Terrain", "FLAT", "PLANE", "STEPS", "GRID", "build_terrain", "surface", "surface_many", "frame_quat",
            "place_frames", "mean_clearance", "heights_from_file", "rough_heights"]
