@@ -122,3 +122,22 @@ def test_the_vector_environment_equals_single_environments():
 def test_bad_environment_arguments_are_config_errors(kwargs, message):
     with pytest.raises(legsim.ConfigError, match=message):
         QuadrupedEnv(**kwargs)
+
+
+def test_residual_actions_of_zero_are_the_configured_gait_bit_for_bit():
+    """CPG + RL: a zero offset on the CPG trot steps the robot exactly as legsim.simulate does."""
+    overrides = ["gait.type=cpg", "simulation.duration=1.0", "simulation.progress=false"]
+    env = QuadrupedEnv(overrides=overrides, action="residual", reset_noise=0.0, episode_time=1.0)
+    obs, _ = env.reset(seed=0)
+    J = env.robot.n_joints
+    assert env.observation_space.shape == (2 * J + 11 + 4 * env.robot.n_legs + J,)
+    for _ in range(50):
+        obs, reward, terminated, truncated, info = env.step(np.zeros(J))
+    assert truncated and info["status"] == "ok"
+    r = legsim.simulate(legsim.load_config(None, overrides))
+    np.testing.assert_array_equal(env.data.qpos, r.state[-1][1:1 + env.model.nq])
+    assert reward > 0.05  # the trot moves forward
+    # the observation's last J entries are the gait's references at the next step
+    np.testing.assert_array_equal(obs[-J:], env.sim.gait.reference(np.array([1.0]))[0][0])
+    with pytest.raises(legsim.ConfigError, match="feedback = false"):
+        QuadrupedEnv(overrides=["gait.type=cpg", "gait.cpg.feedback=true"], action="residual")

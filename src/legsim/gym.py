@@ -15,7 +15,10 @@ Action (``action=``), shape (n_joints,) in legsim's joint order (``env.joint_nam
 * ``"target"``: joint angle targets, rad, for legsim's PD actuators (``control.*`` gains
   and torque limits); the range is each joint's limits, or [-pi, pi] for an unlimited one;
 * ``"torque"``: joint torques, N m, within ``control.*.torque_limit`` (which must be
-  finite); the PD gains are set to 0.
+  finite); the PD gains are set to 0;
+* ``"residual"`` (CPG + RL): offsets, rad, within +-``residual_range``, added to the
+  configuration's own gait (its references, e.g. a CPG trot, followed by the PD actuators);
+  the observation then ends with the gait's joint references at the next step's start.
 
 With ``normalize_actions=True`` the action space is [-1, 1] per joint, mapped linearly onto
 those ranges (-1 the low end, 1 the high end). Actions outside the space are clipped to it,
@@ -105,13 +108,14 @@ class QuadrupedEnv(gymnasium.Env):
     Args:
         config: a TOML file, a :class:`legsim.config.Config`, or None (the paper's quadruped).
         overrides: ``path.to.field=value`` strings applied to it.
-        action: "target" (joint angles, rad) or "torque" (N m).
+        action: "target" (joint angles, rad), "torque" (N m) or "residual" (rad, added to the gait's).
         reward: a name of :data:`REWARDS` or a dict of term weights.
         control_interval: seconds of physics per step (a multiple of ``simulation.timestep``).
         episode_time: episode length, s (then truncated).
         reset_noise: the joint angles start within +-this of the posture, rad (uniform).
         render_mode: None or "rgb_array" (the video's camera; needs ``MUJOCO_GL``).
         normalize_actions: the action space is [-1, 1] per joint, mapped onto the ranges.
+        residual_range: ``action = "residual"``: the largest offset, rad.
 
     Raises:
         ConfigError: a bad argument or configuration, or a soil the time step cannot resolve.
@@ -121,10 +125,13 @@ class QuadrupedEnv(gymnasium.Env):
 
     def __init__(self, config=None, overrides=(), action: str = "target", reward="speed",
                  control_interval: float = 0.02, episode_time: float = 10.0, reset_noise: float = 0.02,
-                 render_mode: str | None = None, normalize_actions: bool = False):
+                 render_mode: str | None = None, normalize_actions: bool = False, residual_range: float = 0.3):
         cfg = _config(config, overrides)
-        if action not in ("target", "torque"):
-            raise ConfigError(f"action {action!r}: choose target (joint angles, rad) or torque (N m)")
+        if action not in ("target", "torque", "residual"):
+            raise ConfigError(f"action {action!r}: choose target (joint angles, rad), torque (N m) or residual "
+                              "(rad, added to the configuration's gait)")
+        if not residual_range > 0:
+            raise ConfigError(f"residual_range = {residual_range}: must be > 0 rad")
         if render_mode not in (None, "rgb_array"):
             raise ConfigError(f"render_mode {render_mode!r}: choose None or 'rgb_array'")
         for role in ("abduction", "hip", "knee"):
@@ -138,13 +145,16 @@ class QuadrupedEnv(gymnasium.Env):
             zero = {r: getattr(cfg.control, r).model_copy(update={"kp": 0.0, "kd": 0.0})
                     for r in ("abduction", "hip", "knee")}
             cfg = cfg.model_copy(update={"control": cfg.control.model_copy(update={**zero, "joints": {}})})
-        # the gait only gives the posture the episodes start from
-        cfg = cfg.model_copy(update={"gait": cfg.gait.model_copy(update={"type": "stand"}),
-                                     "simulation": cfg.simulation.model_copy(update={"progress": False})})
+        # the gait gives the posture the episodes start from (and, for residual actions, the references)
+        gait = cfg.gait if action == "residual" else cfg.gait.model_copy(update={"type": "stand"})
+        cfg = cfg.model_copy(update={"gait": gait, "simulation": cfg.simulation.model_copy(update={"progress": False})})
         if not cfg.simulation.ground:
             raise ConfigError("simulation.ground = false: the environment needs the ground and its soil")
         self.config = cfg
         self.sim = Simulation(cfg)
+        if action == "residual" and getattr(self.sim.gait, "online", False):
+            raise ConfigError("action = \"residual\": the gait's references must not depend on the run; set "
+                              "gait.cpg.feedback = false")
         robot = self.sim.robot
         self.robot = robot
         self.model = robot.model
@@ -161,6 +171,8 @@ class QuadrupedEnv(gymnasium.Env):
         J, L = robot.n_joints, robot.n_legs
         if action == "target":
             low, high = self._joint_ranges()
+        elif action == "residual":
+            low, high = np.full(J, -float(residual_range)), np.full(J, float(residual_range))
         else:
             limit = robot.gains.torque_limit
             if not np.isfinite(limit).all():
@@ -175,7 +187,7 @@ class QuadrupedEnv(gymnasium.Env):
             self.action_space = spaces.Box(-1.0, 1.0, shape=low.shape, dtype=np.float64)
         else:
             self.action_space = spaces.Box(low=self.action_low, high=self.action_high, dtype=np.float64)
-        n_obs = 2 * J + 4 + 1 + 6 + 4 * L
+        n_obs = 2 * J + 4 + 1 + 6 + 4 * L + (J if action == "residual" else 0)
         self.observation_space = spaces.Box(-np.inf, np.inf, shape=(n_obs,), dtype=np.float64)
         self.weight = robot.total_mass * cfg.simulation.gravity
         self._data = None
@@ -216,6 +228,7 @@ class QuadrupedEnv(gymnasium.Env):
                               len(robot.spine_qpos))
         self._native = Native.of(self.model, d)
         self._done = False
+        self._k = 0  # physics steps taken
         return self._observation(), {"time": float(d.time), "status": "ok"}
 
     def step(self, action):
@@ -229,16 +242,21 @@ class QuadrupedEnv(gymnasium.Env):
         a = np.clip(a, self.action_space.low, self.action_space.high)
         if self.normalized:
             a = self.action_low + 0.5 * (a + 1.0) * (self.action_high - self.action_low)
+        n = self.substeps
         if self.action_mode == "target":
             ff = robot.gains.kp * a
             ref = a
+        elif self.action_mode == "residual":  # the gait's references of each step, offset
+            q, dq = self._references(self._k, n)
+            ref = q + a
+            ff = robot.gains.kp * ref + self._setup.settings.kd * dq
         else:
             ff, ref = a, d.qpos[robot.joint_qpos].copy()
-        n = self.substeps
         ff = np.ascontiguousarray(np.broadcast_to(ff, (n, a.size)))
         ref = np.ascontiguousarray(np.broadcast_to(ref, (n, a.size)))
         x0 = float(d.xpos[robot.block_bodies[0], 0])
         out = run_engine(self._native, d, self._setup.settings, self._setup.soil.buffers, rec, ff, ref, 0)
+        self._k += n
         mujoco.mj_step1(self.model, d)  # the kinematics of the state the interval ended in
         status, error = "ok", None
         warned = {k: v for k, v in mujoco_warnings(d).items() if k in _BAD}
@@ -258,6 +276,10 @@ class QuadrupedEnv(gymnasium.Env):
         info = {"time": float(d.time), "status": status, "error": error, "reward_terms": terms,
                 "action_clipped": clipped, "contact_resteps": out.resteps}
         return self._observation(), float(reward), terminated, truncated, info
+
+    def _references(self, k0: int, n: int) -> tuple[np.ndarray, np.ndarray]:
+        """The gait's joint references and rates at steps k0 .. k0 + n - 1, (n, J) each."""
+        return self.sim.gait.reference((k0 + np.arange(n)) * self.model.opt.timestep)
 
     def _fallen(self) -> bool:
         d, robot, fall = self._data, self.robot, self.config.fall
@@ -284,10 +306,11 @@ class QuadrupedEnv(gymnasium.Env):
         vel = np.zeros(6)
         mujoco.mj_objectVelocity(self.model, d, mujoco.mjtObj.mjOBJ_BODY, int(b), vel, 1)  # (rot, lin), local
         contact = self._setup.soil.buffers.contact.astype(np.float64)
-        return np.concatenate([
-            d.qpos[robot.joint_qpos], d.qvel[robot.joint_dof], d.xquat[b], [d.xpos[b, 2]], vel[3:], vel[:3],
-            contact, rec.foot_force[0].ravel(),
-        ]).astype(np.float64)
+        parts = [d.qpos[robot.joint_qpos], d.qvel[robot.joint_dof], d.xquat[b], [d.xpos[b, 2]], vel[3:], vel[:3],
+                 contact, rec.foot_force[0].ravel()]
+        if self.action_mode == "residual":
+            parts.append(self._references(self._k, 1)[0][0])
+        return np.concatenate(parts).astype(np.float64)
 
     def render(self):
         if self.render_mode != "rgb_array" or self._data is None:
