@@ -12,6 +12,7 @@ from gymnasium.utils.env_checker import check_env
 import legsim
 import legsim.gym
 from legsim.gym import ENV_ID, QuadrupedEnv
+from conftest import requires_rendering
 
 ROOT = Path(__file__).resolve().parents[1]
 MJCF = ROOT / "examples" / "mjcf_quadruped.toml"
@@ -141,3 +142,13 @@ def test_residual_actions_of_zero_are_the_configured_gait_bit_for_bit():
     np.testing.assert_array_equal(obs[-J:], env.sim.gait.reference(np.array([1.0]))[0][0])
     with pytest.raises(legsim.ConfigError, match="feedback = false"):
         QuadrupedEnv(overrides=["gait.type=cpg", "gait.cpg.feedback=true"], action="residual")
+
+
+@requires_rendering
+def test_rgb_array_rendering_shows_the_robot():
+    env = QuadrupedEnv(render_mode="rgb_array", episode_time=0.1)
+    assert env.render() is None  # nothing to draw before reset
+    env.reset(seed=0)
+    frame = env.render()
+    assert frame.shape == (480, 640, 3) and frame.dtype == np.uint8 and frame.std() > 10
+    env.close()
