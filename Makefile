@@ -23,6 +23,8 @@ demo: setup
 	$(BIN)/legsim plot out/paper_quadruped_looptune
 	$(BIN)/legsim run examples/cpg_walk_trot.toml --out out/cpg_walk_trot
 	$(BIN)/legsim plot out/cpg_walk_trot
+	$(BIN)/legsim run examples/mjcf_quadruped.toml --out out/mjcf_quadruped
+	$(BIN)/legsim plot out/mjcf_quadruped
 
 test: setup
 	$(BIN)/python -m pytest -q
