@@ -317,3 +317,19 @@ def test_on_an_imported_robot_the_files_show_the_law_and_the_momentum_balance(tm
     h = cfg.simulation.record_interval
     residual = np.diff(momentum, axis=0) - h * (res.foot_force[:-1].sum(axis=1) - [0, 0, robot.total_mass * 9.81])
     assert np.abs(residual).max() < 1e-3  # N s per step, against a weight impulse of 0.18 N s
+
+
+def test_optimize_over_the_mass_and_gains_of_an_imported_robot(tmp_path):
+    out = tmp_path / "opt"
+    r = CliRunner().invoke(app, ["optimize", str(URDF), "--param", "robot.mapping.masses.trunk=20:40", "--param",
+                                 "control.knee.kp=400:800", "--objective", "maximize distance_m", "--trials", "3",
+                                 "--workers", "1", "--out", str(out), "--set", "simulation.duration=0.5",
+                                 "--set", "simulation.progress=false"])
+    assert r.exit_code == 0, r.output
+    import pandas as pd
+
+    trials = pd.read_csv(out / "trials.csv")
+    assert len(trials) == 3 and trials.filter(like="masses.trunk").nunique().iloc[0] == 3
+    best = legsim.load_config(out / "best.toml")
+    assert 20 <= best.robot.mapping.masses["trunk"] <= 40
+    assert legsim.build_model(best).body_masses["trunk"] == best.robot.mapping.masses["trunk"]
