@@ -333,3 +333,11 @@ def test_optimize_over_the_mass_and_gains_of_an_imported_robot(tmp_path):
     best = legsim.load_config(out / "best.toml")
     assert 20 <= best.robot.mapping.masses["trunk"] <= 40
     assert legsim.build_model(best).body_masses["trunk"] == best.robot.mapping.masses["trunk"]
+
+
+def test_numeric_targets_out_of_reach_are_named():
+    robot = legsim.build_model(load(MJCF))
+    legs = NumericLegs(robot)
+    legs.last[1] = [0.0, 0.5, -1.0]
+    with pytest.raises(legsim.OutOfReach, match=r"leg 2 at t = 1.5000 s.*short of it.*at most 0.4 m"):
+        legs.solve(1, 1.5, (0.0, 0.0, -0.5), (0.0, 0.0, 0.0))

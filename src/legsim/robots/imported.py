@@ -43,6 +43,7 @@ __all__ = ["ImportedRobot", "load_robot", "file_gains"]
 
 _HINGE = mujoco.mjtJoint.mjJNT_HINGE
 _FREE = mujoco.mjtJoint.mjJNT_FREE
+_SLIDE = mujoco.mjtJoint.mjJNT_SLIDE
 _GROUND_GEOMS = (mujoco.mjtGeom.mjGEOM_PLANE, mujoco.mjtGeom.mjGEOM_HFIELD)
 
 
@@ -55,7 +56,8 @@ class ImportedRobot:
         base: name of the trunk body (the free joint's).
         joint_names: legsim's names of the mapped joints, in actuator order.
         joint_map: legsim name -> the file's name, for each mapped joint.
-        other_joints: the file's unmapped hinge and slide joints (passive: no actuator).
+        other_joints: the file's unmapped, named hinge and slide joints (passive: no actuator),
+            recorded as ``spine_angle``.
         removed: what was taken out of the file, e.g. ``{"actuators": [...]}``.
         gains: the file's servo gains of the mapped joints (``mapping.actuators = "file"``), else None.
         leg_bodies: names of the bodies that move with the legs (from each leg's first joint down).
@@ -306,7 +308,7 @@ def load_robot(cfg, path: Path) -> ImportedRobot:
         knee.parent.add_geom(name=f"knee_{leg}_contact", type=mujoco.mjtGeom.mjGEOM_SPHERE,
                              size=[cfg.robot.legs.foot_radius, 0, 0], pos=list(knee.pos), density=0.0, rgba=[0.4, 0.4, 0.45, 1])
         legs_bodies.update(b.name for b in _subtree(joints[0].parent))
-    other = [j.name for j in spec.joints if j.type != _FREE and j.name not in names]
+    other = [j.name for j in spec.joints if j.type in (_HINGE, _SLIDE) and j.name and j.name not in names]
     return ImportedRobot(spec=spec, base=base.name, joint_names=names, joint_map=dict(zip(names, file_joints)),
                          other_joints=other, removed=removed, gains=gains, leg_bodies=legs_bodies,
                          knee_geoms={f"knee_{leg}_contact" for leg in range(1, len(legs) + 1)})
