@@ -152,3 +152,11 @@ def test_rgb_array_rendering_shows_the_robot():
     frame = env.render()
     assert frame.shape == (480, 640, 3) and frame.dtype == np.uint8 and frame.std() > 10
     env.close()
+
+
+def test_a_diverging_episode_terminates_and_says_so():
+    env = QuadrupedEnv(action="torque", overrides=["control.hip.torque_limit=1e7", "control.knee.torque_limit=1e7"])
+    env.reset(seed=0)
+    obs, reward, terminated, truncated, info = env.step(env.action_space.high)  # 1e7 N m at every joint
+    assert terminated and not truncated and reward == 0.0
+    assert info["status"] == "diverged" and "diverged at t = " in info["error"]

@@ -57,7 +57,7 @@ from gymnasium.vector import AutoresetMode, VectorEnv
 
 from legsim.config import Config, load_config
 from legsim.errors import ConfigError
-from legsim.physics.engine import DONE, recording, run_engine
+from legsim.physics.engine import DIVERGED_ENERGY, DIVERGED_RESET, DIVERGED_SPEED, DONE, recording, run_engine
 from legsim.physics.native import Native
 from legsim.physics.resolution import soil_resolution
 from legsim.physics.simulation import Simulation, initial_state, mujoco_warnings
@@ -76,6 +76,8 @@ _TERMS = ("forward_speed", "energy", "stability", "alive")
 _BAD = ("mjWARN_BADQACC", "mjWARN_BADQVEL", "mjWARN_BADQPOS", "mjWARN_BADCTRL", "mjWARN_INERTIA",
         "mjWARN_CONTACTFULL", "mjWARN_CNSTRFULL")
 _STATE = mujoco.mjtState.mjSTATE_INTEGRATION
+_DIVERGED = {DIVERGED_RESET: "MuJoCo detected a bad state and reset", DIVERGED_SPEED: "velocities exceeded 1e3",
+             DIVERGED_ENERGY: "the step created energy"}
 
 
 def _config(config, overrides) -> Config:
@@ -255,13 +257,16 @@ class QuadrupedEnv(gymnasium.Env):
         ff = np.ascontiguousarray(np.broadcast_to(ff, (n, a.size)))
         ref = np.ascontiguousarray(np.broadcast_to(ref, (n, a.size)))
         x0 = float(d.xpos[robot.block_bodies[0], 0])
+        self._t0 = float(d.time)
         out = run_engine(self._native, d, self._setup.settings, self._setup.soil.buffers, rec, ff, ref, 0)
         self._k += n
         mujoco.mj_step1(self.model, d)  # the kinematics of the state the interval ended in
         status, error = "ok", None
         warned = {k: v for k, v in mujoco_warnings(d).items() if k in _BAD}
         if out.code != DONE or warned or not np.isfinite(d.qvel).all():
-            status, error = "diverged", f"the run diverged (code {out.code}, MuJoCo warnings {warned})"
+            why = _DIVERGED.get(out.code) or (f"MuJoCo warned {warned}" if warned else "non-finite velocities")
+            status, error = "diverged", (f"the run diverged at t = {out.step * self.model.opt.timestep + self._t0:.4f} "
+                                         f"s: {why}; try a smaller simulation.timestep or softer soil or gains")
         elif out.unresolved_steps:
             status, error = "unresolved", (f"in {out.unresolved_steps} steps the soil contact found no force within "
                                           "its bounds; try a smaller simulation.timestep")
