@@ -341,3 +341,16 @@ def test_numeric_targets_out_of_reach_are_named():
     legs.last[1] = [0.0, 0.5, -1.0]
     with pytest.raises(legsim.OutOfReach, match=r"leg 2 at t = 1.5000 s.*short of it.*at most 0.4 m"):
         legs.solve(1, 1.5, (0.0, 0.0, -0.5), (0.0, 0.0, 0.0))
+
+
+def test_the_gait_diagram_commands_an_imported_robots_stance_from_its_kinematics(tmp_path):
+    """The commanded stance (the reference foot moving back, by MuJoCo's kinematics of the file's
+    legs) agrees with the measured contacts, and the tracking plot has a panel for the abductions."""
+    from legsim.seeing.plots import commanded_stance, tracking
+
+    r = legsim.simulate(load(MJCF, "simulation.duration=3"))
+    late = r.time > 1.5
+    agree = (commanded_stance(r) == r.contact)[late].mean()
+    assert agree > 0.85  # (a foot path read backwards would agree on about a quarter)
+    fig = tracking(r)
+    assert [ax.get_ylabel() for ax in fig.axes] == ["hip angle [rad]", "knee angle [rad]", "abduction angle [rad]"]

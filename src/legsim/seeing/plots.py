@@ -28,14 +28,18 @@ def _legs(result) -> int:
 
 
 def _hips_and_knees(result, title: str, values, unit_label: str, reference=None):
-    """Two panels, hips above knees, one line per joint (dashed: ``reference``)."""
-    fig, axes = _figure(2, title)
+    """A panel per joint role (hips, knees, and abductions on three-joint legs), one line per
+    joint (dashed: ``reference``)."""
+    from legsim.robots.kinematics import joint_role
+
+    roles = [r for r in ("hip", "knee", "abd") if any(joint_role(n) == r for n in result.joint_names)]
+    fig, axes = _figure(len(roles), title)
     for k, name in enumerate(result.joint_names):
-        ax = axes[0] if name.startswith("hip") else axes[1]
+        ax = axes[roles.index(joint_role(name))]
         line = ax.plot(result.time, values[:, k], label=name)[0]
         if reference is not None:
             ax.plot(result.time, reference[:, k], "--", color=line.get_color(), lw=0.9)
-    for ax, kind in zip(axes, ("hip", "knee")):
+    for ax, kind in zip(axes, [{"abd": "abduction"}.get(r, r) for r in roles]):
         ax.set_ylabel(f"{kind} {unit_label}")
         ax.legend(ncol=4, fontsize="small", loc="upper right")
     return fig
@@ -137,12 +141,36 @@ def commanded_stance(result) -> np.ndarray | None:
     sig, names = result.signals, list(result.joint_names)
     if "joint_ref" not in sig or result.time.size < 3:
         return None
-    geom = LegGeometry.from_config(result.config().robot.legs)
+    cfg = result.config()
     ref = sig["joint_ref"]
-    hips = ref[:, [names.index(f"hip_{leg + 1}") for leg in range(_legs(result))]]
-    knees = ref[:, [names.index(f"knee_{leg + 1}") for leg in range(_legs(result))]]
-    x, _ = forward(geom, hips, knees)
+    if cfg.robot.source == "builtin":
+        geom = LegGeometry.from_config(cfg.robot.legs)
+        hips = ref[:, [names.index(f"hip_{leg + 1}") for leg in range(_legs(result))]]
+        knees = ref[:, [names.index(f"knee_{leg + 1}") for leg in range(_legs(result))]]
+        x, _ = forward(geom, hips, knees)
+    else:
+        x = _reference_foot_x(cfg, ref)
     return np.gradient(x, result.time, axis=0) < 0
+
+
+def _reference_foot_x(cfg, ref: np.ndarray) -> np.ndarray:
+    """(n, L) each foot's x ahead of its hip in the trunk's frame at the reference angles, from
+    MuJoCo's kinematics of the robot (any leg, e.g. an imported one)."""
+    import mujoco
+
+    from legsim.robots.model import build_model
+
+    robot = build_model(cfg)
+    m = robot.model
+    d = mujoco.MjData(m)
+    hips = [m.joint(f"hip_{leg + 1}").id for leg in range(robot.n_legs)]
+    x = np.empty((ref.shape[0], robot.n_legs))
+    for i, q in enumerate(ref):  # the trunk at the model's zero pose
+        d.qpos[robot.joint_qpos] = q
+        mujoco.mj_kinematics(m, d)
+        R = d.xmat[robot.block_bodies[0]].reshape(3, 3)
+        x[i] = (d.site_xpos[robot.foot_sites] - d.xanchor[hips]) @ R[:, 0]
+    return x
 
 
 def gait_diagram(result):
