@@ -88,6 +88,20 @@ def recompute_law(r, p: SoilParams, h: float):
     return out
 
 
+def assert_the_files_show_the_law(directory):
+    """A run saved in ``directory`` with one sample per step: every step's soil force is the law
+    recomputed from its files (or zero for a foot held free above the surface at a touchdown).
+    Returns (result, resolved config, (n, L) where the force is the law)."""
+    r = legsim.Result.load(directory)
+    cfg = legsim.load_config(directory / "config.toml")
+    f = r.foot_force_step
+    expected = recompute_law(r, legsim.SoilParams.from_config(cfg.ground.soil), cfg.simulation.timestep)
+    obeys = (np.abs(f - expected) <= 1e-6 * np.abs(expected).max()).all(axis=2)
+    held_free = (np.abs(f).max(axis=2) == 0) & (r.foot_pos[..., 2] >= 0)
+    assert np.all(obeys | held_free)
+    return r, cfg, obeys
+
+
 def assert_status_follows_the_unresolved_impulse(r):
     """Where the contact missed the law by more than UNRESOLVED_SHARE of the weight's impulse, the run says so."""
     from legsim.physics.simulation import UNRESOLVED_SHARE
@@ -465,15 +479,9 @@ def test_the_saturated_trot_is_the_law_from_the_saved_files(tmp_path):
                                    "--set", "ground.soil.tangential_limit=[-100, 100]", "--set", "simulation.duration=3",
                                    "--set", "simulation.record_interval=0.0005"])
     assert res.exit_code == 0, res.output
-    r = legsim.Result.load(tmp_path)
+    r, _, _ = assert_the_files_show_the_law(tmp_path)
     assert r.summary["contact_unresolved_impulse_Ns"] == 0.0
-    cfg = legsim.load_config(tmp_path / "config.toml")
-    p = legsim.SoilParams.from_config(cfg.ground.soil)
     f = r.foot_force_step
-    expected = recompute_law(r, p, cfg.simulation.timestep)
-    obeys = (np.abs(f - expected) <= 1e-6 * np.abs(expected).max()).all(axis=2)
-    held_free = (np.abs(f).max(axis=2) == 0) & (r.foot_pos[..., 2] >= 0)
-    assert np.all(obeys | held_free)
     assert (np.abs(f[..., :2]) == 100.0).sum() > 100  # the saturation is active, and exactly at its bound
     assert np.abs(f[..., :2]).max() == 100.0
 

@@ -292,20 +292,14 @@ def test_on_an_imported_robot_the_files_show_the_law_and_the_momentum_balance(tm
     """The contact guarantees on the file's robot, from the saved files alone: every step's soil
     force is equations (1)-(2) recomputed from the recorded positions and velocities, and the
     soil's impulses close the centre of mass's momentum."""
-    from test_contact import recompute_law
+    from test_contact import assert_the_files_show_the_law
 
     out = tmp_path / "run"
     r = CliRunner().invoke(app, ["run", str(URDF), "--out", str(out), "--set", "simulation.duration=1.5",
                                  "--set", "simulation.record_interval=0.0005"])
     assert r.exit_code == 0, r.output
-    res = legsim.Result.load(out)
-    cfg = legsim.load_config(out / "config.toml")
-    p = legsim.SoilParams.from_config(cfg.ground.soil)
-    f = res.foot_force_step
-    expected = recompute_law(res, p, cfg.simulation.timestep)
-    obeys = (np.abs(f - expected) <= 1e-6 * np.abs(expected).max()).all(axis=2)
-    held_free = (np.abs(f).max(axis=2) == 0) & (res.foot_pos[..., 2] >= 0)
-    assert np.all(obeys | held_free) and obeys.sum() > 1000
+    res, cfg, obeys = assert_the_files_show_the_law(out)
+    assert obeys.sum() > 1000
     robot = legsim.build_model(cfg)
     m, d = robot.model, mujoco.MjData(robot.model)
     momentum = []
