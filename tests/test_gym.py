@@ -119,6 +119,10 @@ def test_the_vector_environment_equals_single_environments():
     ({"overrides": ["control.hip.ki=1"]}, "integral term"),
     ({"overrides": ["simulation.ground=false"]}, "needs the ground"),
     ({"action": "torque", "overrides": ["control.knee.torque_limit=inf"]}, "finite torque limits"),
+    ({"render_mode": "human"}, "choose None or 'rgb_array'"),
+    ({"episode_time": 0.0}, r"episode_time \(0.0\) must be > 0"),
+    ({"action": "residual", "residual_range": 0.0}, "residual_range = 0.0: must be > 0"),
+    ({"overrides": ["ground.soil.normal_stiffness=1e9"]}, "normal_stiffness"),
 ])
 def test_bad_environment_arguments_are_config_errors(kwargs, message):
     with pytest.raises(legsim.ConfigError, match=message):
@@ -160,3 +164,20 @@ def test_a_diverging_episode_terminates_and_says_so():
     obs, reward, terminated, truncated, info = env.step(env.action_space.high)  # 1e7 N m at every joint
     assert terminated and not truncated and reward == 0.0
     assert info["status"] == "diverged" and "diverged at t = " in info["error"]
+
+
+def test_a_contact_that_misses_the_law_ends_the_episode_unresolved(monkeypatch):
+    """As in a run: rows kept at a saturation (the box solve switched off) miss the law; the episode
+    says so instead of going on."""
+    import legsim.physics.contact
+
+    monkeypatch.setattr(legsim.physics.contact, "MAX_COUPLED_SOLVES", 0)
+    env = QuadrupedEnv(overrides=["gait.type=trot", "ground.soil.tangential_limit=[-100, 100]"], action="residual",
+                       reset_noise=0.0, episode_time=3.0)
+    env.reset(seed=0)
+    while True:
+        obs, reward, terminated, truncated, info = env.step(np.zeros(env.robot.n_joints))
+        if terminated or truncated:
+            break
+    assert terminated and info["status"] == "unresolved" and "could not match the law" in info["error"]
+    assert reward == 0.0

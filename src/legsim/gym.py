@@ -60,7 +60,7 @@ from legsim.errors import ConfigError
 from legsim.physics.engine import DIVERGED_ENERGY, DIVERGED_RESET, DIVERGED_SPEED, DONE, recording, run_engine
 from legsim.physics.native import Native
 from legsim.physics.resolution import soil_resolution
-from legsim.physics.simulation import Simulation, initial_state, mujoco_warnings
+from legsim.physics.simulation import UNRESOLVED_SHARE, Simulation, initial_state, mujoco_warnings
 
 __all__ = ["QuadrupedEnv", "QuadrupedVectorEnv", "REWARDS", "ENV_ID"]
 
@@ -270,6 +270,12 @@ class QuadrupedEnv(gymnasium.Env):
         elif out.unresolved_steps:
             status, error = "unresolved", (f"in {out.unresolved_steps} steps the soil contact found no force within "
                                           "its bounds; try a smaller simulation.timestep")
+        elif self._setup.soil.unresolved_impulse > UNRESOLVED_SHARE * self.weight * d.time:
+            status, error = "unresolved", (
+                f"the soil contact could not match the law with its saturations (rows kept at a bound): the force "
+                f"that acted differs from the law by {self._setup.soil.unresolved_impulse:.3g} N s so far, more "
+                f"than {100 * UNRESOLVED_SHARE:g} % of the weight's impulse; try a smaller simulation.timestep, or "
+                "ground.soil.friction instead of ground.soil.tangential_limit")
         fell = out.fell_step is not None or self._fallen()
         if fell and status == "ok":
             status = "fell"
