@@ -122,6 +122,20 @@ def test_sensors_on_renamed_joints_and_clashing_names_compile(tmp_path):
     (None, ('foot = "fl_foot"', 'foot = "fr_foot"'), "'fr_foot' is not below the leg's last joint"),
     (('<freejoint name="root"/>', ''), None, "no free joint"),
     (None, ('base = "trunk"', 'base = "fl_hip"'), "the free joint is on body 'trunk'"),
+    (("  </worldbody>", '    <body name="box" pos="2 0 0.1"><freejoint/><geom size="0.1"/></body>\n  </worldbody>'),
+     None, "2 free joints.*remove the other free bodies"),
+    (('<joint name="fl_knee" axis="0 -1 0"', '<joint name="fl_knee" type="slide" axis="0 0 1"'), None,
+     "joint 'fl_knee' is not a hinge"),
+    (("  </worldbody>", '    <body name="door" pos="3 0 0.5"><joint name="door_hinge"/><geom size="0.05"/></body>\n'
+                        "  </worldbody>"),
+     ('"fl_abduction", "fl_hip_flexion", "fl_knee"', '"door_hinge", "fl_hip_flexion", "fl_knee"'),
+     "joint 'door_hinge' is not on the trunk 'trunk'"),
+    (("<worldbody>", "<worldbody><body><body></worldbody>"), None, "MuJoCo could not read"),
+    (('    <body name="trunk" pos="0 0 0.5">', '    <body name="door" pos="3 0 0.5"><joint name="door_hinge"/>'
+                                             '<geom size="0.05"/></body>\n    <body name="trunk" pos="0 0 0.5">'),
+     None, "the trunk 'trunk' must be the first body with joints"),
+    (('<position name="fl_knee_servo" joint="fl_knee" kp="600" kv="15" forcerange="-100 100"/>', ""), None,
+     "joint 'fl_knee' has 0 actuators in the file"),
 ])
 def test_bad_robot_files_and_mappings_name_what_is_wrong(tmp_path, xml_change, toml_change, message):
     f = variant(tmp_path, "bad.xml", *([xml_change] if xml_change else []))
@@ -142,6 +156,12 @@ def test_bad_robot_files_and_mappings_name_what_is_wrong(tmp_path, xml_change, t
     (['robot.file="missing.xml"'], "missing.xml does not exist"),
     (['robot.source="urdf"'], "not a URDF file"),
     (["robot.mapping.legs=[]"], "legs mapped in left/right pairs"),
+    (["robot.file=''"], 'robot.source = "mjcf" needs robot.file'),
+    (['robot.mapping.legs=[{joints = ["fl_abduction", "fl_hip_flexion", "fl_knee"], foot = "fl_foot"}, '
+      '{joints = ["fr_hip_flexion", "fr_knee"], foot = "fr_foot"}]'], "the same number of joints, got \\[3, 2\\]"),
+    (['robot.mapping.legs=[{joints = ["fl_hip_flexion", "fl_knee"], foot = "fl_foot"}, '
+      '{joints = ["fl_hip_flexion", "fr_knee"], foot = "fr_foot"}]'], "'fl_hip_flexion' is mapped to more than one"),
+    (["control.joints.knee_1.kp=5"], 'actuators = "file" takes every gain from the file; remove control.joints'),
 ])
 def test_bad_robot_configs_are_config_or_model_errors(overrides, message):
     with pytest.raises((legsim.ConfigError, legsim.ModelError), match=message):
@@ -348,3 +368,11 @@ def test_the_gait_diagram_commands_an_imported_robots_stance_from_its_kinematics
     assert agree > 0.85  # (a foot path read backwards would agree on about a quarter)
     fig = tracking(r)
     assert [ax.get_ylabel() for ax in fig.axes] == ["hip angle [rad]", "knee angle [rad]", "abduction angle [rad]"]
+
+
+def test_foot_output_without_kinematics_or_a_solver_is_refused():
+    from legsim.gaits.cpg import CPGGait
+
+    cfg = load(MJCF)
+    with pytest.raises(legsim.ConfigError, match="no closed-form kinematics and no numeric solver"):
+        CPGGait(legsim.build_model(cfg).joint_names, cfg.gait.cpg, None, 0.5, -1.0, cfg.simulation.timestep)
