@@ -60,7 +60,8 @@ from legsim.errors import ConfigError
 from legsim.physics.engine import DIVERGED_ENERGY, DIVERGED_RESET, DIVERGED_SPEED, DONE, recording, run_engine
 from legsim.physics.native import Native
 from legsim.physics.resolution import soil_resolution
-from legsim.physics.simulation import UNRESOLVED_SHARE, Simulation, initial_state, mujoco_warnings
+from legsim.physics.simulation import (FULL_WARNINGS, INSTABILITY_WARNINGS, SOLVE_WARNINGS, UNRESOLVED_SHARE,
+                                       Simulation, initial_state, mujoco_warnings)
 
 __all__ = ["QuadrupedEnv", "QuadrupedVectorEnv", "REWARDS", "ENV_ID"]
 
@@ -73,8 +74,7 @@ REWARDS = {
     "speed_stability": {"forward_speed": 1.0, "stability": 1.0, "alive": 0.1},
 }
 _TERMS = ("forward_speed", "energy", "stability", "alive")
-_BAD = ("mjWARN_BADQACC", "mjWARN_BADQVEL", "mjWARN_BADQPOS", "mjWARN_BADCTRL", "mjWARN_INERTIA",
-        "mjWARN_CONTACTFULL", "mjWARN_CNSTRFULL")
+_BAD = INSTABILITY_WARNINGS + SOLVE_WARNINGS + FULL_WARNINGS  # any of them ends the episode
 _STATE = mujoco.mjtState.mjSTATE_INTEGRATION
 _DIVERGED = {DIVERGED_RESET: "MuJoCo detected a bad state and reset", DIVERGED_SPEED: "velocities exceeded 1e3",
              DIVERGED_ENERGY: "the step created energy"}

@@ -24,7 +24,7 @@ __all__ = ["KERNEL_MODULES", "fingerprint", "refresh"]
 KERNEL_MODULES = ("physics/soil.py", "physics/regions.py", "physics/contact.py", "physics/engine.py",
                   "physics/control.py", "physics/native.py", "robots/terrain.py")
 STAMP = "legsim-kernels.sha256"
-_refreshed: set[Path] = set()
+_refreshed: list[bool] = []  # (legsim's package was checked in this process)
 
 
 def fingerprint(root: Path) -> str:
@@ -45,10 +45,12 @@ def fingerprint(root: Path) -> str:
 def refresh(root: Path | None = None) -> bool:
     """Delete the cached kernels under ``root`` (default: legsim's package) if their sources
     changed since they were cached. Returns whether it deleted (or found nothing to keep)."""
-    root = Path(__file__).resolve().parent if root is None else Path(root)
-    if root in _refreshed and root == Path(__file__).resolve().parent:
-        return False
-    _refreshed.add(root)
+    if root is None:  # legsim's own kernels: checked once per process
+        if _refreshed:
+            return False
+        _refreshed.append(True)
+        root = Path(__file__).resolve().parent
+    root = Path(root)
     digest = fingerprint(root)
     stamp = root / "physics" / "__pycache__" / STAMP
     try:

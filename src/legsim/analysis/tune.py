@@ -40,7 +40,7 @@ import numpy as np
 
 from legsim.result import Status
 
-__all__ = ["JointPlant", "linearize_joints", "design_gains", "TuneResult", "tune", "with_gains", "robot_legs"]
+__all__ = ["JointPlant", "linearize_joints", "design_gains", "TuneResult", "tune", "with_gains"]
 
 
 @dataclass(frozen=True)
@@ -188,13 +188,6 @@ def _evaluate(config, gains) -> Evaluation:
                       s["distance_m"])
 
 
-def robot_legs(joint_names) -> int:
-    """The number of legs of a robot with these joints (one hip each)."""
-    from legsim.robots.kinematics import joint_role
-
-    return sum(joint_role(n) == "hip" for n in joint_names)
-
-
 def tune(config, bandwidth_hz: float = 10.0, damping_ratio: float = 1.0, max_error: float = 0.05,
          evaluations: int = 40, span: float = 8.0, progress=None) -> TuneResult:
     """Tune the hip and knee PD gains of a configuration (see the module docstring).
@@ -211,7 +204,7 @@ def tune(config, bandwidth_hz: float = 10.0, damping_ratio: float = 1.0, max_err
     from scipy.optimize import minimize
 
     from legsim.errors import ConfigError
-    from legsim.robots.kinematics import joint_role
+    from legsim.robots.kinematics import count_legs, joint_role
 
     if config.robot.source != "builtin" and config.robot.mapping.actuators == "file":
         raise ConfigError('tune: robot.mapping.actuators = "file" takes every gain from the robot file, so '
@@ -219,7 +212,7 @@ def tune(config, bandwidth_hz: float = 10.0, damping_ratio: float = 1.0, max_err
     plant = linearize_joints(config)
     names = plant.joint_names
     kp, kd = design_gains(plant.inertia, plant.stiffness, plant.hold_torque, bandwidth_hz, damping_ratio,
-                          max_error, robot_legs(names) / 2)
+                          max_error, count_legs(names) / 2)
     hips = np.array([joint_role(n) == "hip" for n in names])
     knees = np.array([joint_role(n) == "knee" for n in names])
     design = (kp[hips].mean(), kd[hips].mean(), kp[knees].mean(), kd[knees].mean())

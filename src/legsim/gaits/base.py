@@ -14,7 +14,7 @@ import numpy as np
 
 from legsim.errors import ConfigError
 
-__all__ = ["Gait", "nominal_posture"]
+__all__ = ["Gait", "nominal_posture", "leg_kinematics"]
 
 
 class Gait(Protocol):
@@ -40,6 +40,34 @@ class Gait(Protocol):
         """For an online gait: an object whose ``step(contacts)`` returns the next step's
         (angles, rates) given the feet's (n_legs,) contact flags; offline gaits return None."""
         ...
+
+
+def leg_kinematics(config, robot=None, solver: bool = True):
+    """(joint names, closed-form :class:`legsim.robots.kinematics.LegGeometry` or None, numeric
+    solver or None) of a robot's legs.
+
+    Args:
+        config: the configuration.
+        robot: the built :class:`legsim.robots.model.RobotModel`; None: the configuration's
+            (a built-in robot from its fields, an imported one built from its file).
+        solver: give a :class:`legsim.robots.numeric_legs.NumericLegs` for legs without a closed
+            form when the CPG's foot output needs one.
+    """
+    from legsim.robots.kinematics import LegGeometry, leg_joint_names
+
+    if robot is None and config.robot.source == "builtin":
+        legs = config.robot.legs
+        return leg_joint_names(legs.n_legs, legs.dof), LegGeometry.from_config(legs), None
+    if robot is None:
+        from legsim.robots.model import build_model
+
+        robot = build_model(config)
+    numeric = None
+    if robot.geometry is None and solver and config.gait.cpg.output == "foot":
+        from legsim.robots.numeric_legs import NumericLegs
+
+        numeric = NumericLegs(robot)
+    return robot.joint_names, robot.geometry, numeric
 
 
 def nominal_posture(posture, legs) -> tuple[float, float]:

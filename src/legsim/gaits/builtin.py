@@ -6,7 +6,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from legsim.robots.kinematics import joint_role
+from legsim.robots.kinematics import count_legs, joint_role
 
 __all__ = ["StandGait", "TrotGait", "trot_phase_offsets"]
 
@@ -88,8 +88,7 @@ class TrotGait:
 
     def reference(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         t = np.asarray(t, dtype=float)[:, None]
-        roles = [joint_role(n) for n in self.joint_names]
-        n_legs = roles.count("hip")
+        n_legs = count_legs(self.joint_names)
         f, beta = self.frequency, self.duty_factor
         u = np.mod(f * t + trot_phase_offsets(n_legs)[None, :] / (2 * np.pi), 1.0)
         a, da = _ramp(t, self.ramp_time)
@@ -105,9 +104,9 @@ class TrotGait:
         dbump = np.where(stance, 0.0, np.pi * np.sin(2 * np.pi * s) * ds)
         knee = self.knee0 + lift * a * bump
         dknee = lift * (da * bump + a * dbump)
-        q = np.full((t.shape[0], len(roles)), self.abduction)  # (3-joint legs: the abduction is held)
+        q = np.full((t.shape[0], len(self.joint_names)), self.abduction)  # (3-joint legs: the abduction is held)
         dq = np.zeros_like(q)
-        dof = len(roles) // n_legs
+        dof = len(self.joint_names) // n_legs
         q[:, dof - 2::dof], q[:, dof - 1::dof] = hip, knee
         dq[:, dof - 2::dof], dq[:, dof - 1::dof] = dhip, dknee
         return q, dq

@@ -370,7 +370,7 @@ class CPGGait:
 
     def __init__(self, joint_names, cfg, geometry, hip0: float, knee0: float, timestep: float,
                  abd0: float = 0.0, solver=None):
-        from legsim.robots.kinematics import joint_role
+        from legsim.robots.kinematics import count_legs
 
         self.joint_names = tuple(joint_names)
         self.cfg = cfg
@@ -378,7 +378,7 @@ class CPGGait:
         # offline :meth:`reference` is the stepper's sequence exactly (same steps, read at
         # the grid points), so the run can take it whole and step compiled.
         self.online = bool(cfg.feedback)
-        self.n_legs = sum(joint_role(n) == "hip" for n in self.joint_names)
+        self.n_legs = count_legs(self.joint_names)
         self.dof = len(self.joint_names) // self.n_legs
         self.geometry = geometry
         self.solver = solver
@@ -720,19 +720,9 @@ class CPGStepper:
 
 def cpg_gait(config) -> CPGGait:
     """The CPG gait of a configuration's ``[gait.cpg]`` section, whatever ``gait.type`` says."""
-    from legsim.gaits.base import nominal_posture
-    from legsim.robots.kinematics import LegGeometry, leg_joint_names
+    from legsim.gaits.base import leg_kinematics, nominal_posture
 
-    legs = config.robot.legs
-    names, geometry, solver = leg_joint_names(legs.n_legs, legs.dof), LegGeometry.from_config(legs), None
-    if config.robot.source != "builtin":  # the legs' kinematics are the file's
-        from legsim.robots.model import build_model
-        from legsim.robots.numeric_legs import NumericLegs
-
-        robot = build_model(config)
-        names, geometry = robot.joint_names, robot.geometry
-        if geometry is None and config.gait.cpg.output == "foot":
-            solver = NumericLegs(robot)
+    names, geometry, solver = leg_kinematics(config)
     hip0, knee0 = nominal_posture(config.gait.posture, geometry)
     return CPGGait(names, config.gait.cpg, geometry, hip0, knee0, config.simulation.timestep,
                    abd0=config.gait.posture.abduction, solver=solver)

@@ -5,7 +5,7 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Callable
 
-from legsim.gaits.base import Gait, nominal_posture
+from legsim.gaits.base import Gait, leg_kinematics, nominal_posture
 from legsim.gaits.builtin import StandGait, TrotGait
 from legsim.gaits.cpg import CPGGait
 from legsim.gaits.tables import TableGait, load_joint_tables
@@ -50,12 +50,7 @@ def make_gait(config, robot) -> Gait:
             or the joint names of a built-in robot (its kinematics are the configuration's).
     """
     if hasattr(robot, "joint_names"):
-        names, geometry = robot.joint_names, robot.geometry
-        solver = None
-        if geometry is None and config.gait.type == "cpg" and config.gait.cpg.output == "foot":
-            from legsim.robots.numeric_legs import NumericLegs
-
-            solver = NumericLegs(robot)
+        names, geometry, solver = leg_kinematics(config, robot, solver=config.gait.type == "cpg")
     else:
         names, geometry, solver = tuple(robot), LegGeometry.from_config(config.robot.legs), None
     hip0, knee0 = nominal_posture(config.gait.posture, geometry)

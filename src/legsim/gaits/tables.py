@@ -29,7 +29,7 @@ from pathlib import Path
 
 import numpy as np
 
-from legsim.robots.kinematics import joint_role
+from legsim.robots.kinematics import count_legs, joint_role
 from legsim.errors import GaitTableError
 
 __all__ = ["JointTable", "TableGait", "read_tables", "write_table", "load_joint_tables"]
@@ -200,7 +200,7 @@ def load_joint_tables(table_cfg, joint_names: tuple[str, ...], base: Path) -> di
         path = base / path
     raw = read_tables(path)
     roles = list(dict.fromkeys(joint_role(j) for j in joint_names))  # hip, knee (abd first on 3-joint legs)
-    n_legs = len(joint_names) // len(roles)
+    n_legs = count_legs(joint_names)
     valid_legs = [f"leg_{i + 1}" for i in range(n_legs)]
     unknown = [k for k in raw if k not in joint_names]
     if unknown:

@@ -57,7 +57,8 @@ from legsim.physics.resolution import energy_threshold, soil_resolution
 from legsim.result import PEAK_WINDOW, Result, Status, fall_time, pattern_errors, schedule_parts, summarize
 from legsim.physics.soil import SoilParams, spring_energy_kernel
 
-__all__ = ["simulate", "Simulation", "initial_state", "PEAK_WINDOW", "UNRESOLVED_SHARE"]
+__all__ = ["simulate", "Simulation", "initial_state", "PEAK_WINDOW", "UNRESOLVED_SHARE", "INSTABILITY_WARNINGS",
+           "SOLVE_WARNINGS", "FULL_WARNINGS"]
 
 _STATE = mujoco.mjtState.mjSTATE_INTEGRATION
 _CHUNK = 2048  # gait references are evaluated this many steps at a time
@@ -70,14 +71,14 @@ _RECORDED = ("time", "base_pos", "base_quat", "com_pos", "trunk_height", "joint_
              "foot_pos", "hip_pos", "foot_vel", "foot_force", "foot_force_step", "foot_step_vel", "soil_anchor",
              "soil_damping", "contact", "soil_exact", "sliding", "slip", "joint_torque", "joint_torque_peak",
              "joint_power")
-_BAD_WARNINGS = ("mjWARN_BADQACC", "mjWARN_BADQVEL", "mjWARN_BADQPOS", "mjWARN_BADCTRL")
+INSTABILITY_WARNINGS = ("mjWARN_BADQACC", "mjWARN_BADQVEL", "mjWARN_BADQPOS", "mjWARN_BADCTRL")
 # a run whose contact force missed the law by more than this share of the weight's impulse
 # (weight times simulated time) is "unresolved"
 UNRESOLVED_SHARE = 1e-4
 # the step's solve failed (singular or unconverged effective inertia): the run is "unresolved"
-_SOLVE_WARNINGS = ("mjWARN_INERTIA",)
+SOLVE_WARNINGS = ("mjWARN_INERTIA",)
 # MuJoCo dropped contacts or constraints (its arena is full): the run is "unresolved"
-_FULL_WARNINGS = ("mjWARN_CONTACTFULL", "mjWARN_CNSTRFULL")
+FULL_WARNINGS = ("mjWARN_CONTACTFULL", "mjWARN_CNSTRFULL")
 
 
 def initial_state(robot: RobotModel, gait: Gait, clearance: float) -> mujoco.MjData:
@@ -302,7 +303,7 @@ class Simulation:
         else:
             outcome = self._loop(d, n_steps, every, rec, hook, stepped)
         warnings = mujoco_warnings(d)
-        bad = {k: v for k, v in warnings.items() if k in _BAD_WARNINGS}
+        bad = {k: v for k, v in warnings.items() if k in INSTABILITY_WARNINGS}
         if bad and outcome.error is None:
             outcome.error = SimulationDiverged(float(d.time), f"MuJoCo warned {bad}", _HINT)
         n = outcome.n_samples
@@ -336,14 +337,14 @@ class Simulation:
             status, error = Status.DIVERGED, str(outcome.error)
         elif outcome.error is not None:
             status, error = Status.ERROR, str(outcome.error)
-        elif any(k in warnings for k in _FULL_WARNINGS):
-            full = {k: warnings[k] for k in _FULL_WARNINGS if k in warnings}
+        elif any(k in warnings for k in FULL_WARNINGS):
+            full = {k: warnings[k] for k in FULL_WARNINGS if k in warnings}
             status = Status.UNRESOLVED
             error = (f"MuJoCo ran out of room for contacts or constraints ({full}) and dropped some: the results "
                      f"are not those of the model; raise the model's memory (legsim model --mjcf, <size memory>) "
                      f"or keep the trunk and knees off the ground")
-        elif any(k in warnings for k in _SOLVE_WARNINGS):
-            failed = {k: warnings[k] for k in _SOLVE_WARNINGS if k in warnings}
+        elif any(k in warnings for k in SOLVE_WARNINGS):
+            failed = {k: warnings[k] for k in SOLVE_WARNINGS if k in warnings}
             status = Status.UNRESOLVED
             error = (f"MuJoCo's step solve did not converge ({failed}, of {outcome.n_samples * every} steps): "
                      f"the results are not those of the model; try a smaller simulation.timestep or fewer legs")

@@ -75,6 +75,16 @@ class ImportedRobot:
     knee_geoms: set[str] = field(default_factory=set)
 
 
+def _limited(flag, bounds) -> bool:
+    """Whether a MuJoCo limit is on: "true", or "auto" with a range given (low < high)."""
+    return flag == mujoco.mjtLimited.mjLIMITED_TRUE or (flag == mujoco.mjtLimited.mjLIMITED_AUTO and
+                                                         bounds[0] < bounds[1])
+
+
+def _cap(bounds) -> float:
+    return max(abs(bounds[0]), abs(bounds[1]))
+
+
 def _fail(path: Path, what: str) -> ModelError:
     return ModelError(f"{path}: {what}")
 
@@ -202,14 +212,9 @@ def file_gains(spec: mujoco.MjSpec, path: Path, joints: list[str]) -> JointGains
                               "\"legsim\" and give control.* gains")
         kp.append(g[0])
         kd.append(-b[2])
-        limited = a.forcelimited == mujoco.mjtLimited.mjLIMITED_TRUE or (
-            a.forcelimited == mujoco.mjtLimited.mjLIMITED_AUTO and a.forcerange[0] < a.forcerange[1])
-        cap = max(abs(a.forcerange[0]), abs(a.forcerange[1])) if limited else math.inf
         j = spec.joint(name)
-        if j.actfrclimited == mujoco.mjtLimited.mjLIMITED_TRUE or (
-                j.actfrclimited == mujoco.mjtLimited.mjLIMITED_AUTO and j.actfrcrange[0] < j.actfrcrange[1]):
-            cap = min(cap, max(abs(j.actfrcrange[0]), abs(j.actfrcrange[1])))
-        limit.append(cap)
+        limit.append(min(_cap(a.forcerange) if _limited(a.forcelimited, a.forcerange) else math.inf,
+                         _cap(j.actfrcrange) if _limited(j.actfrclimited, j.actfrcrange) else math.inf))
     n = len(joints)
     return JointGains(kp=np.array(kp), kd=np.array(kd), ki=np.zeros(n), torque_limit=np.array(limit),
                       derivative_filter=np.zeros(n))
@@ -280,8 +285,7 @@ def load_robot(cfg, path: Path) -> ImportedRobot:
             removed[kind] = [x.name or "?" for x in items]
             for x in items:
                 spec.delete(x)
-    clipped = [j for j in spec.joints if j.actfrclimited == mujoco.mjtLimited.mjLIMITED_TRUE or (
-        j.actfrclimited == mujoco.mjtLimited.mjLIMITED_AUTO and j.actfrcrange[0] < j.actfrcrange[1])]
+    clipped = [j for j in spec.joints if _limited(j.actfrclimited, j.actfrcrange)]
     if clipped:
         removed["joint_actuatorfrcrange"] = [j.name for j in clipped]
         for j in clipped:
@@ -306,7 +310,8 @@ def load_robot(cfg, path: Path) -> ImportedRobot:
         foot_body.add_site(name=f"foot_{leg}", pos=foot_pos.tolist(), size=[cfg.robot.legs.foot_radius, 0, 0])
         knee = joints[-1]
         knee.parent.add_geom(name=f"knee_{leg}_contact", type=mujoco.mjtGeom.mjGEOM_SPHERE,
-                             size=[cfg.robot.legs.foot_radius, 0, 0], pos=list(knee.pos), density=0.0, rgba=[0.4, 0.4, 0.45, 1])
+                             size=[cfg.robot.legs.foot_radius, 0, 0], pos=list(knee.pos), density=0.0,
+                             rgba=[0.4, 0.4, 0.45, 1])
         legs_bodies.update(b.name for b in _subtree(joints[0].parent))
     other = [j.name for j in spec.joints if j.type in (_HINGE, _SLIDE) and j.name and j.name not in names]
     return ImportedRobot(spec=spec, base=base.name, joint_names=names, joint_map=dict(zip(names, file_joints)),

@@ -445,19 +445,17 @@ def _prepare_import(cfg: Config) -> ImportedRobot:
     return imported
 
 
-def leg_geometry(model: mujoco.MjModel, joint_names, foot_sites, n_legs: int, knee: str) -> LegGeometry | None:
+def leg_geometry(model: mujoco.MjModel, base: int, joint_names, foot_sites, n_legs: int,
+                 knee: str) -> LegGeometry | None:
     """The closed-form geometry of the legs, if every leg has legsim's form, else None.
 
-    legsim's form, at zero joint angles with the trunk level: the hip and knee axes are -y
+    ``base`` is the trunk's body id. legsim's form, at zero joint angles with the trunk level: the hip and knee axes are -y
     (and an abduction axis +x at the hip's point), the knee straight below the hip and the
     foot straight below the knee, every leg with the same two lengths.
     """
     d = mujoco.MjData(model)
     mujoco.mj_kinematics(model, d)  # qpos0: the trunk at the file's pose, joints at 0
     jid = np.array(_ids(model, mujoco.mjtObj.mjOBJ_JOINT, joint_names)).reshape(n_legs, -1)
-    base = model.jnt_bodyid[jid[0, 0]]
-    while model.body_parentid[base] != 0:
-        base = model.body_parentid[base]
     rot = d.xmat[base].reshape(3, 3)  # trunk axes
     lengths = []
     for leg in range(n_legs):
@@ -533,8 +531,9 @@ def build_model(cfg: Config) -> RobotModel:
     jid = _ids(model, mujoco.mjtObj.mjOBJ_JOINT, joint_names)
     sid = _ids(model, mujoco.mjtObj.mjOBJ_JOINT, spine_names)
     feet = np.array(_ids(model, mujoco.mjtObj.mjOBJ_SITE, [f"foot_{i + 1}" for i in range(n_legs)]))
+    blocks = np.array(_ids(model, mujoco.mjtObj.mjOBJ_BODY, block_names))
     geometry = LegGeometry.from_config(cfg.robot.legs) if imported is None else leg_geometry(
-        model, joint_names, feet, n_legs, cfg.robot.legs.knee)
+        model, int(blocks[0]), joint_names, feet, n_legs, cfg.robot.legs.knee)
     return RobotModel(
         model=model,
         spec=spec,
@@ -544,7 +543,7 @@ def build_model(cfg: Config) -> RobotModel:
         joint_dof=np.array([model.jnt_dofadr[j] for j in jid]),
         spine_names=tuple(spine_names),
         spine_qpos=np.array([model.jnt_qposadr[j] for j in sid], dtype=int),
-        block_bodies=np.array(_ids(model, mujoco.mjtObj.mjOBJ_BODY, block_names)),
+        block_bodies=blocks,
         foot_sites=feet,
         soil_spring=soil_spring,
         soil_damper=soil_damper,
