@@ -513,16 +513,16 @@ def test_box_qp_meets_its_optimality_conditions():
     assert box_qp(np.array([[-1.0]]), np.array([1.0]), np.array([-1.0]), np.array([1.0])) is None
 
 
-def test_a_step_no_force_within_the_bounds_can_settle_is_unresolved(make_config, monkeypatch):
-    """The report of the last resort: if even constant forces inside the bounds fail, the run says so."""
-    monkeypatch.setattr(SoilContact, "retry", lambda self, velocity: False)
-    monkeypatch.setattr(SoilContact, "bounds_hold", lambda self, velocity: False)
-    sim = legsim.Simulation(make_config("gait.type=stand", "simulation.duration=0.004"))
-    sim.python_loop = True  # (the engine runs the same compiled steps, which cannot be patched)
-    r = sim.run()
-    assert r.status == "unresolved"
-    assert r.summary["contact_unresolved_steps"] >= r.summary["steps"]  # every step taken
-    assert f"found no force within its bounds in {MAX_ITERATIONS} active-set iterations" in r.summary["error"]
+def test_a_step_no_force_within_the_bounds_can_settle_is_unresolved():
+    """The report of the last resort, from the run core's one status rule: if even constant forces
+    inside the bounds fail in some step, the run says so (whatever else held)."""
+    from legsim.physics.run import run_status
+
+    status, message = run_status(None, {}, 3, 0, 0.0, 100.0, 1000, True, 0.5)
+    assert status == "unresolved"
+    assert f"in 3 steps the soil contact found no force within its bounds in {MAX_ITERATIONS} active-set " \
+           "iterations" in message
+    assert run_status(None, {}, 0, 0, 0.0, 100.0, 1000, True, 0.5) == ("fell", None)
 
 
 def test_the_looptune_fall_and_what_follows_converge_in_the_time_step():

@@ -224,11 +224,10 @@ def test_a_gait_failing_mid_run_stops_it_and_keeps_the_data(make_config, tmp_pat
 
 
 def test_offline_references_out_of_reach_fall_back_to_the_stepper(make_config):
-    """A gait stepped compiled whose references leave the workspace at 0.5 s: the run is
-    stepped again in Python up to the step that asks for the target (status "error")."""
+    """An offline gait whose references leave the workspace at 0.5 s: the run core steps it with
+    the gait's stepper, one step at a time, up to the step that asks for the target (status "error")."""
     sim = legsim.Simulation(make_config("gait.type=cpg", "simulation.duration=2"))
     sim.gait = FailingGait(sim.gait, online=False)
-    assert sim.uses_engine()
     r = sim.run()
     assert r.status == "error" and r.time[-1] == pytest.approx(0.5, abs=0.003)
 

@@ -1,46 +1,27 @@
-"""The compiled engine steps exactly what the Python loop steps, and records what acted during the run."""
+"""The run core steps what the two step loops stepped before it, and records what acted during the run."""
 
 import numpy as np
 import pytest
 
 import legsim
-from legsim.physics.simulation import Simulation
+from core_cases import CASES, SUMMARY_KEYS, run_case
+from pathlib import Path
 
-CASES = {
-    "paper trot": ("examples/paper_quadruped.toml", ["simulation.duration=1"]),
-    "saturated trot (coupled solve)": ("examples/paper_quadruped.toml",
-                                       ["simulation.duration=1", "ground.soil.tangential_limit=[-100, 100]"]),
-    "Coulomb trot": ("examples/paper_quadruped.toml", ["simulation.duration=1", "ground.soil.friction=0.5"]),
-    "looptune fall, torque limits": ("examples/paper_quadruped_looptune.toml", ["simulation.duration=1"]),
-    "implicitfast": ("examples/paper_quadruped.toml", ["simulation.duration=0.5", "simulation.integrator=implicitfast"]),
-    "CPG walk to trot (offline references against the stepper)": ("examples/cpg_walk_trot.toml",
-                                                                   ["simulation.duration=6"]),
-    "slope with a Coulomb bound": ("examples/paper_quadruped.toml",
-                                   ["simulation.duration=1", "ground.terrain.type='slope'", "ground.soil.friction=0.5"]),
-    "steps (a riser met)": ("examples/paper_quadruped.toml", ["simulation.duration=2", "ground.terrain.type='steps'"]),
-    "rough ground": ("examples/paper_quadruped.toml", ["simulation.duration=1", "ground.terrain.type='rough'"]),
-}
+REFERENCE = Path(__file__).parent / "data" / "core_reference"
 
 
 @pytest.mark.parametrize("case", CASES)
-def test_the_engine_is_the_python_loop_bit_for_bit(case):
-    path, over = CASES[case]
-    cfg = legsim.load_config(path, ["simulation.progress=false", *over])
-    compiled = Simulation(cfg)
-    assert compiled.uses_engine()
-    looped = Simulation(cfg)
-    looped.python_loop = True
-    looped.step_gait = True  # a CPG without feedback: stepped at every step, as an online gait
-    a, b = compiled.run(), looped.run()
-    assert np.array_equal(a.state, b.state)
-    for name in a.signals:
-        if name == "foot_vel":  # the engine reads the soil actuators' velocity, the loop replays mj_objectVelocity
-            np.testing.assert_allclose(a.signals[name], b.signals[name], rtol=0, atol=1e-12)
-        else:
-            assert np.array_equal(a.signals[name], b.signals[name]), name
-    for key in ("status", "fell_at_s", "contact_resteps", "contact_inexact_steps", "contact_unresolved_impulse_Ns",
-                "energy_created_J", "distance_m", "peak_joint_torque_Nm"):
-        assert a.summary[key] == b.summary[key], key
+def test_the_run_core_gives_the_saved_results_bit_for_bit(case):
+    """Every case as the compiled engine and the Python loop gave it (tests/make_core_reference.py,
+    written from the last commit with both loops): the same states, forces, torques and figures."""
+    r = run_case(case)
+    with np.load(REFERENCE / f"{CASES[case]['file']}.npz") as z:
+        assert str(z["status"]) == r.status
+        assert np.array_equal(z["state"], r.state)
+        for name in ("foot_force", "joint_torque", "joint_ref"):
+            assert np.array_equal(z[name], r.signals[name]), name
+        figures = np.array([np.nan if r.summary.get(k) is None else float(r.summary[k]) for k in SUMMARY_KEYS])
+        np.testing.assert_array_equal(z["summary"], figures)
 
 
 def test_foot_velocity_is_the_derivative_of_the_foot_position(make_config):

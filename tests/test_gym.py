@@ -116,7 +116,6 @@ def test_the_vector_environment_equals_single_environments():
     ({"reward": "fastest"}, "choose from speed"),
     ({"reward": {"speed": 1.0}}, "reward term 'speed'"),
     ({"control_interval": 0.0003}, "whole number of simulation steps"),
-    ({"overrides": ["control.hip.ki=1"]}, "integral term"),
     ({"overrides": ["simulation.ground=false"]}, "needs the ground"),
     ({"action": "torque", "overrides": ["control.knee.torque_limit=inf"]}, "finite torque limits"),
     ({"render_mode": "human"}, "choose None or 'rgb_array'"),
@@ -129,9 +128,11 @@ def test_bad_environment_arguments_are_config_errors(kwargs, message):
         QuadrupedEnv(**kwargs)
 
 
-def test_residual_actions_of_zero_are_the_configured_gait_bit_for_bit():
-    """CPG + RL: a zero offset on the CPG trot steps the robot exactly as legsim.simulate does."""
-    overrides = ["gait.type=cpg", "simulation.duration=1.0", "simulation.progress=false"]
+@pytest.mark.parametrize("control", [[], ["control.hip.ki=200", "control.knee.derivative_filter=0.002"]])
+def test_residual_actions_of_zero_are_the_configured_gait_bit_for_bit(control):
+    """CPG + RL: a zero offset on the CPG trot steps the robot exactly as legsim.simulate does (the same
+    run core, stateful controllers included)."""
+    overrides = ["gait.type=cpg", "simulation.duration=1.0", "simulation.progress=false", *control]
     env = QuadrupedEnv(overrides=overrides, action="residual", reset_noise=0.0, episode_time=1.0)
     obs, _ = env.reset(seed=0)
     J = env.robot.n_joints

@@ -117,7 +117,8 @@ def test_hunt_crossley_static_sinkage_is_its_closed_form():
 @pytest.mark.parametrize("law", ["hunt_crossley", "bekker", "rft"])
 def test_nonlinear_laws_act_exactly_in_the_engine(law):
     """The trot on each law: every step's force is the law at the velocity that resulted (the engine's
-    exactness guarantee), no unresolved step, and the engine equals the Python loop."""
+    exactness guarantee), no unresolved step, and the run stepped in parts (a hook every 10 ms that
+    pushes nothing) is the run in one call bit for bit."""
     from legsim.physics.simulation import Simulation
 
     over = {"hunt_crossley": ["ground.soil.law=hunt_crossley"], "bekker": ["ground.soil.preset=clay"],
@@ -138,8 +139,9 @@ def test_nonlinear_laws_act_exactly_in_the_engine(law):
     held_free = (np.abs(r.foot_force_step).max(axis=2) == 0) & (r.foot_pos[..., 2] >= 0)
     assert np.all(close.all(axis=2) | held_free)  # inexact steps: only feet held free at a touchdown
     assert r.signals["soil_exact"].mean() > 0.9
-    python = Simulation(cfg).run(hook=lambda d: True)  # a hook runs the Python loop
-    np.testing.assert_array_equal(python.signals["foot_force_step"], r.signals["foot_force_step"])
+    parts = Simulation(cfg).run(hook=lambda d: True)
+    np.testing.assert_array_equal(parts.signals["foot_force_step"], r.signals["foot_force_step"])
+    np.testing.assert_array_equal(parts.state, r.state)
 
 
 def test_hunt_crossley_with_a_linear_exponent_is_the_papers_law():

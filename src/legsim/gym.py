@@ -57,11 +57,11 @@ from gymnasium.vector import AutoresetMode, VectorEnv
 
 from legsim.config import Config, load_config
 from legsim.errors import ConfigError
-from legsim.physics.engine import DIVERGED_ENERGY, DIVERGED_RESET, DIVERGED_SPEED, DONE, recording, run_engine
-from legsim.physics.native import Native
+from legsim.errors import SimulationDiverged
+from legsim.physics import run as core
+from legsim.physics.engine import K_FELL, K_LAST_SAMPLE, K_RESTEPS, K_SAMPLES, K_STEP, SOURCE_TABLE
 from legsim.physics.resolution import soil_resolution
-from legsim.physics.simulation import (FULL_WARNINGS, INSTABILITY_WARNINGS, SOLVE_WARNINGS, UNRESOLVED_SHARE,
-                                       Simulation, initial_state, mujoco_warnings)
+from legsim.physics.simulation import Simulation, initial_state
 
 __all__ = ["QuadrupedEnv", "QuadrupedVectorEnv", "REWARDS", "ENV_ID"]
 
@@ -74,10 +74,6 @@ REWARDS = {
     "speed_stability": {"forward_speed": 1.0, "stability": 1.0, "alive": 0.1},
 }
 _TERMS = ("forward_speed", "energy", "stability", "alive")
-_BAD = INSTABILITY_WARNINGS + SOLVE_WARNINGS + FULL_WARNINGS  # any of them ends the episode
-_STATE = mujoco.mjtState.mjSTATE_INTEGRATION
-_DIVERGED = {DIVERGED_RESET: "MuJoCo detected a bad state and reset", DIVERGED_SPEED: "velocities exceeded 1e3",
-             DIVERGED_ENERGY: "the step created energy"}
 
 
 def _config(config, overrides) -> Config:
@@ -136,13 +132,6 @@ class QuadrupedEnv(gymnasium.Env):
             raise ConfigError(f"residual_range = {residual_range}: must be > 0 rad")
         if render_mode not in (None, "rgb_array"):
             raise ConfigError(f"render_mode {render_mode!r}: choose None or 'rgb_array'")
-        for role in ("abduction", "hip", "knee"):
-            g = getattr(cfg.control, role)
-            if g.ki != 0 or g.derivative_filter != 0:
-                raise ConfigError(f"control.{role}: the environment steps the compiled engine, which has no "
-                                  "integral term or derivative filter; set ki and derivative_filter to 0")
-        if cfg.control.joints and any(o.ki or o.derivative_filter for o in cfg.control.joints.values()):
-            raise ConfigError("control.joints: set ki and derivative_filter to 0 (the compiled engine has neither)")
         if action == "torque":
             zero = {r: getattr(cfg.control, r).model_copy(update={"kp": 0.0, "kd": 0.0})
                     for r in ("abduction", "hip", "knee")}
@@ -225,10 +214,9 @@ class QuadrupedEnv(gymnasium.Env):
             d.qpos[robot.joint_qpos] += self.np_random.uniform(-self.reset_noise, self.reset_noise, robot.n_joints)
             mujoco.mj_forward(self.model, d)
         self._data = d
-        self._setup = self.sim.engine_setup(d, self.substeps)
-        self._rec = recording(1, mujoco.mj_stateSize(self.model, _STATE), robot.n_legs, robot.n_joints,
-                              len(robot.spine_qpos))
-        self._native = Native.of(self.model, d)
+        # an interval of the run core per step: a run of one recorded sample, its counters
+        # rewound before each step (the soil, controllers and energy monitor carry on)
+        self._run = core.setup(self.sim, d, 0, self.substeps, 1, SOURCE_TABLE, direct=self.action_mode == "torque")
         self._done = False
         self._k = 0  # physics steps taken
         return self._observation(), {"time": float(d.time), "status": "ok"}
@@ -238,54 +226,43 @@ class QuadrupedEnv(gymnasium.Env):
             raise RuntimeError("call reset() before step()")
         if self._done:
             raise RuntimeError("the episode has ended: call reset()")
-        robot, d, rec = self.robot, self._data, self._rec
+        robot, d, run = self.robot, self._data, self._run
         a = np.asarray(action, dtype=np.float64).reshape(self.action_space.shape)
         clipped = bool(((a < self.action_space.low) | (a > self.action_space.high)).any())
         a = np.clip(a, self.action_space.low, self.action_space.high)
         if self.normalized:
             a = self.action_low + 0.5 * (a + 1.0) * (self.action_high - self.action_low)
         n = self.substeps
-        if self.action_mode == "target":
-            ff = robot.gains.kp * a
-            ref = a
-        elif self.action_mode == "residual":  # the gait's references of each step, offset
-            q, dq = self._references(self._k, n)
+        rates = None
+        if self.action_mode == "residual":  # the gait's references of each step, offset
+            q, rates = self._references(self._k, n)
             ref = q + a
-            ff = robot.gains.kp * ref + self._setup.settings.kd * dq
-        else:
-            ff, ref = a, d.qpos[robot.joint_qpos].copy()
-        ff = np.ascontiguousarray(np.broadcast_to(ff, (n, a.size)))
-        ref = np.ascontiguousarray(np.broadcast_to(ref, (n, a.size)))
+        else:  # joint targets (at rest), or torques (the actuators' inputs)
+            ref = np.ascontiguousarray(np.broadcast_to(a, (n, a.size)))
         x0 = float(d.xpos[robot.block_bodies[0], 0])
         self._t0 = float(d.time)
-        out = run_engine(self._native, d, self._setup.settings, self._setup.soil.buffers, rec, ff, ref, 0)
+        cnt = run.state.counters
+        resteps0 = int(cnt[K_RESTEPS])
+        cnt[K_STEP], cnt[K_SAMPLES], cnt[K_LAST_SAMPLE], cnt[K_FELL] = 0, 0, 0, -1
+        out = core.advance(run, None, ref, rates, 0)
         self._k += n
         mujoco.mj_step1(self.model, d)  # the kinematics of the state the interval ended in
-        status, error = "ok", None
-        warned = {k: v for k, v in mujoco_warnings(d).items() if k in _BAD}
-        if out.code != DONE or warned or not np.isfinite(d.qvel).all():
-            why = _DIVERGED.get(out.code) or (f"MuJoCo warned {warned}" if warned else "non-finite velocities")
-            status, error = "diverged", (f"the run diverged at t = {out.step * self.model.opt.timestep + self._t0:.4f} "
-                                         f"s: {why}; try a smaller simulation.timestep or softer soil or gains")
-        elif out.unresolved_steps:
-            status, error = "unresolved", (f"in {out.unresolved_steps} steps the soil contact found no force within "
-                                          "its bounds; try a smaller simulation.timestep")
-        elif self._setup.soil.unresolved_impulse > UNRESOLVED_SHARE * self.weight * d.time:
-            status, error = "unresolved", (
-                f"the soil contact could not match the law with its saturations (rows kept at a bound): the force "
-                f"that acted differs from the law by {self._setup.soil.unresolved_impulse:.3g} N s so far, more "
-                f"than {100 * UNRESOLVED_SHARE:g} % of the weight's impulse; try a smaller simulation.timestep, or "
-                "ground.soil.friction instead of ground.soil.tangential_limit")
+        error = core.outcome_error(run, out)
+        if error is None and not np.isfinite(d.qvel).all():
+            error = SimulationDiverged(float(d.time), "non-finite velocities", core.HINT)
+        if isinstance(error, SimulationDiverged):  # the episode's time, not the interval's
+            error = SimulationDiverged(self._t0 + out.step * self.model.opt.timestep, error.reason, error.hint)
+        b = run.buffers
         fell = out.fell_step is not None or self._fallen()
-        if fell and status == "ok":
-            status = "fell"
+        status, message = core.run_status(error, core.mujoco_warnings(d), int(cnt[4]), int(b.count[1]),
+                                          float(b.count[2]), self.weight * d.time, self._k, fell, float(d.time))
         terms = self._terms(x0)
         reward = sum(self.weights[k] * terms[k] for k in _TERMS) if status in ("ok", "fell") else 0.0
         terminated = status != "ok"
         truncated = not terminated and d.time >= self.episode_time - 1e-9
         self._done = terminated or truncated
-        info = {"time": float(d.time), "status": status, "error": error, "reward_terms": terms,
-                "action_clipped": clipped, "contact_resteps": out.resteps}
+        info = {"time": float(d.time), "status": status, "error": message, "reward_terms": terms,
+                "action_clipped": clipped, "contact_resteps": int(cnt[K_RESTEPS]) - resteps0}
         return self._observation(), float(reward), terminated, truncated, info
 
     def _references(self, k0: int, n: int) -> tuple[np.ndarray, np.ndarray]:
@@ -299,7 +276,7 @@ class QuadrupedEnv(gymnasium.Env):
         return height < fall.min_height or d.xmat[blocks[0], 8] < math.cos(fall.max_tilt)
 
     def _terms(self, x0: float) -> dict[str, float]:
-        d, rec = self._data, self._rec
+        d, rec = self._data, self._run.rec
         dt = self.substeps * self.model.opt.timestep
         R = d.xmat[self.robot.block_bodies[0]].reshape(3, 3)
         roll, pitch = math.atan2(R[2, 1], R[2, 2]), math.asin(max(-1.0, min(1.0, -R[2, 0])))
@@ -311,12 +288,12 @@ class QuadrupedEnv(gymnasium.Env):
         }
 
     def _observation(self) -> np.ndarray:
-        d, robot, rec = self._data, self.robot, self._rec
+        d, robot, rec = self._data, self.robot, self._run.rec
         b = robot.block_bodies[0]
         R = d.xmat[b].reshape(3, 3)
         vel = np.zeros(6)
         mujoco.mj_objectVelocity(self.model, d, mujoco.mjtObj.mjOBJ_BODY, int(b), vel, 1)  # (rot, lin), local
-        contact = self._setup.soil.buffers.contact.astype(np.float64)
+        contact = self._run.buffers.contact.astype(np.float64)
         parts = [d.qpos[robot.joint_qpos], d.qvel[robot.joint_dof], d.xquat[b], [d.xpos[b, 2]], vel[3:], vel[:3],
                  contact, rec.foot_force[0].ravel()]
         if self.action_mode == "residual":

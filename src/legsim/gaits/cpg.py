@@ -389,6 +389,11 @@ class CPGGait:
         self.knee_sign = -1.0 if geometry is None or geometry.knee == "forward" else 1.0
         #: three-joint legs: each foot's lateral target from the hip, m (outward: left legs +y)
         self.lateral = [(1.0 if i % 2 == 0 else -1.0) * cfg.stance_width for i in range(self.n_legs)]
+        from legsim.gaits.cpg_kernel import cpg_tables
+
+        #: the compiled stepper's tables (:mod:`legsim.gaits.cpg_kernel`)
+        self.tables = cpg_tables(self.segments, cfg, self.n_legs, self.dof, geometry, hip0, knee0, abd0,
+                                 self.knee_sign, self.lateral, PATH_BLEND_TIME)
         if cfg.output == "foot":
             if cfg.stance_width != 0.0 and self.dof != 3:
                 raise ConfigError(f"gait.cpg.stance_width = {cfg.stance_width}: a lateral foot target needs "
@@ -399,6 +404,12 @@ class CPGGait:
             if solver is not None:  # the numeric solve starts from the posture (and so picks its knee branch)
                 solver.last[:] = ([abd0] if self.dof == 3 else []) + [hip0, knee0]
             self._check_reach()
+
+    @property
+    def compiled(self) -> bool:
+        """Whether the compiled stepper gives the joint references itself (no numeric solver):
+        an online run then steps the CPG inside the engine."""
+        return self.cfg.output == "joint" or self.geometry is not None
 
     @property
     def settle_time(self) -> float:
@@ -473,12 +484,22 @@ class CPGGait:
 
     def _offline(self, n: int) -> tuple[np.ndarray, np.ndarray]:
         """(angles, rates), (>= n, J): the offline run's first steps, integrated once and kept."""
+        from legsim.gaits.cpg_kernel import OK, OUT_OF_REACH, cpg_run
+
+        nj = len(self.joint_names)
         stepper, q, dq = self._offline_run if self._offline_run is not None else (
-            self.stepper(self.timestep), np.empty((0, len(self.joint_names))), np.empty((0, len(self.joint_names))))
+            self.stepper(self.timestep), np.empty((0, nj)), np.empty((0, nj)))
         if q.shape[0] < n:
-            rows = [stepper.step() for _ in range(n - q.shape[0])]
-            q = np.concatenate([q, np.array([r[0] for r in rows])])
-            dq = np.concatenate([dq, np.array([r[1] for r in rows])])
+            more = n - q.shape[0]
+            qn, dqn = np.zeros((more, nj)), np.zeros((more, nj))
+            code, done = cpg_run(stepper.tables, stepper.st, stepper.dt, more, qn, dqn)
+            if code == OUT_OF_REACH:
+                stepper.step()  # raises OutOfReach with the leg, time and target
+            if code != OK:  # foot targets for a numeric solver: its steps one by one
+                qn[done], dqn[done] = stepper._solve((stepper.k - 1) * stepper.dt)
+                for k in range(done + 1, more):
+                    qn[k], dqn[k] = stepper.step()
+            q, dq = np.concatenate([q, qn]), np.concatenate([dq, dqn])
             self._offline_run = (stepper, q, dq)
         return q, dq
 
@@ -528,90 +549,52 @@ class CPGGait:
 class CPGStepper:
     """Explicit integration state of a :class:`CPGGait`: oscillators, time, schedule position.
 
-    Scalar Python on purpose (a handful of oscillators, called every physics
-    step); the tests check it against :func:`heun_step` and :func:`feedback_drive`.
-    It writes each oscillator as a complex number ``zeta = x + i y`` and uses the
-    all-to-all structure of :func:`coupling_matrix`: with ``e_j = exp(2 pi i phi_j)``
-    and ``S = sum_j e_j zeta_j``, the coupling of oscillator i is
-    ``k (S / e_i - n zeta_i)``, which costs O(n) instead of O(n^2).
+    The steps are those of the compiled stepper (:func:`legsim.gaits.cpg_kernel.cpg_step`,
+    which the run core also steps inside its loop); this object drives it from Python and
+    solves the foot targets of legs without a closed form (``gait.solver``). The tests check
+    it against :func:`heun_step` and :func:`feedback_drive`.
     """
 
     def __init__(self, gait: CPGGait, dt: float, z0: np.ndarray):
-        self.gait, self.dt = gait, dt
-        self.Z = [complex(x, y) for x, y in z0]
-        self.k = 0  # step counter: t = k dt
-        self._segment = -1
-        self._next_switch = 0.0
-        self.pattern = gait.segments[0].pattern
+        from legsim.gaits.cpg_kernel import cpg_state
+
+        self.gait, self.dt = gait, float(dt)
+        self.tables = gait.tables
+        self.st = cpg_state(self.tables, np.asarray(z0, dtype=float))
+        nj = len(gait.joint_names)
+        self._q, self._dq = np.zeros(nj), np.zeros(nj)
+        self._none = np.zeros(gait.n_legs, dtype=np.bool_)
+
+    @property
+    def k(self) -> int:
+        """Steps taken: the time is ``k dt``."""
+        return int(self.st.ints[0])
 
     @property
     def time(self) -> float:
         return self.k * self.dt
 
     @property
+    def Z(self) -> list[complex]:
+        return [complex(z) for z in self.st.z]
+
+    @property
     def X(self) -> list[float]:
-        return [z.real for z in self.Z]
+        return [float(z.real) for z in self.st.z]
 
     @property
     def Y(self) -> list[float]:
-        return [z.imag for z in self.Z]
+        return [float(z.imag) for z in self.st.z]
 
     @property
     def state(self) -> np.ndarray:
         """(n, 2) oscillator states at :attr:`time`."""
-        return np.array([[z.real, z.imag] for z in self.Z])
+        return np.stack([self.st.z.real, self.st.z.imag], axis=1)
 
-    def _switch(self) -> None:
-        segs = self.gait.segments
-        self._segment += 1
-        seg = segs[self._segment]
-        self.pattern = seg.pattern
-        t = self.k * self.dt
-        # the foot path blends from where it is now to the new part's
-        self._path_from = self._path_at(t)[0] if self._segment > 0 else seg.path
-        self._path_to, self._blend_start = seg.path, t
-        self._e = [complex(math.cos(2 * math.pi * p), math.sin(2 * math.pi * p)) for p in seg.offsets]
-        self._einv = [e.conjugate() for e in self._e]
-        osc, k = seg.osc, seg.coupling
-        self._p = (osc.alpha, osc.mu, osc.b, osc.omega_stance, osc.omega_swing, k, k * self.gait.n_legs)
-        nxt = self._segment + 1
-        self._next_switch = segs[nxt].start if nxt < len(segs) else math.inf
-
-    def _path_at(self, t: float) -> tuple[FootPath, FootPath | None]:
-        """The foot path at ``t`` and its time derivative (None once a blend is done)."""
-        u = (t - self._blend_start) / PATH_BLEND_TIME
-        if u >= 1.0 or self._path_from is self._path_to:
-            return self._path_to, None
-        w, dw = u * u * (3 - 2 * u), 6 * u * (1 - u) / PATH_BLEND_TIME
-        a, b = self._path_from, self._path_to
-        rate = FootPath(*(dw * (q - p) for p, q in zip(a.values(), b.values())))
-        return a.blend(b, w), rate
-
-    def _rhs(self, Z, contact):
-        alpha, mu, b, wst, wsw, k, kn = self._p
-        S = 0j
-        for e, z in zip(self._e, Z):
-            S += e * z
-        fb = contact is not None
-        if fb:
-            cfg = self.gait.cfg
-            gain, slow = cfg.feedback_gain, cfg.feedback_slowdown - 1.0
-        exp = math.exp
-        out = []
-        for i, z in enumerate(Z):
-            x, y = z.real, z.imag
-            by = b * y
-            e = exp(-(500.0 if by > 500.0 else (-500.0 if by < -500.0 else by)))
-            w = (wst + wsw * e) / (1.0 + e)
-            dz = complex(alpha * (mu - x * x - y * y), w) * z + k * S * self._einv[i] - kn * z
-            if fb and x > 0.0:
-                if contact[i]:
-                    if y < 0.0:
-                        dz += complex(0.0, gain)
-                elif y > 0.0:
-                    dz += complex(0.0, slow * w) * z
-            out.append(dz)
-        return out
+    @property
+    def pattern(self) -> str:
+        """The footfall pattern of the schedule part the network is in."""
+        return self.gait.segments[max(0, int(self.st.ints[1]))].pattern
 
     def step(self, contact=None) -> tuple[list[float], list[float]]:
         """References at the current time, then advance one step.
@@ -622,99 +605,28 @@ class CPGStepper:
 
         Returns:
             (angles, rates): lists in joint order, rad and rad/s.
-        """
-        t = self.k * self.dt
-        while t >= self._next_switch - 1e-12:
-            self._switch()
-        if not self.gait.cfg.feedback:
-            contact = None
-        Z = self.Z
-        k1 = self._rhs(Z, contact)
-        q, dq = self._output(t, Z, k1)
-        h = self.dt
-        k2 = self._rhs([z + h * d for z, d in zip(Z, k1)], contact)
-        hh = 0.5 * h
-        self.Z = [z + hh * (a + b) for z, a, b in zip(Z, k1, k2)]
-        self.k += 1
-        return q, dq
 
-    def _output(self, t, Z, dZ):
-        gait = self.gait
-        cfg = gait.cfg
-        T = cfg.ramp_time
-        if T > 0 and t < T:
-            u = t / T
-            a, da = u * u * (3 - 2 * u), 6 * u * (1 - u) / T
-        else:
-            a, da = 1.0, 0.0
+        Raises:
+            OutOfReach: a foot target is outside its leg's workspace (the state is not advanced).
+        """
+        from legsim.gaits.cpg_kernel import FOOT_TARGETS, OUT_OF_REACH, cpg_step_entry
+
+        flags = self._none if contact is None else np.asarray(contact, dtype=np.bool_)
+        code = cpg_step_entry(self.tables, self.st, self.dt, flags, self._q, self._dq)
+        if code == OUT_OF_REACH:
+            leg, t, x, z, lo, hi = self.st.err
+            raise OutOfReach(int(leg), float(t), (float(x), float(z)), float(lo), float(hi))
+        if code == FOOT_TARGETS:
+            return self._solve((self.k - 1) * self.dt)
+        return self._q.tolist(), self._dq.tolist()
+
+    def _solve(self, t: float) -> tuple[list[float], list[float]]:
+        """The numeric solver's angles and rates for the foot targets of the step just taken."""
         q, dq = [], []
-        three = gait.dof == 3
-        if cfg.output == "joint":
-            A, lift = cfg.hip_amplitude, gait.knee_sign * cfg.knee_lift
-            for z, dz in zip(Z, dZ):
-                x, y = z.real, z.imag
-                ym = y if y < 0.0 else 0.0
-                dym = dz.imag if y < 0.0 else 0.0
-                if three:
-                    q.append(gait.abd0)
-                    dq.append(0.0)
-                q.append(gait.hip0 + a * A * x)
-                dq.append(A * (da * x + a * dz.real))
-                q.append(gait.knee0 + lift * a * ym * ym)
-                dq.append(lift * (da * ym * ym + 2 * a * ym * dym))
-            return q, dq
-        geo = gait.geometry
-        path, rate = self._path_at(t)
-        half, C, D, heights, x0 = path.values()
-        dhalf, dC, dD, dheights, dx0 = rate.values() if rate is not None else (0.0, 0.0, 0.0, None, 0.0)
-        if geo is not None:
-            L1, L2 = geo.upper, geo.lower
-            lo, hi = geo.reach
-            lo2, hi2 = lo * lo, hi * hi
-            sgn = -1.0 if geo.knee == "forward" else 1.0
-        for i, (z, dz) in enumerate(zip(Z, dZ)):
-            x, y = z.real, z.imag
-            ym = y if y < 0.0 else 0.0
-            dym = dz.imag if y < 0.0 else 0.0
-            yp = y - ym  # stance part
-            dyp = dz.imag - dym
-            px = x0 + a * half * x
-            pz = -heights[i] + a * (C * ym * ym - D * yp * yp)
-            vx = half * (da * x + a * dz.real)
-            vz = C * (da * ym * ym + 2 * a * ym * dym) - D * (da * yp * yp + 2 * a * yp * dyp)
-            if rate is not None:  # blending between two parts of the schedule
-                vx += dx0 + a * dhalf * x
-                vz += -dheights[i] + a * (dC * ym * ym - dD * yp * yp)
-            if geo is None:  # numeric inverse kinematics
-                qi, dqi = gait.solver.solve(i, t, (px, cfg.stance_width, pz), (vx, 0.0, vz))  # (y outward)
-                q += qi
-                dq += dqi
-                continue
-            if three:  # the abduction turns the leg's plane through the target (x, W, z): the plane's (x, -r)
-                py = gait.lateral[i]
-                r2 = py * py + pz * pz
-                q.append(math.atan2(py, -pz))
-                dq.append(py * vz / r2)  # (the lateral target is constant)
-                r = math.sqrt(r2)
-                vz = -pz * vz / r  # d(-r)/dt
-                pz = -r
-            d2 = px * px + pz * pz
-            if d2 > hi * hi * (1 + 1e-12) or d2 < lo * lo * (1 - 1e-12):
-                raise OutOfReach(i + 1, t, (px, pz), lo, hi)
-            kn = sgn * 2 * math.atan2(math.sqrt(max(hi2 - d2, 0.0)), math.sqrt(max(d2 - lo2, 0.0)))
-            hp = math.atan2(px, -pz) - math.atan2(L2 * math.sin(kn), L1 + L2 * math.cos(kn))
-            # joint rates: J dq = v
-            sa, ca = math.sin(hp + kn), math.cos(hp + kn)
-            j11, j12 = L1 * math.cos(hp) + L2 * ca, L2 * ca
-            j21, j22 = L1 * math.sin(hp) + L2 * sa, L2 * sa
-            det = j11 * j22 - j12 * j21
-            if abs(det) < 1e-12:
-                dh = dk = 0.0
-            else:
-                dh = (j22 * vx - j12 * vz) / det
-                dk = (-j21 * vx + j11 * vz) / det
-            q += [hp, kn]
-            dq += [dh, dk]
+        for i, row in enumerate(self.st.foot):
+            qi, dqi = self.gait.solver.solve(i, t, tuple(row[:3]), tuple(row[3:]))
+            q += qi
+            dq += dqi
         return q, dq
 
 

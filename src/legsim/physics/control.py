@@ -11,7 +11,8 @@ In the simulation the unfiltered PD part is a MuJoCo actuator
 (``tau = u - kp q - kd dq/dt``, force-limited), so MuJoCo's implicit integrator
 treats the derivative gain implicitly; the loop only writes the feed-forward
 ``u = kp q_ref + kd dq_ref/dt + ki * integral``. Filtered derivatives are
-computed explicitly by :class:`JointController`.
+computed explicitly: :class:`JointController` is the law's reference, the run core
+(:func:`legsim.physics.engine._controls`, compiled) its fast form, tested equal bit for bit.
 """
 
 from __future__ import annotations
@@ -21,7 +22,7 @@ from numba import njit
 
 from legsim.robots.actuators import JointGains
 
-__all__ = ["pid_torque", "acted_pd_torque", "acted_pd_torque_entry", "JointController"]
+__all__ = ["pid_torque", "acted_pd_torque", "JointController"]
 
 
 def pid_torque(
@@ -71,11 +72,12 @@ class JointController:
         self.filtered = gains.derivative_filter > 0
         self.any_filtered = bool(self.filtered.any())
         self.any_integral = bool((gains.ki > 0).any())
-        # Joints with a filter get no native derivative term: it is computed here.
+        # Joints with a filter get no native derivative term: it is computed here (alpha: the
+        # filter's dt / (T + dt) per joint).
         self.native_kd = np.where(self.filtered, 0.0, gains.kd)
         self.integral = np.zeros_like(gains.kp)
         self.derivative = np.zeros_like(gains.kp)
-        self._alpha = np.where(self.filtered, self.dt / (gains.derivative_filter + self.dt), 1.0)
+        self.alpha = np.where(self.filtered, self.dt / (gains.derivative_filter + self.dt), 1.0)
 
     @property
     def needs_state(self) -> bool:
@@ -97,7 +99,7 @@ class JointController:
             self.integral = self.integral + e * self.dt
         if self.any_filtered:
             de = dq_ref - dq
-            self.derivative = self.derivative + self._alpha * (de - self.derivative)
+            self.derivative = self.derivative + self.alpha * (de - self.derivative)
             u = u + np.where(self.filtered, g.kd * self.derivative, 0.0)
         return u
 
@@ -135,10 +137,3 @@ def acted_pd_torque(qpos, qvel, jq, jd, u, kp, kd, limit, limited, q0, v0, posit
                 over = True
         torque[i] = law
     return torque, forced, over
-
-
-@njit(cache=True)
-def acted_pd_torque_entry(qpos, qvel, jq, jd, u, kp, kd, limit, limited, q0, v0, position_next, velocity_next):
-    """:func:`acted_pd_torque`, from Python (a separate entry point: numba's cache mis-boxes
-    the arrays a function returns to Python when its code was first loaded inside another's)."""
-    return acted_pd_torque(qpos, qvel, jq, jd, u, kp, kd, limit, limited, q0, v0, position_next, velocity_next)

@@ -1,18 +1,20 @@
 """The engine: a run's steps compiled, MuJoCo stepped from numba, nothing in Python per step.
 
-:func:`run_engine` takes a compiled robot, the joints' feed-forward for every step of
-a run (an offline gait and PD control) and a soil, and steps them: each step is
+:func:`run_engine` steps a run from where its :class:`EngineState` is: each step is
 ``mj_step1``, the soil's first guess (:func:`legsim.physics.contact.begin_step`), the
-PD feed-forward, ``mj_step2``, then the contact's active set and the torque limits
-checked against what acted, the step restored and taken again where they do not hold,
-exactly as :class:`legsim.physics.simulation.Simulation`'s Python loop does with the
-same compiled steps (tested: the two give the same trajectory bit for bit). The run's
-signals are recorded as it goes: every ``every`` steps the state, the kinematics and the
-law's inputs, and over each interval the mean force, torque and power. Falls are
-tested at every step; energy and velocity (divergence) every ``check_every`` steps.
+references (a row of a table, or the compiled CPG of :mod:`legsim.gaits.cpg_kernel`
+stepped with the feet's contacts), the controller's inputs (PD feed-forward, integral
+and filtered-derivative terms), ``mj_step2``, then the contact's active set and the
+torque limits checked against what acted, the step restored and taken again where they
+do not hold. The run's signals are recorded as it goes: every ``every`` steps the state,
+the kinematics and the law's inputs, and over each interval the mean force, torque and
+power. Falls are tested at every step; energy and velocity (divergence) every
+``check_every`` steps.
 
-What it does not run (an online gait, a stateful controller, a hook that pushes the
-robot, a robot without ground) stays with the Python loop.
+A call runs to the run's end or pauses at a step (``stop``): the run core
+(:mod:`legsim.physics.run`) steps a run in parts where something in Python must happen
+between steps (a hook, a Gymnasium action, a gait stepped in Python), and the counters,
+controllers and soil carry on, so a run in parts is the run in one call bit for bit.
 """
 
 from __future__ import annotations
@@ -43,16 +45,21 @@ from legsim.physics.contact import (
     write_ctrl,
 )
 from legsim.physics.control import acted_pd_torque
-from legsim.physics.native import Native, call_model_data, call_state
+from legsim.gaits.cpg_kernel import OUT_OF_REACH as CPG_OUT_OF_REACH
+from legsim.gaits.cpg_kernel import CPGState, CPGTables, cpg_step
+from legsim.physics.native import Native, call_apply_ft, call_model_data, call_state
 from legsim.physics.soil import spring_energy_kernel
 from legsim.physics.regions import choose_soils
 from legsim.robots.terrain import mean_clearance, place_frames
 
-__all__ = ["MjViews", "EngineSettings", "Recording", "recording", "run_engine", "EngineOutcome", "DONE", "DIVERGED_RESET",
-           "DIVERGED_SPEED", "DIVERGED_ENERGY"]
+__all__ = ["MjViews", "EngineSettings", "EngineState", "engine_state", "Recording", "recording", "run_engine",
+           "EngineOutcome", "DONE", "DIVERGED_RESET", "DIVERGED_SPEED", "DIVERGED_ENERGY", "OUT_OF_REACH", "PAUSED",
+           "SOURCE_TABLE", "SOURCE_CPG", "K_STEP", "K_SAMPLES", "K_LAST_SAMPLE", "K_RESTEPS", "K_UNRESOLVED",
+           "K_FELL"]
 
-#: outcome codes of :func:`run_engine`
-DONE, DIVERGED_RESET, DIVERGED_SPEED, DIVERGED_ENERGY = 0, 1, 2, 3
+#: outcome codes of :func:`run_engine`: the run's end, a divergence, a CPG foot target out of
+#: reach (its details in the CPG state), or stopped at the step asked for (to be continued)
+DONE, DIVERGED_RESET, DIVERGED_SPEED, DIVERGED_ENERGY, OUT_OF_REACH, PAUSED = 0, 1, 2, 3, 4, 5
 
 _TIME = int(mujoco.mjtState.mjSTATE_TIME)
 
@@ -79,12 +86,16 @@ class MjViews(NamedTuple):
     site_xmat: np.ndarray
     mocap_pos: np.ndarray
     mocap_quat: np.ndarray
+    xfrc_applied: np.ndarray
+    qfrc_applied: np.ndarray
+    xipos: np.ndarray
 
     @classmethod
     def of(cls, d: mujoco.MjData) -> "MjViews":
         return cls(d.qpos, d.qvel, d.ctrl, d.actuator_length, d.actuator_velocity, d.actuator_moment,
                    d.moment_rowadr, d.moment_rownnz, d.moment_colind, d.xpos, d.xquat, d.xmat, d.xanchor,
-                   d.subtree_com, d.site_xpos, d.energy, d.site_xmat, d.mocap_pos, d.mocap_quat)
+                   d.subtree_com, d.site_xpos, d.energy, d.site_xmat, d.mocap_pos, d.mocap_quat, d.xfrc_applied,
+                   d.qfrc_applied, d.xipos)
 
 
 class EngineSettings(NamedTuple):
@@ -106,6 +117,14 @@ class EngineSettings(NamedTuple):
     mocap bodies are the model's first ``n_legs``), placed on the terrain while a foot is free;
     ``regions``, ``reg_start``, ``reg_xy``, ``reg_rows``: the soil regions
     (:class:`legsim.physics.regions.SoilTable`), ``region`` (n_legs,) each foot's (written).
+
+    The references and the controller: ``source`` (:data:`SOURCE_TABLE`: rows of ``qref`` /
+    ``dqref``; :data:`SOURCE_CPG`: the compiled CPG, stepped with the feet's contacts);
+    ``direct``: the reference rows are the actuators' inputs themselves (N m, torque
+    control); ``ki`` (J,) integral gains; ``kd_filtered`` (J,) the derivative gains computed
+    here (filtered joints; 0 elsewhere) with ``alpha`` (J,) their filters' dt / (T + dt);
+    ``integral_on``, ``filter_on``. ``soil_on``: the robot has ground and soil; ``pushes``:
+    count the work of ``xfrc_applied`` / ``qfrc_applied`` (a hook's pushes).
     """
 
     jq: np.ndarray
@@ -147,6 +166,45 @@ class EngineSettings(NamedTuple):
     reg_xy: np.ndarray
     reg_rows: np.ndarray
     region: np.ndarray
+    source: int
+    direct: bool
+    ki: np.ndarray
+    kd_filtered: np.ndarray
+    alpha: np.ndarray
+    integral_on: bool
+    filter_on: bool
+    soil_on: bool
+    pushes: bool
+
+
+#: where the engine's references come from (:attr:`EngineSettings.source`)
+SOURCE_TABLE, SOURCE_CPG = 0, 1
+#: :class:`EngineState` counters
+K_STEP, K_SAMPLES, K_LAST_SAMPLE, K_RESTEPS, K_UNRESOLVED, K_FELL = range(6)
+
+
+class EngineState(NamedTuple):
+    """What carries over between calls of :func:`engine_loop` (a run stepped in parts).
+
+    ``counters`` (int64, the ``K_*`` columns): the next step k, samples recorded, the last
+    sample's step, re-steps, unresolved steps, the fall's step (-1: none); ``integral``,
+    ``derivative`` (J,): the controllers' integral (rad s) and filtered error rate (rad/s);
+    ``qr``, ``dqr`` (J,): the current step's references (rad, rad/s); ``qfrc`` (nv,) scratch."""
+
+    counters: np.ndarray
+    integral: np.ndarray
+    derivative: np.ndarray
+    qr: np.ndarray
+    dqr: np.ndarray
+    qfrc: np.ndarray
+
+
+def engine_state(n_steps: int, n_joints: int, nv: int) -> EngineState:
+    """The state of a run of ``n_steps`` steps before its first step."""
+    counters = np.zeros(6, dtype=np.int64)
+    counters[K_LAST_SAMPLE], counters[K_FELL] = n_steps, -1
+    z = np.zeros(n_joints)
+    return EngineState(counters, z.copy(), z.copy(), z.copy(), z.copy(), np.zeros(nv))
 
 
 class Recording(NamedTuple):
@@ -240,6 +298,8 @@ def _record_kinematics(v, c, r, i, saved, qref):
         r.foot_pos[i, leg] = v.site_xpos[c.feet[leg]]
         r.hip_pos[i, leg] = v.xanchor[c.hips[leg]]
         j = c.soil_first + 3 * leg
+        if not c.soil_on:  # (no soil actuators: the feet's velocities come from the saved states)
+            continue
         if c.frames:  # the soil actuators' velocity is the foot's in its soil frame: to world axes
             R = v.site_xmat[c.frame_sites[leg]]
             for a in range(3):
@@ -338,21 +398,74 @@ def _energy(nat, v, b):
     return v.energy[0] + v.energy[1] + spring_energy_kernel(b.pos, b.stored, b.was, b.prm, b.deep)
 
 
+
+
 @njit(cache=True, nogil=True)
-def engine_loop(nat, v, c, b, r, ff, qref, n_steps, counters):
-    """Step a run from t = 0 (see the module docstring).
+def _controls(c, es, v, qr, dqr, u):
+    """The PD actuators' inputs ``u`` (J,) of this step from the references, N m: the
+    feed-forward ``kp q_ref + kd dq_ref`` and, for stateful controllers, the integral and
+    filtered-derivative terms of :class:`legsim.physics.control.JointController` (the same
+    operations in the same order, so the two agree bit for bit)."""
+    nj = u.shape[0]
+    if c.direct:
+        u[:] = qr
+        return
+    for j in range(nj):
+        u[j] = c.kp[j] * qr[j] + c.kd[j] * dqr[j]
+    if c.integral_on:
+        for j in range(nj):
+            u[j] = u[j] + c.ki[j] * es.integral[j]
+            es.integral[j] = es.integral[j] + (qr[j] - v.qpos[c.jq[j]]) * c.dt
+    if c.filter_on:
+        for j in range(nj):
+            de = dqr[j] - v.qvel[c.jd[j]]
+            es.derivative[j] = es.derivative[j] + c.alpha[j] * (de - es.derivative[j])
+            u[j] = u[j] + (c.kd_filtered[j] * es.derivative[j] if c.kd_filtered[j] != 0.0 else 0.0)
+
+
+@njit(cache=True, nogil=True)
+def _push_power(nat, v, es):
+    """Power of ``qfrc_applied`` and ``xfrc_applied`` (at the bodies' centres of mass) at the
+    current ``qvel``, W (the kinematics those forces act at: after ``mj_step1``)."""
+    fn = nat[0]
+    es.qfrc[:] = v.qfrc_applied
+    for body in range(v.xfrc_applied.shape[0]):
+        f = v.xfrc_applied[body]
+        if f[0] != 0.0 or f[1] != 0.0 or f[2] != 0.0 or f[3] != 0.0 or f[4] != 0.0 or f[5] != 0.0:
+            force, torque, point = f[:3].copy(), f[3:].copy(), v.xipos[body].copy()
+            call_apply_ft(fn[7], nat[1], nat[2], force.ctypes.data, torque.ctypes.data, point.ctypes.data, body,
+                          es.qfrc.ctypes.data)
+    total = 0.0
+    for i in range(es.qfrc.shape[0]):
+        total += es.qfrc[i] * v.qvel[i]
+    return total
+
+
+@njit(cache=True, nogil=True)
+def _stop(es, k, n_rec, last_sample, resteps, unresolved, fell):
+    """Write the loop's counters back into ``es`` (the run goes on from there, or ends)."""
+    cnt = es.counters
+    cnt[K_STEP], cnt[K_SAMPLES], cnt[K_LAST_SAMPLE] = k, n_rec, last_sample
+    cnt[K_RESTEPS], cnt[K_UNRESOLVED], cnt[K_FELL] = resteps, unresolved, fell
+
+
+@njit(cache=True, nogil=True)
+def engine_loop(nat, v, c, b, r, es, qref, dqref, ref_base, stop, cpg_t, cpg_s):
+    """Step a run from the step ``es.counters[K_STEP]`` to ``stop`` or the run's end (see the module docstring).
 
     Args:
-        nat: (function addresses (7,) int64: step1, step2, getState, setState, boxQP,
-            energyPos, energyVel; model; data).
-        v, c, b, r: :class:`MjViews`, :class:`EngineSettings`, the soil's
-            :class:`legsim.physics.contact.SoilBuffers`, the :class:`Recording`.
-        ff: (n_steps + every, J) feed-forward ``kp q_ref + kd dq_ref``; qref (same) q_ref.
-        n_steps: steps of the run (it runs one interval past the last sample).
-        counters: (4,) int64 out: resteps, unresolved steps, samples, steps taken.
+        nat: (function addresses (8,) int64: step1, step2, getState, setState, boxQP,
+            energyPos, energyVel, applyFT; model; data).
+        v, c, b, r, es: :class:`MjViews`, :class:`EngineSettings`, the soil's
+            :class:`legsim.physics.contact.SoilBuffers`, the :class:`Recording`, the
+            :class:`EngineState` (read and written).
+        qref, dqref: (rows, J) the references of steps ``ref_base`` .. (``SOURCE_TABLE``).
+        stop: the step to pause at (PAUSED), or beyond the run's end.
+        cpg_t, cpg_s: the compiled CPG's tables and state (``SOURCE_CPG``; else empty ones).
 
     Returns:
-        (code, detail): DONE, or a DIVERGED_* code with the speed / energy that tripped it.
+        (code, detail): DONE, PAUSED, OUT_OF_REACH, or a DIVERGED_* code with the speed / energy
+        that tripped it.
     """
     fn = nat[0]
     m, d = nat[1], nat[2]
@@ -367,20 +480,31 @@ def engine_loop(nat, v, c, b, r, ff, qref, n_steps, counters):
     q0 = np.empty(nj)
     v0 = np.empty(nj)
     work = np.empty(nj)
-    last_sample = n_steps
-    n_rec = 0
-    resteps = 0
-    unresolved = 0
-    fell = -1
-    k = 0
+    u = np.empty(nj)
+    torque = np.zeros(nj)
+    applied = np.zeros(3 * c.n_legs)
+    cnt = es.counters
+    k, n_rec, last_sample = cnt[K_STEP], cnt[K_SAMPLES], cnt[K_LAST_SAMPLE]
+    resteps, unresolved, fell = cnt[K_RESTEPS], cnt[K_UNRESOLVED], cnt[K_FELL]
     while k < last_sample + every:
+        if k >= stop:
+            _stop(es, k, n_rec, last_sample, resteps, unresolved, fell)
+            return PAUSED, 0.0
         call_model_data(fn[0], m, d)
         call_state(fn[2], m, d, clock.ctypes.data, _TIME)
         if clock[0] < k * c.dt - 0.5 * c.dt:  # MuJoCo reset the data: it detected an instability
-            counters[0], counters[1], counters[2], counters[3] = resteps, unresolved, min(n_rec, k // every), k
+            _stop(es, k, min(n_rec, k // every), last_sample, resteps, unresolved, fell)
             return DIVERGED_RESET, 0.0
-        begin_step(b, length, vel0, soil_ctrl)
-        u = ff[k].copy()
+        if c.soil_on:
+            begin_step(b, length, vel0, soil_ctrl)
+        if c.source == SOURCE_CPG:
+            if cpg_step(cpg_t, cpg_s, c.dt, b.contact, es.qr, es.dqr) == CPG_OUT_OF_REACH:
+                _stop(es, k, min(n_rec, k // every), last_sample, resteps, unresolved, fell)
+                return OUT_OF_REACH, 0.0
+            qr, dqr = es.qr, es.dqr
+        else:
+            qr, dqr = qref[k - ref_base], dqref[k - ref_base]
+        _controls(c, es, v, qr, dqr, u)
         v.ctrl[:nj] = u
         for j in range(nj):
             q0[j] = v.qpos[c.jq[j]]
@@ -390,8 +514,8 @@ def engine_loop(nat, v, c, b, r, ff, qref, n_steps, counters):
             if _clearance(v, c) < c.min_height or v.xmat[c.blocks[0], 8] < c.cos_max_tilt:
                 fell = k
                 r.scalars[4] = k
-                stop = min(n_steps, k + c.stop_after)
-                last_sample = min(last_sample, -(-stop // every) * every)
+                stop_at = min(last_sample, k + c.stop_after)  # (before the fall, the run's last step)
+                last_sample = min(last_sample, -(-stop_at // every) * every)
         if k % c.check_every == 0:
             if c.energy_on:
                 e = _energy(nat, v, b)
@@ -400,7 +524,7 @@ def engine_loop(nat, v, c, b, r, ff, qref, n_steps, counters):
                 created = e - r.scalars[2] - r.scalars[1]
                 r.scalars[3] = max(r.scalars[3], created)
                 if created > c.energy_threshold:
-                    counters[0], counters[1], counters[2], counters[3] = resteps, unresolved, min(n_rec, k // every), k
+                    _stop(es, k, min(n_rec, k // every), last_sample, resteps, unresolved, fell)
                     return DIVERGED_ENERGY, created
             fastest = 0.0
             for x in v.qvel:
@@ -409,19 +533,21 @@ def engine_loop(nat, v, c, b, r, ff, qref, n_steps, counters):
                     break
                 fastest = max(fastest, abs(x))
             if fastest > c.max_speed:
-                counters[0], counters[1], counters[2], counters[3] = resteps, unresolved, min(n_rec, k // every), k
+                _stop(es, k, min(n_rec, k // every), last_sample, resteps, unresolved, fell)
                 return DIVERGED_SPEED, fastest
         call_state(fn[2], m, d, saved.ctypes.data, c.spec)
         if recorded:
-            _record_kinematics(v, c, r, n_rec, saved, qref[k])
+            _record_kinematics(v, c, r, n_rec, saved, qr)
             n_rec += 1
         call_model_data(fn[1], m, d)
         iterations = 0
         while True:
             torque, forced, over = acted_pd_torque(v.qpos, v.qvel, c.jq, c.jd, u, c.kp, c.kd, c.limit, c.limited, q0,
                                                    v0, c.position_next, c.velocity_next)
-            applied = _applied(v, c)
-            outcome = check_step(b, applied, soil_ctrl, c.max_solves)
+            outcome = ACCEPT
+            if c.soil_on:
+                applied = _applied(v, c)
+                outcome = check_step(b, applied, soil_ctrl, c.max_solves)
             if outcome == COUPLED:
                 rows, sigma, gamma, lo, hi, forces = coupled_setup(b, applied, soil_ctrl)
                 speeds = np.empty_like(forces)
@@ -438,7 +564,7 @@ def engine_loop(nat, v, c, b, r, ff, qref, n_steps, counters):
             if iterations >= MAX_ITERATIONS:
                 # accepted as it is: inexact (counted) if its bounds hold; else one more step with
                 # constant forces inside them; unresolved if even that fails
-                if not bounds_hold(b, applied):
+                if c.soil_on and not bounds_hold(b, applied):
                     clamp_to_bounds(b, applied, 0.999, soil_ctrl)
                     _step_again(nat, v, c, b, saved, u)
                     resteps += 1
@@ -454,7 +580,8 @@ def engine_loop(nat, v, c, b, r, ff, qref, n_steps, counters):
                     if forced[j] != 0.0:
                         u[j] = forced[j] * c.force_saturation
             _step_again(nat, v, c, b, saved, u)
-        accept_step(b, applied)
+        if c.soil_on:
+            accept_step(b, applied)
         if recorded and iterations:
             r.states[n_rec - 1, c.ctrl_at : c.ctrl_at + v.ctrl.shape[0]] = v.ctrl  # the controls that acted
         total = 0.0
@@ -462,7 +589,9 @@ def engine_loop(nat, v, c, b, r, ff, qref, n_steps, counters):
             work[j] = torque[j] * (v.qpos[c.jq[j]] - q0[j])
             total += work[j]
         r.scalars[1] += total
-        if recorded:
+        if c.pushes:  # a hook's pushes are work done too
+            r.scalars[1] += _push_power(nat, v, es) * c.dt
+        if recorded and c.soil_on:
             _record_first_step(b, r, n_rec - 1, c.n_legs)
             for leg in range(c.n_legs):
                 r.soil_region[n_rec - 1, leg] = c.region[leg]
@@ -478,27 +607,50 @@ def engine_loop(nat, v, c, b, r, ff, qref, n_steps, counters):
         if (k + 1) % every == 0:
             _record_close(b, r, n_rec - 1, every, c.dt, c.n_legs)
         k += 1
-    counters[0], counters[1], counters[2], counters[3] = resteps, unresolved, n_rec, k
+    _stop(es, k, n_rec, last_sample, resteps, unresolved, fell)
     return DONE, 0.0
 
 
+#: a CPG stand-in for runs whose references are tables (the compiled loop's arguments keep one type)
+def _no_cpg() -> tuple[CPGTables, CPGState]:
+    from legsim.gaits.cpg_kernel import cpg_state
+
+    z = np.zeros((0, 2))
+    tables = CPGTables(np.zeros(1), np.zeros((1, 7)), np.zeros((1, 0), np.complex128),
+                       np.zeros((1, 0), np.complex128), np.zeros((1, 4)), np.zeros(0), np.zeros(4, np.int64),
+                       np.zeros(15))
+    return tables, cpg_state(tables, z)
+
+
 def run_engine(native: Native, d: mujoco.MjData, settings: EngineSettings, soil: SoilBuffers, rec: Recording,
-               feedforward: np.ndarray, reference: np.ndarray, n_steps: int) -> EngineOutcome:
-    """Step a run compiled (:func:`engine_loop`) and say how it ended.
+               state: EngineState, reference: np.ndarray | None = None, rates: np.ndarray | None = None,
+               ref_base: int = 0, stop: int | None = None, cpg=None) -> EngineOutcome:
+    """Step a run compiled (:func:`engine_loop`) from where ``state`` is, and say how it ended.
 
     Args:
         native: the run's model and data for compiled code (:meth:`Native.of`).
-        d: the run's MjData, at t = 0 (its views are what the engine steps).
+        d: the run's MjData (its views are what the engine steps).
         settings: the run's :class:`EngineSettings`.
         soil: the soil's buffers (:func:`legsim.physics.contact.soil_buffers`).
-        rec: where the signals go (:func:`recording`, n_steps // every + 1 samples).
-        feedforward, reference: (n_steps + every, J) the PD feed-forward and q_ref of every step.
-        n_steps: the run's steps (it runs one interval past the last sample).
+        rec: where the signals go (:func:`recording`).
+        state: the run's :class:`EngineState` (:func:`engine_state`), advanced.
+        reference, rates: (rows, J) q_ref and dq_ref of steps ``ref_base`` on (or, with
+            ``settings.direct``, the actuators' inputs in ``reference``); None with a CPG.
+        stop: pause before this step (None: run to the end).
+        cpg: (:class:`CPGTables`, :class:`CPGState`) of a compiled CPG (``SOURCE_CPG``).
     """
-    counters = np.zeros(4, dtype=np.int64)
-    code, detail = engine_loop(native.as_tuple(), MjViews.of(d), settings, soil, rec,
-                               np.ascontiguousarray(feedforward), np.ascontiguousarray(reference), n_steps, counters)
-    fell = int(rec.scalars[4])
-    return EngineOutcome(code=int(code), step=int(counters[3]), n_samples=int(counters[2]),
-                         fell_step=None if fell < 0 else fell, resteps=int(counters[0]),
-                         unresolved_steps=int(counters[1]), energy_created=float(rec.scalars[3]), detail=float(detail))
+    nj = settings.jq.shape[0]
+    if reference is None:
+        reference = np.zeros((0, nj))
+    if rates is None:
+        rates = np.zeros_like(reference)
+    tables, cstate = cpg if cpg is not None else _no_cpg()
+    code, detail = engine_loop(native.as_tuple(), MjViews.of(d), settings, soil, rec, state,
+                               np.ascontiguousarray(reference, dtype=float), np.ascontiguousarray(rates, dtype=float),
+                               int(ref_base), np.iinfo(np.int64).max if stop is None else int(stop), tables, cstate)
+    cnt = state.counters
+    fell = int(cnt[K_FELL])
+    return EngineOutcome(code=int(code), step=int(cnt[K_STEP]), n_samples=int(cnt[K_SAMPLES]),
+                         fell_step=None if fell < 0 else fell, resteps=int(cnt[K_RESTEPS]),
+                         unresolved_steps=int(cnt[K_UNRESOLVED]), energy_created=float(rec.scalars[3]),
+                         detail=float(detail))

@@ -1,8 +1,8 @@
 """MuJoCo's C functions called from compiled (numba) code.
 
 The engine's loop (:mod:`legsim.physics.engine`) steps MuJoCo itself: ``mj_step1``,
-``mj_step2``, ``mj_getState``, ``mj_setState``, ``mj_energyPos``, ``mj_energyVel`` and
-``mju_boxQP`` are called through
+``mj_step2``, ``mj_getState``, ``mj_setState``, ``mj_energyPos``, ``mj_energyVel``,
+``mj_applyFT`` and ``mju_boxQP`` are called through
 their addresses in the ``libmujoco`` the ``mujoco`` package ships, with the
 ``mjModel`` / ``mjData`` pointers of the Python objects. The addresses are run-time
 arguments of the compiled functions (not constants baked into them), so numba caches
@@ -25,7 +25,7 @@ from llvmlite import ir
 from numba import types
 from numba.extending import intrinsic
 
-__all__ = ["Native", "functions", "call_model_data", "call_state", "call_box_qp"]
+__all__ = ["Native", "functions", "call_model_data", "call_state", "call_box_qp", "call_apply_ft"]
 
 _VOID_P = ir.IntType(8).as_pointer()
 _DOUBLE_P = ir.DoubleType().as_pointer()
@@ -56,11 +56,12 @@ class Functions:
     box_qp: int
     energy_pos: int
     energy_vel: int
+    apply_ft: int
 
     def array(self) -> np.ndarray:
-        """(7,) int64: the order compiled code indexes them in."""
+        """(8,) int64: the order compiled code indexes them in."""
         return np.array([self.step1, self.step2, self.get_state, self.set_state, self.box_qp, self.energy_pos,
-                         self.energy_vel], dtype=np.int64)
+                         self.energy_vel, self.apply_ft], dtype=np.int64)
 
 
 def functions() -> Functions:
@@ -73,7 +74,7 @@ def functions() -> Functions:
         return int(ctypes.cast(getattr(_LIB, name), ctypes.c_void_p).value)
 
     return Functions(addr("mj_step1"), addr("mj_step2"), addr("mj_getState"), addr("mj_setState"),
-                     addr("mju_boxQP"), addr("mj_energyPos"), addr("mj_energyVel"))
+                     addr("mju_boxQP"), addr("mj_energyPos"), addr("mj_energyVel"), addr("mj_applyFT"))
 
 
 @dataclass(frozen=True)
@@ -89,7 +90,7 @@ class Native:
         return cls(functions(), int(model._address), int(data._address))
 
     def as_tuple(self) -> tuple:
-        """(function addresses (7,), model, data): what compiled code takes."""
+        """(function addresses (8,), model, data): what compiled code takes."""
         return self.fn.array(), self.model, self.data
 
 
@@ -139,5 +140,23 @@ def call_box_qp(typingctx, fn, res, r, index, hessian, g, n, lower, upper):
                             builder.inttoptr(g_, _DOUBLE_P), builder.trunc(n_, ir.IntType(32)),
                             builder.inttoptr(lo, _DOUBLE_P), builder.inttoptr(hi, _DOUBLE_P)])
         return builder.sext(out, ir.IntType(64))
+
+    return sig, codegen
+
+
+@intrinsic
+def call_apply_ft(typingctx, fn, model, data, force, torque, point, body, qfrc):
+    """``mj_applyFT(model, data, force, torque, point, body, qfrc)``, the arrays as addresses."""
+    sig = types.void(*([types.int64] * 8))
+
+    def codegen(context, builder, signature, args):
+        f, m, d, fo, to, po, bo, qf = args
+        fnty = ir.FunctionType(ir.VoidType(), [_VOID_P, _VOID_P, _DOUBLE_P, _DOUBLE_P, _DOUBLE_P, ir.IntType(32),
+                                               _DOUBLE_P])
+        builder.call(builder.inttoptr(f, fnty.as_pointer()),
+                     [builder.inttoptr(m, _VOID_P), builder.inttoptr(d, _VOID_P), builder.inttoptr(fo, _DOUBLE_P),
+                      builder.inttoptr(to, _DOUBLE_P), builder.inttoptr(po, _DOUBLE_P),
+                      builder.trunc(bo, ir.IntType(32)), builder.inttoptr(qf, _DOUBLE_P)])
+        return context.get_dummy_value()
 
     return sig, codegen
