@@ -40,8 +40,11 @@ CASES = {
 
 
 def config(name: str) -> legsim.Config:
+    """The case's configuration, under the integrator the saved results were made with (discrete,
+    unless the case names another)."""
     case = CASES[name]
-    return legsim.load_config(case["path"], ["simulation.progress=false", *case["over"]])
+    return legsim.load_config(case["path"], ["simulation.progress=false", "simulation.integrator=discrete",
+                                             *case["over"]])
 
 
 def run_case(name: str) -> legsim.Result:

@@ -613,9 +613,11 @@ class SimulationConfig(_Section):
     )
     duration: float = Field(7.0, gt=0, description="simulated time, s")
     record_interval: float = Field(0.002, gt=0, description="time between recorded samples, s")
-    integrator: Literal["discrete", "implicitfast", "implicit", "euler"] = Field(
-        "discrete",
-        description="MuJoCo integrator; discrete and implicitfast integrate the soil damping implicitly",
+    integrator: Literal["auto", "discrete", "implicitfast", "implicit", "euler"] = Field(
+        "auto",
+        description="MuJoCo integrator; auto: implicitfast with the stiffnesses folded into the dampers while "
+                    "MuJoCo has no constraint (contact, joint limit), discrete otherwise; discrete and "
+                    "implicitfast integrate the soil damping implicitly",
     )
     initial_clearance: float = Field(
         0.0, ge=0, description="height of the lowest foot above the ground at t = 0, m"

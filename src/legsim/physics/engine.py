@@ -47,7 +47,7 @@ from legsim.physics.contact import (
 from legsim.physics.control import acted_pd_torque
 from legsim.gaits.cpg_kernel import OUT_OF_REACH as CPG_OUT_OF_REACH
 from legsim.gaits.cpg_kernel import CPGState, CPGTables, cpg_step
-from legsim.physics.native import Native, call_apply_ft, call_model_data, call_state
+from legsim.physics.native import Native, call_apply_ft, call_model_data, call_state, constraint_count
 from legsim.physics.soil import spring_energy_kernel
 from legsim.physics.regions import choose_soils
 from legsim.robots.terrain import mean_clearance, place_frames
@@ -89,13 +89,14 @@ class MjViews(NamedTuple):
     xfrc_applied: np.ndarray
     qfrc_applied: np.ndarray
     xipos: np.ndarray
+    nefc: np.ndarray
 
     @classmethod
     def of(cls, d: mujoco.MjData) -> "MjViews":
         return cls(d.qpos, d.qvel, d.ctrl, d.actuator_length, d.actuator_velocity, d.actuator_moment,
                    d.moment_rowadr, d.moment_rownnz, d.moment_colind, d.xpos, d.xquat, d.xmat, d.xanchor,
                    d.subtree_com, d.site_xpos, d.energy, d.site_xmat, d.mocap_pos, d.mocap_quat, d.xfrc_applied,
-                   d.qfrc_applied, d.xipos)
+                   d.qfrc_applied, d.xipos, constraint_count(d))
 
 
 class EngineSettings(NamedTuple):
@@ -125,6 +126,11 @@ class EngineSettings(NamedTuple):
     here (filtered joints; 0 elsewhere) with ``alpha`` (J,) their filters' dt / (T + dt);
     ``integral_on``, ``filter_on``. ``soil_on``: the robot has ground and soil; ``pushes``:
     count the work of ``xfrc_applied`` / ``qfrc_applied`` (a hook's pushes).
+
+    ``auto``: the ``auto`` integrator: a step whose start has no MuJoCo constraint (``nefc =
+    0``: no contact, no joint at a limit) is taken by the implicitfast model (the fourth entry of
+    the native tuple, its joint and actuator stiffnesses folded into their dampers), the others
+    by the discrete one; ``kd_fast`` (J,): the PD actuators' damping in the implicitfast model.
     """
 
     jq: np.ndarray
@@ -175,19 +181,22 @@ class EngineSettings(NamedTuple):
     filter_on: bool
     soil_on: bool
     pushes: bool
+    auto: bool
+    kd_fast: np.ndarray
 
 
 #: where the engine's references come from (:attr:`EngineSettings.source`)
 SOURCE_TABLE, SOURCE_CPG = 0, 1
 #: :class:`EngineState` counters
-K_STEP, K_SAMPLES, K_LAST_SAMPLE, K_RESTEPS, K_UNRESOLVED, K_FELL = range(6)
+K_STEP, K_SAMPLES, K_LAST_SAMPLE, K_RESTEPS, K_UNRESOLVED, K_FELL, K_FAST, K_MODE = range(8)
 
 
 class EngineState(NamedTuple):
     """What carries over between calls of :func:`engine_loop` (a run stepped in parts).
 
     ``counters`` (int64, the ``K_*`` columns): the next step k, samples recorded, the last
-    sample's step, re-steps, unresolved steps, the fall's step (-1: none); ``integral``,
+    sample's step, re-steps, unresolved steps, the fall's step (-1: none), the steps the
+    ``auto`` integrator took by implicitfast, and its last step's mode (1: implicitfast); ``integral``,
     ``derivative`` (J,): the controllers' integral (rad s) and filtered error rate (rad/s);
     ``qr``, ``dqr`` (J,): the current step's references (rad, rad/s); ``qfrc`` (nv,) scratch."""
 
@@ -201,7 +210,7 @@ class EngineState(NamedTuple):
 
 def engine_state(n_steps: int, n_joints: int, nv: int) -> EngineState:
     """The state of a run of ``n_steps`` steps before its first step."""
-    counters = np.zeros(6, dtype=np.int64)
+    counters = np.zeros(8, dtype=np.int64)
     counters[K_LAST_SAMPLE], counters[K_FELL] = n_steps, -1
     z = np.zeros(n_joints)
     return EngineState(counters, z.copy(), z.copy(), z.copy(), z.copy(), np.zeros(nv))
@@ -379,14 +388,14 @@ def _applied(v, c):
 
 
 @njit(cache=True, nogil=True)
-def _step_again(nat, v, c, b, saved, u):
-    """The current step once more from its saved start, with the rows in ``b``."""
+def _step_again(nat, mm, v, c, b, saved, u):
+    """The current step once more from its saved start, with the rows in ``b`` (model ``mm``)."""
     fn = nat[0]
-    call_state(fn[3], nat[1], nat[2], saved.ctypes.data, c.spec)
-    call_model_data(fn[0], nat[1], nat[2])
+    call_state(fn[3], mm, nat[2], saved.ctypes.data, c.spec)
+    call_model_data(fn[0], mm, nat[2])
     write_ctrl(b, v.ctrl[c.soil_first : c.soil_first + 6 * c.n_legs])
     v.ctrl[: u.shape[0]] = u
-    call_model_data(fn[1], nat[1], nat[2])
+    call_model_data(fn[1], mm, nat[2])
 
 
 @njit(cache=True, nogil=True)
@@ -442,11 +451,12 @@ def _push_power(nat, v, es):
 
 
 @njit(cache=True, nogil=True)
-def _stop(es, k, n_rec, last_sample, resteps, unresolved, fell):
+def _stop(es, k, n_rec, last_sample, resteps, unresolved, fell, fast_steps, fast):
     """Write the loop's counters back into ``es`` (the run goes on from there, or ends)."""
     cnt = es.counters
     cnt[K_STEP], cnt[K_SAMPLES], cnt[K_LAST_SAMPLE] = k, n_rec, last_sample
     cnt[K_RESTEPS], cnt[K_UNRESOLVED], cnt[K_FELL] = resteps, unresolved, fell
+    cnt[K_FAST], cnt[K_MODE] = fast_steps, 1 if fast else 0
 
 
 @njit(cache=True, nogil=True)
@@ -486,20 +496,33 @@ def engine_loop(nat, v, c, b, r, es, qref, dqref, ref_base, stop, cpg_t, cpg_s):
     cnt = es.counters
     k, n_rec, last_sample = cnt[K_STEP], cnt[K_SAMPLES], cnt[K_LAST_SAMPLE]
     resteps, unresolved, fell = cnt[K_RESTEPS], cnt[K_UNRESOLVED], cnt[K_FELL]
+    fast_steps, fast = cnt[K_FAST], cnt[K_MODE] == 1
+    m_disc, m_fast = nat[1], nat[3]
+    pos_next, kd_step = c.position_next, c.kd
     while k < last_sample + every:
         if k >= stop:
-            _stop(es, k, n_rec, last_sample, resteps, unresolved, fell)
+            _stop(es, k, n_rec, last_sample, resteps, unresolved, fell, fast_steps, fast)
             return PAUSED, 0.0
+        m = m_fast if fast else m_disc
         call_model_data(fn[0], m, d)
+        if c.auto and (v.nefc[0] == 0) != fast:  # the other integrator's step: its own mj_step1
+            fast = not fast
+            m = m_fast if fast else m_disc
+            call_model_data(fn[0], m, d)
+        if fast:  # MuJoCo's PD law under implicitfast: u - kp q0 - (kd + h kp) v1
+            pos_next, kd_step = False, c.kd_fast
+            fast_steps += 1
+        else:
+            pos_next, kd_step = c.position_next, c.kd
         call_state(fn[2], m, d, clock.ctypes.data, _TIME)
         if clock[0] < k * c.dt - 0.5 * c.dt:  # MuJoCo reset the data: it detected an instability
-            _stop(es, k, min(n_rec, k // every), last_sample, resteps, unresolved, fell)
+            _stop(es, k, min(n_rec, k // every), last_sample, resteps, unresolved, fell, fast_steps, fast)
             return DIVERGED_RESET, 0.0
         if c.soil_on:
             begin_step(b, length, vel0, soil_ctrl)
         if c.source == SOURCE_CPG:
             if cpg_step(cpg_t, cpg_s, c.dt, b.contact, es.qr, es.dqr) == CPG_OUT_OF_REACH:
-                _stop(es, k, min(n_rec, k // every), last_sample, resteps, unresolved, fell)
+                _stop(es, k, min(n_rec, k // every), last_sample, resteps, unresolved, fell, fast_steps, fast)
                 return OUT_OF_REACH, 0.0
             qr, dqr = es.qr, es.dqr
         else:
@@ -524,7 +547,7 @@ def engine_loop(nat, v, c, b, r, es, qref, dqref, ref_base, stop, cpg_t, cpg_s):
                 created = e - r.scalars[2] - r.scalars[1]
                 r.scalars[3] = max(r.scalars[3], created)
                 if created > c.energy_threshold:
-                    _stop(es, k, min(n_rec, k // every), last_sample, resteps, unresolved, fell)
+                    _stop(es, k, min(n_rec, k // every), last_sample, resteps, unresolved, fell, fast_steps, fast)
                     return DIVERGED_ENERGY, created
             fastest = 0.0
             for x in v.qvel:
@@ -533,7 +556,7 @@ def engine_loop(nat, v, c, b, r, es, qref, dqref, ref_base, stop, cpg_t, cpg_s):
                     break
                 fastest = max(fastest, abs(x))
             if fastest > c.max_speed:
-                _stop(es, k, min(n_rec, k // every), last_sample, resteps, unresolved, fell)
+                _stop(es, k, min(n_rec, k // every), last_sample, resteps, unresolved, fell, fast_steps, fast)
                 return DIVERGED_SPEED, fastest
         call_state(fn[2], m, d, saved.ctypes.data, c.spec)
         if recorded:
@@ -542,8 +565,8 @@ def engine_loop(nat, v, c, b, r, es, qref, dqref, ref_base, stop, cpg_t, cpg_s):
         call_model_data(fn[1], m, d)
         iterations = 0
         while True:
-            torque, forced, over = acted_pd_torque(v.qpos, v.qvel, c.jq, c.jd, u, c.kp, c.kd, c.limit, c.limited, q0,
-                                                   v0, c.position_next, c.velocity_next)
+            torque, forced, over = acted_pd_torque(v.qpos, v.qvel, c.jq, c.jd, u, c.kp, kd_step, c.limit, c.limited,
+                                                   q0, v0, pos_next, c.velocity_next)
             outcome = ACCEPT
             if c.soil_on:
                 applied = _applied(v, c)
@@ -553,7 +576,7 @@ def engine_loop(nat, v, c, b, r, es, qref, dqref, ref_base, stop, cpg_t, cpg_s):
                 speeds = np.empty_like(forces)
                 for t in range(forces.shape[0]):
                     set_trial(b, rows, forces[t], soil_ctrl)
-                    _step_again(nat, v, c, b, saved, u)
+                    _step_again(nat, m, v, c, b, saved, u)
                     vel = _applied(v, c)
                     for q in range(rows.shape[0]):
                         speeds[t, q] = vel[rows[q]]
@@ -566,10 +589,10 @@ def engine_loop(nat, v, c, b, r, es, qref, dqref, ref_base, stop, cpg_t, cpg_s):
                 # constant forces inside them; unresolved if even that fails
                 if c.soil_on and not bounds_hold(b, applied):
                     clamp_to_bounds(b, applied, 0.999, soil_ctrl)
-                    _step_again(nat, v, c, b, saved, u)
+                    _step_again(nat, m, v, c, b, saved, u)
                     resteps += 1
-                    torque, forced, over = acted_pd_torque(v.qpos, v.qvel, c.jq, c.jd, u, c.kp, c.kd, c.limit,
-                                                           c.limited, q0, v0, c.position_next, c.velocity_next)
+                    torque, forced, over = acted_pd_torque(v.qpos, v.qvel, c.jq, c.jd, u, c.kp, kd_step, c.limit,
+                                                           c.limited, q0, v0, pos_next, c.velocity_next)
                     applied = _applied(v, c)
                     if not bounds_hold(b, applied):
                         unresolved += 1
@@ -579,7 +602,7 @@ def engine_loop(nat, v, c, b, r, es, qref, dqref, ref_base, stop, cpg_t, cpg_s):
                 for j in range(nj):
                     if forced[j] != 0.0:
                         u[j] = forced[j] * c.force_saturation
-            _step_again(nat, v, c, b, saved, u)
+            _step_again(nat, m, v, c, b, saved, u)
         if c.soil_on:
             accept_step(b, applied)
         if recorded and iterations:
@@ -607,7 +630,7 @@ def engine_loop(nat, v, c, b, r, es, qref, dqref, ref_base, stop, cpg_t, cpg_s):
         if (k + 1) % every == 0:
             _record_close(b, r, n_rec - 1, every, c.dt, c.n_legs)
         k += 1
-    _stop(es, k, n_rec, last_sample, resteps, unresolved, fell)
+    _stop(es, k, n_rec, last_sample, resteps, unresolved, fell, fast_steps, fast)
     return DONE, 0.0
 
 

@@ -25,7 +25,7 @@ from llvmlite import ir
 from numba import types
 from numba.extending import intrinsic
 
-__all__ = ["Native", "functions", "call_model_data", "call_state", "call_box_qp", "call_apply_ft"]
+__all__ = ["Native", "functions", "call_model_data", "call_state", "call_box_qp", "call_apply_ft", "constraint_count"]
 
 _VOID_P = ir.IntType(8).as_pointer()
 _DOUBLE_P = ir.DoubleType().as_pointer()
@@ -79,19 +79,55 @@ def functions() -> Functions:
 
 @dataclass(frozen=True)
 class Native:
-    """What compiled code needs to step one simulation: function addresses and the model/data pointers."""
+    """What compiled code needs to step one simulation: function addresses and the model/data
+    pointers (``fast``: a second model of the same sizes, the ``auto`` integrator's implicitfast
+    one; the model itself when there is none)."""
 
     fn: Functions
     model: int
     data: int
+    fast: int
 
     @classmethod
-    def of(cls, model: mujoco.MjModel, data: mujoco.MjData) -> "Native":
-        return cls(functions(), int(model._address), int(data._address))
+    def of(cls, model: mujoco.MjModel, data: mujoco.MjData, fast: mujoco.MjModel | None = None) -> "Native":
+        return cls(functions(), int(model._address), int(data._address),
+                   int((model if fast is None else fast)._address))
 
     def as_tuple(self) -> tuple:
-        """(function addresses (8,), model, data): what compiled code takes."""
-        return self.fn.array(), self.model, self.data
+        """(function addresses (8,), model, data, fast model): what compiled code takes."""
+        return self.fn.array(), self.model, self.data, self.fast
+
+
+_NCON_FROM_TIME = None  # bytes from mjData.time back to mjData.ncon (found once per process)
+
+
+def _ncon_offset() -> int:
+    """Where ``mjData.ncon`` sits before ``mjData.time``, bytes, found in a small model's data
+    (a box resting on a plane: its five counts ncon, ne, nf, nl, nefc in a row)."""
+    global _NCON_FROM_TIME
+    if _NCON_FROM_TIME is None:
+        xml = ("<mujoco><worldbody><geom type='plane' size='1 1 0.1'/><body pos='0 0 0.049'><freejoint/>"
+               "<geom type='box' size='.1 .1 .05'/></body></worldbody></mujoco>")
+        m = mujoco.MjModel.from_xml_string(xml)
+        d = mujoco.MjData(m)
+        mujoco.mj_forward(m, d)
+        pattern = [d.ncon, d.ne, d.nf, d.nl, d.nefc]
+        before = 256
+        ints = list((ctypes.c_int32 * (before // 4)).from_address(d.energy.ctypes.data - 8 - before))
+        found = [i for i in range(len(ints) - 4) if ints[i : i + 5] == pattern]
+        if len(found) != 1 or pattern[0] == 0 or pattern[4] == 0:
+            raise ImportError("legsim could not find mjData's constraint counts in this MuJoCo's memory layout")
+        _NCON_FROM_TIME = before - 4 * found[0]
+    return _NCON_FROM_TIME
+
+
+def constraint_count(d: mujoco.MjData) -> np.ndarray:
+    """(1,) int32 view of ``d.nefc``, MuJoCo's number of scalar constraints, for compiled code."""
+    address = d.energy.ctypes.data - 8 - _ncon_offset() + 16  # (ncon, ne, nf, nl, then nefc)
+    view = np.ctypeslib.as_array((ctypes.c_int32 * 1).from_address(address))
+    if int(view[0]) != d.nefc:
+        raise RuntimeError("legsim's view of mjData.nefc does not read MuJoCo's value")
+    return view
 
 
 @intrinsic

@@ -25,6 +25,7 @@ import numpy as np
 
 from legsim.errors import OutOfReach, SimulationDiverged
 from legsim.physics import contact
+from legsim.physics.auto_integrator import folded_damping, twin_of
 from legsim.physics.contact import MAX_ITERATIONS, SoilContact, copy_frames, soil_buffers
 from legsim.physics.control import JointController
 from legsim.physics.engine import (
@@ -83,7 +84,8 @@ class RunSetup:
     ``settings``: the :class:`EngineSettings`; ``energy``: the :class:`EnergyMonitor`;
     ``state``: the :class:`EngineState` (counters, controllers); ``rec``: the
     :class:`Recording`; ``native``: the model and data for compiled code; ``cpg``: the
-    compiled CPG's (tables, state) when it runs inside the engine; ``n_steps``, ``every``.
+    compiled CPG's (tables, state) when it runs inside the engine; ``n_steps``, ``every``;
+    ``fast``: the ``auto`` integrator's implicitfast twin of the model (None: every step discrete).
     """
 
     data: mujoco.MjData
@@ -97,6 +99,7 @@ class RunSetup:
     cpg: tuple | None
     n_steps: int
     every: int
+    fast: mujoco.MjModel | None = None  # the auto integrator's implicitfast model (held while the run is)
 
     @property
     def step(self) -> int:
@@ -149,11 +152,13 @@ def setup(sim, d: mujoco.MjData, n_steps: int, every: int, n_rec: int, source: i
     energy = EnergyMonitor(m, d, robot, sim.soil, soil, table if robot.has_ground else None)
     ctrl_bit = int(mujoco.mjtState.mjSTATE_CTRL)
     regions = robot.has_ground and table.has_regions
+    fast, _ = twin_of(m) if integrator == "auto" else (None, None)
+    kd = np.asarray(controller.native_kd, dtype=float)
     settings = EngineSettings(
         jq=np.asarray(robot.joint_qpos, dtype=np.int64), jd=np.asarray(robot.joint_dof, dtype=np.int64),
-        kp=np.asarray(gains.kp, dtype=float), kd=np.asarray(controller.native_kd, dtype=float),
+        kp=np.asarray(gains.kp, dtype=float), kd=kd,
         limit=np.asarray(gains.torque_limit, dtype=float), limited=bool(np.isfinite(gains.torque_limit).any()),
-        position_next=integrator == "discrete", velocity_next=integrator != "euler",
+        position_next=integrator in ("discrete", "auto"), velocity_next=integrator != "euler",
         soil_first=int(robot.soil_spring), n_legs=int(robot.n_legs), implicit=integrator != "euler",
         blocks=np.asarray(robot.block_bodies, dtype=np.int64), feet=np.asarray(robot.foot_sites, dtype=np.int64),
         hips=np.array([m.joint(f"hip_{leg + 1}").id for leg in range(robot.n_legs)], dtype=np.int64),
@@ -171,7 +176,8 @@ def setup(sim, d: mujoco.MjData, n_steps: int, every: int, n_rec: int, source: i
         source=int(source), direct=bool(direct), ki=np.asarray(gains.ki, dtype=float),
         kd_filtered=np.where(controller.filtered, gains.kd, 0.0).astype(float),
         alpha=np.asarray(controller.alpha, dtype=float), integral_on=bool(controller.any_integral),
-        filter_on=bool(controller.any_filtered), soil_on=bool(robot.has_ground), pushes=bool(pushes))
+        filter_on=bool(controller.any_filtered), soil_on=bool(robot.has_ground), pushes=bool(pushes),
+        auto=fast is not None, kd_fast=folded_damping(kd, np.asarray(gains.kp, dtype=float), dt))
     nstate = mujoco.mj_stateSize(m, int(STATE_SPEC))
     rec = recording(n_rec, nstate, robot.n_legs, robot.n_joints, len(robot.spine_qpos))
     cpg = None
@@ -180,7 +186,7 @@ def setup(sim, d: mujoco.MjData, n_steps: int, every: int, n_rec: int, source: i
 
         cpg = (sim.gait.tables, cpg_state(sim.gait.tables, sim.gait.initial_state()))
     return RunSetup(d, soil, buffers, settings, energy, engine_state(n_steps, robot.n_joints, m.nv), rec,
-                    Native.of(m, d), cpg, int(n_steps), int(every))
+                    Native.of(m, d, fast), cpg, int(n_steps), int(every), fast)
 
 
 def check_every(dt: float) -> int:

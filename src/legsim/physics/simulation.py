@@ -39,7 +39,7 @@ from legsim.gaits.base import Gait
 from legsim.gaits.cpg import commanded_parts, commanded_pattern
 from legsim.gaits.registry import make_gait
 from legsim.physics import run as core
-from legsim.physics.engine import PAUSED, SOURCE_CPG, SOURCE_TABLE, recording
+from legsim.physics.engine import K_FAST, PAUSED, SOURCE_CPG, SOURCE_TABLE, recording
 from legsim.physics.resolution import soil_resolution
 from legsim.physics.run import (FULL_WARNINGS, HINT, INSTABILITY_WARNINGS, MAX_SPEED, SOLVE_WARNINGS, STATE_SPEC,
                                 UNRESOLVED_SHARE, frame_sites, mujoco_warnings)
@@ -112,6 +112,7 @@ class _Outcome:
     resteps: int = 0  # the engine's re-steps; the contact's trial steps are added in all_resteps
     energy_created: float = 0.0
     buffers: object = None  # the soil's buffers: their counters (inexact steps, unresolved impulse)
+    integrator_steps: dict | None = None  # steps each MuJoCo integrator took
 
     @property
     def all_resteps(self) -> int:
@@ -231,6 +232,7 @@ class Simulation:
             "contact_unresolved_impulse_Ns": outcome.unresolved_impulse,
             "mujoco_warnings": warnings,
             "energy_created_J": outcome.energy_created,
+            "integrator_steps": outcome.integrator_steps,
             "soil_step_resolution": None if resolution is None else resolution.omega_h,
             "wall_time_s": wall,
             "legsim_version": __version__,
@@ -363,8 +365,13 @@ class Simulation:
                                            HINT)
             elif run.energy.enabled and math.isfinite(run.rec.scalars[2]):
                 worst = max(worst, run.energy.energy() - run.rec.scalars[2] - run.rec.scalars[1])
+        integrator = self.config.simulation.integrator
+        if integrator == "auto":
+            steps = {"implicitfast": int(cnt[K_FAST]), "discrete": k - int(cnt[K_FAST])}
+        else:
+            steps = {integrator: k}
         outcome = _Outcome(n_samples, fell_at, error, int(cnt[4]), int(cnt[3]), worst,
-                           run.buffers if self.robot.has_ground else None)
+                           run.buffers if self.robot.has_ground else None, steps)
         return outcome, run.rec
 
 

@@ -240,6 +240,7 @@ def _set_options(spec: mujoco.MjSpec, cfg: Config) -> None:
         "implicit": mujoco.mjtIntegrator.mjINT_IMPLICIT,
         "implicitfast": mujoco.mjtIntegrator.mjINT_IMPLICITFAST,
         "discrete": mujoco.mjtIntegrator.mjINT_DISCRETE,
+        "auto": mujoco.mjtIntegrator.mjINT_DISCRETE,  # (its implicitfast twin: legsim.physics.auto_integrator)
     }[sim.integrator]
     # The discrete integrator solves each step iteratively: at MuJoCo's default tolerance
     # (1e-8) the acted torques miss Newton's law by up to 1e-2 N m; at 1e-11 by 4e-6 N m,
