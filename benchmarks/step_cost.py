@@ -22,7 +22,12 @@ Prints ``name=value`` lines:
 * ``import_ratio``: importing ``legsim.cli`` against importing ``mujoco`` alone (each in a
   fresh interpreter, the interpreter's own start subtracted);
 * ``legs16_over_legs4``: the per-step cost of 16 legs (chain body) over 4 legs, both
-  trotting by CPG, and ``legs16_warnings``, MuJoCo's warnings in that run.
+  trotting by CPG, and ``legs16_warnings``, MuJoCo's warnings in that run;
+* ``online_ratio``: the CPG trot with contact feedback (an online gait, stepped inside the
+  engine) over the same CPG trot offline, per step;
+* ``gym_ratio``: physics steps per second of the Gymnasium environment (residual actions of
+  zero on the CPG trot: the same run as ``legsim.simulate``'s, bit for bit) over
+  ``legsim.simulate``'s on that run.
 
 Only public API is used.
 """
@@ -127,6 +132,26 @@ def per_step(over: list[str], rounds: int) -> tuple[float, dict]:
     return best / summary["steps"], summary
 
 
+def gym_cost(seconds: float, rounds: int) -> float:
+    """Best seconds per physics step of a Gymnasium episode of zero residuals on the CPG trot."""
+    from legsim.gym import QuadrupedEnv
+
+    env = QuadrupedEnv(EXAMPLE, ["gait.type=cpg"], action="residual", reset_noise=0.0, episode_time=seconds)
+    zero = np.zeros(env.robot.n_joints)
+    best = np.inf
+    for _ in range(rounds):
+        env.reset(seed=0)
+        t0 = time.perf_counter()
+        steps = 0
+        done = False
+        while not done:
+            _, _, terminated, truncated, _ = env.step(zero)
+            steps += env.substeps
+            done = terminated or truncated
+        best = min(best, (time.perf_counter() - t0) / steps)
+    return best
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--rounds", type=int, default=3)
@@ -154,6 +179,11 @@ def main() -> None:
     cost4, _ = per_step(four, args.rounds)
     cost16, s16 = per_step(sixteen, args.rounds)
 
+    offline, _ = per_step(["gait.type=cpg"], args.rounds)
+    online, _ = per_step(["gait.type=cpg", "gait.cpg.feedback=true"], args.rounds)
+    gym_step = gym_cost(7.0, args.rounds)
+    cpg_step, _ = per_step(["gait.type=cpg", "simulation.record_interval=0.02"], args.rounds)
+
     cli = cli_wall(args.rounds)
     import_legsim, import_mujoco = import_cost("legsim.cli", 5), import_cost("mujoco", 5)
 
@@ -171,6 +201,8 @@ def main() -> None:
     print(f"import_ratio={import_legsim / import_mujoco:.3f}")
     print(f"legs16_over_legs4={cost16 / cost4:.2f}")
     print(f"legs16_warnings={sum(s16['mujoco_warnings'].values())}")
+    print(f"online_ratio={online / offline:.3f}")
+    print(f"gym_ratio={cpg_step / gym_step:.3f}")
 
 
 if __name__ == "__main__":

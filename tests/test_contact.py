@@ -391,7 +391,7 @@ SIXTEEN_LEGS = ("robot.body.layout=chain", "robot.body.n_blocks=8", "robot.legs.
 def test_a_step_solve_that_does_not_converge_is_not_ok(make_config):
     """16 legs with MuJoCo's default solver budget (100 iterations): the discrete step's
     effective-metric solve runs out and MuJoCo warns at every step; the run says so."""
-    cfg = make_config(*SIXTEEN_LEGS)
+    cfg = make_config(*SIXTEEN_LEGS, "simulation.integrator=discrete")  # (auto steps these by implicitfast)
     robot = legsim.build_model(cfg)
     robot.model.opt.iterations = 100
     r = legsim.simulate(cfg, robot)

@@ -47,28 +47,71 @@ def test_no_import_cycles():
             visit(node, [])
 
 
-LAYERS = ["legsim.kernel_cache", "legsim.errors", "legsim.config", "legsim.robots", "legsim.gaits", "legsim.physics", "legsim.analysis",
-          "legsim.studies", "legsim.seeing", "legsim.gym", "legsim.cli"]
+#: the layers, lowest first: a module imports only from its own layer or below (studies and
+#: seeing use each other's functions at run time, the one exception); every module is in one
+LAYERS = [
+    ("legsim._version", "legsim.kernel_cache", "legsim.errors", "legsim.processes", "legsim.extensions"),
+    ("legsim.gait_presets", "legsim.soils"),
+    ("legsim.config",),
+    ("legsim.result", "legsim.rundir"),
+    ("legsim.robots",),
+    ("legsim.gaits",),
+    ("legsim.analysis.metrics", "legsim.analysis.summary"),
+    ("legsim.physics",),
+    ("legsim.analysis",),
+    ("legsim.studies", "legsim.seeing"),
+    ("legsim.gym",),
+    ("legsim.cli",),
+    ("legsim",),
+]
+EXCEPTION = {"legsim.studies", "legsim.seeing"}
 
 
-def layer(module: str) -> int | None:
-    for i, prefix in enumerate(LAYERS):
-        if module == prefix or module.startswith(prefix + "."):
-            return i
-    return None  # legsim.result, legsim._version: shared records, outside the layers
+def layer(module: str) -> tuple[int, str] | None:
+    """(layer index, the prefix that placed it): the longest prefix of ``module`` in :data:`LAYERS`."""
+    best = None
+    for i, group in enumerate(LAYERS):
+        for prefix in group:
+            if (module == prefix or module.startswith(prefix + ".")) and (best is None or len(prefix) > len(best[1])):
+                best = (i, prefix)
+    return best
+
+
+def allowed(here: tuple[int, str], there: tuple[int, str]) -> bool:
+    return there[0] <= here[0] or {here[1], there[1]} <= EXCEPTION
+
+
+def test_every_module_is_in_a_layer():
+    assert [m for m in imports() if layer(m) is None] == []
 
 
 def test_imports_run_one_way_through_the_layers():
-    """config, then robots, then gaits, then physics, then analysis, then studies and seeing, then the CLI."""
+    """Leaf modules, data, config, the records, robots, gaits, the pure metrics and summary, physics,
+    the analysis tools, studies and seeing, the Gymnasium environment, the CLI, the package."""
     wrong = []
     for module, deps in imports().items():
-        here = layer(module)
         for dep in deps:
-            there = layer(dep)
-            if here is not None and there is not None and there > here and not (
-                    {LAYERS[here], LAYERS[there]} == {"legsim.studies", "legsim.seeing"}):
+            if not allowed(layer(module), layer(dep)):
                 wrong.append(f"{module} imports {dep}")
     assert not wrong, wrong
+
+
+def test_no_module_reaches_a_higher_layer_indirectly():
+    """Through any chain of imports (function-level ones included), a module reaches nothing above it."""
+    graph = imports()
+    wrong = []
+    for module in graph:
+        here = layer(module)
+        seen, todo = set(), list(graph[module])
+        while todo:
+            dep = todo.pop()
+            if dep in seen:
+                continue
+            seen.add(dep)
+            if not allowed(here, layer(dep)) and here[1] not in EXCEPTION:
+                wrong.append(f"{module} reaches {dep}")
+            todo.extend(graph[dep])
+    assert not wrong, sorted(wrong)[:20]
 
 
 def test_a_changed_kernel_module_invalidates_the_cached_kernels(tmp_path):

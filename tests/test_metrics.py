@@ -155,7 +155,7 @@ def test_stride_frequency_survives_mid_stance_bounces():
 
 def test_the_fall_time_is_the_interpolated_crossing_and_the_walk_stops_there():
     from legsim.analysis.metrics import figures_to_fall
-    from legsim.result import fall_time
+    from legsim.analysis.summary import fall_time
 
     t = np.arange(0.0, 1.0, 0.01)
     height = 0.3 - 0.5 * t  # crosses 0.12 at t = 0.36

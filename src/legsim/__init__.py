@@ -27,6 +27,23 @@ from legsim.errors import (  # noqa: E402
     SimulationDiverged,
 )
 
+from legsim import extensions as _extensions  # noqa: E402
+
+
+def _result_figures(result, names):
+    from legsim.seeing.plots import plot_all
+
+    return plot_all(result, names)
+
+
+def _save_result_figures(figures, directory, fmt):
+    from legsim.seeing.plots import save_figures
+
+    save_figures(figures, directory, fmt)
+
+
+_extensions.set_figures(_result_figures, _save_result_figures)  # Result.plot's, loaded on first use
+
 # Everything else loads on first use (see _LAZY), so that ``import legsim`` and the CLI
 # stay cheap: pydantic, MuJoCo and numba are imported by the first name that needs them.
 # (tune_gains and run_optimization are named apart from their modules legsim.analysis.tune and

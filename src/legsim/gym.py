@@ -59,11 +59,12 @@ from legsim.config import Config, load_config
 from legsim.errors import ConfigError
 from legsim.errors import SimulationDiverged
 from legsim.physics import run as core
-from legsim.physics.engine import K_FELL, K_LAST_SAMPLE, K_RESTEPS, K_SAMPLES, K_STEP, SOURCE_TABLE
+from legsim.physics.contact import C_IMPULSE, C_INEXACT
+from legsim.physics.engine import K_RESTEPS, K_SAMPLES, K_UNRESOLVED, SOURCE_TABLE
 from legsim.physics.resolution import soil_resolution
 from legsim.physics.simulation import Simulation, initial_state
 
-__all__ = ["QuadrupedEnv", "QuadrupedVectorEnv", "REWARDS", "ENV_ID"]
+__all__ = ["QuadrupedEnv", "QuadrupedVectorEnv", "REWARDS", "ENV_ID", "observation_names"]
 
 ENV_ID = "legsim/Quadruped-v0"
 
@@ -74,6 +75,7 @@ REWARDS = {
     "speed_stability": {"forward_speed": 1.0, "stability": 1.0, "alive": 0.1},
 }
 _TERMS = ("forward_speed", "energy", "stability", "alive")
+_ENDLESS = 2**60  # steps: an episode runs until it ends or is truncated
 
 
 def _config(config, overrides) -> Config:
@@ -98,6 +100,19 @@ def _weights(reward) -> dict[str, float]:
     if unknown:
         raise ConfigError(f"reward term {unknown[0]!r}: the terms are {', '.join(_TERMS)}")
     return {k: float(reward.get(k, 0.0)) for k in _TERMS}
+
+
+def observation_names(joint_names, n_legs: int, residual: bool) -> list[str]:
+    """The observation's entries, named after the signals of :data:`legsim.result.SIGNALS` they are
+    (``signal[column]``; tested), and the trunk's velocities in its own frame."""
+    legs = [f"leg_{i + 1}" for i in range(n_legs)]
+    names = [f"joint_angle[{j}]" for j in joint_names] + [f"joint_velocity[{j}]" for j in joint_names]
+    names += [f"base_quat[{c}]" for c in "wxyz"] + ["base_pos[z]"]
+    names += [f"trunk_velocity_body[{c}]" for c in "xyz"] + [f"trunk_angular_velocity_body[{c}]" for c in "xyz"]
+    names += [f"contact[{leg}]" for leg in legs] + [f"foot_force[{leg},{c}]" for leg in legs for c in "xyz"]
+    if residual:
+        names += [f"joint_ref[{j}]" for j in joint_names]
+    return names
 
 
 class QuadrupedEnv(gymnasium.Env):
@@ -178,7 +193,10 @@ class QuadrupedEnv(gymnasium.Env):
             self.action_space = spaces.Box(-1.0, 1.0, shape=low.shape, dtype=np.float64)
         else:
             self.action_space = spaces.Box(low=self.action_low, high=self.action_high, dtype=np.float64)
-        n_obs = 2 * J + 4 + 1 + 6 + 4 * L + (J if action == "residual" else 0)
+        #: each observation entry's name: the recorded signal it is (:data:`legsim.result.SIGNALS`)
+        #: and its column, or the trunk's body-frame velocities
+        self.observation_names = observation_names(robot.joint_names, L, action == "residual")
+        n_obs = len(self.observation_names)
         self.observation_space = spaces.Box(-np.inf, np.inf, shape=(n_obs,), dtype=np.float64)
         self.weight = robot.total_mass * cfg.simulation.gravity
         self._data = None
@@ -214,9 +232,10 @@ class QuadrupedEnv(gymnasium.Env):
             d.qpos[robot.joint_qpos] += self.np_random.uniform(-self.reset_noise, self.reset_noise, robot.n_joints)
             mujoco.mj_forward(self.model, d)
         self._data = d
-        # an interval of the run core per step: a run of one recorded sample, its counters
-        # rewound before each step (the soil, controllers and energy monitor carry on)
-        self._run = core.setup(self.sim, d, 0, self.substeps, 1, SOURCE_TABLE, direct=self.action_mode == "torque")
+        # the episode is one run of the run core, stepped one interval per action (its checks at
+        # the run's steps); the recording holds the last interval only
+        self._run = core.setup(self.sim, d, _ENDLESS, self.substeps, 1, SOURCE_TABLE,
+                               direct=self.action_mode == "torque")
         self._done = False
         self._k = 0  # physics steps taken
         return self._observation(), {"time": float(d.time), "status": "ok"}
@@ -243,19 +262,18 @@ class QuadrupedEnv(gymnasium.Env):
         self._t0 = float(d.time)
         cnt = run.state.counters
         resteps0 = int(cnt[K_RESTEPS])
-        cnt[K_STEP], cnt[K_SAMPLES], cnt[K_LAST_SAMPLE], cnt[K_FELL] = 0, 0, 0, -1
-        out = core.advance(run, None, ref, rates, 0)
+        cnt[K_SAMPLES] = 0  # (this interval's sample in the recording's one row)
+        out = core.advance(run, self._k + n, ref, rates, self._k)
         self._k += n
         mujoco.mj_step1(self.model, d)  # the kinematics of the state the interval ended in
         error = core.outcome_error(run, out)
         if error is None and not np.isfinite(d.qvel).all():
             error = SimulationDiverged(float(d.time), "non-finite velocities", core.HINT)
-        if isinstance(error, SimulationDiverged):  # the episode's time, not the interval's
-            error = SimulationDiverged(self._t0 + out.step * self.model.opt.timestep, error.reason, error.hint)
         b = run.buffers
-        fell = out.fell_step is not None or self._fallen()
-        status, message = core.run_status(error, core.mujoco_warnings(d), int(cnt[4]), int(b.count[1]),
-                                          float(b.count[2]), self.weight * d.time, self._k, fell, float(d.time))
+        fell = out.fell_step is not None  # (the run core's fall test, at every step's start)
+        status, message = core.run_status(error, core.mujoco_warnings(d), int(cnt[K_UNRESOLVED]),
+                                          int(b.count[C_INEXACT]), float(b.count[C_IMPULSE]), self.weight * d.time,
+                                          self._k, fell, float(d.time))
         terms = self._terms(x0)
         reward = sum(self.weights[k] * terms[k] for k in _TERMS) if status in ("ok", "fell") else 0.0
         terminated = status != "ok"
@@ -268,12 +286,6 @@ class QuadrupedEnv(gymnasium.Env):
     def _references(self, k0: int, n: int) -> tuple[np.ndarray, np.ndarray]:
         """The gait's joint references and rates at steps k0 .. k0 + n - 1, (n, J) each."""
         return self.sim.gait.reference((k0 + np.arange(n)) * self.model.opt.timestep)
-
-    def _fallen(self) -> bool:
-        d, robot, fall = self._data, self.robot, self.config.fall
-        blocks = robot.block_bodies
-        height = float(d.xpos[blocks, 2].mean() - robot.terrain.height(d.xpos[blocks, 0], d.xpos[blocks, 1]).mean())
-        return height < fall.min_height or d.xmat[blocks[0], 8] < math.cos(fall.max_tilt)
 
     def _terms(self, x0: float) -> dict[str, float]:
         d, rec = self._data, self._run.rec

@@ -18,54 +18,81 @@ import os
 import zipfile
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import NamedTuple
 
 import numpy as np
 
+from legsim import extensions
 from legsim.errors import OutputError
 
-__all__ = ["Result", "Status", "Summary", "SUMMARY", "FALL_SUMMARY", "CPG_SUMMARY", "PEAK_WINDOW", "SIGNALS", "summarize", "fall_time", "json_ready", "format_value",
-           "pattern_errors", "schedule_parts", "PART_SETTLE_TIME"]
+__all__ = ["Result", "Status", "Summary", "SUMMARY", "FALL_SUMMARY", "CPG_SUMMARY", "PEAK_WINDOW", "SIGNALS", "Signal",
+           "RECORDED",
+           "json_ready", "format_value"]
 
-#: name -> (shape, unit, meaning); n = samples, J = leg joints, S = spine hinges, L = legs
-SIGNALS: dict[str, tuple[str, str, str]] = {
-    "time": ("(n,)", "s", "sample times"),
-    "base_pos": ("(n, 3)", "m", "position of block 1 (the free-joint body)"),
-    "base_quat": ("(n, 4)", "-", "orientation of block 1, quaternion w, x, y, z"),
-    "com_pos": ("(n, 3)", "m", "centre of mass of the whole robot"),
-    "trunk_height": ("(n,)", "m", "mean height of the block centres above the terrain under each"),
-    "joint_angle": ("(n, J)", "rad", "leg joint angles, legsim convention"),
-    "joint_velocity": ("(n, J)", "rad/s", "leg joint rates"),
-    "joint_ref": ("(n, J)", "rad", "reference angles"),
-    "joint_torque": ("(n, J)", "N m", "torque that acted: mean over the sample's record interval (after saturation)"),
-    "joint_torque_peak": ("(n, J)", "N m", "largest absolute mean torque of the 2 ms blocks (from t = 0) that ended in "
+class Signal(NamedTuple):
+    """One recorded signal: its ``shape`` (n = samples, J = leg joints, S = spine hinges, L = legs),
+    ``unit``, ``meaning``, numpy ``dtype``, and where it comes from: ``"engine"`` (recorded by the
+    run core as it steps, :class:`legsim.physics.engine.Recording`) or ``"states"`` (computed after
+    the run from the recorded states)."""
+
+    shape: str
+    unit: str
+    meaning: str
+    dtype: str = "float64"
+    source: str = "engine"
+
+    @property
+    def dims(self) -> tuple[str | int, ...]:
+        """The shape's dimensions: ``"n"``, ``"J"``, ``"S"``, ``"L"`` or a number."""
+        inner = self.shape.strip("()").replace(" ", "")
+        return tuple(int(x) if x.isdigit() else x for x in inner.split(",") if x)
+
+
+#: every signal of a run, once: the recorder (:func:`legsim.physics.engine.recording`), the
+#: saved ``result.npz``, :class:`Result`, the docs' table (docs/signals.md, checked against it)
+#: and the Gymnasium observation's names are derived from it
+SIGNALS: dict[str, Signal] = {
+    "time": Signal("(n,)", "s", "sample times"),
+    "base_pos": Signal("(n, 3)", "m", "position of block 1 (the free-joint body)"),
+    "base_quat": Signal("(n, 4)", "-", "orientation of block 1, quaternion w, x, y, z"),
+    "com_pos": Signal("(n, 3)", "m", "centre of mass of the whole robot"),
+    "trunk_height": Signal("(n,)", "m", "mean height of the block centres above the terrain under each"),
+    "joint_angle": Signal("(n, J)", "rad", "leg joint angles, legsim convention"),
+    "joint_velocity": Signal("(n, J)", "rad/s", "leg joint rates"),
+    "joint_ref": Signal("(n, J)", "rad", "reference angles"),
+    "joint_torque": Signal("(n, J)", "N m", "torque that acted: mean over the sample's record interval (after saturation)"),
+    "joint_torque_peak": Signal("(n, J)", "N m", "largest absolute mean torque of the 2 ms blocks (from t = 0) that ended in "
                                            "the interval: a peak that depends neither on record_interval nor on the step"),
-    "joint_power": ("(n, J)", "W", "mean mechanical power over the interval: acted torque times the step's angle "
+    "joint_power": Signal("(n, J)", "W", "mean mechanical power over the interval: acted torque times the step's angle "
                                    "change, summed, over the interval"),
-    "spine_angle": ("(n, S)", "rad", "inter-block hinge angles"),
-    "foot_pos": ("(n, L, 3)", "m", "foot points, world frame"),
-    "hip_pos": ("(n, L, 3)", "m", "hip joint centres, world frame"),
-    "foot_vel": ("(n, L, 3)", "m/s", "foot point velocities, world frame"),
-    "foot_force": ("(n, L, 3)", "N", "ground reaction on each foot, world frame: mean over the sample's record "
+    "spine_angle": Signal("(n, S)", "rad", "inter-block hinge angles"),
+    "foot_pos": Signal("(n, L, 3)", "m", "foot points, world frame"),
+    "hip_pos": Signal("(n, L, 3)", "m", "hip joint centres, world frame"),
+    "foot_vel": Signal("(n, L, 3)", "m/s", "foot point velocities, world frame"),
+    "foot_force": Signal("(n, L, 3)", "N", "ground reaction on each foot, world frame: mean over the sample's record "
                                      "interval (its impulse divided by the interval)"),
-    "foot_force_step": ("(n, L, 3)", "N", "the force that acted over the sample's first physics step"),
-    "foot_step_vel": ("(n, L, 3)", "m/s", "velocity that force was applied with: J(q_k) v_(k+1), the end-of-step "
+    "foot_force_step": Signal("(n, L, 3)", "N", "the force that acted over the sample's first physics step"),
+    "foot_step_vel": Signal("(n, L, 3)", "m/s", "velocity that force was applied with: J(q_k) v_(k+1), the end-of-step "
                                           "foot velocity (the start-of-step one under euler)"),
-    "soil_anchor": ("(n, L, 2)", "m", "touchdown point (x, y) the tangential spring used over that step"),
-    "soil_damping": ("(n, L, 3)", "N s/m", "damping coefficients of that step: B_x, B_x, B_y d^m (d at the sample)"),
-    "foot_penetration": ("(n, L)", "m", "depth of the foot in the ground along its soil frame's normal (>= 0)"),
-    "contact": ("(n, L)", "bool", "foot in the soil over the sample's first step (in at its start or end)"),
-    "soil_exact": ("(n,)", "bool", "that step's forces equal the law at foot_step_vel (False: a foot held free or a "
-                                   "row kept at its bound, see contact_inexact_steps)"),
-    "sliding": ("(n, L)", "bool", "the Coulomb bound was active over that step (ground.soil.friction)"),
-    "slip": ("(n, L)", "m", "cumulative slip of each foot on the friction cone (anchor drag) up to the sample"),
-    "soil_frame_origin": ("(n, L, 3)", "m", "terrain only: origin of each foot's soil frame (on the surface under "
-                                            "the foot when it was last free), world frame"),
-    "soil_frame_axes": ("(n, L, 3, 3)", "-", "terrain only: the frame's axes as columns (x, y, normal) in world "
+    "soil_anchor": Signal("(n, L, 2)", "m", "touchdown point (x, y) the tangential spring used over that step"),
+    "soil_damping": Signal("(n, L, 3)", "N s/m", "damping coefficients of that step: B_x, B_x, B_y d^m (d at the sample)"),
+    "foot_penetration": Signal("(n, L)", "m", "depth of the foot in the ground along its soil frame's normal (>= 0)", source="states"),
+    "contact": Signal("(n, L)", "bool", "foot in the soil over the sample's first step (in at its start or end)", dtype="bool"),
+    "soil_exact": Signal("(n,)", "bool", "that step's forces equal the law at foot_step_vel (False: a foot held free or a "
+                                   "row kept at its bound, see contact_inexact_steps)", dtype="bool"),
+    "sliding": Signal("(n, L)", "bool", "the Coulomb bound was active over that step (ground.soil.friction)", dtype="bool"),
+    "slip": Signal("(n, L)", "m", "cumulative slip of each foot on the friction cone (anchor drag) up to the sample"),
+    "soil_frame_origin": Signal("(n, L, 3)", "m", "terrain only: origin of each foot's soil frame (on the surface under "
+                                            "the foot when it was last free), world frame", source="states"),
+    "soil_frame_axes": Signal("(n, L, 3, 3)", "-", "terrain only: the frame's axes as columns (x, y, normal) in world "
                                              "axes; foot_force_step, foot_step_vel, soil_anchor, soil_damping are "
-                                             "in this frame"),
-    "soil_region": ("(n, L)", "-", "with soil regions only: the soil each foot stood on (0 the ground's, k the "
-                                   "k-th region)"),
+                                             "in this frame", source="states"),
+    "soil_region": Signal("(n, L)", "-", "with soil regions only: the soil each foot stood on (0 the ground's, k the "
+                                   "k-th region)", dtype="int64"),
 }
+
+#: the signals the run core records as it steps, in order
+RECORDED = tuple(k for k, v in SIGNALS.items() if v.source == "engine")
 
 
 @dataclass
@@ -142,11 +169,9 @@ class Result:
             save_dir: if given, also write ``<name>.<fmt>`` files there.
             fmt: png, svg or pdf.
         """
-        from legsim.seeing.plots import plot_all, save_figures
-
-        figures = plot_all(self, names)
+        figures = extensions.figures(self, names)  # (legsim.seeing.plots's, set by the package)
         if save_dir is not None:
-            save_figures(figures, save_dir, fmt)
+            extensions.save_figures(figures, save_dir, fmt)
         return figures
 
     @classmethod
@@ -241,36 +266,6 @@ def _atomic(path: Path):
             tmp.unlink()
 
 
-def fall_time(time, trunk_height, base_quat, min_height: float, max_tilt: float) -> float | None:
-    """When the robot fell, s: the first crossing of a fall criterion, interpolated between samples.
-
-    The criteria are the loop's (``fall.min_height``, ``fall.max_tilt``): the mean
-    block-centre height below ``min_height`` (m), or block 1's z axis tilted more than
-    ``max_tilt`` (rad) from the vertical. The loop checks them every 10 ms; this is the
-    crossing itself, linear between the two samples around it (so it does not jump by
-    a check interval when the step changes). None if neither criterion is crossed.
-
-    Args:
-        time: (n,) s. trunk_height: (n,) m. base_quat: (n, 4) w, x, y, z.
-    """
-    t = np.asarray(time, dtype=float)
-    h = np.asarray(trunk_height, dtype=float)
-    q = np.asarray(base_quat, dtype=float)
-    tilt = np.arccos(np.clip(1.0 - 2.0 * (q[:, 1] ** 2 + q[:, 2] ** 2), -1.0, 1.0))
-    margin = np.minimum(h - min_height, max_tilt - tilt)  # < 0: fallen
-    down = np.nonzero(margin < 0)[0]
-    if down.size == 0:
-        return None
-    i = int(down[0])
-    if i == 0:
-        return float(t[0])
-    crossings = []
-    for before, after in ((h[i - 1] - min_height, h[i] - min_height), (max_tilt - tilt[i - 1], max_tilt - tilt[i])):
-        if after < 0 <= before:
-            crossings.append(t[i - 1] + (t[i] - t[i - 1]) * before / (before - after))
-    return float(min(crossings)) if crossings else float(t[i])
-
-
 #: s: peak torques are those of the torque averaged over blocks this long from t = 0 (a
 #: peak that depends neither on record_interval nor on the step); the run's
 #: peak_joint_torque_Nm and the inverse-dynamics table use it alike
@@ -348,119 +343,3 @@ class Summary(dict):
         except KeyError:
             raise AttributeError(f"the summary has no field {name!r}") from None
         return Status(value) if name == "status" else value
-
-
-def pattern_errors(summary: dict, lags: np.ndarray, duty: float) -> dict:
-    """The commanded pattern beside the measured one: ``commanded_duty_factor``, ``commanded_phase_lag``,
-    ``duty_factor_error`` (largest |measured - commanded|) and ``phase_lag_error`` (largest distance on
-    the cycle), inf where a leg has no measured value."""
-    measured_duty, measured_lag = summary.get("duty_factor") or [], summary.get("phase_lag") or []
-    duty_err = max((abs(d - duty) if d is not None else math.inf for d in measured_duty), default=math.inf)
-    lag_err = max((min(abs(m - c) % 1.0, 1.0 - abs(m - c) % 1.0) if m is not None else math.inf
-                   for m, c in zip(measured_lag, lags)), default=math.inf)
-    return {"commanded_duty_factor": duty, "commanded_phase_lag": [float(x) for x in lags],
-            "duty_factor_error": float(duty_err), "phase_lag_error": float(lag_err)}
-
-
-#: s: a part of the schedule is measured from this long after its switch (the ramp for the first)
-PART_SETTLE_TIME = 2.0
-
-
-def schedule_parts(signals: dict, parts: list, ramp_time: float) -> list[dict]:
-    """Each part of a CPG's schedule, measured: per part its ``pattern``, ``start_s``/``end_s``
-    (the window measured: from the ramp's end, or :data:`PART_SETTLE_TIME` after the switch, to the
-    next switch or the run's end), the commanded and measured duty factor, phase lags and their
-    errors (as :func:`pattern_errors`), ``stride_frequency_hz`` and ``mean_speed_mps`` (centre of
-    mass, forward)."""
-    from legsim.analysis.metrics import gait_statistics  # (loaded on first use, as in summarize)
-
-    time, contact, com = signals["time"], signals["contact"], signals["com_pos"]
-    end_of_run = float(time[-1]) if time.size else 0.0
-    out = []
-    for k, part in enumerate(parts):
-        t0 = part.start + (ramp_time if k == 0 else PART_SETTLE_TIME)
-        t1 = parts[k + 1].start if k + 1 < len(parts) else end_of_run
-        t1 = min(t1, end_of_run)
-        i0, i1 = np.searchsorted(time, t0 - 1e-9), np.searchsorted(time, t1 + 1e-9)
-        row = {"pattern": part.pattern, "start_s": float(t0), "end_s": float(t1)}
-        if i1 - i0 < 3:
-            row.update({"duty_factor": None, "phase_lag": None, "stride_frequency_hz": 0.0, "mean_speed_mps": None,
-                        **pattern_errors({}, part.phase_lag, part.duty_factor)})
-        else:
-            stats = gait_statistics(time[i0:i1], contact[i0:i1])
-            span = float(time[i1 - 1] - time[i0])
-            row.update(stats)
-            row["mean_speed_mps"] = float(com[i1 - 1, 0] - com[i0, 0]) / span if span > 0 else None
-            row.update(pattern_errors(stats, part.phase_lag, part.duty_factor))
-        out.append(row)
-    return out
-
-
-def summarize(
-    signals: dict[str, np.ndarray],
-    settle_time: float = 0.0,
-    joint_names=None,
-    gravity: float = 9.81,
-    **run_info,
-) -> dict:
-    """Scalar figures of a run.
-
-    Args:
-        signals: the run's time series.
-        settle_time: when the gait became steady, s (gait statistics and
-            locomotion metrics start there).
-        joint_names: columns of the joint signals (for per-joint metrics).
-        gravity: m/s^2, for the cost of transport.
-        run_info: figures known to the simulation loop (status, fell, fell_at_s,
-            wall_time_s, total_mass_kg, versions, ...), copied in.
-
-    Returns:
-        A dict with ``duration_s`` (simulated), ``distance_m`` (forward, x,
-        displacement of the centre of mass), ``mean_forward_speed_mps``,
-        ``lateral_drift_m``, ``min_body_height_m`` (lowest mean block-centre
-        height), ``max_penetration_m``, ``peak_joint_torque_Nm``,
-        ``duty_factor`` (list per leg) and ``stride_frequency_hz`` (see
-        :func:`legsim.analysis.metrics.gait_statistics`), the locomotion metrics of
-        :func:`legsim.analysis.metrics.locomotion_metrics`, ``settle_time_s``,
-        ``real_time_factor`` and the run_info entries.
-    """
-    from legsim.analysis.metrics import figures_to_fall, gait_statistics, locomotion_metrics, steady_start
-
-    t = signals["time"]
-    com = signals["com_pos"]
-    duration = float(t[-1] - t[0]) if t.size > 1 else 0.0
-    distance = float(com[-1, 0] - com[0, 0]) if t.size else 0.0
-    out = {
-        "duration_s": duration,
-        "distance_m": distance,
-        "mean_forward_speed_mps": distance / duration if duration > 0 else 0.0,
-        "lateral_drift_m": float(com[-1, 1] - com[0, 1]) if t.size else 0.0,
-        "min_body_height_m": float(signals["trunk_height"].min()) if t.size else math.nan,
-        "max_penetration_m": float(signals["foot_penetration"].max()) if t.size else 0.0,
-        "peak_joint_torque_Nm": float(np.abs(signals.get("joint_torque_peak", signals["joint_torque"])).max())
-        if t.size else 0.0,
-    }
-    # the gait statistics and locomotion metrics are of the walk: for a fallen run they
-    # stop at the fall (what follows is the robot collapsing or lying, not its gait)
-    fell_at = run_info.get("fell_at_s")
-    walk = signals
-    if fell_at is not None and t.size:
-        keep = max(2, int(np.searchsorted(t, fell_at, side="right")))
-        walk = {k: v[:keep] for k, v in signals.items()}
-    tw = walk["time"]
-    out.update(gait_statistics(tw, walk["contact"], settle_time))
-    out["settle_time_s"] = settle_time
-    out["metrics_window_s"] = [float(tw[steady_start(tw, settle_time)]), float(tw[-1])] if tw.size else None
-    out["metrics_until_fall"] = fell_at is not None
-    if joint_names is not None and "total_mass_kg" in run_info:
-        out.update(locomotion_metrics(walk, joint_names, run_info["total_mass_kg"], gravity, settle_time,
-                                      out["stride_frequency_hz"]))
-    out.update(run_info)
-    out.setdefault("fall_direction", None)  # (the simulation gives it, from the tipping motion)
-    if run_info.get("fell_at_s") is not None:
-        out.update(figures_to_fall(signals, run_info["fell_at_s"]))
-    out = Summary(out)
-    wall = run_info.get("wall_time_s")
-    if wall:
-        out["real_time_factor"] = duration / wall
-    return out

@@ -401,7 +401,7 @@ def block_peak(time: np.ndarray, series: np.ndarray, window: float) -> np.ndarra
 
 
 def figures_to_fall(signals: dict[str, np.ndarray], fell_at: float) -> dict:
-    """The headline figures of the walk up to the fall at ``fell_at`` (s, :func:`legsim.result.fall_time`).
+    """The headline figures of the walk up to the fall at ``fell_at`` (s, :func:`legsim.analysis.summary.fall_time`).
 
     What follows a fall (the robot collapsing and crawling on its knees over MuJoCo's
     soft contacts) is not the gait's performance, and does not converge in the step as

@@ -59,12 +59,17 @@ import numpy as np
 from numba import njit
 
 from legsim.physics.native import call_box_qp, functions
-from legsim.physics.soil import (LAW_BEKKER, LAW_RFT, LAWS, PRM_COLUMNS, SoilParams, rut_depth, step_force_flat,
-                                 to_world)
+from legsim.physics.soil import (LAW_BEKKER, LAW_PAPER, LAW_RFT, LAWS, P_BK_AREA, P_H, P_KX, P_KY, P_LAW, P_MU,
+                                 P_NHI, P_NLO, P_THETA, P_THI, P_TLO, PRM_COLUMNS, SoilParams, rut_depth,
+                                 step_force_flat, to_world)
 
 __all__ = ["SoilContact", "SoilBuffers", "soil_buffers", "soil_row", "copy_frames", "box_qp", "box_qp_kernel", "begin_step", "check_step",
            "coupled_setup", "set_trial", "coupled_finish", "accept_step", "bounds_hold", "clamp_to_bounds",
-           "applied_velocity", "rows_velocity", "box_qp_solve", "coupled_setup_entry", "write_ctrl", "ACCEPT", "RESTEP", "COUPLED", "RTOL", "ATOL", "SLIDE_TOL", "MAX_ITERATIONS", "MAX_COUPLED_SOLVES", "COUPLED_PROBE"]
+           "applied_velocity", "rows_velocity", "box_qp_solve", "coupled_setup_entry", "write_ctrl", "ACCEPT", "RESTEP", "COUPLED", "C_EXACT", "C_INEXACT", "C_IMPULSE", "C_PROBES", "C_SOLVES", "RTOL", "ATOL", "SLIDE_TOL", "MAX_ITERATIONS", "MAX_COUPLED_SOLVES", "COUPLED_PROBE"]
+
+#: columns of ``SoilBuffers.count``: the last step exact (1/0), inexact steps, unresolved impulse
+#: (N s), the coupled solve's trial steps, coupled solves in this step
+C_EXACT, C_INEXACT, C_IMPULSE, C_PROBES, C_SOLVES = range(5)
 
 #: relative tolerance of the acted force against the law
 RTOL = 1e-6
@@ -95,15 +100,16 @@ def _rows_kernel(pos, vel, force, contact, anchor, damping, sliding, lock, locke
     """The actuator rows (s, g) reproducing the law evaluated at ``vel``; sliding feet are left to the caller.
 
     The paper's law is affine in the velocity, so its rows are exact whatever ``vel``. A
-    nonlinear law (``prm[i, 12] != 0``) gets its tangent at ``vel``: ``g = c + theta h K_t``
+    nonlinear law (``prm[i, P_LAW] != LAW_PAPER``) gets its tangent at ``vel``: ``g = c + theta h K_t``
     with ``K_t`` the stiffness of its position part there, ``s = f(vel) + g vel``, so that
     ``s - g v`` is the law to first order about ``vel`` (a Newton step of the re-steps).
     """
     n = contact.shape[0]
     for i in range(n):
-        kx, ky = prm[i, 0], prm[i, 2]
-        tlo, thi, nlo, nhi, h, th = prm[i, 6], prm[i, 7], prm[i, 8], prm[i, 9], prm[i, 10], prm[i, 11]
-        linear = prm[i, 12] == 0.0
+        kx, ky = prm[i, P_KX], prm[i, P_KY]
+        tlo, thi, nlo, nhi = prm[i, P_TLO], prm[i, P_THI], prm[i, P_NLO], prm[i, P_NHI]
+        h, th = prm[i, P_H], prm[i, P_THETA]
+        linear = prm[i, P_LAW] == LAW_PAPER
         j = 3 * i
         used[i] = contact[i]
         if not contact[i]:
@@ -189,7 +195,7 @@ def _foot_matches(acted, law, locked, j, on_cone, honour_locks):
 def _in_bounds(acted, j, prm):
     """Foot j // 3's acted force obeys every saturation and the cone (to RTOL / ATOL)."""
     i = j // 3
-    mu, tlo, thi, nlo, nhi = prm[i, 5], prm[i, 6], prm[i, 7], prm[i, 8], prm[i, 9]
+    mu, tlo, thi, nlo, nhi = prm[i, P_MU], prm[i, P_TLO], prm[i, P_THI], prm[i, P_NLO], prm[i, P_NHI]
     fx, fy, fz = acted[j], acted[j + 1], acted[j + 2]
     if fz < nlo or fz > nhi or fx < tlo or fx > thi or fy < tlo or fy > thi:
         return False
@@ -281,7 +287,7 @@ def _accept_kernel(pos, vel, stored, was, free, prm, deep, ruts, frames, s, g, l
     when exact); slip is updated in place.
     """
     n = was.shape[0]
-    h, th = prm[0, 10], prm[0, 11]
+    h, th = prm[0, P_H], prm[0, P_THETA]
     force = s - g * vel
     anchor, sliding, nxt = law[2], law[4], law[5].copy()
     if free.any():
@@ -547,7 +553,7 @@ def write_sliding_rows(b, vel, force, anchor, damping, sliding):
     for i in range(sliding.shape[0]):
         if not sliding[i]:
             continue
-        kx, h, th = b.prm[i, 0], b.prm[i, 10], b.prm[i, 11]
+        kx, h, th = b.prm[i, P_KX], b.prm[i, P_H], b.prm[i, P_THETA]
         j = 3 * i
         tx = -kx * (pos[j] - anchor[2 * i]) - (damping[j] + th * h * kx) * vel[j]
         ty = -kx * (pos[j + 1] - anchor[2 * i + 1]) - (damping[j + 1] + th * h * kx) * vel[j + 1]
@@ -580,7 +586,7 @@ def begin_step(b, length, vel0, ctrl):
     """After ``mj_step1``: read the feet (``length`` (3 n,)), clear this step's memory, write the first guess."""
     b.pos[:] = _begin_kernel(length, b.free, b.seen_in, b.seen_out, b.locked, b.seen_sat, b.seen_lin, b.seen_bad)
     b.hist_n[:] = 0
-    b.count[4] = 0.0
+    b.count[C_SOLVES] = 0.0
     apply_law(b, vel0.copy(), ctrl)
 
 
@@ -593,11 +599,11 @@ def check_step(b, vel, ctrl, max_solves):
     """After ``mj_step2``: is the step the law? ACCEPT; else the rows for another try (RESTEP),
     or COUPLED: cycling rows to solve with :func:`coupled_setup` (at most ``max_solves`` times
     per step; then a cycling row keeps its bound)."""
-    may_lock = b.count[4] >= max_solves
+    may_lock = b.count[C_SOLVES] >= max_solves
     ok, acted, law, cycling = _retry_kernel(b.pos, vel, b.stored, b.was, b.free, b.prm, b.deep, b.ruts, b.frames, b.s, b.g, b.used, b.locked,
                                             b.lock, b.seen_sat, b.seen_lin, b.seen_bad, b.seen_in, b.seen_out,
                                             b.slide_rows, may_lock)
-    if b.prm[:, 5].max() >= 0.0:  # the secant history of the sliding feet
+    if b.prm[:, P_MU].max() >= 0.0:  # the secant history of the sliding feet
         for i in range(b.used.shape[0]):
             j = 3 * i
             if law[4][i] and b.slide_rows[i] and b.slide_c[i] > 0.0:
@@ -641,17 +647,17 @@ def coupled_setup(b, vel, ctrl):
             rows[k] = j
             k += 1
     apply_law(b, vel, ctrl)
-    h, th = b.prm[0, 10], b.prm[0, 11]
+    h, th = b.prm[0, P_H], b.prm[0, P_THETA]
     sigma, gamma, lo, hi = np.empty(k), np.empty(k), np.empty(k), np.empty(k)
     forces = np.empty((k + 1, k))
     for r in range(k):
         j = rows[r]
         axis, i = j % 3, j // 3
         if axis == 2:
-            stiff, ref, lo[r], hi[r] = b.prm[i, 2], 0.0, b.prm[i, 8], b.prm[i, 9]
+            stiff, ref, lo[r], hi[r] = b.prm[i, P_KY], 0.0, b.prm[i, P_NLO], b.prm[i, P_NHI]
         else:
-            stiff, ref, lo[r], hi[r] = b.prm[i, 0], anchor[2 * i + axis], b.prm[i, 6], b.prm[i, 7]
-        if b.prm[i, 12] == 0.0:
+            stiff, ref, lo[r], hi[r] = b.prm[i, P_KX], anchor[2 * i + axis], b.prm[i, P_TLO], b.prm[i, P_THI]
+        if b.prm[i, P_LAW] == LAW_PAPER:
             sigma[r] = -stiff * (b.pos[j] - ref)
             gamma[r] = damping[j] + th * h * stiff
         else:  # a nonlinear law: its tangent at vel (see _rows_kernel), kept above zero for the QP
@@ -661,7 +667,7 @@ def coupled_setup(b, vel, ctrl):
         forces[:, r] = start if math.isfinite(start) else 0.0
     for r in range(k):
         forces[r + 1, r] += COUPLED_PROBE
-    b.count[4] += 1.0
+    b.count[C_SOLVES] += 1.0
     return rows, sigma, gamma, lo, hi, forces
 
 
@@ -672,7 +678,7 @@ def set_trial(b, rows, forces, ctrl):
         b.s[rows[r]] = forces[r]
         b.g[rows[r]] = 0.0
     write_ctrl(b, ctrl)
-    b.count[3] += 1.0
+    b.count[C_PROBES] += 1.0
 
 
 @njit(cache=True)
@@ -732,7 +738,7 @@ def clamp_to_bounds(b, vel, margin, ctrl):
         j = 3 * i
         if not b.used[i]:
             continue
-        mu, tlo, thi, nlo, nhi = b.prm[i, 5], b.prm[i, 6], b.prm[i, 7], b.prm[i, 8], b.prm[i, 9]
+        mu, tlo, thi, nlo, nhi = b.prm[i, P_MU], b.prm[i, P_TLO], b.prm[i, P_THI], b.prm[i, P_NLO], b.prm[i, P_NHI]
         fz = min(max(acted[j + 2], nlo), nhi)
         fx = min(max(acted[j], tlo), thi)
         fy = min(max(acted[j + 1], tlo), thi)
@@ -761,19 +767,19 @@ def accept_step(b, vel):
     b.was[:] = inside
     b.deep[:] = law[8]
     for i in range(inside.shape[0]):  # held free but entering: it enters afresh, so into any rut there
-        code = b.prm[i, 12]
+        code = b.prm[i, P_LAW]
         if b.free[i] and inside[i] and (code == LAW_BEKKER or code == LAW_RFT):
             x, y, z = to_world(b.frames, i, nxt[2 * i], nxt[2 * i + 1], 0.0)
-            b.deep[i] = rut_depth(b.ruts, x, y, z, math.sqrt(b.prm[i, 13] / math.pi))
+            b.deep[i] = rut_depth(b.ruts, x, y, z, math.sqrt(b.prm[i, P_BK_AREA] / math.pi))
     b.velocity[:] = vel
     b.contact[:] = law[1]
     b.anchor[:] = law[2]
     b.damping[:] = law[3]
     b.sliding[:] = law[4]
-    b.count[0] = 1.0 if exact else 0.0
+    b.count[C_EXACT] = 1.0 if exact else 0.0
     if not exact:
-        b.count[1] += 1.0
-        b.count[2] += unresolved * b.prm[0, 10]
+        b.count[C_INEXACT] += 1.0
+        b.count[C_IMPULSE] += unresolved * b.prm[0, P_H]
 
 
 @njit(cache=True, nogil=True)
@@ -851,10 +857,10 @@ class SoilContact:
     contact = property(lambda self: self.buffers.contact)
     sliding = property(lambda self: self.buffers.sliding)
     slip = property(lambda self: self.buffers.slip)
-    exact = property(lambda self: bool(self.buffers.count[0]))
-    inexact_steps = property(lambda self: int(self.buffers.count[1]))
-    unresolved_impulse = property(lambda self: float(self.buffers.count[2]))
-    probe_steps = property(lambda self: int(self.buffers.count[3]))
+    exact = property(lambda self: bool(self.buffers.count[C_EXACT]))
+    inexact_steps = property(lambda self: int(self.buffers.count[C_INEXACT]))
+    unresolved_impulse = property(lambda self: float(self.buffers.count[C_IMPULSE]))
+    probe_steps = property(lambda self: int(self.buffers.count[C_PROBES]))
 
     def begin(self) -> None:
         """Read the feet after ``mj_step1`` and write the first guess of the step's rows."""

@@ -20,6 +20,7 @@ controllers and soil carry on, so a run in parts is the run in one call bit for 
 from __future__ import annotations
 
 import math
+from collections import namedtuple
 from dataclasses import dataclass
 from typing import NamedTuple
 
@@ -29,6 +30,7 @@ from numba import njit
 
 from legsim.physics.contact import (
     ACCEPT,
+    C_EXACT,
     COUPLED,
     MAX_ITERATIONS,
     SoilBuffers,
@@ -49,13 +51,14 @@ from legsim.gaits.cpg_kernel import OUT_OF_REACH as CPG_OUT_OF_REACH
 from legsim.gaits.cpg_kernel import CPGState, CPGTables, cpg_step
 from legsim.physics.native import Native, call_apply_ft, call_model_data, call_state, constraint_count
 from legsim.physics.soil import spring_energy_kernel
+from legsim.result import RECORDED, SIGNALS
 from legsim.physics.regions import choose_soils
 from legsim.robots.terrain import mean_clearance, place_frames
 
-__all__ = ["MjViews", "EngineSettings", "EngineState", "engine_state", "Recording", "recording", "run_engine",
+__all__ = ["MjViews", "EngineSettings", "EngineState", "engine_state", "Recording", "recording", "ACCUMULATORS", "run_engine",
            "EngineOutcome", "DONE", "DIVERGED_RESET", "DIVERGED_SPEED", "DIVERGED_ENERGY", "OUT_OF_REACH", "PAUSED",
            "SOURCE_TABLE", "SOURCE_CPG", "K_STEP", "K_SAMPLES", "K_LAST_SAMPLE", "K_RESTEPS", "K_UNRESOLVED",
-           "K_FELL"]
+           "K_FELL", "K_FAST", "K_MODE", "S_BLOCK", "S_WORK", "S_ENERGY0", "S_WORST", "S_FELL"]
 
 #: outcome codes of :func:`run_engine`: the run's end, a divergence, a CPG foot target out of
 #: reach (its details in the CPG state), or stopped at the step asked for (to be continued)
@@ -185,6 +188,9 @@ class EngineSettings(NamedTuple):
     kd_fast: np.ndarray
 
 
+#: :attr:`Recording.scalars` columns: steps in the current peak-torque block, the joints' work
+#: so far (J), the energy at the start (J, NaN before), the worst energy created (J), the fall's step (-1)
+S_BLOCK, S_WORK, S_ENERGY0, S_WORST, S_FELL = range(5)
 #: where the engine's references come from (:attr:`EngineSettings.source`)
 SOURCE_TABLE, SOURCE_CPG = 0, 1
 #: :class:`EngineState` counters
@@ -216,60 +222,28 @@ def engine_state(n_steps: int, n_joints: int, nv: int) -> EngineState:
     return EngineState(counters, z.copy(), z.copy(), z.copy(), z.copy(), np.zeros(nv))
 
 
-class Recording(NamedTuple):
-    """The run's signals, one row per sample (see :data:`legsim.result.SIGNALS`), and the accumulators."""
+#: the recording's accumulators over the current interval / block, and its scalars: acc_impulse
+#: (3 L), acc_torque, acc_block, acc_peak, acc_work (J), scalars (the S_* columns)
+ACCUMULATORS = ("acc_impulse", "acc_torque", "acc_block", "acc_peak", "acc_work", "scalars")
 
-    states: np.ndarray
-    refs: np.ndarray
-    time: np.ndarray
-    base_pos: np.ndarray
-    base_quat: np.ndarray
-    com_pos: np.ndarray
-    trunk_height: np.ndarray
-    joint_angle: np.ndarray
-    joint_velocity: np.ndarray
-    spine_angle: np.ndarray
-    foot_pos: np.ndarray
-    hip_pos: np.ndarray
-    foot_vel: np.ndarray
-    foot_force: np.ndarray
-    foot_force_step: np.ndarray
-    foot_step_vel: np.ndarray
-    soil_anchor: np.ndarray
-    soil_damping: np.ndarray
-    contact: np.ndarray
-    soil_exact: np.ndarray
-    sliding: np.ndarray
-    slip: np.ndarray
-    joint_torque: np.ndarray
-    joint_torque_peak: np.ndarray
-    joint_power: np.ndarray
-    soil_region: np.ndarray
-    # accumulators over the current interval / block, and scalars:
-    # acc_impulse (3 L), acc_torque, acc_block, acc_peak, acc_work (J), scalars
-    # [block steps, work total, energy at start, worst energy created, fell step (-1)]
-    acc_impulse: np.ndarray
-    acc_torque: np.ndarray
-    acc_block: np.ndarray
-    acc_peak: np.ndarray
-    acc_work: np.ndarray
-    scalars: np.ndarray
+Recording = namedtuple("Recording", ("states", *RECORDED, *ACCUMULATORS))
+Recording.__doc__ = """The run's signals, one row per sample: ``states`` (n, nstate) the recorded MuJoCo
+integration states, then every signal of :data:`legsim.result.RECORDED` (their shapes and units in
+:data:`legsim.result.SIGNALS`), then the :data:`ACCUMULATORS`."""
 
 
 def recording(n_rec: int, nstate: int, n_legs: int, n_joints: int, n_spine: int) -> Recording:
-    """Zeroed signals for ``n_rec`` samples."""
-    L, J = n_legs, n_joints
+    """Zeroed signals for ``n_rec`` samples (``soil_exact`` True), shaped from :data:`legsim.result.SIGNALS`."""
+    sizes = {"n": n_rec, "L": n_legs, "J": n_joints, "S": n_spine}
+    arrays = {"states": np.zeros((n_rec, nstate))}
+    for name in RECORDED:
+        sig = SIGNALS[name]
+        arrays[name] = np.zeros(tuple(sizes.get(x, x) for x in sig.dims), dtype=np.dtype(sig.dtype))
+    arrays["soil_exact"][:] = True
     z = np.zeros
-    return Recording(
-        states=z((n_rec, nstate)), refs=z((n_rec, J)), time=z(n_rec), base_pos=z((n_rec, 3)),
-        base_quat=z((n_rec, 4)), com_pos=z((n_rec, 3)), trunk_height=z(n_rec), joint_angle=z((n_rec, J)),
-        joint_velocity=z((n_rec, J)), spine_angle=z((n_rec, n_spine)), foot_pos=z((n_rec, L, 3)),
-        hip_pos=z((n_rec, L, 3)), foot_vel=z((n_rec, L, 3)), foot_force=z((n_rec, L, 3)),
-        foot_force_step=z((n_rec, L, 3)), foot_step_vel=z((n_rec, L, 3)), soil_anchor=z((n_rec, L, 2)),
-        soil_damping=z((n_rec, L, 3)), contact=z((n_rec, L), dtype=np.bool_), soil_exact=np.ones(n_rec, np.bool_),
-        sliding=z((n_rec, L), dtype=np.bool_), slip=z((n_rec, L)), joint_torque=z((n_rec, J)),
-        joint_torque_peak=z((n_rec, J)), joint_power=z((n_rec, J)), soil_region=z((n_rec, L), dtype=np.int64), acc_impulse=z(3 * L), acc_torque=z(J),
-        acc_block=z(J), acc_peak=z(J), acc_work=z(J), scalars=np.array([0.0, 0.0, math.nan, 0.0, -1.0]))
+    arrays.update(acc_impulse=z(3 * n_legs), acc_torque=z(n_joints), acc_block=z(n_joints), acc_peak=z(n_joints),
+                  acc_work=z(n_joints), scalars=np.array([0.0, 0.0, math.nan, 0.0, -1.0]))
+    return Recording(**arrays)
 
 
 @dataclass
@@ -291,7 +265,7 @@ class EngineOutcome:
 def _record_kinematics(v, c, r, i, saved, qref):
     """Sample i: the state and kinematics after ``mj_step1`` (the start of its interval)."""
     r.states[i] = saved
-    r.refs[i] = qref
+    r.joint_ref[i] = qref
     r.time[i] = saved[0]
     b0 = c.blocks[0]
     r.base_pos[i] = v.xpos[b0]
@@ -338,7 +312,7 @@ def _record_first_step(b, r, i, n_legs):
         r.soil_anchor[i, leg, 1] = b.anchor[2 * leg + 1]
         r.contact[i, leg] = b.contact[leg]
         r.sliding[i, leg] = b.sliding[leg]
-    r.soil_exact[i] = b.count[0] != 0.0
+    r.soil_exact[i] = b.count[C_EXACT] != 0.0
 
 
 @njit(cache=True, nogil=True)
@@ -353,12 +327,12 @@ def _record_add(b, r, torque, work, window, v, c):
         r.acc_impulse[:] += b.force
     r.acc_torque[:] += torque
     r.acc_block[:] += torque
-    r.scalars[0] += 1.0
-    if r.scalars[0] == window:  # a peak-torque block is complete: its mean counts
+    r.scalars[S_BLOCK] += 1.0
+    if r.scalars[S_BLOCK] == window:  # a peak-torque block is complete: its mean counts
         for j in range(torque.shape[0]):
             r.acc_peak[j] = max(r.acc_peak[j], abs(r.acc_block[j]) / window)
         r.acc_block[:] = 0.0
-        r.scalars[0] = 0.0
+        r.scalars[S_BLOCK] = 0.0
     r.acc_work[:] += work
 
 
@@ -536,16 +510,16 @@ def engine_loop(nat, v, c, b, r, es, qref, dqref, ref_base, stop, cpg_t, cpg_s):
         if fell < 0:  # at every step: the run's end must not jump with a check interval
             if _clearance(v, c) < c.min_height or v.xmat[c.blocks[0], 8] < c.cos_max_tilt:
                 fell = k
-                r.scalars[4] = k
+                r.scalars[S_FELL] = k
                 stop_at = min(last_sample, k + c.stop_after)  # (before the fall, the run's last step)
                 last_sample = min(last_sample, -(-stop_at // every) * every)
         if k % c.check_every == 0:
             if c.energy_on:
                 e = _energy(nat, v, b)
-                if math.isnan(r.scalars[2]):
-                    r.scalars[2] = e
-                created = e - r.scalars[2] - r.scalars[1]
-                r.scalars[3] = max(r.scalars[3], created)
+                if math.isnan(r.scalars[S_ENERGY0]):
+                    r.scalars[S_ENERGY0] = e
+                created = e - r.scalars[S_ENERGY0] - r.scalars[S_WORK]
+                r.scalars[S_WORST] = max(r.scalars[S_WORST], created)
                 if created > c.energy_threshold:
                     _stop(es, k, min(n_rec, k // every), last_sample, resteps, unresolved, fell, fast_steps, fast)
                     return DIVERGED_ENERGY, created
@@ -611,9 +585,9 @@ def engine_loop(nat, v, c, b, r, es, qref, dqref, ref_base, stop, cpg_t, cpg_s):
         for j in range(nj):
             work[j] = torque[j] * (v.qpos[c.jq[j]] - q0[j])
             total += work[j]
-        r.scalars[1] += total
+        r.scalars[S_WORK] += total
         if c.pushes:  # a hook's pushes are work done too
-            r.scalars[1] += _push_power(nat, v, es) * c.dt
+            r.scalars[S_WORK] += _push_power(nat, v, es) * c.dt
         if recorded and c.soil_on:
             _record_first_step(b, r, n_rec - 1, c.n_legs)
             for leg in range(c.n_legs):
@@ -675,5 +649,5 @@ def run_engine(native: Native, d: mujoco.MjData, settings: EngineSettings, soil:
     fell = int(cnt[K_FELL])
     return EngineOutcome(code=int(code), step=int(cnt[K_STEP]), n_samples=int(cnt[K_SAMPLES]),
                          fell_step=None if fell < 0 else fell, resteps=int(cnt[K_RESTEPS]),
-                         unresolved_steps=int(cnt[K_UNRESOLVED]), energy_created=float(rec.scalars[3]),
+                         unresolved_steps=int(cnt[K_UNRESOLVED]), energy_created=float(rec.scalars[S_WORST]),
                          detail=float(detail))

@@ -39,12 +39,15 @@ from legsim.gaits.base import Gait
 from legsim.gaits.cpg import commanded_parts, commanded_pattern
 from legsim.gaits.registry import make_gait
 from legsim.physics import run as core
-from legsim.physics.engine import K_FAST, PAUSED, SOURCE_CPG, SOURCE_TABLE, recording
+from legsim.physics.contact import C_IMPULSE, C_INEXACT, C_PROBES
+from legsim.physics.engine import (K_FAST, K_FELL, K_RESTEPS, K_SAMPLES, K_UNRESOLVED, PAUSED, S_ENERGY0, S_WORK,
+                                   S_WORST, SOURCE_CPG, SOURCE_TABLE, recording)
 from legsim.physics.resolution import soil_resolution
 from legsim.physics.run import (FULL_WARNINGS, HINT, INSTABILITY_WARNINGS, MAX_SPEED, SOLVE_WARNINGS, STATE_SPEC,
                                 UNRESOLVED_SHARE, frame_sites, mujoco_warnings)
 from legsim.physics.soil import SoilParams
-from legsim.result import PEAK_WINDOW, Result, fall_time, pattern_errors, schedule_parts, summarize
+from legsim.analysis.summary import fall_time, pattern_errors, schedule_parts, summarize
+from legsim.result import PEAK_WINDOW, RECORDED, Result
 from legsim.robots.model import RobotModel, build_model, model_key
 from legsim.robots.terrain import place_frames
 
@@ -53,11 +56,6 @@ __all__ = ["simulate", "Simulation", "initial_state", "PEAK_WINDOW", "UNRESOLVED
 
 _STATE = STATE_SPEC
 _CHUNK = 2048  # gait references are evaluated this many steps at a time
-#: the signals the engine records during the run
-_RECORDED = ("time", "base_pos", "base_quat", "com_pos", "trunk_height", "joint_angle", "joint_velocity", "spine_angle",
-             "foot_pos", "hip_pos", "foot_vel", "foot_force", "foot_force_step", "foot_step_vel", "soil_anchor",
-             "soil_damping", "contact", "soil_exact", "sliding", "slip", "joint_torque", "joint_torque_peak",
-             "joint_power")
 
 
 def initial_state(robot: RobotModel, gait: Gait, clearance: float) -> mujoco.MjData:
@@ -116,15 +114,15 @@ class _Outcome:
 
     @property
     def all_resteps(self) -> int:
-        return self.resteps + (0 if self.buffers is None else int(self.buffers.count[3]))
+        return self.resteps + (0 if self.buffers is None else int(self.buffers.count[C_PROBES]))
 
     @property
     def inexact_steps(self) -> int:
-        return 0 if self.buffers is None else int(self.buffers.count[1])
+        return 0 if self.buffers is None else int(self.buffers.count[C_INEXACT])
 
     @property
     def unresolved_impulse(self) -> float:
-        return 0.0 if self.buffers is None else float(self.buffers.count[2])
+        return 0.0 if self.buffers is None else float(self.buffers.count[C_IMPULSE])
 
 
 class Simulation:
@@ -190,14 +188,13 @@ class Simulation:
         n = outcome.n_samples
         if rec is None:
             rec = recording(0, nstate, robot.n_legs, robot.n_joints, len(robot.spine_qpos))
-        signals = {name: getattr(rec, name)[:n] for name in _RECORDED}
+        signals = {name: getattr(rec, name)[:n] for name in RECORDED}
         signals["foot_penetration"] = np.maximum(0.0, -signals["foot_pos"][..., 2])
-        signals["joint_ref"] = rec.refs[:n]
         states = rec.states[:n]
         if not robot.has_ground:  # no soil actuators to read them from: the feet's velocities from the states
             signals["foot_vel"] = foot_velocities(robot, states)
-        if self._table_has_regions():
-            signals["soil_region"] = rec.soil_region[:n]
+        if not self._table_has_regions():
+            del signals["soil_region"]
         if len(robot.soil_frames):
             signals.update(soil_frames(robot, states))
             signals["foot_penetration"] = frame_penetration(signals["foot_pos"], signals["soil_frame_origin"],
@@ -351,26 +348,26 @@ class Simulation:
                 progress.close()
         k = run.step
         cnt = run.state.counters
-        fell_step = int(cnt[5])
+        fell_step = int(cnt[K_FELL])
         fell_at = None if fell_step < 0 else round(fell_step * dt, 9)
         if out is not None and error is None:
             error = core.outcome_error(run, out)
         stopped = error is not None or out is None or out.code == PAUSED
-        n_samples = min(int(cnt[1]), k // every) if stopped else int(cnt[1])
-        worst = float(run.rec.scalars[3])
+        n_samples = min(int(cnt[K_SAMPLES]), k // every) if stopped else int(cnt[K_SAMPLES])
+        worst = float(run.rec.scalars[S_WORST])
         if not stopped:
             mujoco.mj_step1(self.robot.model, d)  # the state after the last interval, for the final checks
             if not np.isfinite(d.qvel).all() or np.abs(d.qvel).max() > MAX_SPEED:
                 error = SimulationDiverged(d.time, "velocities exceeded 1e3 (m/s or rad/s) at the end of the run",
                                            HINT)
-            elif run.energy.enabled and math.isfinite(run.rec.scalars[2]):
-                worst = max(worst, run.energy.energy() - run.rec.scalars[2] - run.rec.scalars[1])
+            elif run.energy.enabled and math.isfinite(run.rec.scalars[S_ENERGY0]):
+                worst = max(worst, run.energy.energy() - run.rec.scalars[S_ENERGY0] - run.rec.scalars[S_WORK])
         integrator = self.config.simulation.integrator
         if integrator == "auto":
             steps = {"implicitfast": int(cnt[K_FAST]), "discrete": k - int(cnt[K_FAST])}
         else:
             steps = {integrator: k}
-        outcome = _Outcome(n_samples, fell_at, error, int(cnt[4]), int(cnt[3]), worst,
+        outcome = _Outcome(n_samples, fell_at, error, int(cnt[K_UNRESOLVED]), int(cnt[K_RESTEPS]), worst,
                            run.buffers if self.robot.has_ground else None, steps)
         return outcome, run.rec
 

@@ -51,7 +51,7 @@ import numpy as np
 from numba import njit
 
 __all__ = [
-    "LAWS", "LAW_PAPER", "LAW_HUNT_CROSSLEY", "LAW_BEKKER", "PRM_COLUMNS", "hunt_crossley_alpha", "hunt_crossley_normal",
+    "LAWS", "LAW_PAPER", "LAW_HUNT_CROSSLEY", "LAW_BEKKER", "PRM_COLUMNS", "P_KX", "P_BX", "P_KY", "P_BY", "P_M", "P_MU", "P_TLO", "P_THI", "P_NLO", "P_NHI", "P_H", "P_THETA", "P_LAW", "P_HC_K", "P_HC_N", "P_HC_ALPHA", "P_BK_AREA", "P_BK_KB", "P_BK_N", "P_BK_K0", "P_BK_AU", "P_BK_AC", "P_BK_TANPHI", "P_BK_MODULUS", "P_RFT_AREA", "P_RFT_ZETA", "P_RFT_A0", "P_RFT_A1", "P_RFT_C0", "P_RFT_SPEED", "P_RFT_KU", "hunt_crossley_alpha", "hunt_crossley_normal",
     "bekker_pressure", "bekker_normal", "unloading_stiffness", "janosi_shear", "rut_depth",
     "LAW_RFT", "RFT_GENERIC", "rft_alpha", "rft_plate", "to_world",
     "SoilParams", "SoilState", "step_force_kernel", "step_force_flat", "spring_energy_kernel", "in_contact", "update_anchor", "soil_terms", "soil_force", "saturate",
@@ -110,8 +110,17 @@ def rft_plate(depth: float, deepest: float, velocity, area: float, zeta: float, 
         fz, deep = area * (zeta * deepest - ku * (deepest - z)), deepest
     drag = area * zeta * c0 * z / q
     return np.array([-drag * vx, -drag * vy, max(fz, 0.0)]), deep
-#: columns of a soil's row in the kernels (:func:`legsim.physics.contact.soil_row`)
+#: columns of a soil's row in the kernels (:func:`legsim.physics.contact.soil_row`): the paper
+#: law's constants, the bounds, the step and evaluation point, the law, then the law's own constants
 PRM_COLUMNS = 21
+P_KX, P_BX, P_KY, P_BY, P_M, P_MU, P_TLO, P_THI, P_NLO, P_NHI, P_H, P_THETA, P_LAW = range(13)
+#: Hunt-Crossley: k (N/m^n), n, alpha (s/m)
+P_HC_K, P_HC_N, P_HC_ALPHA = 13, 14, 15
+#: Bekker: plate area (m^2), k_c / b + k_phi, n, k_0, A_u, area times cohesion (N), tan(phi), shear modulus K (m)
+P_BK_AREA, P_BK_KB, P_BK_N, P_BK_K0, P_BK_AU, P_BK_AC, P_BK_TANPHI, P_BK_MODULUS = range(13, 21)
+#: RFT: plate area (m^2), zeta (N/m^3), alpha_z = a0 + a1 sin g, alpha_x = c0 cos g, the drag's speed (m/s),
+#: the unloading stiffness (N/m^3)
+P_RFT_AREA, P_RFT_ZETA, P_RFT_A0, P_RFT_A1, P_RFT_C0, P_RFT_SPEED, P_RFT_KU = range(13, 20)
 
 
 def hunt_crossley_alpha(restitution: float, impact_velocity: float) -> float:
@@ -647,17 +656,17 @@ def _normal_law(law, prm, i, d_end, d_start, deepest):
     stiffness of that part, N/m; the deepest sinkage after, m; its own damping coefficient, N s/m,
     evaluated at the start depth ``d_start`` as the paper's damper)."""
     if law == LAW_HUNT_CROSSLEY:
-        k, n, alpha = prm[i, 13], prm[i, 14], prm[i, 15]
+        k, n, alpha = prm[i, P_HC_K], prm[i, P_HC_N], prm[i, P_HC_ALPHA]
         ds = d_start if d_start > 0.0 else 0.0
         c = k * alpha * ds**n
         if d_end <= 0.0:
             return 0.0, 0.0, 0.0, c
         return k * d_end**n, n * k * d_end ** (n - 1.0), 0.0, c
-    area, kb, n = prm[i, 13], prm[i, 14], prm[i, 15]
+    area, kb, n = prm[i, P_BK_AREA], prm[i, P_BK_KB], prm[i, P_BK_N]
     z = d_end if d_end > 0.0 else 0.0
     if z >= deepest:
         return area * kb * z**n, (n * area * kb * z ** (n - 1.0) if z > 0.0 else 0.0), z, 0.0
-    ku = unloading_stiffness(deepest, kb, n, prm[i, 16], prm[i, 17])
+    ku = unloading_stiffness(deepest, kb, n, prm[i, P_BK_K0], prm[i, P_BK_AU])
     f = area * (kb * deepest**n - ku * (deepest - z))
     if f <= 0.0:
         return 0.0, 0.0, deepest, 0.0
@@ -668,7 +677,8 @@ def _normal_law(law, prm, i, d_end, d_start, deepest):
 def _rft_kernel(prm, i, d_end, deepest, vx, vy, vz):
     """:func:`rft_plate` of soil row i, with its slopes for the Newton rows: (fx, fy, fz, dfz/dd,
     -dfx/dvx, -dfy/dvy, -dfz/dvz, deepest after)."""
-    area, zeta, a0, a1, c0, speed, ku = prm[i, 13], prm[i, 14], prm[i, 15], prm[i, 16], prm[i, 17], prm[i, 18], prm[i, 19]
+    area, zeta, a0, a1, c0 = prm[i, P_RFT_AREA], prm[i, P_RFT_ZETA], prm[i, P_RFT_A0], prm[i, P_RFT_A1], prm[i, P_RFT_C0]
+    speed, ku = prm[i, P_RFT_SPEED], prm[i, P_RFT_KU]
     z = d_end if d_end > 0.0 else 0.0
     w = speed - vz
     vt = math.sqrt(vx * vx + vy * vy)
@@ -729,9 +739,10 @@ def step_force_flat(pos, vel, stored, was, free, prm, deep, ruts, frames):
     contact = np.zeros(n, dtype=np.bool_)
     sliding = np.zeros(n, dtype=np.bool_)
     for i in range(n):
-        kx, bx, ky, by, mexp, mu = prm[i, 0], prm[i, 1], prm[i, 2], prm[i, 3], prm[i, 4], prm[i, 5]
-        tlo, thi, nlo, nhi, h, th = prm[i, 6], prm[i, 7], prm[i, 8], prm[i, 9], prm[i, 10], prm[i, 11]
-        law = int(prm[i, 12])
+        kx, bx, ky, by, mexp, mu = prm[i, P_KX], prm[i, P_BX], prm[i, P_KY], prm[i, P_BY], prm[i, P_M], prm[i, P_MU]
+        tlo, thi, nlo, nhi = prm[i, P_TLO], prm[i, P_THI], prm[i, P_NLO], prm[i, P_NHI]
+        h, th = prm[i, P_H], prm[i, P_THETA]
+        law = int(prm[i, P_LAW])
         j = 3 * i
         px, py, pz = pos[j], pos[j + 1], pos[j + 2]
         vx, vy, vz = vel[j], vel[j + 1], vel[j + 2]
@@ -753,7 +764,7 @@ def step_force_flat(pos, vel, stored, was, free, prm, deep, ruts, frames):
                 ax, ay = px, py
             if law == LAW_BEKKER or law == LAW_RFT:  # into an earlier footprint: its rut
                 wx, wy, wz = to_world(frames, i, ax, ay, 0.0)
-                deepest = rut_depth(ruts, wx, wy, wz, math.sqrt(prm[i, 13] / math.pi))
+                deepest = rut_depth(ruts, wx, wy, wz, math.sqrt(prm[i, P_BK_AREA] / math.pi))
         if pz < 0.0:
             cz = by * (-pz) ** mexp
         else:
@@ -778,7 +789,7 @@ def step_force_flat(pos, vel, stored, was, free, prm, deep, ruts, frames):
             if law == LAW_BEKKER:  # Janosi-Hanamoto shear on the slip since touchdown
                 jx, jy = ex - ax, ey - ay
                 jm = math.sqrt(jx * jx + jy * jy)
-                area_c, tan_phi, modulus = prm[i, 18], prm[i, 19], prm[i, 20]
+                area_c, tan_phi, modulus = prm[i, P_BK_AC], prm[i, P_BK_TANPHI], prm[i, P_BK_MODULUS]
                 fnb = fz if fz > nlo else nlo
                 fnb = fnb if fnb < nhi else nhi
                 tau = area_c + (fnb if fnb > 0.0 else 0.0) * tan_phi
@@ -836,24 +847,24 @@ def spring_energy_kernel(pos, stored, was, prm, deep):
     for i in range(was.shape[0]):
         if not was[i]:
             continue
-        kx, ky, law = prm[i, 0], prm[i, 2], int(prm[i, 12])
+        kx, ky, law = prm[i, P_KX], prm[i, P_KY], int(prm[i, P_LAW])
         depth = max(0.0, -pos[3 * i + 2])
         dx, dy = pos[3 * i] - stored[2 * i], pos[3 * i + 1] - stored[2 * i + 1]
         if law == LAW_PAPER:
             e += 0.5 * ky * depth * depth + 0.5 * kx * (dx * dx + dy * dy)
         elif law == LAW_HUNT_CROSSLEY:
-            k, n = prm[i, 13], prm[i, 14]
+            k, n = prm[i, P_HC_K], prm[i, P_HC_N]
             e += k * depth ** (n + 1.0) / (n + 1.0) + 0.5 * kx * (dx * dx + dy * dy)
         elif law == LAW_RFT:
-            area, zeta, ku = prm[i, 13], prm[i, 14], prm[i, 19]
+            area, zeta, ku = prm[i, P_RFT_AREA], prm[i, P_RFT_ZETA], prm[i, P_RFT_KU]
             zmax = max(deep[i], depth)
             z0 = zmax - zeta * zmax / ku
             if depth > z0:
                 e += 0.5 * area * ku * (depth - z0) ** 2
         else:
-            area, kb, n = prm[i, 13], prm[i, 14], prm[i, 15]
+            area, kb, n = prm[i, P_BK_AREA], prm[i, P_BK_KB], prm[i, P_BK_N]
             zmax = max(deep[i], depth)
-            ku = unloading_stiffness(zmax, kb, n, prm[i, 16], prm[i, 17])
+            ku = unloading_stiffness(zmax, kb, n, prm[i, P_BK_K0], prm[i, P_BK_AU])
             fn = 0.0
             if ku > 0.0:
                 z0 = zmax - kb * zmax**n / ku
@@ -861,6 +872,6 @@ def spring_energy_kernel(pos, stored, was, prm, deep):
                     e += 0.5 * area * ku * (depth - z0) ** 2
                     fn = area * ku * (depth - z0)
             j = math.sqrt(dx * dx + dy * dy)
-            tau, modulus = prm[i, 18] + fn * prm[i, 19], prm[i, 20]
+            tau, modulus = prm[i, P_BK_AC] + fn * prm[i, P_BK_TANPHI], prm[i, P_BK_MODULUS]
             e += tau * (j - modulus * (1.0 - math.exp(-j / modulus)))
     return e

@@ -1,0 +1,63 @@
+"""Every entry point runs through the one run core: the same run gives the same status, message and
+figures from legsim.simulate, a run stepped in parts (the viewer's hook), a sweep point and the
+Gymnasium environment (residual actions of zero replay the configuration's gait)."""
+
+import numpy as np
+import pytest
+
+import legsim
+from legsim.config import config_to_toml
+from legsim.gym import QuadrupedEnv
+from legsim.studies.sweep import run_point
+
+FIGURES = ("status", "error", "fell_at_s", "diverged_at_s", "distance_m", "peak_joint_torque_Nm",
+           "contact_resteps", "energy_created_J")
+
+CASES = {
+    "a fall": ("examples/paper_quadruped_looptune.toml", ["simulation.duration=1"]),
+    "a divergence": ("examples/paper_quadruped.toml", [
+        "simulation.duration=0.4", "simulation.integrator=euler", "simulation.resolution_check=false",
+        "ground.soil.normal_stiffness=5e7", "ground.soil.tangential_stiffness=5e7"]),
+}
+
+
+def episode(cfg: legsim.Config) -> dict:
+    """The Gymnasium episode of zero residuals on the configuration's gait: its last step's info."""
+    env = QuadrupedEnv(cfg, action="residual", reset_noise=0.0, episode_time=cfg.simulation.duration,
+                       control_interval=cfg.simulation.record_interval)
+    env.reset(seed=0)
+    zero = np.zeros(env.robot.n_joints)
+    while True:
+        _, _, terminated, truncated, info = env.step(zero)
+        if terminated or truncated:
+            return info
+
+
+@pytest.mark.parametrize("case", CASES)
+def test_every_entry_point_gives_the_same_status_message_and_figures(case):
+    path, over = CASES[case]
+    cfg = legsim.load_config(path, ["simulation.progress=false", *over])
+    one = legsim.simulate(cfg).summary
+    parts = legsim.Simulation(cfg).run(hook=lambda d: True).summary  # (the live viewer's path)
+    point = run_point(config_to_toml(cfg), {})
+    assert one["status"] == {"a fall": "fell", "a divergence": "diverged"}[case]
+    for key in FIGURES:
+        assert parts[key] == one[key], key
+        assert point[key] == one[key], key
+    info = episode(cfg)
+    if case == "a divergence":
+        assert info["status"] == "diverged" and info["error"] == one["error"]
+    else:  # an episode ends at the fall; the run goes on for fall.stop_after
+        assert info["status"] == "fell" and info["time"] == pytest.approx(one["fell_at_s"], abs=0.01)
+
+
+def test_an_unresolved_soil_is_the_same_message_everywhere():
+    cfg = legsim.load_config("examples/paper_quadruped.toml",
+                             ["simulation.progress=false", "ground.soil.normal_stiffness=1e9"])
+    one = legsim.simulate(cfg).summary
+    assert one["status"] == "unresolved" and "normal_stiffness" in one["error"]
+    point = run_point(config_to_toml(cfg), {})
+    assert point["status"] == "unresolved" and point["error"] == one["error"]
+    with pytest.raises(legsim.ConfigError) as e:
+        QuadrupedEnv(cfg)
+    assert str(e.value) == one["error"]

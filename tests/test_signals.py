@@ -1,0 +1,51 @@
+"""The signals are defined once (legsim.result.SIGNALS): the recorder, the saved files, the docs'
+table and the Gymnasium observation's names come from that table."""
+
+import re
+from pathlib import Path
+
+import numpy as np
+
+import legsim
+from legsim.gym import QuadrupedEnv
+from legsim.physics.engine import ACCUMULATORS, Recording, recording
+from legsim.result import RECORDED, SIGNALS
+
+DOCS = Path(__file__).resolve().parents[1] / "docs" / "signals.md"
+
+
+def test_the_docs_table_is_the_signal_table():
+    rows = re.findall(r"^\| `(\w+)` \| (\([^|]*\)) \| ([^|]+) \| (.+) \|$", DOCS.read_text(), re.M)
+    documented = {name: (shape, unit.strip(), meaning.strip()) for name, shape, unit, meaning in rows
+                  if name in SIGNALS or name.startswith(("joint_", "foot_", "soil_"))}
+    assert documented == {name: (s.shape, s.unit, s.meaning) for name, s in SIGNALS.items()}
+
+
+def test_the_recorder_holds_every_recorded_signal_in_its_shape():
+    assert Recording._fields == ("states", *RECORDED, *ACCUMULATORS)
+    rec = recording(5, 11, 4, 8, 3)
+    sizes = {"n": 5, "L": 4, "J": 8, "S": 3}
+    for name in RECORDED:
+        sig = SIGNALS[name]
+        array = getattr(rec, name)
+        assert array.shape == tuple(sizes.get(d, d) for d in sig.dims) and array.dtype == np.dtype(sig.dtype), name
+
+
+def test_a_run_saves_the_signals_of_the_table(make_config, tmp_path):
+    r = legsim.simulate(make_config("simulation.duration=0.1"))
+    assert set(r.signals) == {k for k in SIGNALS if not k.startswith("soil_frame") and k != "soil_region"}
+    r.save(tmp_path)
+    back = legsim.Result.load(tmp_path)
+    assert set(back.signals) == set(r.signals)
+
+
+def test_the_observation_names_are_signals():
+    env = QuadrupedEnv()
+    obs, _ = env.reset(seed=0)
+    assert len(env.observation_names) == obs.size == env.observation_space.shape[0]
+    own = {"trunk_velocity_body", "trunk_angular_velocity_body"}
+    for name in env.observation_names:
+        assert name.split("[")[0] in SIGNALS or name.split("[")[0] in own, name
+    J = env.robot.n_joints
+    np.testing.assert_array_equal(obs[:J], env.data.qpos[env.robot.joint_qpos])
+    assert env.observation_names[0] == f"joint_angle[{env.joint_names[0]}]"
