@@ -13,6 +13,8 @@ $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
 	$(BIN)/python -m pip install --quiet --upgrade pip
 	$(BIN)/python -m pip install --quiet -e '.[test]'
+	@echo "compiling legsim's kernels (once, one to two minutes)"
+	$(BIN)/legsim warmup
 	touch $(STAMP)
 
 demo: setup

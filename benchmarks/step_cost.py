@@ -11,10 +11,13 @@ alternating rounds.
 Prints ``name=value`` lines:
 
 * ``us_per_step_floor``, ``us_per_step_legsim`` and their ``ratio``;
-* ``us_per_step_own_model``: legsim's own model (soil actuators, ground, its
+* ``us_per_step_own_model``: legsim's own model (soil actuators, ground, the discrete
   integrator) replayed by ``mujoco.rollout`` with the controls that acted (checked to
   reproduce legsim's trajectory), i.e. what the physics legsim simulates costs in MuJoCo,
-  and ``ratio_own_model`` (legsim over it);
+  and ``ratio_own_model`` (legsim over it); ``us_per_step_own_fast``: the same replay on
+  the ``auto`` integrator's implicitfast twin (what MuJoCo alone costs for the steps auto
+  takes), ``own_fast_over_floor`` (that over the floor: the part of the ratio MuJoCo itself
+  takes) and ``ratio_own_fast`` (legsim over it: legsim's own share);
 * ``resteps_per_step`` of the contact's active set;
 * ``rtf``: simulated over wall time of ``legsim.simulate`` on the 7 s trot;
 * ``cli_overhead_s``: ``legsim run`` from process start to files written, minus the
@@ -35,6 +38,7 @@ Only public API is used.
 from __future__ import annotations
 
 import argparse
+import os
 import subprocess
 import sys
 import tempfile
@@ -99,6 +103,13 @@ def own_model_inputs(cfg):
     return m, x0, controls[None], gap
 
 
+def fast_model(m: mujoco.MjModel) -> mujoco.MjModel:
+    """The auto integrator's implicitfast twin of ``m`` (its stiffnesses folded into the dampers)."""
+    from legsim.physics.auto_integrator import fast_twin
+
+    return fast_twin(m)[0]
+
+
 def import_cost(module: str, rounds: int) -> float:
     """Best seconds to import ``module`` in a fresh interpreter, the interpreter's start subtracted."""
     code = f"import time; t = time.perf_counter(); import {module}; print(time.perf_counter() - t)"
@@ -153,8 +164,9 @@ def gym_cost(seconds: float, rounds: int) -> float:
 
 
 def main() -> None:
+    print("load: %.2f %.2f %.2f (1, 5, 15 min) before the run" % os.getloadavg())
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--rounds", type=int, default=3)
+    parser.add_argument("--rounds", type=int, default=5)
     args = parser.parse_args()
 
     cfg = legsim.load_config(EXAMPLE, ["simulation.progress=false"])
@@ -162,7 +174,8 @@ def main() -> None:
     m_own, x_own, u_own, gap = own_model_inputs(cfg)
     n_steps = u_own.shape[1]
     m_floor, x_floor, u_floor = floor_inputs(cfg, n_steps)
-    legsim_best = floor_best = own_best = np.inf
+    m_fast = fast_model(m_own)
+    legsim_best = floor_best = own_best = fast_best = np.inf
     summary = None
     for _ in range(args.rounds):
         t0 = time.perf_counter()
@@ -171,6 +184,7 @@ def main() -> None:
         summary = result.summary
         floor_best = min(floor_best, rollout_cost(m_floor, x_floor, u_floor))
         own_best = min(own_best, rollout_cost(m_own, x_own, u_own))
+        fast_best = min(fast_best, rollout_cost(m_fast, x_own, u_own))
     steps = summary["steps"]
     legsim_step = legsim_best / steps
 
@@ -195,6 +209,9 @@ def main() -> None:
     print(f"us_per_step_legsim={legsim_step * 1e6:.2f}")
     print(f"ratio={legsim_step / floor_best:.3f}")
     print(f"ratio_own_model={legsim_step / own_best:.3f}")
+    print(f"us_per_step_own_fast={fast_best * 1e6:.2f}")
+    print(f"own_fast_over_floor={fast_best / floor_best:.3f}")
+    print(f"ratio_own_fast={legsim_step / fast_best:.3f}")
     print(f"resteps_per_step={summary['contact_resteps'] / steps:.3f}")
     print(f"rtf={summary['duration_s'] / legsim_best:.2f}")
     print(f"cli_overhead_s={cli - legsim_best:.3f}")

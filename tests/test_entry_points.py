@@ -61,3 +61,24 @@ def test_an_unresolved_soil_is_the_same_message_everywhere():
     with pytest.raises(legsim.ConfigError) as e:
         QuadrupedEnv(cfg)
     assert str(e.value) == one["error"]
+
+
+def test_sweep_points_reuse_the_model_where_it_is_the_same():
+    """A worker builds a model once for points that change only values outside it (soil, gait); a
+    contact constant or a gain is part of the model (model_key), so it gets its own."""
+    from legsim.studies import sweep
+
+    sweep._MODELS.clear()
+    base = legsim.load_config("examples/paper_quadruped.toml", ["simulation.progress=false",
+                                                                 "simulation.duration=0.05"])
+    toml = config_to_toml(base)
+    a = run_point(toml, {"ground.soil.normal_stiffness": 1.0e6})
+    b = run_point(toml, {"gait.trot.frequency": 1.5})
+    assert len(sweep._MODELS) == 1
+    run_point(toml, {"ground.contact_timeconst": 0.05})
+    run_point(toml, {"control.hip.kp": 500.0})
+    assert len(sweep._MODELS) == 3
+    fresh = legsim.simulate(legsim.load_config("examples/paper_quadruped.toml", [
+        "simulation.progress=false", "simulation.duration=0.05", "ground.soil.normal_stiffness=1e6"])).summary
+    assert a["distance_m"] == fresh["distance_m"] and a["peak_joint_torque_Nm"] == fresh["peak_joint_torque_Nm"]
+    assert b["status"] == "ok"

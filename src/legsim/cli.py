@@ -577,6 +577,26 @@ def show_config(
         _fail(err)
 
 
+@app.command()
+def warmup() -> None:
+    """Compile (or load from the cache) every compiled kernel now, so that the first run starts at once.
+
+    `make setup` runs it; after an upgrade or an edit of a kernel module the next run would do it.
+    """
+    import time
+
+    from legsim.config import load_config as load
+    from legsim.physics.simulation import simulate
+
+    t0 = time.perf_counter()
+    base = ["simulation.progress=false", "simulation.duration=0.01"]
+    cases = ([], ["gait.type=cpg", "gait.cpg.feedback=true"], ["ground.terrain.type='slope'"],
+             ["ground.soil.preset=clay"], ["simulation.ground=false"])
+    for over in cases:
+        simulate(load(None, [*base, *over]))
+    typer.echo(f"legsim's kernels are ready ({time.perf_counter() - t0:.1f} s)")
+
+
 def main() -> None:
     """Entry point of the ``legsim`` command."""
     try:

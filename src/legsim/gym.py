@@ -76,6 +76,7 @@ REWARDS = {
 }
 _TERMS = ("forward_speed", "energy", "stability", "alive")
 _ENDLESS = 2**60  # steps: an episode runs until it ends or is truncated
+_REF_CHUNK = 4096  # steps of the gait's references evaluated at once
 
 
 def _config(config, overrides) -> Config:
@@ -201,6 +202,7 @@ class QuadrupedEnv(gymnasium.Env):
         self.weight = robot.total_mass * cfg.simulation.gravity
         self._data = None
         self._renderer = None
+        self._ref_cache = (0, np.zeros((0, J)), np.zeros((0, J)))
         self._check_resolution()
 
     @property
@@ -284,8 +286,14 @@ class QuadrupedEnv(gymnasium.Env):
         return self._observation(), float(reward), terminated, truncated, info
 
     def _references(self, k0: int, n: int) -> tuple[np.ndarray, np.ndarray]:
-        """The gait's joint references and rates at steps k0 .. k0 + n - 1, (n, J) each."""
-        return self.sim.gait.reference((k0 + np.arange(n)) * self.model.opt.timestep)
+        """The gait's joint references and rates at steps k0 .. k0 + n - 1, (n, J) each (evaluated
+        in chunks of :data:`_REF_CHUNK` steps and kept: the gait is the same every episode)."""
+        start, q, dq = self._ref_cache
+        if not (start <= k0 and k0 + n <= start + q.shape[0]):
+            start = k0
+            q, dq = self.sim.gait.reference((k0 + np.arange(max(n, _REF_CHUNK))) * self.model.opt.timestep)
+            self._ref_cache = (start, q, dq)
+        return q[k0 - start : k0 - start + n], dq[k0 - start : k0 - start + n]
 
     def _terms(self, x0: float) -> dict[str, float]:
         d, rec = self._data, self._run.rec

@@ -18,11 +18,16 @@ import sys
 from importlib.metadata import PackageNotFoundError, version
 from pathlib import Path
 
-__all__ = ["KERNEL_MODULES", "fingerprint", "refresh"]
+__all__ = ["KERNEL_MODULES", "fingerprint", "refresh", "engine_cached", "COMPILE_NOTICE"]
+
+#: what a run says before it compiles the engine (the first run after an install or an edit)
+COMPILE_NOTICE = ("legsim: compiling its kernels, once, one to two minutes (make setup or `legsim warmup` does it "
+                  "ahead); later runs load them from the cache")
 
 #: the modules (relative to the package) with compiled kernels or code they call
 KERNEL_MODULES = ("physics/soil.py", "physics/regions.py", "physics/contact.py", "physics/engine.py",
-                  "physics/control.py", "physics/native.py", "robots/terrain.py")
+                  "physics/control.py", "physics/native.py", "robots/terrain.py", "gaits/cpg_kernel.py",
+                  "result.py")  # (result.py: the signal table the engine's recording is shaped from)
 STAMP = "legsim-kernels.sha256"
 _refreshed: list[bool] = []  # (legsim's package was checked in this process)
 
@@ -72,3 +77,9 @@ def refresh(root: Path | None = None) -> bool:
     except OSError:
         pass
     return True
+
+
+def engine_cached(root: Path | None = None) -> bool:
+    """Whether the engine's compiled loop is in numba's cache (else the next run compiles it)."""
+    root = Path(__file__).resolve().parent if root is None else Path(root)
+    return any((root / "physics" / "__pycache__").glob("engine.engine_loop-*.nbi"))

@@ -23,6 +23,10 @@ from typing import NamedTuple
 import numpy as np
 from numba import njit
 
+from legsim import kernel_cache
+
+kernel_cache.refresh()  # before any kernel compiles (see legsim.kernel_cache)
+
 __all__ = ["CPGTables", "CPGState", "cpg_tables", "cpg_state", "cpg_step", "cpg_step_entry", "cpg_run",
            "OSC_ALPHA", "OSC_MU", "OSC_B", "OSC_W_STANCE", "OSC_W_SWING", "OSC_K", "OSC_KN",
            "PATH_HALF", "PATH_CLEARANCE", "PATH_DEPTH", "PATH_X0", "PATH_HEIGHTS",

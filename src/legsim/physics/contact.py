@@ -65,7 +65,7 @@ from legsim.physics.soil import (LAW_BEKKER, LAW_PAPER, LAW_RFT, LAWS, P_BK_AREA
 
 __all__ = ["SoilContact", "SoilBuffers", "soil_buffers", "soil_row", "copy_frames", "box_qp", "box_qp_kernel", "begin_step", "check_step",
            "coupled_setup", "set_trial", "coupled_finish", "accept_step", "bounds_hold", "clamp_to_bounds",
-           "applied_velocity", "rows_velocity", "box_qp_solve", "coupled_setup_entry", "write_ctrl", "ACCEPT", "RESTEP", "COUPLED", "C_EXACT", "C_INEXACT", "C_IMPULSE", "C_PROBES", "C_SOLVES", "RTOL", "ATOL", "SLIDE_TOL", "MAX_ITERATIONS", "MAX_COUPLED_SOLVES", "COUPLED_PROBE"]
+           "applied_velocity", "rows_velocity", "check_step_law", "accept_law", "box_qp_solve", "coupled_setup_entry", "write_ctrl", "ACCEPT", "RESTEP", "COUPLED", "C_EXACT", "C_INEXACT", "C_IMPULSE", "C_PROBES", "C_SOLVES", "RTOL", "ATOL", "SLIDE_TOL", "MAX_ITERATIONS", "MAX_COUPLED_SOLVES", "COUPLED_PROBE"]
 
 #: columns of ``SoilBuffers.count``: the last step exact (1/0), inexact steps, unresolved impulse
 #: (N s), the coupled solve's trial steps, coupled solves in this step
@@ -599,6 +599,13 @@ def check_step(b, vel, ctrl, max_solves):
     """After ``mj_step2``: is the step the law? ACCEPT; else the rows for another try (RESTEP),
     or COUPLED: cycling rows to solve with :func:`coupled_setup` (at most ``max_solves`` times
     per step; then a cycling row keeps its bound)."""
+    return check_step_law(b, vel, ctrl, max_solves)[0]
+
+
+@njit(cache=True)
+def check_step_law(b, vel, ctrl, max_solves):
+    """:func:`check_step`, and the law it evaluated at ``vel`` (what :func:`accept_law` commits
+    when the step is accepted as it is)."""
     may_lock = b.count[C_SOLVES] >= max_solves
     ok, acted, law, cycling = _retry_kernel(b.pos, vel, b.stored, b.was, b.free, b.prm, b.deep, b.ruts, b.frames, b.s, b.g, b.used, b.locked,
                                             b.lock, b.seen_sat, b.seen_lin, b.seen_bad, b.seen_in, b.seen_out,
@@ -612,14 +619,14 @@ def check_step(b, vel, ctrl, max_solves):
             elif law[4][i] or b.slide_rows[i]:
                 b.hist_n[i] = 0
     if ok:
-        return ACCEPT
+        return ACCEPT, law
     if not may_lock and cycling:
         for j in range(b.seen_bad.shape[0]):
             i = j // 3
             if b.seen_bad[j] and b.used[i] and not law[4][i] and not b.slide_rows[i]:
-                return COUPLED
+                return COUPLED, law
     apply_law(b, vel, ctrl)
-    return RESTEP
+    return RESTEP, law
 
 
 @njit(cache=True)
@@ -754,7 +761,13 @@ def clamp_to_bounds(b, vel, margin, ctrl):
 @njit(cache=True)
 def accept_step(b, vel):
     """Commit the accepted step: acted forces, anchors, slip, exactness and its counters."""
-    law = step_force_flat(b.pos, vel, b.stored, b.was, b.free, b.prm, b.deep, b.ruts, b.frames)
+    accept_law(b, vel, step_force_flat(b.pos, vel, b.stored, b.was, b.free, b.prm, b.deep, b.ruts, b.frames))
+
+
+@njit(cache=True)
+def accept_law(b, vel, law):
+    """:func:`accept_step` with the law at ``vel`` already evaluated (:func:`check_step_law`'s, when
+    nothing changed since: the same numbers)."""
     force, exact, unresolved, nxt, inside = _accept_kernel(b.pos, vel, b.stored, b.was, b.free, b.prm, b.deep, b.ruts, b.frames, b.s, b.g, law,
                                                            b.slide_rows, b.slip)
     b.force[:] = force

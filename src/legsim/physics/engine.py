@@ -34,11 +34,12 @@ from legsim.physics.contact import (
     COUPLED,
     MAX_ITERATIONS,
     SoilBuffers,
+    accept_law,
     accept_step,
+    check_step_law,
     copy_frames,
     begin_step,
     bounds_hold,
-    check_step,
     clamp_to_bounds,
     coupled_finish,
     coupled_setup,
@@ -58,7 +59,7 @@ from legsim.robots.terrain import mean_clearance, place_frames
 __all__ = ["MjViews", "EngineSettings", "EngineState", "engine_state", "Recording", "recording", "ACCUMULATORS", "run_engine",
            "EngineOutcome", "DONE", "DIVERGED_RESET", "DIVERGED_SPEED", "DIVERGED_ENERGY", "OUT_OF_REACH", "PAUSED",
            "SOURCE_TABLE", "SOURCE_CPG", "K_STEP", "K_SAMPLES", "K_LAST_SAMPLE", "K_RESTEPS", "K_UNRESOLVED",
-           "K_FELL", "K_FAST", "K_MODE", "S_BLOCK", "S_WORK", "S_ENERGY0", "S_WORST", "S_FELL"]
+           "K_FELL", "K_FAST", "K_MODE", "no_cpg", "S_BLOCK", "S_WORK", "S_ENERGY0", "S_WORST", "S_FELL"]
 
 #: outcome codes of :func:`run_engine`: the run's end, a divergence, a CPG foot target out of
 #: reach (its details in the CPG state), or stopped at the step asked for (to be continued)
@@ -363,10 +364,13 @@ def _applied(v, c):
 
 @njit(cache=True, nogil=True)
 def _step_again(nat, mm, v, c, b, saved, u):
-    """The current step once more from its saved start, with the rows in ``b`` (model ``mm``)."""
+    """The current step once more from its saved start, with the rows in ``b`` (model ``mm``).
+
+    ``mj_step1`` is not called again: the restored state has the positions and velocities it
+    computed from, and ``mj_step2`` leaves what it computed (kinematics, inertia, constraints,
+    velocity-dependent forces) as it was, so the step is the same (tested bit for bit)."""
     fn = nat[0]
     call_state(fn[3], mm, nat[2], saved.ctypes.data, c.spec)
-    call_model_data(fn[0], mm, nat[2])
     write_ctrl(b, v.ctrl[c.soil_first : c.soil_first + 6 * c.n_legs])
     v.ctrl[: u.shape[0]] = u
     call_model_data(fn[1], mm, nat[2])
@@ -538,13 +542,15 @@ def engine_loop(nat, v, c, b, r, es, qref, dqref, ref_base, stop, cpg_t, cpg_s):
             n_rec += 1
         call_model_data(fn[1], m, d)
         iterations = 0
+        checked = False
         while True:
             torque, forced, over = acted_pd_torque(v.qpos, v.qvel, c.jq, c.jd, u, c.kp, kd_step, c.limit, c.limited,
                                                    q0, v0, pos_next, c.velocity_next)
             outcome = ACCEPT
             if c.soil_on:
                 applied = _applied(v, c)
-                outcome = check_step(b, applied, soil_ctrl, c.max_solves)
+                outcome, law = check_step_law(b, applied, soil_ctrl, c.max_solves)
+                checked = True
             if outcome == COUPLED:
                 rows, sigma, gamma, lo, hi, forces = coupled_setup(b, applied, soil_ctrl)
                 speeds = np.empty_like(forces)
@@ -568,6 +574,7 @@ def engine_loop(nat, v, c, b, r, es, qref, dqref, ref_base, stop, cpg_t, cpg_s):
                     torque, forced, over = acted_pd_torque(v.qpos, v.qvel, c.jq, c.jd, u, c.kp, kd_step, c.limit,
                                                            c.limited, q0, v0, pos_next, c.velocity_next)
                     applied = _applied(v, c)
+                    checked = False  # (a new velocity: the law is evaluated again to accept it)
                     if not bounds_hold(b, applied):
                         unresolved += 1
                 break
@@ -578,7 +585,10 @@ def engine_loop(nat, v, c, b, r, es, qref, dqref, ref_base, stop, cpg_t, cpg_s):
                         u[j] = forced[j] * c.force_saturation
             _step_again(nat, m, v, c, b, saved, u)
         if c.soil_on:
-            accept_step(b, applied)
+            if checked:
+                accept_law(b, applied, law)
+            else:
+                accept_step(b, applied)
         if recorded and iterations:
             r.states[n_rec - 1, c.ctrl_at : c.ctrl_at + v.ctrl.shape[0]] = v.ctrl  # the controls that acted
         total = 0.0
@@ -619,35 +629,46 @@ def _no_cpg() -> tuple[CPGTables, CPGState]:
     return tables, cpg_state(tables, z)
 
 
-def run_engine(native: Native, d: mujoco.MjData, settings: EngineSettings, soil: SoilBuffers, rec: Recording,
+_NONE = {}  # the CPG stand-in, made once
+
+
+def no_cpg() -> tuple[CPGTables, CPGState]:
+    """The CPG stand-in of a run whose references are tables (made once per process)."""
+    if not _NONE:
+        _NONE["cpg"] = _no_cpg()
+    return _NONE["cpg"]
+
+
+def run_engine(native: tuple, views: MjViews, settings: EngineSettings, soil: SoilBuffers, rec: Recording,
                state: EngineState, reference: np.ndarray | None = None, rates: np.ndarray | None = None,
                ref_base: int = 0, stop: int | None = None, cpg=None) -> EngineOutcome:
     """Step a run compiled (:func:`engine_loop`) from where ``state`` is, and say how it ended.
 
     Args:
-        native: the run's model and data for compiled code (:meth:`Native.of`).
-        d: the run's MjData (its views are what the engine steps).
+        native: the run's model and data for compiled code (:meth:`Native.as_tuple`).
+        views: :meth:`MjViews.of` the run's MjData (what the engine steps).
         settings: the run's :class:`EngineSettings`.
         soil: the soil's buffers (:func:`legsim.physics.contact.soil_buffers`).
         rec: where the signals go (:func:`recording`).
         state: the run's :class:`EngineState` (:func:`engine_state`), advanced.
-        reference, rates: (rows, J) q_ref and dq_ref of steps ``ref_base`` on (or, with
-            ``settings.direct``, the actuators' inputs in ``reference``); None with a CPG.
+        reference, rates: (rows, J) C-contiguous float64 q_ref and dq_ref of steps ``ref_base`` on
+            (or, with ``settings.direct``, the actuators' inputs in ``reference``); None with a CPG.
         stop: pause before this step (None: run to the end).
         cpg: (:class:`CPGTables`, :class:`CPGState`) of a compiled CPG (``SOURCE_CPG``).
     """
-    nj = settings.jq.shape[0]
     if reference is None:
-        reference = np.zeros((0, nj))
+        reference = np.zeros((0, settings.jq.shape[0]))
     if rates is None:
         rates = np.zeros_like(reference)
-    tables, cstate = cpg if cpg is not None else _no_cpg()
-    code, detail = engine_loop(native.as_tuple(), MjViews.of(d), settings, soil, rec, state,
-                               np.ascontiguousarray(reference, dtype=float), np.ascontiguousarray(rates, dtype=float),
-                               int(ref_base), np.iinfo(np.int64).max if stop is None else int(stop), tables, cstate)
+    tables, cstate = cpg if cpg is not None else no_cpg()
+    code, detail = engine_loop(native, views, settings, soil, rec, state, reference, rates, int(ref_base),
+                               _FOREVER if stop is None else int(stop), tables, cstate)
     cnt = state.counters
     fell = int(cnt[K_FELL])
     return EngineOutcome(code=int(code), step=int(cnt[K_STEP]), n_samples=int(cnt[K_SAMPLES]),
                          fell_step=None if fell < 0 else fell, resteps=int(cnt[K_RESTEPS]),
                          unresolved_steps=int(cnt[K_UNRESOLVED]), energy_created=float(rec.scalars[S_WORST]),
                          detail=float(detail))
+
+
+_FOREVER = np.iinfo(np.int64).max

@@ -18,11 +18,13 @@ tune, inverse and the studies all go through these functions; there is no other 
 from __future__ import annotations
 
 import math
+import sys
 from dataclasses import dataclass
 
 import mujoco
 import numpy as np
 
+from legsim import kernel_cache
 from legsim.errors import OutOfReach, SimulationDiverged
 from legsim.physics import contact
 from legsim.physics.auto_integrator import folded_damping, twin_of
@@ -38,6 +40,7 @@ from legsim.physics.engine import (
     EngineOutcome,
     EngineSettings,
     EngineState,
+    MjViews,
     Recording,
     engine_state,
     recording,
@@ -101,10 +104,17 @@ class RunSetup:
     every: int
     fast: mujoco.MjModel | None = None  # the auto integrator's implicitfast model (held while the run is)
 
+    def __post_init__(self):
+        self.nat = self.native.as_tuple()  # (made once: a run stepped in parts calls the engine often)
+        self.views = MjViews.of(self.data)
+
     @property
     def step(self) -> int:
         """The next step to take."""
         return int(self.state.counters[0])
+
+
+_NOTICE: list[bool] = []  # (the compile notice was considered in this process)
 
 
 def frame_sites(robot) -> np.ndarray:
@@ -201,7 +211,14 @@ def advance(run: RunSetup, stop: int | None = None, reference: np.ndarray | None
     ``reference``, ``rates`` (rows, J): q_ref and dq_ref of steps ``ref_base`` on (or the
     actuators' inputs, for a ``direct`` run); not needed when the compiled CPG is the source.
     """
-    return run_engine(run.native, run.data, run.settings, run.buffers, run.rec, run.state, reference, rates,
+    if not _NOTICE:  # the first call in this process: say so if it must compile
+        _NOTICE.append(True)
+        if not kernel_cache.engine_cached():
+            print(kernel_cache.COMPILE_NOTICE, file=sys.stderr, flush=True)
+    if reference is not None:
+        reference = np.ascontiguousarray(reference, dtype=float)
+        rates = None if rates is None else np.ascontiguousarray(rates, dtype=float)
+    return run_engine(run.nat, run.views, run.settings, run.buffers, run.rec, run.state, reference, rates,
                       ref_base, stop, run.cpg)
 
 

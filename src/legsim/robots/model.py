@@ -131,9 +131,10 @@ class RobotModel:
 def model_key(cfg: Config) -> str:
     """A fingerprint of the configuration fields the compiled model depends on.
 
-    The robot, MuJoCo's contact friction, the joint gains and the simulation's step,
-    integrator, gravity and ground flag; not the soil constants, the gait or the
-    recording (the simulation applies those itself).
+    The robot (a file's content), MuJoCo's contact parameters (friction, time constant,
+    damping ratio), the joint gains, the terrain (a height field's content) and the
+    simulation's step, integrator, gravity and ground flag; not the soil constants, the gait
+    or the recording (the simulation applies those itself).
     """
     import hashlib
     import json
@@ -143,12 +144,16 @@ def model_key(cfg: Config) -> str:
     if cfg.robot.file is not None:  # the file's content, not only its name
         path = cfg.resolve_path(cfg.robot.file)
         robot["file"] = hashlib.sha256(path.read_bytes()).hexdigest() if path.is_file() else str(path)
+    terrain = cfg.ground.terrain.model_dump(mode="json")
+    if cfg.ground.terrain.file is not None:  # a height field's content, not only its name
+        path = cfg.resolve_path(cfg.ground.terrain.file)
+        terrain["file"] = hashlib.sha256(path.read_bytes()).hexdigest() if path.is_file() else str(path)
     parts = {
         "robot": robot,
-        "friction": cfg.ground.friction,
+        "contact": [cfg.ground.friction, cfg.ground.contact_timeconst, cfg.ground.contact_dampratio],
         "control": cfg.control.model_dump(mode="json"),
         "simulation": [sim.timestep, sim.integrator, sim.gravity, sim.ground],
-        "terrain": cfg.ground.terrain.model_dump(mode="json"),
+        "terrain": terrain,
     }
     return hashlib.sha256(json.dumps(parts, sort_keys=True, default=str).encode()).hexdigest()[:16]
 

@@ -292,7 +292,7 @@ def run_point(base_toml: str, point: dict, save_dir: str | None = None) -> dict:
         data = apply_overrides(tomllib.loads(base_toml), [as_override(k, v) for k, v in point.items()])
         cfg = config_from_dict(data, "sweep point " + ", ".join(f"{k}={v!r}" for k, v in point.items()))
         cfg = cfg.model_copy(update={"simulation": cfg.simulation.model_copy(update={"progress": False})})
-        result = simulate(cfg)
+        result = simulate(cfg, reused_model(cfg))
         row = flatten_summary(result.summary)
         if save_dir is not None:
             result.save(save_dir)
@@ -302,6 +302,25 @@ def run_point(base_toml: str, point: dict, save_dir: str | None = None) -> dict:
         row = {"status": Status.ERROR.value, "error": f"{type(e).__name__}: {e}"}
     row["task_time_s"] = time.perf_counter() - t0
     return row
+
+
+_MODELS: dict = {}  # model key -> RobotModel, this worker's last few
+_KEEP_MODELS = 4
+
+
+def reused_model(cfg):
+    """The worker's built model for ``cfg`` (:func:`legsim.robots.model.model_key`): points that change
+    only the gait, the soil or other values outside the model share one, built once."""
+    from legsim.robots.model import build_model, model_key
+
+    key = model_key(cfg)
+    robot = _MODELS.get(key)
+    if robot is None:
+        robot = build_model(cfg)
+        if len(_MODELS) >= _KEEP_MODELS:
+            _MODELS.pop(next(iter(_MODELS)))
+        _MODELS[key] = robot
+    return robot
 
 
 def run_batch(base_toml: str, items: list[tuple[dict, str | None]], threads: int = 2) -> list[dict]:
