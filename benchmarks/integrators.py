@@ -1,5 +1,8 @@
 """Which integrator and step reach 1 % at the least cost, and stay stable when the robot falls.
 
+``auto`` (the default) is implicitfast with the stiffnesses folded into the dampers while
+MuJoCo has no constraint, discrete otherwise (:mod:`legsim.physics.auto_integrator`).
+
 For each (integrator, dt) candidate: the paper trot's headline figures (distance, mean
 speed, E_av, min trunk height, peak torque) against the small-step reference
 (``discrete`` at the default step / 8), the worst relative error, the wall time per
@@ -22,8 +25,8 @@ HERE = Path(__file__).resolve().parent.parent / "examples"
 TROT, LOOPTUNE = HERE / "paper_quadruped.toml", HERE / "paper_quadruped_looptune.toml"
 FIGURES = ("distance_m", "mean_forward_speed_mps", "energy_per_distance_Jpm", "min_body_height_m",
            "peak_joint_torque_Nm")
-CANDIDATES = [("discrete", 0.0005), ("discrete", 0.001), ("implicitfast", 0.0005), ("implicitfast", 0.00025),
-              ("implicitfast", 0.001)]
+CANDIDATES = [("auto", 0.0005), ("discrete", 0.0005), ("discrete", 0.001), ("implicitfast", 0.0005),
+              ("implicitfast", 0.00025), ("implicitfast", 0.001)]
 STIFF = ["ground.soil.tangential_stiffness=2e6", "ground.soil.tangential_damping=2e6",
          "ground.soil.normal_stiffness=2e6", "ground.soil.normal_damping=2e6"]
 

@@ -222,3 +222,23 @@ def test_stride_period_is_the_fundamental_when_strides_alternate():
     stance = np.where(k % 2 == 0, 0.19, 0.17)
     flags = (t - k * 0.25) < stance
     assert stride_period(flags, dt) == pytest.approx(0.25, abs=2 * dt)
+
+
+def test_the_compiled_support_margins_are_the_pure_ones():
+    """The summary's compiled form against support_margin, on random supports of 1 to 6 feet."""
+    from legsim.analysis.metrics import support_margins
+
+    rng = np.random.default_rng(4)
+    k, n = 400, 6
+    feet = rng.uniform(-1, 1, (k, n, 2))
+    feet[::7, 1] = feet[::7, 0]  # repeated points
+    feet[::11, :, 0] = 0.3  # collinear supports
+    contact = rng.random((k, n)) < 0.6
+    contact[::13] = False
+    points = rng.uniform(-1.2, 1.2, (k, 2))
+    fast = support_margins(points, feet, contact)
+    for s in range(k):
+        if not contact[s].any():
+            assert np.isnan(fast[s])
+        else:
+            assert fast[s] == pytest.approx(support_margin(points[s], feet[s, contact[s]]), abs=1e-12), s

@@ -56,6 +56,11 @@ from __future__ import annotations
 import math
 
 import numpy as np
+from numba import njit
+
+from legsim import kernel_cache
+
+kernel_cache.refresh()  # before any kernel compiles (see legsim.kernel_cache)
 
 __all__ = [
     "block_peak",
@@ -72,6 +77,7 @@ __all__ = [
     "hip_trajectory_error",
     "slip_distance",
     "support_margin",
+    "support_margins",
     "locomotion_metrics",
     "metrics_of_result",
     "roll_pitch",
@@ -369,6 +375,89 @@ def support_margin(point, feet) -> float:
     return dist if inside else -dist
 
 
+@njit(cache=True)
+def _cross(ox, oy, ax, ay, bx, by):
+    return (ax - ox) * (by - oy) - (ay - oy) * (bx - ox)
+
+
+@njit(cache=True)
+def support_margins(points, feet, contact):
+    """:func:`support_margin` of every sample, compiled (the form a run's summary uses; tested equal).
+
+    Args:
+        points: (k, 2) the point of each sample (the centre of mass), m.
+        feet: (k, L, 2) the feet, m. contact: (k, L) bool: which feet make the support.
+
+    Returns:
+        (k,) signed distances, m (NaN where no foot is in contact).
+    """
+    k, n = feet.shape[0], feet.shape[1]
+    out = np.full(k, np.nan)
+    srt = np.empty((n, 2))
+    lower = np.empty((n, 2))
+    upper = np.empty((n, 2))
+    hull = np.empty((2 * n, 2))
+    for s in range(k):
+        m = 0
+        for i in range(n):
+            if contact[s, i]:
+                srt[m, 0], srt[m, 1] = feet[s, i, 0], feet[s, i, 1]
+                m += 1
+        if m == 0:
+            continue
+        for a in range(1, m):  # sorted by (x, y), as the pure form sorts its tuples
+            b = a
+            while b > 0 and (srt[b - 1, 0] > srt[b, 0] or (srt[b - 1, 0] == srt[b, 0] and srt[b - 1, 1] > srt[b, 1])):
+                tx, ty = srt[b - 1, 0], srt[b - 1, 1]
+                srt[b - 1, 0], srt[b - 1, 1] = srt[b, 0], srt[b, 1]
+                srt[b, 0], srt[b, 1] = tx, ty
+                b -= 1
+        if m <= 2:
+            h = m
+            hull[:m] = srt[:m]
+        else:
+            nl = 0
+            for a in range(m):
+                while nl >= 2 and _cross(lower[nl - 2, 0], lower[nl - 2, 1], lower[nl - 1, 0], lower[nl - 1, 1],
+                                         srt[a, 0], srt[a, 1]) <= 1e-15:
+                    nl -= 1
+                lower[nl] = srt[a]
+                nl += 1
+            nu = 0
+            for a in range(m - 1, -1, -1):
+                while nu >= 2 and _cross(upper[nu - 2, 0], upper[nu - 2, 1], upper[nu - 1, 0], upper[nu - 1, 1],
+                                         srt[a, 0], srt[a, 1]) <= 1e-15:
+                    nu -= 1
+                upper[nu] = srt[a]
+                nu += 1
+            h = 0
+            for a in range(nl - 1):
+                hull[h] = lower[a]
+                h += 1
+            for a in range(nu - 1):
+                hull[h] = upper[a]
+                h += 1
+        px, py = points[s, 0], points[s, 1]
+        if h == 1:
+            out[s] = -math.hypot(px - hull[0, 0], py - hull[0, 1])
+            continue
+        edges = h if h > 2 else 1
+        dist = math.inf
+        inside = True
+        for e in range(edges):
+            ax, ay = hull[e, 0], hull[e, 1]
+            bx, by = hull[(e + 1) % h, 0], hull[(e + 1) % h, 1]
+            abx, aby = bx - ax, by - ay
+            apx, apy = px - ax, py - ay
+            L2 = abx * abx + aby * aby
+            u = 0.0 if L2 == 0 else min(1.0, max(0.0, (apx * abx + apy * aby) / L2))
+            dist = min(dist, math.hypot(apx - u * abx, apy - u * aby))
+            if abx * apy - aby * apx < 0:
+                inside = False
+        out[s] = -dist if h < 3 or not inside else dist
+    return out
+
+
 def _rms(x: np.ndarray, axis=0) -> np.ndarray:
     return np.sqrt(np.mean(np.square(x), axis=axis))
 
@@ -530,7 +619,10 @@ def locomotion_metrics(
     out["joint_rms_power_W"] = dict(zip(names, _rms(power).tolist()))
     feet, contact = signals["foot_pos"][w], signals["contact"][w]
     idx = np.unique(np.linspace(0, t.size - 1, min(1000, t.size)).astype(int))
-    margins = [support_margin(com[i, :2], feet[i, contact[i], :2]) for i in idx if contact[i].any()]
+    some = contact[idx].any(axis=1)
+    idx = idx[some]
+    margins = support_margins(np.ascontiguousarray(com[idx, :2]), np.ascontiguousarray(feet[idx, :, :2]),
+                              np.ascontiguousarray(contact[idx])).tolist()
     out["stability_margin_min_m"] = float(min(margins)) if margins else None
     out["stability_margin_mean_m"] = float(np.mean(margins)) if margins else None
     return out
