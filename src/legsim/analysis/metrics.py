@@ -381,6 +381,19 @@ def _cross(ox, oy, ax, ay, bx, by):
 
 
 @njit(cache=True)
+def _chain(srt, m, backwards, out):
+    """One chain of Andrew's monotone hull over the sorted points ``srt[:m]`` into ``out``; its length."""
+    n = 0
+    for a in range(m):
+        i = m - 1 - a if backwards else a
+        while n >= 2 and _cross(out[n - 2, 0], out[n - 2, 1], out[n - 1, 0], out[n - 1, 1], srt[i, 0], srt[i, 1]) <= 1e-15:
+            n -= 1
+        out[n] = srt[i]
+        n += 1
+    return n
+
+
+@njit(cache=True)
 def support_margins(points, feet, contact):
     """:func:`support_margin` of every sample, compiled (the form a run's summary uses; tested equal).
 
@@ -416,20 +429,8 @@ def support_margins(points, feet, contact):
             h = m
             hull[:m] = srt[:m]
         else:
-            nl = 0
-            for a in range(m):
-                while nl >= 2 and _cross(lower[nl - 2, 0], lower[nl - 2, 1], lower[nl - 1, 0], lower[nl - 1, 1],
-                                         srt[a, 0], srt[a, 1]) <= 1e-15:
-                    nl -= 1
-                lower[nl] = srt[a]
-                nl += 1
-            nu = 0
-            for a in range(m - 1, -1, -1):
-                while nu >= 2 and _cross(upper[nu - 2, 0], upper[nu - 2, 1], upper[nu - 1, 0], upper[nu - 1, 1],
-                                         srt[a, 0], srt[a, 1]) <= 1e-15:
-                    nu -= 1
-                upper[nu] = srt[a]
-                nu += 1
+            nl = _chain(srt, m, False, lower)
+            nu = _chain(srt, m, True, upper)
             h = 0
             for a in range(nl - 1):
                 hull[h] = lower[a]
