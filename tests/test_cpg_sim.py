@@ -273,3 +273,36 @@ def test_the_presets_load_and_are_written_out(pattern, tmp_path):
     assert {k: written[k] for k in preset} == {**preset, "clearance": 0.061}
     entry = legsim.load_config(None, [f'gait.cpg.schedule=[{{time = 3.0, pattern = "{pattern}"}}]']).gait.cpg.schedule[0]
     assert {k: getattr(entry, k) for k in preset} == preset
+
+
+def test_an_online_cpg_with_feedback_shows_the_law_and_the_momentum_balance_in_its_files(tmp_path):
+    """The CPG with contact feedback runs compiled in the run core (before, in Python): from the
+    saved files alone, every step's soil force is equations (1)-(2) and the impulses close the
+    centre of mass's momentum; the references it recorded depend on the contacts."""
+    import mujoco
+
+    from test_contact import assert_the_files_show_the_law
+
+    out = tmp_path / "run"
+    res = CliRunner().invoke(app, ["run", "examples/paper_quadruped.toml", "--out", str(out), "--set", "gait.type=cpg",
+                                   "--set", "gait.cpg.feedback=true",
+                                   "--set", "simulation.duration=2", "--set", "simulation.record_interval=0.0005"])
+    assert res.exit_code == 0, res.output
+    r, cfg, obeys = assert_the_files_show_the_law(out)
+    assert obeys.sum() > 1000
+    robot = legsim.build_model(cfg)
+    m, d = robot.model, mujoco.MjData(robot.model)
+    momentum = []
+    for s in r.state:
+        mujoco.mj_setState(m, d, s, mujoco.mjtState.mjSTATE_INTEGRATION)
+        mujoco.mj_forward(m, d)
+        mujoco.mj_subtreeVel(m, d)
+        momentum.append(robot.total_mass * d.subtree_linvel[0].copy())
+    h = cfg.simulation.record_interval
+    residual = np.diff(momentum, axis=0) - h * (r.foot_force[:-1].sum(axis=1) - [0, 0, robot.total_mass * 9.81])
+    # (as for the trot, tests/test_contact.py: what remains is the centre of mass's velocity
+    # evaluated at a new configuration)
+    assert np.abs(residual).max() < 3e-3  # N s per interval
+    assert np.abs(residual.sum(axis=0)).max() < 1e-2  # N s over 2 s
+    offline = cpg_gait(legsim.load_config("examples/paper_quadruped.toml", ["gait.type=cpg"])).reference(r.time)[0]
+    assert np.abs(r.joint_ref - offline).max() > 1e-3
