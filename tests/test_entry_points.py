@@ -82,3 +82,27 @@ def test_sweep_points_reuse_the_model_where_it_is_the_same():
         "simulation.progress=false", "simulation.duration=0.05", "ground.soil.normal_stiffness=1e6"])).summary
     assert a["distance_m"] == fresh["distance_m"] and a["peak_joint_torque_Nm"] == fresh["peak_joint_torque_Nm"]
     assert b["status"] == "ok"
+
+
+def test_inverse_dynamics_and_the_vector_environment_report_the_runs_own_outcome():
+    """legsim inverse of a diverging run raises the run's own error; the vector environment's
+    episodes end as the single environment's do (the same run core underneath)."""
+    from legsim.gym import QuadrupedVectorEnv
+
+    path, over = CASES["a divergence"]
+    cfg = legsim.load_config(path, ["simulation.progress=false", *over])
+    one = legsim.simulate(cfg).summary
+    with pytest.raises(legsim.SimulationDiverged) as e:
+        legsim.inverse_dynamics(cfg, "simulated")
+    assert str(e.value) == one["error"]  # (its run records every step: the checks are at the same steps)
+    single = episode(cfg)
+    envs = QuadrupedVectorEnv(2, threads=2, config=cfg, action="residual", reset_noise=0.0,
+                              episode_time=cfg.simulation.duration, control_interval=cfg.simulation.record_interval)
+    envs.reset(seed=0)
+    zero = np.zeros((2, envs.envs[0].robot.n_joints))
+    while True:
+        _, _, terminated, truncated, info = envs.step(zero)
+        if terminated.all():
+            break
+    assert list(info["status"]) == [single["status"]] * 2 and list(info["error"]) == [single["error"]] * 2
+    envs.close()
