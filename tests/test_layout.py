@@ -140,3 +140,13 @@ def test_a_changed_kernel_module_invalidates_the_cached_kernels(tmp_path):
     (tmp_path / "physics" / "__pycache__" / "unrelated.pyc").write_bytes(b"x")
     cache()
     assert not refresh(tmp_path) and (tmp_path / "physics" / "__pycache__" / "unrelated.pyc").exists()
+
+
+def test_every_module_with_compiled_kernels_is_fingerprinted():
+    """A module that compiles kernels (numba's njit or an intrinsic) is one whose change must drop the
+    cached kernels (legsim.kernel_cache.KERNEL_MODULES)."""
+    from legsim.kernel_cache import KERNEL_MODULES
+
+    compiled = {str(p.relative_to(ROOT)) for p in ROOT.rglob("*.py")
+                if "@njit" in p.read_text() or "@intrinsic" in p.read_text()}
+    assert compiled == set(KERNEL_MODULES)

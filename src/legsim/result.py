@@ -300,6 +300,8 @@ SUMMARY: dict[str, tuple[str, str]] = {
     "contact_unresolved_impulse_Ns": ("N s", "how far the force missed the law on rows kept at a bound"),
     "contact_unresolved_steps": ("-", "steps with no force inside the bounds"),
     "energy_created_J": ("J", "the most the mechanical energy rose above the joints' work"),
+    "integrator_steps": ("-", "steps each MuJoCo integrator took: under auto, implicitfast (no MuJoCo constraint "
+                              "at the step's start) and discrete; else the one chosen"),
     "soil_step_resolution": ("-", "omega h: the soil's natural frequency times the step"),
     "mujoco_warnings": ("-", "MuJoCo's warning counters that fired: name -> count"),
     "wall_time_s": ("s", "stepping and recording"),
