@@ -179,11 +179,11 @@ class Simulation:
             soils = [self.soil] + [SoilParams.from_config(r, cfg.robot.legs.foot_radius) for r in cfg.ground.soil.regions]
             resolution = max((soil_resolution(robot, d, p, sim) for p in soils), key=lambda r: r.omega_h)
         refused = resolution is not None and not resolution.resolved and sim.resolution_check
-        wall0 = _time.perf_counter()
+        wall0 = _time.perf_counter()  # (moved to the first step by _step: the engine's code is loaded first)
         if refused:
             outcome, rec = _Outcome(0, None, None), None
         else:
-            outcome, rec = self._step(d, n_steps, every, n_rec, hook)
+            outcome, rec, wall0 = self._step(d, n_steps, every, n_rec, hook)
         warnings = mujoco_warnings(d)
         n = outcome.n_samples
         if rec is None:
@@ -199,7 +199,7 @@ class Simulation:
             signals.update(soil_frames(robot, states))
             signals["foot_penetration"] = frame_penetration(signals["foot_pos"], signals["soil_frame_origin"],
                                                             signals["soil_frame_axes"])
-        wall = _time.perf_counter() - wall0  # stepping and signal reconstruction
+        wall = _time.perf_counter() - wall0  # stepping and signal reconstruction (not numba's loading)
         feet = signals["foot_pos"]
         left = robot.terrain.outside(feet[..., 0], feet[..., 1]).any(axis=1)
         off_grid = float(signals["time"][np.argmax(left)]) if left.any() else None
@@ -289,7 +289,7 @@ class Simulation:
         return core.setup(self, d, n_steps, every, n_rec, source, pushes=pushes, direct=direct)
 
     def _step(self, d: mujoco.MjData, n_steps: int, every: int, n_rec: int, hook=None):
-        """The run through the run core: (outcome, recording).
+        """The run through the run core: (outcome, recording, the perf_counter time its stepping started).
 
         The references come from the compiled CPG (inside the engine), from a table of every
         step (one call), or, for an online gait stepped from Python or a table that fails
@@ -306,6 +306,10 @@ class Simulation:
                 except OutOfReach:  # stepped one at a time, up to the step that asks for it
                     stepper = self.gait.stepper(dt)
         hook_every = core.check_every(dt)
+        # numba loads the engine's compiled code (from its cache) at the first call of a process: a
+        # call that takes no step, so that the wall time is the stepping's
+        core.advance(run, 0, None if table is None else table[0][:1], None if table is None else table[1][:1], 0)
+        wall0 = _time.perf_counter()
         progress = _progress(self.config.simulation.progress, n_steps * dt)
         error = None
         out = None
@@ -369,7 +373,7 @@ class Simulation:
             steps = {integrator: k}
         outcome = _Outcome(n_samples, fell_at, error, int(cnt[K_UNRESOLVED]), int(cnt[K_RESTEPS]), worst,
                            run.buffers if self.robot.has_ground else None, steps)
-        return outcome, run.rec
+        return outcome, run.rec, wall0
 
 
 def foot_velocities(robot: RobotModel, states: np.ndarray) -> np.ndarray:
