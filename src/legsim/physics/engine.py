@@ -273,11 +273,14 @@ def _record_kinematics(v, c, r, i, saved, qref):
     r.base_quat[i] = v.xquat[b0]
     r.com_pos[i] = v.subtree_com[0]
     r.trunk_height[i] = _clearance(v, c)
-    for j in range(c.jq.shape[0]):
-        r.joint_angle[i, j] = v.qpos[c.jq[j]]
-        r.joint_velocity[i, j] = v.qvel[c.jd[j]]
-    for j in range(c.spine.shape[0]):
-        r.spine_angle[i, j] = v.qpos[c.spine[j]]
+    qpos, qvel, jq, jd, spine = v.qpos, v.qvel, c.jq, c.jd, c.spine  # (held once, see engine_loop)
+    angle, rate, spine_angle = r.joint_angle, r.joint_velocity, r.spine_angle
+    for j in range(jq.shape[0]):
+        angle[i, j] = qpos[jq[j]]
+        rate[i, j] = qvel[jd[j]]
+    for j in range(spine.shape[0]):
+        spine_angle[i, j] = qpos[spine[j]]
+    vel, foot_vel, site_xmat = v.actuator_velocity, r.foot_vel, v.site_xmat
     for leg in range(c.n_legs):
         r.foot_pos[i, leg] = v.site_xpos[c.feet[leg]]
         r.hip_pos[i, leg] = v.xanchor[c.hips[leg]]
@@ -285,13 +288,12 @@ def _record_kinematics(v, c, r, i, saved, qref):
         if not c.soil_on:  # (no soil actuators: the feet's velocities come from the saved states)
             continue
         if c.frames:  # the soil actuators' velocity is the foot's in its soil frame: to world axes
-            R = v.site_xmat[c.frame_sites[leg]]
+            R = site_xmat[c.frame_sites[leg]]
             for a in range(3):
-                r.foot_vel[i, leg, a] = (R[3 * a] * v.actuator_velocity[j] + R[3 * a + 1] * v.actuator_velocity[j + 1]
-                                         + R[3 * a + 2] * v.actuator_velocity[j + 2])
+                foot_vel[i, leg, a] = R[3 * a] * vel[j] + R[3 * a + 1] * vel[j + 1] + R[3 * a + 2] * vel[j + 2]
         else:
             for a in range(3):  # the soil actuators' velocity: the foot's, world frame
-                r.foot_vel[i, leg, a] = v.actuator_velocity[j + a]
+                foot_vel[i, leg, a] = vel[j + a]
 
 
 @njit(cache=True, nogil=True)
@@ -397,17 +399,20 @@ def _controls(c, es, v, qr, dqr, u):
     if c.direct:
         u[:] = qr
         return
+    kp, kd = c.kp, c.kd  # (arrays held once: a record's field read in a loop is reference-counted each time)
     for j in range(nj):
-        u[j] = c.kp[j] * qr[j] + c.kd[j] * dqr[j]
+        u[j] = kp[j] * qr[j] + kd[j] * dqr[j]
     if c.integral_on:
+        ki, integral, qpos, jq = c.ki, es.integral, v.qpos, c.jq
         for j in range(nj):
-            u[j] = u[j] + c.ki[j] * es.integral[j]
-            es.integral[j] = es.integral[j] + (qr[j] - v.qpos[c.jq[j]]) * c.dt
+            u[j] = u[j] + ki[j] * integral[j]
+            integral[j] = integral[j] + (qr[j] - qpos[jq[j]]) * c.dt
     if c.filter_on:
+        alpha, kdf, deriv, qvel, jd = c.alpha, c.kd_filtered, es.derivative, v.qvel, c.jd
         for j in range(nj):
-            de = dqr[j] - v.qvel[c.jd[j]]
-            es.derivative[j] = es.derivative[j] + c.alpha[j] * (de - es.derivative[j])
-            u[j] = u[j] + (c.kd_filtered[j] * es.derivative[j] if c.kd_filtered[j] != 0.0 else 0.0)
+            de = dqr[j] - qvel[jd[j]]
+            deriv[j] = deriv[j] + alpha[j] * (de - deriv[j])
+            u[j] = u[j] + (kdf[j] * deriv[j] if kdf[j] != 0.0 else 0.0)
 
 
 @njit(cache=True, nogil=True)
@@ -472,6 +477,9 @@ def engine_loop(nat, v, c, b, r, es, qref, dqref, ref_base, stop, cpg_t, cpg_s):
     torque = np.zeros(nj)
     applied = np.zeros(3 * c.n_legs)
     cnt = es.counters
+    # the arrays the per-step loops index, held once (a record's field read in a loop is
+    # reference-counted at each read)
+    qpos, qvel, jq, jd, was, contact = v.qpos, v.qvel, c.jq, c.jd, b.was, b.contact
     k, n_rec, last_sample = cnt[K_STEP], cnt[K_SAMPLES], cnt[K_LAST_SAMPLE]
     resteps, unresolved, fell = cnt[K_RESTEPS], cnt[K_UNRESOLVED], cnt[K_FELL]
     fast_steps, fast = cnt[K_FAST], cnt[K_MODE] == 1
@@ -508,8 +516,8 @@ def engine_loop(nat, v, c, b, r, es, qref, dqref, ref_base, stop, cpg_t, cpg_s):
         _controls(c, es, v, qr, dqr, u)
         v.ctrl[:nj] = u
         for j in range(nj):
-            q0[j] = v.qpos[c.jq[j]]
-            v0[j] = v.qvel[c.jd[j]]
+            q0[j] = qpos[jq[j]]
+            v0[j] = qvel[jd[j]]
         recorded = k % every == 0 and k <= last_sample
         if fell < 0:  # at every step: the run's end must not jump with a check interval
             if _clearance(v, c) < c.min_height or v.xmat[c.blocks[0], 8] < c.cos_max_tilt:
@@ -593,7 +601,7 @@ def engine_loop(nat, v, c, b, r, es, qref, dqref, ref_base, stop, cpg_t, cpg_s):
             r.states[n_rec - 1, c.ctrl_at : c.ctrl_at + v.ctrl.shape[0]] = v.ctrl  # the controls that acted
         total = 0.0
         for j in range(nj):
-            work[j] = torque[j] * (v.qpos[c.jq[j]] - q0[j])
+            work[j] = torque[j] * (qpos[jq[j]] - q0[j])
             total += work[j]
         r.scalars[S_WORK] += total
         if c.pushes:  # a hook's pushes are work done too
@@ -605,7 +613,7 @@ def engine_loop(nat, v, c, b, r, es, qref, dqref, ref_base, stop, cpg_t, cpg_s):
         _record_add(b, r, torque, work, c.window, v, c)
         if c.frames or c.regions:  # free feet: their frames onto the terrain and their soils, for the next step
             for leg in range(c.n_legs):
-                movable[leg] = not b.was[leg] and not b.contact[leg]
+                movable[leg] = not was[leg] and not contact[leg]
             if c.frames:
                 place_frames(c.t_kind, c.t_prm, c.t_grid, v.site_xpos, c.feet, movable, v.mocap_pos, v.mocap_quat)
                 copy_frames(b, v.mocap_pos, v.mocap_quat)
