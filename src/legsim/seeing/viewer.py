@@ -65,6 +65,11 @@ def view(config, speed: float = 1.0):
     try:
         return sim.run(hook)
     finally:
-        if state["viewer"] is not None:
-            state["viewer"].close()
-            time.sleep(0.2)  # let the viewer thread release its window before the interpreter exits
+        v = state["viewer"]
+        if v is not None:
+            v.close()
+            for _ in range(100):  # let the viewer thread end and release its window before the interpreter exits
+                if not v.is_running():
+                    break
+                time.sleep(0.02)
+            time.sleep(0.2)
