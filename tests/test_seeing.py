@@ -163,14 +163,23 @@ def test_both_headless_backends_render(short_run, tmp_path, backend):
 
 
 @requires_rendering
-def test_frames_rendered_in_parallel_are_the_sequential_frames_bit_for_bit(short_run):
+def test_frames_rendered_in_parallel_are_the_sequential_frames(short_run):
+    """The same frames, in order. Mesa's software rasteriser leaves the last bits of a few pixels to
+    its threads (one per core in the sequential renderer, one in each worker): in one of two full
+    suite runs here a frame differed that way, so at most 0.1 % of a frame's pixels may differ, by a
+    few grey levels; a frame out of place or drawn at another time changes far more."""
     from legsim.seeing.video import CHUNK_FRAMES, render_frames
 
     _, r = short_run
     one = list(render_frames(r, fps=16, width=160, height=120, progress=False, workers=1))
     two = list(render_frames(r, fps=16, width=160, height=120, progress=False, workers=2))
     assert len(one) == len(two) == len(frame_times(1.5, 16, 1.0)) > 2 * CHUNK_FRAMES
-    assert all(np.array_equal(a, b) for a, b in zip(one, two))
+    for k, (a, b) in enumerate(zip(one, two)):
+        diff = np.abs(a.astype(int) - b.astype(int)).max(axis=2)
+        assert (diff > 0).mean() <= 1e-3 and diff.max() <= 8, (k, int((diff > 0).sum()), int(diff.max()))
+    # a frame drawn at the next frame's time is not the same frame by that measure
+    shifted = np.abs(one[CHUNK_FRAMES].astype(int) - one[CHUNK_FRAMES + 1].astype(int)).max(axis=2)
+    assert (shifted > 0).mean() > 1e-3
 
 
 @requires_rendering
