@@ -88,6 +88,22 @@ def recompute_law(r, p: SoilParams, h: float):
     return out
 
 
+def momentum_residual(result, cfg) -> np.ndarray:
+    """(n - 1, 3) N s: each interval's change of the centre of mass's momentum (MuJoCo's kinematics of
+    the saved states) less the soil's and gravity's impulse over it (the saved mean forces)."""
+    robot = legsim.build_model(cfg)
+    m, d = robot.model, mujoco.MjData(robot.model)
+    momentum = []
+    for s in result.state:
+        mujoco.mj_setState(m, d, s, mujoco.mjtState.mjSTATE_INTEGRATION)
+        mujoco.mj_forward(m, d)
+        mujoco.mj_subtreeVel(m, d)
+        momentum.append(robot.total_mass * d.subtree_linvel[0].copy())
+    h = cfg.simulation.record_interval
+    gravity = [0, 0, robot.total_mass * cfg.simulation.gravity]
+    return np.diff(momentum, axis=0) - h * (result.foot_force[:-1].sum(axis=1) - gravity)
+
+
 def assert_the_files_show_the_law(directory):
     """A run saved in ``directory`` with one sample per step: every step's soil force is the law
     recomputed from its files (or zero for a foot held free above the surface at a touchdown).

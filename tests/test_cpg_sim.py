@@ -279,9 +279,7 @@ def test_an_online_cpg_with_feedback_shows_the_law_and_the_momentum_balance_in_i
     """The CPG with contact feedback runs compiled in the run core (before, in Python): from the
     saved files alone, every step's soil force is equations (1)-(2) and the impulses close the
     centre of mass's momentum; the references it recorded depend on the contacts."""
-    import mujoco
-
-    from test_contact import assert_the_files_show_the_law
+    from test_contact import assert_the_files_show_the_law, momentum_residual
 
     out = tmp_path / "run"
     res = CliRunner().invoke(app, ["run", "examples/paper_quadruped.toml", "--out", str(out), "--set", "gait.type=cpg",
@@ -290,16 +288,7 @@ def test_an_online_cpg_with_feedback_shows_the_law_and_the_momentum_balance_in_i
     assert res.exit_code == 0, res.output
     r, cfg, obeys = assert_the_files_show_the_law(out)
     assert obeys.sum() > 1000
-    robot = legsim.build_model(cfg)
-    m, d = robot.model, mujoco.MjData(robot.model)
-    momentum = []
-    for s in r.state:
-        mujoco.mj_setState(m, d, s, mujoco.mjtState.mjSTATE_INTEGRATION)
-        mujoco.mj_forward(m, d)
-        mujoco.mj_subtreeVel(m, d)
-        momentum.append(robot.total_mass * d.subtree_linvel[0].copy())
-    h = cfg.simulation.record_interval
-    residual = np.diff(momentum, axis=0) - h * (r.foot_force[:-1].sum(axis=1) - [0, 0, robot.total_mass * 9.81])
+    residual = momentum_residual(r, cfg)
     # (as for the trot, tests/test_contact.py: what remains is the centre of mass's velocity
     # evaluated at a new configuration)
     assert np.abs(residual).max() < 3e-3  # N s per interval

@@ -312,7 +312,7 @@ def test_on_an_imported_robot_the_files_show_the_law_and_the_momentum_balance(tm
     """The contact guarantees on the file's robot, from the saved files alone: every step's soil
     force is equations (1)-(2) recomputed from the recorded positions and velocities, and the
     soil's impulses close the centre of mass's momentum."""
-    from test_contact import assert_the_files_show_the_law
+    from test_contact import assert_the_files_show_the_law, momentum_residual
 
     out = tmp_path / "run"
     r = CliRunner().invoke(app, ["run", str(URDF), "--out", str(out), "--set", "simulation.duration=1.5",
@@ -320,16 +320,7 @@ def test_on_an_imported_robot_the_files_show_the_law_and_the_momentum_balance(tm
     assert r.exit_code == 0, r.output
     res, cfg, obeys = assert_the_files_show_the_law(out)
     assert obeys.sum() > 1000
-    robot = legsim.build_model(cfg)
-    m, d = robot.model, mujoco.MjData(robot.model)
-    momentum = []
-    for s in res.state:
-        mujoco.mj_setState(m, d, s, mujoco.mjtState.mjSTATE_INTEGRATION)
-        mujoco.mj_forward(m, d)
-        mujoco.mj_subtreeVel(m, d)
-        momentum.append(robot.total_mass * d.subtree_linvel[0].copy())
-    h = cfg.simulation.record_interval
-    residual = np.diff(momentum, axis=0) - h * (res.foot_force[:-1].sum(axis=1) - [0, 0, robot.total_mass * 9.81])
+    residual = momentum_residual(res, cfg)
     assert np.abs(residual).max() < 1e-3  # N s per step, against a weight impulse of 0.18 N s
 
 
