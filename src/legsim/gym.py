@@ -261,7 +261,6 @@ class QuadrupedEnv(gymnasium.Env):
         else:  # joint targets (at rest), or torques (the actuators' inputs)
             ref = np.ascontiguousarray(np.broadcast_to(a, (n, a.size)))
         x0 = float(d.xpos[robot.block_bodies[0], 0])
-        self._t0 = float(d.time)
         cnt = run.state.counters
         resteps0 = int(cnt[K_RESTEPS])
         cnt[K_SAMPLES] = 0  # (this interval's sample in the recording's one row)
@@ -310,7 +309,6 @@ class QuadrupedEnv(gymnasium.Env):
     def _observation(self) -> np.ndarray:
         d, robot, rec = self._data, self.robot, self._run.rec
         b = robot.block_bodies[0]
-        R = d.xmat[b].reshape(3, 3)
         vel = np.zeros(6)
         mujoco.mj_objectVelocity(self.model, d, mujoco.mjtObj.mjOBJ_BODY, int(b), vel, 1)  # (rot, lin), local
         contact = self._run.buffers.contact.astype(np.float64)

@@ -464,7 +464,7 @@ def soil_row(params: SoilParams, h: float, theta: float) -> np.ndarray:
 def soil_buffers(n: int, params: SoilParams, h: float, theta: float, pos: np.ndarray) -> SoilBuffers:
     """Fresh buffers for n feet at positions ``pos`` (3 n,) (all out of the soil), every foot on ``params``."""
     prm = np.repeat(soil_row(params, h, theta).reshape(1, -1), n, axis=0)
-    z3, z2, b1, b3 = np.zeros(3 * n), np.zeros(2 * n), np.zeros(n, dtype=np.bool_), np.zeros(3 * n, dtype=np.bool_)
+    z3, b1, b3 = np.zeros(3 * n), np.zeros(n, dtype=np.bool_), np.zeros(3 * n, dtype=np.bool_)
     return SoilBuffers(
         prm=prm, pos=pos.copy(), stored=pos.reshape(n, 3)[:, :2].ravel().copy(), was=b1.copy(), s=z3.copy(),
         g=z3.copy(), used=b1.copy(), free=b1.copy(), seen_in=b1.copy(), seen_out=b1.copy(), lock=z3.copy(),

@@ -50,7 +50,7 @@ from legsim.physics.contact import (
 from legsim.physics.control import acted_pd_torque
 from legsim.gaits.cpg_kernel import OUT_OF_REACH as CPG_OUT_OF_REACH
 from legsim.gaits.cpg_kernel import CPGState, CPGTables, cpg_step
-from legsim.physics.native import Native, call_apply_ft, call_model_data, call_state, constraint_count
+from legsim.physics.native import call_apply_ft, call_model_data, call_state, constraint_count
 from legsim.physics.soil import spring_energy_kernel
 from legsim.result import RECORDED, SIGNALS
 from legsim.physics.regions import choose_soils
@@ -59,7 +59,7 @@ from legsim.robots.terrain import mean_clearance, place_frames
 __all__ = ["MjViews", "EngineSettings", "EngineState", "engine_state", "Recording", "recording", "ACCUMULATORS", "run_engine",
            "EngineOutcome", "DONE", "DIVERGED_RESET", "DIVERGED_SPEED", "DIVERGED_ENERGY", "OUT_OF_REACH", "PAUSED",
            "SOURCE_TABLE", "SOURCE_CPG", "K_STEP", "K_SAMPLES", "K_LAST_SAMPLE", "K_RESTEPS", "K_UNRESOLVED",
-           "K_FELL", "K_FAST", "K_MODE", "no_cpg", "S_BLOCK", "S_WORK", "S_ENERGY0", "S_WORST", "S_FELL"]
+           "K_FELL", "K_FAST", "K_MODE", "no_cpg", "S_BLOCK", "S_WORK", "S_ENERGY0", "S_WORST"]
 
 #: outcome codes of :func:`run_engine`: the run's end, a divergence, a CPG foot target out of
 #: reach (its details in the CPG state), or stopped at the step asked for (to be continued)
@@ -190,8 +190,8 @@ class EngineSettings(NamedTuple):
 
 
 #: :attr:`Recording.scalars` columns: steps in the current peak-torque block, the joints' work
-#: so far (J), the energy at the start (J, NaN before), the worst energy created (J), the fall's step (-1)
-S_BLOCK, S_WORK, S_ENERGY0, S_WORST, S_FELL = range(5)
+#: so far (J), the energy at the start (J, NaN before), the worst energy created (J)
+S_BLOCK, S_WORK, S_ENERGY0, S_WORST = range(4)
 #: where the engine's references come from (:attr:`EngineSettings.source`)
 SOURCE_TABLE, SOURCE_CPG = 0, 1
 #: :class:`EngineState` counters
@@ -243,7 +243,7 @@ def recording(n_rec: int, nstate: int, n_legs: int, n_joints: int, n_spine: int)
     arrays["soil_exact"][:] = True
     z = np.zeros
     arrays.update(acc_impulse=z(3 * n_legs), acc_torque=z(n_joints), acc_block=z(n_joints), acc_peak=z(n_joints),
-                  acc_work=z(n_joints), scalars=np.array([0.0, 0.0, math.nan, 0.0, -1.0]))
+                  acc_work=z(n_joints), scalars=np.array([0.0, 0.0, math.nan, 0.0]))
     return Recording(**arrays)
 
 
@@ -522,7 +522,6 @@ def engine_loop(nat, v, c, b, r, es, qref, dqref, ref_base, stop, cpg_t, cpg_s):
         if fell < 0:  # at every step: the run's end must not jump with a check interval
             if _clearance(v, c) < c.min_height or v.xmat[c.blocks[0], 8] < c.cos_max_tilt:
                 fell = k
-                r.scalars[S_FELL] = k
                 stop_at = min(last_sample, k + c.stop_after)  # (before the fall, the run's last step)
                 last_sample = min(last_sample, -(-stop_at // every) * every)
         if k % c.check_every == 0:
@@ -626,24 +625,19 @@ def engine_loop(nat, v, c, b, r, es, qref, dqref, ref_base, stop, cpg_t, cpg_s):
     return DONE, 0.0
 
 
-#: a CPG stand-in for runs whose references are tables (the compiled loop's arguments keep one type)
-def _no_cpg() -> tuple[CPGTables, CPGState]:
-    from legsim.gaits.cpg_kernel import cpg_state
-
-    z = np.zeros((0, 2))
-    tables = CPGTables(np.zeros(1), np.zeros((1, 7)), np.zeros((1, 0), np.complex128),
-                       np.zeros((1, 0), np.complex128), np.zeros((1, 4)), np.zeros(0), np.zeros(4, np.int64),
-                       np.zeros(15))
-    return tables, cpg_state(tables, z)
-
-
-_NONE = {}  # the CPG stand-in, made once
+_NONE: dict = {}  # the CPG stand-in, made once
 
 
 def no_cpg() -> tuple[CPGTables, CPGState]:
-    """The CPG stand-in of a run whose references are tables (made once per process)."""
+    """The CPG stand-in of a run whose references are tables (the compiled loop's arguments keep
+    one type), made once per process."""
     if not _NONE:
-        _NONE["cpg"] = _no_cpg()
+        from legsim.gaits.cpg_kernel import cpg_state
+
+        tables = CPGTables(np.zeros(1), np.zeros((1, 7)), np.zeros((1, 0), np.complex128),
+                           np.zeros((1, 0), np.complex128), np.zeros((1, 4)), np.zeros(0), np.zeros(4, np.int64),
+                           np.zeros(15))
+        _NONE["cpg"] = (tables, cpg_state(tables, np.zeros((0, 2))))
     return _NONE["cpg"]
 
 

@@ -19,7 +19,7 @@ from __future__ import annotations
 
 import math
 import sys
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import mujoco
 import numpy as np
@@ -28,7 +28,7 @@ from legsim import kernel_cache
 from legsim.errors import OutOfReach, SimulationDiverged
 from legsim.physics import contact
 from legsim.physics.auto_integrator import folded_damping, twin_of
-from legsim.physics.contact import MAX_ITERATIONS, SoilContact, copy_frames, soil_buffers
+from legsim.physics.contact import MAX_ITERATIONS, SoilBuffers, SoilContact, copy_frames, soil_buffers
 from legsim.physics.control import JointController
 from legsim.physics.engine import (
     DIVERGED_ENERGY,
@@ -39,6 +39,7 @@ from legsim.physics.engine import (
     SOURCE_TABLE,
     EngineOutcome,
     EngineSettings,
+    K_STEP,
     EngineState,
     MjViews,
     Recording,
@@ -53,7 +54,7 @@ from legsim.physics.soil import SoilParams, spring_energy_kernel
 from legsim.result import PEAK_WINDOW, Status
 
 __all__ = ["RunSetup", "setup", "advance", "outcome_error", "run_status", "EnergyMonitor", "frame_sites",
-           "mujoco_warnings", "check_every", "STATE_SPEC", "CHECK_INTERVAL", "MAX_SPEED", "FORCE_SATURATION",
+           "mujoco_warnings", "instability_error", "check_every", "STATE_SPEC", "CHECK_INTERVAL", "MAX_SPEED", "FORCE_SATURATION",
            "UNRESOLVED_SHARE", "INSTABILITY_WARNINGS", "SOLVE_WARNINGS", "FULL_WARNINGS", "HINT"]
 
 #: the recorded state's mjtState
@@ -83,35 +84,36 @@ HINT = (
 class RunSetup:
     """One run's record: what the engine steps and what it carries between parts.
 
-    ``soil``: the feet's :class:`SoilContact` (its buffers; a stand-in without ground);
-    ``settings``: the :class:`EngineSettings`; ``energy``: the :class:`EnergyMonitor`;
-    ``state``: the :class:`EngineState` (counters, controllers); ``rec``: the
-    :class:`Recording`; ``native``: the model and data for compiled code; ``cpg``: the
-    compiled CPG's (tables, state) when it runs inside the engine; ``n_steps``, ``every``;
-    ``fast``: the ``auto`` integrator's implicitfast twin of the model (None: every step discrete).
+    ``buffers``: the soil's :class:`SoilBuffers` (a stand-in that stays out of the soil
+    without ground); ``settings``: the :class:`EngineSettings`; ``energy``: the
+    :class:`EnergyMonitor`; ``state``: the :class:`EngineState` (counters, controllers);
+    ``rec``: the :class:`Recording`; ``native``: the model and data for compiled code;
+    ``cpg``: the compiled CPG's (tables, state) when it runs inside the engine; ``fast``: the
+    ``auto`` integrator's implicitfast twin of the model (None: every step discrete), held
+    while the run is. ``nat`` and ``views`` are what the engine takes, made once (a run
+    stepped in parts calls it often).
     """
 
     data: mujoco.MjData
-    soil: SoilContact | None
-    buffers: object
+    buffers: SoilBuffers
     settings: EngineSettings
     energy: "EnergyMonitor"
     state: EngineState
     rec: Recording
     native: Native
     cpg: tuple | None
-    n_steps: int
-    every: int
-    fast: mujoco.MjModel | None = None  # the auto integrator's implicitfast model (held while the run is)
+    fast: mujoco.MjModel | None = None
+    nat: tuple = field(init=False)
+    views: MjViews = field(init=False)
 
     def __post_init__(self):
-        self.nat = self.native.as_tuple()  # (made once: a run stepped in parts calls the engine often)
+        self.nat = self.native.as_tuple()
         self.views = MjViews.of(self.data)
 
     @property
     def step(self) -> int:
         """The next step to take."""
-        return int(self.state.counters[0])
+        return int(self.state.counters[K_STEP])
 
 
 _NOTICE: list[bool] = []  # (the compile notice was considered in this process)
@@ -195,8 +197,8 @@ def setup(sim, d: mujoco.MjData, n_steps: int, every: int, n_rec: int, source: i
         from legsim.gaits.cpg_kernel import cpg_state
 
         cpg = (sim.gait.tables, cpg_state(sim.gait.tables, sim.gait.initial_state()))
-    return RunSetup(d, soil, buffers, settings, energy, engine_state(n_steps, robot.n_joints, m.nv), rec,
-                    Native.of(m, d, fast), cpg, int(n_steps), int(every), fast)
+    return RunSetup(d, buffers, settings, energy, engine_state(n_steps, robot.n_joints, m.nv), rec,
+                    Native.of(m, d, fast), cpg, fast)
 
 
 def check_every(dt: float) -> int:
@@ -250,6 +252,12 @@ def mujoco_warnings(d: mujoco.MjData) -> dict[str, int]:
     return out
 
 
+def instability_error(warnings: dict[str, int], time: float) -> SimulationDiverged | None:
+    """The divergence MuJoCo's instability warnings mean (None: none of them fired)."""
+    bad = {k: v for k, v in warnings.items() if k in INSTABILITY_WARNINGS}
+    return SimulationDiverged(time, f"MuJoCo warned {bad}", HINT) if bad else None
+
+
 def run_status(error, warnings: dict[str, int], unresolved_steps: int, inexact_steps: int,
                unresolved_impulse: float, weight_impulse: float, steps: int, fell: bool,
                time: float, off_grid: float | None = None, refused: str | None = None) -> tuple[str, str | None]:
@@ -271,15 +279,15 @@ def run_status(error, warnings: dict[str, int], unresolved_steps: int, inexact_s
     Returns:
         (status, message): "ok", "fell", "diverged", "unresolved" or "error"; None for ok / fell.
     """
-    bad = {k: v for k, v in warnings.items() if k in INSTABILITY_WARNINGS}
+    bad = instability_error(warnings, time)
     if refused is not None:
         return Status.UNRESOLVED, refused
     if isinstance(error, SimulationDiverged):
         return Status.DIVERGED, str(error)
     if error is not None:
         return Status.ERROR, str(error)
-    if bad:
-        return Status.DIVERGED, str(SimulationDiverged(time, f"MuJoCo warned {bad}", HINT))
+    if bad is not None:
+        return Status.DIVERGED, str(bad)
     if any(k in warnings for k in FULL_WARNINGS):
         full = {k: warnings[k] for k in FULL_WARNINGS if k in warnings}
         return Status.UNRESOLVED, (
@@ -311,17 +319,14 @@ def run_status(error, warnings: dict[str, int], unresolved_steps: int, inexact_s
 
 
 class EnergyMonitor:
-    """Mechanical energy of the robot (kinetic, gravity, joint springs, soil springs) against joint work.
-
-    ``created(work)`` is how far the energy rose above its start plus the work the
-    joint actuators did: zero or negative for a correct step (soil damping, joint
-    damping and the implicit integrator only dissipate).
+    """Mechanical energy of the robot (kinetic, gravity, joint springs, soil springs), and the
+    threshold above which its rise beyond the joints' work means the step creates energy (the
+    engine checks it every 10 ms; the run's end is checked with :meth:`energy`). Soil damping,
+    joint damping and the implicit integrators only dissipate.
     """
 
     def __init__(self, m, d, robot, params: SoilParams, soil: SoilContact | None, table=None):
         self.m, self.d, self.soil = m, d, soil
-        self.e0 = None
-        self.worst = 0.0
         self.threshold = energy_threshold(robot, m)
         # A saturated spring does not store what its force does (the paper's saturation
         # blocks hold the anchor): the law is then not passive and the check is off.

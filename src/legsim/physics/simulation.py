@@ -179,7 +179,7 @@ class Simulation:
             soils = [self.soil] + [SoilParams.from_config(r, cfg.robot.legs.foot_radius) for r in cfg.ground.soil.regions]
             resolution = max((soil_resolution(robot, d, p, sim) for p in soils), key=lambda r: r.omega_h)
         refused = resolution is not None and not resolution.resolved and sim.resolution_check
-        wall0 = _time.perf_counter()  # (moved to the first step by _step: the engine's code is loaded first)
+        wall0 = _time.perf_counter()  # (a run's: from its first step, see _step)
         if refused:
             outcome, rec = _Outcome(0, None, None), None
         else:
@@ -208,10 +208,8 @@ class Simulation:
             outcome.error, warnings, outcome.unresolved_steps, outcome.inexact_steps, outcome.unresolved_impulse,
             robot.total_mass * cfg.simulation.gravity * simulated, outcome.n_samples * every,
             outcome.fell_at is not None, float(d.time), off_grid, resolution.message if refused else None)
-        if status == "diverged" and outcome.error is None:  # a MuJoCo instability warning
-            outcome.error = SimulationDiverged(float(d.time), f"MuJoCo warned "
-                                               f"{ {k: v for k, v in warnings.items() if k in INSTABILITY_WARNINGS} }",
-                                               HINT)
+        if outcome.error is None and not refused:  # a MuJoCo instability warning is the run's error too
+            outcome.error = core.instability_error(warnings, float(d.time))
         info = {
             "name": cfg.name,
             "status": status,
