@@ -75,3 +75,18 @@ def test_auto_on_an_imported_robot():
     a, b = both("examples/mjcf_quadruped.toml", "simulation.duration=2")
     assert b.status == a.status == "ok" and b.summary["integrator_steps"]["implicitfast"] > 0
     np.testing.assert_allclose(b.state[:, 1:8], a.state[:, 1:8], rtol=0, atol=1e-8)
+
+
+def test_the_engine_reads_mujocos_constraint_count():
+    """The auto integrator's switch reads mjData.nefc through a view: it is MuJoCo's count."""
+    from legsim.physics.native import constraint_count
+
+    m = mujoco.MjModel.from_xml_string("""<mujoco><worldbody><geom type="plane" size="1 1 .1"/>
+        <body pos="0 0 .3"><freejoint/><geom type="sphere" size=".1"/></body></worldbody></mujoco>""")
+    d = mujoco.MjData(m)
+    view = constraint_count(d)
+    mujoco.mj_forward(m, d)
+    assert view[0] == d.nefc == 0
+    d.qpos[2] = 0.09  # the sphere 1 cm into the plane: a contact
+    mujoco.mj_forward(m, d)
+    assert view[0] == d.nefc > 0

@@ -295,3 +295,17 @@ def test_an_online_cpg_with_feedback_shows_the_law_and_the_momentum_balance_in_i
     assert np.abs(residual.sum(axis=0)).max() < 1e-2  # N s over 2 s
     offline = cpg_gait(legsim.load_config("examples/paper_quadruped.toml", ["gait.type=cpg"])).reference(r.time)[0]
     assert np.abs(r.joint_ref - offline).max() > 1e-3
+
+
+def test_a_compiled_cpg_target_out_of_reach_mid_run_is_the_runs_error(make_config):
+    """The online CPG runs inside the engine: a foot target that leaves the workspace there stops the
+    run with status "error" and OutOfReach's message (leg, time, target), the data up to it kept."""
+    from legsim.gaits.cpg_kernel import PATH_HALF
+
+    sim = legsim.Simulation(make_config("gait.type=cpg", "gait.cpg.feedback=true", "simulation.duration=2"))
+    assert sim.compiled_gait
+    sim.gait.tables.path[:, PATH_HALF] = 2.0  # 4 m strides: out of reach once the ramp has grown them
+    r = sim.run()
+    assert r.status == "error" and isinstance(r.error, legsim.OutOfReach)
+    assert "out of reach" in r.summary["error"] and 0.0 < r.error.time < 2.0
+    assert r.time[-1] == pytest.approx(r.error.time, abs=0.003) and np.isfinite(r.com_pos).all()
