@@ -182,3 +182,15 @@ def test_a_contact_that_misses_the_law_ends_the_episode_unresolved(monkeypatch):
             break
     assert terminated and info["status"] == "unresolved" and "could not match the law" in info["error"]
     assert reward == 0.0
+
+
+def test_posture_feedback_refuses_torque_actions_and_offsets_targets():
+    posture = ["control.feedback.posture.enabled=true"]
+    with pytest.raises(legsim.ConfigError, match="control.feedback.posture.enabled"):
+        env = QuadrupedEnv(None, posture, action="torque")
+        env.reset(seed=0)
+    env = QuadrupedEnv(None, posture, reset_noise=0.0)
+    obs, _ = env.reset(seed=0)
+    for _ in range(5):
+        obs, reward, terminated, truncated, info = env.step(obs[:env.robot.n_joints].copy())
+    assert info["status"] == "ok" and not terminated

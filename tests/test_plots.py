@@ -5,7 +5,7 @@ from typer.testing import CliRunner
 
 import legsim
 from legsim.cli import app
-from legsim.seeing.plots import FIGURES
+from legsim.seeing.plots import FIGURES, OPTIONAL
 
 
 @pytest.fixture(scope="module")
@@ -18,13 +18,27 @@ def short_run(tmp_path_factory):
 
 def test_every_figure_has_title_units_and_legend(short_run):
     figures = legsim.Result.load(short_run).plot()
-    assert set(figures) == set(FIGURES)
+    assert set(figures) == set(FIGURES) - set(OPTIONAL)  # (no feedback term in this run)
+    check_figures(figures)
+
+
+def check_figures(figures):
     for name, fig in figures.items():
         assert fig.get_suptitle(), name
         for ax in fig.axes:
             labels = ax.get_xlabel() + ax.get_ylabel()
             assert "[" in labels, (name, labels)  # units in brackets
         assert any(ax.get_legend() is not None for ax in fig.axes), name
+
+
+def test_a_run_with_posture_feedback_draws_its_figure():
+    r = legsim.simulate(legsim.load_config(None, ["simulation.progress=false", "simulation.duration=0.3",
+                                                  "control.feedback.posture.enabled=true"]))
+    figures = r.plot()
+    assert set(figures) == set(FIGURES)
+    check_figures({"feedback": figures["feedback"]})
+    lines = figures["feedback"].axes[2].get_lines()
+    assert len(lines) == 4 and lines[0].get_ydata() == pytest.approx(1e3 * r.posture_extension[:, 0])
 
 
 def test_gait_diagram_bars_are_the_stance_phases(short_run):
@@ -62,7 +76,7 @@ def test_the_commanded_stance_is_the_reference_foot_moving_back_at_the_commanded
 def test_cli_plot_writes_files(short_run, tmp_path, fmt):
     res = CliRunner().invoke(app, ["plot", str(short_run), "--format", fmt, "--out", str(tmp_path)])
     assert res.exit_code == 0, res.output
-    for name in FIGURES:
+    for name in set(FIGURES) - set(OPTIONAL):
         assert (tmp_path / f"{name}.{fmt}").stat().st_size > 1000
 
 

@@ -408,7 +408,33 @@ class PartialGainsConfig(_Section):
     derivative_filter: float | None = Field(None, ge=0)
 
 
+class PostureFeedbackConfig(_Section):
+    """Trunk attitude and height feedback (legsim.physics.feedback): each leg's extension from its
+    hip's height above the hips' mean (the trunk's tilt) and the trunk's height above the terrain,
+    reached by moving the foot along the hip's z axis (offsets to the gait's hip and knee
+    references). Off by default: a run without it is unchanged."""
+
+    enabled: bool = Field(False, description="turn the posture feedback on")
+    tilt_gain: float = Field(1.0, ge=0, description="extension per m of hip height above the hips' mean, -")
+    tilt_rate_gain: float = Field(0.05, ge=0, description="extension per m/s of that height's rate, s")
+    tilt_integral_gain: float = Field(5.0, ge=0, description="extension per m s of that height's integral, 1/s")
+    height_gain: float = Field(0.5, ge=0, description="extension per m the trunk is below its reference height, -")
+    height_rate_gain: float = Field(0.02, ge=0, description="extension per m/s of the trunk's rise, s")
+    height_integral_gain: float = Field(2.0, ge=0, description="extension per m s of the height error's integral, 1/s")
+    height: float | None = Field(None, gt=0, description="reference trunk height above the terrain, m; omitted = "
+                                                         "the height at the run's first step")
+    max_extension: float = Field(0.05, gt=0, description="bound of each leg's extension, m")
+    rate_filter: float = Field(0.01, ge=0, description="time constant of the rates' first-order filter, s")
+
+
+class FeedbackConfig(_Section):
+    """The controller layer's feedback terms, each off by default."""
+
+    posture: PostureFeedbackConfig = PostureFeedbackConfig()
+
+
 class ControlConfig(_Section):
+    feedback: FeedbackConfig = FeedbackConfig()
     abduction: GainsConfig = GainsConfig(kp=600.0, kd=15.0, torque_limit=100.0)
     hip: GainsConfig = GainsConfig(kp=600.0, kd=15.0, torque_limit=100.0)
     knee: GainsConfig = GainsConfig(kp=600.0, kd=15.0, torque_limit=100.0)

@@ -25,7 +25,7 @@ import numpy as np
 from legsim import extensions
 from legsim.errors import OutputError
 
-__all__ = ["Result", "Status", "Summary", "SUMMARY", "FALL_SUMMARY", "CPG_SUMMARY", "PEAK_WINDOW", "SIGNALS", "Signal",
+__all__ = ["Result", "Status", "Summary", "SUMMARY", "FALL_SUMMARY", "CPG_SUMMARY", "PEAK_WINDOW", "SIGNALS", "POSTURE_SIGNALS", "Signal",
            "RECORDED",
            "json_ready", "format_value"]
 
@@ -89,7 +89,19 @@ SIGNALS: dict[str, Signal] = {
                                              "in this frame", source="states"),
     "soil_region": Signal("(n, L)", "-", "with soil regions only: the soil each foot stood on (0 the ground's, k the "
                                    "k-th region)", dtype="int64"),
+    "posture_tilt": Signal("(n, L)", "m", "posture feedback only: each hip's world height above the hips' mean at the "
+                                     "sample's first step (the trunk's tilt, measured)"),
+    "posture_tilt_rate": Signal("(n, L)", "m/s", "posture feedback only: its rate (first-order filtered difference)"),
+    "posture_tilt_integral": Signal("(n, L)", "m s", "posture feedback only: its integral (clamped: no wind-up)"),
+    "posture_height_error": Signal("(n,)", "m", "posture feedback only: reference trunk height minus trunk_height"),
+    "posture_height_rate": Signal("(n,)", "m/s", "posture feedback only: trunk_height's rate (filtered difference)"),
+    "posture_height_integral": Signal("(n,)", "m s", "posture feedback only: the height error's integral (clamped)"),
+    "posture_extension": Signal("(n, L)", "m", "posture feedback only: each leg's extension that acted (+ = longer); "
+                                          "joint_ref holds the offsets that reach it"),
 }
+
+#: signals recorded only when the posture feedback is on
+POSTURE_SIGNALS = tuple(k for k in SIGNALS if k.startswith("posture_"))
 
 #: the signals the run core records as it steps, in order
 RECORDED = tuple(k for k, v in SIGNALS.items() if v.source == "engine")

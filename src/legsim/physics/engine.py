@@ -50,6 +50,8 @@ from legsim.physics.contact import (
 from legsim.physics.control import acted_pd_torque
 from legsim.gaits.cpg_kernel import OUT_OF_REACH as CPG_OUT_OF_REACH
 from legsim.gaits.cpg_kernel import CPGState, CPGTables, cpg_step
+from legsim.physics.feedback import (FB_EXTENSION, FB_INTEGRAL, FB_RATE, FB_Z, TR_ERROR, TR_INTEGRAL, TR_RATE,
+                                     PostureSettings, posture_step)
 from legsim.physics.native import call_apply_ft, call_model_data, call_state, constraint_count
 from legsim.physics.soil import spring_energy_kernel
 from legsim.result import RECORDED, SIGNALS
@@ -135,6 +137,9 @@ class EngineSettings(NamedTuple):
     0``: no contact, no joint at a limit) is taken by the implicitfast model (the fourth entry of
     the native tuple, its joint and actuator stiffnesses folded into their dampers), the others
     by the discrete one; ``kd_fast`` (J,): the PD actuators' damping in the implicitfast model.
+
+    ``posture``: the posture feedback (:class:`legsim.physics.feedback.PostureSettings`; off: the
+    references go to the controller as they come).
     """
 
     jq: np.ndarray
@@ -187,6 +192,7 @@ class EngineSettings(NamedTuple):
     pushes: bool
     auto: bool
     kd_fast: np.ndarray
+    posture: PostureSettings
 
 
 #: :attr:`Recording.scalars` columns: steps in the current peak-torque block, the joints' work
@@ -205,7 +211,10 @@ class EngineState(NamedTuple):
     sample's step, re-steps, unresolved steps, the fall's step (-1: none), the steps the
     ``auto`` integrator took by implicitfast, and its last step's mode (1: implicitfast); ``integral``,
     ``derivative`` (J,): the controllers' integral (rad s) and filtered error rate (rad/s);
-    ``qr``, ``dqr`` (J,): the current step's references (rad, rad/s); ``qfrc`` (nv,) scratch."""
+    ``qr``, ``dqr`` (J,): the current step's references (rad, rad/s); ``qfrc`` (nv,) scratch;
+    the posture feedback's ``posture_legs`` (L, 4) and ``posture_trunk`` (6,) (the ``FB_*`` and
+    ``TR_*`` columns of :mod:`legsim.physics.feedback`) and ``qfb`` (J,) the references with its
+    offsets (rad)."""
 
     counters: np.ndarray
     integral: np.ndarray
@@ -213,14 +222,18 @@ class EngineState(NamedTuple):
     qr: np.ndarray
     dqr: np.ndarray
     qfrc: np.ndarray
+    posture_legs: np.ndarray
+    posture_trunk: np.ndarray
+    qfb: np.ndarray
 
 
-def engine_state(n_steps: int, n_joints: int, nv: int) -> EngineState:
+def engine_state(n_steps: int, n_joints: int, nv: int, n_legs: int) -> EngineState:
     """The state of a run of ``n_steps`` steps before its first step."""
     counters = np.zeros(8, dtype=np.int64)
     counters[K_LAST_SAMPLE], counters[K_FELL] = n_steps, -1
     z = np.zeros(n_joints)
-    return EngineState(counters, z.copy(), z.copy(), z.copy(), z.copy(), np.zeros(nv))
+    return EngineState(counters, z.copy(), z.copy(), z.copy(), z.copy(), np.zeros(nv), np.zeros((n_legs, 4)),
+                       np.zeros(6), z.copy())
 
 
 #: the recording's accumulators over the current interval / block, and its scalars: acc_impulse
@@ -294,6 +307,20 @@ def _record_kinematics(v, c, r, i, saved, qref):
         else:
             for a in range(3):  # the soil actuators' velocity: the foot's, world frame
                 foot_vel[i, leg, a] = vel[j + a]
+
+
+@njit(cache=True, nogil=True)
+def _record_posture(r, es, i):
+    """Sample i: the posture feedback's measurements and the extensions that acted."""
+    legs, trunk = es.posture_legs, es.posture_trunk
+    for leg in range(legs.shape[0]):
+        r.posture_tilt[i, leg] = legs[leg, FB_Z]
+        r.posture_tilt_rate[i, leg] = legs[leg, FB_RATE]
+        r.posture_tilt_integral[i, leg] = legs[leg, FB_INTEGRAL]
+        r.posture_extension[i, leg] = legs[leg, FB_EXTENSION]
+    r.posture_height_error[i] = trunk[TR_ERROR]
+    r.posture_height_rate[i] = trunk[TR_RATE]
+    r.posture_height_integral[i] = trunk[TR_INTEGRAL]
 
 
 @njit(cache=True, nogil=True)
@@ -484,6 +511,9 @@ def engine_loop(nat, v, c, b, r, es, qref, dqref, ref_base, stop, cpg_t, cpg_s):
     resteps, unresolved, fell = cnt[K_RESTEPS], cnt[K_UNRESOLVED], cnt[K_FELL]
     fast_steps, fast = cnt[K_FAST], cnt[K_MODE] == 1
     m_disc, m_fast = nat[1], nat[3]
+    pg = c.posture
+    posture_on = pg.on
+    hip_z = np.zeros(c.n_legs)
     pos_next, kd_step = c.position_next, c.kd
     while k < last_sample + every:
         if k >= stop:
@@ -513,6 +543,12 @@ def engine_loop(nat, v, c, b, r, es, qref, dqref, ref_base, stop, cpg_t, cpg_s):
             qr, dqr = es.qr, es.dqr
         else:
             qr, dqr = qref[k - ref_base], dqref[k - ref_base]
+        if posture_on:  # the trunk's posture: offsets to the references (their rates are the gait's)
+            for leg in range(c.n_legs):
+                hip_z[leg] = v.xanchor[c.hips[leg], 2]
+            posture_step(pg.gains, pg.height, pg.legs, pg.geometry, hip_z, _clearance(v, c), c.dt, es.posture_legs,
+                         es.posture_trunk, qr, es.qfb)
+            qr = es.qfb
         _controls(c, es, v, qr, dqr, u)
         v.ctrl[:nj] = u
         for j in range(nj):
@@ -546,6 +582,8 @@ def engine_loop(nat, v, c, b, r, es, qref, dqref, ref_base, stop, cpg_t, cpg_s):
         call_state(fn[2], m, d, saved.ctypes.data, c.spec)
         if recorded:
             _record_kinematics(v, c, r, n_rec, saved, qr)
+            if posture_on:
+                _record_posture(r, es, n_rec)
             n_rec += 1
         call_model_data(fn[1], m, d)
         iterations = 0

@@ -25,7 +25,7 @@ import mujoco
 import numpy as np
 
 from legsim import kernel_cache
-from legsim.errors import OutOfReach, SimulationDiverged
+from legsim.errors import ConfigError, OutOfReach, SimulationDiverged
 from legsim.physics import contact
 from legsim.physics.auto_integrator import folded_damping, twin_of
 from legsim.physics.contact import MAX_ITERATIONS, SoilBuffers, SoilContact, copy_frames, soil_buffers
@@ -51,6 +51,7 @@ from legsim.physics.native import Native
 from legsim.physics.regions import choose_soils, soil_table
 from legsim.physics.resolution import energy_threshold
 from legsim.physics.soil import SoilParams, spring_energy_kernel
+from legsim.physics.feedback import posture_settings
 from legsim.result import PEAK_WINDOW, Status
 
 __all__ = ["RunSetup", "setup", "advance", "outcome_error", "run_status", "EnergyMonitor", "frame_sites",
@@ -143,6 +144,9 @@ def setup(sim, d: mujoco.MjData, n_steps: int, every: int, n_rec: int, source: i
     cfg, robot = sim.config, sim.robot
     m = robot.model
     dt = m.opt.timestep
+    if direct and cfg.control.feedback.posture.enabled:
+        raise ConfigError("control.feedback.posture.enabled = true offsets joint references, and this run's "
+                          "actions are torques (action = \"torque\"): set it false, or use a position action")
     integrator = cfg.simulation.integrator
     gains = robot.gains
     controller = JointController(gains, dt)
@@ -189,7 +193,8 @@ def setup(sim, d: mujoco.MjData, n_steps: int, every: int, n_rec: int, source: i
         kd_filtered=np.where(controller.filtered, gains.kd, 0.0).astype(float),
         alpha=np.asarray(controller.alpha, dtype=float), integral_on=bool(controller.any_integral),
         filter_on=bool(controller.any_filtered), soil_on=bool(robot.has_ground), pushes=bool(pushes),
-        auto=fast is not None, kd_fast=folded_damping(kd, np.asarray(gains.kp, dtype=float), dt))
+        auto=fast is not None, kd_fast=folded_damping(kd, np.asarray(gains.kp, dtype=float), dt),
+        posture=posture_settings(cfg, robot, dt))
     nstate = mujoco.mj_stateSize(m, int(STATE_SPEC))
     rec = recording(n_rec, nstate, robot.n_legs, robot.n_joints, len(robot.spine_qpos))
     cpg = None
@@ -197,7 +202,7 @@ def setup(sim, d: mujoco.MjData, n_steps: int, every: int, n_rec: int, source: i
         from legsim.gaits.cpg_kernel import cpg_state
 
         cpg = (sim.gait.tables, cpg_state(sim.gait.tables, sim.gait.initial_state()))
-    return RunSetup(d, buffers, settings, energy, engine_state(n_steps, robot.n_joints, m.nv), rec,
+    return RunSetup(d, buffers, settings, energy, engine_state(n_steps, robot.n_joints, m.nv, robot.n_legs), rec,
                     Native.of(m, d, fast), cpg, fast)
 
 

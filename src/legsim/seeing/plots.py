@@ -10,7 +10,7 @@ from pathlib import Path
 
 import numpy as np
 
-__all__ = ["FIGURES", "plot_all", "save_figures"]
+__all__ = ["FIGURES", "OPTIONAL", "plot_all", "save_figures"]
 
 
 def _figure(rows: int, title: str, height: float = 2.2):
@@ -127,6 +127,26 @@ def spine(result):
     return fig
 
 
+def feedback(result):
+    """The posture feedback's measurements (hip heights above their mean, trunk height error) and
+    the leg extensions it commanded (``control.feedback.posture``)."""
+    fig, axes = _figure(3, "Posture feedback")
+    if "posture_extension" not in result.signals:
+        axes[0].text(0.5, 0.5, "no feedback term on (control.feedback.posture.enabled = false)", ha="center",
+                     transform=axes[0].transAxes)
+        return fig
+    t = result.time
+    for leg in range(_legs(result)):
+        axes[0].plot(t, 1e3 * result.posture_tilt[:, leg], label=f"leg {leg + 1}")
+        axes[2].plot(t, 1e3 * result.posture_extension[:, leg], label=f"leg {leg + 1}")
+    axes[1].plot(t, 1e3 * result.posture_height_error, color="k")
+    axes[0].set_ylabel("hip above\nmean [mm]")
+    axes[1].set_ylabel("height error\n[mm]")
+    axes[2].set_ylabel("extension\n[mm]")
+    axes[0].legend(ncol=4, fontsize="small")
+    return fig
+
+
 def _spans(t: np.ndarray, flags: np.ndarray, dt: float) -> list[tuple[float, float]]:
     """(start, length) of each run of True in ``flags`` sampled at ``t``."""
     edges = np.flatnonzero(np.diff(np.concatenate([[0], flags.astype(int), [0]])))
@@ -203,7 +223,10 @@ FIGURES = {
     "attitude": attitude,
     "spine": spine,
     "gait_diagram": gait_diagram,
+    "feedback": feedback,
 }
+#: figures drawn by default only where the run has their signals
+OPTIONAL = {"feedback": "posture_extension"}
 
 
 def plot_all(result, names: list[str] | None = None) -> dict:
@@ -211,14 +234,16 @@ def plot_all(result, names: list[str] | None = None) -> dict:
 
     Args:
         result: a :class:`~legsim.result.Result`.
-        names: which figures (keys of :data:`FIGURES`); all by default.
+        names: which figures (keys of :data:`FIGURES`); by default all that the run has the
+            signals of (:data:`OPTIONAL`).
 
     Returns:
         name -> ``matplotlib.figure.Figure``.
     """
     from legsim.errors import ConfigError
 
-    names = list(FIGURES) if names is None else names
+    if names is None:
+        names = [n for n in FIGURES if n not in OPTIONAL or OPTIONAL[n] in result.signals]
     unknown = [n for n in names if n not in FIGURES]
     if unknown:
         raise ConfigError(f"unknown figure {unknown[0]!r}; choose from: {', '.join(FIGURES)}")

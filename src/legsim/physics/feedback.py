@@ -1,0 +1,168 @@
+"""Posture feedback: the trunk kept level and at its height by offsets to the gait's references.
+
+A term of the controller layer (``[control.feedback.posture]``, off by default), run compiled
+inside the run core at every step, between the gait's references and the PD controller.
+
+Measurements (what an IMU and a height estimate give): each hip's height above the mean
+height of the hips, ``z_i`` (world z, m: the trunk's tilt seen at the hips, pitch and roll
+together), its rate ``dz_i`` (m/s, a first-order filtered difference over the step) and
+integral ``Z_i`` (m s); the trunk's height above the terrain under it, ``h`` (the mean of the
+block centres', the ``trunk_height`` signal), its error ``e = h_ref - h``, rate ``dh`` and
+integral ``E``. The law (:func:`posture_extension`) gives each leg an extension, m (+ = the
+leg longer, its hip higher)::
+
+    s_i = clip(-G_t z_i - D_t dz_i - I_t Z_i + G_h e - D_h dh + I_h E, -s_max, s_max)
+
+and each leg reaches it by moving its foot ``s_i`` down its hip's z axis from the gait's target
+(:func:`extend_leg`: the exact inverse kinematics of the two-segment leg in its plane; a
+three-joint leg keeps its abduction). The offsets are added to the joint references; the
+references' rates are the gait's. The integrals are clamped so that each integral term alone
+stays within ``s_max`` (no wind-up).
+"""
+
+from __future__ import annotations
+
+import math
+from typing import NamedTuple
+
+import numpy as np
+from numba import njit
+
+from legsim.errors import ConfigError
+
+__all__ = ["G_TILT", "D_TILT", "I_TILT", "G_HEIGHT", "D_HEIGHT", "I_HEIGHT", "MAX_EXTENSION", "FILTER", "GAINS",
+           "FB_Z", "FB_RATE", "FB_INTEGRAL", "FB_EXTENSION", "TR_H", "TR_RATE", "TR_INTEGRAL", "TR_REF", "TR_STARTED",
+           "PostureSettings", "posture_settings", "posture_extension", "extend_leg", "posture_step", "filter_weight"]
+
+#: columns of :attr:`PostureSettings.gains`: tilt gain (-), tilt-rate gain (s), tilt-integral gain
+#: (1/s), height gain (-), height-rate gain (s), height-integral gain (1/s), the extension's
+#: bound (m), the rates' filter weight dt / (T + dt)
+G_TILT, D_TILT, I_TILT, G_HEIGHT, D_HEIGHT, I_HEIGHT, MAX_EXTENSION, FILTER = range(8)
+GAINS = 8
+#: columns of the per-leg state (L, 4): hip height above the hips' mean z_i (m), its rate (m/s),
+#: its integral (m s), the extension that acted (m)
+FB_Z, FB_RATE, FB_INTEGRAL, FB_EXTENSION = range(4)
+#: the trunk's state (6,): height h (m), its rate (m/s), the error's integral (m s), the
+#: reference height (m), 1 once the first step was measured, the error h_ref - h (m)
+TR_H, TR_RATE, TR_INTEGRAL, TR_REF, TR_STARTED, TR_ERROR = range(6)
+
+
+class PostureSettings(NamedTuple):
+    """The posture term of a run: ``on``; ``gains`` (:data:`GAINS`,) by the ``G_*`` / ``D_*`` /
+    ``I_*`` columns; ``height`` the reference trunk height, m (NaN: the height at the first step);
+    ``legs`` (L, 2) int64 the columns of each leg's hip and knee in the joint order; ``geometry``
+    (3,): upper and lower segment lengths (m) and the knee's sign (-1 forward, +1 backward)."""
+
+    on: bool
+    gains: np.ndarray
+    height: float
+    legs: np.ndarray
+    geometry: np.ndarray
+
+
+def filter_weight(dt: float, time_constant: float) -> float:
+    """The weight ``dt / (T + dt)`` of a first-order filter of time constant T (s) stepped at dt (s)."""
+    return dt / (time_constant + dt)
+
+
+def posture_settings(cfg, robot, dt: float) -> PostureSettings:
+    """The posture term of the config's ``control.feedback.posture`` for ``robot`` (legsim's own legs).
+
+    Raises:
+        ConfigError: the term is on for an imported robot (its legs' geometry is not legsim's).
+    """
+    p = cfg.control.feedback.posture
+    if p.enabled and cfg.robot.source != "builtin":
+        raise ConfigError(f'control.feedback.posture.enabled = true needs legsim\'s own legs (robot.source = '
+                          f'"builtin"), not robot.source = "{cfg.robot.source}": set it false for this robot')
+    gains = np.zeros(GAINS)
+    gains[G_TILT], gains[D_TILT], gains[I_TILT] = p.tilt_gain, p.tilt_rate_gain, p.tilt_integral_gain
+    gains[G_HEIGHT], gains[D_HEIGHT], gains[I_HEIGHT] = p.height_gain, p.height_rate_gain, p.height_integral_gain
+    gains[MAX_EXTENSION], gains[FILTER] = p.max_extension, filter_weight(dt, p.rate_filter)
+    dof = cfg.robot.legs.dof
+    legs = np.array([[leg * dof + dof - 2, leg * dof + dof - 1] for leg in range(robot.n_legs)], dtype=np.int64)
+    legs_cfg = cfg.robot.legs
+    geometry = np.array([legs_cfg.upper_length, legs_cfg.lower_length, -1.0 if legs_cfg.knee == "forward" else 1.0])
+    return PostureSettings(bool(p.enabled), gains, math.nan if p.height is None else float(p.height), legs, geometry)
+
+
+@njit(cache=True, nogil=True)
+def posture_extension(z, rate, integral, error, height_rate, height_integral, gains):
+    """The law: one leg's extension (m, + = longer) from its hip's height above the hips' mean
+    ``z`` (m), its rate (m/s) and integral (m s), and the trunk's height error ``h_ref - h`` (m),
+    its height's rate (m/s) and the error's integral (m s); ``gains`` by the ``G_*`` columns."""
+    s = (-gains[G_TILT] * z - gains[D_TILT] * rate - gains[I_TILT] * integral + gains[G_HEIGHT] * error
+         - gains[D_HEIGHT] * height_rate + gains[I_HEIGHT] * height_integral)
+    bound = gains[MAX_EXTENSION]
+    return min(max(s, -bound), bound)
+
+
+@njit(cache=True, nogil=True)
+def extend_leg(upper, lower, sign, hip, knee, extension):
+    """(hip, knee) rad that put the foot ``extension`` m further down the hip's z axis than
+    (hip, knee) do, in the leg's plane (legsim angles; ``sign`` -1: forward knee). A target out
+    of reach is brought back inside it along the hip-foot line (0.1 % short of it)."""
+    x = upper * math.sin(hip) + lower * math.sin(hip + knee)
+    z = -upper * math.cos(hip) - lower * math.cos(hip + knee) - extension
+    lo, hi = abs(upper - lower), upper + lower
+    d2 = x * x + z * z
+    if d2 > (0.999 * hi) ** 2 or d2 < (1.001 * lo) ** 2:
+        d = math.sqrt(d2)
+        scale = (0.999 * hi if d2 > (0.999 * hi) ** 2 else 1.001 * lo) / d
+        x, z, d2 = x * scale, z * scale, d2 * scale * scale
+    kn = sign * 2.0 * math.atan2(math.sqrt(max(hi * hi - d2, 0.0)), math.sqrt(max(d2 - lo * lo, 0.0)))
+    hp = math.atan2(x, -z) - math.atan2(lower * math.sin(kn), upper + lower * math.cos(kn))
+    return hp, kn
+
+
+@njit(cache=True, nogil=True)
+def posture_step(gains, height_ref, legs, geometry, hip_z, height, dt, leg_state, trunk, qr, out):
+    """One step of the posture term: the measurements into the state, the offsets applied.
+
+    Args:
+        gains, height_ref, legs, geometry: :class:`PostureSettings`'s.
+        hip_z: (L,) the hips' world heights now, m; height: the trunk's above the terrain, m.
+        leg_state: (L, 4) by the ``FB_*`` columns; trunk: (6,) by the ``TR_*`` columns (both
+            read and written).
+        qr: (J,) the gait's joint references, rad; out: (J,) the references with the offsets.
+    """
+    n = hip_z.shape[0]
+    mean = 0.0
+    for i in range(n):
+        mean += hip_z[i]
+    mean /= n
+    a = gains[FILTER]
+    first = trunk[TR_STARTED] == 0.0
+    if first:
+        trunk[TR_REF] = height if math.isnan(height_ref) else height_ref
+        trunk[TR_H] = height
+        trunk[TR_STARTED] = 1.0
+    error = trunk[TR_REF] - height
+    trunk[TR_RATE] += a * ((height - trunk[TR_H]) / dt - trunk[TR_RATE])
+    trunk[TR_H] = height
+    trunk[TR_ERROR] = error
+    bound = gains[MAX_EXTENSION]
+    trunk[TR_INTEGRAL] = _wound(trunk[TR_INTEGRAL] + error * dt, gains[I_HEIGHT], bound)
+    for j in range(out.shape[0]):
+        out[j] = qr[j]
+    for i in range(n):
+        z = hip_z[i] - mean
+        if first:
+            leg_state[i, FB_Z] = z
+        leg_state[i, FB_RATE] += a * ((z - leg_state[i, FB_Z]) / dt - leg_state[i, FB_RATE])
+        leg_state[i, FB_Z] = z
+        leg_state[i, FB_INTEGRAL] = _wound(leg_state[i, FB_INTEGRAL] + z * dt, gains[I_TILT], bound)
+        s = posture_extension(z, leg_state[i, FB_RATE], leg_state[i, FB_INTEGRAL], error, trunk[TR_RATE],
+                              trunk[TR_INTEGRAL], gains)
+        leg_state[i, FB_EXTENSION] = s
+        h, k = legs[i, 0], legs[i, 1]
+        out[h], out[k] = extend_leg(geometry[0], geometry[1], geometry[2], qr[h], qr[k], s)
+
+
+@njit(cache=True, nogil=True)
+def _wound(integral, gain, bound):
+    """The integral clamped so that ``gain * integral`` stays within the extension's bound."""
+    if gain <= 0.0:
+        return integral
+    limit = bound / gain
+    return min(max(integral, -limit), limit)

@@ -1,0 +1,135 @@
+"""The posture feedback (legsim.physics.feedback): its law against its equation, the term
+recomputed from a run's saved files, a level trunk on a slope, and bad input.
+
+With the term off (the default) every run is unchanged bit for bit: the core's saved results
+(tests/test_engine.py, tests/data/core_reference) are those of runs without it."""
+
+import math
+
+import numpy as np
+import pytest
+
+import legsim
+from legsim.errors import ConfigError
+from legsim.physics.feedback import (D_HEIGHT, D_TILT, FILTER, G_HEIGHT, G_TILT, GAINS, I_HEIGHT, I_TILT,
+                                     MAX_EXTENSION, extend_leg, filter_weight, posture_extension)
+from legsim.robots.kinematics import LegGeometry, forward
+
+SLOPE = ["ground.terrain.type='slope'", "ground.terrain.slope_deg=10"]
+POSTURE = "control.feedback.posture.enabled=true"
+
+
+def gains(g_t=1.0, d_t=0.05, i_t=5.0, g_h=0.5, d_h=0.02, i_h=2.0, bound=0.05, weight=0.05):
+    g = np.zeros(GAINS)
+    g[G_TILT], g[D_TILT], g[I_TILT], g[G_HEIGHT], g[D_HEIGHT], g[I_HEIGHT] = g_t, d_t, i_t, g_h, d_h, i_h
+    g[MAX_EXTENSION], g[FILTER] = bound, weight
+    return g
+
+
+def test_the_law_is_its_equation():
+    rng = np.random.default_rng(1)
+    for _ in range(200):
+        z, rate, integral, error, h_rate, h_int = rng.normal(0.0, 0.02, 6)
+        g = gains(*rng.uniform(0.0, 3.0, 6), bound=0.03)
+        s = -g[G_TILT] * z - g[D_TILT] * rate - g[I_TILT] * integral + g[G_HEIGHT] * error \
+            - g[D_HEIGHT] * h_rate + g[I_HEIGHT] * h_int
+        assert posture_extension(z, rate, integral, error, h_rate, h_int, g) == pytest.approx(
+            min(max(s, -0.03), 0.03), abs=1e-15)
+    assert filter_weight(0.001, 0.009) == pytest.approx(0.1)
+
+
+@pytest.mark.parametrize("knee", ["forward", "backward"])
+def test_a_leg_extends_along_its_hips_axis(knee):
+    """The new angles put the foot the extension further down, x unchanged (numpy's kinematics)."""
+    geom = LegGeometry(0.2, 0.2, knee)
+    sign = -1.0 if knee == "forward" else 1.0
+    for hip, bend, s in [(0.5, 0.9, 0.02), (0.2, 0.6, -0.03), (-0.3, 1.2, 0.04), (0.1, 0.3, 0.0)]:
+        k = sign * bend
+        h2, k2 = extend_leg(0.2, 0.2, sign, hip, k, s)
+        x0, z0 = forward(geom, hip, k)
+        x1, z1 = forward(geom, h2, k2)
+        assert x1 == pytest.approx(x0, abs=1e-12) and z1 == pytest.approx(z0 - s, abs=1e-12)
+        assert np.sign(k2) == sign or k2 == 0.0
+    h2, k2 = extend_leg(0.2, 0.2, -1.0, 0.0, -0.1, 0.05)  # beyond reach: 0.1 % short of the stretched leg
+    x1, z1 = forward(geom, h2, k2)
+    assert math.hypot(x1, z1) == pytest.approx(0.999 * 0.4, rel=1e-12)
+
+
+@pytest.fixture(scope="module")
+def slope_runs():
+    """0.6 s of the paper trot up 10 degrees sampled at every step, with the posture term and without."""
+    over = ["simulation.duration=0.6", "simulation.record_interval=0.0005", *SLOPE]
+    on = legsim.simulate(legsim.load_config(None, ["simulation.progress=false", *over, POSTURE]))
+    off = legsim.simulate(legsim.load_config(None, ["simulation.progress=false", *over]))
+    return on, off
+
+
+def test_the_term_recomputed_from_the_saved_files(slope_runs, tmp_path):
+    """From result.npz alone: the measurements from the recorded kinematics, the extensions
+    their law, and the references the gait's moved by them through numpy's kinematics."""
+    on, off = slope_runs
+    on.save(tmp_path)
+    r = legsim.Result.load(tmp_path)
+    assert r.status == "ok"
+    cfg = r.config()
+    p, dt = cfg.control.feedback.posture, cfg.simulation.timestep
+    s = r.signals
+    hip_z = s["hip_pos"][..., 2]
+    tilt = hip_z - hip_z.mean(axis=1, keepdims=True)
+    np.testing.assert_allclose(s["posture_tilt"], tilt, atol=1e-12)
+    a = dt / (p.rate_filter + dt)
+    bound = p.max_extension
+    rate, integral = np.zeros(4), np.zeros(4)
+    h_rate = h_int = 0.0
+    h_ref = s["trunk_height"][0]
+    for k in range(len(s["time"])):
+        h = s["trunk_height"][k]
+        if k:
+            rate = rate + a * ((tilt[k] - tilt[k - 1]) / dt - rate)
+            h_rate = h_rate + a * ((h - s["trunk_height"][k - 1]) / dt - h_rate)
+        integral = np.clip(integral + tilt[k] * dt, -bound / p.tilt_integral_gain, bound / p.tilt_integral_gain)
+        error = h_ref - h
+        h_int = float(np.clip(h_int + error * dt, -bound / p.height_integral_gain, bound / p.height_integral_gain))
+        ext = np.clip(-p.tilt_gain * tilt[k] - p.tilt_rate_gain * rate - p.tilt_integral_gain * integral
+                      + p.height_gain * error - p.height_rate_gain * h_rate + p.height_integral_gain * h_int,
+                      -bound, bound)
+        np.testing.assert_allclose(s["posture_tilt_rate"][k], rate, atol=1e-9, rtol=1e-9)
+        np.testing.assert_allclose(s["posture_tilt_integral"][k], integral, atol=1e-12)
+        assert s["posture_height_error"][k] == pytest.approx(error, abs=1e-12)
+        assert s["posture_height_rate"][k] == pytest.approx(h_rate, abs=1e-9)
+        assert s["posture_height_integral"][k] == pytest.approx(h_int, abs=1e-12)
+        np.testing.assert_allclose(s["posture_extension"][k], ext, atol=1e-9)
+    assert np.abs(s["posture_extension"]).max() > 1e-3  # (the term acted)
+    # the gait's references (a table: the same without the term) moved by the extensions
+    geom = LegGeometry.from_config(cfg.robot.legs)
+    gait = off.signals["joint_ref"]
+    x0, z0 = forward(geom, gait[:, 0::2], gait[:, 1::2])
+    x1, z1 = forward(geom, s["joint_ref"][:, 0::2], s["joint_ref"][:, 1::2])
+    np.testing.assert_allclose(x1, x0, atol=1e-12)
+    np.testing.assert_allclose(z1, z0 - s["posture_extension"], atol=1e-12)
+
+
+def trunk_pitch(result) -> np.ndarray:
+    """Block 1's nose-up angle, rad, from its recorded quaternion (w, x, y, z)."""
+    w, x, y, z = result.signals["base_quat"].T
+    return np.arcsin(np.clip(2.0 * (x * z - w * y), -1.0, 1.0))  # the x axis's world z
+
+
+def test_the_trunk_stays_level_on_a_slope():
+    over = ["simulation.duration=3.0", *SLOPE]
+    on = legsim.simulate(legsim.load_config(None, ["simulation.progress=false", *over, POSTURE]))
+    off = legsim.simulate(legsim.load_config(None, ["simulation.progress=false", *over]))
+    late = on.signals["time"] > 1.5
+    pitch_on, pitch_off = np.degrees(trunk_pitch(on)[late]).mean(), np.degrees(trunk_pitch(off)[late]).mean()
+    assert on.status == "ok"
+    assert abs(pitch_on) < 2.0, pitch_on
+    assert abs(pitch_off) > 2.0, pitch_off
+
+
+def test_an_imported_robot_is_refused_with_the_field(make_config):
+    from pathlib import Path
+
+    example = Path(__file__).resolve().parents[1] / "examples" / "mjcf_quadruped.toml"
+    with pytest.raises(ConfigError, match="control.feedback.posture.enabled"):
+        legsim.simulate(legsim.load_config(example, ["simulation.progress=false", "simulation.duration=0.01",
+                                                     POSTURE]))
