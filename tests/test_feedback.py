@@ -133,3 +133,35 @@ def test_an_imported_robot_is_refused_with_the_field(make_config):
     with pytest.raises(ConfigError, match="control.feedback.posture.enabled"):
         legsim.simulate(legsim.load_config(example, ["simulation.progress=false", "simulation.duration=0.01",
                                                      POSTURE]))
+
+
+def test_a_posture_run_shows_the_law_and_the_momentum_balance_in_its_files(tmp_path):
+    """Through the CLI, on flat ground: from the saved files alone every step's soil force is
+    equations (1)-(2) and the impulses close the centre of mass's momentum with the term on."""
+    from typer.testing import CliRunner
+
+    from legsim.cli import app
+    from test_contact import assert_the_files_show_the_law, momentum_residual
+
+    out = tmp_path / "run"
+    res = CliRunner().invoke(app, ["run", "examples/paper_quadruped.toml", "--out", str(out), "--set", POSTURE,
+                                   "--set", "simulation.duration=1", "--set", "simulation.record_interval=0.0005"])
+    assert res.exit_code == 0, res.output
+    r, cfg, obeys = assert_the_files_show_the_law(out)
+    assert obeys.sum() > 1000 and np.abs(r.posture_extension).max() > 1e-3
+    residual = momentum_residual(r, cfg)
+    assert np.abs(residual).max() < 3e-3  # N s per interval (as for the open-loop trot)
+    assert np.abs(residual.sum(axis=0)).max() < 1e-2  # N s over 1 s
+
+
+def test_the_cli_refuses_an_imported_robot_with_the_field_and_exit_2(tmp_path):
+    from typer.testing import CliRunner
+
+    from legsim.cli import app
+
+    res = CliRunner().invoke(app, ["run", "examples/mjcf_quadruped.toml", "--out", str(tmp_path / "run"), "--set",
+                                   POSTURE, "--set", "simulation.duration=0.01"])
+    assert res.exit_code == 2
+    assert 'control.feedback.posture.enabled = true needs legsim\'s own legs (robot.source = "builtin"), not ' \
+           'robot.source = "mjcf": set it false for this robot' in res.output
+    assert "Traceback" not in res.output

@@ -50,8 +50,8 @@ from legsim.physics.contact import (
 from legsim.physics.control import acted_pd_torque
 from legsim.gaits.cpg_kernel import OUT_OF_REACH as CPG_OUT_OF_REACH
 from legsim.gaits.cpg_kernel import CPGState, CPGTables, cpg_step
-from legsim.physics.feedback import (FB_EXTENSION, FB_INTEGRAL, FB_RATE, FB_Z, TR_ERROR, TR_INTEGRAL, TR_RATE,
-                                     PostureSettings, posture_step)
+from legsim.physics.feedback import (FB_EXTENSION, FB_INTEGRAL, FB_RATE, FB_Z, LEG_COLUMNS, TR_ERROR, TR_INTEGRAL,
+                                     TR_RATE, TRUNK_COLUMNS, PostureSettings, posture_step)
 from legsim.physics.native import call_apply_ft, call_model_data, call_state, constraint_count
 from legsim.physics.soil import spring_energy_kernel
 from legsim.result import RECORDED, SIGNALS
@@ -232,8 +232,8 @@ def engine_state(n_steps: int, n_joints: int, nv: int, n_legs: int) -> EngineSta
     counters = np.zeros(8, dtype=np.int64)
     counters[K_LAST_SAMPLE], counters[K_FELL] = n_steps, -1
     z = np.zeros(n_joints)
-    return EngineState(counters, z.copy(), z.copy(), z.copy(), z.copy(), np.zeros(nv), np.zeros((n_legs, 4)),
-                       np.zeros(6), z.copy())
+    return EngineState(counters, z.copy(), z.copy(), z.copy(), z.copy(), np.zeros(nv),
+                       np.zeros((n_legs, LEG_COLUMNS)), np.zeros(TRUNK_COLUMNS), z.copy())
 
 
 #: the recording's accumulators over the current interval / block, and its scalars: acc_impulse
@@ -543,10 +543,11 @@ def engine_loop(nat, v, c, b, r, es, qref, dqref, ref_base, stop, cpg_t, cpg_s):
             qr, dqr = es.qr, es.dqr
         else:
             qr, dqr = qref[k - ref_base], dqref[k - ref_base]
+        clearance = _clearance(v, c) if posture_on or fell < 0 else 0.0
         if posture_on:  # the trunk's posture: offsets to the references (their rates are the gait's)
             for leg in range(c.n_legs):
                 hip_z[leg] = v.xanchor[c.hips[leg], 2]
-            posture_step(pg.gains, pg.height, pg.legs, pg.geometry, hip_z, _clearance(v, c), c.dt, es.posture_legs,
+            posture_step(pg.gains, pg.height, pg.legs, pg.geometry, hip_z, clearance, c.dt, es.posture_legs,
                          es.posture_trunk, qr, es.qfb)
             qr = es.qfb
         _controls(c, es, v, qr, dqr, u)
@@ -556,7 +557,7 @@ def engine_loop(nat, v, c, b, r, es, qref, dqref, ref_base, stop, cpg_t, cpg_s):
             v0[j] = qvel[jd[j]]
         recorded = k % every == 0 and k <= last_sample
         if fell < 0:  # at every step: the run's end must not jump with a check interval
-            if _clearance(v, c) < c.min_height or v.xmat[c.blocks[0], 8] < c.cos_max_tilt:
+            if clearance < c.min_height or v.xmat[c.blocks[0], 8] < c.cos_max_tilt:
                 fell = k
                 stop_at = min(last_sample, k + c.stop_after)  # (before the fall, the run's last step)
                 last_sample = min(last_sample, -(-stop_at // every) * every)

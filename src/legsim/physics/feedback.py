@@ -31,7 +31,7 @@ from numba import njit
 from legsim.errors import ConfigError
 
 __all__ = ["G_TILT", "D_TILT", "I_TILT", "G_HEIGHT", "D_HEIGHT", "I_HEIGHT", "MAX_EXTENSION", "FILTER", "GAINS",
-           "FB_Z", "FB_RATE", "FB_INTEGRAL", "FB_EXTENSION", "TR_H", "TR_RATE", "TR_INTEGRAL", "TR_REF", "TR_STARTED",
+           "FB_Z", "FB_RATE", "FB_INTEGRAL", "FB_EXTENSION", "LEG_COLUMNS", "TR_H", "TR_RATE", "TR_INTEGRAL", "TR_REF", "TR_STARTED", "TR_ERROR", "TRUNK_COLUMNS",
            "PostureSettings", "posture_settings", "posture_extension", "extend_leg", "posture_step", "filter_weight"]
 
 #: columns of :attr:`PostureSettings.gains`: tilt gain (-), tilt-rate gain (s), tilt-integral gain
@@ -42,9 +42,11 @@ GAINS = 8
 #: columns of the per-leg state (L, 4): hip height above the hips' mean z_i (m), its rate (m/s),
 #: its integral (m s), the extension that acted (m)
 FB_Z, FB_RATE, FB_INTEGRAL, FB_EXTENSION = range(4)
+LEG_COLUMNS = 4
 #: the trunk's state (6,): height h (m), its rate (m/s), the error's integral (m s), the
 #: reference height (m), 1 once the first step was measured, the error h_ref - h (m)
 TR_H, TR_RATE, TR_INTEGRAL, TR_REF, TR_STARTED, TR_ERROR = range(6)
+TRUNK_COLUMNS = 6
 
 
 class PostureSettings(NamedTuple):
@@ -65,16 +67,21 @@ def filter_weight(dt: float, time_constant: float) -> float:
     return dt / (time_constant + dt)
 
 
-def posture_settings(cfg, robot, dt: float) -> PostureSettings:
-    """The posture term of the config's ``control.feedback.posture`` for ``robot`` (legsim's own legs).
+def posture_settings(cfg, robot, dt: float, direct: bool = False) -> PostureSettings:
+    """The posture term of the config's ``control.feedback.posture`` for ``robot`` (legsim's own
+    legs); ``direct``: the run's references are torques.
 
     Raises:
-        ConfigError: the term is on for an imported robot (its legs' geometry is not legsim's).
+        ConfigError: the term is on for an imported robot (its legs' geometry is not legsim's) or
+            for a run driven by torques (there are no joint references to offset).
     """
     p = cfg.control.feedback.posture
     if p.enabled and cfg.robot.source != "builtin":
         raise ConfigError(f'control.feedback.posture.enabled = true needs legsim\'s own legs (robot.source = '
                           f'"builtin"), not robot.source = "{cfg.robot.source}": set it false for this robot')
+    if p.enabled and direct:
+        raise ConfigError("control.feedback.posture.enabled = true offsets joint references, and this run's "
+                          "actions are torques (action = \"torque\"): set it false, or use a position action")
     gains = np.zeros(GAINS)
     gains[G_TILT], gains[D_TILT], gains[I_TILT] = p.tilt_gain, p.tilt_rate_gain, p.tilt_integral_gain
     gains[G_HEIGHT], gains[D_HEIGHT], gains[I_HEIGHT] = p.height_gain, p.height_rate_gain, p.height_integral_gain

@@ -25,7 +25,7 @@ import mujoco
 import numpy as np
 
 from legsim import kernel_cache
-from legsim.errors import ConfigError, OutOfReach, SimulationDiverged
+from legsim.errors import OutOfReach, SimulationDiverged
 from legsim.physics import contact
 from legsim.physics.auto_integrator import folded_damping, twin_of
 from legsim.physics.contact import MAX_ITERATIONS, SoilBuffers, SoilContact, copy_frames, soil_buffers
@@ -144,9 +144,6 @@ def setup(sim, d: mujoco.MjData, n_steps: int, every: int, n_rec: int, source: i
     cfg, robot = sim.config, sim.robot
     m = robot.model
     dt = m.opt.timestep
-    if direct and cfg.control.feedback.posture.enabled:
-        raise ConfigError("control.feedback.posture.enabled = true offsets joint references, and this run's "
-                          "actions are torques (action = \"torque\"): set it false, or use a position action")
     integrator = cfg.simulation.integrator
     gains = robot.gains
     controller = JointController(gains, dt)
@@ -194,7 +191,7 @@ def setup(sim, d: mujoco.MjData, n_steps: int, every: int, n_rec: int, source: i
         alpha=np.asarray(controller.alpha, dtype=float), integral_on=bool(controller.any_integral),
         filter_on=bool(controller.any_filtered), soil_on=bool(robot.has_ground), pushes=bool(pushes),
         auto=fast is not None, kd_fast=folded_damping(kd, np.asarray(gains.kp, dtype=float), dt),
-        posture=posture_settings(cfg, robot, dt))
+        posture=posture_settings(cfg, robot, dt, direct))
     nstate = mujoco.mj_stateSize(m, int(STATE_SPEC))
     rec = recording(n_rec, nstate, robot.n_legs, robot.n_joints, len(robot.spine_qpos))
     cpg = None
