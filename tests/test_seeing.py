@@ -133,10 +133,12 @@ def test_view_without_a_display_says_what_to_do():
 
 @requires_xvfb
 def test_view_runs_live_on_a_virtual_display():
+    # Mesa's shader cache off, as on a fresh machine: the viewer thread is then still compiling shaders when
+    # the run ends, and an interpreter exiting under it segfaults (CI, stop 29) unless `view` waits for it.
+    env = {k: v for k, v in os.environ.items() if k != "MUJOCO_GL"} | {"MESA_SHADER_CACHE_DISABLE": "true"}
     r = subprocess.run(["xvfb-run", "-a", "-s", "-screen 0 1024x768x24", sys.executable, "-m", "legsim.cli", "view",
                         "examples/paper_quadruped.toml", "--set", "simulation.duration=0.5", "--speed", "4"],
-                       capture_output=True, text=True, timeout=300,
-                       env={k: v for k, v in os.environ.items() if k != "MUJOCO_GL"})
+                       capture_output=True, text=True, timeout=300, env=env)
     assert r.returncode == 0, r.stderr
     assert "ok after 0.50 s simulated" in r.stdout
 

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import os
 import sys
+import threading
 import time
 
 from legsim.errors import LegsimError
@@ -45,12 +46,14 @@ def view(config, speed: float = 1.0):
     from legsim.physics.simulation import Simulation
 
     sim = Simulation(config)
-    state = {"viewer": None, "t0": None}
+    state = {"viewer": None, "t0": None, "threads": ()}
 
     def hook(d):
         v = state["viewer"]
         if v is None:
+            before = set(threading.enumerate())
             v = state["viewer"] = mujoco.viewer.launch_passive(sim.robot.model, d)
+            state["threads"] = tuple(set(threading.enumerate()) - before)
             v.cam.type = mujoco.mjtCamera.mjCAMERA_FIXED
             v.cam.fixedcamid = sim.robot.model.camera("track").id
             state["t0"] = time.perf_counter() - d.time / speed
@@ -68,8 +71,7 @@ def view(config, speed: float = 1.0):
         v = state["viewer"]
         if v is not None:
             v.close()
-            for _ in range(100):  # let the viewer thread end and release its window before the interpreter exits
-                if not v.is_running():
-                    break
-                time.sleep(0.02)
-            time.sleep(0.2)
+            # `close` only asks the viewer's (daemon) thread to stop; it may still be rendering or compiling
+            # shaders (seconds on a cold Mesa cache). Exiting the interpreter under it segfaults, so wait.
+            for thread in state["threads"]:
+                thread.join(timeout=60.0)
