@@ -427,10 +427,29 @@ class PostureFeedbackConfig(_Section):
     rate_filter: float = Field(0.01, ge=0, description="time constant of the rates' first-order filter, s")
 
 
+class ReflexFeedbackConfig(_Section):
+    """Contact reflexes (legsim.physics.reflex): a foot planned in stance but not yet on the
+    ground reaches lower; a swing foot that touches down early stays at that height; a swing
+    foot blocked on its way forward (a riser) lifts and reaches over. Each moves the foot along
+    its hip's z axis, as the posture feedback does (the two add up). Off by default."""
+
+    enabled: bool = Field(False, description="turn the contact reflexes on")
+    reach_rate: float = Field(0.25, gt=0, description="how fast a foot not yet on the ground in stance reaches "
+                                                      "lower, m/s")
+    max_reach: float = Field(0.04, gt=0, description="largest reach below (or, after an early touchdown, above) the "
+                                                     "planned path, m")
+    relax_rate: float = Field(0.1, gt=0, description="how fast a reach (in swing) and a lift return to 0, m/s")
+    stumble_lift: float = Field(0.03, ge=0, description="how far a swing foot blocked on its way lifts, m")
+    stumble_time: float = Field(0.1, ge=0, description="how long the lift is held before it relaxes, s")
+    stumble_back: float = Field(0.03, ge=0, description="how far a swing foot blocked on its way draws back (out of "
+                                                        "the face it met), m")
+
+
 class FeedbackConfig(_Section):
     """The controller layer's feedback terms, each off by default."""
 
     posture: PostureFeedbackConfig = PostureFeedbackConfig()
+    reflex: ReflexFeedbackConfig = ReflexFeedbackConfig()
 
 
 class ControlConfig(_Section):

@@ -26,8 +26,8 @@ COMPILE_NOTICE = ("legsim: compiling its kernels, once, one to two minutes (make
 
 #: the modules (relative to the package) with compiled kernels or code they call
 KERNEL_MODULES = ("physics/soil.py", "physics/regions.py", "physics/contact.py", "physics/engine.py",
-                  "physics/control.py", "physics/feedback.py", "physics/native.py", "robots/terrain.py", "gaits/cpg_kernel.py",
-                  "analysis/metrics.py")
+                  "physics/control.py", "physics/feedback.py", "physics/reflex.py", "physics/native.py",
+                  "robots/terrain.py", "gaits/cpg_kernel.py", "analysis/metrics.py")
 STAMP = "legsim-kernels.sha256"
 _refreshed: list[bool] = []  # (legsim's package was checked in this process)
 

@@ -25,7 +25,7 @@ import numpy as np
 from legsim import extensions
 from legsim.errors import OutputError
 
-__all__ = ["Result", "Status", "Summary", "SUMMARY", "FALL_SUMMARY", "CPG_SUMMARY", "PEAK_WINDOW", "SIGNALS", "POSTURE_SIGNALS", "Signal",
+__all__ = ["Result", "Status", "Summary", "SUMMARY", "FALL_SUMMARY", "CPG_SUMMARY", "PEAK_WINDOW", "SIGNALS", "POSTURE_SIGNALS", "REFLEX_SIGNALS", "Signal",
            "RECORDED",
            "json_ready", "format_value"]
 
@@ -98,10 +98,22 @@ SIGNALS: dict[str, Signal] = {
     "posture_height_integral": Signal("(n,)", "m s", "posture feedback only: the height error's integral (clamped)"),
     "posture_extension": Signal("(n, L)", "m", "posture feedback only: each leg's extension that acted (+ = longer); "
                                           "joint_ref holds the offsets that reach it"),
+    "reflex_stance": Signal("(n, L)", "bool", "contact reflexes only: the gait's planned phase is stance (the hip's "
+                                         "reference moving back, or still)", dtype="bool"),
+    "reflex_reach": Signal("(n, L)", "m", "contact reflexes only: how far each foot reaches below its planned path (a "
+                                     "late touchdown; < 0: held above it after an early touchdown)"),
+    "reflex_lift": Signal("(n, L)", "m", "contact reflexes only: each foot's stumble lift; the reflex extension is "
+                                    "reflex_reach - reflex_lift"),
+    "reflex_retraction": Signal("(n, L)", "m", "contact reflexes only: how far each foot is drawn back after a "
+                                         "stumble (in the leg's plane, along the trunk's -x)"),
+    "reflex_event": Signal("(n, L)", "-", "contact reflexes only: the phase's last event: 0 none, 1 late touchdown "
+                                     "(reaching), 2 early touchdown, 3 stumble", dtype="int64"),
 }
 
 #: signals recorded only when the posture feedback is on
 POSTURE_SIGNALS = tuple(k for k in SIGNALS if k.startswith("posture_"))
+#: signals recorded only when the contact reflexes are on
+REFLEX_SIGNALS = tuple(k for k in SIGNALS if k.startswith("reflex_"))
 
 #: the signals the run core records as it steps, in order
 RECORDED = tuple(k for k, v in SIGNALS.items() if v.source == "engine")

@@ -51,7 +51,9 @@ from legsim.physics.control import acted_pd_torque
 from legsim.gaits.cpg_kernel import OUT_OF_REACH as CPG_OUT_OF_REACH
 from legsim.gaits.cpg_kernel import CPGState, CPGTables, cpg_step
 from legsim.physics.feedback import (FB_EXTENSION, FB_INTEGRAL, FB_RATE, FB_Z, LEG_COLUMNS, TR_ERROR, TR_INTEGRAL,
-                                     TR_RATE, TRUNK_COLUMNS, PostureSettings, posture_step)
+                                     TR_RATE, TRUNK_COLUMNS, LegPlanes, PostureSettings, extend_legs, posture_step)
+from legsim.physics.reflex import (REFLEX_COLUMNS, RF_BACK, RF_EVENT, RF_LIFT, RF_REACH, RF_STANCE, ReflexSettings,
+                                   reflex_extension, reflex_step)
 from legsim.physics.native import call_apply_ft, call_model_data, call_state, constraint_count
 from legsim.physics.soil import spring_energy_kernel
 from legsim.result import RECORDED, SIGNALS
@@ -138,8 +140,10 @@ class EngineSettings(NamedTuple):
     the native tuple, its joint and actuator stiffnesses folded into their dampers), the others
     by the discrete one; ``kd_fast`` (J,): the PD actuators' damping in the implicitfast model.
 
-    ``posture``: the posture feedback (:class:`legsim.physics.feedback.PostureSettings`; off: the
-    references go to the controller as they come).
+    The feedback terms (off: the references go to the controller as they come): ``posture``
+    (:class:`legsim.physics.feedback.PostureSettings`), ``reflex``
+    (:class:`legsim.physics.reflex.ReflexSettings`), and ``planes``, the legs they move
+    (:class:`legsim.physics.feedback.LegPlanes`); their extensions add up.
     """
 
     jq: np.ndarray
@@ -193,6 +197,8 @@ class EngineSettings(NamedTuple):
     auto: bool
     kd_fast: np.ndarray
     posture: PostureSettings
+    reflex: ReflexSettings
+    planes: LegPlanes
 
 
 #: :attr:`Recording.scalars` columns: steps in the current peak-torque block, the joints' work
@@ -213,8 +219,10 @@ class EngineState(NamedTuple):
     ``derivative`` (J,): the controllers' integral (rad s) and filtered error rate (rad/s);
     ``qr``, ``dqr`` (J,): the current step's references (rad, rad/s); ``qfrc`` (nv,) scratch;
     the posture feedback's ``posture_legs`` (L, 4) and ``posture_trunk`` (6,) (the ``FB_*`` and
-    ``TR_*`` columns of :mod:`legsim.physics.feedback`) and ``qfb`` (J,) the references with its
-    offsets (rad)."""
+    ``TR_*`` columns of :mod:`legsim.physics.feedback`), the reflexes' ``reflex_legs`` (L, 8) (the
+    ``RF_*`` columns of :mod:`legsim.physics.reflex`), ``extension`` (L,) the legs' summed
+    extensions and ``retraction`` (L,) their feet moved back (m), and ``qfb`` (J,) the
+    references with their offsets (rad)."""
 
     counters: np.ndarray
     integral: np.ndarray
@@ -224,6 +232,9 @@ class EngineState(NamedTuple):
     qfrc: np.ndarray
     posture_legs: np.ndarray
     posture_trunk: np.ndarray
+    reflex_legs: np.ndarray
+    extension: np.ndarray
+    retraction: np.ndarray
     qfb: np.ndarray
 
 
@@ -233,7 +244,8 @@ def engine_state(n_steps: int, n_joints: int, nv: int, n_legs: int) -> EngineSta
     counters[K_LAST_SAMPLE], counters[K_FELL] = n_steps, -1
     z = np.zeros(n_joints)
     return EngineState(counters, z.copy(), z.copy(), z.copy(), z.copy(), np.zeros(nv),
-                       np.zeros((n_legs, LEG_COLUMNS)), np.zeros(TRUNK_COLUMNS), z.copy())
+                       np.zeros((n_legs, LEG_COLUMNS)), np.zeros(TRUNK_COLUMNS), np.zeros((n_legs, REFLEX_COLUMNS)),
+                       np.zeros(n_legs), np.zeros(n_legs), z.copy())
 
 
 #: the recording's accumulators over the current interval / block, and its scalars: acc_impulse
@@ -321,6 +333,18 @@ def _record_posture(r, es, i):
     r.posture_height_error[i] = trunk[TR_ERROR]
     r.posture_height_rate[i] = trunk[TR_RATE]
     r.posture_height_integral[i] = trunk[TR_INTEGRAL]
+
+
+@njit(cache=True, nogil=True)
+def _record_reflex(r, es, i):
+    """Sample i: the reflexes' phase, reach, lift and event of each leg."""
+    legs = es.reflex_legs
+    for leg in range(legs.shape[0]):
+        r.reflex_stance[i, leg] = legs[leg, RF_STANCE] != 0.0
+        r.reflex_reach[i, leg] = legs[leg, RF_REACH]
+        r.reflex_lift[i, leg] = legs[leg, RF_LIFT]
+        r.reflex_retraction[i, leg] = legs[leg, RF_BACK]
+        r.reflex_event[i, leg] = int(legs[leg, RF_EVENT])
 
 
 @njit(cache=True, nogil=True)
@@ -511,8 +535,9 @@ def engine_loop(nat, v, c, b, r, es, qref, dqref, ref_base, stop, cpg_t, cpg_s):
     resteps, unresolved, fell = cnt[K_RESTEPS], cnt[K_UNRESOLVED], cnt[K_FELL]
     fast_steps, fast = cnt[K_FAST], cnt[K_MODE] == 1
     m_disc, m_fast = nat[1], nat[3]
-    pg = c.posture
-    posture_on = pg.on
+    pg, rf, planes = c.posture, c.reflex, c.planes
+    posture_on, reflex_on = pg.on, rf.on
+    extension, retraction = es.extension, es.retraction
     hip_z = np.zeros(c.n_legs)
     pos_next, kd_step = c.position_next, c.kd
     while k < last_sample + every:
@@ -544,11 +569,20 @@ def engine_loop(nat, v, c, b, r, es, qref, dqref, ref_base, stop, cpg_t, cpg_s):
         else:
             qr, dqr = qref[k - ref_base], dqref[k - ref_base]
         clearance = _clearance(v, c) if posture_on or fell < 0 else 0.0
-        if posture_on:  # the trunk's posture: offsets to the references (their rates are the gait's)
-            for leg in range(c.n_legs):
-                hip_z[leg] = v.xanchor[c.hips[leg], 2]
-            posture_step(pg.gains, pg.height, pg.legs, pg.geometry, hip_z, clearance, c.dt, es.posture_legs,
-                         es.posture_trunk, qr, es.qfb)
+        if posture_on or reflex_on:  # feedback: offsets to the references (their rates are the gait's)
+            extension[:] = 0.0
+            if posture_on:
+                for leg in range(c.n_legs):
+                    hip_z[leg] = v.xanchor[c.hips[leg], 2]
+                posture_step(pg.gains, pg.height, hip_z, clearance, c.dt, es.posture_legs, es.posture_trunk)
+                for leg in range(c.n_legs):
+                    extension[leg] += es.posture_legs[leg, FB_EXTENSION]
+            if reflex_on:  # the feet in the soil at the step's start (the last step's outcome)
+                reflex_step(rf.gains, planes.legs, planes.geometry, qr, dqr, was, c.dt, es.reflex_legs)
+                for leg in range(c.n_legs):
+                    extension[leg] += reflex_extension(es.reflex_legs[leg])
+                    retraction[leg] = es.reflex_legs[leg, RF_BACK]
+            extend_legs(planes.legs, planes.geometry, qr, extension, retraction, es.qfb)
             qr = es.qfb
         _controls(c, es, v, qr, dqr, u)
         v.ctrl[:nj] = u
@@ -585,6 +619,8 @@ def engine_loop(nat, v, c, b, r, es, qref, dqref, ref_base, stop, cpg_t, cpg_s):
             _record_kinematics(v, c, r, n_rec, saved, qr)
             if posture_on:
                 _record_posture(r, es, n_rec)
+            if reflex_on:
+                _record_reflex(r, es, n_rec)
             n_rec += 1
         call_model_data(fn[1], m, d)
         iterations = 0

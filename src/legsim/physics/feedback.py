@@ -18,6 +18,10 @@ and each leg reaches it by moving its foot ``s_i`` down its hip's z axis from th
 three-joint leg keeps its abduction). The offsets are added to the joint references; the
 references' rates are the gait's. The integrals are clamped so that each integral term alone
 stays within ``s_max`` (no wind-up).
+
+Every feedback term moves a leg the same way, by an extension along its hip's z axis: the
+terms' extensions add up (:func:`extend_legs`, with the legs of :class:`LegPlanes`), and the
+sum is reached once. :func:`check_feedback` is where a run that cannot take them is refused.
 """
 
 from __future__ import annotations
@@ -32,7 +36,8 @@ from legsim.errors import ConfigError
 
 __all__ = ["G_TILT", "D_TILT", "I_TILT", "G_HEIGHT", "D_HEIGHT", "I_HEIGHT", "MAX_EXTENSION", "FILTER", "GAINS",
            "FB_Z", "FB_RATE", "FB_INTEGRAL", "FB_EXTENSION", "LEG_COLUMNS", "TR_H", "TR_RATE", "TR_INTEGRAL", "TR_REF", "TR_STARTED", "TR_ERROR", "TRUNK_COLUMNS",
-           "PostureSettings", "posture_settings", "posture_extension", "extend_leg", "posture_step", "filter_weight"]
+           "PostureSettings", "posture_settings", "posture_extension", "extend_leg", "move_foot", "extend_legs", "posture_step",
+           "filter_weight", "LegPlanes", "leg_planes", "check_feedback", "TERMS"]
 
 #: columns of :attr:`PostureSettings.gains`: tilt gain (-), tilt-rate gain (s), tilt-integral gain
 #: (1/s), height gain (-), height-rate gain (s), height-integral gain (1/s), the extension's
@@ -51,13 +56,18 @@ TRUNK_COLUMNS = 6
 
 class PostureSettings(NamedTuple):
     """The posture term of a run: ``on``; ``gains`` (:data:`GAINS`,) by the ``G_*`` / ``D_*`` /
-    ``I_*`` columns; ``height`` the reference trunk height, m (NaN: the height at the first step);
-    ``legs`` (L, 2) int64 the columns of each leg's hip and knee in the joint order; ``geometry``
-    (3,): upper and lower segment lengths (m) and the knee's sign (-1 forward, +1 backward)."""
+    ``I_*`` columns; ``height`` the reference trunk height, m (NaN: the height at the first step)."""
 
     on: bool
     gains: np.ndarray
     height: float
+
+
+class LegPlanes(NamedTuple):
+    """The legs the feedback terms move: ``legs`` (L, 2) int64 the columns of each leg's hip and
+    knee in the joint order; ``geometry`` (3,): upper and lower segment lengths (m) and the
+    knee's sign (-1 forward, +1 backward)."""
+
     legs: np.ndarray
     geometry: np.ndarray
 
@@ -67,30 +77,46 @@ def filter_weight(dt: float, time_constant: float) -> float:
     return dt / (time_constant + dt)
 
 
-def posture_settings(cfg, robot, dt: float, direct: bool = False) -> PostureSettings:
-    """The posture term of the config's ``control.feedback.posture`` for ``robot`` (legsim's own
-    legs); ``direct``: the run's references are torques.
+#: the feedback terms of ``control.feedback`` (each with an ``enabled`` field)
+TERMS = ("posture", "reflex")
+
+
+def check_feedback(cfg, direct: bool = False) -> None:
+    """Refuse a feedback term the run cannot take; ``direct``: the run's references are torques.
 
     Raises:
-        ConfigError: the term is on for an imported robot (its legs' geometry is not legsim's) or
+        ConfigError: a term is on for an imported robot (its legs' geometry is not legsim's) or
             for a run driven by torques (there are no joint references to offset).
     """
+    for term in TERMS:
+        if not getattr(cfg.control.feedback, term).enabled:
+            continue
+        field = f"control.feedback.{term}.enabled = true"
+        if cfg.robot.source != "builtin":
+            raise ConfigError(f'{field} needs legsim\'s own legs (robot.source = "builtin"), not robot.source = '
+                              f'"{cfg.robot.source}": set it false for this robot')
+        if direct:
+            raise ConfigError(f"{field} offsets joint references, and this run's actions are torques (action = "
+                              f"\"torque\"): set it false, or use a position action")
+
+
+def leg_planes(cfg, n_legs: int) -> LegPlanes:
+    """The hip and knee columns and the segments of legsim's own legs (``cfg.robot.legs``)."""
+    legs_cfg = cfg.robot.legs
+    dof = legs_cfg.dof
+    legs = np.array([[leg * dof + dof - 2, leg * dof + dof - 1] for leg in range(n_legs)], dtype=np.int64)
+    geometry = np.array([legs_cfg.upper_length, legs_cfg.lower_length, -1.0 if legs_cfg.knee == "forward" else 1.0])
+    return LegPlanes(legs, geometry)
+
+
+def posture_settings(cfg, dt: float) -> PostureSettings:
+    """The posture term of the config's ``control.feedback.posture`` for a run stepped at ``dt`` (s)."""
     p = cfg.control.feedback.posture
-    if p.enabled and cfg.robot.source != "builtin":
-        raise ConfigError(f'control.feedback.posture.enabled = true needs legsim\'s own legs (robot.source = '
-                          f'"builtin"), not robot.source = "{cfg.robot.source}": set it false for this robot')
-    if p.enabled and direct:
-        raise ConfigError("control.feedback.posture.enabled = true offsets joint references, and this run's "
-                          "actions are torques (action = \"torque\"): set it false, or use a position action")
     gains = np.zeros(GAINS)
     gains[G_TILT], gains[D_TILT], gains[I_TILT] = p.tilt_gain, p.tilt_rate_gain, p.tilt_integral_gain
     gains[G_HEIGHT], gains[D_HEIGHT], gains[I_HEIGHT] = p.height_gain, p.height_rate_gain, p.height_integral_gain
     gains[MAX_EXTENSION], gains[FILTER] = p.max_extension, filter_weight(dt, p.rate_filter)
-    dof = cfg.robot.legs.dof
-    legs = np.array([[leg * dof + dof - 2, leg * dof + dof - 1] for leg in range(robot.n_legs)], dtype=np.int64)
-    legs_cfg = cfg.robot.legs
-    geometry = np.array([legs_cfg.upper_length, legs_cfg.lower_length, -1.0 if legs_cfg.knee == "forward" else 1.0])
-    return PostureSettings(bool(p.enabled), gains, math.nan if p.height is None else float(p.height), legs, geometry)
+    return PostureSettings(bool(p.enabled), gains, math.nan if p.height is None else float(p.height))
 
 
 @njit(cache=True, nogil=True)
@@ -109,8 +135,15 @@ def extend_leg(upper, lower, sign, hip, knee, extension):
     """(hip, knee) rad that put the foot ``extension`` m further down the hip's z axis than
     (hip, knee) do, in the leg's plane (legsim angles; ``sign`` -1: forward knee). A target out
     of reach is brought back inside it along the hip-foot line (0.1 % short of it)."""
-    x = upper * math.sin(hip) + lower * math.sin(hip + knee)
-    z = -upper * math.cos(hip) - lower * math.cos(hip + knee) - extension
+    return move_foot(upper, lower, sign, hip, knee, 0.0, extension)
+
+
+@njit(cache=True, nogil=True)
+def move_foot(upper, lower, sign, hip, knee, back, down):
+    """(hip, knee) rad that put the foot ``back`` m further back and ``down`` m further down in
+    the hip's frame than (hip, knee) do (:func:`extend_leg`'s kinematics and reach)."""
+    x = upper * math.sin(hip) + lower * math.sin(hip + knee) - back
+    z = -upper * math.cos(hip) - lower * math.cos(hip + knee) - down
     lo, hi = abs(upper - lower), upper + lower
     d2 = x * x + z * z
     if d2 > (0.999 * hi) ** 2 or d2 < (1.001 * lo) ** 2:
@@ -123,15 +156,15 @@ def extend_leg(upper, lower, sign, hip, knee, extension):
 
 
 @njit(cache=True, nogil=True)
-def posture_step(gains, height_ref, legs, geometry, hip_z, height, dt, leg_state, trunk, qr, out):
-    """One step of the posture term: the measurements into the state, the offsets applied.
+def posture_step(gains, height_ref, hip_z, height, dt, leg_state, trunk):
+    """One step of the posture term: the measurements into the state, each leg's extension
+    (m) into its ``FB_EXTENSION`` column.
 
     Args:
-        gains, height_ref, legs, geometry: :class:`PostureSettings`'s.
+        gains, height_ref: :class:`PostureSettings`'s.
         hip_z: (L,) the hips' world heights now, m; height: the trunk's above the terrain, m.
         leg_state: (L, 4) by the ``FB_*`` columns; trunk: (6,) by the ``TR_*`` columns (both
             read and written).
-        qr: (J,) the gait's joint references, rad; out: (J,) the references with the offsets.
     """
     n = hip_z.shape[0]
     mean = 0.0
@@ -150,8 +183,6 @@ def posture_step(gains, height_ref, legs, geometry, hip_z, height, dt, leg_state
     trunk[TR_ERROR] = error
     bound = gains[MAX_EXTENSION]
     trunk[TR_INTEGRAL] = _wound(trunk[TR_INTEGRAL] + error * dt, gains[I_HEIGHT], bound)
-    for j in range(out.shape[0]):
-        out[j] = qr[j]
     for i in range(n):
         z = hip_z[i] - mean
         if first:
@@ -159,11 +190,20 @@ def posture_step(gains, height_ref, legs, geometry, hip_z, height, dt, leg_state
         leg_state[i, FB_RATE] += a * ((z - leg_state[i, FB_Z]) / dt - leg_state[i, FB_RATE])
         leg_state[i, FB_Z] = z
         leg_state[i, FB_INTEGRAL] = _wound(leg_state[i, FB_INTEGRAL] + z * dt, gains[I_TILT], bound)
-        s = posture_extension(z, leg_state[i, FB_RATE], leg_state[i, FB_INTEGRAL], error, trunk[TR_RATE],
-                              trunk[TR_INTEGRAL], gains)
-        leg_state[i, FB_EXTENSION] = s
+        leg_state[i, FB_EXTENSION] = posture_extension(z, leg_state[i, FB_RATE], leg_state[i, FB_INTEGRAL], error,
+                                                       trunk[TR_RATE], trunk[TR_INTEGRAL], gains)
+
+
+@njit(cache=True, nogil=True)
+def extend_legs(legs, geometry, qr, extension, retraction, out):
+    """``out`` (J,): the references ``qr`` (J,) rad with each leg's hip and knee moved so that its
+    foot is ``extension[i]`` m further down its hip's z axis and ``retraction[i]`` m further back
+    (:func:`move_foot`); ``legs``, ``geometry``: :class:`LegPlanes`'s."""
+    for j in range(out.shape[0]):
+        out[j] = qr[j]
+    for i in range(legs.shape[0]):
         h, k = legs[i, 0], legs[i, 1]
-        out[h], out[k] = extend_leg(geometry[0], geometry[1], geometry[2], qr[h], qr[k], s)
+        out[h], out[k] = move_foot(geometry[0], geometry[1], geometry[2], qr[h], qr[k], retraction[i], extension[i])
 
 
 @njit(cache=True, nogil=True)

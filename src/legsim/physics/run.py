@@ -51,7 +51,8 @@ from legsim.physics.native import Native
 from legsim.physics.regions import choose_soils, soil_table
 from legsim.physics.resolution import energy_threshold
 from legsim.physics.soil import SoilParams, spring_energy_kernel
-from legsim.physics.feedback import posture_settings
+from legsim.physics.feedback import check_feedback, leg_planes, posture_settings
+from legsim.physics.reflex import reflex_settings
 from legsim.result import PEAK_WINDOW, Status
 
 __all__ = ["RunSetup", "setup", "advance", "outcome_error", "run_status", "EnergyMonitor", "frame_sites",
@@ -142,6 +143,7 @@ def setup(sim, d: mujoco.MjData, n_steps: int, every: int, n_rec: int, source: i
         direct: the reference rows are the actuators' inputs (torque control).
     """
     cfg, robot = sim.config, sim.robot
+    check_feedback(cfg, direct)
     m = robot.model
     dt = m.opt.timestep
     integrator = cfg.simulation.integrator
@@ -191,7 +193,7 @@ def setup(sim, d: mujoco.MjData, n_steps: int, every: int, n_rec: int, source: i
         alpha=np.asarray(controller.alpha, dtype=float), integral_on=bool(controller.any_integral),
         filter_on=bool(controller.any_filtered), soil_on=bool(robot.has_ground), pushes=bool(pushes),
         auto=fast is not None, kd_fast=folded_damping(kd, np.asarray(gains.kp, dtype=float), dt),
-        posture=posture_settings(cfg, robot, dt, direct))
+        posture=posture_settings(cfg, dt), reflex=reflex_settings(cfg), planes=leg_planes(cfg, robot.n_legs))
     nstate = mujoco.mj_stateSize(m, int(STATE_SPEC))
     rec = recording(n_rec, nstate, robot.n_legs, robot.n_joints, len(robot.spine_qpos))
     cpg = None

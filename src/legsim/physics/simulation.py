@@ -47,7 +47,7 @@ from legsim.physics.run import (FULL_WARNINGS, HINT, INSTABILITY_WARNINGS, MAX_S
                                 UNRESOLVED_SHARE, frame_sites, mujoco_warnings)
 from legsim.physics.soil import SoilParams
 from legsim.analysis.summary import fall_time, pattern_errors, schedule_parts, summarize
-from legsim.result import PEAK_WINDOW, POSTURE_SIGNALS, RECORDED, Result
+from legsim.result import PEAK_WINDOW, POSTURE_SIGNALS, RECORDED, REFLEX_SIGNALS, Result
 from legsim.robots.model import RobotModel, build_model, model_key
 from legsim.robots.terrain import place_frames
 
@@ -195,8 +195,9 @@ class Simulation:
             signals["foot_vel"] = foot_velocities(robot, states)
         if not self._table_has_regions():
             del signals["soil_region"]
-        if not self.config.control.feedback.posture.enabled:
-            for name in POSTURE_SIGNALS:
+        feedback = self.config.control.feedback
+        for on, names in ((feedback.posture.enabled, POSTURE_SIGNALS), (feedback.reflex.enabled, REFLEX_SIGNALS)):
+            for name in () if on else names:
                 del signals[name]
         if len(robot.soil_frames):
             signals.update(soil_frames(robot, states))

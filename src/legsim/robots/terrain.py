@@ -181,11 +181,14 @@ def place_frames(kind, prm, grid, site_xpos, feet, movable, mocap_pos, mocap_qua
 
 @njit(cache=True, nogil=True)
 def _nearest_riser(prm, x, z):
-    """Index of the riser nearest x among those that rise above height z (-1: none)."""
+    """Index of the riser nearest x among those whose face spans height z (-1: none). A riser
+    whose lower tread is above z is not a face at z: a point there is inside the block under
+    that tread."""
     k = int(prm[0])
     best, where = math.inf, -1
     for r in range(k):
-        if max(prm[1 + k + r], prm[2 + k + r]) > z and abs(x - prm[1 + r]) < best:
+        lo, hi = min(prm[1 + k + r], prm[2 + k + r]), max(prm[1 + k + r], prm[2 + k + r])
+        if lo <= z < hi and abs(x - prm[1 + r]) < best:
             best, where = abs(x - prm[1 + r]), r
     return where
 

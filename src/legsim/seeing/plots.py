@@ -128,22 +128,33 @@ def spine(result):
 
 
 def feedback(result):
-    """The posture feedback's measurements (hip heights above their mean, trunk height error) and
-    the leg extensions it commanded (``control.feedback.posture``)."""
-    fig, axes = _figure(3, "Posture feedback")
-    if "posture_extension" not in result.signals:
-        axes[0].text(0.5, 0.5, "no feedback term on (control.feedback.posture.enabled = false)", ha="center",
+    """The feedback terms (``control.feedback``): the posture feedback's measurements (hip heights
+    above their mean, trunk height error) and extensions; the contact reflexes' reach and lift."""
+    sig = result.signals
+    posture, reflex = "posture_extension" in sig, "reflex_reach" in sig
+    fig, axes = _figure(3 * posture + 2 * reflex or 1, "Feedback")
+    if not (posture or reflex):
+        axes[0].text(0.5, 0.5, "no feedback term on (control.feedback.*.enabled = false)", ha="center",
                      transform=axes[0].transAxes)
         return fig
-    t = result.time
-    for leg in range(_legs(result)):
-        axes[0].plot(t, 1e3 * result.posture_tilt[:, leg], label=f"leg {leg + 1}")
-        axes[2].plot(t, 1e3 * result.posture_extension[:, leg], label=f"leg {leg + 1}")
-    axes[1].plot(t, 1e3 * result.posture_height_error, color="k")
-    axes[0].set_ylabel("hip above\nmean [mm]")
-    axes[1].set_ylabel("height error\n[mm]")
-    axes[2].set_ylabel("extension\n[mm]")
-    axes[0].legend(ncol=4, fontsize="small")
+    t, n = result.time, _legs(result)
+    if posture:
+        for leg in range(n):
+            axes[0].plot(t, 1e3 * sig["posture_tilt"][:, leg], label=f"leg {leg + 1}")
+            axes[2].plot(t, 1e3 * sig["posture_extension"][:, leg], label=f"leg {leg + 1}")
+        axes[1].plot(t, 1e3 * sig["posture_height_error"], color="k")
+        axes[0].set_ylabel("hip above\nmean [mm]")
+        axes[1].set_ylabel("height error\n[mm]")
+        axes[2].set_ylabel("posture\nextension [mm]")
+        axes[0].legend(ncol=4, fontsize="small")
+    if reflex:
+        first = 3 if posture else 0
+        for leg in range(n):
+            axes[first].plot(t, 1e3 * sig["reflex_reach"][:, leg], label=f"leg {leg + 1}")
+            axes[first + 1].plot(t, 1e3 * sig["reflex_lift"][:, leg], label=f"leg {leg + 1}")
+        axes[first].set_ylabel("reflex reach\n[mm]")
+        axes[first + 1].set_ylabel("stumble lift\n[mm]")
+        axes[first].legend(ncol=4, fontsize="small")
     return fig
 
 
@@ -155,10 +166,13 @@ def _spans(t: np.ndarray, flags: np.ndarray, dt: float) -> list[tuple[float, flo
 
 def commanded_stance(result) -> np.ndarray | None:
     """(n, L) the commanded stance of each leg: the reference foot (the forward kinematics of
-    ``joint_ref``) moving rearwards relative to its hip; None without references."""
+    ``joint_ref``) moving rearwards relative to its hip; with the contact reflexes on, the phase
+    they acted on (``reflex_stance``: the hip's reference moving back); None without references."""
     from legsim.robots.kinematics import LegGeometry, forward
 
     sig, names = result.signals, list(result.joint_names)
+    if "reflex_stance" in sig:
+        return sig["reflex_stance"]
     if "joint_ref" not in sig or result.time.size < 3:
         return None
     cfg = result.config()
@@ -225,8 +239,8 @@ FIGURES = {
     "gait_diagram": gait_diagram,
     "feedback": feedback,
 }
-#: figures drawn by default only where the run has their signals
-OPTIONAL = {"feedback": "posture_extension"}
+#: figures drawn by default only where the run has one of their signals
+OPTIONAL = {"feedback": ("posture_extension", "reflex_reach")}
 
 
 def plot_all(result, names: list[str] | None = None) -> dict:
@@ -243,7 +257,7 @@ def plot_all(result, names: list[str] | None = None) -> dict:
     from legsim.errors import ConfigError
 
     if names is None:
-        names = [n for n in FIGURES if n not in OPTIONAL or OPTIONAL[n] in result.signals]
+        names = [n for n in FIGURES if n not in OPTIONAL or any(k in result.signals for k in OPTIONAL[n])]
     unknown = [n for n in names if n not in FIGURES]
     if unknown:
         raise ConfigError(f"unknown figure {unknown[0]!r}; choose from: {', '.join(FIGURES)}")
