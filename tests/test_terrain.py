@@ -55,6 +55,34 @@ def test_slope_and_steps_in_closed_form():
     np.testing.assert_allclose(s.height(x, 0.0), [0, 0.05, 0.10, 0.10, 0.05, 0, 0])
 
 
+def test_a_foot_below_a_tread_gets_the_face_that_reaches_its_height():
+    """Steps rising 3 cm at x = 0.4 and 0.7 m: a foot that crossed a riser at its height gets that
+    riser's face; a foot below a tread near the next riser, whose face starts above it, gets the
+    tread (it is inside the block under the tread), not that riser (which would let it sink
+    through the tread unseen)."""
+    from legsim.robots.terrain import STEPS, place_frames
+
+    t = build_model(terrain("ground.terrain.type='steps'", "ground.terrain.n_steps=2", "ground.terrain.step_width=0.3",
+                            "ground.terrain.steps_start=0.4", "ground.terrain.step_height=0.03")).terrain
+    assert t.kind == STEPS
+    feet = {"past riser 2 at its height": (0.703, 0.045), "below tread 1, near riser 2": (0.699, 0.022),
+            "below tread 1, near riser 1": (0.405, 0.010)}
+    site_xpos = np.array([[x, 0.0, z] for x, z in feet.values()])
+    pos, quat = np.zeros((3, 3)), np.zeros((3, 4))
+    place_frames(t.kind, t.prm, t.grid, site_xpos, np.arange(3), np.ones(3, dtype=bool), pos, quat)
+    zaxis = []
+    for q in quat:  # each frame's normal: the third column of its rotation
+        mat = np.zeros(9)
+        mujoco.mju_quat2Mat(mat, q)
+        zaxis.append(mat.reshape(3, 3)[:, 2])
+    np.testing.assert_allclose(zaxis[0], [-1, 0, 0], atol=1e-12)  # riser 2's face, at the foot's height
+    np.testing.assert_allclose(pos[0], [0.7, 0.0, 0.045], atol=1e-12)
+    np.testing.assert_allclose(zaxis[1], [0, 0, 1], atol=1e-12)  # tread 1 (riser 2's face starts at 3 cm)
+    np.testing.assert_allclose(pos[1], [0.699, 0.0, 0.03], atol=1e-12)
+    np.testing.assert_allclose(zaxis[2], [-1, 0, 0], atol=1e-12)  # riser 1's face is nearer than tread 1's top
+    np.testing.assert_allclose(pos[2], [0.4, 0.0, 0.010], atol=1e-12)
+
+
 @pytest.mark.parametrize("normal", [(0, 0, 1), (0.3, -0.2, 0.9), (-1, 0, 0), (1, 0, 0), (0, 0.6, 0.8)])
 def test_a_soil_frame_is_a_rotation_with_the_normal_as_its_z_axis(normal):
     n = np.asarray(normal, float) / np.linalg.norm(normal)
