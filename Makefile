@@ -42,6 +42,8 @@ bench: setup
 	$(BIN)/python benchmarks/terrain_examples.py
 	$(BIN)/python benchmarks/imported_robots.py
 	$(BIN)/python benchmarks/gym_throughput.py
+	$(BIN)/python benchmarks/feedback.py
+	$(BIN)/python benchmarks/walk_examples.py
 
 clean:
 	rm -rf $(VENV) out .pytest_cache

@@ -165,3 +165,34 @@ def test_the_cli_refuses_an_imported_robot_with_the_field_and_exit_2(tmp_path):
     assert 'control.feedback.posture.enabled = true needs legsim\'s own legs (robot.source = "builtin"), not ' \
            'robot.source = "mjcf": set it false for this robot' in res.output
     assert "Traceback" not in res.output
+
+
+def test_the_lean_recomputed_from_the_saved_files(tmp_path):
+    """lean_gain on a 10 degree slope, sampled at every step: from result.npz alone each foot's
+    retraction is gain * -z tan(pitch) (z its planned height below the hip from the gait's
+    references, pitch block 1's from its saved quaternion), and the references are the gait's
+    with each foot moved back by it and down by the extension (numpy's kinematics)."""
+    from legsim.gaits.registry import make_gait
+    from legsim.robots.kinematics import leg_joint_names
+
+    over = ["simulation.progress=false", "simulation.duration=0.6", "simulation.record_interval=0.0005", *SLOPE,
+            POSTURE, "control.feedback.posture.lean_gain=0.8"]
+    legsim.simulate(legsim.load_config(None, over)).save(tmp_path)
+    r = legsim.Result.load(tmp_path)
+    assert r.status == "ok"
+    cfg, s = r.config(), r.signals
+    legs = cfg.robot.legs
+    q, _ = make_gait(cfg, leg_joint_names(legs.n_legs, legs.dof)).reference(
+        np.arange(len(s["time"])) * cfg.simulation.timestep)
+    z = -legs.upper_length * np.cos(q[:, 0::2]) - legs.lower_length * np.cos(q[:, 0::2] + q[:, 1::2])
+    w, x, y, zq = s["base_quat"].T
+    sin_pitch = 2.0 * (x * zq - w * y)  # block 1's x axis's world z (MuJoCo's xmat[6]): the nose-up pitch's sine
+    lean = 0.8 * -z * (sin_pitch / np.sqrt(1.0 - sin_pitch**2))[:, None]
+    np.testing.assert_allclose(s["posture_lean"], lean, atol=1e-12)
+    assert np.abs(s["posture_lean"]).max() > 0.01  # (it acted: the trunk pitches on the slope at first)
+    geom = LegGeometry.from_config(legs)
+    x0, z0 = forward(geom, q[:, 0::2], q[:, 1::2])
+    x1, z1 = forward(geom, s["joint_ref"][:, 0::2], s["joint_ref"][:, 1::2])
+    np.testing.assert_allclose(x1, x0 - s["posture_lean"], atol=1e-12)
+    np.testing.assert_allclose(z1, z0 - s["posture_extension"], atol=1e-12)
+

@@ -425,6 +425,9 @@ class PostureFeedbackConfig(_Section):
                                                          "the height at the run's first step")
     max_extension: float = Field(0.05, gt=0, description="bound of each leg's extension, m")
     rate_filter: float = Field(0.01, ge=0, description="time constant of the rates' first-order filter, s")
+    lean_gain: float = Field(0.0, ge=0, le=1.5, description="how far the feet move to keep the legs along gravity "
+                                                             "as the trunk pitches (1: the hip-foot lines vertical; "
+                                                             "0: off), -")
 
 
 class ReflexFeedbackConfig(_Section):

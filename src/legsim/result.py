@@ -98,6 +98,8 @@ SIGNALS: dict[str, Signal] = {
     "posture_height_integral": Signal("(n,)", "m s", "posture feedback only: the height error's integral (clamped)"),
     "posture_extension": Signal("(n, L)", "m", "posture feedback only: each leg's extension that acted (+ = longer); "
                                           "joint_ref holds the offsets that reach it"),
+    "posture_lean": Signal("(n, L)", "m", "posture feedback only: how far each foot is moved back to keep its leg "
+                                     "along gravity (control.feedback.posture.lean_gain; + = back)"),
     "reflex_stance": Signal("(n, L)", "bool", "contact reflexes only: the gait's planned phase is stance (the hip's "
                                          "reference moving back, or still)", dtype="bool"),
     "reflex_reach": Signal("(n, L)", "m", "contact reflexes only: how far each foot reaches below its planned path (a "

@@ -50,8 +50,9 @@ from legsim.physics.contact import (
 from legsim.physics.control import acted_pd_torque
 from legsim.gaits.cpg_kernel import OUT_OF_REACH as CPG_OUT_OF_REACH
 from legsim.gaits.cpg_kernel import CPGState, CPGTables, cpg_step
-from legsim.physics.feedback import (FB_EXTENSION, FB_INTEGRAL, FB_RATE, FB_Z, LEG_COLUMNS, TR_ERROR, TR_INTEGRAL,
-                                     TR_RATE, TRUNK_COLUMNS, LegPlanes, PostureSettings, extend_legs, posture_step)
+from legsim.physics.feedback import (FB_EXTENSION, FB_LEAN, FB_INTEGRAL, FB_RATE, FB_Z, LEG_COLUMNS, TR_ERROR, TR_INTEGRAL,
+                                     TR_RATE, TRUNK_COLUMNS, LEAN, LegPlanes, PostureSettings, extend_legs, lean_legs,
+                                     posture_step)
 from legsim.physics.reflex import (REFLEX_COLUMNS, RF_BACK, RF_EVENT, RF_LIFT, RF_REACH, RF_STANCE, ReflexSettings,
                                    reflex_extension, reflex_step)
 from legsim.physics.native import call_apply_ft, call_model_data, call_state, constraint_count
@@ -330,6 +331,7 @@ def _record_posture(r, es, i):
         r.posture_tilt_rate[i, leg] = legs[leg, FB_RATE]
         r.posture_tilt_integral[i, leg] = legs[leg, FB_INTEGRAL]
         r.posture_extension[i, leg] = legs[leg, FB_EXTENSION]
+        r.posture_lean[i, leg] = legs[leg, FB_LEAN]
     r.posture_height_error[i] = trunk[TR_ERROR]
     r.posture_height_rate[i] = trunk[TR_RATE]
     r.posture_height_integral[i] = trunk[TR_INTEGRAL]
@@ -571,6 +573,11 @@ def engine_loop(nat, v, c, b, r, es, qref, dqref, ref_base, stop, cpg_t, cpg_s):
         clearance = _clearance(v, c) if posture_on or fell < 0 else 0.0
         if posture_on or reflex_on:  # feedback: offsets to the references (their rates are the gait's)
             extension[:] = 0.0
+            retraction[:] = 0.0
+            if posture_on and pg.gains[LEAN] != 0.0:  # the legs along gravity (block 1's pitch)
+                lean_legs(pg.gains[LEAN], planes.legs, planes.geometry, qr, v.xmat[c.blocks[0], 6], retraction)
+                for leg in range(c.n_legs):
+                    es.posture_legs[leg, FB_LEAN] = retraction[leg]
             if posture_on:
                 for leg in range(c.n_legs):
                     hip_z[leg] = v.xanchor[c.hips[leg], 2]
@@ -581,7 +588,7 @@ def engine_loop(nat, v, c, b, r, es, qref, dqref, ref_base, stop, cpg_t, cpg_s):
                 reflex_step(rf.gains, planes.legs, planes.geometry, qr, dqr, was, c.dt, es.reflex_legs)
                 for leg in range(c.n_legs):
                     extension[leg] += reflex_extension(es.reflex_legs[leg])
-                    retraction[leg] = es.reflex_legs[leg, RF_BACK]
+                    retraction[leg] += es.reflex_legs[leg, RF_BACK]
             extend_legs(planes.legs, planes.geometry, qr, extension, retraction, es.qfb)
             qr = es.qfb
         _controls(c, es, v, qr, dqr, u)

@@ -35,19 +35,19 @@ from numba import njit
 from legsim.errors import ConfigError
 
 __all__ = ["G_TILT", "D_TILT", "I_TILT", "G_HEIGHT", "D_HEIGHT", "I_HEIGHT", "MAX_EXTENSION", "FILTER", "GAINS",
-           "FB_Z", "FB_RATE", "FB_INTEGRAL", "FB_EXTENSION", "LEG_COLUMNS", "TR_H", "TR_RATE", "TR_INTEGRAL", "TR_REF", "TR_STARTED", "TR_ERROR", "TRUNK_COLUMNS",
-           "PostureSettings", "posture_settings", "posture_extension", "extend_leg", "move_foot", "extend_legs", "posture_step",
+           "FB_Z", "FB_RATE", "FB_INTEGRAL", "FB_EXTENSION", "FB_LEAN", "LEG_COLUMNS", "TR_H", "TR_RATE", "TR_INTEGRAL", "TR_REF", "TR_STARTED", "TR_ERROR", "TRUNK_COLUMNS",
+           "PostureSettings", "posture_settings", "posture_extension", "extend_leg", "move_foot", "extend_legs", "lean_legs", "LEAN", "posture_step",
            "filter_weight", "LegPlanes", "leg_planes", "check_feedback", "TERMS"]
 
 #: columns of :attr:`PostureSettings.gains`: tilt gain (-), tilt-rate gain (s), tilt-integral gain
 #: (1/s), height gain (-), height-rate gain (s), height-integral gain (1/s), the extension's
-#: bound (m), the rates' filter weight dt / (T + dt)
-G_TILT, D_TILT, I_TILT, G_HEIGHT, D_HEIGHT, I_HEIGHT, MAX_EXTENSION, FILTER = range(8)
-GAINS = 8
-#: columns of the per-leg state (L, 4): hip height above the hips' mean z_i (m), its rate (m/s),
-#: its integral (m s), the extension that acted (m)
-FB_Z, FB_RATE, FB_INTEGRAL, FB_EXTENSION = range(4)
-LEG_COLUMNS = 4
+#: bound (m), the rates' filter weight dt / (T + dt), the lean gain (-)
+G_TILT, D_TILT, I_TILT, G_HEIGHT, D_HEIGHT, I_HEIGHT, MAX_EXTENSION, FILTER, LEAN = range(9)
+GAINS = 9
+#: columns of the per-leg state (L, 5): hip height above the hips' mean z_i (m), its rate (m/s),
+#: its integral (m s), the extension that acted (m), the lean's retraction that acted (m)
+FB_Z, FB_RATE, FB_INTEGRAL, FB_EXTENSION, FB_LEAN = range(5)
+LEG_COLUMNS = 5
 #: the trunk's state (6,): height h (m), its rate (m/s), the error's integral (m s), the
 #: reference height (m), 1 once the first step was measured, the error h_ref - h (m)
 TR_H, TR_RATE, TR_INTEGRAL, TR_REF, TR_STARTED, TR_ERROR = range(6)
@@ -116,6 +116,7 @@ def posture_settings(cfg, dt: float) -> PostureSettings:
     gains[G_TILT], gains[D_TILT], gains[I_TILT] = p.tilt_gain, p.tilt_rate_gain, p.tilt_integral_gain
     gains[G_HEIGHT], gains[D_HEIGHT], gains[I_HEIGHT] = p.height_gain, p.height_rate_gain, p.height_integral_gain
     gains[MAX_EXTENSION], gains[FILTER] = p.max_extension, filter_weight(dt, p.rate_filter)
+    gains[LEAN] = p.lean_gain
     return PostureSettings(bool(p.enabled), gains, math.nan if p.height is None else float(p.height))
 
 
@@ -192,6 +193,19 @@ def posture_step(gains, height_ref, hip_z, height, dt, leg_state, trunk):
         leg_state[i, FB_INTEGRAL] = _wound(leg_state[i, FB_INTEGRAL] + z * dt, gains[I_TILT], bound)
         leg_state[i, FB_EXTENSION] = posture_extension(z, leg_state[i, FB_RATE], leg_state[i, FB_INTEGRAL], error,
                                                        trunk[TR_RATE], trunk[TR_INTEGRAL], gains)
+
+
+@njit(cache=True, nogil=True)
+def lean_legs(gain, legs, geometry, qr, sin_pitch, retraction):
+    """The legs kept along gravity: each planned foot moved back by ``gain * -z tan(pitch)`` m
+    (added to ``retraction`` (L,)), with ``z`` its planned height below the hip (m, < 0) and
+    ``sin_pitch`` the trunk's nose-up pitch's sine; ``gain`` 1: the hip-foot line vertical in
+    the world, so the trunk's weight stays over the feet on an incline."""
+    tan_pitch = sin_pitch / math.sqrt(max(1.0 - sin_pitch * sin_pitch, 1e-12))
+    for i in range(legs.shape[0]):
+        h, k = legs[i, 0], legs[i, 1]
+        z = -geometry[0] * math.cos(qr[h]) - geometry[1] * math.cos(qr[h] + qr[k])
+        retraction[i] += -gain * z * tan_pitch
 
 
 @njit(cache=True, nogil=True)

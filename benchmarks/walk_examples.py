@@ -1,0 +1,55 @@
+"""The closed-loop walk examples (``examples/walk_*.toml``) against issue 24's targets: figures for the README.
+
+    python benchmarks/walk_examples.py
+
+Runs each example as shipped (the paper's robot and trot with posture feedback and contact
+reflexes, 10 s) and again with both feedback terms off (open loop), and prints
+``NAME_MODE_FIELD=value`` lines: status, distance (m), fall time (s), and for the closed loop
+the target distance (m) and whether the run met it (ok, not fallen, at least that far); then
+each example at the other values of ``lean_gain`` (0, 0.3, 0.5, 0.7).
+"""
+
+from __future__ import annotations
+
+import os
+import sys
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT / "src"))
+
+import legsim  # noqa: E402
+
+#: example -> the distance it must cover in 10 s, m (issue 24)
+TARGETS = {"walk_flat": 1.5, "walk_slope": 1.0, "walk_downhill": 1.0, "walk_steps": 1.5, "walk_rough": 1.5,
+           "walk_soft_patch": 1.5, "walk_sand": 1.0, "walk_clay": 1.5}
+OPEN = ["control.feedback.posture.enabled=false", "control.feedback.reflex.enabled=false"]
+
+
+def main() -> None:
+    print("load: %.2f %.2f %.2f (1, 5, 15 min) before the run" % os.getloadavg())
+    for name, target in TARGETS.items():
+        for mode, extra in (("closed", []), ("open", OPEN)):
+            cfg = legsim.load_config(ROOT / "examples" / f"{name}.toml", ["simulation.progress=false", *extra])
+            s = legsim.simulate(cfg).summary
+            print(f"{name}_{mode}_status={s['status']}")
+            print(f"{name}_{mode}_distance_m={s['distance_m']:.3f}")
+            print(f"{name}_{mode}_fell_at_s={s['fell_at_s']}")
+            if mode == "closed":
+                met = s["status"] == "ok" and s["distance_m"] >= target
+                print(f"{name}_target_m={target}")
+                print(f"{name}_met={met}")
+    # each example at the other values of lean_gain (the one value the examples do not share)
+    for name in TARGETS:
+        shipped = legsim.load_config(ROOT / "examples" / f"{name}.toml").control.feedback.posture.lean_gain
+        for lean in [g for g in (0.0, 0.3, 0.5, 0.7) if g != shipped]:
+            cfg = legsim.load_config(ROOT / "examples" / f"{name}.toml",
+                                     ["simulation.progress=false", f"control.feedback.posture.lean_gain={lean}"])
+            s = legsim.simulate(cfg).summary
+            print(f"{name}_lean_{lean}_status={s['status']}")
+            print(f"{name}_lean_{lean}_distance_m={s['distance_m']:.3f}")
+            print(f"{name}_lean_{lean}_fell_at_s={s['fell_at_s']}")
+
+
+if __name__ == "__main__":
+    main()
