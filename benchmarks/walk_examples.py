@@ -6,7 +6,7 @@ Runs each example as shipped (the paper's robot and trot with posture feedback a
 reflexes, 10 s) and again with both feedback terms off (open loop), and prints
 ``NAME_MODE_FIELD=value`` lines: status, distance (m), fall time (s), and for the closed loop
 the target distance (m) and whether the run met it (ok, not fallen, at least that far); then
-each example at the other values of ``lean_gain`` (0, 0.3, 0.5, 0.7).
+each example at the other values of ``lean_gain`` (0, 0.3, 0.5 and the preset's 0.741).
 """
 
 from __future__ import annotations
@@ -42,7 +42,7 @@ def main() -> None:
     # each example at the other values of lean_gain (the one value the examples do not share)
     for name in TARGETS:
         shipped = legsim.load_config(ROOT / "examples" / f"{name}.toml").control.feedback.posture.lean_gain
-        for lean in [g for g in (0.0, 0.3, 0.5, 0.7) if g != shipped]:
+        for lean in [g for g in (0.0, 0.3, 0.5, 0.741) if g != shipped]:
             cfg = legsim.load_config(ROOT / "examples" / f"{name}.toml",
                                      ["simulation.progress=false", f"control.feedback.posture.lean_gain={lean}"])
             s = legsim.simulate(cfg).summary

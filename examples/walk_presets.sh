@@ -10,6 +10,8 @@
 # The soft soils (walk_soft_patch, walk_sand, walk_clay) are not scenarios: a soil region and
 # a preset beside the paper's law fields cannot be set with --set. `legsim optimize` is
 # deterministic for a seed with one worker, so the same command finds the same trial.
+# Run with the defaults (60 trials, seed 1): 25 trials feasible, the best trial 58 (its worst
+# distance 0.678 m); its values, to three digits, are the walk examples' preset.
 set -e
 N=${1:-60}
 OUT=${2:-out/presets/walk}
