@@ -44,6 +44,7 @@ bench: setup
 	$(BIN)/python benchmarks/gym_throughput.py
 	$(BIN)/python benchmarks/feedback.py
 	$(BIN)/python benchmarks/walk_examples.py
+	$(BIN)/python benchmarks/walk_limits.py
 
 clean:
 	rm -rf $(VENV) out .pytest_cache

@@ -1,0 +1,69 @@
+"""How far the walk preset goes before it fails, beside the open-loop CPG trot: figures for the README.
+
+    python benchmarks/walk_limits.py
+
+Sweeps the terrain of the walk examples (``examples/walk_*.toml``: the closed-loop preset) and
+runs the same terrain with the paper's example (``examples/paper_quadruped.toml``) on the CPG
+trot preset, open loop (``gait.type = "cpg"``, ``gait.cpg.pattern = "trot"``), 10 s each: slopes up and
+down, step heights, rough ground's RMS height, and rough ground of other seeds. A terrain is
+handled when the run ends ``ok`` (no fall) at least 1.0 m ahead. Prints
+``MODE_SWEEP_VALUE_status`` / ``_distance_m`` lines and ``MODE_SWEEP_largest`` (the largest value
+handled with every smaller one handled too; none: ``none``). Then the hexapod (six blocks in a
+chain) with the preset on ``walk_rough.toml``.
+"""
+
+from __future__ import annotations
+
+import os
+import sys
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT / "src"))
+
+import legsim  # noqa: E402
+
+HANDLED_M = 1.0
+SLOPE = ["ground.terrain.type='slope'"]
+STEPS = ["ground.terrain.type='steps'", "ground.terrain.steps_start=0.4"]
+ROUGH = ["ground.terrain.type='rough'", "ground.terrain.amplitude=0.04", "ground.terrain.wavelength=0.3"]
+#: sweep -> (the walk example of the preset, the terrain, the field, its values in order of difficulty)
+SWEEPS = {
+    "uphill_deg": ("walk_slope", SLOPE, "ground.terrain.slope_deg", [15, 20, 25, 30]),
+    "downhill_deg": ("walk_downhill", SLOPE, "ground.terrain.slope_deg", [-15, -20, -25, -30]),
+    "step_m": ("walk_steps", STEPS, "ground.terrain.step_height", [0.04, 0.06, 0.08, 0.10]),
+    "rough_rms_m": ("walk_rough", ROUGH, "ground.terrain.amplitude", [0.04, 0.05, 0.06, 0.08]),
+    "rough_seed": ("walk_rough", ROUGH, "ground.terrain.seed", [1, 2, 3]),
+}
+CPG = ["gait.type='cpg'", "gait.cpg.pattern='trot'"]
+
+
+def run(example: str, over: list[str]) -> dict:
+    cfg = legsim.load_config(ROOT / "examples" / f"{example}.toml", ["simulation.progress=false", *over])
+    return legsim.simulate(cfg).summary
+
+
+def main() -> None:
+    print("load: %.2f %.2f %.2f (1, 5, 15 min) before the run" % os.getloadavg())
+    for mode in ("preset", "cpg_open"):
+        for sweep, (example, terrain, field, values) in SWEEPS.items():
+            largest, broken = "none", False
+            for value in values:
+                if mode == "preset":
+                    s = run(example, [*terrain, f"{field}={value}"])
+                else:
+                    s = run("paper_quadruped", [*CPG, *terrain, f"{field}={value}"])
+                ok = s["status"] == "ok" and s["distance_m"] >= HANDLED_M
+                print(f"{mode}_{sweep}_{value}_status={s['status']}")
+                print(f"{mode}_{sweep}_{value}_distance_m={s['distance_m']:.3f}")
+                if ok and not broken:
+                    largest = value
+                broken = broken or not ok
+            print(f"{mode}_{sweep}_largest={largest}")
+    s = run("walk_rough", ["robot.legs.n_legs=6", "robot.body.layout='chain'"])
+    print(f"hexapod_walk_rough_status={s['status']}")
+    print(f"hexapod_walk_rough_distance_m={s['distance_m']:.3f}")
+
+
+if __name__ == "__main__":
+    main()
