@@ -372,24 +372,29 @@ def _record_first_step(b, r, i, n_legs):
 
 
 @njit(cache=True, nogil=True)
-def _record_add(b, r, torque, work, window, v, c):
-    if c.frames:  # each step's force in world axes (its frames are the step's)
-        for leg in range(c.n_legs):
-            R = v.site_xmat[c.frame_sites[leg]]
+def _record_add(force, frames, site_xmat, frame_sites, acc_impulse, acc_torque, acc_block, acc_peak, acc_work,
+                scalars, torque, work, window):
+    """This step into the interval's accumulators (the :data:`ACCUMULATORS` of the recording):
+    the soil force (3 L,) N, in world axes where the soil acts in per-foot ``frames``, the
+    torques (J,) N m and the joints' work (J,) J. Arrays, not the records: a record passed to
+    a compiled call has each of its arrays reference-counted at every call."""
+    if frames:  # each step's force in world axes (its frames are the step's)
+        for leg in range(frame_sites.shape[0]):
+            R = site_xmat[frame_sites[leg]]
             j = 3 * leg
             for a in range(3):
-                r.acc_impulse[j + a] += R[3 * a] * b.force[j] + R[3 * a + 1] * b.force[j + 1] + R[3 * a + 2] * b.force[j + 2]
+                acc_impulse[j + a] += R[3 * a] * force[j] + R[3 * a + 1] * force[j + 1] + R[3 * a + 2] * force[j + 2]
     else:
-        r.acc_impulse[:] += b.force
-    r.acc_torque[:] += torque
-    r.acc_block[:] += torque
-    r.scalars[S_BLOCK] += 1.0
-    if r.scalars[S_BLOCK] == window:  # a peak-torque block is complete: its mean counts
+        acc_impulse[:] += force
+    acc_torque[:] += torque
+    acc_block[:] += torque
+    scalars[S_BLOCK] += 1.0
+    if scalars[S_BLOCK] == window:  # a peak-torque block is complete: its mean counts
         for j in range(torque.shape[0]):
-            r.acc_peak[j] = max(r.acc_peak[j], abs(r.acc_block[j]) / window)
-        r.acc_block[:] = 0.0
-        r.scalars[S_BLOCK] = 0.0
-    r.acc_work[:] += work
+            acc_peak[j] = max(acc_peak[j], abs(acc_block[j]) / window)
+        acc_block[:] = 0.0
+        scalars[S_BLOCK] = 0.0
+    acc_work[:] += work
 
 
 @njit(cache=True, nogil=True)
@@ -409,12 +414,12 @@ def _record_close(b, r, i, every, dt, n_legs):
 
 
 @njit(cache=True, nogil=True)
-def _applied(v, c):
-    n3 = 3 * c.n_legs
-    if not c.implicit:
-        return v.actuator_velocity[c.soil_first : c.soil_first + n3].copy()
-    return rows_velocity(v.actuator_moment, v.moment_rowadr, v.moment_rownnz, v.moment_colind, c.soil_first, n3,
-                         v.qvel)
+def _applied(implicit, soil_vel, moment, rowadr, rownnz, colind, first, qvel):
+    """(3 L,) the soil rows' velocities the step applied the law with: the actuators' velocity
+    ``soil_vel`` (euler), else ``J(q_k) v_(k+1)`` from the actuator moments (rows from ``first``)."""
+    if not implicit:
+        return soil_vel.copy()
+    return rows_velocity(moment, rowadr, rownnz, colind, first, soil_vel.shape[0], qvel)
 
 
 @njit(cache=True, nogil=True)
@@ -443,25 +448,25 @@ def _energy(nat, v, b):
 
 
 @njit(cache=True, nogil=True)
-def _controls(c, es, v, qr, dqr, u):
+def _controls(direct, kp, kd, integral_on, ki, integral, qpos, jq, dt, filter_on, alpha, kdf, deriv, qvel, jd, qr,
+              dqr, u):
     """The PD actuators' inputs ``u`` (J,) of this step from the references, N m: the
     feed-forward ``kp q_ref + kd dq_ref`` and, for stateful controllers, the integral and
     filtered-derivative terms of :class:`legsim.physics.control.JointController` (the same
-    operations in the same order, so the two agree bit for bit)."""
+    operations in the same order, so the two agree bit for bit). ``integral``, ``deriv``:
+    the controllers' state (:class:`EngineState`'s), written; the rest
+    :class:`EngineSettings`'s and the run's ``qpos`` / ``qvel``."""
     nj = u.shape[0]
-    if c.direct:
+    if direct:
         u[:] = qr
         return
-    kp, kd = c.kp, c.kd  # (arrays held once: a record's field read in a loop is reference-counted each time)
     for j in range(nj):
         u[j] = kp[j] * qr[j] + kd[j] * dqr[j]
-    if c.integral_on:
-        ki, integral, qpos, jq = c.ki, es.integral, v.qpos, c.jq
+    if integral_on:
         for j in range(nj):
             u[j] = u[j] + ki[j] * integral[j]
-            integral[j] = integral[j] + (qr[j] - qpos[jq[j]]) * c.dt
-    if c.filter_on:
-        alpha, kdf, deriv, qvel, jd = c.alpha, c.kd_filtered, es.derivative, v.qvel, c.jd
+            integral[j] = integral[j] + (qr[j] - qpos[jq[j]]) * dt
+    if filter_on:
         for j in range(nj):
             de = dqr[j] - qvel[jd[j]]
             deriv[j] = deriv[j] + alpha[j] * (de - deriv[j])
@@ -537,6 +542,14 @@ def engine_loop(nat, v, c, b, r, es, qref, dqref, ref_base, stop, cpg_t, cpg_s):
     resteps, unresolved, fell = cnt[K_RESTEPS], cnt[K_UNRESOLVED], cnt[K_FELL]
     fast_steps, fast = cnt[K_FAST], cnt[K_MODE] == 1
     m_disc, m_fast = nat[1], nat[3]
+    # what the per-step helpers take, unpacked once (a record passed to a compiled call has each
+    # of its arrays reference-counted at every call)
+    t_kind, t_prm, t_grid, xpos, blocks = c.t_kind, c.t_prm, c.t_grid, v.xpos, c.blocks
+    moment, rowadr, rownnz, colind = v.actuator_moment, v.moment_rowadr, v.moment_rownnz, v.moment_colind
+    kp_c, kd_c, ki_c, integral, alpha, kdf, deriv = c.kp, c.kd, c.ki, es.integral, c.alpha, c.kd_filtered, es.derivative
+    force, site_xmat, frame_sites = b.force, v.site_xmat, c.frame_sites
+    acc_impulse, acc_torque, acc_block, acc_peak, acc_work, scalars = (r.acc_impulse, r.acc_torque, r.acc_block,
+                                                                       r.acc_peak, r.acc_work, r.scalars)
     pg, rf, planes = c.posture, c.reflex, c.planes
     posture_on, reflex_on = pg.on, rf.on
     extension, retraction = es.extension, es.retraction
@@ -570,7 +583,7 @@ def engine_loop(nat, v, c, b, r, es, qref, dqref, ref_base, stop, cpg_t, cpg_s):
             qr, dqr = es.qr, es.dqr
         else:
             qr, dqr = qref[k - ref_base], dqref[k - ref_base]
-        clearance = _clearance(v, c) if posture_on or fell < 0 else 0.0
+        clearance = mean_clearance(t_kind, t_prm, t_grid, xpos, blocks) if posture_on or fell < 0 else 0.0
         if posture_on or reflex_on:  # feedback: offsets to the references (their rates are the gait's)
             extension[:] = 0.0
             retraction[:] = 0.0
@@ -591,7 +604,8 @@ def engine_loop(nat, v, c, b, r, es, qref, dqref, ref_base, stop, cpg_t, cpg_s):
                     retraction[leg] += es.reflex_legs[leg, RF_BACK]
             extend_legs(planes.legs, planes.geometry, qr, extension, retraction, es.qfb)
             qr = es.qfb
-        _controls(c, es, v, qr, dqr, u)
+        _controls(c.direct, kp_c, kd_c, c.integral_on, ki_c, integral, qpos, jq, c.dt, c.filter_on, alpha, kdf, deriv,
+                  qvel, jd, qr, dqr, u)
         v.ctrl[:nj] = u
         for j in range(nj):
             q0[j] = qpos[jq[j]]
@@ -637,7 +651,7 @@ def engine_loop(nat, v, c, b, r, es, qref, dqref, ref_base, stop, cpg_t, cpg_s):
                                                    q0, v0, pos_next, c.velocity_next)
             outcome = ACCEPT
             if c.soil_on:
-                applied = _applied(v, c)
+                applied = _applied(c.implicit, vel0, moment, rowadr, rownnz, colind, c.soil_first, qvel)
                 outcome, law = check_step_law(b, applied, soil_ctrl, c.max_solves)
                 checked = True
             if outcome == COUPLED:
@@ -646,7 +660,7 @@ def engine_loop(nat, v, c, b, r, es, qref, dqref, ref_base, stop, cpg_t, cpg_s):
                 for t in range(forces.shape[0]):
                     set_trial(b, rows, forces[t], soil_ctrl)
                     _step_again(nat, m, v, c, b, saved, u)
-                    vel = _applied(v, c)
+                    vel = _applied(c.implicit, vel0, moment, rowadr, rownnz, colind, c.soil_first, qvel)
                     for q in range(rows.shape[0]):
                         speeds[t, q] = vel[rows[q]]
                 coupled_finish(b, rows, sigma, gamma, lo, hi, forces, speeds, fn[4], soil_ctrl)
@@ -662,7 +676,7 @@ def engine_loop(nat, v, c, b, r, es, qref, dqref, ref_base, stop, cpg_t, cpg_s):
                     resteps += 1
                     torque, forced, over = acted_pd_torque(v.qpos, v.qvel, c.jq, c.jd, u, c.kp, kd_step, c.limit,
                                                            c.limited, q0, v0, pos_next, c.velocity_next)
-                    applied = _applied(v, c)
+                    applied = _applied(c.implicit, vel0, moment, rowadr, rownnz, colind, c.soil_first, qvel)
                     checked = False  # (a new velocity: the law is evaluated again to accept it)
                     if not bounds_hold(b, applied):
                         unresolved += 1
@@ -691,7 +705,8 @@ def engine_loop(nat, v, c, b, r, es, qref, dqref, ref_base, stop, cpg_t, cpg_s):
             _record_first_step(b, r, n_rec - 1, c.n_legs)
             for leg in range(c.n_legs):
                 r.soil_region[n_rec - 1, leg] = c.region[leg]
-        _record_add(b, r, torque, work, c.window, v, c)
+        _record_add(force, c.frames, site_xmat, frame_sites, acc_impulse, acc_torque, acc_block, acc_peak, acc_work,
+                    scalars, torque, work, c.window)
         if c.frames or c.regions:  # free feet: their frames onto the terrain and their soils, for the next step
             for leg in range(c.n_legs):
                 movable[leg] = not was[leg] and not contact[leg]
