@@ -219,9 +219,9 @@ class EngineState(NamedTuple):
     ``auto`` integrator took by implicitfast, and its last step's mode (1: implicitfast); ``integral``,
     ``derivative`` (J,): the controllers' integral (rad s) and filtered error rate (rad/s);
     ``qr``, ``dqr`` (J,): the current step's references (rad, rad/s); ``qfrc`` (nv,) scratch;
-    the posture feedback's ``posture_legs`` (L, 4) and ``posture_trunk`` (6,) (the ``FB_*`` and
-    ``TR_*`` columns of :mod:`legsim.physics.feedback`), the reflexes' ``reflex_legs`` (L, 8) (the
-    ``RF_*`` columns of :mod:`legsim.physics.reflex`), ``extension`` (L,) the legs' summed
+    the posture feedback's ``posture_legs`` (L, LEG_COLUMNS) and ``posture_trunk`` (TRUNK_COLUMNS,)
+    (the ``FB_*`` and ``TR_*`` columns of :mod:`legsim.physics.feedback`), the reflexes'
+    ``reflex_legs`` (L, REFLEX_COLUMNS) (the ``RF_*`` columns of :mod:`legsim.physics.reflex`), ``extension`` (L,) the legs' summed
     extensions and ``retraction`` (L,) their feet moved back (m), and ``qfb`` (J,) the
     references with their offsets (rad)."""
 

@@ -164,8 +164,8 @@ def posture_step(gains, height_ref, hip_z, height, dt, leg_state, trunk):
     Args:
         gains, height_ref: :class:`PostureSettings`'s.
         hip_z: (L,) the hips' world heights now, m; height: the trunk's above the terrain, m.
-        leg_state: (L, 4) by the ``FB_*`` columns; trunk: (6,) by the ``TR_*`` columns (both
-            read and written).
+        leg_state: (L, LEG_COLUMNS) by the ``FB_*`` columns; trunk: (TRUNK_COLUMNS,) by the
+            ``TR_*`` columns (both read and written).
     """
     n = hip_z.shape[0]
     mean = 0.0
