@@ -83,6 +83,73 @@ def test_a_foot_below_a_tread_gets_the_face_that_reaches_its_height():
     np.testing.assert_allclose(pos[2], [0.4, 0.0, 0.010], atol=1e-12)
 
 
+def test_a_foot_that_leaves_its_face_or_tread_moves_to_the_surface_it_is_at():
+    """Steps rising 3 cm at x = 0.4 and 0.7 m. A foot in riser 1's face stays there while its
+    height is on the face (0-3 cm); above the face's top edge its frame is tread 1's plane. In
+    the corner at the face's foot it takes the surface it is deeper in: the ground's plane, or
+    riser 1's face for a foot in the ground pushed deeper into the block under tread 1. Over
+    the ground a foot keeps its frame."""
+    from legsim.robots.terrain import STEPS, refit_frame
+
+    t = build_model(terrain("ground.terrain.type='steps'", "ground.terrain.n_steps=2", "ground.terrain.step_width=0.3",
+                            "ground.terrain.steps_start=0.4", "ground.terrain.step_height=0.03")).terrain
+    assert t.kind == STEPS
+    face, tread = np.zeros(4), np.zeros(4)
+    frame_quat(-1.0, 0.0, 0.0, face)
+    frame_quat(0.0, 0.0, 1.0, tread)
+
+    def refit(foot, origin, quat):
+        pos, q = np.array(origin, float), quat.copy()
+        return refit_frame(t.kind, t.prm, np.array(foot, float), pos, q), pos, q
+
+    moved, pos, q = refit((0.401, 0.1, 0.02), (0.4, 0.0, 0.01), face)
+    assert not moved and np.array_equal(q, face) and pos[0] == 0.4
+    moved, pos, q = refit((0.401, 0.1, 0.0301), (0.4, 0.0, 0.01), face)  # over the top edge
+    assert moved
+    np.testing.assert_allclose(pos, [0.401, 0.1, 0.03], atol=1e-15)
+    np.testing.assert_allclose(q, tread, atol=1e-15)
+    moved, pos, q = refit((0.4004, 0.1, -0.0005), (0.4, 0.0, 0.01), face)  # deeper in the ground than the face
+    assert moved
+    np.testing.assert_allclose(pos, [0.4004, 0.1, 0.0], atol=1e-15)
+    np.testing.assert_allclose(q, tread, atol=1e-15)
+    moved, pos, q = refit((0.4006, 0.1, -0.0005), (0.4, 0.0, 0.01), face)  # deeper in the face: it stays
+    assert not moved
+    moved, pos, q = refit((0.402, 0.1, -0.0002), (0.35, 0.0, 0.0), tread)  # deeper into the block under tread 1
+    assert moved
+    np.testing.assert_allclose(pos, [0.4, 0.1, 0.0], atol=1e-15)
+    np.testing.assert_allclose(q, face, atol=1e-15)
+    for foot in ((0.398, 0.1, -0.0002), (0.45, 0.1, 0.031), (0.4001, 0.1, -0.0002)):  # over the ground; above
+        # tread 1; in the corner, deeper in the ground than in the riser
+        moved, pos, q = refit(foot, (0.35, 0.0, 0.0), tread)
+        assert not moved and np.array_equal(q, tread)
+    flat = build_model(terrain()).terrain
+    assert not refit_frame(flat.kind, flat.prm, np.array([0.4, 0, -0.01]), np.zeros(3), face.copy())
+
+
+def test_a_foot_sliding_on_a_riser_face_never_passes_its_edges():
+    """The closed-loop trot over 6 cm steps on a Coulomb-bounded soil: feet slide up and down
+    the risers' faces. Until a foot left the face at its edges it slid 4 cm below the ground
+    inside the face's plane and the run diverged at 1.27 s; now, from the saved files, every
+    foot in a face is within one step's travel of the face's span, and the run does not
+    diverge."""
+    cfg = legsim.load_config("examples/walk_steps.toml", ["simulation.progress=false", "simulation.duration=2.0",
+                                                           "simulation.record_interval=0.0005", "ground.soil.friction=0.8"])
+    r = legsim.simulate(cfg)
+    assert r.status != "diverged", r.summary["error"]
+    axes, origin = r.signals["soil_frame_axes"], r.signals["soil_frame_origin"]
+    on_face = r.contact & (np.abs(axes[..., 2, 2]) < 1e-9)
+    assert on_face.sum() > 20  # feet did meet the faces
+    t = build_model(cfg).terrain
+    k = int(t.prm[0])
+    risers = t.prm[1:1 + k]
+    z = r.foot_pos[..., 2][on_face]
+    which = np.argmin(np.abs(origin[..., 0][on_face][:, None] - risers[None, :]), axis=1)
+    lo = np.minimum(t.prm[1 + k + which], t.prm[2 + k + which])
+    hi = np.maximum(t.prm[1 + k + which], t.prm[2 + k + which])
+    travel = np.abs(r.foot_vel[..., 2][on_face]).max() * cfg.simulation.timestep
+    assert z.min() >= lo.min() - travel - 1e-9 and np.all(z >= lo - travel - 1e-9) and np.all(z <= hi + travel + 1e-9)
+
+
 @pytest.mark.parametrize("normal", [(0, 0, 1), (0.3, -0.2, 0.9), (-1, 0, 0), (1, 0, 0), (0, 0.6, 0.8)])
 def test_a_soil_frame_is_a_rotation_with_the_normal_as_its_z_axis(normal):
     n = np.asarray(normal, float) / np.linalg.norm(normal)

@@ -65,7 +65,7 @@ from legsim.physics.soil import (LAW_BEKKER, LAW_PAPER, LAW_RFT, LAWS, P_BK_AREA
 
 __all__ = ["SoilContact", "SoilBuffers", "soil_buffers", "soil_row", "copy_frames", "box_qp", "box_qp_kernel", "begin_step", "check_step",
            "coupled_setup", "set_trial", "coupled_finish", "accept_step", "bounds_hold", "clamp_to_bounds",
-           "applied_velocity", "rows_velocity", "check_step_law", "accept_law", "box_qp_solve", "coupled_setup_entry", "write_ctrl", "ACCEPT", "RESTEP", "COUPLED", "C_EXACT", "C_INEXACT", "C_IMPULSE", "C_PROBES", "C_SOLVES", "RTOL", "ATOL", "SLIDE_TOL", "MAX_ITERATIONS", "MAX_COUPLED_SOLVES", "COUPLED_PROBE"]
+           "applied_velocity", "rows_velocity", "check_step_law", "accept_law", "box_qp_solve", "coupled_setup_entry", "write_ctrl", "leave_soil", "ACCEPT", "RESTEP", "COUPLED", "C_EXACT", "C_INEXACT", "C_IMPULSE", "C_PROBES", "C_SOLVES", "RTOL", "ATOL", "SLIDE_TOL", "MAX_ITERATIONS", "MAX_COUPLED_SOLVES", "COUPLED_PROBE"]
 
 #: columns of ``SoilBuffers.count``: the last step exact (1/0), inexact steps, unresolved impulse
 #: (N s), the coupled solve's trial steps, coupled solves in this step
@@ -773,9 +773,7 @@ def accept_law(b, vel, law):
     b.force[:] = force
     for i in range(inside.shape[0]):  # a foot leaving the soil leaves its footprint (where, deepest sinkage)
         if b.was[i] and not inside[i]:
-            x, y, z = to_world(b.frames, i, b.pos[3 * i], b.pos[3 * i + 1], b.pos[3 * i + 2])
-            b.ruts[i, 0], b.ruts[i, 1], b.ruts[i, 2] = x, y, z
-            b.ruts[i, 3] = max(b.deep[i], law[8][i])
+            _footprint(b, i, max(b.deep[i], law[8][i]))
     b.stored[:] = nxt
     b.was[:] = inside
     b.deep[:] = law[8]
@@ -793,6 +791,25 @@ def accept_law(b, vel, law):
     if not exact:
         b.count[C_INEXACT] += 1.0
         b.count[C_IMPULSE] += unresolved * b.prm[0, P_H]
+
+
+@njit(cache=True, nogil=True)
+def _footprint(b, i, deepest):
+    """Foot i's footprint (where its step started, world m; its deepest sinkage, m) into ``b.ruts``."""
+    x, y, z = to_world(b.frames, i, b.pos[3 * i], b.pos[3 * i + 1], b.pos[3 * i + 2])
+    b.ruts[i, 0], b.ruts[i, 1], b.ruts[i, 2] = x, y, z
+    b.ruts[i, 3] = deepest
+
+
+@njit(cache=True, nogil=True)
+def leave_soil(b, i):
+    """End foot i's contact between two steps, where the surface it is in ends (a riser's
+    face at its top edge: :func:`legsim.robots.terrain.past_face`): it leaves its footprint
+    and the next step starts it out of the soil, so its frame may move to the surface
+    under it. The force of the accepted step is unchanged."""
+    _footprint(b, i, b.deep[i])
+    b.was[i] = False
+    b.deep[i] = 0.0
 
 
 @njit(cache=True, nogil=True)

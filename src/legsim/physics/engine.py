@@ -43,6 +43,7 @@ from legsim.physics.contact import (
     clamp_to_bounds,
     coupled_finish,
     coupled_setup,
+    leave_soil,
     rows_velocity,
     set_trial,
     write_ctrl,
@@ -59,7 +60,7 @@ from legsim.physics.native import call_apply_ft, call_model_data, call_state, co
 from legsim.physics.soil import spring_energy_kernel
 from legsim.result import RECORDED, SIGNALS
 from legsim.physics.regions import choose_soils
-from legsim.robots.terrain import mean_clearance, place_frames
+from legsim.robots.terrain import mean_clearance, place_frames, refit_frame
 
 __all__ = ["MjViews", "EngineSettings", "EngineState", "engine_state", "Recording", "recording", "ACCUMULATORS", "run_engine",
            "EngineOutcome", "DONE", "DIVERGED_RESET", "DIVERGED_SPEED", "DIVERGED_ENERGY", "OUT_OF_REACH", "PAUSED",
@@ -710,6 +711,9 @@ def engine_loop(nat, v, c, b, r, es, qref, dqref, ref_base, stop, cpg_t, cpg_s):
         if c.frames or c.regions:  # free feet: their frames onto the terrain and their soils, for the next step
             for leg in range(c.n_legs):
                 movable[leg] = not was[leg] and not contact[leg]
+                if was[leg] and c.frames and refit_frame(c.t_kind, c.t_prm, v.site_xpos[c.feet[leg]],
+                                                         v.mocap_pos[leg], v.mocap_quat[leg]):
+                    leave_soil(b, leg)  # it slid off a riser's face or into one: it starts afresh there
             if c.frames:
                 place_frames(c.t_kind, c.t_prm, c.t_grid, v.site_xpos, c.feet, movable, v.mocap_pos, v.mocap_quat)
                 copy_frames(b, v.mocap_pos, v.mocap_quat)

@@ -32,7 +32,7 @@ from legsim.errors import ConfigError
 kernel_cache.refresh()  # before any kernel compiles (see legsim.kernel_cache)
 
 __all__ = ["Terrain", "FLAT", "PLANE", "STEPS", "GRID", "build_terrain", "surface", "surface_many", "frame_quat",
-           "place_frames", "mean_clearance", "heights_from_file", "rough_heights"]
+           "place_frames", "refit_frame", "mean_clearance", "heights_from_file", "rough_heights"]
 
 FLAT, PLANE, STEPS, GRID = 0, 1, 2, 3
 #: the most heights a height field may have (MuJoCo's model holds them as float32)
@@ -177,6 +177,63 @@ def place_frames(kind, prm, grid, site_xpos, feet, movable, mocap_pos, mocap_qua
                 mocap_pos[i, 0], mocap_pos[i, 2] = prm[1 + riser], zf
                 nx, ny, nz = (-1.0 if up else 1.0), 0.0, 0.0
         frame_quat(nx, ny, nz, mocap_quat[i])
+
+
+@njit(cache=True, nogil=True)
+def refit_frame(kind, prm, foot, frame_pos, quat):
+    """On steps, move the soil frame of a foot in the soil that has left its surface's extent
+    onto the surface it is at now; True if it moved (the foot's contact starts afresh there).
+
+    A frame is an unbounded plane, a riser's face or a tread is not. A foot in a riser's face
+    (origin on the riser, normal horizontal) that slides above the face's top edge goes onto
+    the upper tread (it is out of the soil there). In the inside corner at a face's foot a
+    point is in two surfaces at once and has one frame: it takes the one it is deeper in, the
+    lower tread once it is deeper below the tread than behind the face, the face once a foot
+    in the tread is pushed deeper into the riser than it sinks. A foot slides so with a Coulomb
+    bound (``ground.soil.friction``); under the paper's unbounded law only its spring's give
+    (under a millimetre) moves it, so there the last case alone occurs, at a riser's foot.
+
+    Args:
+        foot: (3,) world position of the foot point, m; frame_pos (3,), quat (4,) (w, x, y,
+            z): the foot's soil frame, rewritten when it moves.
+    """
+    if kind != STEPS:
+        return False
+    x, y, zf = foot[0], foot[1], foot[2]
+    k = int(prm[0])
+    if abs(1.0 - 2.0 * (quat[1] * quat[1] + quat[2] * quat[2])) < 1e-9:  # a riser's face (normal horizontal)
+        for r in range(k):
+            if abs(frame_pos[0] - prm[1 + r]) < 1e-12:
+                lo, hi = min(prm[1 + k + r], prm[2 + k + r]), max(prm[1 + k + r], prm[2 + k + r])
+                if zf >= hi:  # over the top edge
+                    frame_pos[0], frame_pos[1], frame_pos[2] = x, y, hi
+                elif zf < lo and lo - zf > _behind(prm, r, x):  # deeper in the lower tread
+                    frame_pos[0], frame_pos[1], frame_pos[2] = x, y, lo
+                else:
+                    return False
+                frame_quat(0.0, 0.0, 1.0, quat)
+                return True
+        return False
+    i = 0
+    while i < k and x >= prm[1 + i]:
+        i += 1
+    if prm[1 + k + i] <= frame_pos[2] or zf >= prm[1 + k + i]:  # over its tread or a lower one, or above
+        return False
+    zq = max(zf, frame_pos[2])  # (a foot in its tread is a little below the face's foot)
+    riser = _nearest_riser(prm, x, zq)
+    if riser < 0 or _behind(prm, riser, x) <= frame_pos[2] - zf:  # not deeper in the face than in the tread
+        return False
+    up = prm[2 + k + riser] > prm[1 + k + riser]
+    frame_pos[0], frame_pos[1], frame_pos[2] = prm[1 + riser], y, zq
+    frame_quat(-1.0 if up else 1.0, 0.0, 0.0, quat)
+    return True
+
+
+@njit(cache=True, nogil=True)
+def _behind(prm, r, x):
+    """How far (m) world x is behind riser r's face, into the block of its higher tread."""
+    k = int(prm[0])
+    return x - prm[1 + r] if prm[2 + k + r] > prm[1 + k + r] else prm[1 + r] - x
 
 
 @njit(cache=True, nogil=True)
