@@ -3,7 +3,7 @@
     python benchmarks/walk_examples.py
 
 Runs each example as shipped (the paper's robot and trot with posture feedback and contact
-reflexes, 10 s) and again with both feedback terms off (open loop), and prints
+reflexes, 10 s; ``walk_hexapod`` six of its blocks and legs on the CPG's ripple) and again with both feedback terms off (open loop), and prints
 ``NAME_MODE_FIELD=value`` lines: status, distance (m), fall time (s), and for the closed loop
 the target distance (m) and whether the run met it (ok, not fallen, at least that far); then
 each example at the other values of ``lean_gain`` (0, 0.3, 0.5 and the preset's 0.741).
@@ -22,7 +22,7 @@ import legsim  # noqa: E402
 
 #: example -> the distance it must cover in 10 s, m (issue 24)
 TARGETS = {"walk_flat": 1.5, "walk_slope": 1.0, "walk_downhill": 1.0, "walk_steps": 1.5, "walk_rough": 1.5,
-           "walk_soft_patch": 1.5, "walk_sand": 1.0, "walk_clay": 1.5}
+           "walk_soft_patch": 1.5, "walk_sand": 1.0, "walk_clay": 1.5, "walk_hexapod": 1.5}
 OPEN = ["control.feedback.posture.enabled=false", "control.feedback.reflex.enabled=false"]
 
 

@@ -8,8 +8,9 @@ trot preset, open loop (``gait.type = "cpg"``, ``gait.cpg.pattern = "trot"``), 1
 down, step heights, rough ground's RMS height, and rough ground of other seeds. A terrain is
 handled when the run ends ``ok`` (no fall) at least 1.0 m ahead. Prints
 ``MODE_SWEEP_VALUE_status`` / ``_distance_m`` lines and ``MODE_SWEEP_largest`` (the largest value
-handled with every smaller one handled too; none: ``none``). Then the hexapod (six blocks in a
-chain) with the preset on ``walk_rough.toml``.
+handled with every smaller one handled too; none: ``none``). Then the hexapod of
+``walk_hexapod.toml`` (six blocks in a chain, the CPG's ripple, the preset's feedback) on the
+rough ground of other seeds, and the same hexapod on the built-in trot of ``walk_rough.toml``.
 """
 
 from __future__ import annotations
@@ -60,9 +61,14 @@ def main() -> None:
                     largest = value
                 broken = broken or not ok
             print(f"{mode}_{sweep}_largest={largest}")
+    for seed in (1, 2, 3):
+        s = run("walk_hexapod", [f"ground.terrain.seed={seed}"])
+        print(f"hexapod_ripple_seed_{seed}_status={s['status']}")
+        print(f"hexapod_ripple_seed_{seed}_distance_m={s['distance_m']:.3f}")
+        print(f"hexapod_ripple_seed_{seed}_fell_at_s={s['fell_at_s']}")
     s = run("walk_rough", ["robot.legs.n_legs=6", "robot.body.layout='chain'"])
-    print(f"hexapod_walk_rough_status={s['status']}")
-    print(f"hexapod_walk_rough_distance_m={s['distance_m']:.3f}")
+    print(f"hexapod_trot_walk_rough_status={s['status']}")
+    print(f"hexapod_trot_walk_rough_distance_m={s['distance_m']:.3f}")
 
 
 if __name__ == "__main__":
