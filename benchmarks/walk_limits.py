@@ -11,6 +11,8 @@ handled when the run ends ``ok`` (no fall) at least 1.0 m ahead. Prints
 handled with every smaller one handled too; none: ``none``). Then the hexapod of
 ``walk_hexapod.toml`` (six blocks in a chain, the CPG's ripple, the preset's feedback) on the
 rough ground of other seeds, and the same hexapod on the built-in trot of ``walk_rough.toml``.
+Last, ``walk_steps.toml`` on a Coulomb-bounded soil (``ground.soil.friction = 0.8``): its status,
+distance, inexact steps and the impulse they miss the law by (docs/terrain.md).
 """
 
 from __future__ import annotations
@@ -69,6 +71,11 @@ def main() -> None:
     s = run("walk_rough", ["robot.legs.n_legs=6", "robot.body.layout='chain'"])
     print(f"hexapod_trot_walk_rough_status={s['status']}")
     print(f"hexapod_trot_walk_rough_distance_m={s['distance_m']:.3f}")
+    s = run("walk_steps", ["ground.soil.friction=0.8"])
+    print(f"steps_friction_status={s['status']}")
+    print(f"steps_friction_distance_m={s['distance_m']:.3f}")
+    print(f"steps_friction_inexact_steps={s['contact_inexact_steps']}")
+    print(f"steps_friction_unresolved_impulse_Ns={s['contact_unresolved_impulse_Ns']:.2f}")
 
 
 if __name__ == "__main__":
