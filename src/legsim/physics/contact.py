@@ -397,6 +397,9 @@ def box_qp(hessian: np.ndarray, linear: np.ndarray, lo: np.ndarray, hi: np.ndarr
 
 class SoilBuffers(NamedTuple):
     """Every array the active set works on (flat, n feet); compiled functions take it whole.
+    Those the engine calls at every step (:func:`begin_step`, :func:`check_step_law`,
+    :func:`accept_law`, and what they call with it) are inlined into their callers, so that the
+    record is not passed at each call (``benchmarks/contact_cost.py``: 3.6 -> 3.0 us per step).
 
     Inputs of the step: ``prm`` (n, PRM_COLUMNS) each foot's soil constants (see :func:`step_force_flat`),
     ``pos`` (3 n,) the feet at the start of the step, ``stored`` (2 n,) anchors and
@@ -486,7 +489,7 @@ def copy_frames(b, mocap_pos, mocap_quat):
             b.frames[i, 3 + a] = mocap_quat[i, a]
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def write_ctrl(b, ctrl):
     """The rows (s, g) into MuJoCo's soil controls: (3 n,) force actuators, then (3 n,) dampers."""
     n3 = b.s.shape[0]
@@ -571,7 +574,7 @@ def write_sliding_rows(b, vel, force, anchor, damping, sliding):
                 s[j + a], g[j + a] = b.lock[j + a], 0.0
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def apply_law(b, vel, ctrl):
     """Write the rows (s, g) that reproduce the law evaluated at ``vel``, and MuJoCo's controls."""
     law, slides = _apply_kernel(b.pos, vel, b.stored, b.was, b.free, b.prm, b.deep, b.ruts, b.frames, b.lock, b.locked, b.s, b.g, b.used,
@@ -581,7 +584,7 @@ def apply_law(b, vel, ctrl):
         write_ctrl(b, ctrl)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def begin_step(b, length, vel0, ctrl):
     """After ``mj_step1``: read the feet (``length`` (3 n,)), clear this step's memory, write the first guess."""
     b.pos[:] = _begin_kernel(length, b.free, b.seen_in, b.seen_out, b.locked, b.seen_sat, b.seen_lin, b.seen_bad)
@@ -602,7 +605,7 @@ def check_step(b, vel, ctrl, max_solves):
     return check_step_law(b, vel, ctrl, max_solves)[0]
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def check_step_law(b, vel, ctrl, max_solves):
     """:func:`check_step`, and the law it evaluated at ``vel`` (what :func:`accept_law` commits
     when the step is accepted as it is)."""
@@ -758,13 +761,13 @@ def clamp_to_bounds(b, vel, margin, ctrl):
     write_ctrl(b, ctrl)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def accept_step(b, vel):
     """Commit the accepted step: acted forces, anchors, slip, exactness and its counters."""
     accept_law(b, vel, step_force_flat(b.pos, vel, b.stored, b.was, b.free, b.prm, b.deep, b.ruts, b.frames))
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def accept_law(b, vel, law):
     """:func:`accept_step` with the law at ``vel`` already evaluated (:func:`check_step_law`'s, when
     nothing changed since: the same numbers)."""
