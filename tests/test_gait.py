@@ -153,6 +153,39 @@ def test_trot_pairs_diagonal_legs_and_duty_factor():
     assert 1 - swing.mean() == pytest.approx(0.65, abs=1e-3)
 
 
+def planned_depth(q, upper=0.2, lower=0.2):
+    """(n, L) the planned feet's depth below their hips, m, from hip and knee references (rad)."""
+    hip, knee = q[:, 0::2], q[:, 1::2]
+    return upper * np.cos(hip) + lower * np.cos(hip + knee)
+
+
+def test_the_arc_stance_rises_at_the_strokes_ends_and_the_flat_one_does_not():
+    """In stance the arc trot's foot rises (u cos a + l cos(a + k)) A^2 / 2 at the stroke's ends (to
+    second order: 2.96 mm on the paper's legs); the flat one keeps the posture's depth to 1e-12 m,
+    is continuous with rates that are its derivative, and swings as high as the arc's."""
+    t = np.arange(0, 3, 1e-5)
+    stance_of = lambda q: np.gradient(q[:, 0], t) <= 0  # noqa: E731 (leg 1's hip moving back)
+    arc, flat = trot(ramp_time=0.0), trot(ramp_time=0.0, flat_stance=True, upper=0.2, lower=0.2)
+    (qa, _), (qf, dqf) = arc.reference(t), flat.reference(t)
+    z0 = 0.2 * math.cos(0.5) + 0.2 * math.cos(-0.5)
+    za, zf = planned_depth(qa)[:, 0], planned_depth(qf)[:, 0]
+    st = stance_of(qa)
+    rise = 0.5 * (0.2 * math.cos(0.5) + 0.2 * math.cos(-0.5)) * 0.13**2
+    assert z0 - za[st].min() == pytest.approx(rise, rel=0.01)  # the arc's ends, 2.96 mm up
+    np.testing.assert_allclose(zf[stance_of(qf)], z0, atol=1e-12)
+    np.testing.assert_allclose(dqf[1:-1], np.gradient(qf, t, axis=0)[1:-1], atol=2e-3)
+    assert np.abs(np.diff(qf, axis=0)).max() < 1e-3
+    np.testing.assert_array_equal(qf[:, 0::2], qa[:, 0::2])  # the same hips
+    assert (z0 - zf).max() == pytest.approx((z0 - za).max(), rel=0.05)  # the swing's lift kept
+
+
+def test_a_flat_stance_is_refused_where_it_cannot_be_solved(make_config):
+    with pytest.raises(legsim.ConfigError, match="needs a bent knee"):
+        make_gait(make_config("gait.trot.stance='flat'", "gait.posture.hip=0.0", "gait.posture.knee=0.0"), JOINTS)
+    g = make_gait(make_config("gait.trot.stance='flat'"), JOINTS)
+    assert g.flat_stance and (g.upper, g.lower) == (0.2, 0.2)
+
+
 @pytest.mark.parametrize(
     "rows, options, message",
     [

@@ -488,6 +488,10 @@ class TrotConfig(_Section):
     hip_amplitude: float = Field(0.13, ge=0, description="hip swing amplitude, rad")
     knee_lift: float = Field(0.2, ge=0, description="extra knee flexion at mid-swing, rad")
     ramp_time: float = Field(1.0, ge=0, description="amplitudes ramp up linearly over this time, s")
+    stance: Literal["arc", "flat"] = Field(
+        "arc", description="arc: the knee held in stance, so the foot swings on an arc about the hip and rises "
+                           "(u cos a + l cos(a + k)) A^2 / 2 at the stroke's ends (the paper's tables); flat: the "
+                           "knee follows the hip so the foot stays at its height below the hip (legsim's own legs)")
 
 
 #: the CPG's gait patterns (their phase lags are legsim.gaits.cpg.PATTERNS)

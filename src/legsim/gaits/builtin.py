@@ -59,6 +59,12 @@ class TrotGait:
         stance: hip = hip0 + a A cos(pi s),   knee = knee0
         swing:  hip = hip0 - a A cos(pi s),   knee = knee0 + sigma a A_lift sin^2(pi s)
 
+    With ``flat_stance`` (``gait.trot.stance = "flat"``) ``knee0`` is replaced, in both phases,
+    by the knee that keeps the foot at the posture's height ``z0`` below the hip for the
+    current hip angle (two-link inverse kinematics with the leg's ``upper`` and ``lower``
+    lengths, the knee on the posture's side): the stance is a straight line, not the arc
+    whose ends rise ``(upper cos hip0 + lower cos(hip0 + knee0)) A^2 / 2`` (to second order).
+
     (a three-joint leg holds its abduction), so the foot pushes back in stance and swings forward with the knee flexed
     (``sigma = -1`` for a forward knee, +1 backward). Positions and rates are
     continuous. Diagonal legs (1-4, 2-3) share a phase, the pairs are half a
@@ -76,6 +82,9 @@ class TrotGait:
     knee_lift: float
     ramp_time: float
     abduction: float = 0.0
+    flat_stance: bool = False
+    upper: float = 0.0
+    lower: float = 0.0
     online = False
 
     def stepper(self, dt: float) -> None:
@@ -102,11 +111,22 @@ class TrotGait:
         dhip = A * sign * (da * cs - a * np.pi * sn * ds)
         bump = np.where(stance, 0.0, sn**2)
         dbump = np.where(stance, 0.0, np.pi * np.sin(2 * np.pi * s) * ds)
-        knee = self.knee0 + lift * a * bump
-        dknee = lift * (da * bump + a * dbump)
+        knee0, dknee0 = (self._flat_knee(hip, dhip) if self.flat_stance else (self.knee0, 0.0))
+        knee = knee0 + lift * a * bump
+        dknee = dknee0 + lift * (da * bump + a * dbump)
         q = np.full((t.shape[0], len(self.joint_names)), self.abduction)  # (3-joint legs: the abduction is held)
         dq = np.zeros_like(q)
         dof = len(self.joint_names) // n_legs
         q[:, dof - 2::dof], q[:, dof - 1::dof] = hip, knee
         dq[:, dof - 2::dof], dq[:, dof - 1::dof] = dhip, dknee
         return q, dq
+
+    def _flat_knee(self, hip: np.ndarray, dhip: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(knee, its rate): the knee (rad) that puts the foot at the posture's height below the
+        hip for the hip angles ``hip`` (rad), and its rate (rad/s) for the hip rates ``dhip``."""
+        u, l, phi0 = self.upper, self.lower, self.hip0 + self.knee0
+        z0 = u * np.cos(self.hip0) + l * np.cos(phi0)  # the foot's depth below the hip, m
+        phi = np.copysign(np.arccos(np.clip((z0 - u * np.cos(hip)) / l, -1.0, 1.0)), phi0)  # hip + knee
+        # u cos(hip) + l cos(phi) = z0, so u sin(hip) dhip + l sin(phi) dphi = 0
+        dphi = -u * np.sin(hip) * dhip / (l * np.sin(phi))
+        return phi - hip, dphi - dhip

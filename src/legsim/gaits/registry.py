@@ -2,9 +2,11 @@
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
 from typing import Callable
 
+from legsim.errors import ConfigError
 from legsim.gaits.base import Gait, leg_kinematics, nominal_posture
 from legsim.gaits.builtin import StandGait, TrotGait
 from legsim.gaits.cpg import CPGGait
@@ -20,9 +22,19 @@ def _stand(config, joint_names, hip0, knee0, legs) -> Gait:
 
 def _trot(config, joint_names, hip0, knee0, legs) -> Gait:
     g = config.gait.trot
+    geometry = legs[0]
+    flat = g.stance == "flat"
+    if flat and geometry is None:
+        raise ConfigError('gait.trot.stance = "flat" needs legs with a closed-form kinematics (legsim\'s own legs); '
+                          'this robot\'s legs have none: use stance = "arc" or a CPG gait (gait.type = "cpg")')
+    if flat and abs(math.sin(hip0 + knee0)) < 1e-6:
+        raise ConfigError('gait.trot.stance = "flat" needs a bent knee: with gait.posture\'s straight leg the foot '
+                          'cannot keep its height as the hip turns; bend the knee (gait.posture.hip, .knee) or use '
+                          'stance = "arc"')
     return TrotGait(joint_names, hip0, knee0, knee_sign=-1.0 if config.robot.legs.knee == "forward" else 1.0,
                     frequency=g.frequency, duty_factor=g.duty_factor, hip_amplitude=g.hip_amplitude,
-                    knee_lift=g.knee_lift, ramp_time=g.ramp_time, abduction=config.gait.posture.abduction)
+                    knee_lift=g.knee_lift, ramp_time=g.ramp_time, abduction=config.gait.posture.abduction,
+                    flat_stance=flat, upper=geometry.upper if flat else 0.0, lower=geometry.lower if flat else 0.0)
 
 
 def _table(config, joint_names, hip0, knee0, legs) -> Gait:

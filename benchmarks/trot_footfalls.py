@@ -1,0 +1,63 @@
+"""The built-in trot's measured footfalls against the commanded ones: figures for the README.
+
+    python benchmarks/trot_footfalls.py
+
+Runs the paper example (``examples/paper_quadruped.toml``: the trot at duty factor 0.65, diagonal
+pairs half a cycle apart) with ``gait.trot.stance`` arc (as shipped) and flat, each with the
+shipped ``knee_lift`` (0.2 rad) and 0.4 rad, and the arc trot with both feedback terms at their
+defaults, and prints per variant ``VARIANT_duty_factor`` (per leg), ``VARIANT_phase_lag`` (cycles
+after leg 1), ``VARIANT_duty_error`` (the largest |measured - 0.65|), ``VARIANT_lag_error`` (the
+largest distance, in cycles, from the commanded lags 0, 0.5, 0.5, 0) and ``VARIANT_distance_m``;
+and ``VARIANT_stance_rise_mm``, how far leg 1's planned foot rises in its stance after the
+ramp (forward kinematics of the recorded references), beside ``VARIANT_max_penetration_mm``.
+"""
+
+from __future__ import annotations
+
+import os
+import sys
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT / "src"))
+
+import numpy as np  # noqa: E402
+
+import legsim  # noqa: E402
+
+COMMANDED_LAGS = np.array([0.0, 0.5, 0.5, 0.0])
+VARIANTS = {
+    "arc": [],
+    "arc_lift_0.4": ["gait.trot.knee_lift=0.4"],
+    "flat": ["gait.trot.stance='flat'"],
+    "flat_lift_0.4": ["gait.trot.stance='flat'", "gait.trot.knee_lift=0.4"],
+    "arc_feedback": ["control.feedback.posture.enabled=true", "control.feedback.reflex.enabled=true"],
+}
+
+
+def main() -> None:
+    print("load: %.2f %.2f %.2f (1, 5, 15 min) before the run" % os.getloadavg())
+    for name, over in VARIANTS.items():
+        cfg = legsim.load_config(ROOT / "examples" / "paper_quadruped.toml", ["simulation.progress=false", *over])
+        r = legsim.simulate(cfg)
+        s = r.summary
+        duty = np.asarray(s["duty_factor"], float)
+        lag = np.asarray(s["phase_lag"], float)
+        off = np.abs(lag - COMMANDED_LAGS) % 1.0
+        print(f"{name}_status={s['status']}")
+        print(f"{name}_distance_m={s['distance_m']:.3f}")
+        print(f"{name}_duty_factor={','.join(f'{x:.2f}' for x in duty)}")
+        print(f"{name}_phase_lag={','.join(f'{x:.2f}' for x in lag)}")
+        print(f"{name}_duty_error={np.abs(duty - cfg.gait.trot.duty_factor).max():.2f}")
+        print(f"{name}_lag_error={np.minimum(off, 1.0 - off).max():.2f}")
+        legs = cfg.robot.legs
+        q = r.signals["joint_ref"]
+        depth = legs.upper_length * np.cos(q[:, 0]) + legs.lower_length * np.cos(q[:, 0] + q[:, 1])
+        steady = r.time > cfg.gait.trot.ramp_time + 1.0
+        stance = (np.gradient(q[:, 0], r.time) <= 0) & steady
+        print(f"{name}_stance_rise_mm={1e3 * (depth[stance].max() - depth[stance].min()):.2f}")
+        print(f"{name}_max_penetration_mm={1e3 * s['max_penetration_m']:.2f}")
+
+
+if __name__ == "__main__":
+    main()
