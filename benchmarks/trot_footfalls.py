@@ -24,6 +24,7 @@ sys.path.insert(0, str(ROOT / "src"))
 import numpy as np  # noqa: E402
 
 import legsim  # noqa: E402
+from legsim.robots.kinematics import LegGeometry, forward  # noqa: E402
 
 COMMANDED_LAGS = np.array([0.0, 0.5, 0.5, 0.0])
 VARIANTS = {
@@ -50,9 +51,8 @@ def main() -> None:
         print(f"{name}_phase_lag={','.join(f'{x:.2f}' for x in lag)}")
         print(f"{name}_duty_error={np.abs(duty - cfg.gait.trot.duty_factor).max():.2f}")
         print(f"{name}_lag_error={np.minimum(off, 1.0 - off).max():.2f}")
-        legs = cfg.robot.legs
         q = r.signals["joint_ref"]
-        depth = legs.upper_length * np.cos(q[:, 0]) + legs.lower_length * np.cos(q[:, 0] + q[:, 1])
+        depth = -forward(LegGeometry.from_config(cfg.robot.legs), q[:, 0], q[:, 1])[1]
         steady = r.time > cfg.gait.trot.ramp_time + 1.0
         stance = (np.gradient(q[:, 0], r.time) <= 0) & steady
         print(f"{name}_stance_rise_mm={1e3 * (depth[stance].max() - depth[stance].min()):.2f}")

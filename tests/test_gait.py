@@ -155,8 +155,9 @@ def test_trot_pairs_diagonal_legs_and_duty_factor():
 
 def planned_depth(q, upper=0.2, lower=0.2):
     """(n, L) the planned feet's depth below their hips, m, from hip and knee references (rad)."""
-    hip, knee = q[:, 0::2], q[:, 1::2]
-    return upper * np.cos(hip) + lower * np.cos(hip + knee)
+    from legsim.robots.kinematics import LegGeometry, forward
+
+    return -forward(LegGeometry(upper, lower), q[:, 0::2], q[:, 1::2])[1]
 
 
 def test_the_arc_stance_rises_at_the_strokes_ends_and_the_flat_one_does_not():
@@ -182,6 +183,9 @@ def test_the_arc_stance_rises_at_the_strokes_ends_and_the_flat_one_does_not():
 def test_a_flat_stance_is_refused_where_it_cannot_be_solved(make_config):
     with pytest.raises(legsim.ConfigError, match="needs a bent knee"):
         make_gait(make_config("gait.trot.stance='flat'", "gait.posture.hip=0.0", "gait.posture.knee=0.0"), JOINTS)
+    with pytest.raises(legsim.ConfigError, match=r"the leg cannot keep the foot 0\.3\d\d m below the hip; lower "
+                                                  r"gait\.trot\.hip_amplitude"):
+        make_gait(make_config("gait.trot.stance='flat'", "gait.trot.hip_amplitude=0.6"), JOINTS)
     g = make_gait(make_config("gait.trot.stance='flat'"), JOINTS)
     assert g.flat_stance and (g.upper, g.lower) == (0.2, 0.2)
 

@@ -367,3 +367,11 @@ def test_foot_output_without_kinematics_or_a_solver_is_refused():
     cfg = load(MJCF)
     with pytest.raises(legsim.ConfigError, match="no closed-form kinematics and no numeric solver"):
         CPGGait(legsim.build_model(cfg).joint_names, cfg.gait.cpg, None, 0.5, -1.0, cfg.simulation.timestep)
+
+
+def test_a_flat_trot_stance_is_refused_for_legs_without_a_closed_form():
+    """gait.trot.stance = "flat" solves the knee in closed form: the Go1 stand-in's legs have none."""
+    cfg = load(GO1, "gait.type='trot'", "gait.trot.stance='flat'", "simulation.duration=0.1")
+    with pytest.raises(legsim.ConfigError, match=r'gait.trot.stance = "flat" needs legs with a closed-form '
+                                                  r'kinematics .*use stance = "arc" or a CPG gait'):
+        legsim.simulate(cfg)

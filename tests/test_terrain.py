@@ -100,7 +100,7 @@ def test_a_foot_that_leaves_its_face_or_tread_moves_to_the_surface_it_is_at():
 
     def refit(foot, origin, quat):
         pos, q = np.array(origin, float), quat.copy()
-        return refit_frame(t.kind, t.prm, np.array(foot, float), pos, q), pos, q
+        return refit_frame(t.kind, t.prm, t.grid, np.array(foot, float), pos, q), pos, q
 
     moved, pos, q = refit((0.401, 0.1, 0.02), (0.4, 0.0, 0.01), face)
     assert not moved and np.array_equal(q, face) and pos[0] == 0.4
@@ -123,18 +123,42 @@ def test_a_foot_that_leaves_its_face_or_tread_moves_to_the_surface_it_is_at():
         moved, pos, q = refit(foot, (0.35, 0.0, 0.0), tread)
         assert not moved and np.array_equal(q, tread)
     flat = build_model(terrain()).terrain
-    assert not refit_frame(flat.kind, flat.prm, np.array([0.4, 0, -0.01]), np.zeros(3), face.copy())
+    assert not refit_frame(flat.kind, flat.prm, flat.grid, np.array([0.4, 0, -0.01]), np.zeros(3), face.copy())
+
+
+def recompute_law_with_refits(lr, origin, axes, p, h):
+    """:func:`test_contact.recompute_law` in the feet's saved frames, with a contact that starts
+    afresh where a foot's frame moved while it was in the soil (a refit: the only way a frame
+    moves then). Returns the (n, L, 3) forces and how many refits the files show."""
+    n, L = lr.time.size, lr.foot_pos.shape[1]
+    out, refits = np.zeros((n, L, 3)), 0
+    anchor, inside = lr.foot_pos[0, :, :2].copy(), np.zeros(L, bool)
+    for i in range(n):
+        if i:
+            moved = (np.abs(origin[i] - origin[i - 1]).sum(1) > 0) | (np.abs(axes[i] - axes[i - 1]).sum((1, 2)) > 0)
+            refits += int((moved & inside).sum())
+            inside = inside & ~moved
+        sf = step_force(lr.foot_pos[i], lr.foot_step_vel[i], anchor, inside, p, h)
+        out[i], anchor, inside = sf.force, sf.next_anchor, sf.ends_inside
+    return out, refits
 
 
 def test_a_foot_sliding_on_a_riser_face_never_passes_its_edges():
     """The closed-loop trot over 6 cm steps on a Coulomb-bounded soil: feet slide up and down
     the risers' faces. Until a foot left the face at its edges it slid 4 cm below the ground
     inside the face's plane and the run diverged at 1.27 s; now, from the saved files, every
-    foot in a face is within one step's travel of the face's span, and the run does not
-    diverge."""
+    foot in a face is within one step's travel of the face's span, the run does not diverge,
+    and every step is the law in the saved frames with the refits' fresh contacts (sticking
+    feet exactly, sliding ones on the cone within SLIDE_TOL, none outside it; without the
+    refits the recomputed law misses by kilonewtons), and the momentum balance closes."""
+    from legsim.physics.contact import SLIDE_TOL
+
+    from test_contact import momentum_residual
+
     cfg = legsim.load_config("examples/walk_steps.toml", ["simulation.progress=false", "simulation.duration=2.0",
                                                            "simulation.record_interval=0.0005", "ground.soil.friction=0.8"])
-    r = legsim.simulate(cfg)
+    sim = legsim.Simulation(cfg)
+    r = sim.run()
     assert r.status != "diverged", r.summary["error"]
     axes, origin = r.signals["soil_frame_axes"], r.signals["soil_frame_origin"]
     on_face = r.contact & (np.abs(axes[..., 2, 2]) < 1e-9)
@@ -148,6 +172,20 @@ def test_a_foot_sliding_on_a_riser_face_never_passes_its_edges():
     hi = np.maximum(t.prm[1 + k + which], t.prm[2 + k + which])
     travel = np.abs(r.foot_vel[..., 2][on_face]).max() * cfg.simulation.timestep
     assert z.min() >= lo.min() - travel - 1e-9 and np.all(z >= lo - travel - 1e-9) and np.all(z <= hi + travel + 1e-9)
+    expected, refits = recompute_law_with_refits(local(r), origin, axes, sim.soil, cfg.simulation.timestep)
+    assert refits > 3
+    f = r.foot_force_step
+    size, cap = np.hypot(f[..., 0], f[..., 1]), np.hypot(expected[..., 0], expected[..., 1])
+    assert np.all(size <= 0.8 * f[..., 2] * (1 + 1e-6) + 1e-5)  # never outside the cone
+    exact = r.soil_exact[:, None]
+    slide = r.sliding & exact & (cap > 1e-3)
+    assert slide.sum() > 100 and np.all(size[slide] >= (1 - SLIDE_TOL) * cap[slide] - 1e-5)
+    stick = ~r.sliding & exact
+    np.testing.assert_allclose(f[stick], expected[stick], rtol=0, atol=1e-6)
+    np.testing.assert_allclose(f[..., 2][r.soil_exact], expected[..., 2][r.soil_exact], rtol=0, atol=1e-6)
+    residual = momentum_residual(r, cfg)  # N s per 0.5 ms interval: the impacts' intervals are the largest
+    assert np.quantile(np.abs(residual).max(axis=1), 0.99) < 1e-3
+    assert np.abs(residual.sum(axis=0)).max() < 3e-2  # over 2 s, against 816 N s of the weight's impulse
 
 
 @pytest.mark.parametrize("normal", [(0, 0, 1), (0.3, -0.2, 0.9), (-1, 0, 0), (1, 0, 0), (0, 0.6, 0.8)])

@@ -806,10 +806,10 @@ def _footprint(b, i, deepest):
 
 @njit(cache=True, nogil=True)
 def leave_soil(b, i):
-    """End foot i's contact between two steps, where the surface it is in ends (a riser's
-    face at its top edge: :func:`legsim.robots.terrain.past_face`): it leaves its footprint
-    and the next step starts it out of the soil, so its frame may move to the surface
-    under it. The force of the accepted step is unchanged."""
+    """End foot i's contact between two steps, where its frame moved to the surface it is at
+    now (it slid off a riser's face or tread: :func:`legsim.robots.terrain.refit_frame`): it
+    leaves its footprint and the next step starts its contact afresh in the new frame. The
+    force of the accepted step is unchanged."""
     _footprint(b, i, b.deep[i])
     b.was[i] = False
     b.deep[i] = 0.0

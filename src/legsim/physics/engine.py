@@ -711,7 +711,7 @@ def engine_loop(nat, v, c, b, r, es, qref, dqref, ref_base, stop, cpg_t, cpg_s):
         if c.frames or c.regions:  # free feet: their frames onto the terrain and their soils, for the next step
             for leg in range(c.n_legs):
                 movable[leg] = not was[leg] and not contact[leg]
-                if was[leg] and c.frames and refit_frame(c.t_kind, c.t_prm, v.site_xpos[c.feet[leg]],
+                if was[leg] and c.frames and refit_frame(c.t_kind, c.t_prm, c.t_grid, v.site_xpos[c.feet[leg]],
                                                          v.mocap_pos[leg], v.mocap_quat[leg]):
                     leave_soil(b, leg)  # it slid off a riser's face or into one: it starts afresh there
             if c.frames:

@@ -180,7 +180,7 @@ def place_frames(kind, prm, grid, site_xpos, feet, movable, mocap_pos, mocap_qua
 
 
 @njit(cache=True, nogil=True)
-def refit_frame(kind, prm, foot, frame_pos, quat):
+def refit_frame(kind, prm, grid, foot, frame_pos, quat):
     """On steps, move the soil frame of a foot in the soil that has left its surface's extent
     onto the surface it is at now; True if it moved (the foot's contact starts afresh there).
 
@@ -194,8 +194,9 @@ def refit_frame(kind, prm, foot, frame_pos, quat):
     (under a millimetre) moves it, so there the last case alone occurs, at a riser's foot.
 
     Args:
-        foot: (3,) world position of the foot point, m; frame_pos (3,), quat (4,) (w, x, y,
-            z): the foot's soil frame, rewritten when it moves.
+        kind, prm, grid: the terrain (:class:`Terrain`'s fields); foot: (3,) world position of
+            the foot point, m; frame_pos (3,), quat (4,) (w, x, y, z): the foot's soil frame,
+            rewritten when it moves.
     """
     if kind != STEPS:
         return False
@@ -214,10 +215,8 @@ def refit_frame(kind, prm, foot, frame_pos, quat):
                 frame_quat(0.0, 0.0, 1.0, quat)
                 return True
         return False
-    i = 0
-    while i < k and x >= prm[1 + i]:
-        i += 1
-    if prm[1 + k + i] <= frame_pos[2] or zf >= prm[1 + k + i]:  # over its tread or a lower one, or above
+    here = surface(kind, prm, grid, x, y)[0]  # the tread under the foot
+    if here <= frame_pos[2] or zf >= here:  # over its tread or a lower one, or above
         return False
     zq = max(zf, frame_pos[2])  # (a foot in its tread is a little below the face's foot)
     riser = _nearest_riser(prm, x, zq)
