@@ -191,31 +191,36 @@ def test_plate_sinkage_of_the_bekker_law_is_the_closed_form(tmp_path):
 
     cfg = legsim.load_config(None, ["ground.soil.preset=dry_sand"])
     t = plate_sinkage(cfg, max_pressure=80e3, points=30)
-    loading = t.rows[t.column("branch") == 0]
+    assert sorted(set(t.column("width_m"))) == [0.02, 0.04]  # the foot's plate and one twice its size
+    loading = t.rows[(t.column("branch") == 0) & (t.column("width_m") == 0.02)]
     kb = 0.99e3 / 0.02 + 1528.43e3
-    np.testing.assert_allclose(loading[:, 1], (loading[:, 0] / kb) ** (1 / 1.1), rtol=1e-9)
+    np.testing.assert_allclose(loading[:, 1], (loading[:, 2] / kb) ** (1 / 1.1), rtol=1e-9)
+    wide = t.rows[(t.column("branch") == 0) & (t.column("width_m") == 0.04)]
+    np.testing.assert_allclose(wide[:, 1], (wide[:, 2] / (0.99e3 / 0.04 + 1528.43e3)) ** (1 / 1.1), rtol=1e-9)
     assert t.summary["sinkage_at_max_pressure_m"] == pytest.approx((80e3 / kb) ** (1 / 1.1), rel=1e-9)
     assert 0 < t.summary["rut_depth_m"] < t.summary["sinkage_at_max_pressure_m"]  # the rut stays
-    reload = t.rows[t.column("branch") == 2]
+    reload = t.rows[(t.column("branch") == 2) & (t.column("width_m") == 0.02)]
     above = reload[:, 1] > t.summary["sinkage_at_max_pressure_m"] * 1.001
-    np.testing.assert_allclose(reload[above, 1], (reload[above, 0] / kb) ** (1 / 1.1), rtol=1e-9)
+    np.testing.assert_allclose(reload[above, 1], (reload[above, 2] / kb) ** (1 / 1.1), rtol=1e-9)
     paths = t.save(tmp_path)
     assert [p.name for p in paths] == ["plate.csv", "plate.json", "plate.png"] and all(p.stat().st_size for p in paths)
     # the paper's law: a linear spring on the plate, p A = K_y z
-    paper = plate_sinkage(legsim.load_config(None), max_pressure=80e3, points=10)
+    paper = plate_sinkage(legsim.load_config(None), max_pressure=80e3, points=10, widths=[0.02])
     first = paper.rows[paper.column("branch") == 0]
-    np.testing.assert_allclose(first[:, 1], first[:, 0] * math.pi * 0.02**2 / 1.2e6, rtol=1e-9)
+    np.testing.assert_allclose(first[:, 1], first[:, 2] * math.pi * 0.02**2 / 1.2e6, rtol=1e-9)
 
 
 def test_shear_test_follows_janosi_and_the_paper_spring():
     from legsim.analysis.soiltest import shear_test
 
-    t = shear_test(legsim.load_config(None, ["ground.soil.preset=clay"]), normal_pressure=40e3, max_displacement=0.05)
-    np.testing.assert_allclose(t.column("shear_stress_Pa"), t.column("janosi_stress_Pa"), rtol=1e-9, atol=1e-6)
-    assert t.summary["max_shear_stress_Pa"] == pytest.approx(4.14e3 + 40e3 * math.tan(math.radians(13.0)), rel=1e-3)
-    paper = shear_test(legsim.load_config(None, ["ground.soil.friction=0.5"]), normal_pressure=40e3,
+    t = shear_test(legsim.load_config(None, ["ground.soil.preset=clay"]), normal_pressures=[20e3, 40e3],
+                   max_displacement=0.05)
+    np.testing.assert_allclose(t.column("shear_stress_pa"), t.column("janosi_stress_pa"), rtol=1e-9, atol=1e-6)
+    assert t.summary["max_shear_stress_Pa"] == pytest.approx(
+        [4.14e3 + p * math.tan(math.radians(13.0)) for p in (20e3, 40e3)], rel=1e-3)
+    paper = shear_test(legsim.load_config(None, ["ground.soil.friction=0.5"]), normal_pressures=[40e3],
                        max_displacement=1e-3)
-    j, tau = paper.column("displacement_m"), paper.column("shear_stress_Pa")
+    j, tau = paper.column("shear_displacement_m"), paper.column("shear_stress_pa")
     np.testing.assert_allclose(tau, np.minimum(1.2e6 * j / (math.pi * 0.02**2), 0.5 * 40e3), rtol=1e-6)
 
 
@@ -240,7 +245,7 @@ def test_soiltest_command(tmp_path):
     assert r.exit_code == 0, r.output
     assert "bekker_sinkage_at_max_pressure_m" in r.output and (tmp_path / "plate.csv").exists()
     r = CliRunner().invoke(app, ["soiltest", "--test", "sag", "--out", str(tmp_path)])
-    assert r.exit_code == 2 and "choose one of plate, shear, drawbar" in r.output
+    assert r.exit_code == 2 and "choose one of plate, shear, intrusion, drop, drawbar" in r.output
 
 
 @pytest.mark.parametrize("terrain", [[], ["ground.terrain.type=slope", "ground.terrain.slope_deg=8"]])
@@ -319,7 +324,7 @@ def test_rft_generic_coefficients_and_the_plate_law():
 def test_rft_in_the_engine_plate_test_and_static_sinkage():
     """The compiled RFT against the reference, the plate test against z = p / zeta, and the standing
     robot: each foot's load is A zeta z at rest (first loading) or on its unloading line."""
-    from legsim.analysis.soiltest import plate_sinkage, shear_test
+    from legsim.analysis.soiltest import intrusion_test, plate_sinkage, shear_test
 
     rng = np.random.default_rng(5)
     p = soil("ground.soil.law=rft")
@@ -336,9 +341,12 @@ def test_rft_in_the_engine_plate_test_and_static_sinkage():
     cfg = legsim.load_config(None, ["ground.soil.law=rft", "ground.soil.rft_zeta=2e6"])
     t = plate_sinkage(cfg, max_pressure=60e3, points=20)
     first = t.rows[t.column("branch") == 0]
-    np.testing.assert_allclose(first[:, 1], first[:, 0] / 2e6, rtol=1e-9)
-    drag = shear_test(cfg, normal_pressure=40e3, max_displacement=0.01)
-    assert drag.summary["max_shear_stress_Pa"] == pytest.approx(0.136 * 40e3, rel=1e-3)  # zeta alpha_x z, z = p / zeta
+    np.testing.assert_allclose(first[:, 1], first[:, 2] / 2e6, rtol=1e-9)
+    pressed = intrusion_test(cfg, max_pressure=60e3)
+    np.testing.assert_allclose(pressed.column("force_n"), 2e6 * math.pi * 0.02**2 * pressed.column("depth_m"),
+                               rtol=1e-9)
+    drag = shear_test(cfg, normal_pressures=[40e3], max_displacement=0.01)
+    assert drag.summary["max_shear_stress_Pa"] == pytest.approx([0.136 * 40e3], rel=1e-3)  # zeta alpha_x z, z = p / zeta
     r = standing("ground.soil.law=rft", "ground.soil.rft_zeta=2e7")
     assert r.status == "ok" and r.contact[-1].all()
     late = r.time > 2.0

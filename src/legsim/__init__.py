@@ -25,6 +25,7 @@ from legsim.errors import (  # noqa: E402
     OutOfReach,
     OutputError,
     SimulationDiverged,
+    SoilDataError,
 )
 
 from legsim import extensions as _extensions  # noqa: E402
@@ -125,6 +126,7 @@ __all__ = [*_LAZY,
     "SimulationDiverged",
     "OutOfReach",
     "OutputError",
+    "SoilDataError",
     "PATTERNS",
     "CPGGait",
     "cpg_table",

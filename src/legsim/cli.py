@@ -505,18 +505,26 @@ def optimize(
 @app.command()
 def soiltest(
     config: Annotated[Optional[Path], typer.Argument(help="TOML configuration file (default: the defaults)")] = None,
-    test: Annotated[str, typer.Option("--test", "-t", help="plate (pressure-sinkage), shear, or drawbar (the "
-                                                           "robot pulled until it slips)")] = "plate",
+    test: Annotated[str, typer.Option("--test", "-t", help="plate (pressure-sinkage), shear, intrusion (a plate "
+                                                           "pressed down), drop (a plate dropped on the soil), or "
+                                                           "drawbar (the robot pulled until it slips)")] = "plate",
     set_: SetOption = None,
     out: Annotated[Path, typer.Option("--out", "-o", help="directory for TEST.csv, TEST.json, TEST.png")] = Path(
         "out/soiltest"),
-    max_pressure: Annotated[float, typer.Option(help="plate: first loading's peak, Pa", min=1e-9)] = 100e3,
-    normal_pressure: Annotated[float, typer.Option(help="shear: normal pressure, Pa", min=1e-9)] = 50e3,
+    max_pressure: Annotated[float, typer.Option(help="plate, intrusion: the loading's peak, Pa", min=1e-9)] = 100e3,
+    width: Annotated[Optional[list[float]], typer.Option(
+        "--width", help="plate: a plate's b (a disc's radius), m (repeatable; default the foot and twice it)",
+        min=1e-9)] = None,
+    normal_pressure: Annotated[Optional[list[float]], typer.Option(
+        "--normal-pressure", help="shear: a normal pressure, Pa (repeatable; default 25e3 and 50e3)", min=1e-9)] = None,
     max_displacement: Annotated[float, typer.Option(help="shear: largest displacement, m", min=1e-9)] = 0.1,
+    mass: Annotated[float, typer.Option(help="drop: the plate's mass, kg", min=1e-9)] = 2.0,
+    impact_velocity: Annotated[Optional[float], typer.Option(
+        help="drop: speed at impact, m/s (default hunt_crossley's impact_velocity, else 0.5)", min=1e-9)] = None,
     rate: Annotated[float, typer.Option(help="drawbar: growth of the load, N/s", min=1e-9)] = 20.0,
     hitch_height: Annotated[float, typer.Option(help="drawbar: height of the load's line, m")] = 0.0,
 ) -> None:
-    """Terramechanics tests on the configuration's soil: plate sinkage, shear, drawbar pull."""
+    """Terramechanics tests on the configuration's soil; each CSV is what `legsim soilfit` reads."""
     from legsim.analysis import soiltest as st
     from legsim.rundir import check_directory
 
@@ -526,9 +534,13 @@ def soiltest(
         cfg = load_config(config, set_ or [])
         check_directory(out)  # (the tests of one soil may share a directory: each writes its own files)
         if test == "plate":
-            res = st.plate_sinkage(cfg, max_pressure)
+            res = st.plate_sinkage(cfg, max_pressure, widths=width or None)
         elif test == "shear":
-            res = st.shear_test(cfg, normal_pressure, max_displacement)
+            res = st.shear_test(cfg, normal_pressure or (25e3, 50e3), max_displacement)
+        elif test == "intrusion":
+            res = st.intrusion_test(cfg, max_pressure)
+        elif test == "drop":
+            res = st.drop_test(cfg, mass, impact_velocity)
         else:
             res = st.drawbar_pull(cfg, rate, hitch_height=hitch_height)
         paths = res.save(out)
@@ -540,6 +552,41 @@ def soiltest(
     for key, value in res.summary.items():
         if key != "law":
             typer.echo(f"  {key:36s} {value:.6g}" if isinstance(value, float) else f"  {key:36s} {value}")
+    typer.echo("  wrote " + ", ".join(str(p) for p in paths))
+
+
+@app.command()
+def soilfit(
+    kind: Annotated[str, typer.Argument(help="plate (Bekker k_c, k_phi, n), shear (Janosi-Hanamoto c, phi, K), "
+                                             "intrusion (RFT zeta) or drop (Hunt-Crossley k, n, e)")],
+    data: Annotated[Path, typer.Argument(help="CSV of the measurements (columns: see legsim soilfit --help)")],
+    out: Annotated[Path, typer.Option("--out", "-o", help="directory for soil.toml, fit.json, fit.png")] = Path(
+        "out/soilfit"),
+    area: Annotated[Optional[float], typer.Option(help="intrusion: the plate's area, m^2")] = None,
+) -> None:
+    """Soil constants from measurements: a [ground.soil] table (soil.toml), fit.json and a plot.
+
+    Columns (a header row, any order, other columns ignored): plate: width_m, sinkage_m, pressure_pa
+    (two or more plate sizes; branch, if given, keeps its 0 rows); shear: normal_pressure_pa,
+    shear_displacement_m, shear_stress_pa (two or more pressures); intrusion: depth_m, force_n;
+    drop: time_s, penetration_m, force_n. `legsim soiltest` writes these formats.
+    """
+    from legsim.analysis import soilfit as sf
+    from legsim.rundir import check_directory
+
+    try:
+        check_directory(out)
+        res = sf.fit(kind, data, area)
+        paths = res.save(out)
+    except LegsimError as err:
+        _fail(err)
+    typer.echo(f"{kind} fit ({res.law} law), {res.points} points, rms residual {res.rms_residual:.4g} "
+               f"{res.residual_unit}:")
+    for key, value in res.values.items():
+        se = res.errors.get(key)
+        typer.echo(f"  {key:20s} {value:.6g}" + ("" if se is None else f" +- {se:.2g}"))
+    for note in res.notes:
+        typer.echo(f"  note: {note}")
     typer.echo("  wrote " + ", ".join(str(p) for p in paths))
 
 

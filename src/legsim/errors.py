@@ -26,6 +26,13 @@ class GaitTableError(LegsimError, ValueError):
     """
 
 
+class SoilDataError(LegsimError, ValueError):
+    """Soil test data (``legsim soilfit``) are unreadable, inconsistent or do not fit the law.
+
+    The message names the file, the column and the row (1-based data rows).
+    """
+
+
 class ModelError(LegsimError, ValueError):
     """The robot described by a configuration cannot be built."""
 

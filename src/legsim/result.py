@@ -10,11 +10,9 @@ On disk a result is a directory with three files:
 
 from __future__ import annotations
 
-import contextlib
 import enum
 import json
 import math
-import os
 import zipfile
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -24,6 +22,7 @@ import numpy as np
 
 from legsim import extensions
 from legsim.errors import OutputError
+from legsim.rundir import atomic_path
 
 __all__ = ["Result", "Status", "Summary", "SUMMARY", "FALL_SUMMARY", "CPG_SUMMARY", "PEAK_WINDOW", "SIGNALS", "POSTURE_SIGNALS", "REFLEX_SIGNALS", "Signal",
            "RECORDED",
@@ -177,12 +176,12 @@ class Result:
             arrays["state_columns"] = used
             arrays["state_size"] = np.array(self.state.shape[1])
         # each file written to a temporary name and renamed: a partial file never looks valid
-        with _atomic(out / "result.npz") as tmp:
+        with atomic_path(out / "result.npz") as tmp:
             with open(tmp, "wb") as f:
                 np.savez(f, **arrays)  # uncompressed: no zlib pass on writing
-        with _atomic(out / "summary.json") as tmp:
+        with atomic_path(out / "summary.json") as tmp:
             tmp.write_text(json.dumps(json_ready(self.summary), indent=2) + "\n")
-        with _atomic(out / "config.toml") as tmp:
+        with atomic_path(out / "config.toml") as tmp:
             tmp.write_text(self.config_toml)
         return out
 
@@ -278,18 +277,6 @@ class Status(str, enum.Enum):
     def completed(self) -> bool:
         """The run is a result to use (walked its duration or fell, as physics says)."""
         return self in (Status.OK, Status.FELL)
-
-
-@contextlib.contextmanager
-def _atomic(path: Path):
-    """A temporary path beside ``path``, renamed onto it when the block succeeds (removed if not)."""
-    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
-    try:
-        yield tmp
-        os.replace(tmp, path)
-    finally:
-        if tmp.exists():
-            tmp.unlink()
 
 
 #: s: peak torques are those of the torque averaged over blocks this long from t = 0 (a

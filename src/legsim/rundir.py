@@ -15,13 +15,15 @@
 
 from __future__ import annotations
 
+import contextlib
 import os
 import shutil
 from pathlib import Path
 
 from legsim.errors import OutputError
 
-__all__ = ["RunDirectory", "RUN_FILES", "RUN_SUFFIXES", "check_writable", "check_output_file", "check_directory"]
+__all__ = ["RunDirectory", "RUN_FILES", "RUN_SUFFIXES", "check_writable", "check_output_file", "check_directory",
+           "atomic_path", "write_atomic"]
 
 #: what a legsim run directory may hold
 RUN_FILES = {"result.npz", "summary.json", "config.toml", "video.mp4", "report.html", "plots", "inverse.npz",
@@ -53,6 +55,28 @@ def check_output_file(path: Path) -> None:
     if path.is_dir():
         raise OutputError(f"--out {path}: this is a directory; give a file name, e.g. {path / 'tuned.toml'}")
     check_writable(path)
+
+
+@contextlib.contextmanager
+def atomic_path(path: Path):
+    """A temporary path beside ``path`` (hidden, named after it and this process), renamed onto
+    ``path`` when the block succeeds and removed if it fails: a partial file never looks valid."""
+    path = Path(path)
+    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
+    try:
+        yield tmp
+        os.replace(tmp, path)
+    finally:
+        if tmp.exists():
+            tmp.unlink()
+
+
+def write_atomic(path: Path, write, mode: str = "w") -> None:
+    """``write(f)`` on a file opened in ``mode`` (``"w"``: text, ``"wb"``: bytes) at a temporary
+    path, then renamed onto ``path`` (:func:`atomic_path`)."""
+    with atomic_path(Path(path)) as tmp:
+        with tmp.open(mode, **({"newline": ""} if mode == "w" else {})) as f:
+            write(f)
 
 
 def _run_file(entry: Path) -> bool:
