@@ -31,20 +31,13 @@ demo: setup
 test: setup
 	$(BIN)/python -m pytest -q
 
+# every script in benchmarks/, each printing name=value lines (the timed ones first, on a quiet machine)
+BENCHMARKS := step_cost contact_cost gym_throughput sweep_throughput video convergence resolution_sweep \
+	contact_study integrators soil_presets terrain_examples imported_robots feedback walk_examples walk_limits \
+	trot_footfalls
+
 bench: setup
-	$(BIN)/python benchmarks/step_cost.py
-	$(BIN)/python benchmarks/sweep_throughput.py
-	$(BIN)/python benchmarks/convergence.py
-	$(BIN)/python benchmarks/contact_study.py
-	$(BIN)/python benchmarks/integrators.py
-	$(BIN)/python benchmarks/video.py
-	$(BIN)/python benchmarks/soil_presets.py
-	$(BIN)/python benchmarks/terrain_examples.py
-	$(BIN)/python benchmarks/imported_robots.py
-	$(BIN)/python benchmarks/gym_throughput.py
-	$(BIN)/python benchmarks/feedback.py
-	$(BIN)/python benchmarks/walk_examples.py
-	$(BIN)/python benchmarks/walk_limits.py
+	@for b in $(BENCHMARKS); do echo "== benchmarks/$$b.py"; $(BIN)/python benchmarks/$$b.py || exit 1; done
 
 clean:
 	rm -rf $(VENV) out .pytest_cache

@@ -3,7 +3,7 @@
 Runs an example (default: the paper trot) at twice the default step (with the
 resolution check off, to show what a coarser step does), at the default step and at 2, 4
 and 8 times smaller steps, and prints a Markdown table of dt, distance, mean speed, E_av,
-minimum trunk height, peak torque and wall time (and omega h, the step's resolution of the
+minimum trunk height, peak torque, peak penetration (over every step) and wall time (and omega h, the step's resolution of the
 soil, see legsim.physics.resolution), each figure's relative difference from
 the smallest step, then ``name=value`` lines: ``worst_error_at_default`` (largest
 relative error of the default step's figures against the reference) and
@@ -27,6 +27,7 @@ FIGURES = [
     ("energy_per_distance_Jpm", "E_av (J/m)"),
     ("min_body_height_m", "min trunk height (m)"),
     ("peak_joint_torque_Nm", "peak torque (N m)"),
+    ("max_penetration_m", "peak penetration (mm)"),
 ]
 FALL_FIGURES = [
     ("fell_at_s", "fall (s)"),
@@ -64,6 +65,9 @@ def main(argv: list[str]) -> None:
         worst = max(worst, worst_walk)
     print()
     print(f"worst_error_at_default={worst:.4f}")
+    for key, _ in FIGURES:
+        d = [r for r in rows if r[0] == dt0][0][1]
+        print(f"error_at_default_{key}={(d[key] - ref[key]) / abs(ref[key]) if ref[key] else 0.0:+.4f}")
     for dt, s, wall in rows:
         print(f"wall_per_sim_s_at_{dt * 1e3:g}ms={wall / s['duration_s']:.4f}")
 
@@ -77,7 +81,8 @@ def table(rows, dt0: float, figures) -> float:
     for dt, s, wall in rows:
         cells = []
         for key, _ in figures:
-            v, v_ref = s[key], ref[key]
+            scale = 1e3 if key == "max_penetration_m" else 1.0  # (shown in mm)
+            v, v_ref = s[key] * scale, ref[key] * scale
             err = (v - v_ref) / abs(v_ref) if v_ref else 0.0
             if dt == dt0:
                 worst = max(worst, abs(err))

@@ -6,7 +6,8 @@ Runs each example as shipped (the paper's robot and trot with posture feedback a
 reflexes, 10 s; ``walk_hexapod`` six of its blocks and legs on the CPG's ripple) and again with both feedback terms off (open loop), and prints
 ``NAME_MODE_FIELD=value`` lines: status, distance (m), fall time (s), and for the closed loop
 the target distance (m) and whether the run met it (ok, not fallen, at least that far); then
-each example at the other values of ``lean_gain`` (0, 0.3, 0.5 and the preset's 0.741).
+each example at the other values of ``lean_gain`` (0, 0.3, 0.5 and the preset's 0.741), and
+``walk_soft_patch`` on the paper's 2 cm feet (``walk_soft_patch_feet_2cm_*``).
 """
 
 from __future__ import annotations
@@ -39,6 +40,11 @@ def main() -> None:
                 met = s["status"] == "ok" and s["distance_m"] >= target
                 print(f"{name}_target_m={target}")
                 print(f"{name}_met={met}")
+    cfg = legsim.load_config(ROOT / "examples" / "walk_soft_patch.toml",
+                             ["simulation.progress=false", "robot.legs.foot_radius=0.02"])
+    s = legsim.simulate(cfg).summary
+    print(f"walk_soft_patch_feet_2cm_status={s['status']}")
+    print(f"walk_soft_patch_feet_2cm_distance_m={s['distance_m']:.3f}")
     # each example at the other values of lean_gain (the one value the examples do not share)
     for name in TARGETS:
         shipped = legsim.load_config(ROOT / "examples" / f"{name}.toml").control.feedback.posture.lean_gain

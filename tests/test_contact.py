@@ -369,6 +369,38 @@ def test_stiff_soils_are_refused_with_a_status_and_exit_code_of_their_own(make_c
     assert "too stiff" in res.output
 
 
+def test_the_sample_refusal_in_the_docs_is_what_the_program_prints(make_config):
+    """docs/contact.md quotes the refusal of a 1e7 N/m soil: the same words and figures as a run gives."""
+    from pathlib import Path
+
+    doc = (Path(__file__).parent.parent / "docs" / "contact.md").read_text()
+    quoted = [line.strip() for line in doc.splitlines() if line.strip().startswith("error: ground.soil.normal_stiffness")]
+    r = legsim.simulate(make_config("ground.soil.normal_stiffness=1e7", "simulation.duration=0.1"))
+    assert r.status == "unresolved"
+    assert quoted == [f"error: {r.summary['error']}"]
+
+
+def test_the_resolution_limit_refuses_the_stiffness_the_sweep_found_unresolved(make_config):
+    """benchmarks/resolution_sweep.py: the paper's soil at 0.5 ms (omega h 1.001) is accepted, 1.23e6 N/m
+    (omega h 1.013, peak torque 11 % off the 1/8 step) is refused."""
+    ok = legsim.simulate(make_config("simulation.duration=0.05"))
+    assert ok.status == "ok" and ok.summary["soil_step_resolution"] == pytest.approx(1.001, abs=5e-4)
+    stiff = legsim.simulate(make_config("simulation.duration=0.05", "ground.soil.normal_stiffness=1.23e6",
+                                        "ground.soil.tangential_stiffness=1.23e6"))
+    assert stiff.status == "unresolved" and "omega * timestep = 1.01 > 1.005" in stiff.summary["error"]
+
+
+def test_rft_drag_is_a_damper_not_a_stiffness_to_the_resolution_check(make_config):
+    """RFT's drag, regularised below rft_speed, is a damper (N s/m): a small rft_speed is no stiff spring
+    (it was refused as "tangential stiffness 2.78e7 N/m"); the check takes the elastic line only."""
+    r = legsim.simulate(make_config("ground.soil.law=rft", "ground.soil.rft_zeta=2e7", "ground.soil.rft_speed=1e-6",
+                                    "gait.type=stand", "simulation.duration=0.5"))
+    assert r.status == "ok", r.summary.get("error")
+    params = SoilParams.from_config(legsim.load_config(None, ["ground.soil.law=rft"]).ground.soil)
+    area, ku = math.pi * 0.02**2, 5e7
+    assert params.stiffness(100.0) == (area * ku, 0.0)
+
+
 def test_a_stiff_soil_run_anyway_does_not_drift(make_config):
     cfg = make_config("ground.soil.normal_stiffness=1e8", "gait.type=stand", "simulation.duration=2",
                       "simulation.resolution_check=false")

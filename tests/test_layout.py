@@ -150,3 +150,13 @@ def test_every_module_with_compiled_kernels_is_fingerprinted():
     compiled = {str(p.relative_to(ROOT)) for p in ROOT.rglob("*.py")
                 if "@njit" in p.read_text() or "@intrinsic" in p.read_text()}
     assert compiled == set(KERNEL_MODULES)
+
+
+def test_make_bench_runs_every_benchmark():
+    """The Makefile's BENCHMARKS list is the benchmarks/ folder: a figure's script cannot be left out."""
+    import re
+
+    root = Path(__file__).parent.parent
+    text = (root / "Makefile").read_text()
+    listed = re.search(r"^BENCHMARKS := (.*?)(?:\n\n)", text, re.S | re.M).group(1).replace("\\", " ").split()
+    assert sorted(listed) == sorted(p.stem for p in (root / "benchmarks").glob("*.py"))

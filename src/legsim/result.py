@@ -76,6 +76,8 @@ SIGNALS: dict[str, Signal] = {
     "soil_anchor": Signal("(n, L, 2)", "m", "touchdown point (x, y) the tangential spring used over that step"),
     "soil_damping": Signal("(n, L, 3)", "N s/m", "damping coefficients of that step: B_x, B_x, B_y d^m (d at the sample)"),
     "foot_penetration": Signal("(n, L)", "m", "depth of the foot in the ground along its soil frame's normal (>= 0)", source="states"),
+    "foot_penetration_peak": Signal("(n, L)", "m", "the deepest foot_penetration at the start of any physics step of the "
+                                               "sample's interval (every step, not only the samples; 0 without soil)"),
     "contact": Signal("(n, L)", "bool", "foot in the soil over the sample's first step (in at its start or end)", dtype="bool"),
     "soil_exact": Signal("(n,)", "bool", "that step's forces equal the law at foot_step_vel (False: a foot held free or a "
                                    "row kept at its bound, see contact_inexact_steps)", dtype="bool"),

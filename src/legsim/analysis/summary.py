@@ -114,7 +114,8 @@ def summarize(
         A dict with ``duration_s`` (simulated), ``distance_m`` (forward, x,
         displacement of the centre of mass), ``mean_forward_speed_mps``,
         ``lateral_drift_m``, ``min_body_height_m`` (lowest mean block-centre
-        height), ``max_penetration_m``, ``peak_joint_torque_Nm``,
+        height), ``max_penetration_m`` (over every physics step: ``foot_penetration_peak``),
+        ``peak_joint_torque_Nm``,
         ``duty_factor`` (list per leg) and ``stride_frequency_hz`` (see
         :func:`legsim.analysis.metrics.gait_statistics`), the locomotion metrics of
         :func:`legsim.analysis.metrics.locomotion_metrics`, ``settle_time_s``,
@@ -130,7 +131,9 @@ def summarize(
         "mean_forward_speed_mps": distance / duration if duration > 0 else 0.0,
         "lateral_drift_m": float(com[-1, 1] - com[0, 1]) if t.size else 0.0,
         "min_body_height_m": float(signals["trunk_height"].min()) if t.size else math.nan,
-        "max_penetration_m": float(signals["foot_penetration"].max()) if t.size else 0.0,
+        "max_penetration_m": max(float(signals["foot_penetration"].max()),
+                                 float(signals["foot_penetration_peak"].max()) if "foot_penetration_peak" in signals
+                                 else 0.0) if t.size else 0.0,
         "peak_joint_torque_Nm": float(np.abs(signals.get("joint_torque_peak", signals["joint_torque"])).max())
         if t.size else 0.0,
     }

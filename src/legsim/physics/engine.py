@@ -251,8 +251,9 @@ def engine_state(n_steps: int, n_joints: int, nv: int, n_legs: int) -> EngineSta
 
 
 #: the recording's accumulators over the current interval / block, and its scalars: acc_impulse
-#: (3 L), acc_torque, acc_block, acc_peak, acc_work (J), scalars (the S_* columns)
-ACCUMULATORS = ("acc_impulse", "acc_torque", "acc_block", "acc_peak", "acc_work", "scalars")
+#: (3 L), acc_torque, acc_block, acc_peak, acc_work (J), acc_depth (L: the feet's deepest
+#: penetration at the steps' starts, m), scalars (the S_* columns)
+ACCUMULATORS = ("acc_impulse", "acc_torque", "acc_block", "acc_peak", "acc_work", "acc_depth", "scalars")
 
 Recording = namedtuple("Recording", ("states", *RECORDED, *ACCUMULATORS))
 Recording.__doc__ = """The run's signals, one row per sample: ``states`` (n, nstate) the recorded MuJoCo
@@ -270,7 +271,7 @@ def recording(n_rec: int, nstate: int, n_legs: int, n_joints: int, n_spine: int)
     arrays["soil_exact"][:] = True
     z = np.zeros
     arrays.update(acc_impulse=z(3 * n_legs), acc_torque=z(n_joints), acc_block=z(n_joints), acc_peak=z(n_joints),
-                  acc_work=z(n_joints), scalars=np.array([0.0, 0.0, math.nan, 0.0]))
+                  acc_work=z(n_joints), acc_depth=z(n_legs), scalars=np.array([0.0, 0.0, math.nan, 0.0]))
     return Recording(**arrays)
 
 
@@ -407,11 +408,13 @@ def _record_close(b, r, i, every, dt, n_legs):
         r.slip[i, leg] = b.slip[leg]
     r.joint_torque[i] = r.acc_torque / every
     r.joint_torque_peak[i] = r.acc_peak
+    r.foot_penetration_peak[i] = r.acc_depth
     r.joint_power[i] = r.acc_work / (every * dt)
     r.acc_impulse[:] = 0.0
     r.acc_torque[:] = 0.0
     r.acc_peak[:] = 0.0
     r.acc_work[:] = 0.0
+    r.acc_depth[:] = 0.0
 
 
 @njit(cache=True, nogil=True)
@@ -551,6 +554,7 @@ def engine_loop(nat, v, c, b, r, es, qref, dqref, ref_base, stop, cpg_t, cpg_s):
     force, site_xmat, frame_sites = b.force, v.site_xmat, c.frame_sites
     acc_impulse, acc_torque, acc_block, acc_peak, acc_work, scalars = (r.acc_impulse, r.acc_torque, r.acc_block,
                                                                        r.acc_peak, r.acc_work, r.scalars)
+    acc_depth, soil_pos = r.acc_depth, b.pos
     pg, rf, planes = c.posture, c.reflex, c.planes
     posture_on, reflex_on = pg.on, rf.on
     extension, retraction = es.extension, es.retraction
@@ -708,6 +712,10 @@ def engine_loop(nat, v, c, b, r, es, qref, dqref, ref_base, stop, cpg_t, cpg_s):
                 r.soil_region[n_rec - 1, leg] = c.region[leg]
         _record_add(force, c.frames, site_xmat, frame_sites, acc_impulse, acc_torque, acc_block, acc_peak, acc_work,
                     scalars, torque, work, c.window)
+        if c.soil_on:  # the deepest each foot was at a step's start (along its frame's normal)
+            for leg in range(c.n_legs):
+                if -soil_pos[3 * leg + 2] > acc_depth[leg]:
+                    acc_depth[leg] = -soil_pos[3 * leg + 2]
         if c.frames or c.regions:  # free feet: their frames onto the terrain and their soils, for the next step
             for leg in range(c.n_legs):
                 movable[leg] = not was[leg] and not contact[leg]

@@ -20,9 +20,12 @@ import numpy as np
 __all__ = ["MAX_OMEGA_H", "Resolution", "soil_resolution", "apparent_masses", "energy_threshold"]
 
 #: largest omega * h accepted (omega: the soil's stiffest natural frequency, rad/s). Measured on
-#: the paper trot (benchmarks/convergence.py): at omega h = 1.0 (0.5 ms) every headline figure is
-#: within 0.4 % of the 1/8-step reference, at omega h = 2.0 (1 ms) peak torque is 14 % off.
-MAX_OMEGA_H = 1.2
+#: the paper trot (``benchmarks/resolution_sweep.py``: soils of rising stiffness at 0.5 ms against
+#: the 1/8 step): up to omega h = 1.001 (the paper's own soil at 0.5 ms) the distance, speed,
+#: E_av and trunk height are within 1 %, the peak torque within 1.4 % and the peak penetration
+#: within 2.6 %; from 1.013 on the peak torque is 7-13 % off (a touchdown's impact the step no
+#: longer resolves). The limit sits between the two.
+MAX_OMEGA_H = 1.005
 
 
 @dataclass(frozen=True)

@@ -238,16 +238,17 @@ class SoilParams:
     def stiffness(self, load: float) -> tuple[float, float]:
         """(normal, tangential) stiffness of the law about a foot carrying ``load`` N at rest, N/m:
         the paper's K_y, K_x; Hunt-Crossley's tangent ``n k d^(n-1)`` at its static depth; Bekker's
-        unloading line there (its stiffest branch) and Janosi's initial slope ``tau / K``."""
+        unloading line there (its stiffest branch) and Janosi's initial slope ``tau / K``; RFT's
+        elastic line and no tangential spring (its drag, regularised below ``rft_speed``, is a
+        damper, N s/m, not a stiffness: backward Euler takes any damper without a resolution
+        limit)."""
         if self.law == "hunt_crossley":
             k, n, _ = self.constants
             depth = (load / k) ** (1.0 / n)
             return n * load / depth, self.kx
         if self.law == "rft":
-            area, zeta, a0, a1, c0, speed, ku = self.constants
-            z = load / (area * zeta)
-            # the elastic line, and the drag's slope about rest (a friction regularised below v_r)
-            return area * ku, area * zeta * c0 * z / speed
+            area, ku = self.constants[0], self.constants[6]
+            return area * ku, 0.0
         if self.law == "bekker":
             area, kb, n, k0, au, area_c, tan_phi, modulus = self.constants
             z = (load / (area * kb)) ** (1.0 / n)
