@@ -5,7 +5,7 @@ VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 
-.PHONY: setup demo test bench clean
+.PHONY: setup demo test bench validate clean
 
 setup: $(STAMP)
 
@@ -38,6 +38,9 @@ BENCHMARKS := step_cost contact_cost gym_throughput sweep_throughput video conve
 
 bench: setup
 	@for b in $(BENCHMARKS); do echo "== benchmarks/$$b.py"; $(BIN)/python benchmarks/$$b.py || exit 1; done
+
+validate: setup
+	$(BIN)/legsim validate --out out/validation
 
 clean:
 	rm -rf $(VENV) out .pytest_cache

@@ -590,6 +590,39 @@ def soilfit(
     typer.echo("  wrote " + ", ".join(str(p) for p in paths))
 
 
+@app.command()
+def validate(
+    out: Annotated[Path, typer.Option("--out", "-o", help="directory for validation.html, validation.json and "
+                                                         "the runs")] = Path("out/validation"),
+    quick: Annotated[bool, typer.Option("--quick", help="shorter runs, no sweeps (about half a minute)")] = False,
+) -> None:
+    """Check the physics from the saved files of real runs: conservation, the soil laws, closed forms,
+    motion, numerics and an independent rigid-body library. Exit 0 only if every case passes."""
+    from legsim.analysis import validation as va
+    from legsim.rundir import check_directory
+
+    try:
+        check_directory(out)
+    except LegsimError as err:
+        _fail(err)
+
+    def show(c):
+        verdict = {True: "pass", False: "FAIL", None: "skip"}[c.passed]
+        typer.echo(f"  {verdict:4s} {c.name:48s} {c.measured:10.3g} (<= {c.tolerance:.3g} {c.unit})", err=True)
+
+    typer.echo(f"validating legsim{' (quick)' if quick else ''}: runs into {out}/runs", err=True)
+    cases = va.validate(out, quick=quick, progress=show)
+    json_path, html_path = va.write_report(cases, out, quick)
+    failed = [c.name for c in cases if c.passed is False]
+    skipped = [c.name for c in cases if c.passed is None]
+    typer.echo(f"{len(cases) - len(failed) - len(skipped)} of {len(cases)} cases passed"
+               + (f", {len(skipped)} skipped ({', '.join(skipped)})" if skipped else "")
+               + (f"; FAILED: {', '.join(failed)}" if failed else ""))
+    typer.echo(f"  wrote {html_path}, {json_path}")
+    if failed:
+        raise typer.Exit(1)
+
+
 @app.command("sweep-plot")
 def sweep_plot(
     directory: Annotated[Path, typer.Argument(help="a study directory written by `legsim sweep`")],
