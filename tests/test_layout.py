@@ -81,6 +81,21 @@ def allowed(here: tuple[int, str], there: tuple[int, str]) -> bool:
     return there[0] <= here[0] or {here[1], there[1]} <= EXCEPTION
 
 
+def test_no_module_imports_the_package_itself():
+    """``import legsim`` inside the package reaches the top layer (everything): modules import what they use."""
+    wrong = []
+    for path in ROOT.rglob("*.py"):
+        if path.name == "__init__.py" and path.parent == ROOT:
+            continue
+        for node in ast.walk(ast.parse(path.read_text())):
+            if isinstance(node, ast.Import) and any(a.name == "legsim" for a in node.names):
+                wrong.append(str(path.relative_to(ROOT)))
+            elif isinstance(node, ast.ImportFrom) and node.module == "legsim" and node.level == 0:
+                if any(f"legsim.{a.name}" not in imports() for a in node.names):
+                    wrong.append(str(path.relative_to(ROOT)))
+    assert not wrong, wrong
+
+
 def test_every_module_is_in_a_layer():
     assert [m for m in imports() if layer(m) is None] == []
 

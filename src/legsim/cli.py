@@ -23,7 +23,7 @@ def _version(value: bool) -> None:
     if value:
         import importlib.metadata
 
-        from legsim import __version__
+        from legsim._version import __version__
 
         try:
             mujoco_version = importlib.metadata.version("mujoco")

@@ -31,6 +31,10 @@ from pathlib import Path
 import mujoco
 import numpy as np
 
+from legsim._version import __version__
+from legsim.config import apply_overrides, config_from_dict, config_to_toml, load_config
+from legsim.result import Result
+from legsim.robots.model import build_model
 from legsim.rundir import write_atomic
 
 __all__ = ["Case", "validate", "write_report", "CASES", "check_momentum", "check_equations_of_motion",
@@ -93,30 +97,29 @@ def _case(name, group, checks, reference, measured, tolerance, unit, detail="", 
 
 def _config(overrides=(), base: dict | None = None):
     """legsim's defaults (the paper's robot and trot), with ``base`` (a nested dict) and ``overrides``."""
-    import legsim
 
     if base is None:
-        return legsim.load_config(None, ["simulation.progress=false", *overrides])
-    data = legsim.apply_overrides(base, ["simulation.progress=false", *overrides])
-    return legsim.config_from_dict(data, "legsim validate")
+        return load_config(None, ["simulation.progress=false", *overrides])
+    data = apply_overrides(base, ["simulation.progress=false", *overrides])
+    return config_from_dict(data, "legsim validate")
 
 
 def _run(directory: Path, overrides=(), base: dict | None = None) -> Path:
     """Simulate the defaults with ``base`` and ``overrides`` and save the run in ``directory``."""
-    import legsim
+    from legsim.physics.simulation import simulate
 
-    result = legsim.simulate(_config(overrides, base))
+
+    result = simulate(_config(overrides, base))
     result.save(directory)
     return directory
 
 
 def _load(directory: Path):
     """(Result, resolved config, robot) of a saved run, from its files."""
-    import legsim
 
-    result = legsim.Result.load(directory)
-    cfg = legsim.load_config(Path(directory) / "config.toml")
-    return result, cfg, legsim.build_model(cfg)
+    result = Result.load(directory)
+    cfg = load_config(Path(directory) / "config.toml")
+    return result, cfg, build_model(cfg)
 
 
 def _png(fig) -> str:
@@ -459,11 +462,10 @@ def _hunt_crossley_ode(k, n, alpha, mass, v0, g, area_unused=None) -> float:
 
 def check_restitution(directory: Path) -> Case:
     """The drop test's restitution against the Hunt-Crossley ODE's, and the stated e."""
-    import legsim
     from legsim.physics.soil import hunt_crossley_alpha
 
     meta = json.loads((directory / "drop.json").read_text())
-    cfg = legsim.load_config(directory / "config.toml")
+    cfg = load_config(directory / "config.toml")
     s = cfg.ground.soil
     alpha = hunt_crossley_alpha(s.restitution, s.impact_velocity)
     ode = _hunt_crossley_ode(s.contact_stiffness, s.contact_exponent, alpha, meta["mass_kg"],
@@ -492,9 +494,8 @@ def check_standing_weight(directory: Path) -> Case:
 def check_drawbar(directory: Path) -> Case:
     """The standing robot pulled at ground level on a Coulomb-bounded soil gives way at mu W."""
     meta = json.loads((directory / "drawbar.json").read_text())
-    import legsim
 
-    mu = legsim.load_config(directory / "config.toml").ground.soil.friction
+    mu = load_config(directory / "config.toml").ground.soil.friction
     ratio = meta["max_drawbar_pull_per_weight"]
     return _case("drawbar_pull", "closed forms",
                  "the standing robot pulled backwards at ground level by a growing load until it slides (legsim "
@@ -531,10 +532,9 @@ def check_slope(directory: Path) -> Case:
 
 def check_convergence(default_dir: Path, fine_dir: Path, label: str = "trot") -> list[Case]:
     """Each headline figure at the default step against the same run at a step 8 times smaller."""
-    import legsim
 
-    s, ref = legsim.Result.load(default_dir).summary, legsim.Result.load(fine_dir).summary
-    dt, dt_ref = (legsim.load_config(p / "config.toml").simulation.timestep for p in (default_dir, fine_dir))
+    s, ref = Result.load(default_dir).summary, Result.load(fine_dir).summary
+    dt, dt_ref = (load_config(p / "config.toml").simulation.timestep for p in (default_dir, fine_dir))
     cases = []
     for key, tol in FIGURES.items():
         err = abs(s[key] - ref[key]) / abs(ref[key]) if ref[key] else 0.0
@@ -549,17 +549,16 @@ def check_convergence(default_dir: Path, fine_dir: Path, label: str = "trot") ->
 def check_resolution(pairs: list[tuple[Path, Path]], refused_dir: Path) -> Case:
     """Every soil the resolution check accepts keeps each headline figure within its tolerance of the
     small-step run; a soil the sweep found unresolved is refused."""
-    import legsim
 
     worst, where, rows = 0.0, "", []
     for default_dir, fine_dir in pairs:
-        s, ref = legsim.Result.load(default_dir).summary, legsim.Result.load(fine_dir).summary
+        s, ref = Result.load(default_dir).summary, Result.load(fine_dir).summary
         for key, tol in FIGURES.items():
             err = abs(s[key] - ref[key]) / abs(ref[key]) if ref[key] else 0.0
             if err / tol > worst:
                 worst, where = err / tol, f"{key} at omega h {s['soil_step_resolution']:.3f} ({100 * err:.2f} %)"
         rows.append(f"{s['soil_step_resolution']:.3f}")
-    refused = legsim.Result.load(refused_dir).summary
+    refused = Result.load(refused_dir).summary
     ok_refused = refused["status"] == "unresolved"
     return _case("resolution_check_conservative", "numerics",
                  f"soils the resolution check accepts (omega h = {', '.join(rows)} at the default step): each figure "
@@ -711,15 +710,14 @@ def _laws(out, quick):
 
 
 def _soiltest(out, name, test, overrides, **kw):
-    import legsim
     from legsim.analysis import soiltest as st
 
-    cfg = legsim.load_config(None, list(overrides))
+    cfg = load_config(None, list(overrides))
     d = out / name
     d.mkdir(parents=True, exist_ok=True)
     {"plate": st.plate_sinkage, "shear": st.shear_test, "intrusion": st.intrusion_test, "drop": st.drop_test,
      "drawbar": st.drawbar_pull}[test](cfg, **kw).save(d)
-    (d / "config.toml").write_text(legsim.config_to_toml(cfg))
+    (d / "config.toml").write_text(config_to_toml(cfg))
     return d
 
 
@@ -798,12 +796,11 @@ def markdown(cases: list[Case]) -> str:
 def write_report(cases: list[Case], out: str | Path, quick: bool = False) -> tuple[Path, Path]:
     """Write ``validation.json``, ``validation.html`` and ``validation.md`` (the table) into ``out``,
     atomically; returns the first two."""
-    import legsim
 
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     passed = all(c.passed is not False for c in cases)
-    head = {"legsim": legsim.__version__, "mujoco": mujoco.__version__, "quick": quick, "passed": passed,
+    head = {"legsim": __version__, "mujoco": mujoco.__version__, "quick": quick, "passed": passed,
             "cases": len(cases), "failed": [c.name for c in cases if c.passed is False],
             "skipped": [c.name for c in cases if c.passed is None]}
     data = {**head, "results": [{k: v for k, v in asdict(c).items() if k != "figure"} for c in cases]}

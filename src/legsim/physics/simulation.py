@@ -32,7 +32,7 @@ from dataclasses import dataclass
 import mujoco
 import numpy as np
 
-from legsim import __version__
+from legsim._version import __version__
 from legsim.config import Config, config_to_toml
 from legsim.errors import ConfigError, OutOfReach, SimulationDiverged
 from legsim.gaits.base import Gait
