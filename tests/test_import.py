@@ -121,9 +121,16 @@ def test_sensors_on_renamed_joints_and_clashing_names_compile(tmp_path):
      "not below 'fl_knee'"),
     (None, ('foot = "fl_foot"', 'foot = "fr_foot"'), "'fr_foot' is not below the leg's last joint"),
     (('<freejoint name="root"/>', ''), None, "no free joint"),
-    (None, ('base = "trunk"', 'base = "fl_hip"'), "the free joint is on body 'trunk'"),
+    (None, ('base = "trunk"', 'base = "fl_hip"'), "robot.mapping.base = 'fl_hip', but its free joint is not in"),
     (("  </worldbody>", '    <body name="box" pos="2 0 0.1"><freejoint/><geom size="0.1"/></body>\n  </worldbody>'),
-     None, "2 free joints.*remove the other free bodies"),
+     ('base = "trunk"', 'base = "box"'), "joint 'fl_abduction' is not on the trunk 'box''s tree"),
+    (("  </worldbody>", '    <body name="box" pos="2 0 0.1"><freejoint/><geom size="0.1"/></body>\n  </worldbody>'),
+     ('base = "trunk"', '# (no base)'), "2 free bodies \\('trunk', 'box'\\); name the robot's trunk with "
+                                          "robot.mapping.base"),
+    (('<freejoint name="root"/>', ''), ('base = "trunk"', 'base = "fl_hip"'),
+     "no free joint, so it could not walk: set robot.mapping.floating_base = true"),
+    (('<freejoint name="root"/>', ''), ('base = "trunk"', 'base = "fl_hip"\nfloating_base = true'),
+     "the trunk 'fl_hip' is not a child of the world body"),
     (('<joint name="fl_knee" axis="0 -1 0"', '<joint name="fl_knee" type="slide" axis="0 0 1"'), None,
      "joint 'fl_knee' is not a hinge"),
     (("  </worldbody>", '    <body name="door" pos="3 0 0.5"><joint name="door_hinge"/><geom size="0.05"/></body>\n'
@@ -375,3 +382,127 @@ def test_a_flat_trot_stance_is_refused_for_legs_without_a_closed_form():
     with pytest.raises(legsim.ConfigError, match=r'gait.trot.stance = "flat" needs legs with a closed-form '
                                                   r'kinematics .*use stance = "arc" or a CPG gait'):
         legsim.simulate(cfg)
+
+
+# -- robot files as they come --------------------------------------------------------------------
+
+
+def mapped(tmp_path, xml, *toml_changes):
+    """The shipped MJCF example pointed at ``xml`` with its text changed."""
+    text = MJCF.read_text().replace('file = "robots/quadruped3.xml"', f'file = "{xml}"')
+    for old, new in toml_changes:
+        assert old in text, old
+        text = text.replace(old, new, 1)
+    out = tmp_path / "robot.toml"
+    out.write_text(text)
+    return out
+
+
+def test_a_file_without_a_floating_base_gets_one(tmp_path):
+    """Most URDFs (and many MJCF files) fix their base: floating_base = true adds the free joint, and the
+    robot is the shipped one (the same trot)."""
+    f = variant(tmp_path, "fixed.xml", ('<freejoint name="root"/>', ''))
+    with pytest.raises(legsim.ModelError, match="set robot.mapping.floating_base = true"):
+        legsim.build_model(load(mapped(tmp_path, f)))
+    cfg = load(mapped(tmp_path, f, ('base = "trunk"', 'base = "trunk"\nfloating_base = true')), "simulation.duration=1")
+    robot = legsim.build_model(cfg)
+    assert robot.model.jnt_type[0] == mujoco.mjtJoint.mjJNT_FREE and robot.model.joint(0).name == "root"
+    ref = legsim.simulate(load(MJCF, "simulation.duration=1"))
+    r = legsim.simulate(cfg)
+    assert r.status == ref.status == "ok"
+    np.testing.assert_allclose(r.com_pos, ref.com_pos, atol=1e-12)
+    # without robot.mapping.base: the world's only child body
+    urdf = (ROOT / "examples" / "robots" / "quadruped3.urdf").read_text()
+    assert 'type="floating"' in urdf
+
+
+def test_legsims_additions_take_none_of_the_files_defaults(tmp_path):
+    """A default class that sets fromto on the legs' geoms (dm_control's knee class) and a main default
+    that gives every actuator a filter (dm_control's <general dyntype="filter">): legsim's knee spheres,
+    feet, ground and actuators are its own, and the run is the shipped robot's."""
+    f = variant(tmp_path, "defaults.xml",
+                ("<worldbody>", '<default><general dyntype="filter" dynprm="0.1"/><site size="0.07" group="4"/>'
+                                '<default class="shin"><geom type="cylinder" fromto="0 0 0 0 0 -0.2" size="0.02"/>'
+                                '<site size="0.09"/></default></default>\n  <worldbody>'),
+                ('<body name="fl_shank" pos="0 0 -0.2">', '<body name="fl_shank" pos="0 0 -0.2" childclass="shin">'),
+                ('<geom name="fl_foot_geom"', '<geom class="main" name="fl_foot_geom"'),
+                ('<site name="fl_foot"', '<site class="main" name="fl_foot"'))
+    robot = legsim.build_model(load(mapped(tmp_path, f)))
+    m = robot.model
+    assert (m.actuator_dyntype == mujoco.mjtDyn.mjDYN_NONE).all()
+    knee = m.geom("knee_1_contact")
+    assert knee.type[0] == mujoco.mjtGeom.mjGEOM_SPHERE and knee.size[0] == pytest.approx(0.02)
+    assert m.site("foot_1").size[0] == pytest.approx(0.02) and m.site("foot_1").group[0] == 0
+    ref = legsim.simulate(load(MJCF, "simulation.duration=1"))
+    r = legsim.simulate(load(mapped(tmp_path, f), "simulation.duration=1"))
+    np.testing.assert_allclose(r.com_pos, ref.com_pos, atol=1e-12)
+
+
+def test_compiler_options_pass_through_for_bad_inertias(tmp_path):
+    """An inertia that breaks the triangle inequality (a Mini Cheetah's): MuJoCo refuses it, naming the
+    body; [robot.compiler] balanceinertia = true lets MuJoCo fix it."""
+    f = variant(tmp_path, "inertia.xml", ('<inertial pos="0 0 0" mass="0.3" fullinertia="0.000108 0.000108 0.000108 0 0 0"/>',
+                                           '<inertial pos="0 0 0" mass="0.3" diaginertia="0.0001 0.0001 0.0005"/>'))
+    with pytest.raises(legsim.ModelError, match="MuJoCo could not read|MuJoCo could not compile"):
+        legsim.build_model(load(mapped(tmp_path, f)))
+    toml = mapped(tmp_path, f, ("[robot.mapping]", "[robot.compiler]\nbalanceinertia = true\n\n[robot.mapping]"))
+    robot = legsim.build_model(load(toml))
+    inertia = robot.model.body_inertia[robot.model.body("fl_hip").id]
+    assert inertia.max() <= inertia.sum() - inertia.max() + 1e-12  # valid now
+    with pytest.raises(legsim.ConfigError, match="robot.compiler and robot.mapping.floating_base are for a robot file"):
+        legsim.load_config(None, ["robot.compiler.balanceinertia=true"])
+
+
+def test_other_free_bodies_stay_in_the_world(tmp_path):
+    """dm_control's quadruped carries a ball with its own free joint: with robot.mapping.base naming the
+    trunk, the ball stays a free object; the robot's mass and centre of mass are the trunk's subtree."""
+    f = variant(tmp_path, "ball.xml", ("  </worldbody>", '    <body name="ball" pos="3 0 0.2"><freejoint name="ball_root"/>'
+                                                         '<geom name="ball" size="0.1" mass="2"/></body>\n  </worldbody>'))
+    cfg = load(mapped(tmp_path, f), "simulation.duration=1")
+    robot = legsim.build_model(cfg)
+    ref_robot = legsim.build_model(load(MJCF))
+    assert robot.total_mass == pytest.approx(ref_robot.total_mass, rel=1e-12)
+    assert robot.model.body("ball").mass[0] == 2.0
+    r = legsim.simulate(cfg)
+    ref = legsim.simulate(load(MJCF, "simulation.duration=1"))
+    assert r.status == "ok"
+    np.testing.assert_allclose(r.com_pos, ref.com_pos, atol=1e-9)  # the ball rolls, far away
+
+
+def test_an_error_about_what_legsim_added_says_so():
+    from legsim.robots.model import added_note
+
+    assert "one legsim adds to the robot" in added_note("Error: size 0 ... Element name 'knee_3_contact', id 9")
+    assert added_note("Error: mass and inertia of moving bodies must be larger than mjMINVAL\n"
+                       "Element name 'fl_hip', id 3") == ""
+
+
+def test_mirrored_legs_signs_offsets_and_the_files_posture(tmp_path):
+    """A leg whose knee range is mirrored (gymnasium's ant): one posture for all legs is outside it, and the
+    run says so before it starts (exit 2); signs = -1 on that leg's knee makes it turn legsim's way; with
+    posture = "file" legsim's 0 is the file's keyframe."""
+    f = variant(tmp_path, "mirror.xml", ('<joint name="fl_knee" axis="0 -1 0" range="-2.6 0.4"',
+                                         '<joint name="fl_knee" axis="0 1 0" range="-0.4 2.6"'))
+    toml = mapped(tmp_path, f)
+    stand = ["gait.type=stand", "gait.posture.hip=0.2", "gait.posture.knee=-0.8", "simulation.duration=0.5"]
+    with pytest.raises(legsim.ConfigError, match=r"joint knee_1 \(the file's 'fl_knee'\) at -0.8000 rad, outside its "
+                                                 r"range \[-0.4000, 2.6000\]"):
+        legsim.simulate(load(toml, *stand))
+    r = CliRunner().invoke(app, ["run", str(toml), *[a for x in stand for a in ("--set", x)], "--out",
+                                 str(tmp_path / "out")])
+    assert r.exit_code == 2 and "robot.mapping.legs[0].signs" in r.output and "Traceback" not in r.output
+    signed = mapped(tmp_path, f, ('joints = ["fl_abduction", "fl_hip_flexion", "fl_knee"]',
+                                  'joints = ["fl_abduction", "fl_hip_flexion", "fl_knee"], signs = [1, 1, -1]'))
+    ref = legsim.simulate(load(MJCF, *stand))
+    r = legsim.simulate(load(signed, *stand))
+    assert r.status == ref.status == "ok"
+    np.testing.assert_allclose(r.com_pos, ref.com_pos, atol=1e-9)  # the same robot as the shipped one
+    m = legsim.build_model(load(signed)).model
+    np.testing.assert_allclose(m.jnt_range[m.joint("knee_1").id], [-2.6, 0.4])
+    # the file's posture: a keyframe that bends every knee by -0.8
+    keyed = variant(tmp_path, "keyed.xml", ("</mujoco>", '  <keyframe><key name="stand" qpos="0 0 0.5 1 0 0 0 '
+                                                         + " ".join(["0 0 -0.8"] * 4) + '"/></keyframe>\n</mujoco>'))
+    robot = legsim.build_model(load(mapped(tmp_path, keyed, ('base = "trunk"', 'base = "trunk"\nposture = "file"'))))
+    j = robot.model.joint("knee_2").id
+    assert robot.model.jnt_range[j] == pytest.approx([-2.6 + 0.8, 0.4 + 0.8])  # 0 is the keyframe's -0.8
+    assert robot.removed["keyframes"] == ["stand"]

@@ -138,6 +138,20 @@ class LegMapping(_Section):
     foot: str = Field(..., min_length=1, description="the file's site or body that is the foot")
     foot_offset: tuple[float, float, float] = Field(
         (0.0, 0.0, 0.0), description="the foot's contact point in that site's or body's frame, m")
+    signs: list[Literal[-1, 1]] | None = Field(
+        None, description="per joint, +1 or -1: the file's angle = sign * legsim's angle + offset (a mirrored leg's "
+                          "joints turn the other way); omitted: all +1")
+    offsets: list[float] | None = Field(
+        None, description="per joint, rad: the file's angle at legsim's angle 0 (omitted: 0, or the file's posture "
+                          "with robot.mapping.posture = \"file\")")
+
+    @model_validator(mode="after")
+    def _per_joint(self):
+        for name in ("signs", "offsets"):
+            v = getattr(self, name)
+            if v is not None and len(v) != len(self.joints):
+                raise ValueError(f"{name} needs one value per joint ({len(self.joints)}: {self.joints}), got {v}")
+        return self
 
 
 class MappingConfig(_Section):
@@ -153,6 +167,28 @@ class MappingConfig(_Section):
         default_factory=dict, description="body name -> mass, kg, replacing the file's (the inertia scales with it, "
                                           "the centre of mass stays): e.g. {trunk = 25.0}; sweepable as "
                                           "robot.mapping.masses.trunk")
+    posture: Literal["config", "file"] = Field(
+        "config", description="config: legsim's angle 0 is the file's (plus offsets); file: each mapped joint's "
+                              "legsim angle 0 is the file's posture, its first keyframe or else the middle of the "
+                              "joint's range (then gait.posture.hip = 0, knee = 0 stands as the file does)")
+    floating_base: bool = Field(
+        False, description="give the trunk (robot.mapping.base, or the world's only child body) a free joint: most "
+                           "URDFs and many MJCF files fix their base to the world")
+
+
+class CompilerConfig(_Section):
+    """MuJoCo compiler options for an imported robot's file (``[robot.compiler]``); omitted: the file's own."""
+
+    balanceinertia: bool | None = Field(None, description="make inertias that violate the triangle inequality valid "
+                                                          "(MuJoCo's balanceinertia)")
+    inertiafromgeom: Literal["false", "true", "auto"] | None = Field(
+        None, description="bodies' inertias from their geoms: true (always), auto (where the file gives none), false")
+    boundmass: float | None = Field(None, ge=0, description="the least mass of a body, kg (MuJoCo's boundmass)")
+    boundinertia: float | None = Field(None, ge=0, description="the least principal inertia, kg m^2")
+    meshdir: str | None = Field(None, description="directory of the file's meshes, relative to the configuration's "
+                                                  "directory (a local copy of a robot collection)")
+    texturedir: str | None = Field(None, description="directory of the file's textures, relative to the "
+                                                     "configuration's directory")
 
 
 class RobotConfig(_Section):
@@ -163,10 +199,14 @@ class RobotConfig(_Section):
     body: BodyConfig = BodyConfig()
     legs: LegsConfig = LegsConfig()
     mapping: MappingConfig = MappingConfig()
+    compiler: CompilerConfig = CompilerConfig()
 
     @model_validator(mode="after")
     def _imported(self) -> "RobotConfig":
         if self.source == "builtin":
+            if self.compiler != CompilerConfig() or self.mapping.floating_base:
+                raise ValueError('robot.compiler and robot.mapping.floating_base are for a robot file: set '
+                                 'robot.source = "mjcf" or "urdf" with robot.file, or remove them')
             if self.mapping.legs:
                 raise ValueError('robot.mapping: the built-in robot takes no mapping; set robot.source = "mjcf" or '
                                  '"urdf" with robot.file, or remove [robot.mapping]')

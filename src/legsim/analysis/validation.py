@@ -157,7 +157,7 @@ def momentum_residual(result, cfg, robot) -> np.ndarray:
         mujoco.mj_setState(m, d, s, STATE)
         mujoco.mj_forward(m, d)
         mujoco.mj_subtreeVel(m, d)
-        momentum.append(robot.total_mass * d.subtree_linvel[0].copy())
+        momentum.append(robot.total_mass * d.subtree_linvel[robot.com_body].copy())
     h = float(np.median(np.diff(result.time)))
     gravity = np.array([0.0, 0.0, robot.total_mass * cfg.simulation.gravity])
     return np.diff(momentum, axis=0) - h * (result.foot_force[:-1].sum(axis=1) - gravity)

@@ -119,7 +119,8 @@ class EngineSettings(NamedTuple):
     ``blocks``, ``feet``, ``hips``, ``spine``: body, site, joint-anchor and qpos indices of
     the recorded kinematics; ``min_height``, ``cos_max_tilt``, ``stop_after`` (steps): the
     fall; ``check_every`` (steps), ``max_speed``, ``energy_threshold`` (J) and
-    ``energy_on``: the divergence checks; ``every`` (steps per sample), ``window``
+    ``energy_on``: the divergence checks; ``com_body``: the body whose subtree is the robot (0, or
+    its trunk when the file has other free bodies); ``every`` (steps per sample), ``window``
     (steps per peak-torque block); ``spec``: the recorded state's mjtState;
     ``ctrl_at``: where ctrl sits in a state row; ``max_solves``: coupled solves per step;
     ``force_saturation``: the feed-forward that clamps an actuator at its limit;
@@ -198,6 +199,7 @@ class EngineSettings(NamedTuple):
     pushes: bool
     auto: bool
     kd_fast: np.ndarray
+    com_body: int
     posture: PostureSettings
     reflex: ReflexSettings
     planes: LegPlanes
@@ -299,7 +301,7 @@ def _record_kinematics(v, c, r, i, saved, qref):
     b0 = c.blocks[0]
     r.base_pos[i] = v.xpos[b0]
     r.base_quat[i] = v.xquat[b0]
-    r.com_pos[i] = v.subtree_com[0]
+    r.com_pos[i] = v.subtree_com[c.com_body]
     r.trunk_height[i] = _clearance(v, c)
     qpos, qvel, jq, jd, spine = v.qpos, v.qvel, c.jq, c.jd, c.spine  # (held once, see engine_loop)
     angle, rate, spine_angle = r.joint_angle, r.joint_velocity, r.spine_angle

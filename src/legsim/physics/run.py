@@ -193,6 +193,7 @@ def setup(sim, d: mujoco.MjData, n_steps: int, every: int, n_rec: int, source: i
         alpha=np.asarray(controller.alpha, dtype=float), integral_on=bool(controller.any_integral),
         filter_on=bool(controller.any_filtered), soil_on=bool(robot.has_ground), pushes=bool(pushes),
         auto=fast is not None, kd_fast=folded_damping(kd, np.asarray(gains.kp, dtype=float), dt),
+        com_body=int(robot.com_body),
         posture=posture_settings(cfg, dt), reflex=reflex_settings(cfg), planes=leg_planes(cfg, robot.n_legs))
     nstate = mujoco.mj_stateSize(m, int(STATE_SPEC))
     rec = recording(n_rec, nstate, robot.n_legs, robot.n_joints, len(robot.spine_qpos))

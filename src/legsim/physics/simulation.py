@@ -66,6 +66,7 @@ def initial_state(robot: RobotModel, gait: Gait, clearance: float) -> mujoco.MjD
     m = robot.model
     d = mujoco.MjData(m)
     q0, dq0 = gait.reference(np.zeros(1))
+    _check_posture(robot, q0[0])
     d.qpos[robot.joint_qpos] = q0[0]
     d.qvel[robot.joint_dof] = dq0[0]
     d.qpos[3:7] = [1, 0, 0, 0]
@@ -86,6 +87,24 @@ def initial_state(robot: RobotModel, gait: Gait, clearance: float) -> mujoco.MjD
     if not terrain.flat:
         _check_start(robot, d)
     return d
+
+
+def _check_posture(robot: RobotModel, q0: np.ndarray) -> None:
+    """Raise :class:`ConfigError` if the gait's first reference puts a leg joint outside its range (a
+    robot's mirrored legs, one posture for all): the joint limit would fire at full stiffness at once."""
+    m = robot.model
+    for k, name in enumerate(robot.joint_names):
+        j = m.joint(name).id
+        lo, hi = m.jnt_range[j]
+        if m.jnt_limited[j] and not lo - 1e-9 <= q0[k] <= hi + 1e-9:
+            leg = int(name.rsplit("_", 1)[1])
+            file_name = robot.joint_map.get(name)
+            where = f" (the file's {file_name!r})" if file_name else ""
+            fix = (f"mirrored legs turn the other way: set robot.mapping.legs[{leg - 1}].signs or .offsets, or "
+                   "robot.mapping.posture = \"file\" with gait.posture.hip = 0 and knee = 0" if file_name else
+                   "change gait.posture or the joint's range (robot.legs.hip_range, knee_range)")
+            raise ConfigError(f"gait.posture: the robot starts with joint {name}{where} at {q0[k]:.4f} rad, outside "
+                              f"its range [{lo:.4f}, {hi:.4f}] rad; {fix}")
 
 
 def _check_start(robot: RobotModel, d: mujoco.MjData) -> None:

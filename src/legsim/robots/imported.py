@@ -37,6 +37,7 @@ import numpy as np
 
 from legsim.errors import ModelError
 from legsim.robots.actuators import JointGains
+from legsim.robots.defaults import own_default
 from legsim.robots.kinematics import LEG_ROLES
 
 __all__ = ["ImportedRobot", "load_robot", "file_gains"]
@@ -126,21 +127,61 @@ def _ancestors(body) -> list[str]:
     return out
 
 
-def _free_body(spec: mujoco.MjSpec, path: Path, base: str | None):
+def _free_body(spec: mujoco.MjSpec, path: Path, base: str | None, floating: bool):
+    """The trunk: the body of the robot's free joint (``base`` if given; other free bodies stay in the
+    world as free objects). ``floating``: a trunk without one gets a free joint."""
     free = [j for j in spec.joints if j.type == _FREE]
+    if floating and base is not None and spec.body(base) is not None and not any(j.parent.name == base for j in free):
+        body = spec.body(base)
+        if body.parent is None or body.parent.name != "world":
+            raise _fail(path, f"robot.mapping.floating_base: the trunk {base!r} is not a child of the world body, "
+                              "so a free joint cannot carry it; name the file's root link as robot.mapping.base")
+        body.add_freejoint(name="root")
+        return body
+    if floating and base is None and not free:
+        roots = [b for b in spec.worldbody.bodies]
+        if len(roots) != 1:
+            raise _fail(path, f"robot.mapping.floating_base: the world has {len(roots)} child bodies "
+                              f"({', '.join(b.name or '?' for b in roots)}); name the trunk with robot.mapping.base")
+        roots[0].add_freejoint(name="root")
+        return roots[0]
     if not free:
-        raise _fail(path, "the robot has no free joint, so it could not walk: give its trunk a <freejoint/> (MJCF) "
-                          "or a joint of type=\"floating\" from a \"world\" link (URDF)")
-    if len(free) > 1:
-        raise _fail(path, f"{len(free)} free joints ({', '.join(j.name or '?' for j in free)}); legsim simulates "
-                          "one robot: remove the other free bodies")
-    body = free[0].parent
+        raise _fail(path, "the robot has no free joint, so it could not walk: set robot.mapping.floating_base = "
+                          "true (legsim adds one at the trunk), or give its trunk a <freejoint/> (MJCF) or a joint "
+                          "of type=\"floating\" from a \"world\" link (URDF)")
+    if base is not None:
+        mine = [j for j in free if j.parent.name == base]
+        if not mine:
+            raise _fail(path, f"robot.mapping.base = {base!r}, but its free joint is not in the file (the free "
+                              f"joints are on {', '.join(repr(j.parent.name) for j in free)}); set "
+                              "robot.mapping.base to one of them, or robot.mapping.floating_base = true")
+        body = mine[0].parent
+    elif len(free) > 1:
+        raise _fail(path, f"{len(free)} free bodies ({', '.join(repr(j.parent.name) for j in free)}); name the "
+                          "robot's trunk with robot.mapping.base (the others stay in the world as free objects)")
+    else:
+        body = free[0].parent
     if body.parent is None or body.parent.name != "world":
         raise _fail(path, f"the free joint's body {body.name!r} is not a child of the world body")
-    if base is not None and base != body.name:
-        raise _fail(path, f"robot.mapping.base = {base!r}, but the free joint is on body {body.name!r}; "
-                          f"set robot.mapping.base = {body.name!r} or leave it out")
     return body
+
+
+def _compiler(spec: mujoco.MjSpec, cfg) -> None:
+    """``[robot.compiler]`` onto the file's compiler options."""
+    c = cfg.robot.compiler
+    if c.balanceinertia is not None:
+        spec.compiler.balanceinertia = c.balanceinertia
+    if c.inertiafromgeom is not None:
+        spec.compiler.inertiafromgeom = getattr(mujoco.mjtInertiaFromGeom,
+                                                f"mjINERTIAFROMGEOM_{c.inertiafromgeom.upper()}")
+    if c.boundmass is not None:
+        spec.compiler.boundmass = c.boundmass
+    if c.boundinertia is not None:
+        spec.compiler.boundinertia = c.boundinertia
+    if c.meshdir is not None:
+        spec.meshdir = str(cfg.resolve_path(c.meshdir))
+    if c.texturedir is not None:
+        spec.texturedir = str(cfg.resolve_path(c.texturedir))
 
 
 def _leg_joints(spec: mujoco.MjSpec, path: Path, leg_no: int, leg, base_name: str):
@@ -188,6 +229,38 @@ def _foot(spec: mujoco.MjSpec, path: Path, leg_no: int, leg, knee) -> tuple:
     return where, pos
 
 
+def _file_posture(spec: mujoco.MjSpec, path: Path, names: list[str]) -> dict[str, float]:
+    """Each named joint's angle in the file's posture: its first keyframe's, else the middle of its range
+    (0 for an unlimited joint), rad."""
+    try:
+        model = spec.compile()
+    except Exception as e:
+        raise ModelError(f"robot.file: MuJoCo could not compile {path}: {e}") from None
+    key = model.key_qpos[0] if model.nkey else None
+    out = {}
+    for name in names:
+        j = model.joint(name)
+        if key is not None:
+            out[name] = float(key[j.qposadr[0]])
+        elif model.jnt_limited[j.id]:
+            out[name] = float(np.mean(model.jnt_range[j.id]))
+        else:
+            out[name] = 0.0
+    return out
+
+
+def _reframe(joint, sign: int, offset: float) -> None:
+    """Make a hinge's angle legsim's: the file's angle = sign * legsim's + offset (the axis flipped for
+    -1; the reference, spring reference and range moved and flipped alike)."""
+    if sign < 0:
+        joint.axis = -np.asarray(joint.axis, dtype=float)
+    joint.ref = sign * (joint.ref - offset)
+    joint.springref = sign * (joint.springref - offset)
+    if _limited(joint.limited, joint.range):
+        lo, hi = sign * (np.asarray(joint.range, dtype=float) - offset)
+        joint.range = [min(lo, hi), max(lo, hi)]
+
+
 def file_gains(spec: mujoco.MjSpec, path: Path, joints: list[str]) -> JointGains:
     """The gains of the file's position servos on ``joints`` (file names): kp, kv and force range.
 
@@ -220,10 +293,44 @@ def file_gains(spec: mujoco.MjSpec, path: Path, joints: list[str]) -> JointGains
                       derivative_filter=np.zeros(n))
 
 
+#: a tendon's properties, carried over when its path is rebuilt
+_TENDON_PROPS = ("actfrclimited", "actfrcrange", "armature", "damping", "frictionloss", "group", "limited", "margin",
+                 "range", "rgba", "solimp_friction", "solimp_limit", "solref_friction", "solref_limit",
+                 "springlength", "stiffness", "width", "userdata")
+
+
+def _retarget_tendons(spec: mujoco.MjSpec, renames: dict[str, str]):
+    """Fixed tendons whose path names renamed joints (a wrap keeps its joint's name, not the joint): each is
+    read now and rebuilt, with the new names, by the returned function (call it after the renames)."""
+    redo = []
+    for t in list(spec.tendons):
+        path = [t.path[k] for k in range(len(t.path))]
+        if not any(w.type == mujoco.mjtWrap.mjWRAP_JOINT and w.target is not None and w.target.name in renames
+                   for w in path):
+            continue
+        if any(w.type != mujoco.mjtWrap.mjWRAP_JOINT for w in path):
+            raise ModelError(f"tendon {t.name or '?'!r} wraps mapped joints and sites or geoms; legsim renames the "
+                             "mapped joints and cannot rebuild such a tendon")
+        redo.append((t.name, {a: getattr(t, a) for a in _TENDON_PROPS},
+                     [(renames.get(w.target.name, w.target.name), float(w.coef)) for w in path]))
+        spec.delete(t)
+
+    def rebuild() -> None:
+        for name, props, wraps in redo:
+            t = spec.add_tendon(name=name)
+            for a, v in props.items():
+                setattr(t, a, v)
+            for joint, coef in wraps:
+                t.wrap_joint(joint, coef)
+    return rebuild
+
+
 def _rename(spec: mujoco.MjSpec, renames: dict[str, str], kind: str) -> None:
-    """Rename joints or sites (old -> new) and the sensors that name them, through unique temporary names."""
+    """Rename joints or sites (old -> new) and what names them (sensors, equality constraints, fixed
+    tendons), through unique temporary names."""
     find = spec.joint if kind == "joint" else spec.site
     objtype = mujoco.mjtObj.mjOBJ_JOINT if kind == "joint" else mujoco.mjtObj.mjOBJ_SITE
+    rebuild = _retarget_tendons(spec, renames) if kind == "joint" else None
     items = {old: find(old) for old in renames}
     for i, (old, item) in enumerate(items.items()):
         item.name = f"__legsim_{kind}_{i}"
@@ -232,6 +339,11 @@ def _rename(spec: mujoco.MjSpec, renames: dict[str, str], kind: str) -> None:
     for s in spec.sensors:
         if s.objtype == objtype and s.objname in renames:
             s.objname = renames[s.objname]
+    for e in spec.equalities:
+        if e.objtype == objtype:
+            e.name1, e.name2 = renames.get(e.name1, e.name1), renames.get(e.name2, e.name2)
+    if rebuild is not None:
+        rebuild()
 
 
 def _set_masses(spec: mujoco.MjSpec, path: Path, masses: dict[str, float]) -> None:
@@ -269,7 +381,8 @@ def load_robot(cfg, path: Path) -> ImportedRobot:
     rc = cfg.robot
     mapping = rc.mapping
     spec = _parse(path, rc.source)
-    base = _free_body(spec, path, mapping.base)
+    _compiler(spec, cfg)
+    base = _free_body(spec, path, mapping.base, mapping.floating_base)
     if mapping.masses:
         _set_masses(spec, path, mapping.masses)
     dof = len(mapping.legs[0].joints)
@@ -279,6 +392,13 @@ def load_robot(cfg, path: Path) -> ImportedRobot:
         legs.append((joints, _foot(spec, path, n, leg, joints[-1])))
     file_joints = [j.name for joints, _ in legs for j in joints]
     gains = file_gains(spec, path, file_joints) if mapping.actuators == "file" else None
+    posture = _file_posture(spec, path, file_joints) if mapping.posture == "file" else {}
+    for leg, (joints, _) in zip(mapping.legs, legs):
+        signs = leg.signs or [1] * len(joints)
+        offsets = leg.offsets or [posture.get(j.name, 0.0) for j in joints]
+        for j, sign, offset in zip(joints, signs, offsets):
+            if sign != 1 or offset != 0.0:
+                _reframe(j, sign, offset)
     removed: dict[str, list[str]] = {}
     for kind, items in (("actuators", list(spec.actuators)), ("keyframes", list(spec.keys))):
         if items:
@@ -305,11 +425,12 @@ def load_robot(cfg, path: Path) -> ImportedRobot:
     taken_sites = feet & set(_names(spec.sites))
     if taken_sites:
         _rename(spec, {old: f"file_{old}" for old in taken_sites}, "site")
-    legs_bodies = set()
+    legs_bodies, own = set(), own_default(spec)  # (what legsim adds takes none of the file's defaults)
     for leg, (joints, (foot_body, foot_pos)) in enumerate(legs, start=1):
-        foot_body.add_site(name=f"foot_{leg}", pos=foot_pos.tolist(), size=[cfg.robot.legs.foot_radius, 0, 0])
+        foot_body.add_site(default=own, name=f"foot_{leg}", pos=foot_pos.tolist(),
+                           size=[cfg.robot.legs.foot_radius, 0, 0])
         knee = joints[-1]
-        knee.parent.add_geom(name=f"knee_{leg}_contact", type=mujoco.mjtGeom.mjGEOM_SPHERE,
+        knee.parent.add_geom(default=own, name=f"knee_{leg}_contact", type=mujoco.mjtGeom.mjGEOM_SPHERE,
                              size=[cfg.robot.legs.foot_radius, 0, 0], pos=list(knee.pos), density=0.0,
                              rgba=[0.4, 0.4, 0.45, 1])
         legs_bodies.update(b.name for b in _subtree(joints[0].parent))

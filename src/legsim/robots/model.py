@@ -33,12 +33,13 @@ import numpy as np
 
 from legsim.config import Config, TerrainConfig
 from legsim.robots.actuators import JointGains, resolve_gains
+from legsim.robots.defaults import own_default
 from legsim.robots.imported import ImportedRobot, load_robot
 from legsim.robots.kinematics import LEG_ROLES, LegGeometry
 from legsim.robots.terrain import FLAT, GRID, PLANE, STEPS, Terrain, build_terrain, frame_quat
 from legsim.errors import ModelError
 
-__all__ = ["RobotModel", "build_model", "model_key", "box_inertia", "cylinder_inertia", "model_summary",
+__all__ = ["RobotModel", "build_model", "added_note", "model_key", "box_inertia", "cylinder_inertia", "model_summary",
            "leg_geometry"]
 
 # Collision filtering: the ground collides with the robot's collision geoms
@@ -93,6 +94,8 @@ class RobotModel:
             of another form: the CPG's foot output then solves it numerically).
         joint_map: legsim joint name -> the file's name (imported robots; empty otherwise).
         removed: what legsim took out of an imported robot's file (actuators, keyframes, ground).
+        com_body: the body whose subtree is the robot (its centre of mass, ``com_pos``): 0, the
+            world, unless the file has other free bodies (then the trunk's).
     """
 
     model: mujoco.MjModel
@@ -117,6 +120,7 @@ class RobotModel:
     geometry: LegGeometry | None = None
     joint_map: dict[str, str] = field(default_factory=dict)
     removed: dict[str, list[str]] = field(default_factory=dict)
+    com_body: int = 0
 
     @property
     def n_joints(self) -> int:
@@ -269,9 +273,9 @@ def _add_scene(spec: mujoco.MjSpec) -> None:
     spec.add_texture(name="legsim_soil", type=mujoco.mjtTexture.mjTEXTURE_2D, builtin=mujoco.mjtBuiltin.mjBUILTIN_CHECKER,
                      rgb1=[0.58, 0.47, 0.34], rgb2=[0.5, 0.4, 0.29], width=256, height=256)
     spec.add_material(name="legsim_soil", textures=["", "legsim_soil"], texrepeat=[4, 4], texuniform=True)
-    world = spec.worldbody
-    world.add_light(pos=[0, 0, 4], dir=[0, 0, -1], type=mujoco.mjtLightType.mjLIGHT_DIRECTIONAL)
-    world.add_site(name="world_origin", pos=[0, 0, 0], size=[0.005, 0, 0], group=5)
+    world, own = spec.worldbody, own_default(spec)
+    world.add_light(default=own, pos=[0, 0, 4], dir=[0, 0, -1], type=mujoco.mjtLightType.mjLIGHT_DIRECTIONAL)
+    world.add_site(default=own, name="world_origin", pos=[0, 0, 0], size=[0.005, 0, 0], group=5)
 
 
 def _contact(cfg: Config) -> dict:
@@ -282,7 +286,8 @@ def _contact(cfg: Config) -> dict:
 
 def _add_ground(spec: mujoco.MjSpec, cfg: Config, terrain: Terrain, heights: np.ndarray | None) -> None:
     """The ground's geoms: a plane (flat, steps: with a box per step; slope: tilted) or a height field."""
-    ground = {"contype": _GROUND_TYPE, "conaffinity": _GROUND_AFFINITY, "material": "legsim_soil", **_contact(cfg)}
+    ground = {"contype": _GROUND_TYPE, "conaffinity": _GROUND_AFFINITY, "material": "legsim_soil", **_contact(cfg),
+              "default": own_default(spec)}
     world = spec.worldbody
     t = cfg.ground.terrain
     if terrain.kind == PLANE:
@@ -311,7 +316,7 @@ def _add_ground(spec: mujoco.MjSpec, cfg: Config, terrain: Terrain, heights: np.
     if terrain.kind != FLAT:  # the feet's soil frames (mocap: placed on the surface while a foot is free)
         for leg in range(1, cfg.robot.legs.n_legs + 1):
             frame = world.add_body(name=f"soil_frame_{leg}", mocap=True)
-            frame.add_site(name=f"soil_frame_{leg}", size=[0.005, 0, 0], group=5)
+            frame.add_site(default=ground["default"], name=f"soil_frame_{leg}", size=[0.005, 0, 0], group=5)
 
 
 def _add_trunk(spec: mujoco.MjSpec, cfg: Config, centres, parents, joints) -> tuple[list, list[str]]:
@@ -332,13 +337,13 @@ def _add_trunk(spec: mujoco.MjSpec, cfg: Config, centres, parents, joints) -> tu
                    density=body_cfg.density, contype=_ROBOT_TYPE, conaffinity=_ROBOT_AFFINITY,
                    rgba=[0.25, 0.4, 0.7, 1] if i % 2 == 0 else [0.3, 0.5, 0.8, 1], **_contact(cfg))
         blocks.append(b)
-    _add_camera(blocks[0], float(centres[:, 0].mean()), float(centres[:, 1].mean()))
+    _add_camera(spec, blocks[0], float(centres[:, 0].mean()), float(centres[:, 1].mean()))
     return blocks, spine_names
 
 
-def _add_camera(body, x: float, y: float) -> None:
+def _add_camera(spec: mujoco.MjSpec, body, x: float, y: float) -> None:
     """The video's camera "track": 2 m to the right of the trunk's centre (x, y in ``body``'s frame), following it."""
-    body.add_camera(name="track", mode=mujoco.mjtCamLight.mjCAMLIGHT_TRACKCOM, pos=[x, y - 2.0, 0.8],
+    body.add_camera(default=own_default(spec), name="track", mode=mujoco.mjtCamLight.mjCAMLIGHT_TRACKCOM, pos=[x, y - 2.0, 0.8],
                     xyaxes=[1, 0, 0, 0, 0.4, 1])
 
 
@@ -381,7 +386,8 @@ def _add_legs(cfg: Config, blocks, hosts, sides, leg_x) -> list[str]:
 def _add_pd_actuators(spec: mujoco.MjSpec, joint_names: list[str], gains: JointGains) -> None:
     """One actuator per leg joint, ``tau = u - kp q - kd dq`` (kd native unless filtered), force-limited."""
     for k, jn in enumerate(joint_names):
-        act = spec.add_actuator(name=f"pd_{jn}", target=jn, trntype=mujoco.mjtTrn.mjTRN_JOINT)
+        act = spec.add_actuator(default=own_default(spec), name=f"pd_{jn}", target=jn,
+                                trntype=mujoco.mjtTrn.mjTRN_JOINT)
         act.gaintype = mujoco.mjtGain.mjGAIN_FIXED
         act.biastype = mujoco.mjtBias.mjBIAS_AFFINE
         gp = np.zeros(10)
@@ -409,8 +415,8 @@ def _add_soil_actuators(spec: mujoco.MjSpec, n_legs: int, terrain_frames: bool) 
                 gear = np.zeros(6)
                 gear[k] = 1.0
                 ref = f"soil_frame_{leg}" if terrain_frames else "world_origin"
-                act = spec.add_actuator(name=f"soil_{kind}_{leg}_{ax}", target=f"foot_{leg}", refsite=ref,
-                                        trntype=mujoco.mjtTrn.mjTRN_SITE)
+                act = spec.add_actuator(default=own_default(spec), name=f"soil_{kind}_{leg}_{ax}",
+                                        target=f"foot_{leg}", refsite=ref, trntype=mujoco.mjtTrn.mjTRN_SITE)
                 act.gear = gear
                 act.ctrllimited = mujoco.mjtLimited.mjLIMITED_FALSE
                 gp = np.zeros(10)
@@ -439,7 +445,7 @@ def _prepare_import(cfg: Config) -> ImportedRobot:
     for cam in spec.cameras:
         if cam.name == "track":
             cam.name = "file_track"
-    _add_camera(spec.body(imported.base), 0.0, 0.0)
+    _add_camera(spec, spec.body(imported.base), 0.0, 0.0)
     contact = _contact(cfg)
     for g in spec.geoms:  # legs: the soil acts on the feet; the rest of the robot meets the ground
         knee = g.name in imported.knee_geoms
@@ -484,6 +490,21 @@ def leg_geometry(model: mujoco.MjModel, base: int, joint_names, foot_sites, n_le
     return LegGeometry(float(lengths[0, 0]), float(lengths[0, 1]), knee)
 
 
+#: the names of what legsim adds to a robot's spec (see :mod:`legsim.robots.defaults`)
+_ADDED = ("knee_", "foot_", "pd_", "soil_", "world_origin", "ground", "step_", "legsim_soil", "track")
+
+
+def added_note(message: str) -> str:
+    """A note for a MuJoCo error about an element legsim added, not one of the file's."""
+    import re
+
+    m = re.search(r"Element name '([^']*)'", message)
+    if m and m.group(1).startswith(_ADDED):
+        return (f" (element {m.group(1)!r} is one legsim adds to the robot, not one of the file's: please report "
+                "it, with the file)")
+    return ""
+
+
 def build_model(cfg: Config) -> RobotModel:
     """Build and compile the robot described by ``cfg``.
 
@@ -521,7 +542,7 @@ def build_model(cfg: Config) -> RobotModel:
     try:
         model = spec.compile()
     except Exception as e:  # MuJoCo raises ValueError with its own message
-        raise ModelError(f"MuJoCo could not compile the robot: {e}") from None
+        raise ModelError(f"MuJoCo could not compile the robot: {e}{added_note(str(e))}") from None
     if imported is not None and model.jnt_qposadr[model.body_jntadr[model.body(imported.base).id]] != 0:
         raise ModelError(f"{cfg.robot.file}: the trunk {imported.base!r} must be the first body with joints in the "
                          "file (its free joint first in qpos)")
@@ -540,6 +561,10 @@ def build_model(cfg: Config) -> RobotModel:
     blocks = np.array(_ids(model, mujoco.mjtObj.mjOBJ_BODY, block_names))
     geometry = LegGeometry.from_config(cfg.robot.legs) if imported is None else leg_geometry(
         model, int(blocks[0]), joint_names, feet, n_legs, cfg.robot.legs.knee)
+    # other free bodies in the file (a ball) are objects in the world, not the robot
+    objects = int((model.jnt_type == mujoco.mjtJoint.mjJNT_FREE).sum()) > 1
+    com_body = int(blocks[0]) if objects else 0
+    mass = float(model.body_subtreemass[com_body]) if objects else float(model.body_mass.sum())
     return RobotModel(
         model=model,
         spec=spec,
@@ -554,7 +579,7 @@ def build_model(cfg: Config) -> RobotModel:
         soil_spring=soil_spring,
         soil_damper=soil_damper,
         gains=gains,
-        total_mass=float(model.body_mass.sum()),
+        total_mass=mass,
         has_ground=cfg.simulation.ground,
         body_masses={model.body(i).name: float(model.body_mass[i]) for i in range(1, model.nbody)},
         config_key=model_key(cfg),
@@ -563,6 +588,7 @@ def build_model(cfg: Config) -> RobotModel:
         geometry=geometry,
         joint_map={} if imported is None else imported.joint_map,
         removed={} if imported is None else imported.removed,
+        com_body=com_body,
     )
 
 
