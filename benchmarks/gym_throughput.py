@@ -25,7 +25,7 @@ STEPS = 400
 
 
 def single() -> float:
-    env = QuadrupedEnv(episode_time=1e9)
+    env = QuadrupedEnv(normalize_actions=False, episode_time=1e9)
     obs, _ = env.reset(seed=0)
     hold = obs[:env.robot.n_joints].copy()
     rng = np.random.default_rng(0)
@@ -37,7 +37,7 @@ def single() -> float:
 
 
 def vector(threads: int, n: int = 4) -> float:
-    env = QuadrupedVectorEnv(n, threads=threads, episode_time=1e9)
+    env = QuadrupedVectorEnv(normalize_actions=False, num_envs=n, threads=threads, episode_time=1e9)
     obs, _ = env.reset(seed=0)
     hold = obs[:, :env.envs[0].robot.n_joints].copy()
     rng = np.random.default_rng(0)

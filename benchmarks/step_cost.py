@@ -147,7 +147,7 @@ def gym_cost(seconds: float, rounds: int) -> float:
     """Best seconds per physics step of a Gymnasium episode of zero residuals on the CPG trot."""
     from legsim.gym import QuadrupedEnv
 
-    env = QuadrupedEnv(EXAMPLE, ["gait.type=cpg"], action="residual", reset_noise=0.0, episode_time=seconds)
+    env = QuadrupedEnv(EXAMPLE, ["gait.type=cpg"], action="residual", reset_noise=0.0, episode_time=seconds, normalize_actions=False)
     zero = np.zeros(env.robot.n_joints)
     best = np.inf
     for _ in range(rounds):

@@ -24,7 +24,7 @@ CASES = {
 def episode(cfg: legsim.Config) -> dict:
     """The Gymnasium episode of zero residuals on the configuration's gait: its last step's info."""
     env = QuadrupedEnv(cfg, action="residual", reset_noise=0.0, episode_time=cfg.simulation.duration,
-                       control_interval=cfg.simulation.record_interval)
+                       control_interval=cfg.simulation.record_interval, normalize_actions=False)
     env.reset(seed=0)
     zero = np.zeros(env.robot.n_joints)
     while True:
@@ -59,7 +59,7 @@ def test_an_unresolved_soil_is_the_same_message_everywhere():
     point = run_point(config_to_toml(cfg), {})
     assert point["status"] == "unresolved" and point["error"] == one["error"]
     with pytest.raises(legsim.ConfigError) as e:
-        QuadrupedEnv(cfg)
+        QuadrupedEnv(cfg, normalize_actions=False)
     assert str(e.value) == one["error"]
 
 
@@ -96,7 +96,7 @@ def test_inverse_dynamics_and_the_vector_environment_report_the_runs_own_outcome
         legsim.inverse_dynamics(cfg, "simulated")
     assert str(e.value) == one["error"]  # (its run records every step: the checks are at the same steps)
     single = episode(cfg)
-    envs = QuadrupedVectorEnv(2, threads=2, config=cfg, action="residual", reset_noise=0.0,
+    envs = QuadrupedVectorEnv(normalize_actions=False, num_envs=2, threads=2, config=cfg, action="residual", reset_noise=0.0,
                               episode_time=cfg.simulation.duration, control_interval=cfg.simulation.record_interval)
     envs.reset(seed=0)
     zero = np.zeros((2, envs.envs[0].robot.n_joints))

@@ -251,7 +251,7 @@ def test_the_reflexes_are_refused_where_they_cannot_act():
         legsim.simulate(legsim.load_config(example, ["simulation.progress=false", "simulation.duration=0.01",
                                                      REFLEX]))
     with pytest.raises(ConfigError, match="control.feedback.reflex.enabled = true offsets joint references"):
-        QuadrupedEnv(None, [REFLEX], action="torque").reset(seed=0)
+        QuadrupedEnv(None, [REFLEX], action="torque", normalize_actions=False).reset(seed=0)
 
 
 def test_a_reflex_run_draws_its_figure_and_the_gait_diagram_its_phases():

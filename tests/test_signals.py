@@ -40,7 +40,7 @@ def test_a_run_saves_the_signals_of_the_table(make_config, tmp_path):
 
 
 def test_the_observation_names_are_signals():
-    env = QuadrupedEnv()
+    env = QuadrupedEnv(normalize_actions=False)
     obs, _ = env.reset(seed=0)
     assert len(env.observation_names) == obs.size == env.observation_space.shape[0]
     own = {"trunk_velocity_body", "trunk_angular_velocity_body"}

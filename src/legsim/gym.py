@@ -20,11 +20,14 @@ Action (``action=``), shape (n_joints,) in legsim's joint order (``env.joint_nam
   configuration's own gait (its references, e.g. a CPG trot, followed by the PD actuators);
   the observation then ends with the gait's joint references at the next step's start.
 
-With ``normalize_actions=True`` the action space is [-1, 1] per joint, mapped linearly onto
-those ranges (-1 the low end, 1 the high end). Actions outside the space are clipped to it,
-and ``info["action_clipped"]`` says so.
+By default (``normalize_actions=True``) the action space is float32 [-1, 1] per joint, mapped
+linearly onto those ranges (-1 the low end, 1 the high end); ``normalize_actions=False`` gives
+the physical ranges (float64). Actions outside the space are clipped to it, and
+``info["action_clipped"]`` says so.
 
-Observation, float64, in this order:
+Observation, float64, in this order (bounded: +-:data:`OBSERVATION_LIMIT` in SI units, the run
+core's own bound on speeds, 1 for the quaternion and the contacts, +-:data:`FORCE_LIMIT` robot
+weights for the forces):
 
 * joint angles (n_joints) rad and rates (n_joints) rad/s;
 * the trunk's orientation quaternion (4: w, x, y, z, world frame) and height (1, m, world z);
@@ -33,10 +36,17 @@ Observation, float64, in this order:
   N, world axes), its mean over the control interval (what acted).
 
 Reward: a weighted sum of ``forward_speed`` (the trunk's x travel over the interval / its
-duration, m/s), ``energy`` (minus the joints' absolute mechanical power summed, over the
-weight m g: m/s), ``stability`` (minus roll^2 + pitch^2 of the trunk, rad^2) and ``alive``
-(1 per step). ``reward=`` is a name of :data:`REWARDS` or a dict of weights; each term is in
-``info["reward_terms"]``.
+duration, m/s), ``speed_tracking`` (``exp(-(v - target_speed)^2 / 0.25)``, v that speed: 1 on
+target), ``energy`` (minus the joints' absolute mechanical power summed, over the weight m g:
+m/s), ``stability`` (minus roll^2 + pitch^2 of the trunk, rad^2), ``alive`` (1 per step) and
+``fall`` (-1 on the step the robot falls, else 0). ``reward=`` is a name of :data:`REWARDS` or
+a dict of weights; each term is in ``info["reward_terms"]``. The default, ``locomotion``, is the
+usual locomotion reward: speed tracking, an alive bonus, energy, orientation and a fall penalty.
+
+When an episode ends, ``info["summary"]`` has its figures: ``duration_s``, ``distance_m`` (the
+trunk's x travel), ``mean_forward_speed_mps``, ``energy_J`` (the joints' absolute work),
+``cost_of_transport`` (that over m g distance; None if it did not move forward), ``status`` and
+``fell``.
 
 An episode terminates when the robot falls (``fall.*``), when the run diverges or the soil
 contact cannot be resolved (``info["status"]`` says which, with ``info["error"]``); it is
@@ -64,17 +74,25 @@ from legsim.physics.engine import K_RESTEPS, K_SAMPLES, K_UNRESOLVED, SOURCE_TAB
 from legsim.physics.resolution import soil_resolution
 from legsim.physics.simulation import Simulation, initial_state
 
-__all__ = ["QuadrupedEnv", "QuadrupedVectorEnv", "REWARDS", "ENV_ID", "observation_names"]
+__all__ = ["QuadrupedEnv", "QuadrupedVectorEnv", "REWARDS", "ENV_ID", "TRACKING_SIGMA", "observation_names"]
 
 ENV_ID = "legsim/Quadruped-v0"
 
 #: named reward weights
 REWARDS = {
+    "locomotion": {"speed_tracking": 1.0, "alive": 0.2, "energy": 0.5, "stability": 0.5, "fall": 10.0},
     "speed": {"forward_speed": 1.0},
     "speed_energy": {"forward_speed": 1.0, "energy": 1.0},
     "speed_stability": {"forward_speed": 1.0, "stability": 1.0, "alive": 0.1},
 }
-_TERMS = ("forward_speed", "energy", "stability", "alive")
+_TERMS = ("forward_speed", "speed_tracking", "energy", "stability", "alive", "fall")
+#: (m/s)^2: the width of the speed-tracking term
+TRACKING_SIGMA = 0.25
+#: the observation space's bound on angles (rad), rates (rad/s), heights (m) and velocities (m/s):
+#: the run core's divergence bound on speeds (legsim.physics.run.MAX_SPEED)
+OBSERVATION_LIMIT = core.MAX_SPEED
+#: the observation space's bound on each foot force, in robot weights
+FORCE_LIMIT = 1e3
 _ENDLESS = 2**60  # steps: an episode runs until it ends or is truncated
 _REF_CHUNK = 4096  # steps of the gait's references evaluated at once
 
@@ -103,6 +121,17 @@ def _weights(reward) -> dict[str, float]:
     return {k: float(reward.get(k, 0.0)) for k in _TERMS}
 
 
+def _observation_bounds(J: int, L: int, residual: bool, weight: float) -> np.ndarray:
+    """The observation space's bounds (+-): :data:`OBSERVATION_LIMIT` for angles, rates, heights and
+    velocities (the run is diverged beyond that speed), 1 for the quaternion and the contacts, and
+    :data:`FORCE_LIMIT` times the robot's weight for the foot forces."""
+    big = OBSERVATION_LIMIT
+    parts = [np.full(2 * J, big), np.ones(4), [big], np.full(6, big), np.ones(L), np.full(3 * L, FORCE_LIMIT * weight)]
+    if residual:
+        parts.append(np.full(J, big))
+    return np.concatenate(parts).astype(np.float64)
+
+
 def observation_names(joint_names, n_legs: int, residual: bool) -> list[str]:
     """The observation's entries, named after the signals of :data:`legsim.result.SIGNALS` they are
     (``signal[column]``; tested), and the trunk's velocities in its own frame."""
@@ -124,11 +153,13 @@ class QuadrupedEnv(gymnasium.Env):
         overrides: ``path.to.field=value`` strings applied to it.
         action: "target" (joint angles, rad), "torque" (N m) or "residual" (rad, added to the gait's).
         reward: a name of :data:`REWARDS` or a dict of term weights.
+        target_speed: m/s, the forward speed ``speed_tracking`` rewards.
         control_interval: seconds of physics per step (a multiple of ``simulation.timestep``).
         episode_time: episode length, s (then truncated).
         reset_noise: the joint angles start within +-this of the posture, rad (uniform).
         render_mode: None or "rgb_array" (the video's camera; needs ``MUJOCO_GL``).
-        normalize_actions: the action space is [-1, 1] per joint, mapped onto the ranges.
+        normalize_actions: the action space is float32 [-1, 1] per joint, mapped onto the ranges
+            (the default); False: the physical ranges, float64.
         residual_range: ``action = "residual"``: the largest offset, rad.
 
     Raises:
@@ -137,9 +168,10 @@ class QuadrupedEnv(gymnasium.Env):
 
     metadata = {"render_modes": ["rgb_array"], "render_fps": 50}
 
-    def __init__(self, config=None, overrides=(), action: str = "target", reward="speed",
+    def __init__(self, config=None, overrides=(), action: str = "target", reward="locomotion",
                  control_interval: float = 0.02, episode_time: float = 10.0, reset_noise: float = 0.02,
-                 render_mode: str | None = None, normalize_actions: bool = False, residual_range: float = 0.3):
+                 render_mode: str | None = None, normalize_actions: bool = True, residual_range: float = 0.3,
+                 target_speed: float = 0.3):
         cfg = _config(config, overrides)
         if action not in ("target", "torque", "residual"):
             raise ConfigError(f"action {action!r}: choose target (joint angles, rad), torque (N m) or residual "
@@ -172,7 +204,7 @@ class QuadrupedEnv(gymnasium.Env):
                               f"steps ({dt} s)")
         if episode_time <= 0 or reset_noise < 0:
             raise ConfigError(f"episode_time ({episode_time}) must be > 0 and reset_noise ({reset_noise}) >= 0")
-        self.action_mode, self.weights = action, _weights(reward)
+        self.action_mode, self.weights, self.target_speed = action, _weights(reward), float(target_speed)
         self.episode_time, self.reset_noise, self.render_mode = float(episode_time), float(reset_noise), render_mode
         self.joint_names = robot.joint_names
         J, L = robot.n_joints, robot.n_legs
@@ -191,15 +223,15 @@ class QuadrupedEnv(gymnasium.Env):
         self.action_low, self.action_high = low.astype(np.float64), high.astype(np.float64)
         self.normalized = bool(normalize_actions)
         if self.normalized:
-            self.action_space = spaces.Box(-1.0, 1.0, shape=low.shape, dtype=np.float64)
+            self.action_space = spaces.Box(-1.0, 1.0, shape=low.shape, dtype=np.float32)
         else:
             self.action_space = spaces.Box(low=self.action_low, high=self.action_high, dtype=np.float64)
         #: each observation entry's name: the recorded signal it is (:data:`legsim.result.SIGNALS`)
         #: and its column, or the trunk's body-frame velocities
         self.observation_names = observation_names(robot.joint_names, L, action == "residual")
-        n_obs = len(self.observation_names)
-        self.observation_space = spaces.Box(-np.inf, np.inf, shape=(n_obs,), dtype=np.float64)
         self.weight = robot.total_mass * cfg.simulation.gravity
+        high = _observation_bounds(J, L, action == "residual", self.weight)
+        self.observation_space = spaces.Box(-high, high, dtype=np.float64)
         self._data = None
         self._renderer = None
         self._ref_cache = (0, np.zeros((0, J)), np.zeros((0, J)))
@@ -240,6 +272,7 @@ class QuadrupedEnv(gymnasium.Env):
                                direct=self.action_mode == "torque")
         self._done = False
         self._k = 0  # physics steps taken
+        self._x_start, self._work = float(d.xpos[robot.block_bodies[0], 0]), 0.0
         return self._observation(), {"time": float(d.time), "status": "ok"}
 
     def step(self, action):
@@ -275,14 +308,26 @@ class QuadrupedEnv(gymnasium.Env):
         status, message = core.run_status(error, core.mujoco_warnings(d), int(cnt[K_UNRESOLVED]),
                                           int(b.count[C_INEXACT]), float(b.count[C_IMPULSE]), self.weight * d.time,
                                           self._k, fell, float(d.time))
-        terms = self._terms(x0)
+        terms = self._terms(x0, status == "fell")
         reward = sum(self.weights[k] * terms[k] for k in _TERMS) if status in ("ok", "fell") else 0.0
         terminated = status != "ok"
         truncated = not terminated and d.time >= self.episode_time - 1e-9
         self._done = terminated or truncated
+        self._work += float(np.abs(run.rec.joint_power[0]).sum()) * n * self.model.opt.timestep
         info = {"time": float(d.time), "status": status, "error": message, "reward_terms": terms,
                 "action_clipped": clipped, "contact_resteps": int(cnt[K_RESTEPS]) - resteps0}
+        if self._done:
+            info["summary"] = self._summary(status)
         return self._observation(), float(reward), terminated, truncated, info
+
+    def _summary(self, status: str) -> dict:
+        """The ended episode's figures (see the module docstring)."""
+        d = self._data
+        distance = float(d.xpos[self.robot.block_bodies[0], 0]) - self._x_start
+        return {"duration_s": float(d.time), "distance_m": distance,
+                "mean_forward_speed_mps": distance / float(d.time) if d.time > 0 else 0.0, "energy_J": self._work,
+                "cost_of_transport": self._work / (self.weight * distance) if distance > 0 else None,
+                "status": status, "fell": status == "fell"}
 
     def _references(self, k0: int, n: int) -> tuple[np.ndarray, np.ndarray]:
         """The gait's joint references and rates at steps k0 .. k0 + n - 1, (n, J) each (evaluated
@@ -294,16 +339,19 @@ class QuadrupedEnv(gymnasium.Env):
             self._ref_cache = (start, q, dq)
         return q[k0 - start : k0 - start + n], dq[k0 - start : k0 - start + n]
 
-    def _terms(self, x0: float) -> dict[str, float]:
+    def _terms(self, x0: float, fell: bool) -> dict[str, float]:
         d, rec = self._data, self._run.rec
         dt = self.substeps * self.model.opt.timestep
         R = d.xmat[self.robot.block_bodies[0]].reshape(3, 3)
         roll, pitch = math.atan2(R[2, 1], R[2, 2]), math.asin(max(-1.0, min(1.0, -R[2, 0])))
+        speed = (float(d.xpos[self.robot.block_bodies[0], 0]) - x0) / dt
         return {
-            "forward_speed": (float(d.xpos[self.robot.block_bodies[0], 0]) - x0) / dt,
+            "forward_speed": speed,
+            "speed_tracking": math.exp(-((speed - self.target_speed) ** 2) / TRACKING_SIGMA),
             "energy": -float(np.abs(rec.joint_power[0]).sum()) / self.weight,
             "stability": -(roll * roll + pitch * pitch),
             "alive": 1.0,
+            "fall": -1.0 if fell else 0.0,
         }
 
     def _observation(self) -> np.ndarray:
