@@ -506,3 +506,23 @@ def test_mirrored_legs_signs_offsets_and_the_files_posture(tmp_path):
     j = robot.model.joint("knee_2").id
     assert robot.model.jnt_range[j] == pytest.approx([-2.6 + 0.8, 0.4 + 0.8])  # 0 is the keyframe's -0.8
     assert robot.removed["keyframes"] == ["stand"]
+
+
+@requires_rendering
+def test_the_video_draws_the_geom_groups_a_robot_uses(tmp_path):
+    """A robot whose geoms are all in group 3 (a Menagerie file's collision geoms, its meshes left out):
+    the video draws them by default, as the replay does; --groups chooses."""
+    from legsim.seeing.video import FrameRenderer, robot_groups
+
+    text = XML.read_text().replace("<geom name=", '<geom group="3" name=')
+    f = tmp_path / "group3.xml"
+    f.write_text(text)
+    r = legsim.simulate(load(mapped(tmp_path, f), "simulation.duration=0.1"))
+    r.save(tmp_path / "run")
+    robot = legsim.build_model(r.config())
+    assert 3 in robot_groups(robot.model)
+    shown = FrameRenderer(r, 160, 120).frame(0.05)
+    hidden = FrameRenderer(r, 160, 120, groups=[0, 1, 2]).frame(0.05)
+    assert np.abs(shown.astype(int) - hidden.astype(int)).sum(axis=2).astype(bool).mean() > 0.01  # the robot drawn
+    res = CliRunner().invoke(app, ["video", str(tmp_path / "run"), "--groups", "0,x", "--out", str(tmp_path / "v.mp4")])
+    assert res.exit_code == 2 and "--groups '0,x'" in res.output

@@ -211,6 +211,9 @@ def video_cmd(
     speed: Annotated[float, typer.Option("--speed", min=1e-3, max=1e3, help="simulated seconds per second of video")] = 1.0,
     width: Annotated[int, typer.Option("--width", min=16, max=7680, help="pixels")] = 640,
     height: Annotated[int, typer.Option("--height", min=16, max=4320, help="pixels")] = 480,
+    groups: Annotated[Optional[str], typer.Option(
+        "--groups", help="geom groups to draw, e.g. 0,1,2,3 (default: 0-2 and every group the robot's geoms "
+                         "use)")] = None,
 ) -> None:
     """Render a run from its recorded states: tracking camera, force arrows, footprints by soil depth."""
     from legsim.seeing.video import record_video, write_video
@@ -219,8 +222,15 @@ def video_cmd(
 
     result = _load_result(directory)
     try:
+        shown = None
+        if groups is not None:
+            try:
+                shown = [int(g) for g in groups.split(",") if g.strip()]
+            except ValueError:
+                raise LegsimError(f"--groups {groups!r}: give geom group numbers 0-5 separated by commas, "
+                                  "e.g. 0,1,2,3") from None
         check_output_file(out or directory / "video.mp4")
-        path = write_video(result, out or directory / "video.mp4", fps, speed, width, height)
+        path = write_video(result, out or directory / "video.mp4", fps, speed, width, height, groups=shown)
         record_video(directory, path)  # (so that `legsim report` embeds this one)
     except LegsimError as err:
         _fail(err)

@@ -30,7 +30,7 @@ import numpy as np
 from legsim.errors import LegsimError
 from legsim.processes import in_spawned_process
 
-__all__ = ["VideoError", "FrameRenderer", "frame_times", "render_frames", "render_workers", "write_video", "save_picture",
+__all__ = ["VideoError", "FrameRenderer", "robot_groups", "frame_times", "render_frames", "render_workers", "write_video", "save_picture",
            "footprints", "CHUNK_FRAMES", "VIDEO_RECORD", "record_video", "run_video"]
 
 #: the file in a run directory naming the run's video (written by ``legsim video``)
@@ -122,6 +122,14 @@ def _overlay(img: np.ndarray, lines: list[str]) -> np.ndarray:
     return np.asarray(im)
 
 
+def robot_groups(model) -> list[int]:
+    """The geom groups a video draws by default: MuJoCo's visible ones (0-2) and every group the
+    robot's geoms use (an imported robot's collision geoms in group 3, as a Menagerie file without
+    its meshes has them)."""
+    used = {int(g) for g, body in zip(model.geom_group, model.geom_bodyid) if body != 0}
+    return sorted({0, 1, 2} | used)
+
+
 class FrameRenderer:
     """Renders the frames of one result in this process (one OpenGL context).
 
@@ -130,12 +138,14 @@ class FrameRenderer:
         width, height: pixels.
         speed: simulated seconds per second of video (shown in the overlay).
         arrow_length: length of an arrow as large as the robot's weight, m.
+        groups: the geom groups drawn (MuJoCo's 0-5); default :func:`robot_groups`.
 
     Raises:
         VideoError: the result has no recorded states, or OpenGL is unavailable.
     """
 
-    def __init__(self, result, width: int, height: int, speed: float = 1.0, arrow_length: float = 0.5):
+    def __init__(self, result, width: int, height: int, speed: float = 1.0, arrow_length: float = 0.5,
+                 groups=None):
         import mujoco
 
         from legsim.robots.model import build_model
@@ -160,6 +170,12 @@ class FrameRenderer:
         self.prints = footprints(sig)
         self.max_depth = max(float(sig["foot_penetration"].max()), 1e-9)
         self.data = mujoco.MjData(m)
+        self.option = mujoco.MjvOption()
+        shown = robot_groups(m) if groups is None else sorted({int(g) for g in groups})
+        if any(not 0 <= g < len(self.option.geomgroup) for g in shown):
+            raise VideoError(f"geom groups must be 0..{len(self.option.geomgroup) - 1}, got {list(shown)}")
+        self.option.geomgroup[:] = 0
+        self.option.geomgroup[shown] = 1
 
     def frame(self, t: float) -> np.ndarray:
         """The RGB image (height, width, 3) uint8 at simulated time ``t``, s (the recorded state nearest it)."""
@@ -170,7 +186,7 @@ class FrameRenderer:
         i = min(int(np.searchsorted(t_rec, t - 1e-9)), len(t_rec) - 1)
         mujoco.mj_setState(m, d, self.result.state[i], mujoco.mjtState.mjSTATE_INTEGRATION)
         mujoco.mj_forward(m, d)
-        self.renderer.update_scene(d, camera="track")
+        self.renderer.update_scene(d, camera="track", scene_option=self.option)
         scene = self.renderer.scene
         for fp in self.prints:
             if fp.start > t:
@@ -200,7 +216,7 @@ class FrameRenderer:
 _worker_renderer: FrameRenderer | None = None
 
 
-def _start_worker(result_file: str, width: int, height: int, speed: float, arrow_length: float) -> None:
+def _start_worker(result_file: str, width: int, height: int, speed: float, arrow_length: float, groups) -> None:
     global _worker_renderer
     import pickle
 
@@ -210,7 +226,7 @@ def _start_worker(result_file: str, width: int, height: int, speed: float, arrow
     # its own; with one process per core those threads would only contend (benchmarks/video.py
     # measures both). A GPU driver ignores the variable.
     os.environ.setdefault("LP_NUM_THREADS", "1")
-    _worker_renderer = FrameRenderer(result, width, height, speed, arrow_length)
+    _worker_renderer = FrameRenderer(result, width, height, speed, arrow_length, groups)
 
 
 def _render_chunk(times: np.ndarray, before: float) -> np.ndarray:
@@ -236,7 +252,7 @@ def render_workers(n_frames: int, workers: int | None = None) -> int:
 
 
 def render_frames(result, fps: float = 30.0, speed: float = 1.0, width: int = 640, height: int = 480,
-                  arrow_length: float = 0.5, progress: bool = True, workers: int | None = None):
+                  arrow_length: float = 0.5, progress: bool = True, workers: int | None = None, groups=None):
     """Yield the RGB frames (height, width, 3) uint8 of a :class:`legsim.result.Result`, in order.
 
     Frames are rendered in ``workers`` processes (default: see :func:`render_workers`), each
@@ -258,7 +274,7 @@ def render_frames(result, fps: float = 30.0, speed: float = 1.0, width: int = 64
         bar = tqdm(total=len(times), unit="frame", file=sys.stderr, leave=False)
     try:
         if n == 1:
-            renderer = FrameRenderer(result, width, height, speed, arrow_length)
+            renderer = FrameRenderer(result, width, height, speed, arrow_length, groups)
             try:
                 renderer.frame(float(times[0]))  # (as each parallel chunk: see _render_chunk)
                 for t in times:
@@ -268,13 +284,13 @@ def render_frames(result, fps: float = 30.0, speed: float = 1.0, width: int = 64
             finally:
                 renderer.close()
             return
-        yield from _render_parallel(result, times, n, width, height, speed, arrow_length, bar)
+        yield from _render_parallel(result, times, n, width, height, speed, arrow_length, bar, groups)
     finally:
         if bar is not None:
             bar.close()
 
 
-def _render_parallel(result, times, n, width, height, speed, arrow_length, bar):
+def _render_parallel(result, times, n, width, height, speed, arrow_length, bar, groups):
     import pickle
     import tempfile
 
@@ -291,17 +307,17 @@ def _render_parallel(result, times, n, width, height, speed, arrow_length, bar):
         result_file = os.path.join(scratch, "result.pickle")
         with open(result_file, "wb") as f:
             pickle.dump(result, f, protocol=pickle.HIGHEST_PROTOCOL)
-        yield from _render_pool(result_file, chunks, times, n, width, height, speed, arrow_length, bar)
+        yield from _render_pool(result_file, chunks, times, n, width, height, speed, arrow_length, bar, groups)
 
 
-def _render_pool(result_file, chunks, times, n, width, height, speed, arrow_length, bar):
+def _render_pool(result_file, chunks, times, n, width, height, speed, arrow_length, bar, groups):
     import multiprocessing as mp
     from concurrent.futures import ProcessPoolExecutor
     from concurrent.futures.process import BrokenProcessPool
 
     # spawn: a forked OpenGL context is not usable in the child
     with ProcessPoolExecutor(n, mp_context=mp.get_context("spawn"), initializer=_start_worker,
-                             initargs=(result_file, width, height, speed, arrow_length)) as pool:
+                             initargs=(result_file, width, height, speed, arrow_length, groups)) as pool:
         try:
             befores = [float(times[max(k - 1, 0)]) for k in range(0, len(times), CHUNK_FRAMES)]
             for frames in pool.map(_render_chunk, chunks, befores):
@@ -331,9 +347,10 @@ def save_picture(result, out: str | Path, t: float = 3.0, width: int = 480, heig
 
 
 def write_video(result, out: str | Path, fps: float = 30.0, speed: float = 1.0, width: int = 640,
-                height: int = 480, progress: bool = True, workers: int | None = None) -> Path:
+                height: int = 480, progress: bool = True, workers: int | None = None, groups=None) -> Path:
     """Render a result to ``out`` (.mp4 or .gif) in ``workers`` processes (default: every core
-    for long videos, see :func:`render_workers`); returns the path.
+    for long videos, see :func:`render_workers`), drawing the geom ``groups`` (default
+    :func:`robot_groups`); returns the path.
 
     Raises:
         VideoError: unknown format, or rendering is not possible.
@@ -355,7 +372,8 @@ def write_video(result, out: str | Path, fps: float = 30.0, speed: float = 1.0, 
         writer = imageio.get_writer(tmp, mode="I", duration=1000.0 / fps, loop=0)
     done = False
     try:
-        for frame in render_frames(result, fps, speed, width, height, progress=progress, workers=workers):
+        for frame in render_frames(result, fps, speed, width, height, progress=progress, workers=workers,
+                                   groups=groups):
             writer.append_data(frame)
         done = True
     finally:
