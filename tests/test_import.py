@@ -443,7 +443,7 @@ def test_compiler_options_pass_through_for_bad_inertias(tmp_path):
     body; [robot.compiler] balanceinertia = true lets MuJoCo fix it."""
     f = variant(tmp_path, "inertia.xml", ('<inertial pos="0 0 0" mass="0.3" fullinertia="0.000108 0.000108 0.000108 0 0 0"/>',
                                            '<inertial pos="0 0 0" mass="0.3" diaginertia="0.0001 0.0001 0.0005"/>'))
-    with pytest.raises(legsim.ModelError, match="MuJoCo could not read|MuJoCo could not compile"):
+    with pytest.raises(legsim.ModelError, match="(?s)balanceinertia.*in legsim: set robot.compiler.balanceinertia = true"):
         legsim.build_model(load(mapped(tmp_path, f)))
     toml = mapped(tmp_path, f, ("[robot.mapping]", "[robot.compiler]\nbalanceinertia = true\n\n[robot.mapping]"))
     robot = legsim.build_model(load(toml))
@@ -473,8 +473,9 @@ def test_an_error_about_what_legsim_added_says_so():
     from legsim.robots.model import added_note
 
     assert "one legsim adds to the robot" in added_note("Error: size 0 ... Element name 'knee_3_contact', id 9")
-    assert added_note("Error: mass and inertia of moving bodies must be larger than mjMINVAL\n"
-                       "Element name 'fl_hip', id 3") == ""
+    assert "robot.compiler.boundmass" in added_note("Error: mass and inertia of moving bodies must be larger than "
+                                                    "mjMINVAL\nElement name 'fl_hip', id 3")
+    assert added_note("Error: something else\nElement name 'fl_hip', id 3") == ""
 
 
 def test_mirrored_legs_signs_offsets_and_the_files_posture(tmp_path):

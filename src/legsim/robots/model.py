@@ -494,14 +494,24 @@ def leg_geometry(model: mujoco.MjModel, base: int, joint_names, foot_sites, n_le
 _ADDED = ("knee_", "foot_", "pd_", "soil_", "world_origin", "ground", "step_", "legsim_soil", "track")
 
 
+#: MuJoCo's words for a file's problem -> the legsim field that fixes it
+_COMPILER_HINTS = {"balanceinertia": "set robot.compiler.balanceinertia = true",
+                   "mass and inertia of moving bodies": "set robot.compiler.boundmass and boundinertia (or "
+                                                        "inertiafromgeom = \"true\")"}
+
+
 def added_note(message: str) -> str:
-    """A note for a MuJoCo error about an element legsim added, not one of the file's."""
+    """A note for a MuJoCo error: about an element legsim added (not one of the file's), or the
+    ``[robot.compiler]`` field that fixes the file's problem."""
     import re
 
     m = re.search(r"Element name '([^']*)'", message)
     if m and m.group(1).startswith(_ADDED):
         return (f" (element {m.group(1)!r} is one legsim adds to the robot, not one of the file's: please report "
                 "it, with the file)")
+    for words, hint in _COMPILER_HINTS.items():
+        if words in message:
+            return f" (in legsim: {hint})"
     return ""
 
 
