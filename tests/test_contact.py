@@ -394,6 +394,7 @@ def test_rft_drag_is_a_damper_not_a_stiffness_to_the_resolution_check(make_confi
     """RFT's drag, regularised below rft_speed, is a damper (N s/m): a small rft_speed is no stiff spring
     (it was refused as "tangential stiffness 2.78e7 N/m"); the check takes the elastic line only."""
     r = legsim.simulate(make_config("ground.soil.law=rft", "ground.soil.rft_zeta=2e7", "ground.soil.rft_speed=1e-6",
+                                    "ground.soil.normal_damping=0", "ground.soil.tangential_damping=0",
                                     "gait.type=stand", "simulation.duration=0.5"))
     assert r.status == "ok", r.summary.get("error")
     params = SoilParams.from_config(legsim.load_config(None, ["ground.soil.law=rft"]).ground.soil)

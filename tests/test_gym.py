@@ -188,6 +188,9 @@ def test_the_vector_environment_equals_single_environments():
     ({"episode_time": 0.0}, r"episode_time \(0.0\) must be > 0"),
     ({"action": "residual", "residual_range": 0.0}, "residual_range = 0.0: must be > 0"),
     ({"overrides": ["ground.soil.normal_stiffness=1e9"]}, "normal_stiffness"),
+    ({"reward": {"forward_speed": float("nan")}}, "reward weight 'forward_speed' = nan: weights must be finite"),
+    ({"episode_time": float("nan")}, "episode_time = nan: must be a finite number"),
+    ({"control_interval": float("inf")}, "control_interval = inf: must be a finite number"),
 ])
 def test_bad_environment_arguments_are_config_errors(kwargs, message):
     with pytest.raises(legsim.ConfigError, match=message):
@@ -260,3 +263,12 @@ def test_posture_feedback_refuses_torque_actions_and_offsets_targets():
     for _ in range(5):
         obs, reward, terminated, truncated, info = env.step(obs[:env.robot.n_joints].copy())
     assert info["status"] == "ok" and not terminated
+
+
+def test_a_nan_action_is_reported_as_a_nan_action():
+    env = QuadrupedEnv()
+    env.reset(seed=0)
+    a = np.zeros(env.action_space.shape, dtype=np.float32)
+    a[2] = np.nan
+    with pytest.raises(ValueError, match=f"the action is not finite: nan for joint {env.joint_names[2]} "):
+        env.step(a)

@@ -2,6 +2,7 @@
 the reference, closed forms on the robot, agreement with the paper's law where they coincide."""
 
 import math
+import re
 
 import numpy as np
 import pytest
@@ -56,7 +57,7 @@ def test_janosi_shear_at_a_known_slip():
 
 
 @pytest.mark.parametrize("over", [["ground.soil.law=hunt_crossley"], ["ground.soil.law=hunt_crossley", "ground.soil.friction=0.5"],
-                                  ["ground.soil.preset=dry_sand"], ["ground.soil.preset=clay", "ground.soil.tangential_damping=50"],
+                                  ["ground.soil.preset=dry_sand"], ["ground.soil.preset=clay", "ground.soil.tangential_damping=50", "ground.soil.paper_dampers=true"],
                                   ["ground.soil.preset=snow", "ground.soil.normal_limit=[0, 150]"]])
 def test_the_compiled_laws_are_the_reference_laws(over):
     """step_force_kernel (what the simulation runs) against step_force (from the pure functions)."""
@@ -121,8 +122,10 @@ def test_nonlinear_laws_act_exactly_in_the_engine(law):
     pushes nothing) is the run in one call bit for bit."""
     from legsim.physics.simulation import Simulation
 
-    over = {"hunt_crossley": ["ground.soil.law=hunt_crossley"], "bekker": ["ground.soil.preset=clay"],
-            "rft": ["ground.soil.law=rft", "ground.soil.rft_zeta=1e7"]}[law]
+    over = {"hunt_crossley": ["ground.soil.law=hunt_crossley", "ground.soil.normal_damping=0"],
+            "bekker": ["ground.soil.preset=clay"],
+            "rft": ["ground.soil.law=rft", "ground.soil.rft_zeta=1e7", "ground.soil.normal_damping=0",
+                    "ground.soil.tangential_damping=0"]}[law]
     cfg = legsim.load_config("examples/paper_quadruped.toml", ["simulation.progress=false", "simulation.duration=1.5",
                                                                 "simulation.record_interval=0.0005", *over])
     r = legsim.simulate(cfg)
@@ -166,7 +169,7 @@ def test_bekker_with_a_linear_curve_and_no_plastic_unloading_is_the_papers_norma
     kphi = ky / (math.pi * radius**2)
     bekker = standing("ground.soil.law=bekker", "ground.soil.sinkage_exponent=1", "ground.soil.k_c=0",
                       f"ground.soil.k_phi={kphi}", "ground.soil.unloading_k0=0", "ground.soil.unloading_au=0",
-                      "ground.soil.normal_damping=2e6", "ground.soil.normal_exponent=0.9")
+                      "ground.soil.normal_damping=2e6", "ground.soil.normal_exponent=0.9", "ground.soil.paper_dampers=true")
     paper = standing()
     assert bekker.status == paper.status == "ok"
     late = paper.time > 2.0
@@ -365,3 +368,32 @@ def test_soiltest_of_a_soil_that_carries_nothing_says_so(tmp_path):
                                  "--set", "ground.soil.k_phi=0", "--test", "plate", "--out", str(tmp_path / "x")])
     assert r.exit_code == 2 and "plate test: the soil does not carry this pressure at any depth" in r.output
     assert "Traceback" not in r.output and not (tmp_path / "x").exists()
+
+
+def test_a_law_switched_on_a_paper_file_does_not_carry_the_papers_dampers(tmp_path):
+    """The paper example writes the paper's dampers (2e6): switching its law to rft or hunt_crossley is
+    refused naming them (a damper of 2e6 made RFT's run all damper), unless paper_dampers = true asks for
+    them; presets set their own (0), and the paper's law keeps its own."""
+    from typer.testing import CliRunner
+
+    from legsim.cli import app
+
+    for law, fields in (("rft", "normal_damping = 2e+06 and tangential_damping = 2e+06 are"),
+                        ("hunt_crossley", "normal_damping = 2e+06 is")):
+        with pytest.raises(legsim.ConfigError, match=re.escape(f"{fields} the paper law's damping, not the {law} law's")):
+            legsim.load_config("examples/paper_quadruped.toml", [f"ground.soil.law={law}"])
+        r = CliRunner().invoke(app, ["run", "examples/paper_quadruped.toml", "--set", f"ground.soil.law={law}",
+                                     "--out", str(tmp_path / law)])
+        assert r.exit_code == 2 and "paper_dampers = true" in r.output and "Traceback" not in r.output
+        ok = legsim.load_config("examples/paper_quadruped.toml", [f"ground.soil.law={law}", "ground.soil.paper_dampers=true"])
+        assert ok.ground.soil.normal_damping == 2e6
+    assert legsim.load_config("examples/paper_quadruped.toml", ["ground.soil.preset=clay"]).ground.soil.normal_damping == 0
+    assert legsim.load_config(None, ["ground.soil.law=rft"]).ground.soil.tangential_damping == 0
+
+
+@pytest.mark.parametrize("limit", ["[inf, inf]", "[-inf, -inf]", "[5, 5]", "[10, 0]"])
+def test_a_saturation_with_no_room_is_refused_not_a_crash(limit):
+    """MuJoCo's box solve aborts the process on bounds that are not low < high: refused first."""
+    for field in ("normal_limit", "tangential_limit"):
+        with pytest.raises(legsim.ConfigError, match=f"ground.soil.{field}"):
+            legsim.load_config(None, [f"ground.soil.{field}={limit}"])

@@ -311,10 +311,34 @@ class SoilLaw(_Section):
     rft_unloading: float = Field(5.0e7, gt=0, description="rft: elastic unloading/reloading slope below the "
                                                           "deepest sinkage, Pa/m (at least rft_zeta)")
 
+    paper_dampers: bool = Field(
+        False, description="hunt_crossley, bekker, rft: also apply the paper's dampers, normal_damping (B_y d^m) "
+                           "and, for bekker and rft, tangential_damping (B_x); off: they must be 0, so that a law "
+                           "switched on a file written for the paper's law does not carry its dampers silently")
+
+    @model_validator(mode="after")
+    def _dampers_of_their_law(self):
+        if self.law == "paper" or self.paper_dampers:
+            return self
+        extra = [("normal_damping", self.normal_damping)]
+        if self.law in ("bekker", "rft"):
+            extra.append(("tangential_damping", self.tangential_damping))
+        given = [f"{name} = {value:g}" for name, value in extra if value != 0.0]
+        if given:
+            raise ValueError(f"{' and '.join(given)} {'is' if len(given) == 1 else 'are'} the paper law's "
+                             f"damping, not the {self.law} law's: set {'it' if len(given) == 1 else 'them'} to 0, or paper_dampers = true to apply "
+                             f"{'it' if len(given) == 1 else 'them'} on top of the {self.law} law")
+        return self
+
     @field_validator("tangential_limit", "normal_limit")
     @classmethod
     def _limit(cls, v: Interval) -> Interval:
-        return _check_interval(v, "limit")
+        low, high = _check_interval(v, "limit")
+        # the contact's box solve needs low < high, and a bound that can be reached
+        if not low < high or low == math.inf or high == -math.inf:
+            raise ValueError(f"a saturation must be [low, high] with low < high, low < inf and high > -inf (the "
+                             f"force must have room between them), got {list(v)}")
+        return v
 
 
 

@@ -115,6 +115,9 @@ def _weights(reward) -> dict[str, float]:
         if reward not in REWARDS:
             raise ConfigError(f"reward {reward!r}: choose from {', '.join(REWARDS)}, or give a dict of weights")
         reward = REWARDS[reward]
+    bad = [k for k, v in reward.items() if not (isinstance(v, (int, float)) and math.isfinite(v))]
+    if bad:
+        raise ConfigError(f"reward weight {bad[0]!r} = {reward[bad[0]]!r}: weights must be finite numbers")
     unknown = sorted(set(reward) - set(_TERMS))
     if unknown:
         raise ConfigError(f"reward term {unknown[0]!r}: the terms are {', '.join(_TERMS)}")
@@ -173,6 +176,11 @@ class QuadrupedEnv(gymnasium.Env):
                  render_mode: str | None = None, normalize_actions: bool = True, residual_range: float = 0.3,
                  target_speed: float = 0.3):
         cfg = _config(config, overrides)
+        for name, value in (("control_interval", control_interval), ("episode_time", episode_time),
+                            ("reset_noise", reset_noise), ("residual_range", residual_range),
+                            ("target_speed", target_speed)):
+            if not (isinstance(value, (int, float)) and math.isfinite(value)):
+                raise ConfigError(f"{name} = {value!r}: must be a finite number")
         if action not in ("target", "torque", "residual"):
             raise ConfigError(f"action {action!r}: choose target (joint angles, rad), torque (N m) or residual "
                               "(rad, added to the configuration's gait)")
@@ -282,6 +290,10 @@ class QuadrupedEnv(gymnasium.Env):
             raise RuntimeError("the episode has ended: call reset()")
         robot, d, run = self.robot, self._data, self._run
         a = np.asarray(action, dtype=np.float64).reshape(self.action_space.shape)
+        if not np.isfinite(a).all():
+            bad = int(np.flatnonzero(~np.isfinite(a))[0])
+            raise ValueError(f"the action is not finite: {a[bad]} for joint {self.joint_names[bad]} (entry {bad}); "
+                             "an action must be finite numbers (a policy that outputs NaN has diverged)")
         clipped = bool(((a < self.action_space.low) | (a > self.action_space.high)).any())
         a = np.clip(a, self.action_space.low, self.action_space.high)
         if self.normalized:
