@@ -128,3 +128,41 @@ def test_video_sizes_are_checked(tmp_path):
     r = CliRunner().invoke(app, ["video", str(tmp_path), "--width", "0"])
     assert r.exit_code == 2 and "--width" in r.output
 
+
+
+def test_input_files_are_regular_files_of_bounded_size(tmp_path):
+    """A device, a FIFO or a huge file given as a configuration, robot or height field: a message at
+    once (exit 2), never a read without end or a block."""
+    import os
+
+    from typer.testing import CliRunner
+
+    from legsim.cli import app
+
+    fifo = tmp_path / "pipe.toml"
+    os.mkfifo(fifo)
+    for path, message in (("/dev/zero", "is not a regular file"), (str(fifo), "is not a regular file")):
+        r = CliRunner().invoke(app, ["run", path, "--out", str(tmp_path / "out")])
+        assert r.exit_code == 2 and message in r.output and "Traceback" not in r.output
+    big = tmp_path / "big.toml"
+    with big.open("wb") as f:
+        f.truncate(5 * 2**20)  # (sparse: no disk used)
+    r = CliRunner().invoke(app, ["run", str(big), "--out", str(tmp_path / "out")])
+    assert r.exit_code == 2 and "more than the 4 MiB legsim reads" in r.output
+    deep = tmp_path / "deep.toml"
+    deep.write_text("x = " + "[" * 100000 + "]" * 100000 + "\n")
+    r = CliRunner().invoke(app, ["run", str(deep), "--out", str(tmp_path / "out")])
+    assert r.exit_code == 2 and "Traceback" not in r.output
+    with pytest.raises(legsim.ModelError, match="robot.file: .* is not a regular file"):
+        legsim.build_model(legsim.load_config("examples/mjcf_quadruped.toml", [f"robot.file='{fifo}'"]))
+
+
+def test_a_height_field_too_large_is_refused_from_its_header(tmp_path):
+    import numpy as np
+
+    big = tmp_path / "big.npy"
+    arr = np.lib.format.open_memmap(big, mode="w+", dtype=np.float32, shape=(3000, 3000))  # 9e6 nodes
+    del arr
+    cfg = legsim.load_config(None, ["ground.terrain.type=heightfield", f"ground.terrain.file='{big}'"])
+    with pytest.raises(legsim.ConfigError, match=r"\(3000, 3000\) heights, more than 4e\+06"):
+        legsim.build_model(cfg)

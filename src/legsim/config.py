@@ -936,14 +936,21 @@ def load_config(
         defaults["ground"]["soil"].pop(key)
     base = Path.cwd()
     if path is not None:
+        from legsim.inputs import CONFIG_BYTES, check_input_file
+
         p = Path(path)
         source = str(p)
+        if not p.exists():
+            raise ConfigError(f"configuration file not found: {p}")
+        if p.is_dir():
+            raise ConfigError(f"{p} is a directory; give a TOML configuration file")
+        check_input_file(p, "the configuration", CONFIG_BYTES, ConfigError)
         try:
             data = tomllib.loads(p.read_text(encoding="utf-8"))
         except FileNotFoundError:
             raise ConfigError(f"configuration file not found: {p}") from None
-        except IsADirectoryError:
-            raise ConfigError(f"{p} is a directory; give a TOML configuration file") from None
+        except RecursionError:
+            raise ConfigError(f"{p}: its tables or arrays are nested too deeply to be a configuration") from None
         except UnicodeDecodeError:
             raise ConfigError(f"{p}: not a text file (not UTF-8); give a TOML configuration file") from None
         except OSError as e:

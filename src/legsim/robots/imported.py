@@ -91,9 +91,12 @@ def _fail(path: Path, what: str) -> ModelError:
 
 
 def _parse(path: Path, source: str) -> mujoco.MjSpec:
-    if not path.is_file():
+    from legsim.inputs import ROBOT_BYTES, check_input_file
+
+    if not path.exists():
         raise ModelError(f"robot.file: {path} does not exist; give the path of the robot's {source.upper()} file "
                          "(relative to the configuration's directory)")
+    check_input_file(path, "robot.file", ROBOT_BYTES, ModelError)
     text = path.read_text(encoding="utf-8", errors="replace").lstrip()
     root = "<robot" if source == "urdf" else "<mujoco"
     if root not in text[:4096]:

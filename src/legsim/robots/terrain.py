@@ -270,18 +270,28 @@ def heights_from_file(path: Path, height_scale: float) -> np.ndarray:
     Raises:
         ConfigError: a missing or unreadable file, fewer than 2 x 2 values, non-finite heights.
     """
+    from legsim.inputs import HEIGHTFIELD_BYTES, check_input_file
+
     where = f"ground.terrain.file = {str(path)!r}"
-    if not path.is_file():
+    if not path.exists():
         raise ConfigError(f"{where}: no such file (paths are relative to the config file's directory)")
+    check_input_file(path, where, HEIGHTFIELD_BYTES, ConfigError)
     suffix = path.suffix.lower()
+
+    def bounded(shape) -> None:  # (checked from the file's header, before its values are read)
+        if int(np.prod(shape)) > MAX_NODES:
+            raise ConfigError(f"{where}: {tuple(shape)} heights, more than {MAX_NODES:.0e}; resample it coarser")
+
     try:
         if suffix == ".png":
             from PIL import Image
 
             with Image.open(path) as im:
+                bounded(im.size)
                 grey = np.asarray(im.convert("I;16") if im.mode == "I;16" else im.convert("L"), dtype=float)
             data = np.flipud(grey / (65535.0 if grey.max() > 255 else 255.0))
         elif suffix == ".npy":
+            bounded(np.load(path, mmap_mode="r", allow_pickle=False).shape)
             data = np.load(path, allow_pickle=False)
         elif suffix == ".csv":
             data = np.loadtxt(path, delimiter=",", ndmin=2)
