@@ -1,6 +1,7 @@
 """Files you can trust: a run directory holds one run, written whole or not at all."""
 
 import errno
+import re
 import json
 
 import numpy as np
@@ -85,6 +86,40 @@ def test_damaged_results_are_a_message_not_a_traceback(tmp_path, damage):
         legsim.Result.load(out)
     r = CliRunner().invoke(app, ["metrics", str(out)])
     assert r.exit_code == 2 and "Traceback" not in r.output and "rerun `legsim run" in r.output
+
+
+@pytest.mark.parametrize("damage, message", [
+    ("short", "base_pos has shape (5, 3), expected"),
+    ("robot", "the signals have 4 legs, config.toml's robot 6"),
+    ("nan", "com_pos has non-finite values in a run whose status is ok"),
+    ("states", "recorded states for"),
+])
+def test_read_back_commands_check_the_files_agree(tmp_path, damage, message):
+    """plot, metrics, report and video read a run back: files that do not agree (a signal cut short, a
+    config of another robot, NaN in a completed run, states missing) are exit 2 naming what, not a
+    silently wrong figure."""
+    import numpy as np
+
+    out = tmp_path / "run"
+    assert run(out).exit_code == 0
+    r = legsim.Result.load(out)
+    if damage == "short":
+        r.signals["base_pos"] = r.signals["base_pos"][:5]
+    elif damage == "robot":
+        (out / "config.toml").write_text((out / "config.toml").read_text().replace("n_legs = 4", "n_legs = 6")
+                                         .replace('layout = "grid"', 'layout = "chain"'))
+    elif damage == "nan":
+        r.signals["com_pos"] = r.signals["com_pos"].copy()
+        r.signals["com_pos"][3, 0] = np.nan
+    else:
+        r.state = r.state[:-2]
+    if damage != "robot":
+        r.save(out)
+    with pytest.raises(legsim.OutputError, match=re.escape(message)):
+        legsim.Result.load(out)
+    for command in ("metrics", "plot"):
+        res = CliRunner().invoke(app, [command, str(out)])
+        assert res.exit_code == 2 and message in res.output and "Traceback" not in res.output
 
 
 def test_tune_and_inverse_check_their_output_before_running(tmp_path, monkeypatch):

@@ -520,3 +520,24 @@ def test_a_spawned_process_knows_it_is_one():
     assert not in_spawned_process()
     with ProcessPoolExecutor(1, mp_context=mp.get_context("spawn")) as pool:
         assert pool.submit(in_spawned_process).result(timeout=120)
+
+
+def test_a_study_directory_is_locked_while_a_study_runs(tmp_path):
+    """A second sweep (or optimisation) into a directory a study is running in is refused at once,
+    naming the process, instead of running every point twice."""
+    import os
+
+    from legsim.rundir import study_lock
+
+    out = tmp_path / "study"
+    with study_lock(out):
+        r = CliRunner().invoke(app, ["sweep", "examples/paper_quadruped.toml", "--param",
+                                     "robot.body.spine.stiffness=1000,2000", "--set", "simulation.duration=0.05",
+                                     "--out", str(out)])
+        assert r.exit_code == 2, r.output
+        assert f"another legsim study is running in this directory now (process {os.getpid()})" in r.output
+        assert not (out / "rows.jsonl").exists()
+    r = CliRunner().invoke(app, ["sweep", "examples/paper_quadruped.toml", "--param",
+                                 "robot.body.spine.stiffness=1000,2000", "--set", "simulation.duration=0.05",
+                                 "--workers", "1", "--out", str(out)])
+    assert r.exit_code == 0, r.output  # released: the study runs

@@ -224,7 +224,47 @@ class Result:
             full = np.zeros((state.shape[0], int(size)))
             full[:, columns] = state
             state = full
-        return cls(arrays, joint_names, spine_names, summary, config_toml, state)
+        result = cls(arrays, joint_names, spine_names, summary, config_toml, state)
+        problem = result.inconsistency()
+        if problem:
+            raise OutputError(f"{d}: the result files do not agree ({problem}); they were not written together by "
+                              f"one legsim run: rerun `legsim run CONFIG --out {d}`")
+        return result
+
+    def inconsistency(self) -> str | None:
+        """What makes this result's files disagree, or None: every signal's shape against the sample
+        times, the joint and leg counts and :data:`SIGNALS`; the states' rows; the configuration's legs;
+        finite values in a run that completed (ok or fell)."""
+        sig = self.signals
+        if "time" not in sig or sig["time"].ndim != 1:
+            return "no 1-D time signal"
+        n = sig["time"].shape[0]
+        legs = sig["foot_pos"].shape[1] if "foot_pos" in sig and sig["foot_pos"].ndim == 3 else None
+        sizes = {"n": n, "J": len(self.joint_names), "S": len(self.spine_names), "L": legs}
+        for name, a in sig.items():
+            spec = SIGNALS.get(name)
+            if spec is None:
+                continue
+            want = [sizes.get(x) if isinstance(x, str) else x for x in spec.dims]  # (None: not known)
+            if a.ndim != len(want) or any(w is not None and a.shape[i] != w for i, w in enumerate(want)):
+                shown = tuple("?" if w is None else w for w in want)
+                return f"{name} has shape {a.shape}, expected {shown} for {n} samples"
+        if self.state is not None and self.state.shape[0] != n:
+            return f"{self.state.shape[0]} recorded states for {n} sample times"
+        try:
+            cfg = self.config()
+        except Exception as e:  # (a damaged config.toml)
+            return f"config.toml does not load: {e}"
+        if legs is not None and cfg.robot.legs.n_legs != legs:
+            return f"the signals have {legs} legs, config.toml's robot {cfg.robot.legs.n_legs}"
+        if len(self.joint_names) != cfg.robot.legs.n_legs * cfg.robot.legs.dof:
+            return (f"{len(self.joint_names)} joints, config.toml's robot {cfg.robot.legs.n_legs} legs of "
+                    f"{cfg.robot.legs.dof} joints")
+        if str(self.summary.get("status")) in ("ok", "fell"):
+            for name, a in sig.items():
+                if a.dtype.kind == "f" and not np.isfinite(a).all():
+                    return f"{name} has non-finite values in a run whose status is {self.summary.get('status')}"
+        return None
 
 
 def format_value(v) -> str:

@@ -23,7 +23,7 @@ from pathlib import Path
 from legsim.errors import OutputError
 
 __all__ = ["RunDirectory", "RUN_FILES", "RUN_SUFFIXES", "check_writable", "check_output_file", "check_directory",
-           "atomic_path", "write_atomic"]
+           "atomic_path", "write_atomic", "lock_file", "study_lock"]
 
 #: what a legsim run directory may hold
 RUN_FILES = {"result.npz", "summary.json", "config.toml", "video.mp4", "report.html", "plots", "inverse.npz",
@@ -79,6 +79,50 @@ def write_atomic(path: Path, write, mode: str = "w") -> None:
             write(f)
 
 
+def lock_file(path: Path, busy: str):
+    """An exclusive advisory lock on ``path`` (created; its parent too), held until the returned file
+    is closed (None where the platform has no locks); raise :class:`OutputError` with ``busy`` at once
+    if another process holds it."""
+    try:
+        import fcntl
+    except ImportError:  # (no advisory locks on this platform)
+        return None
+    path.parent.mkdir(parents=True, exist_ok=True)
+    try:
+        lock = open(path, "a+")
+    except OSError as e:
+        raise OutputError(f"{busy.split(':')[0]}: cannot create the lock {path}: {e.strerror or e}") from None
+    try:
+        fcntl.flock(lock, fcntl.LOCK_EX | fcntl.LOCK_NB)
+    except OSError:
+        lock.close()
+        raise OutputError(busy) from None
+    lock.seek(0)
+    lock.truncate()
+    lock.write(f"{os.getpid()}\n")  # (who holds it, for the message a second process gets)
+    lock.flush()
+    return lock
+
+
+@contextlib.contextmanager
+def study_lock(directory: Path):
+    """Hold a study directory's lock (``DIR/.legsim.lock``) for the block: a second sweep or optimisation
+    into it fails at once, naming the process that holds it."""
+    path = Path(directory) / ".legsim.lock"
+    holder = ""
+    try:
+        holder = path.read_text().strip()
+    except OSError:
+        pass
+    lock = lock_file(path, f"--out {directory}: another legsim study is running in this directory now"
+                           + (f" (process {holder})" if holder else "") + "; wait for it or choose another --out")
+    try:
+        yield
+    finally:
+        if lock is not None:
+            lock.close()
+
+
 def _run_file(entry: Path) -> bool:
     return (entry.name in RUN_FILES or entry.suffix.lower() in RUN_SUFFIXES) or entry.name.startswith(".")
 
@@ -103,20 +147,10 @@ class RunDirectory:
 
     def __enter__(self) -> "RunDirectory":
         self.check()
-        try:
-            import fcntl
-        except ImportError:  # (no advisory locks on this platform)
-            return self
         parent = self.path.parent if str(self.path.parent) else Path(".")
-        parent.mkdir(parents=True, exist_ok=True)
-        lock = open(parent / f".{self.path.name}.lock", "w")
-        try:
-            fcntl.flock(lock, fcntl.LOCK_EX | fcntl.LOCK_NB)
-        except OSError:
-            lock.close()
-            raise OutputError(f"--out {self.path}: another legsim process is writing this directory now; "
-                              "wait for it or choose another --out") from None
-        self._lock = lock
+        self._lock = lock_file(parent / f".{self.path.name}.lock",
+                               f"--out {self.path}: another legsim process is writing this directory now; "
+                               "wait for it or choose another --out")
         return self
 
     def __exit__(self, *exc) -> None:

@@ -27,7 +27,7 @@ from pathlib import Path
 
 from legsim.errors import ConfigError, LegsimError
 from legsim.result import Status
-from legsim.rundir import check_directory
+from legsim.rundir import check_directory, study_lock
 
 __all__ = ["Objective", "Constraint", "Scenario", "parse_objective", "parse_constraint", "parse_scenario", "run_scenarios",
            "metric_names", "optimize"]
@@ -227,6 +227,19 @@ def _sampler(name: str, seed: int):
 def optimize(config, params, objective: Objective, constraints=(), trials: int = 50, out: str | Path = "out/opt",
              storage: str | None = None, study_name: str = "legsim", sampler: str = "tpe", seed: int = 0,
              executor=None, progress=None, scenarios=()):
+    """Run (or resume) an Optuna study; write the best configuration and a history plot. The
+    directory is locked while it runs: a second study into it is refused at once
+    (:func:`legsim.rundir.study_lock`); see :func:`_optimize` for the arguments."""
+    out = Path(out)
+    check_directory(out)
+    with study_lock(out):
+        return _optimize(config, params, objective, constraints, trials, out, storage, study_name, sampler, seed,
+                         executor, progress, scenarios)
+
+
+def _optimize(config, params, objective: Objective, constraints=(), trials: int = 50, out: str | Path = "out/opt",
+              storage: str | None = None, study_name: str = "legsim", sampler: str = "tpe", seed: int = 0,
+              executor=None, progress=None, scenarios=()):
     """Run (or resume) an Optuna study; write the best configuration and a history plot.
 
     Args:

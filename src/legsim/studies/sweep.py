@@ -37,7 +37,7 @@ import numpy as np
 
 from legsim.errors import ConfigError, LegsimError
 from legsim.result import Status
-from legsim.rundir import check_directory
+from legsim.rundir import check_directory, study_lock
 
 #: the most points a study may have (each is a run and a row)
 MAX_POINTS = 100_000
@@ -499,16 +499,27 @@ def run_sweep(config, params: list[Param], out: str | Path, method: str = "grid"
         threads: simulations a worker runs at once within a batch.
         overwrite: replace a different study found in ``out`` (else it is refused; the
             same study resumes).
+
+    Raises:
+        OutputError: ``out`` cannot be written, or another study is running in it now.
     """
+    out = Path(out)
+    check_directory(out)
+    with study_lock(out):  # a second sweep into the same directory is refused at once
+        return _run_sweep(config, params, out, method, samples, seed, executor, save_runs, progress, batch,
+                          threads, overwrite)
+
+
+def _run_sweep(config, params, out, method, samples, seed, executor, save_runs, progress, batch, threads,
+               overwrite):
+    """:func:`run_sweep` with its directory's lock held."""
     from legsim.config import config_to_toml
     from legsim.studies.executors import make_executor
 
     params = resolve_params(params)
     points = sample_points(params, method, samples, seed)
-    out = Path(out)
     base = config_to_toml(config)
     definition = {"params": [p.text for p in params], "method": method, "samples": samples, "seed": seed}
-    check_directory(out)
     _claim(out, base, definition, overwrite)
     out.mkdir(parents=True, exist_ok=True)
     (out / "base_config.toml").write_text(base)
