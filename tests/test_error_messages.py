@@ -166,3 +166,23 @@ def test_a_height_field_too_large_is_refused_from_its_header(tmp_path):
     cfg = legsim.load_config(None, ["ground.terrain.type=heightfield", f"ground.terrain.file='{big}'"])
     with pytest.raises(legsim.ConfigError, match=r"\(3000, 3000\) heights, more than 4e\+06"):
         legsim.build_model(cfg)
+
+
+@pytest.mark.parametrize("overrides, message", [
+    (["simulation.record_interval=1e300"], "record_interval (1e+300 s) must not exceed duration"),
+    (["ground.terrain.type=rough", "ground.terrain.resolution=100"], "gives fewer than 3 grid nodes"),
+    (["robot.body.density=1e300"], "robot.body.density"),
+    (["robot.legs.density=1e300"], "robot.legs.density"),
+])
+def test_values_the_kernels_cannot_take_are_refused_not_a_traceback(tmp_path, overrides, message):
+    sets = [a for o in overrides for a in ("--set", o)]
+    r = CliRunner().invoke(app, ["run", "examples/paper_quadruped.toml", *sets, "--out", str(tmp_path / "o")])
+    assert r.exit_code == 2 and message in r.output and "Traceback" not in r.output
+
+
+def test_a_bad_scheduler_address_is_a_message(tmp_path):
+    r = CliRunner().invoke(app, ["sweep", "examples/paper_quadruped.toml", "--param",
+                                 "robot.body.spine.stiffness=1000,2000", "--scheduler", "bogus", "--out",
+                                 str(tmp_path / "s")])
+    assert r.exit_code == 2 and "--scheduler 'bogus': not a Dask scheduler address" in r.output
+    assert "Traceback" not in r.output

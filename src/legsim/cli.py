@@ -82,7 +82,7 @@ def run(
     s = result.summary
     typer.echo(
         f"{cfg.name}: {s['status']} after {s['duration_s']:.2f} s simulated "
-        f"({s['wall_time_s']:.2f} s wall, {s['real_time_factor']:.1f}x real time)"
+        f"({s['wall_time_s']:.2f} s wall, {s['real_time_factor']:.2g}x real time)"
     )
     typer.echo(
         f"  distance {s['distance_m']:.3f} m, mean speed {s['mean_forward_speed_mps']:.3f} m/s, "

@@ -84,7 +84,7 @@ class BodyConfig(_Section):
     block_size: tuple[float, float, float] = Field(
         (0.3, 0.2, 0.15), description="block depth (x), width (y), height (z), m"
     )
-    density: float = Field(1000.0, gt=0, description="block density, kg/m^3")
+    density: float = Field(1000.0, gt=0, le=1e5, description="block density, kg/m^3 (at most 1e5: osmium is 2.3e4)")
     spine: SpineConfig = SpineConfig()
 
     @field_validator("block_size")
@@ -104,7 +104,7 @@ class LegsConfig(_Section):
     radius: float = Field(0.02, gt=0, description="segment radius, m")
     foot_radius: float = Field(0.02, gt=0, description="radius of the foot's contact plate (the Bekker law's "
                                                          "plate b and area pi b^2), m")
-    density: float = Field(2800.0, gt=0, description="segment density, kg/m^3")
+    density: float = Field(2800.0, gt=0, le=1e5, description="segment density, kg/m^3 (at most 1e5)")
     knee: Literal["forward", "backward"] = Field(
         "forward", description="which way the knee points when the leg bends"
     )
@@ -427,6 +427,9 @@ class TerrainConfig(_Section):
     def _file_given(self):
         if self.type == "heightfield" and not self.file:
             raise ValueError("type = 'heightfield' needs file = 'heights.png' (or .npy, .csv)")
+        if self.type == "rough" and min(self.size) < 2 * self.resolution:
+            raise ValueError(f"rough: resolution = {self.resolution:g} m gives fewer than 3 grid nodes across the "
+                             f"size {list(self.size)} m; use a resolution at most {min(self.size) / 2:g} m")
         return self
 
 
@@ -749,6 +752,9 @@ class SimulationConfig(_Section):
 
     @model_validator(mode="after")
     def _rates_divide(self) -> "SimulationConfig":
+        if self.record_interval > self.duration * (1 + 1e-9):
+            raise ValueError(f"record_interval ({self.record_interval:g} s) must not exceed duration "
+                             f"({self.duration:g} s): a run records at least one interval")
         ratio = self.record_interval / self.timestep
         if ratio < 1 - 1e-9 or abs(ratio - round(ratio)) > 1e-6:
             raise ValueError(

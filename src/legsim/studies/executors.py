@@ -106,6 +106,9 @@ class DaskExecutor(_Executor):
 
         try:
             self._client = Client(address, timeout=5)
+        except ValueError as e:  # (not an address at all)
+            raise LegsimError(f"--scheduler {address!r}: not a Dask scheduler address ({e}); give one such as "
+                              "tcp://10.0.0.5:8786") from None
         except OSError as e:
             raise LegsimError(
                 f"cannot reach the Dask scheduler at {address}: {e}; start one with `dask scheduler` and "
