@@ -5,7 +5,7 @@ VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 
-.PHONY: setup demo test bench validate clean
+.PHONY: setup demo test lint bench validate clean
 
 setup: $(STAMP)
 
@@ -30,6 +30,9 @@ demo: setup
 
 test: setup
 	$(BIN)/python -m pytest -q
+
+lint: setup
+	$(BIN)/ruff check src tests benchmarks examples
 
 # every script in benchmarks/, each printing name=value lines (the timed ones first, on a quiet machine)
 BENCHMARKS := step_cost contact_cost gym_throughput sweep_throughput video convergence resolution_sweep \

@@ -62,7 +62,7 @@ def best_ns(fn, *args) -> float:
 
 
 def main() -> None:
-    print("load: %.2f %.2f %.2f (1, 5, 15 min) before the run" % os.getloadavg())
+    print("load: {:.2f} {:.2f} {:.2f} (1, 5, 15 min) before the run".format(*os.getloadavg()))
     cfg = legsim.load_config(ROOT / "examples" / "paper_quadruped.toml", ["simulation.progress=false"])
     soil = legsim.Simulation(cfg).soil
     length = np.tile([0.0, 0.0, -1e-4], N_FEET)

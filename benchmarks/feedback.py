@@ -45,7 +45,7 @@ def mean_pitch_deg(result, after: float = 2.0) -> float:
 
 
 def main() -> None:
-    print("load: %.2f %.2f %.2f (1, 5, 15 min) before the run" % os.getloadavg())
+    print("load: {:.2f} {:.2f} {:.2f} (1, 5, 15 min) before the run".format(*os.getloadavg()))
     for name, (example, over) in EXAMPLES.items():
         for mode, extra in MODES.items():
             cfg = legsim.load_config(ROOT / "examples" / f"{example}.toml",

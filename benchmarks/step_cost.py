@@ -164,7 +164,7 @@ def gym_cost(seconds: float, rounds: int) -> float:
 
 
 def main() -> None:
-    print("load: %.2f %.2f %.2f (1, 5, 15 min) before the run" % os.getloadavg())
+    print("load: {:.2f} {:.2f} {:.2f} (1, 5, 15 min) before the run".format(*os.getloadavg()))
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--rounds", type=int, default=5)
     args = parser.parse_args()

@@ -37,7 +37,7 @@ VARIANTS = {
 
 
 def main() -> None:
-    print("load: %.2f %.2f %.2f (1, 5, 15 min) before the run" % os.getloadavg())
+    print("load: {:.2f} {:.2f} {:.2f} (1, 5, 15 min) before the run".format(*os.getloadavg()))
     for name, over in VARIANTS.items():
         cfg = legsim.load_config(ROOT / "examples" / "paper_quadruped.toml", ["simulation.progress=false", *over])
         r = legsim.simulate(cfg)

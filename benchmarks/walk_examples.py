@@ -28,7 +28,7 @@ OPEN = ["control.feedback.posture.enabled=false", "control.feedback.reflex.enabl
 
 
 def main() -> None:
-    print("load: %.2f %.2f %.2f (1, 5, 15 min) before the run" % os.getloadavg())
+    print("load: {:.2f} {:.2f} {:.2f} (1, 5, 15 min) before the run".format(*os.getloadavg()))
     for name, target in TARGETS.items():
         for mode, extra in (("closed", []), ("open", OPEN)):
             cfg = legsim.load_config(ROOT / "examples" / f"{name}.toml", ["simulation.progress=false", *extra])

@@ -47,7 +47,7 @@ def run(example: str, over: list[str]) -> dict:
 
 
 def main() -> None:
-    print("load: %.2f %.2f %.2f (1, 5, 15 min) before the run" % os.getloadavg())
+    print("load: {:.2f} {:.2f} {:.2f} (1, 5, 15 min) before the run".format(*os.getloadavg()))
     for mode in ("preset", "cpg_open"):
         for sweep, (example, terrain, field, values) in SWEEPS.items():
             largest, broken = "none", False

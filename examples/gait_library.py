@@ -16,7 +16,6 @@ from pathlib import Path
 import legsim
 from legsim.gaits.cpg import DEFAULT_DUTY, phase_offsets
 
-
 QUADRUPED = ("walk", "trot", "pace", "bound", "gallop")
 MORE_LEGS = [(n, p) for n in (6, 8) for p in ("tripod", "wave", "ripple")]
 SOILS = {"paper": [], "Coulomb 0.5": ["ground.soil.friction=0.5"]}

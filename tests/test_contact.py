@@ -13,8 +13,8 @@ import pytest
 from typer.testing import CliRunner
 
 import legsim
-from legsim.cli import app
 import legsim.physics.contact
+from legsim.cli import app
 from legsim.physics.contact import MAX_ITERATIONS, SoilContact, box_qp
 from legsim.physics.soil import SoilParams, coulomb_bound, step_force, touchdown_point
 
@@ -261,7 +261,7 @@ def push_block(p: SoilParams, mass: float, push: float, seconds: float, h: float
     soil = SoilContact(m, d, 0, 1, p, position_weight=1.0, implicit=True)
     saved = np.zeros(mujoco.mj_stateSize(m, STATE))
     t, x, f, slip = [], [], [], []
-    for k in range(int(seconds / h)):
+    for _ in range(int(seconds / h)):
         mujoco.mj_step1(m, d)
         soil.begin()
         d.qfrc_applied[0] = push if d.time >= 0.1 else 0.0

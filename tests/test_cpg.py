@@ -144,7 +144,7 @@ def test_scalar_stepper_matches_the_reference_equations(make_config):
     rng = np.random.default_rng(1)
     for _ in range(500):
         contact = rng.random(4) < 0.5
-        drive = lambda zz: feedback_drive(zz, contact, osc, 50.0, 0.5)  # noqa: E731
+        drive = lambda zz, contact=contact: feedback_drive(zz, contact, osc, 50.0, 0.5)  # noqa: E731
         k1 = hopf_rhs(z, osc, drive(z))
         k2 = hopf_rhs(z + 1e-3 * k1, osc, drive(z + 1e-3 * k1))
         z = z + 0.5e-3 * (k1 + k2)

@@ -11,7 +11,6 @@ from legsim.cli import app
 from legsim.gait_presets import PATTERN_PRESETS
 from legsim.gaits.cpg import DEFAULT_DUTY, cpg_gait, phase_offsets
 
-
 PATTERNS = ("walk", "trot", "pace", "bound", "gallop")
 SOILS = {"paper": [], "coulomb": ["ground.soil.friction=0.5"]}
 
@@ -236,8 +235,9 @@ def test_offline_references_out_of_reach_fall_back_to_the_stepper(make_config):
 def test_the_resolved_configuration_holds_the_commanded_duty_factor(tmp_path):
     """Left out, the duty factor is the pattern's, written in the run's config.toml; a pattern set
     with --set or --param takes its own; a schedule entry keeps gait.cpg's if given, else its pattern's."""
-    from legsim.config import apply_overrides, config_to_toml
     import tomllib
+
+    from legsim.config import apply_overrides, config_to_toml
 
     cfg = legsim.load_config("examples/cpg_walk_trot.toml", ["simulation.progress=false"])
     assert cfg.gait.cpg.duty_factor == DEFAULT_DUTY["walk"] and cfg.gait.cpg.schedule[0].duty_factor == DEFAULT_DUTY["trot"]

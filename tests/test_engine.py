@@ -1,11 +1,12 @@
 """The run core steps what the two step loops stepped before it, and records what acted during the run."""
 
+from pathlib import Path
+
 import numpy as np
 import pytest
+from core_cases import CASES, SUMMARY_KEYS, run_case
 
 import legsim
-from core_cases import CASES, SUMMARY_KEYS, run_case
-from pathlib import Path
 
 REFERENCE = Path(__file__).parent / "data" / "core_reference"
 
@@ -36,7 +37,7 @@ def test_the_saved_state_drops_its_zero_columns_and_loads_whole(make_config, tmp
     r = legsim.simulate(make_config("simulation.duration=0.2"))
     r.save(tmp_path)
     with np.load(tmp_path / "result.npz") as z:
-        stored, columns = z["state"], z["state_columns"]
+        stored = z["state"]
     assert stored.shape[1] < r.state.shape[1] and np.all(np.any(stored != 0, axis=0))
     back = legsim.Result.load(tmp_path)
     assert np.array_equal(back.state, r.state)

@@ -2,12 +2,11 @@
 
 import numpy as np
 import pytest
+from conftest import requires_rendering
 from typer.testing import CliRunner
 
 import legsim
 from legsim.cli import app
-
-from conftest import requires_rendering
 
 
 def test_gait_table_errors(tmp_path):

@@ -11,8 +11,20 @@ import pytest
 
 import legsim
 from legsim.errors import ConfigError
-from legsim.physics.feedback import (D_HEIGHT, D_TILT, FILTER, G_HEIGHT, G_TILT, GAINS, I_HEIGHT, I_TILT,
-                                     MAX_EXTENSION, extend_leg, filter_weight, posture_extension)
+from legsim.physics.feedback import (
+    D_HEIGHT,
+    D_TILT,
+    FILTER,
+    G_HEIGHT,
+    G_TILT,
+    GAINS,
+    I_HEIGHT,
+    I_TILT,
+    MAX_EXTENSION,
+    extend_leg,
+    filter_weight,
+    posture_extension,
+)
 from legsim.robots.kinematics import LegGeometry, forward
 
 SLOPE = ["ground.terrain.type='slope'", "ground.terrain.slope_deg=10"]
@@ -138,10 +150,10 @@ def test_an_imported_robot_is_refused_with_the_field(make_config):
 def test_a_posture_run_shows_the_law_and_the_momentum_balance_in_its_files(tmp_path):
     """Through the CLI, on flat ground: from the saved files alone every step's soil force is
     equations (1)-(2) and the impulses close the centre of mass's momentum with the term on."""
+    from test_contact import assert_the_files_show_the_law, momentum_residual
     from typer.testing import CliRunner
 
     from legsim.cli import app
-    from test_contact import assert_the_files_show_the_law, momentum_residual
 
     out = tmp_path / "run"
     res = CliRunner().invoke(app, ["run", "examples/paper_quadruped.toml", "--out", str(out), "--set", POSTURE,

@@ -1,8 +1,8 @@
 """Files you can trust: a run directory holds one run, written whole or not at all."""
 
 import errno
-import re
 import json
+import re
 
 import numpy as np
 import pytest
@@ -98,7 +98,6 @@ def test_read_back_commands_check_the_files_agree(tmp_path, damage, message):
     """plot, metrics, report and video read a run back: files that do not agree (a signal cut short, a
     config of another robot, NaN in a completed run, states missing) are exit 2 naming what, not a
     silently wrong figure."""
-    import numpy as np
 
     out = tmp_path / "run"
     assert run(out).exit_code == 0

@@ -7,12 +7,12 @@ from pathlib import Path
 import gymnasium
 import numpy as np
 import pytest
+from conftest import requires_rendering
 from gymnasium.utils.env_checker import check_env
 
 import legsim
 import legsim.gym
 from legsim.gym import ENV_ID, QuadrupedEnv
-from conftest import requires_rendering
 
 ROOT = Path(__file__).resolve().parents[1]
 MJCF = ROOT / "examples" / "mjcf_quadruped.toml"

@@ -3,19 +3,18 @@ file's servos, legs of other forms (numeric inverse kinematics) and everything d
 
 from __future__ import annotations
 
-import math
 from pathlib import Path
 
 import mujoco
 import numpy as np
 import pytest
+from conftest import requires_rendering
 from typer.testing import CliRunner
 
 import legsim
 from legsim.cli import app
 from legsim.robots.kinematics import LegGeometry, forward_3d, inverse_3d
 from legsim.robots.numeric_legs import NumericLegs
-from conftest import requires_rendering
 
 ROOT = Path(__file__).resolve().parents[1]
 MJCF = ROOT / "examples" / "mjcf_quadruped.toml"

@@ -12,9 +12,27 @@ import legsim
 from legsim.errors import ConfigError
 from legsim.gaits.registry import make_gait
 from legsim.physics.feedback import move_foot
-from legsim.physics.reflex import (EARLY, LATE, MAX_REACH, NO_EVENT, REACH_RATE, REFLEX_COLUMNS, REFLEX_GAINS,
-                                   RELAX_RATE, RF_BACK, RF_EVENT, RF_LIFT, RF_TOUCHED, STUMBLE, STUMBLE_BACK,
-                                   STUMBLE_LIFT, STUMBLE_TIME, planned_height, reflex_extension, reflex_leg)
+from legsim.physics.reflex import (
+    EARLY,
+    LATE,
+    MAX_REACH,
+    NO_EVENT,
+    REACH_RATE,
+    REFLEX_COLUMNS,
+    REFLEX_GAINS,
+    RELAX_RATE,
+    RF_BACK,
+    RF_EVENT,
+    RF_LIFT,
+    RF_TOUCHED,
+    STUMBLE,
+    STUMBLE_BACK,
+    STUMBLE_LIFT,
+    STUMBLE_TIME,
+    planned_height,
+    reflex_extension,
+    reflex_leg,
+)
 from legsim.robots.kinematics import LegGeometry, forward, leg_joint_names
 
 REFLEX = "control.feedback.reflex.enabled=true"

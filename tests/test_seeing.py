@@ -9,13 +9,12 @@ import sys
 import imageio.v2 as imageio
 import numpy as np
 import pytest
+from conftest import requires_chromium, requires_rendering, requires_xvfb
 from typer.testing import CliRunner
 
 import legsim
 from legsim.cli import app
 from legsim.seeing.video import footprints, frame_times, write_video
-
-from conftest import requires_chromium, requires_rendering, requires_xvfb
 
 CHROMIUM = shutil.which("chromium") or "/usr/bin/chromium"
 

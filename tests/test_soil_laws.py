@@ -9,8 +9,17 @@ import pytest
 
 import legsim
 from legsim.physics.contact import soil_row
-from legsim.physics.soil import (SoilParams, bekker_normal, bekker_pressure, hunt_crossley_alpha, hunt_crossley_normal,
-                                 janosi_shear, step_force, step_force_kernel, unloading_stiffness)
+from legsim.physics.soil import (
+    SoilParams,
+    bekker_normal,
+    bekker_pressure,
+    hunt_crossley_alpha,
+    hunt_crossley_normal,
+    janosi_shear,
+    step_force,
+    step_force_kernel,
+    unloading_stiffness,
+)
 from legsim.soils import BEKKER, LAW_PRESETS, SOIL_PRESETS
 
 
@@ -132,8 +141,9 @@ def test_nonlinear_laws_act_exactly_in_the_engine(law):
     s = r.summary
     assert s["status"] == "ok" and s["contact_unresolved_steps"] == 0 and s["contact_unresolved_impulse_Ns"] == 0.0
     p = SoilParams.from_config(cfg.ground.soil, cfg.robot.legs.foot_radius)
-    from test_terrain import recompute_law_per_foot
     from types import SimpleNamespace
+
+    from test_terrain import recompute_law_per_foot
 
     lr = SimpleNamespace(time=r.time, foot_pos=r.foot_pos, foot_step_vel=r.foot_step_vel,
                          soil_region=np.zeros(r.contact.shape, dtype=int))

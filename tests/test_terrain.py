@@ -7,16 +7,15 @@ from types import SimpleNamespace
 import mujoco
 import numpy as np
 import pytest
+from conftest import requires_rendering
+from test_contact import recompute_law
 from typer.testing import CliRunner
 
 import legsim
 from legsim.cli import app
+from legsim.physics.soil import step_force
 from legsim.robots.model import build_model
 from legsim.robots.terrain import frame_quat
-from legsim.physics.soil import step_force
-
-from conftest import requires_rendering
-from test_contact import recompute_law
 
 
 def terrain(*over):
@@ -151,9 +150,9 @@ def test_a_foot_sliding_on_a_riser_face_never_passes_its_edges():
     and every step is the law in the saved frames with the refits' fresh contacts (sticking
     feet exactly, sliding ones on the cone within SLIDE_TOL, none outside it; without the
     refits the recomputed law misses by kilonewtons), and the momentum balance closes."""
-    from legsim.physics.contact import SLIDE_TOL
-
     from test_contact import momentum_residual
+
+    from legsim.physics.contact import SLIDE_TOL
 
     cfg = legsim.load_config("examples/walk_steps.toml", ["simulation.progress=false", "simulation.duration=2.0",
                                                            "simulation.record_interval=0.0005", "ground.soil.friction=0.8"])

@@ -7,9 +7,9 @@ import pytest
 from typer.testing import CliRunner
 
 import legsim
-from legsim.cli import app
 from legsim.analysis.inverse import inverse_dynamics
 from legsim.analysis.tune import design_gains, linearize_joints, tune
+from legsim.cli import app
 
 
 def leg_mass_matrix(cfg, hip, knee):
@@ -26,14 +26,14 @@ def leg_mass_matrix(cfg, hip, knee):
 
 
 def test_design_meets_the_specification():
-    I, k, hold = np.array([0.03, 0.005]), np.array([0.5, -0.2]), np.array([0.0, 0.0])
-    kp, kd = design_gains(I, k, hold, bandwidth_hz=8.0, damping_ratio=0.7, max_error=0.05, load_factor=2)
+    inertia, k, hold = np.array([0.03, 0.005]), np.array([0.5, -0.2]), np.array([0.0, 0.0])
+    kp, kd = design_gains(inertia, k, hold, bandwidth_hz=8.0, damping_ratio=0.7, max_error=0.05, load_factor=2)
     for j in range(2):
-        poles = np.roots([I[j], kd[j], kp[j] + k[j]])
+        poles = np.roots([inertia[j], kd[j], kp[j] + k[j]])
         wn = math.sqrt(np.prod(np.abs(poles)))
         assert wn == pytest.approx(2 * math.pi * 8.0, rel=1e-9)
     # the load rule: with a large holding torque the static error under n_legs/2 times it is max_error
-    kp2, _ = design_gains(I, k, np.array([10.0, 20.0]), 1.0, 1.0, 0.05, 2.0)
+    kp2, _ = design_gains(inertia, k, np.array([10.0, 20.0]), 1.0, 1.0, 0.05, 2.0)
     assert kp2 == pytest.approx([2 * 10 / 0.05, 2 * 20 / 0.05])
 
 

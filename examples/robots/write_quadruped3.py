@@ -4,10 +4,12 @@ HIP_M, HIP_R = 0.3, 0.03
 SEG_M, SEG_L, SEG_R = 0.7, 0.2, 0.02
 FOOT_R = 0.02
 LEGS = [("fl", 0.25, 0.2), ("fr", 0.25, -0.2), ("rl", -0.25, 0.2), ("rr", -0.25, -0.2)]
-a, b, c = TRUNK["size"]; m = TRUNK["mass"]
+a, b, c = TRUNK["size"]
+m = TRUNK["mass"]
 TI = (m / 12 * (b*b + c*c), m / 12 * (a*a + c*c), m / 12 * (a*a + b*b))
 HI = 0.4 * HIP_M * HIP_R**2
-ST = SEG_M * (3 * SEG_R**2 + SEG_L**2) / 12; SA = 0.5 * SEG_M * SEG_R**2
+ST = SEG_M * (3 * SEG_R**2 + SEG_L**2) / 12
+SA = 0.5 * SEG_M * SEG_R**2
 RANGES = {"abd": (-0.6, 0.6), "hip": (-1.6, 1.6), "knee": (-2.6, 0.4)}
 g = lambda x: f"{x:.9g}"
 def mjcf():
@@ -55,7 +57,7 @@ def urdf():
          '  <joint name="root" type="floating">', '    <parent link="world"/>', '    <child link="trunk"/>',
          '    <origin xyz="0 0 0.5" rpy="0 0 0"/>', '  </joint>', '  <link name="trunk">']
     L += inertial(m, 0, *TI, 4)
-    L += ['    <collision>', '      <geometry><box size="%s %s %s"/></geometry>' % (g(a), g(b), g(c)), '    </collision>', '  </link>']
+    L += ['    <collision>', f'      <geometry><box size="{g(a)} {g(b)} {g(c)}"/></geometry>', '    </collision>', '  </link>']
     for n, x, y in LEGS:
         for j, parent, child, origin, axis, lo_hi in (
                 ("abduction", "trunk", f"{n}_hip", f"{g(x)} {g(y)} 0", "1 0 0", RANGES["abd"]),

@@ -16,6 +16,7 @@ if "MUJOCO_GL" not in _os.environ and not (_os.environ.get("DISPLAY") or _os.env
     # headless: MuJoCo's offscreen renderer through EGL (set MUJOCO_GL=osmesa to choose OSMesa)
     _os.environ["MUJOCO_GL"] = "egl"
 
+from legsim import extensions as _extensions  # noqa: E402
 from legsim._version import __version__  # noqa: E402
 from legsim.errors import (  # noqa: E402
     ConfigError,
@@ -27,8 +28,6 @@ from legsim.errors import (  # noqa: E402
     SimulationDiverged,
     SoilDataError,
 )
-
-from legsim import extensions as _extensions  # noqa: E402
 
 
 def _result_figures(result, names):
@@ -110,7 +109,7 @@ def __dir__() -> list[str]:
     return sorted(set(globals()) | set(_LAZY))
 
 
-__all__ = [*_LAZY, 
+__all__ = [*_LAZY,
     "__version__",
     "Config",
     "load_config",

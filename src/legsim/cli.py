@@ -216,9 +216,8 @@ def video_cmd(
                          "use)")] = None,
 ) -> None:
     """Render a run from its recorded states: tracking camera, force arrows, footprints by soil depth."""
-    from legsim.seeing.video import record_video, write_video
-
     from legsim.rundir import check_output_file
+    from legsim.seeing.video import record_video, write_video
 
     result = _load_result(directory)
     try:
@@ -360,8 +359,8 @@ def tune(
     set_: SetOption = None,
 ) -> None:
     """Tune the hip and knee PD gains: a design from MuJoCo's linearisation, refined by simulation."""
-    from legsim.config import config_to_toml
     from legsim.analysis.tune import tune as run_tune
+    from legsim.config import config_to_toml
 
     def show(ev, i):
         track = "-" if ev.tracking_rms_rad is None else f"{ev.tracking_rms_rad:.4f}"

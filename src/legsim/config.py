@@ -202,7 +202,7 @@ class RobotConfig(_Section):
     compiler: CompilerConfig = CompilerConfig()
 
     @model_validator(mode="after")
-    def _imported(self) -> "RobotConfig":
+    def _imported(self) -> RobotConfig:
         if self.source == "builtin":
             if self.compiler != CompilerConfig() or self.mapping.floating_base:
                 raise ValueError('robot.compiler and robot.mapping.floating_base are for a robot file: set '
@@ -231,7 +231,7 @@ class RobotConfig(_Section):
                                                                              "dof": dof.pop()})})
 
     @model_validator(mode="after")
-    def _layout_legs(self) -> "RobotConfig":
+    def _layout_legs(self) -> RobotConfig:
         if self.source == "builtin" and self.body.layout in ("grid", "rigid") and self.legs.n_legs != 4:
             raise ValueError(
                 f"the {self.body.layout} layout carries exactly 4 legs, got legs.n_legs = "
@@ -710,7 +710,7 @@ class GaitConfig(_Section):
     table: TableConfig | None = None
 
     @model_validator(mode="after")
-    def _table_given(self) -> "GaitConfig":
+    def _table_given(self) -> GaitConfig:
         if self.type == "table" and self.table is None:
             raise ValueError('gait.type = "table" needs a [gait.table] section with at least `file`')
         return self
@@ -751,7 +751,7 @@ class SimulationConfig(_Section):
     )
 
     @model_validator(mode="after")
-    def _rates_divide(self) -> "SimulationConfig":
+    def _rates_divide(self) -> SimulationConfig:
         if self.record_interval > self.duration * (1 + 1e-9):
             raise ValueError(f"record_interval ({self.record_interval:g} s) must not exceed duration "
                              f"({self.duration:g} s): a run records at least one interval")

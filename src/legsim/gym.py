@@ -66,8 +66,7 @@ from gymnasium import spaces
 from gymnasium.vector import AutoresetMode, VectorEnv
 
 from legsim.config import Config, load_config
-from legsim.errors import ConfigError
-from legsim.errors import SimulationDiverged
+from legsim.errors import ConfigError, SimulationDiverged
 from legsim.physics import run as core
 from legsim.physics.contact import C_IMPULSE, C_INEXACT
 from legsim.physics.engine import K_RESTEPS, K_SAMPLES, K_UNRESOLVED, SOURCE_TABLE

@@ -202,7 +202,7 @@ class Result:
         return figures
 
     @classmethod
-    def load(cls, directory: str | Path) -> "Result":
+    def load(cls, directory: str | Path) -> Result:
         """Read a result written by :meth:`save`."""
         d = Path(directory)
         try:

@@ -145,7 +145,7 @@ class RunDirectory:
                                   f"{', ...' if len(others) > 3 else ''}), not a legsim run; a run replaces its "
                                   "directory whole, so choose a new or empty one")
 
-    def __enter__(self) -> "RunDirectory":
+    def __enter__(self) -> RunDirectory:
         self.check()
         parent = self.path.parent if str(self.path.parent) else Path(".")
         self._lock = lock_file(parent / f".{self.path.name}.lock",

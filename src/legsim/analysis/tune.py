@@ -86,8 +86,8 @@ class _Hold:
 
 def linearize_joints(config) -> JointPlant:
     """Effective inertia, gravity stiffness and holding torque of every leg joint (stage 1)."""
-    from legsim.robots.model import build_model
     from legsim.physics.simulation import Simulation
+    from legsim.robots.model import build_model
 
     stiff = with_gains(config, 2000.0, 40.0, 2000.0, 40.0)
     stiff = stiff.model_copy(update={"simulation": stiff.simulation.model_copy(

@@ -324,10 +324,8 @@ def law_from_files(result, soils, h: float) -> np.ndarray:
 def check_soil_law(directory: Path, name: str) -> Case:
     """Every recorded step's acted soil force against the law recomputed from the files (sliding feet:
     on the Coulomb cone, in the trial's direction)."""
-    from legsim.physics.contact import SLIDE_TOL
+    from legsim.physics.contact import ATOL, RTOL, SLIDE_TOL
     from legsim.physics.soil import SoilParams
-
-    from legsim.physics.contact import ATOL, RTOL
 
     result, cfg, _ = _load(directory)
     soils = [SoilParams.from_config(cfg.ground.soil, cfg.robot.legs.foot_radius)]

@@ -124,9 +124,9 @@ class TrotGait:
     def _flat_knee(self, hip: np.ndarray, dhip: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(knee, its rate): the knee (rad) that puts the foot at the posture's height below the
         hip for the hip angles ``hip`` (rad), and its rate (rad/s) for the hip rates ``dhip``."""
-        u, l, phi0 = self.upper, self.lower, self.hip0 + self.knee0
-        z0 = u * np.cos(self.hip0) + l * np.cos(phi0)  # the foot's depth below the hip, m
-        phi = np.copysign(np.arccos(np.clip((z0 - u * np.cos(hip)) / l, -1.0, 1.0)), phi0)  # hip + knee
-        # u cos(hip) + l cos(phi) = z0, so u sin(hip) dhip + l sin(phi) dphi = 0
-        dphi = -u * np.sin(hip) * dhip / (l * np.sin(phi))
+        u, low, phi0 = self.upper, self.lower, self.hip0 + self.knee0
+        z0 = u * np.cos(self.hip0) + low * np.cos(phi0)  # the foot's depth below the hip, m
+        phi = np.copysign(np.arccos(np.clip((z0 - u * np.cos(hip)) / low, -1.0, 1.0)), phi0)  # hip + knee
+        # u cos(hip) + low cos(phi) = z0, so u sin(hip) dhip + low sin(phi) dphi = 0
+        dphi = -u * np.sin(hip) * dhip / (low * np.sin(phi))
         return phi - hip, dphi - dhip

@@ -36,8 +36,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from legsim.config import PATTERN_NAMES
-from legsim.gait_presets import PATTERN_PRESETS
 from legsim.errors import ConfigError, OutOfReach
+from legsim.gait_presets import PATTERN_PRESETS
 
 __all__ = [
     "PATTERNS",
@@ -251,7 +251,7 @@ class FootPath:
     heights: np.ndarray  # (n_legs,) hip height above the stance foot of each leg
     x0: float  # foot x ahead of the hip at mid-stride
 
-    def blend(self, other: "FootPath", w: float) -> "FootPath":
+    def blend(self, other: FootPath, w: float) -> FootPath:
         """``(1 - w) self + w other``."""
         return FootPath(*(a + w * (b - a) for a, b in zip(self.values(), other.values())))
 
@@ -458,7 +458,7 @@ class CPGGait:
                 st.step()  # raises OutOfReach with the leg, time and target
             raise
 
-    def stepper(self, dt: float, z0: np.ndarray | None = None) -> "CPGStepper":
+    def stepper(self, dt: float, z0: np.ndarray | None = None) -> CPGStepper:
         """A fresh integrator of the network from :meth:`initial_state` (or ``z0``) at t = 0."""
         return CPGStepper(self, dt, self.initial_state() if z0 is None else z0)
 

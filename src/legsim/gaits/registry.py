@@ -3,8 +3,8 @@
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from pathlib import Path
-from typing import Callable
 
 from legsim.errors import ConfigError
 from legsim.gaits.base import Gait, leg_kinematics, nominal_posture

@@ -29,8 +29,8 @@ from pathlib import Path
 
 import numpy as np
 
-from legsim.robots.kinematics import count_legs, joint_role
 from legsim.errors import GaitTableError
+from legsim.robots.kinematics import count_legs, joint_role
 
 __all__ = ["JointTable", "TableGait", "read_tables", "write_table", "load_joint_tables"]
 

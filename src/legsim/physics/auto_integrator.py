@@ -63,7 +63,7 @@ def fast_twin(m: mujoco.MjModel) -> tuple[mujoco.MjModel | None, str | None]:
     return fast, None
 
 
-_TWINS: "weakref.WeakKeyDictionary[mujoco.MjModel, tuple]" = weakref.WeakKeyDictionary()
+_TWINS: weakref.WeakKeyDictionary[mujoco.MjModel, tuple] = weakref.WeakKeyDictionary()
 
 
 def twin_of(m: mujoco.MjModel) -> tuple[mujoco.MjModel | None, str | None]:

@@ -59,9 +59,28 @@ import numpy as np
 from numba import njit
 
 from legsim.physics.native import call_box_qp, functions
-from legsim.physics.soil import (LAW_BEKKER, LAW_PAPER, LAW_RFT, LAWS, P_BK_AREA, P_H, P_KX, P_KY, P_LAW, P_MU,
-                                 P_NHI, P_NLO, P_THETA, P_THI, P_TLO, PRM_COLUMNS, SoilParams, rut_depth,
-                                 step_force_flat, to_world)
+from legsim.physics.soil import (
+    LAW_BEKKER,
+    LAW_PAPER,
+    LAW_RFT,
+    LAWS,
+    P_BK_AREA,
+    P_H,
+    P_KX,
+    P_KY,
+    P_LAW,
+    P_MU,
+    P_NHI,
+    P_NLO,
+    P_THETA,
+    P_THI,
+    P_TLO,
+    PRM_COLUMNS,
+    SoilParams,
+    rut_depth,
+    step_force_flat,
+    to_world,
+)
 
 __all__ = ["SoilContact", "SoilBuffers", "soil_buffers", "soil_row", "copy_frames", "box_qp", "box_qp_kernel", "begin_step", "check_step",
            "coupled_setup", "set_trial", "coupled_finish", "accept_step", "bounds_hold", "clamp_to_bounds",

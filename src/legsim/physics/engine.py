@@ -28,6 +28,8 @@ import mujoco
 import numpy as np
 from numba import njit
 
+from legsim.gaits.cpg_kernel import OUT_OF_REACH as CPG_OUT_OF_REACH
+from legsim.gaits.cpg_kernel import CPGState, CPGTables, cpg_step
 from legsim.physics.contact import (
     ACCEPT,
     C_EXACT,
@@ -36,11 +38,11 @@ from legsim.physics.contact import (
     SoilBuffers,
     accept_law,
     accept_step,
-    check_step_law,
-    copy_frames,
     begin_step,
     bounds_hold,
+    check_step_law,
     clamp_to_bounds,
+    copy_frames,
     coupled_finish,
     coupled_setup,
     leave_soil,
@@ -49,17 +51,39 @@ from legsim.physics.contact import (
     write_ctrl,
 )
 from legsim.physics.control import acted_pd_torque
-from legsim.gaits.cpg_kernel import OUT_OF_REACH as CPG_OUT_OF_REACH
-from legsim.gaits.cpg_kernel import CPGState, CPGTables, cpg_step
-from legsim.physics.feedback import (FB_EXTENSION, FB_LEAN, FB_INTEGRAL, FB_RATE, FB_Z, LEG_COLUMNS, TR_ERROR, TR_INTEGRAL,
-                                     TR_RATE, TRUNK_COLUMNS, LEAN, LegPlanes, PostureSettings, extend_legs, lean_legs,
-                                     posture_step)
-from legsim.physics.reflex import (REFLEX_COLUMNS, RF_BACK, RF_EVENT, RF_LIFT, RF_REACH, RF_STANCE, ReflexSettings,
-                                   reflex_extension, reflex_step)
+from legsim.physics.feedback import (
+    FB_EXTENSION,
+    FB_INTEGRAL,
+    FB_LEAN,
+    FB_RATE,
+    FB_Z,
+    LEAN,
+    LEG_COLUMNS,
+    TR_ERROR,
+    TR_INTEGRAL,
+    TR_RATE,
+    TRUNK_COLUMNS,
+    LegPlanes,
+    PostureSettings,
+    extend_legs,
+    lean_legs,
+    posture_step,
+)
 from legsim.physics.native import call_apply_ft, call_model_data, call_state, constraint_count
+from legsim.physics.reflex import (
+    REFLEX_COLUMNS,
+    RF_BACK,
+    RF_EVENT,
+    RF_LIFT,
+    RF_REACH,
+    RF_STANCE,
+    ReflexSettings,
+    reflex_extension,
+    reflex_step,
+)
+from legsim.physics.regions import choose_soils
 from legsim.physics.soil import spring_energy_kernel
 from legsim.result import RECORDED, SIGNALS
-from legsim.physics.regions import choose_soils
 from legsim.robots.terrain import mean_clearance, place_frames, refit_frame
 
 __all__ = ["MjViews", "EngineSettings", "EngineState", "engine_state", "Recording", "recording", "ACCUMULATORS", "run_engine",
@@ -102,7 +126,7 @@ class MjViews(NamedTuple):
     nefc: np.ndarray
 
     @classmethod
-    def of(cls, d: mujoco.MjData) -> "MjViews":
+    def of(cls, d: mujoco.MjData) -> MjViews:
         return cls(d.qpos, d.qvel, d.ctrl, d.actuator_length, d.actuator_velocity, d.actuator_moment,
                    d.moment_rowadr, d.moment_rownnz, d.moment_colind, d.xpos, d.xquat, d.xmat, d.xanchor,
                    d.subtree_com, d.site_xpos, d.energy, d.site_xmat, d.mocap_pos, d.mocap_quat, d.xfrc_applied,

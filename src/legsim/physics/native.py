@@ -89,7 +89,7 @@ class Native:
     fast: int
 
     @classmethod
-    def of(cls, model: mujoco.MjModel, data: mujoco.MjData, fast: mujoco.MjModel | None = None) -> "Native":
+    def of(cls, model: mujoco.MjModel, data: mujoco.MjData, fast: mujoco.MjModel | None = None) -> Native:
         return cls(functions(), int(model._address), int(data._address),
                    int((model if fast is None else fast)._address))
 

@@ -34,12 +34,12 @@ from legsim.physics.engine import (
     DIVERGED_ENERGY,
     DIVERGED_RESET,
     DIVERGED_SPEED,
+    K_STEP,
     OUT_OF_REACH,
     SOURCE_CPG,
     SOURCE_TABLE,
     EngineOutcome,
     EngineSettings,
-    K_STEP,
     EngineState,
     MjViews,
     Recording,
@@ -47,12 +47,12 @@ from legsim.physics.engine import (
     recording,
     run_engine,
 )
+from legsim.physics.feedback import check_feedback, leg_planes, posture_settings
 from legsim.physics.native import Native
+from legsim.physics.reflex import reflex_settings
 from legsim.physics.regions import choose_soils, soil_table
 from legsim.physics.resolution import energy_threshold
 from legsim.physics.soil import SoilParams, spring_energy_kernel
-from legsim.physics.feedback import check_feedback, leg_planes, posture_settings
-from legsim.physics.reflex import reflex_settings
 from legsim.result import PEAK_WINDOW, Status
 
 __all__ = ["RunSetup", "setup", "advance", "outcome_error", "run_status", "EnergyMonitor", "frame_sites",
@@ -99,7 +99,7 @@ class RunSetup:
     data: mujoco.MjData
     buffers: SoilBuffers
     settings: EngineSettings
-    energy: "EnergyMonitor"
+    energy: EnergyMonitor
     state: EngineState
     rec: Recording
     native: Native

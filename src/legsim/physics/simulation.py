@@ -33,6 +33,7 @@ import mujoco
 import numpy as np
 
 from legsim._version import __version__
+from legsim.analysis.summary import fall_time, pattern_errors, schedule_parts, summarize
 from legsim.config import Config, config_to_toml
 from legsim.errors import ConfigError, OutOfReach, SimulationDiverged
 from legsim.gaits.base import Gait
@@ -40,13 +41,33 @@ from legsim.gaits.cpg import commanded_parts, commanded_pattern
 from legsim.gaits.registry import make_gait
 from legsim.physics import run as core
 from legsim.physics.contact import C_IMPULSE, C_INEXACT, C_PROBES
-from legsim.physics.engine import (K_FAST, K_FELL, K_RESTEPS, K_SAMPLES, K_UNRESOLVED, PAUSED, S_ENERGY0, S_WORK,
-                                   S_WORST, SOURCE_CPG, SOURCE_TABLE, recording)
+from legsim.physics.engine import (
+    K_FAST,
+    K_FELL,
+    K_RESTEPS,
+    K_SAMPLES,
+    K_UNRESOLVED,
+    PAUSED,
+    S_ENERGY0,
+    S_WORK,
+    S_WORST,
+    SOURCE_CPG,
+    SOURCE_TABLE,
+    recording,
+)
 from legsim.physics.resolution import soil_resolution
-from legsim.physics.run import (FULL_WARNINGS, HINT, INSTABILITY_WARNINGS, MAX_SPEED, SOLVE_WARNINGS, STATE_SPEC,
-                                UNRESOLVED_SHARE, frame_sites, mujoco_warnings)
+from legsim.physics.run import (
+    FULL_WARNINGS,
+    HINT,
+    INSTABILITY_WARNINGS,
+    MAX_SPEED,
+    SOLVE_WARNINGS,
+    STATE_SPEC,
+    UNRESOLVED_SHARE,
+    frame_sites,
+    mujoco_warnings,
+)
 from legsim.physics.soil import SoilParams
-from legsim.analysis.summary import fall_time, pattern_errors, schedule_parts, summarize
 from legsim.result import PEAK_WINDOW, POSTURE_SIGNALS, RECORDED, REFLEX_SIGNALS, Result
 from legsim.robots.model import RobotModel, build_model, model_key
 from legsim.robots.terrain import place_frames
@@ -303,7 +324,7 @@ class Simulation:
         return q, dq
 
     def setup(self, d: mujoco.MjData, n_steps: int, every: int, n_rec: int = 1, pushes: bool = False,
-              direct: bool = False) -> "core.RunSetup":
+              direct: bool = False) -> core.RunSetup:
         """The run core's record of this run from ``d`` (:func:`legsim.physics.run.setup`); also for
         stepping it in parts, as :mod:`legsim.gym` does."""
         source = SOURCE_CPG if self.compiled_gait else SOURCE_TABLE

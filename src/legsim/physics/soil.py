@@ -203,7 +203,7 @@ class SoilParams:
     constants: tuple = ()
 
     @classmethod
-    def from_config(cls, soil, foot_radius: float = 0.02) -> "SoilParams":
+    def from_config(cls, soil, foot_radius: float = 0.02) -> SoilParams:
         """Build from a :class:`legsim.config.SoilConfig` (or a region); ``foot_radius`` (m) is the
         robot's (``robot.legs.foot_radius``), the plate of the Bekker law."""
         law = getattr(soil, "law", "paper")
@@ -269,7 +269,7 @@ class SoilState:
     contact: np.ndarray
 
     @classmethod
-    def initial(cls, foot_pos: np.ndarray) -> "SoilState":
+    def initial(cls, foot_pos: np.ndarray) -> SoilState:
         """State before the first step: anchors at the feet's horizontal positions."""
         foot_pos = np.asarray(foot_pos, dtype=float)
         return cls(anchor=foot_pos[:, :2].copy(), contact=foot_pos[:, 2] < 0.0)

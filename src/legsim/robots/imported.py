@@ -335,7 +335,7 @@ def _rename(spec: mujoco.MjSpec, renames: dict[str, str], kind: str) -> None:
     objtype = mujoco.mjtObj.mjOBJ_JOINT if kind == "joint" else mujoco.mjtObj.mjOBJ_SITE
     rebuild = _retarget_tendons(spec, renames) if kind == "joint" else None
     items = {old: find(old) for old in renames}
-    for i, (old, item) in enumerate(items.items()):
+    for i, item in enumerate(items.values()):
         item.name = f"__legsim_{kind}_{i}"
     for old, item in items.items():
         item.name = renames[old]

@@ -73,7 +73,7 @@ class LegGeometry:
     knee: str = "forward"
 
     @classmethod
-    def from_config(cls, legs) -> "LegGeometry":
+    def from_config(cls, legs) -> LegGeometry:
         """From a :class:`legsim.config.LegsConfig`."""
         return cls(legs.upper_length, legs.lower_length, legs.knee)
 

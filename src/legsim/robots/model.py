@@ -32,12 +32,12 @@ import mujoco
 import numpy as np
 
 from legsim.config import Config, TerrainConfig
+from legsim.errors import ModelError
 from legsim.robots.actuators import JointGains, resolve_gains
 from legsim.robots.defaults import own_default
 from legsim.robots.imported import ImportedRobot, load_robot
 from legsim.robots.kinematics import LEG_ROLES, LegGeometry
 from legsim.robots.terrain import FLAT, GRID, PLANE, STEPS, Terrain, build_terrain, frame_quat
-from legsim.errors import ModelError
 
 __all__ = ["RobotModel", "build_model", "added_note", "model_key", "box_inertia", "cylinder_inertia", "model_summary",
            "leg_geometry"]

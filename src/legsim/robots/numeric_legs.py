@@ -15,8 +15,6 @@ leg's previous solution, to 1e-10 m; the joint rates solve ``J dq = v`` in least
 
 from __future__ import annotations
 
-import math
-
 import mujoco
 import numpy as np
 

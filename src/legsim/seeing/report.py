@@ -117,9 +117,9 @@ def build_report(directory: str | Path, out: str | Path | None = None, video: bo
     matplotlib.use("Agg", force=False)
     import matplotlib.pyplot as plt
 
-    from legsim.seeing.plots import plot_all
     from legsim.result import Result
     from legsim.result import format_value as _fmt
+    from legsim.seeing.plots import plot_all
 
     directory = Path(directory)
     result = Result.load(directory)
