@@ -526,3 +526,28 @@ def test_the_video_draws_the_geom_groups_a_robot_uses(tmp_path):
     assert np.abs(shown.astype(int) - hidden.astype(int)).sum(axis=2).astype(bool).mean() > 0.01  # the robot drawn
     res = CliRunner().invoke(app, ["video", str(tmp_path / "run"), "--groups", "0,x", "--out", str(tmp_path / "v.mp4")])
     assert res.exit_code == 2 and "--groups '0,x'" in res.output
+
+
+def test_a_legs_extra_joints_are_held_at_their_posture(tmp_path):
+    """A leg with a joint more than legsim's form maps (a fourth joint, dm_control's ankle): `hold` keeps
+    it at the posture with a spring; unheld it stays passive. Here the abduction of a two-joint mapping."""
+    two = ('joints = ["fl_abduction", "fl_hip_flexion", "fl_knee"]', 'joints = ["fl_hip_flexion", "fl_knee"], '
+           'hold = ["fl_abduction"]')
+    changes = [two] + [(f'joints = ["{leg}_abduction", "{leg}_hip_flexion", "{leg}_knee"]',
+                        f'joints = ["{leg}_hip_flexion", "{leg}_knee"], hold = ["{leg}_abduction"]')
+                       for leg in ("fr", "rl", "rr")]
+    toml = mapped(tmp_path, XML, *changes, ('actuators = "file"', 'actuators = "legsim"'))
+    stand = ["gait.type=stand", "gait.posture.hip=0.3", "gait.posture.knee=-0.6", "simulation.duration=1.0",
+             "simulation.timestep=0.0004"]
+    robot = legsim.build_model(load(toml, *stand))
+    m = robot.model
+    j = m.joint("fl_abduction").id
+    assert robot.dof == 2 and m.jnt_stiffness[j] == 600.0 and m.dof_damping[m.jnt_dofadr[j]] == 15.0
+    r = legsim.simulate(load(toml, *stand))
+    assert r.status == "ok"
+    k = r.spine_names.index("fl_abduction")
+    assert np.abs(r.spine_angle[:, k]).max() < 0.02  # held at 0 under the robot's weight
+    with pytest.raises(legsim.ModelError, match="hold: joint 'fl_knee' is also mapped"):
+        legsim.build_model(load(mapped(tmp_path, XML, ('joints = ["fl_abduction", "fl_hip_flexion", "fl_knee"]',
+                                                       'joints = ["fl_abduction", "fl_hip_flexion", "fl_knee"], '
+                                                       'hold = ["fl_knee"]'))))

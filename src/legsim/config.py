@@ -138,6 +138,10 @@ class LegMapping(_Section):
     foot: str = Field(..., min_length=1, description="the file's site or body that is the foot")
     foot_offset: tuple[float, float, float] = Field(
         (0.0, 0.0, 0.0), description="the foot's contact point in that site's or body's frame, m")
+    hold: list[str] = Field(
+        default_factory=list, description="the file's other hinge joints of this leg (a fourth joint, an ankle) "
+                                          "that legsim holds at their posture with a spring and damper "
+                                          "(robot.mapping.hold_stiffness, hold_damping); the others stay passive")
     signs: list[Literal[-1, 1]] | None = Field(
         None, description="per joint, +1 or -1: the file's angle = sign * legsim's angle + offset (a mirrored leg's "
                           "joints turn the other way); omitted: all +1")
@@ -167,6 +171,8 @@ class MappingConfig(_Section):
         default_factory=dict, description="body name -> mass, kg, replacing the file's (the inertia scales with it, "
                                           "the centre of mass stays): e.g. {trunk = 25.0}; sweepable as "
                                           "robot.mapping.masses.trunk")
+    hold_stiffness: float = Field(600.0, gt=0, description="the held joints' spring, N m/rad")
+    hold_damping: float = Field(15.0, ge=0, description="the held joints' damper, N m s/rad")
     posture: Literal["config", "file"] = Field(
         "config", description="config: legsim's angle 0 is the file's (plus offsets); file: each mapped joint's "
                               "legsim angle 0 is the file's posture, its first keyframe or else the middle of the "

@@ -395,7 +395,24 @@ def load_robot(cfg, path: Path) -> ImportedRobot:
         legs.append((joints, _foot(spec, path, n, leg, joints[-1])))
     file_joints = [j.name for joints, _ in legs for j in joints]
     gains = file_gains(spec, path, file_joints) if mapping.actuators == "file" else None
-    posture = _file_posture(spec, path, file_joints) if mapping.posture == "file" else {}
+    held = [(n, name) for n, leg in enumerate(mapping.legs, start=1) for name in leg.hold]
+    posture = _file_posture(spec, path, file_joints + [name for _, name in held]) if mapping.posture == "file" else {}
+    for n, name in held:  # extra joints of a leg: a spring at their posture (MuJoCo's own joint spring)
+        j = spec.joint(name)
+        if j is None or j.type != _HINGE:
+            raise _fail(path, f"robot.mapping.legs[{n - 1}].hold: no hinge joint {name!r} in the file")
+        if name in file_joints:
+            raise _fail(path, f"robot.mapping.legs[{n - 1}].hold: joint {name!r} is also mapped; hold only the "
+                              "leg's other joints")
+        joints, (foot_body, _) = legs[n - 1]
+        below_hip = joints[0].parent.name in _ancestors(j.parent)  # (a joint below the leg's first one)
+        above_foot = j.parent.name in _ancestors(foot_body) and j.parent.name != base.name
+        if not (below_hip or above_foot):
+            raise _fail(path, f"robot.mapping.legs[{n - 1}].hold: joint {name!r} is not on that leg (between the "
+                              "trunk and the foot, or below the leg's first joint)")
+        j.stiffness = np.array([mapping.hold_stiffness, 0.0, 0.0]) if np.ndim(j.stiffness) else mapping.hold_stiffness
+        j.damping = np.array([mapping.hold_damping, 0.0, 0.0]) if np.ndim(j.damping) else mapping.hold_damping
+        j.springref = posture.get(name, 0.0)
     for leg, (joints, _) in zip(mapping.legs, legs):
         signs = leg.signs or [1] * len(joints)
         offsets = leg.offsets or [posture.get(j.name, 0.0) for j in joints]
