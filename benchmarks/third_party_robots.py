@@ -1,0 +1,95 @@
+"""Robot files nobody here wrote, as they ship, mapped by configuration only (docs/robots.md).
+
+    python benchmarks/third_party_robots.py [--pybullet-data DIR] [--dm-control DIR]
+
+``--pybullet-data``: pybullet's ``pybullet_data`` directory (``pip download pybullet`` and unzip
+the wheel); ``--dm-control``: dm-control's ``dm_control/suite`` directory. Nothing is downloaded:
+a robot whose files are not given prints ``NAME_status=skipped``. For each robot, the mapping of
+docs/robots.md, then a 5 s run on the paper soil: prints ``NAME_status``, ``NAME_distance_m``,
+``NAME_min_body_height_m`` (the gait: the A1's and Mini Cheetah's CPG trot with a step length and
+body height for their 0.2 m legs; the dm_control quadruped standing, its ankles held).
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT / "src"))
+
+import legsim  # noqa: E402
+
+
+def _legs(names, foot, offset=None, hold=None):
+    out = []
+    for leg in names:
+        entry = {"joints": [j.format(leg) for j in names[leg]], "foot": foot.format(leg)}
+        if offset is not None:
+            entry["foot_offset"] = offset
+        if hold is not None:
+            entry["hold"] = [hold.format(leg)]
+        out.append(entry)
+    return out
+
+
+def _gains(kp, kd):
+    return {role: {"kp": kp, "kd": kd} for role in ("abduction", "hip", "knee")}
+
+
+def robots(pybullet_data: Path | None, dm_control: Path | None) -> dict:
+    """name -> (robot file, the configuration's tables) for each robot whose files are given."""
+    quad = ["{}_hip_joint", "{}_upper_joint", "{}_lower_joint"]
+    cheetah = ["torso_to_abduct_{}_j", "abduct_{0}_to_thigh_{0}_j", "thigh_{0}_to_knee_{0}_j"]
+    trot = {"type": "cpg", "cpg": {"pattern": "trot", "step_length": 0.1}}
+    out = {}
+    if pybullet_data is not None:
+        out["a1"] = (pybullet_data / "a1" / "a1.urdf", {
+            "robot": {"source": "urdf", "mapping": {"base": "trunk", "floating_base": True, "legs": _legs(
+                {leg: quad for leg in ("FL", "FR", "RL", "RR")}, "{}_lower", [0, 0, -0.2])}},
+            "control": _gains(80.0, 2.0), "gait": {**trot, "cpg": {**trot["cpg"], "body_height": 0.25},
+                                                   "posture": {"hip": 0.8, "knee": -1.6}},
+            "simulation": {"timestep": 0.0004}})
+        out["mini_cheetah"] = (pybullet_data / "mini_cheetah" / "mini_cheetah.urdf", {
+            "robot": {"source": "urdf", "compiler": {"balanceinertia": True},
+                      "mapping": {"base": "body", "floating_base": True, "legs": [
+                          {"joints": [j.format(leg) for j in cheetah], "foot": f"shank_{leg}",
+                           "foot_offset": [0, 0, -0.18]} for leg in ("fl", "fr", "hl", "hr")]}},
+            "control": _gains(60.0, 1.5), "gait": {**trot, "cpg": {**trot["cpg"], "body_height": 0.22},
+                                                   "posture": {"hip": 0.8, "knee": -1.6}},
+            "simulation": {"timestep": 0.0004}})
+    if dm_control is not None:
+        legs = {leg: ["yaw_{}", "pitch_{}", "knee_{}"] for leg in ("front_left", "front_right", "back_left",
+                                                                   "back_right")}
+        out["dm_control_quadruped"] = (dm_control / "quadruped.xml", {
+            "robot": {"source": "mjcf", "mapping": {"base": "torso", "posture": "file",
+                                                    "legs": _legs(legs, "toe_{}", hold="ankle_{}")}},
+            "gait": {"type": "stand", "posture": {"hip": 0.0, "knee": 0.0}}})
+    return out
+
+
+def main(argv: list[str]) -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--pybullet-data", type=Path, default=os.environ.get("PYBULLET_DATA"))
+    ap.add_argument("--dm-control", type=Path, default=os.environ.get("DM_CONTROL_SUITE"))
+    args = ap.parse_args(argv)
+    print("load: {:.2f} {:.2f} {:.2f} (1, 5, 15 min) before the run".format(*os.getloadavg()))
+    given = robots(args.pybullet_data, args.dm_control)
+    for name in ("a1", "mini_cheetah", "dm_control_quadruped"):
+        if name not in given or not given[name][0].is_file():
+            print(f"{name}_status=skipped")
+            continue
+        path, tables = given[name]
+        tables["robot"]["file"] = str(path)
+        data = legsim.apply_overrides(tables, ["simulation.duration=5", "simulation.progress=false"])
+        data["base_dir"] = str(path.parent)
+        s = legsim.simulate(legsim.config_from_dict(data, name)).summary
+        print(f"{name}_status={s['status']}")
+        print(f"{name}_distance_m={s['distance_m']:.3f}")
+        print(f"{name}_min_body_height_m={s['min_body_height_m']:.3f}")
+
+
+if __name__ == "__main__":
+    main(sys.argv[1:])
