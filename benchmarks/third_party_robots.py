@@ -1,13 +1,16 @@
 """Robot files nobody here wrote, as they ship, mapped by configuration only (docs/robots.md).
 
-    python benchmarks/third_party_robots.py [--pybullet-data DIR] [--dm-control DIR]
+    python benchmarks/third_party_robots.py [--pybullet-data DIR] [--dm-control DIR] [--gymnasium DIR]
 
 ``--pybullet-data``: pybullet's ``pybullet_data`` directory (``pip download pybullet`` and unzip
-the wheel); ``--dm-control``: dm-control's ``dm_control/suite`` directory. Nothing is downloaded:
+the wheel); ``--dm-control``: dm-control's ``dm_control/suite`` directory; ``--gymnasium``:
+gymnasium's ``gymnasium/envs/mujoco/assets`` directory. Nothing is downloaded:
 a robot whose files are not given prints ``NAME_status=skipped``. For each robot, the mapping of
 docs/robots.md, then a 5 s run on the paper soil: prints ``NAME_status``, ``NAME_distance_m``,
 ``NAME_min_body_height_m`` (the gait: the A1's and Mini Cheetah's CPG trot with a step length and
-body height for their 0.2 m legs; the dm_control quadruped standing, its ankles held).
+body height for their 0.2 m legs; the dm_control quadruped standing, its ankles held; gymnasium's
+ant standing at the middle of its ranges, its feet its ankle geoms' ends, at 0.25 ms for its light
+legs).
 """
 
 from __future__ import annotations
@@ -39,7 +42,7 @@ def _gains(kp, kd):
     return {role: {"kp": kp, "kd": kd} for role in ("abduction", "hip", "knee")}
 
 
-def robots(pybullet_data: Path | None, dm_control: Path | None) -> dict:
+def robots(pybullet_data: Path | None, dm_control: Path | None, gymnasium: Path | None = None) -> dict:
     """name -> (robot file, the configuration's tables) for each robot whose files are given."""
     quad = ["{}_hip_joint", "{}_upper_joint", "{}_lower_joint"]
     cheetah = ["torso_to_abduct_{}_j", "abduct_{0}_to_thigh_{0}_j", "thigh_{0}_to_knee_{0}_j"]
@@ -64,9 +67,17 @@ def robots(pybullet_data: Path | None, dm_control: Path | None) -> dict:
         legs = {leg: ["yaw_{}", "pitch_{}", "knee_{}"] for leg in ("front_left", "front_right", "back_left",
                                                                    "back_right")}
         out["dm_control_quadruped"] = (dm_control / "quadruped.xml", {
-            "robot": {"source": "mjcf", "mapping": {"base": "torso", "posture": "file",
+            "robot": {"source": "mjcf", "mapping": {"base": "torso",  # (its zero pose fits its tendon couplings)
                                                     "legs": _legs(legs, "toe_{}", hold="ankle_{}")}},
             "gait": {"type": "stand", "posture": {"hip": 0.0, "knee": 0.0}}})
+    if gymnasium is not None:
+        # its aux_1 .. aux_4 are front left, rear left, rear right, front right; its geoms carry the names
+        order = [(1, "left"), (4, "fourth"), (2, "right"), (3, "third")]
+        out["gymnasium_ant"] = (gymnasium / "ant.xml", {
+            "robot": {"source": "mjcf", "mapping": {"base": "torso", "posture": "file", "legs": [
+                {"joints": [f"hip_{k}", f"ankle_{k}"], "foot": f"{name}_ankle_geom"} for k, name in order]}},
+            "control": _gains(100.0, 5.0), "gait": {"type": "stand", "posture": {"hip": 0.0, "knee": 0.0}},
+            "simulation": {"timestep": 0.00025}})
     return out
 
 
@@ -74,10 +85,11 @@ def main(argv: list[str]) -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--pybullet-data", type=Path, default=os.environ.get("PYBULLET_DATA"))
     ap.add_argument("--dm-control", type=Path, default=os.environ.get("DM_CONTROL_SUITE"))
+    ap.add_argument("--gymnasium", type=Path, default=os.environ.get("GYMNASIUM_ASSETS"))
     args = ap.parse_args(argv)
     print("load: {:.2f} {:.2f} {:.2f} (1, 5, 15 min) before the run".format(*os.getloadavg()))
-    given = robots(args.pybullet_data, args.dm_control)
-    for name in ("a1", "mini_cheetah", "dm_control_quadruped"):
+    given = robots(args.pybullet_data, args.dm_control, args.gymnasium)
+    for name in ("a1", "mini_cheetah", "dm_control_quadruped", "gymnasium_ant"):
         if name not in given or not given[name][0].is_file():
             print(f"{name}_status=skipped")
             continue

@@ -551,3 +551,19 @@ def test_a_legs_extra_joints_are_held_at_their_posture(tmp_path):
         legsim.build_model(load(mapped(tmp_path, XML, ('joints = ["fl_abduction", "fl_hip_flexion", "fl_knee"]',
                                                        'joints = ["fl_abduction", "fl_hip_flexion", "fl_knee"], '
                                                        'hold = ["fl_knee"]'))))
+
+
+def test_a_foot_may_be_a_geom_and_degrees_are_the_files_unit(tmp_path):
+    """gymnasium's ant names its leg geoms, not their bodies: a foot may be a geom, its far end (fromto);
+    the shank's geom ends where the shipped foot site is, so the run is the same. An MJCF in degrees
+    (MuJoCo's default) has its ranges moved in degrees by posture = "file"."""
+    geom_feet = mapped(tmp_path, XML, *[(f'foot = "{leg}_foot"', f'foot = "{leg}_shank_geom"')
+                                        for leg in ("fl", "fr", "rl", "rr")])
+    ref = legsim.simulate(load(MJCF, "simulation.duration=0.5"))
+    r = legsim.simulate(load(geom_feet, "simulation.duration=0.5"))
+    np.testing.assert_allclose(r.com_pos, ref.com_pos, atol=1e-12)
+    degrees = variant(tmp_path, "degrees.xml", ('<compiler angle="radian"', '<compiler angle="degree"'))
+    robot = legsim.build_model(load(mapped(tmp_path, degrees, ('base = "trunk"', 'base = "trunk"\nposture = "file"'))))
+    # the knee's range -2.6..0.4 deg, its middle -1.1 deg: legsim's 0 there, the range +-1.5 deg
+    np.testing.assert_allclose(robot.model.jnt_range[robot.model.joint("knee_1").id], np.radians([-1.5, 1.5]),
+                               atol=1e-12)

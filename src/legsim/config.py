@@ -135,7 +135,8 @@ class LegMapping(_Section):
     joints: list[str] = Field(..., min_length=2, max_length=3,
                               description="the file's joint names from hip to knee: [hip flexion, knee] or [hip "
                                           "abduction, hip flexion, knee]")
-    foot: str = Field(..., min_length=1, description="the file's site or body that is the foot")
+    foot: str = Field(..., min_length=1, description="the file's site or body that is the foot, or a geom (its "
+                                                     "far end if it has a fromto, else its centre)")
     foot_offset: tuple[float, float, float] = Field(
         (0.0, 0.0, 0.0), description="the foot's contact point in that site's or body's frame, m")
     hold: list[str] = Field(

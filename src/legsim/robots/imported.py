@@ -215,7 +215,7 @@ def _leg_joints(spec: mujoco.MjSpec, path: Path, leg_no: int, leg, base_name: st
 
 def _foot(spec: mujoco.MjSpec, path: Path, leg_no: int, leg, knee) -> tuple:
     """(body, position in the body's frame) of a leg's foot point."""
-    site, body = spec.site(leg.foot), spec.body(leg.foot)
+    site, body, geom = spec.site(leg.foot), spec.body(leg.foot), spec.geom(leg.foot)
     offset = np.asarray(leg.foot_offset, dtype=float)
     if site is not None:
         rot = np.zeros(9)
@@ -223,9 +223,13 @@ def _foot(spec: mujoco.MjSpec, path: Path, leg_no: int, leg, knee) -> tuple:
         where, pos = site.parent, np.asarray(site.pos, dtype=float) + rot.reshape(3, 3) @ offset
     elif body is not None and body.name != "world":
         where, pos = body, offset
+    elif geom is not None and geom.parent.name != "world":
+        # a geom (gymnasium's ant names its leg geoms, not their bodies): its far end if given by fromto
+        ft = np.asarray(geom.fromto, dtype=float)
+        where, pos = geom.parent, (ft[3:] if np.isfinite(ft).all() else np.asarray(geom.pos, dtype=float)) + offset
     else:
-        raise _fail(path, f"robot.mapping.legs[{leg_no - 1}].foot: no site or body {leg.foot!r} in the file; its "
-                          f"sites are: {', '.join(_names(spec.sites)) or 'none'}")
+        raise _fail(path, f"robot.mapping.legs[{leg_no - 1}].foot: no site, body or geom {leg.foot!r} in the file; "
+                          f"its sites are: {', '.join(_names(spec.sites)) or 'none'}")
     if knee.parent.name not in _ancestors(where):
         raise _fail(path, f"robot.mapping.legs[{leg_no - 1}].foot: {leg.foot!r} is not below the leg's last joint "
                           f"{knee.name!r}")
@@ -252,9 +256,11 @@ def _file_posture(spec: mujoco.MjSpec, path: Path, names: list[str]) -> dict[str
     return out
 
 
-def _reframe(joint, sign: int, offset: float) -> None:
-    """Make a hinge's angle legsim's: the file's angle = sign * legsim's + offset (the axis flipped for
-    -1; the reference, spring reference and range moved and flipped alike)."""
+def _reframe(joint, sign: int, offset: float, degree: bool) -> None:
+    """Make a hinge's angle legsim's: the file's angle = sign * legsim's + offset (rad; the axis flipped
+    for -1; the reference, spring reference and range moved and flipped alike, in the file's angle
+    unit: ``degree`` for an MJCF's default)."""
+    offset = math.degrees(offset) if degree else offset
     if sign < 0:
         joint.axis = -np.asarray(joint.axis, dtype=float)
     joint.ref = sign * (joint.ref - offset)
@@ -412,13 +418,14 @@ def load_robot(cfg, path: Path) -> ImportedRobot:
                               "trunk and the foot, or below the leg's first joint)")
         j.stiffness = np.array([mapping.hold_stiffness, 0.0, 0.0]) if np.ndim(j.stiffness) else mapping.hold_stiffness
         j.damping = np.array([mapping.hold_damping, 0.0, 0.0]) if np.ndim(j.damping) else mapping.hold_damping
-        j.springref = posture.get(name, 0.0)
+        ref = posture.get(name, 0.0)
+        j.springref = math.degrees(ref) if spec.compiler.degree else ref
     for leg, (joints, _) in zip(mapping.legs, legs):
         signs = leg.signs or [1] * len(joints)
         offsets = leg.offsets or [posture.get(j.name, 0.0) for j in joints]
         for j, sign, offset in zip(joints, signs, offsets):
             if sign != 1 or offset != 0.0:
-                _reframe(j, sign, offset)
+                _reframe(j, sign, offset, bool(spec.compiler.degree))
     removed: dict[str, list[str]] = {}
     for kind, items in (("actuators", list(spec.actuators)), ("keyframes", list(spec.keys))):
         if items:
