@@ -114,7 +114,7 @@ def test_sensors_on_renamed_joints_and_clashing_names_compile(tmp_path):
 
 
 @pytest.mark.parametrize("xml_change, toml_change, message", [
-    (None, ('foot = "fl_foot"', 'foot = "fl_toe"'), "no site or body 'fl_toe'.*sites are: fl_foot"),
+    (None, ('foot = "fl_foot"', 'foot = "fl_toe"'), "no site, body or geom 'fl_toe'.*sites are: fl_foot"),
     (None, ('"fr_hip_flexion"', '"fr_hip"'), "no joint 'fr_hip' in the file"),
     (None, ('["fl_abduction", "fl_hip_flexion", "fl_knee"]', '["fl_knee", "fl_hip_flexion", "fl_abduction"]'),
      "not below 'fl_knee'"),
