@@ -189,24 +189,11 @@ def test_every_touchdown_starts_at_the_surface_with_the_spring_unstretched(make_
 
 
 def mechanical_energy(r, sim):
-    """Kinetic + gravity + spine springs (MuJoCo) + soil springs + PD springs, J, at every sample."""
-    m, robot, p = sim.robot.model, sim.robot, sim.soil
-    d = mujoco.MjData(m)
-    kp = robot.gains.kp
-    out = []
-    for i, s in enumerate(r.state):
-        mujoco.mj_setState(m, d, s, STATE)
-        mujoco.mj_kinematics(m, d)
-        mujoco.mj_comPos(m, d)
-        mujoco.mj_crb(m, d)
-        mujoco.mj_energyPos(m, d)
-        mujoco.mj_energyVel(m, d)
-        feet = d.site_xpos[robot.foot_sites]
-        inside = feet[:, 2] < 0
-        soil = 0.5 * p.ky * feet[:, 2] ** 2 + 0.5 * p.kx * ((feet[:, :2] - r.soil_anchor[i]) ** 2).sum(axis=1)
-        pd = 0.5 * (kp * (r.joint_angle[i] - r.joint_ref[i]) ** 2).sum()
-        out.append(d.energy[0] + d.energy[1] + soil[inside].sum() + pd)
-    return np.array(out)
+    """Kinetic + gravity + spine springs (MuJoCo) + soil springs + PD springs, J, at every sample
+    (:func:`legsim.analysis.validation.mechanical_energy`)."""
+    from legsim.analysis.validation import mechanical_energy as energy
+
+    return energy(r, sim.config, sim.robot)
 
 
 def test_a_passive_drop_never_gains_energy(make_config):

@@ -377,31 +377,13 @@ def test_the_terrain_appears_in_a_rendered_frame():
 
 
 def recompute_law_per_foot(r, soils, h, ruts=True, frames=None):
-    """:func:`test_contact.recompute_law` with each foot on the soil the file says it stood on (the
-    Bekker law's memory, the stance's deepest sinkage, carried along from step to step, and
-    (``ruts``) each foot's last footprint in the world as it leaves the soil; ``frames``: the
-    signals ``soil_frame_origin``, ``soil_frame_axes`` on terrain)."""
-    n, L = r.time.size, r.foot_pos.shape[1]
-    out = np.zeros((n, L, 3))
-    anchor = r.foot_pos[0, :, :2].copy()
-    inside = np.zeros(L, bool)
-    deepest = np.zeros(L)
-    prints = np.full((L, 4), np.nan)
-    for i in range(n):
-        left = []
-        for leg in range(L):
-            p = soils[r.soil_region[i, leg]]
-            frame = None if frames is None else (frames[0][i, leg:leg + 1], frames[1][i, leg:leg + 1])
-            sf = step_force(r.foot_pos[i, leg:leg + 1], r.foot_step_vel[i, leg:leg + 1], anchor[leg:leg + 1],
-                            inside[leg:leg + 1], p, h, deepest=deepest[leg:leg + 1], ruts=prints, frame=frame)
-            out[i, leg] = sf.force[0]
-            if ruts and inside[leg] and not sf.ends_inside[0]:
-                world = r.foot_pos[i, leg] if frames is None else frames[0][i, leg] + frames[1][i, leg] @ r.foot_pos[i, leg]
-                left.append((leg, *world, max(deepest[leg], sf.deepest[0])))
-            anchor[leg], inside[leg], deepest[leg] = sf.next_anchor[0], sf.ends_inside[0], sf.deepest[0]
-        for leg, x, y, z, d in left:  # (committed with the step, after every foot's law)
-            prints[leg] = (x, y, z, d)
-    return out
+    """The law recomputed from the files, each foot on the soil the file says it stood on
+    (:func:`legsim.analysis.validation.law_from_files`: the Bekker law's memory, the stance's deepest
+    sinkage, each foot's last footprint; ``frames``: the signals ``soil_frame_origin``,
+    ``soil_frame_axes`` on terrain)."""
+    from legsim.analysis.validation import law_from_files
+
+    return law_from_files(r, soils, h, ruts, frames)
 
 
 def test_the_law_switches_at_a_patch_boundary_and_each_foot_obeys_its_own_soil():

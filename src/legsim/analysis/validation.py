@@ -215,6 +215,17 @@ def check_equations_of_motion(directory: Path) -> Case:
                  worst, 1e-4, "N or N m", f"against generalised forces up to {scale:.3g}")
 
 
+def _energies_of(m: mujoco.MjModel, d: mujoco.MjData, state: np.ndarray) -> None:
+    """``d`` at the saved integration ``state``, with its kinematics and MuJoCo's energies
+    (``d.energy``: potential, gravity and joint springs; kinetic)."""
+    mujoco.mj_setState(m, d, state, STATE)
+    mujoco.mj_kinematics(m, d)
+    mujoco.mj_comPos(m, d)
+    mujoco.mj_crb(m, d)
+    mujoco.mj_energyPos(m, d)
+    mujoco.mj_energyVel(m, d)
+
+
 def mechanical_energy(result, cfg, robot) -> np.ndarray:
     """(n,) J: kinetic + gravity + spine springs (MuJoCo's energy of the saved states) + the paper soil's
     springs (from the saved feet and anchors) + the PD springs (saved angles and references)."""
@@ -225,12 +236,7 @@ def mechanical_energy(result, cfg, robot) -> np.ndarray:
     kp = robot.gains.kp
     out = []
     for i, s in enumerate(result.state):
-        mujoco.mj_setState(m, d, s, STATE)
-        mujoco.mj_kinematics(m, d)
-        mujoco.mj_comPos(m, d)
-        mujoco.mj_crb(m, d)
-        mujoco.mj_energyPos(m, d)
-        mujoco.mj_energyVel(m, d)
+        _energies_of(m, d, s)
         feet = d.site_xpos[robot.foot_sites]
         inside = feet[:, 2] < 0
         soil = 0.5 * p.ky * feet[:, 2] ** 2 + 0.5 * p.kx * ((feet[:, :2] - result.soil_anchor[i]) ** 2).sum(axis=1)
@@ -265,12 +271,7 @@ def check_energy_balance(directory: Path) -> Case:
     h = m.opt.timestep
     energy, qvel = [], []
     for s in result.state:
-        mujoco.mj_setState(m, d, s, STATE)
-        mujoco.mj_kinematics(m, d)
-        mujoco.mj_comPos(m, d)
-        mujoco.mj_crb(m, d)
-        mujoco.mj_energyPos(m, d)
-        mujoco.mj_energyVel(m, d)
+        _energies_of(m, d, s)
         energy.append(d.energy[0] + d.energy[1])
         qvel.append(d.qvel.copy())
     energy, qvel = np.array(energy), np.array(qvel)
@@ -292,15 +293,18 @@ def check_energy_balance(directory: Path) -> Case:
 # -- the soil laws ----------------------------------------------------------------------------
 
 
-def law_from_files(result, soils, h: float) -> np.ndarray:
+def law_from_files(result, soils, h: float, ruts: bool = True, frames=None) -> np.ndarray:
     """(n, L, 3) N: each recorded step's soil force recomputed by the pure law
     (:func:`legsim.physics.soil.step_force`) from the saved positions and applied velocities, each foot
-    on the soil the file says it stood on, the touchdown anchors, the stance's deepest sinkage and the
-    footprints carried from step to step as the law defines them."""
+    on the soil the file says it stood on, the touchdown anchors, the stance's deepest sinkage and (with
+    ``ruts``) the footprints carried from step to step as the law defines them; ``frames``: the signals
+    ``soil_frame_origin``, ``soil_frame_axes`` on terrain (positions then in each foot's frame).
+    ``result`` needs ``time``, ``foot_pos``, ``foot_step_vel`` and optionally ``soil_region``."""
     from legsim.physics.soil import step_force
 
     n, L = result.time.size, result.foot_pos.shape[1]
-    region = result.signals.get("soil_region", np.zeros((n, L), dtype=int))
+    region = getattr(result, "soil_region", None)
+    region = np.zeros((n, L), dtype=int) if region is None else region
     out = np.zeros((n, L, 3))
     anchor = result.foot_pos[0, :, :2].copy()
     inside = np.zeros(L, bool)
@@ -309,12 +313,15 @@ def law_from_files(result, soils, h: float) -> np.ndarray:
     for i in range(n):
         left = []
         for leg in range(L):
+            frame = None if frames is None else (frames[0][i, leg:leg + 1], frames[1][i, leg:leg + 1])
             sf = step_force(result.foot_pos[i, leg:leg + 1], result.foot_step_vel[i, leg:leg + 1],
                             anchor[leg:leg + 1], inside[leg:leg + 1], soils[region[i, leg]], h,
-                            deepest=deepest[leg:leg + 1], ruts=prints)
+                            deepest=deepest[leg:leg + 1], ruts=prints, frame=frame)
             out[i, leg] = sf.force[0]
-            if inside[leg] and not sf.ends_inside[0]:
-                left.append((leg, *result.foot_pos[i, leg], max(deepest[leg], sf.deepest[0])))
+            if ruts and inside[leg] and not sf.ends_inside[0]:
+                world = (result.foot_pos[i, leg] if frames is None
+                         else frames[0][i, leg] + frames[1][i, leg] @ result.foot_pos[i, leg])
+                left.append((leg, *world, max(deepest[leg], sf.deepest[0])))
             anchor[leg], inside[leg], deepest[leg] = sf.next_anchor[0], sf.ends_inside[0], sf.deepest[0]
         for leg, x, y, z, dd in left:  # (committed with the step, after every foot's law)
             prints[leg] = (x, y, z, dd)
