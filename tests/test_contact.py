@@ -311,34 +311,15 @@ def test_impulses_from_the_file_balance_the_momentum(make_config, interval):
     assert np.abs(residual.sum(axis=0)).max() < 1e-2  # N s over 2 s; the robot carries ~8 N s
 
 
-def test_the_acted_torques_and_forces_close_the_equations_of_motion(make_config):
-    """M(q_k) (v_k+1 - v_k)/h + c = J^T F_soil + tau_joint + spine springs at the end of the step."""
+def test_the_acted_torques_and_forces_close_the_equations_of_motion(make_config, tmp_path):
+    """M(q_k) (v_k+1 - v_k)/h + c = J^T F_soil + tau_joint + spine springs at the end of the step, at every
+    step of a saved run (legsim.analysis.validation.check_equations_of_motion, which legsim validate runs)."""
+    from legsim.analysis.validation import check_equations_of_motion
+
     cfg = make_config("simulation.duration=1", "simulation.record_interval=0.0005")
-    sim = legsim.Simulation(cfg)
-    r = sim.run()
-    robot, m = sim.robot, sim.robot.model
-    d = mujoco.MjData(m)
-    h = m.opt.timestep
-    jac = np.zeros((3, m.nv))
-    spine = [m.joint(n).id for n in robot.spine_names]
-    worst = 0.0
-    for i in range(0, r.time.size - 1, 7):
-        mujoco.mj_setState(m, d, r.state[i + 1], STATE)
-        q1, v1 = d.qpos.copy(), d.qvel.copy()
-        mujoco.mj_setState(m, d, r.state[i], STATE)
-        mujoco.mj_forward(m, d)
-        ma = np.zeros(m.nv)
-        mujoco.mj_mulM(m, d, ma, (v1 - d.qvel) / h)
-        f = np.zeros(m.nv)
-        for leg, site in enumerate(robot.foot_sites):
-            mujoco.mj_jacSite(m, d, jac, None, site)
-            f += jac.T @ r.foot_force[i, leg]
-        f[robot.joint_dof] += r.joint_torque[i]
-        for j in spine:
-            a, qa = m.jnt_dofadr[j], m.jnt_qposadr[j]
-            f[a] += -m.jnt_stiffness[j] * q1[qa] - m.dof_damping[a] * v1[a]
-        worst = max(worst, np.abs(ma + d.qfrc_bias - f).max())
-    assert worst < 1e-4  # N or N m, against forces of 1e2-1e3
+    legsim.simulate(cfg).save(tmp_path / "run")
+    case = check_equations_of_motion(tmp_path / "run")
+    assert case.passed and case.measured < 1e-4  # N or N m, against forces of 1e2-1e3
 
 
 @pytest.mark.parametrize("k", ["1e7", "1e8", "1e9"])
