@@ -80,10 +80,9 @@ def run(
     except LegsimError as err:
         _fail(err)
     s = result.summary
-    typer.echo(
-        f"{cfg.name}: {s['status']} after {s['duration_s']:.2f} s simulated "
-        f"({s['wall_time_s']:.2f} s wall, {s['real_time_factor']:.2g}x real time)"
-    )
+    what = (f"fell at t = {s['fell_at_s']:.2f} s, ran {s['duration_s']:.2f} s simulated" if s["fell"]
+            else f"{s['status']} after {s['duration_s']:.2f} s simulated")
+    typer.echo(f"{cfg.name}: {what} ({s['wall_time_s']:.2f} s wall, {s['real_time_factor']:.2g}x real time)")
     typer.echo(
         f"  distance {s['distance_m']:.3f} m, mean speed {s['mean_forward_speed_mps']:.3f} m/s, "
         f"min body height {s['min_body_height_m']:.3f} m, max penetration "
@@ -94,7 +93,8 @@ def run(
     typer.echo(f"  duty factor per leg {duty}, stride frequency {s['stride_frequency_hz']:.2f} Hz, "
                f"phase lag after leg 1 {lag} cycle")
     if s["fell"]:
-        typer.echo(f"  fell {s['fall_direction']} at t = {s['fell_at_s']:.2f} s")
+        typer.echo(f"  fell {s['fall_direction']} at t = {s['fell_at_s']:.2f} s, after {s['distance_to_fall_m']:.3f} m; "
+                   "the run went on for fall.stop_after (its figures above include that)")
     typer.echo(f"  results in {out}/")
     if video:
         from legsim.seeing.video import write_video
