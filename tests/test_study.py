@@ -541,3 +541,12 @@ def test_a_study_directory_is_locked_while_a_study_runs(tmp_path):
                                  "robot.body.spine.stiffness=1000,2000", "--set", "simulation.duration=0.05",
                                  "--workers", "1", "--out", str(out)])
     assert r.exit_code == 0, r.output  # released: the study runs
+
+
+def test_workers_are_capped_at_the_cores():
+    """--workers 64 on a 2-core machine starts 2 processes at most, and says so."""
+    import os
+
+    cores = len(os.sched_getaffinity(0))
+    with LocalExecutor(64) as ex:
+        assert ex.workers == cores and "64 asked for: one per core" in ex.describe()

@@ -60,7 +60,11 @@ class LocalExecutor(_Executor):
                 "a study was started inside one of its own worker processes: worker processes are spawned and "
                 "re-import the script that started them, so put the code that runs the study under "
                 '`if __name__ == "__main__":`')
-        self.workers = workers or os.cpu_count() or 1
+        cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (os.cpu_count() or 1)
+        #: the pool's size: what was asked, at most one process per core (a simulation is CPU-bound, so
+        #: more only contend); the pool starts them as points arrive, so a short study starts fewer
+        self.workers = min(workers or cores, cores)
+        self.requested = workers
         self._pool = self._new_pool()
 
     def _new_pool(self) -> futures.ProcessPoolExecutor:
@@ -87,7 +91,9 @@ class LocalExecutor(_Executor):
         self._pool.shutdown(wait=True, cancel_futures=True)
 
     def describe(self) -> str:
-        return f"{self.workers} local worker process{'es' if self.workers != 1 else ''}"
+        capped = (f" ({self.requested} asked for: one per core)" if self.requested and self.requested > self.workers
+                  else "")
+        return f"{self.workers} local worker process{'es' if self.workers != 1 else ''}{capped}"
 
 
 #: how long a study waits for a Dask worker after losing one, s
