@@ -90,5 +90,18 @@ def test_base_dir_in_a_file_and_bad_override_paths(tmp_path):
         legsim.load_config(f)
     with pytest.raises(legsim.ConfigError, match="'name' is a value, not a section"):
         apply_overrides({"name": "x"}, ["name.first=1"])
-    with pytest.raises(legsim.ConfigError, match="empty field name in path 'a..b'"):
+    with pytest.raises(legsim.ConfigError, match="empty or malformed field name in path 'a..b'"):
         apply_overrides({}, ["a..b=1"])
+
+
+def test_set_reaches_a_list_item():
+    """--set on an item of a list: robot.mapping.legs[0].foot_offset (the message listed legs as valid
+    and refused the item)."""
+    cfg = legsim.load_config("examples/mjcf_quadruped.toml", ["robot.mapping.legs[1].foot_offset=[0, 0, -0.01]",
+                                                               "robot.mapping.legs[-1].foot_offset=[0, 0, -0.02]"])
+    assert cfg.robot.mapping.legs[1].foot_offset == (0, 0, -0.01)
+    assert cfg.robot.mapping.legs[3].foot_offset == (0, 0, -0.02)
+    with pytest.raises(legsim.ConfigError, match=r"index \[7\] is outside the list's 4 items"):
+        legsim.load_config("examples/mjcf_quadruped.toml", ["robot.mapping.legs[7].foot=x"])
+    with pytest.raises(legsim.ConfigError, match="give a field of the list item"):
+        legsim.load_config("examples/mjcf_quadruped.toml", ["robot.mapping.legs[0]=x"])

@@ -864,8 +864,23 @@ def _parse_value(text: str) -> Any:
         return text  # a bare word: treat as a string (e.g. gait.type=stand)
 
 
+def _override_keys(item: str, path: str) -> list:
+    """The keys of an override's path: field names, and ``[k]`` list indices after a name."""
+    import re
+
+    keys: list = []
+    for part in path.strip().split("."):
+        m = re.fullmatch(r"\s*([^\[\]]*?)\s*((?:\[\s*-?\d+\s*\])*)\s*", part)
+        if m is None or not m.group(1):
+            raise ConfigError(f"override {item!r}: empty or malformed field name in path {path!r}")
+        keys.append(m.group(1))
+        keys.extend(int(x) for x in re.findall(r"-?\d+", m.group(2)))
+    return keys
+
+
 def apply_overrides(data: dict[str, Any], overrides: list[str] | tuple[str, ...]) -> dict[str, Any]:
-    """Apply ``path.to.field=value`` overrides to a nested dict (returns a new dict).
+    """Apply ``path.to.field=value`` overrides to a nested dict (returns a new dict); a list's item
+    is ``name[k]`` (``robot.mapping.legs[0].foot=fl_toe``).
 
     Values are parsed as TOML (``1e6``, ``[0, inf]``, ``true``, ``"text"``); a bare
     word is a string.
@@ -883,17 +898,23 @@ def apply_overrides(data: dict[str, Any], overrides: list[str] | tuple[str, ...]
         if "=" not in item:
             raise ConfigError(f"override {item!r} must look like path.to.field=value")
         path, text = item.split("=", 1)
-        keys = [k.strip() for k in path.strip().split(".")]
-        if not all(keys):
-            raise ConfigError(f"override {item!r}: empty field name in path {path!r}")
+        keys = _override_keys(item, path)
         node = out
         for k in keys[:-1]:
-            child = node.get(k)
+            if isinstance(k, int):  # an item of a list (robot.mapping.legs[0].foot)
+                if not isinstance(node, list) or not -len(node) <= k < len(node):
+                    size = len(node) if isinstance(node, list) else 0
+                    raise ConfigError(f"override {item!r}: index [{k}] is outside the list's {size} items")
+                node = node[k]
+                continue
+            child = node.get(k) if isinstance(node, dict) else None
             if child is None:
                 child = node[k] = {}
-            elif not isinstance(child, dict):
+            elif not isinstance(child, (dict, list)):
                 raise ConfigError(f"override {item!r}: {k!r} is a value, not a section")
             node = child
+        if isinstance(keys[-1], int) or not isinstance(node, dict):
+            raise ConfigError(f"override {item!r}: give a field of the list item, e.g. {path}.name=value")
         node[keys[-1]] = _parse_value(text.strip())
         if keys[-1] == "preset":
             _expand_preset(node, force=True)
