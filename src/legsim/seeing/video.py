@@ -110,16 +110,20 @@ def _add_arrow(scene, start, end, rgba, width=0.008) -> None:
 
 
 def _overlay(img: np.ndarray, lines: list[str]) -> np.ndarray:
+    """The text ``lines`` at the frame's top left, white on a dark translucent panel (readable on the
+    light sky as on the ground)."""
     from PIL import Image, ImageDraw
 
-    im = Image.fromarray(img)
-    draw = ImageDraw.Draw(im)
+    im = Image.fromarray(img).convert("RGBA")
+    panel = Image.new("RGBA", im.size, (0, 0, 0, 0))
+    draw = ImageDraw.Draw(panel)
+    width = max(int(draw.textlength(line)) for line in lines) if lines else 0
+    draw.rectangle((2, 2, 14 + width, 8 + 14 * len(lines)), fill=(0, 0, 0, 150))
     y = 6
     for line in lines:
-        draw.text((9, y + 1), line, fill=(0, 0, 0))
-        draw.text((8, y), line, fill=(255, 255, 255))
+        draw.text((8, y), line, fill=(255, 255, 255, 255))
         y += 14
-    return np.asarray(im)
+    return np.asarray(Image.alpha_composite(im, panel).convert("RGB"))
 
 
 def robot_groups(model) -> list[int]:
