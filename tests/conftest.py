@@ -2,6 +2,7 @@
 
 import os
 import shutil
+from pathlib import Path
 
 import pytest
 
@@ -44,3 +45,15 @@ def make_config():
         return legsim.load_config(path, ["simulation.progress=false", *overrides])
 
     return make
+
+
+#: the slow tier (tests/slow_tests.txt): node ids, parameters left out
+SLOW = {line.strip() for line in (Path(__file__).parent / "slow_tests.txt").read_text().splitlines()
+        if line.strip() and not line.startswith("#")}
+
+
+def pytest_collection_modifyitems(config, items):
+    """Mark the slow tier ``slow`` (``make test-fast`` runs ``-m "not slow"``)."""
+    for item in items:
+        if item.nodeid.split("[")[0] in SLOW:
+            item.add_marker(pytest.mark.slow)

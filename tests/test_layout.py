@@ -176,3 +176,13 @@ def test_make_bench_runs_every_benchmark():
     text = (root / "Makefile").read_text()
     listed = re.search(r"^BENCHMARKS := (.*?)(?:\n\n)", text, re.S | re.M).group(1).replace("\\", " ").split()
     assert sorted(listed) == sorted(p.stem for p in (root / "benchmarks").glob("*.py"))
+
+
+def test_the_slow_tier_names_tests_that_exist():
+    """Every entry of tests/slow_tests.txt is a test function in its file (no stale entries)."""
+    root = Path(__file__).parent.parent
+    for line in (root / "tests" / "slow_tests.txt").read_text().splitlines():
+        if not line.strip() or line.startswith("#"):
+            continue
+        path, name = line.strip().split("::")
+        assert f"def {name}(" in (root / path).read_text(), line
