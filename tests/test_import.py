@@ -567,3 +567,14 @@ def test_a_foot_may_be_a_geom_and_degrees_are_the_files_unit(tmp_path):
     # the knee's range -2.6..0.4 deg, its middle -1.1 deg: legsim's 0 there, the range +-1.5 deg
     np.testing.assert_allclose(robot.model.jnt_range[robot.model.joint("knee_1").id], np.radians([-1.5, 1.5]),
                                atol=1e-12)
+
+
+@pytest.mark.parametrize("hold, message", [("door_hinge", "joint 'door_hinge' is not on that leg"),
+                                           ("fl_foot", "no hinge joint 'fl_foot' in the file")])
+def test_a_held_joint_must_be_a_hinge_of_its_leg(tmp_path, hold, message):
+    f = variant(tmp_path, "door.xml", ("  </worldbody>", '    <body name="door" pos="3 0 0.5"><joint name="door_hinge"/>'
+                                                         '<geom size="0.05"/></body>\n  </worldbody>'))
+    toml = mapped(tmp_path, f, ('joints = ["fl_abduction", "fl_hip_flexion", "fl_knee"]',
+                                f'joints = ["fl_abduction", "fl_hip_flexion", "fl_knee"], hold = ["{hold}"]'))
+    with pytest.raises(legsim.ModelError, match=message):
+        legsim.build_model(load(toml))

@@ -49,3 +49,17 @@ def test_the_observation_names_are_signals():
     J = env.robot.n_joints
     np.testing.assert_array_equal(obs[:J], env.data.qpos[env.robot.joint_qpos])
     assert env.observation_names[0] == f"joint_angle[{env.joint_names[0]}]"
+
+
+def test_the_per_step_peak_penetration_is_the_saved_states_penetration():
+    """With one sample per step, foot_penetration_peak (the engine's deepest at each step's start) is
+    foot_penetration recomputed from the saved states; with coarser samples it is never below it."""
+    import numpy as np
+
+    fine = legsim.simulate(legsim.load_config(None, ["simulation.progress=false", "simulation.duration=0.5",
+                                                     "simulation.record_interval=0.0005"]))
+    np.testing.assert_allclose(fine.signals["foot_penetration_peak"], fine.foot_penetration, rtol=0, atol=1e-12)
+    coarse = legsim.simulate(legsim.load_config(None, ["simulation.progress=false", "simulation.duration=0.5",
+                                                       "simulation.record_interval=0.005"]))
+    assert (coarse.signals["foot_penetration_peak"] >= coarse.foot_penetration - 1e-12).all()
+    assert coarse.signals["foot_penetration_peak"].max() == fine.signals["foot_penetration_peak"].max()
