@@ -32,6 +32,7 @@ import mujoco
 import numpy as np
 
 from legsim._version import __version__
+from legsim.analysis.soilfit import COLUMNS, read_data
 from legsim.config import apply_overrides, config_from_dict, config_to_toml, load_config
 from legsim.result import Result
 from legsim.robots.model import build_model
@@ -384,20 +385,12 @@ def check_soil_law(directory: Path, name: str) -> Case:
 # -- closed forms and motion ------------------------------------------------------------------
 
 
-def _read_csv(path: Path) -> dict[str, np.ndarray]:
-    import csv
-
-    with Path(path).open(newline="") as f:
-        rows = list(csv.reader(f))
-    return {name: np.array([float(r[k]) for r in rows[1:]]) for k, name in enumerate(rows[0])}
-
-
 def check_plate(directory: Path, preset: str) -> Case:
     """The plate test's first loading against Bekker's p = (k_c / b + k_phi) z^n with Wong's constants."""
     from legsim.soils import LAW_PRESETS
 
     c = LAW_PRESETS[preset]
-    t = _read_csv(directory / "plate.csv")
+    t = read_data(directory / "plate.csv", ("width_m", "sinkage_m", "pressure_pa", "branch"))
     first = t["branch"] == 0
     b, z, p = t["width_m"][first], t["sinkage_m"][first], t["pressure_pa"][first]
     closed = (c["k_c"] / b + c["k_phi"]) * z ** c["sinkage_exponent"]
@@ -421,7 +414,7 @@ def check_shear(directory: Path, preset: str) -> Case:
     from legsim.soils import LAW_PRESETS
 
     c = LAW_PRESETS[preset]
-    t = _read_csv(directory / "shear.csv")
+    t = read_data(directory / "shear.csv", COLUMNS["shear"])
     sigma, j, tau = t["normal_pressure_pa"], t["shear_displacement_m"], t["shear_stress_pa"]
     closed = (c["cohesion"] + sigma * math.tan(math.radians(c["friction_angle"]))) * (
         1 - np.exp(-j / c["shear_modulus"]))
@@ -436,7 +429,7 @@ def check_shear(directory: Path, preset: str) -> Case:
 
 def check_intrusion(directory: Path) -> Case:
     """A plate pressed down into RFT soil: F = zeta A z."""
-    t = _read_csv(directory / "intrusion.csv")
+    t = read_data(directory / "intrusion.csv", COLUMNS["intrusion"])
     meta = json.loads((directory / "intrusion.json").read_text())
     zeta, area = meta["rft_zeta"], meta["area_m2"]
     closed = zeta * area * t["depth_m"]
