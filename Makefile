@@ -36,6 +36,7 @@ test-fast: setup
 
 lint: setup
 	$(BIN)/ruff check src tests benchmarks examples
+	$(BIN)/mypy
 
 # every script in benchmarks/, each printing name=value lines (the timed ones first, on a quiet machine)
 BENCHMARKS := step_cost contact_cost gym_throughput sweep_throughput video convergence resolution_sweep \

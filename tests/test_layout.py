@@ -50,7 +50,7 @@ def test_no_import_cycles():
 #: the layers, lowest first: a module imports only from its own layer or below (studies and
 #: seeing use each other's functions at run time, the one exception); every module is in one
 LAYERS = [
-    ("legsim._version", "legsim.kernel_cache", "legsim.errors", "legsim.processes", "legsim.extensions",
+    ("legsim._version", "legsim.kernel_cache", "legsim.errors", "legsim.extras", "legsim.processes", "legsim.extensions",
      "legsim.inputs"),
     ("legsim.gait_presets", "legsim.soils"),
     ("legsim.config",),

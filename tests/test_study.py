@@ -247,9 +247,18 @@ def test_optimize_constraints_and_names(tmp_path):
     with pytest.raises(legsim.ConfigError, match="unknown metric 'falls'"):
         parse_constraint("falls == false", cfg)
     impossible = parse_constraint("distance_m > 100", cfg)
-    with LocalExecutor(2) as ex:
+
+    class Restarts(LocalExecutor):
+        restarts = 0
+
+        def restart(self):
+            Restarts.restarts += 1
+            return super().restart()
+
+    with Restarts(1) as ex:
         st = optimize(cfg, [parse_param("gait.trot.frequency=1.5:2.5")], parse_objective("maximize distance_m", cfg),
                       [impossible], trials=2, out=tmp_path, executor=ex)
+    assert Restarts.restarts == 0  # an unmet constraint is no lost worker: the pool is kept
     from optuna.trial import TrialState
 
     assert all(t.state == TrialState.FAIL for t in st.trials)

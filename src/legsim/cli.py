@@ -393,6 +393,7 @@ def tune(
     line("before", res.before)
     line("design", res.design)
     line("tuned", res.best)
+    assert res.config is not None  # (tune_gains returns the tuned configuration)
     tuned = res.config.model_copy(update={"name": f"{cfg.name} (tuned)"})
     out.parent.mkdir(parents=True, exist_ok=True)
     tmp = out.with_name(f".{out.name}.tmp")
@@ -679,7 +680,7 @@ def warmup() -> None:
 
     t0 = time.perf_counter()
     base = ["simulation.progress=false", "simulation.duration=0.01"]
-    cases = ([], ["gait.type=cpg", "gait.cpg.feedback=true"], ["ground.terrain.type='slope'"],
+    cases: tuple[list[str], ...] = ([], ["gait.type=cpg", "gait.cpg.feedback=true"], ["ground.terrain.type='slope'"],
              ["ground.soil.preset=clay"], ["simulation.ground=false"])
     for over in cases:
         simulate(load(None, [*base, *over]))

@@ -379,7 +379,7 @@ class SoilRegion(SoilLaw):
         if self.rectangle is not None:
             x0, y0, x1, y1 = self.rectangle
             return [(x0, y0), (x1, y0), (x1, y1), (x0, y1)]
-        return list(self.polygon)
+        return list(self.polygon or [])
 
 
 class SoilConfig(SoilLaw):
@@ -899,7 +899,7 @@ def apply_overrides(data: dict[str, Any], overrides: list[str] | tuple[str, ...]
             raise ConfigError(f"override {item!r} must look like path.to.field=value")
         path, text = item.split("=", 1)
         keys = _override_keys(item, path)
-        node = out
+        node: dict[str, Any] | list[Any] = out
         for k in keys[:-1]:
             if isinstance(k, int):  # an item of a list (robot.mapping.legs[0].foot)
                 if not isinstance(node, list) or not -len(node) <= k < len(node):
@@ -940,7 +940,7 @@ def _expand_preset(section: dict, force: bool = False) -> None:
     those the section does not give)."""
     from legsim.soils import SOIL_PRESETS
 
-    values = SOIL_PRESETS.get(section.get("preset"))
+    values = SOIL_PRESETS.get(str(section.get("preset")))
     if values is None:
         return
     for key, value in values.items():

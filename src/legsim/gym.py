@@ -59,11 +59,17 @@ import math
 from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
-import gymnasium
 import mujoco
 import numpy as np
-from gymnasium import spaces
-from gymnasium.vector import AutoresetMode, VectorEnv
+
+from legsim.extras import missing
+
+try:
+    import gymnasium
+    from gymnasium import spaces
+    from gymnasium.vector import AutoresetMode, VectorEnv
+except ImportError as e:  # an optional part: say which extra installs it
+    raise missing("gymnasium", "gym", "legsim.gym") from e
 
 from legsim.config import Config, load_config
 from legsim.errors import ConfigError, SimulationDiverged
@@ -128,7 +134,8 @@ def _observation_bounds(J: int, L: int, residual: bool, weight: float) -> np.nda
     velocities (the run is diverged beyond that speed), 1 for the quaternion and the contacts, and
     :data:`FORCE_LIMIT` times the robot's weight for the foot forces."""
     big = OBSERVATION_LIMIT
-    parts = [np.full(2 * J, big), np.ones(4), [big], np.full(6, big), np.ones(L), np.full(3 * L, FORCE_LIMIT * weight)]
+    parts = [np.full(2 * J, big), np.ones(4), np.full(1, big), np.full(6, big), np.ones(L),
+             np.full(3 * L, FORCE_LIMIT * weight)]
     if residual:
         parts.append(np.full(J, big))
     return np.concatenate(parts).astype(np.float64)
@@ -239,7 +246,7 @@ class QuadrupedEnv(gymnasium.Env):
         self.weight = robot.total_mass * cfg.simulation.gravity
         high = _observation_bounds(J, L, action == "residual", self.weight)
         self.observation_space = spaces.Box(-high, high, dtype=np.float64)
-        self._data = None
+        self._data: mujoco.MjData | None = None
         self._renderer = None
         self._ref_cache = (0, np.zeros((0, J)), np.zeros((0, J)))
         self._check_resolution()
@@ -282,12 +289,17 @@ class QuadrupedEnv(gymnasium.Env):
         self._x_start, self._work = float(d.xpos[robot.block_bodies[0], 0]), 0.0
         return self._observation(), {"time": float(d.time), "status": "ok"}
 
-    def step(self, action):
+    def _live(self) -> mujoco.MjData:
+        """The episode's data; an error before the first reset."""
         if self._data is None:
             raise RuntimeError("call reset() before step()")
+        return self._data
+
+    def step(self, action):
+        d = self._live()
         if self._done:
             raise RuntimeError("the episode has ended: call reset()")
-        robot, d, run = self.robot, self._data, self._run
+        robot, run = self.robot, self._run
         a = np.asarray(action, dtype=np.float64).reshape(self.action_space.shape)
         if not np.isfinite(a).all():
             bad = int(np.flatnonzero(~np.isfinite(a))[0])
@@ -317,7 +329,7 @@ class QuadrupedEnv(gymnasium.Env):
         b = run.buffers
         fell = out.fell_step is not None  # (the run core's fall test, at every step's start)
         status, message = core.run_status(error, core.mujoco_warnings(d), int(cnt[K_UNRESOLVED]),
-                                          int(b.count[C_INEXACT]), float(b.count[C_IMPULSE]), self.weight * d.time,
+                                          int(b.counters[C_INEXACT]), float(b.counters[C_IMPULSE]), self.weight * d.time,
                                           self._k, fell, float(d.time))
         terms = self._terms(x0, status == "fell")
         reward = sum(self.weights[k] * terms[k] for k in _TERMS) if status in ("ok", "fell") else 0.0
@@ -333,7 +345,7 @@ class QuadrupedEnv(gymnasium.Env):
 
     def _summary(self, status: str) -> dict:
         """The ended episode's figures (see the module docstring)."""
-        d = self._data
+        d = self._live()
         distance = float(d.xpos[self.robot.block_bodies[0], 0]) - self._x_start
         return {"duration_s": float(d.time), "distance_m": distance,
                 "mean_forward_speed_mps": distance / float(d.time) if d.time > 0 else 0.0, "energy_J": self._work,
@@ -351,7 +363,7 @@ class QuadrupedEnv(gymnasium.Env):
         return q[k0 - start : k0 - start + n], dq[k0 - start : k0 - start + n]
 
     def _terms(self, x0: float, fell: bool) -> dict[str, float]:
-        d, rec = self._data, self._run.rec
+        d, rec = self._live(), self._run.rec
         dt = self.substeps * self.model.opt.timestep
         R = d.xmat[self.robot.block_bodies[0]].reshape(3, 3)
         roll, pitch = math.atan2(R[2, 1], R[2, 2]), math.asin(max(-1.0, min(1.0, -R[2, 0])))
@@ -366,7 +378,7 @@ class QuadrupedEnv(gymnasium.Env):
         }
 
     def _observation(self) -> np.ndarray:
-        d, robot, rec = self._data, self.robot, self._run.rec
+        d, robot, rec = self._live(), self.robot, self._run.rec
         b = robot.block_bodies[0]
         vel = np.zeros(6)
         mujoco.mj_objectVelocity(self.model, d, mujoco.mjtObj.mjOBJ_BODY, int(b), vel, 1)  # (rot, lin), local
@@ -445,7 +457,7 @@ class QuadrupedVectorEnv(VectorEnv):
         return obs, rewards, terminated, truncated, self._infos([o[4] for o in out])
 
     def _infos(self, infos: list[dict]) -> dict:
-        merged = {}
+        merged: dict = {}
         for i, info in enumerate(infos):
             merged = self._add_info(merged, info, i)
         return merged

@@ -16,7 +16,7 @@ import math
 import zipfile
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import NamedTuple
+from typing import Any, NamedTuple
 
 import numpy as np
 
@@ -167,7 +167,7 @@ class Result:
         """Write ``result.npz``, ``summary.json`` and ``config.toml`` into ``directory``."""
         out = Path(directory)
         out.mkdir(parents=True, exist_ok=True)
-        arrays = dict(self.signals)
+        arrays: dict[str, Any] = dict(self.signals)
         arrays["joint_names"] = np.array(self.joint_names, dtype=str)
         arrays["spine_names"] = np.array(self.spine_names, dtype=str)
         if self.state is not None:

@@ -32,6 +32,7 @@ computed for the paper's quadruped (41.63 kg, a quarter of its weight per foot) 
 from __future__ import annotations
 
 import math
+from typing import Any
 
 __all__ = ["BEKKER", "PAPER", "PRESET_NAMES", "SOIL_PRESETS", "LAW_PRESETS", "PRESET_SOURCES", "from_bekker",
            "FOOT_DIAMETER", "REFERENCE_MASS"]
@@ -41,7 +42,7 @@ PAPER = {"tangential_stiffness": 1.2e6, "tangential_damping": 2.0e6, "normal_sti
          "normal_damping": 2.0e6, "normal_exponent": 0.9}
 
 #: Bekker constants (Wong 2008, Table 2.3): n, k_c (N/m^(n+1)), k_phi (N/m^(n+2)), c (Pa), phi (deg)
-BEKKER = {
+BEKKER: dict[str, dict[str, Any]] = {
     "dry_sand": {"n": 1.1, "k_c": 0.99e3, "k_phi": 1528.43e3, "c": 1.04e3, "phi": 28.0,
                  "source": "LLL dry sand (Wong 2008, Table 2.3)"},
     "clay": {"n": 0.5, "k_c": 13.19e3, "k_phi": 692.15e3, "c": 4.14e3, "phi": 13.0,
@@ -100,7 +101,7 @@ def _preset(name: str) -> dict:
 #: 1 cm on firm sandy terrain, 2.5 cm on loose sand, 0.6 cm on undisturbed clay; A_u of LETE
 #: sand 503 MN/m^4); snow is Wong's "snow (U.S.)". These are quoted from memory of the book:
 #: check them against it before publishing with them.
-LAW_PRESETS = {
+LAW_PRESETS: dict[str, dict[str, Any]] = {
     "dry_sand": {"law": "bekker", "sinkage_exponent": 1.1, "k_c": 0.99e3, "k_phi": 1528.43e3, "cohesion": 1.04e3,
                  "friction_angle": 28.0, "shear_modulus": 0.025, "unloading_k0": 0.0, "unloading_au": 5.03e8},
     "clay": {"law": "bekker", "sinkage_exponent": 0.5, "k_c": 13.19e3, "k_phi": 692.15e3, "cohesion": 4.14e3,

@@ -26,6 +26,7 @@ from __future__ import annotations
 import csv
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import mujoco
 import numpy as np
@@ -79,7 +80,7 @@ class InverseResult:
         """Write ``inverse.npz`` (series), ``inverse.csv`` (the table) and ``inverse.png``."""
         out = Path(directory)
         out.mkdir(parents=True, exist_ok=True)
-        arrays = dict(time=self.time, joint_names=np.array(self.joint_names), torque=self.torque,
+        arrays: dict[str, Any] = dict(time=self.time, joint_names=np.array(self.joint_names), torque=self.torque,
                       velocity=self.velocity, power=self.power, mode=np.array(self.mode))
         if self.applied is not None:
             arrays["applied"] = self.applied
@@ -185,6 +186,7 @@ def inverse_dynamics(config, mode: str = "simulated") -> InverseResult:
                 raise result.error
             raise ConfigError(f"inverse dynamics of a run that ended {result.status}: {result.summary['error']}")
         forces = result.signals["foot_force"] if sim.robot.has_ground else None
+        assert result.state is not None  # (a simulated run records its states)
         torque, vel = inverse_of_states(sim.robot, result.state, sim_cfg.simulation.timestep, forces)
         return InverseResult("simulated", result.signals["time"][:-1], list(sim.robot.joint_names), torque, vel,
                              result.signals["joint_torque"][:-1])

@@ -35,6 +35,7 @@ import json
 import math
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -376,7 +377,7 @@ def drawbar_pull(config, rate: float = 20.0, start: float | None = None, window:
     sim = Simulation(cfg)
     t0 = max(1.0, sim.gait.settle_time) + UNLOADED_TIME if start is None else start
     blocks = np.asarray(sim.robot.block_bodies)
-    state = {"t": [], "x": [], "load": [], "gave_way": None, "course": None}
+    state: dict[str, Any] = {"t": [], "x": [], "load": [], "gave_way": None, "course": None}
 
     def hook(d) -> bool:
         t = float(d.time)

@@ -9,6 +9,7 @@ Pure functions of the signals (and of the run's own figures, passed in); the run
 from __future__ import annotations
 
 import math
+from typing import Any
 
 import numpy as np
 
@@ -98,7 +99,7 @@ def summarize(
     joint_names=None,
     gravity: float = 9.81,
     **run_info,
-) -> dict:
+) -> Summary:
     """Scalar figures of a run.
 
     Args:
@@ -125,7 +126,7 @@ def summarize(
     com = signals["com_pos"]
     duration = float(t[-1] - t[0]) if t.size > 1 else 0.0
     distance = float(com[-1, 0] - com[0, 0]) if t.size else 0.0
-    out = {
+    out: dict[str, Any] = {
         "duration_s": duration,
         "distance_m": distance,
         "mean_forward_speed_mps": distance / duration if duration > 0 else 0.0,
@@ -156,8 +157,8 @@ def summarize(
     out.setdefault("fall_direction", None)  # (the simulation gives it, from the tipping motion)
     if run_info.get("fell_at_s") is not None:
         out.update(figures_to_fall(signals, run_info["fell_at_s"]))
-    out = Summary(out)
+    summary = Summary(out)
     wall = run_info.get("wall_time_s")
     if wall:
-        out["real_time_factor"] = duration / wall
-    return out
+        summary["real_time_factor"] = duration / wall
+    return summary

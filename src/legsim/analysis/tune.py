@@ -34,11 +34,15 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
 
 import mujoco
 import numpy as np
 
 from legsim.result import Status
+
+if TYPE_CHECKING:
+    from legsim.config import Config
 
 __all__ = ["JointPlant", "linearize_joints", "design_gains", "TuneResult", "tune", "with_gains"]
 
@@ -75,9 +79,13 @@ class _Hold:
     """A gait that holds fixed joint angles."""
 
     settle_time = 0.0
+    online = False
 
     def __init__(self, joint_names, q):
         self.joint_names, self.q = tuple(joint_names), np.asarray(q, float)
+
+    def stepper(self, dt: float) -> None:
+        return None
 
     def reference(self, t):
         t = np.asarray(t, dtype=float)
@@ -164,7 +172,7 @@ class TuneResult:
     design: Evaluation
     best: Evaluation
     history: list[Evaluation] = field(default_factory=list)
-    config: object = None
+    config: Config | None = None
 
 
 def _cost(status: str, t_fail: float | None, tracking: float | None, cot: float | None, duration: float) -> float:
@@ -184,7 +192,8 @@ def _evaluate(config, gains) -> Evaluation:
     t_fail = s.get("fell_at_s") or s.get("diverged_at_s")
     track, e_av, cot = s.get("tracking_rms_rad"), s.get("energy_per_distance_Jpm"), s.get("cost_of_transport")
     cost = _cost(s["status"], t_fail, track, cot, cfg.simulation.duration)
-    return Evaluation(tuple(float(g) for g in gains), cost, Status(s["status"]), t_fail, track, e_av, cot,
+    kp_hip, kd_hip, kp_knee, kd_knee = (float(g) for g in gains)
+    return Evaluation((kp_hip, kd_hip, kp_knee, kd_knee), cost, Status(s["status"]), t_fail, track, e_av, cot,
                       s["distance_m"])
 
 

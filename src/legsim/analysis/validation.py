@@ -270,12 +270,12 @@ def check_energy_balance(directory: Path) -> Case:
     m = robot.model
     d = mujoco.MjData(m)
     h = m.opt.timestep
-    energy, qvel = [], []
+    energies, velocities = [], []
     for s in result.state:
         _energies_of(m, d, s)
-        energy.append(d.energy[0] + d.energy[1])
-        qvel.append(d.qvel.copy())
-    energy, qvel = np.array(energy), np.array(qvel)
+        energies.append(d.energy[0] + d.energy[1])
+        velocities.append(d.qvel.copy())
+    energy, qvel = np.array(energies), np.array(velocities)
     joints = result.joint_power.sum(axis=1)[:-1] * h  # the acted torques times the steps' angle changes
     soil = (result.foot_force_step * result.foot_step_vel).sum(axis=(1, 2))[:-1] * h  # F . v_(k+1) h
     dofs = [m.jnt_dofadr[m.joint(n).id] for n in robot.spine_names]
@@ -294,7 +294,8 @@ def check_energy_balance(directory: Path) -> Case:
 # -- the soil laws ----------------------------------------------------------------------------
 
 
-def law_from_files(result, soils, h: float, ruts: bool = True, frames=None) -> np.ndarray:
+def law_from_files(result, soils, h: float, ruts: bool = True,
+                   frames: tuple[np.ndarray, np.ndarray] | None = None) -> np.ndarray:
     """(n, L, 3) N: each recorded step's soil force recomputed by the pure law
     (:func:`legsim.physics.soil.step_force`) from the saved positions and applied velocities, each foot
     on the soil the file says it stood on, the touchdown anchors, the stance's deepest sinkage and (with
@@ -453,7 +454,7 @@ def _hunt_crossley_ode(k, n, alpha, mass, v0, g, area_unused=None) -> float:
     def leaves(t, y):
         return y[0] if t > 1e-7 else 1.0
 
-    leaves.terminal, leaves.direction = True, -1
+    leaves.terminal, leaves.direction = True, -1  # type: ignore[attr-defined]
     sol = solve_ivp(rhs, (0.0, 2.0), [0.0, v0], events=leaves, rtol=1e-11, atol=1e-15)
     return float(-sol.y[1, -1] / v0)
 

@@ -27,8 +27,16 @@ class Gait(Protocol):
     which gait statistics (duty factor, stride frequency) are measured.
     """
 
-    joint_names: tuple[str, ...]
-    settle_time: float
+    @property
+    def joint_names(self) -> tuple[str, ...]:
+        """The joints the references are for, in their columns' order."""
+        ...
+
+    @property
+    def settle_time(self) -> float:
+        """When the gait has reached its steady pattern, s."""
+        ...
+
     #: the references depend on the run (contact feedback): step them with :meth:`stepper`
     online: bool
 

@@ -385,7 +385,8 @@ class CPGGait:
         self.hip0, self.knee0, self.abd0 = hip0, knee0, abd0
         self.timestep = timestep
         self.segments = _segments(cfg, self.n_legs)
-        self._offline_run = None  # (stepper, angles, rates) of the offline integration so far
+        # (stepper, angles, rates) of the offline integration so far
+        self._offline_run: tuple[CPGStepper, np.ndarray, np.ndarray] | None = None
         self.knee_sign = -1.0 if geometry is None or geometry.knee == "forward" else 1.0
         #: three-joint legs: each foot's lateral target from the hip, m (outward: left legs +y)
         self.lateral = [(1.0 if i % 2 == 0 else -1.0) * cfg.stance_width for i in range(self.n_legs)]

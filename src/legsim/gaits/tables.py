@@ -26,6 +26,7 @@ import csv
 import math
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -145,7 +146,8 @@ def write_table(path: str | Path, joint_names, time: np.ndarray, angles: np.ndar
     path.parent.mkdir(parents=True, exist_ok=True)
     angles = np.asarray(angles, dtype=float)
     if path.suffix.lower() == ".npz":
-        np.savez(path, time=np.asarray(time, dtype=float), **{j: angles[:, k] for k, j in enumerate(joint_names)})
+        columns: dict[str, Any] = {j: angles[:, k] for k, j in enumerate(joint_names)}
+        np.savez(path, time=np.asarray(time, dtype=float), **columns)
         return path
     if path.suffix.lower() != ".csv":
         raise GaitTableError(f"{path}: write a table as .csv or .npz")

@@ -52,6 +52,7 @@ reference the tests compare the law with.
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from typing import NamedTuple
 
 import mujoco
@@ -86,7 +87,7 @@ __all__ = ["SoilContact", "SoilBuffers", "soil_buffers", "soil_row", "copy_frame
            "coupled_setup", "set_trial", "coupled_finish", "accept_step", "bounds_hold", "clamp_to_bounds",
            "applied_velocity", "rows_velocity", "check_step_law", "accept_law", "box_qp_solve", "coupled_setup_entry", "write_ctrl", "leave_soil", "ACCEPT", "RESTEP", "COUPLED", "C_EXACT", "C_INEXACT", "C_IMPULSE", "C_PROBES", "C_SOLVES", "RTOL", "ATOL", "SLIDE_TOL", "MAX_ITERATIONS", "MAX_COUPLED_SOLVES", "COUPLED_PROBE"]
 
-#: columns of ``SoilBuffers.count``: the last step exact (1/0), inexact steps, unresolved impulse
+#: columns of ``SoilBuffers.counters``: the last step exact (1/0), inexact steps, unresolved impulse
 #: (N s), the coupled solve's trial steps, coupled solves in this step
 C_EXACT, C_INEXACT, C_IMPULSE, C_PROBES, C_SOLVES = range(5)
 
@@ -428,7 +429,7 @@ class SoilBuffers(NamedTuple):
     ``seen_bad`` (3 n,), the sliding feet's ``slide_rows``, ``slide_c`` (n,) and their
     secant history ``hist`` (n, 2, 3) of (1/lambda, |F|, aim) with ``hist_n`` (n,)
     entries. Outputs of the accepted step: ``force``, ``velocity``, ``damping`` (3 n,),
-    ``anchor`` (2 n,), ``contact``, ``sliding``, ``slip`` (n,). ``count`` (5,):
+    ``anchor`` (2 n,), ``contact``, ``sliding``, ``slip`` (n,). ``counters`` (5,):
     exact (1/0), inexact steps, unresolved impulse (N s), trial steps of the coupled
     solve, coupled solves in this step. ``deep`` (n,): each stance's deepest sinkage so far, m
     (the Bekker law's memory, committed with the step like ``stored``); ``ruts`` (n, 4): each
@@ -464,7 +465,7 @@ class SoilBuffers(NamedTuple):
     contact: np.ndarray
     sliding: np.ndarray
     slip: np.ndarray
-    count: np.ndarray
+    counters: np.ndarray
     deep: np.ndarray
     ruts: np.ndarray
     frames: np.ndarray
@@ -493,7 +494,7 @@ def soil_buffers(n: int, params: SoilParams, h: float, theta: float, pos: np.nda
         locked=b3.copy(), seen_sat=b3.copy(), seen_lin=b3.copy(), seen_bad=b3.copy(), slide_rows=b1.copy(),
         slide_c=np.zeros(n), hist=np.zeros((n, 2, 3)), hist_n=np.zeros(n, dtype=np.int64), force=z3.copy(),
         velocity=z3.copy(), damping=z3.copy(), anchor=pos.reshape(n, 3)[:, :2].ravel().copy(), contact=b1.copy(),
-        sliding=b1.copy(), slip=np.zeros(n), count=np.array([1.0, 0.0, 0.0, 0.0, 0.0]), deep=np.zeros(n),
+        sliding=b1.copy(), slip=np.zeros(n), counters=np.array([1.0, 0.0, 0.0, 0.0, 0.0]), deep=np.zeros(n),
         ruts=np.full((n, 4), np.nan),
         frames=np.tile(np.array([0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0]), (n, 1)))
 
@@ -608,7 +609,7 @@ def begin_step(b, length, vel0, ctrl):
     """After ``mj_step1``: read the feet (``length`` (3 n,)), clear this step's memory, write the first guess."""
     b.pos[:] = _begin_kernel(length, b.free, b.seen_in, b.seen_out, b.locked, b.seen_sat, b.seen_lin, b.seen_bad)
     b.hist_n[:] = 0
-    b.count[C_SOLVES] = 0.0
+    b.counters[C_SOLVES] = 0.0
     apply_law(b, vel0.copy(), ctrl)
 
 
@@ -628,7 +629,7 @@ def check_step(b, vel, ctrl, max_solves):
 def check_step_law(b, vel, ctrl, max_solves):
     """:func:`check_step`, and the law it evaluated at ``vel`` (what :func:`accept_law` commits
     when the step is accepted as it is)."""
-    may_lock = b.count[C_SOLVES] >= max_solves
+    may_lock = b.counters[C_SOLVES] >= max_solves
     ok, acted, law, cycling = _retry_kernel(b.pos, vel, b.stored, b.was, b.free, b.prm, b.deep, b.ruts, b.frames, b.s, b.g, b.used, b.locked,
                                             b.lock, b.seen_sat, b.seen_lin, b.seen_bad, b.seen_in, b.seen_out,
                                             b.slide_rows, may_lock)
@@ -696,7 +697,7 @@ def coupled_setup(b, vel, ctrl):
         forces[:, r] = start if math.isfinite(start) else 0.0
     for r in range(k):
         forces[r + 1, r] += COUPLED_PROBE
-    b.count[C_SOLVES] += 1.0
+    b.counters[C_SOLVES] += 1.0
     return rows, sigma, gamma, lo, hi, forces
 
 
@@ -707,7 +708,7 @@ def set_trial(b, rows, forces, ctrl):
         b.s[rows[r]] = forces[r]
         b.g[rows[r]] = 0.0
     write_ctrl(b, ctrl)
-    b.count[C_PROBES] += 1.0
+    b.counters[C_PROBES] += 1.0
 
 
 @njit(cache=True)
@@ -809,10 +810,10 @@ def accept_law(b, vel, law):
     b.anchor[:] = law[2]
     b.damping[:] = law[3]
     b.sliding[:] = law[4]
-    b.count[C_EXACT] = 1.0 if exact else 0.0
+    b.counters[C_EXACT] = 1.0 if exact else 0.0
     if not exact:
-        b.count[C_INEXACT] += 1.0
-        b.count[C_IMPULSE] += unresolved * b.prm[0, P_H]
+        b.counters[C_INEXACT] += 1.0
+        b.counters[C_IMPULSE] += unresolved * b.prm[0, P_H]
 
 
 @njit(cache=True, nogil=True)
@@ -898,7 +899,7 @@ class SoilContact:
         self._ctrl = data.ctrl[s0 : s0 + 6 * n]
         self._data = data
         self.buffers = soil_buffers(n, params, self.h, float(position_weight), self._length.copy())
-        self._step_again = None
+        self._step_again: Callable[[], None] | None = None
         self._box_qp = functions().box_qp
 
     # views of the buffers
@@ -909,10 +910,10 @@ class SoilContact:
     contact = property(lambda self: self.buffers.contact)
     sliding = property(lambda self: self.buffers.sliding)
     slip = property(lambda self: self.buffers.slip)
-    exact = property(lambda self: bool(self.buffers.count[C_EXACT]))
-    inexact_steps = property(lambda self: int(self.buffers.count[C_INEXACT]))
-    unresolved_impulse = property(lambda self: float(self.buffers.count[C_IMPULSE]))
-    probe_steps = property(lambda self: int(self.buffers.count[C_PROBES]))
+    exact = property(lambda self: bool(self.buffers.counters[C_EXACT]))
+    inexact_steps = property(lambda self: int(self.buffers.counters[C_INEXACT]))
+    unresolved_impulse = property(lambda self: float(self.buffers.counters[C_IMPULSE]))
+    probe_steps = property(lambda self: int(self.buffers.counters[C_PROBES]))
 
     def begin(self) -> None:
         """Read the feet after ``mj_step1`` and write the first guess of the step's rows."""
@@ -964,6 +965,8 @@ class SoilContact:
         if outcome == ACCEPT:
             return True
         if outcome == COUPLED:
+            if self._step_again is None:  # (check_step couples rows only when it may take trial steps)
+                raise RuntimeError("coupled soil rows need trial steps: call attach_stepper first")
             rows, sigma, gamma, lo, hi, forces = coupled_setup_entry(b, velocity, self._ctrl)
             speeds = np.empty_like(forces)
             for r in range(forces.shape[0]):

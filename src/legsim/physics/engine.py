@@ -22,7 +22,7 @@ from __future__ import annotations
 import math
 from collections import namedtuple
 from dataclasses import dataclass
-from typing import NamedTuple
+from typing import TYPE_CHECKING, Any, NamedTuple
 
 import mujoco
 import numpy as np
@@ -281,8 +281,11 @@ def engine_state(n_steps: int, n_joints: int, nv: int, n_legs: int) -> EngineSta
 #: penetration at the steps' starts, m), scalars (the S_* columns)
 ACCUMULATORS = ("acc_impulse", "acc_torque", "acc_block", "acc_peak", "acc_work", "acc_depth", "scalars")
 
-Recording = namedtuple("Recording", ("states", *RECORDED, *ACCUMULATORS))
-Recording.__doc__ = """The run's signals, one row per sample: ``states`` (n, nstate) the recorded MuJoCo
+if TYPE_CHECKING:  # its fields are the signal table's, which a type checker does not read
+    Recording = Any
+else:
+    Recording = namedtuple("Recording", ("states", *RECORDED, *ACCUMULATORS))
+    Recording.__doc__ = """The run's signals, one row per sample: ``states`` (n, nstate) the recorded MuJoCo
 integration states, then every signal of :data:`legsim.result.RECORDED` (their shapes and units in
 :data:`legsim.result.SIGNALS`), then the :data:`ACCUMULATORS`."""
 
@@ -290,10 +293,11 @@ integration states, then every signal of :data:`legsim.result.RECORDED` (their s
 def recording(n_rec: int, nstate: int, n_legs: int, n_joints: int, n_spine: int) -> Recording:
     """Zeroed signals for ``n_rec`` samples (``soil_exact`` True), shaped from :data:`legsim.result.SIGNALS`."""
     sizes = {"n": n_rec, "L": n_legs, "J": n_joints, "S": n_spine}
-    arrays = {"states": np.zeros((n_rec, nstate))}
+    arrays: dict[str, np.ndarray] = {"states": np.zeros((n_rec, nstate))}
     for name in RECORDED:
         sig = SIGNALS[name]
-        arrays[name] = np.zeros(tuple(sizes.get(x, x) for x in sig.dims), dtype=np.dtype(sig.dtype))
+        shape = tuple(sizes[x] if isinstance(x, str) else x for x in sig.dims)
+        arrays[name] = np.zeros(shape, dtype=np.dtype(sig.dtype))
     arrays["soil_exact"][:] = True
     z = np.zeros
     arrays.update(acc_impulse=z(3 * n_legs), acc_torque=z(n_joints), acc_block=z(n_joints), acc_peak=z(n_joints),
@@ -396,7 +400,7 @@ def _record_first_step(b, r, i, n_legs):
         r.soil_anchor[i, leg, 1] = b.anchor[2 * leg + 1]
         r.contact[i, leg] = b.contact[leg]
         r.sliding[i, leg] = b.sliding[leg]
-    r.soil_exact[i] = b.count[C_EXACT] != 0.0
+    r.soil_exact[i] = b.counters[C_EXACT] != 0.0
 
 
 @njit(cache=True, nogil=True)

@@ -71,7 +71,10 @@ def functions() -> Functions:
         _LIB = _library()
 
     def addr(name: str) -> int:
-        return int(ctypes.cast(getattr(_LIB, name), ctypes.c_void_p).value)
+        address = ctypes.cast(getattr(_LIB, name), ctypes.c_void_p).value
+        if address is None:
+            raise RuntimeError(f"MuJoCo's library has no {name}")
+        return int(address)
 
     return Functions(addr("mj_step1"), addr("mj_step2"), addr("mj_getState"), addr("mj_setState"),
                      addr("mju_boxQP"), addr("mj_energyPos"), addr("mj_energyVel"), addr("mj_applyFT"))

@@ -20,6 +20,7 @@ from __future__ import annotations
 import math
 import sys
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
 
 import mujoco
 import numpy as np
@@ -54,6 +55,9 @@ from legsim.physics.regions import choose_soils, soil_table
 from legsim.physics.resolution import energy_threshold
 from legsim.physics.soil import SoilParams, spring_energy_kernel
 from legsim.result import PEAK_WINDOW, Status
+
+if TYPE_CHECKING:
+    from legsim.gaits.cpg_kernel import CPGState, CPGTables
 
 __all__ = ["RunSetup", "setup", "advance", "outcome_error", "run_status", "EnergyMonitor", "frame_sites",
            "mujoco_warnings", "instability_error", "check_every", "STATE_SPEC", "CHECK_INTERVAL", "MAX_SPEED", "FORCE_SATURATION",
@@ -103,7 +107,7 @@ class RunSetup:
     state: EngineState
     rec: Recording
     native: Native
-    cpg: tuple | None
+    cpg: tuple[CPGTables, CPGState] | None
     fast: mujoco.MjModel | None = None
     nat: tuple = field(init=False)
     views: MjViews = field(init=False)
@@ -239,7 +243,7 @@ def outcome_error(run: RunSetup, out: EngineOutcome) -> SimulationDiverged | Out
     if out.code == DIVERGED_ENERGY:
         return SimulationDiverged(out.step * dt, f"the mechanical energy rose {out.detail:.3g} J above the work "
                                                  f"the joints did: the step creates energy", HINT)
-    if out.code == OUT_OF_REACH:
+    if out.code == OUT_OF_REACH and run.cpg is not None:  # (only a CPG's foot target is out of reach)
         leg, t, x, z, lo, hi = run.cpg[1].err
         return OutOfReach(int(leg), float(t), (float(x), float(z)), float(lo), float(hi))
     return None

@@ -40,7 +40,7 @@ from legsim.gaits.base import Gait
 from legsim.gaits.cpg import commanded_parts, commanded_pattern
 from legsim.gaits.registry import make_gait
 from legsim.physics import run as core
-from legsim.physics.contact import C_IMPULSE, C_INEXACT, C_PROBES
+from legsim.physics.contact import C_IMPULSE, C_INEXACT, C_PROBES, SoilBuffers
 from legsim.physics.engine import (
     K_FAST,
     K_FELL,
@@ -149,20 +149,20 @@ class _Outcome:
     unresolved_steps: int = 0
     resteps: int = 0  # the engine's re-steps; the contact's trial steps are added in all_resteps
     energy_created: float = 0.0
-    buffers: object = None  # the soil's buffers: their counters (inexact steps, unresolved impulse)
+    buffers: SoilBuffers | None = None  # the soil's buffers: their counters (inexact steps, unresolved impulse)
     integrator_steps: dict | None = None  # steps each MuJoCo integrator took
 
     @property
     def all_resteps(self) -> int:
-        return self.resteps + (0 if self.buffers is None else int(self.buffers.count[C_PROBES]))
+        return self.resteps + (0 if self.buffers is None else int(self.buffers.counters[C_PROBES]))
 
     @property
     def inexact_steps(self) -> int:
-        return 0 if self.buffers is None else int(self.buffers.count[C_INEXACT])
+        return 0 if self.buffers is None else int(self.buffers.counters[C_INEXACT])
 
     @property
     def unresolved_impulse(self) -> float:
-        return 0.0 if self.buffers is None else float(self.buffers.count[C_IMPULSE])
+        return 0.0 if self.buffers is None else float(self.buffers.counters[C_IMPULSE])
 
 
 class Simulation:
@@ -251,7 +251,8 @@ class Simulation:
         status, error = core.run_status(
             outcome.error, warnings, outcome.unresolved_steps, outcome.inexact_steps, outcome.unresolved_impulse,
             robot.total_mass * cfg.simulation.gravity * simulated, outcome.n_samples * every,
-            outcome.fell_at is not None, float(d.time), off_grid, resolution.message if refused else None)
+            outcome.fell_at is not None, float(d.time), off_grid,
+            resolution.message if refused and resolution is not None else None)
         if outcome.error is None and not refused:  # a MuJoCo instability warning is the run's error too
             outcome.error = core.instability_error(warnings, float(d.time))
         info = {
@@ -353,7 +354,7 @@ class Simulation:
         core.advance(run, 0, None if table is None else table[0][:1], None if table is None else table[1][:1], 0)
         wall0 = _time.perf_counter()
         progress = _progress(self.config.simulation.progress, n_steps * dt)
-        error = None
+        error: SimulationDiverged | OutOfReach | None = None
         out = None
         try:
             while True:

@@ -207,6 +207,7 @@ class SoilParams:
         """Build from a :class:`legsim.config.SoilConfig` (or a region); ``foot_radius`` (m) is the
         robot's (``robot.legs.foot_radius``), the plate of the Bekker law."""
         law = getattr(soil, "law", "paper")
+        constants: tuple[float, ...]
         if law == "hunt_crossley":
             constants = (soil.contact_stiffness, soil.contact_exponent,
                          hunt_crossley_alpha(soil.restitution, soil.impact_velocity))
@@ -430,7 +431,7 @@ class StepForce:
     sliding: np.ndarray
     next_anchor: np.ndarray
     ends_inside: np.ndarray
-    deepest: np.ndarray | None = None
+    deepest: np.ndarray
 
 
 def step_force(

@@ -53,7 +53,7 @@ def resolve_gains(control, joint_names: list[str]) -> JointGains:
             f"control.joints: unknown joint {unknown[0]!r}; choose from: {', '.join(joint_names)}"
         )
     fields = ("kp", "kd", "ki", "torque_limit", "derivative_filter")
-    values = {f: [] for f in fields}
+    values: dict[str, list[float]] = {f: [] for f in fields}
     for name in joint_names:
         base = getattr(control, _ROLE_GAINS[joint_role(name)])
         over = control.joints.get(name)

@@ -31,6 +31,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
 
 import mujoco
 import numpy as np
@@ -189,7 +190,7 @@ def _compiler(spec: mujoco.MjSpec, cfg) -> None:
 
 def _leg_joints(spec: mujoco.MjSpec, path: Path, leg_no: int, leg, base_name: str):
     """The mapped joints of one leg, checked: hinges, each below the one before, under the trunk."""
-    joints = []
+    joints: list[Any] = []
     hinges = [j.name for j in spec.joints if j.type == _HINGE and j.name]
     for name in leg.joints:
         j = spec.joint(name)
@@ -452,7 +453,8 @@ def load_robot(cfg, path: Path) -> ImportedRobot:
     taken_sites = feet & set(_names(spec.sites))
     if taken_sites:
         _rename(spec, {old: f"file_{old}" for old in taken_sites}, "site")
-    legs_bodies, own = set(), own_default(spec)  # (what legsim adds takes none of the file's defaults)
+    legs_bodies: set[Any] = set()
+    own = own_default(spec)  # (what legsim adds takes none of the file's defaults)
     for leg, (joints, (foot_body, foot_pos)) in enumerate(legs, start=1):
         foot_body.add_site(default=own, name=f"foot_{leg}", pos=foot_pos.tolist(),
                            size=[cfg.robot.legs.foot_radius, 0, 0])

@@ -27,6 +27,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
 
 import mujoco
 import numpy as np
@@ -188,7 +189,7 @@ def _block_layout(cfg: Config):
                 hosts.append(host)
                 sides.append(side)
                 leg_x.append(x - centres[host, 0])
-    joints = []
+    joints: list[tuple[Any, list[str]] | None] = []
     for i, parent in enumerate(parents):
         if parent < 0:
             joints.append(None)
@@ -296,6 +297,7 @@ def _add_ground(spec: mujoco.MjSpec, cfg: Config, terrain: Terrain, heights: np.
         frame_quat(float(n[0]), float(n[1]), float(n[2]), q)
         world.add_geom(name="ground", type=mujoco.mjtGeom.mjGEOM_PLANE, size=[0, 0, 0.05], quat=q, **ground)
     elif terrain.kind == GRID:
+        assert heights is not None  # (a grid terrain has its heights)
         lo, hi = float(heights.min()), float(heights.max())
         rise = max(hi - lo, 1e-6)
         spec.add_hfield(name="terrain", size=[t.size[0] / 2, t.size[1] / 2, rise, 0.1], nrow=heights.shape[0],
@@ -323,7 +325,8 @@ def _add_trunk(spec: mujoco.MjSpec, cfg: Config, centres, parents, joints) -> tu
     """The body blocks (block 1 free, the others hinged to their parent by the spine): (bodies, spine joint names)."""
     body_cfg = cfg.robot.body
     d, w, h = body_cfg.block_size
-    blocks, spine_names = [], []
+    blocks: list[Any] = []
+    spine_names: list[str] = []
     for i, parent in enumerate(parents):
         name = f"block_{i + 1}"
         if parent < 0:
@@ -437,6 +440,7 @@ def _ids(model: mujoco.MjModel, kind, names) -> list[int]:
 
 def _prepare_import(cfg: Config) -> ImportedRobot:
     """An imported robot's spec with legsim's options, scene, camera and collision groups."""
+    assert cfg.robot.file is not None  # (the config requires it for an imported robot)
     imported = load_robot(cfg, cfg.resolve_path(cfg.robot.file))
     spec = imported.spec
     spec.compiler.discardvisual = False  # (URDF's default: it would drop the legs' geoms legsim stops colliding)
@@ -469,7 +473,7 @@ def leg_geometry(model: mujoco.MjModel, base: int, joint_names, foot_sites, n_le
     mujoco.mj_kinematics(model, d)  # qpos0: the trunk at the file's pose, joints at 0
     jid = np.array(_ids(model, mujoco.mjtObj.mjOBJ_JOINT, joint_names)).reshape(n_legs, -1)
     rot = d.xmat[base].reshape(3, 3)  # trunk axes
-    lengths = []
+    pairs: list[tuple[float, float]] = []
     for leg in range(n_legs):
         anchors = (d.xanchor[jid[leg]] - d.xpos[base]) @ rot
         axes = d.xaxis[jid[leg]] @ rot
@@ -483,8 +487,8 @@ def leg_geometry(model: mujoco.MjModel, base: int, joint_names, foot_sites, n_le
             ok = ok and np.allclose(axes[0], _ABD_AXIS, atol=1e-6) and np.allclose(anchors[0], hip, atol=tol)
         if not ok:
             return None
-        lengths.append((hip[2] - kn[2], kn[2] - foot[2]))
-    lengths = np.array(lengths)
+        pairs.append((hip[2] - kn[2], kn[2] - foot[2]))
+    lengths = np.array(pairs)
     if np.ptp(lengths, axis=0).max() > 1e-6 * lengths.max():
         return None
     return LegGeometry(float(lengths[0, 0]), float(lengths[0, 1]), knee)
@@ -568,12 +572,12 @@ def build_model(cfg: Config) -> RobotModel:
     jid = _ids(model, mujoco.mjtObj.mjOBJ_JOINT, joint_names)
     sid = _ids(model, mujoco.mjtObj.mjOBJ_JOINT, spine_names)
     feet = np.array(_ids(model, mujoco.mjtObj.mjOBJ_SITE, [f"foot_{i + 1}" for i in range(n_legs)]))
-    blocks = np.array(_ids(model, mujoco.mjtObj.mjOBJ_BODY, block_names))
+    block_ids = np.array(_ids(model, mujoco.mjtObj.mjOBJ_BODY, block_names))
     geometry = LegGeometry.from_config(cfg.robot.legs) if imported is None else leg_geometry(
-        model, int(blocks[0]), joint_names, feet, n_legs, cfg.robot.legs.knee)
+        model, int(block_ids[0]), joint_names, feet, n_legs, cfg.robot.legs.knee)
     # other free bodies in the file (a ball) are objects in the world, not the robot
     objects = int((model.jnt_type == mujoco.mjtJoint.mjJNT_FREE).sum()) > 1
-    com_body = int(blocks[0]) if objects else 0
+    com_body = int(block_ids[0]) if objects else 0
     mass = float(model.body_subtreemass[com_body]) if objects else float(model.body_mass.sum())
     return RobotModel(
         model=model,
@@ -584,7 +588,7 @@ def build_model(cfg: Config) -> RobotModel:
         joint_dof=np.array([model.jnt_dofadr[j] for j in jid]),
         spine_names=tuple(spine_names),
         spine_qpos=np.array([model.jnt_qposadr[j] for j in sid], dtype=int),
-        block_bodies=blocks,
+        block_bodies=block_ids,
         foot_sites=feet,
         soil_spring=soil_spring,
         soil_damper=soil_damper,

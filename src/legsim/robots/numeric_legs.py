@@ -79,7 +79,7 @@ class NumericLegs:
         J[1] *= self.side[leg]
         return p, J
 
-    def solve(self, leg: int, t: float, target, velocity) -> tuple[list[float], list[float]]:
+    def solve(self, leg: int, t: float | None, target, velocity) -> tuple[list[float], list[float]]:
         """Joint angles and rates (lists, rad and rad/s) that put leg ``leg``'s foot at ``target``
         (x, w, z) m moving at ``velocity`` (m/s).
 

@@ -236,8 +236,10 @@ def _start_worker(result_file: str, width: int, height: int, speed: float, arrow
 def _render_chunk(times: np.ndarray, before: float) -> np.ndarray:
     """The frames at ``times``; the frame at ``before`` (the one preceding the chunk) is rendered first
     and dropped: an image's last bit in a few pixels depends on the image the context drew before."""
-    _worker_renderer.frame(before)
-    return np.stack([_worker_renderer.frame(float(t)) for t in times])
+    renderer = _worker_renderer
+    assert renderer is not None  # (the pool's initializer made it)
+    renderer.frame(before)
+    return np.stack([renderer.frame(float(t)) for t in times])
 
 
 #: frames rendered per task of the parallel renderer

@@ -12,6 +12,7 @@ import os
 import sys
 import threading
 import time
+from typing import Any
 
 from legsim.errors import LegsimError
 
@@ -46,7 +47,7 @@ def view(config, speed: float = 1.0):
     from legsim.physics.simulation import Simulation
 
     sim = Simulation(config)
-    state = {"viewer": None, "t0": None, "threads": ()}
+    state: dict[str, Any] = {"viewer": None, "t0": None, "threads": ()}
 
     def hook(d):
         v = state["viewer"]

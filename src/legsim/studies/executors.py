@@ -106,9 +106,10 @@ class DaskExecutor(_Executor):
     kind = "dask"
 
     def __init__(self, address: str):
-        from distributed import Client
-
         from legsim.errors import LegsimError
+        from legsim.extras import require
+
+        Client = require("distributed", "cluster", "a Dask scheduler (--scheduler)").Client
 
         try:
             self._client = Client(address, timeout=5)

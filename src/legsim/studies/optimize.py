@@ -22,17 +22,20 @@ import math
 import operator
 import re
 import tomllib
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any, Literal
 
 from legsim.errors import ConfigError, LegsimError
+from legsim.extras import require
 from legsim.result import Status
 from legsim.rundir import check_directory, study_lock
 
 __all__ = ["Objective", "Constraint", "Scenario", "parse_objective", "parse_constraint", "parse_scenario", "run_scenarios",
            "metric_names", "optimize"]
 
-_OPS = {"==": operator.eq, "!=": operator.ne, "<=": operator.le, ">=": operator.ge, "<": operator.lt, ">": operator.gt}
+_OPS: dict[str, Callable[[Any, Any], Any]] = {"==": operator.eq, "!=": operator.ne, "<=": operator.le, ">=": operator.ge, "<": operator.lt, ">": operator.gt}
 
 
 @dataclass(frozen=True)
@@ -40,7 +43,7 @@ class Objective:
     """What a study optimises: ``direction`` ("minimize" or "maximize") of ``name``, a metric or an
     arithmetic expression of metrics (``+ - * /``, numbers, ``abs``, ``min``, ``max``)."""
 
-    direction: str
+    direction: Literal["minimize", "maximize"]
     name: str
 
     def value(self, row: dict):
@@ -49,8 +52,8 @@ class Objective:
         return _evaluate(ast.parse(self.name, mode="eval").body, row)
 
 
-_BINARY = {ast.Add: operator.add, ast.Sub: operator.sub, ast.Mult: operator.mul, ast.Div: operator.truediv}
-_CALLS = {"abs": abs, "min": min, "max": max}
+_BINARY: dict[type, Callable[[float, float], float]] = {ast.Add: operator.add, ast.Sub: operator.sub, ast.Mult: operator.mul, ast.Div: operator.truediv}
+_CALLS: dict[str, Callable[..., float]] = {"abs": abs, "min": min, "max": max}
 
 
 def _evaluate(node, row: dict):
@@ -72,7 +75,8 @@ def _evaluate(node, row: dict):
             return math.inf
     if isinstance(node, ast.Call):
         args = [_evaluate(a, row) for a in node.args]
-        return None if any(a is None for a in args) else _CALLS[node.func.id](*args)
+        name = node.func.id if isinstance(node.func, ast.Name) else ""  # (parse_objective admits names alone)
+        return None if any(a is None for a in args) else _CALLS[name](*args)
     raise TypeError(type(node).__name__)  # (parse_objective admits nothing else)
 
 
@@ -194,7 +198,7 @@ def parse_objective(text: str, config, scenarios=()) -> Objective:
         if name == "status" or name.endswith("_status") and name[: -len("_status")] in {sc.name for sc in scenarios}:
             raise ConfigError(f"--objective {text!r}: status is not a number; optimise a metric and constrain the "
                               'status instead, e.g. --constraint "fell == false"')
-    return Objective(parts[0], expression)
+    return Objective("minimize" if parts[0] == "minimize" else "maximize", expression)
 
 
 def parse_constraint(text: str, config, scenarios=()) -> Constraint:
@@ -215,11 +219,11 @@ def parse_constraint(text: str, config, scenarios=()) -> Constraint:
 
 
 def _sampler(name: str, seed: int):
-    import optuna
-
+    optuna = require("optuna", "optimize", "legsim optimize")
     if name == "tpe":
         return optuna.samplers.TPESampler(seed=seed)
     if name == "cmaes":
+        require("cmaes", "optimize", "--sampler cmaes")
         return optuna.samplers.CmaEsSampler(seed=seed, warn_independent_sampling=False)
     raise ConfigError(f"--sampler {name!r}: choose tpe or cmaes")
 
@@ -254,7 +258,7 @@ def _optimize(config, params, objective: Objective, constraints=(), trials: int 
     Returns:
         The ``optuna.Study``.
     """
-    import optuna
+    optuna = require("optuna", "optimize", "legsim optimize")
     from optuna.trial import TrialState
 
     from legsim.config import apply_overrides, config_from_dict, config_to_toml
@@ -324,7 +328,7 @@ def _optimize(config, params, objective: Objective, constraints=(), trials: int 
     own = executor is None
     ex = make_executor() if own else executor
     try:
-        pending = {}
+        pending: dict = {}
         asked = 0
         broken = False  # a worker died: collect what the pool held, then renew it
         stalls = 0  # pools renewed since a trial last came back from a worker
@@ -372,16 +376,16 @@ def _optimize(config, params, objective: Objective, constraints=(), trials: int 
                 continue
             stalls = 0
             value = objective.value(row)
-            broken = [c.text for c in constraints if not c.holds(row)]
+            unmet = [c.text for c in constraints if not c.holds(row)]
             for key in ("status", "error", "distance_m", "fell"):
                 if row.get(key) is not None:
                     trial.set_user_attr(key, row[key])
             failed = [prefix for prefix in [""] + [f"{sc.name}_" for sc in scenarios]
                       if row.get(f"{prefix}status") in (Status.INVALID, Status.ERROR, Status.DIVERGED,
                                                          Status.UNRESOLVED)]
-            if failed or broken or not _finite(value):
+            if failed or unmet or not _finite(value):
                 reason = ((row.get(f"{failed[0]}error") or f"{failed[0] or 'the'} run failed") if failed else
-                          f"constraint {broken[0]!r} not met" if broken else
+                          f"constraint {unmet[0]!r} not met" if unmet else
                           f"{objective.name} = {value!r} is not a finite number")
                 trial.set_user_attr("failed_because", reason)
                 study.tell(trial, state=TrialState.FAIL)

@@ -32,12 +32,16 @@ import time
 import tomllib
 from dataclasses import dataclass
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from legsim.errors import ConfigError, LegsimError
 from legsim.result import Status
 from legsim.rundir import check_directory, study_lock
+
+if TYPE_CHECKING:
+    from matplotlib.cm import ScalarMappable
 
 #: the most points a study may have (each is a run and a row)
 MAX_POINTS = 100_000
@@ -149,7 +153,7 @@ def check_path(path: str):
 
     from legsim.config import Config
 
-    model = Config
+    model: type[BaseModel] = Config
     keys = path.split(".")
     depth = 0
     while depth < len(keys):
@@ -210,15 +214,16 @@ def sample_points(params: list[Param], method: str = "grid", samples: int | None
     if not params:
         raise ConfigError("a sweep needs at least one --param")
     if method == "grid":
-        bad = [p.text for p in params if p.values is None]
-        if bad:
-            raise ConfigError(f"--param {bad[0]!r} gives bounds; use --method random or lhs with --samples N, "
+        grid_values = [p.values for p in params if p.values is not None]
+        if len(grid_values) < len(params):
+            bad = next(p.text for p in params if p.values is None)
+            raise ConfigError(f"--param {bad!r} gives bounds; use --method random or lhs with --samples N, "
                               "or give values (a,b,c) or a range (lo:hi:n)")
-        size = math.prod(len(p.values) for p in params)
+        size = math.prod(len(v) for v in grid_values)
         if size > MAX_POINTS:
             raise ConfigError(f"the grid has {size} points, more than a study may have ({MAX_POINTS}); "
                               "use fewer values, or --method random / lhs with --samples N")
-        return [dict(zip((p.path for p in params), combo)) for combo in itertools.product(*(p.values for p in params))]
+        return [dict(zip((p.path for p in params), combo)) for combo in itertools.product(*grid_values)]
     if not samples or samples < 1:
         raise ConfigError(f"--method {method} needs --samples N (N >= 1)")
     if samples > MAX_POINTS:
@@ -232,14 +237,14 @@ def sample_points(params: list[Param], method: str = "grid", samples: int | None
         u = rng.random((samples, len(params)))
     points = []
     for row in u:
-        point = {}
+        point: dict[str, object] = {}
         for p, x in zip(params, row):
             if p.bounds is not None and p.integer:
                 lo, hi = int(p.bounds[0]), int(p.bounds[1])
                 point[p.path] = min(lo + int(x * (hi - lo + 1)), hi)
             elif p.bounds is not None:
                 point[p.path] = float(p.bounds[0] + x * (p.bounds[1] - p.bounds[0]))
-            else:
+            elif p.values is not None:
                 point[p.path] = p.values[min(int(x * len(p.values)), len(p.values) - 1)]
         points.append(point)
     return points
@@ -656,7 +661,7 @@ def plot_sweep(directory: str | Path, metric: str, x: str | None = None, y: str 
             grid = np.full((ys.size, xs.size), np.nan)
             for xv, yv, v in zip(df[a].astype(float), df[b].astype(float), values):
                 grid[np.searchsorted(ys, yv), np.searchsorted(xs, xv)] = v
-            im = ax.imshow(grid, origin="lower", aspect="auto", cmap="viridis", extent=None)
+            im: ScalarMappable = ax.imshow(grid, origin="lower", aspect="auto", cmap="viridis", extent=None)
             ax.set_xticks(range(xs.size), [f"{v:.3g}" for v in xs])
             ax.set_yticks(range(ys.size), [f"{v:.3g}" for v in ys])
             cell = lambda rows: (np.searchsorted(xs, df.loc[rows, a].astype(float)),
@@ -673,8 +678,8 @@ def plot_sweep(directory: str | Path, metric: str, x: str | None = None, y: str 
         fig.colorbar(im, ax=ax, label=metric + " (runs that walked)")
         ax.set_xlabel(a)
         ax.set_ylabel(b)
-    counts = [f"{int(fell.sum())} fell" if fell.any() else "", f"{int(failed.sum())} failed" if failed.any() else ""]
-    counts = ", ".join(c for c in counts if c)
+    parts = [f"{int(fell.sum())} fell" if fell.any() else "", f"{int(failed.sum())} failed" if failed.any() else ""]
+    counts = ", ".join(c for c in parts if c)
     ax.set_title(f"{metric} over the sweep" + (f" ({counts}: marked, not in the scale)" if counts else ""))
     fig.tight_layout()
     return fig

@@ -1,0 +1,46 @@
+"""legsim's optional parts: which extra each needs, and the error when it is missing.
+
+The core (simulate, plot, video, report, sweeps, tune, inverse, soil tests) needs only the
+required dependencies. Optimisation (Optuna), studies on a Dask cluster, the Gymnasium
+environment and validation's independent rigid-body library are extras, installed with
+``pip install 'legsim[NAME]'`` (``make setup`` installs all of them, for development).
+"""
+
+from __future__ import annotations
+
+import importlib
+from types import ModuleType
+
+from legsim.errors import LegsimError
+
+__all__ = ["EXTRAS", "MissingExtra", "missing", "require"]
+
+#: extra -> (what it is for, the packages it installs)
+EXTRAS = {
+    "optimize": ("legsim optimize (Optuna's samplers)", ("optuna", "cmaes")),
+    "cluster": ("sweeps and studies on a Dask cluster (--scheduler)", ("dask", "distributed", "cloudpickle")),
+    "gym": ("the Gymnasium environment (legsim.gym)", ("gymnasium",)),
+    "validate": ("legsim validate's independent rigid-body check (Pinocchio)", ("pin",)),
+}
+
+
+class MissingExtra(LegsimError, ImportError):
+    """An optional part of legsim is used without the extra that installs it."""
+
+
+def require(module: str, extra: str, what: str) -> ModuleType:
+    """Import ``module`` for ``what`` (e.g. "legsim optimize") and return it.
+
+    Raises:
+        MissingExtra: the module is not installed; the message names the extra to install.
+    """
+    try:
+        return importlib.import_module(module)
+    except ImportError as e:
+        raise missing(module, extra, what) from e
+
+
+def missing(module: str, extra: str, what: str) -> MissingExtra:
+    """The error for ``what`` used without ``module``: it names the extra that installs it."""
+    return MissingExtra(f"{what} needs the Python package {module!r}, which is not installed: "
+                        f"pip install 'legsim[{extra}]' (the {extra!r} extra: {EXTRAS[extra][0]})")
