@@ -14,7 +14,9 @@ from legsim.gaits.registry import make_gait
 from legsim.physics.feedback import move_foot
 from legsim.physics.reflex import (
     EARLY,
+    FACE_COS,
     LATE,
+    MAX_LIFT,
     MAX_REACH,
     NO_EVENT,
     REACH_RATE,
@@ -28,6 +30,7 @@ from legsim.physics.reflex import (
     STUMBLE,
     STUMBLE_BACK,
     STUMBLE_LIFT,
+    STUMBLE_RATE,
     STUMBLE_TIME,
     planned_height,
     reflex_extension,
@@ -40,19 +43,21 @@ POSTURE = "control.feedback.posture.enabled=true"
 DT = 0.001
 
 
-def gains(reach_rate=0.25, max_reach=0.04, relax_rate=0.1, lift=0.03, hold=0.1, back=0.02):
+def gains(reach_rate=0.25, max_reach=0.04, relax_rate=0.1, lift=0.03, hold=0.1, back=0.02, rate=0.0, max_lift=0.1):
     g = np.zeros(REFLEX_GAINS)
     g[REACH_RATE], g[MAX_REACH], g[RELAX_RATE] = reach_rate, max_reach, relax_rate
     g[STUMBLE_LIFT], g[STUMBLE_TIME], g[STUMBLE_BACK] = lift, hold, back
+    g[STUMBLE_RATE], g[MAX_LIFT], g[FACE_COS] = rate, max_lift, 0.5
     return g
 
 
-def steps(s, phases, g=None):
-    """Step one leg's state through (stance, contact, z, dz) tuples; the extensions after each."""
+def steps(s, phases, g=None, face=False):
+    """Step one leg's state through (stance, contact, z, dz) tuples (on a ``face`` or a tread);
+    the extensions after each."""
     g = gains() if g is None else g
     out = []
     for stance, contact, z, dz in phases:
-        reflex_leg(s, stance, contact, z, dz, g, DT)
+        reflex_leg(s, stance, contact, face, z, dz, g, DT)
         out.append(reflex_extension(s))
     return np.array(out)
 
@@ -101,6 +106,22 @@ def test_a_blocked_swing_foot_lifts_holds_then_lowers_and_a_liftoff_is_no_stumbl
     assert s[RF_BACK] == pytest.approx(0.02 - 0.1 * DT * (12 - lowering[0]), rel=1e-9)  # the retraction with it
 
 
+def test_a_face_met_on_the_way_down_is_a_stumble_and_the_lift_grows_while_blocked():
+    s = np.zeros(REFLEX_COLUMNS)
+    g = gains(rate=0.5, max_lift=0.05)
+    steps(s, [(False, False, -0.29, -0.1)] * 3, g)  # a swing, free, descending
+    ext = steps(s, [(False, True, -0.30, -0.1)], g, face=True)  # a riser's face: no touchdown
+    assert s[RF_EVENT] == STUMBLE and s[RF_TOUCHED] == 0.0 and ext[-1] == -0.03
+    ext = steps(s, [(False, True, -0.30, -0.1)] * 10, g, face=True)  # still blocked: 0.5 m/s more
+    np.testing.assert_allclose(ext, -0.03 - 0.5 * DT * np.arange(1, 11), rtol=1e-12)
+    ext = steps(s, [(False, True, -0.30, -0.1)] * 100, g, face=True)
+    assert ext[-1] == -0.05  # the largest lift
+    s = np.zeros(REFLEX_COLUMNS)
+    steps(s, [(False, False, -0.29, -0.1)] * 3, g)
+    steps(s, [(False, True, -0.30, -0.1)], g)  # a tread: the early touchdown, as before
+    assert s[RF_EVENT] == EARLY and s[RF_LIFT] == 0.0
+
+
 def test_a_swing_without_touchdown_relaxes_its_reach():
     s = np.zeros(REFLEX_COLUMNS)
     steps(s, [(True, False, -0.3, 0.0)] * 40)  # 10 mm reached
@@ -127,9 +148,10 @@ def test_the_planned_height_is_the_legs_kinematics():
     assert dz == pytest.approx(numeric, rel=1e-6)
 
 
-def replay(cfg, time, contact):
+def replay(cfg, time, contact, face):
     """The reflexes re-implemented with numpy from the documented law: the gait's references at
-    the steps (k dt), the feet in the soil at each step's start (from the saved states)."""
+    the steps (k dt), the feet in the soil at each step's start and whether their soil frame is
+    a face (from the saved states)."""
     p, dt = cfg.control.feedback.reflex, cfg.simulation.timestep
     legs = cfg.robot.legs
     q, dq = make_gait(cfg, leg_joint_names(legs.n_legs, legs.dof)).reference(np.arange(len(time)) * dt)
@@ -156,11 +178,12 @@ def replay(cfg, time, contact):
             else:
                 if not c:
                     free = True
-                elif free and dz[k, i] < 0.0:
+                elif free and dz[k, i] < 0.0 and not face[k, i]:
                     if not touched:
                         touched, z_touch, event = True, z[k, i] - reach + lift, EARLY
                 elif free:
-                    lift, back, timer, event = p.stumble_lift, p.stumble_back, p.stumble_time, STUMBLE
+                    lift = min(max(lift + p.stumble_rate * dt, p.stumble_lift), max(p.max_lift, p.stumble_lift))
+                    back, timer, event = p.stumble_back, p.stumble_time, STUMBLE
                 if touched:
                     reach = min(max(z[k, i] + lift - z_touch, -p.max_reach), p.max_reach)
                 else:
@@ -174,18 +197,34 @@ def replay(cfg, time, contact):
     return out, q
 
 
-def test_the_term_replayed_from_the_saved_files(tmp_path):
-    """From result.npz alone, sampled at every step on rough ground with both terms on: the
-    phases, reaches, lifts, retractions and events are the law's of the gait's references and of
-    the feet in the soil (their penetration in the saved states); the references the gait's
-    moved by the posture and reflex extensions and the retractions through numpy's kinematics."""
-    cfg = legsim.load_config("examples/terrain_rough.toml", [
-        "simulation.progress=false", "simulation.duration=1.5", "simulation.record_interval=0.0005", POSTURE, REFLEX])
+@pytest.mark.parametrize("example, duration, extra", [
+    ("terrain_rough", 1.5, []),
+    ("terrain_steps", 3.0, ["control.feedback.reflex.face_angle_deg=45", "control.feedback.reflex.stumble_rate=0.4"]),
+])
+def test_the_term_replayed_from_the_saved_files(tmp_path, example, duration, extra):
+    """From result.npz alone, sampled at every step on rough ground with both terms on (and on
+    the steps with the face rule and a growing lift): the phases, reaches, lifts, retractions and
+    events are the law's of the gait's references, of the feet in the soil (their penetration in
+    the saved states) and of their soil frames' normals; the references the gait's moved by the
+    posture and reflex extensions and the retractions through numpy's kinematics."""
+    cfg = legsim.load_config(f"examples/{example}.toml", [
+        "simulation.progress=false", f"simulation.duration={duration}", "simulation.record_interval=0.0005", POSTURE,
+        REFLEX, *extra])
     legsim.simulate(cfg).save(tmp_path)
     r = legsim.Result.load(tmp_path)
     assert r.status == "ok"
     s = r.signals
-    mine, q = replay(r.config(), s["time"], s["foot_penetration"] > 0.0)
+    angle = r.config().control.feedback.reflex.face_angle_deg
+    face = s["soil_frame_axes"][:, :, 2, 2] < (np.cos(np.radians(angle)) if angle < 90 else -2.0)
+    contact = s["foot_penetration"] > 0.0
+    # "in the soil" is what the last step left, in the frame it was taken in: where the frame moved
+    # since (a free foot's put on the surface under it, or a foot that slid off a riser's face or
+    # tread refitted: legsim.physics.contact.leave_soil) the foot starts that step out of the soil
+    moved = (s["soil_frame_origin"][1:] != s["soil_frame_origin"][:-1]).any(axis=-1)
+    contact[1:] &= ~moved
+    if extra:  # the face rule had faces to act on: feet in a riser's face while their plan swings
+        assert (face & contact & ~s["reflex_stance"]).any()
+    mine, q = replay(r.config(), s["time"], contact, face)
     np.testing.assert_array_equal(s["reflex_stance"], mine["stance"].astype(bool))
     np.testing.assert_array_equal(s["reflex_event"], mine["event"].astype(int))
     np.testing.assert_allclose(s["reflex_reach"], mine["reach"], atol=1e-12)
@@ -235,7 +274,7 @@ def test_a_foot_over_a_trench_reaches_and_finds_its_floor(tmp_path):
 def test_a_foot_blocked_by_a_riser_is_lifted_over_it():
     """Three 3 cm steps, both terms on: a front foot stumbling before a riser (within 4 cm: the
     foot's radius is 2 cm) is lifted (the lift acted) and lands on the tread beyond it within
-    0.3 s."""
+    0.3 s (in the soil there with its frame a tread's, not the next riser's face)."""
     r = legsim.simulate(legsim.load_config("examples/terrain_steps.toml", [
         "simulation.progress=false", "simulation.duration=3", POSTURE, REFLEX]))
     g, cfg = r.signals, r.config().ground.terrain
@@ -250,7 +289,8 @@ def test_a_foot_blocked_by_a_riser_is_lifted_over_it():
             if not ahead.size:
                 continue
             assert g["reflex_lift"][s, leg] > 0.02
-            later = (t > t[s]) & (t < t[s] + 0.3) & g["contact"][:, leg] & (g["foot_pos"][:, leg, 0] > ahead[0])
+            tread_contact = g["contact"][:, leg] & (g["soil_frame_axes"][:, leg, 2, 2] > 0.99)
+            later = (t > t[s]) & (t < t[s] + 0.3) & tread_contact & (g["foot_pos"][:, leg, 0] > ahead[0])
             over += bool(later.any())
             if later.any():
                 k = np.argmax(later)

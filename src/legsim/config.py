@@ -520,6 +520,13 @@ class ReflexFeedbackConfig(_Section):
     stumble_time: float = Field(0.1, ge=0, description="how long the lift is held before it relaxes, s")
     stumble_back: float = Field(0.03, ge=0, description="how far a swing foot blocked on its way draws back (out of "
                                                         "the face it met), m")
+    stumble_rate: float = Field(0.0, ge=0, description="how fast a swing foot's lift grows while it stays blocked, "
+                                                       "m/s (0: the lift is stumble_lift)")
+    max_lift: float = Field(0.1, gt=0, description="largest lift of a blocked foot, m (at least stumble_lift)")
+    face_angle_deg: float = Field(90.0, gt=0, le=90, description="a touch on a surface steeper than this (its normal "
+                                                                  "this far from vertical: a riser's face) is a "
+                                                                  "blocked foot, not a touchdown, deg (90, the "
+                                                                  "default: never)")
 
 
 class FeedbackConfig(_Section):

@@ -633,7 +633,7 @@ def engine_loop(nat, v, c, b, r, es, qref, dqref, ref_base, stop, cpg_t, cpg_s):
                 for leg in range(c.n_legs):
                     extension[leg] += es.posture_legs[leg, FB_EXTENSION]
             if reflex_on:  # the feet in the soil at the step's start (the last step's outcome)
-                reflex_step(rf.gains, planes.legs, planes.geometry, qr, dqr, was, c.dt, es.reflex_legs)
+                reflex_step(rf.gains, planes.legs, planes.geometry, qr, dqr, was, b.frames, c.dt, es.reflex_legs)
                 for leg in range(c.n_legs):
                     extension[leg] += reflex_extension(es.reflex_legs[leg])
                     retraction[leg] += es.reflex_legs[leg, RF_BACK]

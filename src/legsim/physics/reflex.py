@@ -20,10 +20,13 @@ step left):
   (``r = z - z_touch``, negative: it no longer pushes down along its path), and the stance
   goes on from that height (``r`` held);
 * **stumble** -- in swing, a foot that was free touches something while its planned path
-  still rises (``dz >= 0``: a riser in its way, a dragging foot): the foot lifts by
-  ``stumble_lift`` and draws back by ``stumble_back`` (out of the face it met) for
-  ``stumble_time`` s, then both return at ``relax_rate``; it keeps going forward with the gait,
-  so it reaches over.
+  still rises (``dz >= 0``: a riser in its way, a dragging foot), or touches a face steeper
+  than ``face_angle_deg`` (the up component of its contact's surface normal below
+  ``cos(face_angle_deg)``: a riser's face met on the way down is no touchdown): the foot lifts
+  by ``stumble_lift`` and draws back by ``stumble_back`` (out of the face it met); while it
+  stays blocked its lift grows at ``stumble_rate`` up to ``max_lift``; both are held for
+  ``stumble_time`` s after the last blocked step, then return at ``relax_rate``; it keeps going
+  forward with the gait, so it reaches over.
 
 In swing, before any touchdown, ``r`` returns towards 0 at ``relax_rate``. The leg's
 extension is ``r - lift`` (m, + = longer), its retraction ``back`` (m, + = the foot further
@@ -41,14 +44,17 @@ import numpy as np
 from numba import njit
 
 __all__ = ["REACH_RATE", "MAX_REACH", "RELAX_RATE", "STUMBLE_LIFT", "STUMBLE_TIME", "REFLEX_GAINS",
+           "STUMBLE_RATE", "MAX_LIFT", "FACE_COS",
            "RF_STANCE", "RF_FREE", "RF_TOUCHED", "RF_REACH", "RF_LIFT", "RF_TIMER", "RF_TOUCH_Z", "RF_EVENT", "RF_BACK", "STUMBLE_BACK",
            "REFLEX_COLUMNS", "NO_EVENT", "LATE", "EARLY", "STUMBLE", "ReflexSettings", "reflex_settings",
            "planned_height", "reflex_leg", "reflex_step", "reflex_extension"]
 
 #: columns of :attr:`ReflexSettings.gains`: reach rate (m/s), largest reach (m), relax rate
-#: (m/s), stumble lift (m), how long the lift is held (s), stumble retraction (m)
-REACH_RATE, MAX_REACH, RELAX_RATE, STUMBLE_LIFT, STUMBLE_TIME, STUMBLE_BACK = range(6)
-REFLEX_GAINS = 6
+#: (m/s), stumble lift (m), how long the lift is held (s), stumble retraction (m), how fast a
+#: blocked foot's lift grows (m/s), the largest lift (m), the cosine of the face angle (a
+#: contact whose normal's up component is below it is a face, not a tread)
+REACH_RATE, MAX_REACH, RELAX_RATE, STUMBLE_LIFT, STUMBLE_TIME, STUMBLE_BACK, STUMBLE_RATE, MAX_LIFT, FACE_COS = range(9)
+REFLEX_GAINS = 9
 #: columns of the per-leg state (L, 9): the planned phase (1 stance), the foot was free in this
 #: swing (1), it has touched down in this swing or stance (1), the reach r (m), the lift (m),
 #: the lift's time left (s), the planned height it touched at (m), the phase's last event, the
@@ -73,6 +79,9 @@ def reflex_settings(cfg) -> ReflexSettings:
     gains = np.zeros(REFLEX_GAINS)
     gains[REACH_RATE], gains[MAX_REACH], gains[RELAX_RATE] = p.reach_rate, p.max_reach, p.relax_rate
     gains[STUMBLE_LIFT], gains[STUMBLE_TIME], gains[STUMBLE_BACK] = p.stumble_lift, p.stumble_time, p.stumble_back
+    gains[STUMBLE_RATE], gains[MAX_LIFT] = p.stumble_rate, max(p.max_lift, p.stumble_lift)
+    # (90 deg: never; a riser's normal has an up component of about 1e-16, either sign)
+    gains[FACE_COS] = math.cos(math.radians(p.face_angle_deg)) if p.face_angle_deg < 90.0 else -2.0
     return ReflexSettings(bool(p.enabled), gains)
 
 
@@ -87,10 +96,11 @@ def planned_height(upper, lower, hip, knee, hip_rate, knee_rate):
 
 
 @njit(cache=True, nogil=True)
-def reflex_leg(s, stance, contact, z, dz, gains, dt):
+def reflex_leg(s, stance, contact, face, z, dz, gains, dt):
     """One step of one leg's reflexes (see the module docstring): ``s`` (9,) its state by the
     ``RF_*`` columns (read and written); ``stance`` the planned phase; ``contact`` the foot in
-    the soil; ``z``, ``dz`` its planned height (m) and vertical velocity (m/s); ``dt`` s."""
+    the soil; ``face`` its contact's surface steeper than the face angle; ``z``, ``dz`` its
+    planned height (m) and vertical velocity (m/s); ``dt`` s."""
     bound = gains[MAX_REACH]
     if stance != (s[RF_STANCE] != 0.0):  # a new phase
         s[RF_EVENT] = NO_EVENT
@@ -109,13 +119,13 @@ def reflex_leg(s, stance, contact, z, dz, gains, dt):
         if not contact:
             s[RF_FREE] = 1.0
         elif s[RF_FREE] != 0.0:  # a touchdown in swing
-            if dz < 0.0:
+            if dz < 0.0 and not face:
                 if s[RF_TOUCHED] == 0.0:  # early: the planned height the foot touched at
                     s[RF_TOUCHED] = 1.0
                     s[RF_TOUCH_Z] = z - s[RF_REACH] + s[RF_LIFT]
                     s[RF_EVENT] = EARLY
-            else:  # blocked on its way forward or up
-                s[RF_LIFT] = gains[STUMBLE_LIFT]
+            else:  # blocked on its way forward or up, or by a face: lift, higher while blocked
+                s[RF_LIFT] = min(max(s[RF_LIFT] + gains[STUMBLE_RATE] * dt, gains[STUMBLE_LIFT]), gains[MAX_LIFT])
                 s[RF_BACK] = gains[STUMBLE_BACK]
                 s[RF_TIMER] = gains[STUMBLE_TIME]
                 s[RF_EVENT] = STUMBLE
@@ -137,7 +147,7 @@ def reflex_extension(s):
 
 
 @njit(cache=True, nogil=True)
-def reflex_step(gains, legs, geometry, qr, dqr, contact, dt, state):
+def reflex_step(gains, legs, geometry, qr, dqr, contact, frames, dt, state):
     """One step of the reflexes of every leg: ``state`` (L, 9) by the ``RF_*`` columns.
 
     Args:
@@ -145,11 +155,16 @@ def reflex_step(gains, legs, geometry, qr, dqr, contact, dt, state):
             :class:`legsim.physics.feedback.LegPlanes`.
         qr, dqr: (J,) the gait's references (rad) and their rates (rad/s).
         contact: (L,) the feet in the soil at the step's start.
+        frames: (L, 7) the feet's soil frames at the step's start (origin, quaternion w, x, y,
+            z; :class:`legsim.physics.contact.SoilBuffers`'s): the frame's z axis is the
+            surface's normal.
     """
     for i in range(legs.shape[0]):
         h, k = legs[i, 0], legs[i, 1]
         z, dz = planned_height(geometry[0], geometry[1], qr[h], qr[k], dqr[h], dqr[k])
-        reflex_leg(state[i], dqr[h] <= 0.0, contact[i], z, dz, gains, dt)
+        qx, qy = frames[i, 4], frames[i, 5]
+        face = 1.0 - 2.0 * (qx * qx + qy * qy) < gains[FACE_COS]  # the normal's up component
+        reflex_leg(state[i], dqr[h] <= 0.0, contact[i], face, z, dz, gains, dt)
 
 
 @njit(cache=True, nogil=True)
