@@ -2,6 +2,8 @@
 
 import os
 import shutil
+import subprocess
+import tempfile
 from pathlib import Path
 
 import pytest
@@ -35,6 +37,39 @@ requires_rendering = _optional(_can_render(), "OpenGL offscreen rendering (EGL o
                                "apt-get install -y libegl1 libgl1-mesa-dri libosmesa6")
 requires_chromium = _optional(bool(shutil.which("chromium")), "Debian's Chromium", "apt-get install -y chromium")
 requires_xvfb = _optional(bool(shutil.which("xvfb-run")), "Xvfb", "apt-get install -y xvfb xauth")
+
+
+def _can_mount() -> bool:
+    """A tmpfs can be mounted here (root, and a kernel and container that allow it)."""
+    if not hasattr(os, "geteuid") or os.geteuid() != 0 or not shutil.which("mount"):
+        return False
+    with tempfile.TemporaryDirectory() as d:
+        if subprocess.run(["mount", "-t", "tmpfs", "-o", "size=64k", "tmpfs", d], capture_output=True).returncode:
+            return False
+        subprocess.run(["umount", d], capture_output=True)
+    return True
+
+
+#: (not made a failure by LEGSIM_REQUIRE_ALL: whether a container may mount is the host's choice)
+requires_mount = pytest.mark.skipif(not _can_mount(), reason="needs to mount a small tmpfs (root, and a "
+                                                             "container that allows mount)")
+
+
+@pytest.fixture
+def small_disk(tmp_path):
+    """A 3 MB tmpfs mounted at a temporary directory: ``(path, resize)``, ``resize("50m")`` remounts it
+    larger; unmounted at the end."""
+    where = tmp_path / "disk"
+    where.mkdir()
+    subprocess.run(["mount", "-t", "tmpfs", "-o", "size=3m", "tmpfs", str(where)], check=True)
+
+    def resize(size: str) -> None:
+        subprocess.run(["mount", "-o", f"remount,size={size}", str(where)], check=True)
+
+    try:
+        yield where, resize
+    finally:
+        subprocess.run(["umount", "-l", str(where)], capture_output=True)
 
 
 @pytest.fixture

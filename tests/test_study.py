@@ -3,10 +3,12 @@
 import json
 import subprocess
 import sys
+from pathlib import Path
 
 import numpy as np
 import pandas as pd
 import pytest
+from conftest import requires_mount
 from typer.testing import CliRunner
 
 import legsim
@@ -559,3 +561,38 @@ def test_workers_are_capped_at_the_cores():
     cores = len(os.sched_getaffinity(0))
     with LocalExecutor(64) as ex:
         assert ex.workers == cores and "64 asked for: one per core" in ex.describe()
+
+
+@requires_mount
+def test_a_full_disk_stops_a_sweep_with_every_finished_point_kept(small_disk):
+    """A real 3 MB tmpfs: a sweep saving its runs there stops with exit 2 when the disk fills,
+    naming the reason and how to resume; every journal row is whole and its run directory complete;
+    the point whose files did not fit is not a row. With room, the same command resumes and ends
+    with every point ok. A sweep started on a disk already full is exit 2 too, with nothing run."""
+    disk, resize = small_disk
+    example = str(Path(__file__).resolve().parents[1] / "examples" / "paper_quadruped.toml")
+    values = ",".join(f"{f:.1f}" for f in np.arange(1.6, 2.55, 0.1))
+    cmd = [sys.executable, "-m", "legsim.cli", "sweep", example, "--param", f"gait.trot.frequency={values}",
+           "--set", "simulation.duration=1.0", "--save-runs", "--workers", "1", "--out", str(disk / "sw")]
+    first = subprocess.run(cmd, capture_output=True, text=True, timeout=600)
+    assert first.returncode == 2, first.stderr
+    assert "No space left on device" in first.stderr and "rerun the same command to resume" in first.stderr
+    assert "Traceback" not in first.stderr
+    rows = [json.loads(line) for line in (disk / "sw" / "rows.jsonl").read_text().splitlines()]
+    assert 1 <= len(rows) < 10 and all(r["status"] == "ok" for r in rows)
+    for r in rows:
+        legsim.Result.load(disk / "sw" / "runs" / r["point_id"])  # whole
+    resize("50m")
+    again = subprocess.run(cmd, capture_output=True, text=True, timeout=600)
+    assert again.returncode == 0, again.stderr
+    df = pd.read_csv(disk / "sw" / "results.csv")
+    assert len(df) == 10 and df["status"].eq("ok").all()
+    full = disk / "filler"
+    with pytest.raises(OSError), full.open("wb") as f:  # fill what is left
+        while True:
+            f.write(b"\0" * 65536)
+            f.flush()
+    cmd[-1] = str(disk / "sw2")
+    late = subprocess.run(cmd, capture_output=True, text=True, timeout=600)
+    assert late.returncode == 2 and "Traceback" not in late.stderr, late.stderr
+    assert "No space left on device" in late.stderr

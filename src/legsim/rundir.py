@@ -87,8 +87,8 @@ def lock_file(path: Path, busy: str):
         import fcntl
     except ImportError:  # (no advisory locks on this platform)
         return None
-    path.parent.mkdir(parents=True, exist_ok=True)
     try:
+        path.parent.mkdir(parents=True, exist_ok=True)
         lock = open(path, "a+")
     except OSError as e:
         raise OutputError(f"{busy.split(':')[0]}: cannot create the lock {path}: {e.strerror or e}") from None
@@ -97,10 +97,15 @@ def lock_file(path: Path, busy: str):
     except OSError:
         lock.close()
         raise OutputError(busy) from None
-    lock.seek(0)
-    lock.truncate()
-    lock.write(f"{os.getpid()}\n")  # (who holds it, for the message a second process gets)
-    lock.flush()
+    try:
+        lock.seek(0)
+        lock.truncate()
+        # who holds it, for the message a second process gets (unbuffered: nothing left to flush on a close)
+        os.write(lock.fileno(), f"{os.getpid()}\n".encode())
+    except OSError as e:  # (a full disk: the lock is held all the same, its holder's pid unwritten)
+        lock.close()
+        raise OutputError(f"{busy.split(':')[0]}: cannot write the lock {path}: {e.strerror or e}; free space "
+                          "or choose another place") from None
     return lock
 
 

@@ -26,6 +26,7 @@ import hashlib
 import itertools
 import json
 import math
+import os
 import shutil
 import sys
 import time
@@ -36,7 +37,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from legsim.errors import ConfigError, LegsimError
+from legsim.errors import ConfigError, LegsimError, OutputError
 from legsim.result import Status
 from legsim.rundir import check_directory, study_lock
 
@@ -300,7 +301,11 @@ def run_point(base_toml: str, point: dict, save_dir: str | None = None) -> dict:
         result = simulate(cfg, reused_model(cfg))
         row = flatten_summary(result.summary)
         if save_dir is not None:
-            result.save(save_dir)
+            try:
+                result.save(save_dir)
+            except OSError as e:  # the disk's failure, not the point's: the study stops, the point reruns
+                return {"status": Status.ERROR.value, "error": f"{save_dir}: {e.strerror or e}", UNSAVED: True,
+                        "task_time_s": time.perf_counter() - t0}
     except LegsimError as e:
         row = {"status": (Status.INVALID if isinstance(e, ValueError) else Status.ERROR).value, "error": str(e)}
     except Exception as e:  # a bug or a MuJoCo failure: keep it as a row, the study goes on
@@ -308,6 +313,10 @@ def run_point(base_toml: str, point: dict, save_dir: str | None = None) -> dict:
     row["task_time_s"] = time.perf_counter() - t0
     return row
 
+
+#: the key of a row whose run could not be written (a full disk, an unwritable place): never a row
+#: of the table, it stops the study and its point runs again on resume
+UNSAVED = "unsaved"
 
 _MODELS: dict = {}  # model key -> RobotModel, this worker's last few
 _KEEP_MODELS = 4
@@ -364,6 +373,7 @@ class _Table:
         self.interval = interval
         self.rows: dict[str, dict] = {}
         self._written = 0.0
+        self.write_error = ""  # why the results tables could not be rewritten at the end, if so
         journal = directory / "rows.jsonl"
         if journal.exists():
             self._read_journal(journal)
@@ -390,9 +400,16 @@ class _Table:
     def add(self, row: dict) -> None:
         from legsim.result import json_ready
 
+        line = json.dumps(json_ready(row)) + "\n"
+        try:  # on disk before the next point is taken: a crash or a full disk loses no finished point
+            self._journal.write(line)
+            self._journal.flush()
+            os.fsync(self._journal.fileno())
+        except OSError as e:  # (a torn last line is dropped when the journal is read again)
+            raise OutputError(f"{self.dir / 'rows.jsonl'}: {e.strerror or e}: the study stopped; {len(self.rows)} "
+                              "finished points are in the journal: free space (or give another --out) and rerun "
+                              "the same command to resume") from None
         self.rows[row["point_id"]] = row
-        self._journal.write(json.dumps(json_ready(row)) + "\n")
-        self._journal.flush()
         if time.perf_counter() - self._written >= self.interval:
             self.write()
 
@@ -407,17 +424,30 @@ class _Table:
         return df[cols].sort_values("point_index", kind="stable").reset_index(drop=True)
 
     def write(self) -> None:
+        """Rewrite ``results.parquet`` and ``results.csv`` from the rows, each atomically; OutputError
+        if the disk refuses (the journal has every row: the next run of the study writes them)."""
         df = self.frame()
         for name, writer in (("results.parquet", lambda p: df.to_parquet(p, index=False)),
                              ("results.csv", lambda p: df.to_csv(p, index=False))):
             tmp = self.dir / (name + ".tmp")
-            writer(tmp)
-            tmp.replace(self.dir / name)
+            try:
+                writer(tmp)
+                tmp.replace(self.dir / name)
+            except OSError as e:
+                tmp.unlink(missing_ok=True)
+                raise OutputError(f"{self.dir / name}: {e.strerror or e}: the results table was not rewritten; "
+                                  f"its {len(self.rows)} rows are in rows.jsonl: free space and rerun the same "
+                                  "command (it resumes and writes the tables)") from None
         self._written = time.perf_counter()
 
     def close(self) -> None:
-        self.write()
-        self._journal.close()
+        """Write the tables (a failure is kept in :attr:`write_error`) and close the journal."""
+        try:
+            self.write()
+        except OutputError as e:
+            self.write_error = str(e)
+        finally:
+            self._journal.close()
 
 
 class _Progress:
@@ -526,22 +556,32 @@ def _run_sweep(config, params, out, method, samples, seed, executor, save_runs, 
     base = config_to_toml(config)
     definition = {"params": [p.text for p in params], "method": method, "samples": samples, "seed": seed}
     _claim(out, base, definition, overwrite)
-    out.mkdir(parents=True, exist_ok=True)
-    (out / "base_config.toml").write_text(base)
-    (out / "sweep.json").write_text(json.dumps({**definition, "points": len(points),
-                                                "study_hash": study_hash(base, definition)}, indent=2) + "\n")
-    names = [p.path for p in params]
-    table = _Table(out, names)
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+        _write_atomic(out / "base_config.toml", base)
+        _write_atomic(out / "sweep.json", json.dumps({**definition, "points": len(points),
+                                                      "study_hash": study_hash(base, definition)}, indent=2) + "\n")
+        names = [p.path for p in params]
+        table = _Table(out, names)
+    except OSError as e:  # (a full disk, a read-only place: nothing has run)
+        raise OutputError(f"{out}: {e.strerror or e}: the study cannot start there; free space or give another "
+                          "--out") from None
     # points to run: new ones, and those a dead worker lost in an earlier session
     todo = [(i, p) for i, p in enumerate(points)
             if point_id(p) not in table.rows or table.rows[point_id(p)].get("lost")]
     own = executor is None
     ex = make_executor() if own else executor
     bar = _Progress(len(todo), progress)
+    unsaved = ""
     try:
         size = max(1, int(batch))
         for attempt in range(1, WORKER_ATTEMPTS + 1):
-            lost, cause = _run_groups(ex, base, todo, size, threads, out, save_runs, table, bar, attempt)
+            lost, cause, unsaved = _run_groups(ex, base, todo, size, threads, out, save_runs, table, bar, attempt)
+            if unsaved:  # the disk is full or unwritable: stop, keep what finished, rerun the rest later
+                raise OutputError(f"{unsaved}: the run's files could not be written, so the study stopped after "
+                                  f"{len(table.rows)} of {len(points)} points (every finished one is in "
+                                  f"{out / 'rows.jsonl'}; the unwritten point is not: it runs again); free space "
+                                  "(or give another --out) and rerun the same command to resume")
             if not lost:
                 break
             todo = lost  # lost to a dead worker, not failed: a fresh pool tries them again
@@ -559,14 +599,27 @@ def _run_sweep(config, params, out, method, samples, seed, executor, save_runs, 
         bar.close()
         if own:
             ex.close()
+    if table.write_error:
+        raise OutputError(table.write_error)
     if not table.rows:
         return table.frame()
     return load_results(out)  # as stored: the same types whether resumed or not
 
 
+def _write_atomic(path: Path, text: str) -> None:
+    """``text`` into ``path`` through a temporary file: a partial file never stands there."""
+    tmp = path.with_name(path.name + ".tmp")
+    try:
+        tmp.write_text(text)
+        tmp.replace(path)
+    finally:
+        tmp.unlink(missing_ok=True)
+
+
 def _run_groups(ex, base, todo, size, threads, out, save_runs, table, bar, attempt):
     """Submit ``todo`` in groups of ``size`` and record every finished row; return the points
-    a dead worker lost (the run did not fail: its worker did), and why."""
+    a dead worker lost (the run did not fail: its worker did), why, and the first run whose files
+    could not be written ("" if none: the study stops at it, its point unrecorded)."""
     handles = {}
     lost, cause = [], ""
     for start in range(0, len(todo), size):
@@ -590,13 +643,18 @@ def _run_groups(ex, base, todo, size, threads, out, save_runs, table, bar, attem
             cause = f"{type(e).__name__}: {e}"
             continue
         rows = [rows] if isinstance(rows, dict) else rows
+        unsaved = next((row["error"] for row in rows if row.get(UNSAVED)), "")
         for (i, p), row in zip(group, rows):
+            if row.get(UNSAVED):
+                continue
             row.update({"point_index": i, "point_id": point_id(p), **p})
             if attempt > 1:
                 row["attempts"] = attempt
             table.add(row)
             bar.update(row["status"])
-    return lost, cause
+        if unsaved:
+            return lost, cause, unsaved
+    return lost, cause, ""
 
 
 def load_results(directory: str | Path):
