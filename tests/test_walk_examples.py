@@ -28,3 +28,14 @@ def test_a_walk_example_starts_and_walks_forward(path):
     assert r.status == "ok", r.summary
     x = r.signals["base_pos"][:, 0]
     assert x[-1] - x[0] > 0.01, x[-1] - x[0]
+
+
+ALL_CONFIGS = sorted((Path(__file__).resolve().parents[1] / "examples").rglob("*.toml"))
+
+
+@pytest.mark.parametrize("path", ALL_CONFIGS, ids=lambda p: str(p.relative_to(p.parents[1])))
+def test_every_example_config_loads_and_runs(path):
+    """Every configuration the repository ships (examples/, its robot files' configs and studies
+    included) loads and runs its first 50 ms to an ok status."""
+    r = legsim.simulate(legsim.load_config(path, ["simulation.progress=false", "simulation.duration=0.05"]))
+    assert r.status == "ok", r.summary.get("error")

@@ -1,0 +1,108 @@
+"""How robust the walk examples' controller preset is: each example rerun with the preset's
+values perturbed, for the README.
+
+    python benchmarks/walk_robustness.py [--runs 8] [--rel 0.01] [--from CONFIG] [--set path=value ...]
+
+For each walk example (``examples/walk_*.toml``, 10 s) the fields the preset study tunes
+(:data:`FIELDS`, those of ``examples/walk_presets.sh``) are each scaled by an independent
+uniform factor in ``[1 - rel, 1 + rel]`` (seeded: run i of every example uses seed i), ``--runs``
+times; ``--from CONFIG`` takes those fields' values from another configuration (to measure
+another preset, e.g. ``examples/studies/walk_faces_best.toml``) and ``--set`` overrides apply to every
+run first. Prints per
+example ``NAME_not_ok`` (runs that fell or ended otherwise not ok, of ``NAME_runs``), ``NAME_median_m``,
+``NAME_min_m`` and ``NAME_max_m`` (the distances of the runs that ended ok),
+``NAME_as_shipped_m`` with ``NAME_as_shipped_status``, and ``NAME_rounded_m`` with
+``NAME_rounded_status``: the values rounded to :data:`DIGITS` significant digits. A preset that walks an example only at its
+exact values is tuned to one case: these lines say how far its figures hold.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+from concurrent.futures import ProcessPoolExecutor
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT / "src"))
+
+import legsim  # noqa: E402
+
+EXAMPLES = ["walk_flat", "walk_slope", "walk_downhill", "walk_steps", "walk_rough", "walk_soft_patch", "walk_sand",
+            "walk_clay", "walk_hexapod"]
+#: the preset's fields (examples/walk_presets.sh's --param list)
+FIELDS = ["control.feedback.posture.tilt_gain", "control.feedback.posture.height_gain",
+          "control.feedback.posture.max_extension", "control.feedback.posture.lean_gain",
+          "control.feedback.reflex.reach_rate", "control.feedback.reflex.stumble_lift",
+          "control.feedback.reflex.stumble_back", "control.feedback.reflex.stumble_rate",
+          "control.feedback.reflex.face_angle_deg", "gait.trot.frequency", "gait.trot.duty_factor",
+          "gait.trot.hip_amplitude", "gait.trot.knee_lift", "gait.posture.hip"]
+#: significant digits of the rounded run
+DIGITS = 6
+#: each field's upper bound in the config (a perturbed value stays valid)
+CAPS = {"control.feedback.reflex.face_angle_deg": 90.0, "gait.trot.duty_factor": 0.99}
+
+
+def value(cfg, path: str) -> float:
+    node = cfg
+    for key in path.split("."):
+        node = getattr(node, key)
+    return float(node)
+
+
+def one(example: str, sets: list[str], seed: int | None, rel: float) -> tuple[str, int | None, str, float]:
+    """(example, seed, status, distance m) of one run: as shipped (seed None), rounded (seed -1) or
+    perturbed (seed >= 0)."""
+    path = ROOT / "examples" / f"{example}.toml"
+    over = ["simulation.progress=false", *sets]
+    if seed is not None:
+        cfg = legsim.load_config(path, over)
+        rng = np.random.default_rng(max(seed, 0))
+        for f in FIELDS:
+            v = value(cfg, f)
+            v = float(f"{v:.{DIGITS}g}") if seed < 0 else v * (1.0 + rel * rng.uniform(-1.0, 1.0))
+            over.append(f"{f}={min(v, CAPS.get(f, np.inf))!r}")
+    s = legsim.simulate(legsim.load_config(path, over)).summary
+    return example, seed, str(s["status"]), float(s["distance_m"])
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--runs", type=int, default=8)
+    ap.add_argument("--rel", type=float, default=0.01)
+    ap.add_argument("--from", dest="source", type=Path, default=None)
+    ap.add_argument("--set", dest="sets", action="append", default=[])
+    args = ap.parse_args()
+    if args.source is not None:  # the other preset's values first, --set after them
+        other = legsim.load_config(args.source, ["simulation.progress=false"])
+        args.sets = [f"{f}={value(other, f)!r}" for f in FIELDS] + args.sets
+        print(f"preset_from={args.source}")
+    print(f"load: {' '.join(f'{x:.2f}' for x in os.getloadavg())} (1, 5, 15 min) before the runs")
+    print(f"runs={args.runs}")
+    print(f"rel={args.rel}")
+    jobs = [(e, args.sets, seed, args.rel) for e in EXAMPLES for seed in [None, -1, *range(args.runs)]]
+    with ProcessPoolExecutor(max_workers=min(2, os.cpu_count() or 1)) as pool:
+        results = list(pool.map(one, *zip(*jobs)))
+    for e in EXAMPLES:
+        shipped = next(r for r in results if r[0] == e and r[1] is None)
+        rounded = next(r for r in results if r[0] == e and r[1] == -1)
+        runs = [r for r in results if r[0] == e and r[1] is not None and r[1] >= 0]
+        ok = [d for _, _, status, d in runs if status == "ok"]
+        print(f"{e}_as_shipped_status={shipped[2]}")
+        print(f"{e}_as_shipped_m={shipped[3]:.3f}")
+        print(f"{e}_rounded_status={rounded[2]}")
+        print(f"{e}_rounded_m={rounded[3]:.3f}")
+        print(f"{e}_runs={len(runs)}")
+        print(f"{e}_not_ok={len(runs) - len(ok)}")
+        print(f"{e}_fell={sum(status == 'fell' for _, _, status, _ in runs)}")
+        if ok:
+            print(f"{e}_median_m={np.median(ok):.3f}")
+            print(f"{e}_min_m={min(ok):.3f}")
+            print(f"{e}_max_m={max(ok):.3f}")
+
+
+if __name__ == "__main__":
+    main()
