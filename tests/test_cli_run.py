@@ -91,7 +91,7 @@ def test_overrides_and_bad_config_message_without_traceback(tmp_path):
     res = RUNNER.invoke(app, ["run", "examples/paper_quadruped.toml", "--set", "robot.legs.radius=-1"])
     assert res.exit_code == 2
     assert "error: invalid configuration" in res.output
-    assert "robot.legs.radius: Input should be greater than 0 (got -1)" in res.output
+    assert "robot.legs.radius: Input should be greater than or equal to 0.0001 (got -1)" in res.output
     assert "Traceback" not in res.output
 
 

@@ -105,3 +105,13 @@ def test_set_reaches_a_list_item():
         legsim.load_config("examples/mjcf_quadruped.toml", ["robot.mapping.legs[7].foot=x"])
     with pytest.raises(legsim.ConfigError, match="give a field of the list item"):
         legsim.load_config("examples/mjcf_quadruped.toml", ["robot.mapping.legs[0]=x"])
+
+
+@pytest.mark.parametrize("override", ["robot.legs.upper_length=1e9", "robot.legs.lower_length=1e9",
+                                      "robot.legs.radius=1e9", "robot.legs.foot_radius=1e-9",
+                                      "robot.body.block_size=[1e9, 0.2, 0.15]", "robot.body.block_size=[0.3, 1e-9, 0.15]"])
+def test_sizes_beyond_what_mujoco_builds_are_refused(override):
+    """A leg of 1e9 m passed the checks and MuJoCo compiled it with a singular inertia (found by the
+    fuzz test): sizes are bounded to [0.1 mm, 100 m], naming the field."""
+    with pytest.raises(legsim.ConfigError, match=override.split("=")[0].replace(".", r"\.")):
+        legsim.load_config(None, [override])

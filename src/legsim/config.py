@@ -54,6 +54,9 @@ def _check_interval(value: Interval, what: str) -> Interval:
 # Robot
 # ---------------------------------------------------------------------------
 
+#: the sizes legsim builds (blocks, legs, feet), m: beyond them MuJoCo's inertias are singular
+MIN_SIZE, MAX_SIZE = 1e-4, 100.0
+
 
 class SpineConfig(_Section):
     """Spring-damper of every inter-block universal joint (both axes)."""
@@ -82,7 +85,7 @@ class BodyConfig(_Section):
     layout: Literal["grid", "chain", "rigid"] = Field("grid", description="block arrangement")
     n_blocks: int = Field(4, ge=1, le=32, description="number of blocks (chain layout only)")
     block_size: tuple[float, float, float] = Field(
-        (0.3, 0.2, 0.15), description="block depth (x), width (y), height (z), m"
+        (0.3, 0.2, 0.15), description="block depth (x), width (y), height (z), m (each 0.1 mm to 100 m)"
     )
     density: float = Field(1000.0, gt=0, le=1e5, description="block density, kg/m^3 (at most 1e5: osmium is 2.3e4)")
     spine: SpineConfig = SpineConfig()
@@ -92,6 +95,9 @@ class BodyConfig(_Section):
     def _positive(cls, v: tuple[float, float, float]) -> tuple[float, float, float]:
         if min(v) <= 0:
             raise ValueError(f"every block dimension must be > 0 m, got {list(v)}")
+        if not (min(v) >= MIN_SIZE and max(v) <= MAX_SIZE):  # (NaN fails too)
+            raise ValueError(f"every block dimension must be within [{MIN_SIZE:g}, {MAX_SIZE:g}] m (beyond, "
+                             f"MuJoCo's inertias are singular), got {list(v)}")
         return v
 
 
@@ -99,11 +105,12 @@ class LegsConfig(_Section):
     """The legs: two solid cylinders each, hip and knee hinges about the lateral axis."""
 
     n_legs: int = Field(4, ge=2, le=64, description="number of legs (even; grid layout: 4)")
-    upper_length: float = Field(0.2, gt=0, description="upper segment length, m")
-    lower_length: float = Field(0.2, gt=0, description="lower segment length, m")
-    radius: float = Field(0.02, gt=0, description="segment radius, m")
-    foot_radius: float = Field(0.02, gt=0, description="radius of the foot's contact plate (the Bekker law's "
-                                                         "plate b and area pi b^2), m")
+    upper_length: float = Field(0.2, ge=MIN_SIZE, le=MAX_SIZE, description="upper segment length, m")
+    lower_length: float = Field(0.2, ge=MIN_SIZE, le=MAX_SIZE, description="lower segment length, m")
+    radius: float = Field(0.02, ge=MIN_SIZE, le=MAX_SIZE, description="segment radius, m")
+    foot_radius: float = Field(0.02, ge=MIN_SIZE, le=MAX_SIZE, description="radius of the foot's contact plate "
+                                                                           "(the Bekker law's plate b and area pi "
+                                                                           "b^2), m")
     density: float = Field(2800.0, gt=0, le=1e5, description="segment density, kg/m^3 (at most 1e5)")
     knee: Literal["forward", "backward"] = Field(
         "forward", description="which way the knee points when the leg bends"
