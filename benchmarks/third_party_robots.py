@@ -8,7 +8,7 @@ gymnasium's ``gymnasium/envs/mujoco/assets`` directory. Nothing is downloaded:
 a robot whose files are not given prints ``NAME_status=skipped``. For each robot, the mapping of
 docs/robots.md, then a 5 s run on the paper soil: prints ``NAME_status``, ``NAME_distance_m``,
 ``NAME_min_body_height_m`` (the gait: the A1's and Mini Cheetah's CPG trot with a step length and
-body height for their 0.2 m legs; the dm_control quadruped standing, its ankles held; gymnasium's
+body height for their 0.2 m legs, Laikago's and Aliengo's for their 0.25 m legs; the dm_control quadruped standing, its ankles held; gymnasium's
 ant standing at the middle of its ranges, its feet its ankle geoms' ends, at 0.25 ms for its light
 legs).
 """
@@ -63,6 +63,20 @@ def robots(pybullet_data: Path | None, dm_control: Path | None, gymnasium: Path 
             "control": _gains(60.0, 1.5), "gait": {**trot, "cpg": {**trot["cpg"], "body_height": 0.22},
                                                    "posture": {"hip": 0.8, "knee": -1.6}},
             "simulation": {"timestep": 0.0004}})
+        # (its zero pose has the knees straight: the posture's knee is bent the file's way, +1.6)
+        laikago = ["{}_hip_motor_2_chassis_joint", "{}_upper_leg_2_hip_motor_joint", "{}_lower_leg_2_upper_leg_joint"]
+        out["laikago"] = (pybullet_data / "laikago" / "laikago_toes_zup.urdf", {
+            "robot": {"source": "urdf", "mapping": {"base": "chassis", "floating_base": True, "legs": [
+                {"joints": [j.format(leg) for j in laikago], "foot": f"toe{leg}"} for leg in ("FL", "FR", "RL", "RR")]}},
+            "control": _gains(150.0, 3.0), "gait": {**trot, "cpg": {**trot["cpg"], "body_height": 0.35},
+                                                    "posture": {"hip": 0.8, "knee": 1.6}},
+            "simulation": {"timestep": 0.0004}})
+        out["aliengo"] = (pybullet_data / "aliengo" / "aliengo.urdf", {
+            "robot": {"source": "urdf", "mapping": {"base": "trunk", "floating_base": True, "legs": _legs(
+                {leg: quad for leg in ("FL", "FR", "RL", "RR")}, "{}_lower", [0, 0, -0.25])}},
+            "control": _gains(200.0, 3.0), "gait": {**trot, "cpg": {**trot["cpg"], "body_height": 0.36, "step_length": 0.12},
+                                                    "posture": {"hip": 0.8, "knee": -1.6}},
+            "simulation": {"timestep": 0.0004}})
     if dm_control is not None:
         legs = {leg: ["yaw_{}", "pitch_{}", "knee_{}"] for leg in ("front_left", "front_right", "back_left",
                                                                    "back_right")}
@@ -89,7 +103,7 @@ def main(argv: list[str]) -> None:
     args = ap.parse_args(argv)
     print("load: {:.2f} {:.2f} {:.2f} (1, 5, 15 min) before the run".format(*os.getloadavg()))
     given = robots(args.pybullet_data, args.dm_control, args.gymnasium)
-    for name in ("a1", "mini_cheetah", "dm_control_quadruped", "gymnasium_ant"):
+    for name in ("a1", "mini_cheetah", "laikago", "aliengo", "dm_control_quadruped", "gymnasium_ant"):
         if name not in given or not given[name][0].is_file():
             print(f"{name}_status=skipped")
             continue
