@@ -6,6 +6,8 @@ import re
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 import legsim
 from legsim.physics.contact import soil_row
@@ -407,3 +409,59 @@ def test_a_saturation_with_no_room_is_refused_not_a_crash(limit):
     for field in ("normal_limit", "tangential_limit"):
         with pytest.raises(legsim.ConfigError, match=f"ground.soil.{field}"):
             legsim.load_config(None, [f"ground.soil.{field}={limit}"])
+
+
+# -- the compiled laws against the reference over the fields' ranges (Hypothesis) -------------
+
+
+def log_uniform(lo, hi):
+    """Floats spread evenly in log scale over [lo, hi]."""
+    return st.floats(math.log10(lo), math.log10(hi)).map(lambda e: 10.0 ** e)
+
+
+LAW_FIELDS = st.one_of(
+    st.fixed_dictionaries({"law": st.just("paper"), "tangential_stiffness": log_uniform(1e3, 1e8),
+                           "normal_stiffness": log_uniform(1e3, 1e8), "tangential_damping": log_uniform(1.0, 1e7),
+                           "normal_damping": log_uniform(1.0, 1e7), "normal_exponent": st.floats(0.2, 2.0)}),
+    st.fixed_dictionaries({"law": st.just("hunt_crossley"), "contact_stiffness": log_uniform(1e3, 1e10),
+                           "contact_exponent": st.floats(1.0, 2.0), "restitution": st.floats(0.05, 1.0),
+                           "impact_velocity": log_uniform(0.01, 5.0), "friction": st.floats(0.1, 1.5)}),
+    st.fixed_dictionaries({"law": st.just("bekker"), "k_c": log_uniform(1.0, 1e5), "k_phi": log_uniform(1e3, 1e8),
+                           "sinkage_exponent": st.floats(0.2, 1.8), "cohesion": st.floats(0.0, 2e4),
+                           "friction_angle": st.floats(0.0, 50.0), "shear_modulus": log_uniform(1e-3, 0.1),
+                           "unloading_k0": log_uniform(1.0, 1e9), "unloading_au": log_uniform(1.0, 1e10)}),
+    st.fixed_dictionaries({"law": st.just("rft"), "rft_zeta": log_uniform(1e4, 1e7), "rft_speed": log_uniform(1e-4, 1e-2),
+                           "friction": st.floats(0.1, 1.5)}),
+)
+
+
+@settings(max_examples=60, deadline=None, derandomize=True)
+@given(fields=LAW_FIELDS, seed=st.integers(0, 2**31 - 1))
+def test_the_compiled_laws_are_the_reference_laws_over_the_fields_ranges(fields, seed):
+    """For every law, constants drawn over several decades of their valid ranges (Hypothesis,
+    derandomized: the same draws on every run) and random feet (in and out of the soil, above and
+    below their deepest sinkage): the compiled law the engine runs gives the pure law's force,
+    contact, sliding, next anchor and deepest sinkage."""
+    over = [f"ground.soil.{k}={v!r}" if not isinstance(v, str) else f"ground.soil.{k}='{v}'" for k, v in fields.items()]
+    if fields["law"] == "rft":
+        over.append(f"ground.soil.rft_unloading={50.0 * fields['rft_zeta']!r}")
+    p = soil(*over)
+    h = 5e-4
+    row = soil_row(p, h, 1.0)
+    rng = np.random.default_rng(seed)
+    n = 4
+    for _ in range(10):
+        pos = rng.normal(0, 0.01, (n, 3))
+        pos[:, 2] = rng.uniform(-0.05, 0.003, n)
+        vel = rng.normal(0, 0.2, (n, 3))
+        anchor = pos[:, :2] + rng.normal(0, 0.005, (n, 2))
+        was = rng.random(n) < 0.7
+        deep = np.maximum(0, -pos[:, 2]) + rng.uniform(0, 0.01, n) * (rng.random(n) < 0.5)
+        ref = step_force(pos, vel, anchor, was, p, h, deepest=deep)
+        out = step_force_kernel(pos.ravel(), vel.ravel(), anchor.ravel(), was, np.zeros(n, bool), row, deep)
+        scale = max(1.0, float(np.abs(ref.force).max()))
+        np.testing.assert_allclose(out[0].reshape(n, 3), ref.force, rtol=1e-11, atol=1e-12 * scale)
+        np.testing.assert_array_equal(out[1], ref.contact)
+        np.testing.assert_array_equal(out[4], ref.sliding)
+        np.testing.assert_allclose(out[5].reshape(n, 2), ref.next_anchor, rtol=0, atol=1e-12)
+        np.testing.assert_allclose(out[8], ref.deepest, rtol=0, atol=1e-15)
