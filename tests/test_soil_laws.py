@@ -72,12 +72,16 @@ def test_janosi_shear_at_a_known_slip():
                                   ["ground.soil.preset=snow", "ground.soil.normal_limit=[0, 150]"]])
 def test_the_compiled_laws_are_the_reference_laws(over):
     """step_force_kernel (what the simulation runs) against step_force (from the pure functions)."""
-    rng = np.random.default_rng(3)
-    h = 5e-4
-    p = soil(*over)
+    kernel_matches_law(soil(*over), np.random.default_rng(3), 200, rtol=1e-12, atol=1e-9)
+
+
+def kernel_matches_law(p: SoilParams, rng, tries: int, rtol: float, atol: float, h: float = 5e-4) -> None:
+    """``tries`` sets of four random feet (in and out of the soil, above and below their deepest
+    sinkage, touching down or not): the compiled law gives the pure law's force (to ``rtol`` and
+    ``atol`` N), contact, sliding, next anchor and deepest sinkage."""
     row = soil_row(p, h, 1.0)
-    for _ in range(200):
-        n = 4
+    n = 4
+    for _ in range(tries):
         pos = rng.normal(0, 0.01, (n, 3))
         pos[:, 2] = rng.uniform(-0.05, 0.003, n)
         vel = rng.normal(0, 0.2, (n, 3))
@@ -86,7 +90,7 @@ def test_the_compiled_laws_are_the_reference_laws(over):
         deep = np.maximum(0, -pos[:, 2]) + rng.uniform(0, 0.01, n) * (rng.random(n) < 0.5)
         ref = step_force(pos, vel, anchor, was, p, h, deepest=deep)
         out = step_force_kernel(pos.ravel(), vel.ravel(), anchor.ravel(), was, np.zeros(n, bool), row, deep)
-        np.testing.assert_allclose(out[0].reshape(n, 3), ref.force, rtol=1e-12, atol=1e-9)
+        np.testing.assert_allclose(out[0].reshape(n, 3), ref.force, rtol=rtol, atol=atol)
         np.testing.assert_array_equal(out[1], ref.contact)
         np.testing.assert_array_equal(out[4], ref.sliding)
         np.testing.assert_allclose(out[5].reshape(n, 2), ref.next_anchor, rtol=0, atol=1e-12)
@@ -445,23 +449,4 @@ def test_the_compiled_laws_are_the_reference_laws_over_the_fields_ranges(fields,
     over = [f"ground.soil.{k}={v!r}" if not isinstance(v, str) else f"ground.soil.{k}='{v}'" for k, v in fields.items()]
     if fields["law"] == "rft":
         over.append(f"ground.soil.rft_unloading={50.0 * fields['rft_zeta']!r}")
-    p = soil(*over)
-    h = 5e-4
-    row = soil_row(p, h, 1.0)
-    rng = np.random.default_rng(seed)
-    n = 4
-    for _ in range(10):
-        pos = rng.normal(0, 0.01, (n, 3))
-        pos[:, 2] = rng.uniform(-0.05, 0.003, n)
-        vel = rng.normal(0, 0.2, (n, 3))
-        anchor = pos[:, :2] + rng.normal(0, 0.005, (n, 2))
-        was = rng.random(n) < 0.7
-        deep = np.maximum(0, -pos[:, 2]) + rng.uniform(0, 0.01, n) * (rng.random(n) < 0.5)
-        ref = step_force(pos, vel, anchor, was, p, h, deepest=deep)
-        out = step_force_kernel(pos.ravel(), vel.ravel(), anchor.ravel(), was, np.zeros(n, bool), row, deep)
-        scale = max(1.0, float(np.abs(ref.force).max()))
-        np.testing.assert_allclose(out[0].reshape(n, 3), ref.force, rtol=1e-11, atol=1e-12 * scale)
-        np.testing.assert_array_equal(out[1], ref.contact)
-        np.testing.assert_array_equal(out[4], ref.sliding)
-        np.testing.assert_allclose(out[5].reshape(n, 2), ref.next_anchor, rtol=0, atol=1e-12)
-        np.testing.assert_allclose(out[8], ref.deepest, rtol=0, atol=1e-15)
+    kernel_matches_law(soil(*over), np.random.default_rng(seed), 10, rtol=1e-11, atol=1e-9)
