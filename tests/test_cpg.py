@@ -4,6 +4,8 @@ import math
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 from scipy.integrate import quad
 
 import legsim
@@ -203,3 +205,35 @@ def test_schedule_must_increase(make_config):
         make_config("gait.type=cpg", 'gait.cpg.schedule=[{time=3.0, pattern="trot"}, {time=2.0, pattern="walk"}]')
     with pytest.raises(legsim.ConfigError, match=r"gait.cpg.schedule.0.pattern: unknown gait pattern 'trt'"):
         make_config('gait.cpg.schedule=[{time=3.0, pattern="trt"}]')
+
+
+@settings(max_examples=40, deadline=None, derandomize=True)
+@given(pattern=st.sampled_from(["walk", "trot", "pace", "bound", "gallop"]), frequency=st.floats(0.3, 5.0),
+       duty=st.floats(0.3, 0.9), coupling=st.floats(0.0, 10.0), convergence=st.floats(1.0, 50.0),
+       gain=st.floats(1.0, 200.0), slowdown=st.floats(0.1, 1.0), seed=st.integers(0, 2**31 - 1))
+def test_the_compiled_stepper_is_the_reference_equations_over_the_fields_ranges(pattern, frequency, duty, coupling,
+                                                                                 convergence, gain, slowdown, seed):
+    """The compiled network with contact feedback (what the run core steps) against the pure
+    equations, Heun on hopf_rhs with feedback_drive, for patterns, frequencies, duty factors,
+    couplings, convergence rates and feedback settings drawn over their fields' ranges
+    (Hypothesis, derandomized) and random contacts: the oscillators agree to 1e-11 after 300 steps."""
+    cfg = legsim.load_config(None, ["simulation.progress=false", "gait.type=cpg", f"gait.cpg.pattern={pattern}",
+                                    f"gait.cpg.frequency={frequency!r}", f"gait.cpg.duty_factor={duty!r}",
+                                    f"gait.cpg.coupling={coupling!r}", f"gait.cpg.convergence={convergence!r}",
+                                    "gait.cpg.feedback=true", f"gait.cpg.feedback_gain={gain!r}",
+                                    f"gait.cpg.feedback_slowdown={slowdown!r}", "gait.cpg.initial_phases=random",
+                                    f"gait.cpg.seed={seed % 1000}"])
+    gait = cpg_gait(cfg)
+    osc = gait.segments[0].osc
+    dt = 1e-3
+    stepper = gait.stepper(dt)
+    z = gait.initial_state()
+    rng = np.random.default_rng(seed)
+    for _ in range(300):
+        contact = rng.random(4) < 0.5
+        drive = lambda zz, contact=contact: feedback_drive(zz, contact, osc, gain, slowdown)  # noqa: E731
+        k1 = hopf_rhs(z, osc, drive(z))
+        k2 = hopf_rhs(z + dt * k1, osc, drive(z + dt * k1))
+        z = z + 0.5 * dt * (k1 + k2)
+        stepper.step(contact.tolist())
+    np.testing.assert_allclose(stepper.state, z, rtol=0, atol=1e-11)
