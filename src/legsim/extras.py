@@ -15,12 +15,12 @@ from legsim.errors import LegsimError
 
 __all__ = ["EXTRAS", "MissingExtra", "missing", "require"]
 
-#: extra -> (what it is for, the packages it installs)
+#: extra -> what it is for (the packages each installs are pyproject.toml's, written once there)
 EXTRAS = {
-    "optimize": ("legsim optimize (Optuna's samplers)", ("optuna", "cmaes")),
-    "cluster": ("sweeps and studies on a Dask cluster (--scheduler)", ("dask", "distributed", "cloudpickle")),
-    "gym": ("the Gymnasium environment (legsim.gym)", ("gymnasium",)),
-    "validate": ("legsim validate's independent rigid-body check (Pinocchio)", ("pin",)),
+    "optimize": "legsim optimize (Optuna's samplers)",
+    "cluster": "sweeps and studies on a Dask cluster (--scheduler)",
+    "gym": "the Gymnasium environment (legsim.gym)",
+    "validate": "legsim validate's independent rigid-body check (Pinocchio)",
 }
 
 
@@ -43,4 +43,4 @@ def require(module: str, extra: str, what: str) -> ModuleType:
 def missing(module: str, extra: str, what: str) -> MissingExtra:
     """The error for ``what`` used without ``module``: it names the extra that installs it."""
     return MissingExtra(f"{what} needs the Python package {module!r}, which is not installed: "
-                        f"pip install 'legsim[{extra}]' (the {extra!r} extra: {EXTRAS[extra][0]})")
+                        f"pip install 'legsim[{extra}]' (the {extra!r} extra: {EXTRAS[extra]})")

@@ -39,7 +39,7 @@ import numpy as np
 
 from legsim.errors import ConfigError, LegsimError, OutputError
 from legsim.result import Status
-from legsim.rundir import check_directory, study_lock
+from legsim.rundir import atomic_path, check_directory, study_lock, write_atomic
 
 if TYPE_CHECKING:
     from matplotlib.cm import ScalarMappable
@@ -429,12 +429,10 @@ class _Table:
         df = self.frame()
         for name, writer in (("results.parquet", lambda p: df.to_parquet(p, index=False)),
                              ("results.csv", lambda p: df.to_csv(p, index=False))):
-            tmp = self.dir / (name + ".tmp")
             try:
-                writer(tmp)
-                tmp.replace(self.dir / name)
+                with atomic_path(self.dir / name) as tmp:
+                    writer(tmp)
             except OSError as e:
-                tmp.unlink(missing_ok=True)
                 raise OutputError(f"{self.dir / name}: {e.strerror or e}: the results table was not rewritten; "
                                   f"its {len(self.rows)} rows are in rows.jsonl: free space and rerun the same "
                                   "command (it resumes and writes the tables)") from None
@@ -558,9 +556,10 @@ def _run_sweep(config, params, out, method, samples, seed, executor, save_runs, 
     _claim(out, base, definition, overwrite)
     try:
         out.mkdir(parents=True, exist_ok=True)
-        _write_atomic(out / "base_config.toml", base)
-        _write_atomic(out / "sweep.json", json.dumps({**definition, "points": len(points),
-                                                      "study_hash": study_hash(base, definition)}, indent=2) + "\n")
+        write_atomic(out / "base_config.toml", lambda f: f.write(base))
+        sweep_json = json.dumps({**definition, "points": len(points), "study_hash": study_hash(base, definition)},
+                                indent=2) + "\n"
+        write_atomic(out / "sweep.json", lambda f: f.write(sweep_json))
         names = [p.path for p in params]
         table = _Table(out, names)
     except OSError as e:  # (a full disk, a read-only place: nothing has run)
@@ -604,16 +603,6 @@ def _run_sweep(config, params, out, method, samples, seed, executor, save_runs, 
     if not table.rows:
         return table.frame()
     return load_results(out)  # as stored: the same types whether resumed or not
-
-
-def _write_atomic(path: Path, text: str) -> None:
-    """``text`` into ``path`` through a temporary file: a partial file never stands there."""
-    tmp = path.with_name(path.name + ".tmp")
-    try:
-        tmp.write_text(text)
-        tmp.replace(path)
-    finally:
-        tmp.unlink(missing_ok=True)
 
 
 def _run_groups(ex, base, todo, size, threads, out, save_runs, table, bar, attempt):
