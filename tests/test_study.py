@@ -1,6 +1,7 @@
 """Sweeps and optimisation: parameters, sampling, tables, failures, resume, executors, Dask."""
 
 import json
+import re
 import subprocess
 import sys
 from pathlib import Path
@@ -596,3 +597,28 @@ def test_a_full_disk_stops_a_sweep_with_every_finished_point_kept(small_disk):
     late = subprocess.run(cmd, capture_output=True, text=True, timeout=600)
     assert late.returncode == 2 and "Traceback" not in late.stderr, late.stderr
     assert "No space left on device" in late.stderr
+
+
+@pytest.mark.parametrize("where, message", [
+    ("journal", "rows.jsonl: No space left on device: the study stopped; 0 finished points are in the journal"),
+    ("tables", "results.parquet: No space left on device: the results table was not rewritten"),
+])
+def test_a_journal_or_table_the_disk_refuses_stops_the_study_with_its_reason(tmp_path, monkeypatch, where,
+                                                                             message):
+    """The two other writes a sweep makes as it goes: a journal line (fsync'd) and the results
+    tables. A refusal of either is an OutputError naming the file and the reason (exit 2 from the
+    CLI), never a traceback or an error row."""
+    import errno
+
+    import legsim.studies.sweep as sweep
+
+    def refuse(*args, **kwargs):
+        raise OSError(errno.ENOSPC, "No space left on device")
+
+    if where == "journal":
+        monkeypatch.setattr(sweep.os, "fsync", refuse)
+    else:
+        monkeypatch.setattr(sweep, "atomic_path", refuse)
+    with LocalExecutor(1) as ex, pytest.raises(legsim.OutputError, match=re.escape(message)):
+        run_sweep(base_config(), [parse_param("gait.trot.frequency=1.8,2.0")], tmp_path / "sweep", executor=ex,
+                  progress=False)
