@@ -6,7 +6,8 @@ soil actuators, no ground: ``simulation.ground = false``), stepped by
 costs for this robot. legsim's step is ``legsim.simulate`` on the paper trot at its
 default settings (the engine: the soil law and its active set, the PD feed-forward, the
 recording and the checks), timed in process. Each figure is the best of ``--rounds``
-alternating rounds.
+rounds, and the two sides of every ratio alternate round by round (this machine's speed
+drifts over minutes, which would otherwise move one side of a ratio and not the other).
 
 Prints ``name=value`` lines:
 
@@ -21,7 +22,7 @@ Prints ``name=value`` lines:
 * ``resteps_per_step`` of the contact's active set;
 * ``rtf``: simulated over wall time of ``legsim.simulate`` on the 7 s trot;
 * ``cli_overhead_s``: ``legsim run`` from process start to files written, minus the
-  in-process simulate time;
+  in-process simulate time (the two alternating);
 * ``import_ratio``: importing ``legsim.cli`` against importing ``mujoco`` alone (each in a
   fresh interpreter, the interpreter's own start subtracted);
 * ``legs16_over_legs4``: the per-step cost of 16 legs (chain body) over 4 legs, both
@@ -120,37 +121,58 @@ def import_cost(module: str, rounds: int) -> float:
     return best
 
 
-def cli_wall(rounds: int) -> float:
-    """Best wall time of ``legsim run`` on the paper trot, process start to files written."""
-    best = np.inf
-    for _ in range(rounds):
+def cli_wall():
+    """A round of ``legsim run`` on the paper trot: () -> (wall seconds, process start to files written, None)."""
+    def one() -> tuple[float, None]:
         with tempfile.TemporaryDirectory() as out:
             t0 = time.perf_counter()
             subprocess.run([sys.executable, "-m", "legsim.cli", "run", str(EXAMPLE), "--out", out,
                             "--set", "simulation.progress=false"], check=True, capture_output=True)
-            best = min(best, time.perf_counter() - t0)
+            return time.perf_counter() - t0, None
+    return one
+
+
+def in_process(cfg):
+    """A round of ``legsim.simulate(cfg)``: () -> (wall seconds, summary)."""
+    def one() -> tuple[float, dict]:
+        t0 = time.perf_counter()
+        r = legsim.simulate(cfg)
+        return time.perf_counter() - t0, r.summary
+    return one
+
+
+def per_step(over: list[str]):
+    """A round of ``legsim.simulate`` on the paper trot with ``over``: () -> (seconds per step, summary)."""
+    cfg = legsim.load_config(EXAMPLE, ["simulation.progress=false", *over])
+
+    def one() -> tuple[float, dict]:
+        t0 = time.perf_counter()
+        r = legsim.simulate(cfg)
+        return (time.perf_counter() - t0) / r.summary["steps"], r.summary
+    return one
+
+
+def alternating(rounds: int, *runs) -> list[tuple[float, dict | None]]:
+    """Best (seconds, summary) of each of ``runs`` over ``rounds`` rounds, one call of each per
+    round: the machine's speed, which drifts over minutes here, moves every figure of a ratio alike."""
+    best: list[tuple[float, dict | None]] = [(np.inf, None)] * len(runs)
+    for _ in range(rounds):
+        for i, run in enumerate(runs):
+            t, summary = run()
+            if t < best[i][0]:
+                best[i] = (t, summary)
     return best
 
 
-def per_step(over: list[str], rounds: int) -> tuple[float, dict]:
-    cfg = legsim.load_config(EXAMPLE, ["simulation.progress=false", *over])
-    best, summary = np.inf, None
-    for _ in range(rounds):
-        t0 = time.perf_counter()
-        r = legsim.simulate(cfg)
-        best = min(best, time.perf_counter() - t0)
-        summary = r.summary
-    return best / summary["steps"], summary
-
-
-def gym_cost(seconds: float, rounds: int) -> float:
-    """Best seconds per physics step of a Gymnasium episode of zero residuals on the CPG trot."""
+def gym_cost(seconds: float):
+    """A round of a Gymnasium episode of zero residuals on the CPG trot: () -> (seconds per physics step, None)."""
     from legsim.gym import QuadrupedEnv
 
-    env = QuadrupedEnv(EXAMPLE, ["gait.type=cpg"], action="residual", reset_noise=0.0, episode_time=seconds, normalize_actions=False)
+    env = QuadrupedEnv(EXAMPLE, ["gait.type=cpg"], action="residual", reset_noise=0.0, episode_time=seconds,
+                       normalize_actions=False)
     zero = np.zeros(env.robot.n_joints)
-    best = np.inf
-    for _ in range(rounds):
+
+    def one() -> tuple[float, None]:
         env.reset(seed=0)
         t0 = time.perf_counter()
         steps = 0
@@ -159,8 +181,8 @@ def gym_cost(seconds: float, rounds: int) -> float:
             _, _, terminated, truncated, _ = env.step(zero)
             steps += env.substeps
             done = terminated or truncated
-        best = min(best, (time.perf_counter() - t0) / steps)
-    return best
+        return (time.perf_counter() - t0) / steps, None
+    return one
 
 
 def main() -> None:
@@ -190,15 +212,12 @@ def main() -> None:
 
     four = ["gait.type=cpg", "simulation.duration=1"]
     sixteen = ["robot.body.layout=chain", "robot.body.n_blocks=8", "robot.legs.n_legs=16", *four]
-    cost4, _ = per_step(four, args.rounds)
-    cost16, s16 = per_step(sixteen, args.rounds)
-
-    offline, _ = per_step(["gait.type=cpg"], args.rounds)
-    online, _ = per_step(["gait.type=cpg", "gait.cpg.feedback=true"], args.rounds)
-    gym_step = gym_cost(7.0, args.rounds)
-    cpg_step, _ = per_step(["gait.type=cpg", "simulation.record_interval=0.02"], args.rounds)
-
-    cli = cli_wall(args.rounds)
+    (cost4, _), (cost16, s16) = alternating(args.rounds, per_step(four), per_step(sixteen))
+    (offline, _), (online, _) = alternating(args.rounds, per_step(["gait.type=cpg"]),
+                                            per_step(["gait.type=cpg", "gait.cpg.feedback=true"]))
+    (gym_step, _), (cpg_step, _) = alternating(args.rounds, gym_cost(7.0),
+                                               per_step(["gait.type=cpg", "simulation.record_interval=0.02"]))
+    (cli, _), (simulate_s, _) = alternating(args.rounds, cli_wall(), in_process(cfg))
     import_legsim, import_mujoco = import_cost("legsim.cli", 5), import_cost("mujoco", 5)
 
     print(f"model: nq={m_own.nq} nv={m_own.nv} nu={m_own.nu}, integrator {cfg.simulation.integrator}, "
@@ -214,7 +233,7 @@ def main() -> None:
     print(f"ratio_own_fast={legsim_step / fast_best:.3f}")
     print(f"resteps_per_step={summary['contact_resteps'] / steps:.3f}")
     print(f"rtf={summary['duration_s'] / legsim_best:.2f}")
-    print(f"cli_overhead_s={cli - legsim_best:.3f}")
+    print(f"cli_overhead_s={cli - simulate_s:.3f}")
     print(f"import_ratio={import_legsim / import_mujoco:.3f}")
     print(f"legs16_over_legs4={cost16 / cost4:.2f}")
     print(f"legs16_warnings={sum(s16['mujoco_warnings'].values())}")
