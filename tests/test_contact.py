@@ -556,3 +556,92 @@ def test_the_looptune_fall_and_what_follows_converge_in_the_time_step():
     for key in ("fell_at_s", "distance_m", "energy_per_distance_Jpm", "min_body_height_m", "peak_joint_torque_Nm",
                 "distance_to_fall_m", "energy_per_distance_to_fall_Jpm"):
         assert coarse[key] == pytest.approx(fine[key], rel=0.01), key
+
+
+# -- the active set over the fields' ranges (Hypothesis) ---------------------------------
+
+from hypothesis import given, settings  # noqa: E402
+from hypothesis import strategies as st  # noqa: E402
+
+
+def log_uniform(lo: float, hi: float):
+    """Floats spread evenly in log scale over [lo, hi]."""
+    return st.floats(math.log10(lo), math.log10(hi)).map(lambda e: 10.0 ** e)
+
+
+def limit(lo: float, hi: float):
+    """A soil force interval: finite, ordered bounds in [lo, hi] N or an open side."""
+    side = st.one_of(st.just(math.inf), log_uniform(lo, hi))
+    return st.tuples(side, side)
+
+
+PAPER_FIELDS = st.fixed_dictionaries({
+    "normal_stiffness": log_uniform(1e3, 3e7), "tangential_stiffness": log_uniform(1e3, 3e7),
+    "normal_damping": log_uniform(1.0, 1e7), "tangential_damping": log_uniform(1.0, 1e7),
+    "normal_exponent": st.floats(0.0, 2.0), "tangential_limit": limit(5.0, 1e4),
+    "normal_limit": st.one_of(st.just(math.inf), log_uniform(50.0, 1e4)),
+    "friction": st.one_of(st.none(), st.floats(0.05, 1.5)),
+    "timestep": st.sampled_from([0.00025, 0.0005, 0.001]),
+})
+
+
+@settings(max_examples=25, deadline=None, derandomize=True)
+@given(fields=PAPER_FIELDS)
+def test_the_active_set_obeys_the_law_over_the_fields_ranges(fields, tmp_path_factory):
+    """The paper law's constants, exponent, limits, friction and time step drawn over decades of
+    their valid ranges (Hypothesis, derandomized), 0.3 s of the trot sampled at every step:
+    a soil too stiff for the step is refused naming the field; otherwise no force that acted
+    leaves its bounds, the status follows the impulse the contact could not match, and where it
+    matched every step, the saved files show the law recomputed step by step."""
+    lo, hi = fields["tangential_limit"]
+    dt = fields["timestep"]
+    over = ["simulation.progress=false", "simulation.duration=0.3", f"simulation.timestep={dt}",
+            f"simulation.record_interval={dt}", f"ground.soil.tangential_limit=[{-lo}, {hi}]",
+            f"ground.soil.normal_limit=[0, {fields['normal_limit']}]"]
+    over += [f"ground.soil.{k}={fields[k]!r}" for k in ("normal_stiffness", "tangential_stiffness", "normal_damping",
+                                                         "tangential_damping", "normal_exponent")]
+    if fields["friction"] is not None:
+        over.append(f"ground.soil.friction={fields['friction']!r}")
+    cfg = legsim.load_config(None, over)
+    r = legsim.simulate(cfg)
+    if r.status == "unresolved" and "too stiff" in r.summary["error"]:
+        assert "ground.soil." in r.summary["error"] and f"simulation.timestep = {dt} s" in r.summary["error"]
+        return
+    assert_status_follows_the_unresolved_impulse(r)
+    p = SoilParams.from_config(cfg.ground.soil)
+    for f in (r.foot_force_step, r.foot_force):
+        assert np.isfinite(f).all()
+        assert p.n_limit[0] <= f[..., 2].min() and f[..., 2].max() <= p.n_limit[1]
+        assert p.t_limit[0] <= f[..., :2].min() and f[..., :2].max() <= p.t_limit[1]
+        if p.friction is not None:
+            assert np.all(np.hypot(f[..., 0], f[..., 1]) <= p.friction * f[..., 2] * (1 + 1e-6) + 1e-5)
+    if r.summary["contact_unresolved_impulse_Ns"] == 0.0:
+        out = tmp_path_factory.mktemp("run")
+        r.save(out)
+        assert_the_files_show_the_law(out)
+
+
+@settings(max_examples=100, deadline=None, derandomize=True)
+@given(n=st.integers(1, 12), seed=st.integers(0, 2**31 - 1), decades=st.floats(0.0, 8.0),
+       open_share=st.floats(0.0, 1.0), push=log_uniform(1e-3, 1e3))
+def test_box_qp_meets_its_optimality_conditions_over_scales(n, seed, decades, open_share, push):
+    """The last resort of the active set (MuJoCo's mju_boxQP on the unit-diagonal problem) on
+    random positive definite problems whose rows differ by up to 8 decades in scale (the feet's
+    mobilities against the soil's 1 / damping), some bounds open: the Karush-Kuhn-Tucker
+    conditions hold in the scaled problem, and a bound hit is hit exactly."""
+    rng = np.random.default_rng(seed)
+    a = rng.normal(size=(n, n))
+    scale = 10.0 ** rng.uniform(-decades / 2, decades / 2, n)
+    hess = scale[:, None] * (a @ a.T + 0.05 * n * np.eye(n)) * scale[None, :]
+    c = rng.normal(size=n) * push * scale
+    lo = np.where(rng.random(n) < open_share, -np.inf, -rng.uniform(0.01, 1.0, n) / scale)
+    hi = np.where(rng.random(n) < open_share, np.inf, rng.uniform(0.01, 1.0, n) / scale)
+    f = box_qp(hess, c, lo, hi)
+    assert f is not None
+    assert np.all(f >= lo) and np.all(f <= hi)
+    grad = (hess @ f - c) / scale  # the gradient of the unit-diagonal problem, in its units
+    tol = 1e-8 * (1.0 + np.abs(c / scale).max())
+    at_lo, at_hi = f == lo, f == hi
+    inner = ~at_lo & ~at_hi
+    np.testing.assert_allclose(grad[inner], 0.0, atol=tol)
+    assert np.all(grad[at_lo] >= -tol) and np.all(grad[at_hi] <= tol)

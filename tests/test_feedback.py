@@ -83,6 +83,23 @@ def test_the_term_recomputed_from_the_saved_files(slope_runs, tmp_path):
     on.save(tmp_path)
     r = legsim.Result.load(tmp_path)
     assert r.status == "ok"
+    assert_posture_from_files(r)
+    s = r.signals
+    assert np.abs(s["posture_extension"]).max() > 1e-3  # (the term acted)
+    # the gait's references (a table: the same without the term) moved by the extensions
+    geom = LegGeometry.from_config(r.config().robot.legs)
+    gait = off.signals["joint_ref"]
+    x0, z0 = forward(geom, gait[:, 0::2], gait[:, 1::2])
+    x1, z1 = forward(geom, s["joint_ref"][:, 0::2], s["joint_ref"][:, 1::2])
+    np.testing.assert_allclose(x1, x0, atol=1e-12)
+    np.testing.assert_allclose(z1, z0 - s["posture_extension"], atol=1e-12)
+
+
+def assert_posture_from_files(r) -> None:
+    """The posture term of a run saved with a sample at every step, from its files alone: the
+    hips' heights above their mean from the recorded hips, the trunk's height error against its
+    reference (the configured one, or the first sample's), both rates filtered as documented,
+    the integrals wound to the extension's bound, and each extension the law of them."""
     cfg = r.config()
     p, dt = cfg.control.feedback.posture, cfg.simulation.timestep
     s = r.signals
@@ -91,34 +108,30 @@ def test_the_term_recomputed_from_the_saved_files(slope_runs, tmp_path):
     np.testing.assert_allclose(s["posture_tilt"], tilt, atol=1e-12)
     a = dt / (p.rate_filter + dt)
     bound = p.max_extension
-    rate, integral = np.zeros(4), np.zeros(4)
+    wind_tilt = bound / p.tilt_integral_gain if p.tilt_integral_gain > 0 else np.inf
+    wind_height = bound / p.height_integral_gain if p.height_integral_gain > 0 else np.inf
+    rate, integral = np.zeros(tilt.shape[1]), np.zeros(tilt.shape[1])
     h_rate = h_int = 0.0
-    h_ref = s["trunk_height"][0]
+    h_ref = s["trunk_height"][0] if p.height is None else p.height
     for k in range(len(s["time"])):
         h = s["trunk_height"][k]
         if k:
             rate = rate + a * ((tilt[k] - tilt[k - 1]) / dt - rate)
             h_rate = h_rate + a * ((h - s["trunk_height"][k - 1]) / dt - h_rate)
-        integral = np.clip(integral + tilt[k] * dt, -bound / p.tilt_integral_gain, bound / p.tilt_integral_gain)
+        integral = np.clip(integral + tilt[k] * dt, -wind_tilt, wind_tilt)
         error = h_ref - h
-        h_int = float(np.clip(h_int + error * dt, -bound / p.height_integral_gain, bound / p.height_integral_gain))
+        h_int = float(np.clip(h_int + error * dt, -wind_height, wind_height))
         ext = np.clip(-p.tilt_gain * tilt[k] - p.tilt_rate_gain * rate - p.tilt_integral_gain * integral
                       + p.height_gain * error - p.height_rate_gain * h_rate + p.height_integral_gain * h_int,
                       -bound, bound)
+        scale = 1.0 + max(p.tilt_gain, p.tilt_rate_gain, p.tilt_integral_gain, p.height_gain, p.height_rate_gain,
+                          p.height_integral_gain)
         np.testing.assert_allclose(s["posture_tilt_rate"][k], rate, atol=1e-9, rtol=1e-9)
         np.testing.assert_allclose(s["posture_tilt_integral"][k], integral, atol=1e-12)
         assert s["posture_height_error"][k] == pytest.approx(error, abs=1e-12)
         assert s["posture_height_rate"][k] == pytest.approx(h_rate, abs=1e-9)
         assert s["posture_height_integral"][k] == pytest.approx(h_int, abs=1e-12)
-        np.testing.assert_allclose(s["posture_extension"][k], ext, atol=1e-9)
-    assert np.abs(s["posture_extension"]).max() > 1e-3  # (the term acted)
-    # the gait's references (a table: the same without the term) moved by the extensions
-    geom = LegGeometry.from_config(cfg.robot.legs)
-    gait = off.signals["joint_ref"]
-    x0, z0 = forward(geom, gait[:, 0::2], gait[:, 1::2])
-    x1, z1 = forward(geom, s["joint_ref"][:, 0::2], s["joint_ref"][:, 1::2])
-    np.testing.assert_allclose(x1, x0, atol=1e-12)
-    np.testing.assert_allclose(z1, z0 - s["posture_extension"], atol=1e-12)
+        np.testing.assert_allclose(s["posture_extension"][k], ext, atol=1e-9 * scale)
 
 
 def trunk_pitch(result) -> np.ndarray:

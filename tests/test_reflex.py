@@ -214,22 +214,10 @@ def test_the_term_replayed_from_the_saved_files(tmp_path, example, duration, ext
     r = legsim.Result.load(tmp_path)
     assert r.status == "ok"
     s = r.signals
-    angle = r.config().control.feedback.reflex.face_angle_deg
-    face = s["soil_frame_axes"][:, :, 2, 2] < (np.cos(np.radians(angle)) if angle < 90 else -2.0)
-    contact = s["foot_penetration"] > 0.0
-    # "in the soil" is what the last step left, in the frame it was taken in: where the frame moved
-    # since (a free foot's put on the surface under it, or a foot that slid off a riser's face or
-    # tread refitted: legsim.physics.contact.leave_soil) the foot starts that step out of the soil
-    moved = (s["soil_frame_origin"][1:] != s["soil_frame_origin"][:-1]).any(axis=-1)
-    contact[1:] &= ~moved
     if extra:  # the face rule had faces to act on: feet in a riser's face while their plan swings
+        face, contact = faces_and_contacts(r)
         assert (face & contact & ~s["reflex_stance"]).any()
-    mine, q = replay(r.config(), s["time"], contact, face)
-    np.testing.assert_array_equal(s["reflex_stance"], mine["stance"].astype(bool))
-    np.testing.assert_array_equal(s["reflex_event"], mine["event"].astype(int))
-    np.testing.assert_allclose(s["reflex_reach"], mine["reach"], atol=1e-12)
-    np.testing.assert_allclose(s["reflex_lift"], mine["lift"], atol=1e-12)
-    np.testing.assert_allclose(s["reflex_retraction"], mine["back"], atol=1e-12)
+    q = assert_reflex_from_files(r)
     assert {LATE, EARLY, STUMBLE} <= set(np.unique(s["reflex_event"]))  # (every rule acted)
     geom = LegGeometry.from_config(r.config().robot.legs)
     x0, z0 = forward(geom, q[:, 0::2], q[:, 1::2])
@@ -237,6 +225,42 @@ def test_the_term_replayed_from_the_saved_files(tmp_path, example, duration, ext
     extension = s["posture_extension"] + s["reflex_reach"] - s["reflex_lift"]
     np.testing.assert_allclose(x1, x0 - s["reflex_retraction"], atol=1e-12)
     np.testing.assert_allclose(z1, z0 - extension, atol=1e-12)
+
+
+def faces_and_contacts(r) -> tuple[np.ndarray, np.ndarray]:
+    """(n, L) each, from a run's saved signals: whether a foot's soil frame is a face (its normal
+    steeper than ``face_angle_deg``), and whether the foot is in the soil at the step's start:
+    where the last step ended as the law took it, its start plus the step times the velocity
+    the force was applied with (``foot_step_vel``), in that step's frame (at t = 0: the start)."""
+    s = r.signals
+    angle = r.config().control.feedback.reflex.face_angle_deg
+    axes, origin = s["soil_frame_axes"], s["soil_frame_origin"]
+    face = axes[:, :, 2, 2] < (np.cos(np.radians(angle)) if angle < 90 else -2.0)
+    dt = r.config().simulation.timestep
+    height = np.einsum("nlk,nlk->nl", s["foot_pos"] - origin, axes[..., 2]) + dt * s["foot_step_vel"][..., 2]
+    contact = np.empty_like(face)
+    contact[0] = s["foot_penetration"][0] > 0.0
+    contact[1:] = height[:-1] < 0.0
+    # where the frame moved since (a free foot's put on the surface under it, or a foot that slid
+    # off a riser's face or tread refitted: legsim.physics.contact.leave_soil) the foot starts that
+    # step out of the soil
+    moved = (origin[1:] != origin[:-1]).any(axis=-1)
+    contact[1:] &= ~moved
+    return face, contact
+
+
+def assert_reflex_from_files(r) -> np.ndarray:
+    """The reflexes of a run saved with a sample at every step, from its files alone (the phases,
+    reaches, lifts, retractions and events: :func:`replay`); returns the gait's references (n, J)."""
+    s = r.signals
+    face, contact = faces_and_contacts(r)
+    mine, q = replay(r.config(), s["time"], contact, face)
+    np.testing.assert_array_equal(s["reflex_stance"], mine["stance"].astype(bool))
+    np.testing.assert_array_equal(s["reflex_event"], mine["event"].astype(int))
+    np.testing.assert_allclose(s["reflex_reach"], mine["reach"], atol=1e-12)
+    np.testing.assert_allclose(s["reflex_lift"], mine["lift"], atol=1e-12)
+    np.testing.assert_allclose(s["reflex_retraction"], mine["back"], atol=1e-12)
+    return q
 
 
 def trench(tmp_path, depth=0.02):
@@ -323,3 +347,70 @@ def test_a_reflex_run_draws_its_figure_and_the_gait_diagram_its_phases():
     assert axes[0].get_lines()[0].get_ydata() == pytest.approx(1e3 * r.signals["reflex_reach"][:, 0])
     np.testing.assert_array_equal(commanded_stance(r), r.signals["reflex_stance"])
     assert "posture_extension" not in r.signals
+
+
+# -- both feedback terms over their fields' ranges (Hypothesis) ----------------------------
+
+from hypothesis import given, settings  # noqa: E402
+from hypothesis import strategies as st  # noqa: E402
+
+
+def log_uniform(lo: float, hi: float):
+    """Floats spread evenly in log scale over [lo, hi], or 0."""
+    return st.one_of(st.just(0.0), st.floats(np.log10(lo), np.log10(hi)).map(lambda e: 10.0 ** e))
+
+
+FEEDBACK_FIELDS = st.fixed_dictionaries({
+    "posture.tilt_gain": log_uniform(1e-2, 1e2), "posture.tilt_rate_gain": log_uniform(1e-4, 1.0),
+    "posture.tilt_integral_gain": log_uniform(1e-2, 1e2), "posture.height_gain": log_uniform(1e-2, 1e2),
+    "posture.height_rate_gain": log_uniform(1e-4, 1.0), "posture.height_integral_gain": log_uniform(1e-2, 1e2),
+    "posture.max_extension": st.floats(1e-3, 0.3), "posture.rate_filter": st.floats(0.0, 0.1),
+    "posture.lean_gain": st.floats(0.0, 1.5),
+    "reflex.reach_rate": st.floats(1e-3, 5.0), "reflex.max_reach": st.floats(1e-3, 0.3),
+    "reflex.relax_rate": st.floats(1e-3, 5.0), "reflex.stumble_lift": st.floats(0.0, 0.2),
+    "reflex.stumble_time": st.floats(0.0, 0.5), "reflex.stumble_back": st.floats(0.0, 0.2),
+    "reflex.stumble_rate": st.floats(0.0, 2.0), "reflex.max_lift": st.floats(1e-3, 0.3),
+    "reflex.face_angle_deg": st.floats(1.0, 90.0),
+})
+
+
+@settings(max_examples=15, deadline=None, derandomize=True)
+@given(fields=FEEDBACK_FIELDS, height=st.one_of(st.none(), st.floats(0.15, 0.4)))
+def test_both_terms_from_the_saved_files_over_the_fields_ranges(fields, height, tmp_path_factory):
+    """Every field of the posture term and the reflexes drawn over its range (Hypothesis,
+    derandomized), 0.5 s on rough ground sampled at every step: the run says how it ended, and
+    from its files alone each term is its law and the references are the gait's with each foot
+    moved back by the lean and the retraction and down by the extensions (brought back inside
+    the leg's reach along the hip-foot line where that target is out of it), numpy's kinematics."""
+    over = ["simulation.progress=false", "simulation.duration=0.5", "simulation.record_interval=0.0005", POSTURE,
+            REFLEX, *[f"control.feedback.{k}={v!r}" for k, v in fields.items()]]
+    if height is not None:
+        over.append(f"control.feedback.posture.height={height!r}")
+    r = legsim.simulate(legsim.load_config("examples/terrain_rough.toml", over))
+    assert r.status in ("ok", "fell"), r.summary["error"]
+    out = tmp_path_factory.mktemp("run")
+    r.save(out)
+    r = legsim.Result.load(out)
+    from test_feedback import assert_posture_from_files
+
+    assert_posture_from_files(r)
+    q = assert_reflex_from_files(r)
+    s, legs = r.signals, r.config().robot.legs
+    w, x, y, zq = s["base_quat"].T
+    sin_pitch = 2.0 * (x * zq - w * y)
+    z_plan = -legs.upper_length * np.cos(q[:, 0::2]) - legs.lower_length * np.cos(q[:, 0::2] + q[:, 1::2])
+    lean = fields["posture.lean_gain"] * -z_plan * (sin_pitch / np.sqrt(1.0 - sin_pitch**2))[:, None]
+    np.testing.assert_allclose(s["posture_lean"], lean, atol=1e-12)
+    geom = LegGeometry.from_config(legs)
+    x0, z0 = forward(geom, q[:, 0::2], q[:, 1::2])
+    x1, z1 = forward(geom, s["joint_ref"][:, 0::2], s["joint_ref"][:, 1::2])
+    xt = x0 - s["posture_lean"] - s["reflex_retraction"]
+    zt = z0 - (s["posture_extension"] + s["reflex_reach"] - s["reflex_lift"])
+    reach = np.hypot(xt, zt)
+    hi, lo = legs.upper_length + legs.lower_length, abs(legs.upper_length - legs.lower_length)
+    inside = (reach <= 0.999 * hi) & (reach >= 1.001 * lo)
+    np.testing.assert_allclose(x1[inside], xt[inside], atol=1e-9)
+    np.testing.assert_allclose(z1[inside], zt[inside], atol=1e-9)
+    clamped = np.clip(reach, 1.001 * lo, 0.999 * hi)
+    np.testing.assert_allclose(np.hypot(x1, z1)[~inside], clamped[~inside], rtol=1e-9)
+    np.testing.assert_allclose(np.arctan2(x1, -z1)[~inside], np.arctan2(xt, -zt)[~inside], atol=1e-9)
