@@ -47,8 +47,13 @@ def figures(mu: float | None, limit: float | None = None) -> dict:
         lengths += (length[on] * s["timestep_s"]).tolist()
     strides = s["duration_s"] * (s["stride_frequency_hz"] or base.gait.trot.frequency)
     return {
-        "law": (f"Coulomb mu = {mu}" if mu is not None else
-                "paper (unbounded)" if limit is None else f"paper, tangential_limit +-{limit:g} N"),
+        "law": (
+            f"Coulomb mu = {mu}"
+            if mu is not None
+            else "paper (unbounded)"
+            if limit is None
+            else f"paper, tangential_limit +-{limit:g} N"
+        ),
         "status": s["status"],
         "distance_m": s["distance_m"],
         "touchdowns_per_stride": touchdowns / strides,
@@ -67,13 +72,17 @@ def main() -> None:
     parser.add_argument("--mu", type=float, nargs="*", default=[0.5, 0.8])
     args = parser.parse_args()
     rows = [figures(None), figures(None, 100.0)] + [figures(mu) for mu in args.mu]
-    print("| law | status | distance (m) | touchdowns per stride | median contact (ms) | max F_t/F_n (F_n > 10 N) "
-          "| steps with F_t > F_n | slip (m) | re-steps per step | inexact steps | missed law (N s) |")
+    print(
+        "| law | status | distance (m) | touchdowns per stride | median contact (ms) | max F_t/F_n (F_n > 10 N) "
+        "| steps with F_t > F_n | slip (m) | re-steps per step | inexact steps | missed law (N s) |"
+    )
     print("|---" * 11 + "|")
     for f in rows:
-        print(f"| {f['law']} | {f['status']} | {f['distance_m']:.3f} | {f['touchdowns_per_stride']:.1f} | "
-              f"{f['median_contact_ms']:.1f} | {f['max_ft_over_fn']:.2f} | {100 * f['share_ft_above_fn']:.1f} % | "
-              f"{f['slip_m']:.3f} | {f['resteps_per_step']:.2f} | {f['inexact_steps']} | {f['unresolved_Ns']:.3g} |")
+        print(
+            f"| {f['law']} | {f['status']} | {f['distance_m']:.3f} | {f['touchdowns_per_stride']:.1f} | "
+            f"{f['median_contact_ms']:.1f} | {f['max_ft_over_fn']:.2f} | {100 * f['share_ft_above_fn']:.1f} % | "
+            f"{f['slip_m']:.3f} | {f['resteps_per_step']:.2f} | {f['inexact_steps']} | {f['unresolved_Ns']:.3g} |"
+        )
     print()
     for f in rows:
         tag = ("limit" if "limit" in f["law"] else "paper") if f["law"].startswith("paper") else f["law"].split("= ")[1]

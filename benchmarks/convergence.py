@@ -49,8 +49,7 @@ def main(argv: list[str]) -> None:
     for factor in (0.5, 1, 2, 4, 8):
         dt = dt0 / factor
         extra = ["simulation.resolution_check=false"] if factor < 1 else []
-        cfg = legsim.load_config(config, ["simulation.progress=false", *overrides, f"simulation.timestep={dt}",
-                                          *extra])
+        cfg = legsim.load_config(config, ["simulation.progress=false", *overrides, f"simulation.timestep={dt}", *extra])
         t0 = time.perf_counter()
         r = legsim.simulate(cfg)
         wall = time.perf_counter() - t0

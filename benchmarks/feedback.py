@@ -27,12 +27,17 @@ import legsim  # noqa: E402
 
 #: name -> (example, overrides): the paper's flat example, the terrain examples, and a hexapod (a chain
 #: of six blocks, the trot's pairs of legs) on the rough ground
-EXAMPLES = {name: (name, []) for name in ["paper_quadruped", "terrain_slope", "terrain_steps", "terrain_soft_patch",
-                                           "terrain_rough"]}
+EXAMPLES = {
+    name: (name, [])
+    for name in ["paper_quadruped", "terrain_slope", "terrain_steps", "terrain_soft_patch", "terrain_rough"]
+}
 EXAMPLES["hexapod_rough"] = ("terrain_rough", ["robot.legs.n_legs=6", "robot.body.layout='chain'"])
-MODES = {"open": [], "posture": ["control.feedback.posture.enabled=true"],
-         "reflex": ["control.feedback.reflex.enabled=true"],
-         "both": ["control.feedback.posture.enabled=true", "control.feedback.reflex.enabled=true"]}
+MODES = {
+    "open": [],
+    "posture": ["control.feedback.posture.enabled=true"],
+    "reflex": ["control.feedback.reflex.enabled=true"],
+    "both": ["control.feedback.posture.enabled=true", "control.feedback.reflex.enabled=true"],
+}
 
 
 def mean_pitch_deg(result, after: float = 2.0) -> float:
@@ -48,8 +53,10 @@ def main() -> None:
     print("load: {:.2f} {:.2f} {:.2f} (1, 5, 15 min) before the run".format(*os.getloadavg()))
     for name, (example, over) in EXAMPLES.items():
         for mode, extra in MODES.items():
-            cfg = legsim.load_config(ROOT / "examples" / f"{example}.toml",
-                                     ["simulation.progress=false", "simulation.duration=10", *over, *extra])
+            cfg = legsim.load_config(
+                ROOT / "examples" / f"{example}.toml",
+                ["simulation.progress=false", "simulation.duration=10", *over, *extra],
+            )
             r = legsim.simulate(cfg)
             s = r.summary
             ext, reach, lift = (r.signals.get(k) for k in ("posture_extension", "reflex_reach", "reflex_lift"))
@@ -64,9 +71,15 @@ def main() -> None:
                 print(f"{name}_{mode}_max_lift_mm={1e3 * lift.max():.1f}")
     # how far the figures move with a gain: the steps with both terms, stumble_back 2, 3, 4 cm
     for back in (0.02, 0.03, 0.04):
-        cfg = legsim.load_config(ROOT / "examples" / "terrain_steps.toml",
-                                 ["simulation.progress=false", "simulation.duration=10", *MODES["both"],
-                                  f"control.feedback.reflex.stumble_back={back}"])
+        cfg = legsim.load_config(
+            ROOT / "examples" / "terrain_steps.toml",
+            [
+                "simulation.progress=false",
+                "simulation.duration=10",
+                *MODES["both"],
+                f"control.feedback.reflex.stumble_back={back}",
+            ],
+        )
         s = legsim.simulate(cfg).summary
         print(f"terrain_steps_both_stumble_back_{back}_status={s['status']}")
         print(f"terrain_steps_both_stumble_back_{back}_distance_m={s['distance_m']:.3f}")

@@ -27,7 +27,7 @@ STEPS = 400
 def single() -> float:
     env = QuadrupedEnv(normalize_actions=False, episode_time=1e9)
     obs, _ = env.reset(seed=0)
-    hold = obs[:env.robot.n_joints].copy()
+    hold = obs[: env.robot.n_joints].copy()
     rng = np.random.default_rng(0)
     env.step(hold)  # (compilation and caches warm)
     t0 = time.perf_counter()
@@ -39,7 +39,7 @@ def single() -> float:
 def vector(threads: int, n: int = 4) -> float:
     env = QuadrupedVectorEnv(normalize_actions=False, num_envs=n, threads=threads, episode_time=1e9)
     obs, _ = env.reset(seed=0)
-    hold = obs[:, :env.envs[0].robot.n_joints].copy()
+    hold = obs[:, : env.envs[0].robot.n_joints].copy()
     rng = np.random.default_rng(0)
     env.step(hold)
     t0 = time.perf_counter()

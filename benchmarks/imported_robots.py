@@ -38,8 +38,9 @@ def main() -> None:
         "builtin2": legsim.load_config(None, trot),
         "builtin3": legsim.load_config(None, [*trot, "robot.legs.dof=3", "gait.cpg.stance_width=0.03"]),
         "go1_like": legsim.load_config(ROOT / "tests" / "data" / "go1_like.toml", ["simulation.progress=false"]),
-        "go1_like_file_servos": legsim.load_config(ROOT / "tests" / "data" / "go1_like.toml",
-                                                   ["simulation.progress=false", 'robot.mapping.actuators="file"']),
+        "go1_like_file_servos": legsim.load_config(
+            ROOT / "tests" / "data" / "go1_like.toml", ["simulation.progress=false", 'robot.mapping.actuators="file"']
+        ),
     }
     for name, cfg in configs.items():
         r = runs[name] = legsim.simulate(cfg)

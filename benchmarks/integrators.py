@@ -23,12 +23,27 @@ import legsim
 
 HERE = Path(__file__).resolve().parent.parent / "examples"
 TROT, LOOPTUNE = HERE / "paper_quadruped.toml", HERE / "paper_quadruped_looptune.toml"
-FIGURES = ("distance_m", "mean_forward_speed_mps", "energy_per_distance_Jpm", "min_body_height_m",
-           "peak_joint_torque_Nm")
-CANDIDATES = [("auto", 0.0005), ("discrete", 0.0005), ("discrete", 0.001), ("implicitfast", 0.0005),
-              ("implicitfast", 0.00025), ("implicitfast", 0.001)]
-STIFF = ["ground.soil.tangential_stiffness=2e6", "ground.soil.tangential_damping=2e6",
-         "ground.soil.normal_stiffness=2e6", "ground.soil.normal_damping=2e6"]
+FIGURES = (
+    "distance_m",
+    "mean_forward_speed_mps",
+    "energy_per_distance_Jpm",
+    "min_body_height_m",
+    "peak_joint_torque_Nm",
+)
+CANDIDATES = [
+    ("auto", 0.0005),
+    ("discrete", 0.0005),
+    ("discrete", 0.001),
+    ("implicitfast", 0.0005),
+    ("implicitfast", 0.00025),
+    ("implicitfast", 0.001),
+]
+STIFF = [
+    "ground.soil.tangential_stiffness=2e6",
+    "ground.soil.tangential_damping=2e6",
+    "ground.soil.normal_stiffness=2e6",
+    "ground.soil.normal_damping=2e6",
+]
 
 
 def run(path: Path, over: list[str]):
@@ -54,11 +69,16 @@ def main() -> None:
         lie, _ = run(LOOPTUNE, [*over, "simulation.duration=10", "fall.stop_after=10"])
         outcomes = [fall["status"], stiff["status"], lie["status"]]
         stable = outcomes[0] == "fell" and outcomes[1] == "ok" and outcomes[2] == "fell"
-        print(f"| {integrator} | {dt * 1e3:g} | {100 * worst:.2f} % ({s['status']}) | {wall / s['duration_s']:.3f} s | "
-              f"{outcomes[0]} | {outcomes[1]} | {outcomes[2]} |")
+        print(
+            f"| {integrator} | {dt * 1e3:g} | {100 * worst:.2f} % ({s['status']}) | {wall / s['duration_s']:.3f} s | "
+            f"{outcomes[0]} | {outcomes[1]} | {outcomes[2]} |"
+        )
         tag = f"{integrator}_{dt * 1e3:g}ms"
-        lines += [f"worst_error_{tag}={worst:.4f}", f"wall_per_sim_s_{tag}={wall / s['duration_s']:.4f}",
-                  f"stable_{tag}={int(stable)}"]
+        lines += [
+            f"worst_error_{tag}={worst:.4f}",
+            f"wall_per_sim_s_{tag}={wall / s['duration_s']:.4f}",
+            f"stable_{tag}={int(stable)}",
+        ]
     print()
     print("\n".join(lines))
 

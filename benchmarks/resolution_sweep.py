@@ -36,9 +36,17 @@ STIFFNESS = (1e5, 3e5, 6e5, 9e5, 1.2e6, 1.23e6, 1.25e6, 1.3e6, 1.5e6, 1.7e6, 2.0
 
 
 def run(k: float, dt: float, extra: list[str]) -> dict:
-    cfg = legsim.load_config(EXAMPLE, ["simulation.progress=false", "simulation.resolution_check=false",
-                                       f"ground.soil.normal_stiffness={k}", f"ground.soil.tangential_stiffness={k}",
-                                       f"simulation.timestep={dt}", *extra])
+    cfg = legsim.load_config(
+        EXAMPLE,
+        [
+            "simulation.progress=false",
+            "simulation.resolution_check=false",
+            f"ground.soil.normal_stiffness={k}",
+            f"ground.soil.tangential_stiffness={k}",
+            f"simulation.timestep={dt}",
+            *extra,
+        ],
+    )
     return legsim.simulate(cfg).summary
 
 
@@ -59,8 +67,11 @@ def main(argv: list[str]) -> None:
         rows.append((wh, max(errors.values())))
         if accepted and max(errors.values()) > worst:
             worst, worst_name = max(errors.values()), max(errors, key=errors.get)
-        print(f"| {k:.3g} | {wh:.3f} | {'yes' if accepted else 'no'} | {s['status']} | "
-              + " | ".join(f"{100 * errors[label]:.2f} %" for _, label in FIGURES) + " |")
+        print(
+            f"| {k:.3g} | {wh:.3f} | {'yes' if accepted else 'no'} | {s['status']} | "
+            + " | ".join(f"{100 * errors[label]:.2f} %" for _, label in FIGURES)
+            + " |"
+        )
     within = 0.0
     for wh, err in sorted(rows):
         if err > 0.01:

@@ -73,25 +73,33 @@ def main() -> None:
             emit(f"{name}_mohr_coulomb_strength_N", f"{strength:.1f}")
         save_picture(r, ROOT / "docs" / "images" / f"soil_{name}.png")
 
-
     table(values)
 
 
 def table(v: dict[str, str]) -> None:
     """The README's table, from the figures above."""
-    label = {"firm_ground": "`firm_ground` (paper)", "hunt_crossley": '`law = "hunt_crossley"` (defaults)',
-             "dry_sand": "`dry_sand` (bekker)", "clay": "`clay` (bekker)", "snow": "`snow` (bekker)",
-             "rft": '`law = "rft"`, zeta 1 N/cm^3'}
+    label = {
+        "firm_ground": "`firm_ground` (paper)",
+        "hunt_crossley": '`law = "hunt_crossley"` (defaults)',
+        "dry_sand": "`dry_sand` (bekker)",
+        "clay": "`clay` (bekker)",
+        "snow": "`snow` (bekker)",
+        "rft": '`law = "rft"`, zeta 1 N/cm^3',
+    }
     print()
-    print("| soil | status | distance | largest sinkage | Bekker static sinkage | foot slip | cost of transport | "
-          "drawbar pull, standing (Mohr-Coulomb strength of the feet) |")
+    print(
+        "| soil | status | distance | largest sinkage | Bekker static sinkage | foot slip | cost of transport | "
+        "drawbar pull, standing (Mohr-Coulomb strength of the feet) |"
+    )
     print("|---" * 8 + "|")
     for n in SOILS:
         static = f"{v[n + '_bekker_static_sinkage_mm']} mm" if n + "_bekker_static_sinkage_mm" in v else "-"
         strength = f", {v[n + '_mohr_coulomb_strength_N']} N" if n + "_mohr_coulomb_strength_N" in v else ""
-        print(f"| {label[n]} | {v[n + '_status']} | {v[n + '_distance_m']} m | {v[n + '_max_sinkage_mm']} mm | {static} | "
-              f"{v[n + '_slip_m']} m | {v[n + '_cost_of_transport']} | {v[n + '_drawbar_pull_N']} N = "
-              f"{v[n + '_drawbar_pull_per_weight']} W{strength} |")
+        print(
+            f"| {label[n]} | {v[n + '_status']} | {v[n + '_distance_m']} m | {v[n + '_max_sinkage_mm']} mm | {static} | "
+            f"{v[n + '_slip_m']} m | {v[n + '_cost_of_transport']} | {v[n + '_drawbar_pull_N']} N = "
+            f"{v[n + '_drawbar_pull_per_weight']} W{strength} |"
+        )
 
 
 if __name__ == "__main__":

@@ -73,8 +73,9 @@ def initial(m: mujoco.MjModel, d: mujoco.MjData) -> np.ndarray:
 
 def floor_inputs(cfg, n_steps: int):
     """The reference floor's model, initial state and held controls."""
-    bare = legsim.load_config(EXAMPLE, ["simulation.progress=false", "simulation.ground=false",
-                                        "simulation.integrator=implicitfast"])
+    bare = legsim.load_config(
+        EXAMPLE, ["simulation.progress=false", "simulation.ground=false", "simulation.integrator=implicitfast"]
+    )
     robot = legsim.build_model(bare)
     m = robot.model
     d = mujoco.MjData(m)
@@ -123,21 +124,38 @@ def import_cost(module: str, rounds: int) -> float:
 
 def cli_wall():
     """A round of ``legsim run`` on the paper trot: () -> (wall seconds, process start to files written, None)."""
+
     def one() -> tuple[float, None]:
         with tempfile.TemporaryDirectory() as out:
             t0 = time.perf_counter()
-            subprocess.run([sys.executable, "-m", "legsim.cli", "run", str(EXAMPLE), "--out", out,
-                            "--set", "simulation.progress=false"], check=True, capture_output=True)
+            subprocess.run(
+                [
+                    sys.executable,
+                    "-m",
+                    "legsim.cli",
+                    "run",
+                    str(EXAMPLE),
+                    "--out",
+                    out,
+                    "--set",
+                    "simulation.progress=false",
+                ],
+                check=True,
+                capture_output=True,
+            )
             return time.perf_counter() - t0, None
+
     return one
 
 
 def in_process(cfg):
     """A round of ``legsim.simulate(cfg)``: () -> (wall seconds, summary)."""
+
     def one() -> tuple[float, dict]:
         t0 = time.perf_counter()
         r = legsim.simulate(cfg)
         return time.perf_counter() - t0, r.summary
+
     return one
 
 
@@ -149,6 +167,7 @@ def per_step(over: list[str]):
         t0 = time.perf_counter()
         r = legsim.simulate(cfg)
         return (time.perf_counter() - t0) / r.summary["steps"], r.summary
+
     return one
 
 
@@ -168,8 +187,9 @@ def gym_cost(seconds: float):
     """A round of a Gymnasium episode of zero residuals on the CPG trot: () -> (seconds per physics step, None)."""
     from legsim.gym import QuadrupedEnv
 
-    env = QuadrupedEnv(EXAMPLE, ["gait.type=cpg"], action="residual", reset_noise=0.0, episode_time=seconds,
-                       normalize_actions=False)
+    env = QuadrupedEnv(
+        EXAMPLE, ["gait.type=cpg"], action="residual", reset_noise=0.0, episode_time=seconds, normalize_actions=False
+    )
     zero = np.zeros(env.robot.n_joints)
 
     def one() -> tuple[float, None]:
@@ -182,6 +202,7 @@ def gym_cost(seconds: float):
             steps += env.substeps
             done = terminated or truncated
         return (time.perf_counter() - t0) / steps, None
+
     return one
 
 
@@ -213,15 +234,19 @@ def main() -> None:
     four = ["gait.type=cpg", "simulation.duration=1"]
     sixteen = ["robot.body.layout=chain", "robot.body.n_blocks=8", "robot.legs.n_legs=16", *four]
     (cost4, _), (cost16, s16) = alternating(args.rounds, per_step(four), per_step(sixteen))
-    (offline, _), (online, _) = alternating(args.rounds, per_step(["gait.type=cpg"]),
-                                            per_step(["gait.type=cpg", "gait.cpg.feedback=true"]))
-    (gym_step, _), (cpg_step, _) = alternating(args.rounds, gym_cost(7.0),
-                                               per_step(["gait.type=cpg", "simulation.record_interval=0.02"]))
+    (offline, _), (online, _) = alternating(
+        args.rounds, per_step(["gait.type=cpg"]), per_step(["gait.type=cpg", "gait.cpg.feedback=true"])
+    )
+    (gym_step, _), (cpg_step, _) = alternating(
+        args.rounds, gym_cost(7.0), per_step(["gait.type=cpg", "simulation.record_interval=0.02"])
+    )
     (cli, _), (simulate_s, _) = alternating(args.rounds, cli_wall(), in_process(cfg))
     import_legsim, import_mujoco = import_cost("legsim.cli", 5), import_cost("mujoco", 5)
 
-    print(f"model: nq={m_own.nq} nv={m_own.nv} nu={m_own.nu}, integrator {cfg.simulation.integrator}, "
-          f"dt={cfg.simulation.timestep} s; floor model: nu={m_floor.nu}, implicitfast, no ground")
+    print(
+        f"model: nq={m_own.nq} nv={m_own.nv} nu={m_own.nu}, integrator {cfg.simulation.integrator}, "
+        f"dt={cfg.simulation.timestep} s; floor model: nu={m_floor.nu}, implicitfast, no ground"
+    )
     print(f"replay check: rollout reproduces legsim's trajectory to {gap:.1e} (max |qpos| difference at the end)")
     print(f"us_per_step_floor={floor_best * 1e6:.2f}")
     print(f"us_per_step_own_model={own_best * 1e6:.2f}")

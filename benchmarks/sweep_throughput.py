@@ -34,8 +34,10 @@ def _warm() -> int:
 
 
 def timed_sweep(workers: int, out: Path, runs: int = 16, duration: float = 7.0, batch: int = 1, threads: int = 1):
-    cfg = legsim.load_config(Path(__file__).resolve().parents[1] / "examples" / "paper_quadruped.toml",
-                             ["simulation.progress=false", f"simulation.duration={duration}"])
+    cfg = legsim.load_config(
+        Path(__file__).resolve().parents[1] / "examples" / "paper_quadruped.toml",
+        ["simulation.progress=false", f"simulation.duration={duration}"],
+    )
     params = [parse_param(f"gait.trot.frequency=1.6:2.4:{runs}")]
     with LocalExecutor(workers) as ex:
         for h in [ex.submit(_warm) for _ in range(2 * workers)]:
@@ -53,13 +55,17 @@ def main() -> None:
         batched, _, _ = timed_sweep(2, Path(tmp) / "b8", runs=64, duration=2.0, batch=8, threads=2)
         t1, sim1, task1 = timed_sweep(1, Path(tmp) / "w1")
         t2, sim2, _ = timed_sweep(2, Path(tmp) / "w2")
-    print(f"64 runs, 2 workers: one point per task {64 / single:.2f} runs/s, batches of 8 on 2 threads "
-          f"{64 / batched:.2f} runs/s")
+    print(
+        f"64 runs, 2 workers: one point per task {64 / single:.2f} runs/s, batches of 8 on 2 threads "
+        f"{64 / batched:.2f} runs/s"
+    )
     print(f"16 runs, 1 worker: {t1:.2f} s wall (simulation {sim1:.2f} s, worker task {task1:.2f} s)")
     print(f"16 runs, 2 workers: {t2:.2f} s wall (simulation {sim2:.2f} s)")
     overhead = (t1 - sim1) / sim1
-    print(f"overhead per run: {(t1 - sim1) / 16 * 1e3:.1f} ms = {overhead:.3f} of its simulation time "
-          f"(in the worker {(task1 - sim1) / sim1:.3f}, transfer and writing {(t1 - task1) / sim1:.3f})")
+    print(
+        f"overhead per run: {(t1 - sim1) / 16 * 1e3:.1f} ms = {overhead:.3f} of its simulation time "
+        f"(in the worker {(task1 - sim1) / sim1:.3f}, transfer and writing {(t1 - task1) / sim1:.3f})"
+    )
     print(f"overhead={overhead:.3f}")
     print(f"workers_speedup={t1 / t2:.2f}")
     print(f"speedup={single / batched:.2f}")

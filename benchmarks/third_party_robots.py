@@ -49,49 +49,125 @@ def robots(pybullet_data: Path | None, dm_control: Path | None, gymnasium: Path 
     trot = {"type": "cpg", "cpg": {"pattern": "trot", "step_length": 0.1}}
     out = {}
     if pybullet_data is not None:
-        out["a1"] = (pybullet_data / "a1" / "a1.urdf", {
-            "robot": {"source": "urdf", "mapping": {"base": "trunk", "floating_base": True, "legs": _legs(
-                {leg: quad for leg in ("FL", "FR", "RL", "RR")}, "{}_lower", [0, 0, -0.2])}},
-            "control": _gains(80.0, 2.0), "gait": {**trot, "cpg": {**trot["cpg"], "body_height": 0.25},
-                                                   "posture": {"hip": 0.8, "knee": -1.6}},
-            "simulation": {"timestep": 0.0004}})
-        out["mini_cheetah"] = (pybullet_data / "mini_cheetah" / "mini_cheetah.urdf", {
-            "robot": {"source": "urdf", "compiler": {"balanceinertia": True},
-                      "mapping": {"base": "body", "floating_base": True, "legs": [
-                          {"joints": [j.format(leg) for j in cheetah], "foot": f"shank_{leg}",
-                           "foot_offset": [0, 0, -0.18]} for leg in ("fl", "fr", "hl", "hr")]}},
-            "control": _gains(60.0, 1.5), "gait": {**trot, "cpg": {**trot["cpg"], "body_height": 0.22},
-                                                   "posture": {"hip": 0.8, "knee": -1.6}},
-            "simulation": {"timestep": 0.0004}})
+        out["a1"] = (
+            pybullet_data / "a1" / "a1.urdf",
+            {
+                "robot": {
+                    "source": "urdf",
+                    "mapping": {
+                        "base": "trunk",
+                        "floating_base": True,
+                        "legs": _legs({leg: quad for leg in ("FL", "FR", "RL", "RR")}, "{}_lower", [0, 0, -0.2]),
+                    },
+                },
+                "control": _gains(80.0, 2.0),
+                "gait": {**trot, "cpg": {**trot["cpg"], "body_height": 0.25}, "posture": {"hip": 0.8, "knee": -1.6}},
+                "simulation": {"timestep": 0.0004},
+            },
+        )
+        out["mini_cheetah"] = (
+            pybullet_data / "mini_cheetah" / "mini_cheetah.urdf",
+            {
+                "robot": {
+                    "source": "urdf",
+                    "compiler": {"balanceinertia": True},
+                    "mapping": {
+                        "base": "body",
+                        "floating_base": True,
+                        "legs": [
+                            {
+                                "joints": [j.format(leg) for j in cheetah],
+                                "foot": f"shank_{leg}",
+                                "foot_offset": [0, 0, -0.18],
+                            }
+                            for leg in ("fl", "fr", "hl", "hr")
+                        ],
+                    },
+                },
+                "control": _gains(60.0, 1.5),
+                "gait": {**trot, "cpg": {**trot["cpg"], "body_height": 0.22}, "posture": {"hip": 0.8, "knee": -1.6}},
+                "simulation": {"timestep": 0.0004},
+            },
+        )
         # (its zero pose has the knees straight: the posture's knee is bent the file's way, +1.6)
         laikago = ["{}_hip_motor_2_chassis_joint", "{}_upper_leg_2_hip_motor_joint", "{}_lower_leg_2_upper_leg_joint"]
-        out["laikago"] = (pybullet_data / "laikago" / "laikago_toes_zup.urdf", {
-            "robot": {"source": "urdf", "mapping": {"base": "chassis", "floating_base": True, "legs": [
-                {"joints": [j.format(leg) for j in laikago], "foot": f"toe{leg}"} for leg in ("FL", "FR", "RL", "RR")]}},
-            "control": _gains(150.0, 3.0), "gait": {**trot, "cpg": {**trot["cpg"], "body_height": 0.35},
-                                                    "posture": {"hip": 0.8, "knee": 1.6}},
-            "simulation": {"timestep": 0.0004}})
-        out["aliengo"] = (pybullet_data / "aliengo" / "aliengo.urdf", {
-            "robot": {"source": "urdf", "mapping": {"base": "trunk", "floating_base": True, "legs": _legs(
-                {leg: quad for leg in ("FL", "FR", "RL", "RR")}, "{}_lower", [0, 0, -0.25])}},
-            "control": _gains(200.0, 3.0), "gait": {**trot, "cpg": {**trot["cpg"], "body_height": 0.36, "step_length": 0.12},
-                                                    "posture": {"hip": 0.8, "knee": -1.6}},
-            "simulation": {"timestep": 0.0004}})
+        out["laikago"] = (
+            pybullet_data / "laikago" / "laikago_toes_zup.urdf",
+            {
+                "robot": {
+                    "source": "urdf",
+                    "mapping": {
+                        "base": "chassis",
+                        "floating_base": True,
+                        "legs": [
+                            {"joints": [j.format(leg) for j in laikago], "foot": f"toe{leg}"}
+                            for leg in ("FL", "FR", "RL", "RR")
+                        ],
+                    },
+                },
+                "control": _gains(150.0, 3.0),
+                "gait": {**trot, "cpg": {**trot["cpg"], "body_height": 0.35}, "posture": {"hip": 0.8, "knee": 1.6}},
+                "simulation": {"timestep": 0.0004},
+            },
+        )
+        out["aliengo"] = (
+            pybullet_data / "aliengo" / "aliengo.urdf",
+            {
+                "robot": {
+                    "source": "urdf",
+                    "mapping": {
+                        "base": "trunk",
+                        "floating_base": True,
+                        "legs": _legs({leg: quad for leg in ("FL", "FR", "RL", "RR")}, "{}_lower", [0, 0, -0.25]),
+                    },
+                },
+                "control": _gains(200.0, 3.0),
+                "gait": {
+                    **trot,
+                    "cpg": {**trot["cpg"], "body_height": 0.36, "step_length": 0.12},
+                    "posture": {"hip": 0.8, "knee": -1.6},
+                },
+                "simulation": {"timestep": 0.0004},
+            },
+        )
     if dm_control is not None:
-        legs = {leg: ["yaw_{}", "pitch_{}", "knee_{}"] for leg in ("front_left", "front_right", "back_left",
-                                                                   "back_right")}
-        out["dm_control_quadruped"] = (dm_control / "quadruped.xml", {
-            "robot": {"source": "mjcf", "mapping": {"base": "torso",  # (its zero pose fits its tendon couplings)
-                                                    "legs": _legs(legs, "toe_{}", hold="ankle_{}")}},
-            "gait": {"type": "stand", "posture": {"hip": 0.0, "knee": 0.0}}})
+        legs = {
+            leg: ["yaw_{}", "pitch_{}", "knee_{}"] for leg in ("front_left", "front_right", "back_left", "back_right")
+        }
+        out["dm_control_quadruped"] = (
+            dm_control / "quadruped.xml",
+            {
+                "robot": {
+                    "source": "mjcf",
+                    "mapping": {
+                        "base": "torso",  # (its zero pose fits its tendon couplings)
+                        "legs": _legs(legs, "toe_{}", hold="ankle_{}"),
+                    },
+                },
+                "gait": {"type": "stand", "posture": {"hip": 0.0, "knee": 0.0}},
+            },
+        )
     if gymnasium is not None:
         # its aux_1 .. aux_4 are front left, rear left, rear right, front right; its geoms carry the names
         order = [(1, "left"), (4, "fourth"), (2, "right"), (3, "third")]
-        out["gymnasium_ant"] = (gymnasium / "ant.xml", {
-            "robot": {"source": "mjcf", "mapping": {"base": "torso", "posture": "file", "legs": [
-                {"joints": [f"hip_{k}", f"ankle_{k}"], "foot": f"{name}_ankle_geom"} for k, name in order]}},
-            "control": _gains(100.0, 5.0), "gait": {"type": "stand", "posture": {"hip": 0.0, "knee": 0.0}},
-            "simulation": {"timestep": 0.00025}})
+        out["gymnasium_ant"] = (
+            gymnasium / "ant.xml",
+            {
+                "robot": {
+                    "source": "mjcf",
+                    "mapping": {
+                        "base": "torso",
+                        "posture": "file",
+                        "legs": [
+                            {"joints": [f"hip_{k}", f"ankle_{k}"], "foot": f"{name}_ankle_geom"} for k, name in order
+                        ],
+                    },
+                },
+                "control": _gains(100.0, 5.0),
+                "gait": {"type": "stand", "posture": {"hip": 0.0, "knee": 0.0}},
+                "simulation": {"timestep": 0.00025},
+            },
+        )
     return out
 
 

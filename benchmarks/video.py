@@ -40,7 +40,7 @@ def main() -> None:
         print(f"fps_1_one_thread={fps:.2f}")
         return
     result = trot()
-    workers = render_workers(10 ** 6)
+    workers = render_workers(10**6)
     fps_1, one = timed(result, 1)
     fps_all, many = timed(result, workers)
     same = len(one) == len(many) and all(np.array_equal(a, b) for a, b in zip(one, many))
@@ -55,8 +55,10 @@ def main() -> None:
 
 
 def trot():
-    cfg = legsim.load_config(Path(__file__).resolve().parents[1] / "examples" / "paper_quadruped.toml",
-                             ["simulation.progress=false", "simulation.duration=4.0"])
+    cfg = legsim.load_config(
+        Path(__file__).resolve().parents[1] / "examples" / "paper_quadruped.toml",
+        ["simulation.progress=false", "simulation.duration=4.0"],
+    )
     return legsim.simulate(cfg)
 
 

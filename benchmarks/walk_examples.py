@@ -22,8 +22,17 @@ sys.path.insert(0, str(ROOT / "src"))
 import legsim  # noqa: E402
 
 #: example -> the distance it must cover in 10 s, m (issue 24)
-TARGETS = {"walk_flat": 1.5, "walk_slope": 1.0, "walk_downhill": 1.0, "walk_steps": 1.5, "walk_rough": 1.5,
-           "walk_soft_patch": 1.5, "walk_sand": 1.0, "walk_clay": 1.5, "walk_hexapod": 1.5}
+TARGETS = {
+    "walk_flat": 1.5,
+    "walk_slope": 1.0,
+    "walk_downhill": 1.0,
+    "walk_steps": 1.5,
+    "walk_rough": 1.5,
+    "walk_soft_patch": 1.5,
+    "walk_sand": 1.0,
+    "walk_clay": 1.5,
+    "walk_hexapod": 1.5,
+}
 OPEN = ["control.feedback.posture.enabled=false", "control.feedback.reflex.enabled=false"]
 
 
@@ -40,8 +49,9 @@ def main() -> None:
                 met = s["status"] == "ok" and s["distance_m"] >= target
                 print(f"{name}_target_m={target}")
                 print(f"{name}_met={met}")
-    cfg = legsim.load_config(ROOT / "examples" / "walk_soft_patch.toml",
-                             ["simulation.progress=false", "robot.legs.foot_radius=0.02"])
+    cfg = legsim.load_config(
+        ROOT / "examples" / "walk_soft_patch.toml", ["simulation.progress=false", "robot.legs.foot_radius=0.02"]
+    )
     s = legsim.simulate(cfg).summary
     print(f"walk_soft_patch_feet_2cm_status={s['status']}")
     print(f"walk_soft_patch_feet_2cm_distance_m={s['distance_m']:.3f}")
@@ -49,8 +59,10 @@ def main() -> None:
     for name in TARGETS:
         shipped = legsim.load_config(ROOT / "examples" / f"{name}.toml").control.feedback.posture.lean_gain
         for lean in [g for g in (0.0, 0.3, 0.5, 0.741) if g != shipped]:
-            cfg = legsim.load_config(ROOT / "examples" / f"{name}.toml",
-                                     ["simulation.progress=false", f"control.feedback.posture.lean_gain={lean}"])
+            cfg = legsim.load_config(
+                ROOT / "examples" / f"{name}.toml",
+                ["simulation.progress=false", f"control.feedback.posture.lean_gain={lean}"],
+            )
             s = legsim.simulate(cfg).summary
             print(f"{name}_lean_{lean}_status={s['status']}")
             print(f"{name}_lean_{lean}_distance_m={s['distance_m']:.3f}")

@@ -31,15 +31,34 @@ sys.path.insert(0, str(ROOT / "src"))
 
 import legsim  # noqa: E402
 
-EXAMPLES = ["walk_flat", "walk_slope", "walk_downhill", "walk_steps", "walk_rough", "walk_soft_patch", "walk_sand",
-            "walk_clay", "walk_hexapod"]
+EXAMPLES = [
+    "walk_flat",
+    "walk_slope",
+    "walk_downhill",
+    "walk_steps",
+    "walk_rough",
+    "walk_soft_patch",
+    "walk_sand",
+    "walk_clay",
+    "walk_hexapod",
+]
 #: the preset's fields (examples/walk_presets.sh's --param list)
-FIELDS = ["control.feedback.posture.tilt_gain", "control.feedback.posture.height_gain",
-          "control.feedback.posture.max_extension", "control.feedback.posture.lean_gain",
-          "control.feedback.reflex.reach_rate", "control.feedback.reflex.stumble_lift",
-          "control.feedback.reflex.stumble_back", "control.feedback.reflex.stumble_rate",
-          "control.feedback.reflex.face_angle_deg", "gait.trot.frequency", "gait.trot.duty_factor",
-          "gait.trot.hip_amplitude", "gait.trot.knee_lift", "gait.posture.hip"]
+FIELDS = [
+    "control.feedback.posture.tilt_gain",
+    "control.feedback.posture.height_gain",
+    "control.feedback.posture.max_extension",
+    "control.feedback.posture.lean_gain",
+    "control.feedback.reflex.reach_rate",
+    "control.feedback.reflex.stumble_lift",
+    "control.feedback.reflex.stumble_back",
+    "control.feedback.reflex.stumble_rate",
+    "control.feedback.reflex.face_angle_deg",
+    "gait.trot.frequency",
+    "gait.trot.duty_factor",
+    "gait.trot.hip_amplitude",
+    "gait.trot.knee_lift",
+    "gait.posture.hip",
+]
 #: significant digits of the rounded run
 DIGITS = 6
 #: each field's upper bound in the config (a perturbed value stays valid)

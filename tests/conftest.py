@@ -33,8 +33,9 @@ def _optional(available: bool, what: str, install: str):
     return pytest.mark.skipif(not available and not REQUIRE_ALL, reason=f"needs {what}: {install}")
 
 
-requires_rendering = _optional(_can_render(), "OpenGL offscreen rendering (EGL or OSMesa)",
-                               "apt-get install -y libegl1 libgl1-mesa-dri libosmesa6")
+requires_rendering = _optional(
+    _can_render(), "OpenGL offscreen rendering (EGL or OSMesa)", "apt-get install -y libegl1 libgl1-mesa-dri libosmesa6"
+)
 requires_chromium = _optional(bool(shutil.which("chromium")), "Debian's Chromium", "apt-get install -y chromium")
 requires_xvfb = _optional(bool(shutil.which("xvfb-run")), "Xvfb", "apt-get install -y xvfb xauth")
 
@@ -51,8 +52,9 @@ def _can_mount() -> bool:
 
 
 #: (not made a failure by LEGSIM_REQUIRE_ALL: whether a container may mount is the host's choice)
-requires_mount = pytest.mark.skipif(not _can_mount(), reason="needs to mount a small tmpfs (root, and a "
-                                                             "container that allows mount)")
+requires_mount = pytest.mark.skipif(
+    not _can_mount(), reason="needs to mount a small tmpfs (root, and a container that allows mount)"
+)
 
 
 @pytest.fixture
@@ -83,8 +85,11 @@ def make_config():
 
 
 #: the slow tier (tests/slow_tests.txt): node ids, parameters left out
-SLOW = {line.strip() for line in (Path(__file__).parent / "slow_tests.txt").read_text().splitlines()
-        if line.strip() and not line.startswith("#")}
+SLOW = {
+    line.strip()
+    for line in (Path(__file__).parent / "slow_tests.txt").read_text().splitlines()
+    if line.strip() and not line.startswith("#")
+}
 
 
 def pytest_collection_modifyitems(config, items):

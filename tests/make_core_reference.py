@@ -23,8 +23,12 @@ def main() -> None:
     out.mkdir(parents=True, exist_ok=True)
     for name in CASES:
         r = run_case(name)
-        arrays = {"state": r.state, "foot_force": r.signals["foot_force"], "joint_torque": r.signals["joint_torque"],
-                  "joint_ref": r.signals["joint_ref"]}
+        arrays = {
+            "state": r.state,
+            "foot_force": r.signals["foot_force"],
+            "joint_torque": r.signals["joint_torque"],
+            "joint_ref": r.signals["joint_ref"],
+        }
         figures = np.array([np.nan if r.summary.get(k) is None else float(r.summary[k]) for k in SUMMARY_KEYS])
         np.savez_compressed(out / f"{CASES[name]['file']}.npz", summary=figures, status=np.array(r.status), **arrays)
         print(name, r.status, r.state.shape)

@@ -11,8 +11,10 @@ from legsim.physics.auto_integrator import fast_twin, folded_damping
 
 def both(path, *over):
     """(discrete run, auto run) of a configuration."""
-    runs = [legsim.simulate(legsim.load_config(path, ["simulation.progress=false", f"simulation.integrator={i}",
-                                                       *over])) for i in ("discrete", "auto")]
+    runs = [
+        legsim.simulate(legsim.load_config(path, ["simulation.progress=false", f"simulation.integrator={i}", *over]))
+        for i in ("discrete", "auto")
+    ]
     return runs[0], runs[1]
 
 
@@ -29,8 +31,9 @@ def test_the_twin_folds_each_stiffness_into_its_damper():
     np.testing.assert_array_equal(fast.dof_damping[dofs], m.dof_damping[dofs] + h * m.jnt_stiffness[spine])
     pd = m.actuator_biasprm[:, 1] != 0
     assert pd.sum() == legsim.build_model(cfg).n_joints
-    np.testing.assert_array_equal(-fast.actuator_biasprm[pd, 2],
-                                  folded_damping(-m.actuator_biasprm[pd, 2], -m.actuator_biasprm[pd, 1], h))
+    np.testing.assert_array_equal(
+        -fast.actuator_biasprm[pd, 2], folded_damping(-m.actuator_biasprm[pd, 2], -m.actuator_biasprm[pd, 1], h)
+    )
     others = ~pd  # the soil actuators are left as they are
     np.testing.assert_array_equal(fast.actuator_biasprm[others], m.actuator_biasprm[others])
 
@@ -54,11 +57,14 @@ def test_auto_is_the_discrete_trot_to_round_off():
         assert b.summary[key] == pytest.approx(a.summary[key], rel=1e-8), key
 
 
-@pytest.mark.parametrize("path, over", [
-    ("examples/paper_quadruped_looptune.toml", ["simulation.duration=1.5"]),
-    ("examples/terrain_rough.toml", ["simulation.duration=4"]),
-    ("examples/terrain_steps.toml", ["simulation.duration=6"]),
-])
+@pytest.mark.parametrize(
+    "path, over",
+    [
+        ("examples/paper_quadruped_looptune.toml", ["simulation.duration=1.5"]),
+        ("examples/terrain_rough.toml", ["simulation.duration=4"]),
+        ("examples/terrain_steps.toml", ["simulation.duration=6"]),
+    ],
+)
 def test_falls_under_auto_match_discrete(path, over):
     """A fall onto knees and blocks switches to discrete at the first contact: stable, and the fall
     and the walk to it as discrete's to 0.1 %."""

@@ -12,8 +12,20 @@ from legsim.cli import app
 from legsim.result import SUMMARY
 
 RUNNER = CliRunner()
-NPZ_KEYS = {"time", "base_pos", "base_quat", "joint_angle", "joint_ref", "joint_torque", "spine_angle",
-            "foot_pos", "foot_force", "foot_penetration", "contact", "joint_names"}
+NPZ_KEYS = {
+    "time",
+    "base_pos",
+    "base_quat",
+    "joint_angle",
+    "joint_ref",
+    "joint_torque",
+    "spine_angle",
+    "foot_pos",
+    "foot_force",
+    "foot_penetration",
+    "contact",
+    "joint_names",
+}
 SUMMARY_KEYS = set(SUMMARY)
 
 
@@ -84,8 +96,19 @@ def test_looptune_gains_lose_control_and_collapse_rear_first(tmp_path):
 
 
 def test_overrides_and_bad_config_message_without_traceback(tmp_path):
-    res = RUNNER.invoke(app, ["run", "examples/paper_quadruped.toml", "--set", "gait.type=stand",
-                              "--set", "simulation.duration=0.2", "--out", str(tmp_path)])
+    res = RUNNER.invoke(
+        app,
+        [
+            "run",
+            "examples/paper_quadruped.toml",
+            "--set",
+            "gait.type=stand",
+            "--set",
+            "simulation.duration=0.2",
+            "--out",
+            str(tmp_path),
+        ],
+    )
     assert res.exit_code == 0, res.output
     assert legsim.load_config(tmp_path / "config.toml").gait.type == "stand"
     res = RUNNER.invoke(app, ["run", "examples/paper_quadruped.toml", "--set", "robot.legs.radius=-1"])
@@ -96,11 +119,27 @@ def test_overrides_and_bad_config_message_without_traceback(tmp_path):
 
 
 def test_divergence_exit_code_and_files_kept(tmp_path):
-    res = RUNNER.invoke(app, ["run", "examples/paper_quadruped.toml", "--out", str(tmp_path),
-                              "--set", "simulation.integrator=euler", "--set", "simulation.timestep=0.005",
-                              "--set", "simulation.record_interval=0.005",
-                              "--set", "robot.body.spine.stiffness=1e7", "--set", "ground.soil.normal_stiffness=1e4",
-                              "--set", "ground.soil.tangential_stiffness=1e4"])
+    res = RUNNER.invoke(
+        app,
+        [
+            "run",
+            "examples/paper_quadruped.toml",
+            "--out",
+            str(tmp_path),
+            "--set",
+            "simulation.integrator=euler",
+            "--set",
+            "simulation.timestep=0.005",
+            "--set",
+            "simulation.record_interval=0.005",
+            "--set",
+            "robot.body.spine.stiffness=1e7",
+            "--set",
+            "ground.soil.normal_stiffness=1e4",
+            "--set",
+            "ground.soil.tangential_stiffness=1e4",
+        ],
+    )
     assert res.exit_code == 3
     assert "simulation diverged at t = " in res.output
     s = json.loads((tmp_path / "summary.json").read_text())
@@ -123,7 +162,10 @@ def test_notebook_api_exports_resolve():
     for name in legsim.__all__:
         assert getattr(legsim, name) is not None, name
         assert name in dir(legsim), name
-    assert legsim.tune_gains.__module__ == "legsim.analysis.tune" and legsim.run_optimization.__module__ == "legsim.studies.optimize"
+    assert (
+        legsim.tune_gains.__module__ == "legsim.analysis.tune"
+        and legsim.run_optimization.__module__ == "legsim.studies.optimize"
+    )
 
 
 def test_importing_the_cli_loads_neither_pydantic_nor_mujoco_nor_numba():

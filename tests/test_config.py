@@ -45,7 +45,9 @@ def test_rates_must_divide(make_config):
 
 
 def test_grid_needs_four_legs(make_config):
-    with pytest.raises(legsim.ConfigError, match='carries exactly 4 legs, got legs.n_legs = 6; use body.layout = "chain"'):
+    with pytest.raises(
+        legsim.ConfigError, match='carries exactly 4 legs, got legs.n_legs = 6; use body.layout = "chain"'
+    ):
         make_config("robot.legs.n_legs=6")
 
 
@@ -97,8 +99,10 @@ def test_base_dir_in_a_file_and_bad_override_paths(tmp_path):
 def test_set_reaches_a_list_item():
     """--set on an item of a list: robot.mapping.legs[0].foot_offset (the message listed legs as valid
     and refused the item)."""
-    cfg = legsim.load_config("examples/mjcf_quadruped.toml", ["robot.mapping.legs[1].foot_offset=[0, 0, -0.01]",
-                                                               "robot.mapping.legs[-1].foot_offset=[0, 0, -0.02]"])
+    cfg = legsim.load_config(
+        "examples/mjcf_quadruped.toml",
+        ["robot.mapping.legs[1].foot_offset=[0, 0, -0.01]", "robot.mapping.legs[-1].foot_offset=[0, 0, -0.02]"],
+    )
     assert cfg.robot.mapping.legs[1].foot_offset == (0, 0, -0.01)
     assert cfg.robot.mapping.legs[3].foot_offset == (0, 0, -0.02)
     with pytest.raises(legsim.ConfigError, match=r"index \[7\] is outside the list's 4 items"):
@@ -107,9 +111,17 @@ def test_set_reaches_a_list_item():
         legsim.load_config("examples/mjcf_quadruped.toml", ["robot.mapping.legs[0]=x"])
 
 
-@pytest.mark.parametrize("override", ["robot.legs.upper_length=1e9", "robot.legs.lower_length=1e9",
-                                      "robot.legs.radius=1e9", "robot.legs.foot_radius=1e-9",
-                                      "robot.body.block_size=[1e9, 0.2, 0.15]", "robot.body.block_size=[0.3, 1e-9, 0.15]"])
+@pytest.mark.parametrize(
+    "override",
+    [
+        "robot.legs.upper_length=1e9",
+        "robot.legs.lower_length=1e9",
+        "robot.legs.radius=1e9",
+        "robot.legs.foot_radius=1e-9",
+        "robot.body.block_size=[1e9, 0.2, 0.15]",
+        "robot.body.block_size=[0.3, 1e-9, 0.15]",
+    ],
+)
 def test_sizes_beyond_what_mujoco_builds_are_refused(override):
     """A leg of 1e9 m passed the checks and MuJoCo compiled it with a singular inertia (found by the
     fuzz test): sizes are bounded to [0.1 mm, 100 m], naming the field."""

@@ -24,6 +24,7 @@ P = SoilParams(kx=1.2e6, bx=2.0e6, ky=1.2e6, by=2.0e6, m=0.9)
 
 # -- the law over a step (pure) ---------------------------------------------------------
 
+
 def test_touchdown_point_is_the_surface_crossing_of_the_step():
     pos = np.array([[0.0, 0.0, 1e-3]])
     vel = np.array([[0.5, 0.2, -2.0]])
@@ -73,6 +74,7 @@ def test_coulomb_bound_projects_onto_the_cone_and_drags_the_anchor():
 
 
 # -- on the robot, from the saved files ------------------------------------------------
+
 
 def recompute_law(r, p: SoilParams, h: float):
     """The soil force of each recorded step, from the file: positions, applied velocities, anchors."""
@@ -130,14 +132,18 @@ def assert_status_follows_the_unresolved_impulse(r):
         assert r.status in ("ok", "fell"), s["error"]
 
 
-@pytest.mark.parametrize("m,limits", [
-    (0.5, ()),
-    (0.9, ("ground.soil.tangential_limit=[-100, 100]",)),
-    (1.5, ("ground.soil.normal_limit=[0, 400]", "ground.soil.tangential_limit=[-60, 80]")),
-])
+@pytest.mark.parametrize(
+    "m,limits",
+    [
+        (0.5, ()),
+        (0.9, ("ground.soil.tangential_limit=[-100, 100]",)),
+        (1.5, ("ground.soil.normal_limit=[0, 400]", "ground.soil.tangential_limit=[-60, 80]")),
+    ],
+)
 def test_saturations_hold_on_the_force_that_acted_and_it_is_the_law(make_config, m, limits):
-    cfg = make_config("simulation.duration=2", "simulation.record_interval=0.0005",
-                      f"ground.soil.normal_exponent={m}", *limits)
+    cfg = make_config(
+        "simulation.duration=2", "simulation.record_interval=0.0005", f"ground.soil.normal_exponent={m}", *limits
+    )
     sim = legsim.Simulation(cfg)
     r = sim.run()
     assert_status_follows_the_unresolved_impulse(r)
@@ -158,8 +164,9 @@ def test_saturations_hold_on_the_force_that_acted_and_it_is_the_law(make_config,
     assert np.array_equal(~r.soil_exact, ~obeys.all(axis=1))
     assert r.soil_exact.mean() > 0.9, r.summary["contact_inexact_steps"]
     assert r.summary["contact_unresolved_impulse_Ns"] == 0.0
-    np.testing.assert_allclose(r.soil_damping[..., 2][r.contact],
-                               (p.by * np.maximum(0, -r.foot_pos[..., 2]) ** p.m)[r.contact], rtol=1e-12)
+    np.testing.assert_allclose(
+        r.soil_damping[..., 2][r.contact], (p.by * np.maximum(0, -r.foot_pos[..., 2]) ** p.m)[r.contact], rtol=1e-12
+    )
 
 
 def test_every_touchdown_starts_at_the_surface_with_the_spring_unstretched(make_config):
@@ -198,8 +205,12 @@ def mechanical_energy(r, sim):
 
 def test_a_passive_drop_never_gains_energy(make_config):
     """Dropped from 2 cm onto the damped soil, joints held by PD springs: no step raises the energy."""
-    cfg = make_config("gait.type=stand", "simulation.initial_clearance=0.02", "simulation.duration=0.4",
-                      "simulation.record_interval=0.0005")
+    cfg = make_config(
+        "gait.type=stand",
+        "simulation.initial_clearance=0.02",
+        "simulation.duration=0.4",
+        "simulation.record_interval=0.0005",
+    )
     sim = legsim.Simulation(cfg)
     r = sim.run()
     e = mechanical_energy(r, sim)
@@ -226,8 +237,9 @@ def block_on_soil(mass: float, h: float):
         for k in range(3):
             gear = np.zeros(6)
             gear[k] = 1.0
-            act = spec.add_actuator(name=f"{kind}_{k}", target="foot", refsite="world_origin",
-                                    trntype=mujoco.mjtTrn.mjTRN_SITE)
+            act = spec.add_actuator(
+                name=f"{kind}_{k}", target="foot", refsite="world_origin", trntype=mujoco.mjtTrn.mjTRN_SITE
+            )
             act.gear = gear
             gp = np.zeros(10)
             if kind == "spring":
@@ -325,14 +337,17 @@ def test_the_acted_torques_and_forces_close_the_equations_of_motion(make_config,
 @pytest.mark.parametrize("k", ["1e7", "1e8", "1e9"])
 def test_stiff_soils_are_refused_with_a_status_and_exit_code_of_their_own(make_config, tmp_path, k):
     for dt in ("0.0005", "0.001"):
-        cfg = make_config(f"ground.soil.normal_stiffness={k}", "gait.type=stand", "simulation.duration=1",
-                          f"simulation.timestep={dt}")
+        cfg = make_config(
+            f"ground.soil.normal_stiffness={k}", "gait.type=stand", "simulation.duration=1", f"simulation.timestep={dt}"
+        )
         r = legsim.simulate(cfg)
         assert r.status == "unresolved"
         assert "ground.soil.normal_stiffness" in r.summary["error"]
         assert f"simulation.timestep = {dt} s" in r.summary["error"]
-    res = CliRunner().invoke(app, ["run", "examples/paper_quadruped.toml", "--out", str(tmp_path),
-                                   "--set", f"ground.soil.normal_stiffness={k}"])
+    res = CliRunner().invoke(
+        app,
+        ["run", "examples/paper_quadruped.toml", "--out", str(tmp_path), "--set", f"ground.soil.normal_stiffness={k}"],
+    )
     assert res.exit_code == 5, res.output
     assert "too stiff" in res.output
 
@@ -342,7 +357,9 @@ def test_the_sample_refusal_in_the_docs_is_what_the_program_prints(make_config):
     from pathlib import Path
 
     doc = (Path(__file__).parent.parent / "docs" / "contact.md").read_text()
-    quoted = [line.strip() for line in doc.splitlines() if line.strip().startswith("error: ground.soil.normal_stiffness")]
+    quoted = [
+        line.strip() for line in doc.splitlines() if line.strip().startswith("error: ground.soil.normal_stiffness")
+    ]
     r = legsim.simulate(make_config("ground.soil.normal_stiffness=1e7", "simulation.duration=0.1"))
     assert r.status == "unresolved"
     assert quoted == [f"error: {r.summary['error']}"]
@@ -353,17 +370,28 @@ def test_the_resolution_limit_refuses_the_stiffness_the_sweep_found_unresolved(m
     (omega h 1.013, peak torque 11 % off the 1/8 step) is refused."""
     ok = legsim.simulate(make_config("simulation.duration=0.05"))
     assert ok.status == "ok" and ok.summary["soil_step_resolution"] == pytest.approx(1.001, abs=5e-4)
-    stiff = legsim.simulate(make_config("simulation.duration=0.05", "ground.soil.normal_stiffness=1.23e6",
-                                        "ground.soil.tangential_stiffness=1.23e6"))
+    stiff = legsim.simulate(
+        make_config(
+            "simulation.duration=0.05", "ground.soil.normal_stiffness=1.23e6", "ground.soil.tangential_stiffness=1.23e6"
+        )
+    )
     assert stiff.status == "unresolved" and "omega * timestep = 1.01 > 1.005" in stiff.summary["error"]
 
 
 def test_rft_drag_is_a_damper_not_a_stiffness_to_the_resolution_check(make_config):
     """RFT's drag, regularised below rft_speed, is a damper (N s/m): a small rft_speed is no stiff spring
     (it was refused as "tangential stiffness 2.78e7 N/m"); the check takes the elastic line only."""
-    r = legsim.simulate(make_config("ground.soil.law=rft", "ground.soil.rft_zeta=2e7", "ground.soil.rft_speed=1e-6",
-                                    "ground.soil.normal_damping=0", "ground.soil.tangential_damping=0",
-                                    "gait.type=stand", "simulation.duration=0.5"))
+    r = legsim.simulate(
+        make_config(
+            "ground.soil.law=rft",
+            "ground.soil.rft_zeta=2e7",
+            "ground.soil.rft_speed=1e-6",
+            "ground.soil.normal_damping=0",
+            "ground.soil.tangential_damping=0",
+            "gait.type=stand",
+            "simulation.duration=0.5",
+        )
+    )
     assert r.status == "ok", r.summary.get("error")
     params = SoilParams.from_config(legsim.load_config(None, ["ground.soil.law=rft"]).ground.soil)
     area, ku = math.pi * 0.02**2, 5e7
@@ -371,8 +399,12 @@ def test_rft_drag_is_a_damper_not_a_stiffness_to_the_resolution_check(make_confi
 
 
 def test_a_stiff_soil_run_anyway_does_not_drift(make_config):
-    cfg = make_config("ground.soil.normal_stiffness=1e8", "gait.type=stand", "simulation.duration=2",
-                      "simulation.resolution_check=false")
+    cfg = make_config(
+        "ground.soil.normal_stiffness=1e8",
+        "gait.type=stand",
+        "simulation.duration=2",
+        "simulation.resolution_check=false",
+    )
     r = legsim.simulate(cfg)
     assert r.status == "ok" and r.summary["soil_step_resolution"] > 1.2
     drift = np.linalg.norm(r.com_pos[-1, :2] - r.com_pos[0, :2])
@@ -383,9 +415,16 @@ def test_a_stiff_soil_run_anyway_does_not_drift(make_config):
 
 def test_energy_created_by_the_step_is_diverged_not_fell(make_config):
     """An explicit stiff spine under euler: a conservative system that gains energy."""
-    cfg = make_config("simulation.integrator=euler", "simulation.timestep=0.002", "simulation.record_interval=0.002",
-                      "robot.body.spine.stiffness=3e5", "robot.body.spine.damping=0", "gait.type=stand",
-                      "ground.soil.normal_stiffness=2e4", "ground.soil.tangential_stiffness=2e4")
+    cfg = make_config(
+        "simulation.integrator=euler",
+        "simulation.timestep=0.002",
+        "simulation.record_interval=0.002",
+        "robot.body.spine.stiffness=3e5",
+        "robot.body.spine.damping=0",
+        "gait.type=stand",
+        "ground.soil.normal_stiffness=2e4",
+        "ground.soil.tangential_stiffness=2e4",
+    )
     r = legsim.simulate(cfg)
     assert r.status == "diverged", r.summary
     assert "the mechanical energy rose" in r.summary["error"] and "the step creates energy" in r.summary["error"]
@@ -401,8 +440,13 @@ def test_the_paper_trot_converges_in_the_time_step(make_config):
         assert figures[0.0005][key] == pytest.approx(figures[0.000125][key], rel=0.01), key
 
 
-SIXTEEN_LEGS = ("robot.body.layout=chain", "robot.body.n_blocks=8", "robot.legs.n_legs=16", "gait.type=cpg",
-                "simulation.duration=0.1")
+SIXTEEN_LEGS = (
+    "robot.body.layout=chain",
+    "robot.body.n_blocks=8",
+    "robot.legs.n_legs=16",
+    "gait.type=cpg",
+    "simulation.duration=0.1",
+)
 
 
 def test_a_step_solve_that_does_not_converge_is_not_ok(make_config):
@@ -421,9 +465,11 @@ def test_contacts_mujoco_dropped_make_the_run_unresolved(make_config):
     that small dies in MuJoCo before it warns, so the counter is raised from a hook, as MuJoCo would."""
     cfg = make_config("simulation.duration=0.2")
     for name in ("mjWARN_CONTACTFULL", "mjWARN_CNSTRFULL"):
+
         def hook(d, name=name):
             if d.time > 0.1:
                 d.warning[int(getattr(mujoco.mjtWarning, name))].number += 1
+
         r = legsim.Simulation(cfg).run(hook)
         assert r.status == "unresolved" and name in r.summary["error"] and "dropped" in r.summary["error"]
 
@@ -435,21 +481,28 @@ def test_sixteen_legs_step_without_solver_warnings(make_config):
 
 def test_with_the_coulomb_bound_the_trot_obeys_the_law_from_the_file(make_config):
     """Sliding feet: the trial force returned onto the cone (within SLIDE_TOL below it); the rest exact."""
-    from legsim.physics.contact import SLIDE_TOL
-
     cfg = make_config("simulation.duration=1.5", "simulation.record_interval=0.0005", "ground.soil.friction=0.5")
     sim = legsim.Simulation(cfg)
     r = sim.run()
     assert r.status == "ok", r.summary["error"]
-    expected = recompute_law(r, sim.soil, cfg.simulation.timestep)
+    assert_the_coulomb_law(r, sim.soil, cfg.simulation.timestep, slides=100)
+
+
+def assert_the_coulomb_law(r, p: SoilParams, h: float, slides: int = 0) -> None:
+    """Every step of a run sampled at every step, with the Coulomb bound ``p.friction``: never a
+    force outside the cone; a sliding foot's on it (within SLIDE_TOL below, in the law's
+    direction); the rest the law (recomputed from the files). At least ``slides`` sliding steps."""
+    from legsim.physics.contact import SLIDE_TOL
+
+    expected = recompute_law(r, p, h)
     f = r.foot_force_step
     size, cap = np.hypot(f[..., 0], f[..., 1]), np.hypot(expected[..., 0], expected[..., 1])
-    assert np.all(size <= 0.5 * f[..., 2] * (1 + 1e-6) + 1e-5)  # never outside the cone
+    assert np.all(size <= p.friction * f[..., 2] * (1 + 1e-6) + 1e-5)  # never outside the cone
     slide = r.sliding & r.soil_exact[:, None] & (cap > 1e-3)  # (a foot with no normal force has none)
-    assert slide.sum() > 100
+    assert slide.sum() >= slides
     assert np.all(size[slide] >= (1 - SLIDE_TOL) * cap[slide] - 1e-5)
     direction = f[..., :2][slide] / size[slide][:, None] - expected[..., :2][slide] / cap[slide][:, None]
-    assert np.abs(direction).max() < 1e-4
+    assert np.abs(direction).max(initial=0.0) < 1e-4
     stick = ~r.sliding & r.soil_exact[:, None]
     np.testing.assert_allclose(f[stick], expected[stick], rtol=0, atol=1e-3)
     np.testing.assert_allclose(f[..., 2], expected[..., 2], rtol=0, atol=1e-3)
@@ -468,14 +521,17 @@ def test_simulate_refuses_a_robot_built_from_another_configuration(make_config):
 def test_random_soils_keep_every_bound_on_the_force_that_acted(make_config, seed):
     """Random constants, exponents, limits, friction and record intervals: never a force outside the law's bounds."""
     rng = np.random.default_rng(seed)
-    over = [f"ground.soil.normal_stiffness={10 ** rng.uniform(4.5, 6.0)}",
-            f"ground.soil.tangential_stiffness={10 ** rng.uniform(4.0, 6.0)}",
-            f"ground.soil.normal_damping={10 ** rng.uniform(3, 6.5)}",
-            f"ground.soil.tangential_damping={10 ** rng.uniform(2, 6.5)}",
-            f"ground.soil.normal_exponent={rng.uniform(0, 2)}",
-            f"ground.soil.tangential_limit=[{-rng.uniform(20, 300)}, {rng.uniform(20, 300)}]",
-            f"ground.soil.normal_limit=[0, {rng.uniform(150, 600)}]",
-            f"simulation.record_interval={rng.choice([0.0005, 0.001, 0.002])}", "simulation.duration=0.4"]
+    over = [
+        f"ground.soil.normal_stiffness={10 ** rng.uniform(4.5, 6.0)}",
+        f"ground.soil.tangential_stiffness={10 ** rng.uniform(4.0, 6.0)}",
+        f"ground.soil.normal_damping={10 ** rng.uniform(3, 6.5)}",
+        f"ground.soil.tangential_damping={10 ** rng.uniform(2, 6.5)}",
+        f"ground.soil.normal_exponent={rng.uniform(0, 2)}",
+        f"ground.soil.tangential_limit=[{-rng.uniform(20, 300)}, {rng.uniform(20, 300)}]",
+        f"ground.soil.normal_limit=[0, {rng.uniform(150, 600)}]",
+        f"simulation.record_interval={rng.choice([0.0005, 0.001, 0.002])}",
+        "simulation.duration=0.4",
+    ]
     if seed % 2:
         over.append(f"ground.soil.friction={rng.uniform(0.2, 1.2)}")
     cfg = make_config(*over)
@@ -492,9 +548,21 @@ def test_random_soils_keep_every_bound_on_the_force_that_acted(make_config, seed
 def test_the_saturated_trot_is_the_law_from_the_saved_files(tmp_path):
     """Tangential limits of +-100 N: saturations coupled through the legs (a row saturated at
     -100 N asks for +100 N and back) are settled by the box solve; the files show the law."""
-    res = CliRunner().invoke(app, ["run", "examples/paper_quadruped.toml", "--out", str(tmp_path),
-                                   "--set", "ground.soil.tangential_limit=[-100, 100]", "--set", "simulation.duration=3",
-                                   "--set", "simulation.record_interval=0.0005"])
+    res = CliRunner().invoke(
+        app,
+        [
+            "run",
+            "examples/paper_quadruped.toml",
+            "--out",
+            str(tmp_path),
+            "--set",
+            "ground.soil.tangential_limit=[-100, 100]",
+            "--set",
+            "simulation.duration=3",
+            "--set",
+            "simulation.record_interval=0.0005",
+        ],
+    )
     assert res.exit_code == 0, res.output
     r, _, _ = assert_the_files_show_the_law(tmp_path)
     assert r.summary["contact_unresolved_impulse_Ns"] == 0.0
@@ -526,7 +594,9 @@ def test_box_qp_meets_its_optimality_conditions():
         np.testing.assert_allclose(grad[inner], 0.0, atol=1e-9)
         assert np.all(grad[f <= lo + 1e-9] >= -1e-9) and np.all(grad[f >= hi - 1e-9] <= 1e-9)
     assert box_qp(np.array([[2.0]]), np.array([6.0]), np.array([-1.0]), np.array([1.0]))[0] == 1.0
-    assert box_qp(np.array([[2.0]]), np.array([1.0]), np.array([-1.0]), np.array([1.0]))[0] == pytest.approx(0.5, rel=1e-14)
+    assert box_qp(np.array([[2.0]]), np.array([1.0]), np.array([-1.0]), np.array([1.0]))[0] == pytest.approx(
+        0.5, rel=1e-14
+    )
     assert box_qp(np.array([[-1.0]]), np.array([1.0]), np.array([-1.0]), np.array([1.0])) is None
 
 
@@ -537,8 +607,10 @@ def test_a_step_no_force_within_the_bounds_can_settle_is_unresolved():
 
     status, message = run_status(None, {}, 3, 0, 0.0, 100.0, 1000, True, 0.5)
     assert status == "unresolved"
-    assert f"in 3 steps the soil contact found no force within its bounds in {MAX_ITERATIONS} active-set " \
-           "iterations" in message
+    assert (
+        f"in 3 steps the soil contact found no force within its bounds in {MAX_ITERATIONS} active-set "
+        "iterations" in message
+    )
     assert run_status(None, {}, 0, 0, 0.0, 100.0, 1000, True, 0.5) == ("fell", None)
 
 
@@ -548,13 +620,21 @@ def test_the_looptune_fall_and_what_follows_converge_in_the_time_step():
     crawl after it move by under 1 % when the step is quartered."""
     figures = {}
     for dt in (0.0005, 0.000125):
-        cfg = legsim.load_config("examples/paper_quadruped_looptune.toml",
-                                 ["simulation.progress=false", f"simulation.timestep={dt}"])
+        cfg = legsim.load_config(
+            "examples/paper_quadruped_looptune.toml", ["simulation.progress=false", f"simulation.timestep={dt}"]
+        )
         figures[dt] = legsim.simulate(cfg).summary
     coarse, fine = figures[0.0005], figures[0.000125]
     assert coarse["status"] == fine["status"] == "fell"
-    for key in ("fell_at_s", "distance_m", "energy_per_distance_Jpm", "min_body_height_m", "peak_joint_torque_Nm",
-                "distance_to_fall_m", "energy_per_distance_to_fall_Jpm"):
+    for key in (
+        "fell_at_s",
+        "distance_m",
+        "energy_per_distance_Jpm",
+        "min_body_height_m",
+        "peak_joint_torque_Nm",
+        "distance_to_fall_m",
+        "energy_per_distance_to_fall_Jpm",
+    ):
         assert coarse[key] == pytest.approx(fine[key], rel=0.01), key
 
 
@@ -566,7 +646,7 @@ from hypothesis import strategies as st  # noqa: E402
 
 def log_uniform(lo: float, hi: float):
     """Floats spread evenly in log scale over [lo, hi]."""
-    return st.floats(math.log10(lo), math.log10(hi)).map(lambda e: 10.0 ** e)
+    return st.floats(math.log10(lo), math.log10(hi)).map(lambda e: 10.0**e)
 
 
 def limit(lo: float, hi: float):
@@ -575,14 +655,19 @@ def limit(lo: float, hi: float):
     return st.tuples(side, side)
 
 
-PAPER_FIELDS = st.fixed_dictionaries({
-    "normal_stiffness": log_uniform(1e3, 3e7), "tangential_stiffness": log_uniform(1e3, 3e7),
-    "normal_damping": log_uniform(1.0, 1e7), "tangential_damping": log_uniform(1.0, 1e7),
-    "normal_exponent": st.floats(0.0, 2.0), "tangential_limit": limit(5.0, 1e4),
-    "normal_limit": st.one_of(st.just(math.inf), log_uniform(50.0, 1e4)),
-    "friction": st.one_of(st.none(), st.floats(0.05, 1.5)),
-    "timestep": st.sampled_from([0.00025, 0.0005, 0.001]),
-})
+PAPER_FIELDS = st.fixed_dictionaries(
+    {
+        "normal_stiffness": log_uniform(1e3, 3e7),
+        "tangential_stiffness": log_uniform(1e3, 3e7),
+        "normal_damping": log_uniform(1.0, 1e7),
+        "tangential_damping": log_uniform(1.0, 1e7),
+        "normal_exponent": st.floats(0.0, 2.0),
+        "tangential_limit": limit(5.0, 1e4),
+        "normal_limit": st.one_of(st.just(math.inf), log_uniform(50.0, 1e4)),
+        "friction": st.one_of(st.none(), st.floats(0.05, 1.5)),
+        "timestep": st.sampled_from([0.00025, 0.0005, 0.001]),
+    }
+)
 
 
 @settings(max_examples=25, deadline=None, derandomize=True)
@@ -595,11 +680,18 @@ def test_the_active_set_obeys_the_law_over_the_fields_ranges(fields, tmp_path_fa
     matched every step, the saved files show the law recomputed step by step."""
     lo, hi = fields["tangential_limit"]
     dt = fields["timestep"]
-    over = ["simulation.progress=false", "simulation.duration=0.3", f"simulation.timestep={dt}",
-            f"simulation.record_interval={dt}", f"ground.soil.tangential_limit=[{-lo}, {hi}]",
-            f"ground.soil.normal_limit=[0, {fields['normal_limit']}]"]
-    over += [f"ground.soil.{k}={fields[k]!r}" for k in ("normal_stiffness", "tangential_stiffness", "normal_damping",
-                                                         "tangential_damping", "normal_exponent")]
+    over = [
+        "simulation.progress=false",
+        "simulation.duration=0.3",
+        f"simulation.timestep={dt}",
+        f"simulation.record_interval={dt}",
+        f"ground.soil.tangential_limit=[{-lo}, {hi}]",
+        f"ground.soil.normal_limit=[0, {fields['normal_limit']}]",
+    ]
+    over += [
+        f"ground.soil.{k}={fields[k]!r}"
+        for k in ("normal_stiffness", "tangential_stiffness", "normal_damping", "tangential_damping", "normal_exponent")
+    ]
     if fields["friction"] is not None:
         over.append(f"ground.soil.friction={fields['friction']!r}")
     cfg = legsim.load_config(None, over)
@@ -618,12 +710,20 @@ def test_the_active_set_obeys_the_law_over_the_fields_ranges(fields, tmp_path_fa
     if r.summary["contact_unresolved_impulse_Ns"] == 0.0:
         out = tmp_path_factory.mktemp("run")
         r.save(out)
-        assert_the_files_show_the_law(out)
+        if p.friction is None:
+            assert_the_files_show_the_law(out)
+        else:  # (a sliding foot's force is on the cone within SLIDE_TOL, not at the law's point)
+            assert_the_coulomb_law(legsim.Result.load(out), p, dt)
 
 
 @settings(max_examples=100, deadline=None, derandomize=True)
-@given(n=st.integers(1, 12), seed=st.integers(0, 2**31 - 1), decades=st.floats(0.0, 8.0),
-       open_share=st.floats(0.0, 1.0), push=log_uniform(1e-3, 1e3))
+@given(
+    n=st.integers(1, 12),
+    seed=st.integers(0, 2**31 - 1),
+    decades=st.floats(0.0, 8.0),
+    open_share=st.floats(0.0, 1.0),
+    push=log_uniform(1e-3, 1e3),
+)
 def test_box_qp_meets_its_optimality_conditions_over_scales(n, seed, decades, open_share, push):
     """The last resort of the active set (MuJoCo's mju_boxQP on the unit-diagonal problem) on
     random positive definite problems whose rows differ by up to 8 decades in scale (the feet's

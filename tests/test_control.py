@@ -17,15 +17,19 @@ def gains(n=2, **kw):
 
 def test_pd_law_and_saturation():
     g = gains(kp=100.0, kd=5.0, torque_limit=20.0)
-    tau = pid_torque(np.array([0.1, 1.0]), np.array([0.5, 0.0]), np.array([0.0, 0.0]),
-                     np.array([0.1, 0.0]), np.zeros(2), g)
+    tau = pid_torque(
+        np.array([0.1, 1.0]), np.array([0.5, 0.0]), np.array([0.0, 0.0]), np.array([0.1, 0.0]), np.zeros(2), g
+    )
     assert tau[0] == pytest.approx(100 * 0.1 + 5 * (0.5 - 0.1))
     assert tau[1] == 20.0  # 100 N m asked, limited
 
 
 def test_integral_term():
     g = gains(kp=0.0, kd=0.0, ki=3.0)
-    assert pid_torque(np.zeros(2), np.zeros(2), np.zeros(2), np.zeros(2), np.array([0.5, -1.0]), g).tolist() == [1.5, -3.0]
+    assert pid_torque(np.zeros(2), np.zeros(2), np.zeros(2), np.zeros(2), np.array([0.5, -1.0]), g).tolist() == [
+        1.5,
+        -3.0,
+    ]
 
 
 def test_gains_per_type_and_per_joint(make_config):
@@ -57,13 +61,13 @@ def test_mujoco_actuators_apply_the_pid_law(make_config, filtered):
     q, dq = d.qpos[robot.joint_qpos].copy(), d.qvel[robot.joint_dof].copy()
     d.ctrl[: robot.n_joints] = ctl.feedforward(q_ref, dq_ref, q, dq)
     mujoco.mj_forward(m, d)
-    expected = pid_torque(q_ref, dq_ref, q, dq, integral, robot.gains,
-                          derivative=ctl.derivative if filtered else None)
+    expected = pid_torque(q_ref, dq_ref, q, dq, integral, robot.gains, derivative=ctl.derivative if filtered else None)
     if filtered:  # knees are unfiltered: their derivative is the raw one
         raw = dq_ref - dq
         is_hip = np.array([n.startswith("hip") for n in robot.joint_names])
-        expected = pid_torque(q_ref, dq_ref, q, dq, integral, robot.gains,
-                              derivative=np.where(is_hip, ctl.derivative, raw))
+        expected = pid_torque(
+            q_ref, dq_ref, q, dq, integral, robot.gains, derivative=np.where(is_hip, ctl.derivative, raw)
+        )
     np.testing.assert_allclose(d.actuator_force[: robot.n_joints], expected, rtol=1e-12, atol=1e-9)
     assert np.abs(d.actuator_force[0 : robot.n_joints : 2]).max() <= 30.0
 

@@ -55,8 +55,10 @@ def test_single_oscillator_reaches_its_limit_cycle(beta):
     r = np.hypot(traj[-2000:, 0, 0], traj[-2000:, 0, 1])
     assert r == pytest.approx(math.sqrt(mu), abs=2e-3)
     # the exact period of the limit cycle: the integral of dtheta / omega(sqrt(mu) sin theta)
-    omega = lambda th: (osc.omega_stance / (math.exp(-osc.b * math.sqrt(mu) * math.sin(th)) + 1)  # noqa: E731
-                        + osc.omega_swing / (math.exp(osc.b * math.sqrt(mu) * math.sin(th)) + 1))
+    omega = lambda th: (
+        osc.omega_stance / (math.exp(-osc.b * math.sqrt(mu) * math.sin(th)) + 1)  # noqa: E731
+        + osc.omega_swing / (math.exp(osc.b * math.sqrt(mu) * math.sin(th)) + 1)
+    )
     t_stance = quad(lambda th: 1 / omega(th), 0, math.pi, limit=200)[0]
     period = t_stance + quad(lambda th: 1 / omega(th), math.pi, 2 * math.pi, limit=200)[0]
     on = stance_onsets(traj, 0)
@@ -72,8 +74,9 @@ def test_single_oscillator_reaches_its_limit_cycle(beta):
 def test_random_initial_phases_lock_to_the_pattern(pattern, make_config):
     phi = phase_offsets(pattern, 4)
     for seed in range(3):
-        cfg = make_config("gait.type=cpg", f"gait.cpg.pattern={pattern}", "gait.cpg.initial_phases=random",
-                          f"gait.cpg.seed={seed}")
+        cfg = make_config(
+            "gait.type=cpg", f"gait.cpg.pattern={pattern}", "gait.cpg.initial_phases=random", f"gait.cpg.seed={seed}"
+        )
         st = cpg_gait(cfg).stepper(1e-3)
         start = st.state
         traj = []
@@ -130,15 +133,19 @@ def test_pattern_library_offsets_and_errors():
 
 
 def test_gallop_on_six_legs_names_the_field(make_config):
-    cfg = make_config("robot.body.layout=chain", "robot.legs.n_legs=6", "gait.type=cpg",
-                      "gait.cpg.pattern=gallop")
+    cfg = make_config("robot.body.layout=chain", "robot.legs.n_legs=6", "gait.type=cpg", "gait.cpg.pattern=gallop")
     with pytest.raises(legsim.ConfigError, match=r"gait.cpg.pattern: .*gallop.*4 legs only"):
         legsim.simulate(cfg)
 
 
 def test_scalar_stepper_matches_the_reference_equations(make_config):
-    cfg = make_config("gait.type=cpg", "gait.cpg.pattern=gallop", "gait.cpg.initial_phases=random",
-                      "gait.cpg.coupling=3", "gait.cpg.feedback=true")
+    cfg = make_config(
+        "gait.type=cpg",
+        "gait.cpg.pattern=gallop",
+        "gait.cpg.initial_phases=random",
+        "gait.cpg.coupling=3",
+        "gait.cpg.feedback=true",
+    )
     gait = cpg_gait(cfg)
     osc = gait.segments[0].osc
     st = gait.stepper(1e-3)
@@ -183,8 +190,9 @@ def test_heun_is_second_order():
 
 
 def test_schedule_switches_pattern_with_continuous_references(make_config):
-    cfg = make_config("gait.type=cpg", "gait.cpg.pattern=walk",
-                      'gait.cpg.schedule=[{time = 2.0, pattern = "trot", frequency = 2.5}]')
+    cfg = make_config(
+        "gait.type=cpg", "gait.cpg.pattern=walk", 'gait.cpg.schedule=[{time = 2.0, pattern = "trot", frequency = 2.5}]'
+    )
     gait = cpg_gait(cfg)
     st = gait.stepper(1e-3)
     q = np.array([st.step()[0] for _ in range(8000)])
@@ -208,21 +216,40 @@ def test_schedule_must_increase(make_config):
 
 
 @settings(max_examples=40, deadline=None, derandomize=True)
-@given(pattern=st.sampled_from(["walk", "trot", "pace", "bound", "gallop"]), frequency=st.floats(0.3, 5.0),
-       duty=st.floats(0.3, 0.9), coupling=st.floats(0.0, 10.0), convergence=st.floats(1.0, 50.0),
-       gain=st.floats(1.0, 200.0), slowdown=st.floats(0.1, 1.0), seed=st.integers(0, 2**31 - 1))
-def test_the_compiled_stepper_is_the_reference_equations_over_the_fields_ranges(pattern, frequency, duty, coupling,
-                                                                                 convergence, gain, slowdown, seed):
+@given(
+    pattern=st.sampled_from(["walk", "trot", "pace", "bound", "gallop"]),
+    frequency=st.floats(0.3, 5.0),
+    duty=st.floats(0.3, 0.9),
+    coupling=st.floats(0.0, 10.0),
+    convergence=st.floats(1.0, 50.0),
+    gain=st.floats(1.0, 200.0),
+    slowdown=st.floats(0.1, 1.0),
+    seed=st.integers(0, 2**31 - 1),
+)
+def test_the_compiled_stepper_is_the_reference_equations_over_the_fields_ranges(
+    pattern, frequency, duty, coupling, convergence, gain, slowdown, seed
+):
     """The compiled network with contact feedback (what the run core steps) against the pure
     equations, Heun on hopf_rhs with feedback_drive, for patterns, frequencies, duty factors,
     couplings, convergence rates and feedback settings drawn over their fields' ranges
     (Hypothesis, derandomized) and random contacts: the oscillators agree to 1e-11 after 300 steps."""
-    cfg = legsim.load_config(None, ["simulation.progress=false", "gait.type=cpg", f"gait.cpg.pattern={pattern}",
-                                    f"gait.cpg.frequency={frequency!r}", f"gait.cpg.duty_factor={duty!r}",
-                                    f"gait.cpg.coupling={coupling!r}", f"gait.cpg.convergence={convergence!r}",
-                                    "gait.cpg.feedback=true", f"gait.cpg.feedback_gain={gain!r}",
-                                    f"gait.cpg.feedback_slowdown={slowdown!r}", "gait.cpg.initial_phases=random",
-                                    f"gait.cpg.seed={seed % 1000}"])
+    cfg = legsim.load_config(
+        None,
+        [
+            "simulation.progress=false",
+            "gait.type=cpg",
+            f"gait.cpg.pattern={pattern}",
+            f"gait.cpg.frequency={frequency!r}",
+            f"gait.cpg.duty_factor={duty!r}",
+            f"gait.cpg.coupling={coupling!r}",
+            f"gait.cpg.convergence={convergence!r}",
+            "gait.cpg.feedback=true",
+            f"gait.cpg.feedback_gain={gain!r}",
+            f"gait.cpg.feedback_slowdown={slowdown!r}",
+            "gait.cpg.initial_phases=random",
+            f"gait.cpg.seed={seed % 1000}",
+        ],
+    )
     gait = cpg_gait(cfg)
     osc = gait.segments[0].osc
     dt = 1e-3

@@ -21,8 +21,16 @@ def runs():
     out = {}
     for p in PATTERNS:
         for soil, sets in SOILS.items():
-            c = legsim.load_config(None, ["simulation.progress=false", "simulation.duration=10", "gait.type=cpg",
-                                          f"gait.cpg.pattern={p}", *sets])
+            c = legsim.load_config(
+                None,
+                [
+                    "simulation.progress=false",
+                    "simulation.duration=10",
+                    "gait.type=cpg",
+                    f"gait.cpg.pattern={p}",
+                    *sets,
+                ],
+            )
             out[p, soil] = (c, legsim.simulate(c))
     out.update({p: out[p, "paper"] for p in PATTERNS})
     return out
@@ -99,8 +107,15 @@ def test_walk_trot_bound_at_rising_speed_each_part_holding_its_pattern(transitio
     assert speeds[0] < speeds[1] < speeds[2], speeds
     # each entry took its pattern's preset, fields given in the file winning
     trot, bound = cfg.gait.cpg.schedule
-    assert trot.body_height == PATTERN_PRESETS["trot"]["body_height"] and trot.frequency == PATTERN_PRESETS["trot"]["frequency"]
-    assert bound.frequency == 3.5 and bound.step_length == 0.05 and bound.front_rise == PATTERN_PRESETS["bound"]["front_rise"]
+    assert (
+        trot.body_height == PATTERN_PRESETS["trot"]["body_height"]
+        and trot.frequency == PATTERN_PRESETS["trot"]["frequency"]
+    )
+    assert (
+        bound.frequency == 3.5
+        and bound.step_length == 0.05
+        and bound.front_rise == PATTERN_PRESETS["bound"]["front_rise"]
+    )
 
 
 def test_transitions_are_continuous(transitions):  # (the issue's "transitions are continuous")
@@ -142,8 +157,9 @@ def test_out_of_reach_stops_before_the_run(make_config):
 
 def test_gait_command_writes_a_table_that_replays(tmp_path, make_config):
     out = tmp_path / "trot.csv"
-    res = CliRunner().invoke(app, ["gait", "trot", "--frequency", "1.5", "--duty", "0.7", "--cycles", "3",
-                                   "--out", str(out)])
+    res = CliRunner().invoke(
+        app, ["gait", "trot", "--frequency", "1.5", "--duty", "0.7", "--cycles", "3", "--out", str(out)]
+    )
     assert res.exit_code == 0, res.output
     assert "wrote" in res.output and 'gait.type = "table"' in res.output
     cfg_cpg = make_config("gait.type=cpg", "gait.cpg.frequency=1.5", "gait.cpg.duty_factor=0.7")
@@ -152,8 +168,12 @@ def test_gait_command_writes_a_table_that_replays(tmp_path, make_config):
     q_cpg = cpg_gait(cfg_cpg).reference(t)[0]
     q_tab = legsim.make_gait(cfg_tab, legsim.build_model(cfg_tab).joint_names).reference(t)[0]
     np.testing.assert_allclose(q_tab, q_cpg, rtol=0, atol=1e-12)
-    assert legsim.simulate(cfg_tab.model_copy(update={"simulation": cfg_tab.simulation.model_copy(
-        update={"duration": 2.0})})).status == "ok"
+    assert (
+        legsim.simulate(
+            cfg_tab.model_copy(update={"simulation": cfg_tab.simulation.model_copy(update={"duration": 2.0})})
+        ).status
+        == "ok"
+    )
 
 
 def test_steady_table_is_one_periodic_stride(tmp_path):
@@ -176,8 +196,14 @@ def test_gait_command_errors(tmp_path):
 
 @pytest.mark.parametrize("legs,pattern", [(6, "tripod"), (6, "wave"), (6, "ripple"), (8, "ripple")])
 def test_more_legs_walk_a_metre_in_ten_seconds(make_config, legs, pattern):
-    cfg = make_config("robot.body.layout=chain", f"robot.legs.n_legs={legs}", f"robot.body.n_blocks={legs // 2}",
-                      "gait.type=cpg", f"gait.cpg.pattern={pattern}", "simulation.duration=10")
+    cfg = make_config(
+        "robot.body.layout=chain",
+        f"robot.legs.n_legs={legs}",
+        f"robot.body.n_blocks={legs // 2}",
+        "gait.type=cpg",
+        f"gait.cpg.pattern={pattern}",
+        "simulation.duration=10",
+    )
     s = legsim.simulate(cfg).summary
     assert s["status"] == "ok" and not s["fell"] and s["distance_m"] > 1.0 and len(s["duty_factor"]) == legs
     if pattern == "ripple" and legs == 6:  # it holds its pattern
@@ -231,7 +257,6 @@ def test_offline_references_out_of_reach_fall_back_to_the_stepper(make_config):
     assert r.status == "error" and r.time[-1] == pytest.approx(0.5, abs=0.003)
 
 
-
 def test_the_resolved_configuration_holds_the_commanded_duty_factor(tmp_path):
     """Left out, the duty factor is the pattern's, written in the run's config.toml; a pattern set
     with --set or --param takes its own; a schedule entry keeps gait.cpg's if given, else its pattern's."""
@@ -240,7 +265,10 @@ def test_the_resolved_configuration_holds_the_commanded_duty_factor(tmp_path):
     from legsim.config import apply_overrides, config_to_toml
 
     cfg = legsim.load_config("examples/cpg_walk_trot.toml", ["simulation.progress=false"])
-    assert cfg.gait.cpg.duty_factor == DEFAULT_DUTY["walk"] and cfg.gait.cpg.schedule[0].duty_factor == DEFAULT_DUTY["trot"]
+    assert (
+        cfg.gait.cpg.duty_factor == DEFAULT_DUTY["walk"]
+        and cfg.gait.cpg.schedule[0].duty_factor == DEFAULT_DUTY["trot"]
+    )
     text = config_to_toml(cfg)
     assert tomllib.loads(text)["gait"]["cpg"]["duty_factor"] == DEFAULT_DUTY["walk"]
     point = apply_overrides(tomllib.loads(text), ["gait.cpg.pattern=pace"])  # a sweep point on the resolved config
@@ -260,8 +288,16 @@ def test_the_presets_load_and_are_written_out(pattern, tmp_path):
     from legsim.config import config_to_toml
 
     preset = PATTERN_PRESETS[pattern]
-    assert set(preset) == {"frequency", "duty_factor", "step_length", "clearance", "body_height", "front_rise",
-                           "coupling", "foot_offset"}
+    assert set(preset) == {
+        "frequency",
+        "duty_factor",
+        "step_length",
+        "clearance",
+        "body_height",
+        "front_rise",
+        "coupling",
+        "foot_offset",
+    }
     f = tmp_path / "c.toml"
     f.write_text(f'[gait]\ntype = "cpg"\n[gait.cpg]\npattern = "{pattern}"\nclearance = 0.061\n')
     from_file = legsim.load_config(f).gait.cpg
@@ -271,7 +307,9 @@ def test_the_presets_load_and_are_written_out(pattern, tmp_path):
         assert getattr(from_file, key) == (0.061 if key == "clearance" else value), key
     written = tomllib.loads(config_to_toml(legsim.load_config(f)))["gait"]["cpg"]
     assert {k: written[k] for k in preset} == {**preset, "clearance": 0.061}
-    entry = legsim.load_config(None, [f'gait.cpg.schedule=[{{time = 3.0, pattern = "{pattern}"}}]']).gait.cpg.schedule[0]
+    entry = legsim.load_config(None, [f'gait.cpg.schedule=[{{time = 3.0, pattern = "{pattern}"}}]']).gait.cpg.schedule[
+        0
+    ]
     assert {k: getattr(entry, k) for k in preset} == preset
 
 
@@ -282,9 +320,23 @@ def test_an_online_cpg_with_feedback_shows_the_law_and_the_momentum_balance_in_i
     from test_contact import assert_the_files_show_the_law, momentum_residual
 
     out = tmp_path / "run"
-    res = CliRunner().invoke(app, ["run", "examples/paper_quadruped.toml", "--out", str(out), "--set", "gait.type=cpg",
-                                   "--set", "gait.cpg.feedback=true",
-                                   "--set", "simulation.duration=2", "--set", "simulation.record_interval=0.0005"])
+    res = CliRunner().invoke(
+        app,
+        [
+            "run",
+            "examples/paper_quadruped.toml",
+            "--out",
+            str(out),
+            "--set",
+            "gait.type=cpg",
+            "--set",
+            "gait.cpg.feedback=true",
+            "--set",
+            "simulation.duration=2",
+            "--set",
+            "simulation.record_interval=0.0005",
+        ],
+    )
     assert res.exit_code == 0, res.output
     r, cfg, obeys = assert_the_files_show_the_law(out)
     assert obeys.sum() > 1000

@@ -47,8 +47,10 @@ def test_the_saved_state_drops_its_zero_columns_and_loads_whole(make_config, tmp
 def test_a_ten_second_fall_and_lie_stays_stable():
     """The looptune robot falls and lies for 10 s on its knees and blocks, feet in the soil:
     the discrete step neither diverges nor creates energy."""
-    cfg = legsim.load_config("examples/paper_quadruped_looptune.toml",
-                             ["simulation.progress=false", "simulation.duration=10", "fall.stop_after=10"])
+    cfg = legsim.load_config(
+        "examples/paper_quadruped_looptune.toml",
+        ["simulation.progress=false", "simulation.duration=10", "fall.stop_after=10"],
+    )
     r = legsim.simulate(cfg)
     assert r.status == "fell" and r.summary["duration_s"] == pytest.approx(10.0, abs=0.01)
     assert r.summary["mujoco_warnings"] == {}

@@ -10,21 +10,42 @@ from legsim.config import config_to_toml
 from legsim.gym import QuadrupedEnv
 from legsim.studies.sweep import run_point
 
-FIGURES = ("status", "error", "fell_at_s", "diverged_at_s", "distance_m", "peak_joint_torque_Nm",
-           "contact_resteps", "energy_created_J")
+FIGURES = (
+    "status",
+    "error",
+    "fell_at_s",
+    "diverged_at_s",
+    "distance_m",
+    "peak_joint_torque_Nm",
+    "contact_resteps",
+    "energy_created_J",
+)
 
 CASES = {
     "a fall": ("examples/paper_quadruped_looptune.toml", ["simulation.duration=1"]),
-    "a divergence": ("examples/paper_quadruped.toml", [
-        "simulation.duration=0.4", "simulation.integrator=euler", "simulation.resolution_check=false",
-        "ground.soil.normal_stiffness=5e7", "ground.soil.tangential_stiffness=5e7"]),
+    "a divergence": (
+        "examples/paper_quadruped.toml",
+        [
+            "simulation.duration=0.4",
+            "simulation.integrator=euler",
+            "simulation.resolution_check=false",
+            "ground.soil.normal_stiffness=5e7",
+            "ground.soil.tangential_stiffness=5e7",
+        ],
+    ),
 }
 
 
 def episode(cfg: legsim.Config) -> dict:
     """The Gymnasium episode of zero residuals on the configuration's gait: its last step's info."""
-    env = QuadrupedEnv(cfg, action="residual", reset_noise=0.0, episode_time=cfg.simulation.duration,
-                       control_interval=cfg.simulation.record_interval, normalize_actions=False)
+    env = QuadrupedEnv(
+        cfg,
+        action="residual",
+        reset_noise=0.0,
+        episode_time=cfg.simulation.duration,
+        control_interval=cfg.simulation.record_interval,
+        normalize_actions=False,
+    )
     env.reset(seed=0)
     zero = np.zeros(env.robot.n_joints)
     while True:
@@ -52,8 +73,9 @@ def test_every_entry_point_gives_the_same_status_message_and_figures(case):
 
 
 def test_an_unresolved_soil_is_the_same_message_everywhere():
-    cfg = legsim.load_config("examples/paper_quadruped.toml",
-                             ["simulation.progress=false", "ground.soil.normal_stiffness=1e9"])
+    cfg = legsim.load_config(
+        "examples/paper_quadruped.toml", ["simulation.progress=false", "ground.soil.normal_stiffness=1e9"]
+    )
     one = legsim.simulate(cfg).summary
     assert one["status"] == "unresolved" and "normal_stiffness" in one["error"]
     point = run_point(config_to_toml(cfg), {})
@@ -69,8 +91,9 @@ def test_sweep_points_reuse_the_model_where_it_is_the_same():
     from legsim.studies import sweep
 
     sweep._MODELS.clear()
-    base = legsim.load_config("examples/paper_quadruped.toml", ["simulation.progress=false",
-                                                                 "simulation.duration=0.05"])
+    base = legsim.load_config(
+        "examples/paper_quadruped.toml", ["simulation.progress=false", "simulation.duration=0.05"]
+    )
     toml = config_to_toml(base)
     a = run_point(toml, {"ground.soil.normal_stiffness": 1.0e6})
     b = run_point(toml, {"gait.trot.frequency": 1.5})
@@ -78,8 +101,12 @@ def test_sweep_points_reuse_the_model_where_it_is_the_same():
     run_point(toml, {"ground.contact_timeconst": 0.05})
     run_point(toml, {"control.hip.kp": 500.0})
     assert len(sweep._MODELS) == 3
-    fresh = legsim.simulate(legsim.load_config("examples/paper_quadruped.toml", [
-        "simulation.progress=false", "simulation.duration=0.05", "ground.soil.normal_stiffness=1e6"])).summary
+    fresh = legsim.simulate(
+        legsim.load_config(
+            "examples/paper_quadruped.toml",
+            ["simulation.progress=false", "simulation.duration=0.05", "ground.soil.normal_stiffness=1e6"],
+        )
+    ).summary
     assert a["distance_m"] == fresh["distance_m"] and a["peak_joint_torque_Nm"] == fresh["peak_joint_torque_Nm"]
     assert b["status"] == "ok"
 
@@ -96,8 +123,16 @@ def test_inverse_dynamics_and_the_vector_environment_report_the_runs_own_outcome
         legsim.inverse_dynamics(cfg, "simulated")
     assert str(e.value) == one["error"]  # (its run records every step: the checks are at the same steps)
     single = episode(cfg)
-    envs = QuadrupedVectorEnv(normalize_actions=False, num_envs=2, threads=2, config=cfg, action="residual", reset_noise=0.0,
-                              episode_time=cfg.simulation.duration, control_interval=cfg.simulation.record_interval)
+    envs = QuadrupedVectorEnv(
+        normalize_actions=False,
+        num_envs=2,
+        threads=2,
+        config=cfg,
+        action="residual",
+        reset_noise=0.0,
+        episode_time=cfg.simulation.duration,
+        control_interval=cfg.simulation.record_interval,
+    )
     envs.reset(seed=0)
     zero = np.zeros((2, envs.envs[0].robot.n_joints))
     while True:

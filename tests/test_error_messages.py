@@ -34,7 +34,9 @@ def test_sweep_plot_unknown_axis(tmp_path):
     with legsim.make_executor(1) as ex:
         run_sweep(cfg, [parse_param("gait.trot.frequency=1.8,2.2")], tmp_path, executor=ex, progress=False)
     r = CliRunner().invoke(app, ["sweep-plot", str(tmp_path), "--metric", "distance_m", "--x", "gait.trot.duty_factor"])
-    assert r.exit_code == 2 and "'gait.trot.duty_factor' is not a swept parameter; swept: gait.trot.frequency" in r.output
+    assert (
+        r.exit_code == 2 and "'gait.trot.duty_factor' is not a swept parameter; swept: gait.trot.frequency" in r.output
+    )
 
 
 def test_optimize_errors(tmp_path):
@@ -43,12 +45,35 @@ def test_optimize_errors(tmp_path):
 
     cfg = legsim.load_config(None, ["simulation.progress=false", "simulation.duration=0.2"])
     with pytest.raises(legsim.ConfigError, match="--sampler 'grid': choose tpe or cmaes"):
-        optimize(cfg, [parse_param("gait.trot.frequency=1.5:2.5")], parse_objective("maximize distance_m", cfg),
-                 trials=1, out=tmp_path, sampler="grid")
-    r = CliRunner().invoke(app, ["optimize", "examples/paper_quadruped.toml", "--param", "gait.trot.frequency=1.5:2.5",
-                                 "--objective", "maximize distance_m", "--constraint", "distance_m > 100",
-                                 "--trials", "1", "--workers", "1", "--set", "simulation.duration=0.2",
-                                 "--out", str(tmp_path / "o")])
+        optimize(
+            cfg,
+            [parse_param("gait.trot.frequency=1.5:2.5")],
+            parse_objective("maximize distance_m", cfg),
+            trials=1,
+            out=tmp_path,
+            sampler="grid",
+        )
+    r = CliRunner().invoke(
+        app,
+        [
+            "optimize",
+            "examples/paper_quadruped.toml",
+            "--param",
+            "gait.trot.frequency=1.5:2.5",
+            "--objective",
+            "maximize distance_m",
+            "--constraint",
+            "distance_m > 100",
+            "--trials",
+            "1",
+            "--workers",
+            "1",
+            "--set",
+            "simulation.duration=0.2",
+            "--out",
+            str(tmp_path / "o"),
+        ],
+    )
     assert r.exit_code == 4 and "no feasible trial yet: relax a constraint or widen the ranges" in r.output
 
 
@@ -65,8 +90,17 @@ def test_video_errors(tmp_path):
         write_video(r, tmp_path / "v.gif", progress=False)
 
 
-@pytest.mark.parametrize("field", ["gait.trot.frequency", "simulation.duration", "ground.soil.normal_stiffness",
-                                   "control.knee.kd", "robot.body.density", "simulation.gravity"])
+@pytest.mark.parametrize(
+    "field",
+    [
+        "gait.trot.frequency",
+        "simulation.duration",
+        "ground.soil.normal_stiffness",
+        "control.knee.kd",
+        "robot.body.density",
+        "simulation.gravity",
+    ],
+)
 @pytest.mark.parametrize("value", ["inf", "nan", "-inf"])
 def test_non_finite_numbers_are_refused_naming_the_field(field, value):
     with pytest.raises(legsim.ConfigError, match=field.replace(".", r"\.")):
@@ -74,17 +108,34 @@ def test_non_finite_numbers_are_refused_naming_the_field(field, value):
 
 
 def test_infinite_bounds_stay_allowed_where_they_mean_no_limit():
-    cfg = legsim.load_config("examples/paper_quadruped.toml", [
-        "control.hip.torque_limit=inf", "control.joints.knee_1.torque_limit=inf",
-        "ground.soil.tangential_limit=[-inf, 100]", "ground.soil.normal_limit=[0, inf]"])
+    cfg = legsim.load_config(
+        "examples/paper_quadruped.toml",
+        [
+            "control.hip.torque_limit=inf",
+            "control.joints.knee_1.torque_limit=inf",
+            "ground.soil.tangential_limit=[-inf, 100]",
+            "ground.soil.normal_limit=[0, inf]",
+        ],
+    )
     assert cfg.ground.soil.tangential_limit == (-np.inf, 100.0)
     with pytest.raises(legsim.ConfigError, match="tangential_limit"):
         legsim.load_config("examples/paper_quadruped.toml", ["ground.soil.tangential_limit=[nan, 100]"])
 
 
 def test_a_duration_that_is_not_whole_record_intervals_is_refused_with_the_nearest_ones(tmp_path):
-    r = CliRunner().invoke(app, ["run", "examples/paper_quadruped.toml", "--out", str(tmp_path),
-                                 "--set", "simulation.duration=1", "--set", "simulation.record_interval=0.3"])
+    r = CliRunner().invoke(
+        app,
+        [
+            "run",
+            "examples/paper_quadruped.toml",
+            "--out",
+            str(tmp_path),
+            "--set",
+            "simulation.duration=1",
+            "--set",
+            "simulation.record_interval=0.3",
+        ],
+    )
     assert r.exit_code == 2 and "Traceback" not in r.output
     assert "use duration = 0.9 or 1.2" in r.output
 
@@ -94,8 +145,19 @@ def test_absurd_sizes_are_refused_before_running(tmp_path):
         legsim.load_config("examples/paper_quadruped.toml", ["simulation.timestep=1e-300"])
     with pytest.raises(legsim.ConfigError, match="steps is more than"):
         legsim.load_config("examples/paper_quadruped.toml", ["simulation.duration=1e7", "simulation.record_interval=1"])
-    r = CliRunner().invoke(app, ["run", "examples/paper_quadruped.toml", "--out", str(tmp_path), "--set",
-                                 "simulation.duration=100000", "--set", "simulation.record_interval=0.0005"])
+    r = CliRunner().invoke(
+        app,
+        [
+            "run",
+            "examples/paper_quadruped.toml",
+            "--out",
+            str(tmp_path),
+            "--set",
+            "simulation.duration=100000",
+            "--set",
+            "simulation.record_interval=0.0005",
+        ],
+    )
     assert r.exit_code == 2 and "raise simulation.record_interval" in r.output and "Traceback" not in r.output
 
 
@@ -117,16 +179,27 @@ def test_study_sizes_and_objectives_are_checked_before_any_run(tmp_path):
 
 
 def test_inverse_dynamics_of_a_run_that_cannot_be_resolved_is_refused(tmp_path):
-    r = CliRunner().invoke(app, ["inverse", "examples/paper_quadruped.toml", "--mode", "simulated", "--out",
-                                 str(tmp_path), "--set", "ground.soil.normal_stiffness=1e8", "--set",
-                                 "simulation.duration=0.1"])
+    r = CliRunner().invoke(
+        app,
+        [
+            "inverse",
+            "examples/paper_quadruped.toml",
+            "--mode",
+            "simulated",
+            "--out",
+            str(tmp_path),
+            "--set",
+            "ground.soil.normal_stiffness=1e8",
+            "--set",
+            "simulation.duration=0.1",
+        ],
+    )
     assert r.exit_code == 2 and "ended unresolved" in r.output and "Traceback" not in r.output
 
 
 def test_video_sizes_are_checked(tmp_path):
     r = CliRunner().invoke(app, ["video", str(tmp_path), "--width", "0"])
     assert r.exit_code == 2 and "--width" in r.output
-
 
 
 def test_input_files_are_regular_files_of_bounded_size(tmp_path):
@@ -167,12 +240,15 @@ def test_a_height_field_too_large_is_refused_from_its_header(tmp_path):
         legsim.build_model(cfg)
 
 
-@pytest.mark.parametrize("overrides, message", [
-    (["simulation.record_interval=1e300"], "record_interval (1e+300 s) must not exceed duration"),
-    (["ground.terrain.type=rough", "ground.terrain.resolution=100"], "gives fewer than 3 grid nodes"),
-    (["robot.body.density=1e300"], "robot.body.density"),
-    (["robot.legs.density=1e300"], "robot.legs.density"),
-])
+@pytest.mark.parametrize(
+    "overrides, message",
+    [
+        (["simulation.record_interval=1e300"], "record_interval (1e+300 s) must not exceed duration"),
+        (["ground.terrain.type=rough", "ground.terrain.resolution=100"], "gives fewer than 3 grid nodes"),
+        (["robot.body.density=1e300"], "robot.body.density"),
+        (["robot.legs.density=1e300"], "robot.legs.density"),
+    ],
+)
 def test_values_the_kernels_cannot_take_are_refused_not_a_traceback(tmp_path, overrides, message):
     sets = [a for o in overrides for a in ("--set", o)]
     r = CliRunner().invoke(app, ["run", "examples/paper_quadruped.toml", *sets, "--out", str(tmp_path / "o")])
@@ -180,8 +256,18 @@ def test_values_the_kernels_cannot_take_are_refused_not_a_traceback(tmp_path, ov
 
 
 def test_a_bad_scheduler_address_is_a_message(tmp_path):
-    r = CliRunner().invoke(app, ["sweep", "examples/paper_quadruped.toml", "--param",
-                                 "robot.body.spine.stiffness=1000,2000", "--scheduler", "bogus", "--out",
-                                 str(tmp_path / "s")])
+    r = CliRunner().invoke(
+        app,
+        [
+            "sweep",
+            "examples/paper_quadruped.toml",
+            "--param",
+            "robot.body.spine.stiffness=1000,2000",
+            "--scheduler",
+            "bogus",
+            "--out",
+            str(tmp_path / "s"),
+        ],
+    )
     assert r.exit_code == 2 and "--scheduler 'bogus': not a Dask scheduler address" in r.output
     assert "Traceback" not in r.output

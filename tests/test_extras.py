@@ -22,34 +22,54 @@ BLOCKED = ("optuna", "cmaes", "dask", "distributed", "cloudpickle", "gymnasium",
 
 def without_extras(code: str, cwd: Path) -> subprocess.CompletedProcess:
     prelude = f"import sys\nfor _m in {BLOCKED!r}:\n    sys.modules[_m] = None\n"
-    return subprocess.run([sys.executable, "-c", prelude + code], capture_output=True, text=True, cwd=cwd,
-                          timeout=300)
+    return subprocess.run([sys.executable, "-c", prelude + code], capture_output=True, text=True, cwd=cwd, timeout=300)
 
 
 def test_require_names_the_extra_of_a_missing_package():
     assert require("math", "gym", "x").sqrt(4.0) == 2.0
-    with pytest.raises(MissingExtra, match=r"legsim optimize needs the Python package 'no_such_module_xyz', "
-                                           r"which is not installed: pip install 'legsim\[optimize\]'"):
+    with pytest.raises(
+        MissingExtra,
+        match=r"legsim optimize needs the Python package 'no_such_module_xyz', "
+        r"which is not installed: pip install 'legsim\[optimize\]'",
+    ):
         require("no_such_module_xyz", "optimize", "legsim optimize")
     assert set(EXTRAS) == {"optimize", "cluster", "gym", "validate"}
 
 
 def test_the_core_runs_without_any_extra(tmp_path):
-    code = (f"import legsim, legsim.cli\n"
-            f"r = legsim.simulate(legsim.load_config({str(EXAMPLE)!r}, ['simulation.progress=false', "
-            f"'simulation.duration=0.2']))\n"
-            f"r.save({str(tmp_path / 'run')!r})\n"
-            f"print(r.status)\n")
+    code = (
+        f"import legsim, legsim.cli\n"
+        f"r = legsim.simulate(legsim.load_config({str(EXAMPLE)!r}, ['simulation.progress=false', "
+        f"'simulation.duration=0.2']))\n"
+        f"r.save({str(tmp_path / 'run')!r})\n"
+        f"print(r.status)\n"
+    )
     out = without_extras(code, tmp_path)
     assert out.returncode == 0, out.stderr
     assert out.stdout.strip() == "ok"
 
 
-@pytest.mark.parametrize("args, extra", [
-    (["optimize", str(EXAMPLE), "--param", "gait.trot.frequency=1:2", "--objective", "maximize distance_m",
-      "--trials", "1", "--workers", "1"], "optimize"),
-    (["sweep", str(EXAMPLE), "--param", "gait.trot.frequency=1,2", "--scheduler", "tcp://127.0.0.1:1"], "cluster"),
-])
+@pytest.mark.parametrize(
+    "args, extra",
+    [
+        (
+            [
+                "optimize",
+                str(EXAMPLE),
+                "--param",
+                "gait.trot.frequency=1:2",
+                "--objective",
+                "maximize distance_m",
+                "--trials",
+                "1",
+                "--workers",
+                "1",
+            ],
+            "optimize",
+        ),
+        (["sweep", str(EXAMPLE), "--param", "gait.trot.frequency=1,2", "--scheduler", "tcp://127.0.0.1:1"], "cluster"),
+    ],
+)
 def test_a_command_without_its_extra_says_which_to_install(tmp_path, args, extra):
     code = f"from legsim.cli import main\nsys.argv = ['legsim', *{args!r}, '--out', {str(tmp_path / 'o')!r}]\nmain()\n"
     out = without_extras(code, tmp_path)

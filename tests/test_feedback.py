@@ -43,10 +43,17 @@ def test_the_law_is_its_equation():
     for _ in range(200):
         z, rate, integral, error, h_rate, h_int = rng.normal(0.0, 0.02, 6)
         g = gains(*rng.uniform(0.0, 3.0, 6), bound=0.03)
-        s = -g[G_TILT] * z - g[D_TILT] * rate - g[I_TILT] * integral + g[G_HEIGHT] * error \
-            - g[D_HEIGHT] * h_rate + g[I_HEIGHT] * h_int
+        s = (
+            -g[G_TILT] * z
+            - g[D_TILT] * rate
+            - g[I_TILT] * integral
+            + g[G_HEIGHT] * error
+            - g[D_HEIGHT] * h_rate
+            + g[I_HEIGHT] * h_int
+        )
         assert posture_extension(z, rate, integral, error, h_rate, h_int, g) == pytest.approx(
-            min(max(s, -0.03), 0.03), abs=1e-15)
+            min(max(s, -0.03), 0.03), abs=1e-15
+        )
     assert filter_weight(0.001, 0.009) == pytest.approx(0.1)
 
 
@@ -121,11 +128,24 @@ def assert_posture_from_files(r) -> None:
         integral = np.clip(integral + tilt[k] * dt, -wind_tilt, wind_tilt)
         error = h_ref - h
         h_int = float(np.clip(h_int + error * dt, -wind_height, wind_height))
-        ext = np.clip(-p.tilt_gain * tilt[k] - p.tilt_rate_gain * rate - p.tilt_integral_gain * integral
-                      + p.height_gain * error - p.height_rate_gain * h_rate + p.height_integral_gain * h_int,
-                      -bound, bound)
-        scale = 1.0 + max(p.tilt_gain, p.tilt_rate_gain, p.tilt_integral_gain, p.height_gain, p.height_rate_gain,
-                          p.height_integral_gain)
+        ext = np.clip(
+            -p.tilt_gain * tilt[k]
+            - p.tilt_rate_gain * rate
+            - p.tilt_integral_gain * integral
+            + p.height_gain * error
+            - p.height_rate_gain * h_rate
+            + p.height_integral_gain * h_int,
+            -bound,
+            bound,
+        )
+        scale = 1.0 + max(
+            p.tilt_gain,
+            p.tilt_rate_gain,
+            p.tilt_integral_gain,
+            p.height_gain,
+            p.height_rate_gain,
+            p.height_integral_gain,
+        )
         np.testing.assert_allclose(s["posture_tilt_rate"][k], rate, atol=1e-9, rtol=1e-9)
         np.testing.assert_allclose(s["posture_tilt_integral"][k], integral, atol=1e-12)
         assert s["posture_height_error"][k] == pytest.approx(error, abs=1e-12)
@@ -156,8 +176,7 @@ def test_an_imported_robot_is_refused_with_the_field(make_config):
 
     example = Path(__file__).resolve().parents[1] / "examples" / "mjcf_quadruped.toml"
     with pytest.raises(ConfigError, match="control.feedback.posture.enabled"):
-        legsim.simulate(legsim.load_config(example, ["simulation.progress=false", "simulation.duration=0.01",
-                                                     POSTURE]))
+        legsim.simulate(legsim.load_config(example, ["simulation.progress=false", "simulation.duration=0.01", POSTURE]))
 
 
 def test_a_posture_run_shows_the_law_and_the_momentum_balance_in_its_files(tmp_path):
@@ -169,8 +188,21 @@ def test_a_posture_run_shows_the_law_and_the_momentum_balance_in_its_files(tmp_p
     from legsim.cli import app
 
     out = tmp_path / "run"
-    res = CliRunner().invoke(app, ["run", "examples/paper_quadruped.toml", "--out", str(out), "--set", POSTURE,
-                                   "--set", "simulation.duration=1", "--set", "simulation.record_interval=0.0005"])
+    res = CliRunner().invoke(
+        app,
+        [
+            "run",
+            "examples/paper_quadruped.toml",
+            "--out",
+            str(out),
+            "--set",
+            POSTURE,
+            "--set",
+            "simulation.duration=1",
+            "--set",
+            "simulation.record_interval=0.0005",
+        ],
+    )
     assert res.exit_code == 0, res.output
     r, cfg, obeys = assert_the_files_show_the_law(out)
     assert obeys.sum() > 1000 and np.abs(r.posture_extension).max() > 1e-3
@@ -184,11 +216,24 @@ def test_the_cli_refuses_an_imported_robot_with_the_field_and_exit_2(tmp_path):
 
     from legsim.cli import app
 
-    res = CliRunner().invoke(app, ["run", "examples/mjcf_quadruped.toml", "--out", str(tmp_path / "run"), "--set",
-                                   POSTURE, "--set", "simulation.duration=0.01"])
+    res = CliRunner().invoke(
+        app,
+        [
+            "run",
+            "examples/mjcf_quadruped.toml",
+            "--out",
+            str(tmp_path / "run"),
+            "--set",
+            POSTURE,
+            "--set",
+            "simulation.duration=0.01",
+        ],
+    )
     assert res.exit_code == 2
-    assert 'control.feedback.posture.enabled = true needs legsim\'s own legs (robot.source = "builtin"), not ' \
-           'robot.source = "mjcf": set it false for this robot' in res.output
+    assert (
+        'control.feedback.posture.enabled = true needs legsim\'s own legs (robot.source = "builtin"), not '
+        'robot.source = "mjcf": set it false for this robot' in res.output
+    )
     assert "Traceback" not in res.output
 
 
@@ -200,15 +245,22 @@ def test_the_lean_recomputed_from_the_saved_files(tmp_path):
     from legsim.gaits.registry import make_gait
     from legsim.robots.kinematics import leg_joint_names
 
-    over = ["simulation.progress=false", "simulation.duration=0.6", "simulation.record_interval=0.0005", *SLOPE,
-            POSTURE, "control.feedback.posture.lean_gain=0.8"]
+    over = [
+        "simulation.progress=false",
+        "simulation.duration=0.6",
+        "simulation.record_interval=0.0005",
+        *SLOPE,
+        POSTURE,
+        "control.feedback.posture.lean_gain=0.8",
+    ]
     legsim.simulate(legsim.load_config(None, over)).save(tmp_path)
     r = legsim.Result.load(tmp_path)
     assert r.status == "ok"
     cfg, s = r.config(), r.signals
     legs = cfg.robot.legs
     q, _ = make_gait(cfg, leg_joint_names(legs.n_legs, legs.dof)).reference(
-        np.arange(len(s["time"])) * cfg.simulation.timestep)
+        np.arange(len(s["time"])) * cfg.simulation.timestep
+    )
     z = -legs.upper_length * np.cos(q[:, 0::2]) - legs.lower_length * np.cos(q[:, 0::2] + q[:, 1::2])
     w, x, y, zq = s["base_quat"].T
     sin_pitch = 2.0 * (x * zq - w * y)  # block 1's x axis's world z (MuJoCo's xmat[6]): the nose-up pitch's sine
@@ -220,4 +272,3 @@ def test_the_lean_recomputed_from_the_saved_files(tmp_path):
     x1, z1 = forward(geom, s["joint_ref"][:, 0::2], s["joint_ref"][:, 1::2])
     np.testing.assert_allclose(x1, x0 - s["posture_lean"], atol=1e-12)
     np.testing.assert_allclose(z1, z0 - s["posture_extension"], atol=1e-12)
-

@@ -88,12 +88,15 @@ def test_damaged_results_are_a_message_not_a_traceback(tmp_path, damage):
     assert r.exit_code == 2 and "Traceback" not in r.output and "rerun `legsim run" in r.output
 
 
-@pytest.mark.parametrize("damage, message", [
-    ("short", "base_pos has shape (5, 3), expected"),
-    ("robot", "the signals have 4 legs, config.toml's robot 6"),
-    ("nan", "com_pos has non-finite values in a run whose status is ok"),
-    ("states", "recorded states for"),
-])
+@pytest.mark.parametrize(
+    "damage, message",
+    [
+        ("short", "base_pos has shape (5, 3), expected"),
+        ("robot", "the signals have 4 legs, config.toml's robot 6"),
+        ("nan", "com_pos has non-finite values in a run whose status is ok"),
+        ("states", "recorded states for"),
+    ],
+)
 def test_read_back_commands_check_the_files_agree(tmp_path, damage, message):
     """plot, metrics, report and video read a run back: files that do not agree (a signal cut short, a
     config of another robot, NaN in a completed run, states missing) are exit 2 naming what, not a
@@ -105,8 +108,12 @@ def test_read_back_commands_check_the_files_agree(tmp_path, damage, message):
     if damage == "short":
         r.signals["base_pos"] = r.signals["base_pos"][:5]
     elif damage == "robot":
-        (out / "config.toml").write_text((out / "config.toml").read_text().replace("n_legs = 4", "n_legs = 6")
-                                         .replace('layout = "grid"', 'layout = "chain"'))
+        (out / "config.toml").write_text(
+            (out / "config.toml")
+            .read_text()
+            .replace("n_legs = 4", "n_legs = 6")
+            .replace('layout = "grid"', 'layout = "chain"')
+        )
     elif damage == "nan":
         r.signals["com_pos"] = r.signals["com_pos"].copy()
         r.signals["com_pos"][3, 0] = np.nan
@@ -139,6 +146,17 @@ def test_tune_and_inverse_check_their_output_before_running(tmp_path, monkeypatc
         assert r.exit_code == 2 and "this is a file" in r.output
     out = tmp_path / "inv"
     for _ in range(2):  # its own files do not make the directory "hold other files"
-        r = CliRunner().invoke(app, ["inverse", "examples/paper_quadruped.toml", "--mode", "fixed-base", "--out",
-                                     str(out), "--set", "simulation.duration=0.2"])
+        r = CliRunner().invoke(
+            app,
+            [
+                "inverse",
+                "examples/paper_quadruped.toml",
+                "--mode",
+                "fixed-base",
+                "--out",
+                str(out),
+                "--set",
+                "simulation.duration=0.2",
+            ],
+        )
         assert r.exit_code == 0, r.output

@@ -55,8 +55,14 @@ def test_degrees_paper_convention_copy_and_repeat(tmp_path, make_config):
     # leg 1 and leg 2 only, in degrees and the paper's convention
     rows = [[0.0, -60, -40, -120, 40], [0.5, -100, -60, -80, 60], [1.0, -60, -40, -120, 40]]
     f = write_csv(tmp_path / "p.csv", ("time", "hip_1", "knee_1", "hip_2", "knee_2"), rows)
-    cfg = table_cfg(make_config, f, 'gait.table.units="deg"', 'gait.table.convention="paper"',
-                    'gait.table.copy_legs={leg_4="leg_1", leg_3="leg_2"}', "gait.table.repeat=true")
+    cfg = table_cfg(
+        make_config,
+        f,
+        'gait.table.units="deg"',
+        'gait.table.convention="paper"',
+        'gait.table.copy_legs={leg_4="leg_1", leg_3="leg_2"}',
+        "gait.table.repeat=true",
+    )
     g = make_gait(cfg, JOINTS)
     q, _ = g.reference(np.array([0.0, 0.5, 1.25, 2.5]))
     assert q[0, 0] == pytest.approx(math.radians(-60) + math.pi / 2)  # hip from the vertical
@@ -83,17 +89,32 @@ def test_pchip_interpolation_matches_scipy(tmp_path, make_config):
 @pytest.mark.parametrize(
     "header, rows, message",
     [
-        (("time",) + JOINTS, [[0] + [0] * 8, [0.5] + [0] * 8, [0.4] + [0] * 8],
-         "column 'hip_1', row 3: time 0.4 s is not after the previous row's 0.5 s; time must increase strictly"),
-        (("time",) + JOINTS, [[0] + [0] * 8, [1, 0, 0, "nan", 0, 0, 0, 0, 0]],
-         "column 'hip_2', row 2: value nan is not a finite number"),
-        (("time",) + JOINTS[:-1], [[0] + [0] * 7],
-         "missing column 'knee_4' (have: hip_1, hip_2, hip_3, hip_4, knee_1, knee_2, knee_3); add it or copy its leg"),
-        (("time",) + JOINTS, [[0] + [0] * 8, [1, 0, 0, 0, 0, 0, 95, 0, 0]],
-         'column \'knee_3\', row 2: 95.0 rad is more than a full turn; if the table is in degrees set gait.table.units = "deg"'),
+        (
+            ("time",) + JOINTS,
+            [[0] + [0] * 8, [0.5] + [0] * 8, [0.4] + [0] * 8],
+            "column 'hip_1', row 3: time 0.4 s is not after the previous row's 0.5 s; time must increase strictly",
+        ),
+        (
+            ("time",) + JOINTS,
+            [[0] + [0] * 8, [1, 0, 0, "nan", 0, 0, 0, 0, 0]],
+            "column 'hip_2', row 2: value nan is not a finite number",
+        ),
+        (
+            ("time",) + JOINTS[:-1],
+            [[0] + [0] * 7],
+            "missing column 'knee_4' (have: hip_1, hip_2, hip_3, hip_4, knee_1, knee_2, knee_3); add it or copy its leg",
+        ),
+        (
+            ("time",) + JOINTS,
+            [[0] + [0] * 8, [1, 0, 0, 0, 0, 0, 95, 0, 0]],
+            "column 'knee_3', row 2: 95.0 rad is more than a full turn; if the table is in degrees set gait.table.units = \"deg\"",
+        ),
         (("time", "hip_5"), [[0, 0]], "unknown column 'hip_5'; valid columns: time, hip_1, knee_1"),
-        (("time",) + JOINTS, [[0] + [0] * 8, [1, 0, 0, "x", 0, 0, 0, 0, 0]],
-         "column 'hip_2', row 2: 'x' is not a number"),
+        (
+            ("time",) + JOINTS,
+            [[0] + [0] * 8, [1, 0, 0, "x", 0, 0, 0, 0, 0]],
+            "column 'hip_2', row 2: 'x' is not a number",
+        ),
     ],
 )
 def test_bad_tables_name_file_column_and_row(tmp_path, make_config, header, rows, message):
@@ -122,8 +143,16 @@ def test_relative_table_path_resolves_from_the_config_file(tmp_path):
 
 
 def trot(**kw):
-    p = dict(hip0=0.5, knee0=-1.0, knee_sign=-1.0, frequency=2.0, duty_factor=0.65,
-             hip_amplitude=0.13, knee_lift=0.2, ramp_time=1.0)
+    p = dict(
+        hip0=0.5,
+        knee0=-1.0,
+        knee_sign=-1.0,
+        frequency=2.0,
+        duty_factor=0.65,
+        hip_amplitude=0.13,
+        knee_lift=0.2,
+        ramp_time=1.0,
+    )
     p.update(kw)
     return TrotGait(JOINTS, **p)
 
@@ -183,8 +212,11 @@ def test_the_arc_stance_rises_at_the_strokes_ends_and_the_flat_one_does_not():
 def test_a_flat_stance_is_refused_where_it_cannot_be_solved(make_config):
     with pytest.raises(legsim.ConfigError, match="needs a bent knee"):
         make_gait(make_config("gait.trot.stance='flat'", "gait.posture.hip=0.0", "gait.posture.knee=0.0"), JOINTS)
-    with pytest.raises(legsim.ConfigError, match=r"the leg cannot keep the foot 0\.3\d\d m below the hip; lower "
-                                                  r"gait\.trot\.hip_amplitude"):
+    with pytest.raises(
+        legsim.ConfigError,
+        match=r"the leg cannot keep the foot 0\.3\d\d m below the hip; lower "
+        r"gait\.trot\.hip_amplitude",
+    ):
         make_gait(make_config("gait.trot.stance='flat'", "gait.trot.hip_amplitude=0.6"), JOINTS)
     g = make_gait(make_config("gait.trot.stance='flat'"), JOINTS)
     assert g.flat_stance and (g.upper, g.lower) == (0.2, 0.2)
@@ -195,12 +227,21 @@ def test_a_flat_stance_is_refused_where_it_cannot_be_solved(make_config):
     [
         ("time,hip_1\n0,0,0\n", (), "row 1 has 3 values, the header has 2"),
         ("hip_1,knee_1\n0,0\n", (), "no 'time' column in the header"),
-        ("time," + ",".join(JOINTS) + "\n0" + ",0" * 8 + "\n", ('gait.table.copy_legs={leg_9="leg_1"}',),
-         "gait.table.copy_legs: unknown leg 'leg_9'; choose from leg_1, leg_2, leg_3, leg_4"),
-        ("time,hip_1,knee_1\n0,0,0\n", ('gait.table.copy_legs={leg_4="leg_2"}',),
-         "gait.table.copy_legs copies leg_2 but column 'hip_2' is missing"),
-        ("time," + ",".join(JOINTS) + "\n0" + ",0" * 8 + "\n", ("gait.table.repeat=true",),
-         "column 'hip_1': a repeated table needs at least 2 rows"),
+        (
+            "time," + ",".join(JOINTS) + "\n0" + ",0" * 8 + "\n",
+            ('gait.table.copy_legs={leg_9="leg_1"}',),
+            "gait.table.copy_legs: unknown leg 'leg_9'; choose from leg_1, leg_2, leg_3, leg_4",
+        ),
+        (
+            "time,hip_1,knee_1\n0,0,0\n",
+            ('gait.table.copy_legs={leg_4="leg_2"}',),
+            "gait.table.copy_legs copies leg_2 but column 'hip_2' is missing",
+        ),
+        (
+            "time," + ",".join(JOINTS) + "\n0" + ",0" * 8 + "\n",
+            ("gait.table.repeat=true",),
+            "column 'hip_1': a repeated table needs at least 2 rows",
+        ),
         ("time,hip_1,knee_1,hip_1\n0,0,0,1\n", (), "column 'hip_1' appears 2 times in the header"),
     ],
 )

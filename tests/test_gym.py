@@ -19,8 +19,15 @@ MJCF = ROOT / "examples" / "mjcf_quadruped.toml"
 
 
 @pytest.mark.filterwarnings("error")
-@pytest.mark.parametrize("kwargs", [{}, {"action": "torque"}, {"action": "residual", "overrides": ["gait.type=cpg"]},
-                                    {"config": str(MJCF), "reward": "speed_stability"}])
+@pytest.mark.parametrize(
+    "kwargs",
+    [
+        {},
+        {"action": "torque"},
+        {"action": "residual", "overrides": ["gait.type=cpg"]},
+        {"config": str(MJCF), "reward": "speed_stability"},
+    ],
+)
 def test_the_environment_passes_gymnasiums_checker_without_a_warning(kwargs):
     """The defaults: float32 actions in [-1, 1], bounded observations (any warning fails the test)."""
     env = gymnasium.make(ENV_ID, **kwargs)
@@ -31,8 +38,10 @@ def test_the_environment_passes_gymnasiums_checker_without_a_warning(kwargs):
 
 
 def test_make_vec_in_every_mode_gives_the_same_first_steps():
-    envs = {mode: gymnasium.make_vec(ENV_ID, num_envs=2, vectorization_mode=mode, reset_noise=0.0, episode_time=0.1)
-            for mode in ("sync", "vector_entry_point")}
+    envs = {
+        mode: gymnasium.make_vec(ENV_ID, num_envs=2, vectorization_mode=mode, reset_noise=0.0, episode_time=0.1)
+        for mode in ("sync", "vector_entry_point")
+    }
     first = {}
     for mode, env in envs.items():
         obs, _ = env.reset(seed=1)
@@ -47,8 +56,12 @@ def test_reward_terms_and_the_episode_summary_from_the_saved_signals():
     """Zero residuals on the CPG trot are legsim.simulate's run bit for bit: each step's reward terms are
     the saved signals' (the trunk's travel, the joints' power, its attitude), and the episode's summary is
     the run's figures."""
-    overrides = ["gait.type=cpg", "simulation.duration=1.0", "simulation.progress=false",
-                 "simulation.record_interval=0.02"]
+    overrides = [
+        "gait.type=cpg",
+        "simulation.duration=1.0",
+        "simulation.progress=false",
+        "simulation.record_interval=0.02",
+    ]
     env = QuadrupedEnv(overrides=overrides, action="residual", reset_noise=0.0, episode_time=1.0, target_speed=0.2)
     env.reset(seed=0)
     terms, infos = [], []
@@ -66,7 +79,7 @@ def test_reward_terms_and_the_episode_summary_from_the_saved_signals():
     assert x[-1] == env.data.xpos[env.robot.block_bodies[0], 0]
     speed = np.diff(x) / 0.02
     np.testing.assert_allclose([t["forward_speed"] for t in terms], speed, atol=1e-9)
-    np.testing.assert_allclose([t["speed_tracking"] for t in terms], np.exp(-(speed - 0.2) ** 2 / 0.25), atol=1e-9)
+    np.testing.assert_allclose([t["speed_tracking"] for t in terms], np.exp(-((speed - 0.2) ** 2) / 0.25), atol=1e-9)
     weight = r.summary["total_mass_kg"] * 9.81
     power = np.abs(r.joint_power[:n]).sum(axis=1)
     np.testing.assert_allclose([t["energy"] for t in terms], -power / weight, rtol=1e-9)
@@ -124,7 +137,7 @@ def test_holding_the_posture_stands_and_the_observation_is_the_state():
     d = env.data  # the state the observation describes
     np.testing.assert_array_equal(obs[:J], d.qpos[env.robot.joint_qpos])
     np.testing.assert_array_equal(obs[2 * J + 4], d.xpos[env.robot.block_bodies[0], 2])
-    contacts, forces = obs[2 * J + 11:2 * J + 11 + L], obs[2 * J + 11 + L:].reshape(L, 3)
+    contacts, forces = obs[2 * J + 11 : 2 * J + 11 + L], obs[2 * J + 11 + L :].reshape(L, 3)
     assert (contacts == 1).all()
     # standing still: the feet carry the weight (the mean soil force over the last interval)
     assert forces[:, 2].sum() == pytest.approx(weight, rel=2e-3)
@@ -152,8 +165,9 @@ def test_targets_move_the_joints_and_torques_act_directly():
 
 
 def test_the_vector_environment_equals_single_environments():
-    vec = gymnasium.make_vec(ENV_ID, num_envs=3, vectorization_mode="vector_entry_point", episode_time=0.2,
-                             normalize_actions=False)
+    vec = gymnasium.make_vec(
+        ENV_ID, num_envs=3, vectorization_mode="vector_entry_point", episode_time=0.2, normalize_actions=False
+    )
     singles = [QuadrupedEnv(normalize_actions=False, episode_time=0.2) for _ in range(3)]
     obs, _ = vec.reset(seed=10)
     for i, env in enumerate(singles):
@@ -161,7 +175,7 @@ def test_the_vector_environment_equals_single_environments():
         np.testing.assert_array_equal(obs[i], o)
     rng = np.random.default_rng(0)
     for step in range(12):  # past the end (10 steps): next-step autoreset
-        a = rng.uniform(-0.2, 0.2, (3, singles[0].robot.n_joints)) + obs[:, :singles[0].robot.n_joints]
+        a = rng.uniform(-0.2, 0.2, (3, singles[0].robot.n_joints)) + obs[:, : singles[0].robot.n_joints]
         obs, rewards, terminated, truncated, _ = vec.step(a)
         for i, env in enumerate(singles):
             if step == 10:
@@ -177,21 +191,24 @@ def test_the_vector_environment_equals_single_environments():
     vec.close()
 
 
-@pytest.mark.parametrize("kwargs, message", [
-    ({"action": "velocity"}, "choose target"),
-    ({"reward": "fastest"}, "choose from locomotion, speed"),
-    ({"reward": {"speed": 1.0}}, "reward term 'speed'"),
-    ({"control_interval": 0.0003}, "whole number of simulation steps"),
-    ({"overrides": ["simulation.ground=false"]}, "needs the ground"),
-    ({"action": "torque", "overrides": ["control.knee.torque_limit=inf"]}, "finite torque limits"),
-    ({"render_mode": "human"}, "choose None or 'rgb_array'"),
-    ({"episode_time": 0.0}, r"episode_time \(0.0\) must be > 0"),
-    ({"action": "residual", "residual_range": 0.0}, "residual_range = 0.0: must be > 0"),
-    ({"overrides": ["ground.soil.normal_stiffness=1e9"]}, "normal_stiffness"),
-    ({"reward": {"forward_speed": float("nan")}}, "reward weight 'forward_speed' = nan: weights must be finite"),
-    ({"episode_time": float("nan")}, "episode_time = nan: must be a finite number"),
-    ({"control_interval": float("inf")}, "control_interval = inf: must be a finite number"),
-])
+@pytest.mark.parametrize(
+    "kwargs, message",
+    [
+        ({"action": "velocity"}, "choose target"),
+        ({"reward": "fastest"}, "choose from locomotion, speed"),
+        ({"reward": {"speed": 1.0}}, "reward term 'speed'"),
+        ({"control_interval": 0.0003}, "whole number of simulation steps"),
+        ({"overrides": ["simulation.ground=false"]}, "needs the ground"),
+        ({"action": "torque", "overrides": ["control.knee.torque_limit=inf"]}, "finite torque limits"),
+        ({"render_mode": "human"}, "choose None or 'rgb_array'"),
+        ({"episode_time": 0.0}, r"episode_time \(0.0\) must be > 0"),
+        ({"action": "residual", "residual_range": 0.0}, "residual_range = 0.0: must be > 0"),
+        ({"overrides": ["ground.soil.normal_stiffness=1e9"]}, "normal_stiffness"),
+        ({"reward": {"forward_speed": float("nan")}}, "reward weight 'forward_speed' = nan: weights must be finite"),
+        ({"episode_time": float("nan")}, "episode_time = nan: must be a finite number"),
+        ({"control_interval": float("inf")}, "control_interval = inf: must be a finite number"),
+    ],
+)
 def test_bad_environment_arguments_are_config_errors(kwargs, message):
     with pytest.raises(legsim.ConfigError, match=message):
         QuadrupedEnv(**kwargs, normalize_actions=False)
@@ -202,7 +219,9 @@ def test_residual_actions_of_zero_are_the_configured_gait_bit_for_bit(control):
     """CPG + RL: a zero offset on the CPG trot steps the robot exactly as legsim.simulate does (the same
     run core, stateful controllers included)."""
     overrides = ["gait.type=cpg", "simulation.duration=1.0", "simulation.progress=false", *control]
-    env = QuadrupedEnv(normalize_actions=False, overrides=overrides, action="residual", reset_noise=0.0, episode_time=1.0)
+    env = QuadrupedEnv(
+        normalize_actions=False, overrides=overrides, action="residual", reset_noise=0.0, episode_time=1.0
+    )
     obs, _ = env.reset(seed=0)
     J = env.robot.n_joints
     assert env.observation_space.shape == (2 * J + 11 + 4 * env.robot.n_legs + J,)
@@ -210,7 +229,7 @@ def test_residual_actions_of_zero_are_the_configured_gait_bit_for_bit(control):
         obs, reward, terminated, truncated, info = env.step(np.zeros(J))
     assert truncated and info["status"] == "ok"
     r = legsim.simulate(legsim.load_config(None, overrides))
-    np.testing.assert_array_equal(env.data.qpos, r.state[-1][1:1 + env.model.nq])
+    np.testing.assert_array_equal(env.data.qpos, r.state[-1][1 : 1 + env.model.nq])
     assert reward > 0.05  # the trot moves forward
     # the observation's last J entries are the gait's references at the next step
     np.testing.assert_array_equal(obs[-J:], env.sim.gait.reference(np.array([1.0]))[0][0])
@@ -229,7 +248,11 @@ def test_rgb_array_rendering_shows_the_robot():
 
 
 def test_a_diverging_episode_terminates_and_says_so():
-    env = QuadrupedEnv(normalize_actions=False, action="torque", overrides=["control.hip.torque_limit=1e7", "control.knee.torque_limit=1e7"])
+    env = QuadrupedEnv(
+        normalize_actions=False,
+        action="torque",
+        overrides=["control.hip.torque_limit=1e7", "control.knee.torque_limit=1e7"],
+    )
     env.reset(seed=0)
     obs, reward, terminated, truncated, info = env.step(env.action_space.high)  # 1e7 N m at every joint
     assert terminated and not truncated and reward == 0.0
@@ -242,8 +265,13 @@ def test_a_contact_that_misses_the_law_ends_the_episode_unresolved(monkeypatch):
     import legsim.physics.contact
 
     monkeypatch.setattr(legsim.physics.contact, "MAX_COUPLED_SOLVES", 0)
-    env = QuadrupedEnv(normalize_actions=False, overrides=["gait.type=trot", "ground.soil.tangential_limit=[-100, 100]"], action="residual",
-                       reset_noise=0.0, episode_time=3.0)
+    env = QuadrupedEnv(
+        normalize_actions=False,
+        overrides=["gait.type=trot", "ground.soil.tangential_limit=[-100, 100]"],
+        action="residual",
+        reset_noise=0.0,
+        episode_time=3.0,
+    )
     env.reset(seed=0)
     while True:
         obs, reward, terminated, truncated, info = env.step(np.zeros(env.robot.n_joints))
@@ -261,7 +289,7 @@ def test_posture_feedback_refuses_torque_actions_and_offsets_targets():
     env = QuadrupedEnv(None, posture, reset_noise=0.0, normalize_actions=False)
     obs, _ = env.reset(seed=0)
     for _ in range(5):
-        obs, reward, terminated, truncated, info = env.step(obs[:env.robot.n_joints].copy())
+        obs, reward, terminated, truncated, info = env.step(obs[: env.robot.n_joints].copy())
     assert info["status"] == "ok" and not terminated
 
 

@@ -82,67 +82,127 @@ def test_the_soil_acts_at_the_mapped_foot_point():
 
 
 def test_file_servo_gains_are_read_and_other_actuators_refused(tmp_path):
-    f = variant(tmp_path, "kp.xml", ('<position name="fl_knee_servo" joint="fl_knee" kp="600" kv="15"',
-                                     '<position name="fl_knee_servo" joint="fl_knee" kp="450" kv="9"'))
+    f = variant(
+        tmp_path,
+        "kp.xml",
+        (
+            '<position name="fl_knee_servo" joint="fl_knee" kp="600" kv="15"',
+            '<position name="fl_knee_servo" joint="fl_knee" kp="450" kv="9"',
+        ),
+    )
     robot = legsim.build_model(load(MJCF, f'robot.file="{f}"'))
     k = robot.joint_names.index("knee_1")
     assert robot.gains.kp[k] == 450.0 and robot.gains.kd[k] == 9.0
     assert robot.gains.kp[k + 3] == 600.0
-    motor = variant(tmp_path, "motor.xml", ('<position name="fl_knee_servo" joint="fl_knee" kp="600" kv="15" '
-                                            'forcerange="-100 100"/>', '<motor name="fl_knee_motor" joint="fl_knee"/>'))
+    motor = variant(
+        tmp_path,
+        "motor.xml",
+        (
+            '<position name="fl_knee_servo" joint="fl_knee" kp="600" kv="15" forcerange="-100 100"/>',
+            '<motor name="fl_knee_motor" joint="fl_knee"/>',
+        ),
+    )
     with pytest.raises(legsim.ModelError, match="fl_knee_motor.*not a position servo"):
         legsim.build_model(load(MJCF, f'robot.file="{motor}"'))
     # with legsim's actuators the file's are ignored and control.* gives the gains
-    robot = legsim.build_model(load(MJCF, f'robot.file="{motor}"', 'robot.mapping.actuators="legsim"',
-                                    "control.knee.kp=321"))
+    robot = legsim.build_model(
+        load(MJCF, f'robot.file="{motor}"', 'robot.mapping.actuators="legsim"', "control.knee.kp=321")
+    )
     assert robot.gains.kp[k] == 321.0
 
 
 def test_sensors_on_renamed_joints_and_clashing_names_compile(tmp_path):
-    f = variant(tmp_path, "sensor.xml",
-                ("  <actuator>", '  <sensor><jointpos name="knee_sensor" joint="fl_knee"/></sensor>\n  <actuator>'),
-                ('<joint name="rr_knee"', '<joint name="hip_1"'), ('joint="rr_knee"', 'joint="hip_1"'))
-    legs = ("[{joints = ['fl_abduction', 'fl_hip_flexion', 'fl_knee'], foot = 'fl_foot'},"
-            "{joints = ['fr_abduction', 'fr_hip_flexion', 'fr_knee'], foot = 'fr_foot'},"
-            "{joints = ['rl_abduction', 'rl_hip_flexion', 'rl_knee'], foot = 'rl_foot'},"
-            "{joints = ['rr_abduction', 'rr_hip_flexion', 'hip_1'], foot = 'rr_foot'}]")
-    robot = legsim.build_model(load(MJCF, f'robot.file="{f}"', f"robot.mapping.legs={legs}",
-                                    'robot.mapping.actuators="legsim"'))
+    f = variant(
+        tmp_path,
+        "sensor.xml",
+        ("  <actuator>", '  <sensor><jointpos name="knee_sensor" joint="fl_knee"/></sensor>\n  <actuator>'),
+        ('<joint name="rr_knee"', '<joint name="hip_1"'),
+        ('joint="rr_knee"', 'joint="hip_1"'),
+    )
+    legs = (
+        "[{joints = ['fl_abduction', 'fl_hip_flexion', 'fl_knee'], foot = 'fl_foot'},"
+        "{joints = ['fr_abduction', 'fr_hip_flexion', 'fr_knee'], foot = 'fr_foot'},"
+        "{joints = ['rl_abduction', 'rl_hip_flexion', 'rl_knee'], foot = 'rl_foot'},"
+        "{joints = ['rr_abduction', 'rr_hip_flexion', 'hip_1'], foot = 'rr_foot'}]"
+    )
+    robot = legsim.build_model(
+        load(MJCF, f'robot.file="{f}"', f"robot.mapping.legs={legs}", 'robot.mapping.actuators="legsim"')
+    )
     m = robot.model
     assert robot.joint_map["knee_4"] == "hip_1" and robot.joint_map["hip_1"] == "fl_hip_flexion"
     assert m.sensor_objid[0] == m.joint("knee_1").id
 
 
-@pytest.mark.parametrize("xml_change, toml_change, message", [
-    (None, ('foot = "fl_foot"', 'foot = "fl_toe"'), "no site, body or geom 'fl_toe'.*sites are: fl_foot"),
-    (None, ('"fr_hip_flexion"', '"fr_hip"'), "no joint 'fr_hip' in the file"),
-    (None, ('["fl_abduction", "fl_hip_flexion", "fl_knee"]', '["fl_knee", "fl_hip_flexion", "fl_abduction"]'),
-     "not below 'fl_knee'"),
-    (None, ('foot = "fl_foot"', 'foot = "fr_foot"'), "'fr_foot' is not below the leg's last joint"),
-    (('<freejoint name="root"/>', ''), None, "no free joint"),
-    (None, ('base = "trunk"', 'base = "fl_hip"'), "robot.mapping.base = 'fl_hip', but its free joint is not in"),
-    (("  </worldbody>", '    <body name="box" pos="2 0 0.1"><freejoint/><geom size="0.1"/></body>\n  </worldbody>'),
-     ('base = "trunk"', 'base = "box"'), "joint 'fl_abduction' is not on the trunk 'box''s tree"),
-    (("  </worldbody>", '    <body name="box" pos="2 0 0.1"><freejoint/><geom size="0.1"/></body>\n  </worldbody>'),
-     ('base = "trunk"', '# (no base)'), "2 free bodies \\('trunk', 'box'\\); name the robot's trunk with "
-                                          "robot.mapping.base"),
-    (('<freejoint name="root"/>', ''), ('base = "trunk"', 'base = "fl_hip"'),
-     "no free joint, so it could not walk: set robot.mapping.floating_base = true"),
-    (('<freejoint name="root"/>', ''), ('base = "trunk"', 'base = "fl_hip"\nfloating_base = true'),
-     "the trunk 'fl_hip' is not a child of the world body"),
-    (('<joint name="fl_knee" axis="0 -1 0"', '<joint name="fl_knee" type="slide" axis="0 0 1"'), None,
-     "joint 'fl_knee' is not a hinge"),
-    (("  </worldbody>", '    <body name="door" pos="3 0 0.5"><joint name="door_hinge"/><geom size="0.05"/></body>\n'
-                        "  </worldbody>"),
-     ('"fl_abduction", "fl_hip_flexion", "fl_knee"', '"door_hinge", "fl_hip_flexion", "fl_knee"'),
-     "joint 'door_hinge' is not on the trunk 'trunk'"),
-    (("<worldbody>", "<worldbody><body><body></worldbody>"), None, "MuJoCo could not read"),
-    (('    <body name="trunk" pos="0 0 0.5">', '    <body name="door" pos="3 0 0.5"><joint name="door_hinge"/>'
-                                             '<geom size="0.05"/></body>\n    <body name="trunk" pos="0 0 0.5">'),
-     None, "the trunk 'trunk' must be the first body with joints"),
-    (('<position name="fl_knee_servo" joint="fl_knee" kp="600" kv="15" forcerange="-100 100"/>', ""), None,
-     "joint 'fl_knee' has 0 actuators in the file"),
-])
+@pytest.mark.parametrize(
+    "xml_change, toml_change, message",
+    [
+        (None, ('foot = "fl_foot"', 'foot = "fl_toe"'), "no site, body or geom 'fl_toe'.*sites are: fl_foot"),
+        (None, ('"fr_hip_flexion"', '"fr_hip"'), "no joint 'fr_hip' in the file"),
+        (
+            None,
+            ('["fl_abduction", "fl_hip_flexion", "fl_knee"]', '["fl_knee", "fl_hip_flexion", "fl_abduction"]'),
+            "not below 'fl_knee'",
+        ),
+        (None, ('foot = "fl_foot"', 'foot = "fr_foot"'), "'fr_foot' is not below the leg's last joint"),
+        (('<freejoint name="root"/>', ""), None, "no free joint"),
+        (None, ('base = "trunk"', 'base = "fl_hip"'), "robot.mapping.base = 'fl_hip', but its free joint is not in"),
+        (
+            (
+                "  </worldbody>",
+                '    <body name="box" pos="2 0 0.1"><freejoint/><geom size="0.1"/></body>\n  </worldbody>',
+            ),
+            ('base = "trunk"', 'base = "box"'),
+            "joint 'fl_abduction' is not on the trunk 'box''s tree",
+        ),
+        (
+            (
+                "  </worldbody>",
+                '    <body name="box" pos="2 0 0.1"><freejoint/><geom size="0.1"/></body>\n  </worldbody>',
+            ),
+            ('base = "trunk"', "# (no base)"),
+            "2 free bodies \\('trunk', 'box'\\); name the robot's trunk with robot.mapping.base",
+        ),
+        (
+            ('<freejoint name="root"/>', ""),
+            ('base = "trunk"', 'base = "fl_hip"'),
+            "no free joint, so it could not walk: set robot.mapping.floating_base = true",
+        ),
+        (
+            ('<freejoint name="root"/>', ""),
+            ('base = "trunk"', 'base = "fl_hip"\nfloating_base = true'),
+            "the trunk 'fl_hip' is not a child of the world body",
+        ),
+        (
+            ('<joint name="fl_knee" axis="0 -1 0"', '<joint name="fl_knee" type="slide" axis="0 0 1"'),
+            None,
+            "joint 'fl_knee' is not a hinge",
+        ),
+        (
+            (
+                "  </worldbody>",
+                '    <body name="door" pos="3 0 0.5"><joint name="door_hinge"/><geom size="0.05"/></body>\n'
+                "  </worldbody>",
+            ),
+            ('"fl_abduction", "fl_hip_flexion", "fl_knee"', '"door_hinge", "fl_hip_flexion", "fl_knee"'),
+            "joint 'door_hinge' is not on the trunk 'trunk'",
+        ),
+        (("<worldbody>", "<worldbody><body><body></worldbody>"), None, "MuJoCo could not read"),
+        (
+            (
+                '    <body name="trunk" pos="0 0 0.5">',
+                '    <body name="door" pos="3 0 0.5"><joint name="door_hinge"/>'
+                '<geom size="0.05"/></body>\n    <body name="trunk" pos="0 0 0.5">',
+            ),
+            None,
+            "the trunk 'trunk' must be the first body with joints",
+        ),
+        (
+            ('<position name="fl_knee_servo" joint="fl_knee" kp="600" kv="15" forcerange="-100 100"/>', ""),
+            None,
+            "joint 'fl_knee' has 0 actuators in the file",
+        ),
+    ],
+)
 def test_bad_robot_files_and_mappings_name_what_is_wrong(tmp_path, xml_change, toml_change, message):
     f = variant(tmp_path, "bad.xml", *([xml_change] if xml_change else []))
     text = MJCF.read_text().replace('file = "robots/quadruped3.xml"', f'file = "{f}"')
@@ -158,17 +218,30 @@ def test_bad_robot_files_and_mappings_name_what_is_wrong(tmp_path, xml_change, t
     assert "error" in r.output and not (tmp_path / "out" / "summary.json").exists()
 
 
-@pytest.mark.parametrize("overrides, message", [
-    (['robot.file="missing.xml"'], "missing.xml does not exist"),
-    (['robot.source="urdf"'], "not a URDF file"),
-    (["robot.mapping.legs=[]"], "legs mapped in left/right pairs"),
-    (["robot.file=''"], 'robot.source = "mjcf" needs robot.file'),
-    (['robot.mapping.legs=[{joints = ["fl_abduction", "fl_hip_flexion", "fl_knee"], foot = "fl_foot"}, '
-      '{joints = ["fr_hip_flexion", "fr_knee"], foot = "fr_foot"}]'], "the same number of joints, got \\[3, 2\\]"),
-    (['robot.mapping.legs=[{joints = ["fl_hip_flexion", "fl_knee"], foot = "fl_foot"}, '
-      '{joints = ["fl_hip_flexion", "fr_knee"], foot = "fr_foot"}]'], "'fl_hip_flexion' is mapped to more than one"),
-    (["control.joints.knee_1.kp=5"], 'actuators = "file" takes every gain from the file; remove control.joints'),
-])
+@pytest.mark.parametrize(
+    "overrides, message",
+    [
+        (['robot.file="missing.xml"'], "missing.xml does not exist"),
+        (['robot.source="urdf"'], "not a URDF file"),
+        (["robot.mapping.legs=[]"], "legs mapped in left/right pairs"),
+        (["robot.file=''"], 'robot.source = "mjcf" needs robot.file'),
+        (
+            [
+                'robot.mapping.legs=[{joints = ["fl_abduction", "fl_hip_flexion", "fl_knee"], foot = "fl_foot"}, '
+                '{joints = ["fr_hip_flexion", "fr_knee"], foot = "fr_foot"}]'
+            ],
+            "the same number of joints, got \\[3, 2\\]",
+        ),
+        (
+            [
+                'robot.mapping.legs=[{joints = ["fl_hip_flexion", "fl_knee"], foot = "fl_foot"}, '
+                '{joints = ["fl_hip_flexion", "fr_knee"], foot = "fr_foot"}]'
+            ],
+            "'fl_hip_flexion' is mapped to more than one",
+        ),
+        (["control.joints.knee_1.kp=5"], 'actuators = "file" takes every gain from the file; remove control.joints'),
+    ],
+)
 def test_bad_robot_configs_are_config_or_model_errors(overrides, message):
     with pytest.raises((legsim.ConfigError, legsim.ModelError), match=message):
         legsim.build_model(load(MJCF, *overrides))
@@ -205,8 +278,7 @@ def test_a_leg_of_another_form_walks_on_numeric_inverse_kinematics(tmp_path):
     for n, s in (("fl", 1), ("fr", -1), ("rl", 1), ("rr", -1)):
         reps.append((f'<body name="{n}_thigh">', f'<body name="{n}_thigh" pos="0 {0.05 * s} 0">'))
     f = variant(tmp_path, "offset.xml", *reps)
-    cfg = load(MJCF, f'robot.file="{f}"', "gait.posture.hip=-0.5", "gait.posture.knee=1.0",
-               "simulation.duration=3")
+    cfg = load(MJCF, f'robot.file="{f}"', "gait.posture.hip=-0.5", "gait.posture.knee=1.0", "simulation.duration=3")
     robot = legsim.build_model(cfg)
     assert robot.geometry is None
     r = legsim.simulate(cfg, robot)
@@ -216,9 +288,9 @@ def test_a_leg_of_another_form_walks_on_numeric_inverse_kinematics(tmp_path):
     t = r.signals["time"]
     k = np.searchsorted(t, 2.0)
     gait = legsim.make_gait(cfg, robot)
-    q, _ = gait.reference(t[k:k + 1])
+    q, _ = gait.reference(t[k : k + 1])
     for leg in range(4):
-        p, _ = legs.forward(leg, q[0, 3 * leg:3 * leg + 3])
+        p, _ = legs.forward(leg, q[0, 3 * leg : 3 * leg + 3])
         assert abs(p[1] - cfg.gait.cpg.stance_width) < 1e-8  # the lateral target, outward
         assert -0.40 < p[2] < -0.2
     with pytest.raises(legsim.ConfigError, match="give gait.posture.knee"):
@@ -229,8 +301,10 @@ def test_downstream_tools_work_on_an_imported_robot(tmp_path):
     """run, plot, tune, inverse and a sweep over mapped parameters, from the CLI."""
     out = tmp_path / "run"
     runner = CliRunner()
-    r = runner.invoke(app, ["run", str(URDF), "--out", str(out), "--set", "simulation.duration=1",
-                            "--set", "simulation.progress=false"])
+    r = runner.invoke(
+        app,
+        ["run", str(URDF), "--out", str(out), "--set", "simulation.duration=1", "--set", "simulation.progress=false"],
+    )
     assert r.exit_code == 0, r.output
     assert runner.invoke(app, ["plot", str(out)]).exit_code == 0
     assert (out / "plots" / "tracking.png").exists()
@@ -240,9 +314,23 @@ def test_downstream_tools_work_on_an_imported_robot(tmp_path):
     inv = legsim.inverse_dynamics(load(URDF, "simulation.duration=1"))
     assert np.abs(inv.torque - inv.applied).max() < 1e-6 * np.abs(inv.applied).max()
     sweep = tmp_path / "sweep"
-    r = runner.invoke(app, ["sweep", str(URDF), "--param", "control.knee.kp=400,700", "--param",
-                            "ground.soil.normal_stiffness=1e6", "--out", str(sweep), "--workers", "1",
-                            "--set", "simulation.duration=0.5"])
+    r = runner.invoke(
+        app,
+        [
+            "sweep",
+            str(URDF),
+            "--param",
+            "control.knee.kp=400,700",
+            "--param",
+            "ground.soil.normal_stiffness=1e6",
+            "--out",
+            str(sweep),
+            "--workers",
+            "1",
+            "--set",
+            "simulation.duration=0.5",
+        ],
+    )
     assert r.exit_code == 0, r.output
     import pandas as pd
 
@@ -262,8 +350,10 @@ def test_masses_of_a_file_can_be_set_and_swept():
     with pytest.raises(legsim.ModelError, match="no body 'torso'.*trunk"):
         legsim.build_model(load(URDF, "robot.mapping.masses.torso=3"))
     # a heavier trunk sinks the standing robot deeper into the paper's soil
-    stand = [legsim.simulate(load(URDF, *o, "gait.type=stand", "gait.posture.knee=-1.0", "simulation.duration=1"))
-             for o in ([], ["robot.mapping.masses.trunk=45"])]
+    stand = [
+        legsim.simulate(load(URDF, *o, "gait.type=stand", "gait.posture.knee=-1.0", "simulation.duration=1"))
+        for o in ([], ["robot.mapping.masses.trunk=45"])
+    ]
     assert stand[1].summary["max_penetration_m"] > stand[0].summary["max_penetration_m"] * 1.2
 
 
@@ -321,8 +411,19 @@ def test_on_an_imported_robot_the_files_show_the_law_and_the_momentum_balance(tm
     from test_contact import assert_the_files_show_the_law, momentum_residual
 
     out = tmp_path / "run"
-    r = CliRunner().invoke(app, ["run", str(URDF), "--out", str(out), "--set", "simulation.duration=1.5",
-                                 "--set", "simulation.record_interval=0.0005"])
+    r = CliRunner().invoke(
+        app,
+        [
+            "run",
+            str(URDF),
+            "--out",
+            str(out),
+            "--set",
+            "simulation.duration=1.5",
+            "--set",
+            "simulation.record_interval=0.0005",
+        ],
+    )
     assert r.exit_code == 0, r.output
     res, cfg, obeys = assert_the_files_show_the_law(out)
     assert obeys.sum() > 1000
@@ -332,10 +433,29 @@ def test_on_an_imported_robot_the_files_show_the_law_and_the_momentum_balance(tm
 
 def test_optimize_over_the_mass_and_gains_of_an_imported_robot(tmp_path):
     out = tmp_path / "opt"
-    r = CliRunner().invoke(app, ["optimize", str(URDF), "--param", "robot.mapping.masses.trunk=20:40", "--param",
-                                 "control.knee.kp=400:800", "--objective", "maximize distance_m", "--trials", "3",
-                                 "--workers", "1", "--out", str(out), "--set", "simulation.duration=0.5",
-                                 "--set", "simulation.progress=false"])
+    r = CliRunner().invoke(
+        app,
+        [
+            "optimize",
+            str(URDF),
+            "--param",
+            "robot.mapping.masses.trunk=20:40",
+            "--param",
+            "control.knee.kp=400:800",
+            "--objective",
+            "maximize distance_m",
+            "--trials",
+            "3",
+            "--workers",
+            "1",
+            "--out",
+            str(out),
+            "--set",
+            "simulation.duration=0.5",
+            "--set",
+            "simulation.progress=false",
+        ],
+    )
     assert r.exit_code == 0, r.output
     import pandas as pd
 
@@ -378,8 +498,11 @@ def test_foot_output_without_kinematics_or_a_solver_is_refused():
 def test_a_flat_trot_stance_is_refused_for_legs_without_a_closed_form():
     """gait.trot.stance = "flat" solves the knee in closed form: the Go1 stand-in's legs have none."""
     cfg = load(GO1, "gait.type='trot'", "gait.trot.stance='flat'", "simulation.duration=0.1")
-    with pytest.raises(legsim.ConfigError, match=r'gait.trot.stance = "flat" needs legs with a closed-form '
-                                                  r'kinematics .*use stance = "arc" or a CPG gait'):
+    with pytest.raises(
+        legsim.ConfigError,
+        match=r'gait.trot.stance = "flat" needs legs with a closed-form '
+        r'kinematics .*use stance = "arc" or a CPG gait',
+    ):
         legsim.simulate(cfg)
 
 
@@ -400,7 +523,7 @@ def mapped(tmp_path, xml, *toml_changes):
 def test_a_file_without_a_floating_base_gets_one(tmp_path):
     """Most URDFs (and many MJCF files) fix their base: floating_base = true adds the free joint, and the
     robot is the shipped one (the same trot)."""
-    f = variant(tmp_path, "fixed.xml", ('<freejoint name="root"/>', ''))
+    f = variant(tmp_path, "fixed.xml", ('<freejoint name="root"/>', ""))
     with pytest.raises(legsim.ModelError, match="set robot.mapping.floating_base = true"):
         legsim.build_model(load(mapped(tmp_path, f)))
     cfg = load(mapped(tmp_path, f, ('base = "trunk"', 'base = "trunk"\nfloating_base = true')), "simulation.duration=1")
@@ -419,13 +542,19 @@ def test_legsims_additions_take_none_of_the_files_defaults(tmp_path):
     """A default class that sets fromto on the legs' geoms (dm_control's knee class) and a main default
     that gives every actuator a filter (dm_control's <general dyntype="filter">): legsim's knee spheres,
     feet, ground and actuators are its own, and the run is the shipped robot's."""
-    f = variant(tmp_path, "defaults.xml",
-                ("<worldbody>", '<default><general dyntype="filter" dynprm="0.1"/><site size="0.07" group="4"/>'
-                                '<default class="shin"><geom type="cylinder" fromto="0 0 0 0 0 -0.2" size="0.02"/>'
-                                '<site size="0.09"/></default></default>\n  <worldbody>'),
-                ('<body name="fl_shank" pos="0 0 -0.2">', '<body name="fl_shank" pos="0 0 -0.2" childclass="shin">'),
-                ('<geom name="fl_foot_geom"', '<geom class="main" name="fl_foot_geom"'),
-                ('<site name="fl_foot"', '<site class="main" name="fl_foot"'))
+    f = variant(
+        tmp_path,
+        "defaults.xml",
+        (
+            "<worldbody>",
+            '<default><general dyntype="filter" dynprm="0.1"/><site size="0.07" group="4"/>'
+            '<default class="shin"><geom type="cylinder" fromto="0 0 0 0 0 -0.2" size="0.02"/>'
+            '<site size="0.09"/></default></default>\n  <worldbody>',
+        ),
+        ('<body name="fl_shank" pos="0 0 -0.2">', '<body name="fl_shank" pos="0 0 -0.2" childclass="shin">'),
+        ('<geom name="fl_foot_geom"', '<geom class="main" name="fl_foot_geom"'),
+        ('<site name="fl_foot"', '<site class="main" name="fl_foot"'),
+    )
     robot = legsim.build_model(load(mapped(tmp_path, f)))
     m = robot.model
     assert (m.actuator_dyntype == mujoco.mjtDyn.mjDYN_NONE).all()
@@ -440,9 +569,17 @@ def test_legsims_additions_take_none_of_the_files_defaults(tmp_path):
 def test_compiler_options_pass_through_for_bad_inertias(tmp_path):
     """An inertia that breaks the triangle inequality (a Mini Cheetah's): MuJoCo refuses it, naming the
     body; [robot.compiler] balanceinertia = true lets MuJoCo fix it."""
-    f = variant(tmp_path, "inertia.xml", ('<inertial pos="0 0 0" mass="0.3" fullinertia="0.000108 0.000108 0.000108 0 0 0"/>',
-                                           '<inertial pos="0 0 0" mass="0.3" diaginertia="0.0001 0.0001 0.0005"/>'))
-    with pytest.raises(legsim.ModelError, match="(?s)balanceinertia.*in legsim: set robot.compiler.balanceinertia = true"):
+    f = variant(
+        tmp_path,
+        "inertia.xml",
+        (
+            '<inertial pos="0 0 0" mass="0.3" fullinertia="0.000108 0.000108 0.000108 0 0 0"/>',
+            '<inertial pos="0 0 0" mass="0.3" diaginertia="0.0001 0.0001 0.0005"/>',
+        ),
+    )
+    with pytest.raises(
+        legsim.ModelError, match="(?s)balanceinertia.*in legsim: set robot.compiler.balanceinertia = true"
+    ):
         legsim.build_model(load(mapped(tmp_path, f)))
     toml = mapped(tmp_path, f, ("[robot.mapping]", "[robot.compiler]\nbalanceinertia = true\n\n[robot.mapping]"))
     robot = legsim.build_model(load(toml))
@@ -455,8 +592,15 @@ def test_compiler_options_pass_through_for_bad_inertias(tmp_path):
 def test_other_free_bodies_stay_in_the_world(tmp_path):
     """dm_control's quadruped carries a ball with its own free joint: with robot.mapping.base naming the
     trunk, the ball stays a free object; the robot's mass and centre of mass are the trunk's subtree."""
-    f = variant(tmp_path, "ball.xml", ("  </worldbody>", '    <body name="ball" pos="3 0 0.2"><freejoint name="ball_root"/>'
-                                                         '<geom name="ball" size="0.1" mass="2"/></body>\n  </worldbody>'))
+    f = variant(
+        tmp_path,
+        "ball.xml",
+        (
+            "  </worldbody>",
+            '    <body name="ball" pos="3 0 0.2"><freejoint name="ball_root"/>'
+            '<geom name="ball" size="0.1" mass="2"/></body>\n  </worldbody>',
+        ),
+    )
     cfg = load(mapped(tmp_path, f), "simulation.duration=1")
     robot = legsim.build_model(cfg)
     ref_robot = legsim.build_model(load(MJCF))
@@ -472,8 +616,9 @@ def test_an_error_about_what_legsim_added_says_so():
     from legsim.robots.model import added_note
 
     assert "one legsim adds to the robot" in added_note("Error: size 0 ... Element name 'knee_3_contact', id 9")
-    assert "robot.compiler.boundmass" in added_note("Error: mass and inertia of moving bodies must be larger than "
-                                                    "mjMINVAL\nElement name 'fl_hip', id 3")
+    assert "robot.compiler.boundmass" in added_note(
+        "Error: mass and inertia of moving bodies must be larger than mjMINVAL\nElement name 'fl_hip', id 3"
+    )
     assert added_note("Error: something else\nElement name 'fl_hip', id 3") == ""
 
 
@@ -481,18 +626,31 @@ def test_mirrored_legs_signs_offsets_and_the_files_posture(tmp_path):
     """A leg whose knee range is mirrored (gymnasium's ant): one posture for all legs is outside it, and the
     run says so before it starts (exit 2); signs = -1 on that leg's knee makes it turn legsim's way; with
     posture = "file" legsim's 0 is the file's keyframe."""
-    f = variant(tmp_path, "mirror.xml", ('<joint name="fl_knee" axis="0 -1 0" range="-2.6 0.4"',
-                                         '<joint name="fl_knee" axis="0 1 0" range="-0.4 2.6"'))
+    f = variant(
+        tmp_path,
+        "mirror.xml",
+        ('<joint name="fl_knee" axis="0 -1 0" range="-2.6 0.4"', '<joint name="fl_knee" axis="0 1 0" range="-0.4 2.6"'),
+    )
     toml = mapped(tmp_path, f)
     stand = ["gait.type=stand", "gait.posture.hip=0.2", "gait.posture.knee=-0.8", "simulation.duration=0.5"]
-    with pytest.raises(legsim.ConfigError, match=r"joint knee_1 \(the file's 'fl_knee'\) at -0.8000 rad, outside its "
-                                                 r"range \[-0.4000, 2.6000\]"):
+    with pytest.raises(
+        legsim.ConfigError,
+        match=r"joint knee_1 \(the file's 'fl_knee'\) at -0.8000 rad, outside its "
+        r"range \[-0.4000, 2.6000\]",
+    ):
         legsim.simulate(load(toml, *stand))
-    r = CliRunner().invoke(app, ["run", str(toml), *[a for x in stand for a in ("--set", x)], "--out",
-                                 str(tmp_path / "out")])
+    r = CliRunner().invoke(
+        app, ["run", str(toml), *[a for x in stand for a in ("--set", x)], "--out", str(tmp_path / "out")]
+    )
     assert r.exit_code == 2 and "robot.mapping.legs[0].signs" in r.output and "Traceback" not in r.output
-    signed = mapped(tmp_path, f, ('joints = ["fl_abduction", "fl_hip_flexion", "fl_knee"]',
-                                  'joints = ["fl_abduction", "fl_hip_flexion", "fl_knee"], signs = [1, 1, -1]'))
+    signed = mapped(
+        tmp_path,
+        f,
+        (
+            'joints = ["fl_abduction", "fl_hip_flexion", "fl_knee"]',
+            'joints = ["fl_abduction", "fl_hip_flexion", "fl_knee"], signs = [1, 1, -1]',
+        ),
+    )
     ref = legsim.simulate(load(MJCF, *stand))
     r = legsim.simulate(load(signed, *stand))
     assert r.status == ref.status == "ok"
@@ -500,8 +658,16 @@ def test_mirrored_legs_signs_offsets_and_the_files_posture(tmp_path):
     m = legsim.build_model(load(signed)).model
     np.testing.assert_allclose(m.jnt_range[m.joint("knee_1").id], [-2.6, 0.4])
     # the file's posture: a keyframe that bends every knee by -0.8
-    keyed = variant(tmp_path, "keyed.xml", ("</mujoco>", '  <keyframe><key name="stand" qpos="0 0 0.5 1 0 0 0 '
-                                                         + " ".join(["0 0 -0.8"] * 4) + '"/></keyframe>\n</mujoco>'))
+    keyed = variant(
+        tmp_path,
+        "keyed.xml",
+        (
+            "</mujoco>",
+            '  <keyframe><key name="stand" qpos="0 0 0.5 1 0 0 0 '
+            + " ".join(["0 0 -0.8"] * 4)
+            + '"/></keyframe>\n</mujoco>',
+        ),
+    )
     robot = legsim.build_model(load(mapped(tmp_path, keyed, ('base = "trunk"', 'base = "trunk"\nposture = "file"'))))
     j = robot.model.joint("knee_2").id
     assert robot.model.jnt_range[j] == pytest.approx([-2.6 + 0.8, 0.4 + 0.8])  # 0 is the keyframe's -0.8
@@ -531,14 +697,25 @@ def test_the_video_draws_the_geom_groups_a_robot_uses(tmp_path):
 def test_a_legs_extra_joints_are_held_at_their_posture(tmp_path):
     """A leg with a joint more than legsim's form maps (a fourth joint, dm_control's ankle): `hold` keeps
     it at the posture with a spring; unheld it stays passive. Here the abduction of a two-joint mapping."""
-    two = ('joints = ["fl_abduction", "fl_hip_flexion", "fl_knee"]', 'joints = ["fl_hip_flexion", "fl_knee"], '
-           'hold = ["fl_abduction"]')
-    changes = [two] + [(f'joints = ["{leg}_abduction", "{leg}_hip_flexion", "{leg}_knee"]',
-                        f'joints = ["{leg}_hip_flexion", "{leg}_knee"], hold = ["{leg}_abduction"]')
-                       for leg in ("fr", "rl", "rr")]
+    two = (
+        'joints = ["fl_abduction", "fl_hip_flexion", "fl_knee"]',
+        'joints = ["fl_hip_flexion", "fl_knee"], hold = ["fl_abduction"]',
+    )
+    changes = [two] + [
+        (
+            f'joints = ["{leg}_abduction", "{leg}_hip_flexion", "{leg}_knee"]',
+            f'joints = ["{leg}_hip_flexion", "{leg}_knee"], hold = ["{leg}_abduction"]',
+        )
+        for leg in ("fr", "rl", "rr")
+    ]
     toml = mapped(tmp_path, XML, *changes, ('actuators = "file"', 'actuators = "legsim"'))
-    stand = ["gait.type=stand", "gait.posture.hip=0.3", "gait.posture.knee=-0.6", "simulation.duration=1.0",
-             "simulation.timestep=0.0004"]
+    stand = [
+        "gait.type=stand",
+        "gait.posture.hip=0.3",
+        "gait.posture.knee=-0.6",
+        "simulation.duration=1.0",
+        "simulation.timestep=0.0004",
+    ]
     robot = legsim.build_model(load(toml, *stand))
     m = robot.model
     j = m.joint("fl_abduction").id
@@ -548,33 +725,58 @@ def test_a_legs_extra_joints_are_held_at_their_posture(tmp_path):
     k = r.spine_names.index("fl_abduction")
     assert np.abs(r.spine_angle[:, k]).max() < 0.02  # held at 0 under the robot's weight
     with pytest.raises(legsim.ModelError, match="hold: joint 'fl_knee' is also mapped"):
-        legsim.build_model(load(mapped(tmp_path, XML, ('joints = ["fl_abduction", "fl_hip_flexion", "fl_knee"]',
-                                                       'joints = ["fl_abduction", "fl_hip_flexion", "fl_knee"], '
-                                                       'hold = ["fl_knee"]'))))
+        legsim.build_model(
+            load(
+                mapped(
+                    tmp_path,
+                    XML,
+                    (
+                        'joints = ["fl_abduction", "fl_hip_flexion", "fl_knee"]',
+                        'joints = ["fl_abduction", "fl_hip_flexion", "fl_knee"], hold = ["fl_knee"]',
+                    ),
+                )
+            )
+        )
 
 
 def test_a_foot_may_be_a_geom_and_degrees_are_the_files_unit(tmp_path):
     """gymnasium's ant names its leg geoms, not their bodies: a foot may be a geom, its far end (fromto);
     the shank's geom ends where the shipped foot site is, so the run is the same. An MJCF in degrees
     (MuJoCo's default) has its ranges moved in degrees by posture = "file"."""
-    geom_feet = mapped(tmp_path, XML, *[(f'foot = "{leg}_foot"', f'foot = "{leg}_shank_geom"')
-                                        for leg in ("fl", "fr", "rl", "rr")])
+    geom_feet = mapped(
+        tmp_path, XML, *[(f'foot = "{leg}_foot"', f'foot = "{leg}_shank_geom"') for leg in ("fl", "fr", "rl", "rr")]
+    )
     ref = legsim.simulate(load(MJCF, "simulation.duration=0.5"))
     r = legsim.simulate(load(geom_feet, "simulation.duration=0.5"))
     np.testing.assert_allclose(r.com_pos, ref.com_pos, atol=1e-12)
     degrees = variant(tmp_path, "degrees.xml", ('<compiler angle="radian"', '<compiler angle="degree"'))
     robot = legsim.build_model(load(mapped(tmp_path, degrees, ('base = "trunk"', 'base = "trunk"\nposture = "file"'))))
     # the knee's range -2.6..0.4 deg, its middle -1.1 deg: legsim's 0 there, the range +-1.5 deg
-    np.testing.assert_allclose(robot.model.jnt_range[robot.model.joint("knee_1").id], np.radians([-1.5, 1.5]),
-                               atol=1e-12)
+    np.testing.assert_allclose(
+        robot.model.jnt_range[robot.model.joint("knee_1").id], np.radians([-1.5, 1.5]), atol=1e-12
+    )
 
 
-@pytest.mark.parametrize("hold, message", [("door_hinge", "joint 'door_hinge' is not on that leg"),
-                                           ("fl_foot", "no hinge joint 'fl_foot' in the file")])
+@pytest.mark.parametrize(
+    "hold, message",
+    [("door_hinge", "joint 'door_hinge' is not on that leg"), ("fl_foot", "no hinge joint 'fl_foot' in the file")],
+)
 def test_a_held_joint_must_be_a_hinge_of_its_leg(tmp_path, hold, message):
-    f = variant(tmp_path, "door.xml", ("  </worldbody>", '    <body name="door" pos="3 0 0.5"><joint name="door_hinge"/>'
-                                                         '<geom size="0.05"/></body>\n  </worldbody>'))
-    toml = mapped(tmp_path, f, ('joints = ["fl_abduction", "fl_hip_flexion", "fl_knee"]',
-                                f'joints = ["fl_abduction", "fl_hip_flexion", "fl_knee"], hold = ["{hold}"]'))
+    f = variant(
+        tmp_path,
+        "door.xml",
+        (
+            "  </worldbody>",
+            '    <body name="door" pos="3 0 0.5"><joint name="door_hinge"/><geom size="0.05"/></body>\n  </worldbody>',
+        ),
+    )
+    toml = mapped(
+        tmp_path,
+        f,
+        (
+            'joints = ["fl_abduction", "fl_hip_flexion", "fl_knee"]',
+            f'joints = ["fl_abduction", "fl_hip_flexion", "fl_knee"], hold = ["{hold}"]',
+        ),
+    )
     with pytest.raises(legsim.ModelError, match=message):
         legsim.build_model(load(toml))

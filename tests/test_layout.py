@@ -50,8 +50,15 @@ def test_no_import_cycles():
 #: the layers, lowest first: a module imports only from its own layer or below (studies and
 #: seeing use each other's functions at run time, the one exception); every module is in one
 LAYERS = [
-    ("legsim._version", "legsim.kernel_cache", "legsim.errors", "legsim.extras", "legsim.processes", "legsim.extensions",
-     "legsim.inputs"),
+    (
+        "legsim._version",
+        "legsim.kernel_cache",
+        "legsim.errors",
+        "legsim.extras",
+        "legsim.processes",
+        "legsim.extensions",
+        "legsim.inputs",
+    ),
     ("legsim.gait_presets", "legsim.soils"),
     ("legsim.config",),
     ("legsim.result", "legsim.rundir"),
@@ -138,8 +145,10 @@ def test_a_changed_kernel_module_invalidates_the_cached_kernels(tmp_path):
     for rel in KERNEL_MODULES:
         (tmp_path / rel).parent.mkdir(parents=True, exist_ok=True)
         (tmp_path / rel).write_text(f"# {rel}\n")
-    cached = [tmp_path / "physics" / "__pycache__" / "engine.loop-1.py311.nbi",
-              tmp_path / "robots" / "__pycache__" / "terrain.height-2.py311.nbc"]
+    cached = [
+        tmp_path / "physics" / "__pycache__" / "engine.loop-1.py311.nbi",
+        tmp_path / "robots" / "__pycache__" / "terrain.height-2.py311.nbc",
+    ]
 
     def cache():
         for c in cached:
@@ -163,8 +172,11 @@ def test_every_module_with_compiled_kernels_is_fingerprinted():
     cached kernels (legsim.kernel_cache.KERNEL_MODULES)."""
     from legsim.kernel_cache import KERNEL_MODULES
 
-    compiled = {str(p.relative_to(ROOT)) for p in ROOT.rglob("*.py")
-                if "@njit" in p.read_text() or "@intrinsic" in p.read_text()}
+    compiled = {
+        str(p.relative_to(ROOT))
+        for p in ROOT.rglob("*.py")
+        if "@njit" in p.read_text() or "@intrinsic" in p.read_text()
+    }
     assert compiled == set(KERNEL_MODULES)
 
 

@@ -85,8 +85,14 @@ def synthetic(n=2001, T=4.0):
     hip[:, :, 2] = 0.35 + 0.02 * np.sin(2 * np.pi * t)[:, None]
     hip[:, 0, 1] += 0.01 * np.cos(2 * np.pi * t)  # hip 1 sways sideways (orthogonal to a line)
     return {
-        "time": t, "com_pos": com, "joint_torque": tau, "joint_velocity": vel, "foot_pos": feet,
-        "hip_pos": hip, "contact": np.ones((n, L), bool), "trunk_height": com[:, 2],
+        "time": t,
+        "com_pos": com,
+        "joint_torque": tau,
+        "joint_velocity": vel,
+        "foot_pos": feet,
+        "hip_pos": hip,
+        "contact": np.ones((n, L), bool),
+        "trunk_height": com[:, 2],
         "base_quat": np.tile([1.0, 0, 0, 0], (n, 1)),
     }
 
@@ -167,9 +173,13 @@ def test_the_fall_time_is_the_interpolated_crossing_and_the_walk_stops_there():
     tilted = np.stack([np.cos(angle / 2), 0 * t, np.sin(angle / 2), 0 * t], axis=1)
     assert fall_time(t, np.full(t.size, 0.3), tilted, 0.12, 1.0) == pytest.approx(0.5, abs=1e-3)
     signals = {
-        "time": t, "trunk_height": height, "com_pos": np.stack([0.2 * t, 0 * t, height], axis=1),
-        "joint_power": np.ones((t.size, 2)), "joint_torque": np.zeros((t.size, 2)),
-        "joint_velocity": np.zeros((t.size, 2)), "joint_torque_peak": np.where(t[:, None] < 0.5, 3.0, 9.0) * np.ones(2),
+        "time": t,
+        "trunk_height": height,
+        "com_pos": np.stack([0.2 * t, 0 * t, height], axis=1),
+        "joint_power": np.ones((t.size, 2)),
+        "joint_torque": np.zeros((t.size, 2)),
+        "joint_velocity": np.zeros((t.size, 2)),
+        "joint_torque_peak": np.where(t[:, None] < 0.5, 3.0, 9.0) * np.ones(2),
     }
     f = figures_to_fall(signals, 0.36)
     assert f["distance_to_fall_m"] == pytest.approx(0.072)

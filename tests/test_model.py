@@ -45,7 +45,14 @@ def test_grid_topology_and_universal_joints(make_config):
     assert parent["block_2"] == "block_1" and parent["block_3"] == "block_1" and parent["block_4"] == "block_2"
     assert parent["upper_leg_4"] == "block_4"
     assert m.jnt_type[0] == mujoco.mjtJoint.mjJNT_FREE and m.body(m.jnt_bodyid[0]).name == "block_1"
-    assert robot.spine_names == ("spine_1_2_x", "spine_1_2_z", "spine_1_3_y", "spine_1_3_z", "spine_2_4_y", "spine_2_4_z")
+    assert robot.spine_names == (
+        "spine_1_2_x",
+        "spine_1_2_z",
+        "spine_1_3_y",
+        "spine_1_3_z",
+        "spine_2_4_y",
+        "spine_2_4_z",
+    )
     for name in robot.spine_names:
         j = m.joint(name)
         assert j.stiffness[0] == 1000.0 and j.damping[0] == 10.0

@@ -22,8 +22,14 @@ def test_standing_equilibrium_the_ground_carries_the_weight(make_config):
 
 
 def test_free_fall_without_ground_matches_g(make_config):
-    cfg = make_config("gait.type=stand", "simulation.ground=false", "simulation.duration=0.5",
-                      "simulation.record_interval=0.001", "fall.min_height=0", "fall.stop_after=10")
+    cfg = make_config(
+        "gait.type=stand",
+        "simulation.ground=false",
+        "simulation.duration=0.5",
+        "simulation.record_interval=0.001",
+        "fall.min_height=0",
+        "fall.stop_after=10",
+    )
     r = legsim.simulate(cfg)
     z = r.com_pos[:, 2]
     dt = 0.001
@@ -35,9 +41,17 @@ def test_free_fall_without_ground_matches_g(make_config):
 
 def test_passive_robot_conserves_energy(make_config):
     """No damping, actuators or contact: total energy stays within 0.1 % of the kinetic scale."""
-    cfg = make_config("simulation.ground=false", "robot.body.spine.damping=0", "robot.body.spine.range=[-3,3]",
-                      "control.hip.kp=0", "control.hip.kd=0", "control.knee.kp=0", "control.knee.kd=0",
-                      "simulation.integrator=euler", "simulation.timestep=0.0001")
+    cfg = make_config(
+        "simulation.ground=false",
+        "robot.body.spine.damping=0",
+        "robot.body.spine.range=[-3,3]",
+        "control.hip.kp=0",
+        "control.hip.kd=0",
+        "control.knee.kp=0",
+        "control.knee.kd=0",
+        "simulation.integrator=euler",
+        "simulation.timestep=0.0001",
+    )
     m = legsim.build_model(cfg).model
     m.opt.enableflags |= mujoco.mjtEnableBit.mjENBL_ENERGY
     d = mujoco.MjData(m)
@@ -59,9 +73,14 @@ def test_results_converge_as_the_time_step_halves(make_config):
     """Dropped from 5 mm, the settled height converges at first order."""
     heights = {}
     for dt in (0.002, 0.001, 0.0005, 0.00025, 0.000125):
-        cfg = make_config("gait.type=stand", "simulation.duration=0.4", f"simulation.timestep={dt}",
-                          "simulation.record_interval=0.002", "simulation.initial_clearance=0.005",
-                          "simulation.resolution_check=false")
+        cfg = make_config(
+            "gait.type=stand",
+            "simulation.duration=0.4",
+            f"simulation.timestep={dt}",
+            "simulation.record_interval=0.002",
+            "simulation.initial_clearance=0.005",
+            "simulation.resolution_check=false",
+        )
         r = legsim.simulate(cfg)
         heights[dt] = r.trunk_height[r.time <= 0.2 + 1e-9][-1]
     ref = heights[0.000125]
@@ -83,10 +102,18 @@ def test_stiff_soil_2e6_at_1ms_stays_stable_and_forces_are_the_law(make_config, 
     """All soil constants at 2e6 at a 1 ms step (past the resolution check, run anyway): stable."""
     from test_contact import recompute_law
 
-    soil = [f"ground.soil.{k}=2e6" for k in ("tangential_stiffness", "tangential_damping",
-                                            "normal_stiffness", "normal_damping")]
-    cfg = make_config(f"gait.type={gait}", "simulation.duration=3", "simulation.timestep=0.001",
-                      "simulation.record_interval=0.001", "simulation.resolution_check=false", *soil)
+    soil = [
+        f"ground.soil.{k}=2e6"
+        for k in ("tangential_stiffness", "tangential_damping", "normal_stiffness", "normal_damping")
+    ]
+    cfg = make_config(
+        f"gait.type={gait}",
+        "simulation.duration=3",
+        "simulation.timestep=0.001",
+        "simulation.record_interval=0.001",
+        "simulation.resolution_check=false",
+        *soil,
+    )
     sim = legsim.Simulation(cfg)
     r = sim.run()
     assert r.status == "ok", r.summary
@@ -101,9 +128,14 @@ def test_stiff_soil_2e6_at_1ms_stays_stable_and_forces_are_the_law(make_config, 
 
 
 def test_divergence_is_reported_with_time_and_hint_and_keeps_the_data(make_config, tmp_path):
-    cfg = make_config("simulation.integrator=euler", "simulation.timestep=0.005", "simulation.record_interval=0.005",
-                      "robot.body.spine.stiffness=1e7", "ground.soil.normal_stiffness=1e4",
-                      "ground.soil.tangential_stiffness=1e4")
+    cfg = make_config(
+        "simulation.integrator=euler",
+        "simulation.timestep=0.005",
+        "simulation.record_interval=0.005",
+        "robot.body.spine.stiffness=1e7",
+        "ground.soil.normal_stiffness=1e4",
+        "ground.soil.tangential_stiffness=1e4",
+    )
     r = legsim.simulate(cfg)
     assert r.status == "diverged"
     assert isinstance(r.error, legsim.SimulationDiverged)

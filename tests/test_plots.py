@@ -32,8 +32,11 @@ def check_figures(figures):
 
 
 def test_a_run_with_posture_feedback_draws_its_figure():
-    r = legsim.simulate(legsim.load_config(None, ["simulation.progress=false", "simulation.duration=0.3",
-                                                  "control.feedback.posture.enabled=true"]))
+    r = legsim.simulate(
+        legsim.load_config(
+            None, ["simulation.progress=false", "simulation.duration=0.3", "control.feedback.posture.enabled=true"]
+        )
+    )
     figures = r.plot()
     assert set(figures) == set(FIGURES)
     check_figures({"feedback": figures["feedback"]})
@@ -64,8 +67,17 @@ def test_the_commanded_stance_is_the_reference_foot_moving_back_at_the_commanded
 
     for pattern in ("walk", "trot"):
         duty = PATTERN_PRESETS[pattern]["duty_factor"]
-        r = legsim.simulate(legsim.load_config(None, ["simulation.progress=false", "simulation.duration=3",
-                                                      "gait.type='cpg'", f"gait.cpg.pattern='{pattern}'"]))
+        r = legsim.simulate(
+            legsim.load_config(
+                None,
+                [
+                    "simulation.progress=false",
+                    "simulation.duration=3",
+                    "gait.type='cpg'",
+                    f"gait.cpg.pattern='{pattern}'",
+                ],
+            )
+        )
         f = PATTERN_PRESETS[pattern]["frequency"]
         whole = (r.time > 1.5) & (r.time <= 1.5 + int(1.5 * f) / f)  # whole strides
         c = commanded_stance(r)[whole]

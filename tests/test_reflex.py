@@ -102,7 +102,7 @@ def test_a_blocked_swing_foot_lifts_holds_then_lowers_and_a_liftoff_is_no_stumbl
     ext = steps(s, [(False, False, -0.27, 0.1)] * 12)  # then lowered at the relax rate
     lowering = np.flatnonzero(ext > -0.03)
     assert lowering[0] <= 1
-    np.testing.assert_allclose(np.diff(ext[lowering[0]:]), 0.1 * DT, rtol=1e-9)
+    np.testing.assert_allclose(np.diff(ext[lowering[0] :]), 0.1 * DT, rtol=1e-9)
     assert s[RF_BACK] == pytest.approx(0.02 - 0.1 * DT * (12 - lowering[0]), rel=1e-9)  # the retraction with it
 
 
@@ -197,19 +197,34 @@ def replay(cfg, time, contact, face):
     return out, q
 
 
-@pytest.mark.parametrize("example, duration, extra", [
-    ("terrain_rough", 1.5, []),
-    ("terrain_steps", 3.0, ["control.feedback.reflex.face_angle_deg=45", "control.feedback.reflex.stumble_rate=0.4"]),
-])
+@pytest.mark.parametrize(
+    "example, duration, extra",
+    [
+        ("terrain_rough", 1.5, []),
+        (
+            "terrain_steps",
+            3.0,
+            ["control.feedback.reflex.face_angle_deg=45", "control.feedback.reflex.stumble_rate=0.4"],
+        ),
+    ],
+)
 def test_the_term_replayed_from_the_saved_files(tmp_path, example, duration, extra):
     """From result.npz alone, sampled at every step on rough ground with both terms on (and on
     the steps with the face rule and a growing lift): the phases, reaches, lifts, retractions and
     events are the law's of the gait's references, of the feet in the soil (their penetration in
     the saved states) and of their soil frames' normals; the references the gait's moved by the
     posture and reflex extensions and the retractions through numpy's kinematics."""
-    cfg = legsim.load_config(f"examples/{example}.toml", [
-        "simulation.progress=false", f"simulation.duration={duration}", "simulation.record_interval=0.0005", POSTURE,
-        REFLEX, *extra])
+    cfg = legsim.load_config(
+        f"examples/{example}.toml",
+        [
+            "simulation.progress=false",
+            f"simulation.duration={duration}",
+            "simulation.record_interval=0.0005",
+            POSTURE,
+            REFLEX,
+            *extra,
+        ],
+    )
     legsim.simulate(cfg).save(tmp_path)
     r = legsim.Result.load(tmp_path)
     assert r.status == "ok"
@@ -269,8 +284,12 @@ def trench(tmp_path, depth=0.02):
     X, _ = np.meshgrid(x, y)
     path = tmp_path / "trench.npy"
     np.save(path, np.where((X > 0.30) & (X < 0.45), -depth, 0.0))
-    return ["ground.terrain.type='heightfield'", f"ground.terrain.file='{path}'", "ground.terrain.size=[8.0, 3.0]",
-            "ground.terrain.center=[2.5, 0.0]"]
+    return [
+        "ground.terrain.type='heightfield'",
+        f"ground.terrain.file='{path}'",
+        "ground.terrain.size=[8.0, 3.0]",
+        "ground.terrain.center=[2.5, 0.0]",
+    ]
 
 
 def test_a_foot_over_a_trench_reaches_and_finds_its_floor(tmp_path):
@@ -278,8 +297,11 @@ def test_a_foot_over_a_trench_reaches_and_finds_its_floor(tmp_path):
     its foot over the trench and off the ground ends on the trench's floor, and where the foot
     was late the reach it had at touchdown is more than 5 mm: its planned path alone would have
     left it that far above the floor."""
-    r = legsim.simulate(legsim.load_config(None, ["simulation.progress=false", "simulation.duration=3", POSTURE,
-                                                  REFLEX, *trench(tmp_path)]))
+    r = legsim.simulate(
+        legsim.load_config(
+            None, ["simulation.progress=false", "simulation.duration=3", POSTURE, REFLEX, *trench(tmp_path)]
+        )
+    )
     assert r.status == "ok"
     g = r.signals
     stance, reached, over = g["reflex_stance"], 0, 0
@@ -290,7 +312,7 @@ def test_a_foot_over_a_trench_reaches_and_finds_its_floor(tmp_path):
             over += 1
             k = s + np.argmax(g["contact"][s:, leg])
             assert g["foot_pos"][k, leg, 2] < -0.019  # on the trench's floor
-            late = (g["reflex_event"][s:k + 1, leg] == LATE).any()
+            late = (g["reflex_event"][s : k + 1, leg] == LATE).any()
             reached += bool(late and g["reflex_reach"][k, leg] > 0.005)
     assert over >= 2 and reached >= 1, (over, reached)
 
@@ -299,14 +321,19 @@ def test_a_foot_blocked_by_a_riser_is_lifted_over_it():
     """Three 3 cm steps, both terms on: a front foot stumbling before a riser (within 4 cm: the
     foot's radius is 2 cm) is lifted (the lift acted) and lands on the tread beyond it within
     0.3 s (in the soil there with its frame a tread's, not the next riser's face)."""
-    r = legsim.simulate(legsim.load_config("examples/terrain_steps.toml", [
-        "simulation.progress=false", "simulation.duration=3", POSTURE, REFLEX]))
+    r = legsim.simulate(
+        legsim.load_config(
+            "examples/terrain_steps.toml", ["simulation.progress=false", "simulation.duration=3", POSTURE, REFLEX]
+        )
+    )
     g, cfg = r.signals, r.config().ground.terrain
     risers = cfg.steps_start + cfg.step_width * np.arange(cfg.n_steps)
     t = g["time"]
     over = 0
     for leg in (0, 1):
-        stumbles = np.flatnonzero((g["reflex_event"][1:, leg] == STUMBLE) & (g["reflex_event"][:-1, leg] != STUMBLE)) + 1
+        stumbles = (
+            np.flatnonzero((g["reflex_event"][1:, leg] == STUMBLE) & (g["reflex_event"][:-1, leg] != STUMBLE)) + 1
+        )
         for s in stumbles:
             x = g["foot_pos"][s, leg, 0]
             ahead = risers[(risers > x - 0.005) & (risers < x + 0.04)]
@@ -330,8 +357,7 @@ def test_the_reflexes_are_refused_where_they_cannot_act():
 
     example = Path(__file__).resolve().parents[1] / "examples" / "mjcf_quadruped.toml"
     with pytest.raises(ConfigError, match="control.feedback.reflex.enabled = true needs legsim's own legs"):
-        legsim.simulate(legsim.load_config(example, ["simulation.progress=false", "simulation.duration=0.01",
-                                                     REFLEX]))
+        legsim.simulate(legsim.load_config(example, ["simulation.progress=false", "simulation.duration=0.01", REFLEX]))
     with pytest.raises(ConfigError, match="control.feedback.reflex.enabled = true offsets joint references"):
         QuadrupedEnv(None, [REFLEX], action="torque", normalize_actions=False).reset(seed=0)
 
@@ -357,21 +383,31 @@ from hypothesis import strategies as st  # noqa: E402
 
 def log_uniform(lo: float, hi: float):
     """Floats spread evenly in log scale over [lo, hi], or 0."""
-    return st.one_of(st.just(0.0), st.floats(np.log10(lo), np.log10(hi)).map(lambda e: 10.0 ** e))
+    return st.one_of(st.just(0.0), st.floats(np.log10(lo), np.log10(hi)).map(lambda e: 10.0**e))
 
 
-FEEDBACK_FIELDS = st.fixed_dictionaries({
-    "posture.tilt_gain": log_uniform(1e-2, 1e2), "posture.tilt_rate_gain": log_uniform(1e-4, 1.0),
-    "posture.tilt_integral_gain": log_uniform(1e-2, 1e2), "posture.height_gain": log_uniform(1e-2, 1e2),
-    "posture.height_rate_gain": log_uniform(1e-4, 1.0), "posture.height_integral_gain": log_uniform(1e-2, 1e2),
-    "posture.max_extension": st.floats(1e-3, 0.3), "posture.rate_filter": st.floats(0.0, 0.1),
-    "posture.lean_gain": st.floats(0.0, 1.5),
-    "reflex.reach_rate": st.floats(1e-3, 5.0), "reflex.max_reach": st.floats(1e-3, 0.3),
-    "reflex.relax_rate": st.floats(1e-3, 5.0), "reflex.stumble_lift": st.floats(0.0, 0.2),
-    "reflex.stumble_time": st.floats(0.0, 0.5), "reflex.stumble_back": st.floats(0.0, 0.2),
-    "reflex.stumble_rate": st.floats(0.0, 2.0), "reflex.max_lift": st.floats(1e-3, 0.3),
-    "reflex.face_angle_deg": st.floats(1.0, 90.0),
-})
+FEEDBACK_FIELDS = st.fixed_dictionaries(
+    {
+        "posture.tilt_gain": log_uniform(1e-2, 1e2),
+        "posture.tilt_rate_gain": log_uniform(1e-4, 1.0),
+        "posture.tilt_integral_gain": log_uniform(1e-2, 1e2),
+        "posture.height_gain": log_uniform(1e-2, 1e2),
+        "posture.height_rate_gain": log_uniform(1e-4, 1.0),
+        "posture.height_integral_gain": log_uniform(1e-2, 1e2),
+        "posture.max_extension": st.floats(1e-3, 0.3),
+        "posture.rate_filter": st.floats(0.0, 0.1),
+        "posture.lean_gain": st.floats(0.0, 1.5),
+        "reflex.reach_rate": st.floats(1e-3, 5.0),
+        "reflex.max_reach": st.floats(1e-3, 0.3),
+        "reflex.relax_rate": st.floats(1e-3, 5.0),
+        "reflex.stumble_lift": st.floats(0.0, 0.2),
+        "reflex.stumble_time": st.floats(0.0, 0.5),
+        "reflex.stumble_back": st.floats(0.0, 0.2),
+        "reflex.stumble_rate": st.floats(0.0, 2.0),
+        "reflex.max_lift": st.floats(1e-3, 0.3),
+        "reflex.face_angle_deg": st.floats(1.0, 90.0),
+    }
+)
 
 
 @settings(max_examples=15, deadline=None, derandomize=True)
@@ -382,8 +418,14 @@ def test_both_terms_from_the_saved_files_over_the_fields_ranges(fields, height, 
     from its files alone each term is its law and the references are the gait's with each foot
     moved back by the lean and the retraction and down by the extensions (brought back inside
     the leg's reach along the hip-foot line where that target is out of it), numpy's kinematics."""
-    over = ["simulation.progress=false", "simulation.duration=0.5", "simulation.record_interval=0.0005", POSTURE,
-            REFLEX, *[f"control.feedback.{k}={v!r}" for k, v in fields.items()]]
+    over = [
+        "simulation.progress=false",
+        "simulation.duration=0.5",
+        "simulation.record_interval=0.0005",
+        POSTURE,
+        REFLEX,
+        *[f"control.feedback.{k}={v!r}" for k, v in fields.items()],
+    ]
     if height is not None:
         over.append(f"control.feedback.posture.height={height!r}")
     r = legsim.simulate(legsim.load_config("examples/terrain_rough.toml", over))

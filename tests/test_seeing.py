@@ -66,14 +66,39 @@ def test_video_has_the_expected_frames_and_they_change(short_run, tmp_path, suff
 @requires_rendering
 def test_video_command_and_run_with_video(short_run, tmp_path):
     out, _ = short_run
-    res = CliRunner().invoke(app, ["video", str(out), "--out", str(tmp_path / "v.mp4"), "--fps", "5",
-                                   "--width", "160", "--height", "120", "--speed", "3"])
+    res = CliRunner().invoke(
+        app,
+        [
+            "video",
+            str(out),
+            "--out",
+            str(tmp_path / "v.mp4"),
+            "--fps",
+            "5",
+            "--width",
+            "160",
+            "--height",
+            "120",
+            "--speed",
+            "3",
+        ],
+    )
     assert res.exit_code == 0, res.output
     assert len(read_frames(tmp_path / "v.mp4")) == len(frame_times(1.5, 5, 3))
     res = CliRunner().invoke(app, ["video", str(out), "--out", str(tmp_path / "v.avi")])
     assert res.exit_code == 2 and "as .mp4 or .gif" in res.output
-    res = CliRunner().invoke(app, ["run", "examples/paper_quadruped.toml", "--set", "simulation.duration=0.3",
-                                   "--video", "--out", str(tmp_path / "withvideo")])
+    res = CliRunner().invoke(
+        app,
+        [
+            "run",
+            "examples/paper_quadruped.toml",
+            "--set",
+            "simulation.duration=0.3",
+            "--video",
+            "--out",
+            str(tmp_path / "withvideo"),
+        ],
+    )
     assert res.exit_code == 0, res.output
     assert (tmp_path / "withvideo" / "video.mp4").stat().st_size > 1000
 
@@ -91,9 +116,17 @@ def test_report_page_in_headless_chromium(short_run, tmp_path):
     assert "data:video/mp4;base64," in page_html and page_html.count("data:image/png;base64,") == 8
     assert "[ground.soil]" in page_html and "energy per distance" in page_html
     with sync_playwright() as p:
-        browser = p.chromium.launch(executable_path=CHROMIUM, args=[
-            "--no-sandbox", "--disable-gpu", "--disable-background-networking", "--disable-component-update",
-            "--disable-sync", "--no-first-run"])
+        browser = p.chromium.launch(
+            executable_path=CHROMIUM,
+            args=[
+                "--no-sandbox",
+                "--disable-gpu",
+                "--disable-background-networking",
+                "--disable-component-update",
+                "--disable-sync",
+                "--no-first-run",
+            ],
+        )
         try:
             page = browser.new_page()
             problems = []
@@ -124,8 +157,12 @@ def test_report_page_in_headless_chromium(short_run, tmp_path):
 
 def test_view_without_a_display_says_what_to_do():
     env = {k: v for k, v in os.environ.items() if k not in ("DISPLAY", "WAYLAND_DISPLAY")}
-    r = subprocess.run([sys.executable, "-m", "legsim.cli", "view", "examples/paper_quadruped.toml"],
-                       capture_output=True, text=True, env=env)
+    r = subprocess.run(
+        [sys.executable, "-m", "legsim.cli", "view", "examples/paper_quadruped.toml"],
+        capture_output=True,
+        text=True,
+        env=env,
+    )
     assert r.returncode == 2
     assert "no display" in r.stderr and "legsim run CONFIG --video" in r.stderr
 
@@ -135,9 +172,27 @@ def test_view_runs_live_on_a_virtual_display():
     # Mesa's shader cache off, as on a fresh machine: the viewer thread is then still compiling shaders when
     # the run ends, and an interpreter exiting under it segfaults (CI, stop 29) unless `view` waits for it.
     env = {k: v for k, v in os.environ.items() if k != "MUJOCO_GL"} | {"MESA_SHADER_CACHE_DISABLE": "true"}
-    r = subprocess.run(["xvfb-run", "-a", "-s", "-screen 0 1024x768x24", sys.executable, "-m", "legsim.cli", "view",
-                        "examples/paper_quadruped.toml", "--set", "simulation.duration=0.5", "--speed", "4"],
-                       capture_output=True, text=True, timeout=300, env=env)
+    r = subprocess.run(
+        [
+            "xvfb-run",
+            "-a",
+            "-s",
+            "-screen 0 1024x768x24",
+            sys.executable,
+            "-m",
+            "legsim.cli",
+            "view",
+            "examples/paper_quadruped.toml",
+            "--set",
+            "simulation.duration=0.5",
+            "--speed",
+            "4",
+        ],
+        capture_output=True,
+        text=True,
+        timeout=300,
+        env=env,
+    )
     assert r.returncode == 0, r.stderr
     assert "ok after 0.50 s simulated" in r.stdout
 
@@ -155,9 +210,27 @@ def test_both_headless_backends_render(short_run, tmp_path, backend):
     env = dict(os.environ, MUJOCO_GL=backend)
     for inherited in ("DISPLAY", "PYOPENGL_PLATFORM"):  # MuJoCo sets PyOpenGL's platform for this process
         env.pop(inherited, None)
-    r = subprocess.run([sys.executable, "-m", "legsim.cli", "video", str(out), "--out", str(tmp_path / "c.gif"),
-                        "--fps", "2", "--width", "96", "--height", "64"], capture_output=True, text=True, env=env,
-                       timeout=300)
+    r = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "legsim.cli",
+            "video",
+            str(out),
+            "--out",
+            str(tmp_path / "c.gif"),
+            "--fps",
+            "2",
+            "--width",
+            "96",
+            "--height",
+            "64",
+        ],
+        capture_output=True,
+        text=True,
+        env=env,
+        timeout=300,
+    )
     assert r.returncode == 0, r.stderr
     frames = read_frames(tmp_path / "c.gif")
     assert len(frames) == 4 and frames[0].std() > 10
@@ -192,7 +265,8 @@ def test_a_script_rendering_in_parallel_without_the_main_guard_is_told_and_does_
         "from legsim.seeing.video import write_video\n"
         f"r = legsim.Result.load({str(out)!r})\n"
         f"write_video(r, {str(tmp_path / 'v.mp4')!r}, fps=16, width=64, height=48, progress=False, workers=2)\n"
-        "print('written')\n")
+        "print('written')\n"
+    )
     r = subprocess.run([sys.executable, str(script)], capture_output=True, text=True, timeout=120, cwd=tmp_path)
     assert r.returncode != 0 and "written" not in r.stdout
     assert "a rendering process died" in r.stderr
@@ -204,7 +278,7 @@ def test_render_workers_default_uses_the_cores_only_for_long_videos():
     from legsim.seeing.video import render_workers
 
     assert render_workers(10) == 1  # a few frames: starting processes would cost more
-    assert render_workers(10 ** 6) == len(os.sched_getaffinity(0))
+    assert render_workers(10**6) == len(os.sched_getaffinity(0))
     assert render_workers(10, 3) == 3
     with pytest.raises(legsim.LegsimError, match="workers must be >= 1"):
         render_workers(10, 0)
@@ -220,8 +294,9 @@ def test_report_embeds_the_runs_own_video_whatever_its_name(short_run, tmp_path)
     for old in list(run.glob("*.mp4")) + list(run.glob("video.json")):
         old.unlink()
     clip = tmp_path / "elsewhere" / "walk.gif"
-    res = CliRunner().invoke(app, ["video", str(run), "--out", str(clip), "--fps", "4", "--width", "64",
-                                   "--height", "48"])
+    res = CliRunner().invoke(
+        app, ["video", str(run), "--out", str(clip), "--fps", "4", "--width", "64", "--height", "48"]
+    )
     assert res.exit_code == 0, res.output
     res = CliRunner().invoke(app, ["report", str(run), "--out", str(tmp_path / "r.html")])
     assert res.exit_code == 0, res.output
@@ -235,7 +310,6 @@ def test_report_embeds_the_runs_own_video_whatever_its_name(short_run, tmp_path)
     from legsim.seeing.video import run_video
 
     assert run_video(run) == own
-
 
 
 def test_the_report_replay_draws_the_footprints_with_their_depth(short_run):

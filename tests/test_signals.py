@@ -16,8 +16,11 @@ DOCS = Path(__file__).resolve().parents[1] / "docs" / "signals.md"
 
 def test_the_docs_table_is_the_signal_table():
     rows = re.findall(r"^\| `(\w+)` \| (\([^|]*\)) \| ([^|]+) \| (.+) \|$", DOCS.read_text(), re.M)
-    documented = {name: (shape, unit.strip(), meaning.strip()) for name, shape, unit, meaning in rows
-                  if name in SIGNALS or name.startswith(("joint_", "foot_", "soil_"))}
+    documented = {
+        name: (shape, unit.strip(), meaning.strip())
+        for name, shape, unit, meaning in rows
+        if name in SIGNALS or name.startswith(("joint_", "foot_", "soil_"))
+    }
     assert documented == {name: (s.shape, s.unit, s.meaning) for name, s in SIGNALS.items()}
 
 
@@ -33,7 +36,9 @@ def test_the_recorder_holds_every_recorded_signal_in_its_shape():
 
 def test_a_run_saves_the_signals_of_the_table(make_config, tmp_path):
     r = legsim.simulate(make_config("simulation.duration=0.1"))
-    assert set(r.signals) == {k for k in SIGNALS if not k.startswith(("soil_frame", "posture_", "reflex_")) and k != "soil_region"}
+    assert set(r.signals) == {
+        k for k in SIGNALS if not k.startswith(("soil_frame", "posture_", "reflex_")) and k != "soil_region"
+    }
     r.save(tmp_path)
     back = legsim.Result.load(tmp_path)
     assert set(back.signals) == set(r.signals)
@@ -56,10 +61,16 @@ def test_the_per_step_peak_penetration_is_the_saved_states_penetration():
     foot_penetration recomputed from the saved states; with coarser samples it is never below it."""
     import numpy as np
 
-    fine = legsim.simulate(legsim.load_config(None, ["simulation.progress=false", "simulation.duration=0.5",
-                                                     "simulation.record_interval=0.0005"]))
+    fine = legsim.simulate(
+        legsim.load_config(
+            None, ["simulation.progress=false", "simulation.duration=0.5", "simulation.record_interval=0.0005"]
+        )
+    )
     np.testing.assert_allclose(fine.signals["foot_penetration_peak"], fine.foot_penetration, rtol=0, atol=1e-12)
-    coarse = legsim.simulate(legsim.load_config(None, ["simulation.progress=false", "simulation.duration=0.5",
-                                                       "simulation.record_interval=0.005"]))
+    coarse = legsim.simulate(
+        legsim.load_config(
+            None, ["simulation.progress=false", "simulation.duration=0.5", "simulation.record_interval=0.005"]
+        )
+    )
     assert (coarse.signals["foot_penetration_peak"] >= coarse.foot_penetration - 1e-12).all()
     assert coarse.signals["foot_penetration_peak"].max() == fine.signals["foot_penetration_peak"].max()

@@ -89,8 +89,9 @@ def test_the_compiled_law_is_the_reference_law(friction):
     from legsim.physics.soil import SoilParams, step_force, step_force_kernel
 
     rng = np.random.default_rng(7)
-    p = SoilParams(kx=1.2e6, bx=2e6, ky=1.2e6, by=2e6, m=0.9, t_limit=(-300.0, 250.0), n_limit=(0.0, 900.0),
-                   friction=friction)
+    p = SoilParams(
+        kx=1.2e6, bx=2e6, ky=1.2e6, by=2e6, m=0.9, t_limit=(-300.0, 250.0), n_limit=(0.0, 900.0), friction=friction
+    )
     h = 5e-4
     from legsim.physics.contact import soil_row
 
@@ -103,7 +104,8 @@ def test_the_compiled_law_is_the_reference_law(friction):
         was = rng.random(n) < 0.5
         ref = step_force(pos, vel, anchor, was, p, h)
         force, contact, used, damping, sliding, nxt = step_force_kernel(
-            pos.ravel(), vel.ravel(), anchor.ravel(), was, np.zeros(n, bool), prm)[:6]
+            pos.ravel(), vel.ravel(), anchor.ravel(), was, np.zeros(n, bool), prm
+        )[:6]
         np.testing.assert_allclose(force.reshape(n, 3), ref.force, rtol=1e-12, atol=1e-9)
         np.testing.assert_array_equal(contact, ref.contact)
         np.testing.assert_allclose(used.reshape(n, 2)[ref.contact], ref.anchor[ref.contact], rtol=0, atol=1e-15)

@@ -53,7 +53,9 @@ def test_bekker_pressure_sinkage_and_its_unloading_line():
     assert g == pytest.approx(f - area * ku * 1e-3) and deepest == 0.05
     rebound = 0.05 - kb * 0.05**1.1 / ku  # the rut's bottom: zero pressure
     assert bekker_normal(rebound - 1e-4, 0.05, area, kb, n, 0.0, 5.03e8)[0] == 0.0
-    assert bekker_normal(0.06, 0.05, area, kb, n, 0.0, 5.03e8)[0] == pytest.approx(area * kb * 0.06**1.1)  # virgin again
+    assert bekker_normal(0.06, 0.05, area, kb, n, 0.0, 5.03e8)[0] == pytest.approx(
+        area * kb * 0.06**1.1
+    )  # virgin again
     # the line is never softer than the curve's secant and tangent (the soil stores at most the work done)
     soft = unloading_stiffness(0.05, kb, n, 0.0, 0.0)
     assert soft == pytest.approx(n * kb * 0.05 ** (n - 1))
@@ -67,9 +69,16 @@ def test_janosi_shear_at_a_known_slip():
     assert janosi_shear(0.0, 200.0, 1e-3, 1.04e3, tan_phi, 0.025) == 0.0
 
 
-@pytest.mark.parametrize("over", [["ground.soil.law=hunt_crossley"], ["ground.soil.law=hunt_crossley", "ground.soil.friction=0.5"],
-                                  ["ground.soil.preset=dry_sand"], ["ground.soil.preset=clay", "ground.soil.tangential_damping=50", "ground.soil.paper_dampers=true"],
-                                  ["ground.soil.preset=snow", "ground.soil.normal_limit=[0, 150]"]])
+@pytest.mark.parametrize(
+    "over",
+    [
+        ["ground.soil.law=hunt_crossley"],
+        ["ground.soil.law=hunt_crossley", "ground.soil.friction=0.5"],
+        ["ground.soil.preset=dry_sand"],
+        ["ground.soil.preset=clay", "ground.soil.tangential_damping=50", "ground.soil.paper_dampers=true"],
+        ["ground.soil.preset=snow", "ground.soil.normal_limit=[0, 150]"],
+    ],
+)
 def test_the_compiled_laws_are_the_reference_laws(over):
     """step_force_kernel (what the simulation runs) against step_force (from the pure functions)."""
     kernel_matches_law(soil(*over), np.random.default_rng(3), 200, rtol=1e-12, atol=1e-9)
@@ -101,11 +110,20 @@ def test_presets_name_their_law_and_source():
     from legsim.soils import PRESET_SOURCES
 
     assert {name: values["law"] for name, values in SOIL_PRESETS.items()} == {
-        "firm_ground": "paper", "dry_sand": "bekker", "clay": "bekker", "snow": "bekker"}
+        "firm_ground": "paper",
+        "dry_sand": "bekker",
+        "clay": "bekker",
+        "snow": "bekker",
+    }
     assert set(PRESET_SOURCES) == set(SOIL_PRESETS)
     for name in ("dry_sand", "clay"):
-        for key, bekker_key in (("sinkage_exponent", "n"), ("k_c", "k_c"), ("k_phi", "k_phi"), ("cohesion", "c"),
-                                ("friction_angle", "phi")):
+        for key, bekker_key in (
+            ("sinkage_exponent", "n"),
+            ("k_c", "k_c"),
+            ("k_phi", "k_phi"),
+            ("cohesion", "c"),
+            ("friction_angle", "phi"),
+        ):
             assert LAW_PRESETS[name][key] == BEKKER[name][bekker_key]
     cfg = legsim.load_config(None, ["ground.soil.preset=clay", "ground.soil.k_phi=7e5"]).ground.soil
     assert cfg.law == "bekker" and cfg.k_phi == 7e5 and cfg.k_c == 13.19e3  # explicit constants win
@@ -115,13 +133,18 @@ def test_presets_name_their_law_and_source():
 
 
 def standing(*over, duration=3.0):
-    return legsim.simulate(legsim.load_config(None, ["simulation.progress=false", "gait.type=stand",
-                                                     f"simulation.duration={duration}", *over]))
+    return legsim.simulate(
+        legsim.load_config(
+            None, ["simulation.progress=false", "gait.type=stand", f"simulation.duration={duration}", *over]
+        )
+    )
 
 
 def test_hunt_crossley_static_sinkage_is_its_closed_form():
     """At rest each foot carries k d^n at its depth d (no rate): recomputed from the saved signals."""
-    r = standing("ground.soil.law=hunt_crossley", "ground.soil.contact_stiffness=1e8", "ground.soil.contact_exponent=1.5")
+    r = standing(
+        "ground.soil.law=hunt_crossley", "ground.soil.contact_stiffness=1e8", "ground.soil.contact_exponent=1.5"
+    )
     assert r.status == "ok" and r.contact[-1].all()
     late = r.time > 2.0
     load = r.foot_force[late][..., 2].mean(axis=0)
@@ -137,12 +160,20 @@ def test_nonlinear_laws_act_exactly_in_the_engine(law):
     pushes nothing) is the run in one call bit for bit."""
     from legsim.physics.simulation import Simulation
 
-    over = {"hunt_crossley": ["ground.soil.law=hunt_crossley", "ground.soil.normal_damping=0"],
-            "bekker": ["ground.soil.preset=clay"],
-            "rft": ["ground.soil.law=rft", "ground.soil.rft_zeta=1e7", "ground.soil.normal_damping=0",
-                    "ground.soil.tangential_damping=0"]}[law]
-    cfg = legsim.load_config("examples/paper_quadruped.toml", ["simulation.progress=false", "simulation.duration=1.5",
-                                                                "simulation.record_interval=0.0005", *over])
+    over = {
+        "hunt_crossley": ["ground.soil.law=hunt_crossley", "ground.soil.normal_damping=0"],
+        "bekker": ["ground.soil.preset=clay"],
+        "rft": [
+            "ground.soil.law=rft",
+            "ground.soil.rft_zeta=1e7",
+            "ground.soil.normal_damping=0",
+            "ground.soil.tangential_damping=0",
+        ],
+    }[law]
+    cfg = legsim.load_config(
+        "examples/paper_quadruped.toml",
+        ["simulation.progress=false", "simulation.duration=1.5", "simulation.record_interval=0.0005", *over],
+    )
     r = legsim.simulate(cfg)
     s = r.summary
     assert s["status"] == "ok" and s["contact_unresolved_steps"] == 0 and s["contact_unresolved_impulse_Ns"] == 0.0
@@ -151,8 +182,12 @@ def test_nonlinear_laws_act_exactly_in_the_engine(law):
 
     from test_terrain import recompute_law_per_foot
 
-    lr = SimpleNamespace(time=r.time, foot_pos=r.foot_pos, foot_step_vel=r.foot_step_vel,
-                         soil_region=np.zeros(r.contact.shape, dtype=int))
+    lr = SimpleNamespace(
+        time=r.time,
+        foot_pos=r.foot_pos,
+        foot_step_vel=r.foot_step_vel,
+        soil_region=np.zeros(r.contact.shape, dtype=int),
+    )
     expected = recompute_law_per_foot(lr, [p], cfg.simulation.timestep)
     close = np.abs(r.foot_force_step - expected) <= 1e-6 * np.abs(expected).max() + 1e-6
     held_free = (np.abs(r.foot_force_step).max(axis=2) == 0) & (r.foot_pos[..., 2] >= 0)
@@ -167,11 +202,26 @@ def test_hunt_crossley_with_a_linear_exponent_is_the_papers_law():
     """n = 1, k = K_y, k alpha = B_y, m = 1: the same normal law; the trots agree to round-off."""
     k, alpha = 1.2e6, hunt_crossley_alpha(0.5, 0.1)
     base = ["simulation.progress=false", "simulation.duration=2.0"]
-    paper = legsim.simulate(legsim.load_config("examples/paper_quadruped.toml", base + [
-        "ground.soil.normal_exponent=1", f"ground.soil.normal_damping={k * alpha}"]))
-    hc = legsim.simulate(legsim.load_config("examples/paper_quadruped.toml", base + [
-        "ground.soil.law=hunt_crossley", f"ground.soil.contact_stiffness={k}", "ground.soil.contact_exponent=1",
-        "ground.soil.restitution=0.5", "ground.soil.impact_velocity=0.1", "ground.soil.normal_damping=0"]))
+    paper = legsim.simulate(
+        legsim.load_config(
+            "examples/paper_quadruped.toml",
+            base + ["ground.soil.normal_exponent=1", f"ground.soil.normal_damping={k * alpha}"],
+        )
+    )
+    hc = legsim.simulate(
+        legsim.load_config(
+            "examples/paper_quadruped.toml",
+            base
+            + [
+                "ground.soil.law=hunt_crossley",
+                f"ground.soil.contact_stiffness={k}",
+                "ground.soil.contact_exponent=1",
+                "ground.soil.restitution=0.5",
+                "ground.soil.impact_velocity=0.1",
+                "ground.soil.normal_damping=0",
+            ],
+        )
+    )
     assert paper.status == hc.status == "ok"
     np.testing.assert_allclose(hc.signals["com_pos"], paper.signals["com_pos"], rtol=0, atol=1e-6)
     np.testing.assert_allclose(hc.foot_force, paper.foot_force, rtol=0, atol=1e-3 * np.abs(paper.foot_force).max())
@@ -183,9 +233,17 @@ def test_bekker_with_a_linear_curve_and_no_plastic_unloading_is_the_papers_norma
     radius = 0.02
     ky = 1.2e6
     kphi = ky / (math.pi * radius**2)
-    bekker = standing("ground.soil.law=bekker", "ground.soil.sinkage_exponent=1", "ground.soil.k_c=0",
-                      f"ground.soil.k_phi={kphi}", "ground.soil.unloading_k0=0", "ground.soil.unloading_au=0",
-                      "ground.soil.normal_damping=2e6", "ground.soil.normal_exponent=0.9", "ground.soil.paper_dampers=true")
+    bekker = standing(
+        "ground.soil.law=bekker",
+        "ground.soil.sinkage_exponent=1",
+        "ground.soil.k_c=0",
+        f"ground.soil.k_phi={kphi}",
+        "ground.soil.unloading_k0=0",
+        "ground.soil.unloading_au=0",
+        "ground.soil.normal_damping=2e6",
+        "ground.soil.normal_exponent=0.9",
+        "ground.soil.paper_dampers=true",
+    )
     paper = standing()
     assert bekker.status == paper.status == "ok"
     late = paper.time > 2.0
@@ -195,8 +253,15 @@ def test_bekker_with_a_linear_curve_and_no_plastic_unloading_is_the_papers_norma
     # differently)
     assert depth_b.sum() == pytest.approx(depth_p.sum(), rel=1e-4)
     np.testing.assert_allclose(depth_b, depth_p, rtol=1e-2)
-    p = soil("ground.soil.law=bekker", "ground.soil.sinkage_exponent=1", "ground.soil.k_c=0", f"ground.soil.k_phi={kphi}",
-             "ground.soil.unloading_k0=0", "ground.soil.unloading_au=0", radius=radius)
+    p = soil(
+        "ground.soil.law=bekker",
+        "ground.soil.sinkage_exponent=1",
+        "ground.soil.k_c=0",
+        f"ground.soil.k_phi={kphi}",
+        "ground.soil.unloading_k0=0",
+        "ground.soil.unloading_au=0",
+        radius=radius,
+    )
     assert p.stiffness(100.0)[0] == pytest.approx(ky)
 
 
@@ -232,13 +297,16 @@ def test_plate_sinkage_of_the_bekker_law_is_the_closed_form(tmp_path):
 def test_shear_test_follows_janosi_and_the_paper_spring():
     from legsim.analysis.soiltest import shear_test
 
-    t = shear_test(legsim.load_config(None, ["ground.soil.preset=clay"]), normal_pressures=[20e3, 40e3],
-                   max_displacement=0.05)
+    t = shear_test(
+        legsim.load_config(None, ["ground.soil.preset=clay"]), normal_pressures=[20e3, 40e3], max_displacement=0.05
+    )
     np.testing.assert_allclose(t.column("shear_stress_pa"), t.column("janosi_stress_pa"), rtol=1e-9, atol=1e-6)
     assert t.summary["max_shear_stress_Pa"] == pytest.approx(
-        [4.14e3 + p * math.tan(math.radians(13.0)) for p in (20e3, 40e3)], rel=1e-3)
-    paper = shear_test(legsim.load_config(None, ["ground.soil.friction=0.5"]), normal_pressures=[40e3],
-                       max_displacement=1e-3)
+        [4.14e3 + p * math.tan(math.radians(13.0)) for p in (20e3, 40e3)], rel=1e-3
+    )
+    paper = shear_test(
+        legsim.load_config(None, ["ground.soil.friction=0.5"]), normal_pressures=[40e3], max_displacement=1e-3
+    )
     j, tau = paper.column("shear_displacement_m"), paper.column("shear_stress_pa")
     np.testing.assert_allclose(tau, np.minimum(1.2e6 * j / (math.pi * 0.02**2), 0.5 * 40e3), rtol=1e-6)
 
@@ -260,7 +328,9 @@ def test_soiltest_command(tmp_path):
 
     from legsim.cli import app
 
-    r = CliRunner().invoke(app, ["soiltest", "--set", "ground.soil.preset=snow", "--test", "plate", "--out", str(tmp_path)])
+    r = CliRunner().invoke(
+        app, ["soiltest", "--set", "ground.soil.preset=snow", "--test", "plate", "--out", str(tmp_path)]
+    )
     assert r.exit_code == 0, r.output
     assert "bekker_sinkage_at_max_pressure_m" in r.output and (tmp_path / "plate.csv").exists()
     r = CliRunner().invoke(app, ["soiltest", "--test", "sag", "--out", str(tmp_path)])
@@ -276,9 +346,20 @@ def test_a_foot_stepping_back_into_its_footprint_finds_the_rut(terrain):
     saved signals."""
     from legsim.soils import LAW_PRESETS
 
-    cfg = legsim.load_config(None, ["simulation.progress=false", "simulation.duration=3", "gait.type=cpg",
-                                    "gait.cpg.pattern=trot", "gait.cpg.step_length=0", "gait.cpg.foot_offset=0",
-                                    "ground.soil.preset=clay", "simulation.record_interval=0.0005", *terrain])
+    cfg = legsim.load_config(
+        None,
+        [
+            "simulation.progress=false",
+            "simulation.duration=3",
+            "gait.type=cpg",
+            "gait.cpg.pattern=trot",
+            "gait.cpg.step_length=0",
+            "gait.cpg.foot_offset=0",
+            "ground.soil.preset=clay",
+            "simulation.record_interval=0.0005",
+            *terrain,
+        ],
+    )
     r = legsim.simulate(cfg)
     assert r.status == "ok"
     c = LAW_PRESETS["clay"]
@@ -306,7 +387,7 @@ def test_a_foot_stepping_back_into_its_footprint_finds_the_rut(terrain):
             lift = world[before[-1] - 1, leg]  # where it left the soil, and where it comes down
             gap = np.linalg.norm(world[k, leg] - lift)
             if gap < 0.8 * radius:  # into its own footprint: the rut's bottom
-                z_max = pen[:before[-1]].max()  # the rut only deepens: each stance reloads it first
+                z_max = pen[: before[-1]].max()  # the rut only deepens: each stance reloads it first
                 ku = unloading_stiffness(z_max, kb, c["sinkage_exponent"], c["unloading_k0"], c["unloading_au"])
                 bottom = z_max - kb * z_max ** c["sinkage_exponent"] / ku
                 # the first step with a load starts above the bottom and ends below it
@@ -362,10 +443,13 @@ def test_rft_in_the_engine_plate_test_and_static_sinkage():
     first = t.rows[t.column("branch") == 0]
     np.testing.assert_allclose(first[:, 1], first[:, 2] / 2e6, rtol=1e-9)
     pressed = intrusion_test(cfg, max_pressure=60e3)
-    np.testing.assert_allclose(pressed.column("force_n"), 2e6 * math.pi * 0.02**2 * pressed.column("depth_m"),
-                               rtol=1e-9)
+    np.testing.assert_allclose(
+        pressed.column("force_n"), 2e6 * math.pi * 0.02**2 * pressed.column("depth_m"), rtol=1e-9
+    )
     drag = shear_test(cfg, normal_pressures=[40e3], max_displacement=0.01)
-    assert drag.summary["max_shear_stress_Pa"] == pytest.approx([0.136 * 40e3], rel=1e-3)  # zeta alpha_x z, z = p / zeta
+    assert drag.summary["max_shear_stress_Pa"] == pytest.approx(
+        [0.136 * 40e3], rel=1e-3
+    )  # zeta alpha_x z, z = p / zeta
     r = standing("ground.soil.law=rft", "ground.soil.rft_zeta=2e7")
     assert r.status == "ok" and r.contact[-1].all()
     late = r.time > 2.0
@@ -380,8 +464,22 @@ def test_soiltest_of_a_soil_that_carries_nothing_says_so(tmp_path):
 
     from legsim.cli import app
 
-    r = CliRunner().invoke(app, ["soiltest", "--set", "ground.soil.law=bekker", "--set", "ground.soil.k_c=0",
-                                 "--set", "ground.soil.k_phi=0", "--test", "plate", "--out", str(tmp_path / "x")])
+    r = CliRunner().invoke(
+        app,
+        [
+            "soiltest",
+            "--set",
+            "ground.soil.law=bekker",
+            "--set",
+            "ground.soil.k_c=0",
+            "--set",
+            "ground.soil.k_phi=0",
+            "--test",
+            "plate",
+            "--out",
+            str(tmp_path / "x"),
+        ],
+    )
     assert r.exit_code == 2 and "plate test: the soil does not carry this pressure at any depth" in r.output
     assert "Traceback" not in r.output and not (tmp_path / "x").exists()
 
@@ -394,16 +492,26 @@ def test_a_law_switched_on_a_paper_file_does_not_carry_the_papers_dampers(tmp_pa
 
     from legsim.cli import app
 
-    for law, fields in (("rft", "normal_damping = 2e+06 and tangential_damping = 2e+06 are"),
-                        ("hunt_crossley", "normal_damping = 2e+06 is")):
-        with pytest.raises(legsim.ConfigError, match=re.escape(f"{fields} the paper law's damping, not the {law} law's")):
+    for law, fields in (
+        ("rft", "normal_damping = 2e+06 and tangential_damping = 2e+06 are"),
+        ("hunt_crossley", "normal_damping = 2e+06 is"),
+    ):
+        with pytest.raises(
+            legsim.ConfigError, match=re.escape(f"{fields} the paper law's damping, not the {law} law's")
+        ):
             legsim.load_config("examples/paper_quadruped.toml", [f"ground.soil.law={law}"])
-        r = CliRunner().invoke(app, ["run", "examples/paper_quadruped.toml", "--set", f"ground.soil.law={law}",
-                                     "--out", str(tmp_path / law)])
+        r = CliRunner().invoke(
+            app,
+            ["run", "examples/paper_quadruped.toml", "--set", f"ground.soil.law={law}", "--out", str(tmp_path / law)],
+        )
         assert r.exit_code == 2 and "paper_dampers = true" in r.output and "Traceback" not in r.output
-        ok = legsim.load_config("examples/paper_quadruped.toml", [f"ground.soil.law={law}", "ground.soil.paper_dampers=true"])
+        ok = legsim.load_config(
+            "examples/paper_quadruped.toml", [f"ground.soil.law={law}", "ground.soil.paper_dampers=true"]
+        )
         assert ok.ground.soil.normal_damping == 2e6
-    assert legsim.load_config("examples/paper_quadruped.toml", ["ground.soil.preset=clay"]).ground.soil.normal_damping == 0
+    assert (
+        legsim.load_config("examples/paper_quadruped.toml", ["ground.soil.preset=clay"]).ground.soil.normal_damping == 0
+    )
     assert legsim.load_config(None, ["ground.soil.law=rft"]).ground.soil.tangential_damping == 0
 
 
@@ -420,22 +528,51 @@ def test_a_saturation_with_no_room_is_refused_not_a_crash(limit):
 
 def log_uniform(lo, hi):
     """Floats spread evenly in log scale over [lo, hi]."""
-    return st.floats(math.log10(lo), math.log10(hi)).map(lambda e: 10.0 ** e)
+    return st.floats(math.log10(lo), math.log10(hi)).map(lambda e: 10.0**e)
 
 
 LAW_FIELDS = st.one_of(
-    st.fixed_dictionaries({"law": st.just("paper"), "tangential_stiffness": log_uniform(1e3, 1e8),
-                           "normal_stiffness": log_uniform(1e3, 1e8), "tangential_damping": log_uniform(1.0, 1e7),
-                           "normal_damping": log_uniform(1.0, 1e7), "normal_exponent": st.floats(0.2, 2.0)}),
-    st.fixed_dictionaries({"law": st.just("hunt_crossley"), "contact_stiffness": log_uniform(1e3, 1e10),
-                           "contact_exponent": st.floats(1.0, 2.0), "restitution": st.floats(0.05, 1.0),
-                           "impact_velocity": log_uniform(0.01, 5.0), "friction": st.floats(0.1, 1.5)}),
-    st.fixed_dictionaries({"law": st.just("bekker"), "k_c": log_uniform(1.0, 1e5), "k_phi": log_uniform(1e3, 1e8),
-                           "sinkage_exponent": st.floats(0.2, 1.8), "cohesion": st.floats(0.0, 2e4),
-                           "friction_angle": st.floats(0.0, 50.0), "shear_modulus": log_uniform(1e-3, 0.1),
-                           "unloading_k0": log_uniform(1.0, 1e9), "unloading_au": log_uniform(1.0, 1e10)}),
-    st.fixed_dictionaries({"law": st.just("rft"), "rft_zeta": log_uniform(1e4, 1e7), "rft_speed": log_uniform(1e-4, 1e-2),
-                           "friction": st.floats(0.1, 1.5)}),
+    st.fixed_dictionaries(
+        {
+            "law": st.just("paper"),
+            "tangential_stiffness": log_uniform(1e3, 1e8),
+            "normal_stiffness": log_uniform(1e3, 1e8),
+            "tangential_damping": log_uniform(1.0, 1e7),
+            "normal_damping": log_uniform(1.0, 1e7),
+            "normal_exponent": st.floats(0.2, 2.0),
+        }
+    ),
+    st.fixed_dictionaries(
+        {
+            "law": st.just("hunt_crossley"),
+            "contact_stiffness": log_uniform(1e3, 1e10),
+            "contact_exponent": st.floats(1.0, 2.0),
+            "restitution": st.floats(0.05, 1.0),
+            "impact_velocity": log_uniform(0.01, 5.0),
+            "friction": st.floats(0.1, 1.5),
+        }
+    ),
+    st.fixed_dictionaries(
+        {
+            "law": st.just("bekker"),
+            "k_c": log_uniform(1.0, 1e5),
+            "k_phi": log_uniform(1e3, 1e8),
+            "sinkage_exponent": st.floats(0.2, 1.8),
+            "cohesion": st.floats(0.0, 2e4),
+            "friction_angle": st.floats(0.0, 50.0),
+            "shear_modulus": log_uniform(1e-3, 0.1),
+            "unloading_k0": log_uniform(1.0, 1e9),
+            "unloading_au": log_uniform(1.0, 1e10),
+        }
+    ),
+    st.fixed_dictionaries(
+        {
+            "law": st.just("rft"),
+            "rft_zeta": log_uniform(1e4, 1e7),
+            "rft_speed": log_uniform(1e-4, 1e-2),
+            "friction": st.floats(0.1, 1.5),
+        }
+    ),
 )
 
 

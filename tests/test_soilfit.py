@@ -59,8 +59,9 @@ def test_shear_fit_recovers_janosi_constants(tmp_path):
         j = np.linspace(0.0, 0.15, 40)
         tau = (c + sigma * math.tan(math.radians(phi))) * (1 - np.exp(-j / modulus))
         rows += [[sigma, ji, ti] for ji, ti in zip(j, noisy(tau, rng))]
-    res = sf.fit_shear(write_csv(tmp_path / "shear.csv", ["normal_pressure_pa", "shear_displacement_m",
-                                                          "shear_stress_pa"], rows))
+    res = sf.fit_shear(
+        write_csv(tmp_path / "shear.csv", ["normal_pressure_pa", "shear_displacement_m", "shear_stress_pa"], rows)
+    )
     assert res.values["cohesion"] == pytest.approx(c, rel=0.03)
     assert res.values["friction_angle"] == pytest.approx(phi, rel=0.03)
     assert res.values["shear_modulus"] == pytest.approx(modulus, rel=0.03)
@@ -116,14 +117,18 @@ def test_a_fit_of_data_off_the_law_is_worse(kind, tmp_path):
     rng = np.random.default_rng(5)
     if kind == "plate":
         z = np.linspace(0.002, 0.05, 25)
-        rows = [[b, zi, (1e4 / b + 7e5) * zi**0.5 * (1 + 0.01 * rng.standard_normal())] for b in (0.05, 0.1)
-                for zi in z]
+        rows = [
+            [b, zi, (1e4 / b + 7e5) * zi**0.5 * (1 + 0.01 * rng.standard_normal())] for b in (0.05, 0.1) for zi in z
+        ]
         cols = ["width_m", "sinkage_m", "pressure_pa"]
         bent = [[b, zi, p * (1 + 3 * zi) ** 4] for b, zi, p in rows]
     elif kind == "shear":
         j = np.linspace(0, 0.1, 30)
-        rows = [[s, ji, (1e3 + s * 0.5) * (1 - math.exp(-ji / 0.02)) * (1 + 0.01 * rng.standard_normal())]
-                for s in (1e4, 3e4) for ji in j]
+        rows = [
+            [s, ji, (1e3 + s * 0.5) * (1 - math.exp(-ji / 0.02)) * (1 + 0.01 * rng.standard_normal())]
+            for s in (1e4, 3e4)
+            for ji in j
+        ]
         cols = ["normal_pressure_pa", "shear_displacement_m", "shear_stress_pa"]
         bent = [[s, ji, ti * (1 + 20 * ji) if ji < 0.05 else ti * (1 - 5 * (ji - 0.05) + 1.0)] for s, ji, ti in rows]
     elif kind == "intrusion":
@@ -141,7 +146,8 @@ def test_a_fit_of_data_off_the_law_is_worse(kind, tmp_path):
     bad = sf.fit(kind, write_csv(tmp_path / "b.csv", cols, bent), area)
     if kind == "intrusion":
         assert bad.rms_residual / np.mean(np.abs(np.array(bent)[:, 1])) > 5 * good.rms_residual / np.mean(
-            np.abs(np.array(rows)[:, 1]))
+            np.abs(np.array(rows)[:, 1])
+        )
     else:
         assert bad.rms_residual > 5 * good.rms_residual
 
@@ -149,14 +155,25 @@ def test_a_fit_of_data_off_the_law_is_worse(kind, tmp_path):
 # -- the round trip: soiltest -> soilfit -> a config -------------------------------------------------
 
 
-@pytest.mark.parametrize("kind, law, fields", [
-    ("plate", ["ground.soil.preset=clay"], ("k_c", "k_phi", "sinkage_exponent")),
-    ("shear", ["ground.soil.preset=clay"], ("cohesion", "friction_angle", "shear_modulus")),
-    ("intrusion", ["ground.soil.law=rft", "ground.soil.rft_zeta=3e6"], ("rft_zeta",)),
-    ("drop", ["ground.soil.law=hunt_crossley", "ground.soil.contact_stiffness=4e7", "ground.soil.contact_exponent=1.3",
-              "ground.soil.restitution=0.8", "ground.soil.impact_velocity=0.25"],
-     ("contact_stiffness", "contact_exponent", "restitution", "impact_velocity")),
-])
+@pytest.mark.parametrize(
+    "kind, law, fields",
+    [
+        ("plate", ["ground.soil.preset=clay"], ("k_c", "k_phi", "sinkage_exponent")),
+        ("shear", ["ground.soil.preset=clay"], ("cohesion", "friction_angle", "shear_modulus")),
+        ("intrusion", ["ground.soil.law=rft", "ground.soil.rft_zeta=3e6"], ("rft_zeta",)),
+        (
+            "drop",
+            [
+                "ground.soil.law=hunt_crossley",
+                "ground.soil.contact_stiffness=4e7",
+                "ground.soil.contact_exponent=1.3",
+                "ground.soil.restitution=0.8",
+                "ground.soil.impact_velocity=0.25",
+            ],
+            ("contact_stiffness", "contact_exponent", "restitution", "impact_velocity"),
+        ),
+    ],
+)
 def test_soiltest_round_trips_through_soilfit(kind, law, fields, tmp_path):
     """The CSV ``legsim soiltest`` writes is what ``legsim soilfit`` reads; the soil.toml it writes is a
     configuration with the law's constants back (the law the simulation runs, so to 1e-3 or better)."""
@@ -167,8 +184,9 @@ def test_soiltest_round_trips_through_soilfit(kind, law, fields, tmp_path):
     extra = []
     if kind == "intrusion":
         extra = ["--area", str(json_value(tmp_path / "test" / "intrusion.json", "area_m2"))]
-    r = runner.invoke(app, ["soilfit", kind, str(tmp_path / "test" / f"{kind}.csv"), "--out", str(tmp_path / "fit"),
-                            *extra])
+    r = runner.invoke(
+        app, ["soilfit", kind, str(tmp_path / "test" / f"{kind}.csv"), "--out", str(tmp_path / "fit"), *extra]
+    )
     assert r.exit_code == 0, r.output
     assert {p.name for p in (tmp_path / "fit").iterdir()} == {"soil.toml", "fit.json", "fit.png"}
     cfg = legsim.load_config(tmp_path / "fit" / "soil.toml")
@@ -188,8 +206,16 @@ def json_value(path, key):
 
 
 def test_soil_toml_is_a_config_table(tmp_path):
-    res = sf.SoilFit("plate", "bekker", {"k_c": 1.0, "k_phi": 2e6, "sinkage_exponent": 1.1}, {}, 0.0, "relative", 9,
-                     ("x", "y", np.ones(3), np.ones(3), np.ones(3), np.zeros(3)))
+    res = sf.SoilFit(
+        "plate",
+        "bekker",
+        {"k_c": 1.0, "k_phi": 2e6, "sinkage_exponent": 1.1},
+        {},
+        0.0,
+        "relative",
+        9,
+        ("x", "y", np.ones(3), np.ones(3), np.ones(3), np.zeros(3)),
+    )
     res.save(tmp_path)
     table = tomllib.loads((tmp_path / "soil.toml").read_text())
     assert table == {"ground": {"soil": {"law": "bekker", "k_c": 1.0, "k_phi": 2e6, "sinkage_exponent": 1.1}}}
@@ -206,30 +232,64 @@ def plate_rows(widths=(0.05, 0.1)):
     return [[b, z, (1e4 / b + 7e5) * z**0.6] for b in widths for z in np.linspace(0.002, 0.04, 6)]
 
 
-@pytest.mark.parametrize("kind, columns, rows, message", [
-    ("plate", PLATE, plate_rows((0.05,)), "column width_m: every row has the plate width 0.05 m; k_c and k_phi need "
-                                          "tests on two or more plate sizes"),
-    ("plate", PLATE, plate_rows()[:3] + [[0.1, -0.01, 5e3]], "column sinkage_m, row 4: -0.01 is a negative sinkage"),
-    ("plate", PLATE, plate_rows()[:2] + [[0.1, "nan", 5e3]], "column sinkage_m, row 3: nan is not a finite number"),
-    ("plate", PLATE, plate_rows()[:2] + [[0.1, "abc", 5e3]], "column sinkage_m, row 3: 'abc' is not a number"),
-    ("plate", PLATE, [[0.05, 0.01, 1e4], [0.1, 0.01, 8e3], [0.1, 0.02, 9e3]], "3 usable rows"),
-    ("plate", ["width_m", "sinkage_mm", "pressure_pa"], plate_rows(), "missing column(s) sinkage_m"),
-    ("plate", PLATE, [[b, z, 1e5 - 1e6 * z] for b in (0.05, 0.1) for z in np.linspace(0.002, 0.04, 6)],
-     "the plate fit does not converge to a Bekker soil"),
-    ("shear", ["normal_pressure_pa", "shear_displacement_m", "shear_stress_pa"],
-     [[2e4, j, 5e3 * (1 - math.exp(-j / 0.01))] for j in np.linspace(0, 0.05, 10)],
-     "column normal_pressure_pa: every row has 20000 Pa; cohesion and friction angle need tests at two or more "
-     "normal pressures"),
-    ("shear", ["normal_pressure_pa", "shear_displacement_m", "shear_stress_pa"],
-     [[2e4, 0.01, 1e3], [0, 0.02, 2e3], [3e4, 0.01, 1e3]], "column normal_pressure_pa, row 2: 0 is not a normal "
-                                                           "pressure > 0 Pa"),
-    ("intrusion", ["depth_m", "force_n"], [[z, -50 * z] for z in np.linspace(0.01, 0.05, 8)],
-     "column force_n: the force does not grow with depth"),
-    ("drop", ["time_s", "penetration_m", "force_n"], [[0.001 * k, 0.0, 0.0] for k in range(20)],
-     "0 usable rows in contact (penetration_m > 0)"),
-    ("drop", ["time_s", "penetration_m", "force_n"], [[0.001 * (k % 7), 1e-4 * k, 10.0 * k] for k in range(20)],
-     "column time_s, row 8: 0 does not follow the row before it; times must increase"),
-])
+@pytest.mark.parametrize(
+    "kind, columns, rows, message",
+    [
+        (
+            "plate",
+            PLATE,
+            plate_rows((0.05,)),
+            "column width_m: every row has the plate width 0.05 m; k_c and k_phi need tests on two or more plate sizes",
+        ),
+        (
+            "plate",
+            PLATE,
+            plate_rows()[:3] + [[0.1, -0.01, 5e3]],
+            "column sinkage_m, row 4: -0.01 is a negative sinkage",
+        ),
+        ("plate", PLATE, plate_rows()[:2] + [[0.1, "nan", 5e3]], "column sinkage_m, row 3: nan is not a finite number"),
+        ("plate", PLATE, plate_rows()[:2] + [[0.1, "abc", 5e3]], "column sinkage_m, row 3: 'abc' is not a number"),
+        ("plate", PLATE, [[0.05, 0.01, 1e4], [0.1, 0.01, 8e3], [0.1, 0.02, 9e3]], "3 usable rows"),
+        ("plate", ["width_m", "sinkage_mm", "pressure_pa"], plate_rows(), "missing column(s) sinkage_m"),
+        (
+            "plate",
+            PLATE,
+            [[b, z, 1e5 - 1e6 * z] for b in (0.05, 0.1) for z in np.linspace(0.002, 0.04, 6)],
+            "the plate fit does not converge to a Bekker soil",
+        ),
+        (
+            "shear",
+            ["normal_pressure_pa", "shear_displacement_m", "shear_stress_pa"],
+            [[2e4, j, 5e3 * (1 - math.exp(-j / 0.01))] for j in np.linspace(0, 0.05, 10)],
+            "column normal_pressure_pa: every row has 20000 Pa; cohesion and friction angle need tests at two or more "
+            "normal pressures",
+        ),
+        (
+            "shear",
+            ["normal_pressure_pa", "shear_displacement_m", "shear_stress_pa"],
+            [[2e4, 0.01, 1e3], [0, 0.02, 2e3], [3e4, 0.01, 1e3]],
+            "column normal_pressure_pa, row 2: 0 is not a normal pressure > 0 Pa",
+        ),
+        (
+            "intrusion",
+            ["depth_m", "force_n"],
+            [[z, -50 * z] for z in np.linspace(0.01, 0.05, 8)],
+            "column force_n: the force does not grow with depth",
+        ),
+        (
+            "drop",
+            ["time_s", "penetration_m", "force_n"],
+            [[0.001 * k, 0.0, 0.0] for k in range(20)],
+            "0 usable rows in contact (penetration_m > 0)",
+        ),
+        (
+            "drop",
+            ["time_s", "penetration_m", "force_n"],
+            [[0.001 * (k % 7), 1e-4 * k, 10.0 * k] for k in range(20)],
+            "column time_s, row 8: 0 does not follow the row before it; times must increase",
+        ),
+    ],
+)
 def test_bad_data_gets_exit_2_and_a_message(kind, columns, rows, message, tmp_path):
     path = write_csv(tmp_path / "data.csv", columns, rows)
     extra = ["--area", "0.002"] if kind == "intrusion" else []

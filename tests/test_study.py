@@ -31,8 +31,13 @@ def test_parse_param_forms_and_errors():
     assert parse_param("x=0.1:0.3").bounds == (0.1, 0.3)
     assert parse_param('robot.body.layout="grid","rigid"').values == ("grid", "rigid")
     assert parse_param("a.b=[0.1, 0.2],[0.3, 0.4]").values == ([0.1, 0.2], [0.3, 0.4])
-    for bad, msg in (("x", "no '='"), ("x=1:a", "not numbers"), ("x=2:1", "low < high"),
-                     ("x=0:1:2.5", "whole number"), ("x=1:2:3:4", "too many")):
+    for bad, msg in (
+        ("x", "no '='"),
+        ("x=1:a", "not numbers"),
+        ("x=2:1", "low < high"),
+        ("x=0:1:2.5", "whole number"),
+        ("x=1:2:3:4", "too many"),
+    ):
         with pytest.raises(legsim.ConfigError, match=msg):
             parse_param(bad)
 
@@ -50,8 +55,10 @@ def test_unknown_parameter_paths_fail_before_any_run(tmp_path):
         check_path("body.spine.stiffness")
     with pytest.raises(legsim.ConfigError, match="is a section; name one of its fields"):
         check_path("robot.legs")
-    r = CliRunner().invoke(app, ["sweep", "examples/paper_quadruped.toml", "--param", "gait.trott.frequency=1,2",
-                                 "--out", str(tmp_path / "s")])
+    r = CliRunner().invoke(
+        app,
+        ["sweep", "examples/paper_quadruped.toml", "--param", "gait.trott.frequency=1,2", "--out", str(tmp_path / "s")],
+    )
     assert r.exit_code == 2 and "unknown field 'trott' in gait" in r.output
     assert not (tmp_path / "s" / "rows.jsonl").exists()
 
@@ -128,8 +135,14 @@ def test_sweep_table_failures_resume_and_crash(tmp_path):
     good = df[df["robot.body.spine.stiffness"] > 0]
     assert good["status"].isin(["ok", "fell"]).all() and good["distance_m"].notna().all()
     csv = pd.read_csv(out / "results.csv")
-    assert list(csv.columns[:6]) == ["point_index", "point_id", "robot.body.spine.stiffness",
-                                     "gait.trot.frequency", "status", "error"]
+    assert list(csv.columns[:6]) == [
+        "point_index",
+        "point_id",
+        "robot.body.spine.stiffness",
+        "gait.trot.frequency",
+        "status",
+        "error",
+    ]
     with CountingExecutor(1) as ex:
         again = run_sweep(cfg, params, out, executor=ex, progress=False)
         assert ex.submitted == 0  # resumed: nothing left to do
@@ -149,13 +162,29 @@ def test_same_results_for_any_executor_and_worker_count(tmp_path):
         with LocalExecutor(workers) as ex:
             frames.append(run_sweep(cfg, params, tmp_path / f"local{k}", executor=ex, progress=False))
     # a Dask scheduler and two workers on loopback, driven through the command line
-    with LocalCluster(n_workers=2, threads_per_worker=1, processes=True, host="127.0.0.1",
-                      dashboard_address=None) as cluster:
+    with LocalCluster(
+        n_workers=2, threads_per_worker=1, processes=True, host="127.0.0.1", dashboard_address=None
+    ) as cluster:
         addr = cluster.scheduler_address
-        r = subprocess.run([sys.executable, "-m", "legsim.cli", "sweep", "examples/paper_quadruped.toml",
-                            "--param", "gait.trot.frequency=1.6:2.4:3", "--scheduler", addr,
-                            "--out", str(tmp_path / "dask"), *sum((["--set", s] for s in BASE), [])],
-                           capture_output=True, text=True, timeout=300)
+        r = subprocess.run(
+            [
+                sys.executable,
+                "-m",
+                "legsim.cli",
+                "sweep",
+                "examples/paper_quadruped.toml",
+                "--param",
+                "gait.trot.frequency=1.6:2.4:3",
+                "--scheduler",
+                addr,
+                "--out",
+                str(tmp_path / "dask"),
+                *sum((["--set", s] for s in BASE), []),
+            ],
+            capture_output=True,
+            text=True,
+            timeout=300,
+        )
         assert r.returncode == 0, r.stderr
         assert "Dask scheduler" in r.stderr and "3 points: 3 ok" in r.stdout
         with DaskExecutor(addr) as ex:
@@ -180,22 +209,50 @@ def test_batches_give_the_single_runs_bit_for_bit_and_keep_failures_apart(tmp_pa
 
 
 def test_unreachable_scheduler_is_a_clear_error(tmp_path):
-    r = CliRunner().invoke(app, ["sweep", "examples/paper_quadruped.toml", "--param", "gait.trot.frequency=1,2",
-                                 "--scheduler", "tcp://127.0.0.1:9", "--out", str(tmp_path)])
+    r = CliRunner().invoke(
+        app,
+        [
+            "sweep",
+            "examples/paper_quadruped.toml",
+            "--param",
+            "gait.trot.frequency=1,2",
+            "--scheduler",
+            "tcp://127.0.0.1:9",
+            "--out",
+            str(tmp_path),
+        ],
+    )
     assert r.exit_code == 2 and "cannot reach the Dask scheduler" in r.output
 
 
 def test_sweep_plot_line_and_heatmap(tmp_path):
     cfg = base_config()
     with LocalExecutor(2) as ex:
-        run_sweep(cfg, [parse_param("gait.trot.frequency=1.8,2.2"), parse_param("robot.body.spine.stiffness=500,2000")],
-                  tmp_path / "two", executor=ex, progress=False, save_runs=True)
+        run_sweep(
+            cfg,
+            [parse_param("gait.trot.frequency=1.8,2.2"), parse_param("robot.body.spine.stiffness=500,2000")],
+            tmp_path / "two",
+            executor=ex,
+            progress=False,
+            save_runs=True,
+        )
     runs = sorted((tmp_path / "two" / "runs").iterdir())
     assert len(runs) == 4 and all((r / "result.npz").exists() and (r / "summary.json").exists() for r in runs)
     r = CliRunner().invoke(app, ["sweep-plot", str(tmp_path / "two"), "--metric", "distance_m"])
     assert r.exit_code == 0 and (tmp_path / "two" / "distance_m.png").exists()
-    r = CliRunner().invoke(app, ["sweep-plot", str(tmp_path / "two"), "--metric", "distance_m",
-                                 "--x", "gait.trot.frequency", "--out", str(tmp_path / "line.png")])
+    r = CliRunner().invoke(
+        app,
+        [
+            "sweep-plot",
+            str(tmp_path / "two"),
+            "--metric",
+            "distance_m",
+            "--x",
+            "gait.trot.frequency",
+            "--out",
+            str(tmp_path / "line.png"),
+        ],
+    )
     assert r.exit_code == 0 and (tmp_path / "line.png").exists()
     r = CliRunner().invoke(app, ["sweep-plot", str(tmp_path / "two"), "--metric", "distanse"])
     assert r.exit_code == 2 and "metrics in this sweep: " in r.output and "distance_m" in r.output
@@ -205,8 +262,13 @@ def test_sweep_plot_line_and_heatmap(tmp_path):
     curves = [c for c in line.axes[0].lines if c.get_linestyle() == "-"]
     assert len(curves) == 2 and all(len(c.get_xdata()) == 2 for c in curves)  # one per stiffness, no zig-zag
     with LocalExecutor(2) as ex:
-        run_sweep(cfg, [parse_param("gait.trot.frequency=1.8,2.2"), parse_param("robot.body.spine.stiffness=-1,2000")],
-                  tmp_path / "bad", executor=ex, progress=False)
+        run_sweep(
+            cfg,
+            [parse_param("gait.trot.frequency=1.8,2.2"), parse_param("robot.body.spine.stiffness=-1,2000")],
+            tmp_path / "bad",
+            executor=ex,
+            progress=False,
+        )
     heat = plot_sweep(tmp_path / "bad", "distance_m")
     image = heat.axes[0].images[0].get_array()
     assert np.ma.getmaskarray(image).sum() == 2  # the failed runs are not painted
@@ -215,10 +277,25 @@ def test_sweep_plot_line_and_heatmap(tmp_path):
 
 def test_optimize_resumes_and_writes_the_best_config(tmp_path):
     out = tmp_path / "opt"
-    args = ["optimize", "examples/paper_quadruped.toml", "--param", "gait.trot.frequency=1.4:2.6",
-            "--param", "robot.body.spine.stiffness=200:5000", "--objective", "minimize energy_per_distance_Jpm",
-            "--constraint", "fell == false", "--constraint", "max_penetration_m < 0.002", "--workers", "2",
-            "--out", str(out), *sum((["--set", s] for s in BASE), [])]
+    args = [
+        "optimize",
+        "examples/paper_quadruped.toml",
+        "--param",
+        "gait.trot.frequency=1.4:2.6",
+        "--param",
+        "robot.body.spine.stiffness=200:5000",
+        "--objective",
+        "minimize energy_per_distance_Jpm",
+        "--constraint",
+        "fell == false",
+        "--constraint",
+        "max_penetration_m < 0.002",
+        "--workers",
+        "2",
+        "--out",
+        str(out),
+        *sum((["--set", s] for s in BASE), []),
+    ]
     r = CliRunner().invoke(app, [*args, "--trials", "4"])
     assert r.exit_code == 0, r.output
     assert "4 trials" in r.output
@@ -235,8 +312,12 @@ def test_optimize_resumes_and_writes_the_best_config(tmp_path):
     best = legsim.load_config(out / "best.toml")
     assert best.gait.trot.frequency == pytest.approx(study.best_trial.params["gait.trot.frequency"])
     assert (out / "history.png").exists() and (out / "trials.csv").exists()
-    assert legsim.simulate(best.model_copy(update={"simulation": best.simulation.model_copy(
-        update={"progress": False})})).status == "ok"
+    assert (
+        legsim.simulate(
+            best.model_copy(update={"simulation": best.simulation.model_copy(update={"progress": False})})
+        ).status
+        == "ok"
+    )
 
 
 def test_optimize_constraints_and_names(tmp_path):
@@ -259,8 +340,15 @@ def test_optimize_constraints_and_names(tmp_path):
             return super().restart()
 
     with Restarts(1) as ex:
-        st = optimize(cfg, [parse_param("gait.trot.frequency=1.5:2.5")], parse_objective("maximize distance_m", cfg),
-                      [impossible], trials=2, out=tmp_path, executor=ex)
+        st = optimize(
+            cfg,
+            [parse_param("gait.trot.frequency=1.5:2.5")],
+            parse_objective("maximize distance_m", cfg),
+            [impossible],
+            trials=2,
+            out=tmp_path,
+            executor=ex,
+        )
     assert Restarts.restarts == 0  # an unmet constraint is no lost worker: the pool is kept
     from optuna.trial import TrialState
 
@@ -300,8 +388,20 @@ def test_a_study_is_its_definition(tmp_path):
         df = run_sweep(longer, params, out, executor=ex, progress=False, overwrite=True)
         assert ex.submitted - before == 2
     assert df["duration_s"].tolist() == pytest.approx([1.5, 1.5])
-    r = CliRunner().invoke(app, ["sweep", "examples/paper_quadruped.toml", "--param", "gait.trot.frequency=1.8,2.2",
-                                 "--out", str(out), "--workers", "1", *sum((["--set", s] for s in BASE), [])])
+    r = CliRunner().invoke(
+        app,
+        [
+            "sweep",
+            "examples/paper_quadruped.toml",
+            "--param",
+            "gait.trot.frequency=1.8,2.2",
+            "--out",
+            str(out),
+            "--workers",
+            "1",
+            *sum((["--set", s] for s in BASE), []),
+        ],
+    )
     assert r.exit_code == 2 and "holds another study" in r.output and "--overwrite" in r.output
 
 
@@ -360,8 +460,15 @@ def test_optimize_survives_a_dead_worker(tmp_path):
     cfg = base_config()
     params = [parse_param("gait.trot.frequency=1.8,2.0,2.2")]
     with DyingExecutor(2, tmp_path / "marker") as ex:
-        study = optimize(cfg, params, parse_objective("maximize distance_m", cfg), trials=4, out=tmp_path / "opt",
-                         executor=ex, seed=1)
+        study = optimize(
+            cfg,
+            params,
+            parse_objective("maximize distance_m", cfg),
+            trials=4,
+            out=tmp_path / "opt",
+            executor=ex,
+            seed=1,
+        )
     assert (tmp_path / "marker").exists()
     assert not [t for t in study.trials if t.state == TrialState.RUNNING]
     died = [t for t in study.trials if "worker died" in t.user_attrs.get("failed_because", "")]
@@ -379,10 +486,19 @@ def test_optimize_whose_workers_always_die_stops_with_a_message(tmp_path):
     from legsim.studies.sweep import WORKER_ATTEMPTS
 
     cfg = base_config()
-    with DyingExecutor(1, tmp_path / "marker", always=True) as ex, \
-            pytest.raises(legsim.LegsimError, match="the workers died .* times in a row before any trial finished"):
-        optimize(cfg, [parse_param("gait.trot.frequency=2.0")], parse_objective("maximize distance_m", cfg),
-                 trials=4, out=tmp_path / "opt", executor=ex, seed=1)
+    with (
+        DyingExecutor(1, tmp_path / "marker", always=True) as ex,
+        pytest.raises(legsim.LegsimError, match="the workers died .* times in a row before any trial finished"),
+    ):
+        optimize(
+            cfg,
+            [parse_param("gait.trot.frequency=2.0")],
+            parse_objective("maximize distance_m", cfg),
+            trials=4,
+            out=tmp_path / "opt",
+            executor=ex,
+            seed=1,
+        )
     import optuna
 
     study = optuna.load_study(study_name="legsim", storage=f"sqlite:///{tmp_path / 'opt' / 'study.db'}")
@@ -400,7 +516,8 @@ def test_a_script_without_the_main_guard_gets_told(tmp_path):
         "with LocalExecutor(1) as ex:\n"
         f"    df = legsim.run_sweep(cfg, [legsim.parse_param('gait.trot.frequency=1.8,2.2')], {str(tmp_path / 'out')!r},"
         " executor=ex, progress=False)\n"
-        "print(df['error'].iloc[0])\n")
+        "print(df['error'].iloc[0])\n"
+    )
     r = subprocess.run([sys.executable, str(script)], capture_output=True, text=True, timeout=300, cwd=tmp_path)
     assert 'if __name__ == "__main__"' in r.stdout, (r.stdout, r.stderr[-2000:])
 
@@ -417,7 +534,8 @@ def test_pool_workers_exit_when_their_parent_is_killed(tmp_path):
         "if __name__ == '__main__':\n"
         "    ex = LocalExecutor(1)\n"
         "    print(ex.submit(os.getpid).result(), flush=True)\n"
-        "    time.sleep(600)\n")
+        "    time.sleep(600)\n"
+    )
     parent = subprocess.Popen([sys.executable, str(script)], stdout=subprocess.PIPE, text=True)
     worker = int(parent.stdout.readline())
     os.kill(parent.pid, signal.SIGKILL)
@@ -447,11 +565,20 @@ def test_a_point_dask_gave_up_on_is_tried_again(tmp_path):
 
     cloudpickle.register_pickle_by_value(sys.modules[__name__])  # (the workers cannot import the tests)
     try:
-        with dask.config.set({"distributed.scheduler.allowed-failures": 0}), \
-                LocalCluster(n_workers=1, threads_per_worker=1, processes=True, host="127.0.0.1",
-                             dashboard_address=None) as cluster, DyingDask(cluster.scheduler_address) as ex:
-            df = run_sweep(base_config(), [parse_param("gait.trot.frequency=1.8,2.0")], tmp_path / "sweep",
-                           executor=ex, progress=False)
+        with (
+            dask.config.set({"distributed.scheduler.allowed-failures": 0}),
+            LocalCluster(
+                n_workers=1, threads_per_worker=1, processes=True, host="127.0.0.1", dashboard_address=None
+            ) as cluster,
+            DyingDask(cluster.scheduler_address) as ex,
+        ):
+            df = run_sweep(
+                base_config(),
+                [parse_param("gait.trot.frequency=1.8,2.0")],
+                tmp_path / "sweep",
+                executor=ex,
+                progress=False,
+            )
     finally:
         cloudpickle.unregister_pickle_by_value(sys.modules[__name__])
     assert (tmp_path / "marker").exists()  # the worker did die
@@ -468,13 +595,15 @@ def test_objective_expressions_of_metrics():
     assert obj.value(row) == pytest.approx(1.5 - 0.1 - 0.15)
     assert obj.value({"distance_m": 1.0}) is None  # a metric it uses is missing: the trial fails
     assert parse_objective("minimize abs(lateral_drift_m)", cfg).value({"lateral_drift_m": -0.2}) == 0.2
-    for bad, message in [("maximize distance_m ** 2", "use \\+ - \\* / only"),
-                         ("maximize __import__('os')", "only abs"),
-                         ("maximize distance_m +", "not an expression"),
-                         ("maximize distance_m + nosuch", "unknown metric 'nosuch'"),
-                         ("maximize distance_m * status", "status is not a number"),
-                         ("maximize 'a'", "is not a number"),
-                         ("maximize distance_m if fell else 0", "use metric names")]:
+    for bad, message in [
+        ("maximize distance_m ** 2", "use \\+ - \\* / only"),
+        ("maximize __import__('os')", "only abs"),
+        ("maximize distance_m +", "not an expression"),
+        ("maximize distance_m + nosuch", "unknown metric 'nosuch'"),
+        ("maximize distance_m * status", "status is not a number"),
+        ("maximize 'a'", "is not a number"),
+        ("maximize distance_m if fell else 0", "use metric names"),
+    ]:
         with pytest.raises(legsim.ConfigError, match=message):
             parse_objective(bad, cfg)
 
@@ -493,26 +622,46 @@ def test_scenarios_run_every_trial_on_a_variant_too(tmp_path):
     obj = parse_objective("maximize min(distance_m, coulomb_distance_m)", cfg, [coulomb])
     cons = [parse_constraint("coulomb_fell == false", cfg, [coulomb])]
     with LocalExecutor(1) as ex:
-        study = optimize(cfg, [parse_param("gait.trot.frequency=1.8,2.2")], obj, cons, trials=2,
-                         out=tmp_path / "opt", executor=ex, seed=0, scenarios=[coulomb])
+        study = optimize(
+            cfg,
+            [parse_param("gait.trot.frequency=1.8,2.2")],
+            obj,
+            cons,
+            trials=2,
+            out=tmp_path / "opt",
+            executor=ex,
+            seed=0,
+            scenarios=[coulomb],
+        )
     done = [t for t in study.trials if t.state == TrialState.COMPLETE]
     assert len(done) == 2
     for t in done:
         f = t.params["gait.trot.frequency"]
         paper = "examples/paper_quadruped.toml"
         base = legsim.simulate(legsim.load_config(paper, [*BASE, f"gait.trot.frequency={f}"])).summary
-        variant = legsim.simulate(legsim.load_config(paper, [*BASE, f"gait.trot.frequency={f}",
-                                                             "ground.soil.friction=0.5"])).summary
+        variant = legsim.simulate(
+            legsim.load_config(paper, [*BASE, f"gait.trot.frequency={f}", "ground.soil.friction=0.5"])
+        ).summary
         assert t.value == min(base["distance_m"], variant["distance_m"])
     # a step the soil cannot be resolved with: the variant is "unresolved", and so is not a result
     broken = parse_scenario("bad=simulation.timestep=0.05;simulation.record_interval=0.05", cfg)
     with LocalExecutor(1) as ex:
-        study = optimize(cfg, [parse_param("gait.trot.frequency=2.0")], parse_objective("maximize distance_m", cfg),
-                         trials=1, out=tmp_path / "bad", executor=ex, scenarios=[broken])
+        study = optimize(
+            cfg,
+            [parse_param("gait.trot.frequency=2.0")],
+            parse_objective("maximize distance_m", cfg),
+            trials=1,
+            out=tmp_path / "bad",
+            executor=ex,
+            scenarios=[broken],
+        )
     assert study.trials[0].state == TrialState.FAIL
     assert "too stiff for simulation.timestep" in study.trials[0].user_attrs["failed_because"]
-    for bad, message in [("Coulomb=ground.soil.friction=0.5", "NAME lowercase"),
-                         ("x=nosuch.field=1", "unknown field"), ("x=", "NAME lowercase")]:
+    for bad, message in [
+        ("Coulomb=ground.soil.friction=0.5", "NAME lowercase"),
+        ("x=nosuch.field=1", "unknown field"),
+        ("x=", "NAME lowercase"),
+    ]:
         with pytest.raises(legsim.ConfigError, match=message):
             parse_scenario(bad, cfg)
     with pytest.raises(legsim.ConfigError, match="unknown metric 'coulomb_distance_m'"):
@@ -543,15 +692,37 @@ def test_a_study_directory_is_locked_while_a_study_runs(tmp_path):
 
     out = tmp_path / "study"
     with study_lock(out):
-        r = CliRunner().invoke(app, ["sweep", "examples/paper_quadruped.toml", "--param",
-                                     "robot.body.spine.stiffness=1000,2000", "--set", "simulation.duration=0.05",
-                                     "--out", str(out)])
+        r = CliRunner().invoke(
+            app,
+            [
+                "sweep",
+                "examples/paper_quadruped.toml",
+                "--param",
+                "robot.body.spine.stiffness=1000,2000",
+                "--set",
+                "simulation.duration=0.05",
+                "--out",
+                str(out),
+            ],
+        )
         assert r.exit_code == 2, r.output
         assert f"another legsim study is running in this directory now (process {os.getpid()})" in r.output
         assert not (out / "rows.jsonl").exists()
-    r = CliRunner().invoke(app, ["sweep", "examples/paper_quadruped.toml", "--param",
-                                 "robot.body.spine.stiffness=1000,2000", "--set", "simulation.duration=0.05",
-                                 "--workers", "1", "--out", str(out)])
+    r = CliRunner().invoke(
+        app,
+        [
+            "sweep",
+            "examples/paper_quadruped.toml",
+            "--param",
+            "robot.body.spine.stiffness=1000,2000",
+            "--set",
+            "simulation.duration=0.05",
+            "--workers",
+            "1",
+            "--out",
+            str(out),
+        ],
+    )
     assert r.exit_code == 0, r.output  # released: the study runs
 
 
@@ -573,8 +744,22 @@ def test_a_full_disk_stops_a_sweep_with_every_finished_point_kept(small_disk):
     disk, resize = small_disk
     example = str(Path(__file__).resolve().parents[1] / "examples" / "paper_quadruped.toml")
     values = ",".join(f"{f:.1f}" for f in np.arange(1.6, 2.55, 0.1))
-    cmd = [sys.executable, "-m", "legsim.cli", "sweep", example, "--param", f"gait.trot.frequency={values}",
-           "--set", "simulation.duration=1.0", "--save-runs", "--workers", "1", "--out", str(disk / "sw")]
+    cmd = [
+        sys.executable,
+        "-m",
+        "legsim.cli",
+        "sweep",
+        example,
+        "--param",
+        f"gait.trot.frequency={values}",
+        "--set",
+        "simulation.duration=1.0",
+        "--save-runs",
+        "--workers",
+        "1",
+        "--out",
+        str(disk / "sw"),
+    ]
     first = subprocess.run(cmd, capture_output=True, text=True, timeout=600)
     assert first.returncode == 2, first.stderr
     assert "No space left on device" in first.stderr and "rerun the same command to resume" in first.stderr
@@ -599,12 +784,14 @@ def test_a_full_disk_stops_a_sweep_with_every_finished_point_kept(small_disk):
     assert "No space left on device" in late.stderr
 
 
-@pytest.mark.parametrize("where, message", [
-    ("journal", "rows.jsonl: No space left on device: the study stopped; 0 finished points are in the journal"),
-    ("tables", "results.parquet: No space left on device: the results table was not rewritten"),
-])
-def test_a_journal_or_table_the_disk_refuses_stops_the_study_with_its_reason(tmp_path, monkeypatch, where,
-                                                                             message):
+@pytest.mark.parametrize(
+    "where, message",
+    [
+        ("journal", "rows.jsonl: No space left on device: the study stopped; 0 finished points are in the journal"),
+        ("tables", "results.parquet: No space left on device: the results table was not rewritten"),
+    ],
+)
+def test_a_journal_or_table_the_disk_refuses_stops_the_study_with_its_reason(tmp_path, monkeypatch, where, message):
     """The two other writes a sweep makes as it goes: a journal line (fsync'd) and the results
     tables. A refusal of either is an OutputError naming the file and the reason (exit 2 from the
     CLI), never a traceback or an error row."""
@@ -620,5 +807,6 @@ def test_a_journal_or_table_the_disk_refuses_stops_the_study_with_its_reason(tmp
     else:
         monkeypatch.setattr(sweep, "atomic_path", refuse)
     with LocalExecutor(1) as ex, pytest.raises(legsim.OutputError, match=re.escape(message)):
-        run_sweep(base_config(), [parse_param("gait.trot.frequency=1.8,2.0")], tmp_path / "sweep", executor=ex,
-                  progress=False)
+        run_sweep(
+            base_config(), [parse_param("gait.trot.frequency=1.8,2.0")], tmp_path / "sweep", executor=ex, progress=False
+        )

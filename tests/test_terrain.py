@@ -24,9 +24,11 @@ def terrain(*over):
 
 def test_the_feet_surface_is_the_surface_mujoco_collides_with():
     """Heights under random points equal a vertical ray cast on the compiled model's geoms."""
-    for over in (["ground.terrain.type='rough'", "ground.terrain.amplitude=0.02"],
-                 ["ground.terrain.type='slope'", "ground.terrain.slope_deg=-12", "ground.terrain.direction_deg=30"],
-                 ["ground.terrain.type='steps'"]):
+    for over in (
+        ["ground.terrain.type='rough'", "ground.terrain.amplitude=0.02"],
+        ["ground.terrain.type='slope'", "ground.terrain.slope_deg=-12", "ground.terrain.direction_deg=30"],
+        ["ground.terrain.type='steps'"],
+    ):
         robot = build_model(terrain(*over))
         m = robot.model
         d = mujoco.MjData(m)
@@ -34,7 +36,10 @@ def test_the_feet_surface_is_the_surface_mujoco_collides_with():
         mujoco.mj_forward(m, d)
         rng = np.random.default_rng(0)
         for x, y in rng.uniform([-1, -1], [5, 1], size=(200, 2)):
-            if robot.terrain.kind == 2 and np.min(np.abs(robot.terrain.prm[1:1 + int(robot.terrain.prm[0])] - x)) < 1e-6:
+            if (
+                robot.terrain.kind == 2
+                and np.min(np.abs(robot.terrain.prm[1 : 1 + int(robot.terrain.prm[0])] - x)) < 1e-6
+            ):
                 continue
             geom = np.array([-1], dtype=np.int32)
             dist = mujoco.mj_ray(m, d, np.array([x, y, 2.0]), np.array([0.0, 0.0, -1.0]), None, 1, -1, geom)
@@ -42,14 +47,23 @@ def test_the_feet_surface_is_the_surface_mujoco_collides_with():
 
 
 def test_slope_and_steps_in_closed_form():
-    t = build_model(terrain("ground.terrain.type='slope'", "ground.terrain.slope_deg=10",
-                            "ground.terrain.direction_deg=90")).terrain
+    t = build_model(
+        terrain("ground.terrain.type='slope'", "ground.terrain.slope_deg=10", "ground.terrain.direction_deg=90")
+    ).terrain
     assert t.height(3.0, 2.0) == pytest.approx(2.0 * math.tan(math.radians(10)))
-    np.testing.assert_allclose(t.normal(1.0, 1.0), [0, -math.sin(math.radians(10)), math.cos(math.radians(10))],
-                               atol=1e-12)
-    s = build_model(terrain("ground.terrain.type='steps'", "ground.terrain.n_steps=2", "ground.terrain.step_width=0.3",
-                            "ground.terrain.steps_start=0.5", "ground.terrain.landing=0.4",
-                            "ground.terrain.step_height=0.05")).terrain
+    np.testing.assert_allclose(
+        t.normal(1.0, 1.0), [0, -math.sin(math.radians(10)), math.cos(math.radians(10))], atol=1e-12
+    )
+    s = build_model(
+        terrain(
+            "ground.terrain.type='steps'",
+            "ground.terrain.n_steps=2",
+            "ground.terrain.step_width=0.3",
+            "ground.terrain.steps_start=0.5",
+            "ground.terrain.landing=0.4",
+            "ground.terrain.step_height=0.05",
+        )
+    ).terrain
     x = np.array([0.4, 0.6, 0.9, 1.3, 1.5, 1.8, 2.0])
     np.testing.assert_allclose(s.height(x, 0.0), [0, 0.05, 0.10, 0.10, 0.05, 0, 0])
 
@@ -61,11 +75,21 @@ def test_a_foot_below_a_tread_gets_the_face_that_reaches_its_height():
     through the tread unseen)."""
     from legsim.robots.terrain import STEPS, place_frames
 
-    t = build_model(terrain("ground.terrain.type='steps'", "ground.terrain.n_steps=2", "ground.terrain.step_width=0.3",
-                            "ground.terrain.steps_start=0.4", "ground.terrain.step_height=0.03")).terrain
+    t = build_model(
+        terrain(
+            "ground.terrain.type='steps'",
+            "ground.terrain.n_steps=2",
+            "ground.terrain.step_width=0.3",
+            "ground.terrain.steps_start=0.4",
+            "ground.terrain.step_height=0.03",
+        )
+    ).terrain
     assert t.kind == STEPS
-    feet = {"past riser 2 at its height": (0.703, 0.045), "below tread 1, near riser 2": (0.699, 0.022),
-            "below tread 1, near riser 1": (0.405, 0.010)}
+    feet = {
+        "past riser 2 at its height": (0.703, 0.045),
+        "below tread 1, near riser 2": (0.699, 0.022),
+        "below tread 1, near riser 1": (0.405, 0.010),
+    }
     site_xpos = np.array([[x, 0.0, z] for x, z in feet.values()])
     pos, quat = np.zeros((3, 3)), np.zeros((3, 4))
     place_frames(t.kind, t.prm, t.grid, site_xpos, np.arange(3), np.ones(3, dtype=bool), pos, quat)
@@ -90,8 +114,15 @@ def test_a_foot_that_leaves_its_face_or_tread_moves_to_the_surface_it_is_at():
     the ground a foot keeps its frame."""
     from legsim.robots.terrain import STEPS, refit_frame
 
-    t = build_model(terrain("ground.terrain.type='steps'", "ground.terrain.n_steps=2", "ground.terrain.step_width=0.3",
-                            "ground.terrain.steps_start=0.4", "ground.terrain.step_height=0.03")).terrain
+    t = build_model(
+        terrain(
+            "ground.terrain.type='steps'",
+            "ground.terrain.n_steps=2",
+            "ground.terrain.step_width=0.3",
+            "ground.terrain.steps_start=0.4",
+            "ground.terrain.step_height=0.03",
+        )
+    ).terrain
     assert t.kind == STEPS
     face, tread = np.zeros(4), np.zeros(4)
     frame_quat(-1.0, 0.0, 0.0, face)
@@ -154,8 +185,15 @@ def test_a_foot_sliding_on_a_riser_face_never_passes_its_edges():
 
     from legsim.physics.contact import SLIDE_TOL
 
-    cfg = legsim.load_config("examples/walk_steps.toml", ["simulation.progress=false", "simulation.duration=2.0",
-                                                           "simulation.record_interval=0.0005", "ground.soil.friction=0.8"])
+    cfg = legsim.load_config(
+        "examples/walk_steps.toml",
+        [
+            "simulation.progress=false",
+            "simulation.duration=2.0",
+            "simulation.record_interval=0.0005",
+            "ground.soil.friction=0.8",
+        ],
+    )
     sim = legsim.Simulation(cfg)
     r = sim.run()
     assert r.status != "diverged", r.summary["error"]
@@ -164,7 +202,7 @@ def test_a_foot_sliding_on_a_riser_face_never_passes_its_edges():
     assert on_face.sum() > 20  # feet did meet the faces
     t = build_model(cfg).terrain
     k = int(t.prm[0])
-    risers = t.prm[1:1 + k]
+    risers = t.prm[1 : 1 + k]
     z = r.foot_pos[..., 2][on_face]
     which = np.argmin(np.abs(origin[..., 0][on_face][:, None] - risers[None, :]), axis=1)
     lo = np.minimum(t.prm[1 + k + which], t.prm[2 + k + which])
@@ -207,17 +245,22 @@ def local(r):
     return SimpleNamespace(time=r.time, foot_pos=pos, foot_step_vel=r.foot_step_vel)
 
 
-@pytest.mark.parametrize("over", [
-    ["ground.terrain.type='slope'", "ground.terrain.slope_deg=8"],
-    ["ground.terrain.type='rough'"],
-    ["ground.terrain.type='slope'", "ground.terrain.slope_deg=-6", "ground.soil.tangential_limit=[-150, 150]"],
-])
+@pytest.mark.parametrize(
+    "over",
+    [
+        ["ground.terrain.type='slope'", "ground.terrain.slope_deg=8"],
+        ["ground.terrain.type='rough'"],
+        ["ground.terrain.type='slope'", "ground.terrain.slope_deg=-6", "ground.soil.tangential_limit=[-150, 150]"],
+    ],
+)
 def test_on_terrain_every_step_is_the_law_in_the_local_frame_from_the_files(over):
     """Positions taken into each foot's frame from the saved frames: the force of every step is
     equations (1) and (2) there (or a documented held-free step), the bounds hold, and the force
     recorded in world axes is that force turned by the frame."""
-    cfg = legsim.load_config("examples/paper_quadruped.toml", ["simulation.progress=false", "simulation.duration=1.5",
-                                                                "simulation.record_interval=0.0005", *over])
+    cfg = legsim.load_config(
+        "examples/paper_quadruped.toml",
+        ["simulation.progress=false", "simulation.duration=1.5", "simulation.record_interval=0.0005", *over],
+    )
     sim = legsim.Simulation(cfg)
     r = sim.run()
     assert r.status == "ok", r.summary["error"]
@@ -241,8 +284,11 @@ def test_on_terrain_every_step_is_the_law_in_the_local_frame_from_the_files(over
 
 def test_standing_on_a_slope_the_forces_balance_gravity_along_the_normal_and_the_slope():
     theta = math.radians(10)
-    r = legsim.simulate(terrain("simulation.duration=4", "gait.type='stand'", "ground.terrain.type='slope'",
-                                "ground.terrain.slope_deg=10"))
+    r = legsim.simulate(
+        terrain(
+            "simulation.duration=4", "gait.type='stand'", "ground.terrain.type='slope'", "ground.terrain.slope_deg=10"
+        )
+    )
     assert r.status == "ok"
     weight = r.summary["total_mass_kg"] * 9.81
     last = r.time > 3.0
@@ -261,8 +307,15 @@ def test_with_the_coulomb_bound_the_robot_slides_down_exactly_when_tan_theta_exc
     the same law when mu > tan (0.19: it slid from the drop onto the slope and is stopping); a
     bound well above tan (0.25) holds it (no foot slides)."""
     theta = math.radians(10)
-    r = legsim.simulate(terrain("simulation.duration=2", "gait.type='stand'", "ground.terrain.type='slope'",
-                                "ground.terrain.slope_deg=10", f"ground.soil.friction={mu}"))
+    r = legsim.simulate(
+        terrain(
+            "simulation.duration=2",
+            "gait.type='stand'",
+            "ground.terrain.type='slope'",
+            "ground.terrain.slope_deg=10",
+            f"ground.soil.friction={mu}",
+        )
+    )
     assert r.status == "ok", r.summary["error"]
     t, x = r.time, r.com_pos[:, 0]
     window = (t > 1.0) & (t < 2.0)
@@ -282,9 +335,16 @@ def test_a_foot_resting_on_a_step_edge_carries_its_share_on_the_tread():
     cfg = terrain("gait.type='stand'", "simulation.duration=2")
     d = legsim.Simulation(cfg)
     front_x = float(d.run().foot_pos[0, 0, 0])
-    r = legsim.simulate(terrain("gait.type='stand'", "simulation.duration=2", "ground.terrain.type='steps'",
-                                "ground.terrain.n_steps=1", "ground.terrain.step_width=1.0",
-                                f"ground.terrain.steps_start={front_x - 0.005}"))
+    r = legsim.simulate(
+        terrain(
+            "gait.type='stand'",
+            "simulation.duration=2",
+            "ground.terrain.type='steps'",
+            "ground.terrain.n_steps=1",
+            "ground.terrain.step_width=1.0",
+            f"ground.terrain.steps_start={front_x - 0.005}",
+        )
+    )
     assert r.status == "ok"
     origin, axes = r.signals["soil_frame_origin"][-1], r.signals["soil_frame_axes"][-1]
     np.testing.assert_allclose(origin[:2, 2], 0.03)  # front feet (legs 1, 2) on the step
@@ -300,35 +360,63 @@ def test_a_foot_resting_on_a_step_edge_carries_its_share_on_the_tread():
 def test_a_heightfield_that_is_a_plane_gives_the_flat_run(tmp_path):
     np.save(tmp_path / "zero.npy", np.zeros((20, 40)))
     (tmp_path / "tilted.csv").write_text(
-        "\n".join(",".join(f"{math.tan(math.radians(5)) * x:.17g}" for x in np.linspace(-1.5, 6.5, 41))
-                  for _ in range(21)))
+        "\n".join(
+            ",".join(f"{math.tan(math.radians(5)) * x:.17g}" for x in np.linspace(-1.5, 6.5, 41)) for _ in range(21)
+        )
+    )
     base = ["simulation.progress=false", "simulation.duration=1.5"]
     flat = legsim.simulate(legsim.load_config("examples/paper_quadruped.toml", base))
-    plane = legsim.simulate(legsim.load_config("examples/paper_quadruped.toml", [
-        *base, "ground.terrain.type='heightfield'", f"ground.terrain.file='{tmp_path / 'zero.npy'}'"]))
+    plane = legsim.simulate(
+        legsim.load_config(
+            "examples/paper_quadruped.toml",
+            [*base, "ground.terrain.type='heightfield'", f"ground.terrain.file='{tmp_path / 'zero.npy'}'"],
+        )
+    )
     np.testing.assert_allclose(plane.com_pos, flat.com_pos, rtol=0, atol=1e-9)
     np.testing.assert_allclose(plane.foot_force, flat.foot_force, rtol=0, atol=1e-4)  # (of ~100 N)
-    slope = legsim.simulate(legsim.load_config("examples/paper_quadruped.toml", [
-        *base, "ground.terrain.type='slope'", "ground.terrain.slope_deg=5"]))
-    field = legsim.simulate(legsim.load_config("examples/paper_quadruped.toml", [
-        *base, "ground.terrain.type='heightfield'", f"ground.terrain.file='{tmp_path / 'tilted.csv'}'",
-        "ground.terrain.size=[8, 3]", "ground.terrain.center=[2.5, 0]"]))
+    slope = legsim.simulate(
+        legsim.load_config(
+            "examples/paper_quadruped.toml", [*base, "ground.terrain.type='slope'", "ground.terrain.slope_deg=5"]
+        )
+    )
+    field = legsim.simulate(
+        legsim.load_config(
+            "examples/paper_quadruped.toml",
+            [
+                *base,
+                "ground.terrain.type='heightfield'",
+                f"ground.terrain.file='{tmp_path / 'tilted.csv'}'",
+                "ground.terrain.size=[8, 3]",
+                "ground.terrain.center=[2.5, 0]",
+            ],
+        )
+    )
     np.testing.assert_allclose(field.com_pos, slope.com_pos, rtol=0, atol=1e-7)
 
 
 def test_flat_terrain_is_the_flat_run_bit_for_bit():
     base = ["simulation.progress=false", "simulation.duration=1"]
     a = legsim.simulate(legsim.load_config("examples/paper_quadruped.toml", base))
-    b = legsim.simulate(legsim.load_config("examples/paper_quadruped.toml", [*base, "ground.terrain.type='flat'",
-                                                                             "ground.terrain.slope_deg=20"]))
+    b = legsim.simulate(
+        legsim.load_config(
+            "examples/paper_quadruped.toml", [*base, "ground.terrain.type='flat'", "ground.terrain.slope_deg=20"]
+        )
+    )
     assert np.array_equal(a.state, b.state)
     assert "soil_frame_origin" not in a.signals
 
 
 def test_fall_and_height_are_measured_from_the_terrain():
     """On an 8 degree slope the trunk height is above the ground under the blocks, not above z = 0."""
-    r = legsim.simulate(terrain("gait.type='stand'", "simulation.duration=1", "ground.terrain.type='slope'",
-                                "ground.terrain.slope_deg=8", "ground.terrain.direction_deg=90"))
+    r = legsim.simulate(
+        terrain(
+            "gait.type='stand'",
+            "simulation.duration=1",
+            "ground.terrain.type='slope'",
+            "ground.terrain.slope_deg=8",
+            "ground.terrain.direction_deg=90",
+        )
+    )
     flat = legsim.simulate(terrain("gait.type='stand'", "simulation.duration=1"))
     assert r.status == "ok" and not r.summary["fell"]
     assert r.trunk_height[-1] == pytest.approx(flat.trunk_height[-1], abs=0.02)
@@ -339,20 +427,27 @@ def write(path, text):
     return path
 
 
-@pytest.mark.parametrize("setup, message", [
-    (lambda p: ("type='heightfield'\nfile='missing.png'", None), "no such file"),
-    (lambda p: ("type='heightfield'\nfile='row.csv'", write(p / "row.csv", "1,2,3\n")), "at least 2 x 2"),
-    (lambda p: ("type='heightfield'\nfile='nan.csv'", write(p / "nan.csv", "0,0\n0,nan\n")), "not finite"),
-    (lambda p: ("type='heightfield'\nfile='bad.png'", write(p / "bad.png", "not a png")), "cannot read it"),
-    (lambda p: ("type='heightfield'", None), "needs file"),
-    (lambda p: ("type='heightfield'\nfile='a.txt'", write(p / "a.txt", "1")), "give a .png, .npy or .csv"),
-    (lambda p: ("type='steps'\nstep_height=0.2\nn_steps=1\nstep_width=0.07\nlanding=0\nsteps_start=-0.09", None),
-     "mm inside the terrain"),
-    (lambda p: ("type='slope'\nslope_deg=70", None), "slope_deg"),
-])
+@pytest.mark.parametrize(
+    "setup, message",
+    [
+        (lambda p: ("type='heightfield'\nfile='missing.png'", None), "no such file"),
+        (lambda p: ("type='heightfield'\nfile='row.csv'", write(p / "row.csv", "1,2,3\n")), "at least 2 x 2"),
+        (lambda p: ("type='heightfield'\nfile='nan.csv'", write(p / "nan.csv", "0,0\n0,nan\n")), "not finite"),
+        (lambda p: ("type='heightfield'\nfile='bad.png'", write(p / "bad.png", "not a png")), "cannot read it"),
+        (lambda p: ("type='heightfield'", None), "needs file"),
+        (lambda p: ("type='heightfield'\nfile='a.txt'", write(p / "a.txt", "1")), "give a .png, .npy or .csv"),
+        (
+            lambda p: ("type='steps'\nstep_height=0.2\nn_steps=1\nstep_width=0.07\nlanding=0\nsteps_start=-0.09", None),
+            "mm inside the terrain",
+        ),
+        (lambda p: ("type='slope'\nslope_deg=70", None), "slope_deg"),
+    ],
+)
 def test_bad_terrain_is_a_message_naming_it(tmp_path, setup, message):
     section, _ = setup(tmp_path)
-    config = write(tmp_path / "t.toml", f"[simulation]\nduration = 0.2\nprogress = false\n[ground.terrain]\n{section}\n")
+    config = write(
+        tmp_path / "t.toml", f"[simulation]\nduration = 0.2\nprogress = false\n[ground.terrain]\n{section}\n"
+    )
     r = CliRunner().invoke(app, ["run", str(config), "--out", str(tmp_path / "out")])
     assert r.exit_code == 2, r.output
     assert message in r.output and "Traceback" not in r.output
@@ -363,8 +458,10 @@ def test_the_terrain_appears_in_a_rendered_frame():
     from legsim.seeing.video import FrameRenderer
 
     images = []
-    for over in ([], ["ground.terrain.type='steps'", "ground.terrain.steps_start=0.6",
-                      "ground.terrain.step_height=0.1"]):
+    for over in (
+        [],
+        ["ground.terrain.type='steps'", "ground.terrain.steps_start=0.6", "ground.terrain.step_height=0.1"],
+    ):
         r = legsim.simulate(terrain("gait.type='stand'", "simulation.duration=0.1", *over))
         renderer = FrameRenderer(r, 160, 120)
         images.append(renderer.frame(0.0).astype(int))
@@ -391,8 +488,10 @@ def test_the_law_switches_at_a_patch_boundary_and_each_foot_obeys_its_own_soil()
     constants of the soil the file says it stood on, and a foot changes soil only while out of it."""
     from legsim.physics.soil import SoilParams
 
-    cfg = legsim.load_config("examples/terrain_soft_patch.toml", [
-        "simulation.progress=false", "simulation.duration=2.5", "simulation.record_interval=0.0005"])
+    cfg = legsim.load_config(
+        "examples/terrain_soft_patch.toml",
+        ["simulation.progress=false", "simulation.duration=2.5", "simulation.record_interval=0.0005"],
+    )
     r = legsim.simulate(cfg)
     assert r.status in ("ok", "fell"), r.summary["error"]
     region = r.signals["soil_region"]
@@ -428,7 +527,9 @@ def test_a_preset_soil_sinks_the_standing_robot_as_deep_as_bekker_says():
     assert r.contact.all()  # the feet never leave the soil: the deepest sinkage is the running maximum
     z, z_max = r.foot_penetration[late].mean(axis=0), r.foot_penetration.max(axis=0)
     kb, area = b["k_c"] / radius + b["k_phi"], math.pi * radius**2
-    expected = [bekker_normal(z[i], z_max[i], area, kb, b["n"], c["unloading_k0"], c["unloading_au"])[0] for i in range(4)]
+    expected = [
+        bekker_normal(z[i], z_max[i], area, kb, b["n"], c["unloading_k0"], c["unloading_au"])[0] for i in range(4)
+    ]
     np.testing.assert_allclose(r.foot_force[late][..., 2].mean(axis=0), expected, rtol=2e-2)
     virgin = (r.foot_force[late][..., 2].mean(axis=0) / (area * kb)) ** (1.0 / b["n"])
     assert np.all(z >= virgin * 0.995)  # never shallower than first loading would put it
@@ -445,20 +546,24 @@ def test_a_preset_set_beside_fields_leaves_them_to_the_fields():
     assert terrain().ground.soil.law == "paper"
 
 
-@pytest.mark.parametrize("region, message", [
-    ("{rectangle=[1, 0, 0, 1]}", "max > min"),
-    ("{polygon=[[0, 0], [1, 1], [2, 2]]}", "enclosing an area"),
-    ("{rectangle=[0, 0, 1, 1], polygon=[[0, 0], [1, 0], [0, 1]]}", "either rectangle"),
-    ('{rectangle=[0, 0, 1, 1], preset="mud"}', "preset"),
-])
+@pytest.mark.parametrize(
+    "region, message",
+    [
+        ("{rectangle=[1, 0, 0, 1]}", "max > min"),
+        ("{polygon=[[0, 0], [1, 1], [2, 2]]}", "enclosing an area"),
+        ("{rectangle=[0, 0, 1, 1], polygon=[[0, 0], [1, 0], [0, 1]]}", "either rectangle"),
+        ('{rectangle=[0, 0, 1, 1], preset="mud"}', "preset"),
+    ],
+)
 def test_bad_regions_are_refused_naming_them(region, message):
     with pytest.raises(legsim.ConfigError, match=message):
         terrain(f"ground.soil.regions=[{region}]")
 
 
 def test_region_metrics_report_sinkage_and_slip_per_soil():
-    r = legsim.simulate(legsim.load_config("examples/terrain_soft_patch.toml", ["simulation.progress=false",
-                                                                               "simulation.duration=3"]))
+    r = legsim.simulate(
+        legsim.load_config("examples/terrain_soft_patch.toml", ["simulation.progress=false", "simulation.duration=3"])
+    )
     m = legsim.metrics_of_result(r)["soil_regions"]
     assert set(m) == {"ground", "clay strip"}
     assert m["clay strip"]["max_sinkage_m"] > 10 * m["ground"]["max_sinkage_m"]
@@ -469,8 +574,9 @@ def test_region_metrics_report_sinkage_and_slip_per_soil():
 def test_the_reports_replay_carries_the_terrain():
     from legsim.seeing.report import replay_data
 
-    r = legsim.simulate(legsim.load_config("examples/terrain_steps.toml", ["simulation.progress=false",
-                                                                          "simulation.duration=0.5"]))
+    r = legsim.simulate(
+        legsim.load_config("examples/terrain_steps.toml", ["simulation.progress=false", "simulation.duration=0.5"])
+    )
     g = replay_data(r, fps=5)["ground"]
     z = np.array(g["z"])
     assert z.max() == pytest.approx(0.09) and z.min() == 0.0  # three 3 cm steps
@@ -481,8 +587,10 @@ def test_the_reports_replay_carries_the_terrain():
 def test_inverse_dynamics_close_the_equations_of_motion_on_a_slope():
     """Newton from the saved states minus the soil forces (world axes, through the foot Jacobians)
     gives the torques that acted, on a slope as on flat ground."""
-    cfg = legsim.load_config("examples/terrain_slope.toml", ["simulation.progress=false", "simulation.duration=1",
-                                                             "simulation.record_interval=0.0005"])
+    cfg = legsim.load_config(
+        "examples/terrain_slope.toml",
+        ["simulation.progress=false", "simulation.duration=1", "simulation.record_interval=0.0005"],
+    )
     inv = legsim.inverse_dynamics(cfg, "simulated")
     r = legsim.simulate(cfg)
     n = len(inv.torque)
@@ -491,15 +599,17 @@ def test_inverse_dynamics_close_the_equations_of_motion_on_a_slope():
 
 def test_a_grid_too_large_is_refused_before_it_is_built():
     with pytest.raises(legsim.ConfigError, match="resolution"):
-        legsim.simulate(terrain("ground.terrain.type='rough'", "ground.terrain.size=[100, 100]",
-                                "ground.terrain.resolution=0.002"))
+        legsim.simulate(
+            terrain("ground.terrain.type='rough'", "ground.terrain.size=[100, 100]", "ground.terrain.resolution=0.002")
+        )
 
 
 def test_regions_contain_their_points_and_tiles_do_not_overlap():
     from legsim.physics.regions import region_at, soil_table
 
-    cfg = terrain("ground.soil.regions=[{rectangle=[0, 0, 1, 1]}, {rectangle=[1, 0, 2, 1]}, "
-                  "{polygon=[[0, 2], [2, 2], [0, 4]]}]").ground.soil
+    cfg = terrain(
+        "ground.soil.regions=[{rectangle=[0, 0, 1, 1]}, {rectangle=[1, 0, 2, 1]}, {polygon=[[0, 2], [2, 2], [0, 4]]}]"
+    ).ground.soil
     t = soil_table(cfg, 5e-4, 1.0)
     at = lambda x, y: region_at(t.start, t.xy, x, y)  # noqa: E731
     assert [at(0.5, 0.5), at(1.5, 0.5), at(1.0, 0.5), at(0.0, 0.0), at(2.0, 0.5), at(0.5, 1.0)] == [1, 2, 2, 1, 0, 0]
@@ -513,9 +623,15 @@ def test_a_png_heightfield_reads_as_a_map(tmp_path):
     grey = np.zeros((3, 4), dtype=np.uint8)
     grey[0, :] = 255  # the image's top row: the largest y
     Image.fromarray(grey).save(tmp_path / "map.png")
-    t = build_model(terrain("ground.terrain.type='heightfield'", f"ground.terrain.file='{tmp_path / 'map.png'}'",
-                            "ground.terrain.size=[3, 2]", "ground.terrain.center=[0, 0]",
-                            "ground.terrain.height_scale=0.05")).terrain
+    t = build_model(
+        terrain(
+            "ground.terrain.type='heightfield'",
+            f"ground.terrain.file='{tmp_path / 'map.png'}'",
+            "ground.terrain.size=[3, 2]",
+            "ground.terrain.center=[0, 0]",
+            "ground.terrain.height_scale=0.05",
+        )
+    ).terrain
     assert t.height(0.0, 1.0) == pytest.approx(0.05)  # top edge (y = +1) high
     assert t.height(0.0, -1.0) == pytest.approx(0.0)
 
@@ -524,17 +640,39 @@ def test_a_foot_leaving_the_height_field_ends_the_run_as_an_error(tmp_path):
     """Beyond the grid MuJoCo has no ground: a run whose feet walk off it is not ok (status error,
     exit 3, the time named)."""
     np.save(tmp_path / "small.npy", np.zeros((5, 5)))
-    over = ["ground.terrain.type='heightfield'", f"ground.terrain.file='{tmp_path / 'small.npy'}'",
-            "ground.terrain.size=[0.8, 1.0]", "ground.terrain.center=[0.1, 0]", "simulation.duration=3"]
-    r = CliRunner().invoke(app, ["run", "examples/paper_quadruped.toml", "--out", str(tmp_path / "out"),
-                                 *sum((["--set", o] for o in over), [])])
+    over = [
+        "ground.terrain.type='heightfield'",
+        f"ground.terrain.file='{tmp_path / 'small.npy'}'",
+        "ground.terrain.size=[0.8, 1.0]",
+        "ground.terrain.center=[0.1, 0]",
+        "simulation.duration=3",
+    ]
+    r = CliRunner().invoke(
+        app,
+        [
+            "run",
+            "examples/paper_quadruped.toml",
+            "--out",
+            str(tmp_path / "out"),
+            *sum((["--set", o] for o in over), []),
+        ],
+    )
     assert r.exit_code == 3, r.output
     assert "a foot left the height field at t = " in r.output and "enlarge ground.terrain.size" in r.output
     s = legsim.Result.load(tmp_path / "out").summary
     assert s["status"] == "error"
-    inside = legsim.simulate(legsim.load_config("examples/paper_quadruped.toml", [
-        "simulation.progress=false", *over[:2], "ground.terrain.size=[8, 3]", "ground.terrain.center=[2.5, 0]",
-        "simulation.duration=1"]))
+    inside = legsim.simulate(
+        legsim.load_config(
+            "examples/paper_quadruped.toml",
+            [
+                "simulation.progress=false",
+                *over[:2],
+                "ground.terrain.size=[8, 3]",
+                "ground.terrain.center=[2.5, 0]",
+                "simulation.duration=1",
+            ],
+        )
+    )
     assert inside.status == "ok"
 
 

@@ -39,7 +39,7 @@ def test_the_model_is_the_closed_form_kinematics():
         for leg in range(4):
             hip = d.xanchor[m.joint(f"hip_{leg + 1}").id]
             rel = (d.site_xpos[robot.foot_sites[leg]] - hip) @ R
-            np.testing.assert_allclose(rel, forward_3d(GEOM, *q[3 * leg:3 * leg + 3]), atol=1e-12)
+            np.testing.assert_allclose(rel, forward_3d(GEOM, *q[3 * leg : 3 * leg + 3]), atol=1e-12)
 
 
 def test_inverse_and_rates_invert_the_forward_kinematics():
@@ -61,7 +61,7 @@ def test_cpg_foot_output_puts_each_foot_at_its_3d_target():
     t = np.arange(0, 3, cfg.simulation.timestep)
     q, dq = gait.reference(t)
     for leg in range(4):
-        x, y, z = forward_3d(GEOM, *q[:, 3 * leg:3 * leg + 3].T)
+        x, y, z = forward_3d(GEOM, *q[:, 3 * leg : 3 * leg + 3].T)
         np.testing.assert_allclose(y, 0.03 if leg % 2 == 0 else -0.03, atol=1e-12)  # outward
         assert (z < -0.2).all()
     # the rates are the angles' derivative
@@ -97,8 +97,11 @@ def test_joint_output_and_gaits_hold_the_abduction():
 def test_gait_tables_take_abduction_columns(tmp_path):
     f = tmp_path / "g.csv"
     f.write_text("time,abd_1,hip_1,knee_1\n0,0.1,0.5,-1.0\n1,0.2,0.6,-1.1\n")
-    cfg = config("gait.type=table", f'gait.table.file="{f}"',
-                 'gait.table.copy_legs={leg_2 = "leg_1", leg_3 = "leg_1", leg_4 = "leg_1"}')
+    cfg = config(
+        "gait.type=table",
+        f'gait.table.file="{f}"',
+        'gait.table.copy_legs={leg_2 = "leg_1", leg_3 = "leg_1", leg_4 = "leg_1"}',
+    )
     g = legsim.make_gait(cfg, leg_joint_names(4, 3))
     q, _ = g.reference(np.array([0.5]))
     np.testing.assert_allclose(q[0], [0.15, 0.55, -1.05] * 4)

@@ -51,8 +51,9 @@ def test_linearisation_gives_the_leg_inertia(make_config):
 
 
 def test_tuning_rescues_the_looptune_gains():
-    cfg = legsim.load_config("examples/paper_quadruped_looptune.toml",
-                             ["simulation.progress=false", "simulation.duration=3"])
+    cfg = legsim.load_config(
+        "examples/paper_quadruped_looptune.toml", ["simulation.progress=false", "simulation.duration=3"]
+    )
     seen = []
     res = tune(cfg, evaluations=10, progress=lambda ev, i: seen.append(i))
     assert res.before.status == "fell"  # the paper's looptune gains: the robot falls forward
@@ -66,8 +67,19 @@ def test_tuning_rescues_the_looptune_gains():
 
 def test_tune_command_writes_a_runnable_config(tmp_path):
     out = tmp_path / "tuned.toml"
-    res = CliRunner().invoke(app, ["tune", "examples/paper_quadruped_looptune.toml", "--evaluations", "6",
-                                   "--set", "simulation.duration=2", "--out", str(out)])
+    res = CliRunner().invoke(
+        app,
+        [
+            "tune",
+            "examples/paper_quadruped_looptune.toml",
+            "--evaluations",
+            "6",
+            "--set",
+            "simulation.duration=2",
+            "--out",
+            str(out),
+        ],
+    )
     assert res.exit_code == 0, res.output
     assert "before" in res.output and "tuned" in res.output and "walks" in res.output
     cfg = legsim.load_config(out)
@@ -100,14 +112,26 @@ def test_fixed_base_inverse_of_a_held_posture_is_the_gravity_torque(make_config)
 
 
 def test_inverse_and_metrics_commands(tmp_path):
-    r = CliRunner().invoke(app, ["inverse", "examples/paper_quadruped.toml", "--set", "simulation.duration=1",
-                                 "--mode", "fixed-base", "--out", str(tmp_path / "inv")])
+    r = CliRunner().invoke(
+        app,
+        [
+            "inverse",
+            "examples/paper_quadruped.toml",
+            "--set",
+            "simulation.duration=1",
+            "--mode",
+            "fixed-base",
+            "--out",
+            str(tmp_path / "inv"),
+        ],
+    )
     assert r.exit_code == 0, r.output
     assert "hip_1" in r.output and (tmp_path / "inv" / "inverse.csv").read_text().startswith("joint,peak_torque_Nm")
     r = CliRunner().invoke(app, ["inverse", "examples/paper_quadruped.toml", "--mode", "free"])
     assert r.exit_code == 2 and "choose simulated or fixed-base" in r.output
-    run = CliRunner().invoke(app, ["run", "examples/paper_quadruped.toml", "--set", "simulation.duration=2",
-                                   "--out", str(tmp_path / "run")])
+    run = CliRunner().invoke(
+        app, ["run", "examples/paper_quadruped.toml", "--set", "simulation.duration=2", "--out", str(tmp_path / "run")]
+    )
     assert run.exit_code == 0
     r = CliRunner().invoke(app, ["metrics", str(tmp_path / "run")])
     assert r.exit_code == 0 and "energy_per_distance_Jpm" in r.output and "J/m" in r.output

@@ -64,6 +64,7 @@ def scale_signal(name, factor, where=None):
         else:
             a[where] *= factor
         r.signals[name] = a
+
     return edit
 
 
@@ -88,7 +89,7 @@ def grow_velocities(directory, sample, factor):
     """A drifting integrator: the velocities of one saved state grown by ``factor``."""
     r = legsim.Result.load(directory)
     m = legsim.build_model(legsim.load_config(directory / "config.toml")).model
-    r.state[sample, 1 + m.nq:1 + m.nq + m.nv] *= factor  # (the integration state: time, qpos, qvel, ...)
+    r.state[sample, 1 + m.nq : 1 + m.nq + m.nv] *= factor  # (the integration state: time, qpos, qvel, ...)
     r.save(directory)
     return directory
 
@@ -129,11 +130,14 @@ def edit_csv(path, column, factor):
         csv.writer(f).writerows(rows)
 
 
-@pytest.mark.parametrize("name, check, file, column", [
-    ("plate_clay", lambda d: va.check_plate(d, "clay"), "plate.csv", "pressure_pa"),
-    ("shear_clay", lambda d: va.check_shear(d, "clay"), "shear.csv", "shear_stress_pa"),
-    ("intrusion", va.check_intrusion, "intrusion.csv", "force_n"),
-])
+@pytest.mark.parametrize(
+    "name, check, file, column",
+    [
+        ("plate_clay", lambda d: va.check_plate(d, "clay"), "plate.csv", "pressure_pa"),
+        ("shear_clay", lambda d: va.check_shear(d, "clay"), "shear.csv", "shear_stress_pa"),
+        ("intrusion", va.check_intrusion, "intrusion.csv", "force_n"),
+    ],
+)
 def test_closed_forms_fail_on_a_missed_curve(report, tmp_path, name, check, file, column):
     d = copy_run(report, name, tmp_path)
     assert check(d).passed
@@ -179,15 +183,18 @@ def test_drawbar_fails_away_from_mu_w(tmp_path):
     d.mkdir()
     (d / "config.toml").write_text(legsim.config_to_toml(legsim.load_config(None, ["ground.soil.friction=0.3"])))
     for ratio, ok in ((0.2995, True), (0.32, False)):
-        (d / "drawbar.json").write_text(json.dumps({"max_drawbar_pull_per_weight": ratio, "max_drawbar_pull_N": 122.0,
-                                                    "gave_way": True}))
+        (d / "drawbar.json").write_text(
+            json.dumps({"max_drawbar_pull_per_weight": ratio, "max_drawbar_pull_N": 122.0, "gave_way": True})
+        )
         assert va.check_drawbar(d).passed is ok
 
 
 def test_the_resolution_case_fails_if_an_unresolved_soil_is_accepted(report, tmp_path):
     coarse, fine = copy_run(report, "convergence_default", tmp_path), copy_run(report, "convergence_fine", tmp_path)
-    refused = va._run(tmp_path / "refused", ["simulation.duration=0.02", "ground.soil.normal_stiffness=1.23e6",
-                                             "ground.soil.tangential_stiffness=1.23e6"])
+    refused = va._run(
+        tmp_path / "refused",
+        ["simulation.duration=0.02", "ground.soil.normal_stiffness=1.23e6", "ground.soil.tangential_stiffness=1.23e6"],
+    )
     assert va.check_resolution([(coarse, fine)], refused).passed
     r = legsim.Result.load(refused)
     r.summary["status"] = "ok"  # as if the check had let it through

@@ -109,7 +109,8 @@ def __dir__() -> list[str]:
     return sorted(set(globals()) | set(_LAZY))
 
 
-__all__ = [*_LAZY,
+__all__ = [
+    *_LAZY,
     "__version__",
     "Config",
     "load_config",

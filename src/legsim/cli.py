@@ -19,6 +19,7 @@ app = typer.Typer(
     help="legsim: multi-legged walking robots with a soil-mechanics foot-ground model, on MuJoCo.",
 )
 
+
 def _version(value: bool) -> None:
     if value:
         import importlib.metadata
@@ -35,8 +36,10 @@ def _version(value: bool) -> None:
 
 @app.callback()
 def _root(
-    version: Annotated[Optional[bool], typer.Option("--version", callback=_version, is_eager=True,
-                                                    help="print legsim's and MuJoCo's versions")] = None,
+    version: Annotated[
+        Optional[bool],
+        typer.Option("--version", callback=_version, is_eager=True, help="print legsim's and MuJoCo's versions"),
+    ] = None,
 ) -> None:
     """legsim: multi-legged walking robots with a soil-mechanics foot-ground model, on MuJoCo."""
 
@@ -80,8 +83,11 @@ def run(
     except LegsimError as err:
         _fail(err)
     s = result.summary
-    what = (f"fell at t = {s['fell_at_s']:.2f} s, ran {s['duration_s']:.2f} s simulated" if s["fell"]
-            else f"{s['status']} after {s['duration_s']:.2f} s simulated")
+    what = (
+        f"fell at t = {s['fell_at_s']:.2f} s, ran {s['duration_s']:.2f} s simulated"
+        if s["fell"]
+        else f"{s['status']} after {s['duration_s']:.2f} s simulated"
+    )
     typer.echo(f"{cfg.name}: {what} ({s['wall_time_s']:.2f} s wall, {s['real_time_factor']:.2g}x real time)")
     typer.echo(
         f"  distance {s['distance_m']:.3f} m, mean speed {s['mean_forward_speed_mps']:.3f} m/s, "
@@ -90,11 +96,15 @@ def run(
     )
     duty = ", ".join("-" if d is None else f"{d:.2f}" for d in s["duty_factor"])
     lag = ", ".join("-" if x is None else f"{x:.2f}" for x in s.get("phase_lag") or [])
-    typer.echo(f"  duty factor per leg {duty}, stride frequency {s['stride_frequency_hz']:.2f} Hz, "
-               f"phase lag after leg 1 {lag} cycle")
+    typer.echo(
+        f"  duty factor per leg {duty}, stride frequency {s['stride_frequency_hz']:.2f} Hz, "
+        f"phase lag after leg 1 {lag} cycle"
+    )
     if s["fell"]:
-        typer.echo(f"  fell {s['fall_direction']} at t = {s['fell_at_s']:.2f} s, after {s['distance_to_fall_m']:.3f} m; "
-                   "the run went on for fall.stop_after (its figures above include that)")
+        typer.echo(
+            f"  fell {s['fall_direction']} at t = {s['fell_at_s']:.2f} s, after {s['distance_to_fall_m']:.3f} m; "
+            "the run went on for fall.stop_after (its figures above include that)"
+        )
     typer.echo(f"  results in {out}/")
     if video:
         from legsim.seeing.video import write_video
@@ -138,7 +148,9 @@ def model(
     if as_json:
         typer.echo(json.dumps(summary, indent=2))
     elif mjcf is None:
-        typer.echo(f"total mass {summary['total_mass_kg']:.4f} kg, nq={summary['nq']}, nv={summary['nv']}, nu={summary['nu']}")
+        typer.echo(
+            f"total mass {summary['total_mass_kg']:.4f} kg, nq={summary['nq']}, nv={summary['nv']}, nu={summary['nu']}"
+        )
         for name, mass in summary["body_mass_kg"].items():
             typer.echo(f"  {name:14s} {mass:8.4f} kg")
 
@@ -199,21 +211,29 @@ def gait(
     typer.echo(f"wrote {path}: {t.size} rows, {t[-1]:.3f} s, columns time, {', '.join(names)}")
     repeat = " and gait.table.repeat = true" if steady else ""
     typer.echo(f'  replay it with gait.type = "table", gait.table.file = "{path.resolve()}"{repeat}')
-    typer.echo("  (table paths in a configuration are relative to that configuration file's directory; "
-               "this one is absolute)")
+    typer.echo(
+        "  (table paths in a configuration are relative to that configuration file's directory; this one is absolute)"
+    )
 
 
 @app.command("video")
 def video_cmd(
     directory: Annotated[Path, typer.Argument(help="a result directory written by `legsim run`")],
-    out: Annotated[Optional[Path], typer.Option("--out", "-o", help="FILE.mp4 or FILE.gif (default DIR/video.mp4)")] = None,
+    out: Annotated[
+        Optional[Path], typer.Option("--out", "-o", help="FILE.mp4 or FILE.gif (default DIR/video.mp4)")
+    ] = None,
     fps: Annotated[float, typer.Option("--fps", min=1.0, max=240.0, help="frames per second")] = 30.0,
-    speed: Annotated[float, typer.Option("--speed", min=1e-3, max=1e3, help="simulated seconds per second of video")] = 1.0,
+    speed: Annotated[
+        float, typer.Option("--speed", min=1e-3, max=1e3, help="simulated seconds per second of video")
+    ] = 1.0,
     width: Annotated[int, typer.Option("--width", min=16, max=7680, help="pixels")] = 640,
     height: Annotated[int, typer.Option("--height", min=16, max=4320, help="pixels")] = 480,
-    groups: Annotated[Optional[str], typer.Option(
-        "--groups", help="geom groups to draw, e.g. 0,1,2,3 (default: 0-2 and every group the robot's geoms "
-                         "use)")] = None,
+    groups: Annotated[
+        Optional[str],
+        typer.Option(
+            "--groups", help="geom groups to draw, e.g. 0,1,2,3 (default: 0-2 and every group the robot's geoms use)"
+        ),
+    ] = None,
 ) -> None:
     """Render a run from its recorded states: tracking camera, force arrows, footprints by soil depth."""
     from legsim.rundir import check_output_file
@@ -226,8 +246,9 @@ def video_cmd(
             try:
                 shown = [int(g) for g in groups.split(",") if g.strip()]
             except ValueError:
-                raise LegsimError(f"--groups {groups!r}: give geom group numbers 0-5 separated by commas, "
-                                  "e.g. 0,1,2,3") from None
+                raise LegsimError(
+                    f"--groups {groups!r}: give geom group numbers 0-5 separated by commas, e.g. 0,1,2,3"
+                ) from None
         check_output_file(out or directory / "video.mp4")
         path = write_video(result, out or directory / "video.mp4", fps, speed, width, height, groups=shown)
         record_video(directory, path)  # (so that `legsim report` embeds this one)
@@ -307,8 +328,12 @@ def metrics(
         for n in names:
             vals = results[n].get(key) or []
             typer.echo(f"{key:32s} {unit:5s} {n}: " + ", ".join(_fmt(v) for v in vals))
-    for key, unit in (("joint_peak_torque_Nm", "N m"), ("joint_rms_torque_Nm", "N m"),
-                      ("joint_peak_power_W", "W"), ("joint_rms_power_W", "W")):
+    for key, unit in (
+        ("joint_peak_torque_Nm", "N m"),
+        ("joint_rms_torque_Nm", "N m"),
+        ("joint_peak_power_W", "W"),
+        ("joint_rms_power_W", "W"),
+    ):
         for n in names:
             vals = results[n].get(key) or {}
             typer.echo(f"{key:32s} {unit:5s} {n}: " + ", ".join(f"{j} {_fmt(v)}" for j, v in vals.items()))
@@ -319,7 +344,8 @@ def inverse(
     config: Annotated[Path, typer.Argument(help="TOML configuration file")],
     mode: Annotated[str, typer.Option("--mode", help="simulated (the simulated motion) or fixed-base")] = "simulated",
     out: Annotated[Path, typer.Option("--out", "-o", help="directory for inverse.npz, .csv, .png")] = Path(
-        "out/inverse"),
+        "out/inverse"
+    ),
     set_: SetOption = None,
 ) -> None:
     """Joint torques and power a gait needs, from MuJoCo's inverse dynamics (actuator sizing)."""
@@ -339,11 +365,15 @@ def inverse(
         _fail(err)
     paths = res.save(out)
     typer.echo(f"inverse dynamics ({mode}), {res.time[-1]:.2f} s:")
-    typer.echo(f"  {'joint':8s} {'peak |tau| N m':>15s} {'(one step)':>11s} {'RMS tau N m':>12s} {'peak |P| W':>11s} "
-               f"{'RMS P W':>9s}")
+    typer.echo(
+        f"  {'joint':8s} {'peak |tau| N m':>15s} {'(one step)':>11s} {'RMS tau N m':>12s} {'peak |P| W':>11s} "
+        f"{'RMS P W':>9s}"
+    )
     for j, row in res.table().items():
-        typer.echo(f"  {j:8s} {row['peak_torque_Nm']:15.2f} {row['peak_step_torque_Nm']:11.2f} "
-                   f"{row['rms_torque_Nm']:12.2f} {row['peak_power_W']:11.2f} {row['rms_power_W']:9.2f}")
+        typer.echo(
+            f"  {j:8s} {row['peak_torque_Nm']:15.2f} {row['peak_step_torque_Nm']:11.2f} "
+            f"{row['rms_torque_Nm']:12.2f} {row['peak_power_W']:11.2f} {row['rms_power_W']:9.2f}"
+        )
     typer.echo("  (peak |tau|: of the 2 ms block means, as the run's peak_joint_torque_Nm; one step: of single steps)")
     typer.echo("  wrote " + ", ".join(str(p) for p in paths))
 
@@ -365,16 +395,22 @@ def tune(
     def show(ev, i):
         track = "-" if ev.tracking_rms_rad is None else f"{ev.tracking_rms_rad:.4f}"
         label = {1: "given", 2: "design"}.get(i, "refine")
-        typer.echo(f"  {i:3d} {label:7s} kp/kd hip {ev.gains[0]:8.1f} {ev.gains[1]:6.2f}  knee {ev.gains[2]:8.1f} "
-                   f"{ev.gains[3]:6.2f}  {ev.status:8s} tracking {track} rad  cost {ev.cost:.3f}", err=True)
+        typer.echo(
+            f"  {i:3d} {label:7s} kp/kd hip {ev.gains[0]:8.1f} {ev.gains[1]:6.2f}  knee {ev.gains[2]:8.1f} "
+            f"{ev.gains[3]:6.2f}  {ev.status:8s} tracking {track} rad  cost {ev.cost:.3f}",
+            err=True,
+        )
 
     try:
         cfg = load_config(config, set_ or [])
         from legsim.rundir import check_output_file
 
         check_output_file(out)  # before the runs, not after them
-        typer.echo(f"tuning {config}: linearising about the posture, then up to {evaluations} runs "
-                   f"of {cfg.simulation.duration:g} s", err=True)
+        typer.echo(
+            f"tuning {config}: linearising about the posture, then up to {evaluations} runs "
+            f"of {cfg.simulation.duration:g} s",
+            err=True,
+        )
         res = run_tune(cfg, bandwidth, damping, max_error, evaluations, progress=show)
     except LegsimError as err:
         _fail(err)
@@ -386,8 +422,10 @@ def tune(
         e = "-" if ev.energy_per_distance_Jpm is None else f"{ev.energy_per_distance_Jpm:.1f}"
         t = "-" if ev.tracking_rms_rad is None else f"{ev.tracking_rms_rad:.4f}"
         fell = f"fell at {ev.fell_at_s:.2f} s" if ev.status != Status.OK else "walks"
-        typer.echo(f"  {label:8s} hip kp {ev.gains[0]:8.1f} kd {ev.gains[1]:6.2f}  knee kp {ev.gains[2]:8.1f} "
-                   f"kd {ev.gains[3]:6.2f}  tracking {t} rad  E_av {e} J/m  {ev.distance_m:.2f} m  {fell}")
+        typer.echo(
+            f"  {label:8s} hip kp {ev.gains[0]:8.1f} kd {ev.gains[1]:6.2f}  knee kp {ev.gains[2]:8.1f} "
+            f"kd {ev.gains[3]:6.2f}  tracking {t} rad  E_av {e} J/m  {ev.distance_m:.2f} m  {fell}"
+        )
 
     typer.echo("result:")
     line("before", res.before)
@@ -401,8 +439,7 @@ def tune(
     tmp.replace(out)
     typer.echo(f"wrote {out}: run it with `legsim run {out}`")
     if res.best.status != Status.OK:
-        typer.echo("warning: no candidate walked the whole run; try --evaluations or a different --bandwidth",
-                   err=True)
+        typer.echo("warning: no candidate walked the whole run; try --evaluations or a different --bandwidth", err=True)
         raise typer.Exit(4)
 
 
@@ -410,8 +447,9 @@ ParamOption = Annotated[
     list[str],
     typer.Option("--param", "-p", help="PATH=a,b,c | PATH=lo:hi:n | PATH=lo:hi (repeatable)"),
 ]
-WorkersOption = Annotated[Optional[int], typer.Option("--workers", "-w", min=1,
-                                                      help="local worker processes (default: all cores)")]
+WorkersOption = Annotated[
+    Optional[int], typer.Option("--workers", "-w", min=1, help="local worker processes (default: all cores)")
+]
 SchedulerOption = Annotated[
     Optional[str], typer.Option("--scheduler", help="Dask scheduler address, e.g. tcp://10.0.0.5:8786")
 ]
@@ -442,8 +480,19 @@ def sweep(
         params = resolve_params([parse_param(p) for p in param])
         with make_executor(workers, scheduler) as ex:
             typer.echo(f"sweep of {config} on {ex.describe()} into {out}/", err=True)
-            df = run_sweep(cfg, params, out, method, samples, seed, ex, save_runs, batch=batch, threads=threads,
-                           overwrite=overwrite)
+            df = run_sweep(
+                cfg,
+                params,
+                out,
+                method,
+                samples,
+                seed,
+                ex,
+                save_runs,
+                batch=batch,
+                threads=threads,
+                overwrite=overwrite,
+            )
     except LegsimError as err:
         _fail(err)
     counts = df["status"].value_counts().to_dict() if len(df) else {}
@@ -460,18 +509,23 @@ def optimize(
         Optional[list[str]], typer.Option("--constraint", help='"NAME OP VALUE", e.g. "fell == false" (repeatable)')
     ] = None,
     scenario: Annotated[
-        Optional[list[str]], typer.Option("--scenario", help='"NAME=path=value;..." every trial also runs; its '
-                                                             'metrics are NAME_metric (repeatable)')
+        Optional[list[str]],
+        typer.Option(
+            "--scenario", help='"NAME=path=value;..." every trial also runs; its metrics are NAME_metric (repeatable)'
+        ),
     ] = None,
     trials: Annotated[int, typer.Option("--trials", "-n", min=1, help="total trials in the study")] = 50,
     sampler: Annotated[str, typer.Option("--sampler", help="tpe or cmaes")] = "tpe",
-    storage: Annotated[Optional[str], typer.Option("--storage", help="Optuna storage URL (default sqlite in OUT)")] = None,
+    storage: Annotated[
+        Optional[str], typer.Option("--storage", help="Optuna storage URL (default sqlite in OUT)")
+    ] = None,
     study: Annotated[str, typer.Option("--study", help="study name in the storage")] = "legsim",
     seed: Annotated[int, typer.Option("--seed", help="sampler seed")] = 0,
     workers: WorkersOption = None,
     scheduler: SchedulerOption = None,
     out: Annotated[Path, typer.Option("--out", "-o", help="directory: study.db, best.toml, history.png")] = Path(
-        "out/optimize"),
+        "out/optimize"
+    ),
     set_: SetOption = None,
 ) -> None:
     """Optimise configuration fields with Optuna; resumable; writes the best config and a history plot."""
@@ -492,8 +546,10 @@ def optimize(
         obj = parse_objective(objective, cfg, scenarios)
         cons = [parse_constraint(c, cfg, scenarios) for c in constraint or []]
         with make_executor(workers, scheduler) as ex:
-            typer.echo(f"optimising {obj.direction} {obj.name} over {', '.join(p.path for p in params)} "
-                       f"on {ex.describe()}", err=True)
+            typer.echo(
+                f"optimising {obj.direction} {obj.name} over {', '.join(p.path for p in params)} on {ex.describe()}",
+                err=True,
+            )
             st = run_optimize(cfg, params, obj, cons, trials, out, storage, study, sampler, seed, ex, show, scenarios)
     except LegsimError as err:
         _fail(err)
@@ -503,10 +559,13 @@ def optimize(
     typer.echo(f"{len(st.trials)} trials, {len(complete)} feasible")
     if complete:
         b = st.best_trial
-        typer.echo(f"  best: trial {b.number}, {obj.name} = {b.value:.6g} with "
-                   + ", ".join(f"{k} = {v:.6g}" if isinstance(v, float) else f"{k} = {v}" for k, v in b.params.items()))
-        typer.echo(f"  wrote {out}/best.toml (run it with `legsim run {out}/best.toml`), {out}/history.png, "
-                   f"{out}/trials.csv")
+        typer.echo(
+            f"  best: trial {b.number}, {obj.name} = {b.value:.6g} with "
+            + ", ".join(f"{k} = {v:.6g}" if isinstance(v, float) else f"{k} = {v}" for k, v in b.params.items())
+        )
+        typer.echo(
+            f"  wrote {out}/best.toml (run it with `legsim run {out}/best.toml`), {out}/history.png, {out}/trials.csv"
+        )
     else:
         typer.echo("  no feasible trial yet: relax a constraint or widen the ranges", err=True)
         raise typer.Exit(4)
@@ -515,22 +574,41 @@ def optimize(
 @app.command()
 def soiltest(
     config: Annotated[Optional[Path], typer.Argument(help="TOML configuration file (default: the defaults)")] = None,
-    test: Annotated[str, typer.Option("--test", "-t", help="plate (pressure-sinkage), shear, intrusion (a plate "
-                                                           "pressed down), drop (a plate dropped on the soil), or "
-                                                           "drawbar (the robot pulled until it slips)")] = "plate",
+    test: Annotated[
+        str,
+        typer.Option(
+            "--test",
+            "-t",
+            help="plate (pressure-sinkage), shear, intrusion (a plate "
+            "pressed down), drop (a plate dropped on the soil), or "
+            "drawbar (the robot pulled until it slips)",
+        ),
+    ] = "plate",
     set_: SetOption = None,
     out: Annotated[Path, typer.Option("--out", "-o", help="directory for TEST.csv, TEST.json, TEST.png")] = Path(
-        "out/soiltest"),
+        "out/soiltest"
+    ),
     max_pressure: Annotated[float, typer.Option(help="plate, intrusion: the loading's peak, Pa", min=1e-9)] = 100e3,
-    width: Annotated[Optional[list[float]], typer.Option(
-        "--width", help="plate: a plate's b (a disc's radius), m (repeatable; default the foot and twice it)",
-        min=1e-9)] = None,
-    normal_pressure: Annotated[Optional[list[float]], typer.Option(
-        "--normal-pressure", help="shear: a normal pressure, Pa (repeatable; default 25e3 and 50e3)", min=1e-9)] = None,
+    width: Annotated[
+        Optional[list[float]],
+        typer.Option(
+            "--width",
+            help="plate: a plate's b (a disc's radius), m (repeatable; default the foot and twice it)",
+            min=1e-9,
+        ),
+    ] = None,
+    normal_pressure: Annotated[
+        Optional[list[float]],
+        typer.Option(
+            "--normal-pressure", help="shear: a normal pressure, Pa (repeatable; default 25e3 and 50e3)", min=1e-9
+        ),
+    ] = None,
     max_displacement: Annotated[float, typer.Option(help="shear: largest displacement, m", min=1e-9)] = 0.1,
     mass: Annotated[float, typer.Option(help="drop: the plate's mass, kg", min=1e-9)] = 2.0,
-    impact_velocity: Annotated[Optional[float], typer.Option(
-        help="drop: speed at impact, m/s (default hunt_crossley's impact_velocity, else 0.5)", min=1e-9)] = None,
+    impact_velocity: Annotated[
+        Optional[float],
+        typer.Option(help="drop: speed at impact, m/s (default hunt_crossley's impact_velocity, else 0.5)", min=1e-9),
+    ] = None,
     rate: Annotated[float, typer.Option(help="drawbar: growth of the load, N/s", min=1e-9)] = 20.0,
     hitch_height: Annotated[float, typer.Option(help="drawbar: height of the load's line, m")] = 0.0,
 ) -> None:
@@ -567,11 +645,17 @@ def soiltest(
 
 @app.command()
 def soilfit(
-    kind: Annotated[str, typer.Argument(help="plate (Bekker k_c, k_phi, n), shear (Janosi-Hanamoto c, phi, K), "
-                                             "intrusion (RFT zeta) or drop (Hunt-Crossley k, n, e)")],
+    kind: Annotated[
+        str,
+        typer.Argument(
+            help="plate (Bekker k_c, k_phi, n), shear (Janosi-Hanamoto c, phi, K), "
+            "intrusion (RFT zeta) or drop (Hunt-Crossley k, n, e)"
+        ),
+    ],
     data: Annotated[Path, typer.Argument(help="CSV of the measurements (columns: see legsim soilfit --help)")],
     out: Annotated[Path, typer.Option("--out", "-o", help="directory for soil.toml, fit.json, fit.png")] = Path(
-        "out/soilfit"),
+        "out/soilfit"
+    ),
     area: Annotated[Optional[float], typer.Option(help="intrusion: the plate's area, m^2")] = None,
 ) -> None:
     """Soil constants from measurements: a [ground.soil] table (soil.toml), fit.json and a plot.
@@ -590,8 +674,9 @@ def soilfit(
         paths = res.save(out)
     except LegsimError as err:
         _fail(err)
-    typer.echo(f"{kind} fit ({res.law} law), {res.points} points, rms residual {res.rms_residual:.4g} "
-               f"{res.residual_unit}:")
+    typer.echo(
+        f"{kind} fit ({res.law} law), {res.points} points, rms residual {res.rms_residual:.4g} {res.residual_unit}:"
+    )
     for key, value in res.values.items():
         se = res.errors.get(key)
         typer.echo(f"  {key:20s} {value:.6g}" + ("" if se is None else f" +- {se:.2g}"))
@@ -602,8 +687,9 @@ def soilfit(
 
 @app.command()
 def validate(
-    out: Annotated[Path, typer.Option("--out", "-o", help="directory for validation.html, validation.json and "
-                                                         "the runs")] = Path("out/validation"),
+    out: Annotated[
+        Path, typer.Option("--out", "-o", help="directory for validation.html, validation.json and the runs")
+    ] = Path("out/validation"),
     quick: Annotated[bool, typer.Option("--quick", help="shorter runs, no sweeps (about half a minute)")] = False,
 ) -> None:
     """Check the physics from the saved files of real runs: conservation, the soil laws, closed forms,
@@ -625,9 +711,11 @@ def validate(
     json_path, html_path = va.write_report(cases, out, quick)
     failed = [c.name for c in cases if c.passed is False]
     skipped = [c.name for c in cases if c.passed is None]
-    typer.echo(f"{len(cases) - len(failed) - len(skipped)} of {len(cases)} cases passed"
-               + (f", {len(skipped)} skipped ({', '.join(skipped)})" if skipped else "")
-               + (f"; FAILED: {', '.join(failed)}" if failed else ""))
+    typer.echo(
+        f"{len(cases) - len(failed) - len(skipped)} of {len(cases)} cases passed"
+        + (f", {len(skipped)} skipped ({', '.join(skipped)})" if skipped else "")
+        + (f"; FAILED: {', '.join(failed)}" if failed else "")
+    )
     typer.echo(f"  wrote {html_path}, {json_path}")
     if failed:
         raise typer.Exit(1)
@@ -680,8 +768,13 @@ def warmup() -> None:
 
     t0 = time.perf_counter()
     base = ["simulation.progress=false", "simulation.duration=0.01"]
-    cases: tuple[list[str], ...] = ([], ["gait.type=cpg", "gait.cpg.feedback=true"], ["ground.terrain.type='slope'"],
-             ["ground.soil.preset=clay"], ["simulation.ground=false"])
+    cases: tuple[list[str], ...] = (
+        [],
+        ["gait.type=cpg", "gait.cpg.feedback=true"],
+        ["ground.terrain.type='slope'"],
+        ["ground.soil.preset=clay"],
+        ["simulation.ground=false"],
+    )
     for over in cases:
         simulate(load(None, [*base, *over]))
     typer.echo(f"legsim's kernels are ready ({time.perf_counter() - t0:.1f} s)")

@@ -63,9 +63,7 @@ class SpineConfig(_Section):
 
     stiffness: float = Field(1000.0, ge=0, description="rotational stiffness, N m/rad")
     damping: float = Field(10.0, ge=0, description="rotational damping, N m s/rad")
-    range: Interval | None = Field(
-        (-0.5, 0.5), description="hinge limits [low, high] in rad, or omitted for none"
-    )
+    range: Interval | None = Field((-0.5, 0.5), description="hinge limits [low, high] in rad, or omitted for none")
 
     @field_validator("range")
     @classmethod
@@ -96,8 +94,10 @@ class BodyConfig(_Section):
         if min(v) <= 0:
             raise ValueError(f"every block dimension must be > 0 m, got {list(v)}")
         if not (min(v) >= MIN_SIZE and max(v) <= MAX_SIZE):  # (NaN fails too)
-            raise ValueError(f"every block dimension must be within [{MIN_SIZE:g}, {MAX_SIZE:g}] m (beyond, "
-                             f"MuJoCo's inertias are singular), got {list(v)}")
+            raise ValueError(
+                f"every block dimension must be within [{MIN_SIZE:g}, {MAX_SIZE:g}] m (beyond, "
+                f"MuJoCo's inertias are singular), got {list(v)}"
+            )
         return v
 
 
@@ -108,19 +108,23 @@ class LegsConfig(_Section):
     upper_length: float = Field(0.2, ge=MIN_SIZE, le=MAX_SIZE, description="upper segment length, m")
     lower_length: float = Field(0.2, ge=MIN_SIZE, le=MAX_SIZE, description="lower segment length, m")
     radius: float = Field(0.02, ge=MIN_SIZE, le=MAX_SIZE, description="segment radius, m")
-    foot_radius: float = Field(0.02, ge=MIN_SIZE, le=MAX_SIZE, description="radius of the foot's contact plate "
-                                                                           "(the Bekker law's plate b and area pi "
-                                                                           "b^2), m")
-    density: float = Field(2800.0, gt=0, le=1e5, description="segment density, kg/m^3 (at most 1e5)")
-    knee: Literal["forward", "backward"] = Field(
-        "forward", description="which way the knee points when the leg bends"
+    foot_radius: float = Field(
+        0.02,
+        ge=MIN_SIZE,
+        le=MAX_SIZE,
+        description="radius of the foot's contact plate (the Bekker law's plate b and area pi b^2), m",
     )
+    density: float = Field(2800.0, gt=0, le=1e5, description="segment density, kg/m^3 (at most 1e5)")
+    knee: Literal["forward", "backward"] = Field("forward", description="which way the knee points when the leg bends")
     hip_range: Interval | None = Field(None, description="hip limits [low, high], rad")
     knee_range: Interval | None = Field(None, description="knee limits [low, high], rad")
     armature: float = Field(0.0, ge=0, description="rotor inertia added at each joint, kg m^2")
-    dof: Literal[2, 3] = Field(2, description="joints per leg: 2 (hip flexion, knee) or 3 (hip abduction/adduction "
-                                              "about the body axis, hip flexion, knee); an imported robot's come from "
-                                              "its mapping")
+    dof: Literal[2, 3] = Field(
+        2,
+        description="joints per leg: 2 (hip flexion, knee) or 3 (hip abduction/adduction "
+        "about the body axis, hip flexion, knee); an imported robot's come from "
+        "its mapping",
+    )
     abduction_range: Interval | None = Field(None, description="3-DOF legs: hip abduction limits [low, high], rad")
 
     @field_validator("n_legs")
@@ -139,23 +143,38 @@ class LegsConfig(_Section):
 class LegMapping(_Section):
     """One leg of an imported robot: its joints and its foot."""
 
-    joints: list[str] = Field(..., min_length=2, max_length=3,
-                              description="the file's joint names from hip to knee: [hip flexion, knee] or [hip "
-                                          "abduction, hip flexion, knee]")
-    foot: str = Field(..., min_length=1, description="the file's site or body that is the foot, or a geom (its "
-                                                     "far end if it has a fromto, else its centre)")
+    joints: list[str] = Field(
+        ...,
+        min_length=2,
+        max_length=3,
+        description="the file's joint names from hip to knee: [hip flexion, knee] or [hip "
+        "abduction, hip flexion, knee]",
+    )
+    foot: str = Field(
+        ...,
+        min_length=1,
+        description="the file's site or body that is the foot, or a geom (its "
+        "far end if it has a fromto, else its centre)",
+    )
     foot_offset: tuple[float, float, float] = Field(
-        (0.0, 0.0, 0.0), description="the foot's contact point in that site's or body's frame, m")
+        (0.0, 0.0, 0.0), description="the foot's contact point in that site's or body's frame, m"
+    )
     hold: list[str] = Field(
-        default_factory=list, description="the file's other hinge joints of this leg (a fourth joint, an ankle) "
-                                          "that legsim holds at their posture with a spring and damper "
-                                          "(robot.mapping.hold_stiffness, hold_damping); the others stay passive")
+        default_factory=list,
+        description="the file's other hinge joints of this leg (a fourth joint, an ankle) "
+        "that legsim holds at their posture with a spring and damper "
+        "(robot.mapping.hold_stiffness, hold_damping); the others stay passive",
+    )
     signs: list[Literal[-1, 1]] | None = Field(
-        None, description="per joint, +1 or -1: the file's angle = sign * legsim's angle + offset (a mirrored leg's "
-                          "joints turn the other way); omitted: all +1")
+        None,
+        description="per joint, +1 or -1: the file's angle = sign * legsim's angle + offset (a mirrored leg's "
+        "joints turn the other way); omitted: all +1",
+    )
     offsets: list[float] | None = Field(
-        None, description="per joint, rad: the file's angle at legsim's angle 0 (omitted: 0, or the file's posture "
-                          "with robot.mapping.posture = \"file\")")
+        None,
+        description="per joint, rad: the file's angle at legsim's angle 0 (omitted: 0, or the file's posture "
+        'with robot.mapping.posture = "file")',
+    )
 
     @model_validator(mode="after")
     def _per_joint(self):
@@ -169,46 +188,62 @@ class LegMapping(_Section):
 class MappingConfig(_Section):
     """How an imported robot's parts are legsim's: which joints make each leg, which point is its foot."""
 
-    legs: list[LegMapping] = Field(default_factory=list, description="the legs in legsim's order: pairs from the "
-                                   "front, left first (1 front left, 2 front right, 3 ...)")
+    legs: list[LegMapping] = Field(
+        default_factory=list,
+        description="the legs in legsim's order: pairs from the front, left first (1 front left, 2 front right, 3 ...)",
+    )
     base: str | None = Field(None, description="the trunk body; omitted = the body of the file's free joint")
     actuators: Literal["legsim", "file"] = Field(
-        "legsim", description="legsim: PD actuators with control.* gains; file: the gains and torque limits of the "
-                              "file's position actuators on the mapped joints (replaced by legsim's with them)")
+        "legsim",
+        description="legsim: PD actuators with control.* gains; file: the gains and torque limits of the "
+        "file's position actuators on the mapped joints (replaced by legsim's with them)",
+    )
     masses: dict[str, Annotated[float, Field(gt=0)]] = Field(
-        default_factory=dict, description="body name -> mass, kg, replacing the file's (the inertia scales with it, "
-                                          "the centre of mass stays): e.g. {trunk = 25.0}; sweepable as "
-                                          "robot.mapping.masses.trunk")
+        default_factory=dict,
+        description="body name -> mass, kg, replacing the file's (the inertia scales with it, "
+        "the centre of mass stays): e.g. {trunk = 25.0}; sweepable as "
+        "robot.mapping.masses.trunk",
+    )
     hold_stiffness: float = Field(600.0, gt=0, description="the held joints' spring, N m/rad")
     hold_damping: float = Field(15.0, ge=0, description="the held joints' damper, N m s/rad")
     posture: Literal["config", "file"] = Field(
-        "config", description="config: legsim's angle 0 is the file's (plus offsets); file: each mapped joint's "
-                              "legsim angle 0 is the file's posture, its first keyframe or else the middle of the "
-                              "joint's range (then gait.posture.hip = 0, knee = 0 stands as the file does)")
+        "config",
+        description="config: legsim's angle 0 is the file's (plus offsets); file: each mapped joint's "
+        "legsim angle 0 is the file's posture, its first keyframe or else the middle of the "
+        "joint's range (then gait.posture.hip = 0, knee = 0 stands as the file does)",
+    )
     floating_base: bool = Field(
-        False, description="give the trunk (robot.mapping.base, or the world's only child body) a free joint: most "
-                           "URDFs and many MJCF files fix their base to the world")
+        False,
+        description="give the trunk (robot.mapping.base, or the world's only child body) a free joint: most "
+        "URDFs and many MJCF files fix their base to the world",
+    )
 
 
 class CompilerConfig(_Section):
     """MuJoCo compiler options for an imported robot's file (``[robot.compiler]``); omitted: the file's own."""
 
-    balanceinertia: bool | None = Field(None, description="make inertias that violate the triangle inequality valid "
-                                                          "(MuJoCo's balanceinertia)")
+    balanceinertia: bool | None = Field(
+        None, description="make inertias that violate the triangle inequality valid (MuJoCo's balanceinertia)"
+    )
     inertiafromgeom: Literal["false", "true", "auto"] | None = Field(
-        None, description="bodies' inertias from their geoms: true (always), auto (where the file gives none), false")
+        None, description="bodies' inertias from their geoms: true (always), auto (where the file gives none), false"
+    )
     boundmass: float | None = Field(None, ge=0, description="the least mass of a body, kg (MuJoCo's boundmass)")
     boundinertia: float | None = Field(None, ge=0, description="the least principal inertia, kg m^2")
-    meshdir: str | None = Field(None, description="directory of the file's meshes, relative to the configuration's "
-                                                  "directory (a local copy of a robot collection)")
-    texturedir: str | None = Field(None, description="directory of the file's textures, relative to the "
-                                                     "configuration's directory")
+    meshdir: str | None = Field(
+        None,
+        description="directory of the file's meshes, relative to the configuration's "
+        "directory (a local copy of a robot collection)",
+    )
+    texturedir: str | None = Field(
+        None, description="directory of the file's textures, relative to the configuration's directory"
+    )
 
 
 class RobotConfig(_Section):
     source: Literal["builtin", "mjcf", "urdf"] = Field(
-        "builtin", description="builtin: legsim's robot of body and legs; mjcf or urdf: the robot in file, with "
-                               "mapping")
+        "builtin", description="builtin: legsim's robot of body and legs; mjcf or urdf: the robot in file, with mapping"
+    )
     file: str | None = Field(None, description="mjcf/urdf: the robot's file, relative to the config's directory")
     body: BodyConfig = BodyConfig()
     legs: LegsConfig = LegsConfig()
@@ -219,37 +254,45 @@ class RobotConfig(_Section):
     def _imported(self) -> RobotConfig:
         if self.source == "builtin":
             if self.compiler != CompilerConfig() or self.mapping.floating_base:
-                raise ValueError('robot.compiler and robot.mapping.floating_base are for a robot file: set '
-                                 'robot.source = "mjcf" or "urdf" with robot.file, or remove them')
+                raise ValueError(
+                    "robot.compiler and robot.mapping.floating_base are for a robot file: set "
+                    'robot.source = "mjcf" or "urdf" with robot.file, or remove them'
+                )
             if self.mapping.legs:
-                raise ValueError('robot.mapping: the built-in robot takes no mapping; set robot.source = "mjcf" or '
-                                 '"urdf" with robot.file, or remove [robot.mapping]')
+                raise ValueError(
+                    'robot.mapping: the built-in robot takes no mapping; set robot.source = "mjcf" or '
+                    '"urdf" with robot.file, or remove [robot.mapping]'
+                )
             return self
         if not self.file:
-            raise ValueError(f'robot.source = "{self.source}" needs robot.file, the robot\'s {self.source.upper()} '
-                             "file")
+            raise ValueError(
+                f'robot.source = "{self.source}" needs robot.file, the robot\'s {self.source.upper()} file'
+            )
         legs = self.mapping.legs
         if not legs or len(legs) % 2:
-            raise ValueError(f"robot.mapping.legs: an imported robot needs its legs mapped in left/right pairs "
-                             f"(an even number, at least 2), got {len(legs)}")
+            raise ValueError(
+                f"robot.mapping.legs: an imported robot needs its legs mapped in left/right pairs "
+                f"(an even number, at least 2), got {len(legs)}"
+            )
         dof = {len(leg.joints) for leg in legs}
         if len(dof) > 1:
-            raise ValueError(f"robot.mapping.legs: every leg needs the same number of joints, got "
-                             f"{[len(leg.joints) for leg in legs]}")
+            raise ValueError(
+                f"robot.mapping.legs: every leg needs the same number of joints, got "
+                f"{[len(leg.joints) for leg in legs]}"
+            )
         names = [j for leg in legs for j in leg.joints]
         twice = sorted({j for j in names if names.count(j) > 1})
         if twice:
             raise ValueError(f"robot.mapping.legs: joint {twice[0]!r} is mapped to more than one place")
         # the leg count and joints per leg are the mapping's (robot.legs' own values are for the built-in robot)
-        return self.model_copy(update={"legs": self.legs.model_copy(update={"n_legs": len(legs),
-                                                                             "dof": dof.pop()})})
+        return self.model_copy(update={"legs": self.legs.model_copy(update={"n_legs": len(legs), "dof": dof.pop()})})
 
     @model_validator(mode="after")
     def _layout_legs(self) -> RobotConfig:
         if self.source == "builtin" and self.body.layout in ("grid", "rigid") and self.legs.n_legs != 4:
             raise ValueError(
                 f"the {self.body.layout} layout carries exactly 4 legs, got legs.n_legs = "
-                f"{self.legs.n_legs}; use body.layout = \"chain\" for other leg counts"
+                f'{self.legs.n_legs}; use body.layout = "chain" for other leg counts'
             )
         return self
 
@@ -268,7 +311,6 @@ class SoilLaw(_Section):
     one); see :mod:`legsim.physics.soil`. ``preset`` sets a real soil's law and constants
     (:data:`legsim.soils.SOIL_PRESETS`); the fields given beside it win.
     """
-
 
     @model_validator(mode="before")
     @classmethod
@@ -290,25 +332,28 @@ class SoilLaw(_Section):
     normal_stiffness: float = Field(1.2e6, ge=0, description="K_y, N/m")
     normal_damping: float = Field(2.0e6, ge=0, description="B_y, N s / m^(1+m)")
     normal_exponent: float = Field(0.9, ge=0, description="m, dimensionless")
-    tangential_limit: Interval = Field(
-        (-math.inf, math.inf), description="saturation of each tangential component, N"
-    )
+    tangential_limit: Interval = Field((-math.inf, math.inf), description="saturation of each tangential component, N")
     normal_limit: Interval = Field((0.0, math.inf), description="saturation of the normal force, N")
     friction: float | None = Field(
-        None, ge=0,
+        None,
+        ge=0,
         description="Coulomb bound |F_t| <= mu F_n on the tangential force (the foot slides); omitted = the "
-                    "paper's unbounded law",
+        "paper's unbounded law",
     )
     preset: Literal["firm_ground", "dry_sand", "clay", "snow"] | None = Field(
-        None, description="a real soil: its law and constants (see legsim.soils): firm_ground, dry_sand, clay, snow")
+        None, description="a real soil: its law and constants (see legsim.soils): firm_ground, dry_sand, clay, snow"
+    )
     law: Literal["paper", "hunt_crossley", "bekker", "rft"] = Field(
-        "paper", description="the normal (and tangential) law: paper (eqs. 1-2), hunt_crossley, bekker (Bekker "
-                             "pressure-sinkage with unloading, Janosi-Hanamoto shear), rft (granular resistive force "
-                             "theory on the foot's plate)")
+        "paper",
+        description="the normal (and tangential) law: paper (eqs. 1-2), hunt_crossley, bekker (Bekker "
+        "pressure-sinkage with unloading, Janosi-Hanamoto shear), rft (granular resistive force "
+        "theory on the foot's plate)",
+    )
     contact_stiffness: float = Field(1.0e8, gt=0, description="hunt_crossley: k, N/m^n")
     contact_exponent: float = Field(1.5, gt=0, description="hunt_crossley: n (1.5: Hertz)")
-    restitution: float = Field(0.5, ge=0, le=1, description="hunt_crossley: coefficient of restitution e at "
-                                                            "impact_velocity")
+    restitution: float = Field(
+        0.5, ge=0, le=1, description="hunt_crossley: coefficient of restitution e at impact_velocity"
+    )
     impact_velocity: float = Field(0.1, gt=0, description="hunt_crossley: the impact speed e is given at, m/s")
     k_c: float = Field(0.99e3, ge=0, description="bekker: cohesive modulus k_c, N/m^(n+1)")
     k_phi: float = Field(1528.43e3, ge=0, description="bekker: frictional modulus k_phi, N/m^(n+2)")
@@ -318,17 +363,29 @@ class SoilLaw(_Section):
     cohesion: float = Field(1.04e3, ge=0, description="bekker: cohesion c of the Janosi shear, Pa")
     friction_angle: float = Field(28.0, ge=0, lt=90, description="bekker: internal friction angle phi, deg")
     shear_modulus: float = Field(0.025, gt=0, description="bekker: shear deformation modulus K, m")
-    rft_zeta: float = Field(1.0e6, gt=0, description="rft: the medium's scaling factor zeta (a horizontal plate's "
-                                                     "penetration resistance per depth), N/m^3 (1e6 = 1 N/cm^3)")
-    rft_speed: float = Field(1e-3, gt=0, description="rft: speed below which the motion's direction is "
-                                                     "regularised (towards pressing down), m/s")
-    rft_unloading: float = Field(5.0e7, gt=0, description="rft: elastic unloading/reloading slope below the "
-                                                          "deepest sinkage, Pa/m (at least rft_zeta)")
+    rft_zeta: float = Field(
+        1.0e6,
+        gt=0,
+        description="rft: the medium's scaling factor zeta (a horizontal plate's "
+        "penetration resistance per depth), N/m^3 (1e6 = 1 N/cm^3)",
+    )
+    rft_speed: float = Field(
+        1e-3,
+        gt=0,
+        description="rft: speed below which the motion's direction is regularised (towards pressing down), m/s",
+    )
+    rft_unloading: float = Field(
+        5.0e7,
+        gt=0,
+        description="rft: elastic unloading/reloading slope below the deepest sinkage, Pa/m (at least rft_zeta)",
+    )
 
     paper_dampers: bool = Field(
-        False, description="hunt_crossley, bekker, rft: also apply the paper's dampers, normal_damping (B_y d^m) "
-                           "and, for bekker and rft, tangential_damping (B_x); off: they must be 0, so that a law "
-                           "switched on a file written for the paper's law does not carry its dampers silently")
+        False,
+        description="hunt_crossley, bekker, rft: also apply the paper's dampers, normal_damping (B_y d^m) "
+        "and, for bekker and rft, tangential_damping (B_x); off: they must be 0, so that a law "
+        "switched on a file written for the paper's law does not carry its dampers silently",
+    )
 
     @model_validator(mode="after")
     def _dampers_of_their_law(self):
@@ -339,9 +396,11 @@ class SoilLaw(_Section):
             extra.append(("tangential_damping", self.tangential_damping))
         given = [f"{name} = {value:g}" for name, value in extra if value != 0.0]
         if given:
-            raise ValueError(f"{' and '.join(given)} {'is' if len(given) == 1 else 'are'} the paper law's "
-                             f"damping, not the {self.law} law's: set {'it' if len(given) == 1 else 'them'} to 0, or paper_dampers = true to apply "
-                             f"{'it' if len(given) == 1 else 'them'} on top of the {self.law} law")
+            raise ValueError(
+                f"{' and '.join(given)} {'is' if len(given) == 1 else 'are'} the paper law's "
+                f"damping, not the {self.law} law's: set {'it' if len(given) == 1 else 'them'} to 0, or paper_dampers = true to apply "
+                f"{'it' if len(given) == 1 else 'them'} on top of the {self.law} law"
+            )
         return self
 
     @field_validator("tangential_limit", "normal_limit")
@@ -350,11 +409,11 @@ class SoilLaw(_Section):
         low, high = _check_interval(v, "limit")
         # the contact's box solve needs low < high, and a bound that can be reached
         if not low < high or low == math.inf or high == -math.inf:
-            raise ValueError(f"a saturation must be [low, high] with low < high, low < inf and high > -inf (the "
-                             f"force must have room between them), got {list(v)}")
+            raise ValueError(
+                f"a saturation must be [low, high] with low < high, low < inf and high > -inf (the "
+                f"force must have room between them), got {list(v)}"
+            )
         return v
-
-
 
 
 class SoilRegion(SoilLaw):
@@ -372,8 +431,9 @@ class SoilRegion(SoilLaw):
         if self.rectangle is not None:
             x0, y0, x1, y1 = self.rectangle
             if not (x1 > x0 and y1 > y0):
-                raise ValueError(f"rectangle must be [x_min, y_min, x_max, y_max] with max > min, got "
-                                 f"{list(self.rectangle)}")
+                raise ValueError(
+                    f"rectangle must be [x_min, y_min, x_max, y_max] with max > min, got {list(self.rectangle)}"
+                )
         else:
             pts = self.polygon
             area = 0.5 * sum(a[0] * b[1] - b[0] * a[1] for a, b in zip(pts, pts[1:] + pts[:1]))
@@ -393,7 +453,8 @@ class SoilConfig(SoilLaw):
     """The ground's soil (the paper's law), and patches of other soils on it."""
 
     regions: list[SoilRegion] = Field(
-        default_factory=list, description="patches with their own soil; the first region containing a foot applies")
+        default_factory=list, description="patches with their own soil; the first region containing a foot applies"
+    )
 
     def region_names(self) -> list[str]:
         """Names of the soil table's rows: the ground's soil, then each region's (its name or "region k")."""
@@ -412,15 +473,19 @@ class TerrainConfig(_Section):
 
     type: Literal["flat", "slope", "steps", "heightfield", "rough"] = Field("flat", description="terrain kind")
     slope_deg: float = Field(10.0, ge=-45, le=45, description="slope: inclination, deg (> 0: uphill along direction)")
-    direction_deg: float = Field(0.0, ge=-360, le=360, description="slope: direction of ascent in the ground plane, "
-                                                                     "deg from +x towards +y")
+    direction_deg: float = Field(
+        0.0, ge=-360, le=360, description="slope: direction of ascent in the ground plane, deg from +x towards +y"
+    )
     step_height: float = Field(0.03, gt=0, le=0.5, description="steps: rise of each step, m")
     step_width: float = Field(0.3, gt=0.01, le=10, description="steps: run (tread length along x) of each step, m")
     n_steps: int = Field(3, ge=1, le=100, description="steps: steps up, then as many down")
     steps_start: float = Field(0.5, description="steps: x where the first step rises, m")
     landing: float = Field(0.6, ge=0, description="steps: length of the top landing, m")
-    file: str | None = Field(None, description="heightfield: PNG (grey levels 0..1), NPY or CSV of heights, "
-                                               "relative to the config file; row 0 at the smallest y")
+    file: str | None = Field(
+        None,
+        description="heightfield: PNG (grey levels 0..1), NPY or CSV of heights, "
+        "relative to the config file; row 0 at the smallest y",
+    )
     size: tuple[float, float] = Field((8.0, 3.0), description="heightfield, rough: extent along x and y, m")
     center: tuple[float, float] = Field((2.5, 0.0), description="heightfield, rough: centre of the extent, m")
     height_scale: float = Field(1.0, gt=0, description="heightfield: metres per file unit (PNG: per full grey)")
@@ -442,8 +507,10 @@ class TerrainConfig(_Section):
         if self.type == "heightfield" and not self.file:
             raise ValueError("type = 'heightfield' needs file = 'heights.png' (or .npy, .csv)")
         if self.type == "rough" and min(self.size) < 2 * self.resolution:
-            raise ValueError(f"rough: resolution = {self.resolution:g} m gives fewer than 3 grid nodes across the "
-                             f"size {list(self.size)} m; use a resolution at most {min(self.size) / 2:g} m")
+            raise ValueError(
+                f"rough: resolution = {self.resolution:g} m gives fewer than 3 grid nodes across the "
+                f"size {list(self.size)} m; use a resolution at most {min(self.size) / 2:g} m"
+            )
         return self
 
 
@@ -454,12 +521,11 @@ class GroundConfig(_Section):
         0.8, ge=0, description="Coulomb friction of MuJoCo contacts (body blocks, knees) with the ground"
     )
     contact_timeconst: float = Field(
-        0.08, gt=0, description="time constant of MuJoCo's soft contacts (body blocks, knees) with the ground "
-                                "(solref[0]), s"
+        0.08,
+        gt=0,
+        description="time constant of MuJoCo's soft contacts (body blocks, knees) with the ground (solref[0]), s",
     )
-    contact_dampratio: float = Field(
-        1.0, gt=0, description="damping ratio of those contacts (solref[1]); 1 = critical"
-    )
+    contact_dampratio: float = Field(1.0, gt=0, description="damping ratio of those contacts (solref[1]); 1 = critical")
 
 
 # ---------------------------------------------------------------------------
@@ -502,13 +568,21 @@ class PostureFeedbackConfig(_Section):
     height_gain: float = Field(0.5, ge=0, description="extension per m the trunk is below its reference height, -")
     height_rate_gain: float = Field(0.02, ge=0, description="extension per m/s of the trunk's rise, s")
     height_integral_gain: float = Field(2.0, ge=0, description="extension per m s of the height error's integral, 1/s")
-    height: float | None = Field(None, gt=0, description="reference trunk height above the terrain, m; omitted = "
-                                                         "the height at the run's first step")
+    height: float | None = Field(
+        None,
+        gt=0,
+        description="reference trunk height above the terrain, m; omitted = the height at the run's first step",
+    )
     max_extension: float = Field(0.05, gt=0, description="bound of each leg's extension, m")
     rate_filter: float = Field(0.01, ge=0, description="time constant of the rates' first-order filter, s")
-    lean_gain: float = Field(0.0, ge=0, le=1.5, description="how far the feet move to keep the legs along gravity "
-                                                             "as the trunk pitches (1: the hip-foot lines vertical; "
-                                                             "0: off), -")
+    lean_gain: float = Field(
+        0.0,
+        ge=0,
+        le=1.5,
+        description="how far the feet move to keep the legs along gravity "
+        "as the trunk pitches (1: the hip-foot lines vertical; "
+        "0: off), -",
+    )
 
 
 class ReflexFeedbackConfig(_Section):
@@ -518,22 +592,33 @@ class ReflexFeedbackConfig(_Section):
     its hip's z axis, as the posture feedback does (the two add up). Off by default."""
 
     enabled: bool = Field(False, description="turn the contact reflexes on")
-    reach_rate: float = Field(0.25, gt=0, description="how fast a foot not yet on the ground in stance reaches "
-                                                      "lower, m/s")
-    max_reach: float = Field(0.04, gt=0, description="largest reach below (or, after an early touchdown, above) the "
-                                                     "planned path, m")
+    reach_rate: float = Field(
+        0.25, gt=0, description="how fast a foot not yet on the ground in stance reaches lower, m/s"
+    )
+    max_reach: float = Field(
+        0.04, gt=0, description="largest reach below (or, after an early touchdown, above) the planned path, m"
+    )
     relax_rate: float = Field(0.1, gt=0, description="how fast a reach (in swing) and a lift return to 0, m/s")
     stumble_lift: float = Field(0.03, ge=0, description="how far a swing foot blocked on its way lifts, m")
     stumble_time: float = Field(0.1, ge=0, description="how long the lift is held before it relaxes, s")
-    stumble_back: float = Field(0.03, ge=0, description="how far a swing foot blocked on its way draws back (out of "
-                                                        "the face it met), m")
-    stumble_rate: float = Field(0.0, ge=0, description="how fast a swing foot's lift grows while it stays blocked, "
-                                                       "m/s (0: the lift is stumble_lift)")
+    stumble_back: float = Field(
+        0.03, ge=0, description="how far a swing foot blocked on its way draws back (out of the face it met), m"
+    )
+    stumble_rate: float = Field(
+        0.0,
+        ge=0,
+        description="how fast a swing foot's lift grows while it stays blocked, m/s (0: the lift is stumble_lift)",
+    )
     max_lift: float = Field(0.1, gt=0, description="largest lift of a blocked foot, m (at least stumble_lift)")
-    face_angle_deg: float = Field(90.0, gt=0, le=90, description="a touch on a surface steeper than this (its normal "
-                                                                  "this far from vertical: a riser's face) is a "
-                                                                  "blocked foot, not a touchdown, deg (90, the "
-                                                                  "default: never)")
+    face_angle_deg: float = Field(
+        90.0,
+        gt=0,
+        le=90,
+        description="a touch on a surface steeper than this (its normal "
+        "this far from vertical: a riser's face) is a "
+        "blocked foot, not a touchdown, deg (90, the "
+        "default: never)",
+    )
 
 
 class FeedbackConfig(_Section):
@@ -577,9 +662,11 @@ class TrotConfig(_Section):
     knee_lift: float = Field(0.2, ge=0, description="extra knee flexion at mid-swing, rad")
     ramp_time: float = Field(1.0, ge=0, description="amplitudes ramp up linearly over this time, s")
     stance: Literal["arc", "flat"] = Field(
-        "arc", description="arc: the knee held in stance, so the foot swings on an arc about the hip and rises "
-                           "(u cos a + l cos(a + k)) A^2 / 2 at the stroke's ends (the paper's tables); flat: the "
-                           "knee follows the hip so the foot stays at its height below the hip (legsim's own legs)")
+        "arc",
+        description="arc: the knee held in stance, so the foot swings on an arc about the hip and rises "
+        "(u cos a + l cos(a + k)) A^2 / 2 at the stroke's ends (the paper's tables); flat: the "
+        "knee follows the hip so the foot stays at its height below the hip (legsim's own legs)",
+    )
 
 
 #: the CPG's gait patterns (their phase lags are legsim.gaits.cpg.PATTERNS)
@@ -597,23 +684,30 @@ class ScheduleEntry(_Section):
 
     time: float = Field(..., gt=0, description="when the change starts, s")
     pattern: str = Field(..., description="gait pattern from then on")
-    frequency: float | None = Field(None, gt=0, description="stride frequency from then on, Hz; omitted = the "
-                                    "pattern's preset, else keep")
+    frequency: float | None = Field(
+        None, gt=0, description="stride frequency from then on, Hz; omitted = the pattern's preset, else keep"
+    )
     duty_factor: float | None = Field(
         None, gt=0, lt=1, description="duty factor from then on; omitted = the pattern's default or gait.cpg's"
     )
-    coupling: float | None = Field(None, ge=0, description="coupling strength from then on, 1/s; omitted = "
-                                   "the pattern's preset, else keep")
-    step_length: float | None = Field(None, ge=0, description="foot output: step length from then on, m; "
-                                      "omitted = the pattern's preset, else keep")
-    clearance: float | None = Field(None, ge=0, description="foot output: clearance from then on, m; omitted = "
-                                    "the pattern's preset, else keep")
-    body_height: float | None = Field(None, gt=0, description="foot output: body height from then on, m; "
-                                      "omitted = the pattern's preset, else keep")
-    front_rise: float | None = Field(None, description="foot output: front rise from then on, m; omitted = the "
-                                     "pattern's preset, else keep")
-    foot_offset: float | None = Field(None, description="foot output: foot offset from then on, m; omitted = "
-                                      "the pattern's preset, else keep")
+    coupling: float | None = Field(
+        None, ge=0, description="coupling strength from then on, 1/s; omitted = the pattern's preset, else keep"
+    )
+    step_length: float | None = Field(
+        None, ge=0, description="foot output: step length from then on, m; omitted = the pattern's preset, else keep"
+    )
+    clearance: float | None = Field(
+        None, ge=0, description="foot output: clearance from then on, m; omitted = the pattern's preset, else keep"
+    )
+    body_height: float | None = Field(
+        None, gt=0, description="foot output: body height from then on, m; omitted = the pattern's preset, else keep"
+    )
+    front_rise: float | None = Field(
+        None, description="foot output: front rise from then on, m; omitted = the pattern's preset, else keep"
+    )
+    foot_offset: float | None = Field(
+        None, description="foot output: foot offset from then on, m; omitted = the pattern's preset, else keep"
+    )
 
     @field_validator("pattern")
     @classmethod
@@ -624,8 +718,7 @@ class ScheduleEntry(_Section):
 class CPGConfig(_Section):
     """Coupled Hopf oscillators (Righetti-Ijspeert) driving the legs; see legsim.gaits.cpg."""
 
-    pattern: str = Field("trot", description="walk, trot, pace, bound, gallop; for more legs also tripod, wave, "
-                                              "ripple")
+    pattern: str = Field("trot", description="walk, trot, pace, bound, gallop; for more legs also tripod, wave, ripple")
     frequency: float = Field(2.0, gt=0, description="stride frequency, Hz")
     duty_factor: float | None = Field(
         None, gt=0, lt=1, description="fraction of the cycle in stance; omitted = the pattern's default"
@@ -645,12 +738,16 @@ class CPGConfig(_Section):
     )
     body_height: float = Field(0.31, gt=0, description="foot output: hip height above the stance foot, m")
     front_rise: float = Field(
-        0.0, description="foot output: the front hips stand this much higher above their stance feet than the "
-        "rear ones (linear over the leg pairs, body_height their mean): a pitch of the trunk, m"
+        0.0,
+        description="foot output: the front hips stand this much higher above their stance feet than the "
+        "rear ones (linear over the leg pairs, body_height their mean): a pitch of the trunk, m",
     )
     foot_offset: float = Field(-0.01, description="foot output: foot x ahead of the hip at mid-stride, m")
-    stance_width: float = Field(0.0, description="foot output, 3-DOF legs: every foot this far outward (away from "
-                                                 "the body's midline) of where it stands at the leg's zero pose, m")
+    stance_width: float = Field(
+        0.0,
+        description="foot output, 3-DOF legs: every foot this far outward (away from "
+        "the body's midline) of where it stands at the leg's zero pose, m",
+    )
     ramp_time: float = Field(1.0, ge=0, description="output amplitudes ramp up smoothly over this time, s")
     initial_phases: Literal["pattern", "random"] = Field(
         "pattern", description="oscillators start on the pattern, or at random phases (seeded)"
@@ -712,9 +809,7 @@ class TableConfig(_Section):
 
     file: str = Field(..., description="CSV, .npz or .mat file, relative to the config file")
     units: Literal["rad", "deg"] = Field("rad", description="unit of the angle columns")
-    convention: Literal["legsim", "paper"] = Field(
-        "legsim", description="angle convention of the table (see README)"
-    )
+    convention: Literal["legsim", "paper"] = Field("legsim", description="angle convention of the table (see README)")
     copy_legs: dict[str, str] = Field(
         default_factory=dict, description='leg copied from another, e.g. {leg_4 = "leg_1"}'
     )
@@ -748,7 +843,9 @@ MAX_STEPS = 1e9
 
 class SimulationConfig(_Section):
     timestep: float = Field(
-        0.0005, ge=1e-6, le=0.05,
+        0.0005,
+        ge=1e-6,
+        le=0.05,
         description="physics time step, s (0.5 ms: the paper figures within 1 % of the small-step limit)",
     )
     duration: float = Field(7.0, gt=0, description="simulated time, s")
@@ -756,31 +853,30 @@ class SimulationConfig(_Section):
     integrator: Literal["auto", "discrete", "implicitfast", "implicit", "euler"] = Field(
         "auto",
         description="MuJoCo integrator; auto: implicitfast with the stiffnesses folded into the dampers while "
-                    "MuJoCo has no constraint (contact, joint limit), discrete otherwise; discrete and "
-                    "implicitfast integrate the soil damping implicitly",
+        "MuJoCo has no constraint (contact, joint limit), discrete otherwise; discrete and "
+        "implicitfast integrate the soil damping implicitly",
     )
-    initial_clearance: float = Field(
-        0.0, ge=0, description="height of the lowest foot above the ground at t = 0, m"
-    )
+    initial_clearance: float = Field(0.0, ge=0, description="height of the lowest foot above the ground at t = 0, m")
     gravity: float = Field(9.81, ge=0, description="gravitational acceleration, m/s^2")
     ground: bool = Field(True, description="false removes the ground (soil and plane): free fall")
     progress: bool = Field(True, description="show a progress bar on the terminal")
     resolution_check: bool = Field(
         True,
         description="refuse a soil the step cannot resolve (status unresolved); false runs it anyway and "
-                    "records soil_step_resolution in the summary",
+        "records soil_step_resolution in the summary",
     )
 
     @model_validator(mode="after")
     def _rates_divide(self) -> SimulationConfig:
         if self.record_interval > self.duration * (1 + 1e-9):
-            raise ValueError(f"record_interval ({self.record_interval:g} s) must not exceed duration "
-                             f"({self.duration:g} s): a run records at least one interval")
+            raise ValueError(
+                f"record_interval ({self.record_interval:g} s) must not exceed duration "
+                f"({self.duration:g} s): a run records at least one interval"
+            )
         ratio = self.record_interval / self.timestep
         if ratio < 1 - 1e-9 or abs(ratio - round(ratio)) > 1e-6:
             raise ValueError(
-                f"record_interval ({self.record_interval} s) must be a whole multiple of timestep "
-                f"({self.timestep} s)"
+                f"record_interval ({self.record_interval} s) must be a whole multiple of timestep ({self.timestep} s)"
             )
         samples = self.duration / self.record_interval
         if abs(samples - round(samples)) > 1e-6 * max(1.0, samples):
@@ -791,8 +887,10 @@ class SimulationConfig(_Section):
             )
         steps = self.duration / self.timestep
         if steps > MAX_STEPS:
-            raise ValueError(f"duration / timestep = {steps:.3g} steps is more than {MAX_STEPS:.0e}: "
-                             "use a larger timestep or a shorter duration")
+            raise ValueError(
+                f"duration / timestep = {steps:.3g} steps is more than {MAX_STEPS:.0e}: "
+                "use a larger timestep or a shorter duration"
+            )
         return self
 
 
@@ -907,7 +1005,9 @@ def apply_overrides(data: dict[str, Any], overrides: list[str] | tuple[str, ...]
     out = copy.deepcopy(data)
     # a preset (or a CPG pattern, which selects its preset) first, so that a field set beside
     # it wins whatever the order
-    overrides = sorted(overrides, key=lambda item: not item.split("=", 1)[0].strip().endswith((".preset", "cpg.pattern")))
+    overrides = sorted(
+        overrides, key=lambda item: not item.split("=", 1)[0].strip().endswith((".preset", "cpg.pattern"))
+    )
     for item in overrides:
         if "=" not in item:
             raise ConfigError(f"override {item!r} must look like path.to.field=value")
@@ -962,9 +1062,7 @@ def _expand_preset(section: dict, force: bool = False) -> None:
             section[key] = value
 
 
-def load_config(
-    path: str | Path | None = None, overrides: list[str] | tuple[str, ...] = ()
-) -> Config:
+def load_config(path: str | Path | None = None, overrides: list[str] | tuple[str, ...] = ()) -> Config:
     """Load a configuration: defaults, then the TOML file, then overrides.
 
     Args:

@@ -71,8 +71,11 @@ class OutOfReach(LegsimError, ValueError):
         dist = (x * x + z * z) ** 0.5
         who = "a leg" if leg is None else f"leg {leg}"
         when = "" if time is None else f" at t = {time:.4f} s"
-        side = reason or (f"farther than upper + lower = {max_reach:.4g} m" if dist > max_reach else (
-            f"nearer than |upper - lower| = {min_reach:.4g} m"))
+        side = reason or (
+            f"farther than upper + lower = {max_reach:.4g} m"
+            if dist > max_reach
+            else (f"nearer than |upper - lower| = {min_reach:.4g} m")
+        )
         super().__init__(
             f"{who}{when}: foot target (x, z) = ({x:.4f}, {z:.4f}) m from the hip is out of reach "
             f"(distance {dist:.4f} m, {side}); lower gait.cpg.body_height or gait.cpg.step_length, "

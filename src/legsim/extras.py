@@ -42,5 +42,7 @@ def require(module: str, extra: str, what: str) -> ModuleType:
 
 def missing(module: str, extra: str, what: str) -> MissingExtra:
     """The error for ``what`` used without ``module``: it names the extra that installs it."""
-    return MissingExtra(f"{what} needs the Python package {module!r}, which is not installed: "
-                        f"pip install 'legsim[{extra}]' (the {extra!r} extra: {EXTRAS[extra]})")
+    return MissingExtra(
+        f"{what} needs the Python package {module!r}, which is not installed: "
+        f"pip install 'legsim[{extra}]' (the {extra!r} extra: {EXTRAS[extra]})"
+    )

@@ -134,8 +134,14 @@ def _observation_bounds(J: int, L: int, residual: bool, weight: float) -> np.nda
     velocities (the run is diverged beyond that speed), 1 for the quaternion and the contacts, and
     :data:`FORCE_LIMIT` times the robot's weight for the foot forces."""
     big = OBSERVATION_LIMIT
-    parts = [np.full(2 * J, big), np.ones(4), np.full(1, big), np.full(6, big), np.ones(L),
-             np.full(3 * L, FORCE_LIMIT * weight)]
+    parts = [
+        np.full(2 * J, big),
+        np.ones(4),
+        np.full(1, big),
+        np.full(6, big),
+        np.ones(L),
+        np.full(3 * L, FORCE_LIMIT * weight),
+    ]
     if residual:
         parts.append(np.full(J, big))
     return np.concatenate(parts).astype(np.float64)
@@ -177,26 +183,44 @@ class QuadrupedEnv(gymnasium.Env):
 
     metadata = {"render_modes": ["rgb_array"], "render_fps": 50}
 
-    def __init__(self, config=None, overrides=(), action: str = "target", reward="locomotion",
-                 control_interval: float = 0.02, episode_time: float = 10.0, reset_noise: float = 0.02,
-                 render_mode: str | None = None, normalize_actions: bool = True, residual_range: float = 0.3,
-                 target_speed: float = 0.3):
+    def __init__(
+        self,
+        config=None,
+        overrides=(),
+        action: str = "target",
+        reward="locomotion",
+        control_interval: float = 0.02,
+        episode_time: float = 10.0,
+        reset_noise: float = 0.02,
+        render_mode: str | None = None,
+        normalize_actions: bool = True,
+        residual_range: float = 0.3,
+        target_speed: float = 0.3,
+    ):
         cfg = _config(config, overrides)
-        for name, value in (("control_interval", control_interval), ("episode_time", episode_time),
-                            ("reset_noise", reset_noise), ("residual_range", residual_range),
-                            ("target_speed", target_speed)):
+        for name, value in (
+            ("control_interval", control_interval),
+            ("episode_time", episode_time),
+            ("reset_noise", reset_noise),
+            ("residual_range", residual_range),
+            ("target_speed", target_speed),
+        ):
             if not (isinstance(value, (int, float)) and math.isfinite(value)):
                 raise ConfigError(f"{name} = {value!r}: must be a finite number")
         if action not in ("target", "torque", "residual"):
-            raise ConfigError(f"action {action!r}: choose target (joint angles, rad), torque (N m) or residual "
-                              "(rad, added to the configuration's gait)")
+            raise ConfigError(
+                f"action {action!r}: choose target (joint angles, rad), torque (N m) or residual "
+                "(rad, added to the configuration's gait)"
+            )
         if not residual_range > 0:
             raise ConfigError(f"residual_range = {residual_range}: must be > 0 rad")
         if render_mode not in (None, "rgb_array"):
             raise ConfigError(f"render_mode {render_mode!r}: choose None or 'rgb_array'")
         if action == "torque":
-            zero = {r: getattr(cfg.control, r).model_copy(update={"kp": 0.0, "kd": 0.0})
-                    for r in ("abduction", "hip", "knee")}
+            zero = {
+                r: getattr(cfg.control, r).model_copy(update={"kp": 0.0, "kd": 0.0})
+                for r in ("abduction", "hip", "knee")
+            }
             cfg = cfg.model_copy(update={"control": cfg.control.model_copy(update={**zero, "joints": {}})})
         # the gait gives the posture the episodes start from (and, for residual actions, the references)
         gait = cfg.gait if action == "residual" else cfg.gait.model_copy(update={"type": "stand"})
@@ -206,16 +230,18 @@ class QuadrupedEnv(gymnasium.Env):
         self.config = cfg
         self.sim = Simulation(cfg)
         if action == "residual" and getattr(self.sim.gait, "online", False):
-            raise ConfigError("action = \"residual\": the gait's references must not depend on the run; set "
-                              "gait.cpg.feedback = false")
+            raise ConfigError(
+                'action = "residual": the gait\'s references must not depend on the run; set gait.cpg.feedback = false'
+            )
         robot = self.sim.robot
         self.robot = robot
         self.model = robot.model
         dt = self.model.opt.timestep
         self.substeps = int(round(control_interval / dt))
         if self.substeps < 1 or abs(self.substeps * dt - control_interval) > 1e-9 * max(control_interval, 1.0):
-            raise ConfigError(f"control_interval = {control_interval} s must be a whole number of simulation "
-                              f"steps ({dt} s)")
+            raise ConfigError(
+                f"control_interval = {control_interval} s must be a whole number of simulation steps ({dt} s)"
+            )
         if episode_time <= 0 or reset_noise < 0:
             raise ConfigError(f"episode_time ({episode_time}) must be > 0 and reset_noise ({reset_noise}) >= 0")
         self.action_mode, self.weights, self.target_speed = action, _weights(reward), float(target_speed)
@@ -230,8 +256,9 @@ class QuadrupedEnv(gymnasium.Env):
             limit = robot.gains.torque_limit
             if not np.isfinite(limit).all():
                 bad = robot.joint_names[int(np.flatnonzero(~np.isfinite(limit))[0])]
-                raise ConfigError(f"action = \"torque\" needs finite torque limits: {bad} has none; set "
-                                  "control.*.torque_limit")
+                raise ConfigError(
+                    f'action = "torque" needs finite torque limits: {bad} has none; set control.*.torque_limit'
+                )
             low, high = -limit, limit
         #: the physical range of each action (rad or N m)
         self.action_low, self.action_high = low.astype(np.float64), high.astype(np.float64)
@@ -282,8 +309,9 @@ class QuadrupedEnv(gymnasium.Env):
         self._data = d
         # the episode is one run of the run core, stepped one interval per action (its checks at
         # the run's steps); the recording holds the last interval only
-        self._run = core.setup(self.sim, d, _ENDLESS, self.substeps, 1, SOURCE_TABLE,
-                               direct=self.action_mode == "torque")
+        self._run = core.setup(
+            self.sim, d, _ENDLESS, self.substeps, 1, SOURCE_TABLE, direct=self.action_mode == "torque"
+        )
         self._done = False
         self._k = 0  # physics steps taken
         self._x_start, self._work = float(d.xpos[robot.block_bodies[0], 0]), 0.0
@@ -303,8 +331,10 @@ class QuadrupedEnv(gymnasium.Env):
         a = np.asarray(action, dtype=np.float64).reshape(self.action_space.shape)
         if not np.isfinite(a).all():
             bad = int(np.flatnonzero(~np.isfinite(a))[0])
-            raise ValueError(f"the action is not finite: {a[bad]} for joint {self.joint_names[bad]} (entry {bad}); "
-                             "an action must be finite numbers (a policy that outputs NaN has diverged)")
+            raise ValueError(
+                f"the action is not finite: {a[bad]} for joint {self.joint_names[bad]} (entry {bad}); "
+                "an action must be finite numbers (a policy that outputs NaN has diverged)"
+            )
         clipped = bool(((a < self.action_space.low) | (a > self.action_space.high)).any())
         a = np.clip(a, self.action_space.low, self.action_space.high)
         if self.normalized:
@@ -328,17 +358,31 @@ class QuadrupedEnv(gymnasium.Env):
             error = SimulationDiverged(float(d.time), "non-finite velocities", core.HINT)
         b = run.buffers
         fell = out.fell_step is not None  # (the run core's fall test, at every step's start)
-        status, message = core.run_status(error, core.mujoco_warnings(d), int(cnt[K_UNRESOLVED]),
-                                          int(b.counters[C_INEXACT]), float(b.counters[C_IMPULSE]), self.weight * d.time,
-                                          self._k, fell, float(d.time))
+        status, message = core.run_status(
+            error,
+            core.mujoco_warnings(d),
+            int(cnt[K_UNRESOLVED]),
+            int(b.counters[C_INEXACT]),
+            float(b.counters[C_IMPULSE]),
+            self.weight * d.time,
+            self._k,
+            fell,
+            float(d.time),
+        )
         terms = self._terms(x0, status == "fell")
         reward = sum(self.weights[k] * terms[k] for k in _TERMS) if status in ("ok", "fell") else 0.0
         terminated = status != "ok"
         truncated = not terminated and d.time >= self.episode_time - 1e-9
         self._done = terminated or truncated
         self._work += float(np.abs(run.rec.joint_power[0]).sum()) * n * self.model.opt.timestep
-        info = {"time": float(d.time), "status": status, "error": message, "reward_terms": terms,
-                "action_clipped": clipped, "contact_resteps": int(cnt[K_RESTEPS]) - resteps0}
+        info = {
+            "time": float(d.time),
+            "status": status,
+            "error": message,
+            "reward_terms": terms,
+            "action_clipped": clipped,
+            "contact_resteps": int(cnt[K_RESTEPS]) - resteps0,
+        }
         if self._done:
             info["summary"] = self._summary(status)
         return self._observation(), float(reward), terminated, truncated, info
@@ -347,10 +391,15 @@ class QuadrupedEnv(gymnasium.Env):
         """The ended episode's figures (see the module docstring)."""
         d = self._live()
         distance = float(d.xpos[self.robot.block_bodies[0], 0]) - self._x_start
-        return {"duration_s": float(d.time), "distance_m": distance,
-                "mean_forward_speed_mps": distance / float(d.time) if d.time > 0 else 0.0, "energy_J": self._work,
-                "cost_of_transport": self._work / (self.weight * distance) if distance > 0 else None,
-                "status": status, "fell": status == "fell"}
+        return {
+            "duration_s": float(d.time),
+            "distance_m": distance,
+            "mean_forward_speed_mps": distance / float(d.time) if d.time > 0 else 0.0,
+            "energy_J": self._work,
+            "cost_of_transport": self._work / (self.weight * distance) if distance > 0 else None,
+            "status": status,
+            "fell": status == "fell",
+        }
 
     def _references(self, k0: int, n: int) -> tuple[np.ndarray, np.ndarray]:
         """The gait's joint references and rates at steps k0 .. k0 + n - 1, (n, J) each (evaluated
@@ -383,8 +432,16 @@ class QuadrupedEnv(gymnasium.Env):
         vel = np.zeros(6)
         mujoco.mj_objectVelocity(self.model, d, mujoco.mjtObj.mjOBJ_BODY, int(b), vel, 1)  # (rot, lin), local
         contact = self._run.buffers.contact.astype(np.float64)
-        parts = [d.qpos[robot.joint_qpos], d.qvel[robot.joint_dof], d.xquat[b], [d.xpos[b, 2]], vel[3:], vel[:3],
-                 contact, rec.foot_force[0].ravel()]
+        parts = [
+            d.qpos[robot.joint_qpos],
+            d.qvel[robot.joint_dof],
+            d.xquat[b],
+            [d.xpos[b, 2]],
+            vel[3:],
+            vel[:3],
+            contact,
+            rec.foot_force[0].ravel(),
+        ]
         if self.action_mode == "residual":
             parts.append(self._references(self._k, 1)[0][0])
         return np.concatenate(parts).astype(np.float64)
@@ -432,8 +489,11 @@ class QuadrupedVectorEnv(VectorEnv):
         self._ended = np.zeros(num_envs, dtype=bool)
 
     def reset(self, *, seed=None, options=None):
-        seeds = [None] * self.num_envs if seed is None else (
-            [seed + i for i in range(self.num_envs)] if isinstance(seed, int) else list(seed))
+        seeds = (
+            [None] * self.num_envs
+            if seed is None
+            else ([seed + i for i in range(self.num_envs)] if isinstance(seed, int) else list(seed))
+        )
         out = [env.reset(seed=s) for env, s in zip(self.envs, seeds)]
         self._ended[:] = False
         return np.stack([o for o, _ in out]), self._infos([i for _, i in out])
@@ -468,5 +528,4 @@ class QuadrupedVectorEnv(VectorEnv):
             env.close()
 
 
-gymnasium.register(id=ENV_ID, entry_point="legsim.gym:QuadrupedEnv",
-                   vector_entry_point="legsim.gym:QuadrupedVectorEnv")
+gymnasium.register(id=ENV_ID, entry_point="legsim.gym:QuadrupedEnv", vector_entry_point="legsim.gym:QuadrupedVectorEnv")

@@ -31,6 +31,8 @@ def check_input_file(path: Path, what: str, limit: int, error) -> Path:
     if not stat.S_ISREG(info.st_mode):
         raise error(f"{what}: {path} is not a regular file (a device, FIFO or socket); give a file") from None
     if info.st_size > limit:
-        raise error(f"{what}: {path} is {info.st_size / 2**20:.1f} MiB, more than the {limit / 2**20:.0f} MiB "
-                    "legsim reads; is it the right file?") from None
+        raise error(
+            f"{what}: {path} is {info.st_size / 2**20:.1f} MiB, more than the {limit / 2**20:.0f} MiB "
+            "legsim reads; is it the right file?"
+        ) from None
     return path

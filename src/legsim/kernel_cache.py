@@ -21,13 +21,25 @@ from pathlib import Path
 __all__ = ["KERNEL_MODULES", "fingerprint", "refresh", "engine_cached", "COMPILE_NOTICE"]
 
 #: what a run says before it compiles the engine (the first run after an install or an edit)
-COMPILE_NOTICE = ("legsim: compiling its kernels, once, one to two minutes (make setup or `legsim warmup` does it "
-                  "ahead); later runs load them from the cache")
+COMPILE_NOTICE = (
+    "legsim: compiling its kernels, once, one to two minutes (make setup or `legsim warmup` does it "
+    "ahead); later runs load them from the cache"
+)
 
 #: the modules (relative to the package) with compiled kernels or code they call
-KERNEL_MODULES = ("physics/soil.py", "physics/regions.py", "physics/contact.py", "physics/engine.py",
-                  "physics/control.py", "physics/feedback.py", "physics/reflex.py", "physics/native.py",
-                  "robots/terrain.py", "gaits/cpg_kernel.py", "analysis/metrics.py")
+KERNEL_MODULES = (
+    "physics/soil.py",
+    "physics/regions.py",
+    "physics/contact.py",
+    "physics/engine.py",
+    "physics/control.py",
+    "physics/feedback.py",
+    "physics/reflex.py",
+    "physics/native.py",
+    "robots/terrain.py",
+    "gaits/cpg_kernel.py",
+    "analysis/metrics.py",
+)
 STAMP = "legsim-kernels.sha256"
 _refreshed: list[bool] = []  # (legsim's package was checked in this process)
 

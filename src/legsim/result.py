@@ -24,9 +24,23 @@ from legsim import extensions
 from legsim.errors import OutputError
 from legsim.rundir import atomic_path
 
-__all__ = ["Result", "Status", "Summary", "SUMMARY", "FALL_SUMMARY", "CPG_SUMMARY", "PEAK_WINDOW", "SIGNALS", "POSTURE_SIGNALS", "REFLEX_SIGNALS", "Signal",
-           "RECORDED",
-           "json_ready", "format_value"]
+__all__ = [
+    "Result",
+    "Status",
+    "Summary",
+    "SUMMARY",
+    "FALL_SUMMARY",
+    "CPG_SUMMARY",
+    "PEAK_WINDOW",
+    "SIGNALS",
+    "POSTURE_SIGNALS",
+    "REFLEX_SIGNALS",
+    "Signal",
+    "RECORDED",
+    "json_ready",
+    "format_value",
+]
+
 
 class Signal(NamedTuple):
     """One recorded signal: its ``shape`` (n = samples, J = leg joints, S = spine hinges, L = legs),
@@ -59,58 +73,139 @@ SIGNALS: dict[str, Signal] = {
     "joint_angle": Signal("(n, J)", "rad", "leg joint angles, legsim convention"),
     "joint_velocity": Signal("(n, J)", "rad/s", "leg joint rates"),
     "joint_ref": Signal("(n, J)", "rad", "reference angles"),
-    "joint_torque": Signal("(n, J)", "N m", "torque that acted: mean over the sample's record interval (after saturation)"),
-    "joint_torque_peak": Signal("(n, J)", "N m", "largest absolute mean torque of the 2 ms blocks (from t = 0) that ended in "
-                                           "the interval: a peak that depends neither on record_interval nor on the step"),
-    "joint_power": Signal("(n, J)", "W", "mean mechanical power over the interval: acted torque times the step's angle "
-                                   "change, summed, over the interval"),
+    "joint_torque": Signal(
+        "(n, J)", "N m", "torque that acted: mean over the sample's record interval (after saturation)"
+    ),
+    "joint_torque_peak": Signal(
+        "(n, J)",
+        "N m",
+        "largest absolute mean torque of the 2 ms blocks (from t = 0) that ended in "
+        "the interval: a peak that depends neither on record_interval nor on the step",
+    ),
+    "joint_power": Signal(
+        "(n, J)",
+        "W",
+        "mean mechanical power over the interval: acted torque times the step's angle "
+        "change, summed, over the interval",
+    ),
     "spine_angle": Signal("(n, S)", "rad", "inter-block hinge angles"),
     "foot_pos": Signal("(n, L, 3)", "m", "foot points, world frame"),
     "hip_pos": Signal("(n, L, 3)", "m", "hip joint centres, world frame"),
     "foot_vel": Signal("(n, L, 3)", "m/s", "foot point velocities, world frame"),
-    "foot_force": Signal("(n, L, 3)", "N", "ground reaction on each foot, world frame: mean over the sample's record "
-                                     "interval (its impulse divided by the interval)"),
+    "foot_force": Signal(
+        "(n, L, 3)",
+        "N",
+        "ground reaction on each foot, world frame: mean over the sample's record "
+        "interval (its impulse divided by the interval)",
+    ),
     "foot_force_step": Signal("(n, L, 3)", "N", "the force that acted over the sample's first physics step"),
-    "foot_step_vel": Signal("(n, L, 3)", "m/s", "velocity that force was applied with: J(q_k) v_(k+1), the end-of-step "
-                                          "foot velocity (the start-of-step one under euler)"),
+    "foot_step_vel": Signal(
+        "(n, L, 3)",
+        "m/s",
+        "velocity that force was applied with: J(q_k) v_(k+1), the end-of-step "
+        "foot velocity (the start-of-step one under euler)",
+    ),
     "soil_anchor": Signal("(n, L, 2)", "m", "touchdown point (x, y) the tangential spring used over that step"),
-    "soil_damping": Signal("(n, L, 3)", "N s/m", "damping coefficients of that step: B_x, B_x, B_y d^m (d at the sample)"),
-    "foot_penetration": Signal("(n, L)", "m", "depth of the foot in the ground along its soil frame's normal (>= 0)", source="states"),
-    "foot_penetration_peak": Signal("(n, L)", "m", "the deepest foot_penetration at the start of any physics step of the "
-                                               "sample's interval (every step, not only the samples; 0 without soil)"),
-    "contact": Signal("(n, L)", "bool", "foot in the soil over the sample's first step (in at its start or end)", dtype="bool"),
-    "soil_exact": Signal("(n,)", "bool", "that step's forces equal the law at foot_step_vel (False: a foot held free or a "
-                                   "row kept at its bound, see contact_inexact_steps)", dtype="bool"),
-    "sliding": Signal("(n, L)", "bool", "the Coulomb bound was active over that step (ground.soil.friction)", dtype="bool"),
+    "soil_damping": Signal(
+        "(n, L, 3)", "N s/m", "damping coefficients of that step: B_x, B_x, B_y d^m (d at the sample)"
+    ),
+    "foot_penetration": Signal(
+        "(n, L)", "m", "depth of the foot in the ground along its soil frame's normal (>= 0)", source="states"
+    ),
+    "foot_penetration_peak": Signal(
+        "(n, L)",
+        "m",
+        "the deepest foot_penetration at the start of any physics step of the "
+        "sample's interval (every step, not only the samples; 0 without soil)",
+    ),
+    "contact": Signal(
+        "(n, L)", "bool", "foot in the soil over the sample's first step (in at its start or end)", dtype="bool"
+    ),
+    "soil_exact": Signal(
+        "(n,)",
+        "bool",
+        "that step's forces equal the law at foot_step_vel (False: a foot held free or a "
+        "row kept at its bound, see contact_inexact_steps)",
+        dtype="bool",
+    ),
+    "sliding": Signal(
+        "(n, L)", "bool", "the Coulomb bound was active over that step (ground.soil.friction)", dtype="bool"
+    ),
     "slip": Signal("(n, L)", "m", "cumulative slip of each foot on the friction cone (anchor drag) up to the sample"),
-    "soil_frame_origin": Signal("(n, L, 3)", "m", "terrain only: origin of each foot's soil frame (on the surface under "
-                                            "the foot when it was last free), world frame", source="states"),
-    "soil_frame_axes": Signal("(n, L, 3, 3)", "-", "terrain only: the frame's axes as columns (x, y, normal) in world "
-                                             "axes; foot_force_step, foot_step_vel, soil_anchor, soil_damping are "
-                                             "in this frame", source="states"),
-    "soil_region": Signal("(n, L)", "-", "with soil regions only: the soil each foot stood on (0 the ground's, k the "
-                                   "k-th region)", dtype="int64"),
-    "posture_tilt": Signal("(n, L)", "m", "posture feedback only: each hip's world height above the hips' mean at the "
-                                     "sample's first step (the trunk's tilt, measured)"),
+    "soil_frame_origin": Signal(
+        "(n, L, 3)",
+        "m",
+        "terrain only: origin of each foot's soil frame (on the surface under "
+        "the foot when it was last free), world frame",
+        source="states",
+    ),
+    "soil_frame_axes": Signal(
+        "(n, L, 3, 3)",
+        "-",
+        "terrain only: the frame's axes as columns (x, y, normal) in world "
+        "axes; foot_force_step, foot_step_vel, soil_anchor, soil_damping are "
+        "in this frame",
+        source="states",
+    ),
+    "soil_region": Signal(
+        "(n, L)",
+        "-",
+        "with soil regions only: the soil each foot stood on (0 the ground's, k the k-th region)",
+        dtype="int64",
+    ),
+    "posture_tilt": Signal(
+        "(n, L)",
+        "m",
+        "posture feedback only: each hip's world height above the hips' mean at the "
+        "sample's first step (the trunk's tilt, measured)",
+    ),
     "posture_tilt_rate": Signal("(n, L)", "m/s", "posture feedback only: its rate (first-order filtered difference)"),
     "posture_tilt_integral": Signal("(n, L)", "m s", "posture feedback only: its integral (clamped: no wind-up)"),
     "posture_height_error": Signal("(n,)", "m", "posture feedback only: reference trunk height minus trunk_height"),
     "posture_height_rate": Signal("(n,)", "m/s", "posture feedback only: trunk_height's rate (filtered difference)"),
     "posture_height_integral": Signal("(n,)", "m s", "posture feedback only: the height error's integral (clamped)"),
-    "posture_extension": Signal("(n, L)", "m", "posture feedback only: each leg's extension that acted (+ = longer); "
-                                          "joint_ref holds the offsets that reach it"),
-    "posture_lean": Signal("(n, L)", "m", "posture feedback only: how far each foot is moved back to keep its leg "
-                                     "along gravity (control.feedback.posture.lean_gain; + = back)"),
-    "reflex_stance": Signal("(n, L)", "bool", "contact reflexes only: the gait's planned phase is stance (the hip's "
-                                         "reference moving back, or still)", dtype="bool"),
-    "reflex_reach": Signal("(n, L)", "m", "contact reflexes only: how far each foot reaches below its planned path (a "
-                                     "late touchdown; < 0: held above it after an early touchdown)"),
-    "reflex_lift": Signal("(n, L)", "m", "contact reflexes only: each foot's stumble lift; the reflex extension is "
-                                    "reflex_reach - reflex_lift"),
-    "reflex_retraction": Signal("(n, L)", "m", "contact reflexes only: how far each foot is drawn back after a "
-                                         "stumble (in the leg's plane, along the trunk's -x)"),
-    "reflex_event": Signal("(n, L)", "-", "contact reflexes only: the phase's last event: 0 none, 1 late touchdown "
-                                     "(reaching), 2 early touchdown, 3 stumble", dtype="int64"),
+    "posture_extension": Signal(
+        "(n, L)",
+        "m",
+        "posture feedback only: each leg's extension that acted (+ = longer); "
+        "joint_ref holds the offsets that reach it",
+    ),
+    "posture_lean": Signal(
+        "(n, L)",
+        "m",
+        "posture feedback only: how far each foot is moved back to keep its leg "
+        "along gravity (control.feedback.posture.lean_gain; + = back)",
+    ),
+    "reflex_stance": Signal(
+        "(n, L)",
+        "bool",
+        "contact reflexes only: the gait's planned phase is stance (the hip's reference moving back, or still)",
+        dtype="bool",
+    ),
+    "reflex_reach": Signal(
+        "(n, L)",
+        "m",
+        "contact reflexes only: how far each foot reaches below its planned path (a "
+        "late touchdown; < 0: held above it after an early touchdown)",
+    ),
+    "reflex_lift": Signal(
+        "(n, L)",
+        "m",
+        "contact reflexes only: each foot's stumble lift; the reflex extension is reflex_reach - reflex_lift",
+    ),
+    "reflex_retraction": Signal(
+        "(n, L)",
+        "m",
+        "contact reflexes only: how far each foot is drawn back after a "
+        "stumble (in the leg's plane, along the trunk's -x)",
+    ),
+    "reflex_event": Signal(
+        "(n, L)",
+        "-",
+        "contact reflexes only: the phase's last event: 0 none, 1 late touchdown "
+        "(reaching), 2 early touchdown, 3 stumble",
+        dtype="int64",
+    ),
 }
 
 #: signals recorded only when the posture feedback is on
@@ -213,11 +308,14 @@ class Result:
             summary = Summary(json.loads((d / "summary.json").read_text()))
             config_toml = (d / "config.toml").read_text()
         except FileNotFoundError as e:
-            raise OutputError(f"{d}: {Path(e.filename).name} is missing; this is not a complete legsim run "
-                              f"(rerun `legsim run CONFIG --out {d}`)") from None
+            raise OutputError(
+                f"{d}: {Path(e.filename).name} is missing; this is not a complete legsim run "
+                f"(rerun `legsim run CONFIG --out {d}`)"
+            ) from None
         except (OSError, ValueError, KeyError, EOFError, zipfile.BadZipFile) as e:
-            raise OutputError(f"{d}: the result files are damaged ({type(e).__name__}: {e}); "
-                              f"rerun `legsim run CONFIG --out {d}`") from None
+            raise OutputError(
+                f"{d}: the result files are damaged ({type(e).__name__}: {e}); rerun `legsim run CONFIG --out {d}`"
+            ) from None
         state = arrays.pop("state", None)
         columns, size = arrays.pop("state_columns", None), arrays.pop("state_size", None)
         if state is not None and columns is not None:
@@ -227,8 +325,10 @@ class Result:
         result = cls(arrays, joint_names, spine_names, summary, config_toml, state)
         problem = result.inconsistency()
         if problem:
-            raise OutputError(f"{d}: the result files do not agree ({problem}); they were not written together by "
-                              f"one legsim run: rerun `legsim run CONFIG --out {d}`")
+            raise OutputError(
+                f"{d}: the result files do not agree ({problem}); they were not written together by "
+                f"one legsim run: rerun `legsim run CONFIG --out {d}`"
+            )
         return result
 
     def inconsistency(self) -> str | None:
@@ -258,8 +358,10 @@ class Result:
         if legs is not None and cfg.robot.legs.n_legs != legs:
             return f"the signals have {legs} legs, config.toml's robot {cfg.robot.legs.n_legs}"
         if len(self.joint_names) != cfg.robot.legs.n_legs * cfg.robot.legs.dof:
-            return (f"{len(self.joint_names)} joints, config.toml's robot {cfg.robot.legs.n_legs} legs of "
-                    f"{cfg.robot.legs.dof} joints")
+            return (
+                f"{len(self.joint_names)} joints, config.toml's robot {cfg.robot.legs.n_legs} legs of "
+                f"{cfg.robot.legs.dof} joints"
+            )
         if str(self.summary.get("status")) in ("ok", "fell"):
             for name, a in sig.items():
                 if a.dtype.kind == "f" and not np.isfinite(a).all():
@@ -355,8 +457,11 @@ SUMMARY: dict[str, tuple[str, str]] = {
     "contact_unresolved_impulse_Ns": ("N s", "how far the force missed the law on rows kept at a bound"),
     "contact_unresolved_steps": ("-", "steps with no force inside the bounds"),
     "energy_created_J": ("J", "the most the mechanical energy rose above the joints' work"),
-    "integrator_steps": ("-", "steps each MuJoCo integrator took: under auto, implicitfast (no MuJoCo constraint "
-                              "at the step's start) and discrete; else the one chosen"),
+    "integrator_steps": (
+        "-",
+        "steps each MuJoCo integrator took: under auto, implicitfast (no MuJoCo constraint "
+        "at the step's start) and discrete; else the one chosen",
+    ),
     "soil_step_resolution": ("-", "omega h: the soil's natural frequency times the step"),
     "mujoco_warnings": ("-", "MuJoCo's warning counters that fired: name -> count"),
     "wall_time_s": ("s", "stepping and recording"),
@@ -369,14 +474,19 @@ SUMMARY: dict[str, tuple[str, str]] = {
 CPG_SUMMARY: dict[str, tuple[str, str]] = {
     "commanded_duty_factor": ("-", "the duty factor commanded (at the end of the schedule)"),
     "commanded_phase_lag": ("cycles", "the phase lags commanded, per leg"),
-    "duty_factor_error": ("-", "largest |measured - commanded| duty factor over the legs (inf: a leg without "
-                               "strides)"),
-    "phase_lag_error": ("cycles", "largest distance on the cycle between measured and commanded phase lag over the "
-                                  "legs (inf: a leg without strides)"),
-    "schedule_parts": ("-", "per part of gait.cpg.schedule (the first from t = 0): pattern, the window measured "
-                            "(start_s, end_s: 2 s after its switch, or the ramp's end, to the next), the measured "
-                            "duty_factor, phase_lag, stride_frequency_hz, mean_speed_mps, and the commanded ones "
-                            "with their errors"),
+    "duty_factor_error": ("-", "largest |measured - commanded| duty factor over the legs (inf: a leg without strides)"),
+    "phase_lag_error": (
+        "cycles",
+        "largest distance on the cycle between measured and commanded phase lag over the "
+        "legs (inf: a leg without strides)",
+    ),
+    "schedule_parts": (
+        "-",
+        "per part of gait.cpg.schedule (the first from t = 0): pattern, the window measured "
+        "(start_s, end_s: 2 s after its switch, or the ramp's end, to the next), the measured "
+        "duty_factor, phase_lag, stride_frequency_hz, mean_speed_mps, and the commanded ones "
+        "with their errors",
+    ),
 }
 
 #: the walk's figures up to a fall (only in the summary of a run that fell)

@@ -22,12 +22,33 @@ from pathlib import Path
 
 from legsim.errors import OutputError
 
-__all__ = ["RunDirectory", "RUN_FILES", "RUN_SUFFIXES", "check_writable", "check_output_file", "check_directory",
-           "atomic_path", "write_atomic", "lock_file", "study_lock"]
+__all__ = [
+    "RunDirectory",
+    "RUN_FILES",
+    "RUN_SUFFIXES",
+    "check_writable",
+    "check_output_file",
+    "check_directory",
+    "atomic_path",
+    "write_atomic",
+    "lock_file",
+    "study_lock",
+]
 
 #: what a legsim run directory may hold
-RUN_FILES = {"result.npz", "summary.json", "config.toml", "video.mp4", "report.html", "plots", "inverse.npz",
-             "inverse.csv", "inverse.png", "inverse.json", "video.json"}
+RUN_FILES = {
+    "result.npz",
+    "summary.json",
+    "config.toml",
+    "video.mp4",
+    "report.html",
+    "plots",
+    "inverse.npz",
+    "inverse.csv",
+    "inverse.png",
+    "inverse.json",
+    "video.json",
+}
 #: file kinds a run directory may also hold (videos of its run, under any name)
 RUN_SUFFIXES = {".mp4", ".gif"}
 
@@ -104,8 +125,9 @@ def lock_file(path: Path, busy: str):
         os.write(lock.fileno(), f"{os.getpid()}\n".encode())
     except OSError as e:  # (a full disk: the lock is held all the same, its holder's pid unwritten)
         lock.close()
-        raise OutputError(f"{busy.split(':')[0]}: cannot write the lock {path}: {e.strerror or e}; free space "
-                          "or choose another place") from None
+        raise OutputError(
+            f"{busy.split(':')[0]}: cannot write the lock {path}: {e.strerror or e}; free space or choose another place"
+        ) from None
     return lock
 
 
@@ -119,8 +141,12 @@ def study_lock(directory: Path):
         holder = path.read_text().strip()
     except OSError:
         pass
-    lock = lock_file(path, f"--out {directory}: another legsim study is running in this directory now"
-                           + (f" (process {holder})" if holder else "") + "; wait for it or choose another --out")
+    lock = lock_file(
+        path,
+        f"--out {directory}: another legsim study is running in this directory now"
+        + (f" (process {holder})" if holder else "")
+        + "; wait for it or choose another --out",
+    )
     try:
         yield
     finally:
@@ -146,16 +172,20 @@ class RunDirectory:
         if p.is_dir():
             others = sorted(e.name for e in p.iterdir() if not _run_file(e))
             if others:
-                raise OutputError(f"--out {p}: the directory holds other files ({', '.join(others[:3])}"
-                                  f"{', ...' if len(others) > 3 else ''}), not a legsim run; a run replaces its "
-                                  "directory whole, so choose a new or empty one")
+                raise OutputError(
+                    f"--out {p}: the directory holds other files ({', '.join(others[:3])}"
+                    f"{', ...' if len(others) > 3 else ''}), not a legsim run; a run replaces its "
+                    "directory whole, so choose a new or empty one"
+                )
 
     def __enter__(self) -> RunDirectory:
         self.check()
         parent = self.path.parent if str(self.path.parent) else Path(".")
-        self._lock = lock_file(parent / f".{self.path.name}.lock",
-                               f"--out {self.path}: another legsim process is writing this directory now; "
-                               "wait for it or choose another --out")
+        self._lock = lock_file(
+            parent / f".{self.path.name}.lock",
+            f"--out {self.path}: another legsim process is writing this directory now; "
+            "wait for it or choose another --out",
+        )
         return self
 
     def __exit__(self, *exc) -> None:
@@ -185,7 +215,9 @@ class RunDirectory:
             shutil.rmtree(tmp, ignore_errors=True)
             if old.exists() and not p.exists():
                 os.replace(old, p)  # put the previous run back
-            raise OutputError(f"could not write the results to {p}: {e.strerror or e}; "
-                              "the previous results there, if any, are untouched") from None
+            raise OutputError(
+                f"could not write the results to {p}: {e.strerror or e}; "
+                "the previous results there, if any, are untouched"
+            ) from None
         shutil.rmtree(old, ignore_errors=True)
         return p

@@ -34,19 +34,45 @@ from __future__ import annotations
 import math
 from typing import Any
 
-__all__ = ["BEKKER", "PAPER", "PRESET_NAMES", "SOIL_PRESETS", "LAW_PRESETS", "PRESET_SOURCES", "from_bekker",
-           "FOOT_DIAMETER", "REFERENCE_MASS"]
+__all__ = [
+    "BEKKER",
+    "PAPER",
+    "PRESET_NAMES",
+    "SOIL_PRESETS",
+    "LAW_PRESETS",
+    "PRESET_SOURCES",
+    "from_bekker",
+    "FOOT_DIAMETER",
+    "REFERENCE_MASS",
+]
 
 #: the paper's constants (its section on the foot-ground law): the default soil
-PAPER = {"tangential_stiffness": 1.2e6, "tangential_damping": 2.0e6, "normal_stiffness": 1.2e6,
-         "normal_damping": 2.0e6, "normal_exponent": 0.9}
+PAPER = {
+    "tangential_stiffness": 1.2e6,
+    "tangential_damping": 2.0e6,
+    "normal_stiffness": 1.2e6,
+    "normal_damping": 2.0e6,
+    "normal_exponent": 0.9,
+}
 
 #: Bekker constants (Wong 2008, Table 2.3): n, k_c (N/m^(n+1)), k_phi (N/m^(n+2)), c (Pa), phi (deg)
 BEKKER: dict[str, dict[str, Any]] = {
-    "dry_sand": {"n": 1.1, "k_c": 0.99e3, "k_phi": 1528.43e3, "c": 1.04e3, "phi": 28.0,
-                 "source": "LLL dry sand (Wong 2008, Table 2.3)"},
-    "clay": {"n": 0.5, "k_c": 13.19e3, "k_phi": 692.15e3, "c": 4.14e3, "phi": 13.0,
-             "source": "clayey soil, Thailand, 38 % moisture (Wong 2008, Table 2.3)"},
+    "dry_sand": {
+        "n": 1.1,
+        "k_c": 0.99e3,
+        "k_phi": 1528.43e3,
+        "c": 1.04e3,
+        "phi": 28.0,
+        "source": "LLL dry sand (Wong 2008, Table 2.3)",
+    },
+    "clay": {
+        "n": 0.5,
+        "k_c": 13.19e3,
+        "k_phi": 692.15e3,
+        "c": 4.14e3,
+        "phi": 13.0,
+        "source": "clayey soil, Thailand, 38 % moisture (Wong 2008, Table 2.3)",
+    },
 }
 
 #: m: the foot plate the presets assume (a disc)
@@ -63,9 +89,17 @@ def _paper_ratios(load: float, foot_mass: float) -> tuple[float, float]:
     return PAPER["normal_damping"] * z ** PAPER["normal_exponent"] / crit_n, PAPER["tangential_damping"] / crit_t
 
 
-def from_bekker(n: float, k_c: float, k_phi: float, phi: float, width: float = FOOT_DIAMETER,
-                area: float | None = None, mass: float = REFERENCE_MASS, feet: int = 4,
-                gravity: float = 9.81) -> dict:
+def from_bekker(
+    n: float,
+    k_c: float,
+    k_phi: float,
+    phi: float,
+    width: float = FOOT_DIAMETER,
+    area: float | None = None,
+    mass: float = REFERENCE_MASS,
+    feet: int = 4,
+    gravity: float = 9.81,
+) -> dict:
     """The law's constants (the ``[ground.soil]`` fields) for a Bekker soil (see the module docstring).
 
     Args:
@@ -83,9 +117,15 @@ def from_bekker(n: float, k_c: float, k_phi: float, phi: float, width: float = F
     foot_mass = mass / feet
     zeta_n, zeta_t = _paper_ratios(load, foot_mass)
     m = PAPER["normal_exponent"]
-    return {"tangential_stiffness": k, "tangential_damping": zeta_t * 2.0 * math.sqrt(k * foot_mass),
-            "normal_stiffness": k, "normal_damping": zeta_n * 2.0 * math.sqrt(k * foot_mass) / sinkage**m,
-            "normal_exponent": m, "friction": math.tan(math.radians(phi)), "static_sinkage_m": sinkage}
+    return {
+        "tangential_stiffness": k,
+        "tangential_damping": zeta_t * 2.0 * math.sqrt(k * foot_mass),
+        "normal_stiffness": k,
+        "normal_damping": zeta_n * 2.0 * math.sqrt(k * foot_mass) / sinkage**m,
+        "normal_exponent": m,
+        "friction": math.tan(math.radians(phi)),
+        "static_sinkage_m": sinkage,
+    }
 
 
 def _preset(name: str) -> dict:
@@ -102,12 +142,39 @@ def _preset(name: str) -> dict:
 #: sand 503 MN/m^4); snow is Wong's "snow (U.S.)". These are quoted from memory of the book:
 #: check them against it before publishing with them.
 LAW_PRESETS: dict[str, dict[str, Any]] = {
-    "dry_sand": {"law": "bekker", "sinkage_exponent": 1.1, "k_c": 0.99e3, "k_phi": 1528.43e3, "cohesion": 1.04e3,
-                 "friction_angle": 28.0, "shear_modulus": 0.025, "unloading_k0": 0.0, "unloading_au": 5.03e8},
-    "clay": {"law": "bekker", "sinkage_exponent": 0.5, "k_c": 13.19e3, "k_phi": 692.15e3, "cohesion": 4.14e3,
-             "friction_angle": 13.0, "shear_modulus": 0.006, "unloading_k0": 8.6e7, "unloading_au": 0.0},
-    "snow": {"law": "bekker", "sinkage_exponent": 1.6, "k_c": 4.37e3, "k_phi": 196.72e3, "cohesion": 1.03e3,
-             "friction_angle": 19.7, "shear_modulus": 0.04, "unloading_k0": 0.0, "unloading_au": 5.03e8},
+    "dry_sand": {
+        "law": "bekker",
+        "sinkage_exponent": 1.1,
+        "k_c": 0.99e3,
+        "k_phi": 1528.43e3,
+        "cohesion": 1.04e3,
+        "friction_angle": 28.0,
+        "shear_modulus": 0.025,
+        "unloading_k0": 0.0,
+        "unloading_au": 5.03e8,
+    },
+    "clay": {
+        "law": "bekker",
+        "sinkage_exponent": 0.5,
+        "k_c": 13.19e3,
+        "k_phi": 692.15e3,
+        "cohesion": 4.14e3,
+        "friction_angle": 13.0,
+        "shear_modulus": 0.006,
+        "unloading_k0": 8.6e7,
+        "unloading_au": 0.0,
+    },
+    "snow": {
+        "law": "bekker",
+        "sinkage_exponent": 1.6,
+        "k_c": 4.37e3,
+        "k_phi": 196.72e3,
+        "cohesion": 1.03e3,
+        "friction_angle": 19.7,
+        "shear_modulus": 0.04,
+        "unloading_k0": 0.0,
+        "unloading_au": 5.03e8,
+    },
 }
 #: where each preset's constants come from
 PRESET_SOURCES = {

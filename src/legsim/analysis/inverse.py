@@ -80,14 +80,22 @@ class InverseResult:
         """Write ``inverse.npz`` (series), ``inverse.csv`` (the table) and ``inverse.png``."""
         out = Path(directory)
         out.mkdir(parents=True, exist_ok=True)
-        arrays: dict[str, Any] = dict(time=self.time, joint_names=np.array(self.joint_names), torque=self.torque,
-                      velocity=self.velocity, power=self.power, mode=np.array(self.mode))
+        arrays: dict[str, Any] = dict(
+            time=self.time,
+            joint_names=np.array(self.joint_names),
+            torque=self.torque,
+            velocity=self.velocity,
+            power=self.power,
+            mode=np.array(self.mode),
+        )
         if self.applied is not None:
             arrays["applied"] = self.applied
         np.savez_compressed(out / "inverse.npz", **arrays)
         with (out / "inverse.csv").open("w", newline="") as f:
             w = csv.writer(f)
-            w.writerow(["joint", "peak_torque_Nm", "peak_step_torque_Nm", "rms_torque_Nm", "peak_power_W", "rms_power_W"])
+            w.writerow(
+                ["joint", "peak_torque_Nm", "peak_step_torque_Nm", "rms_torque_Nm", "peak_power_W", "rms_power_W"]
+            )
             for j, row in self.table().items():
                 w.writerow([j, *(f"{v:.6g}" for v in row.values())])
         self.figure().savefig(out / "inverse.png", dpi=110)
@@ -114,8 +122,9 @@ class InverseResult:
         return fig
 
 
-def inverse_of_states(robot, states: np.ndarray, dt: float,
-                      foot_force: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+def inverse_of_states(
+    robot, states: np.ndarray, dt: float, foot_force: np.ndarray | None = None
+) -> tuple[np.ndarray, np.ndarray]:
     """Inverse dynamics of consecutive recorded states (one physics step apart).
 
     Args:
@@ -175,8 +184,9 @@ def inverse_dynamics(config, mode: str = "simulated") -> InverseResult:
     if mode == "simulated":
         from legsim.physics.simulation import Simulation
 
-        sim_cfg = config.model_copy(update={"simulation": config.simulation.model_copy(
-            update={"record_interval": config.simulation.timestep})})
+        sim_cfg = config.model_copy(
+            update={"simulation": config.simulation.model_copy(update={"record_interval": config.simulation.timestep})}
+        )
         sim = Simulation(sim_cfg)
         result = sim.run()
         if result.status in ("diverged", "unresolved", "error"):
@@ -188,8 +198,14 @@ def inverse_dynamics(config, mode: str = "simulated") -> InverseResult:
         forces = result.signals["foot_force"] if sim.robot.has_ground else None
         assert result.state is not None  # (a simulated run records its states)
         torque, vel = inverse_of_states(sim.robot, result.state, sim_cfg.simulation.timestep, forces)
-        return InverseResult("simulated", result.signals["time"][:-1], list(sim.robot.joint_names), torque, vel,
-                             result.signals["joint_torque"][:-1])
+        return InverseResult(
+            "simulated",
+            result.signals["time"][:-1],
+            list(sim.robot.joint_names),
+            torque,
+            vel,
+            result.signals["joint_torque"][:-1],
+        )
     if mode == "fixed-base":
         from legsim.gaits.registry import make_gait
         from legsim.robots.model import build_model

@@ -143,7 +143,7 @@ def stride_period(flags: np.ndarray, dt: float, f_min: float = 0.2, f_max: float
     ac = np.fft.irfft(spec * np.conj(spec))[:n]
     ac /= ac[0]
     hi = min(n // 2, int(1.0 / (f_min * dt)))
-    below = np.flatnonzero(ac[: hi] < 0)
+    below = np.flatnonzero(ac[:hi] < 0)
     if below.size == 0:
         return None
     lo = max(int(below[0]), int(1.0 / (f_max * dt)), 1)
@@ -154,7 +154,7 @@ def stride_period(flags: np.ndarray, dt: float, f_min: float = 0.2, f_max: float
         return None
     # the first peak nearly as high: a gait whose strides alternate slightly (a long stance, then a
     # shorter one) peaks as high or higher at twice its period, which is not its stride
-    seg = ac[lo - 1:hi + 1] if lo >= 1 else ac[:hi + 1]
+    seg = ac[lo - 1 : hi + 1] if lo >= 1 else ac[: hi + 1]
     base = lo - 1 if lo >= 1 else 0
     peaks = base + 1 + np.flatnonzero((seg[1:-1] >= seg[:-2]) & (seg[1:-1] > seg[2:]))
     peaks = peaks[(peaks >= lo) & (peaks < hi) & (ac[peaks] >= FUNDAMENTAL_SHARE * ac[k])]
@@ -213,8 +213,11 @@ def gait_statistics(
         duty.append(float(c[:whole].mean()) if whole > 0 else float(c.mean()))
         freqs.append(1.0 / period)
     frequency = float(np.mean(freqs)) if freqs else 0.0
-    return {"duty_factor": duty, "stride_frequency_hz": frequency,
-            "phase_lag": phase_lags(series, dt, 1.0 / frequency if frequency > 0 else None)}
+    return {
+        "duty_factor": duty,
+        "stride_frequency_hz": frequency,
+        "phase_lag": phase_lags(series, dt, 1.0 / frequency if frequency > 0 else None),
+    }
 
 
 def phase_lags(series: list[np.ndarray], dt: float, period: float | None) -> list[float | None]:
@@ -327,8 +330,12 @@ def region_metrics(foot_pos, penetration, contact, region, names) -> dict:
             continue
         depth = np.asarray(penetration)[here]
         both = here[1:] & here[:-1]
-        out[name] = {"contact_samples": int(here.sum()), "max_sinkage_m": float(depth.max()),
-                     "mean_sinkage_m": float(depth.mean()), "slip_m": float((step * both).sum())}
+        out[name] = {
+            "contact_samples": int(here.sum()),
+            "max_sinkage_m": float(depth.max()),
+            "mean_sinkage_m": float(depth.mean()),
+            "slip_m": float((step * both).sum()),
+        }
     return out
 
 
@@ -388,7 +395,9 @@ def _chain(srt, m, backwards, out):
     n = 0
     for a in range(m):
         i = m - 1 - a if backwards else a
-        while n >= 2 and _cross(out[n - 2, 0], out[n - 2, 1], out[n - 1, 0], out[n - 1, 1], srt[i, 0], srt[i, 1]) <= 1e-15:
+        while (
+            n >= 2 and _cross(out[n - 2, 0], out[n - 2, 1], out[n - 1, 0], out[n - 1, 1], srt[i, 0], srt[i, 1]) <= 1e-15
+        ):
             n -= 1
         out[n] = srt[i]
         n += 1
@@ -591,11 +600,17 @@ def locomotion_metrics(
     out["cost_of_transport"] = e / (mass * gravity * d) if d > 1e-3 and gravity > 0 else math.inf
     climb = float(com[-1, 2] - com[0, 2])
     out["climb_m"] = climb
-    out["cost_of_transport_level"] = ((e - mass * gravity * climb) / (mass * gravity * d)
-                                      if d > 1e-3 and gravity > 0 else math.inf)
+    out["cost_of_transport_level"] = (
+        (e - mass * gravity * climb) / (mass * gravity * d) if d > 1e-3 and gravity > 0 else math.inf
+    )
     if "soil_region" in signals and region_names:
-        out["soil_regions"] = region_metrics(signals["foot_pos"][w], signals["foot_penetration"][w],
-                                             signals["contact"][w], signals["soil_region"][w], region_names)
+        out["soil_regions"] = region_metrics(
+            signals["foot_pos"][w],
+            signals["foot_penetration"][w],
+            signals["contact"][w],
+            signals["soil_region"][w],
+            region_names,
+        )
     speed = d / span if span > 0 else 0.0
     if "joint_ref" in signals:
         out["tracking_rms_rad"] = float(_rms((signals["joint_ref"][w] - signals["joint_angle"][w]).ravel()))
@@ -624,8 +639,9 @@ def locomotion_metrics(
     idx = np.unique(np.linspace(0, t.size - 1, min(1000, t.size)).astype(int))
     some = contact[idx].any(axis=1)
     idx = idx[some]
-    margins = support_margins(np.ascontiguousarray(com[idx, :2]), np.ascontiguousarray(feet[idx, :, :2]),
-                              np.ascontiguousarray(contact[idx])).tolist()
+    margins = support_margins(
+        np.ascontiguousarray(com[idx, :2]), np.ascontiguousarray(feet[idx, :, :2]), np.ascontiguousarray(contact[idx])
+    ).tolist()
     out["stability_margin_min_m"] = float(min(margins)) if margins else None
     out["stability_margin_mean_m"] = float(np.mean(margins)) if margins else None
     return out
@@ -642,6 +658,9 @@ def metrics_of_result(result) -> dict:
     out = {"status": s.get("status")}
     out.update(gait_statistics(result.signals["time"], result.signals["contact"], settle))
     names = result.config().ground.soil.region_names()
-    out.update(locomotion_metrics(result.signals, result.joint_names, s["total_mass_kg"], gravity, settle,
-                                  out["stride_frequency_hz"], names))
+    out.update(
+        locomotion_metrics(
+            result.signals, result.joint_names, s["total_mass_kg"], gravity, settle, out["stride_frequency_hz"], names
+        )
+    )
     return out

@@ -91,10 +91,16 @@ class SoilFit:
 
     def to_dict(self) -> dict:
         """What ``fit.json`` holds."""
-        return {"kind": self.kind, "law": self.law, "values": {k: float(v) for k, v in self.values.items()},
-                "standard_errors": {k: float(v) for k, v in self.errors.items()},
-                "rms_residual": float(self.rms_residual), "residual_unit": self.residual_unit,
-                "points": int(self.points), "notes": self.notes}
+        return {
+            "kind": self.kind,
+            "law": self.law,
+            "values": {k: float(v) for k, v in self.values.items()},
+            "standard_errors": {k: float(v) for k, v in self.errors.items()},
+            "rms_residual": float(self.rms_residual),
+            "residual_unit": self.residual_unit,
+            "points": int(self.points),
+            "notes": self.notes,
+        }
 
     def figure(self):
         """Data against the fit (matplotlib Figure)."""
@@ -127,10 +133,12 @@ class SoilFit:
         out = Path(directory)
         out.mkdir(parents=True, exist_ok=True)
         paths = [out / "soil.toml", out / "fit.json", out / "fit.png"]
-        head = (f"# legsim soilfit {self.kind}: {self.points} points, rms residual {self.rms_residual:.4g} "
-                f"{self.residual_unit}\n# fitted: {', '.join(self.values)}; the law's other fields keep their "
-                "defaults.\n# A configuration by itself (legsim soiltest soil.toml), or paste the table into "
-                "yours.\n")
+        head = (
+            f"# legsim soilfit {self.kind}: {self.points} points, rms residual {self.rms_residual:.4g} "
+            f"{self.residual_unit}\n# fitted: {', '.join(self.values)}; the law's other fields keep their "
+            "defaults.\n# A configuration by itself (legsim soiltest soil.toml), or paste the table into "
+            "yours.\n"
+        )
         text = head + tomli_w.dumps({"ground": {"soil": self.soil_table()}})
         write_atomic(paths[0], lambda f: f.write(text))
         write_atomic(paths[1], lambda f: json.dump(self.to_dict(), f, indent=2))
@@ -166,8 +174,10 @@ def read_data(path: str | Path, columns, extra=()) -> dict[str, np.ndarray]:
     header = [c.strip().lower() for c in rows[0]]
     missing = [c for c in columns if c not in header]
     if missing:
-        raise SoilDataError(f"{path}: missing column(s) {', '.join(missing)}; the header has "
-                            f"{', '.join(rows[0]) or 'nothing'} (needed: {', '.join(columns)})")
+        raise SoilDataError(
+            f"{path}: missing column(s) {', '.join(missing)}; the header has "
+            f"{', '.join(rows[0]) or 'nothing'} (needed: {', '.join(columns)})"
+        )
     out = {}
     for name in (*columns, *[c for c in extra if c in header]):
         k = header.index(name)
@@ -205,11 +215,14 @@ def _solve(residual, x0, lower, upper, path, what: str):
     """least_squares on ``residual``: (x, standard errors, rms residual)."""
     from scipy.optimize import least_squares
 
-    res = least_squares(residual, x0, bounds=(lower, upper), x_scale="jac", xtol=1e-14, ftol=1e-14, gtol=1e-14,
-                        max_nfev=5000)
+    res = least_squares(
+        residual, x0, bounds=(lower, upper), x_scale="jac", xtol=1e-14, ftol=1e-14, gtol=1e-14, max_nfev=5000
+    )
     if not res.success or not np.all(np.isfinite(res.x)):
-        raise SoilDataError(f"{path}: the {what} fit does not converge ({res.message}); check the data's units "
-                            "and that it follows the law")
+        raise SoilDataError(
+            f"{path}: the {what} fit does not converge ({res.message}); check the data's units "
+            "and that it follows the law"
+        )
     r, jac = res.fun, res.jac
     dof = max(1, r.size - res.x.size)
     s2 = float(r @ r) / dof
@@ -226,8 +239,9 @@ def fit_plate(path: str | Path) -> SoilFit:
     data = read_data(path, COLUMNS["plate"], extra=("branch",))
     b, z, p = data["width_m"], data["sinkage_m"], data["pressure_pa"]
     _require(path, data, "width_m", b > 0, "is not a plate width > 0 m")
-    _require(path, data, "sinkage_m", z >= 0, "is a negative sinkage; sinkage is measured downwards from the "
-                                              "surface, m")
+    _require(
+        path, data, "sinkage_m", z >= 0, "is a negative sinkage; sinkage is measured downwards from the surface, m"
+    )
     _require(path, data, "pressure_pa", p >= 0, "is a negative pressure")
     notes = []
     use = (z > 0) & (p > 0)
@@ -240,8 +254,10 @@ def fit_plate(path: str | Path) -> SoilFit:
     _enough(path, z.size, MIN_POINTS, "(sinkage and pressure > 0, first loading)")
     widths = np.unique(b)
     if widths.size < 2:
-        raise SoilDataError(f"{path}: column width_m: every row has the plate width {widths[0] if widths.size else '?'}"
-                            " m; k_c and k_phi need tests on two or more plate sizes")
+        raise SoilDataError(
+            f"{path}: column width_m: every row has the plate width {widths[0] if widths.size else '?'}"
+            " m; k_c and k_phi need tests on two or more plate sizes"
+        )
     # a first guess: n from log p = log k + n log z on all rows, k per plate, k = k_c / b + k_phi
     n0 = float(np.polyfit(np.log(z), np.log(p), 1)[0])
     ks = np.array([np.exp(np.mean(np.log(p[b == w]) - n0 * np.log(z[b == w]))) for w in widths])
@@ -254,13 +270,24 @@ def fit_plate(path: str | Path) -> SoilFit:
 
     x, err, rms = _solve(residual, x0, [0.0, 0.0, 1e-3], [np.inf, np.inf, 10.0], path, "plate")
     if not 1.01e-3 < x[2] < 9.99 or x[0] + x[1] <= 0:
-        raise SoilDataError(f"{path}: the plate fit does not converge to a Bekker soil (sinkage exponent "
-                            f"{x[2]:.4g}, k_c {x[0]:.4g}, k_phi {x[1]:.4g}): the pressure must grow with the sinkage "
-                            "and fall with the plate size; check the columns' units (Pa, m)")
+        raise SoilDataError(
+            f"{path}: the plate fit does not converge to a Bekker soil (sinkage exponent "
+            f"{x[2]:.4g}, k_c {x[0]:.4g}, k_phi {x[1]:.4g}): the pressure must grow with the sinkage "
+            "and fall with the plate size; check the columns' units (Pa, m)"
+        )
     fitted = (x[0] / b + x[1]) * z ** x[2]
     values = {"k_c": float(x[0]), "k_phi": float(x[1]), "sinkage_exponent": float(x[2])}
-    return SoilFit("plate", "bekker", values, dict(zip(values, (float(e) for e in err))), rms, "relative (log pressure)", int(z.size),
-                   ("sinkage, m", "pressure, Pa", z, p, fitted, b), notes)
+    return SoilFit(
+        "plate",
+        "bekker",
+        values,
+        dict(zip(values, (float(e) for e in err))),
+        rms,
+        "relative (log pressure)",
+        int(z.size),
+        ("sinkage, m", "pressure, Pa", z, p, fitted, b),
+        notes,
+    )
 
 
 def fit_shear(path: str | Path) -> SoilFit:
@@ -273,8 +300,10 @@ def fit_shear(path: str | Path) -> SoilFit:
     _enough(path, j.size, MIN_POINTS, "")
     levels = np.unique(sigma)
     if levels.size < 2:
-        raise SoilDataError(f"{path}: column normal_pressure_pa: every row has {levels[0]:.6g} Pa; cohesion and "
-                            "friction angle need tests at two or more normal pressures")
+        raise SoilDataError(
+            f"{path}: column normal_pressure_pa: every row has {levels[0]:.6g} Pa; cohesion and "
+            "friction angle need tests at two or more normal pressures"
+        )
     # a first guess: each pressure's largest stress is its strength c + sigma tan phi; K where the
     # stress reaches 1 - 1/e of it
     strength = np.array([tau[sigma == s].max() for s in levels])
@@ -296,13 +325,24 @@ def fit_shear(path: str | Path) -> SoilFit:
 
     x, err, rms = _solve(residual, x0, [0.0, 0.0, 1e-9], [np.inf, math.radians(89.9), np.inf], path, "shear")
     if x[1] > math.radians(89.8) or x[2] >= 1e3 * max(float(j.max()), 1e-9) or x[2] <= 1.01e-9:
-        raise SoilDataError(f"{path}: the shear fit does not converge to a Janosi-Hanamoto soil (friction angle "
-                            f"{math.degrees(x[1]):.4g} deg, modulus {x[2]:.4g} m): the stress must rise with the "
-                            "displacement towards a strength that grows with the normal pressure")
+        raise SoilDataError(
+            f"{path}: the shear fit does not converge to a Janosi-Hanamoto soil (friction angle "
+            f"{math.degrees(x[1]):.4g} deg, modulus {x[2]:.4g} m): the stress must rise with the "
+            "displacement towards a strength that grows with the normal pressure"
+        )
     values = {"cohesion": float(x[0]), "friction_angle": math.degrees(x[1]), "shear_modulus": float(x[2])}
     errors = {"cohesion": float(err[0]), "friction_angle": math.degrees(err[1]), "shear_modulus": float(err[2])}
-    return SoilFit("shear", "bekker", values, errors, rms, "relative (of each pressure's strength)", int(j.size),
-                   ("shear displacement, m", "shear stress, Pa", j, tau, model(x), sigma), [])
+    return SoilFit(
+        "shear",
+        "bekker",
+        values,
+        errors,
+        rms,
+        "relative (of each pressure's strength)",
+        int(j.size),
+        ("shear displacement, m", "shear stress, Pa", j, tau, model(x), sigma),
+        [],
+    )
 
 
 def fit_intrusion(path: str | Path, area: float) -> SoilFit:
@@ -315,13 +355,24 @@ def fit_intrusion(path: str | Path, area: float) -> SoilFit:
     _enough(path, int((z > 0).sum()), MIN_POINTS, "(depth > 0)")
     zeta = float(z @ f) / (area * float(z @ z))
     if not zeta > 0:
-        raise SoilDataError(f"{path}: column force_n: the force does not grow with depth (zeta = {zeta:.4g}); "
-                            "give the force resisting the plate as positive, N")
+        raise SoilDataError(
+            f"{path}: column force_n: the force does not grow with depth (zeta = {zeta:.4g}); "
+            "give the force resisting the plate as positive, N"
+        )
     r = f - zeta * area * z
     dof = max(1, z.size - 1)
     err = math.sqrt(float(r @ r) / dof / (area**2 * float(z @ z)))
-    return SoilFit("intrusion", "rft", {"rft_zeta": zeta}, {"rft_zeta": err}, math.sqrt(float(r @ r) / r.size), "N",
-                   int(z.size), ("depth, m", "force, N", z, f, zeta * area * z, np.zeros(z.size)), [])
+    return SoilFit(
+        "intrusion",
+        "rft",
+        {"rft_zeta": zeta},
+        {"rft_zeta": err},
+        math.sqrt(float(r @ r) / r.size),
+        "N",
+        int(z.size),
+        ("depth, m", "force, N", z, f, zeta * area * z, np.zeros(z.size)),
+        [],
+    )
 
 
 def _cumulative(t: np.ndarray, y: np.ndarray) -> np.ndarray:
@@ -334,8 +385,13 @@ def fit_drop(path: str | Path) -> SoilFit:
     ``impact_velocity``) from a drop's force and penetration (module docstring)."""
     data = read_data(path, COLUMNS["drop"])
     t, d, f = data["time_s"], data["penetration_m"], data["force_n"]
-    _require(path, data, "time_s", np.concatenate([[True], np.diff(t) > 0]), "does not follow the row before it; "
-                                                                             "times must increase")
+    _require(
+        path,
+        data,
+        "time_s",
+        np.concatenate([[True], np.diff(t) > 0]),
+        "does not follow the row before it; times must increase",
+    )
     inside = np.flatnonzero(d > 0)
     _enough(path, inside.size, MIN_POINTS + 3, "in contact (penetration_m > 0)")
     start = int(inside[0])
@@ -352,8 +408,10 @@ def fit_drop(path: str | Path) -> SoilFit:
     m = max(6, peak // 10)
     v = float(np.polyval(np.polyder(np.polyfit(ts[:m] - ts[0], ds[:m], 3)), 0.0))
     if not v > 0:
-        raise SoilDataError(f"{path}: column penetration_m: it does not grow after the impact (row {start + 1}); "
-                            "give the penetration as positive into the soil, m")
+        raise SoilDataError(
+            f"{path}: column penetration_m: it does not grow after the impact (row {start + 1}); "
+            "give the penetration as positive into the soil, m"
+        )
     impulse = _cumulative(ts, fs)
 
     def parts(n):
@@ -365,29 +423,48 @@ def fit_drop(path: str | Path) -> SoilFit:
 
     # a first guess: n from the loading's force against penetration, then k and k alpha linear
     load = slice(1, peak + 1)
-    n0 = float(np.clip(np.polyfit(np.log(ds[load][ds[load] > 0]), np.log(np.maximum(fs[load][ds[load] > 0], 1e-300)),
-                                  1)[0], 0.2, 5.0))
+    n0 = float(
+        np.clip(
+            np.polyfit(np.log(ds[load][ds[load] > 0]), np.log(np.maximum(fs[load][ds[load] > 0], 1e-300)), 1)[0],
+            0.2,
+            5.0,
+        )
+    )
     a, b = parts(n0)
     k0, ka0 = np.linalg.lstsq(np.column_stack([a, b]), impulse, rcond=None)[0]
     x0 = np.array([max(k0, 1e-9), n0, max(ka0 / max(k0, 1e-300), 0.0)])
     x, err, rms = _solve(residual, x0, [0.0, 0.05, 0.0], [np.inf, 10.0, np.inf], path, "drop")
     if not 0.051 < x[1] < 9.99 or not x[0] > 0:
-        raise SoilDataError(f"{path}: the drop fit does not converge to a Hunt-Crossley contact (stiffness "
-                            f"{x[0]:.4g}, exponent {x[1]:.4g}): the force must grow with the penetration")
+        raise SoilDataError(
+            f"{path}: the drop fit does not converge to a Hunt-Crossley contact (stiffness "
+            f"{x[0]:.4g}, exponent {x[1]:.4g}): the force must grow with the penetration"
+        )
     k, n, alpha = (float(v) for v in x)
     e = 1.0 - 2.0 * alpha * v / 3.0
-    notes = [f"impact speed {v:.6g} m/s from the first {m} contact samples; restitution = 1 - 2 alpha v / 3 "
-             f"(alpha = {alpha:.6g} s/m)"]
+    notes = [
+        f"impact speed {v:.6g} m/s from the first {m} contact samples; restitution = 1 - 2 alpha v / 3 "
+        f"(alpha = {alpha:.6g} s/m)"
+    ]
     if not 0.0 <= e <= 1.0:
-        raise SoilDataError(f"{path}: the fitted damping alpha = {alpha:.4g} s/m gives a restitution {e:.4g} at "
-                            f"{v:.4g} m/s, outside [0, 1]; the data do not follow Hunt and Crossley's law")
+        raise SoilDataError(
+            f"{path}: the fitted damping alpha = {alpha:.4g} s/m gives a restitution {e:.4g} at "
+            f"{v:.4g} m/s, outside [0, 1]; the data do not follow Hunt and Crossley's law"
+        )
     e_err = 2.0 * float(err[2]) * v / 3.0
     values = {"contact_stiffness": k, "contact_exponent": n, "restitution": e, "impact_velocity": v}
     errors = {"contact_stiffness": float(err[0]), "contact_exponent": float(err[1]), "restitution": e_err}
     fitted = k * (parts(n)[0] + alpha * parts(n)[1])
-    return SoilFit("drop", "hunt_crossley", values, errors, rms, "relative (of the contact's impulse)",
-                   int(ts.size), ("time, s", "impulse of the soil force, N s", ts, impulse, fitted,
-                                  np.zeros(ts.size)), notes)
+    return SoilFit(
+        "drop",
+        "hunt_crossley",
+        values,
+        errors,
+        rms,
+        "relative (of the contact's impulse)",
+        int(ts.size),
+        ("time, s", "impulse of the soil force, N s", ts, impulse, fitted, np.zeros(ts.size)),
+        notes,
+    )
 
 
 def fit(kind: str, path: str | Path, area: float | None = None) -> SoilFit:

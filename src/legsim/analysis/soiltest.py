@@ -41,8 +41,16 @@ import numpy as np
 
 from legsim.rundir import write_atomic
 
-__all__ = ["SoilTest", "plate_sinkage", "shear_test", "intrusion_test", "drop_test", "drawbar_pull", "TESTS",
-           "UNLOADED_TIME"]
+__all__ = [
+    "SoilTest",
+    "plate_sinkage",
+    "shear_test",
+    "intrusion_test",
+    "drop_test",
+    "drawbar_pull",
+    "TESTS",
+    "UNLOADED_TIME",
+]
 
 #: s: the drawbar test measures the unloaded speed over this long before the load starts
 UNLOADED_TIME = 2.0
@@ -88,30 +96,45 @@ class SoilTest:
                 x, y = self.column("sinkage_m")[sel] * 1e3, self.column("pressure_pa")[sel] * 1e-3
                 ax.plot(x, y, "-o", ms=2, color=f"C{k}", label=f"law, b = {b * 1e3:.0f} mm")
                 if "bekker_pressure_pa" in self.columns:
-                    ax.plot(x, self.column("bekker_pressure_pa")[sel] * 1e-3, "k--", lw=1,
-                            label="Bekker, closed form" if k == 0 else None)
+                    ax.plot(
+                        x,
+                        self.column("bekker_pressure_pa")[sel] * 1e-3,
+                        "k--",
+                        lw=1,
+                        label="Bekker, closed form" if k == 0 else None,
+                    )
             ax.set(xlabel="sinkage, mm", ylabel="pressure, kPa", title="Plate sinkage")
         elif self.name == "shear":
             for k, p in enumerate(np.unique(self.column("normal_pressure_pa").round(3))):
                 sel = self.column("normal_pressure_pa").round(3) == p
                 j = self.column("shear_displacement_m")[sel] * 1e3
-                ax.plot(j, self.column("shear_stress_pa")[sel] * 1e-3, "-", color=f"C{k}",
-                        label=f"law at {p / 1e3:.1f} kPa")
+                ax.plot(
+                    j, self.column("shear_stress_pa")[sel] * 1e-3, "-", color=f"C{k}", label=f"law at {p / 1e3:.1f} kPa"
+                )
                 if "janosi_stress_pa" in self.columns:
-                    ax.plot(j, self.column("janosi_stress_pa")[sel] * 1e-3, "k--", lw=1,
-                            label="Janosi-Hanamoto, closed form" if k == 0 else None)
+                    ax.plot(
+                        j,
+                        self.column("janosi_stress_pa")[sel] * 1e-3,
+                        "k--",
+                        lw=1,
+                        label="Janosi-Hanamoto, closed form" if k == 0 else None,
+                    )
             ax.set(xlabel="shear displacement, mm", ylabel="shear stress, kPa", title="Shear")
         elif self.name == "intrusion":
             ax.plot(self.column("depth_m") * 1e3, self.column("force_n"), "-o", ms=2, label="law")
             if "rft_force_n" in self.columns:
-                ax.plot(self.column("depth_m") * 1e3, self.column("rft_force_n"), "k--", lw=1,
-                        label="zeta A z, closed form")
+                ax.plot(
+                    self.column("depth_m") * 1e3, self.column("rft_force_n"), "k--", lw=1, label="zeta A z, closed form"
+                )
             ax.set(xlabel="depth, mm", ylabel="force, N", title="Plate intrusion")
         elif self.name == "drop":
             ax.plot(self.column("penetration_m") * 1e3, self.column("force_n"), "-", label="law")
-            ax.set(xlabel="penetration, mm", ylabel="force, N",
-                   title=f"Drop at {self.summary['impact_velocity_mps']:.3g} m/s: restitution "
-                         f"{self.summary['restitution_measured']:.3f}")
+            ax.set(
+                xlabel="penetration, mm",
+                ylabel="force, N",
+                title=f"Drop at {self.summary['impact_velocity_mps']:.3g} m/s: restitution "
+                f"{self.summary['restitution_measured']:.3f}",
+            )
         else:
             ax.plot(self.column("load_N"), self.column("slip_ratio"), "-o", ms=3)
             ax.axvline(self.summary["max_drawbar_pull_N"], color="k", ls="--", lw=1, label="maximum drawbar pull")
@@ -154,20 +177,29 @@ def _law(config, radius: float | None = None):
     return params, soil_row(params, config.simulation.timestep, 1.0), math.pi * radius**2
 
 
-def _law_at(row, height: float, slip: float, deepest: float, was: bool = True, speed: float = 0.0,
-            sink_rate: float = 0.0) -> tuple[float, float, float]:
+def _law_at(
+    row, height: float, slip: float, deepest: float, was: bool = True, speed: float = 0.0, sink_rate: float = 0.0
+) -> tuple[float, float, float]:
     """(normal force, tangential force, deepest sinkage after) of the step law, N, N, m: the plate's
     bottom at ``height`` m (negative in the soil), ``slip`` m along x from its touchdown point, moving
     along x at ``speed`` m/s and down at ``sink_rate`` m/s."""
     from legsim.physics.soil import step_force_kernel
 
-    out = step_force_kernel(np.array([slip, 0.0, height]), np.array([speed, 0.0, -sink_rate]), np.zeros(2),
-                            np.array([was]), np.array([False]), row, np.array([deepest]))
+    out = step_force_kernel(
+        np.array([slip, 0.0, height]),
+        np.array([speed, 0.0, -sink_rate]),
+        np.zeros(2),
+        np.array([was]),
+        np.array([False]),
+        row,
+        np.array([deepest]),
+    )
     return float(out[0][2]), float(-out[0][0]), float(out[8][0])
 
 
-def _at_rest(row, depth: float, slip: float, deepest: float, was: bool = True,
-             speed: float = 0.0) -> tuple[float, float, float]:
+def _at_rest(
+    row, depth: float, slip: float, deepest: float, was: bool = True, speed: float = 0.0
+) -> tuple[float, float, float]:
     """:func:`_law_at` of the plate ``depth`` m in the soil, not sinking."""
     return _law_at(row, -depth, slip, deepest, was, speed)
 
@@ -191,8 +223,11 @@ def _depth_for(row, force: float, deepest: float, top: float) -> float:
 def _plate_rows(config, radius: float, max_pressure: float, points: int) -> np.ndarray:
     """(3 points, 3) pressure (Pa), sinkage (m) and branch code of one plate's three branches."""
     params, row, area = _law(config, radius)
-    branches = [np.linspace(0.0, max_pressure, points + 1)[1:], np.linspace(max_pressure, 0.0, points + 1)[1:],
-                np.linspace(0.0, 1.5 * max_pressure, points + 1)[1:]]
+    branches = [
+        np.linspace(0.0, max_pressure, points + 1)[1:],
+        np.linspace(max_pressure, 0.0, points + 1)[1:],
+        np.linspace(0.0, 1.5 * max_pressure, points + 1)[1:],
+    ]
     rows, deepest, depth = [], 0.0, 1e-6
     for code, pressures in enumerate(branches):
         for p in pressures:
@@ -239,18 +274,24 @@ def plate_sinkage(config, max_pressure: float = 100e3, points: int = 40, widths=
     table = np.vstack(blocks)
     columns = ["width_m", "sinkage_m", "pressure_pa", "branch"] + (["bekker_pressure_pa"] if law == "bekker" else [])
     first = blocks[0]
-    summary = {"law": law, "plate_radius_m": widths[0], "plate_widths_m": widths, "max_pressure_Pa": max_pressure,
-               "sinkage_at_max_pressure_m": float(first[points - 1, 1]),
-               "rut_depth_m": float(first[2 * points - 1, 1]),  # the sinkage left at zero pressure
-               "branches": "0 loading, 1 unloading, 2 reloading"}
+    summary = {
+        "law": law,
+        "plate_radius_m": widths[0],
+        "plate_widths_m": widths,
+        "max_pressure_Pa": max_pressure,
+        "sinkage_at_max_pressure_m": float(first[points - 1, 1]),
+        "rut_depth_m": float(first[2 * points - 1, 1]),  # the sinkage left at zero pressure
+        "branches": "0 loading, 1 unloading, 2 reloading",
+    }
     if law == "bekker":
         kb = soil.k_c / widths[0] + soil.k_phi
         summary["bekker_sinkage_at_max_pressure_m"] = (max_pressure / kb) ** (1.0 / soil.sinkage_exponent)
     return SoilTest("plate", columns, table, summary)
 
 
-def shear_test(config, normal_pressures=(25e3, 50e3), max_displacement: float = 0.1, points: int = 80,
-               drag_speed: float = 0.05) -> SoilTest:
+def shear_test(
+    config, normal_pressures=(25e3, 50e3), max_displacement: float = 0.1, points: int = 80, drag_speed: float = 0.05
+) -> SoilTest:
     """Shear test (see the module docstring) of ``config``'s ground soil at each of ``normal_pressures``
     Pa (two or more tell the cohesion from the friction angle), displaced up to ``max_displacement`` m
     (at rest; the rft law's drag needs motion: its plate is dragged at ``drag_speed`` m/s).
@@ -274,8 +315,11 @@ def shear_test(config, normal_pressures=(25e3, 50e3), max_displacement: float = 
     table = np.array(rows)
     columns = ["normal_pressure_pa", "shear_displacement_m", "shear_stress_pa"]
     per = table[:, 2].reshape(len(pressures), -1)
-    summary = {"law": params.law, "normal_pressures_Pa": pressures,
-               "max_shear_stress_Pa": [float(v) for v in per.max(axis=1)]}
+    summary = {
+        "law": params.law,
+        "normal_pressures_Pa": pressures,
+        "max_shear_stress_Pa": [float(v) for v in per.max(axis=1)],
+    }
     if params.law == "rft":
         summary["drag_speed_mps"] = speed
     if params.law == "bekker":
@@ -299,8 +343,13 @@ def intrusion_test(config, max_pressure: float = 100e3, points: int = 40) -> Soi
     depths = np.linspace(0.0, top, points + 1)[1:]
     force = np.array([_at_rest(row, float(d), 0.0, 0.0)[0] for d in depths])
     table, columns = np.column_stack([depths, force]), ["depth_m", "force_n"]
-    summary = {"law": params.law, "plate_radius_m": config.robot.legs.foot_radius, "area_m2": area,
-               "max_pressure_Pa": max_pressure, "depth_at_max_pressure_m": float(top)}
+    summary = {
+        "law": params.law,
+        "plate_radius_m": config.robot.legs.foot_radius,
+        "area_m2": area,
+        "max_pressure_Pa": max_pressure,
+        "depth_at_max_pressure_m": float(top),
+    }
     if params.law == "rft":
         zeta = config.ground.soil.rft_zeta
         table, columns = np.column_stack([table, zeta * area * depths]), columns + ["rft_force_n"]
@@ -308,8 +357,14 @@ def intrusion_test(config, max_pressure: float = 100e3, points: int = 40) -> Soi
     return SoilTest("intrusion", columns, table, summary)
 
 
-def drop_test(config, mass: float = 2.0, impact_velocity: float | None = None, dt: float = 1e-6,
-              record_interval: float = 1e-5, max_time: float = 1.0) -> SoilTest:
+def drop_test(
+    config,
+    mass: float = 2.0,
+    impact_velocity: float | None = None,
+    dt: float = 1e-6,
+    record_interval: float = 1e-5,
+    max_time: float = 1.0,
+) -> SoilTest:
     """Drop test: a rigid plate of the robot's foot (its area) and ``mass`` kg meets the soil at
     ``impact_velocity`` m/s (default the hunt_crossley law's ``impact_velocity``, else 0.5) under
     gravity, integrated by semi-implicit Euler at ``dt`` s with the step law the simulation runs
@@ -322,10 +377,14 @@ def drop_test(config, mass: float = 2.0, impact_velocity: float | None = None, d
     params, _, area = _law(config)
     row = soil_row(params, dt, 0.0)  # theta 0: the law at the state itself, not at a step's end
     soil = config.ground.soil
-    v_in = (soil.impact_velocity if soil.law == "hunt_crossley" else 0.5) if impact_velocity is None else impact_velocity
+    v_in = (
+        (soil.impact_velocity if soil.law == "hunt_crossley" else 0.5) if impact_velocity is None else impact_velocity
+    )
     if mass <= 0.0 or v_in <= 0.0 or dt <= 0.0 or record_interval < dt:
-        raise ValueError(f"drop test: mass, impact velocity and dt must be > 0 and the record interval at least dt, "
-                         f"got {mass}, {v_in}, {dt}, {record_interval}")
+        raise ValueError(
+            f"drop test: mass, impact velocity and dt must be > 0 and the record interval at least dt, "
+            f"got {mass}, {v_in}, {dt}, {record_interval}"
+        )
     g = config.simulation.gravity
     every = max(1, int(round(record_interval / dt)))
     z, v, deepest, was, fn = 0.0, -v_in, 0.0, False, 0.0
@@ -345,17 +404,30 @@ def drop_test(config, mass: float = 2.0, impact_velocity: float | None = None, d
             v_out = v
             break
     table = np.array(rows)
-    summary = {"law": params.law, "mass_kg": mass, "area_m2": area, "impact_velocity_mps": v_in,
-               "rebound_velocity_mps": 0.0 if v_out is None else v_out,
-               "restitution_measured": 0.0 if v_out is None else v_out / v_in,
-               "max_penetration_m": float(table[:, 1].max()), "left_the_soil": v_out is not None}
+    summary = {
+        "law": params.law,
+        "mass_kg": mass,
+        "area_m2": area,
+        "impact_velocity_mps": v_in,
+        "rebound_velocity_mps": 0.0 if v_out is None else v_out,
+        "restitution_measured": 0.0 if v_out is None else v_out / v_in,
+        "max_penetration_m": float(table[:, 1].max()),
+        "left_the_soil": v_out is not None,
+    }
     if soil.law == "hunt_crossley":
         summary["restitution_stated"] = soil.restitution
     return SoilTest("drop", ["time_s", "penetration_m", "force_n"], table, summary)
 
 
-def drawbar_pull(config, rate: float = 20.0, start: float | None = None, window: float = 0.5,
-                 travel: float = 0.1, max_time: float = 60.0, hitch_height: float = 0.0) -> SoilTest:
+def drawbar_pull(
+    config,
+    rate: float = 20.0,
+    start: float | None = None,
+    window: float = 0.5,
+    travel: float = 0.1,
+    max_time: float = 60.0,
+    hitch_height: float = 0.0,
+) -> SoilTest:
     """Drawbar-pull test (see the module docstring): the robot of ``config`` with its gait.
 
     Args:
@@ -417,13 +489,22 @@ def drawbar_pull(config, rate: float = 20.0, start: float | None = None, window:
     dt = float(result.time[1] - result.time[0]) if result.time.size > 1 else 1.0
     n_avg = max(1, int(round(window / dt)))  # averaged over a window: a stride's swings and impacts out
     smooth = np.convolve(traction, np.ones(n_avg) / n_avg, mode="valid")
-    centre = result.time[n_avg // 2: n_avg // 2 + smooth.size]
+    centre = result.time[n_avg // 2 : n_avg // 2 + smooth.size]
     loaded = centre >= t0
     max_pull = float(smooth[loaded].max()) if loaded.any() else 0.0
     weight = sim.robot.total_mass * cfg.simulation.gravity
-    summary = {"law": cfg.ground.soil.law, "rate_N_per_s": rate, "hitch_height_m": hitch_height, "start_s": t0,
-               "unloaded_speed_mps": v0, "gave_way_at_s": state["gave_way"],
-               "gave_way": state["gave_way"] is not None, "max_drawbar_pull_N": max_pull,
-               "max_drawbar_pull_per_weight": max_pull / weight, "weight_N": weight,
-               "status": str(result.summary["status"]), "fell": bool(result.summary["fell"])}
+    summary = {
+        "law": cfg.ground.soil.law,
+        "rate_N_per_s": rate,
+        "hitch_height_m": hitch_height,
+        "start_s": t0,
+        "unloaded_speed_mps": v0,
+        "gave_way_at_s": state["gave_way"],
+        "gave_way": state["gave_way"] is not None,
+        "max_drawbar_pull_N": max_pull,
+        "max_drawbar_pull_per_weight": max_pull / weight,
+        "weight_N": weight,
+        "status": str(result.summary["status"]),
+        "fell": bool(result.summary["fell"]),
+    }
     return SoilTest("drawbar", ["load_N", "speed_mps", "slip_ratio", "time_s"], table, summary)

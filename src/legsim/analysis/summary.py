@@ -55,10 +55,19 @@ def pattern_errors(summary: dict, lags: np.ndarray, duty: float) -> dict:
     the cycle), inf where a leg has no measured value."""
     measured_duty, measured_lag = summary.get("duty_factor") or [], summary.get("phase_lag") or []
     duty_err = max((abs(d - duty) if d is not None else math.inf for d in measured_duty), default=math.inf)
-    lag_err = max((min(abs(m - c) % 1.0, 1.0 - abs(m - c) % 1.0) if m is not None else math.inf
-                   for m, c in zip(measured_lag, lags)), default=math.inf)
-    return {"commanded_duty_factor": duty, "commanded_phase_lag": [float(x) for x in lags],
-            "duty_factor_error": float(duty_err), "phase_lag_error": float(lag_err)}
+    lag_err = max(
+        (
+            min(abs(m - c) % 1.0, 1.0 - abs(m - c) % 1.0) if m is not None else math.inf
+            for m, c in zip(measured_lag, lags)
+        ),
+        default=math.inf,
+    )
+    return {
+        "commanded_duty_factor": duty,
+        "commanded_phase_lag": [float(x) for x in lags],
+        "duty_factor_error": float(duty_err),
+        "phase_lag_error": float(lag_err),
+    }
 
 
 #: s: a part of the schedule is measured from this long after its switch (the ramp for the first)
@@ -81,8 +90,15 @@ def schedule_parts(signals: dict, parts: list, ramp_time: float) -> list[dict]:
         i0, i1 = np.searchsorted(time, t0 - 1e-9), np.searchsorted(time, t1 + 1e-9)
         row = {"pattern": part.pattern, "start_s": float(t0), "end_s": float(t1)}
         if i1 - i0 < 3:
-            row.update({"duty_factor": None, "phase_lag": None, "stride_frequency_hz": 0.0, "mean_speed_mps": None,
-                        **pattern_errors({}, part.phase_lag, part.duty_factor)})
+            row.update(
+                {
+                    "duty_factor": None,
+                    "phase_lag": None,
+                    "stride_frequency_hz": 0.0,
+                    "mean_speed_mps": None,
+                    **pattern_errors({}, part.phase_lag, part.duty_factor),
+                }
+            )
         else:
             stats = gait_statistics(time[i0:i1], contact[i0:i1])
             span = float(time[i1 - 1] - time[i0])
@@ -132,11 +148,15 @@ def summarize(
         "mean_forward_speed_mps": distance / duration if duration > 0 else 0.0,
         "lateral_drift_m": float(com[-1, 1] - com[0, 1]) if t.size else 0.0,
         "min_body_height_m": float(signals["trunk_height"].min()) if t.size else math.nan,
-        "max_penetration_m": max(float(signals["foot_penetration"].max()),
-                                 float(signals["foot_penetration_peak"].max()) if "foot_penetration_peak" in signals
-                                 else 0.0) if t.size else 0.0,
+        "max_penetration_m": max(
+            float(signals["foot_penetration"].max()),
+            float(signals["foot_penetration_peak"].max()) if "foot_penetration_peak" in signals else 0.0,
+        )
+        if t.size
+        else 0.0,
         "peak_joint_torque_Nm": float(np.abs(signals.get("joint_torque_peak", signals["joint_torque"])).max())
-        if t.size else 0.0,
+        if t.size
+        else 0.0,
     }
     # the gait statistics and locomotion metrics are of the walk: for a fallen run they
     # stop at the fall (what follows is the robot collapsing or lying, not its gait)
@@ -151,8 +171,11 @@ def summarize(
     out["metrics_window_s"] = [float(tw[steady_start(tw, settle_time)]), float(tw[-1])] if tw.size else None
     out["metrics_until_fall"] = fell_at is not None
     if joint_names is not None and "total_mass_kg" in run_info:
-        out.update(locomotion_metrics(walk, joint_names, run_info["total_mass_kg"], gravity, settle_time,
-                                      out["stride_frequency_hz"]))
+        out.update(
+            locomotion_metrics(
+                walk, joint_names, run_info["total_mass_kg"], gravity, settle_time, out["stride_frequency_hz"]
+            )
+        )
     out.update(run_info)
     out.setdefault("fall_direction", None)  # (the simulation gives it, from the tipping motion)
     if run_info.get("fell_at_s") is not None:

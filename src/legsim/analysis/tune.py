@@ -64,8 +64,9 @@ class JointPlant:
     hold_torque: np.ndarray
 
 
-def design_gains(inertia, stiffness, hold_torque, bandwidth_hz: float, damping_ratio: float,
-                 max_error: float, load_factor: float) -> tuple[np.ndarray, np.ndarray]:
+def design_gains(
+    inertia, stiffness, hold_torque, bandwidth_hz: float, damping_ratio: float, max_error: float, load_factor: float
+) -> tuple[np.ndarray, np.ndarray]:
     """(kp, kd) per joint from the specification (see the module docstring). Pure function."""
     inertia, stiffness = np.asarray(inertia, float), np.asarray(stiffness, float)
     w = 2 * math.pi * bandwidth_hz
@@ -98,8 +99,9 @@ def linearize_joints(config) -> JointPlant:
     from legsim.robots.model import build_model
 
     stiff = with_gains(config, 2000.0, 40.0, 2000.0, 40.0)
-    stiff = stiff.model_copy(update={"simulation": stiff.simulation.model_copy(
-        update={"duration": 1.0, "progress": False})})
+    stiff = stiff.model_copy(
+        update={"simulation": stiff.simulation.model_copy(update={"duration": 1.0, "progress": False})}
+    )
     sim = Simulation(stiff)
     q0 = sim.gait.reference(np.zeros(1))[0][0]
     sim.gait = _Hold(sim.robot.joint_names, q0)
@@ -132,11 +134,13 @@ def linearize_joints(config) -> JointPlant:
 def with_gains(config, kp_hip: float, kd_hip: float, kp_knee: float, kd_knee: float):
     """A copy of ``config`` with these hip and knee gains and no per-joint overrides."""
     c = config.control
-    control = c.model_copy(update={
-        "hip": c.hip.model_copy(update={"kp": float(kp_hip), "kd": float(kd_hip)}),
-        "knee": c.knee.model_copy(update={"kp": float(kp_knee), "kd": float(kd_knee)}),
-        "joints": {},
-    })
+    control = c.model_copy(
+        update={
+            "hip": c.hip.model_copy(update={"kp": float(kp_hip), "kd": float(kd_hip)}),
+            "knee": c.knee.model_copy(update={"kp": float(kp_knee), "kd": float(kd_knee)}),
+            "joints": {},
+        }
+    )
     return config.model_copy(update={"control": control})
 
 
@@ -193,12 +197,20 @@ def _evaluate(config, gains) -> Evaluation:
     track, e_av, cot = s.get("tracking_rms_rad"), s.get("energy_per_distance_Jpm"), s.get("cost_of_transport")
     cost = _cost(s["status"], t_fail, track, cot, cfg.simulation.duration)
     kp_hip, kd_hip, kp_knee, kd_knee = (float(g) for g in gains)
-    return Evaluation((kp_hip, kd_hip, kp_knee, kd_knee), cost, Status(s["status"]), t_fail, track, e_av, cot,
-                      s["distance_m"])
+    return Evaluation(
+        (kp_hip, kd_hip, kp_knee, kd_knee), cost, Status(s["status"]), t_fail, track, e_av, cot, s["distance_m"]
+    )
 
 
-def tune(config, bandwidth_hz: float = 10.0, damping_ratio: float = 1.0, max_error: float = 0.05,
-         evaluations: int = 40, span: float = 8.0, progress=None) -> TuneResult:
+def tune(
+    config,
+    bandwidth_hz: float = 10.0,
+    damping_ratio: float = 1.0,
+    max_error: float = 0.05,
+    evaluations: int = 40,
+    span: float = 8.0,
+    progress=None,
+) -> TuneResult:
     """Tune the hip and knee PD gains of a configuration (see the module docstring).
 
     Args:
@@ -216,12 +228,15 @@ def tune(config, bandwidth_hz: float = 10.0, damping_ratio: float = 1.0, max_err
     from legsim.robots.kinematics import count_legs, joint_role
 
     if config.robot.source != "builtin" and config.robot.mapping.actuators == "file":
-        raise ConfigError('tune: robot.mapping.actuators = "file" takes every gain from the robot file, so '
-                          'control.* would change nothing; set robot.mapping.actuators = "legsim" to tune')
+        raise ConfigError(
+            'tune: robot.mapping.actuators = "file" takes every gain from the robot file, so '
+            'control.* would change nothing; set robot.mapping.actuators = "legsim" to tune'
+        )
     plant = linearize_joints(config)
     names = plant.joint_names
-    kp, kd = design_gains(plant.inertia, plant.stiffness, plant.hold_torque, bandwidth_hz, damping_ratio,
-                          max_error, count_legs(names) / 2)
+    kp, kd = design_gains(
+        plant.inertia, plant.stiffness, plant.hold_torque, bandwidth_hz, damping_ratio, max_error, count_legs(names) / 2
+    )
     hips = np.array([joint_role(n) == "hip" for n in names])
     knees = np.array([joint_role(n) == "knee" for n in names])
     design = (kp[hips].mean(), kd[hips].mean(), kp[knees].mean(), kd[knees].mean())
@@ -251,8 +266,12 @@ def tune(config, bandwidth_hz: float = 10.0, damping_ratio: float = 1.0, max_err
         return cache[key]
 
     simplex = np.vstack([np.zeros(4), 0.5 * np.eye(4)])
-    minimize(objective, np.zeros(4), method="Nelder-Mead",
-             options={"initial_simplex": simplex, "maxfev": evaluations, "xatol": 0.02, "fatol": 1e-3})
+    minimize(
+        objective,
+        np.zeros(4),
+        method="Nelder-Mead",
+        options={"initial_simplex": simplex, "maxfev": evaluations, "xatol": 0.02, "fatol": 1e-3},
+    )
     best = min(history, key=lambda e: e.cost)  # the given gains win if nothing beats them
     tuned = with_gains(config, *best.gains)
     return TuneResult(plant, before, first, best, history, tuned)

@@ -38,22 +38,50 @@ from legsim.result import Result
 from legsim.robots.model import build_model
 from legsim.rundir import write_atomic
 
-__all__ = ["Case", "validate", "write_report", "CASES", "check_momentum", "check_equations_of_motion",
-           "check_passive_energy", "check_energy_balance", "check_resolution", "check_soil_law", "check_standing_weight", "check_slope", "check_convergence",
-           "check_plate", "check_shear", "check_intrusion", "check_restitution", "check_drawbar",
-           "check_pinocchio", "markdown", "mechanical_energy", "momentum_residual", "law_from_files"]
+__all__ = [
+    "Case",
+    "validate",
+    "write_report",
+    "CASES",
+    "check_momentum",
+    "check_equations_of_motion",
+    "check_passive_energy",
+    "check_energy_balance",
+    "check_resolution",
+    "check_soil_law",
+    "check_standing_weight",
+    "check_slope",
+    "check_convergence",
+    "check_plate",
+    "check_shear",
+    "check_intrusion",
+    "check_restitution",
+    "check_drawbar",
+    "check_pinocchio",
+    "markdown",
+    "mechanical_energy",
+    "momentum_residual",
+    "law_from_files",
+]
 
 STATE = mujoco.mjtState.mjSTATE_INTEGRATION
 #: a strip of Wong's clay across the paper's soil (``examples/terrain_soft_patch.toml``'s)
-CLAY_STRIP = {"ground": {"soil": {"regions": [{"name": "clay strip", "rectangle": [0.4, -1.5, 1.0, 1.5],
-                                                 "preset": "clay"}]}}}
+CLAY_STRIP = {
+    "ground": {"soil": {"regions": [{"name": "clay strip", "rectangle": [0.4, -1.5, 1.0, 1.5], "preset": "clay"}]}}
+}
 #: the figures the numerics cases compare, and the tolerance of each: 1 % for the run's means; its
 #: peaks are one touchdown's maximum, which the reference itself knows to about 0.4 % (torque) and
 #: 1 % (penetration) (benchmarks/resolution_sweep.py): 3 % for the peak torque, 5 % for the peak
 #: penetration, which the default step resolves to 2.5 % on the paper's 7 s trot (the claim the
 #: README makes) and not to 1 %: that needs 0.125 ms
-FIGURES = {"distance_m": 0.01, "mean_forward_speed_mps": 0.01, "energy_per_distance_Jpm": 0.01,
-           "min_body_height_m": 0.01, "peak_joint_torque_Nm": 0.03, "max_penetration_m": 0.05}
+FIGURES = {
+    "distance_m": 0.01,
+    "mean_forward_speed_mps": 0.01,
+    "energy_per_distance_Jpm": 0.01,
+    "min_body_height_m": 0.01,
+    "peak_joint_torque_Nm": 0.03,
+    "max_penetration_m": 0.05,
+}
 
 
 @dataclass
@@ -89,8 +117,19 @@ class Case:
 
 def _case(name, group, checks, reference, measured, tolerance, unit, detail="", figure=None) -> Case:
     measured = float(measured)
-    return Case(name, group, checks, reference, measured, float(tolerance), unit,
-                bool(math.isfinite(measured) and measured <= tolerance), detail, 0.0, figure)
+    return Case(
+        name,
+        group,
+        checks,
+        reference,
+        measured,
+        float(tolerance),
+        unit,
+        bool(math.isfinite(measured) and measured <= tolerance),
+        detail,
+        0.0,
+        figure,
+    )
 
 
 # -- runs and files -------------------------------------------------------------------------------
@@ -108,7 +147,6 @@ def _config(overrides=(), base: dict | None = None):
 def _run(directory: Path, overrides=(), base: dict | None = None) -> Path:
     """Simulate the defaults with ``base`` and ``overrides`` and save the run in ``directory``."""
     from legsim.physics.simulation import simulate
-
 
     result = simulate(_config(overrides, base))
     result.save(directory)
@@ -173,12 +211,18 @@ def check_momentum(directory: Path) -> Case:
     fig, ax = _axes("momentum residual per interval", "time, s", "N s")
     ax.plot(result.time[1:], res)
     interval = cfg.simulation.record_interval
-    return _case(f"momentum_{interval * 1e3:g}ms", "conservation",
-                 f"m dv_com = (sum of foot forces - m g) dt over each {interval * 1e3:g} ms record interval of a "
-                 f"{result.time[-1]:.1f} s trot: the worst interval",
-                 "Newton's second law; the velocity from MuJoCo's kinematics of the saved states",
-                 float(np.abs(res).max()), 3e-3, "N s",
-                 f"summed over the run {total:.2e} N s; the robot carries about {carried:.1f} N s", _png(fig))
+    return _case(
+        f"momentum_{interval * 1e3:g}ms",
+        "conservation",
+        f"m dv_com = (sum of foot forces - m g) dt over each {interval * 1e3:g} ms record interval of a "
+        f"{result.time[-1]:.1f} s trot: the worst interval",
+        "Newton's second law; the velocity from MuJoCo's kinematics of the saved states",
+        float(np.abs(res).max()),
+        3e-3,
+        "N s",
+        f"summed over the run {total:.2e} N s; the robot carries about {carried:.1f} N s",
+        _png(fig),
+    )
 
 
 def check_equations_of_motion(directory: Path) -> Case:
@@ -210,10 +254,16 @@ def check_equations_of_motion(directory: Path) -> Case:
             f[a] += -m.jnt_stiffness[j] * q1[qa] - m.dof_damping[a] * v1[a]
         worst = max(worst, float(np.abs(ma + d.qfrc_bias - f).max()))
         scale = max(scale, float(np.abs(f).max()))
-    return _case("equations_of_motion", "conservation",
-                 f"every step of a {result.time[-1]:.1f} s trot: M(q) dv/h + c = J^T F_soil + tau + spine forces",
-                 "MuJoCo's mass matrix and bias forces at the saved states; the saved acted forces and torques",
-                 worst, 1e-4, "N or N m", f"against generalised forces up to {scale:.3g}")
+    return _case(
+        "equations_of_motion",
+        "conservation",
+        f"every step of a {result.time[-1]:.1f} s trot: M(q) dv/h + c = J^T F_soil + tau + spine forces",
+        "MuJoCo's mass matrix and bias forces at the saved states; the saved acted forces and torques",
+        worst,
+        1e-4,
+        "N or N m",
+        f"against generalised forces up to {scale:.3g}",
+    )
 
 
 def _energies_of(m: mujoco.MjModel, d: mujoco.MjData, state: np.ndarray) -> None:
@@ -253,13 +303,18 @@ def check_passive_energy(directory: Path) -> Case:
     rise = float(np.diff(e).max() / abs(e[0]))
     fig, ax = _axes("passive drop: mechanical energy", "time, s", "J")
     ax.plot(result.time, e)
-    return _case("passive_drop_energy", "conservation",
-                 "the robot dropped from 2 cm onto the paper's damped soil, joints held by PD springs: the total "
-                 "mechanical energy (kinetic, gravity, spine, PD and soil springs) never rises from step to step",
-                 "passivity: every spring and damper is integrated by backward Euler", rise, 1e-9,
-                 "J per J (largest step-to-step rise)",
-                 f"dissipated {e[0] - e[-1]:.3g} J of {e[0]:.4g} J; feet landed: {bool(result.contact.any(axis=0).all())}",
-                 _png(fig))
+    return _case(
+        "passive_drop_energy",
+        "conservation",
+        "the robot dropped from 2 cm onto the paper's damped soil, joints held by PD springs: the total "
+        "mechanical energy (kinetic, gravity, spine, PD and soil springs) never rises from step to step",
+        "passivity: every spring and damper is integrated by backward Euler",
+        rise,
+        1e-9,
+        "J per J (largest step-to-step rise)",
+        f"dissipated {e[0] - e[-1]:.3g} J of {e[0]:.4g} J; feet landed: {bool(result.contact.any(axis=0).all())}",
+        _png(fig),
+    )
 
 
 def check_energy_balance(directory: Path) -> Case:
@@ -281,21 +336,27 @@ def check_energy_balance(directory: Path) -> Case:
     dofs = [m.jnt_dofadr[m.joint(n).id] for n in robot.spine_names]
     spine = -sum(m.dof_damping[a] * qvel[1:, a] ** 2 for a in dofs) * h
     integrator = np.diff(energy) - joints - soil - spine
-    return _case("energy_balance_trot", "conservation",
-                 f"every step of a {result.time[-1]:.1f} s trot: change of kinetic + gravity + spine-spring energy = "
-                 "joint work + soil work + spine damping + the integrator's share, which never creates energy",
-                 "the work-energy theorem; energies from MuJoCo's kinematics of the saved states, works from the "
-                 "saved acted torques, forces and velocities", float(integrator.max()), 1e-6,
-                 "J (the integrator's largest step)",
-                 f"over the run: change {energy[-1] - energy[0]:.4f} J = joints {joints.sum():.4f} + soil "
-                 f"{soil.sum():.4f} + spine dampers {spine.sum():.4f} + integrator {integrator.sum():.4f} J")
+    return _case(
+        "energy_balance_trot",
+        "conservation",
+        f"every step of a {result.time[-1]:.1f} s trot: change of kinetic + gravity + spine-spring energy = "
+        "joint work + soil work + spine damping + the integrator's share, which never creates energy",
+        "the work-energy theorem; energies from MuJoCo's kinematics of the saved states, works from the "
+        "saved acted torques, forces and velocities",
+        float(integrator.max()),
+        1e-6,
+        "J (the integrator's largest step)",
+        f"over the run: change {energy[-1] - energy[0]:.4f} J = joints {joints.sum():.4f} + soil "
+        f"{soil.sum():.4f} + spine dampers {spine.sum():.4f} + integrator {integrator.sum():.4f} J",
+    )
 
 
 # -- the soil laws ----------------------------------------------------------------------------
 
 
-def law_from_files(result, soils, h: float, ruts: bool = True,
-                   frames: tuple[np.ndarray, np.ndarray] | None = None) -> np.ndarray:
+def law_from_files(
+    result, soils, h: float, ruts: bool = True, frames: tuple[np.ndarray, np.ndarray] | None = None
+) -> np.ndarray:
     """(n, L, 3) N: each recorded step's soil force recomputed by the pure law
     (:func:`legsim.physics.soil.step_force`) from the saved positions and applied velocities, each foot
     on the soil the file says it stood on, the touchdown anchors, the stance's deepest sinkage and (with
@@ -315,14 +376,25 @@ def law_from_files(result, soils, h: float, ruts: bool = True,
     for i in range(n):
         left = []
         for leg in range(L):
-            frame = None if frames is None else (frames[0][i, leg:leg + 1], frames[1][i, leg:leg + 1])
-            sf = step_force(result.foot_pos[i, leg:leg + 1], result.foot_step_vel[i, leg:leg + 1],
-                            anchor[leg:leg + 1], inside[leg:leg + 1], soils[region[i, leg]], h,
-                            deepest=deepest[leg:leg + 1], ruts=prints, frame=frame)
+            frame = None if frames is None else (frames[0][i, leg : leg + 1], frames[1][i, leg : leg + 1])
+            sf = step_force(
+                result.foot_pos[i, leg : leg + 1],
+                result.foot_step_vel[i, leg : leg + 1],
+                anchor[leg : leg + 1],
+                inside[leg : leg + 1],
+                soils[region[i, leg]],
+                h,
+                deepest=deepest[leg : leg + 1],
+                ruts=prints,
+                frame=frame,
+            )
             out[i, leg] = sf.force[0]
             if ruts and inside[leg] and not sf.ends_inside[0]:
-                world = (result.foot_pos[i, leg] if frames is None
-                         else frames[0][i, leg] + frames[1][i, leg] @ result.foot_pos[i, leg])
+                world = (
+                    result.foot_pos[i, leg]
+                    if frames is None
+                    else frames[0][i, leg] + frames[1][i, leg] @ result.foot_pos[i, leg]
+                )
                 left.append((leg, *world, max(deepest[leg], sf.deepest[0])))
             anchor[leg], inside[leg], deepest[leg] = sf.next_anchor[0], sf.ends_inside[0], sf.deepest[0]
         for leg, x, y, z, dd in left:  # (committed with the step, after every foot's law)
@@ -364,23 +436,36 @@ def check_soil_law(directory: Path, name: str) -> Case:
         turn[slide] = np.linalg.norm(u - w, axis=1) / 1e-4
         error = np.where(slide, np.maximum(np.maximum(on_cone, normal), turn), error)
         error = np.maximum(error, above)
-        detail = (f"{int(slide.sum())} sliding foot-steps on the cone (mu = {mu}), in the trial's direction to "
-                  f"{turn.max() * 1e-4:.1e}; ")
+        detail = (
+            f"{int(slide.sum())} sliding foot-steps on the cone (mu = {mu}), in the trial's direction to "
+            f"{turn.max() * 1e-4:.1e}; "
+        )
     error = np.where(held_free, 0.0, error)
     worst = float(error.max())
-    detail += (f"{int(held_free.sum())} foot-steps held free above the surface at a touchdown (no force); "
-               f"largest force {scale:.4g} N; inexact steps: {int((~result.soil_exact).sum())}")
+    detail += (
+        f"{int(held_free.sum())} foot-steps held free above the surface at a touchdown (no force); "
+        f"largest force {scale:.4g} N; inexact steps: {int((~result.soil_exact).sum())}"
+    )
     law = soils[0].law if not cfg.ground.soil.regions else "+".join(sorted({s.law for s in soils}))
     limits = soils[0].t_limit != (-math.inf, math.inf) or soils[0].n_limit != (0.0, math.inf)
-    return _case(f"law_{name}", "soil laws",
-                 f"every step of a {result.time[-1]:.1f} s trot on the {law} law"
-                 + (" with a Coulomb bound" if mu is not None else "")
-                 + (f" saturated at {list(soils[0].t_limit)} N (tangential), {list(soils[0].n_limit)} N (normal)"
-                    if limits else "")
-                 + ": the force that acted is the law at the positions and velocities of the files",
-                 "the pure law (legsim.physics.soil.step_force, tested against its equation) on the saved "
-                 "signals, anchors and ruts carried along", worst, 1.0,
-                 "of the contact's tolerance (1e-5 N + 1e-6 of the force)", detail)
+    return _case(
+        f"law_{name}",
+        "soil laws",
+        f"every step of a {result.time[-1]:.1f} s trot on the {law} law"
+        + (" with a Coulomb bound" if mu is not None else "")
+        + (
+            f" saturated at {list(soils[0].t_limit)} N (tangential), {list(soils[0].n_limit)} N (normal)"
+            if limits
+            else ""
+        )
+        + ": the force that acted is the law at the positions and velocities of the files",
+        "the pure law (legsim.physics.soil.step_force, tested against its equation) on the saved "
+        "signals, anchors and ruts carried along",
+        worst,
+        1.0,
+        "of the contact's tolerance (1e-5 N + 1e-6 of the force)",
+        detail,
+    )
 
 
 # -- closed forms and motion ------------------------------------------------------------------
@@ -402,12 +487,18 @@ def check_plate(directory: Path, preset: str) -> Case:
         ax.plot(z[sel] * 1e3, p[sel] / 1e3, "o", ms=2, label=f"legsim, b = {w * 100:.0f} cm")
         ax.plot(z[sel] * 1e3, closed[sel] / 1e3, "k-", lw=0.8)
     ax.legend(fontsize=7)
-    return _case(f"bekker_plate_{preset}", "closed forms",
-                 f"plate sinkage of {preset} at plate sizes b = {', '.join(f'{w:g}' for w in np.unique(b))} m "
-                 "(legsim soiltest): the pressure at each sinkage",
-                 f"Bekker p = (k_c / b + k_phi) z^n with k_c = {c['k_c']:g}, k_phi = {c['k_phi']:g}, "
-                 f"n = {c['sinkage_exponent']:g} (Wong, Theory of Ground Vehicles, 2008, Table 2.3)",
-                 worst, 1e-6, "of the largest pressure", figure=_png(fig))
+    return _case(
+        f"bekker_plate_{preset}",
+        "closed forms",
+        f"plate sinkage of {preset} at plate sizes b = {', '.join(f'{w:g}' for w in np.unique(b))} m "
+        "(legsim soiltest): the pressure at each sinkage",
+        f"Bekker p = (k_c / b + k_phi) z^n with k_c = {c['k_c']:g}, k_phi = {c['k_phi']:g}, "
+        f"n = {c['sinkage_exponent']:g} (Wong, Theory of Ground Vehicles, 2008, Table 2.3)",
+        worst,
+        1e-6,
+        "of the largest pressure",
+        figure=_png(fig),
+    )
 
 
 def check_shear(directory: Path, preset: str) -> Case:
@@ -418,14 +509,20 @@ def check_shear(directory: Path, preset: str) -> Case:
     t = read_data(directory / "shear.csv", COLUMNS["shear"])
     sigma, j, tau = t["normal_pressure_pa"], t["shear_displacement_m"], t["shear_stress_pa"]
     closed = (c["cohesion"] + sigma * math.tan(math.radians(c["friction_angle"]))) * (
-        1 - np.exp(-j / c["shear_modulus"]))
+        1 - np.exp(-j / c["shear_modulus"])
+    )
     worst = float(np.abs(tau - closed).max() / closed.max())
-    return _case(f"janosi_shear_{preset}", "closed forms",
-                 f"shear stress against displacement of {preset} at {len(np.unique(sigma.round(3)))} normal "
-                 "pressures (legsim soiltest)",
-                 f"Janosi-Hanamoto (c + sigma tan phi)(1 - exp(-j / K)), c = {c['cohesion']:g} Pa, phi = "
-                 f"{c['friction_angle']:g} deg, K = {c['shear_modulus']:g} m (Wong 2008)", worst, 1e-6,
-                 "of the largest stress")
+    return _case(
+        f"janosi_shear_{preset}",
+        "closed forms",
+        f"shear stress against displacement of {preset} at {len(np.unique(sigma.round(3)))} normal "
+        "pressures (legsim soiltest)",
+        f"Janosi-Hanamoto (c + sigma tan phi)(1 - exp(-j / K)), c = {c['cohesion']:g} Pa, phi = "
+        f"{c['friction_angle']:g} deg, K = {c['shear_modulus']:g} m (Wong 2008)",
+        worst,
+        1e-6,
+        "of the largest stress",
+    )
 
 
 def check_intrusion(directory: Path) -> Case:
@@ -435,10 +532,15 @@ def check_intrusion(directory: Path) -> Case:
     zeta, area = meta["rft_zeta"], meta["area_m2"]
     closed = zeta * area * t["depth_m"]
     worst = float(np.abs(t["force_n"] - closed).max() / closed.max())
-    return _case("rft_intrusion", "closed forms",
-                 "a horizontal plate pressed straight down into the rft law's medium (legsim soiltest intrusion)",
-                 f"resistive force theory: F = zeta A z, zeta = {zeta:g} N/m^3 (Li, Zhang and Goldman, Science 2013)",
-                 worst, 1e-6, "of the largest force")
+    return _case(
+        "rft_intrusion",
+        "closed forms",
+        "a horizontal plate pressed straight down into the rft law's medium (legsim soiltest intrusion)",
+        f"resistive force theory: F = zeta A z, zeta = {zeta:g} N/m^3 (Li, Zhang and Goldman, Science 2013)",
+        worst,
+        1e-6,
+        "of the largest force",
+    )
 
 
 def _hunt_crossley_ode(k, n, alpha, mass, v0, g, area_unused=None) -> float:
@@ -467,15 +569,27 @@ def check_restitution(directory: Path) -> Case:
     cfg = load_config(directory / "config.toml")
     s = cfg.ground.soil
     alpha = hunt_crossley_alpha(s.restitution, s.impact_velocity)
-    ode = _hunt_crossley_ode(s.contact_stiffness, s.contact_exponent, alpha, meta["mass_kg"],
-                             meta["impact_velocity_mps"], cfg.simulation.gravity)
+    ode = _hunt_crossley_ode(
+        s.contact_stiffness,
+        s.contact_exponent,
+        alpha,
+        meta["mass_kg"],
+        meta["impact_velocity_mps"],
+        cfg.simulation.gravity,
+    )
     measured = meta["restitution_measured"]
-    return _case("hunt_crossley_restitution", "closed forms",
-                 f"a {meta['mass_kg']:g} kg plate dropped at {meta['impact_velocity_mps']:g} m/s on the hunt_crossley "
-                 "law (legsim soiltest drop): rebound over impact speed",
-                 f"the same impact solved by SciPy's solve_ivp: e = {ode:.5f} (stated e = {s.restitution:g}: Hunt and "
-                 "Crossley's alpha = 3 (1 - e) / (2 v) is their small-loss approximation, and gravity acts)",
-                 abs(measured - ode) / ode, 2e-3, "relative", f"measured {measured:.5f}")
+    return _case(
+        "hunt_crossley_restitution",
+        "closed forms",
+        f"a {meta['mass_kg']:g} kg plate dropped at {meta['impact_velocity_mps']:g} m/s on the hunt_crossley "
+        "law (legsim soiltest drop): rebound over impact speed",
+        f"the same impact solved by SciPy's solve_ivp: e = {ode:.5f} (stated e = {s.restitution:g}: Hunt and "
+        "Crossley's alpha = 3 (1 - e) / (2 v) is their small-loss approximation, and gravity acts)",
+        abs(measured - ode) / ode,
+        2e-3,
+        "relative",
+        f"measured {measured:.5f}",
+    )
 
 
 def check_standing_weight(directory: Path) -> Case:
@@ -484,10 +598,16 @@ def check_standing_weight(directory: Path) -> Case:
     late = result.time > result.time[-1] - 0.5
     load = float(result.foot_force[late][..., 2].sum(axis=1).mean())
     weight = robot.total_mass * cfg.simulation.gravity
-    return _case("standing_weight", "closed forms",
-                 "the robot standing on the paper's soil: the feet's normal forces over the last 0.5 s",
-                 f"its weight m g = {weight:.3f} N (m from the model, {robot.total_mass:.4f} kg)",
-                 abs(load - weight) / weight, 1e-3, "relative", f"the feet carry {load:.3f} N")
+    return _case(
+        "standing_weight",
+        "closed forms",
+        "the robot standing on the paper's soil: the feet's normal forces over the last 0.5 s",
+        f"its weight m g = {weight:.3f} N (m from the model, {robot.total_mass:.4f} kg)",
+        abs(load - weight) / weight,
+        1e-3,
+        "relative",
+        f"the feet carry {load:.3f} N",
+    )
 
 
 def check_drawbar(directory: Path) -> Case:
@@ -496,11 +616,17 @@ def check_drawbar(directory: Path) -> Case:
 
     mu = load_config(directory / "config.toml").ground.soil.friction
     ratio = meta["max_drawbar_pull_per_weight"]
-    return _case("drawbar_pull", "closed forms",
-                 "the standing robot pulled backwards at ground level by a growing load until it slides (legsim "
-                 "soiltest drawbar): the largest pull its feet's forces gave",
-                 f"Coulomb: mu W, mu = {mu}", abs(ratio - mu) / mu, 0.02, "relative",
-                 f"{meta['max_drawbar_pull_N']:.2f} N = {ratio:.4f} W; gave way: {meta['gave_way']}")
+    return _case(
+        "drawbar_pull",
+        "closed forms",
+        "the standing robot pulled backwards at ground level by a growing load until it slides (legsim "
+        "soiltest drawbar): the largest pull its feet's forces gave",
+        f"Coulomb: mu W, mu = {mu}",
+        abs(ratio - mu) / mu,
+        0.02,
+        "relative",
+        f"{meta['max_drawbar_pull_N']:.2f} N = {ratio:.4f} W; gave way: {meta['gave_way']}",
+    )
 
 
 def check_slope(directory: Path) -> Case:
@@ -514,16 +640,27 @@ def check_slope(directory: Path) -> Case:
     accel = 2 * np.polyfit(t[window], x[window], 2)[0] / math.cos(theta)  # along the slope, + up
     if math.tan(theta) > mu:
         closed = -g * (math.sin(theta) - mu * math.cos(theta))
-        return _case("slope_slides", "motion",
-                     f"standing on a {math.degrees(theta):g} deg slope, mu = {mu} < tan theta: the centre of mass's "
-                     "acceleration along the slope from 1 s on",
-                     f"a block on an incline: a = g (sin theta - mu cos theta) = {-closed:.4f} m/s^2 down",
-                     abs(accel - closed) / abs(closed), 0.01, "relative",
-                     f"measured {-accel:.4f} m/s^2 down; all feet sliding: {bool(result.sliding[window].all())}")
-    return _case("slope_holds", "motion",
-                 f"standing on a {math.degrees(theta):g} deg slope, mu = {mu} > tan theta: it holds",
-                 "a block on an incline holds when tan theta < mu: no acceleration", abs(accel), 0.02, "m/s^2",
-                 f"feet sliding in the window: {int(result.sliding[window].sum())}")
+        return _case(
+            "slope_slides",
+            "motion",
+            f"standing on a {math.degrees(theta):g} deg slope, mu = {mu} < tan theta: the centre of mass's "
+            "acceleration along the slope from 1 s on",
+            f"a block on an incline: a = g (sin theta - mu cos theta) = {-closed:.4f} m/s^2 down",
+            abs(accel - closed) / abs(closed),
+            0.01,
+            "relative",
+            f"measured {-accel:.4f} m/s^2 down; all feet sliding: {bool(result.sliding[window].all())}",
+        )
+    return _case(
+        "slope_holds",
+        "motion",
+        f"standing on a {math.degrees(theta):g} deg slope, mu = {mu} > tan theta: it holds",
+        "a block on an incline holds when tan theta < mu: no acceleration",
+        abs(accel),
+        0.02,
+        "m/s^2",
+        f"feet sliding in the window: {int(result.sliding[window].sum())}",
+    )
 
 
 # -- numerics ------------------------------------------------------------------------------------------
@@ -538,10 +675,18 @@ def check_convergence(default_dir: Path, fine_dir: Path, label: str = "trot") ->
     for key, tol in FIGURES.items():
         err = abs(s[key] - ref[key]) / abs(ref[key]) if ref[key] else 0.0
         kind = f"a peak, one touchdown's maximum: {100 * tol:g} %" if tol > 0.01 else "1 %"
-        cases.append(_case(f"convergence_{label}_{key}", "numerics",
-                           f"{key} of the {label} ({s['duration_s']:.1f} s) at the default step, {dt * 1e3:g} ms",
-                           f"the same run at {dt_ref * 1e3:g} ms: {ref[key]:.6g} (tolerance {kind})", err, tol,
-                           "relative", f"{s[key]:.6g} at {dt * 1e3:g} ms; soil omega h {s['soil_step_resolution']:.3f}"))
+        cases.append(
+            _case(
+                f"convergence_{label}_{key}",
+                "numerics",
+                f"{key} of the {label} ({s['duration_s']:.1f} s) at the default step, {dt * 1e3:g} ms",
+                f"the same run at {dt_ref * 1e3:g} ms: {ref[key]:.6g} (tolerance {kind})",
+                err,
+                tol,
+                "relative",
+                f"{s[key]:.6g} at {dt * 1e3:g} ms; soil omega h {s['soil_step_resolution']:.3f}",
+            )
+        )
     return cases
 
 
@@ -559,13 +704,18 @@ def check_resolution(pairs: list[tuple[Path, Path]], refused_dir: Path) -> Case:
         rows.append(f"{s['soil_step_resolution']:.3f}")
     refused = Result.load(refused_dir).summary
     ok_refused = refused["status"] == "unresolved"
-    return _case("resolution_check_conservative", "numerics",
-                 f"soils the resolution check accepts (omega h = {', '.join(rows)} at the default step): each figure "
-                 "within its tolerance (1 % means, 3 % peak torque, 5 % peak penetration) of the run at an 8 times smaller step; and the soil "
-                 f"of omega h {refused['soil_step_resolution']:.3f} is refused",
-                 "the small-step runs; benchmarks/resolution_sweep.py", worst if ok_refused else math.inf, 1.0,
-                 "of the tolerance (worst figure)",
-                 f"worst: {where}; the stiffer soil's status: {refused['status']}")
+    return _case(
+        "resolution_check_conservative",
+        "numerics",
+        f"soils the resolution check accepts (omega h = {', '.join(rows)} at the default step): each figure "
+        "within its tolerance (1 % means, 3 % peak torque, 5 % peak penetration) of the run at an 8 times smaller step; and the soil "
+        f"of omega h {refused['soil_step_resolution']:.3f} is refused",
+        "the small-step runs; benchmarks/resolution_sweep.py",
+        worst if ok_refused else math.inf,
+        1.0,
+        "of the tolerance (worst figure)",
+        f"worst: {where}; the stiffer soil's status: {refused['status']}",
+    )
 
 
 # -- an independent rigid-body library --------------------------------------------------------------
@@ -596,16 +746,21 @@ def _pinocchio_model(m: mujoco.MjModel):
                 dof_map += list(range(m.jnt_dofadr[j], m.jnt_dofadr[j] + 6))
             elif kind == mujoco.mjtJoint.mjJNT_HINGE:
                 anchor = pin.SE3(np.eye(3), m.jnt_pos[j].copy())
-                joint = model.addJoint(joint, pin.JointModelRevoluteUnaligned(m.jnt_axis[j].copy()),
-                                       placement * anchor, f"hinge_{j}")
+                joint = model.addJoint(
+                    joint, pin.JointModelRevoluteUnaligned(m.jnt_axis[j].copy()), placement * anchor, f"hinge_{j}"
+                )
                 placement = anchor.inverse()
                 dof_map.append(int(m.jnt_dofadr[j]))
             else:
                 raise ValueError(f"joint type {kind} is not mapped to Pinocchio")
         iq = m.body_iquat[b]
-        inertia = pin.Inertia(float(m.body_mass[b]), m.body_ipos[b].copy(),
-                              pin.Quaternion(iq[0], iq[1], iq[2], iq[3]).toRotationMatrix() @ np.diag(m.body_inertia[b])
-                              @ pin.Quaternion(iq[0], iq[1], iq[2], iq[3]).toRotationMatrix().T)
+        inertia = pin.Inertia(
+            float(m.body_mass[b]),
+            m.body_ipos[b].copy(),
+            pin.Quaternion(iq[0], iq[1], iq[2], iq[3]).toRotationMatrix()
+            @ np.diag(m.body_inertia[b])
+            @ pin.Quaternion(iq[0], iq[1], iq[2], iq[3]).toRotationMatrix().T,
+        )
         model.appendBodyToJoint(joint, inertia, placement)
         joint_of[b], frame_of[b] = joint, placement
     return model, np.array(dof_map)
@@ -617,9 +772,17 @@ def check_pinocchio(directory: Path, samples: int = 20) -> Case:
     try:
         import pinocchio as pin
     except ImportError:
-        return Case("inverse_dynamics_pinocchio", "independent library", "inverse dynamics against Pinocchio",
-                    "Pinocchio's RNEA", math.nan, 1e-6, "relative", None,
-                    "skipped: Pinocchio is not installed (pip install 'legsim[validate]', package pin)")
+        return Case(
+            "inverse_dynamics_pinocchio",
+            "independent library",
+            "inverse dynamics against Pinocchio",
+            "Pinocchio's RNEA",
+            math.nan,
+            1e-6,
+            "relative",
+            None,
+            "skipped: Pinocchio is not installed (pip install 'legsim[validate]', package pin)",
+        )
     result, cfg, robot = _load(directory)
     m = robot.model
     model, dof_map = _pinocchio_model(m)
@@ -640,8 +803,8 @@ def check_pinocchio(directory: Path, samples: int = 20) -> Case:
         for j in range(m.njnt):
             qa = m.jnt_qposadr[j]
             if m.jnt_type[j] == mujoco.mjtJoint.mjJNT_FREE:
-                w, x, y, z = d.qpos[qa + 3:qa + 7]
-                q[k:k + 7] = [*d.qpos[qa:qa + 3], x, y, z, w]
+                w, x, y, z = d.qpos[qa + 3 : qa + 7]
+                q[k : k + 7] = [*d.qpos[qa : qa + 3], x, y, z, w]
                 k += 7
             else:
                 q[k] = d.qpos[qa]
@@ -656,11 +819,17 @@ def check_pinocchio(directory: Path, samples: int = 20) -> Case:
             tau[:3] = R @ tau[:3]  # the local force back to MuJoCo's world-framed one
         worst = max(worst, float(np.abs(tau - tau_mj[dof_map]).max()))
         scale = max(scale, float(np.abs(tau_mj).max()))
-    return _case("inverse_dynamics_pinocchio", "independent library",
-                 f"inverse dynamics at {samples} saved states of the trot with random accelerations: MuJoCo's "
-                 "(legsim's model) against Pinocchio's RNEA on the same bodies and joints",
-                 f"Pinocchio {pin.__version__}, rnea", worst / scale, 1e-9, "of the largest generalised force",
-                 f"largest {scale:.4g}")
+    return _case(
+        "inverse_dynamics_pinocchio",
+        "independent library",
+        f"inverse dynamics at {samples} saved states of the trot with random accelerations: MuJoCo's "
+        "(legsim's model) against Pinocchio's RNEA on the same bodies and joints",
+        f"Pinocchio {pin.__version__}, rnea",
+        worst / scale,
+        1e-9,
+        "of the largest generalised force",
+        f"largest {scale:.4g}",
+    )
 
 
 # -- the suite ------------------------------------------------------------------------------------
@@ -670,9 +839,12 @@ def check_pinocchio(directory: Path, samples: int = 20) -> Case:
 #: and returns its cases
 def _momentum(out, quick):
     T = 1.0 if quick else 3.0
-    return [check_momentum(_run(out / f"momentum_{ri * 1e3:g}ms", [f"simulation.duration={T}",
-                                                                    f"simulation.record_interval={ri}"]))
-            for ri in (0.0005, 0.002, 0.005)]
+    return [
+        check_momentum(
+            _run(out / f"momentum_{ri * 1e3:g}ms", [f"simulation.duration={T}", f"simulation.record_interval={ri}"])
+        )
+        for ri in (0.0005, 0.002, 0.005)
+    ]
 
 
 def _eom(out, quick):
@@ -682,14 +854,30 @@ def _eom(out, quick):
 
 
 def _energy(out, quick):
-    return [check_passive_energy(_run(out / "passive_drop", ["gait.type=stand", "simulation.initial_clearance=0.02",
-                                                      "simulation.duration=0.4", "simulation.record_interval=0.0005"]))]
+    return [
+        check_passive_energy(
+            _run(
+                out / "passive_drop",
+                [
+                    "gait.type=stand",
+                    "simulation.initial_clearance=0.02",
+                    "simulation.duration=0.4",
+                    "simulation.record_interval=0.0005",
+                ],
+            )
+        )
+    ]
 
 
-LAWS = {"paper": [], "saturated": ["ground.soil.tangential_limit=[-100, 100]", "ground.soil.normal_limit=[0, 300]"],
-        "coulomb": ["ground.soil.friction=0.5"], "hunt_crossley": ["ground.soil.law=hunt_crossley"],
-        "bekker_clay": ["ground.soil.preset=clay"], "rft": ["ground.soil.law=rft", "ground.soil.rft_zeta=1e7"],
-        "soil_regions": None}
+LAWS = {
+    "paper": [],
+    "saturated": ["ground.soil.tangential_limit=[-100, 100]", "ground.soil.normal_limit=[0, 300]"],
+    "coulomb": ["ground.soil.friction=0.5"],
+    "hunt_crossley": ["ground.soil.law=hunt_crossley"],
+    "bekker_clay": ["ground.soil.preset=clay"],
+    "rft": ["ground.soil.law=rft", "ground.soil.rft_zeta=1e7"],
+    "soil_regions": None,
+}
 
 
 def _laws(out, quick):
@@ -700,9 +888,16 @@ def _laws(out, quick):
         if over is None:  # a strip of clay on the paper's soil: each foot on the soil it stands on
             if quick:
                 continue
-            cases.append(check_soil_law(_run(out / f"law_{name}", ["simulation.duration=2.5",
-                                                                     "simulation.record_interval=0.0005"], CLAY_STRIP),
-                                        name))
+            cases.append(
+                check_soil_law(
+                    _run(
+                        out / f"law_{name}",
+                        ["simulation.duration=2.5", "simulation.record_interval=0.0005"],
+                        CLAY_STRIP,
+                    ),
+                    name,
+                )
+            )
             continue
         cases.append(check_soil_law(_run(out / f"law_{name}", [*common, *over]), name))
     return cases
@@ -714,24 +909,44 @@ def _soiltest(out, name, test, overrides, **kw):
     cfg = load_config(None, list(overrides))
     d = out / name
     d.mkdir(parents=True, exist_ok=True)
-    {"plate": st.plate_sinkage, "shear": st.shear_test, "intrusion": st.intrusion_test, "drop": st.drop_test,
-     "drawbar": st.drawbar_pull}[test](cfg, **kw).save(d)
+    {
+        "plate": st.plate_sinkage,
+        "shear": st.shear_test,
+        "intrusion": st.intrusion_test,
+        "drop": st.drop_test,
+        "drawbar": st.drawbar_pull,
+    }[test](cfg, **kw).save(d)
     (d / "config.toml").write_text(config_to_toml(cfg))
     return d
 
 
 def _closed(out, quick):
-    cases = [check_plate(_soiltest(out, f"plate_{p}", "plate", [f"ground.soil.preset={p}"], widths=(0.05, 0.1)), p)
-             for p in (("clay",) if quick else ("dry_sand", "clay", "snow"))]
+    cases = [
+        check_plate(_soiltest(out, f"plate_{p}", "plate", [f"ground.soil.preset={p}"], widths=(0.05, 0.1)), p)
+        for p in (("clay",) if quick else ("dry_sand", "clay", "snow"))
+    ]
     cases.append(check_shear(_soiltest(out, "shear_clay", "shear", ["ground.soil.preset=clay"]), "clay"))
-    cases.append(check_intrusion(_soiltest(out, "intrusion", "intrusion", ["ground.soil.law=rft",
-                                                                          "ground.soil.rft_zeta=2e6"])))
-    cases.append(check_restitution(_soiltest(out, "plate_drop", "drop", ["ground.soil.law=hunt_crossley",
-                                                                   "ground.soil.restitution=0.9"])))
+    cases.append(
+        check_intrusion(_soiltest(out, "intrusion", "intrusion", ["ground.soil.law=rft", "ground.soil.rft_zeta=2e6"]))
+    )
+    cases.append(
+        check_restitution(
+            _soiltest(out, "plate_drop", "drop", ["ground.soil.law=hunt_crossley", "ground.soil.restitution=0.9"])
+        )
+    )
     cases.append(check_standing_weight(_run(out / "stand", ["gait.type=stand", "simulation.duration=2"])))
     if not quick:
-        cases.append(check_drawbar(_soiltest(out, "drawbar", "drawbar", ["gait.type=stand", "ground.soil.friction=0.3",
-                                                                         "simulation.progress=false"], rate=50)))
+        cases.append(
+            check_drawbar(
+                _soiltest(
+                    out,
+                    "drawbar",
+                    "drawbar",
+                    ["gait.type=stand", "ground.soil.friction=0.3", "simulation.progress=false"],
+                    rate=50,
+                )
+            )
+        )
     return cases
 
 
@@ -750,10 +965,16 @@ def _numerics(out, quick):
         pairs = []
         for k in (3e5, 6e5, 9e5):
             soil = [f"ground.soil.normal_stiffness={k}", f"ground.soil.tangential_stiffness={k}"]
-            pairs.append((_run(out / f"resolution_{k:g}", soil),
-                          _run(out / f"resolution_{k:g}_fine", [*soil, f"simulation.timestep={dt / 8}"])))
-        refused = _run(out / "resolution_refused", ["ground.soil.normal_stiffness=1.23e6",
-                                                    "ground.soil.tangential_stiffness=1.23e6"])
+            pairs.append(
+                (
+                    _run(out / f"resolution_{k:g}", soil),
+                    _run(out / f"resolution_{k:g}_fine", [*soil, f"simulation.timestep={dt / 8}"]),
+                )
+            )
+        refused = _run(
+            out / "resolution_refused",
+            ["ground.soil.normal_stiffness=1.23e6", "ground.soil.tangential_stiffness=1.23e6"],
+        )
         cases.append(check_resolution(pairs, refused))
     return cases
 
@@ -762,8 +983,14 @@ def _independent(out, quick):
     return [check_pinocchio(_run(out / "pinocchio", ["simulation.duration=1"]))]
 
 
-CASES = {"conservation": (_momentum, _eom, _energy), "soil laws": (_laws,), "closed forms": (_closed,),
-         "motion": (_motion,), "numerics": (_numerics,), "independent library": (_independent,)}
+CASES = {
+    "conservation": (_momentum, _eom, _energy),
+    "soil laws": (_laws,),
+    "closed forms": (_closed,),
+    "motion": (_motion,),
+    "numerics": (_numerics,),
+    "independent library": (_independent,),
+}
 
 
 def validate(out: str | Path, quick: bool = False, progress=None) -> list[Case]:
@@ -799,9 +1026,15 @@ def write_report(cases: list[Case], out: str | Path, quick: bool = False) -> tup
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     passed = all(c.passed is not False for c in cases)
-    head = {"legsim": __version__, "mujoco": mujoco.__version__, "quick": quick, "passed": passed,
-            "cases": len(cases), "failed": [c.name for c in cases if c.passed is False],
-            "skipped": [c.name for c in cases if c.passed is None]}
+    head = {
+        "legsim": __version__,
+        "mujoco": mujoco.__version__,
+        "quick": quick,
+        "passed": passed,
+        "cases": len(cases),
+        "failed": [c.name for c in cases if c.passed is False],
+        "skipped": [c.name for c in cases if c.passed is None],
+    }
     data = {**head, "results": [{k: v for k, v in asdict(c).items() if k != "figure"} for c in cases]}
     json_path, html_path = out / "validation.json", out / "validation.html"
     write_atomic(json_path, lambda f: json.dump(data, f, indent=2, allow_nan=True))
@@ -815,23 +1048,29 @@ def _html(cases: list[Case], head: dict) -> str:
     rows = []
     for c in cases:
         verdict = {True: "pass", False: "FAIL", None: "skipped"}[c.passed]
-        rows.append(f"<tr class='{verdict.lower()}'><td>{e(c.group)}</td><td><b>{e(c.name)}</b><br>{e(c.checks)}</td>"
-                    f"<td>{e(c.reference)}</td><td>{c.measured:.4g}</td><td>{c.tolerance:.3g}</td><td>{e(c.unit)}</td>"
-                    f"<td>{verdict}</td><td>{e(c.detail)}</td></tr>")
-    figures = "".join(f"<figure><img src='data:image/png;base64,{c.figure}' alt='{e(c.name)}'><figcaption>"
-                      f"{e(c.name)}</figcaption></figure>" for c in cases if c.figure)
-    summary = ("every case passed" if head["passed"] else f"FAILED: {', '.join(head['failed'])}")
+        rows.append(
+            f"<tr class='{verdict.lower()}'><td>{e(c.group)}</td><td><b>{e(c.name)}</b><br>{e(c.checks)}</td>"
+            f"<td>{e(c.reference)}</td><td>{c.measured:.4g}</td><td>{c.tolerance:.3g}</td><td>{e(c.unit)}</td>"
+            f"<td>{verdict}</td><td>{e(c.detail)}</td></tr>"
+        )
+    figures = "".join(
+        f"<figure><img src='data:image/png;base64,{c.figure}' alt='{e(c.name)}'><figcaption>"
+        f"{e(c.name)}</figcaption></figure>"
+        for c in cases
+        if c.figure
+    )
+    summary = "every case passed" if head["passed"] else f"FAILED: {', '.join(head['failed'])}"
     return f"""<!doctype html><html><head><meta charset="utf-8"><title>legsim validation</title>
 <style>body{{font-family:sans-serif;margin:2em;max-width:1400px}}table{{border-collapse:collapse;font-size:13px}}
 td,th{{border:1px solid #ccc;padding:4px;vertical-align:top}}tr.pass td:nth-child(7){{color:#070}}
 tr.fail td{{background:#fdd}}tr.skipped td:nth-child(7){{color:#888}}figure{{display:inline-block;margin:6px}}
 img{{max-width:420px}}</style></head><body>
 <h1>legsim validation</h1>
-<p>legsim {e(head['legsim'])}, MuJoCo {e(head['mujoco'])}{', quick suite' if head['quick'] else ''}: {len(cases)}
-cases, {e(summary)}{'; skipped: ' + e(', '.join(head['skipped'])) if head['skipped'] else ''}.
+<p>legsim {e(head["legsim"])}, MuJoCo {e(head["mujoco"])}{", quick suite" if head["quick"] else ""}: {len(cases)}
+cases, {e(summary)}{"; skipped: " + e(", ".join(head["skipped"])) if head["skipped"] else ""}.
 Each case is computed from the saved files of a real run (the runs are beside this page, in runs/).</p>
 <table><tr><th>group</th><th>case</th><th>reference and source</th><th>measured</th><th>tolerance</th><th>unit</th>
 <th>verdict</th><th>detail</th></tr>
-{''.join(rows)}</table>
+{"".join(rows)}</table>
 <h2>Figures</h2>{figures}
 </body></html>"""

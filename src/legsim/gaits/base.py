@@ -96,9 +96,11 @@ def nominal_posture(posture, legs) -> tuple[float, float]:
     if posture.knee is not None:
         return hip, posture.knee
     if legs is None:
-        raise ConfigError("gait.posture.knee: this robot's legs are not of legsim's form (hip and knee about -y, "
-                          "foot below the knee), so the knee that puts the foot under the hip is not known; give "
-                          "gait.posture.knee")
+        raise ConfigError(
+            "gait.posture.knee: this robot's legs are not of legsim's form (hip and knee about -y, "
+            "foot below the knee), so the knee that puts the foot under the hip is not known; give "
+            "gait.posture.knee"
+        )
     s = legs.upper * math.sin(hip) / legs.lower
     if abs(s) > 1:
         raise ConfigError(

@@ -111,14 +111,14 @@ class TrotGait:
         dhip = A * sign * (da * cs - a * np.pi * sn * ds)
         bump = np.where(stance, 0.0, sn**2)
         dbump = np.where(stance, 0.0, np.pi * np.sin(2 * np.pi * s) * ds)
-        knee0, dknee0 = (self._flat_knee(hip, dhip) if self.flat_stance else (self.knee0, 0.0))
+        knee0, dknee0 = self._flat_knee(hip, dhip) if self.flat_stance else (self.knee0, 0.0)
         knee = knee0 + lift * a * bump
         dknee = dknee0 + lift * (da * bump + a * dbump)
         q = np.full((t.shape[0], len(self.joint_names)), self.abduction)  # (3-joint legs: the abduction is held)
         dq = np.zeros_like(q)
         dof = len(self.joint_names) // n_legs
-        q[:, dof - 2::dof], q[:, dof - 1::dof] = hip, knee
-        dq[:, dof - 2::dof], dq[:, dof - 1::dof] = dhip, dknee
+        q[:, dof - 2 :: dof], q[:, dof - 1 :: dof] = hip, knee
+        dq[:, dof - 2 :: dof], dq[:, dof - 1 :: dof] = dhip, dknee
         return q, dq
 
     def _flat_knee(self, hip: np.ndarray, dhip: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

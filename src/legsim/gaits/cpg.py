@@ -101,8 +101,16 @@ def _ripple(n_legs: int) -> np.ndarray:
 #: name -> function n_legs -> (n_legs,) phase lags in cycles (leg order 1, 2, ...). For more
 #: legs: ``tripod`` is the trot's alternation (legs 1, 4, 5 against 2, 3, 6 on a hexapod),
 #: ``wave`` the walk's lateral-sequence wave (one leg at a time, back to front, left then right)
-PATTERNS = {"walk": _walk, "trot": _trot, "pace": _pace, "bound": _bound, "gallop": _gallop,
-            "tripod": _trot, "wave": _walk, "ripple": _ripple}
+PATTERNS = {
+    "walk": _walk,
+    "trot": _trot,
+    "pace": _pace,
+    "bound": _bound,
+    "gallop": _gallop,
+    "tripod": _trot,
+    "wave": _walk,
+    "ripple": _ripple,
+}
 assert tuple(PATTERNS) == PATTERN_NAMES  # the configuration's vocabulary
 
 #: duty factor of each pattern when the configuration gives none
@@ -208,9 +216,7 @@ def oscillator_phase(z: np.ndarray) -> np.ndarray:
     return np.mod(np.arctan2(z[..., 1], z[..., 0]), 2 * math.pi)
 
 
-def feedback_drive(
-    z: np.ndarray, contact: np.ndarray, osc: Oscillators, gain: float, slowdown: float
-) -> np.ndarray:
+def feedback_drive(z: np.ndarray, contact: np.ndarray, osc: Oscillators, gain: float, slowdown: float) -> np.ndarray:
     """Sensory feedback as an extra term of dz/dt, (n, 2), 1/s.
 
     * Touchdown in late swing (``y < 0, x > 0`` and the foot in contact): ``dy/dt += gain``,
@@ -284,8 +290,16 @@ class _Segment:
 def _segments(cfg, n_legs: int) -> list[_Segment]:
     """The oscillator parameters of each part of the schedule."""
     out = []
-    keys = ("frequency", "duty_factor", "coupling", "step_length", "clearance", "body_height", "front_rise",
-            "foot_offset")
+    keys = (
+        "frequency",
+        "duty_factor",
+        "coupling",
+        "step_length",
+        "clearance",
+        "body_height",
+        "front_rise",
+        "foot_offset",
+    )
     values = {key: getattr(cfg, key) for key in keys}  # a schedule entry changes those it gives
     entries = [(0.0, cfg.pattern, dict(values), "gait.cpg.pattern")]
     for k, e in enumerate(cfg.schedule):
@@ -299,10 +313,16 @@ def _segments(cfg, n_legs: int) -> list[_Segment]:
         except ConfigError as e:
             raise ConfigError(f"{field}: {e}") from None
         beta = DEFAULT_DUTY[pattern] if v["duty_factor"] is None else v["duty_factor"]
-        osc = Oscillators(v["frequency"], beta, coupling_matrix(phi, v["coupling"]), 1.0, cfg.convergence,
-                          cfg.switch_steepness)
-        path = FootPath(v["step_length"] / 2, v["clearance"], cfg.stance_depth,
-                        leg_heights(v["body_height"], v["front_rise"], n_legs), v["foot_offset"])
+        osc = Oscillators(
+            v["frequency"], beta, coupling_matrix(phi, v["coupling"]), 1.0, cfg.convergence, cfg.switch_steepness
+        )
+        path = FootPath(
+            v["step_length"] / 2,
+            v["clearance"],
+            cfg.stance_depth,
+            leg_heights(v["body_height"], v["front_rise"], n_legs),
+            v["foot_offset"],
+        )
         out.append(_Segment(start, pattern, osc, phi, v["coupling"], path))
     return out
 
@@ -320,8 +340,10 @@ class CommandedPart:
 
 def commanded_parts(cfg, n_legs: int) -> list[CommandedPart]:
     """The parts of the schedule of ``cfg`` (a :class:`legsim.config.CPGConfig`), the first at t = 0."""
-    return [CommandedPart(seg.start, seg.pattern, seg.offsets.copy(), float(seg.osc.duty_factor),
-                          float(seg.osc.frequency)) for seg in _segments(cfg, n_legs)]
+    return [
+        CommandedPart(seg.start, seg.pattern, seg.offsets.copy(), float(seg.osc.duty_factor), float(seg.osc.frequency))
+        for seg in _segments(cfg, n_legs)
+    ]
 
 
 def commanded_pattern(cfg, n_legs: int) -> tuple[np.ndarray, float]:
@@ -368,8 +390,9 @@ class CPGGait:
             inverse kinematics, for the foot output.
     """
 
-    def __init__(self, joint_names, cfg, geometry, hip0: float, knee0: float, timestep: float,
-                 abd0: float = 0.0, solver=None):
+    def __init__(
+        self, joint_names, cfg, geometry, hip0: float, knee0: float, timestep: float, abd0: float = 0.0, solver=None
+    ):
         from legsim.robots.kinematics import count_legs
 
         self.joint_names = tuple(joint_names)
@@ -393,15 +416,30 @@ class CPGGait:
         from legsim.gaits.cpg_kernel import cpg_tables
 
         #: the compiled stepper's tables (:mod:`legsim.gaits.cpg_kernel`)
-        self.tables = cpg_tables(self.segments, cfg, self.n_legs, self.dof, geometry, hip0, knee0, abd0,
-                                 self.knee_sign, self.lateral, PATH_BLEND_TIME)
+        self.tables = cpg_tables(
+            self.segments,
+            cfg,
+            self.n_legs,
+            self.dof,
+            geometry,
+            hip0,
+            knee0,
+            abd0,
+            self.knee_sign,
+            self.lateral,
+            PATH_BLEND_TIME,
+        )
         if cfg.output == "foot":
             if cfg.stance_width != 0.0 and self.dof != 3:
-                raise ConfigError(f"gait.cpg.stance_width = {cfg.stance_width}: a lateral foot target needs "
-                                  "three-joint legs (robot.legs.dof = 3); set it to 0")
+                raise ConfigError(
+                    f"gait.cpg.stance_width = {cfg.stance_width}: a lateral foot target needs "
+                    "three-joint legs (robot.legs.dof = 3); set it to 0"
+                )
             if geometry is None and solver is None:
-                raise ConfigError("gait.cpg.output = \"foot\": this robot's legs have no closed-form kinematics "
-                                  "and no numeric solver was given; use output = \"joint\"")
+                raise ConfigError(
+                    'gait.cpg.output = "foot": this robot\'s legs have no closed-form kinematics '
+                    'and no numeric solver was given; use output = "joint"'
+                )
             if solver is not None:  # the numeric solve starts from the posture (and so picks its knee branch)
                 solver.last[:] = ([abd0] if self.dof == 3 else []) + [hip0, knee0]
             self._check_reach()
@@ -482,14 +520,16 @@ class CPGGait:
         dqi = np.stack([np.interp(t, grid, dq[:, j]) for j in range(nj)], axis=1)
         return qi, dqi
 
-
     def _offline(self, n: int) -> tuple[np.ndarray, np.ndarray]:
         """(angles, rates), (>= n, J): the offline run's first steps, integrated once and kept."""
         from legsim.gaits.cpg_kernel import OK, OUT_OF_REACH, cpg_run
 
         nj = len(self.joint_names)
-        stepper, q, dq = self._offline_run if self._offline_run is not None else (
-            self.stepper(self.timestep), np.empty((0, nj)), np.empty((0, nj)))
+        stepper, q, dq = (
+            self._offline_run
+            if self._offline_run is not None
+            else (self.stepper(self.timestep), np.empty((0, nj)), np.empty((0, nj)))
+        )
         if q.shape[0] < n:
             more = n - q.shape[0]
             qn, dqn = np.zeros((more, nj)), np.zeros((more, nj))
@@ -637,8 +677,16 @@ def cpg_gait(config) -> CPGGait:
 
     names, geometry, solver = leg_kinematics(config)
     hip0, knee0 = nominal_posture(config.gait.posture, geometry)
-    return CPGGait(names, config.gait.cpg, geometry, hip0, knee0, config.simulation.timestep,
-                   abd0=config.gait.posture.abduction, solver=solver)
+    return CPGGait(
+        names,
+        config.gait.cpg,
+        geometry,
+        hip0,
+        knee0,
+        config.simulation.timestep,
+        abd0=config.gait.posture.abduction,
+        solver=solver,
+    )
 
 
 def cpg_table(config, cycles: int = 4, dt: float | None = None, steady: bool = False):

@@ -27,10 +27,30 @@ from legsim import kernel_cache
 
 kernel_cache.refresh()  # before any kernel compiles (see legsim.kernel_cache)
 
-__all__ = ["CPGTables", "CPGState", "cpg_tables", "cpg_state", "cpg_step", "cpg_step_entry", "cpg_run",
-           "OSC_ALPHA", "OSC_MU", "OSC_B", "OSC_W_STANCE", "OSC_W_SWING", "OSC_K", "OSC_KN",
-           "PATH_HALF", "PATH_CLEARANCE", "PATH_DEPTH", "PATH_X0", "PATH_HEIGHTS",
-           "OK", "OUT_OF_REACH", "FOOT_TARGETS"]
+__all__ = [
+    "CPGTables",
+    "CPGState",
+    "cpg_tables",
+    "cpg_state",
+    "cpg_step",
+    "cpg_step_entry",
+    "cpg_run",
+    "OSC_ALPHA",
+    "OSC_MU",
+    "OSC_B",
+    "OSC_W_STANCE",
+    "OSC_W_SWING",
+    "OSC_K",
+    "OSC_KN",
+    "PATH_HALF",
+    "PATH_CLEARANCE",
+    "PATH_DEPTH",
+    "PATH_X0",
+    "PATH_HEIGHTS",
+    "OK",
+    "OUT_OF_REACH",
+    "FOOT_TARGETS",
+]
 
 # columns of CPGTables.osc (per schedule part)
 OSC_ALPHA, OSC_MU, OSC_B, OSC_W_STANCE, OSC_W_SWING, OSC_K, OSC_KN = range(7)
@@ -88,8 +108,19 @@ class CPGState(NamedTuple):
     foot: np.ndarray
 
 
-def cpg_tables(segments, cfg, n_legs: int, dof: int, geometry, hip0: float, knee0: float, abd0: float,
-               knee_sign: float, lateral, blend_time: float) -> CPGTables:
+def cpg_tables(
+    segments,
+    cfg,
+    n_legs: int,
+    dof: int,
+    geometry,
+    hip0: float,
+    knee0: float,
+    abd0: float,
+    knee_sign: float,
+    lateral,
+    blend_time: float,
+) -> CPGTables:
     """The tables of a :class:`legsim.gaits.cpg.CPGGait`'s schedule parts (``segments``) and settings."""
     S, n = len(segments), n_legs
     osc = np.zeros((S, 7))
@@ -107,11 +138,35 @@ def cpg_tables(segments, cfg, n_legs: int, dof: int, geometry, hip0: float, knee
     lo, hi = geometry.reach if closed else (0.0, 0.0)
     sgn = (-1.0 if geometry.knee == "forward" else 1.0) if closed else 0.0
     flags = np.array([cfg.output == "foot", dof == 3, bool(cfg.feedback), closed], dtype=np.int64)
-    num = np.array([cfg.ramp_time, cfg.hip_amplitude, knee_sign * cfg.knee_lift, hip0, knee0, abd0,
-                    cfg.feedback_gain, cfg.feedback_slowdown - 1.0, blend_time, upper, lower, lo, hi, sgn,
-                    cfg.stance_width])
-    return CPGTables(np.array([seg.start for seg in segments], dtype=float), osc, e, e.conj(), path,
-                     np.asarray(lateral, dtype=float), flags, num)
+    num = np.array(
+        [
+            cfg.ramp_time,
+            cfg.hip_amplitude,
+            knee_sign * cfg.knee_lift,
+            hip0,
+            knee0,
+            abd0,
+            cfg.feedback_gain,
+            cfg.feedback_slowdown - 1.0,
+            blend_time,
+            upper,
+            lower,
+            lo,
+            hi,
+            sgn,
+            cfg.stance_width,
+        ]
+    )
+    return CPGTables(
+        np.array([seg.start for seg in segments], dtype=float),
+        osc,
+        e,
+        e.conj(),
+        path,
+        np.asarray(lateral, dtype=float),
+        flags,
+        num,
+    )
 
 
 def cpg_state(tables: CPGTables, z0: np.ndarray) -> CPGState:
@@ -119,10 +174,21 @@ def cpg_state(tables: CPGTables, z0: np.ndarray) -> CPGState:
     n = z0.shape[0]
     width = tables.path.shape[1]
     c = np.zeros(n, dtype=np.complex128)
-    return CPGState(z=(z0[:, 0] + 1j * z0[:, 1]).astype(np.complex128), ints=np.array([0, -1, 0], dtype=np.int64),
-                    times=np.array([0.0, 0.0]), path_from=np.zeros(width), path_to=np.zeros(width), cur=np.zeros(7),
-                    e=c.copy(), einv=c.copy(), k1=c.copy(), k2=c.copy(), zt=c.copy(), err=np.zeros(6),
-                    foot=np.zeros((n, 6)))
+    return CPGState(
+        z=(z0[:, 0] + 1j * z0[:, 1]).astype(np.complex128),
+        ints=np.array([0, -1, 0], dtype=np.int64),
+        times=np.array([0.0, 0.0]),
+        path_from=np.zeros(width),
+        path_to=np.zeros(width),
+        cur=np.zeros(7),
+        e=c.copy(),
+        einv=c.copy(),
+        k1=c.copy(),
+        k2=c.copy(),
+        zt=c.copy(),
+        err=np.zeros(6),
+        foot=np.zeros((n, 6)),
+    )
 
 
 @njit(cache=True, nogil=True)

@@ -25,25 +25,42 @@ def _trot(config, joint_names, hip0, knee0, legs) -> Gait:
     geometry = legs[0]
     flat = g.stance == "flat"
     if flat and geometry is None:
-        raise ConfigError('gait.trot.stance = "flat" needs legs with a closed-form kinematics (legsim\'s own legs); '
-                          'this robot\'s legs have none: use stance = "arc" or a CPG gait (gait.type = "cpg")')
+        raise ConfigError(
+            'gait.trot.stance = "flat" needs legs with a closed-form kinematics (legsim\'s own legs); '
+            'this robot\'s legs have none: use stance = "arc" or a CPG gait (gait.type = "cpg")'
+        )
     if flat and abs(math.sin(hip0 + knee0)) < 1e-6:
-        raise ConfigError('gait.trot.stance = "flat" needs a bent knee: with gait.posture\'s straight leg the foot '
-                          'cannot keep its height as the hip turns; bend the knee (gait.posture.hip, .knee) or use '
-                          'stance = "arc"')
+        raise ConfigError(
+            'gait.trot.stance = "flat" needs a bent knee: with gait.posture\'s straight leg the foot '
+            "cannot keep its height as the hip turns; bend the knee (gait.posture.hip, .knee) or use "
+            'stance = "arc"'
+        )
     if flat:  # the foot's depth reachable over the whole stroke, the knee not straightened
         depth = geometry.upper * math.cos(hip0) + geometry.lower * math.cos(hip0 + knee0)
         hips = [hip0 - g.hip_amplitude, hip0 + g.hip_amplitude] + ([0.0] if abs(hip0) <= g.hip_amplitude else [])
         worst = max(abs(depth - geometry.upper * math.cos(h)) / geometry.lower for h in hips)
         if worst > 1.0 - 1e-6:
-            raise ConfigError(f'gait.trot.stance = "flat": over the stroke gait.posture.hip +- gait.trot.hip_amplitude '
-                              f'({hip0 - g.hip_amplitude:.3f} to {hip0 + g.hip_amplitude:.3f} rad) the leg cannot keep '
-                              f'the foot {depth:.3f} m below the hip; lower gait.trot.hip_amplitude, bend the knee '
-                              f'more (gait.posture) or use stance = "arc"')
-    return TrotGait(joint_names, hip0, knee0, knee_sign=-1.0 if config.robot.legs.knee == "forward" else 1.0,
-                    frequency=g.frequency, duty_factor=g.duty_factor, hip_amplitude=g.hip_amplitude,
-                    knee_lift=g.knee_lift, ramp_time=g.ramp_time, abduction=config.gait.posture.abduction,
-                    flat_stance=flat, upper=geometry.upper if flat else 0.0, lower=geometry.lower if flat else 0.0)
+            raise ConfigError(
+                f'gait.trot.stance = "flat": over the stroke gait.posture.hip +- gait.trot.hip_amplitude '
+                f"({hip0 - g.hip_amplitude:.3f} to {hip0 + g.hip_amplitude:.3f} rad) the leg cannot keep "
+                f"the foot {depth:.3f} m below the hip; lower gait.trot.hip_amplitude, bend the knee "
+                f'more (gait.posture) or use stance = "arc"'
+            )
+    return TrotGait(
+        joint_names,
+        hip0,
+        knee0,
+        knee_sign=-1.0 if config.robot.legs.knee == "forward" else 1.0,
+        frequency=g.frequency,
+        duty_factor=g.duty_factor,
+        hip_amplitude=g.hip_amplitude,
+        knee_lift=g.knee_lift,
+        ramp_time=g.ramp_time,
+        abduction=config.gait.posture.abduction,
+        flat_stance=flat,
+        upper=geometry.upper if flat else 0.0,
+        lower=geometry.lower if flat else 0.0,
+    )
 
 
 def _table(config, joint_names, hip0, knee0, legs) -> Gait:
@@ -54,8 +71,16 @@ def _table(config, joint_names, hip0, knee0, legs) -> Gait:
 
 def _cpg(config, joint_names, hip0, knee0, legs) -> Gait:
     geometry, solver = legs
-    return CPGGait(joint_names, config.gait.cpg, geometry, hip0, knee0, config.simulation.timestep,
-                   abd0=config.gait.posture.abduction, solver=solver)
+    return CPGGait(
+        joint_names,
+        config.gait.cpg,
+        geometry,
+        hip0,
+        knee0,
+        config.simulation.timestep,
+        abd0=config.gait.posture.abduction,
+        solver=solver,
+    )
 
 
 #: gait.type -> builder(config, joint_names, hip0, knee0, (geometry, solver)); the config's ``gait.type`` values

@@ -62,8 +62,10 @@ def _columns_from_csv(path: Path) -> dict[str, tuple[np.ndarray, np.ndarray]]:
     header = [h.strip() for h in rows[0]]
     twice = sorted({h for h in header if header.count(h) > 1})
     if twice:
-        raise GaitTableError(f"{path}: column {twice[0]!r} appears {header.count(twice[0])} times in the header; "
-                             "each joint (and time) must have exactly one column")
+        raise GaitTableError(
+            f"{path}: column {twice[0]!r} appears {header.count(twice[0])} times in the header; "
+            "each joint (and time) must have exactly one column"
+        )
     if "time" not in header:
         raise GaitTableError(
             f"{path}: no 'time' column in the header {header}; the first row must name the columns, "
@@ -206,17 +208,13 @@ def load_joint_tables(table_cfg, joint_names: tuple[str, ...], base: Path) -> di
     valid_legs = [f"leg_{i + 1}" for i in range(n_legs)]
     unknown = [k for k in raw if k not in joint_names]
     if unknown:
-        raise GaitTableError(
-            f"{path}: unknown column {unknown[0]!r}; valid columns: time, {', '.join(joint_names)}"
-        )
+        raise GaitTableError(f"{path}: unknown column {unknown[0]!r}; valid columns: time, {', '.join(joint_names)}")
     for k, (t, v) in raw.items():
         _validate_column(path, k, t, v, table_cfg.units)
     for dst, src in table_cfg.copy_legs.items():
         for leg in (dst, src):
             if leg not in valid_legs:
-                raise GaitTableError(
-                    f"gait.table.copy_legs: unknown leg {leg!r}; choose from {', '.join(valid_legs)}"
-                )
+                raise GaitTableError(f"gait.table.copy_legs: unknown leg {leg!r}; choose from {', '.join(valid_legs)}")
         for j in roles:
             s_name, d_name = f"{j}_{src.split('_')[1]}", f"{j}_{dst.split('_')[1]}"
             if s_name not in raw:

@@ -83,9 +83,45 @@ from legsim.physics.soil import (
     to_world,
 )
 
-__all__ = ["SoilContact", "SoilBuffers", "soil_buffers", "soil_row", "copy_frames", "box_qp", "box_qp_kernel", "begin_step", "check_step",
-           "coupled_setup", "set_trial", "coupled_finish", "accept_step", "bounds_hold", "clamp_to_bounds",
-           "applied_velocity", "rows_velocity", "check_step_law", "accept_law", "box_qp_solve", "coupled_setup_entry", "write_ctrl", "leave_soil", "ACCEPT", "RESTEP", "COUPLED", "C_EXACT", "C_INEXACT", "C_IMPULSE", "C_PROBES", "C_SOLVES", "RTOL", "ATOL", "SLIDE_TOL", "MAX_ITERATIONS", "MAX_COUPLED_SOLVES", "COUPLED_PROBE"]
+__all__ = [
+    "SoilContact",
+    "SoilBuffers",
+    "soil_buffers",
+    "soil_row",
+    "copy_frames",
+    "box_qp",
+    "box_qp_kernel",
+    "begin_step",
+    "check_step",
+    "coupled_setup",
+    "set_trial",
+    "coupled_finish",
+    "accept_step",
+    "bounds_hold",
+    "clamp_to_bounds",
+    "applied_velocity",
+    "rows_velocity",
+    "check_step_law",
+    "accept_law",
+    "box_qp_solve",
+    "coupled_setup_entry",
+    "write_ctrl",
+    "leave_soil",
+    "ACCEPT",
+    "RESTEP",
+    "COUPLED",
+    "C_EXACT",
+    "C_INEXACT",
+    "C_IMPULSE",
+    "C_PROBES",
+    "C_SOLVES",
+    "RTOL",
+    "ATOL",
+    "SLIDE_TOL",
+    "MAX_ITERATIONS",
+    "MAX_COUPLED_SOLVES",
+    "COUPLED_PROBE",
+]
 
 #: columns of ``SoilBuffers.counters``: the last step exact (1/0), inexact steps, unresolved impulse
 #: (N s), the coupled solve's trial steps, coupled solves in this step
@@ -280,8 +316,29 @@ def _moment_kernel(moment, rowadr, rownnz, colind, first, count, qvel):
 
 
 @njit(cache=True)
-def _retry_kernel(pos, vel, stored, was, free, prm, deep, ruts, frames, s, g, used, locked, lock, seen_sat, seen_lin, seen_bad,
-                  seen_in, seen_out, slide_rows, may_lock):
+def _retry_kernel(
+    pos,
+    vel,
+    stored,
+    was,
+    free,
+    prm,
+    deep,
+    ruts,
+    frames,
+    s,
+    g,
+    used,
+    locked,
+    lock,
+    seen_sat,
+    seen_lin,
+    seen_bad,
+    seen_in,
+    seen_out,
+    slide_rows,
+    may_lock,
+):
     """One check of a step: (consistent, acted force, law, cycling rows); updates locks and held-free feet."""
     acted = s - g * vel
     law = step_force_flat(pos, vel, stored, was, free, prm, deep, ruts, frames)
@@ -322,7 +379,9 @@ def _accept_kernel(pos, vel, stored, was, free, prm, deep, ruts, frames, s, g, l
         if not _foot_matches(force, pure, no_locks, j, sliding[i] and slide_rows[i], False):
             exact = False
             if not free[i]:  # (a foot held free follows the documented rule)
-                unresolved += abs(force[j] - pure[j]) + abs(force[j + 1] - pure[j + 1]) + abs(force[j + 2] - pure[j + 2])
+                unresolved += (
+                    abs(force[j] - pure[j]) + abs(force[j + 1] - pure[j + 1]) + abs(force[j + 2] - pure[j + 2])
+                )
         if sliding[i]:
             slip[i] += math.sqrt((nxt[2 * i] - anchor[2 * i]) ** 2 + (nxt[2 * i + 1] - anchor[2 * i + 1]) ** 2)
     inside = np.zeros(n, dtype=np.bool_)
@@ -373,8 +432,17 @@ def box_qp_solve(fn, hessian, linear, lo, hi):
         res[i] = min(max(0.0, low[i]), high[i])
     r = np.zeros(n * (n + 7))
     index = np.zeros(n, dtype=np.int32)
-    rank = call_box_qp(fn, res.ctypes.data, r.ctypes.data, index.ctypes.data, h.ctypes.data, g.ctypes.data, n,
-                       low.ctypes.data, high.ctypes.data)
+    rank = call_box_qp(
+        fn,
+        res.ctypes.data,
+        r.ctypes.data,
+        index.ctypes.data,
+        h.ctypes.data,
+        g.ctypes.data,
+        n,
+        low.ctypes.data,
+        high.ctypes.data,
+    )
     out = res * scale
     for i in range(n):  # exactly on a bound where the solver put it there
         if res[i] <= low[i]:
@@ -407,8 +475,9 @@ def box_qp(hessian: np.ndarray, linear: np.ndarray, lo: np.ndarray, hi: np.ndarr
         np.linalg.cholesky(h)
     except np.linalg.LinAlgError:
         return None
-    f, ok = box_qp_kernel(functions().box_qp, h, np.asarray(linear, dtype=float), np.asarray(lo, dtype=float),
-                          np.asarray(hi, dtype=float))
+    f, ok = box_qp_kernel(
+        functions().box_qp, h, np.asarray(linear, dtype=float), np.asarray(lo, dtype=float), np.asarray(hi, dtype=float)
+    )
     return f if ok else None
 
 
@@ -478,9 +547,22 @@ def soil_row(params: SoilParams, h: float, theta: float) -> np.ndarray:
     k_0, A_u, A c, tan(phi), K``."""
     mu = -1.0 if params.friction is None else float(params.friction)
     row = np.zeros(PRM_COLUMNS)
-    row[:13] = [params.kx, params.bx, params.ky, params.by, params.m, mu, params.t_limit[0], params.t_limit[1],
-                params.n_limit[0], params.n_limit[1], h, theta, LAWS[params.law]]
-    row[13:13 + len(params.constants)] = params.constants
+    row[:13] = [
+        params.kx,
+        params.bx,
+        params.ky,
+        params.by,
+        params.m,
+        mu,
+        params.t_limit[0],
+        params.t_limit[1],
+        params.n_limit[0],
+        params.n_limit[1],
+        h,
+        theta,
+        LAWS[params.law],
+    ]
+    row[13 : 13 + len(params.constants)] = params.constants
     return row
 
 
@@ -489,14 +571,37 @@ def soil_buffers(n: int, params: SoilParams, h: float, theta: float, pos: np.nda
     prm = np.repeat(soil_row(params, h, theta).reshape(1, -1), n, axis=0)
     z3, b1, b3 = np.zeros(3 * n), np.zeros(n, dtype=np.bool_), np.zeros(3 * n, dtype=np.bool_)
     return SoilBuffers(
-        prm=prm, pos=pos.copy(), stored=pos.reshape(n, 3)[:, :2].ravel().copy(), was=b1.copy(), s=z3.copy(),
-        g=z3.copy(), used=b1.copy(), free=b1.copy(), seen_in=b1.copy(), seen_out=b1.copy(), lock=z3.copy(),
-        locked=b3.copy(), seen_sat=b3.copy(), seen_lin=b3.copy(), seen_bad=b3.copy(), slide_rows=b1.copy(),
-        slide_c=np.zeros(n), hist=np.zeros((n, 2, 3)), hist_n=np.zeros(n, dtype=np.int64), force=z3.copy(),
-        velocity=z3.copy(), damping=z3.copy(), anchor=pos.reshape(n, 3)[:, :2].ravel().copy(), contact=b1.copy(),
-        sliding=b1.copy(), slip=np.zeros(n), counters=np.array([1.0, 0.0, 0.0, 0.0, 0.0]), deep=np.zeros(n),
+        prm=prm,
+        pos=pos.copy(),
+        stored=pos.reshape(n, 3)[:, :2].ravel().copy(),
+        was=b1.copy(),
+        s=z3.copy(),
+        g=z3.copy(),
+        used=b1.copy(),
+        free=b1.copy(),
+        seen_in=b1.copy(),
+        seen_out=b1.copy(),
+        lock=z3.copy(),
+        locked=b3.copy(),
+        seen_sat=b3.copy(),
+        seen_lin=b3.copy(),
+        seen_bad=b3.copy(),
+        slide_rows=b1.copy(),
+        slide_c=np.zeros(n),
+        hist=np.zeros((n, 2, 3)),
+        hist_n=np.zeros(n, dtype=np.int64),
+        force=z3.copy(),
+        velocity=z3.copy(),
+        damping=z3.copy(),
+        anchor=pos.reshape(n, 3)[:, :2].ravel().copy(),
+        contact=b1.copy(),
+        sliding=b1.copy(),
+        slip=np.zeros(n),
+        counters=np.array([1.0, 0.0, 0.0, 0.0, 0.0]),
+        deep=np.zeros(n),
         ruts=np.full((n, 4), np.nan),
-        frames=np.tile(np.array([0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0]), (n, 1)))
+        frames=np.tile(np.array([0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0]), (n, 1)),
+    )
 
 
 @njit(cache=True, nogil=True)
@@ -597,8 +702,24 @@ def write_sliding_rows(b, vel, force, anchor, damping, sliding):
 @njit(cache=True, inline="always")
 def apply_law(b, vel, ctrl):
     """Write the rows (s, g) that reproduce the law evaluated at ``vel``, and MuJoCo's controls."""
-    law, slides = _apply_kernel(b.pos, vel, b.stored, b.was, b.free, b.prm, b.deep, b.ruts, b.frames, b.lock, b.locked, b.s, b.g, b.used,
-                                b.slide_rows, ctrl)
+    law, slides = _apply_kernel(
+        b.pos,
+        vel,
+        b.stored,
+        b.was,
+        b.free,
+        b.prm,
+        b.deep,
+        b.ruts,
+        b.frames,
+        b.lock,
+        b.locked,
+        b.s,
+        b.g,
+        b.used,
+        b.slide_rows,
+        ctrl,
+    )
     if slides:
         write_sliding_rows(b, vel, law[0], law[2], law[3], law[4])
         write_ctrl(b, ctrl)
@@ -630,9 +751,29 @@ def check_step_law(b, vel, ctrl, max_solves):
     """:func:`check_step`, and the law it evaluated at ``vel`` (what :func:`accept_law` commits
     when the step is accepted as it is)."""
     may_lock = b.counters[C_SOLVES] >= max_solves
-    ok, acted, law, cycling = _retry_kernel(b.pos, vel, b.stored, b.was, b.free, b.prm, b.deep, b.ruts, b.frames, b.s, b.g, b.used, b.locked,
-                                            b.lock, b.seen_sat, b.seen_lin, b.seen_bad, b.seen_in, b.seen_out,
-                                            b.slide_rows, may_lock)
+    ok, acted, law, cycling = _retry_kernel(
+        b.pos,
+        vel,
+        b.stored,
+        b.was,
+        b.free,
+        b.prm,
+        b.deep,
+        b.ruts,
+        b.frames,
+        b.s,
+        b.g,
+        b.used,
+        b.locked,
+        b.lock,
+        b.seen_sat,
+        b.seen_lin,
+        b.seen_bad,
+        b.seen_in,
+        b.seen_out,
+        b.slide_rows,
+        may_lock,
+    )
     if b.prm[:, P_MU].max() >= 0.0:  # the secant history of the sliding feet
         for i in range(b.used.shape[0]):
             j = 3 * i
@@ -791,8 +932,9 @@ def accept_step(b, vel):
 def accept_law(b, vel, law):
     """:func:`accept_step` with the law at ``vel`` already evaluated (:func:`check_step_law`'s, when
     nothing changed since: the same numbers)."""
-    force, exact, unresolved, nxt, inside = _accept_kernel(b.pos, vel, b.stored, b.was, b.free, b.prm, b.deep, b.ruts, b.frames, b.s, b.g, law,
-                                                           b.slide_rows, b.slip)
+    force, exact, unresolved, nxt, inside = _accept_kernel(
+        b.pos, vel, b.stored, b.was, b.free, b.prm, b.deep, b.ruts, b.frames, b.s, b.g, law, b.slide_rows, b.slip
+    )
     b.force[:] = force
     for i in range(inside.shape[0]):  # a foot leaving the soil leaves its footprint (where, deepest sinkage)
         if b.was[i] and not inside[i]:
@@ -885,8 +1027,16 @@ class SoilContact:
     not held free), probe_steps (the coupled solve's trial steps).
     """
 
-    def __init__(self, model: mujoco.MjModel, data: mujoco.MjData, first_spring: int, n_feet: int,
-                 params: SoilParams, position_weight: float, implicit: bool):
+    def __init__(
+        self,
+        model: mujoco.MjModel,
+        data: mujoco.MjData,
+        first_spring: int,
+        n_feet: int,
+        params: SoilParams,
+        position_weight: float,
+        implicit: bool,
+    ):
         n = n_feet
         self.n = n
         self.p = params
@@ -940,8 +1090,9 @@ class SoilContact:
         if not self.implicit:
             return self._vel0.copy()
         d = self._data
-        return applied_velocity(d.actuator_moment, d.moment_rowadr, d.moment_rownnz, d.moment_colind, self.first,
-                                3 * self.n, d.qvel)
+        return applied_velocity(
+            d.actuator_moment, d.moment_rowadr, d.moment_rownnz, d.moment_colind, self.first, 3 * self.n, d.qvel
+        )
 
     def attach_stepper(self, step_again) -> None:
         """Let the contact take trial steps of its own: ``step_again()`` restores the state

@@ -86,10 +86,38 @@ from legsim.physics.soil import spring_energy_kernel
 from legsim.result import RECORDED, SIGNALS
 from legsim.robots.terrain import mean_clearance, place_frames, refit_frame
 
-__all__ = ["MjViews", "EngineSettings", "EngineState", "engine_state", "Recording", "recording", "ACCUMULATORS", "run_engine",
-           "EngineOutcome", "DONE", "DIVERGED_RESET", "DIVERGED_SPEED", "DIVERGED_ENERGY", "OUT_OF_REACH", "PAUSED",
-           "SOURCE_TABLE", "SOURCE_CPG", "K_STEP", "K_SAMPLES", "K_LAST_SAMPLE", "K_RESTEPS", "K_UNRESOLVED",
-           "K_FELL", "K_FAST", "K_MODE", "no_cpg", "S_BLOCK", "S_WORK", "S_ENERGY0", "S_WORST"]
+__all__ = [
+    "MjViews",
+    "EngineSettings",
+    "EngineState",
+    "engine_state",
+    "Recording",
+    "recording",
+    "ACCUMULATORS",
+    "run_engine",
+    "EngineOutcome",
+    "DONE",
+    "DIVERGED_RESET",
+    "DIVERGED_SPEED",
+    "DIVERGED_ENERGY",
+    "OUT_OF_REACH",
+    "PAUSED",
+    "SOURCE_TABLE",
+    "SOURCE_CPG",
+    "K_STEP",
+    "K_SAMPLES",
+    "K_LAST_SAMPLE",
+    "K_RESTEPS",
+    "K_UNRESOLVED",
+    "K_FELL",
+    "K_FAST",
+    "K_MODE",
+    "no_cpg",
+    "S_BLOCK",
+    "S_WORK",
+    "S_ENERGY0",
+    "S_WORST",
+]
 
 #: outcome codes of :func:`run_engine`: the run's end, a divergence, a CPG foot target out of
 #: reach (its details in the CPG state), or stopped at the step asked for (to be continued)
@@ -127,10 +155,31 @@ class MjViews(NamedTuple):
 
     @classmethod
     def of(cls, d: mujoco.MjData) -> MjViews:
-        return cls(d.qpos, d.qvel, d.ctrl, d.actuator_length, d.actuator_velocity, d.actuator_moment,
-                   d.moment_rowadr, d.moment_rownnz, d.moment_colind, d.xpos, d.xquat, d.xmat, d.xanchor,
-                   d.subtree_com, d.site_xpos, d.energy, d.site_xmat, d.mocap_pos, d.mocap_quat, d.xfrc_applied,
-                   d.qfrc_applied, d.xipos, constraint_count(d))
+        return cls(
+            d.qpos,
+            d.qvel,
+            d.ctrl,
+            d.actuator_length,
+            d.actuator_velocity,
+            d.actuator_moment,
+            d.moment_rowadr,
+            d.moment_rownnz,
+            d.moment_colind,
+            d.xpos,
+            d.xquat,
+            d.xmat,
+            d.xanchor,
+            d.subtree_com,
+            d.site_xpos,
+            d.energy,
+            d.site_xmat,
+            d.mocap_pos,
+            d.mocap_quat,
+            d.xfrc_applied,
+            d.qfrc_applied,
+            d.xipos,
+            constraint_count(d),
+        )
 
 
 class EngineSettings(NamedTuple):
@@ -271,9 +320,20 @@ def engine_state(n_steps: int, n_joints: int, nv: int, n_legs: int) -> EngineSta
     counters = np.zeros(8, dtype=np.int64)
     counters[K_LAST_SAMPLE], counters[K_FELL] = n_steps, -1
     z = np.zeros(n_joints)
-    return EngineState(counters, z.copy(), z.copy(), z.copy(), z.copy(), np.zeros(nv),
-                       np.zeros((n_legs, LEG_COLUMNS)), np.zeros(TRUNK_COLUMNS), np.zeros((n_legs, REFLEX_COLUMNS)),
-                       np.zeros(n_legs), np.zeros(n_legs), z.copy())
+    return EngineState(
+        counters,
+        z.copy(),
+        z.copy(),
+        z.copy(),
+        z.copy(),
+        np.zeros(nv),
+        np.zeros((n_legs, LEG_COLUMNS)),
+        np.zeros(TRUNK_COLUMNS),
+        np.zeros((n_legs, REFLEX_COLUMNS)),
+        np.zeros(n_legs),
+        np.zeros(n_legs),
+        z.copy(),
+    )
 
 
 #: the recording's accumulators over the current interval / block, and its scalars: acc_impulse
@@ -300,8 +360,15 @@ def recording(n_rec: int, nstate: int, n_legs: int, n_joints: int, n_spine: int)
         arrays[name] = np.zeros(shape, dtype=np.dtype(sig.dtype))
     arrays["soil_exact"][:] = True
     z = np.zeros
-    arrays.update(acc_impulse=z(3 * n_legs), acc_torque=z(n_joints), acc_block=z(n_joints), acc_peak=z(n_joints),
-                  acc_work=z(n_joints), acc_depth=z(n_legs), scalars=np.array([0.0, 0.0, math.nan, 0.0]))
+    arrays.update(
+        acc_impulse=z(3 * n_legs),
+        acc_torque=z(n_joints),
+        acc_block=z(n_joints),
+        acc_peak=z(n_joints),
+        acc_work=z(n_joints),
+        acc_depth=z(n_legs),
+        scalars=np.array([0.0, 0.0, math.nan, 0.0]),
+    )
     return Recording(**arrays)
 
 
@@ -404,8 +471,21 @@ def _record_first_step(b, r, i, n_legs):
 
 
 @njit(cache=True, nogil=True)
-def _record_add(force, frames, site_xmat, frame_sites, acc_impulse, acc_torque, acc_block, acc_peak, acc_work,
-                scalars, torque, work, window):
+def _record_add(
+    force,
+    frames,
+    site_xmat,
+    frame_sites,
+    acc_impulse,
+    acc_torque,
+    acc_block,
+    acc_peak,
+    acc_work,
+    scalars,
+    torque,
+    work,
+    window,
+):
     """This step into the interval's accumulators (the :data:`ACCUMULATORS` of the recording):
     the soil force (3 L,) N, in world axes where the soil acts in per-foot ``frames``, the
     torques (J,) N m and the joints' work (J,) J. Arrays, not the records: a record passed to
@@ -479,11 +559,10 @@ def _energy(nat, v, b):
     return v.energy[0] + v.energy[1] + spring_energy_kernel(b.pos, b.stored, b.was, b.prm, b.deep)
 
 
-
-
 @njit(cache=True, nogil=True)
-def _controls(direct, kp, kd, integral_on, ki, integral, qpos, jq, dt, filter_on, alpha, kdf, deriv, qvel, jd, qr,
-              dqr, u):
+def _controls(
+    direct, kp, kd, integral_on, ki, integral, qpos, jq, dt, filter_on, alpha, kdf, deriv, qvel, jd, qr, dqr, u
+):
     """The PD actuators' inputs ``u`` (J,) of this step from the references, N m: the
     feed-forward ``kp q_ref + kd dq_ref`` and, for stateful controllers, the integral and
     filtered-derivative terms of :class:`legsim.physics.control.JointController` (the same
@@ -517,8 +596,16 @@ def _push_power(nat, v, es):
         f = v.xfrc_applied[body]
         if f[0] != 0.0 or f[1] != 0.0 or f[2] != 0.0 or f[3] != 0.0 or f[4] != 0.0 or f[5] != 0.0:
             force, torque, point = f[:3].copy(), f[3:].copy(), v.xipos[body].copy()
-            call_apply_ft(fn[7], nat[1], nat[2], force.ctypes.data, torque.ctypes.data, point.ctypes.data, body,
-                          es.qfrc.ctypes.data)
+            call_apply_ft(
+                fn[7],
+                nat[1],
+                nat[2],
+                force.ctypes.data,
+                torque.ctypes.data,
+                point.ctypes.data,
+                body,
+                es.qfrc.ctypes.data,
+            )
     total = 0.0
     for i in range(es.qfrc.shape[0]):
         total += es.qfrc[i] * v.qvel[i]
@@ -582,8 +669,14 @@ def engine_loop(nat, v, c, b, r, es, qref, dqref, ref_base, stop, cpg_t, cpg_s):
     moment, rowadr, rownnz, colind = v.actuator_moment, v.moment_rowadr, v.moment_rownnz, v.moment_colind
     kp_c, kd_c, ki_c, integral, alpha, kdf, deriv = c.kp, c.kd, c.ki, es.integral, c.alpha, c.kd_filtered, es.derivative
     force, site_xmat, frame_sites = b.force, v.site_xmat, c.frame_sites
-    acc_impulse, acc_torque, acc_block, acc_peak, acc_work, scalars = (r.acc_impulse, r.acc_torque, r.acc_block,
-                                                                       r.acc_peak, r.acc_work, r.scalars)
+    acc_impulse, acc_torque, acc_block, acc_peak, acc_work, scalars = (
+        r.acc_impulse,
+        r.acc_torque,
+        r.acc_block,
+        r.acc_peak,
+        r.acc_work,
+        r.scalars,
+    )
     acc_depth, soil_pos = r.acc_depth, b.pos
     pg, rf, planes = c.posture, c.reflex, c.planes
     posture_on, reflex_on = pg.on, rf.on
@@ -639,8 +732,26 @@ def engine_loop(nat, v, c, b, r, es, qref, dqref, ref_base, stop, cpg_t, cpg_s):
                     retraction[leg] += es.reflex_legs[leg, RF_BACK]
             extend_legs(planes.legs, planes.geometry, qr, extension, retraction, es.qfb)
             qr = es.qfb
-        _controls(c.direct, kp_c, kd_c, c.integral_on, ki_c, integral, qpos, jq, c.dt, c.filter_on, alpha, kdf, deriv,
-                  qvel, jd, qr, dqr, u)
+        _controls(
+            c.direct,
+            kp_c,
+            kd_c,
+            c.integral_on,
+            ki_c,
+            integral,
+            qpos,
+            jq,
+            c.dt,
+            c.filter_on,
+            alpha,
+            kdf,
+            deriv,
+            qvel,
+            jd,
+            qr,
+            dqr,
+            u,
+        )
         v.ctrl[:nj] = u
         for j in range(nj):
             q0[j] = qpos[jq[j]]
@@ -682,8 +793,9 @@ def engine_loop(nat, v, c, b, r, es, qref, dqref, ref_base, stop, cpg_t, cpg_s):
         iterations = 0
         checked = False
         while True:
-            torque, forced, over = acted_pd_torque(v.qpos, v.qvel, c.jq, c.jd, u, c.kp, kd_step, c.limit, c.limited,
-                                                   q0, v0, pos_next, c.velocity_next)
+            torque, forced, over = acted_pd_torque(
+                v.qpos, v.qvel, c.jq, c.jd, u, c.kp, kd_step, c.limit, c.limited, q0, v0, pos_next, c.velocity_next
+            )
             outcome = ACCEPT
             if c.soil_on:
                 applied = _applied(c.implicit, vel0, moment, rowadr, rownnz, colind, c.soil_first, qvel)
@@ -709,8 +821,21 @@ def engine_loop(nat, v, c, b, r, es, qref, dqref, ref_base, stop, cpg_t, cpg_s):
                     clamp_to_bounds(b, applied, 0.999, soil_ctrl)
                     _step_again(nat, m, v, c, b, saved, u)
                     resteps += 1
-                    torque, forced, over = acted_pd_torque(v.qpos, v.qvel, c.jq, c.jd, u, c.kp, kd_step, c.limit,
-                                                           c.limited, q0, v0, pos_next, c.velocity_next)
+                    torque, forced, over = acted_pd_torque(
+                        v.qpos,
+                        v.qvel,
+                        c.jq,
+                        c.jd,
+                        u,
+                        c.kp,
+                        kd_step,
+                        c.limit,
+                        c.limited,
+                        q0,
+                        v0,
+                        pos_next,
+                        c.velocity_next,
+                    )
                     applied = _applied(c.implicit, vel0, moment, rowadr, rownnz, colind, c.soil_first, qvel)
                     checked = False  # (a new velocity: the law is evaluated again to accept it)
                     if not bounds_hold(b, applied):
@@ -740,8 +865,21 @@ def engine_loop(nat, v, c, b, r, es, qref, dqref, ref_base, stop, cpg_t, cpg_s):
             _record_first_step(b, r, n_rec - 1, c.n_legs)
             for leg in range(c.n_legs):
                 r.soil_region[n_rec - 1, leg] = c.region[leg]
-        _record_add(force, c.frames, site_xmat, frame_sites, acc_impulse, acc_torque, acc_block, acc_peak, acc_work,
-                    scalars, torque, work, c.window)
+        _record_add(
+            force,
+            c.frames,
+            site_xmat,
+            frame_sites,
+            acc_impulse,
+            acc_torque,
+            acc_block,
+            acc_peak,
+            acc_work,
+            scalars,
+            torque,
+            work,
+            c.window,
+        )
         if c.soil_on:  # the deepest each foot was at a step's start (along its frame's normal)
             for leg in range(c.n_legs):
                 if -soil_pos[3 * leg + 2] > acc_depth[leg]:
@@ -749,8 +887,13 @@ def engine_loop(nat, v, c, b, r, es, qref, dqref, ref_base, stop, cpg_t, cpg_s):
         if c.frames or c.regions:  # free feet: their frames onto the terrain and their soils, for the next step
             for leg in range(c.n_legs):
                 movable[leg] = not was[leg] and not contact[leg]
-                if was[leg] and c.frames and refit_frame(c.t_kind, c.t_prm, c.t_grid, v.site_xpos[c.feet[leg]],
-                                                         v.mocap_pos[leg], v.mocap_quat[leg]):
+                if (
+                    was[leg]
+                    and c.frames
+                    and refit_frame(
+                        c.t_kind, c.t_prm, c.t_grid, v.site_xpos[c.feet[leg]], v.mocap_pos[leg], v.mocap_quat[leg]
+                    )
+                ):
                     leave_soil(b, leg)  # it slid off a riser's face or into one: it starts afresh there
             if c.frames:
                 place_frames(c.t_kind, c.t_prm, c.t_grid, v.site_xpos, c.feet, movable, v.mocap_pos, v.mocap_quat)
@@ -773,16 +916,33 @@ def no_cpg() -> tuple[CPGTables, CPGState]:
     if not _NONE:
         from legsim.gaits.cpg_kernel import cpg_state
 
-        tables = CPGTables(np.zeros(1), np.zeros((1, 7)), np.zeros((1, 0), np.complex128),
-                           np.zeros((1, 0), np.complex128), np.zeros((1, 4)), np.zeros(0), np.zeros(4, np.int64),
-                           np.zeros(15))
+        tables = CPGTables(
+            np.zeros(1),
+            np.zeros((1, 7)),
+            np.zeros((1, 0), np.complex128),
+            np.zeros((1, 0), np.complex128),
+            np.zeros((1, 4)),
+            np.zeros(0),
+            np.zeros(4, np.int64),
+            np.zeros(15),
+        )
         _NONE["cpg"] = (tables, cpg_state(tables, np.zeros((0, 2))))
     return _NONE["cpg"]
 
 
-def run_engine(native: tuple, views: MjViews, settings: EngineSettings, soil: SoilBuffers, rec: Recording,
-               state: EngineState, reference: np.ndarray | None = None, rates: np.ndarray | None = None,
-               ref_base: int = 0, stop: int | None = None, cpg=None) -> EngineOutcome:
+def run_engine(
+    native: tuple,
+    views: MjViews,
+    settings: EngineSettings,
+    soil: SoilBuffers,
+    rec: Recording,
+    state: EngineState,
+    reference: np.ndarray | None = None,
+    rates: np.ndarray | None = None,
+    ref_base: int = 0,
+    stop: int | None = None,
+    cpg=None,
+) -> EngineOutcome:
     """Step a run compiled (:func:`engine_loop`) from where ``state`` is, and say how it ended.
 
     Args:
@@ -802,14 +962,32 @@ def run_engine(native: tuple, views: MjViews, settings: EngineSettings, soil: So
     if rates is None:
         rates = np.zeros_like(reference)
     tables, cstate = cpg if cpg is not None else no_cpg()
-    code, detail = engine_loop(native, views, settings, soil, rec, state, reference, rates, int(ref_base),
-                               _FOREVER if stop is None else int(stop), tables, cstate)
+    code, detail = engine_loop(
+        native,
+        views,
+        settings,
+        soil,
+        rec,
+        state,
+        reference,
+        rates,
+        int(ref_base),
+        _FOREVER if stop is None else int(stop),
+        tables,
+        cstate,
+    )
     cnt = state.counters
     fell = int(cnt[K_FELL])
-    return EngineOutcome(code=int(code), step=int(cnt[K_STEP]), n_samples=int(cnt[K_SAMPLES]),
-                         fell_step=None if fell < 0 else fell, resteps=int(cnt[K_RESTEPS]),
-                         unresolved_steps=int(cnt[K_UNRESOLVED]), energy_created=float(rec.scalars[S_WORST]),
-                         detail=float(detail))
+    return EngineOutcome(
+        code=int(code),
+        step=int(cnt[K_STEP]),
+        n_samples=int(cnt[K_SAMPLES]),
+        fell_step=None if fell < 0 else fell,
+        resteps=int(cnt[K_RESTEPS]),
+        unresolved_steps=int(cnt[K_UNRESOLVED]),
+        energy_created=float(rec.scalars[S_WORST]),
+        detail=float(detail),
+    )
 
 
 _FOREVER = np.iinfo(np.int64).max

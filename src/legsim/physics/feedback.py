@@ -34,10 +34,44 @@ from numba import njit
 
 from legsim.errors import ConfigError
 
-__all__ = ["G_TILT", "D_TILT", "I_TILT", "G_HEIGHT", "D_HEIGHT", "I_HEIGHT", "MAX_EXTENSION", "FILTER", "GAINS",
-           "FB_Z", "FB_RATE", "FB_INTEGRAL", "FB_EXTENSION", "FB_LEAN", "LEG_COLUMNS", "TR_H", "TR_RATE", "TR_INTEGRAL", "TR_REF", "TR_STARTED", "TR_ERROR", "TRUNK_COLUMNS",
-           "PostureSettings", "posture_settings", "posture_extension", "extend_leg", "move_foot", "extend_legs", "lean_legs", "LEAN", "posture_step",
-           "filter_weight", "LegPlanes", "leg_planes", "check_feedback", "TERMS"]
+__all__ = [
+    "G_TILT",
+    "D_TILT",
+    "I_TILT",
+    "G_HEIGHT",
+    "D_HEIGHT",
+    "I_HEIGHT",
+    "MAX_EXTENSION",
+    "FILTER",
+    "GAINS",
+    "FB_Z",
+    "FB_RATE",
+    "FB_INTEGRAL",
+    "FB_EXTENSION",
+    "FB_LEAN",
+    "LEG_COLUMNS",
+    "TR_H",
+    "TR_RATE",
+    "TR_INTEGRAL",
+    "TR_REF",
+    "TR_STARTED",
+    "TR_ERROR",
+    "TRUNK_COLUMNS",
+    "PostureSettings",
+    "posture_settings",
+    "posture_extension",
+    "extend_leg",
+    "move_foot",
+    "extend_legs",
+    "lean_legs",
+    "LEAN",
+    "posture_step",
+    "filter_weight",
+    "LegPlanes",
+    "leg_planes",
+    "check_feedback",
+    "TERMS",
+]
 
 #: columns of :attr:`PostureSettings.gains`: tilt gain (-), tilt-rate gain (s), tilt-integral gain
 #: (1/s), height gain (-), height-rate gain (s), height-integral gain (1/s), the extension's
@@ -93,11 +127,15 @@ def check_feedback(cfg, direct: bool = False) -> None:
             continue
         field = f"control.feedback.{term}.enabled = true"
         if cfg.robot.source != "builtin":
-            raise ConfigError(f'{field} needs legsim\'s own legs (robot.source = "builtin"), not robot.source = '
-                              f'"{cfg.robot.source}": set it false for this robot')
+            raise ConfigError(
+                f'{field} needs legsim\'s own legs (robot.source = "builtin"), not robot.source = '
+                f'"{cfg.robot.source}": set it false for this robot'
+            )
         if direct:
-            raise ConfigError(f"{field} offsets joint references, and this run's actions are torques (action = "
-                              f"\"torque\"): set it false, or use a position action")
+            raise ConfigError(
+                f"{field} offsets joint references, and this run's actions are torques (action = "
+                f'"torque"): set it false, or use a position action'
+            )
 
 
 def leg_planes(cfg, n_legs: int) -> LegPlanes:
@@ -125,8 +163,14 @@ def posture_extension(z, rate, integral, error, height_rate, height_integral, ga
     """The law: one leg's extension (m, + = longer) from its hip's height above the hips' mean
     ``z`` (m), its rate (m/s) and integral (m s), and the trunk's height error ``h_ref - h`` (m),
     its height's rate (m/s) and the error's integral (m s); ``gains`` by the ``G_*`` columns."""
-    s = (-gains[G_TILT] * z - gains[D_TILT] * rate - gains[I_TILT] * integral + gains[G_HEIGHT] * error
-         - gains[D_HEIGHT] * height_rate + gains[I_HEIGHT] * height_integral)
+    s = (
+        -gains[G_TILT] * z
+        - gains[D_TILT] * rate
+        - gains[I_TILT] * integral
+        + gains[G_HEIGHT] * error
+        - gains[D_HEIGHT] * height_rate
+        + gains[I_HEIGHT] * height_integral
+    )
     bound = gains[MAX_EXTENSION]
     return min(max(s, -bound), bound)
 
@@ -191,8 +235,9 @@ def posture_step(gains, height_ref, hip_z, height, dt, leg_state, trunk):
         leg_state[i, FB_RATE] += a * ((z - leg_state[i, FB_Z]) / dt - leg_state[i, FB_RATE])
         leg_state[i, FB_Z] = z
         leg_state[i, FB_INTEGRAL] = _wound(leg_state[i, FB_INTEGRAL] + z * dt, gains[I_TILT], bound)
-        leg_state[i, FB_EXTENSION] = posture_extension(z, leg_state[i, FB_RATE], leg_state[i, FB_INTEGRAL], error,
-                                                       trunk[TR_RATE], trunk[TR_INTEGRAL], gains)
+        leg_state[i, FB_EXTENSION] = posture_extension(
+            z, leg_state[i, FB_RATE], leg_state[i, FB_INTEGRAL], error, trunk[TR_RATE], trunk[TR_INTEGRAL], gains
+        )
 
 
 @njit(cache=True, nogil=True)

@@ -35,8 +35,11 @@ _INT_P = ir.IntType(32).as_pointer()
 def _library() -> ctypes.CDLL:
     """The libmujoco the Python bindings use (the same process-wide copy)."""
     here = os.path.dirname(mujoco.__file__)
-    found = sorted(glob.glob(os.path.join(here, "libmujoco.so*")) + glob.glob(os.path.join(here, "libmujoco*.dylib"))
-                   + glob.glob(os.path.join(here, "mujoco.dll")))
+    found = sorted(
+        glob.glob(os.path.join(here, "libmujoco.so*"))
+        + glob.glob(os.path.join(here, "libmujoco*.dylib"))
+        + glob.glob(os.path.join(here, "mujoco.dll"))
+    )
     if not found:
         raise ImportError(f"legsim's engine needs MuJoCo's shared library next to {mujoco.__file__}")
     return ctypes.CDLL(found[0])
@@ -60,8 +63,19 @@ class Functions:
 
     def array(self) -> np.ndarray:
         """(8,) int64: the order compiled code indexes them in."""
-        return np.array([self.step1, self.step2, self.get_state, self.set_state, self.box_qp, self.energy_pos,
-                         self.energy_vel, self.apply_ft], dtype=np.int64)
+        return np.array(
+            [
+                self.step1,
+                self.step2,
+                self.get_state,
+                self.set_state,
+                self.box_qp,
+                self.energy_pos,
+                self.energy_vel,
+                self.apply_ft,
+            ],
+            dtype=np.int64,
+        )
 
 
 def functions() -> Functions:
@@ -76,8 +90,16 @@ def functions() -> Functions:
             raise RuntimeError(f"MuJoCo's library has no {name}")
         return int(address)
 
-    return Functions(addr("mj_step1"), addr("mj_step2"), addr("mj_getState"), addr("mj_setState"),
-                     addr("mju_boxQP"), addr("mj_energyPos"), addr("mj_energyVel"), addr("mj_applyFT"))
+    return Functions(
+        addr("mj_step1"),
+        addr("mj_step2"),
+        addr("mj_getState"),
+        addr("mj_setState"),
+        addr("mju_boxQP"),
+        addr("mj_energyPos"),
+        addr("mj_energyVel"),
+        addr("mj_applyFT"),
+    )
 
 
 @dataclass(frozen=True)
@@ -93,8 +115,9 @@ class Native:
 
     @classmethod
     def of(cls, model: mujoco.MjModel, data: mujoco.MjData, fast: mujoco.MjModel | None = None) -> Native:
-        return cls(functions(), int(model._address), int(data._address),
-                   int((model if fast is None else fast)._address))
+        return cls(
+            functions(), int(model._address), int(data._address), int((model if fast is None else fast)._address)
+        )
 
     def as_tuple(self) -> tuple:
         """(function addresses (8,), model, data, fast model): what compiled code takes."""
@@ -109,8 +132,10 @@ def _ncon_offset() -> int:
     (a box resting on a plane: its five counts ncon, ne, nf, nl, nefc in a row)."""
     global _NCON_FROM_TIME
     if _NCON_FROM_TIME is None:
-        xml = ("<mujoco><worldbody><geom type='plane' size='1 1 0.1'/><body pos='0 0 0.049'><freejoint/>"
-               "<geom type='box' size='.1 .1 .05'/></body></worldbody></mujoco>")
+        xml = (
+            "<mujoco><worldbody><geom type='plane' size='1 1 0.1'/><body pos='0 0 0.049'><freejoint/>"
+            "<geom type='box' size='.1 .1 .05'/></body></worldbody></mujoco>"
+        )
         m = mujoco.MjModel.from_xml_string(xml)
         d = mujoco.MjData(m)
         mujoco.mj_forward(m, d)
@@ -141,8 +166,9 @@ def call_model_data(typingctx, fn, model, data):
     def codegen(context, builder, signature, args):
         f, m, d = args
         fnty = ir.FunctionType(ir.VoidType(), [_VOID_P, _VOID_P])
-        builder.call(builder.inttoptr(f, fnty.as_pointer()), [builder.inttoptr(m, _VOID_P),
-                                                               builder.inttoptr(d, _VOID_P)])
+        builder.call(
+            builder.inttoptr(f, fnty.as_pointer()), [builder.inttoptr(m, _VOID_P), builder.inttoptr(d, _VOID_P)]
+        )
         return context.get_dummy_value()
 
     return sig, codegen
@@ -156,9 +182,15 @@ def call_state(typingctx, fn, model, data, state, spec):
     def codegen(context, builder, signature, args):
         f, m, d, s, spec_ = args
         fnty = ir.FunctionType(ir.VoidType(), [_VOID_P, _VOID_P, _DOUBLE_P, ir.IntType(32)])
-        builder.call(builder.inttoptr(f, fnty.as_pointer()),
-                     [builder.inttoptr(m, _VOID_P), builder.inttoptr(d, _VOID_P), builder.inttoptr(s, _DOUBLE_P),
-                      builder.trunc(spec_, ir.IntType(32))])
+        builder.call(
+            builder.inttoptr(f, fnty.as_pointer()),
+            [
+                builder.inttoptr(m, _VOID_P),
+                builder.inttoptr(d, _VOID_P),
+                builder.inttoptr(s, _DOUBLE_P),
+                builder.trunc(spec_, ir.IntType(32)),
+            ],
+        )
         return context.get_dummy_value()
 
     return sig, codegen
@@ -171,13 +203,22 @@ def call_box_qp(typingctx, fn, res, r, index, hessian, g, n, lower, upper):
 
     def codegen(context, builder, signature, args):
         f, res_, r_, idx, h_, g_, n_, lo, hi = args
-        fnty = ir.FunctionType(ir.IntType(32), [_DOUBLE_P, _DOUBLE_P, _INT_P, _DOUBLE_P, _DOUBLE_P, ir.IntType(32),
-                                                _DOUBLE_P, _DOUBLE_P])
-        out = builder.call(builder.inttoptr(f, fnty.as_pointer()),
-                           [builder.inttoptr(res_, _DOUBLE_P), builder.inttoptr(r_, _DOUBLE_P),
-                            builder.inttoptr(idx, _INT_P), builder.inttoptr(h_, _DOUBLE_P),
-                            builder.inttoptr(g_, _DOUBLE_P), builder.trunc(n_, ir.IntType(32)),
-                            builder.inttoptr(lo, _DOUBLE_P), builder.inttoptr(hi, _DOUBLE_P)])
+        fnty = ir.FunctionType(
+            ir.IntType(32), [_DOUBLE_P, _DOUBLE_P, _INT_P, _DOUBLE_P, _DOUBLE_P, ir.IntType(32), _DOUBLE_P, _DOUBLE_P]
+        )
+        out = builder.call(
+            builder.inttoptr(f, fnty.as_pointer()),
+            [
+                builder.inttoptr(res_, _DOUBLE_P),
+                builder.inttoptr(r_, _DOUBLE_P),
+                builder.inttoptr(idx, _INT_P),
+                builder.inttoptr(h_, _DOUBLE_P),
+                builder.inttoptr(g_, _DOUBLE_P),
+                builder.trunc(n_, ir.IntType(32)),
+                builder.inttoptr(lo, _DOUBLE_P),
+                builder.inttoptr(hi, _DOUBLE_P),
+            ],
+        )
         return builder.sext(out, ir.IntType(64))
 
     return sig, codegen
@@ -190,12 +231,21 @@ def call_apply_ft(typingctx, fn, model, data, force, torque, point, body, qfrc):
 
     def codegen(context, builder, signature, args):
         f, m, d, fo, to, po, bo, qf = args
-        fnty = ir.FunctionType(ir.VoidType(), [_VOID_P, _VOID_P, _DOUBLE_P, _DOUBLE_P, _DOUBLE_P, ir.IntType(32),
-                                               _DOUBLE_P])
-        builder.call(builder.inttoptr(f, fnty.as_pointer()),
-                     [builder.inttoptr(m, _VOID_P), builder.inttoptr(d, _VOID_P), builder.inttoptr(fo, _DOUBLE_P),
-                      builder.inttoptr(to, _DOUBLE_P), builder.inttoptr(po, _DOUBLE_P),
-                      builder.trunc(bo, ir.IntType(32)), builder.inttoptr(qf, _DOUBLE_P)])
+        fnty = ir.FunctionType(
+            ir.VoidType(), [_VOID_P, _VOID_P, _DOUBLE_P, _DOUBLE_P, _DOUBLE_P, ir.IntType(32), _DOUBLE_P]
+        )
+        builder.call(
+            builder.inttoptr(f, fnty.as_pointer()),
+            [
+                builder.inttoptr(m, _VOID_P),
+                builder.inttoptr(d, _VOID_P),
+                builder.inttoptr(fo, _DOUBLE_P),
+                builder.inttoptr(to, _DOUBLE_P),
+                builder.inttoptr(po, _DOUBLE_P),
+                builder.trunc(bo, ir.IntType(32)),
+                builder.inttoptr(qf, _DOUBLE_P),
+            ],
+        )
         return context.get_dummy_value()
 
     return sig, codegen

@@ -43,11 +43,38 @@ from typing import NamedTuple
 import numpy as np
 from numba import njit
 
-__all__ = ["REACH_RATE", "MAX_REACH", "RELAX_RATE", "STUMBLE_LIFT", "STUMBLE_TIME", "REFLEX_GAINS",
-           "STUMBLE_RATE", "MAX_LIFT", "FACE_COS",
-           "RF_STANCE", "RF_FREE", "RF_TOUCHED", "RF_REACH", "RF_LIFT", "RF_TIMER", "RF_TOUCH_Z", "RF_EVENT", "RF_BACK", "STUMBLE_BACK",
-           "REFLEX_COLUMNS", "NO_EVENT", "LATE", "EARLY", "STUMBLE", "ReflexSettings", "reflex_settings",
-           "planned_height", "reflex_leg", "reflex_step", "reflex_extension"]
+__all__ = [
+    "REACH_RATE",
+    "MAX_REACH",
+    "RELAX_RATE",
+    "STUMBLE_LIFT",
+    "STUMBLE_TIME",
+    "REFLEX_GAINS",
+    "STUMBLE_RATE",
+    "MAX_LIFT",
+    "FACE_COS",
+    "RF_STANCE",
+    "RF_FREE",
+    "RF_TOUCHED",
+    "RF_REACH",
+    "RF_LIFT",
+    "RF_TIMER",
+    "RF_TOUCH_Z",
+    "RF_EVENT",
+    "RF_BACK",
+    "STUMBLE_BACK",
+    "REFLEX_COLUMNS",
+    "NO_EVENT",
+    "LATE",
+    "EARLY",
+    "STUMBLE",
+    "ReflexSettings",
+    "reflex_settings",
+    "planned_height",
+    "reflex_leg",
+    "reflex_step",
+    "reflex_extension",
+]
 
 #: columns of :attr:`ReflexSettings.gains`: reach rate (m/s), largest reach (m), relax rate
 #: (m/s), stumble lift (m), how long the lift is held (s), stumble retraction (m), how fast a

@@ -32,8 +32,9 @@ def soil_table(soil_config, h: float, theta: float, foot_radius: float = 0.02) -
     from legsim.physics.contact import soil_row
     from legsim.physics.soil import SoilParams
 
-    params = [SoilParams.from_config(soil_config, foot_radius)] + [SoilParams.from_config(r, foot_radius)
-                                                                    for r in soil_config.regions]
+    params = [SoilParams.from_config(soil_config, foot_radius)] + [
+        SoilParams.from_config(r, foot_radius) for r in soil_config.regions
+    ]
     rows = np.array([soil_row(p, h, theta) for p in params])
     outlines = [r.vertices() for r in soil_config.regions]
     start = np.zeros(len(outlines) + 1, dtype=np.int64)

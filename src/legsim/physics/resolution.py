@@ -31,12 +31,12 @@ MAX_OMEGA_H = 1.005
 @dataclass(frozen=True)
 class Resolution:
     """Attributes:
-        omega_h: omega * h of the stiffest soil mode, dimensionless.
-        omega: its natural frequency, rad/s.
-        constant: the config field of the stiffness that sets it.
-        max_timestep: the largest step that resolves it, s.
-        resolved: omega_h <= MAX_OMEGA_H.
-        message: what to change, when not resolved.
+    omega_h: omega * h of the stiffest soil mode, dimensionless.
+    omega: its natural frequency, rad/s.
+    constant: the config field of the stiffness that sets it.
+    max_timestep: the largest step that resolves it, s.
+    resolved: omega_h <= MAX_OMEGA_H.
+    message: what to change, when not resolved.
     """
 
     omega_h: float
@@ -76,8 +76,10 @@ def soil_resolution(robot, data: mujoco.MjData, params, sim) -> Resolution:
     else:  # a nonlinear law: its stiffness about a foot carrying half the weight (two feet in stance)
         weight = robot.total_mass * float(np.linalg.norm(robot.model.opt.gravity))
         k_n, k_t = params.stiffness(max(weight, 1e-9) / 2.0)
-        names = (f"the {params.law} law's normal stiffness at rest (ground.soil)",
-                 f"the {params.law} law's tangential stiffness at rest (ground.soil)")
+        names = (
+            f"the {params.law} law's normal stiffness at rest (ground.soil)",
+            f"the {params.law} law's tangential stiffness at rest (ground.soil)",
+        )
     modes = [(math.sqrt(k_n / m_n), names[0], k_n), (math.sqrt(k_t / m_t), names[1], k_t)]
     omega, field, value = max(modes)
     omega_h = omega * h
@@ -85,9 +87,11 @@ def soil_resolution(robot, data: mujoco.MjData, params, sim) -> Resolution:
     resolved = omega_h <= MAX_OMEGA_H
     message = None
     if not resolved:
-        message = (f"{field} = {value:g} N/m is too stiff for simulation.timestep = {h:g} s: the foot's "
-                   f"natural frequency on it is {omega:.4g} rad/s and omega * timestep = {omega_h:.3g} > "
-                   f"{MAX_OMEGA_H:g}; use simulation.timestep <= {max_dt:.3g} s or a softer soil (simulation.resolution_check = false runs it anyway)")
+        message = (
+            f"{field} = {value:g} N/m is too stiff for simulation.timestep = {h:g} s: the foot's "
+            f"natural frequency on it is {omega:.4g} rad/s and omega * timestep = {omega_h:.3g} > "
+            f"{MAX_OMEGA_H:g}; use simulation.timestep <= {max_dt:.3g} s or a softer soil (simulation.resolution_check = false runs it anyway)"
+        )
     return Resolution(omega_h, omega, field, max_dt, resolved, message)
 
 

@@ -59,9 +59,27 @@ from legsim.result import PEAK_WINDOW, Status
 if TYPE_CHECKING:
     from legsim.gaits.cpg_kernel import CPGState, CPGTables
 
-__all__ = ["RunSetup", "setup", "advance", "outcome_error", "run_status", "EnergyMonitor", "frame_sites",
-           "mujoco_warnings", "instability_error", "check_every", "STATE_SPEC", "CHECK_INTERVAL", "MAX_SPEED", "FORCE_SATURATION",
-           "UNRESOLVED_SHARE", "INSTABILITY_WARNINGS", "SOLVE_WARNINGS", "FULL_WARNINGS", "HINT"]
+__all__ = [
+    "RunSetup",
+    "setup",
+    "advance",
+    "outcome_error",
+    "run_status",
+    "EnergyMonitor",
+    "frame_sites",
+    "mujoco_warnings",
+    "instability_error",
+    "check_every",
+    "STATE_SPEC",
+    "CHECK_INTERVAL",
+    "MAX_SPEED",
+    "FORCE_SATURATION",
+    "UNRESOLVED_SHARE",
+    "INSTABILITY_WARNINGS",
+    "SOLVE_WARNINGS",
+    "FULL_WARNINGS",
+    "HINT",
+]
 
 #: the recorded state's mjtState
 STATE_SPEC = mujoco.mjtState.mjSTATE_INTEGRATION
@@ -81,7 +99,7 @@ SOLVE_WARNINGS = ("mjWARN_INERTIA",)
 #: MuJoCo dropped contacts or constraints (its arena is full): the run is "unresolved"
 FULL_WARNINGS = ("mjWARN_CONTACTFULL", "mjWARN_CNSTRFULL")
 HINT = (
-    "Try a smaller simulation.timestep, simulation.integrator = \"discrete\", lower soil stiffness "
+    'Try a smaller simulation.timestep, simulation.integrator = "discrete", lower soil stiffness '
     "(ground.soil.*_stiffness) or lower PD gains"
 )
 
@@ -133,8 +151,16 @@ def frame_sites(robot) -> np.ndarray:
     return np.array([m.site(f"soil_frame_{leg + 1}").id for leg in range(robot.n_legs)], dtype=np.int64)
 
 
-def setup(sim, d: mujoco.MjData, n_steps: int, every: int, n_rec: int, source: int = SOURCE_TABLE,
-          pushes: bool = False, direct: bool = False) -> RunSetup:
+def setup(
+    sim,
+    d: mujoco.MjData,
+    n_steps: int,
+    every: int,
+    n_rec: int,
+    source: int = SOURCE_TABLE,
+    pushes: bool = False,
+    direct: bool = False,
+) -> RunSetup:
     """The record of a run of ``sim`` (a :class:`legsim.physics.simulation.Simulation`) from ``d``.
 
     Args:
@@ -158,13 +184,22 @@ def setup(sim, d: mujoco.MjData, n_steps: int, every: int, n_rec: int, source: i
     table = soil_table(cfg.ground.soil, dt, theta, cfg.robot.legs.foot_radius)
     region = np.zeros(robot.n_legs, dtype=np.int64)
     if robot.has_ground:
-        soil = SoilContact(m, d, robot.soil_spring, robot.n_legs, sim.soil, position_weight=theta,
-                           implicit=integrator != "euler")
+        soil = SoilContact(
+            m, d, robot.soil_spring, robot.n_legs, sim.soil, position_weight=theta, implicit=integrator != "euler"
+        )
         if len(robot.soil_frames):  # footprints are kept in the world: the feet's frames
             copy_frames(soil.buffers, d.mocap_pos, d.mocap_quat)
         if table.has_regions:  # each foot's region, from where the feet start
-            choose_soils(table.start, table.xy, table.rows, d.site_xpos, np.asarray(robot.foot_sites, np.int64),
-                         np.ones(robot.n_legs, dtype=bool), soil.buffers.prm, region)
+            choose_soils(
+                table.start,
+                table.xy,
+                table.rows,
+                d.site_xpos,
+                np.asarray(robot.foot_sites, np.int64),
+                np.ones(robot.n_legs, dtype=bool),
+                soil.buffers.prm,
+                region,
+            )
         buffers = soil.buffers
     else:  # no soil actuators: buffers that stay out of the soil
         buffers = soil_buffers(robot.n_legs, sim.soil, dt, theta, np.zeros(3 * robot.n_legs))
@@ -174,31 +209,61 @@ def setup(sim, d: mujoco.MjData, n_steps: int, every: int, n_rec: int, source: i
     fast, _ = twin_of(m) if integrator == "auto" else (None, None)
     kd = np.asarray(controller.native_kd, dtype=float)
     settings = EngineSettings(
-        jq=np.asarray(robot.joint_qpos, dtype=np.int64), jd=np.asarray(robot.joint_dof, dtype=np.int64),
-        kp=np.asarray(gains.kp, dtype=float), kd=kd,
-        limit=np.asarray(gains.torque_limit, dtype=float), limited=bool(np.isfinite(gains.torque_limit).any()),
-        position_next=integrator in ("discrete", "auto"), velocity_next=integrator != "euler",
-        soil_first=int(robot.soil_spring), n_legs=int(robot.n_legs), implicit=integrator != "euler",
-        blocks=np.asarray(robot.block_bodies, dtype=np.int64), feet=np.asarray(robot.foot_sites, dtype=np.int64),
+        jq=np.asarray(robot.joint_qpos, dtype=np.int64),
+        jd=np.asarray(robot.joint_dof, dtype=np.int64),
+        kp=np.asarray(gains.kp, dtype=float),
+        kd=kd,
+        limit=np.asarray(gains.torque_limit, dtype=float),
+        limited=bool(np.isfinite(gains.torque_limit).any()),
+        position_next=integrator in ("discrete", "auto"),
+        velocity_next=integrator != "euler",
+        soil_first=int(robot.soil_spring),
+        n_legs=int(robot.n_legs),
+        implicit=integrator != "euler",
+        blocks=np.asarray(robot.block_bodies, dtype=np.int64),
+        feet=np.asarray(robot.foot_sites, dtype=np.int64),
         hips=np.array([m.joint(f"hip_{leg + 1}").id for leg in range(robot.n_legs)], dtype=np.int64),
-        spine=np.asarray(robot.spine_qpos, dtype=np.int64), min_height=float(cfg.fall.min_height),
-        cos_max_tilt=math.cos(cfg.fall.max_tilt), stop_after=int(round(cfg.fall.stop_after / dt)),
-        check_every=check_every(dt), max_speed=MAX_SPEED,
-        energy_threshold=float(energy.threshold), energy_on=bool(energy.enabled), every=int(every),
-        window=max(1, int(round(PEAK_WINDOW / dt))), spec=int(STATE_SPEC),
+        spine=np.asarray(robot.spine_qpos, dtype=np.int64),
+        min_height=float(cfg.fall.min_height),
+        cos_max_tilt=math.cos(cfg.fall.max_tilt),
+        stop_after=int(round(cfg.fall.stop_after / dt)),
+        check_every=check_every(dt),
+        max_speed=MAX_SPEED,
+        energy_threshold=float(energy.threshold),
+        energy_on=bool(energy.enabled),
+        every=int(every),
+        window=max(1, int(round(PEAK_WINDOW / dt))),
+        spec=int(STATE_SPEC),
         ctrl_at=mujoco.mj_stateSize(m, int(STATE_SPEC) & (ctrl_bit - 1)),
         max_solves=contact.MAX_COUPLED_SOLVES,  # read at each run: a test switches the solve off
-        force_saturation=FORCE_SATURATION, dt=dt, t_kind=int(robot.terrain.kind),
-        t_prm=np.asarray(robot.terrain.prm, dtype=float), t_grid=np.ascontiguousarray(robot.terrain.grid, dtype=float),
-        frames=bool(len(robot.soil_frames)), frame_sites=frame_sites(robot), regions=bool(regions),
-        reg_start=table.start, reg_xy=np.ascontiguousarray(table.xy), reg_rows=table.rows, region=region,
-        source=int(source), direct=bool(direct), ki=np.asarray(gains.ki, dtype=float),
+        force_saturation=FORCE_SATURATION,
+        dt=dt,
+        t_kind=int(robot.terrain.kind),
+        t_prm=np.asarray(robot.terrain.prm, dtype=float),
+        t_grid=np.ascontiguousarray(robot.terrain.grid, dtype=float),
+        frames=bool(len(robot.soil_frames)),
+        frame_sites=frame_sites(robot),
+        regions=bool(regions),
+        reg_start=table.start,
+        reg_xy=np.ascontiguousarray(table.xy),
+        reg_rows=table.rows,
+        region=region,
+        source=int(source),
+        direct=bool(direct),
+        ki=np.asarray(gains.ki, dtype=float),
         kd_filtered=np.where(controller.filtered, gains.kd, 0.0).astype(float),
-        alpha=np.asarray(controller.alpha, dtype=float), integral_on=bool(controller.any_integral),
-        filter_on=bool(controller.any_filtered), soil_on=bool(robot.has_ground), pushes=bool(pushes),
-        auto=fast is not None, kd_fast=folded_damping(kd, np.asarray(gains.kp, dtype=float), dt),
+        alpha=np.asarray(controller.alpha, dtype=float),
+        integral_on=bool(controller.any_integral),
+        filter_on=bool(controller.any_filtered),
+        soil_on=bool(robot.has_ground),
+        pushes=bool(pushes),
+        auto=fast is not None,
+        kd_fast=folded_damping(kd, np.asarray(gains.kp, dtype=float), dt),
         com_body=int(robot.com_body),
-        posture=posture_settings(cfg, dt), reflex=reflex_settings(cfg), planes=leg_planes(cfg, robot.n_legs))
+        posture=posture_settings(cfg, dt),
+        reflex=reflex_settings(cfg),
+        planes=leg_planes(cfg, robot.n_legs),
+    )
     nstate = mujoco.mj_stateSize(m, int(STATE_SPEC))
     rec = recording(n_rec, nstate, robot.n_legs, robot.n_joints, len(robot.spine_qpos))
     cpg = None
@@ -206,8 +271,17 @@ def setup(sim, d: mujoco.MjData, n_steps: int, every: int, n_rec: int, source: i
         from legsim.gaits.cpg_kernel import cpg_state
 
         cpg = (sim.gait.tables, cpg_state(sim.gait.tables, sim.gait.initial_state()))
-    return RunSetup(d, buffers, settings, energy, engine_state(n_steps, robot.n_joints, m.nv, robot.n_legs), rec,
-                    Native.of(m, d, fast), cpg, fast)
+    return RunSetup(
+        d,
+        buffers,
+        settings,
+        energy,
+        engine_state(n_steps, robot.n_joints, m.nv, robot.n_legs),
+        rec,
+        Native.of(m, d, fast),
+        cpg,
+        fast,
+    )
 
 
 def check_every(dt: float) -> int:
@@ -215,8 +289,13 @@ def check_every(dt: float) -> int:
     return max(1, int(round(CHECK_INTERVAL / dt)))
 
 
-def advance(run: RunSetup, stop: int | None = None, reference: np.ndarray | None = None,
-            rates: np.ndarray | None = None, ref_base: int = 0) -> EngineOutcome:
+def advance(
+    run: RunSetup,
+    stop: int | None = None,
+    reference: np.ndarray | None = None,
+    rates: np.ndarray | None = None,
+    ref_base: int = 0,
+) -> EngineOutcome:
     """Step ``run`` from its next step to ``stop`` (None: its end) through the compiled engine.
 
     ``reference``, ``rates`` (rows, J): q_ref and dq_ref of steps ``ref_base`` on (or the
@@ -229,8 +308,9 @@ def advance(run: RunSetup, stop: int | None = None, reference: np.ndarray | None
     if reference is not None:
         reference = np.ascontiguousarray(reference, dtype=float)
         rates = None if rates is None else np.ascontiguousarray(rates, dtype=float)
-    return run_engine(run.nat, run.views, run.settings, run.buffers, run.rec, run.state, reference, rates,
-                      ref_base, stop, run.cpg)
+    return run_engine(
+        run.nat, run.views, run.settings, run.buffers, run.rec, run.state, reference, rates, ref_base, stop, run.cpg
+    )
 
 
 def outcome_error(run: RunSetup, out: EngineOutcome) -> SimulationDiverged | OutOfReach | None:
@@ -241,8 +321,11 @@ def outcome_error(run: RunSetup, out: EngineOutcome) -> SimulationDiverged | Out
     if out.code == DIVERGED_SPEED:
         return SimulationDiverged(out.step * dt, "velocities exceeded 1e3 (m/s or rad/s)", HINT)
     if out.code == DIVERGED_ENERGY:
-        return SimulationDiverged(out.step * dt, f"the mechanical energy rose {out.detail:.3g} J above the work "
-                                                 f"the joints did: the step creates energy", HINT)
+        return SimulationDiverged(
+            out.step * dt,
+            f"the mechanical energy rose {out.detail:.3g} J above the work the joints did: the step creates energy",
+            HINT,
+        )
     if out.code == OUT_OF_REACH and run.cpg is not None:  # (only a CPG's foot target is out of reach)
         leg, t, x, z, lo, hi = run.cpg[1].err
         return OutOfReach(int(leg), float(t), (float(x), float(z)), float(lo), float(hi))
@@ -267,9 +350,19 @@ def instability_error(warnings: dict[str, int], time: float) -> SimulationDiverg
     return SimulationDiverged(time, f"MuJoCo warned {bad}", HINT) if bad else None
 
 
-def run_status(error, warnings: dict[str, int], unresolved_steps: int, inexact_steps: int,
-               unresolved_impulse: float, weight_impulse: float, steps: int, fell: bool,
-               time: float, off_grid: float | None = None, refused: str | None = None) -> tuple[str, str | None]:
+def run_status(
+    error,
+    warnings: dict[str, int],
+    unresolved_steps: int,
+    inexact_steps: int,
+    unresolved_impulse: float,
+    weight_impulse: float,
+    steps: int,
+    fell: bool,
+    time: float,
+    off_grid: float | None = None,
+    refused: str | None = None,
+) -> tuple[str, str | None]:
     """The status of a run (or an episode so far) and its message, the one rule for every entry point.
 
     Args:
@@ -302,26 +395,31 @@ def run_status(error, warnings: dict[str, int], unresolved_steps: int, inexact_s
         return Status.UNRESOLVED, (
             f"MuJoCo ran out of room for contacts or constraints ({full}) and dropped some: the results are not "
             f"those of the model; raise the model's memory (legsim model --mjcf, <size memory>) or keep the trunk "
-            f"and knees off the ground")
+            f"and knees off the ground"
+        )
     if any(k in warnings for k in SOLVE_WARNINGS):
         failed = {k: warnings[k] for k in SOLVE_WARNINGS if k in warnings}
         return Status.UNRESOLVED, (
             f"MuJoCo's step solve did not converge ({failed}, of {steps} steps): the results are not those of "
-            f"the model; try a smaller simulation.timestep or fewer legs")
+            f"the model; try a smaller simulation.timestep or fewer legs"
+        )
     if unresolved_steps > 0:
         return Status.UNRESOLVED, (
             f"in {unresolved_steps} steps the soil contact found no force within its bounds in {MAX_ITERATIONS} "
-            f"active-set iterations; try a smaller simulation.timestep")
+            f"active-set iterations; try a smaller simulation.timestep"
+        )
     if unresolved_impulse > UNRESOLVED_SHARE * weight_impulse:
         return Status.UNRESOLVED, (
             f"in {inexact_steps} steps the soil contact could not match the law with its saturations (rows kept "
             f"at a bound); there the force that acted differs from the law by {unresolved_impulse:.3g} N s in "
             f"all, more than {100 * UNRESOLVED_SHARE:g} % of the weight's impulse; try a smaller "
-            f"simulation.timestep, or ground.soil.friction instead of ground.soil.tangential_limit")
+            f"simulation.timestep, or ground.soil.friction instead of ground.soil.tangential_limit"
+        )
     if off_grid is not None:
         return Status.ERROR, (
             f"a foot left the height field at t = {off_grid:.3f} s (there MuJoCo has no ground and the soil only "
-            "continues the border cells); enlarge ground.terrain.size or move ground.terrain.center")
+            "continues the border cells); enlarge ground.terrain.size or move ground.terrain.center"
+        )
     if fell:
         return Status.FELL, None
     return Status.OK, None
@@ -340,8 +438,9 @@ class EnergyMonitor:
         # A saturated spring does not store what its force does (the paper's saturation
         # blocks hold the anchor): the law is then not passive and the check is off.
         every = [params] if table is None else table.params
-        saturating = any(math.isfinite(p.t_limit[0]) or math.isfinite(p.t_limit[1]) or math.isfinite(p.n_limit[1])
-                         for p in every)
+        saturating = any(
+            math.isfinite(p.t_limit[0]) or math.isfinite(p.t_limit[1]) or math.isfinite(p.n_limit[1]) for p in every
+        )
         self.enabled = soil is None or not saturating
 
     def energy(self) -> float:

@@ -72,8 +72,19 @@ from legsim.result import PEAK_WINDOW, POSTURE_SIGNALS, RECORDED, REFLEX_SIGNALS
 from legsim.robots.model import RobotModel, build_model, model_key
 from legsim.robots.terrain import place_frames
 
-__all__ = ["simulate", "Simulation", "initial_state", "PEAK_WINDOW", "UNRESOLVED_SHARE", "INSTABILITY_WARNINGS",
-           "SOLVE_WARNINGS", "FULL_WARNINGS", "mujoco_warnings", "frame_sites", "tipping_direction"]
+__all__ = [
+    "simulate",
+    "Simulation",
+    "initial_state",
+    "PEAK_WINDOW",
+    "UNRESOLVED_SHARE",
+    "INSTABILITY_WARNINGS",
+    "SOLVE_WARNINGS",
+    "FULL_WARNINGS",
+    "mujoco_warnings",
+    "frame_sites",
+    "tipping_direction",
+]
 
 _STATE = STATE_SPEC
 _CHUNK = 2048  # gait references are evaluated this many steps at a time
@@ -102,8 +113,16 @@ def initial_state(robot: RobotModel, gait: Gait, clearance: float) -> mujoco.MjD
         feet = d.site_xpos[robot.foot_sites]
         d.qpos[2] += clearance - float((feet[:, 2] - terrain.height(feet[:, 0], feet[:, 1])).min())
         mujoco.mj_kinematics(m, d)
-        place_frames(terrain.kind, terrain.prm, terrain.grid, d.site_xpos, np.asarray(robot.foot_sites, np.int64),
-                     np.ones(robot.n_legs, dtype=bool), d.mocap_pos, d.mocap_quat)
+        place_frames(
+            terrain.kind,
+            terrain.prm,
+            terrain.grid,
+            d.site_xpos,
+            np.asarray(robot.foot_sites, np.int64),
+            np.ones(robot.n_legs, dtype=bool),
+            d.mocap_pos,
+            d.mocap_quat,
+        )
     mujoco.mj_forward(m, d)
     if not terrain.flat:
         _check_start(robot, d)
@@ -121,11 +140,16 @@ def _check_posture(robot: RobotModel, q0: np.ndarray) -> None:
             leg = int(name.rsplit("_", 1)[1])
             file_name = robot.joint_map.get(name)
             where = f" (the file's {file_name!r})" if file_name else ""
-            fix = (f"mirrored legs turn the other way: set robot.mapping.legs[{leg - 1}].signs or .offsets, or "
-                   "robot.mapping.posture = \"file\" with gait.posture.hip = 0 and knee = 0" if file_name else
-                   "change gait.posture or the joint's range (robot.legs.hip_range, knee_range)")
-            raise ConfigError(f"gait.posture: the robot starts with joint {name}{where} at {q0[k]:.4f} rad, outside "
-                              f"its range [{lo:.4f}, {hi:.4f}] rad; {fix}")
+            fix = (
+                f"mirrored legs turn the other way: set robot.mapping.legs[{leg - 1}].signs or .offsets, or "
+                'robot.mapping.posture = "file" with gait.posture.hip = 0 and knee = 0'
+                if file_name
+                else "change gait.posture or the joint's range (robot.legs.hip_range, knee_range)"
+            )
+            raise ConfigError(
+                f"gait.posture: the robot starts with joint {name}{where} at {q0[k]:.4f} rad, outside "
+                f"its range [{lo:.4f}, {hi:.4f}] rad; {fix}"
+            )
 
 
 def _check_start(robot: RobotModel, d: mujoco.MjData) -> None:
@@ -138,7 +162,8 @@ def _check_start(robot: RobotModel, d: mujoco.MjData) -> None:
             raise ConfigError(
                 f"ground.terrain: the robot starts with {part} {-c.dist * 1e3:.1f} mm inside the terrain at "
                 f"x = {c.pos[0]:.3f}, y = {c.pos[1]:.3f} m (the feet are placed on it, the rest must clear it); "
-                "move the terrain away from the start (steps_start, center) or flatten it there")
+                "move the terrain away from the start (steps_start, center) or flatten it there"
+            )
 
 
 @dataclass
@@ -181,7 +206,8 @@ class Simulation:
         if robot is not None and robot.config_key != model_key(config):
             raise ConfigError(
                 "simulate: the robot was built from another configuration (robot, control or simulation step, "
-                "integrator, gravity or ground differ); build it with legsim.build_model(config) or leave it out")
+                "integrator, gravity or ground differ); build it with legsim.build_model(config) or leave it out"
+            )
         self.robot = robot if robot is not None else build_model(config)
         self.gait = make_gait(config, self.robot)
         self.soil = SoilParams.from_config(config.ground.soil, config.robot.legs.foot_radius)
@@ -216,7 +242,9 @@ class Simulation:
         d = initial_state(robot, self.gait, sim.initial_clearance)
         resolution = None
         if robot.has_ground:  # the stiffest soil decides (the ground's or a region's)
-            soils = [self.soil] + [SoilParams.from_config(r, cfg.robot.legs.foot_radius) for r in cfg.ground.soil.regions]
+            soils = [self.soil] + [
+                SoilParams.from_config(r, cfg.robot.legs.foot_radius) for r in cfg.ground.soil.regions
+            ]
             resolution = max((soil_resolution(robot, d, p, sim) for p in soils), key=lambda r: r.omega_h)
         refused = resolution is not None and not resolution.resolved and sim.resolution_check
         wall0 = _time.perf_counter()  # (a run's: from its first step, see _step)
@@ -241,18 +269,27 @@ class Simulation:
                 del signals[name]
         if len(robot.soil_frames):
             signals.update(soil_frames(robot, states))
-            signals["foot_penetration"] = frame_penetration(signals["foot_pos"], signals["soil_frame_origin"],
-                                                            signals["soil_frame_axes"])
+            signals["foot_penetration"] = frame_penetration(
+                signals["foot_pos"], signals["soil_frame_origin"], signals["soil_frame_axes"]
+            )
         wall = _time.perf_counter() - wall0  # stepping and signal reconstruction (not numba's loading)
         feet = signals["foot_pos"]
         left = robot.terrain.outside(feet[..., 0], feet[..., 1]).any(axis=1)
         off_grid = float(signals["time"][np.argmax(left)]) if left.any() else None
         simulated = float(signals["time"][-1]) if signals["time"].size else 0.0
         status, error = core.run_status(
-            outcome.error, warnings, outcome.unresolved_steps, outcome.inexact_steps, outcome.unresolved_impulse,
-            robot.total_mass * cfg.simulation.gravity * simulated, outcome.n_samples * every,
-            outcome.fell_at is not None, float(d.time), off_grid,
-            resolution.message if refused and resolution is not None else None)
+            outcome.error,
+            warnings,
+            outcome.unresolved_steps,
+            outcome.inexact_steps,
+            outcome.unresolved_impulse,
+            robot.total_mass * cfg.simulation.gravity * simulated,
+            outcome.n_samples * every,
+            outcome.fell_at is not None,
+            float(d.time),
+            off_grid,
+            resolution.message if refused and resolution is not None else None,
+        )
         if outcome.error is None and not refused:  # a MuJoCo instability warning is the run's error too
             outcome.error = core.instability_error(warnings, float(d.time))
         info = {
@@ -280,16 +317,23 @@ class Simulation:
         }
         if outcome.fell_at is not None and signals["time"].size:
             # the crossing itself, not the 10 ms check that saw it
-            crossed = fall_time(signals["time"], signals["trunk_height"], signals["base_quat"],
-                                cfg.fall.min_height, cfg.fall.max_tilt)
+            crossed = fall_time(
+                signals["time"], signals["trunk_height"], signals["base_quat"], cfg.fall.min_height, cfg.fall.max_tilt
+            )
             info["fell_at_s"] = outcome.fell_at if crossed is None else crossed
             info["fall_direction"] = tipping_direction(robot, states, signals["time"], info["fell_at_s"])
-        summary = summarize(signals, settle_time=self.gait.settle_time, joint_names=robot.joint_names,
-                            gravity=cfg.simulation.gravity, **info)
+        summary = summarize(
+            signals,
+            settle_time=self.gait.settle_time,
+            joint_names=robot.joint_names,
+            gravity=cfg.simulation.gravity,
+            **info,
+        )
         if cfg.gait.type == "cpg":
             summary.update(pattern_errors(summary, *commanded_pattern(cfg.gait.cpg, robot.n_legs)))
-            summary["schedule_parts"] = schedule_parts(signals, commanded_parts(cfg.gait.cpg, robot.n_legs),
-                                                       cfg.gait.cpg.ramp_time)
+            summary["schedule_parts"] = schedule_parts(
+                signals, commanded_parts(cfg.gait.cpg, robot.n_legs), cfg.gait.cpg.ramp_time
+            )
         return Result(
             signals=signals,
             joint_names=list(robot.joint_names),
@@ -324,8 +368,9 @@ class Simulation:
             q[c0 : c0 + n], dq[c0 : c0 + n] = qc[:n], dqc[:n]
         return q, dq
 
-    def setup(self, d: mujoco.MjData, n_steps: int, every: int, n_rec: int = 1, pushes: bool = False,
-              direct: bool = False) -> core.RunSetup:
+    def setup(
+        self, d: mujoco.MjData, n_steps: int, every: int, n_rec: int = 1, pushes: bool = False, direct: bool = False
+    ) -> core.RunSetup:
         """The run core's record of this run from ``d`` (:func:`legsim.physics.run.setup`); also for
         stepping it in parts, as :mod:`legsim.gym` does."""
         source = SOURCE_CPG if self.compiled_gait else SOURCE_TABLE
@@ -405,8 +450,7 @@ class Simulation:
         if not stopped:
             mujoco.mj_step1(self.robot.model, d)  # the state after the last interval, for the final checks
             if not np.isfinite(d.qvel).all() or np.abs(d.qvel).max() > MAX_SPEED:
-                error = SimulationDiverged(d.time, "velocities exceeded 1e3 (m/s or rad/s) at the end of the run",
-                                           HINT)
+                error = SimulationDiverged(d.time, "velocities exceeded 1e3 (m/s or rad/s) at the end of the run", HINT)
             elif run.energy.enabled and math.isfinite(run.rec.scalars[S_ENERGY0]):
                 worst = max(worst, run.energy.energy() - run.rec.scalars[S_ENERGY0] - run.rec.scalars[S_WORK])
         integrator = self.config.simulation.integrator
@@ -414,8 +458,16 @@ class Simulation:
             steps = {"implicitfast": int(cnt[K_FAST]), "discrete": k - int(cnt[K_FAST])}
         else:
             steps = {integrator: k}
-        outcome = _Outcome(n_samples, fell_at, error, int(cnt[K_UNRESOLVED]), int(cnt[K_RESTEPS]), worst,
-                           run.buffers if self.robot.has_ground else None, steps)
+        outcome = _Outcome(
+            n_samples,
+            fell_at,
+            error,
+            int(cnt[K_UNRESOLVED]),
+            int(cnt[K_RESTEPS]),
+            worst,
+            run.buffers if self.robot.has_ground else None,
+            steps,
+        )
         return outcome, run.rec, wall0
 
 
@@ -516,17 +568,21 @@ def _check_memory(n_rec: int, nstate: int, robot: RobotModel) -> None:
     if need > 0.5 * have:
         raise ConfigError(
             f"the recording of this run needs about {need / 2**30:.1f} GiB ({n_rec} samples), more than half of "
-            f"this machine's {have / 2**30:.1f} GiB: raise simulation.record_interval or shorten simulation.duration")
-
-
+            f"this machine's {have / 2**30:.1f} GiB: raise simulation.record_interval or shorten simulation.duration"
+        )
 
 
 class _Progress:
     def __init__(self, total: float):
         from tqdm import tqdm
 
-        self.bar = tqdm(total=round(total, 3), unit="sim s", file=sys.stderr, leave=False,
-                        bar_format="{l_bar}{bar}| {n:.2f}/{total:.2f} sim s [{elapsed}<{remaining}]")
+        self.bar = tqdm(
+            total=round(total, 3),
+            unit="sim s",
+            file=sys.stderr,
+            leave=False,
+            bar_format="{l_bar}{bar}| {n:.2f}/{total:.2f} sim s [{elapsed}<{remaining}]",
+        )
 
     def update(self, dt: float) -> None:
         self.bar.update(dt)

@@ -51,11 +51,69 @@ import numpy as np
 from numba import njit
 
 __all__ = [
-    "LAWS", "LAW_PAPER", "LAW_HUNT_CROSSLEY", "LAW_BEKKER", "PRM_COLUMNS", "P_KX", "P_BX", "P_KY", "P_BY", "P_M", "P_MU", "P_TLO", "P_THI", "P_NLO", "P_NHI", "P_H", "P_THETA", "P_LAW", "P_HC_K", "P_HC_N", "P_HC_ALPHA", "P_BK_AREA", "P_BK_KB", "P_BK_N", "P_BK_K0", "P_BK_AU", "P_BK_AC", "P_BK_TANPHI", "P_BK_MODULUS", "P_RFT_AREA", "P_RFT_ZETA", "P_RFT_A0", "P_RFT_A1", "P_RFT_C0", "P_RFT_SPEED", "P_RFT_KU", "hunt_crossley_alpha", "hunt_crossley_normal",
-    "bekker_pressure", "bekker_normal", "unloading_stiffness", "janosi_shear", "rut_depth",
-    "LAW_RFT", "RFT_GENERIC", "rft_alpha", "rft_plate", "to_world",
-    "SoilParams", "SoilState", "step_force_kernel", "step_force_flat", "spring_energy_kernel", "in_contact", "update_anchor", "soil_terms", "soil_force", "saturate",
-    "coulomb_bound", "touchdown_point", "StepForce", "step_force", "spring_energy",
+    "LAWS",
+    "LAW_PAPER",
+    "LAW_HUNT_CROSSLEY",
+    "LAW_BEKKER",
+    "PRM_COLUMNS",
+    "P_KX",
+    "P_BX",
+    "P_KY",
+    "P_BY",
+    "P_M",
+    "P_MU",
+    "P_TLO",
+    "P_THI",
+    "P_NLO",
+    "P_NHI",
+    "P_H",
+    "P_THETA",
+    "P_LAW",
+    "P_HC_K",
+    "P_HC_N",
+    "P_HC_ALPHA",
+    "P_BK_AREA",
+    "P_BK_KB",
+    "P_BK_N",
+    "P_BK_K0",
+    "P_BK_AU",
+    "P_BK_AC",
+    "P_BK_TANPHI",
+    "P_BK_MODULUS",
+    "P_RFT_AREA",
+    "P_RFT_ZETA",
+    "P_RFT_A0",
+    "P_RFT_A1",
+    "P_RFT_C0",
+    "P_RFT_SPEED",
+    "P_RFT_KU",
+    "hunt_crossley_alpha",
+    "hunt_crossley_normal",
+    "bekker_pressure",
+    "bekker_normal",
+    "unloading_stiffness",
+    "janosi_shear",
+    "rut_depth",
+    "LAW_RFT",
+    "RFT_GENERIC",
+    "rft_alpha",
+    "rft_plate",
+    "to_world",
+    "SoilParams",
+    "SoilState",
+    "step_force_kernel",
+    "step_force_flat",
+    "spring_energy_kernel",
+    "in_contact",
+    "update_anchor",
+    "soil_terms",
+    "soil_force",
+    "saturate",
+    "coulomb_bound",
+    "touchdown_point",
+    "StepForce",
+    "step_force",
+    "spring_energy",
 ]
 
 
@@ -67,8 +125,17 @@ LAW_PAPER, LAW_HUNT_CROSSLEY, LAW_BEKKER, LAW_RFT = 0, 1, 2, 3
 #: 1408, 2013): alpha = zeta * (their Fourier series in the element's orientation beta and the
 #: intrusion angle gamma of its motion), normalised so that a horizontal plate moving straight
 #: down has alpha_z = zeta
-RFT_GENERIC = {"A00": 0.206, "A10": 0.169, "B11": 0.212, "B01": 0.358, "B-11": 0.055,
-               "C11": -0.124, "C01": 0.253, "C-11": 0.007, "D10": 0.088}
+RFT_GENERIC = {
+    "A00": 0.206,
+    "A10": 0.169,
+    "B11": 0.212,
+    "B01": 0.358,
+    "B-11": 0.055,
+    "C11": -0.124,
+    "C01": 0.253,
+    "C-11": 0.007,
+    "D10": 0.088,
+}
 
 
 def rft_alpha(beta: float, gamma: float) -> tuple[float, float]:
@@ -77,15 +144,25 @@ def rft_alpha(beta: float, gamma: float) -> tuple[float, float]:
     ``alpha_z = A00 + A10 cos 2b + B01 sin g + B11 sin(2b + g) + B-11 sin(-2b + g)``,
     ``alpha_x = C01 cos g + C11 cos(2b + g) + C-11 cos(-2b + g) + D10 sin 2b``."""
     c = RFT_GENERIC
-    az = (c["A00"] + c["A10"] * math.cos(2 * beta) + c["B01"] * math.sin(gamma) + c["B11"] * math.sin(2 * beta + gamma)
-          + c["B-11"] * math.sin(-2 * beta + gamma))
-    ax = (c["C01"] * math.cos(gamma) + c["C11"] * math.cos(2 * beta + gamma) + c["C-11"] * math.cos(-2 * beta + gamma)
-          + c["D10"] * math.sin(2 * beta))
+    az = (
+        c["A00"]
+        + c["A10"] * math.cos(2 * beta)
+        + c["B01"] * math.sin(gamma)
+        + c["B11"] * math.sin(2 * beta + gamma)
+        + c["B-11"] * math.sin(-2 * beta + gamma)
+    )
+    ax = (
+        c["C01"] * math.cos(gamma)
+        + c["C11"] * math.cos(2 * beta + gamma)
+        + c["C-11"] * math.cos(-2 * beta + gamma)
+        + c["D10"] * math.sin(2 * beta)
+    )
     return ax, az
 
 
-def rft_plate(depth: float, deepest: float, velocity, area: float, zeta: float, unloading: float,
-              speed: float) -> tuple[np.ndarray, float]:
+def rft_plate(
+    depth: float, deepest: float, velocity, area: float, zeta: float, unloading: float, speed: float
+) -> tuple[np.ndarray, float]:
     """RFT on the foot's plate (a horizontal disc, beta = 0), N, and the deepest sinkage after, m.
 
     First loading (``depth >= deepest``) follows the yield stress of the plate's motion,
@@ -110,6 +187,8 @@ def rft_plate(depth: float, deepest: float, velocity, area: float, zeta: float, 
         fz, deep = area * (zeta * deepest - ku * (deepest - z)), deepest
     drag = area * zeta * c0 * z / q
     return np.array([-drag * vx, -drag * vy, max(fz, 0.0)]), deep
+
+
 #: columns of a soil's row in the kernels (:func:`legsim.physics.contact.soil_row`): the paper
 #: law's constants, the bounds, the step and evaluation point, the law, then the law's own constants
 PRM_COLUMNS = 21
@@ -155,7 +234,9 @@ def unloading_stiffness(z_max: float, kb: float, n: float, k0: float, au: float)
     return max(k0 + au * z_max, secant, n * secant)
 
 
-def bekker_normal(z: float, z_max: float, area: float, kb: float, n: float, k0: float, au: float) -> tuple[float, float]:
+def bekker_normal(
+    z: float, z_max: float, area: float, kb: float, n: float, k0: float, au: float
+) -> tuple[float, float]:
     """Bekker normal force with unloading and reloading, N, and the deepest sinkage after it, m.
 
     On first loading (``z >= z_max``) ``F = A kb z^n``; below ``z_max`` the pressure follows the
@@ -209,18 +290,35 @@ class SoilParams:
         law = getattr(soil, "law", "paper")
         constants: tuple[float, ...]
         if law == "hunt_crossley":
-            constants = (soil.contact_stiffness, soil.contact_exponent,
-                         hunt_crossley_alpha(soil.restitution, soil.impact_velocity))
+            constants = (
+                soil.contact_stiffness,
+                soil.contact_exponent,
+                hunt_crossley_alpha(soil.restitution, soil.impact_velocity),
+            )
         elif law == "bekker":
             area = math.pi * foot_radius**2
-            constants = (area, soil.k_c / foot_radius + soil.k_phi, soil.sinkage_exponent, soil.unloading_k0,
-                         soil.unloading_au, area * soil.cohesion, math.tan(math.radians(soil.friction_angle)),
-                         soil.shear_modulus)
+            constants = (
+                area,
+                soil.k_c / foot_radius + soil.k_phi,
+                soil.sinkage_exponent,
+                soil.unloading_k0,
+                soil.unloading_au,
+                area * soil.cohesion,
+                math.tan(math.radians(soil.friction_angle)),
+                soil.shear_modulus,
+            )
         elif law == "rft":
             ax0, az0 = rft_alpha(0.0, 0.0)
             az1 = rft_alpha(0.0, math.pi / 2)[1]
-            constants = (math.pi * foot_radius**2, soil.rft_zeta, az0, az1 - az0, ax0, soil.rft_speed,
-                         max(soil.rft_unloading, soil.rft_zeta))
+            constants = (
+                math.pi * foot_radius**2,
+                soil.rft_zeta,
+                az0,
+                az1 - az0,
+                ax0,
+                soil.rft_speed,
+                max(soil.rft_unloading, soil.rft_zeta),
+            )
         else:
             constants = ()
         return cls(
@@ -296,9 +394,7 @@ def update_anchor(foot_pos: np.ndarray, anchor: np.ndarray) -> np.ndarray:
     return np.where(contact[:, None], anchor, foot_pos[:, :2])
 
 
-def soil_terms(
-    foot_pos: np.ndarray, anchor: np.ndarray, p: SoilParams
-) -> tuple[np.ndarray, np.ndarray]:
+def soil_terms(foot_pos: np.ndarray, anchor: np.ndarray, p: SoilParams) -> tuple[np.ndarray, np.ndarray]:
     """Split the unsaturated law into a position part and a damping coefficient.
 
     The force is ``spring - damping * velocity`` (component-wise). This split is
@@ -334,9 +430,7 @@ def saturate(force: np.ndarray, p: SoilParams) -> np.ndarray:
     return out
 
 
-def soil_force(
-    foot_pos: np.ndarray, foot_vel: np.ndarray, anchor: np.ndarray, p: SoilParams
-) -> np.ndarray:
+def soil_force(foot_pos: np.ndarray, foot_vel: np.ndarray, anchor: np.ndarray, p: SoilParams) -> np.ndarray:
     """The ground reaction on each foot, equations (1) and (2) with saturation.
 
     Args:
@@ -473,8 +567,7 @@ def step_force(
         starts unstretched.
     """
     if p.law != "paper":
-        return _step_force_law(foot_pos, step_vel, anchor, was_in_contact, p, dt, position_weight, deepest, ruts,
-                               frame)
+        return _step_force_law(foot_pos, step_vel, anchor, was_in_contact, p, dt, position_weight, deepest, ruts, frame)
     foot_pos = np.asarray(foot_pos, dtype=float)
     v = np.asarray(step_vel, dtype=float)
     e = foot_pos + position_weight * dt * v
@@ -500,21 +593,30 @@ def step_force(
     rate = dt / (p.kx * dt + p.bx) if p.kx * dt + p.bx > 0 else 0.0
     z_next = z - rate * (tangential + p.kx * z)
     next_anchor = np.where(sliding[:, None], e[:, :2] - z_next, next_anchor)
-    return StepForce(force, contact, np.where(contact[:, None], a, e[:, :2]), np.where(contact[:, None], damping, 0.0),
-                     sliding, next_anchor, e[:, 2] < 0.0, np.zeros(foot_pos.shape[0]))
+    return StepForce(
+        force,
+        contact,
+        np.where(contact[:, None], a, e[:, :2]),
+        np.where(contact[:, None], damping, 0.0),
+        sliding,
+        next_anchor,
+        e[:, 2] < 0.0,
+        np.zeros(foot_pos.shape[0]),
+    )
 
 
 def _rut_at(ruts, point, radius) -> float:
     """The deepest sinkage of the footprints (k, 4) within ``radius`` of the world ``point``, else 0."""
     best = 0.0
-    for rx, ry, rz, rd in ([] if ruts is None else np.asarray(ruts, dtype=float)):
+    for rx, ry, rz, rd in [] if ruts is None else np.asarray(ruts, dtype=float):
         if not np.isnan(rx) and np.linalg.norm(point - np.array([rx, ry, rz])) < radius:
             best = max(best, rd)
     return best
 
 
-def _step_force_law(foot_pos, step_vel, anchor, was_in_contact, p: SoilParams, dt, theta, deepest, ruts,
-                    frame=None) -> StepForce:
+def _step_force_law(
+    foot_pos, step_vel, anchor, was_in_contact, p: SoilParams, dt, theta, deepest, ruts, frame=None
+) -> StepForce:
     """:func:`step_force` for the Hunt-Crossley, Bekker and RFT laws, foot by foot, from their pure functions."""
     pos, v = np.asarray(foot_pos, dtype=float), np.asarray(step_vel, dtype=float)
     n = pos.shape[0]
@@ -574,8 +676,9 @@ def _step_force_law(foot_pos, step_vel, anchor, was_in_contact, p: SoilParams, d
         rate = dt / (p.kx * dt + p.bx) if p.kx * dt + p.bx > 0 else 0.0
         z_next = z - rate * (force[:, :2] + p.kx * z)
         next_anchor = np.where(sliding[:, None], e[:, :2] - z_next, next_anchor)
-    return StepForce(force, contact, np.where(contact[:, None], a, e[:, :2]), damping, sliding, next_anchor,
-                     e[:, 2] < 0.0, deep)
+    return StepForce(
+        force, contact, np.where(contact[:, None], a, e[:, :2]), damping, sliding, next_anchor, e[:, 2] < 0.0, deep
+    )
 
 
 def spring_energy(foot_pos, anchor, contact, p: SoilParams) -> float:
@@ -620,8 +723,11 @@ def step_force_kernel(pos, vel, stored, was, free, prm, deep=None, ruts=None, fr
     deep = np.zeros(was.shape[0]) if deep is None else np.asarray(deep, dtype=float)
     n = was.shape[0]
     ruts = np.full((n, 4), np.nan) if ruts is None else np.ascontiguousarray(ruts, dtype=float)
-    frames = (np.tile(np.array([0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0]), (n, 1)) if frames is None
-              else np.ascontiguousarray(frames, dtype=float))
+    frames = (
+        np.tile(np.array([0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0]), (n, 1))
+        if frames is None
+        else np.ascontiguousarray(frames, dtype=float)
+    )
     return _step_force_entry(pos, vel, stored, was, free, np.ascontiguousarray(prm), deep, ruts, frames)
 
 
@@ -629,11 +735,22 @@ def step_force_kernel(pos, vel, stored, was, free, prm, deep=None, ruts=None, fr
 def to_world(frames, i, x, y, z):
     """World coordinates (m) of the point (x, y, z) of foot i's soil frame (``frames`` (n, 7): origin,
     quaternion w, x, y, z)."""
-    ox, oy, oz, w, a, b, c = frames[i, 0], frames[i, 1], frames[i, 2], frames[i, 3], frames[i, 4], frames[i, 5], frames[i, 6]
+    ox, oy, oz, w, a, b, c = (
+        frames[i, 0],
+        frames[i, 1],
+        frames[i, 2],
+        frames[i, 3],
+        frames[i, 4],
+        frames[i, 5],
+        frames[i, 6],
+    )
     # v + 2 w (q x v) + 2 q x (q x v), q = (a, b, c)
     tx, ty, tz = 2.0 * (b * z - c * y), 2.0 * (c * x - a * z), 2.0 * (a * y - b * x)
-    return (ox + x + w * tx + (b * tz - c * ty), oy + y + w * ty + (c * tx - a * tz),
-            oz + z + w * tz + (a * ty - b * tx))
+    return (
+        ox + x + w * tx + (b * tz - c * ty),
+        oy + y + w * ty + (c * tx - a * tz),
+        oz + z + w * tz + (a * ty - b * tx),
+    )
 
 
 @njit(cache=True, nogil=True)
@@ -679,7 +796,13 @@ def _normal_law(law, prm, i, d_end, d_start, deepest):
 def _rft_kernel(prm, i, d_end, deepest, vx, vy, vz):
     """:func:`rft_plate` of soil row i, with its slopes for the Newton rows: (fx, fy, fz, dfz/dd,
     -dfx/dvx, -dfy/dvy, -dfz/dvz, deepest after)."""
-    area, zeta, a0, a1, c0 = prm[i, P_RFT_AREA], prm[i, P_RFT_ZETA], prm[i, P_RFT_A0], prm[i, P_RFT_A1], prm[i, P_RFT_C0]
+    area, zeta, a0, a1, c0 = (
+        prm[i, P_RFT_AREA],
+        prm[i, P_RFT_ZETA],
+        prm[i, P_RFT_A0],
+        prm[i, P_RFT_A1],
+        prm[i, P_RFT_C0],
+    )
     speed, ku = prm[i, P_RFT_SPEED], prm[i, P_RFT_KU]
     z = d_end if d_end > 0.0 else 0.0
     w = speed - vz

@@ -49,9 +49,7 @@ def resolve_gains(control, joint_names: list[str]) -> JointGains:
     """
     unknown = sorted(set(control.joints) - set(joint_names))
     if unknown:
-        raise ConfigError(
-            f"control.joints: unknown joint {unknown[0]!r}; choose from: {', '.join(joint_names)}"
-        )
+        raise ConfigError(f"control.joints: unknown joint {unknown[0]!r}; choose from: {', '.join(joint_names)}")
     fields = ("kp", "kd", "ki", "torque_limit", "derivative_filter")
     values: dict[str, list[float]] = {f: [] for f in fields}
     for name in joint_names:

@@ -79,8 +79,9 @@ class ImportedRobot:
 
 def _limited(flag, bounds) -> bool:
     """Whether a MuJoCo limit is on: "true", or "auto" with a range given (low < high)."""
-    return flag == mujoco.mjtLimited.mjLIMITED_TRUE or (flag == mujoco.mjtLimited.mjLIMITED_AUTO and
-                                                         bounds[0] < bounds[1])
+    return flag == mujoco.mjtLimited.mjLIMITED_TRUE or (
+        flag == mujoco.mjtLimited.mjLIMITED_AUTO and bounds[0] < bounds[1]
+    )
 
 
 def _cap(bounds) -> float:
@@ -95,14 +96,18 @@ def _parse(path: Path, source: str) -> mujoco.MjSpec:
     from legsim.inputs import ROBOT_BYTES, check_input_file
 
     if not path.exists():
-        raise ModelError(f"robot.file: {path} does not exist; give the path of the robot's {source.upper()} file "
-                         "(relative to the configuration's directory)")
+        raise ModelError(
+            f"robot.file: {path} does not exist; give the path of the robot's {source.upper()} file "
+            "(relative to the configuration's directory)"
+        )
     check_input_file(path, "robot.file", ROBOT_BYTES, ModelError)
     text = path.read_text(encoding="utf-8", errors="replace").lstrip()
     root = "<robot" if source == "urdf" else "<mujoco"
     if root not in text[:4096]:
-        raise ModelError(f"robot.file: {path} is not a{'n' if source == 'mjcf' else ''} {source.upper()} file (no "
-                         f"{root}> element); check robot.source ({source!r}) and robot.file")
+        raise ModelError(
+            f"robot.file: {path} is not a{'n' if source == 'mjcf' else ''} {source.upper()} file (no "
+            f"{root}> element); check robot.source ({source!r}) and robot.file"
+        )
     try:
         return mujoco.MjSpec.from_file(str(path))
     except Exception as e:  # MuJoCo's parser raises ValueError with the line
@@ -138,31 +143,46 @@ def _free_body(spec: mujoco.MjSpec, path: Path, base: str | None, floating: bool
     if floating and base is not None and spec.body(base) is not None and not any(j.parent.name == base for j in free):
         body = spec.body(base)
         if body.parent is None or body.parent.name != "world":
-            raise _fail(path, f"robot.mapping.floating_base: the trunk {base!r} is not a child of the world body, "
-                              "so a free joint cannot carry it; name the file's root link as robot.mapping.base")
+            raise _fail(
+                path,
+                f"robot.mapping.floating_base: the trunk {base!r} is not a child of the world body, "
+                "so a free joint cannot carry it; name the file's root link as robot.mapping.base",
+            )
         body.add_freejoint(name="root")
         return body
     if floating and base is None and not free:
         roots = [b for b in spec.worldbody.bodies]
         if len(roots) != 1:
-            raise _fail(path, f"robot.mapping.floating_base: the world has {len(roots)} child bodies "
-                              f"({', '.join(b.name or '?' for b in roots)}); name the trunk with robot.mapping.base")
+            raise _fail(
+                path,
+                f"robot.mapping.floating_base: the world has {len(roots)} child bodies "
+                f"({', '.join(b.name or '?' for b in roots)}); name the trunk with robot.mapping.base",
+            )
         roots[0].add_freejoint(name="root")
         return roots[0]
     if not free:
-        raise _fail(path, "the robot has no free joint, so it could not walk: set robot.mapping.floating_base = "
-                          "true (legsim adds one at the trunk), or give its trunk a <freejoint/> (MJCF) or a joint "
-                          "of type=\"floating\" from a \"world\" link (URDF)")
+        raise _fail(
+            path,
+            "the robot has no free joint, so it could not walk: set robot.mapping.floating_base = "
+            "true (legsim adds one at the trunk), or give its trunk a <freejoint/> (MJCF) or a joint "
+            'of type="floating" from a "world" link (URDF)',
+        )
     if base is not None:
         mine = [j for j in free if j.parent.name == base]
         if not mine:
-            raise _fail(path, f"robot.mapping.base = {base!r}, but its free joint is not in the file (the free "
-                              f"joints are on {', '.join(repr(j.parent.name) for j in free)}); set "
-                              "robot.mapping.base to one of them, or robot.mapping.floating_base = true")
+            raise _fail(
+                path,
+                f"robot.mapping.base = {base!r}, but its free joint is not in the file (the free "
+                f"joints are on {', '.join(repr(j.parent.name) for j in free)}); set "
+                "robot.mapping.base to one of them, or robot.mapping.floating_base = true",
+            )
         body = mine[0].parent
     elif len(free) > 1:
-        raise _fail(path, f"{len(free)} free bodies ({', '.join(repr(j.parent.name) for j in free)}); name the "
-                          "robot's trunk with robot.mapping.base (the others stay in the world as free objects)")
+        raise _fail(
+            path,
+            f"{len(free)} free bodies ({', '.join(repr(j.parent.name) for j in free)}); name the "
+            "robot's trunk with robot.mapping.base (the others stay in the world as free objects)",
+        )
     else:
         body = free[0].parent
     if body.parent is None or body.parent.name != "world":
@@ -176,8 +196,9 @@ def _compiler(spec: mujoco.MjSpec, cfg) -> None:
     if c.balanceinertia is not None:
         spec.compiler.balanceinertia = c.balanceinertia
     if c.inertiafromgeom is not None:
-        spec.compiler.inertiafromgeom = getattr(mujoco.mjtInertiaFromGeom,
-                                                f"mjINERTIAFROMGEOM_{c.inertiafromgeom.upper()}")
+        spec.compiler.inertiafromgeom = getattr(
+            mujoco.mjtInertiaFromGeom, f"mjINERTIAFROMGEOM_{c.inertiafromgeom.upper()}"
+        )
     if c.boundmass is not None:
         spec.compiler.boundmass = c.boundmass
     if c.boundinertia is not None:
@@ -195,21 +216,35 @@ def _leg_joints(spec: mujoco.MjSpec, path: Path, leg_no: int, leg, base_name: st
     for name in leg.joints:
         j = spec.joint(name)
         if j is None:
-            raise _fail(path, f"robot.mapping.legs[{leg_no - 1}].joints: no joint {name!r} in the file; its hinge "
-                              f"joints are: {', '.join(hinges) or 'none'}")
+            raise _fail(
+                path,
+                f"robot.mapping.legs[{leg_no - 1}].joints: no joint {name!r} in the file; its hinge "
+                f"joints are: {', '.join(hinges) or 'none'}",
+            )
         if j.type != _HINGE:
-            raise _fail(path, f"robot.mapping.legs[{leg_no - 1}].joints: joint {name!r} is not a hinge "
-                              f"({mujoco.mjtJoint(j.type).name}); leg joints must be hinges")
+            raise _fail(
+                path,
+                f"robot.mapping.legs[{leg_no - 1}].joints: joint {name!r} is not a hinge "
+                f"({mujoco.mjtJoint(j.type).name}); leg joints must be hinges",
+            )
         up = _ancestors(j.parent)
         if base_name not in up:
-            raise _fail(path, f"robot.mapping.legs[{leg_no - 1}].joints: joint {name!r} is not on the trunk "
-                              f"{base_name!r}'s tree")
+            raise _fail(
+                path,
+                f"robot.mapping.legs[{leg_no - 1}].joints: joint {name!r} is not on the trunk {base_name!r}'s tree",
+            )
         if joints and joints[-1].parent.name not in up:
-            raise _fail(path, f"robot.mapping.legs[{leg_no - 1}].joints: joint {name!r} is not below "
-                              f"{joints[-1].name!r}; list a leg's joints from the hip down")
+            raise _fail(
+                path,
+                f"robot.mapping.legs[{leg_no - 1}].joints: joint {name!r} is not below "
+                f"{joints[-1].name!r}; list a leg's joints from the hip down",
+            )
         if j.parent.name == base_name:
-            raise _fail(path, f"robot.mapping.legs[{leg_no - 1}].joints: joint {name!r} moves the trunk "
-                              f"{base_name!r} itself, not a leg")
+            raise _fail(
+                path,
+                f"robot.mapping.legs[{leg_no - 1}].joints: joint {name!r} moves the trunk "
+                f"{base_name!r} itself, not a leg",
+            )
         joints.append(j)
     return joints
 
@@ -229,11 +264,15 @@ def _foot(spec: mujoco.MjSpec, path: Path, leg_no: int, leg, knee) -> tuple:
         ft = np.asarray(geom.fromto, dtype=float)
         where, pos = geom.parent, (ft[3:] if np.isfinite(ft).all() else np.asarray(geom.pos, dtype=float)) + offset
     else:
-        raise _fail(path, f"robot.mapping.legs[{leg_no - 1}].foot: no site, body or geom {leg.foot!r} in the file; "
-                          f"its sites are: {', '.join(_names(spec.sites)) or 'none'}")
+        raise _fail(
+            path,
+            f"robot.mapping.legs[{leg_no - 1}].foot: no site, body or geom {leg.foot!r} in the file; "
+            f"its sites are: {', '.join(_names(spec.sites)) or 'none'}",
+        )
     if knee.parent.name not in _ancestors(where):
-        raise _fail(path, f"robot.mapping.legs[{leg_no - 1}].foot: {leg.foot!r} is not below the leg's last joint "
-                          f"{knee.name!r}")
+        raise _fail(
+            path, f"robot.mapping.legs[{leg_no - 1}].foot: {leg.foot!r} is not below the leg's last joint {knee.name!r}"
+        )
     return where, pos
 
 
@@ -281,32 +320,66 @@ def file_gains(spec: mujoco.MjSpec, path: Path, joints: list[str]) -> JointGains
     for name in joints:
         acts = [a for a in spec.actuators if a.trntype == mujoco.mjtTrn.mjTRN_JOINT and a.target == name]
         if len(acts) != 1:
-            raise _fail(path, f"robot.mapping.actuators = \"file\": joint {name!r} has {len(acts)} actuators in the "
-                              "file, need exactly one position servo; or set robot.mapping.actuators = \"legsim\" "
-                              "and give control.* gains")
+            raise _fail(
+                path,
+                f'robot.mapping.actuators = "file": joint {name!r} has {len(acts)} actuators in the '
+                'file, need exactly one position servo; or set robot.mapping.actuators = "legsim" '
+                "and give control.* gains",
+            )
         a = acts[0]
         g, b = np.asarray(a.gainprm, dtype=float), np.asarray(a.biasprm, dtype=float)
-        servo = (a.gaintype == mujoco.mjtGain.mjGAIN_FIXED and a.biastype == mujoco.mjtBias.mjBIAS_AFFINE
-                 and g[0] > 0 and math.isclose(b[1], -g[0]) and b[0] == 0 and a.gear[0] == 1.0
-                 and not np.any(a.gear[1:]))
+        servo = (
+            a.gaintype == mujoco.mjtGain.mjGAIN_FIXED
+            and a.biastype == mujoco.mjtBias.mjBIAS_AFFINE
+            and g[0] > 0
+            and math.isclose(b[1], -g[0])
+            and b[0] == 0
+            and a.gear[0] == 1.0
+            and not np.any(a.gear[1:])
+        )
         if not servo:
-            raise _fail(path, f"robot.mapping.actuators = \"file\": actuator {a.name or '?'!r} on joint {name!r} is "
-                              "not a position servo (gain kp, bias 0 -kp -kv, gear 1); set robot.mapping.actuators = "
-                              "\"legsim\" and give control.* gains")
+            raise _fail(
+                path,
+                f'robot.mapping.actuators = "file": actuator {a.name or "?"!r} on joint {name!r} is '
+                "not a position servo (gain kp, bias 0 -kp -kv, gear 1); set robot.mapping.actuators = "
+                '"legsim" and give control.* gains',
+            )
         kp.append(g[0])
         kd.append(-b[2])
         j = spec.joint(name)
-        limit.append(min(_cap(a.forcerange) if _limited(a.forcelimited, a.forcerange) else math.inf,
-                         _cap(j.actfrcrange) if _limited(j.actfrclimited, j.actfrcrange) else math.inf))
+        limit.append(
+            min(
+                _cap(a.forcerange) if _limited(a.forcelimited, a.forcerange) else math.inf,
+                _cap(j.actfrcrange) if _limited(j.actfrclimited, j.actfrcrange) else math.inf,
+            )
+        )
     n = len(joints)
-    return JointGains(kp=np.array(kp), kd=np.array(kd), ki=np.zeros(n), torque_limit=np.array(limit),
-                      derivative_filter=np.zeros(n))
+    return JointGains(
+        kp=np.array(kp), kd=np.array(kd), ki=np.zeros(n), torque_limit=np.array(limit), derivative_filter=np.zeros(n)
+    )
 
 
 #: a tendon's properties, carried over when its path is rebuilt
-_TENDON_PROPS = ("actfrclimited", "actfrcrange", "armature", "damping", "frictionloss", "group", "limited", "margin",
-                 "range", "rgba", "solimp_friction", "solimp_limit", "solref_friction", "solref_limit",
-                 "springlength", "stiffness", "width", "userdata")
+_TENDON_PROPS = (
+    "actfrclimited",
+    "actfrcrange",
+    "armature",
+    "damping",
+    "frictionloss",
+    "group",
+    "limited",
+    "margin",
+    "range",
+    "rgba",
+    "solimp_friction",
+    "solimp_limit",
+    "solref_friction",
+    "solref_limit",
+    "springlength",
+    "stiffness",
+    "width",
+    "userdata",
+)
 
 
 def _retarget_tendons(spec: mujoco.MjSpec, renames: dict[str, str]):
@@ -315,14 +388,22 @@ def _retarget_tendons(spec: mujoco.MjSpec, renames: dict[str, str]):
     redo = []
     for t in list(spec.tendons):
         path = [t.path[k] for k in range(len(t.path))]
-        if not any(w.type == mujoco.mjtWrap.mjWRAP_JOINT and w.target is not None and w.target.name in renames
-                   for w in path):
+        if not any(
+            w.type == mujoco.mjtWrap.mjWRAP_JOINT and w.target is not None and w.target.name in renames for w in path
+        ):
             continue
         if any(w.type != mujoco.mjtWrap.mjWRAP_JOINT for w in path):
-            raise ModelError(f"tendon {t.name or '?'!r} wraps mapped joints and sites or geoms; legsim renames the "
-                             "mapped joints and cannot rebuild such a tendon")
-        redo.append((t.name, {a: getattr(t, a) for a in _TENDON_PROPS},
-                     [(renames.get(w.target.name, w.target.name), float(w.coef)) for w in path]))
+            raise ModelError(
+                f"tendon {t.name or '?'!r} wraps mapped joints and sites or geoms; legsim renames the "
+                "mapped joints and cannot rebuild such a tendon"
+            )
+        redo.append(
+            (
+                t.name,
+                {a: getattr(t, a) for a in _TENDON_PROPS},
+                [(renames.get(w.target.name, w.target.name), float(w.coef)) for w in path],
+            )
+        )
         spec.delete(t)
 
     def rebuild() -> None:
@@ -332,6 +413,7 @@ def _retarget_tendons(spec: mujoco.MjSpec, renames: dict[str, str]):
                 setattr(t, a, v)
             for joint, coef in wraps:
                 t.wrap_joint(joint, coef)
+
     return rebuild
 
 
@@ -365,8 +447,11 @@ def _set_masses(spec: mujoco.MjSpec, path: Path, masses: dict[str, float]) -> No
     for name, kg in masses.items():
         body = spec.body(name)
         if body is None or name == "world":
-            raise _fail(path, f"robot.mapping.masses: no body {name!r} in the file; its bodies are: "
-                              f"{', '.join(_names(spec.bodies)[1:])}")
+            raise _fail(
+                path,
+                f"robot.mapping.masses: no body {name!r} in the file; its bodies are: "
+                f"{', '.join(_names(spec.bodies)[1:])}",
+            )
         i = model.body(name).id
         old = float(model.body_mass[i])
         if old <= 0:
@@ -409,14 +494,19 @@ def load_robot(cfg, path: Path) -> ImportedRobot:
         if j is None or j.type != _HINGE:
             raise _fail(path, f"robot.mapping.legs[{n - 1}].hold: no hinge joint {name!r} in the file")
         if name in file_joints:
-            raise _fail(path, f"robot.mapping.legs[{n - 1}].hold: joint {name!r} is also mapped; hold only the "
-                              "leg's other joints")
+            raise _fail(
+                path,
+                f"robot.mapping.legs[{n - 1}].hold: joint {name!r} is also mapped; hold only the leg's other joints",
+            )
         joints, (foot_body, _) = legs[n - 1]
         below_hip = joints[0].parent.name in _ancestors(j.parent)  # (a joint below the leg's first one)
         above_foot = j.parent.name in _ancestors(foot_body) and j.parent.name != base.name
         if not (below_hip or above_foot):
-            raise _fail(path, f"robot.mapping.legs[{n - 1}].hold: joint {name!r} is not on that leg (between the "
-                              "trunk and the foot, or below the leg's first joint)")
+            raise _fail(
+                path,
+                f"robot.mapping.legs[{n - 1}].hold: joint {name!r} is not on that leg (between the "
+                "trunk and the foot, or below the leg's first joint)",
+            )
         j.stiffness = np.array([mapping.hold_stiffness, 0.0, 0.0]) if np.ndim(j.stiffness) else mapping.hold_stiffness
         j.damping = np.array([mapping.hold_damping, 0.0, 0.0]) if np.ndim(j.damping) else mapping.hold_damping
         ref = posture.get(name, 0.0)
@@ -456,14 +546,29 @@ def load_robot(cfg, path: Path) -> ImportedRobot:
     legs_bodies: set[Any] = set()
     own = own_default(spec)  # (what legsim adds takes none of the file's defaults)
     for leg, (joints, (foot_body, foot_pos)) in enumerate(legs, start=1):
-        foot_body.add_site(default=own, name=f"foot_{leg}", pos=foot_pos.tolist(),
-                           size=[cfg.robot.legs.foot_radius, 0, 0])
+        foot_body.add_site(
+            default=own, name=f"foot_{leg}", pos=foot_pos.tolist(), size=[cfg.robot.legs.foot_radius, 0, 0]
+        )
         knee = joints[-1]
-        knee.parent.add_geom(default=own, name=f"knee_{leg}_contact", type=mujoco.mjtGeom.mjGEOM_SPHERE,
-                             size=[cfg.robot.legs.foot_radius, 0, 0], pos=list(knee.pos), density=0.0,
-                             rgba=[0.4, 0.4, 0.45, 1])
+        knee.parent.add_geom(
+            default=own,
+            name=f"knee_{leg}_contact",
+            type=mujoco.mjtGeom.mjGEOM_SPHERE,
+            size=[cfg.robot.legs.foot_radius, 0, 0],
+            pos=list(knee.pos),
+            density=0.0,
+            rgba=[0.4, 0.4, 0.45, 1],
+        )
         legs_bodies.update(b.name for b in _subtree(joints[0].parent))
     other = [j.name for j in spec.joints if j.type in (_HINGE, _SLIDE) and j.name and j.name not in names]
-    return ImportedRobot(spec=spec, base=base.name, joint_names=names, joint_map=dict(zip(names, file_joints)),
-                         other_joints=other, removed=removed, gains=gains, leg_bodies=legs_bodies,
-                         knee_geoms={f"knee_{leg}_contact" for leg in range(1, len(legs) + 1)})
+    return ImportedRobot(
+        spec=spec,
+        base=base.name,
+        joint_names=names,
+        joint_map=dict(zip(names, file_joints)),
+        other_joints=other,
+        removed=removed,
+        gains=gains,
+        leg_bodies=legs_bodies,
+        knee_geoms={f"knee_{leg}_contact" for leg in range(1, len(legs) + 1)},
+    )

@@ -40,8 +40,21 @@ import numpy as np
 
 from legsim.errors import OutOfReach
 
-__all__ = ["LegGeometry", "forward", "inverse", "jacobian", "joint_rates", "to_paper", "from_paper",
-           "leg_joint_names", "joint_role", "count_legs", "forward_3d", "inverse_3d", "joint_rates_3d"]
+__all__ = [
+    "LegGeometry",
+    "forward",
+    "inverse",
+    "jacobian",
+    "joint_rates",
+    "to_paper",
+    "from_paper",
+    "leg_joint_names",
+    "joint_role",
+    "count_legs",
+    "forward_3d",
+    "inverse_3d",
+    "joint_rates_3d",
+]
 
 #: the joint roles of a leg, from the hip down, by joints per leg
 LEG_ROLES = {2: ("hip", "knee"), 3: ("abd", "hip", "knee")}
@@ -53,13 +66,14 @@ def leg_joint_names(n_legs: int, dof: int = 2) -> tuple[str, ...]:
 
 
 def joint_role(name: str) -> str:
-    """"hip", "knee" or "abd" of a legsim joint name such as ``knee_3``."""
+    """ "hip", "knee" or "abd" of a legsim joint name such as ``knee_3``."""
     return name.rsplit("_", 1)[0]
 
 
 def count_legs(joint_names) -> int:
     """The number of legs of a robot with these legsim joint names (one hip each)."""
     return sum(joint_role(n) == "hip" for n in joint_names)
+
 
 _HALF_PI = math.pi / 2
 

@@ -40,8 +40,16 @@ from legsim.robots.imported import ImportedRobot, load_robot
 from legsim.robots.kinematics import LEG_ROLES, LegGeometry
 from legsim.robots.terrain import FLAT, GRID, PLANE, STEPS, Terrain, build_terrain, frame_quat
 
-__all__ = ["RobotModel", "build_model", "added_note", "model_key", "box_inertia", "cylinder_inertia", "model_summary",
-           "leg_geometry"]
+__all__ = [
+    "RobotModel",
+    "build_model",
+    "added_note",
+    "model_key",
+    "box_inertia",
+    "cylinder_inertia",
+    "model_summary",
+    "leg_geometry",
+]
 
 # Collision filtering: the ground collides with the robot's collision geoms
 # (blocks, knees), robot geoms never collide with each other.
@@ -207,13 +215,13 @@ def _add_segment(parent, name: str, pos, joint: str, length: float, limits, legs
     ``abduction`` names it) and a solid cylinder hanging below."""
     body = parent.add_body(name=name, pos=list(pos))
     if abduction is not None:
-        a = body.add_joint(name=abduction, type=mujoco.mjtJoint.mjJNT_HINGE, axis=list(_ABD_AXIS),
-                           armature=legs.armature)
+        a = body.add_joint(
+            name=abduction, type=mujoco.mjtJoint.mjJNT_HINGE, axis=list(_ABD_AXIS), armature=legs.armature
+        )
         if legs.abduction_range is not None:
             a.limited = mujoco.mjtLimited.mjLIMITED_TRUE
             a.range = list(legs.abduction_range)
-    j = body.add_joint(name=joint, type=mujoco.mjtJoint.mjJNT_HINGE, axis=list(_JOINT_AXIS),
-                       armature=legs.armature)
+    j = body.add_joint(name=joint, type=mujoco.mjtJoint.mjJNT_HINGE, axis=list(_JOINT_AXIS), armature=legs.armature)
     if limits is not None:
         j.limited = mujoco.mjtLimited.mjLIMITED_TRUE
         j.range = list(limits)
@@ -268,11 +276,24 @@ def _set_options(spec: mujoco.MjSpec, cfg: Config) -> None:
 def _add_scene(spec: mujoco.MjSpec) -> None:
     """Visuals only (renderer and viewer): a sky, a checkered ground, a light; and the world-origin site."""
     if not any(t.type == mujoco.mjtTexture.mjTEXTURE_SKYBOX for t in spec.textures):
-        spec.add_texture(name="sky", type=mujoco.mjtTexture.mjTEXTURE_SKYBOX,
-                         builtin=mujoco.mjtBuiltin.mjBUILTIN_GRADIENT, rgb1=[0.62, 0.76, 0.9], rgb2=[0.97, 0.97, 1.0],
-                         width=128, height=128)
-    spec.add_texture(name="legsim_soil", type=mujoco.mjtTexture.mjTEXTURE_2D, builtin=mujoco.mjtBuiltin.mjBUILTIN_CHECKER,
-                     rgb1=[0.58, 0.47, 0.34], rgb2=[0.5, 0.4, 0.29], width=256, height=256)
+        spec.add_texture(
+            name="sky",
+            type=mujoco.mjtTexture.mjTEXTURE_SKYBOX,
+            builtin=mujoco.mjtBuiltin.mjBUILTIN_GRADIENT,
+            rgb1=[0.62, 0.76, 0.9],
+            rgb2=[0.97, 0.97, 1.0],
+            width=128,
+            height=128,
+        )
+    spec.add_texture(
+        name="legsim_soil",
+        type=mujoco.mjtTexture.mjTEXTURE_2D,
+        builtin=mujoco.mjtBuiltin.mjBUILTIN_CHECKER,
+        rgb1=[0.58, 0.47, 0.34],
+        rgb2=[0.5, 0.4, 0.29],
+        width=256,
+        height=256,
+    )
     spec.add_material(name="legsim_soil", textures=["", "legsim_soil"], texrepeat=[4, 4], texuniform=True)
     world, own = spec.worldbody, own_default(spec)
     world.add_light(default=own, pos=[0, 0, 4], dir=[0, 0, -1], type=mujoco.mjtLightType.mjLIGHT_DIRECTIONAL)
@@ -287,8 +308,13 @@ def _contact(cfg: Config) -> dict:
 
 def _add_ground(spec: mujoco.MjSpec, cfg: Config, terrain: Terrain, heights: np.ndarray | None) -> None:
     """The ground's geoms: a plane (flat, steps: with a box per step; slope: tilted) or a height field."""
-    ground = {"contype": _GROUND_TYPE, "conaffinity": _GROUND_AFFINITY, "material": "legsim_soil", **_contact(cfg),
-              "default": own_default(spec)}
+    ground = {
+        "contype": _GROUND_TYPE,
+        "conaffinity": _GROUND_AFFINITY,
+        "material": "legsim_soil",
+        **_contact(cfg),
+        "default": own_default(spec),
+    }
     world = spec.worldbody
     t = cfg.ground.terrain
     if terrain.kind == PLANE:
@@ -300,21 +326,35 @@ def _add_ground(spec: mujoco.MjSpec, cfg: Config, terrain: Terrain, heights: np.
         assert heights is not None  # (a grid terrain has its heights)
         lo, hi = float(heights.min()), float(heights.max())
         rise = max(hi - lo, 1e-6)
-        spec.add_hfield(name="terrain", size=[t.size[0] / 2, t.size[1] / 2, rise, 0.1], nrow=heights.shape[0],
-                        ncol=heights.shape[1], userdata=((heights - lo) / rise).ravel().tolist())
-        world.add_geom(name="ground", type=mujoco.mjtGeom.mjGEOM_HFIELD, hfieldname="terrain",
-                       pos=[t.center[0], t.center[1], lo], **ground)
+        spec.add_hfield(
+            name="terrain",
+            size=[t.size[0] / 2, t.size[1] / 2, rise, 0.1],
+            nrow=heights.shape[0],
+            ncol=heights.shape[1],
+            userdata=((heights - lo) / rise).ravel().tolist(),
+        )
+        world.add_geom(
+            name="ground",
+            type=mujoco.mjtGeom.mjGEOM_HFIELD,
+            hfieldname="terrain",
+            pos=[t.center[0], t.center[1], lo],
+            **ground,
+        )
     else:
         world.add_geom(name="ground", type=mujoco.mjtGeom.mjGEOM_PLANE, size=[0, 0, 0.05], **ground)
     if terrain.kind == STEPS:
         k = int(terrain.prm[0])
-        xs, zs = terrain.prm[1:1 + k], terrain.prm[1 + k:]
+        xs, zs = terrain.prm[1 : 1 + k], terrain.prm[1 + k :]
         for i in range(k // 2):  # step i+1: a box from its riser up to its riser down, stacked
             x0, x1, top = xs[i], xs[k - 1 - i], zs[i + 1]
             below = zs[i]
-            world.add_geom(name=f"step_{i + 1}", type=mujoco.mjtGeom.mjGEOM_BOX,
-                           size=[(x1 - x0) / 2, t.size[1] / 2, (top - below) / 2],
-                           pos=[(x0 + x1) / 2, 0.0, (top + below) / 2], **ground)
+            world.add_geom(
+                name=f"step_{i + 1}",
+                type=mujoco.mjtGeom.mjGEOM_BOX,
+                size=[(x1 - x0) / 2, t.size[1] / 2, (top - below) / 2],
+                pos=[(x0 + x1) / 2, 0.0, (top + below) / 2],
+                **ground,
+            )
     if terrain.kind != FLAT:  # the feet's soil frames (mocap: placed on the surface while a foot is free)
         for leg in range(1, cfg.robot.legs.n_legs + 1):
             frame = world.add_body(name=f"soil_frame_{leg}", mocap=True)
@@ -336,9 +376,16 @@ def _add_trunk(spec: mujoco.MjSpec, cfg: Config, centres, parents, joints) -> tu
             b = blocks[parent].add_body(name=name, pos=list(centres[i] - centres[parent]))
             if body_cfg.layout != "rigid":
                 spine_names += _add_spine(b, body_cfg.spine, parent, i, *joints[i])
-        b.add_geom(name=f"{name}_box", type=mujoco.mjtGeom.mjGEOM_BOX, size=[d / 2, w / 2, h / 2],
-                   density=body_cfg.density, contype=_ROBOT_TYPE, conaffinity=_ROBOT_AFFINITY,
-                   rgba=[0.25, 0.4, 0.7, 1] if i % 2 == 0 else [0.3, 0.5, 0.8, 1], **_contact(cfg))
+        b.add_geom(
+            name=f"{name}_box",
+            type=mujoco.mjtGeom.mjGEOM_BOX,
+            size=[d / 2, w / 2, h / 2],
+            density=body_cfg.density,
+            contype=_ROBOT_TYPE,
+            conaffinity=_ROBOT_AFFINITY,
+            rgba=[0.25, 0.4, 0.7, 1] if i % 2 == 0 else [0.3, 0.5, 0.8, 1],
+            **_contact(cfg),
+        )
         blocks.append(b)
     _add_camera(spec, blocks[0], float(centres[:, 0].mean()), float(centres[:, 1].mean()))
     return blocks, spine_names
@@ -346,8 +393,13 @@ def _add_trunk(spec: mujoco.MjSpec, cfg: Config, centres, parents, joints) -> tu
 
 def _add_camera(spec: mujoco.MjSpec, body, x: float, y: float) -> None:
     """The video's camera "track": 2 m to the right of the trunk's centre (x, y in ``body``'s frame), following it."""
-    body.add_camera(default=own_default(spec), name="track", mode=mujoco.mjtCamLight.mjCAMLIGHT_TRACKCOM, pos=[x, y - 2.0, 0.8],
-                    xyaxes=[1, 0, 0, 0, 0.4, 1])
+    body.add_camera(
+        default=own_default(spec),
+        name="track",
+        mode=mujoco.mjtCamLight.mjCAMLIGHT_TRACKCOM,
+        pos=[x, y - 2.0, 0.8],
+        xyaxes=[1, 0, 0, 0, 0.4, 1],
+    )
 
 
 def _add_spine(body, spine, parent: int, i: int, anchor, axes) -> list[str]:
@@ -355,8 +407,14 @@ def _add_spine(body, spine, parent: int, i: int, anchor, axes) -> list[str]:
     names = []
     for ax in axes:
         jn = f"spine_{parent + 1}_{i + 1}_{ax}"
-        j = body.add_joint(name=jn, type=mujoco.mjtJoint.mjJNT_HINGE, pos=list(anchor), axis=list(_AXES[ax]),
-                           stiffness=spine.stiffness, damping=spine.damping)
+        j = body.add_joint(
+            name=jn,
+            type=mujoco.mjtJoint.mjJNT_HINGE,
+            pos=list(anchor),
+            axis=list(_AXES[ax]),
+            stiffness=spine.stiffness,
+            damping=spine.damping,
+        )
         if spine.range is not None:
             j.limited = mujoco.mjtLimited.mjLIMITED_TRUE
             j.range = list(spine.range)
@@ -372,15 +430,38 @@ def _add_legs(cfg: Config, blocks, hosts, sides, leg_x) -> list[str]:
     joint_names = []
     for leg, (host, side, dx) in enumerate(zip(hosts, sides, leg_x), start=1):
         hip_pos = [dx, side * (w / 2 + r + 0.005), 0.0]
-        upper = _add_segment(blocks[host], f"upper_leg_{leg}", hip_pos, f"hip_{leg}",
-                             legs.upper_length, legs.hip_range, legs, [0.75, 0.75, 0.78, 1],
-                             abduction=f"abd_{leg}" if legs.dof == 3 else None)
-        lower = _add_segment(upper, f"lower_leg_{leg}", [0, 0, -legs.upper_length], f"knee_{leg}",
-                             legs.lower_length, legs.knee_range, legs, [0.65, 0.65, 0.7, 1])
+        upper = _add_segment(
+            blocks[host],
+            f"upper_leg_{leg}",
+            hip_pos,
+            f"hip_{leg}",
+            legs.upper_length,
+            legs.hip_range,
+            legs,
+            [0.75, 0.75, 0.78, 1],
+            abduction=f"abd_{leg}" if legs.dof == 3 else None,
+        )
+        lower = _add_segment(
+            upper,
+            f"lower_leg_{leg}",
+            [0, 0, -legs.upper_length],
+            f"knee_{leg}",
+            legs.lower_length,
+            legs.knee_range,
+            legs,
+            [0.65, 0.65, 0.7, 1],
+        )
         # Massless sphere at the knee: lets a fallen robot rest on its knees.
-        lower.add_geom(name=f"knee_{leg}_contact", type=mujoco.mjtGeom.mjGEOM_SPHERE, size=[r * 1.05, 0, 0],
-                       density=0.0, contype=_ROBOT_TYPE, conaffinity=_ROBOT_AFFINITY, rgba=[0.4, 0.4, 0.45, 1],
-                       **_contact(cfg))
+        lower.add_geom(
+            name=f"knee_{leg}_contact",
+            type=mujoco.mjtGeom.mjGEOM_SPHERE,
+            size=[r * 1.05, 0, 0],
+            density=0.0,
+            contype=_ROBOT_TYPE,
+            conaffinity=_ROBOT_AFFINITY,
+            rgba=[0.4, 0.4, 0.45, 1],
+            **_contact(cfg),
+        )
         lower.add_site(name=f"foot_{leg}", pos=[0, 0, -legs.lower_length], size=[r, 0, 0])
         joint_names += [f"{role}_{leg}" for role in LEG_ROLES[legs.dof]]
     return joint_names
@@ -389,8 +470,9 @@ def _add_legs(cfg: Config, blocks, hosts, sides, leg_x) -> list[str]:
 def _add_pd_actuators(spec: mujoco.MjSpec, joint_names: list[str], gains: JointGains) -> None:
     """One actuator per leg joint, ``tau = u - kp q - kd dq`` (kd native unless filtered), force-limited."""
     for k, jn in enumerate(joint_names):
-        act = spec.add_actuator(default=own_default(spec), name=f"pd_{jn}", target=jn,
-                                trntype=mujoco.mjtTrn.mjTRN_JOINT)
+        act = spec.add_actuator(
+            default=own_default(spec), name=f"pd_{jn}", target=jn, trntype=mujoco.mjtTrn.mjTRN_JOINT
+        )
         act.gaintype = mujoco.mjtGain.mjGAIN_FIXED
         act.biastype = mujoco.mjtBias.mjBIAS_AFFINE
         gp = np.zeros(10)
@@ -418,8 +500,13 @@ def _add_soil_actuators(spec: mujoco.MjSpec, n_legs: int, terrain_frames: bool) 
                 gear = np.zeros(6)
                 gear[k] = 1.0
                 ref = f"soil_frame_{leg}" if terrain_frames else "world_origin"
-                act = spec.add_actuator(default=own_default(spec), name=f"soil_{kind}_{leg}_{ax}",
-                                        target=f"foot_{leg}", refsite=ref, trntype=mujoco.mjtTrn.mjTRN_SITE)
+                act = spec.add_actuator(
+                    default=own_default(spec),
+                    name=f"soil_{kind}_{leg}_{ax}",
+                    target=f"foot_{leg}",
+                    refsite=ref,
+                    trntype=mujoco.mjtTrn.mjTRN_SITE,
+                )
                 act.gear = gear
                 act.ctrllimited = mujoco.mjtLimited.mjLIMITED_FALSE
                 gp = np.zeros(10)
@@ -461,8 +548,9 @@ def _prepare_import(cfg: Config) -> ImportedRobot:
     return imported
 
 
-def leg_geometry(model: mujoco.MjModel, base: int, joint_names, foot_sites, n_legs: int,
-                 knee: str) -> LegGeometry | None:
+def leg_geometry(
+    model: mujoco.MjModel, base: int, joint_names, foot_sites, n_legs: int, knee: str
+) -> LegGeometry | None:
     """The closed-form geometry of the legs, if every leg has legsim's form, else None.
 
     ``base`` is the trunk's body id. legsim's form, at zero joint angles with the trunk level: the hip and knee axes are -y
@@ -481,8 +569,13 @@ def leg_geometry(model: mujoco.MjModel, base: int, joint_names, foot_sites, n_le
         hip, kn = anchors[-2], anchors[-1]
         scale = float(np.linalg.norm(foot - hip)) or 1.0
         tol = 1e-6 * scale
-        ok = np.allclose(axes[-2:], _JOINT_AXIS, atol=1e-6) and np.allclose(kn[:2], hip[:2], atol=tol) and \
-            np.allclose(foot[:2], kn[:2], atol=tol) and kn[2] < hip[2] and foot[2] < kn[2]
+        ok = (
+            np.allclose(axes[-2:], _JOINT_AXIS, atol=1e-6)
+            and np.allclose(kn[:2], hip[:2], atol=tol)
+            and np.allclose(foot[:2], kn[:2], atol=tol)
+            and kn[2] < hip[2]
+            and foot[2] < kn[2]
+        )
         if axes.shape[0] == 3:
             ok = ok and np.allclose(axes[0], _ABD_AXIS, atol=1e-6) and np.allclose(anchors[0], hip, atol=tol)
         if not ok:
@@ -499,9 +592,10 @@ _ADDED = ("knee_", "foot_", "pd_", "soil_", "world_origin", "ground", "step_", "
 
 
 #: MuJoCo's words for a file's problem -> the legsim field that fixes it
-_COMPILER_HINTS = {"balanceinertia": "set robot.compiler.balanceinertia = true",
-                   "mass and inertia of moving bodies": "set robot.compiler.boundmass and boundinertia (or "
-                                                        "inertiafromgeom = \"true\")"}
+_COMPILER_HINTS = {
+    "balanceinertia": "set robot.compiler.balanceinertia = true",
+    "mass and inertia of moving bodies": 'set robot.compiler.boundmass and boundinertia (or inertiafromgeom = "true")',
+}
 
 
 def added_note(message: str) -> str:
@@ -511,8 +605,10 @@ def added_note(message: str) -> str:
 
     m = re.search(r"Element name '([^']*)'", message)
     if m and m.group(1).startswith(_ADDED):
-        return (f" (element {m.group(1)!r} is one legsim adds to the robot, not one of the file's: please report "
-                "it, with the file)")
+        return (
+            f" (element {m.group(1)!r} is one legsim adds to the robot, not one of the file's: please report "
+            "it, with the file)"
+        )
     for words, hint in _COMPILER_HINTS.items():
         if words in message:
             return f" (in legsim: {hint})"
@@ -545,8 +641,10 @@ def build_model(cfg: Config) -> RobotModel:
         joint_names, spine_names, block_names = imported.joint_names, imported.other_joints, [imported.base]
     gains = resolve_gains(cfg.control, joint_names) if imported is None or imported.gains is None else imported.gains
     if imported is not None and imported.gains is not None and cfg.control.joints:
-        raise ModelError('control.joints: robot.mapping.actuators = "file" takes every gain from the file; remove '
-                         'control.joints or set robot.mapping.actuators = "legsim"')
+        raise ModelError(
+            'control.joints: robot.mapping.actuators = "file" takes every gain from the file; remove '
+            'control.joints or set robot.mapping.actuators = "legsim"'
+        )
     _add_pd_actuators(spec, joint_names, gains)
     n_legs = cfg.robot.legs.n_legs
     soil_spring = soil_damper = -1
@@ -558,8 +656,10 @@ def build_model(cfg: Config) -> RobotModel:
     except Exception as e:  # MuJoCo raises ValueError with its own message
         raise ModelError(f"MuJoCo could not compile the robot: {e}{added_note(str(e))}") from None
     if imported is not None and model.jnt_qposadr[model.body_jntadr[model.body(imported.base).id]] != 0:
-        raise ModelError(f"{cfg.robot.file}: the trunk {imported.base!r} must be the first body with joints in the "
-                         "file (its free joint first in qpos)")
+        raise ModelError(
+            f"{cfg.robot.file}: the trunk {imported.base!r} must be the first body with joints in the "
+            "file (its free joint first in qpos)"
+        )
 
     if terrain.kind == GRID:  # MuJoCo's own heights: the surface the blocks and knees meet
         h = model.hfield(0)
@@ -567,14 +667,21 @@ def build_model(cfg: Config) -> RobotModel:
         terrain = Terrain(GRID, terrain.prm, heights.astype(float), terrain.base)
     frames = np.zeros(0, dtype=int)
     if not terrain.flat and cfg.simulation.ground:
-        frames = np.array([model.body_mocapid[mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, f"soil_frame_{i + 1}")]
-                           for i in range(n_legs)])
+        frames = np.array(
+            [
+                model.body_mocapid[mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, f"soil_frame_{i + 1}")]
+                for i in range(n_legs)
+            ]
+        )
     jid = _ids(model, mujoco.mjtObj.mjOBJ_JOINT, joint_names)
     sid = _ids(model, mujoco.mjtObj.mjOBJ_JOINT, spine_names)
     feet = np.array(_ids(model, mujoco.mjtObj.mjOBJ_SITE, [f"foot_{i + 1}" for i in range(n_legs)]))
     block_ids = np.array(_ids(model, mujoco.mjtObj.mjOBJ_BODY, block_names))
-    geometry = LegGeometry.from_config(cfg.robot.legs) if imported is None else leg_geometry(
-        model, int(block_ids[0]), joint_names, feet, n_legs, cfg.robot.legs.knee)
+    geometry = (
+        LegGeometry.from_config(cfg.robot.legs)
+        if imported is None
+        else leg_geometry(model, int(block_ids[0]), joint_names, feet, n_legs, cfg.robot.legs.knee)
+    )
     # other free bodies in the file (a ball) are objects in the world, not the robot
     objects = int((model.jnt_type == mujoco.mjtJoint.mjJNT_FREE).sum()) > 1
     com_body = int(block_ids[0]) if objects else 0

@@ -99,9 +99,15 @@ class NumericLegs:
         else:
             x, _, z = goal
             miss = float(np.abs((goal - p)[rows]).max())
-            raise OutOfReach(leg + 1, t, (float(x), float(z)), 0.0, float(self.reach[leg]),
-                             reason=f"the numeric inverse kinematics stops {miss * 1e3:.3g} mm short of it (the "
-                                    f"leg reaches at most {self.reach[leg]:.4g} m from its hip)")
+            raise OutOfReach(
+                leg + 1,
+                t,
+                (float(x), float(z)),
+                0.0,
+                float(self.reach[leg]),
+                reason=f"the numeric inverse kinematics stops {miss * 1e3:.3g} mm short of it (the "
+                f"leg reaches at most {self.reach[leg]:.4g} m from its hip)",
+            )
         self.last[leg] = q
         dq = np.linalg.lstsq(J[rows], np.asarray(velocity, dtype=float)[rows], rcond=None)[0]
         return q.tolist(), dq.tolist()

@@ -31,8 +31,22 @@ from legsim.errors import ConfigError
 
 kernel_cache.refresh()  # before any kernel compiles (see legsim.kernel_cache)
 
-__all__ = ["Terrain", "FLAT", "PLANE", "STEPS", "GRID", "build_terrain", "surface", "surface_many", "frame_quat",
-           "place_frames", "refit_frame", "mean_clearance", "heights_from_file", "rough_heights"]
+__all__ = [
+    "Terrain",
+    "FLAT",
+    "PLANE",
+    "STEPS",
+    "GRID",
+    "build_terrain",
+    "surface",
+    "surface_many",
+    "frame_quat",
+    "place_frames",
+    "refit_frame",
+    "mean_clearance",
+    "heights_from_file",
+    "rough_heights",
+]
 
 FLAT, PLANE, STEPS, GRID = 0, 1, 2, 3
 #: the most heights a height field may have (MuJoCo's model holds them as float32)
@@ -309,13 +323,16 @@ def heights_from_file(path: Path, height_scale: float) -> np.ndarray:
     bad = np.argwhere(~np.isfinite(data))
     if len(bad):
         r, c = bad[0]
-        raise ConfigError(f"{where}: {len(bad)} heights are not finite numbers (first at row {r}, column {c}: "
-                          f"{data[r, c]}); fill them in")
+        raise ConfigError(
+            f"{where}: {len(bad)} heights are not finite numbers (first at row {r}, column {c}: "
+            f"{data[r, c]}); fill them in"
+        )
     return data * height_scale
 
 
-def rough_heights(size: tuple[float, float], resolution: float, amplitude: float, wavelength: float,
-                  octaves: int, seed: int) -> np.ndarray:
+def rough_heights(
+    size: tuple[float, float], resolution: float, amplitude: float, wavelength: float, octaves: int, seed: int
+) -> np.ndarray:
     """Seeded fractal value noise on a grid of spacing ``resolution`` over ``size`` (m): the sum
     of ``octaves`` smooth random fields, octave o with wavelength ``wavelength / 2^o`` and
     weight ``2^-o`` (each a cubic spline through normal deviates on a grid of that
@@ -326,8 +343,10 @@ def rough_heights(size: tuple[float, float], resolution: float, amplitude: float
     ncol = int(round(size[0] / resolution)) + 1
     nrow = int(round(size[1] / resolution)) + 1
     if nrow * ncol > MAX_NODES:
-        raise ConfigError(f"ground.terrain: size {list(size)} m at resolution {resolution} m is {nrow} x {ncol} "
-                          f"heights, more than {MAX_NODES:.0e}; choose a coarser resolution or a smaller size")
+        raise ConfigError(
+            f"ground.terrain: size {list(size)} m at resolution {resolution} m is {nrow} x {ncol} "
+            f"heights, more than {MAX_NODES:.0e}; choose a coarser resolution or a smaller size"
+        )
     yy, xx = np.meshgrid(np.linspace(0, size[1], nrow), np.linspace(0, size[0], ncol), indexing="ij")
     z = np.zeros((nrow, ncol))
     for o in range(octaves):
@@ -367,6 +386,7 @@ def build_terrain(t, base_dir: Path) -> tuple[Terrain, np.ndarray | None]:
     else:
         heights = rough_heights(t.size, t.resolution, t.amplitude, t.wavelength, t.octaves, t.seed)
     nrow, ncol = heights.shape
-    prm = np.array([t.center[0] - t.size[0] / 2, t.center[1] - t.size[1] / 2, t.size[0] / (ncol - 1),
-                    t.size[1] / (nrow - 1)])
+    prm = np.array(
+        [t.center[0] - t.size[0] / 2, t.center[1] - t.size[1] / 2, t.size[0] / (ncol - 1), t.size[1] / (nrow - 1)]
+    )
     return Terrain(GRID, prm, heights, float(heights.min())), heights

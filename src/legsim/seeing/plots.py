@@ -47,8 +47,13 @@ def _hips_and_knees(result, title: str, values, unit_label: str, reference=None)
 
 def tracking(result):
     """Reference vs actual angle of every leg joint."""
-    return _hips_and_knees(result, "Joint tracking: reference (dashed) and actual angle",
-                           result.joint_angle, "angle [rad]", reference=result.joint_ref)
+    return _hips_and_knees(
+        result,
+        "Joint tracking: reference (dashed) and actual angle",
+        result.joint_angle,
+        "angle [rad]",
+        reference=result.joint_ref,
+    )
 
 
 def torques(result):
@@ -134,8 +139,13 @@ def feedback(result):
     posture, reflex = "posture_extension" in sig, "reflex_reach" in sig
     fig, axes = _figure(3 * posture + 2 * reflex or 1, "Feedback")
     if not (posture or reflex):
-        axes[0].text(0.5, 0.5, "no feedback term on (control.feedback.*.enabled = false)", ha="center",
-                     transform=axes[0].transAxes)
+        axes[0].text(
+            0.5,
+            0.5,
+            "no feedback term on (control.feedback.*.enabled = false)",
+            ha="center",
+            transform=axes[0].transAxes,
+        )
         return fig
     t, n = result.time, _legs(result)
     if posture:
@@ -218,8 +228,13 @@ def gait_diagram(result):
     for leg in range(n):
         ax.broken_barh(_spans(t, result.contact[:, leg], dt), (leg + 0.6, 0.8), color=f"C{leg}", label=f"leg {leg + 1}")
         if commanded is not None:
-            ax.broken_barh(_spans(t, commanded[:, leg], dt), (leg + 0.45, 0.12), color="k", alpha=0.7,
-                           label="commanded stance (reference foot moving back)" if leg == 0 else None)
+            ax.broken_barh(
+                _spans(t, commanded[:, leg], dt),
+                (leg + 0.45, 0.12),
+                color="k",
+                alpha=0.7,
+                label="commanded stance (reference foot moving back)" if leg == 0 else None,
+            )
     ax.set_yticks(np.arange(1, n + 1), [f"leg {i}" for i in range(1, n + 1)])
     ax.set_ylim(n + 0.5, 0.35)
     ax.set_ylabel("leg")

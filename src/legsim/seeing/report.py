@@ -67,8 +67,9 @@ def replay_data(result, fps: float = 30.0) -> dict:
         mujoco.mj_setState(m, d, result.state[i], spec)
         mujoco.mj_kinematics(m, d)
         blocks.append(np.concatenate([d.geom_xpos[geoms], d.geom_xmat[geoms]], axis=1).round(5).tolist())
-        legs.append(np.concatenate([d.xanchor[hips], d.xanchor[knees], d.site_xpos[robot.foot_sites]],
-                                   axis=1).round(5).tolist())
+        legs.append(
+            np.concatenate([d.xanchor[hips], d.xanchor[knees], d.site_xpos[robot.foot_sites]], axis=1).round(5).tolist()
+        )
     com = sig["com_pos"][idx] if len(idx) else np.zeros((1, 3))
     lo, hi = np.floor(com[:, :2].min(axis=0) - 3.0), np.ceil(com[:, :2].max(axis=0) + 3.0)
     step = 0.1
@@ -79,32 +80,55 @@ def replay_data(result, fps: float = 30.0) -> dict:
         "ground": {"x0": float(gx[0]), "y0": float(gy[0]), "step": step, "z": np.round(heights, 4).tolist()},
         "t": np.round(times, 4).tolist(),
         "blocks": blocks,
-        "half": np.array([m.geom_size[g] if m.geom_type[g] == mujoco.mjtGeom.mjGEOM_BOX else m.geom_aabb[g, 3:]
-                          for g in geoms]).round(5).tolist(),
+        "half": np.array(
+            [m.geom_size[g] if m.geom_type[g] == mujoco.mjtGeom.mjGEOM_BOX else m.geom_aabb[g, 3:] for g in geoms]
+        )
+        .round(5)
+        .tolist(),
         "legs": legs,
         "force": np.round(sig["foot_force"][idx], 2).tolist(),
         "contact": sig["contact"][idx].astype(int).tolist(),
         "radius": float(cfg.robot.legs.radius),
-        "prints": [[round(fp.x, 4), round(fp.y, 4), round(fp.z, 4), round(float(np.max(fp.depth)), 7), round(fp.start, 3),
-                    round(fp.end, 3)] for fp in footprints(sig)],
+        "prints": [
+            [
+                round(fp.x, 4),
+                round(fp.y, 4),
+                round(fp.z, 4),
+                round(float(np.max(fp.depth)), 7),
+                round(fp.start, 3),
+                round(fp.end, 3),
+            ]
+            for fp in footprints(sig)
+        ],
         "weight": float(result.summary.get("total_mass_kg", 40.0) * 9.81),
     }
 
 
 _SUMMARY_ROWS = [
-    ("status", "status", ""), ("distance_m", "distance", "m"), ("mean_forward_speed_mps", "mean speed", "m/s"),
-    ("energy_per_distance_Jpm", "E_av (energy per distance)", "J/m"), ("cost_of_transport", "cost of transport", ""),
-    ("tracking_rms_rad", "tracking error (RMS)", "rad"), ("stride_frequency_hz", "stride frequency", "Hz"),
-    ("duty_factor", "duty factor per leg", ""), ("hip_trajectory_error_mean_m", "hip trajectory error", "m"),
-    ("stability_margin_mean_m", "stability margin (mean)", "m"), ("min_body_height_m", "min body height", "m"),
-    ("max_penetration_m", "max soil penetration", "m"), ("peak_joint_torque_Nm", "peak joint torque", "N m"),
-    ("fell_at_s", "fell at", "s"), ("fall_direction", "fall direction", ""), ("total_mass_kg", "total mass", "kg"),
-    ("duration_s", "simulated", "s"), ("wall_time_s", "wall time", "s"),
+    ("status", "status", ""),
+    ("distance_m", "distance", "m"),
+    ("mean_forward_speed_mps", "mean speed", "m/s"),
+    ("energy_per_distance_Jpm", "E_av (energy per distance)", "J/m"),
+    ("cost_of_transport", "cost of transport", ""),
+    ("tracking_rms_rad", "tracking error (RMS)", "rad"),
+    ("stride_frequency_hz", "stride frequency", "Hz"),
+    ("duty_factor", "duty factor per leg", ""),
+    ("hip_trajectory_error_mean_m", "hip trajectory error", "m"),
+    ("stability_margin_mean_m", "stability margin (mean)", "m"),
+    ("min_body_height_m", "min body height", "m"),
+    ("max_penetration_m", "max soil penetration", "m"),
+    ("peak_joint_torque_Nm", "peak joint torque", "N m"),
+    ("fell_at_s", "fell at", "s"),
+    ("fall_direction", "fall direction", ""),
+    ("total_mass_kg", "total mass", "kg"),
+    ("duration_s", "simulated", "s"),
+    ("wall_time_s", "wall time", "s"),
 ]
 
 
-def build_report(directory: str | Path, out: str | Path | None = None, video: bool = True,
-                 replay_fps: float = 30.0) -> Path:
+def build_report(
+    directory: str | Path, out: str | Path | None = None, video: bool = True, replay_fps: float = 30.0
+) -> Path:
     """Write ``report.html`` for a result directory (or ``out``); returns its path.
 
     Args:
@@ -124,15 +148,20 @@ def build_report(directory: str | Path, out: str | Path | None = None, video: bo
     directory = Path(directory)
     result = Result.load(directory)
     s = result.summary
-    rows = "\n".join(f"<tr><th>{html.escape(label)}</th><td>{html.escape(_fmt(s.get(key)))}</td>"
-                     f"<td>{html.escape(unit)}</td></tr>" for key, label, unit in _SUMMARY_ROWS if key in s)
+    rows = "\n".join(
+        f"<tr><th>{html.escape(label)}</th><td>{html.escape(_fmt(s.get(key)))}</td><td>{html.escape(unit)}</td></tr>"
+        for key, label, unit in _SUMMARY_ROWS
+        if key in s
+    )
     figures = []
     for name, fig in plot_all(result).items():
         buf = io.BytesIO()
         fig.savefig(buf, format="png", dpi=90)
         plt.close(fig)
-        figures.append(f'<figure><img alt="{name}" src="data:image/png;base64,'
-                       f'{base64.b64encode(buf.getvalue()).decode()}"><figcaption>{name}</figcaption></figure>')
+        figures.append(
+            f'<figure><img alt="{name}" src="data:image/png;base64,'
+            f'{base64.b64encode(buf.getvalue()).decode()}"><figcaption>{name}</figcaption></figure>'
+        )
     video_html = "<p>(no video: report built with --no-video)</p>"
     if video:
         from legsim.seeing.video import VideoError, run_video, write_video
@@ -145,8 +174,10 @@ def build_report(directory: str | Path, out: str | Path | None = None, video: bo
             if path.suffix.lower() == ".gif":
                 video_html = f'<img id="video" alt="video" width="640" src="data:image/gif;base64,{data64}">'
             else:
-                video_html = ('<video id="video" controls muted playsinline width="640" '
-                              f'src="data:video/mp4;base64,{data64}"></video>')
+                video_html = (
+                    '<video id="video" controls muted playsinline width="640" '
+                    f'src="data:video/mp4;base64,{data64}"></video>'
+                )
         except VideoError as e:  # no OpenGL here: the rest of the report is still worth having
             warnings.warn(f"report without video: {e}", stacklevel=2)
             video_html = f"<p>(no video: {html.escape(str(e))})</p>"

@@ -30,8 +30,21 @@ import numpy as np
 from legsim.errors import LegsimError
 from legsim.processes import in_spawned_process
 
-__all__ = ["VideoError", "FrameRenderer", "robot_groups", "frame_times", "render_frames", "render_workers", "write_video", "save_picture",
-           "footprints", "CHUNK_FRAMES", "VIDEO_RECORD", "record_video", "run_video"]
+__all__ = [
+    "VideoError",
+    "FrameRenderer",
+    "robot_groups",
+    "frame_times",
+    "render_frames",
+    "render_workers",
+    "write_video",
+    "save_picture",
+    "footprints",
+    "CHUNK_FRAMES",
+    "VIDEO_RECORD",
+    "record_video",
+    "run_video",
+]
 
 #: the file in a run directory naming the run's video (written by ``legsim video``)
 VIDEO_RECORD = "video.json"
@@ -75,8 +88,18 @@ def footprints(signals: dict) -> list[Footprint]:
             sl = slice(s, s + n)
             xy = signals["foot_pos"][sl, leg, :2].mean(axis=0)
             z = float((signals["foot_pos"][sl, leg, 2] + signals["foot_penetration"][sl, leg]).mean())
-            out.append(Footprint(leg, float(t[s]), float(t[s + n - 1]), float(xy[0]), float(xy[1]), z,
-                                 signals["foot_penetration"][sl, leg], t[sl]))
+            out.append(
+                Footprint(
+                    leg,
+                    float(t[s]),
+                    float(t[s + n - 1]),
+                    float(xy[0]),
+                    float(xy[1]),
+                    z,
+                    signals["foot_penetration"][sl, leg],
+                    t[sl],
+                )
+            )
     return out
 
 
@@ -92,8 +115,14 @@ def _add_geom(scene, kind, size, pos, rgba, mat=None) -> None:
     if scene.ngeom >= scene.maxgeom:
         return
     g = scene.geoms[scene.ngeom]
-    mujoco.mjv_initGeom(g, kind, np.asarray(size, float), np.asarray(pos, float),
-                        np.eye(3).ravel() if mat is None else mat, np.asarray(rgba, np.float32))
+    mujoco.mjv_initGeom(
+        g,
+        kind,
+        np.asarray(size, float),
+        np.asarray(pos, float),
+        np.eye(3).ravel() if mat is None else mat,
+        np.asarray(rgba, np.float32),
+    )
     scene.ngeom += 1
 
 
@@ -103,8 +132,9 @@ def _add_arrow(scene, start, end, rgba, width=0.008) -> None:
     if scene.ngeom >= scene.maxgeom or np.linalg.norm(end - start) < 1e-4:
         return
     g = scene.geoms[scene.ngeom]
-    mujoco.mjv_initGeom(g, mujoco.mjtGeom.mjGEOM_ARROW, np.zeros(3), np.zeros(3), np.eye(3).ravel(),
-                        np.asarray(rgba, np.float32))
+    mujoco.mjv_initGeom(
+        g, mujoco.mjtGeom.mjGEOM_ARROW, np.zeros(3), np.zeros(3), np.eye(3).ravel(), np.asarray(rgba, np.float32)
+    )
     mujoco.mjv_connector(g, mujoco.mjtGeom.mjGEOM_ARROW, width, np.asarray(start, float), np.asarray(end, float))
     scene.ngeom += 1
 
@@ -148,8 +178,7 @@ class FrameRenderer:
         VideoError: the result has no recorded states, or OpenGL is unavailable.
     """
 
-    def __init__(self, result, width: int, height: int, speed: float = 1.0, arrow_length: float = 0.5,
-                 groups=None):
+    def __init__(self, result, width: int, height: int, speed: float = 1.0, arrow_length: float = 0.5, groups=None):
         import mujoco
 
         from legsim.robots.model import build_model
@@ -197,9 +226,13 @@ class FrameRenderer:
                 continue
             current = fp.end >= t
             depth = float(np.interp(t, fp.times, fp.depth)) if current else float(fp.depth.max())
-            _add_geom(scene, mujoco.mjtGeom.mjGEOM_CYLINDER, [0.03, 0.0008, 0],
-                      [fp.x, fp.y, fp.z + (0.0009 if current else 0.0006)],
-                      _depth_color(depth / self.max_depth, 1.0 if current else 0.45))
+            _add_geom(
+                scene,
+                mujoco.mjtGeom.mjGEOM_CYLINDER,
+                [0.03, 0.0008, 0],
+                [fp.x, fp.y, fp.z + (0.0009 if current else 0.0006)],
+                _depth_color(depth / self.max_depth, 1.0 if current else 0.45),
+            )
         centre_y = sig["com_pos"][i, 1]
         for leg in range(self.robot.n_legs):
             if sig["contact"][i, leg]:
@@ -207,9 +240,11 @@ class FrameRenderer:
                 p = sig["foot_pos"][i, leg] + [0, 0.05 * np.sign(sig["foot_pos"][i, leg, 1] - centre_y), 0]
                 _add_arrow(scene, p, p + sig["foot_force"][i, leg] * self.scale, [0.1, 0.85, 0.2, 1.0], width=0.012)
         img = self.renderer.render()
-        lines = [f"t = {t:5.2f} s" + (f"  (x{self.speed:g})" if self.speed != 1 else ""),
-                 f"arrows: ground force ({self.arrow_length:g} m = weight)",
-                 f"footprints: soil penetration 0 (yellow) .. {self.max_depth * 1e3:.2f} mm (red)"]
+        lines = [
+            f"t = {t:5.2f} s" + (f"  (x{self.speed:g})" if self.speed != 1 else ""),
+            f"arrows: ground force ({self.arrow_length:g} m = weight)",
+            f"footprints: soil penetration 0 (yellow) .. {self.max_depth * 1e3:.2f} mm (red)",
+        ]
         return _overlay(img, lines)
 
     def close(self) -> None:
@@ -257,8 +292,17 @@ def render_workers(n_frames: int, workers: int | None = None) -> int:
     return max(1, min(cores, n_frames // (4 * CHUNK_FRAMES)))
 
 
-def render_frames(result, fps: float = 30.0, speed: float = 1.0, width: int = 640, height: int = 480,
-                  arrow_length: float = 0.5, progress: bool = True, workers: int | None = None, groups=None):
+def render_frames(
+    result,
+    fps: float = 30.0,
+    speed: float = 1.0,
+    width: int = 640,
+    height: int = 480,
+    arrow_length: float = 0.5,
+    progress: bool = True,
+    workers: int | None = None,
+    groups=None,
+):
     """Yield the RGB frames (height, width, 3) uint8 of a :class:`legsim.result.Result`, in order.
 
     Frames are rendered in ``workers`` processes (default: see :func:`render_workers`), each
@@ -301,10 +345,12 @@ def _render_parallel(result, times, n, width, height, speed, arrow_length, bar, 
     import tempfile
 
     if in_spawned_process():  # (re-)importing the script that started it: starting workers here never ends
-        raise VideoError("a spawned process tried to render a video in parallel: the script that renders "
-                         'must start under `if __name__ == "__main__":` (the rendering workers are spawned '
-                         "and import it again)")
-    chunks = [times[k:k + CHUNK_FRAMES] for k in range(0, len(times), CHUNK_FRAMES)]
+        raise VideoError(
+            "a spawned process tried to render a video in parallel: the script that renders "
+            'must start under `if __name__ == "__main__":` (the rendering workers are spawned '
+            "and import it again)"
+        )
+    chunks = [times[k : k + CHUNK_FRAMES] for k in range(0, len(times), CHUNK_FRAMES)]
     with tempfile.TemporaryDirectory(prefix="legsim-video-") as scratch:
         # The result goes to the workers as a file: multiprocessing writes a spawned process's
         # arguments into a pipe whose reading end it holds open itself until the write is done, so
@@ -322,8 +368,12 @@ def _render_pool(result_file, chunks, times, n, width, height, speed, arrow_leng
     from concurrent.futures.process import BrokenProcessPool
 
     # spawn: a forked OpenGL context is not usable in the child
-    with ProcessPoolExecutor(n, mp_context=mp.get_context("spawn"), initializer=_start_worker,
-                             initargs=(result_file, width, height, speed, arrow_length, groups)) as pool:
+    with ProcessPoolExecutor(
+        n,
+        mp_context=mp.get_context("spawn"),
+        initializer=_start_worker,
+        initargs=(result_file, width, height, speed, arrow_length, groups),
+    ) as pool:
         try:
             befores = [float(times[max(k - 1, 0)]) for k in range(0, len(times), CHUNK_FRAMES)]
             for frames in pool.map(_render_chunk, chunks, befores):
@@ -332,9 +382,11 @@ def _render_pool(result_file, chunks, times, n, width, height, speed, arrow_leng
                     if bar is not None:
                         bar.update(1)
         except BrokenProcessPool:
-            raise VideoError("a rendering process died (its initializer failed or it was killed); "
-                             "render with workers=1 to see why; a script that renders must start under "
-                             "`if __name__ == \"__main__\":` (the workers are spawned)") from None
+            raise VideoError(
+                "a rendering process died (its initializer failed or it was killed); "
+                "render with workers=1 to see why; a script that renders must start under "
+                '`if __name__ == "__main__":` (the workers are spawned)'
+            ) from None
 
 
 def save_picture(result, out: str | Path, t: float = 3.0, width: int = 480, height: int = 360) -> Path:
@@ -352,8 +404,17 @@ def save_picture(result, out: str | Path, t: float = 3.0, width: int = 480, heig
     return Path(out)
 
 
-def write_video(result, out: str | Path, fps: float = 30.0, speed: float = 1.0, width: int = 640,
-                height: int = 480, progress: bool = True, workers: int | None = None, groups=None) -> Path:
+def write_video(
+    result,
+    out: str | Path,
+    fps: float = 30.0,
+    speed: float = 1.0,
+    width: int = 640,
+    height: int = 480,
+    progress: bool = True,
+    workers: int | None = None,
+    groups=None,
+) -> Path:
     """Render a result to ``out`` (.mp4 or .gif) in ``workers`` processes (default: every core
     for long videos, see :func:`render_workers`), drawing the geom ``groups`` (default
     :func:`robot_groups`); returns the path.
@@ -372,14 +433,16 @@ def write_video(result, out: str | Path, fps: float = 30.0, speed: float = 1.0, 
     out.parent.mkdir(parents=True, exist_ok=True)
     tmp = out.with_name(f".{out.stem}.{os.getpid()}.tmp{suffix}")  # renamed onto out once complete
     if suffix == ".mp4":
-        writer = imageio.get_writer(tmp, fps=fps, codec="libx264", quality=7, macro_block_size=2,
-                                    ffmpeg_log_level="error")
+        writer = imageio.get_writer(
+            tmp, fps=fps, codec="libx264", quality=7, macro_block_size=2, ffmpeg_log_level="error"
+        )
     else:
         writer = imageio.get_writer(tmp, mode="I", duration=1000.0 / fps, loop=0)
     done = False
     try:
-        for frame in render_frames(result, fps, speed, width, height, progress=progress, workers=workers,
-                                   groups=groups):
+        for frame in render_frames(
+            result, fps, speed, width, height, progress=progress, workers=workers, groups=groups
+        ):
             writer.append_data(frame)
         done = True
     finally:
@@ -423,6 +486,12 @@ def run_video(directory: str | Path) -> Path | None:
             return path
     except (OSError, ValueError, KeyError, TypeError):
         pass
-    found = sorted((p for p in directory.iterdir() if p.suffix.lower() in (".mp4", ".gif") and p.is_file()
-                    and not p.name.startswith(".")), key=lambda p: (p.name != "video.mp4", p.name))
+    found = sorted(
+        (
+            p
+            for p in directory.iterdir()
+            if p.suffix.lower() in (".mp4", ".gif") and p.is_file() and not p.name.startswith(".")
+        ),
+        key=lambda p: (p.name != "video.mp4", p.name),
+    )
     return found[0] if found else None

@@ -59,7 +59,8 @@ class LocalExecutor(_Executor):
             raise LegsimError(
                 "a study was started inside one of its own worker processes: worker processes are spawned and "
                 "re-import the script that started them, so put the code that runs the study under "
-                '`if __name__ == "__main__":`')
+                '`if __name__ == "__main__":`'
+            )
         cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (os.cpu_count() or 1)
         #: the pool's size: what was asked, at most one process per core (a simulation is CPU-bound, so
         #: more only contend); the pool starts them as points arrive, so a short study starts fewer
@@ -68,8 +69,12 @@ class LocalExecutor(_Executor):
         self._pool = self._new_pool()
 
     def _new_pool(self) -> futures.ProcessPoolExecutor:
-        return futures.ProcessPoolExecutor(self.workers, mp_context=multiprocessing.get_context("spawn"),
-                                           initializer=exit_with_parent, initargs=(os.getpid(),))
+        return futures.ProcessPoolExecutor(
+            self.workers,
+            mp_context=multiprocessing.get_context("spawn"),
+            initializer=exit_with_parent,
+            initargs=(os.getpid(),),
+        )
 
     def restart(self) -> bool:
         """A fresh pool after a worker died (the broken pool fails every task it still held);
@@ -91,8 +96,9 @@ class LocalExecutor(_Executor):
         self._pool.shutdown(wait=True, cancel_futures=True)
 
     def describe(self) -> str:
-        capped = (f" ({self.requested} asked for: one per core)" if self.requested and self.requested > self.workers
-                  else "")
+        capped = (
+            f" ({self.requested} asked for: one per core)" if self.requested and self.requested > self.workers else ""
+        )
         return f"{self.workers} local worker process{'es' if self.workers != 1 else ''}{capped}"
 
 
@@ -114,8 +120,9 @@ class DaskExecutor(_Executor):
         try:
             self._client = Client(address, timeout=5)
         except ValueError as e:  # (not an address at all)
-            raise LegsimError(f"--scheduler {address!r}: not a Dask scheduler address ({e}); give one such as "
-                              "tcp://10.0.0.5:8786") from None
+            raise LegsimError(
+                f"--scheduler {address!r}: not a Dask scheduler address ({e}); give one such as tcp://10.0.0.5:8786"
+            ) from None
         except OSError as e:
             raise LegsimError(
                 f"cannot reach the Dask scheduler at {address}: {e}; start one with `dask scheduler` and "

@@ -32,10 +32,26 @@ from legsim.extras import require
 from legsim.result import Status
 from legsim.rundir import check_directory, study_lock
 
-__all__ = ["Objective", "Constraint", "Scenario", "parse_objective", "parse_constraint", "parse_scenario", "run_scenarios",
-           "metric_names", "optimize"]
+__all__ = [
+    "Objective",
+    "Constraint",
+    "Scenario",
+    "parse_objective",
+    "parse_constraint",
+    "parse_scenario",
+    "run_scenarios",
+    "metric_names",
+    "optimize",
+]
 
-_OPS: dict[str, Callable[[Any, Any], Any]] = {"==": operator.eq, "!=": operator.ne, "<=": operator.le, ">=": operator.ge, "<": operator.lt, ">": operator.gt}
+_OPS: dict[str, Callable[[Any, Any], Any]] = {
+    "==": operator.eq,
+    "!=": operator.ne,
+    "<=": operator.le,
+    ">=": operator.ge,
+    "<": operator.lt,
+    ">": operator.gt,
+}
 
 
 @dataclass(frozen=True)
@@ -52,7 +68,12 @@ class Objective:
         return _evaluate(ast.parse(self.name, mode="eval").body, row)
 
 
-_BINARY: dict[type, Callable[[float, float], float]] = {ast.Add: operator.add, ast.Sub: operator.sub, ast.Mult: operator.mul, ast.Div: operator.truediv}
+_BINARY: dict[type, Callable[[float, float], float]] = {
+    ast.Add: operator.add,
+    ast.Sub: operator.sub,
+    ast.Mult: operator.mul,
+    ast.Div: operator.truediv,
+}
 _CALLS: dict[str, Callable[..., float]] = {"abs": abs, "min": min, "max": max}
 
 
@@ -85,8 +106,10 @@ def _expression_names(text: str, what: str) -> list[str]:
     try:
         tree = ast.parse(text, mode="eval")
     except SyntaxError:
-        raise ConfigError(f"{what} {text!r}: not an expression of metrics; write e.g. \"maximize distance_m\" or "
-                          "\"maximize distance_m - 5 * duty_factor_error\"") from None
+        raise ConfigError(
+            f'{what} {text!r}: not an expression of metrics; write e.g. "maximize distance_m" or '
+            '"maximize distance_m - 5 * duty_factor_error"'
+        ) from None
     names = []
     for node in ast.walk(tree):
         if isinstance(node, ast.Name):
@@ -143,8 +166,10 @@ def parse_scenario(text: str, config) -> Scenario:
     name, _, rest = text.partition("=")
     name = name.strip()
     if not re.fullmatch(r"[a-z][a-z0-9]*", name) or not rest.strip():
-        raise ConfigError(f'--scenario {text!r}: write "NAME=path=value[;path=value ...]" with NAME lowercase '
-                          'letters and digits, e.g. "coulomb=ground.soil.friction=0.5"')
+        raise ConfigError(
+            f'--scenario {text!r}: write "NAME=path=value[;path=value ...]" with NAME lowercase '
+            'letters and digits, e.g. "coulomb=ground.soil.friction=0.5"'
+        )
     overrides = tuple(o.strip() for o in rest.split(";") if o.strip())
     config_from_dict(apply_overrides(tomllib.loads(config_to_toml(config)), list(overrides)), f"--scenario {name}")
     return Scenario(name, overrides, text)
@@ -168,14 +193,32 @@ def metric_names(config, scenarios=()) -> list[str]:
 
     n_legs = config.robot.legs.n_legs
     joints = [f"{j}_{i}" for i in range(1, n_legs + 1) for j in ("hip", "knee")]
-    textual = {"name", "status", "error", "fall_direction", "mujoco_warnings", "legsim_version", "mujoco_version",
-               "metrics_window_s"}
-    base = ([k for k in SUMMARY if k not in textual] + list(FALL_SUMMARY) + ["stride_frequency_hz", *METRICS]
-            + [k for k in CPG_SUMMARY if k not in ("commanded_phase_lag", "schedule_parts")])
-    per_leg = [f"{k}_{i}" for k in ("duty_factor", "phase_lag", "slip_m", "hip_trajectory_error_m")
-               for i in range(1, n_legs + 1)]
-    per_joint = [f"{k}_{j}" for k in ("joint_peak_torque_Nm", "joint_rms_torque_Nm", "joint_peak_power_W",
-                                       "joint_rms_power_W") for j in joints]
+    textual = {
+        "name",
+        "status",
+        "error",
+        "fall_direction",
+        "mujoco_warnings",
+        "legsim_version",
+        "mujoco_version",
+        "metrics_window_s",
+    }
+    base = (
+        [k for k in SUMMARY if k not in textual]
+        + list(FALL_SUMMARY)
+        + ["stride_frequency_hz", *METRICS]
+        + [k for k in CPG_SUMMARY if k not in ("commanded_phase_lag", "schedule_parts")]
+    )
+    per_leg = [
+        f"{k}_{i}"
+        for k in ("duty_factor", "phase_lag", "slip_m", "hip_trajectory_error_m")
+        for i in range(1, n_legs + 1)
+    ]
+    per_joint = [
+        f"{k}_{j}"
+        for k in ("joint_peak_torque_Nm", "joint_rms_torque_Nm", "joint_peak_power_W", "joint_rms_power_W")
+        for j in joints
+    ]
     names = base + per_leg + per_joint + ["status"]
     return names + [f"{sc.name}_{n}" for sc in scenarios for n in names]
 
@@ -196,8 +239,10 @@ def parse_objective(text: str, config, scenarios=()) -> Objective:
     for name in _expression_names(expression, "--objective"):
         _check_name(name, config, "--objective", scenarios)
         if name == "status" or name.endswith("_status") and name[: -len("_status")] in {sc.name for sc in scenarios}:
-            raise ConfigError(f"--objective {text!r}: status is not a number; optimise a metric and constrain the "
-                              'status instead, e.g. --constraint "fell == false"')
+            raise ConfigError(
+                f"--objective {text!r}: status is not a number; optimise a metric and constrain the "
+                'status instead, e.g. --constraint "fell == false"'
+            )
     return Objective("minimize" if parts[0] == "minimize" else "maximize", expression)
 
 
@@ -213,8 +258,10 @@ def parse_constraint(text: str, config, scenarios=()) -> Constraint:
     except tomllib.TOMLDecodeError:
         if re.fullmatch(r"[A-Za-z_]\w*", raw):  # a bare word: a status, e.g. "status == ok"
             return Constraint(name, op, raw, text)
-        raise ConfigError(f"--constraint {text!r}: {raw!r} is not a value; write a number, true/false or a "
-                          'quoted string, e.g. "fell == false" or "distance_m >= 1.0"') from None
+        raise ConfigError(
+            f"--constraint {text!r}: {raw!r} is not a value; write a number, true/false or a "
+            'quoted string, e.g. "fell == false" or "distance_m >= 1.0"'
+        ) from None
     return Constraint(name, op, value, text)
 
 
@@ -228,22 +275,59 @@ def _sampler(name: str, seed: int):
     raise ConfigError(f"--sampler {name!r}: choose tpe or cmaes")
 
 
-def optimize(config, params, objective: Objective, constraints=(), trials: int = 50, out: str | Path = "out/opt",
-             storage: str | None = None, study_name: str = "legsim", sampler: str = "tpe", seed: int = 0,
-             executor=None, progress=None, scenarios=()):
+def optimize(
+    config,
+    params,
+    objective: Objective,
+    constraints=(),
+    trials: int = 50,
+    out: str | Path = "out/opt",
+    storage: str | None = None,
+    study_name: str = "legsim",
+    sampler: str = "tpe",
+    seed: int = 0,
+    executor=None,
+    progress=None,
+    scenarios=(),
+):
     """Run (or resume) an Optuna study; write the best configuration and a history plot. The
     directory is locked while it runs: a second study into it is refused at once
     (:func:`legsim.rundir.study_lock`); see :func:`_optimize` for the arguments."""
     out = Path(out)
     check_directory(out)
     with study_lock(out):
-        return _optimize(config, params, objective, constraints, trials, out, storage, study_name, sampler, seed,
-                         executor, progress, scenarios)
+        return _optimize(
+            config,
+            params,
+            objective,
+            constraints,
+            trials,
+            out,
+            storage,
+            study_name,
+            sampler,
+            seed,
+            executor,
+            progress,
+            scenarios,
+        )
 
 
-def _optimize(config, params, objective: Objective, constraints=(), trials: int = 50, out: str | Path = "out/opt",
-              storage: str | None = None, study_name: str = "legsim", sampler: str = "tpe", seed: int = 0,
-              executor=None, progress=None, scenarios=()):
+def _optimize(
+    config,
+    params,
+    objective: Objective,
+    constraints=(),
+    trials: int = 50,
+    out: str | Path = "out/opt",
+    storage: str | None = None,
+    study_name: str = "legsim",
+    sampler: str = "tpe",
+    seed: int = 0,
+    executor=None,
+    progress=None,
+    scenarios=(),
+):
     """Run (or resume) an Optuna study; write the best configuration and a history plot.
 
     Args:
@@ -272,21 +356,40 @@ def _optimize(config, params, objective: Objective, constraints=(), trials: int 
     storage = storage or f"sqlite:///{(out / 'study.db').resolve()}"
     optuna.logging.set_verbosity(optuna.logging.WARNING)
     base = config_to_toml(config)
-    definition = {"params": [p.text for p in params], "objective": f"{objective.direction} {objective.name}",
-                  "constraints": [c.text for c in constraints], "sampler": sampler, "seed": seed}
+    definition = {
+        "params": [p.text for p in params],
+        "objective": f"{objective.direction} {objective.name}",
+        "constraints": [c.text for c in constraints],
+        "sampler": sampler,
+        "seed": seed,
+    }
     if scenarios:
         definition["scenarios"] = [sc.text for sc in scenarios]
-    bases = [("", base)] + [(sc.name, config_to_toml(config_from_dict(
-        apply_overrides(tomllib.loads(base), list(sc.overrides)), f"--scenario {sc.name}"))) for sc in scenarios]
+    bases = [("", base)] + [
+        (
+            sc.name,
+            config_to_toml(
+                config_from_dict(apply_overrides(tomllib.loads(base), list(sc.overrides)), f"--scenario {sc.name}")
+            ),
+        )
+        for sc in scenarios
+    ]
     identity = study_hash(base, definition)
     try:
-        study = optuna.create_study(study_name=study_name, storage=storage, direction=objective.direction,
-                                    sampler=_sampler(sampler, seed), load_if_exists=True)
+        study = optuna.create_study(
+            study_name=study_name,
+            storage=storage,
+            direction=objective.direction,
+            sampler=_sampler(sampler, seed),
+            load_if_exists=True,
+        )
     except ValueError:
         raise  # (a direction clash and the like: Optuna's message names it)
     except Exception as e:  # an unreachable or malformed storage: SQLAlchemy's errors
-        raise ConfigError(f"--storage {storage}: cannot open the study there ({type(e).__name__}: {e}); give an "
-                          "Optuna RDB URL such as sqlite:///study.db or postgresql://user@host/db") from None
+        raise ConfigError(
+            f"--storage {storage}: cannot open the study there ({type(e).__name__}: {e}); give an "
+            "Optuna RDB URL such as sqlite:///study.db or postgresql://user@host/db"
+        ) from None
     stored = study.user_attrs.get("legsim_study")
     if stored is None and not study.trials:
         study.set_user_attr("legsim_study", identity)
@@ -298,13 +401,16 @@ def _optimize(config, params, objective: Objective, constraints=(), trials: int 
         old_base = out / "base_config.toml"
         if not old_base.exists() or old_base.read_text() != base:
             differs.append("the base configuration (the config file or --set)")
-        raise ConfigError(f"study {study_name!r} in {storage} is another optimisation (it differs in "
-                          f"{', '.join(differs) or 'its definition'}); choose a new --out or --study")
+        raise ConfigError(
+            f"study {study_name!r} in {storage} is another optimisation (it differs in "
+            f"{', '.join(differs) or 'its definition'}); choose a new --out or --study"
+        )
     elif study.trials:
         # a resumed or extended study: the sampler continues from the stored history, with
         # a seed of its own so that its random draws do not repeat the first session's
-        study = optuna.load_study(study_name=study_name, storage=storage,
-                                  sampler=_sampler(sampler, seed + 7919 * len(study.trials)))
+        study = optuna.load_study(
+            study_name=study_name, storage=storage, sampler=_sampler(sampler, seed + 7919 * len(study.trials))
+        )
     for t in study.trials:  # trials cut off by an interruption: failed, and their points queued again
         if t.state == TrialState.RUNNING:
             study.tell(t.number, state=TrialState.FAIL)
@@ -340,15 +446,17 @@ def _optimize(config, params, objective: Objective, constraints=(), trials: int 
                     raise LegsimError(
                         f"the workers died {stalls} times in a row before any trial finished ({lost_cause}); "
                         "the study is kept (rerun to resume). If it runs from a script, is the code under "
-                        '`if __name__ == "__main__":`?')
+                        '`if __name__ == "__main__":`?'
+                    )
                 broken = False
             while not broken and asked < remaining and len(pending) < max(1, ex.workers):
                 trial = study.ask(dist)
                 point = {k: trial.params[k] for k in dist}
                 asked += 1
                 try:
-                    pending[ex.submit(run_scenarios, bases, point) if scenarios else
-                            ex.submit(run_point, base, point, None)] = trial
+                    pending[
+                        ex.submit(run_scenarios, bases, point) if scenarios else ex.submit(run_point, base, point, None)
+                    ] = trial
                 except Exception as e:  # the pool broke (a worker died) before it took this trial
                     lost_cause = f"{type(e).__name__}: {e}"
                     lost = trial.user_attrs.get("worker_lost", 0) + 1
@@ -380,13 +488,19 @@ def _optimize(config, params, objective: Objective, constraints=(), trials: int 
             for key in ("status", "error", "distance_m", "fell"):
                 if row.get(key) is not None:
                     trial.set_user_attr(key, row[key])
-            failed = [prefix for prefix in [""] + [f"{sc.name}_" for sc in scenarios]
-                      if row.get(f"{prefix}status") in (Status.INVALID, Status.ERROR, Status.DIVERGED,
-                                                         Status.UNRESOLVED)]
+            failed = [
+                prefix
+                for prefix in [""] + [f"{sc.name}_" for sc in scenarios]
+                if row.get(f"{prefix}status") in (Status.INVALID, Status.ERROR, Status.DIVERGED, Status.UNRESOLVED)
+            ]
             if failed or unmet or not _finite(value):
-                reason = ((row.get(f"{failed[0]}error") or f"{failed[0] or 'the'} run failed") if failed else
-                          f"constraint {unmet[0]!r} not met" if unmet else
-                          f"{objective.name} = {value!r} is not a finite number")
+                reason = (
+                    (row.get(f"{failed[0]}error") or f"{failed[0] or 'the'} run failed")
+                    if failed
+                    else f"constraint {unmet[0]!r} not met"
+                    if unmet
+                    else f"{objective.name} = {value!r} is not a finite number"
+                )
                 trial.set_user_attr("failed_because", reason)
                 study.tell(trial, state=TrialState.FAIL)
             else:
@@ -403,8 +517,8 @@ def _optimize(config, params, objective: Objective, constraints=(), trials: int 
         data["name"] = f"{config.name} (optimised: {objective.direction} {objective.name})"
         best_cfg = config_from_dict(data, "best trial")
         (out / "best.toml").write_text(
-            f"# best of {len(complete)} feasible trials: {objective.name} = {best.value!r}\n"
-            + config_to_toml(best_cfg))
+            f"# best of {len(complete)} feasible trials: {objective.name} = {best.value!r}\n" + config_to_toml(best_cfg)
+        )
     study.trials_dataframe().to_csv(out / "trials.csv", index=False)
     _history_plot(study, objective, out / "history.png")
     return study
@@ -438,8 +552,10 @@ def _history_plot(study, objective: Objective, path: Path) -> None:
         ax.axvline(t.number, color="0.8", lw=0.8, zorder=0)
     ax.set_xlabel("trial")
     ax.set_ylabel(objective.name)
-    ax.set_title(f"Optimisation history: {objective.direction} {objective.name}"
-                 + (f" ({len(failed)} failed or infeasible, grey)" if failed else ""))
+    ax.set_title(
+        f"Optimisation history: {objective.direction} {objective.name}"
+        + (f" ({len(failed)} failed or infeasible, grey)" if failed else "")
+    )
     if ok:
         ax.legend()
     fig.tight_layout()

@@ -111,8 +111,10 @@ def parse_param(text: str) -> Param:
         if len(parts) == 3:
             lo, hi, n = nums
             if n > MAX_POINTS:
-                raise ConfigError(f"--param {text!r}: {n:g} values is more than a study may have ({MAX_POINTS}); "
-                                  "use fewer, or --method random / lhs with --samples N")
+                raise ConfigError(
+                    f"--param {text!r}: {n:g} values is more than a study may have ({MAX_POINTS}); "
+                    "use fewer, or --method random / lhs with --samples N"
+                )
             if n < 1 or n != int(n):
                 raise ConfigError(f"--param {text!r}: the number of points must be a whole number >= 1, got {n}")
             return Param(path, values=tuple(float(v) for v in np.linspace(lo, hi, int(n))), text=text)
@@ -171,8 +173,9 @@ def check_path(path: str):
                         continue
                     hint = f" (did you mean {section}.{path}?)"
                     break
-            raise ConfigError(f"--param {path!r}: unknown field {key!r} in {where}{hint}; "
-                              f"valid fields: {', '.join(fields)}")
+            raise ConfigError(
+                f"--param {path!r}: unknown field {key!r} in {where}{hint}; valid fields: {', '.join(fields)}"
+            )
         ann = fields[key].annotation
         if typing.get_origin(ann) is dict:  # e.g. control.joints.<joint>.<gain>: skip the free key
             depth += 1
@@ -198,13 +201,14 @@ def resolve_params(params: list[Param]) -> list[Param]:
     paths = [p.path for p in params]
     twice = sorted({q for q in paths if paths.count(q) > 1})
     if twice:
-        raise ConfigError(f"--param {twice[0]}: given {paths.count(twice[0])} times; give each field once, with all "
-                          "its values (a,b,c) or its range")
+        raise ConfigError(
+            f"--param {twice[0]}: given {paths.count(twice[0])} times; give each field once, with all "
+            "its values (a,b,c) or its range"
+        )
     return [replace(p, integer=check_path(p.path) is int) for p in params]
 
 
-def sample_points(params: list[Param], method: str = "grid", samples: int | None = None,
-                  seed: int = 0) -> list[dict]:
+def sample_points(params: list[Param], method: str = "grid", samples: int | None = None, seed: int = 0) -> list[dict]:
     """The sweep's points: dicts field path -> value, in a reproducible order.
 
     Raises:
@@ -218,12 +222,16 @@ def sample_points(params: list[Param], method: str = "grid", samples: int | None
         grid_values = [p.values for p in params if p.values is not None]
         if len(grid_values) < len(params):
             bad = next(p.text for p in params if p.values is None)
-            raise ConfigError(f"--param {bad!r} gives bounds; use --method random or lhs with --samples N, "
-                              "or give values (a,b,c) or a range (lo:hi:n)")
+            raise ConfigError(
+                f"--param {bad!r} gives bounds; use --method random or lhs with --samples N, "
+                "or give values (a,b,c) or a range (lo:hi:n)"
+            )
         size = math.prod(len(v) for v in grid_values)
         if size > MAX_POINTS:
-            raise ConfigError(f"the grid has {size} points, more than a study may have ({MAX_POINTS}); "
-                              "use fewer values, or --method random / lhs with --samples N")
+            raise ConfigError(
+                f"the grid has {size} points, more than a study may have ({MAX_POINTS}); "
+                "use fewer values, or --method random / lhs with --samples N"
+            )
         return [dict(zip((p.path for p in params), combo)) for combo in itertools.product(*grid_values)]
     if not samples or samples < 1:
         raise ConfigError(f"--method {method} needs --samples N (N >= 1)")
@@ -276,7 +284,7 @@ def as_override(path: str, value) -> str:
     import tomli_w
 
     text = tomli_w.dumps({"v": value}).strip()
-    return f"{path}={text[len('v = '):]}"
+    return f"{path}={text[len('v = ') :]}"
 
 
 def run_point(base_toml: str, point: dict, save_dir: str | None = None) -> dict:
@@ -304,8 +312,12 @@ def run_point(base_toml: str, point: dict, save_dir: str | None = None) -> dict:
             try:
                 result.save(save_dir)
             except OSError as e:  # the disk's failure, not the point's: the study stops, the point reruns
-                return {"status": Status.ERROR.value, "error": f"{save_dir}: {e.strerror or e}", UNSAVED: True,
-                        "task_time_s": time.perf_counter() - t0}
+                return {
+                    "status": Status.ERROR.value,
+                    "error": f"{save_dir}: {e.strerror or e}",
+                    UNSAVED: True,
+                    "task_time_s": time.perf_counter() - t0,
+                }
     except LegsimError as e:
         row = {"status": (Status.INVALID if isinstance(e, ValueError) else Status.ERROR).value, "error": str(e)}
     except Exception as e:  # a bug or a MuJoCo failure: keep it as a row, the study goes on
@@ -406,9 +418,11 @@ class _Table:
             self._journal.flush()
             os.fsync(self._journal.fileno())
         except OSError as e:  # (a torn last line is dropped when the journal is read again)
-            raise OutputError(f"{self.dir / 'rows.jsonl'}: {e.strerror or e}: the study stopped; {len(self.rows)} "
-                              "finished points are in the journal: free space (or give another --out) and rerun "
-                              "the same command to resume") from None
+            raise OutputError(
+                f"{self.dir / 'rows.jsonl'}: {e.strerror or e}: the study stopped; {len(self.rows)} "
+                "finished points are in the journal: free space (or give another --out) and rerun "
+                "the same command to resume"
+            ) from None
         self.rows[row["point_id"]] = row
         if time.perf_counter() - self._written >= self.interval:
             self.write()
@@ -427,15 +441,19 @@ class _Table:
         """Rewrite ``results.parquet`` and ``results.csv`` from the rows, each atomically; OutputError
         if the disk refuses (the journal has every row: the next run of the study writes them)."""
         df = self.frame()
-        for name, writer in (("results.parquet", lambda p: df.to_parquet(p, index=False)),
-                             ("results.csv", lambda p: df.to_csv(p, index=False))):
+        for name, writer in (
+            ("results.parquet", lambda p: df.to_parquet(p, index=False)),
+            ("results.csv", lambda p: df.to_csv(p, index=False)),
+        ):
             try:
                 with atomic_path(self.dir / name) as tmp:
                     writer(tmp)
             except OSError as e:
-                raise OutputError(f"{self.dir / name}: {e.strerror or e}: the results table was not rewritten; "
-                                  f"its {len(self.rows)} rows are in rows.jsonl: free space and rerun the same "
-                                  "command (it resumes and writes the tables)") from None
+                raise OutputError(
+                    f"{self.dir / name}: {e.strerror or e}: the results table was not rewritten; "
+                    f"its {len(self.rows)} rows are in rows.jsonl: free space and rerun the same "
+                    "command (it resumes and writes the tables)"
+                ) from None
         self._written = time.perf_counter()
 
     def close(self) -> None:
@@ -470,8 +488,12 @@ class _Progress:
             self.bar.update(1)
         elif self.enabled:
             rate = (time.perf_counter() - self.t0) / self.done
-            print(f"[{self.done}/{self.total}] {status:8s} failed {self.failed}, remaining {left}, "
-                  f"about {left * rate:.0f} s left", file=sys.stderr, flush=True)
+            print(
+                f"[{self.done}/{self.total}] {status:8s} failed {self.failed}, remaining {left}, "
+                f"about {left * rate:.0f} s left",
+                file=sys.stderr,
+                flush=True,
+            )
 
     def close(self) -> None:
         if self.bar is not None:
@@ -514,13 +536,26 @@ def _claim(out: Path, base_toml: str, definition: dict, overwrite: bool) -> None
     old_base = (out / "base_config.toml").read_text() if (out / "base_config.toml").exists() else None
     if old_base != base_toml:
         differs.append("the base configuration (the config file or --set)")
-    raise ConfigError(f"{out} holds another study (it differs in {', '.join(differs) or 'its definition'}); "
-                      "choose a new --out, or pass --overwrite to replace it")
+    raise ConfigError(
+        f"{out} holds another study (it differs in {', '.join(differs) or 'its definition'}); "
+        "choose a new --out, or pass --overwrite to replace it"
+    )
 
 
-def run_sweep(config, params: list[Param], out: str | Path, method: str = "grid", samples: int | None = None,
-              seed: int = 0, executor=None, save_runs: bool = False, progress: bool = True, batch: int = 1,
-              threads: int = 2, overwrite: bool = False):
+def run_sweep(
+    config,
+    params: list[Param],
+    out: str | Path,
+    method: str = "grid",
+    samples: int | None = None,
+    seed: int = 0,
+    executor=None,
+    save_runs: bool = False,
+    progress: bool = True,
+    batch: int = 1,
+    threads: int = 2,
+    overwrite: bool = False,
+):
     """Run a sweep into ``out`` and return its results table (a pandas DataFrame).
 
     Args:
@@ -539,12 +574,12 @@ def run_sweep(config, params: list[Param], out: str | Path, method: str = "grid"
     out = Path(out)
     check_directory(out)
     with study_lock(out):  # a second sweep into the same directory is refused at once
-        return _run_sweep(config, params, out, method, samples, seed, executor, save_runs, progress, batch,
-                          threads, overwrite)
+        return _run_sweep(
+            config, params, out, method, samples, seed, executor, save_runs, progress, batch, threads, overwrite
+        )
 
 
-def _run_sweep(config, params, out, method, samples, seed, executor, save_runs, progress, batch, threads,
-               overwrite):
+def _run_sweep(config, params, out, method, samples, seed, executor, save_runs, progress, batch, threads, overwrite):
     """:func:`run_sweep` with its directory's lock held."""
     from legsim.config import config_to_toml
     from legsim.studies.executors import make_executor
@@ -557,17 +592,21 @@ def _run_sweep(config, params, out, method, samples, seed, executor, save_runs, 
     try:
         out.mkdir(parents=True, exist_ok=True)
         write_atomic(out / "base_config.toml", lambda f: f.write(base))
-        sweep_json = json.dumps({**definition, "points": len(points), "study_hash": study_hash(base, definition)},
-                                indent=2) + "\n"
+        sweep_json = (
+            json.dumps({**definition, "points": len(points), "study_hash": study_hash(base, definition)}, indent=2)
+            + "\n"
+        )
         write_atomic(out / "sweep.json", lambda f: f.write(sweep_json))
         names = [p.path for p in params]
         table = _Table(out, names)
     except OSError as e:  # (a full disk, a read-only place: nothing has run)
-        raise OutputError(f"{out}: {e.strerror or e}: the study cannot start there; free space or give another "
-                          "--out") from None
+        raise OutputError(
+            f"{out}: {e.strerror or e}: the study cannot start there; free space or give another --out"
+        ) from None
     # points to run: new ones, and those a dead worker lost in an earlier session
-    todo = [(i, p) for i, p in enumerate(points)
-            if point_id(p) not in table.rows or table.rows[point_id(p)].get("lost")]
+    todo = [
+        (i, p) for i, p in enumerate(points) if point_id(p) not in table.rows or table.rows[point_id(p)].get("lost")
+    ]
     own = executor is None
     ex = make_executor() if own else executor
     bar = _Progress(len(todo), progress)
@@ -577,20 +616,31 @@ def _run_sweep(config, params, out, method, samples, seed, executor, save_runs, 
         for attempt in range(1, WORKER_ATTEMPTS + 1):
             lost, cause, unsaved = _run_groups(ex, base, todo, size, threads, out, save_runs, table, bar, attempt)
             if unsaved:  # the disk is full or unwritable: stop, keep what finished, rerun the rest later
-                raise OutputError(f"{unsaved}: the run's files could not be written, so the study stopped after "
-                                  f"{len(table.rows)} of {len(points)} points (every finished one is in "
-                                  f"{out / 'rows.jsonl'}; the unwritten point is not: it runs again); free space "
-                                  "(or give another --out) and rerun the same command to resume")
+                raise OutputError(
+                    f"{unsaved}: the run's files could not be written, so the study stopped after "
+                    f"{len(table.rows)} of {len(points)} points (every finished one is in "
+                    f"{out / 'rows.jsonl'}; the unwritten point is not: it runs again); free space "
+                    "(or give another --out) and rerun the same command to resume"
+                )
             if not lost:
                 break
             todo = lost  # lost to a dead worker, not failed: a fresh pool tries them again
             if attempt == WORKER_ATTEMPTS or not (hasattr(ex, "restart") and ex.restart()):
                 break
         for i, p in lost:
-            row = {"status": Status.ERROR.value, "lost": True, "point_index": i, "point_id": point_id(p), **p,
-                   "error": f"the worker running it died {WORKER_ATTEMPTS} times ({cause}); a rerun tries it again"
-                            + ("; every point was lost: if the study runs from a script, is it under "
-                               '`if __name__ == "__main__":`?' if len(lost) == len(points) else "")}
+            row = {
+                "status": Status.ERROR.value,
+                "lost": True,
+                "point_index": i,
+                "point_id": point_id(p),
+                **p,
+                "error": f"the worker running it died {WORKER_ATTEMPTS} times ({cause}); a rerun tries it again"
+                + (
+                    '; every point was lost: if the study runs from a script, is it under `if __name__ == "__main__":`?'
+                    if len(lost) == len(points)
+                    else ""
+                ),
+            }
             table.add(row)
             bar.update(row["status"])
     finally:
@@ -670,8 +720,11 @@ def plot_sweep(directory: str | Path, metric: str, x: str | None = None, y: str 
     directory = Path(directory)
     df = load_results(directory)
     swept = [p.split("=", 1)[0].strip() for p in json.loads((directory / "sweep.json").read_text())["params"]]
-    numeric = [c for c in df.columns if c not in swept and c != "point_index"
-               and df[c].dtype.kind in "fiub" and c not in TIMING_COLUMNS]
+    numeric = [
+        c
+        for c in df.columns
+        if c not in swept and c != "point_index" and df[c].dtype.kind in "fiub" and c not in TIMING_COLUMNS
+    ]
     if metric not in df.columns:
         raise LegsimError(f"unknown metric {metric!r}; metrics in this sweep: {', '.join(numeric)}")
     axes = [a for a in (x, y) if a] or swept[:2]
@@ -692,8 +745,9 @@ def plot_sweep(directory: str | Path, metric: str, x: str | None = None, y: str 
             key = key if isinstance(key, tuple) else (key,)
             label = ", ".join(f"{o} = {v:.4g}" if isinstance(v, float) else f"{o} = {v}" for o, v in zip(others, key))
             order = np.argsort(part[a].to_numpy(dtype=float))
-            ax.plot(part[a].to_numpy(dtype=float)[order], values[part.index].to_numpy()[order], "o-",
-                    label=label or metric)
+            ax.plot(
+                part[a].to_numpy(dtype=float)[order], values[part.index].to_numpy()[order], "o-", label=label or metric
+            )
         if fell.any():
             ax.plot(df.loc[fell, a].astype(float), raw[fell], "rx", ms=9, label="fell (not on the lines)")
         for xv in df.loc[failed, a].astype(float):
@@ -711,8 +765,10 @@ def plot_sweep(directory: str | Path, metric: str, x: str | None = None, y: str 
             im: ScalarMappable = ax.imshow(grid, origin="lower", aspect="auto", cmap="viridis", extent=None)
             ax.set_xticks(range(xs.size), [f"{v:.3g}" for v in xs])
             ax.set_yticks(range(ys.size), [f"{v:.3g}" for v in ys])
-            cell = lambda rows: (np.searchsorted(xs, df.loc[rows, a].astype(float)),
-                                 np.searchsorted(ys, df.loc[rows, b].astype(float)))
+            cell = lambda rows: (
+                np.searchsorted(xs, df.loc[rows, a].astype(float)),
+                np.searchsorted(ys, df.loc[rows, b].astype(float)),
+            )
         else:
             im = ax.scatter(df[a].astype(float), df[b].astype(float), c=values, cmap="viridis")
             cell = lambda rows: (df.loc[rows, a].astype(float), df.loc[rows, b].astype(float))
@@ -730,4 +786,3 @@ def plot_sweep(directory: str | Path, metric: str, x: str | None = None, y: str 
     ax.set_title(f"{metric} over the sweep" + (f" ({counts}: marked, not in the scale)" if counts else ""))
     fig.tight_layout()
     return fig
-
