@@ -622,6 +622,31 @@ def test_an_error_about_what_legsim_added_says_so():
     assert added_note("Error: something else\nElement name 'fl_hip', id 3") == ""
 
 
+def test_a_robot_file_whose_meshes_are_missing_says_which_field_finds_them(tmp_path):
+    """A file naming a mesh that is not there (a Menagerie robot copied without its assets/): exit 2
+    naming the mesh and robot.compiler.meshdir; with meshdir at the directory holding it, it builds."""
+    f = variant(
+        tmp_path,
+        "meshed.xml",
+        ("  <worldbody>", '  <asset><mesh name="shell" file="shell.obj"/></asset>\n  <worldbody>'),
+        (
+            '<geom name="trunk_box"',
+            '<geom type="mesh" mesh="shell" contype="0" conaffinity="0"/>\n<geom name="trunk_box"',
+        ),
+    )
+    toml = mapped(tmp_path, f)
+    r = CliRunner().invoke(app, ["run", str(toml), "--set", "simulation.duration=0.01", "--out", str(tmp_path / "o")])
+    assert r.exit_code == 2 and "Traceback" not in r.output, r.output
+    assert "shell.obj" in r.output and "robot.compiler.meshdir" in r.output, r.output
+    (tmp_path / "assets").mkdir()
+    corners = [(x, y, z) for x in (-0.1, 0.1) for y in (-0.1, 0.1) for z in (-0.05, 0.05)]
+    faces = ["1 3 2", "2 3 4", "5 6 7", "6 8 7", "1 2 5", "2 6 5", "3 7 4", "4 7 8", "1 5 3", "3 5 7", "2 4 6", "4 8 6"]
+    obj = "".join(f"v {x} {y} {z}\n" for x, y, z in corners) + "".join(f"f {face}\n" for face in faces)
+    (tmp_path / "assets" / "shell.obj").write_text(obj)  # (a closed box)
+    cfg = load(toml, "robot.compiler.meshdir='assets'", "simulation.duration=0.01")
+    assert legsim.simulate(cfg).status == "ok"
+
+
 def test_mirrored_legs_signs_offsets_and_the_files_posture(tmp_path):
     """A leg whose knee range is mirrored (gymnasium's ant): one posture for all legs is outside it, and the
     run says so before it starts (exit 2); signs = -1 on that leg's knee makes it turn legsim's way; with

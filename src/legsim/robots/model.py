@@ -595,6 +595,9 @@ _ADDED = ("knee_", "foot_", "pd_", "soil_", "world_origin", "ground", "step_", "
 _COMPILER_HINTS = {
     "balanceinertia": "set robot.compiler.balanceinertia = true",
     "mass and inertia of moving bodies": 'set robot.compiler.boundmass and boundinertia (or inertiafromgeom = "true")',
+    "Error opening file": "a mesh or texture file the robot file names is not where MuJoCo looked (its compiler's "
+    "meshdir / texturedir, from the robot file's directory): set robot.compiler.meshdir (or texturedir) to the "
+    "directory that holds it, relative to the configuration file, or remove the file's mesh geoms",
 }
 
 
