@@ -126,8 +126,8 @@ def assert_status_follows_the_unresolved_impulse(r):
 
     s = r.summary
     limit = UNRESOLVED_SHARE * s["total_mass_kg"] * 9.81 * s["duration_s"]
-    if s["contact_unresolved_impulse_Ns"] > limit:
-        assert r.status == "unresolved" and "could not match the law" in s["error"]
+    if s["contact_unresolved_impulse_Ns"] > limit:  # (a run that also diverged says both)
+        assert r.status in ("unresolved", "diverged") and "could not match the law" in s["error"]
     else:
         assert r.status in ("ok", "fell"), s["error"]
 
@@ -489,23 +489,42 @@ def test_with_the_coulomb_bound_the_trot_obeys_the_law_from_the_file(make_config
 
 
 def assert_the_coulomb_law(r, p: SoilParams, h: float, slides: int = 0) -> None:
-    """Every step of a run sampled at every step, with the Coulomb bound ``p.friction``: never a
-    force outside the cone; a sliding foot's on it (within SLIDE_TOL below, in the law's
-    direction); the rest the law (recomputed from the files). At least ``slides`` sliding steps."""
-    from legsim.physics.contact import SLIDE_TOL
+    """Every step of a run sampled at every step, with the Coulomb bound ``p.friction``, from its
+    files: each step's law recomputed at its saved start, applied velocity and the anchor the file
+    says it used. Never a force outside the cone; a sliding foot's on it (within SLIDE_TOL below,
+    in the law's direction); the rest the law (a foot held free above the surface at a touchdown
+    excepted, as in :func:`assert_the_files_show_the_law`); and the anchor a foot in the soil
+    carries into the next step is where the law's drag left it (to SLIDE_TOL of the spring's
+    stretch, the room a sliding force has below the cone). At least ``slides`` sliding steps."""
+    from legsim.physics.contact import ATOL, RTOL, SLIDE_TOL
 
-    expected = recompute_law(r, p, h)
+    n, L = r.time.size, r.foot_pos.shape[1]
+    expected, dragged, inside = np.zeros((n, L, 3)), np.zeros((n, L, 2)), np.zeros((n, L), bool)
+    was = np.zeros(L, bool)
+    for i in range(n):
+        sf = step_force(r.foot_pos[i], r.foot_step_vel[i], r.soil_anchor[i], was, p, h)
+        expected[i], dragged[i], inside[i] = sf.force, sf.next_anchor, sf.ends_inside
+        was = sf.ends_inside
     f = r.foot_force_step
     size, cap = np.hypot(f[..., 0], f[..., 1]), np.hypot(expected[..., 0], expected[..., 1])
     assert np.all(size <= p.friction * f[..., 2] * (1 + 1e-6) + 1e-5)  # never outside the cone
-    slide = r.sliding & r.soil_exact[:, None] & (cap > 1e-3)  # (a foot with no normal force has none)
+    exact = r.soil_exact[:, None] & np.ones(L, bool)
+    held_free = (np.abs(f).max(axis=2) == 0) & (r.foot_pos[..., 2] >= 0)
+    slide = r.sliding & exact & (cap > 1e-3)  # (a foot with no normal force has none)
     assert slide.sum() >= slides
     assert np.all(size[slide] >= (1 - SLIDE_TOL) * cap[slide] - 1e-5)
-    direction = f[..., :2][slide] / size[slide][:, None] - expected[..., :2][slide] / cap[slide][:, None]
-    assert np.abs(direction).max(initial=0.0) < 1e-4
-    stick = ~r.sliding & r.soil_exact[:, None]
+    # in the law's direction: the acted force against the law's scaled to its size, to the
+    # contact's tolerance (a unit vector 1e-5 off is 1e-6 N on a foot bearing 0.07 N)
+    along = expected[..., :2][slide] * (size[slide] / cap[slide])[:, None]
+    assert np.all(np.abs(f[..., :2][slide] - along) <= ATOL + RTOL * np.abs(along) + 1e-9)
+    stick = ~r.sliding & exact
     np.testing.assert_allclose(f[stick], expected[stick], rtol=0, atol=1e-3)
-    np.testing.assert_allclose(f[..., 2], expected[..., 2], rtol=0, atol=1e-3)
+    normal = exact & ~held_free
+    np.testing.assert_allclose(f[..., 2][normal], expected[..., 2][normal], rtol=0, atol=1e-3)
+    stays = inside[:-1] & exact[:-1]  # (the anchor a foot in the soil keeps into the next step)
+    stretch = np.hypot(*(r.foot_pos[:-1, :, :2] + h * r.foot_step_vel[:-1, :, :2] - dragged[:-1]).transpose(2, 0, 1))
+    gap = np.hypot(*(r.soil_anchor[1:] - dragged[:-1]).transpose(2, 0, 1))
+    assert np.all(gap[stays] <= SLIDE_TOL * stretch[stays] + 1e-9)
 
 
 def test_simulate_refuses_a_robot_built_from_another_configuration(make_config):
@@ -612,6 +631,20 @@ def test_a_step_no_force_within_the_bounds_can_settle_is_unresolved():
         "iterations" in message
     )
     assert run_status(None, {}, 0, 0, 0.0, 100.0, 1000, True, 0.5) == ("fell", None)
+
+
+def test_a_diverged_run_whose_contact_missed_the_law_says_both():
+    """Divergence outranks the contact's miss, but its message keeps it (a Hypothesis draw
+    diverged after 53.6 N s off the law): the user is told which to fix first."""
+    from legsim.physics.run import run_status
+    from legsim.physics.simulation import SimulationDiverged
+
+    boom = SimulationDiverged(0.5, "the energy rose by 44 J", "Try a smaller simulation.timestep.")
+    status, message = run_status(boom, {}, 0, 12, 53.6, 100.0, 1000, False, 0.5)
+    assert status == "diverged"
+    assert message.startswith(str(boom) + " Before that, the soil contact could not match the law in 12 steps")
+    assert "(53.6 N s off it in all)" in message
+    assert run_status(boom, {}, 0, 12, 0.001, 100.0, 1000, False, 0.5) == ("diverged", str(boom))
 
 
 def test_the_looptune_fall_and_what_follows_converge_in_the_time_step():

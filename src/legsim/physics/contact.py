@@ -234,7 +234,7 @@ def _foot_matches(acted, law, locked, j, on_cone, honour_locks):
     """Foot j // 3's acted force equals the law (on the cone: within SLIDE_TOL below it, same direction)."""
     for a in range(3):
         if on_cone and a < 2:
-            continue  # the direction is the trial's by construction; the size is checked below
+            continue  # the size and direction are checked below
         if honour_locks and locked[j + a]:
             continue
         if not _close(acted[j + a], law[j + a]):
@@ -244,6 +244,9 @@ def _foot_matches(acted, law, locked, j, on_cone, honour_locks):
         cap = math.sqrt(law[j] ** 2 + law[j + 1] ** 2)
         if size < (1.0 - SLIDE_TOL) * cap or size > cap * (1.0 + RTOL) + ATOL:
             return False
+        for a in range(2):  # the law's direction (a saturation guessed wrong turns it)
+            if cap > 0.0 and not _close(acted[j + a], law[j + a] * size / cap):
+                return False
     return True
 
 
@@ -673,27 +676,35 @@ def remember_slide(b, i, u, size, aim):
 def write_sliding_rows(b, vel, force, anchor, damping, sliding):
     """Rows of the sliding feet: the stick rows scaled by lambda = mu F_n / |trial|.
 
-    MuJoCo then applies lambda * trial(v) at the velocity the step produces, the
-    radial return with its direction consistent by construction; lambda is sized by
-    :func:`slide_guess` over this step's tries.
+    The trial is the law's force before the cone, each horizontal component through its
+    saturation: a saturated component's row is its bound (``g = 0``), the others the
+    spring and damper. MuJoCo then applies lambda * trial(v) at the velocity the step
+    produces, the radial return; its direction is the trial's while the saturations
+    guessed at ``vel`` hold at that velocity (checked on acceptance, :func:`_foot_matches`).
+    lambda is sized by :func:`slide_guess` over this step's tries.
     """
     pos, s, g = b.pos, b.s, b.g
+    t = np.empty(2)
     for i in range(sliding.shape[0]):
         if not sliding[i]:
             continue
         kx, h, th = b.prm[i, P_KX], b.prm[i, P_H], b.prm[i, P_THETA]
+        tlo, thi = b.prm[i, P_TLO], b.prm[i, P_THI]
         j = 3 * i
-        tx = -kx * (pos[j] - anchor[2 * i]) - (damping[j] + th * h * kx) * vel[j]
-        ty = -kx * (pos[j + 1] - anchor[2 * i + 1]) - (damping[j + 1] + th * h * kx) * vel[j + 1]
-        trial = math.sqrt(tx * tx + ty * ty)
+        for a in range(2):
+            t[a] = -kx * (pos[j + a] - anchor[2 * i + a]) - (damping[j + a] + th * h * kx) * vel[j + a]
+        trial = math.sqrt(min(max(t[0], tlo), thi) ** 2 + min(max(t[1], tlo), thi) ** 2)
         cap = math.sqrt(force[j] ** 2 + force[j + 1] ** 2)
         lam = slide_guess(b, i, cap * _AIM / trial if trial > 0.0 else 0.0)
         lam = min(1.0, max(0.0, lam))
         b.slide_rows[i] = True
         b.slide_c[i] = lam
         for a in range(2):
-            s[j + a] = -lam * kx * (pos[j + a] - anchor[2 * i + a])
-            g[j + a] = lam * (damping[j + a] + th * h * kx)
+            if t[a] <= tlo or t[a] >= thi:  # saturated: the bound, whatever the velocity
+                s[j + a], g[j + a] = lam * min(max(t[a], tlo), thi), 0.0
+            else:
+                s[j + a] = -lam * kx * (pos[j + a] - anchor[2 * i + a])
+                g[j + a] = lam * (damping[j + a] + th * h * kx)
         for a in range(3):
             if b.locked[j + a]:
                 s[j + a], g[j + a] = b.lock[j + a], 0.0

@@ -384,12 +384,18 @@ def run_status(
     bad = instability_error(warnings, time)
     if refused is not None:
         return Status.UNRESOLVED, refused
+    missed = ""  # a diverged run whose contact had also missed the law says both
+    if unresolved_steps > 0 or unresolved_impulse > UNRESOLVED_SHARE * weight_impulse:
+        missed = (
+            f" Before that, the soil contact could not match the law in {unresolved_steps + inexact_steps} steps "
+            f"({unresolved_impulse:.3g} N s off it in all): try a smaller simulation.timestep."
+        )
     if isinstance(error, SimulationDiverged):
-        return Status.DIVERGED, str(error)
+        return Status.DIVERGED, str(error) + missed
     if error is not None:
         return Status.ERROR, str(error)
     if bad is not None:
-        return Status.DIVERGED, str(bad)
+        return Status.DIVERGED, str(bad) + missed
     if any(k in warnings for k in FULL_WARNINGS):
         full = {k: warnings[k] for k in FULL_WARNINGS if k in warnings}
         return Status.UNRESOLVED, (
