@@ -17,7 +17,17 @@ from legsim.extras import EXTRAS, MissingExtra, require
 ROOT = Path(__file__).resolve().parents[1]
 EXAMPLE = ROOT / "examples" / "paper_quadruped.toml"
 #: every package an extra installs, and the modules they are imported as
-BLOCKED = ("optuna", "cmaes", "dask", "distributed", "cloudpickle", "gymnasium", "pinocchio")
+BLOCKED = (
+    "optuna",
+    "cmaes",
+    "dask",
+    "distributed",
+    "cloudpickle",
+    "gymnasium",
+    "pinocchio",
+    "stable_baselines3",
+    "torch",
+)
 
 
 def without_extras(code: str, cwd: Path) -> subprocess.CompletedProcess:
@@ -33,7 +43,11 @@ def test_require_names_the_extra_of_a_missing_package():
         r"which is not installed: pip install 'legsim\[optimize\]'",
     ):
         require("no_such_module_xyz", "optimize", "legsim optimize")
-    assert set(EXTRAS) == {"optimize", "cluster", "gym", "validate"}
+    import tomllib
+    from pathlib import Path
+
+    pyproject = tomllib.loads((Path(__file__).resolve().parents[1] / "pyproject.toml").read_text())
+    assert set(EXTRAS) == set(pyproject["project"]["optional-dependencies"]) - {"all", "test"}
 
 
 def test_the_core_runs_without_any_extra(tmp_path):
@@ -82,3 +96,16 @@ def test_the_gymnasium_module_without_its_extra_says_which_to_install(tmp_path):
     assert out.returncode == 1
     assert "MissingExtra: legsim.gym needs the Python package 'gymnasium'" in out.stderr
     assert "pip install 'legsim[gym]'" in out.stderr
+
+
+def test_the_ppo_example_without_its_extra_says_which_to_install(tmp_path):
+    """examples/train_ppo.py with Gymnasium but without Stable-Baselines3: exit 2 naming legsim[rl]."""
+    code = (
+        "import sys, runpy\n"
+        "sys.modules['stable_baselines3'] = None\n"
+        f"sys.argv = ['train_ppo.py', '--timesteps', '1', '--out', {str(tmp_path / 'ppo')!r}]\n"
+        f"runpy.run_path({str(ROOT / 'examples' / 'train_ppo.py')!r}, run_name='__main__')\n"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=tmp_path, timeout=300)
+    assert out.returncode == 2, out.stderr
+    assert "pip install 'legsim[rl]'" in out.stderr and "Traceback" not in out.stderr, out.stderr

@@ -300,3 +300,22 @@ def test_a_nan_action_is_reported_as_a_nan_action():
     a[2] = np.nan
     with pytest.raises(ValueError, match=f"the action is not finite: nan for joint {env.joint_names[2]} "):
         env.step(a)
+
+
+def test_the_ppo_example_sets_up_its_environment_and_runs_the_cpg_alone():
+    """examples/train_ppo.py --check (no Stable-Baselines3 needed): 1 s of the CPG trot on the
+    rough ground through the environment it trains on, zero residuals; it walks forward."""
+    import subprocess
+    import sys
+
+    root = Path(__file__).resolve().parents[1]
+    out = subprocess.run(
+        [sys.executable, str(root / "examples" / "train_ppo.py"), "--check"],
+        capture_output=True,
+        text=True,
+        timeout=300,
+        cwd=root,
+    )
+    assert out.returncode == 0, out.stderr
+    lines = dict(line.split("=") for line in out.stdout.split())
+    assert float(lines["cpg_distance_m"]) > 0.02 and lines["cpg_falls"] == "0"

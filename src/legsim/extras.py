@@ -2,8 +2,9 @@
 
 The core (simulate, plot, video, report, sweeps, tune, inverse, soil tests) needs only the
 required dependencies. Optimisation (Optuna), studies on a Dask cluster, the Gymnasium
-environment and validation's independent rigid-body library are extras, installed with
-``pip install 'legsim[NAME]'`` (``make setup`` installs all of them, for development).
+environment, validation's independent rigid-body library and the reinforcement-learning example
+are extras, installed with ``pip install 'legsim[NAME]'`` (``make setup`` installs all of them
+for development but ``rl``, whose PyTorch is 0.75 GB to several GB).
 """
 
 from __future__ import annotations
@@ -21,6 +22,7 @@ EXTRAS = {
     "cluster": "sweeps and studies on a Dask cluster (--scheduler)",
     "gym": "the Gymnasium environment (legsim.gym)",
     "validate": "legsim validate's independent rigid-body check (Pinocchio)",
+    "rl": "examples/train_ppo.py's reinforcement learning (Stable-Baselines3, with PyTorch)",
 }
 
 
