@@ -12,7 +12,7 @@ distance the trained policy walks against the CPG alone, on the same episodes::
 
 Prints ``name=value`` lines (``cpg_distance_m``, ``policy_distance_m``: means over
 ``--eval-episodes`` episodes of ``--episode-time`` s from the same reset noise; ``*_falls``;
-``train_s``; ``env_steps_per_s``) and writes, in ``--out``: ``curve.csv`` (timesteps,
+``train_s``; ``env_steps_per_s``; ``sb3_check_env_warnings``, from SB3's environment checker) and writes, in ``--out``: ``curve.csv`` (timesteps,
 episode return, distance, status of every training episode), ``model.zip`` and
 ``vecnormalize.pkl`` (the policy and its observation scaling), and the figure ``--figure``.
 """
@@ -24,6 +24,7 @@ import csv
 import os
 import sys
 import time
+import warnings
 from pathlib import Path
 
 import numpy as np
@@ -81,8 +82,15 @@ def train(args, out: Path):
     sb3 = require("stable_baselines3", "rl", "examples/train_ppo.py")
     import torch
     from stable_baselines3.common.callbacks import BaseCallback
+    from stable_baselines3.common.env_checker import check_env
     from stable_baselines3.common.vec_env import SubprocVecEnv, VecNormalize
 
+    with warnings.catch_warnings(record=True) as caught:  # SB3's own checker on the env it trains
+        warnings.simplefilter("always")
+        check_env(make_env(args), warn=True)
+    for w in caught:
+        print(f"sb3_check_env_warning: {w.message}", file=sys.stderr)
+    print(f"sb3_check_env_warnings={len(caught)}")
     torch.set_num_threads(1)  # (the environments take the cores)
     rows: list[tuple[int, float, float, str]] = []
 

@@ -805,3 +805,73 @@ def test_a_held_joint_must_be_a_hinge_of_its_leg(tmp_path, hold, message):
     )
     with pytest.raises(legsim.ModelError, match=message):
         legsim.build_model(load(toml))
+
+
+def sprawled_quadruped() -> str:
+    """A stand-in for dm_control's quadruped (no third-party file ships here): four sprawled legs
+    turned 45 deg off the trunk's axes, each a yaw, a pitch, a knee and an ankle, the last three
+    coupled by a fixed tendon held at its zero-pose length by an equality constraint."""
+    legs, tendons, equalities = [], [], []
+    corners = {"fl": (0.15, 0.1, 45), "fr": (0.15, -0.1, -45), "bl": (-0.15, 0.1, 135), "br": (-0.15, -0.1, -135)}
+    for n, (x, y, yaw) in corners.items():
+        legs.append(
+            f'<body name="hip_{n}" pos="{x} {y} 0" euler="0 0 {yaw}">'
+            f'<joint name="yaw_{n}" axis="0 0 1" range="-50 50"/><joint name="pitch_{n}" axis="0 1 0" range="-20 60"/>'
+            '<geom type="capsule" size="0.03" fromto="0 0 0 0.12 0 0.04"/>'
+            f'<body name="knee_{n}" pos="0.12 0 0.04"><joint name="knee_{n}" axis="0 1 0" range="-60 50"/>'
+            '<geom type="capsule" size="0.025" fromto="0 0 0 0.1 0 -0.1"/>'
+            f'<body name="ankle_{n}" pos="0.1 0 -0.1"><joint name="ankle_{n}" axis="0 1 0" range="-45 55"/>'
+            '<geom type="capsule" size="0.02" fromto="0 0 0 0 0 -0.12"/>'
+            f'<body name="toe_{n}" pos="0 0 -0.12"><geom type="sphere" size="0.03"/></body></body></body></body>'
+        )
+        tendons.append(
+            f'<fixed name="coupling_{n}"><joint joint="pitch_{n}" coef=".333"/><joint joint="knee_{n}" coef=".333"/>'
+            f'<joint joint="ankle_{n}" coef=".333"/></fixed>'
+        )
+        equalities.append(
+            f'<tendon name="coupling_{n}" tendon1="coupling_{n}" solimp="0.95 0.99 0.01" solref=".005 .5"/>'
+        )
+    return (
+        '<mujoco model="sprawled"><default><joint type="hinge" damping="2" limited="true"/><geom density="500"/>'
+        '</default><worldbody><body name="torso" pos="0 0 0.3"><freejoint name="root"/>'
+        f'<geom type="box" size="0.2 0.12 0.04"/>{"".join(legs)}</body></worldbody>'
+        f"<tendon>{''.join(tendons)}</tendon><equality>{''.join(equalities)}</equality></mujoco>"
+    )
+
+
+def test_a_sprawled_quadruped_trots_on_its_yaw_with_the_ankle_its_coupling_sets(tmp_path):
+    """dm_control's quadruped's mapping by what its joints do (docs/robots.md): the yaw strokes (the
+    hip role, its sign flipped on the left legs), the pitch lifts (the knee role), the knee held,
+    the ankle passive. It trots forward, flipped signs walk it backward, and from the saved angles
+    the passive ankle is where the file's coupling puts it (pitch + knee + ankle = 0)."""
+    (tmp_path / "sprawled.xml").write_text(sprawled_quadruped())
+    runs = {}
+    for forward in (1.0, -1.0):
+        legs = [
+            {
+                "joints": [f"yaw_{n}", f"pitch_{n}"],
+                "foot": f"toe_{n}",
+                "hold": [f"knee_{n}"],
+                "signs": [-forward if n.endswith("l") else forward, 1.0],
+            }
+            for n in ("fl", "fr", "bl", "br")
+        ]
+        tables = {
+            "robot": {"source": "mjcf", "file": "sprawled.xml", "mapping": {"base": "torso", "legs": legs}},
+            "control": {role: {"kp": 300.0, "kd": 2.0} for role in ("hip", "knee")},
+            "gait": {
+                "type": "trot",
+                "posture": {"hip": 0.0, "knee": 0.0},
+                "trot": {"hip_amplitude": 0.3, "knee_lift": 0.4},
+            },
+            "simulation": {"duration": 2.0, "timestep": 0.00025, "progress": False},
+        }
+        runs[forward] = r = legsim.simulate(legsim.config_from_dict({**tables, "base_dir": str(tmp_path)}, "sprawled"))
+        assert r.status == "ok", r.summary["error"]
+    assert runs[1.0].summary["distance_m"] > 0.1 and runs[-1.0].summary["distance_m"] < -0.1
+    runs[1.0].save(tmp_path / "run")
+    r = legsim.Result.load(tmp_path / "run")
+    for i, n in enumerate(("fl", "fr", "bl", "br")):
+        ankle = r.spine_angle[:, r.spine_names.index(f"ankle_{n}")]
+        coupling = r.joint_angle[:, 2 * i + 1] + r.spine_angle[:, r.spine_names.index(f"knee_{n}")] + ankle
+        assert np.ptp(ankle) > 0.3 and np.abs(coupling).max() < 0.01
