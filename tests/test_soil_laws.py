@@ -3,14 +3,17 @@ the reference, closed forms on the robot, agreement with the paper's law where t
 
 import math
 import re
+import types
 
 import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
+from test_contact import assert_status_follows_the_unresolved_impulse, assert_the_coulomb_law
+from test_terrain import recompute_law_per_foot
 
 import legsim
-from legsim.physics.contact import soil_row
+from legsim.physics.contact import ATOL, RTOL, soil_row
 from legsim.physics.soil import (
     SoilParams,
     bekker_normal,
@@ -587,3 +590,44 @@ def test_the_compiled_laws_are_the_reference_laws_over_the_fields_ranges(fields,
     if fields["law"] == "rft":
         over.append(f"ground.soil.rft_unloading={50.0 * fields['rft_zeta']!r}")
     kernel_matches_law(soil(*over), np.random.default_rng(seed), 10, rtol=1e-11, atol=1e-9)
+
+
+@settings(max_examples=20, deadline=None, derandomize=True)
+@given(fields=LAW_FIELDS, dt=st.sampled_from([0.00025, 0.0005]))
+def test_every_law_acts_as_its_law_in_the_engine_over_the_fields_ranges(fields, dt):
+    """Each law's constants drawn over decades of their ranges (Hypothesis, derandomized), 0.3 s of
+    the trot sampled at every step on the compiled engine: a soil too stiff for the step is refused
+    naming the step; otherwise the status follows the impulse the contact could not match, the
+    normal force never pulls, a Coulomb bound is never exceeded, and where the contact matched
+    every step, each foot-step's force is the pure law recomputed from the saved positions and
+    applied velocities (sliding feet: on the cone, in the law's direction, from the file's anchors)."""
+    over = [f"ground.soil.{k}={v!r}" if not isinstance(v, str) else f"ground.soil.{k}='{v}'" for k, v in fields.items()]
+    if fields["law"] == "rft":
+        over.append(f"ground.soil.rft_unloading={50.0 * fields['rft_zeta']!r}")
+    if fields["law"] != "paper":  # (the paper law's dampers are not these laws' own)
+        over.append("ground.soil.normal_damping=0")
+    if fields["law"] in ("bekker", "rft"):
+        over.append("ground.soil.tangential_damping=0")
+    common = ["simulation.progress=false", "simulation.duration=0.3", f"simulation.timestep={dt}"]
+    cfg = legsim.load_config(None, [*common, f"simulation.record_interval={dt}", *over])
+    r = legsim.simulate(cfg)
+    if r.status == "unresolved" and "too stiff" in r.summary["error"]:
+        assert f"simulation.timestep = {dt} s" in r.summary["error"]
+        return
+    assert_status_follows_the_unresolved_impulse(r)
+    f = r.foot_force_step
+    assert np.isfinite(f).all() and f[..., 2].min() >= 0.0
+    p = SoilParams.from_config(cfg.ground.soil, cfg.robot.legs.foot_radius)
+    coulomb = p.friction is not None and p.law in ("paper", "hunt_crossley")
+    if coulomb:
+        assert np.all(np.hypot(f[..., 0], f[..., 1]) <= p.friction * f[..., 2] * (1 + 1e-6) + 1e-5)
+    if r.summary["contact_unresolved_impulse_Ns"] > 0.0:
+        return
+    if coulomb:
+        assert_the_coulomb_law(r, p, dt)
+        return
+    lr = types.SimpleNamespace(time=r.time, foot_pos=r.foot_pos, foot_step_vel=r.foot_step_vel)
+    expected = recompute_law_per_foot(lr, [p], dt)
+    close = np.abs(f - expected) <= ATOL + RTOL * np.abs(expected) + 1e-9  # (the contact's stated tolerance)
+    held_free = (np.abs(f).max(axis=2) == 0) & (r.foot_pos[..., 2] >= 0)
+    assert np.all(close.all(axis=2) | held_free)
