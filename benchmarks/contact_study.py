@@ -3,7 +3,8 @@
     python benchmarks/contact_study.py [--mu 0.5 0.8]
 
 For the paper trot (``examples/paper_quadruped.toml``) with the paper's law, with its
-tangential saturation at +-100 N and with ``ground.soil.friction = mu``, prints a Markdown
+tangential saturation at +-100 N, with ``ground.soil.friction = mu`` and with the first mu and
+a saturation at +-300 N (outside the cone) or +-50 N (inside it) together, prints a Markdown
 table: status, distance, touchdowns per stride
 (all feet, counted from the contact flags of every physics step), the median contact
 length, the largest |F_t| / F_n while F_n > 10 N and the share of steps with
@@ -49,6 +50,8 @@ def figures(mu: float | None, limit: float | None = None) -> dict:
     return {
         "law": (
             f"Coulomb mu = {mu}"
+            if mu is not None and limit is None
+            else f"Coulomb mu = {mu} and tangential_limit +-{limit:g} N"
             if mu is not None
             else "paper (unbounded)"
             if limit is None
@@ -71,7 +74,11 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--mu", type=float, nargs="*", default=[0.5, 0.8])
     args = parser.parse_args()
-    rows = [figures(None), figures(None, 100.0)] + [figures(mu) for mu in args.mu]
+    rows = (
+        [figures(None), figures(None, 100.0)]
+        + [figures(mu) for mu in args.mu]
+        + [figures(args.mu[0], 300.0), figures(args.mu[0], 50.0)]
+    )
     print(
         "| law | status | distance (m) | touchdowns per stride | median contact (ms) | max F_t/F_n (F_n > 10 N) "
         "| steps with F_t > F_n | slip (m) | re-steps per step | inexact steps | missed law (N s) |"
@@ -86,6 +93,7 @@ def main() -> None:
     print()
     for f in rows:
         tag = ("limit" if "limit" in f["law"] else "paper") if f["law"].startswith("paper") else f["law"].split("= ")[1]
+        tag = "both_" + f["law"].split("+-")[1].split(" ")[0] if " and " in f["law"] else tag
         for k, v in f.items():
             if k not in ("law", "status"):
                 print(f"{k}_{tag}={v:.4g}" if isinstance(v, float) else f"{k}_{tag}={v}")

@@ -73,6 +73,22 @@ def test_coulomb_bound_projects_onto_the_cone_and_drags_the_anchor():
     assert -p.kx * (0.01 - sf.next_anchor[0, 0]) == pytest.approx(-50.0)
 
 
+def test_with_a_saturation_a_sliding_force_keeps_the_spring_and_dampers_direction():
+    """The saturated trial decides whether a foot slides; a sliding foot carries the trial before
+    its saturations returned onto the cone (its direction), each component clipped to the
+    saturation only where the cone reaches past it."""
+    raw = np.array([[1000.0, 100.0], [1000.0, 10.0], [1000.0, 400.0]])
+    saturated = np.clip(raw, -300.0, 300.0)
+    t, slide = coulomb_bound(saturated, np.array([100.0, 700.0, 700.0]), 0.5, raw, (-300.0, 300.0))
+    assert slide.tolist() == [True, False, True]
+    np.testing.assert_allclose(t[0], 50.0 * raw[0] / np.hypot(*raw[0]), rtol=1e-15)  # on the cone, turned back
+    assert t[1].tolist() == [300.0, 10.0]  # (300.17 N inside a cone of 350 N: it sticks, saturated)
+    returned = 350.0 * raw[2] / np.hypot(*raw[2])  # (325.0, 130.0): x beyond the saturation
+    np.testing.assert_allclose(t[2], [300.0, returned[1]], rtol=1e-15)
+    # without a saturation the rule is the radial return of the trial
+    np.testing.assert_allclose(coulomb_bound(raw[:1], np.array([100.0]), 0.5)[0], t[:1], rtol=1e-15)
+
+
 # -- on the robot, from the saved files ------------------------------------------------
 
 
@@ -488,20 +504,25 @@ def test_with_the_coulomb_bound_the_trot_obeys_the_law_from_the_file(make_config
     assert_the_coulomb_law(r, sim.soil, cfg.simulation.timestep, slides=100)
 
 
-def assert_the_coulomb_law(r, p: SoilParams, h: float, slides: int = 0) -> None:
+def assert_the_coulomb_law(r, p: SoilParams, h: float, slides: int = 0, moved=None) -> None:
     """Every step of a run sampled at every step, with the Coulomb bound ``p.friction``, from its
     files: each step's law recomputed at its saved start, applied velocity and the anchor the file
     says it used. Never a force outside the cone; a sliding foot's on it (within SLIDE_TOL below,
     in the law's direction); the rest the law (a foot held free above the surface at a touchdown
     excepted, as in :func:`assert_the_files_show_the_law`); and the anchor a foot in the soil
     carries into the next step is where the law's drag left it (to SLIDE_TOL of the spring's
-    stretch, the room a sliding force has below the cone). At least ``slides`` sliding steps."""
+    stretch, the room a sliding force has below the cone). At least ``slides`` sliding steps.
+    ``moved`` (n - 1, L): on terrain, the feet whose soil frame moved between two steps (a foot
+    that slid off a riser's face or tread starts afresh in its new frame: its anchor is new)."""
     from legsim.physics.contact import ATOL, RTOL, SLIDE_TOL
 
     n, L = r.time.size, r.foot_pos.shape[1]
     expected, dragged, inside = np.zeros((n, L, 3)), np.zeros((n, L, 2)), np.zeros((n, L), bool)
+    moved = np.zeros((n - 1, L), bool) if moved is None else moved
     was = np.zeros(L, bool)
     for i in range(n):
+        if i > 0:
+            was = was & ~moved[i - 1]
         sf = step_force(r.foot_pos[i], r.foot_step_vel[i], r.soil_anchor[i], was, p, h)
         expected[i], dragged[i], inside[i] = sf.force, sf.next_anchor, sf.ends_inside
         was = sf.ends_inside
@@ -521,7 +542,9 @@ def assert_the_coulomb_law(r, p: SoilParams, h: float, slides: int = 0) -> None:
     np.testing.assert_allclose(f[stick], expected[stick], rtol=0, atol=1e-3)
     normal = exact & ~held_free
     np.testing.assert_allclose(f[..., 2][normal], expected[..., 2][normal], rtol=0, atol=1e-3)
-    stays = inside[:-1] & exact[:-1]  # (the anchor a foot in the soil keeps into the next step)
+    # the anchor a foot in the soil keeps into the next step, where that step starts it inside (a
+    # foot the step's curvature lifts out, h^2 above e, touches down afresh or is free)
+    stays = inside[:-1] & exact[:-1] & r.contact[1:] & (r.foot_pos[1:, :, 2] <= 0.0) & ~moved
     stretch = np.hypot(*(r.foot_pos[:-1, :, :2] + h * r.foot_step_vel[:-1, :, :2] - dragged[:-1]).transpose(2, 0, 1))
     gap = np.hypot(*(r.soil_anchor[1:] - dragged[:-1]).transpose(2, 0, 1))
     assert np.all(gap[stays] <= SLIDE_TOL * stretch[stays] + 1e-9)

@@ -8,7 +8,9 @@ import mujoco
 import numpy as np
 import pytest
 from conftest import requires_rendering
-from test_contact import recompute_law
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from test_contact import assert_status_follows_the_unresolved_impulse, assert_the_coulomb_law, recompute_law
 from typer.testing import CliRunner
 
 import legsim
@@ -280,6 +282,80 @@ def test_on_terrain_every_step_is_the_law_in_the_local_frame_from_the_files(over
     assert entering.sum() > 4
     depth = r.foot_penetration
     np.testing.assert_allclose(depth, np.maximum(0, -lr.foot_pos[..., 2]), atol=1e-12)
+
+
+TERRAINS = st.one_of(
+    st.builds(lambda a: ["ground.terrain.type='slope'", f"ground.terrain.slope_deg={a!r}"], st.floats(-15.0, 15.0)),
+    st.builds(
+        lambda h, x: [
+            "ground.terrain.type='steps'",
+            f"ground.terrain.step_height={h!r}",
+            f"ground.terrain.steps_start={x!r}",
+            "ground.terrain.step_width=0.1",
+        ],
+        st.floats(0.005, 0.04),
+        st.floats(0.12, 0.3),
+    ),
+    st.builds(
+        lambda a, seed: [
+            "ground.terrain.type='rough'",
+            f"ground.terrain.amplitude={a!r}",
+            f"ground.terrain.seed={seed}",
+        ],
+        st.floats(0.002, 0.02),
+        st.integers(0, 1000),
+    ),
+)
+
+
+@settings(max_examples=12, deadline=None, derandomize=True)
+@given(
+    terrain=TERRAINS,
+    friction=st.one_of(st.none(), st.floats(0.3, 1.2)),
+    limit=st.one_of(st.none(), st.floats(20.0, 400.0)),
+)
+def test_on_any_terrain_each_step_is_the_law_in_its_frame_from_the_files(terrain, friction, limit):
+    """Slopes, steps (the front feet at or near a riser) and rough ground drawn by Hypothesis
+    (derandomized), with or without a Coulomb bound and a tangential saturation, 0.5 s of the
+    paper trot sampled at every step: the status follows the impulse the contact could not match,
+    every bound holds on the force that acted, and where the contact matched every step the force
+    is the law in each foot's frame recomputed from the files (sliding feet: on the cone, in the
+    law's direction, from the file's anchors), or a documented held-free step."""
+    over = ["simulation.progress=false", "simulation.duration=0.5", "simulation.record_interval=0.0005", *terrain]
+    if friction is not None:
+        over.append(f"ground.soil.friction={friction!r}")
+    if limit is not None:
+        over.append(f"ground.soil.tangential_limit=[{-limit!r}, {limit!r}]")
+    cfg = legsim.load_config("examples/paper_quadruped.toml", over)
+    sim = legsim.Simulation(cfg)
+    r = sim.run()
+    assert_status_follows_the_unresolved_impulse(r)
+    p, h, f = sim.soil, cfg.simulation.timestep, r.foot_force_step
+    assert np.isfinite(f).all() and f[..., 2].min() >= 0.0
+    assert p.t_limit[0] <= f[..., :2].min() and f[..., :2].max() <= p.t_limit[1]
+    if friction is not None:
+        assert np.all(np.hypot(f[..., 0], f[..., 1]) <= friction * f[..., 2] * (1 + 1e-6) + 1e-5)
+    if r.summary["contact_unresolved_impulse_Ns"] > 0.0:
+        return
+    lr = local(r)
+    # a foot whose frame moved between two steps (put on the surface while free, or refitted after
+    # sliding off a riser's face or tread: legsim.physics.contact.leave_soil) starts afresh
+    origin, axes = r.signals["soil_frame_origin"], r.signals["soil_frame_axes"]
+    moved = (origin[1:] != origin[:-1]).any(axis=-1) | (axes[1:] != axes[:-1]).any(axis=(-2, -1))
+    if friction is not None:
+        fields = ("soil_anchor", "sliding", "soil_exact", "foot_force_step", "contact")
+        assert_the_coulomb_law(SimpleNamespace(**vars(lr), **{k: getattr(r, k) for k in fields}), p, h, moved=moved)
+        return
+    expected = np.zeros_like(f)
+    anchor, inside = lr.foot_pos[0, :, :2].copy(), np.zeros(f.shape[1], bool)
+    for i in range(f.shape[0]):
+        if i > 0:
+            inside = inside & ~moved[i - 1]
+        sf = step_force(lr.foot_pos[i], lr.foot_step_vel[i], anchor, inside, p, h)
+        expected[i], anchor, inside = sf.force, sf.next_anchor, sf.ends_inside
+    close = np.abs(f - expected) <= 1e-6 * np.abs(expected).max()
+    held_free = (np.abs(f).max(axis=2) == 0) & (lr.foot_pos[..., 2] >= 0)
+    assert np.all(close.all(axis=2) | held_free)
 
 
 def test_standing_on_a_slope_the_forces_balance_gravity_along_the_normal_and_the_slope():

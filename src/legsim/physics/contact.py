@@ -676,35 +676,29 @@ def remember_slide(b, i, u, size, aim):
 def write_sliding_rows(b, vel, force, anchor, damping, sliding):
     """Rows of the sliding feet: the stick rows scaled by lambda = mu F_n / |trial|.
 
-    The trial is the law's force before the cone, each horizontal component through its
-    saturation: a saturated component's row is its bound (``g = 0``), the others the
-    spring and damper. MuJoCo then applies lambda * trial(v) at the velocity the step
-    produces, the radial return; its direction is the trial's while the saturations
-    guessed at ``vel`` hold at that velocity (checked on acceptance, :func:`_foot_matches`).
-    lambda is sized by :func:`slide_guess` over this step's tries.
+    The trial is the spring and damper's force before the saturations, which the law returns
+    onto the cone (:func:`legsim.physics.soil.coulomb_bound`): MuJoCo then applies lambda *
+    trial(v) at the velocity the step produces, the radial return with the law's direction
+    by construction (checked on acceptance, :func:`_foot_matches`). lambda is sized by
+    :func:`slide_guess` over this step's tries.
     """
     pos, s, g = b.pos, b.s, b.g
-    t = np.empty(2)
     for i in range(sliding.shape[0]):
         if not sliding[i]:
             continue
         kx, h, th = b.prm[i, P_KX], b.prm[i, P_H], b.prm[i, P_THETA]
-        tlo, thi = b.prm[i, P_TLO], b.prm[i, P_THI]
         j = 3 * i
-        for a in range(2):
-            t[a] = -kx * (pos[j + a] - anchor[2 * i + a]) - (damping[j + a] + th * h * kx) * vel[j + a]
-        trial = math.sqrt(min(max(t[0], tlo), thi) ** 2 + min(max(t[1], tlo), thi) ** 2)
+        tx = -kx * (pos[j] - anchor[2 * i]) - (damping[j] + th * h * kx) * vel[j]
+        ty = -kx * (pos[j + 1] - anchor[2 * i + 1]) - (damping[j + 1] + th * h * kx) * vel[j + 1]
+        trial = math.sqrt(tx * tx + ty * ty)
         cap = math.sqrt(force[j] ** 2 + force[j + 1] ** 2)
         lam = slide_guess(b, i, cap * _AIM / trial if trial > 0.0 else 0.0)
         lam = min(1.0, max(0.0, lam))
         b.slide_rows[i] = True
         b.slide_c[i] = lam
         for a in range(2):
-            if t[a] <= tlo or t[a] >= thi:  # saturated: the bound, whatever the velocity
-                s[j + a], g[j + a] = lam * min(max(t[a], tlo), thi), 0.0
-            else:
-                s[j + a] = -lam * kx * (pos[j + a] - anchor[2 * i + a])
-                g[j + a] = lam * (damping[j + a] + th * h * kx)
+            s[j + a] = -lam * kx * (pos[j + a] - anchor[2 * i + a])
+            g[j + a] = lam * (damping[j + a] + th * h * kx)
         for a in range(3):
             if b.locked[j + a]:
                 s[j + a], g[j + a] = b.lock[j + a], 0.0

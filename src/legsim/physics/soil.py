@@ -461,13 +461,28 @@ def soil_force(foot_pos: np.ndarray, foot_vel: np.ndarray, anchor: np.ndarray, p
 # energy: over a step its springs store at most the work done on them.
 
 
-def coulomb_bound(tangential: np.ndarray, normal: np.ndarray, mu: float | None) -> tuple[np.ndarray, np.ndarray]:
-    """Project tangential forces onto the friction cone ``|F_t| <= mu F_n``.
+def coulomb_bound(
+    tangential: np.ndarray,
+    normal: np.ndarray,
+    mu: float | None,
+    unsaturated: np.ndarray | None = None,
+    t_limit: tuple[float, float] = (-math.inf, math.inf),
+) -> tuple[np.ndarray, np.ndarray]:
+    """Bound tangential forces by the friction cone ``|F_t| <= mu F_n``.
+
+    A foot slides when its (saturated) tangential force leaves the cone. It then carries the
+    tangential force *before* the saturations (``unsaturated``, the spring and damper's, whose
+    direction opposes the slip) returned radially onto the cone, each component still within
+    ``t_limit``. A saturation therefore bounds the size of a sliding foot's force but never turns
+    it (saturating first would snap it towards the box's corners: with a stiff damper the trial
+    saturates on both axes at almost any slip).
 
     Args:
-        tangential: (n, 2) tangential forces, N.
+        tangential: (n, 2) tangential forces after the saturations, N.
         normal: (n,) normal forces, N (the cone is empty for F_n <= 0).
         mu: friction coefficient, or None for no bound.
+        unsaturated: (n, 2) the same forces before the saturations, N (default: ``tangential``).
+        t_limit: the saturation of each horizontal component, N.
 
     Returns:
         (n, 2) bounded forces, and (n,) bool: which feet slide (the bound was active).
@@ -475,11 +490,12 @@ def coulomb_bound(tangential: np.ndarray, normal: np.ndarray, mu: float | None) 
     tangential = np.asarray(tangential, dtype=float)
     if mu is None:
         return tangential.copy(), np.zeros(tangential.shape[0], dtype=bool)
+    raw = tangential if unsaturated is None else np.asarray(unsaturated, dtype=float)
     cap = mu * np.maximum(np.asarray(normal, dtype=float), 0.0)
-    norm = np.hypot(tangential[:, 0], tangential[:, 1])
-    slide = norm > cap
-    scale = np.where(slide, cap / np.where(norm > 0, norm, 1.0), 1.0)
-    return tangential * scale[:, None], slide
+    slide = np.hypot(tangential[:, 0], tangential[:, 1]) > cap
+    size = np.hypot(raw[:, 0], raw[:, 1])  # (>= the saturated size, so > 0 where sliding)
+    returned = np.clip(raw * (cap / np.where(size > 0, size, 1.0))[:, None], *t_limit)
+    return np.where(slide[:, None], returned, tangential), slide
 
 
 def touchdown_point(foot_pos: np.ndarray, end_pos: np.ndarray) -> np.ndarray:
@@ -582,8 +598,9 @@ def step_force(
     trial = np.empty_like(foot_pos)
     trial[:, :2] = -p.kx * (e[:, :2] - a) - p.bx * v[:, :2]
     trial[:, 2] = -p.ky * e[:, 2] - damping[:, 2] * v[:, 2]
+    raw = trial[:, :2].copy()
     trial = saturate(trial, p)
-    tangential, sliding = coulomb_bound(trial[:, :2], trial[:, 2], p.friction)
+    tangential, sliding = coulomb_bound(trial[:, :2], trial[:, 2], p.friction, raw, p.t_limit)
     force = np.where(contact[:, None], np.column_stack([tangential, trial[:, 2]]), 0.0)
     sliding &= contact
     next_anchor = np.where(contact[:, None], a, e[:, :2])
@@ -665,9 +682,9 @@ def _step_force_law(
             ft = ft - p.bx * v[i, :2]
         else:
             ft = -p.kx * (e[i, :2] - a[i]) - p.bx * v[i, :2]
-        ft = np.clip(ft, *p.t_limit)
+        raw, ft = ft, np.clip(ft, *p.t_limit)
         if p.friction is not None:
-            bounded, slide = coulomb_bound(ft[None, :], np.array([fz]), p.friction)
+            bounded, slide = coulomb_bound(ft[None, :], np.array([fz]), p.friction, raw[None, :], p.t_limit)
             ft, sliding[i] = bounded[0], bool(slide[0])
         force[i] = (ft[0], ft[1], fz)
     next_anchor = np.where(contact[:, None], a, e[:, :2])
@@ -943,10 +960,15 @@ def step_force_flat(pos, vel, stored, was, free, prm, deep, ruts, frames):
             cap = mu * fz if fz > 0.0 else 0.0
             norm = math.sqrt(fx * fx + fy * fy)
             if norm > cap:
-                # sliding: the trial force returned radially onto the cone; the spring
+                # sliding: the trial force before its saturations returned radially onto the
+                # cone, each component within its saturation (:func:`coulomb_bound`); the spring
                 # (bristle) relaxes through its damper, the anchor takes the rest (slip)
                 sliding[i] = True
-                fx, fy = fx * cap / norm, fy * cap / norm
+                rx, ry = trial[j], trial[j + 1]
+                raw = math.sqrt(rx * rx + ry * ry)  # (>= norm > cap >= 0)
+                fx, fy = rx * cap / raw, ry * cap / raw
+                fx = tlo if fx < tlo else (thi if fx > thi else fx)
+                fy = tlo if fy < tlo else (thi if fy > thi else fy)
                 zx, zy = px - ax, py - ay
                 k = h / (kx * h + bx) if kx * h + bx > 0.0 else 0.0
                 zx, zy = zx - k * (fx + kx * zx), zy - k * (fy + kx * zy)
