@@ -37,9 +37,10 @@ CONFIG = ROOT / "examples" / "terrain_rough.toml"
 FIGURE = ROOT / "docs" / "images" / "ppo_learning_curve.png"
 
 
-def make_env(args, seed: int = 0) -> QuadrupedEnv:
-    """One environment: the CPG trot on the rough ground, residual actions, the locomotion reward."""
-    env = QuadrupedEnv(
+def make_env(args) -> QuadrupedEnv:
+    """One environment: the CPG trot on the rough ground, residual actions, the locomotion reward
+    (reset by whoever steps it: :func:`episode`, or Stable-Baselines3 with its seeds)."""
+    return QuadrupedEnv(
         CONFIG,
         ["gait.type=cpg"],
         action="residual",
@@ -49,8 +50,6 @@ def make_env(args, seed: int = 0) -> QuadrupedEnv:
         target_speed=args.target_speed,
         reset_noise=0.02,
     )
-    env.reset(seed=seed)
-    return env
 
 
 def episode(env: QuadrupedEnv, seed: int, policy=None) -> dict:
@@ -111,7 +110,7 @@ def train(args, out: Path):
             return True
 
     venv = VecNormalize(
-        SubprocVecEnv([lambda i=i: make_env(args, seed=args.seed + i) for i in range(args.envs)]),
+        SubprocVecEnv([lambda: make_env(args)] * args.envs),
         norm_obs=True,
         norm_reward=True,
         clip_obs=10.0,

@@ -92,13 +92,17 @@ def test_with_a_saturation_a_sliding_force_keeps_the_spring_and_dampers_directio
 # -- on the robot, from the saved files ------------------------------------------------
 
 
-def recompute_law(r, p: SoilParams, h: float):
-    """The soil force of each recorded step, from the file: positions, applied velocities, anchors."""
+def recompute_law(r, p: SoilParams, h: float, moved=None):
+    """The soil force of each recorded step, from the file: positions, applied velocities, anchors.
+    ``moved`` (n - 1, L): on terrain, the feet whose soil frame moved between two steps (they start
+    afresh in the new frame, :func:`legsim.physics.contact.leave_soil`)."""
     n, L = r.time.size, r.foot_pos.shape[1]
     out = np.zeros((n, L, 3))
     anchor = r.foot_pos[0, :, :2].copy()
     inside = np.zeros(L, bool)
     for i in range(n):
+        if moved is not None and i > 0:
+            inside = inside & ~moved[i - 1]
         sf = step_force(r.foot_pos[i], r.foot_step_vel[i], anchor, inside, p, h)
         out[i] = sf.force
         # the stored point: what the file says the step used (checked against the rule below)

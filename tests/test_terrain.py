@@ -346,13 +346,7 @@ def test_on_any_terrain_each_step_is_the_law_in_its_frame_from_the_files(terrain
         fields = ("soil_anchor", "sliding", "soil_exact", "foot_force_step", "contact")
         assert_the_coulomb_law(SimpleNamespace(**vars(lr), **{k: getattr(r, k) for k in fields}), p, h, moved=moved)
         return
-    expected = np.zeros_like(f)
-    anchor, inside = lr.foot_pos[0, :, :2].copy(), np.zeros(f.shape[1], bool)
-    for i in range(f.shape[0]):
-        if i > 0:
-            inside = inside & ~moved[i - 1]
-        sf = step_force(lr.foot_pos[i], lr.foot_step_vel[i], anchor, inside, p, h)
-        expected[i], anchor, inside = sf.force, sf.next_anchor, sf.ends_inside
+    expected = recompute_law(lr, p, h, moved)
     close = np.abs(f - expected) <= 1e-6 * np.abs(expected).max()
     held_free = (np.abs(f).max(axis=2) == 0) & (lr.foot_pos[..., 2] >= 0)
     assert np.all(close.all(axis=2) | held_free)
