@@ -11,7 +11,7 @@ a robot whose files are not given prints ``NAME_status=skipped``. For each robot
 docs/robots.md, then a 5 s run on the paper soil: prints ``NAME_status``, ``NAME_distance_m``,
 ``NAME_min_body_height_m`` (the gait: the A1's and Mini Cheetah's CPG trot with a step length and
 body height for their 0.2 m legs, Laikago's and Aliengo's for their 0.25 m legs; the dm_control quadruped standing, its ankles held, and
-trotting on the built-in trot, its yaw the stroke and its pitch the lift; gymnasium's
+trotting on the built-in trot, its yaw the stroke and its pitch the lift (also at half the step); gymnasium's
 ant standing at the middle of its ranges, its feet its ankle geoms' ends, at 0.25 ms for its light
 legs; the Go2's CPG trot from its "home" keyframe posture at its servos' torque limits).
 """
@@ -178,6 +178,9 @@ def robots(
                 },
             },
         )
+        # the same at half the step: how far its distance is resolved
+        path, tables = out["dm_control_trot"]
+        out["dm_control_trot_half_step"] = (path, {**tables, "simulation": {"timestep": 0.00025}})
     if gymnasium is not None:
         # its aux_1 .. aux_4 are front left, rear left, rear right, front right; its geoms carry the names
         order = [(1, "left"), (4, "fourth"), (2, "right"), (3, "third")]
@@ -248,6 +251,7 @@ def main(argv: list[str]) -> None:
         "aliengo",
         "dm_control_quadruped",
         "dm_control_trot",
+        "dm_control_trot_half_step",
         "gymnasium_ant",
         "go2",
     )
