@@ -244,7 +244,7 @@ def _foot_matches(acted, law, locked, j, on_cone, honour_locks):
         cap = math.sqrt(law[j] ** 2 + law[j + 1] ** 2)
         if size < (1.0 - SLIDE_TOL) * cap or size > cap * (1.0 + RTOL) + ATOL:
             return False
-        for a in range(2):  # the law's direction (a saturation guessed wrong turns it)
+        for a in range(2):  # the law's direction (the scaled rows' by construction; a wrong row never passes)
             if cap > 0.0 and not _close(acted[j + a], law[j + a] * size / cap):
                 return False
     return True

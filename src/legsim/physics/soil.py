@@ -598,7 +598,7 @@ def step_force(
     trial = np.empty_like(foot_pos)
     trial[:, :2] = -p.kx * (e[:, :2] - a) - p.bx * v[:, :2]
     trial[:, 2] = -p.ky * e[:, 2] - damping[:, 2] * v[:, 2]
-    raw = trial[:, :2].copy()
+    raw = trial[:, :2]  # (saturate returns a new array)
     trial = saturate(trial, p)
     tangential, sliding = coulomb_bound(trial[:, :2], trial[:, 2], p.friction, raw, p.t_limit)
     force = np.where(contact[:, None], np.column_stack([tangential, trial[:, 2]]), 0.0)
