@@ -621,11 +621,33 @@ class ReflexFeedbackConfig(_Section):
     )
 
 
+class TimingFeedbackConfig(_Section):
+    """Contact-timed phases (legsim.physics.timing): each leg's phase in its periodic gait moves
+    with its foot's contact. A stance ends when the foot unloads near its end, and is held while
+    the foot still carries load; a swing ends at an early touchdown; in swing the shift returns
+    to the gait's own timing. Off by default."""
+
+    enabled: bool = Field(False, description="turn the contact-timed phases on")
+    unload_force: float = Field(
+        10.0, ge=0, description="a foot in the soil with a normal force below this is unloaded, N"
+    )
+    unload_window: float = Field(
+        0.1, ge=0, lt=1, description="the stance's last part in which an unloading ends it, cycles"
+    )
+    max_hold: float = Field(0.1, ge=0, description="longest a loaded foot's stance is held past its end, s")
+    touchdown_window: float = Field(
+        0.5, ge=0, le=1, description="the part of the swing after which a touchdown ends it (0: its start, 1: never)"
+    )
+    sync_rate: float = Field(4.0, ge=0, description="how fast a leg's shift returns to the gait's timing in swing, 1/s")
+    max_shift: float = Field(0.25, gt=0, le=0.5, description="largest shift of a leg's phase either way, cycles")
+
+
 class FeedbackConfig(_Section):
     """The controller layer's feedback terms, each off by default."""
 
     posture: PostureFeedbackConfig = PostureFeedbackConfig()
     reflex: ReflexFeedbackConfig = ReflexFeedbackConfig()
+    timing: TimingFeedbackConfig = TimingFeedbackConfig()
 
 
 class ControlConfig(_Section):

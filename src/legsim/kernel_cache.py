@@ -35,6 +35,7 @@ KERNEL_MODULES = (
     "physics/control.py",
     "physics/feedback.py",
     "physics/reflex.py",
+    "physics/timing.py",
     "physics/native.py",
     "robots/terrain.py",
     "gaits/cpg_kernel.py",

@@ -35,6 +35,7 @@ __all__ = [
     "SIGNALS",
     "POSTURE_SIGNALS",
     "REFLEX_SIGNALS",
+    "TIMING_SIGNALS",
     "Signal",
     "RECORDED",
     "json_ready",
@@ -206,12 +207,33 @@ SIGNALS: dict[str, Signal] = {
         "(reaching), 2 early touchdown, 3 stumble",
         dtype="int64",
     ),
+    "timing_shift": Signal(
+        "(n, L)",
+        "cycles",
+        "contact-timed phases only: each leg's phase shift from the gait's (+ = ahead); joint_ref "
+        "holds the gait's references at it",
+    ),
+    "timing_phase": Signal(
+        "(n, L)",
+        "cycles",
+        "contact-timed phases only: each leg's progress since its touchdown phase (stance below its duty)",
+    ),
+    "timing_event": Signal(
+        "(n, L)",
+        "-",
+        "contact-timed phases only: the event that began the leg's phase, or a hold in its stance: "
+        "0 none, 1 the swing began at an unloading, 2 the stance held while loaded, 3 the stance began "
+        "at an early touchdown",
+        dtype="int64",
+    ),
 }
 
 #: signals recorded only when the posture feedback is on
 POSTURE_SIGNALS = tuple(k for k in SIGNALS if k.startswith("posture_"))
 #: signals recorded only when the contact reflexes are on
 REFLEX_SIGNALS = tuple(k for k in SIGNALS if k.startswith("reflex_"))
+#: signals recorded only when the contact-timed phases are on
+TIMING_SIGNALS = tuple(k for k in SIGNALS if k.startswith("timing_"))
 
 #: the signals the run core records as it steps, in order
 RECORDED = tuple(k for k, v in SIGNALS.items() if v.source == "engine")

@@ -81,6 +81,7 @@ class _Hold:
 
     settle_time = 0.0
     online = False
+    period = None
 
     def __init__(self, joint_names, q):
         self.joint_names, self.q = tuple(joint_names), np.asarray(q, float)

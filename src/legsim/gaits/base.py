@@ -40,6 +40,11 @@ class Gait(Protocol):
     #: the references depend on the run (contact feedback): step them with :meth:`stepper`
     online: bool
 
+    @property
+    def period(self) -> float | None:
+        """The cycle's period (s) of a periodic gait, else None (``control.feedback.timing`` needs one)."""
+        ...
+
     def reference(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """References at times ``t`` (k,) in s: angles (k, n_joints) rad and rates (k, n_joints) rad/s."""
         ...

@@ -21,6 +21,7 @@ class StandGait:
     abduction: float = 0.0
     settle_time = 0.0  # s: steady from the start
     online = False
+    period = None  # (held: no cycle)
 
     def stepper(self, dt: float) -> None:
         return None
@@ -94,6 +95,18 @@ class TrotGait:
     def settle_time(self) -> float:
         """Time after which the gait is steady (the ramp is done), s."""
         return self.ramp_time
+
+    @property
+    def period(self) -> float:
+        """The cycle's period, s."""
+        return 1.0 / self.frequency
+
+    def stance_phases(self) -> tuple[np.ndarray, np.ndarray]:
+        """(touchdown, duty) (n_legs,) each: the phase of the cycle (cycles, 0 at t = 0) at which
+        each leg's stance begins, and its length (cycles)."""
+        n_legs = count_legs(self.joint_names)
+        touchdown = np.mod(-trot_phase_offsets(n_legs) / (2 * np.pi), 1.0)
+        return touchdown, np.full(n_legs, self.duty_factor)
 
     def reference(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         t = np.asarray(t, dtype=float)[:, None]

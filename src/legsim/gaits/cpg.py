@@ -390,6 +390,8 @@ class CPGGait:
             inverse kinematics, for the foot output.
     """
 
+    period = None  # (its phases are its own: control.feedback.timing does not apply)
+
     def __init__(
         self, joint_names, cfg, geometry, hip0: float, knee0: float, timestep: float, abd0: float = 0.0, solver=None
     ):

@@ -258,6 +258,14 @@ class TableGait:
     def stepper(self, dt: float) -> None:
         return None
 
+    @property
+    def period(self) -> float | None:
+        """The cycle's period (s) of a repeated table whose joints share one; else None."""
+        if not self.repeat:
+            return None
+        periods = {float(tab.time[-1] - tab.time[0]) for tab in self.tables.values() if tab.time.size > 1}
+        return periods.pop() if len(periods) == 1 else None
+
     def reference(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         t = np.asarray(t, dtype=float)
         q = np.empty((t.size, len(self.joint_names)))

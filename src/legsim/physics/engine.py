@@ -83,6 +83,7 @@ from legsim.physics.reflex import (
 )
 from legsim.physics.regions import choose_soils
 from legsim.physics.soil import spring_energy_kernel
+from legsim.physics.timing import TIMING_COLUMNS, TM_EVENT, TM_PHASE, TM_SHIFT, TimingSettings, timing_step
 from legsim.result import RECORDED, SIGNALS
 from legsim.robots.terrain import mean_clearance, place_frames, refit_frame
 
@@ -219,7 +220,9 @@ class EngineSettings(NamedTuple):
     The feedback terms (off: the references go to the controller as they come): ``posture``
     (:class:`legsim.physics.feedback.PostureSettings`), ``reflex``
     (:class:`legsim.physics.reflex.ReflexSettings`), and ``planes``, the legs they move
-    (:class:`legsim.physics.feedback.LegPlanes`); their extensions add up.
+    (:class:`legsim.physics.feedback.LegPlanes`); their extensions add up. ``timing``
+    (:class:`legsim.physics.timing.TimingSettings`): each leg's phase in the gait shifted by its
+    contact, before the other terms.
     """
 
     jq: np.ndarray
@@ -276,6 +279,7 @@ class EngineSettings(NamedTuple):
     posture: PostureSettings
     reflex: ReflexSettings
     planes: LegPlanes
+    timing: TimingSettings
 
 
 #: :attr:`Recording.scalars` columns: steps in the current peak-torque block, the joints' work
@@ -299,7 +303,9 @@ class EngineState(NamedTuple):
     (the ``FB_*`` and ``TR_*`` columns of :mod:`legsim.physics.feedback`), the reflexes'
     ``reflex_legs`` (L, REFLEX_COLUMNS) (the ``RF_*`` columns of :mod:`legsim.physics.reflex`), ``extension`` (L,) the legs' summed
     extensions and ``retraction`` (L,) their feet moved back (m), and ``qfb`` (J,) the
-    references with their offsets (rad)."""
+    references with their offsets (rad); the timing's ``timing_legs`` (L, TIMING_COLUMNS) (the
+    ``TM_*`` columns of :mod:`legsim.physics.timing`) and ``qtm``, ``dqtm`` (J,) the timed
+    references (rad, rad/s)."""
 
     counters: np.ndarray
     integral: np.ndarray
@@ -313,6 +319,9 @@ class EngineState(NamedTuple):
     extension: np.ndarray
     retraction: np.ndarray
     qfb: np.ndarray
+    timing_legs: np.ndarray
+    qtm: np.ndarray
+    dqtm: np.ndarray
 
 
 def engine_state(n_steps: int, n_joints: int, nv: int, n_legs: int) -> EngineState:
@@ -332,6 +341,9 @@ def engine_state(n_steps: int, n_joints: int, nv: int, n_legs: int) -> EngineSta
         np.zeros((n_legs, REFLEX_COLUMNS)),
         np.zeros(n_legs),
         np.zeros(n_legs),
+        z.copy(),
+        np.zeros((n_legs, TIMING_COLUMNS)),
+        z.copy(),
         z.copy(),
     )
 
@@ -446,6 +458,16 @@ def _record_reflex(r, es, i):
         r.reflex_lift[i, leg] = legs[leg, RF_LIFT]
         r.reflex_retraction[i, leg] = legs[leg, RF_BACK]
         r.reflex_event[i, leg] = int(legs[leg, RF_EVENT])
+
+
+@njit(cache=True, nogil=True)
+def _record_timing(r, es, i):
+    """Sample i: each leg's phase shift, its progress since its touchdown phase, and its event."""
+    legs = es.timing_legs
+    for leg in range(legs.shape[0]):
+        r.timing_shift[i, leg] = legs[leg, TM_SHIFT]
+        r.timing_phase[i, leg] = legs[leg, TM_PHASE]
+        r.timing_event[i, leg] = int(legs[leg, TM_EVENT])
 
 
 @njit(cache=True, nogil=True)
@@ -678,8 +700,8 @@ def engine_loop(nat, v, c, b, r, es, qref, dqref, ref_base, stop, cpg_t, cpg_s):
         r.scalars,
     )
     acc_depth, soil_pos = r.acc_depth, b.pos
-    pg, rf, planes = c.posture, c.reflex, c.planes
-    posture_on, reflex_on = pg.on, rf.on
+    pg, rf, planes, tm = c.posture, c.reflex, c.planes, c.timing
+    posture_on, reflex_on, timing_on = pg.on, rf.on, tm.on
     extension, retraction = es.extension, es.retraction
     hip_z = np.zeros(c.n_legs)
     pos_next, kd_step = c.position_next, c.kd
@@ -711,6 +733,28 @@ def engine_loop(nat, v, c, b, r, es, qref, dqref, ref_base, stop, cpg_t, cpg_s):
             qr, dqr = es.qr, es.dqr
         else:
             qr, dqr = qref[k - ref_base], dqref[k - ref_base]
+        if timing_on:  # each leg's phase by its contact (the last step's)
+            timing_step(
+                k * c.dt,
+                tm.gains,
+                tm.pattern,
+                tm.pattern_rate,
+                tm.first,
+                tm.dof,
+                tm.touchdown,
+                tm.duty,
+                tm.frequency,
+                tm.start,
+                contact,
+                force,
+                c.dt,
+                qr,
+                dqr,
+                es.qtm,
+                es.dqtm,
+                es.timing_legs,
+            )
+            qr, dqr = es.qtm, es.dqtm
         clearance = mean_clearance(t_kind, t_prm, t_grid, xpos, blocks) if posture_on or fell < 0 else 0.0
         if posture_on or reflex_on:  # feedback: offsets to the references (their rates are the gait's)
             extension[:] = 0.0
@@ -788,6 +832,8 @@ def engine_loop(nat, v, c, b, r, es, qref, dqref, ref_base, stop, cpg_t, cpg_s):
                 _record_posture(r, es, n_rec)
             if reflex_on:
                 _record_reflex(r, es, n_rec)
+            if timing_on:
+                _record_timing(r, es, n_rec)
             n_rec += 1
         call_model_data(fn[1], m, d)
         iterations = 0

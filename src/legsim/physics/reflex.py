@@ -30,9 +30,9 @@ step left):
 
 In swing, before any touchdown, ``r`` returns towards 0 at ``relax_rate``. The leg's
 extension is ``r - lift`` (m, + = longer), its retraction ``back`` (m, + = the foot further
-back). A stance does not end early when its foot unloads:
-the phases are the gait's (a joint table or the trot is a function of time); the CPG's own
-contact feedback (``gait.cpg.feedback``) shifts its phases.
+back). The phases are the references' as they come to the term: the gait's, or the contact-timed
+ones of :mod:`legsim.physics.timing` (run before it); the CPG's own contact feedback
+(``gait.cpg.feedback``) shifts its phases.
 """
 
 from __future__ import annotations

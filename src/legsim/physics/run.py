@@ -54,6 +54,7 @@ from legsim.physics.reflex import reflex_settings
 from legsim.physics.regions import choose_soils, soil_table
 from legsim.physics.resolution import energy_threshold
 from legsim.physics.soil import SoilParams, spring_energy_kernel
+from legsim.physics.timing import timing_settings
 from legsim.result import PEAK_WINDOW, Status
 
 if TYPE_CHECKING:
@@ -263,6 +264,7 @@ def setup(
         posture=posture_settings(cfg, dt),
         reflex=reflex_settings(cfg),
         planes=leg_planes(cfg, robot.n_legs),
+        timing=timing_settings(cfg, sim.gait, robot.n_joints, robot.n_legs),
     )
     nstate = mujoco.mj_stateSize(m, int(STATE_SPEC))
     rec = recording(n_rec, nstate, robot.n_legs, robot.n_joints, len(robot.spine_qpos))

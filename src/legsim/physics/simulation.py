@@ -68,7 +68,7 @@ from legsim.physics.run import (
     mujoco_warnings,
 )
 from legsim.physics.soil import SoilParams
-from legsim.result import PEAK_WINDOW, POSTURE_SIGNALS, RECORDED, REFLEX_SIGNALS, Result
+from legsim.result import PEAK_WINDOW, POSTURE_SIGNALS, RECORDED, REFLEX_SIGNALS, TIMING_SIGNALS, Result
 from legsim.robots.model import RobotModel, build_model, model_key
 from legsim.robots.terrain import place_frames
 
@@ -264,7 +264,12 @@ class Simulation:
         if not self._table_has_regions():
             del signals["soil_region"]
         feedback = self.config.control.feedback
-        for on, names in ((feedback.posture.enabled, POSTURE_SIGNALS), (feedback.reflex.enabled, REFLEX_SIGNALS)):
+        terms = (
+            (feedback.posture.enabled, POSTURE_SIGNALS),
+            (feedback.reflex.enabled, REFLEX_SIGNALS),
+            (feedback.timing.enabled, TIMING_SIGNALS),
+        )
+        for on, names in terms:
             for name in () if on else names:
                 del signals[name]
         if len(robot.soil_frames):

@@ -134,11 +134,12 @@ def spine(result):
 
 def feedback(result):
     """The feedback terms (``control.feedback``): the posture feedback's measurements (hip heights
-    above their mean, trunk height error) and extensions; the contact reflexes' reach and lift."""
+    above their mean, trunk height error) and extensions; the contact reflexes' reach and lift;
+    the contact-timed phases' shift of each leg."""
     sig = result.signals
-    posture, reflex = "posture_extension" in sig, "reflex_reach" in sig
-    fig, axes = _figure(3 * posture + 2 * reflex or 1, "Feedback")
-    if not (posture or reflex):
+    posture, reflex, timing = "posture_extension" in sig, "reflex_reach" in sig, "timing_shift" in sig
+    fig, axes = _figure(3 * posture + 2 * reflex + timing or 1, "Feedback")
+    if not (posture or reflex or timing):
         axes[0].text(
             0.5,
             0.5,
@@ -165,6 +166,12 @@ def feedback(result):
         axes[first].set_ylabel("reflex reach\n[mm]")
         axes[first + 1].set_ylabel("stumble lift\n[mm]")
         axes[first].legend(ncol=4, fontsize="small")
+    if timing:
+        last = 3 * posture + 2 * reflex
+        for leg in range(n):
+            axes[last].plot(t, sig["timing_shift"][:, leg], label=f"leg {leg + 1}")
+        axes[last].set_ylabel("phase shift\n[cycles]")
+        axes[last].legend(ncol=4, fontsize="small")
     return fig
 
 
@@ -255,7 +262,7 @@ FIGURES = {
     "feedback": feedback,
 }
 #: figures drawn by default only where the run has one of their signals
-OPTIONAL = {"feedback": ("posture_extension", "reflex_reach")}
+OPTIONAL = {"feedback": ("posture_extension", "reflex_reach", "timing_shift")}
 
 
 def plot_all(result, names: list[str] | None = None) -> dict:

@@ -1,0 +1,206 @@
+"""The contact-timed phases (legsim.physics.timing): each rule of the law on worked numbers, the
+term replayed from a run's saved files by an independent re-implementation of the documented
+rules, and the runs it refuses.
+
+With the term off (the default) every run is unchanged bit for bit: the core's saved results
+(tests/test_engine.py, tests/data/core_reference) are those of runs without it."""
+
+import math
+
+import numpy as np
+import pytest
+
+import legsim
+from legsim.errors import ConfigError
+from legsim.gaits.registry import make_gait
+from legsim.physics.timing import (
+    HELD,
+    MAX_HOLD,
+    MAX_SHIFT,
+    NO_EVENT,
+    SYNC_RATE,
+    TIMING_COLUMNS,
+    TIMING_GAINS,
+    TM_EVENT,
+    TM_PHASE,
+    TM_SHIFT,
+    TM_STANCE,
+    TOUCHDOWN,
+    TOUCHDOWN_WINDOW,
+    UNLOAD_FORCE,
+    UNLOAD_WINDOW,
+    UNLOADED,
+    timing_leg,
+)
+from legsim.robots.kinematics import leg_joint_names
+
+TIMING = "control.feedback.timing.enabled=true"
+F, DT, DUTY = 2.0, 0.001, 0.6
+
+
+def gains(window=0.1, hold=0.01, touchdown=0.5, sync=4.0, shift=0.25):
+    g = np.zeros(TIMING_GAINS)
+    g[UNLOAD_FORCE], g[UNLOAD_WINDOW], g[MAX_HOLD] = 10.0, window, hold
+    g[TOUCHDOWN_WINDOW], g[SYNC_RATE], g[MAX_SHIFT] = touchdown, sync, shift
+    return g
+
+
+def leg(phi, e=0.0, stance=True):
+    """A leg's state at the gait's phase ``phi`` with shift ``e`` (touchdown phase 0)."""
+    s = np.zeros(TIMING_COLUMNS)
+    s[TM_SHIFT], s[TM_STANCE], s[TM_PHASE] = e, float(stance), (phi + e) % 1.0
+    return s
+
+
+def test_an_unloaded_foot_late_in_its_stance_lifts_off_and_early_in_it_does_not():
+    s = leg(0.55)  # in the last 0.1 cycle of a 0.6 stance
+    assert timing_leg(s, 0.55, 0.0, DUTY, False, False, F, DT, gains()) == 1.0
+    assert s[TM_SHIFT] == pytest.approx(0.05, abs=1e-8)  # to the swing's start
+    assert s[TM_PHASE] == pytest.approx(DUTY, abs=1e-8) and s[TM_STANCE] == 0.0 and s[TM_EVENT] == UNLOADED
+    s = leg(0.3)
+    timing_leg(s, 0.3, 0.0, DUTY, False, False, F, DT, gains())
+    assert s[TM_SHIFT] == 0.0 and s[TM_STANCE] == 1.0 and s[TM_EVENT] == NO_EVENT  # (no sync in stance)
+
+
+def test_a_loaded_foot_at_its_stance_end_is_held_for_at_most_the_hold():
+    g = gains(hold=0.0105)
+    s, phi, speeds = leg(0.5995), 0.5995, []
+    for _ in range(15):
+        speeds.append(timing_leg(s, phi, 0.0, DUTY, True, True, F, DT, g))
+        phi += F * DT
+    assert speeds[:10] == [0.0] * 10 and speeds[10] == 1.0  # ten steps held (10 ms), then it goes on
+    assert s[TM_SHIFT] == pytest.approx(-10 * F * DT * (1 - 4.0 * DT) ** 4)  # (then four steps of swing)
+    assert s[TM_STANCE] == 0.0 and s[TM_EVENT] == NO_EVENT  # the swing began when the hold ran out
+
+
+def test_a_touchdown_late_in_the_swing_starts_the_stance_and_early_in_it_or_dragging_does_not():
+    g = gains()
+    s = leg(0.7, stance=False)
+    timing_leg(s, 0.7, 0.0, DUTY, False, False, F, DT, g)  # free in this swing
+    timing_leg(s, 0.7, 0.0, DUTY, True, True, F, DT, g)  # touches down a quarter into it: too early
+    assert s[TM_STANCE] == 0.0
+    s = leg(0.9, e=0.01, stance=False)
+    timing_leg(s, 0.9, 0.0, DUTY, False, False, F, DT, g)
+    e = s[TM_SHIFT]
+    timing_leg(s, 0.9, 0.0, DUTY, True, True, F, DT, g)  # three quarters into it
+    assert s[TM_SHIFT] == pytest.approx(e + 1.0 - (0.9 + e), abs=1e-8)
+    assert s[TM_STANCE] == 1.0 and s[TM_EVENT] == TOUCHDOWN and s[TM_PHASE] < 1e-8
+    s = leg(0.9, stance=False)  # a foot that never left the ground in this swing
+    timing_leg(s, 0.9, 0.0, DUTY, True, True, F, DT, g)
+    assert s[TM_STANCE] == 0.0
+
+
+def test_in_swing_the_shift_returns_at_its_rate_and_no_jump_passes_the_bound():
+    s = leg(0.7, e=0.1, stance=False)
+    speed = timing_leg(s, 0.7, 0.0, DUTY, False, False, F, DT, gains())
+    assert s[TM_SHIFT] == pytest.approx(0.1 * (1 - 4.0 * DT))
+    assert speed == pytest.approx(1 - 4.0 * 0.1 / F)
+    s = leg(0.33, e=0.22)  # late in the stance (u = 0.55): lift-off would take the shift to 0.27
+    timing_leg(s, 0.33, 0.0, DUTY, False, False, F, DT, gains())
+    assert s[TM_SHIFT] == 0.22 and s[TM_STANCE] == 1.0
+
+
+def replay(cfg, t, contact, normal):
+    """The term re-implemented in Python from the documented rules: the shifts, phases and events
+    at each step from the feet's contact and normal force at its start (the last step's)."""
+    p = cfg.control.feedback.timing
+    f, beta = cfg.gait.trot.frequency, cfg.gait.trot.duty_factor
+    start = math.ceil(cfg.gait.trot.ramp_time * f - 1e-9) / f
+    touchdown = np.array([0.0, 0.5, 0.5, 0.0])  # the trot's pairs: legs 1, 4 and 2, 3
+    n, n_legs = contact.shape
+    out = {k: np.zeros((n, n_legs)) for k in ("shift", "phase", "event")}
+    for i in range(n_legs):
+        e, stance, free, held, event = 0.0, False, False, 0.0, 0
+        for k in range(n):
+            if t[k] < start:
+                continue
+            phi = ((t[k] - start) * f) % 1.0
+            c = contact[k - 1, i] if k else False
+            loaded = c and normal[k - 1, i] >= p.unload_force
+            u, new = (phi + e - touchdown[i]) % 1.0, 0
+            if u < beta:
+                if u >= beta - p.unload_window and not loaded and e + beta - u <= p.max_shift:
+                    e, new = e + beta - u + 1e-9, UNLOADED
+                elif (
+                    u + f * DT_RUN >= beta and loaded and held + DT_RUN <= p.max_hold and e - f * DT_RUN >= -p.max_shift
+                ):
+                    e, held, new = e - f * DT_RUN, held + DT_RUN, HELD
+            else:
+                free = free or not c
+                if free and c and (u - beta) / (1 - beta) >= p.touchdown_window and e + 1 - u <= p.max_shift:
+                    e, new = e + 1 - u + 1e-9, TOUCHDOWN
+                else:
+                    e -= p.sync_rate * DT_RUN * e
+            u = (phi + e - touchdown[i]) % 1.0
+            if (u < beta) != stance:
+                stance, free, held, event = u < beta, False, 0.0, new
+            elif new:
+                event = new
+            out["shift"][k, i], out["phase"][k, i], out["event"][k, i] = e, u, event
+    return out, start
+
+
+DT_RUN = 0.0005
+
+
+def test_the_term_replayed_from_the_saved_files(tmp_path):
+    """From result.npz alone, sampled at every step of the flat walk with the timing term alone:
+    each leg's shift, phase and event are the documented rules' of the feet's contacts and normal
+    forces, every rule acted, and the references are the gait's own at each leg's shifted time."""
+    cfg = legsim.load_config(
+        "examples/walk_flat.toml",
+        [
+            "simulation.progress=false",
+            "simulation.duration=3.0",
+            f"simulation.record_interval={DT_RUN}",
+            "control.feedback.posture.enabled=false",
+            "control.feedback.reflex.enabled=false",
+            TIMING,
+        ],
+    )
+    legsim.simulate(cfg).save(tmp_path)
+    r = legsim.Result.load(tmp_path)
+    assert r.status == "ok"
+    s, cfg = r.signals, r.config()
+    t = np.arange(len(s["time"])) * DT_RUN  # (the steps' k dt)
+    np.testing.assert_allclose(s["time"], t, atol=1e-9)
+    mine, start = replay(cfg, t, s["contact"], s["foot_force_step"][..., 2])
+    np.testing.assert_array_equal(s["timing_event"], mine["event"].astype(int))
+    np.testing.assert_allclose(s["timing_shift"], mine["shift"], atol=1e-9)
+    np.testing.assert_allclose(s["timing_phase"], mine["phase"], atol=1e-9)
+    assert {UNLOADED, HELD, TOUCHDOWN} <= set(np.unique(s["timing_event"]))
+    assert np.abs(s["timing_shift"]).max() <= cfg.control.feedback.timing.max_shift
+    gait = make_gait(cfg, leg_joint_names(4, 2))
+    f = cfg.gait.trot.frequency
+    for i in range(4):  # the gait's references at the leg's own time (its steady cycle)
+        q, _ = gait.reference(t + s["timing_shift"][:, i] / f)
+        np.testing.assert_allclose(s["joint_ref"][:, 2 * i : 2 * i + 2], q[:, 2 * i : 2 * i + 2], atol=1e-5)
+    before = t < start
+    np.testing.assert_array_equal(s["timing_shift"][before], 0.0)
+
+
+def test_a_timed_run_draws_its_shifts_and_an_untimed_one_records_none():
+    r = legsim.simulate(legsim.load_config(None, ["simulation.progress=false", "simulation.duration=1.6", TIMING]))
+    axes = r.plot()["feedback"].axes
+    assert [ax.get_ylabel() for ax in axes] == ["phase shift\n[cycles]"]
+    assert axes[0].get_lines()[1].get_ydata() == pytest.approx(r.signals["timing_shift"][:, 1])
+    plain = legsim.simulate(legsim.load_config(None, ["simulation.progress=false", "simulation.duration=0.1"]))
+    assert not any(k.startswith("timing_") for k in plain.signals)
+
+
+def test_the_timing_is_refused_where_it_cannot_act():
+    from pathlib import Path
+
+    example = Path(__file__).resolve().parents[1] / "examples"
+    with pytest.raises(ConfigError, match="control.feedback.timing.enabled = true needs a periodic gait"):
+        legsim.simulate(
+            legsim.load_config(
+                example / "cpg_walk_trot.toml", ["simulation.progress=false", "simulation.duration=0.01", TIMING]
+            )
+        )
+    with pytest.raises(ConfigError, match="control.feedback.timing.enabled = true needs legsim's own legs"):
+        legsim.simulate(
+            legsim.load_config(
+                example / "mjcf_quadruped.toml", ["simulation.progress=false", "simulation.duration=0.01", TIMING]
+            )
+        )
