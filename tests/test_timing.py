@@ -13,6 +13,21 @@ import pytest
 import legsim
 from legsim.errors import ConfigError
 from legsim.gaits.registry import make_gait
+from legsim.physics.adaptation import (
+    AD_SINKAGE,
+    AD_SLIP,
+    AD_SPEED,
+    ADAPT_COLUMNS,
+    ADAPT_GAINS,
+    FILTER,
+    MIN_SPEED,
+    SINK_GAIN,
+    SINK_REF,
+    SLIP_GAIN,
+    SLIP_REF,
+    adaptation_step,
+    adapted_speed,
+)
 from legsim.physics.timing import (
     HELD,
     MAX_HOLD,
@@ -202,5 +217,111 @@ def test_the_timing_is_refused_where_it_cannot_act():
         legsim.simulate(
             legsim.load_config(
                 example / "mjcf_quadruped.toml", ["simulation.progress=false", "simulation.duration=0.01", TIMING]
+            )
+        )
+
+
+# -- the soil adaptation (legsim.physics.adaptation): the timed clock slowed ------------------
+
+
+def adapt_gains(sink_ref=0.005, sink_gain=20.0, slip_ref=0.05, slip_gain=2.0, low=0.5, w=0.5):
+    g = np.zeros(ADAPT_GAINS)
+    g[SINK_REF], g[SINK_GAIN], g[SLIP_REF], g[SLIP_GAIN], g[MIN_SPEED], g[FILTER] = (
+        sink_ref,
+        sink_gain,
+        slip_ref,
+        slip_gain,
+        low,
+        w,
+    )
+    return g
+
+
+def test_the_speed_falls_with_sinkage_and_slip_above_their_references_down_to_its_floor():
+    g = adapt_gains()
+    assert adapted_speed(0.004, 0.04, g) == 1.0
+    assert adapted_speed(0.015, 0.04, g) == pytest.approx(1 - 20 * 0.01)
+    assert adapted_speed(0.015, 0.15, g) == pytest.approx(1 - 20 * 0.01 - 2 * 0.1)
+    assert adapted_speed(0.1, 0.0, g) == 0.5
+
+
+def test_the_measurements_are_the_feet_in_the_soil_filtered_and_held_with_none():
+    g, state = adapt_gains(w=0.5), np.zeros(ADAPT_COLUMNS)
+    pos = np.array([0, 0, -0.02, 0, 0, -0.01, 0, 0, 0.05])  # the third foot above the soil
+    vel = np.array([0.3, 0.4, 0, 0, 0, 0, 9, 9, 9])
+    adaptation_step(g, np.array([True, True, False]), pos, vel, state)
+    assert state[AD_SINKAGE] == pytest.approx(0.5 * 0.015) and state[AD_SLIP] == pytest.approx(0.5 * 0.25)
+    assert state[AD_SPEED] == pytest.approx(adapted_speed(0.0075, 0.125, g))
+    before = state.copy()
+    adaptation_step(g, np.zeros(3, dtype=bool), pos, vel, state)
+    np.testing.assert_array_equal(state, before)
+
+
+def test_the_adaptation_replayed_from_the_saved_files(tmp_path):
+    """Dry sand, every step recorded, with the timing and the adaptation on: the filtered sinkage
+    and slip are those of the saved feet (their depth, the velocity their law took, the feet in
+    the soil at each step's start), the speed is the law's, the legs' clock advances at f times
+    it, and the references are the gait's own at each leg's phase on that clock."""
+    dt = 0.00025
+    cfg = legsim.load_config(
+        "examples/walk_sand.toml",
+        [
+            "simulation.progress=false",
+            "simulation.duration=2.0",
+            f"simulation.record_interval={dt}",
+            "control.feedback.posture.enabled=false",
+            "control.feedback.reflex.enabled=false",
+            TIMING,
+            "control.feedback.adaptation.enabled=true",
+        ],
+    )
+    legsim.simulate(cfg).save(tmp_path)
+    r = legsim.Result.load(tmp_path)
+    assert r.status == "ok"
+    s, cfg = r.signals, r.config()
+    p = cfg.control.feedback.adaptation
+    contact, n = s["contact"], len(s["time"])
+    depth = np.maximum(0.0, -s["foot_pos"][..., 2])
+    slip = np.hypot(s["foot_step_vel"][..., 0], s["foot_step_vel"][..., 1])
+    w = dt / (p.filter + dt)
+    sink_f = slip_f = 0.0
+    mine = np.zeros((n, 3))
+    for k in range(n):
+        c = contact[k - 1] if k else np.zeros(4, dtype=bool)
+        if c.any():
+            sink_f += w * (depth[k, c].mean() - sink_f)
+            slip_f += w * (slip[k - 1, c].mean() - slip_f)
+        speed = min(
+            max(
+                1 - p.sinkage_gain * max(0, sink_f - p.sinkage_ref) - p.slip_gain * max(0, slip_f - p.slip_ref),
+                p.min_speed,
+            ),
+            1,
+        )
+        mine[k] = sink_f, slip_f, speed
+    np.testing.assert_allclose(s["adapt_sinkage"], mine[:, 0], atol=1e-9)
+    np.testing.assert_allclose(s["adapt_slip"], mine[:, 1], atol=1e-9)
+    np.testing.assert_allclose(s["adapt_speed"], mine[:, 2], atol=1e-7)
+    assert s["adapt_speed"].min() < 0.9  # (it acted)
+    f = cfg.gait.trot.frequency
+    start = math.ceil(cfg.gait.trot.ramp_time * f - 1e-9) / f
+    on = np.arange(n) * dt >= start
+    touchdown = np.array([0.0, 0.5, 0.5, 0.0])
+    clock = np.mod(s["timing_phase"] + touchdown - s["timing_shift"], 1.0)[on]  # (every leg the same)
+    np.testing.assert_allclose(np.ptp(np.mod(clock - clock[:, :1] + 0.5, 1.0), axis=1), 0.0, atol=1e-9)
+    advance = np.mod(np.diff(clock[:, 0]), 1.0)
+    np.testing.assert_allclose(advance, f * s["adapt_speed"][on][:-1] * dt, atol=1e-9)
+    gait = make_gait(cfg, leg_joint_names(4, 2))
+    for i in range(4):
+        q, _ = gait.reference(start + (s["timing_phase"][on, i] + touchdown[i]) / f)
+        np.testing.assert_allclose(s["joint_ref"][on, 2 * i : 2 * i + 2], q[:, 2 * i : 2 * i + 2], atol=1e-5)
+
+
+def test_the_adaptation_needs_the_timing():
+    with pytest.raises(ConfigError, match="set control.feedback.timing.enabled = true too"):
+        legsim.simulate(
+            legsim.load_config(
+                None,
+                ["simulation.progress=false", "simulation.duration=0.01", "control.feedback.adaptation.enabled=true"],
             )
         )

@@ -642,12 +642,27 @@ class TimingFeedbackConfig(_Section):
     max_shift: float = Field(0.25, gt=0, le=0.5, description="largest shift of a leg's phase either way, cycles")
 
 
+class AdaptationFeedbackConfig(_Section):
+    """Gait adaptation on soft soil (legsim.physics.adaptation): the contact-timed phases' clock
+    slowed by the feet's measured sinkage and slip, so each stance lasts longer. Needs
+    control.feedback.timing. Off by default."""
+
+    enabled: bool = Field(False, description="turn the soil adaptation on")
+    sinkage_ref: float = Field(0.005, ge=0, description="mean sinkage below which the gait keeps its speed, m")
+    sinkage_gain: float = Field(20.0, ge=0, description="speed factor lost per m of sinkage above it, 1/m")
+    slip_ref: float = Field(0.05, ge=0, description="mean slip speed below which the gait keeps its speed, m/s")
+    slip_gain: float = Field(2.0, ge=0, description="speed factor lost per m/s of slip above it, s/m")
+    min_speed: float = Field(0.5, gt=0, le=1, description="lowest speed factor, -")
+    filter: float = Field(0.2, ge=0, description="time constant of the measurements' first-order filter, s")
+
+
 class FeedbackConfig(_Section):
     """The controller layer's feedback terms, each off by default."""
 
     posture: PostureFeedbackConfig = PostureFeedbackConfig()
     reflex: ReflexFeedbackConfig = ReflexFeedbackConfig()
     timing: TimingFeedbackConfig = TimingFeedbackConfig()
+    adaptation: AdaptationFeedbackConfig = AdaptationFeedbackConfig()
 
 
 class ControlConfig(_Section):

@@ -36,6 +36,7 @@ KERNEL_MODULES = (
     "physics/feedback.py",
     "physics/reflex.py",
     "physics/timing.py",
+    "physics/adaptation.py",
     "physics/native.py",
     "robots/terrain.py",
     "gaits/cpg_kernel.py",

@@ -36,6 +36,7 @@ __all__ = [
     "POSTURE_SIGNALS",
     "REFLEX_SIGNALS",
     "TIMING_SIGNALS",
+    "ADAPTATION_SIGNALS",
     "Signal",
     "RECORDED",
     "json_ready",
@@ -226,6 +227,15 @@ SIGNALS: dict[str, Signal] = {
         "at an early touchdown",
         dtype="int64",
     ),
+    "adapt_sinkage": Signal(
+        "(n,)",
+        "m",
+        "soil adaptation only: the feet's mean sinkage in the soil, filtered (the feet in the soil at each step's start)",
+    ),
+    "adapt_slip": Signal("(n,)", "m/s", "soil adaptation only: the feet's mean slip speed in the soil, filtered"),
+    "adapt_speed": Signal(
+        "(n,)", "-", "soil adaptation only: the gait's speed factor (the timed clock runs at f times it)"
+    ),
 }
 
 #: signals recorded only when the posture feedback is on
@@ -234,6 +244,8 @@ POSTURE_SIGNALS = tuple(k for k in SIGNALS if k.startswith("posture_"))
 REFLEX_SIGNALS = tuple(k for k in SIGNALS if k.startswith("reflex_"))
 #: signals recorded only when the contact-timed phases are on
 TIMING_SIGNALS = tuple(k for k in SIGNALS if k.startswith("timing_"))
+#: signals recorded only when the soil adaptation is on
+ADAPTATION_SIGNALS = tuple(k for k in SIGNALS if k.startswith("adapt_"))
 
 #: the signals the run core records as it steps, in order
 RECORDED = tuple(k for k, v in SIGNALS.items() if v.source == "engine")

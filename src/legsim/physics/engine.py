@@ -30,6 +30,7 @@ from numba import njit
 
 from legsim.gaits.cpg_kernel import OUT_OF_REACH as CPG_OUT_OF_REACH
 from legsim.gaits.cpg_kernel import CPGState, CPGTables, cpg_step
+from legsim.physics.adaptation import AD_SINKAGE, AD_SLIP, AD_SPEED, ADAPT_COLUMNS, AdaptationSettings, adaptation_step
 from legsim.physics.contact import (
     ACCEPT,
     C_EXACT,
@@ -222,7 +223,9 @@ class EngineSettings(NamedTuple):
     (:class:`legsim.physics.reflex.ReflexSettings`), and ``planes``, the legs they move
     (:class:`legsim.physics.feedback.LegPlanes`); their extensions add up. ``timing``
     (:class:`legsim.physics.timing.TimingSettings`): each leg's phase in the gait shifted by its
-    contact, before the other terms.
+    contact, before the other terms; ``adaptation``
+    (:class:`legsim.physics.adaptation.AdaptationSettings`): the timed clock slowed by the
+    feet's sinkage and slip.
     """
 
     jq: np.ndarray
@@ -280,6 +283,7 @@ class EngineSettings(NamedTuple):
     reflex: ReflexSettings
     planes: LegPlanes
     timing: TimingSettings
+    adaptation: AdaptationSettings
 
 
 #: :attr:`Recording.scalars` columns: steps in the current peak-torque block, the joints' work
@@ -305,7 +309,8 @@ class EngineState(NamedTuple):
     extensions and ``retraction`` (L,) their feet moved back (m), and ``qfb`` (J,) the
     references with their offsets (rad); the timing's ``timing_legs`` (L, TIMING_COLUMNS) (the
     ``TM_*`` columns of :mod:`legsim.physics.timing`) and ``qtm``, ``dqtm`` (J,) the timed
-    references (rad, rad/s)."""
+    references (rad, rad/s); the soil adaptation's ``adapt`` (ADAPT_COLUMNS,) (the ``AD_*``
+    columns of :mod:`legsim.physics.adaptation`)."""
 
     counters: np.ndarray
     integral: np.ndarray
@@ -322,6 +327,7 @@ class EngineState(NamedTuple):
     timing_legs: np.ndarray
     qtm: np.ndarray
     dqtm: np.ndarray
+    adapt: np.ndarray
 
 
 def engine_state(n_steps: int, n_joints: int, nv: int, n_legs: int) -> EngineState:
@@ -345,6 +351,7 @@ def engine_state(n_steps: int, n_joints: int, nv: int, n_legs: int) -> EngineSta
         np.zeros((n_legs, TIMING_COLUMNS)),
         z.copy(),
         z.copy(),
+        np.zeros(ADAPT_COLUMNS),
     )
 
 
@@ -468,6 +475,14 @@ def _record_timing(r, es, i):
         r.timing_shift[i, leg] = legs[leg, TM_SHIFT]
         r.timing_phase[i, leg] = legs[leg, TM_PHASE]
         r.timing_event[i, leg] = int(legs[leg, TM_EVENT])
+
+
+@njit(cache=True, nogil=True)
+def _record_adaptation(r, es, i):
+    """Sample i: the filtered sinkage and slip speed and the gait's speed factor."""
+    r.adapt_sinkage[i] = es.adapt[AD_SINKAGE]
+    r.adapt_slip[i] = es.adapt[AD_SLIP]
+    r.adapt_speed[i] = es.adapt[AD_SPEED]
 
 
 @njit(cache=True, nogil=True)
@@ -700,8 +715,8 @@ def engine_loop(nat, v, c, b, r, es, qref, dqref, ref_base, stop, cpg_t, cpg_s):
         r.scalars,
     )
     acc_depth, soil_pos = r.acc_depth, b.pos
-    pg, rf, planes, tm = c.posture, c.reflex, c.planes, c.timing
-    posture_on, reflex_on, timing_on = pg.on, rf.on, tm.on
+    pg, rf, planes, tm, ad = c.posture, c.reflex, c.planes, c.timing, c.adaptation
+    posture_on, reflex_on, timing_on, adapt_on = pg.on, rf.on, tm.on, ad.on
     extension, retraction = es.extension, es.retraction
     hip_z = np.zeros(c.n_legs)
     pos_next, kd_step = c.position_next, c.kd
@@ -733,6 +748,8 @@ def engine_loop(nat, v, c, b, r, es, qref, dqref, ref_base, stop, cpg_t, cpg_s):
             qr, dqr = es.qr, es.dqr
         else:
             qr, dqr = qref[k - ref_base], dqref[k - ref_base]
+        if adapt_on:  # the gait's speed by the feet's sinkage and slip
+            adaptation_step(ad.gains, contact, soil_pos, b.velocity, es.adapt)
         if timing_on:  # each leg's phase by its contact (the last step's)
             timing_step(
                 k * c.dt,
@@ -748,6 +765,8 @@ def engine_loop(nat, v, c, b, r, es, qref, dqref, ref_base, stop, cpg_t, cpg_s):
                 contact,
                 force,
                 c.dt,
+                adapt_on,
+                es.adapt,
                 qr,
                 dqr,
                 es.qtm,
@@ -834,6 +853,8 @@ def engine_loop(nat, v, c, b, r, es, qref, dqref, ref_base, stop, cpg_t, cpg_s):
                 _record_reflex(r, es, n_rec)
             if timing_on:
                 _record_timing(r, es, n_rec)
+            if adapt_on:
+                _record_adaptation(r, es, n_rec)
             n_rec += 1
         call_model_data(fn[1], m, d)
         iterations = 0

@@ -28,6 +28,7 @@ import numpy as np
 from legsim import kernel_cache
 from legsim.errors import OutOfReach, SimulationDiverged
 from legsim.physics import contact
+from legsim.physics.adaptation import adaptation_settings
 from legsim.physics.auto_integrator import folded_damping, twin_of
 from legsim.physics.contact import MAX_ITERATIONS, SoilBuffers, SoilContact, copy_frames, soil_buffers
 from legsim.physics.control import JointController
@@ -265,6 +266,7 @@ def setup(
         reflex=reflex_settings(cfg),
         planes=leg_planes(cfg, robot.n_legs),
         timing=timing_settings(cfg, sim.gait, robot.n_joints, robot.n_legs),
+        adaptation=adaptation_settings(cfg, dt),
     )
     nstate = mujoco.mj_stateSize(m, int(STATE_SPEC))
     rec = recording(n_rec, nstate, robot.n_legs, robot.n_joints, len(robot.spine_qpos))

@@ -68,7 +68,15 @@ from legsim.physics.run import (
     mujoco_warnings,
 )
 from legsim.physics.soil import SoilParams
-from legsim.result import PEAK_WINDOW, POSTURE_SIGNALS, RECORDED, REFLEX_SIGNALS, TIMING_SIGNALS, Result
+from legsim.result import (
+    ADAPTATION_SIGNALS,
+    PEAK_WINDOW,
+    POSTURE_SIGNALS,
+    RECORDED,
+    REFLEX_SIGNALS,
+    TIMING_SIGNALS,
+    Result,
+)
 from legsim.robots.model import RobotModel, build_model, model_key
 from legsim.robots.terrain import place_frames
 
@@ -268,6 +276,7 @@ class Simulation:
             (feedback.posture.enabled, POSTURE_SIGNALS),
             (feedback.reflex.enabled, REFLEX_SIGNALS),
             (feedback.timing.enabled, TIMING_SIGNALS),
+            (feedback.adaptation.enabled, ADAPTATION_SIGNALS),
         )
         for on, names in terms:
             for name in () if on else names:

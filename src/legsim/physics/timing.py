@@ -31,7 +31,10 @@ of at least ``unload_force`` (the last step's, in its soil frame):
   dt)``), so the legs keep the gait's pattern on average.
 
 A hold or a jump that would take the shift past ``max_shift`` cycles either way is not taken.
-Before ``start`` the phases are the gait's. A late touchdown (a swing that ends in the air) is
+Before ``start`` the phases are the gait's. With the soil adaptation on
+(:mod:`legsim.physics.adaptation`), the legs' phases run on a clock ``theta`` of their own in
+place of ``phi``, advanced at ``f speed`` (its speed factor): ``q_i = q_gait(t) - P(phi) +
+P(theta + e_i)``. A late touchdown (a swing that ends in the air) is
 the reflexes' to reach for (:mod:`legsim.physics.reflex`).
 """
 
@@ -44,6 +47,7 @@ import numpy as np
 from numba import njit
 
 from legsim.errors import ConfigError
+from legsim.physics.adaptation import AD_CLOCK, AD_SPEED
 
 __all__ = [
     "UNLOAD_FORCE",
@@ -219,22 +223,48 @@ def timing_leg(s, phi, touchdown, duty, contact, loaded, f, dt, gains):
 
 @njit(cache=True, nogil=True)
 def timing_step(
-    t, gains, pattern, pattern_rate, first, dof, touchdown, duty, f, start, contact, force, dt, qr, dqr, q, dq, state
+    t,
+    gains,
+    pattern,
+    pattern_rate,
+    first,
+    dof,
+    touchdown,
+    duty,
+    f,
+    start,
+    contact,
+    force,
+    dt,
+    adapt,
+    clock,
+    qr,
+    dqr,
+    q,
+    dq,
+    state,
 ):
     """One step of every leg's timing at time ``t`` (s, the step's start): ``q``, ``dq`` (J,)
     the references ``qr``, ``dqr`` (rad, rad/s) with each leg's phase shift; ``contact`` (L,)
     and ``force`` (3 L,) the last step's (N, each foot's soil frame, normal last); ``state``
-    (L, 6) by the ``TM_*`` columns. The settings are :class:`TimingSettings`' fields."""
+    (L, 6) by the ``TM_*`` columns. The settings are :class:`TimingSettings`' fields. With
+    ``adapt``, ``clock`` (4,) is the soil adaptation's state
+    (:mod:`legsim.physics.adaptation`): the legs run on its clock (its ``AD_CLOCK``, advanced
+    here) at its speed factor (``AD_SPEED``); else on the gait's."""
     q[:] = qr
     dq[:] = dqr
     if t < start:
         return
     phi = ((t - start) * f) % 1.0
+    theta, speed = phi, 1.0
+    if adapt:
+        theta, speed = clock[AD_CLOCK], clock[AD_SPEED]
+        clock[AD_CLOCK] = (theta + f * speed * dt) % 1.0
     for i in range(first.shape[0]):
         s = state[i]
         loaded = contact[i] and force[3 * i + 2] >= gains[UNLOAD_FORCE]
-        speed = timing_leg(s, phi, touchdown[i], duty[i], contact[i], loaded, f, dt, gains)
-        own = (phi + s[TM_SHIFT]) % 1.0
+        rate = speed * timing_leg(s, theta, touchdown[i], duty[i], contact[i], loaded, f * speed, dt, gains)
+        own = (theta + s[TM_SHIFT]) % 1.0
         for j in range(first[i], first[i] + dof):
             q[j] += pattern_at(pattern, own, j) - pattern_at(pattern, phi, j)
-            dq[j] += speed * pattern_at(pattern_rate, own, j) - pattern_at(pattern_rate, phi, j)
+            dq[j] += rate * pattern_at(pattern_rate, own, j) - pattern_at(pattern_rate, phi, j)

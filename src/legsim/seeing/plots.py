@@ -135,11 +135,12 @@ def spine(result):
 def feedback(result):
     """The feedback terms (``control.feedback``): the posture feedback's measurements (hip heights
     above their mean, trunk height error) and extensions; the contact reflexes' reach and lift;
-    the contact-timed phases' shift of each leg."""
+    the contact-timed phases' shift of each leg; the soil adaptation's speed factor."""
     sig = result.signals
     posture, reflex, timing = "posture_extension" in sig, "reflex_reach" in sig, "timing_shift" in sig
-    fig, axes = _figure(3 * posture + 2 * reflex + timing or 1, "Feedback")
-    if not (posture or reflex or timing):
+    adapt = "adapt_speed" in sig
+    fig, axes = _figure(3 * posture + 2 * reflex + timing + adapt or 1, "Feedback")
+    if not (posture or reflex or timing or adapt):
         axes[0].text(
             0.5,
             0.5,
@@ -172,6 +173,9 @@ def feedback(result):
             axes[last].plot(t, sig["timing_shift"][:, leg], label=f"leg {leg + 1}")
         axes[last].set_ylabel("phase shift\n[cycles]")
         axes[last].legend(ncol=4, fontsize="small")
+    if adapt:
+        axes[-1].plot(t, sig["adapt_speed"], color="k")
+        axes[-1].set_ylabel("gait speed\nfactor")
     return fig
 
 
@@ -262,7 +266,7 @@ FIGURES = {
     "feedback": feedback,
 }
 #: figures drawn by default only where the run has one of their signals
-OPTIONAL = {"feedback": ("posture_extension", "reflex_reach", "timing_shift")}
+OPTIONAL = {"feedback": ("posture_extension", "reflex_reach", "timing_shift", "adapt_speed")}
 
 
 def plot_all(result, names: list[str] | None = None) -> dict:
