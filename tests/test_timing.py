@@ -1,6 +1,7 @@
-"""The contact-timed phases (legsim.physics.timing): each rule of the law on worked numbers, the
-term replayed from a run's saved files by an independent re-implementation of the documented
-rules, and the runs it refuses.
+"""The contact-timed phases (legsim.physics.timing), the soil adaptation (legsim.physics.adaptation)
+and the balance (legsim.physics.balance): each law on worked numbers, each term replayed from a
+run's saved files by an independent re-implementation of its documented rules, and the runs
+they refuse.
 
 With the term off (the default) every run is unchanged bit for bit: the core's saved results
 (tests/test_engine.py, tests/data/core_reference) are those of runs without it."""
@@ -27,6 +28,19 @@ from legsim.physics.adaptation import (
     SLIP_REF,
     adaptation_step,
     adapted_speed,
+)
+from legsim.physics.balance import (
+    B_FILTER,
+    B_GAIN,
+    B_INTEGRAL,
+    B_MAX_SHIFT,
+    BALANCE_COLUMNS,
+    BALANCE_GAINS,
+    BL_FILTERED,
+    BL_INTEGRAL,
+    BL_SHIFT,
+    balance_law,
+    support_offset,
 )
 from legsim.physics.timing import (
     HELD,
@@ -325,3 +339,77 @@ def test_the_adaptation_needs_the_timing():
                 ["simulation.progress=false", "simulation.duration=0.01", "control.feedback.adaptation.enabled=true"],
             )
         )
+
+
+# -- the balance (legsim.physics.balance): the feet under the centre of mass -------------------
+
+
+def test_the_offset_is_the_centre_of_mass_ahead_of_the_feet_in_the_soil_along_the_heading():
+    feet = np.array([[0.0, 0.0, 0.0], [0.4, 0.2, 0.0], [9.0, 9.0, 0.0]])
+    com = np.array([0.3, 0.1, 0.5])
+    contact = np.array([True, True, False])
+    d, n = support_offset(com, feet, np.arange(3), contact, 2.0, 0.0)
+    assert (d, n) == (pytest.approx(0.1), 2)
+    d, _ = support_offset(com, feet, np.arange(3), contact, 0.0, 1.0)  # heading +y
+    assert d == pytest.approx(0.0)
+    assert support_offset(com, feet, np.arange(3), np.zeros(3, dtype=bool), 1.0, 0.0) == (0.0, 0)
+
+
+def test_the_shift_is_the_filtered_offset_and_its_clamped_integral_within_its_bound():
+    g = np.zeros(BALANCE_GAINS)
+    g[B_GAIN], g[B_INTEGRAL], g[B_MAX_SHIFT], g[B_FILTER] = 0.5, 2.0, 0.05, 0.5
+    state = np.zeros(BALANCE_COLUMNS)
+    balance_law(0.04, state, g, 0.01)
+    assert state[BL_FILTERED] == pytest.approx(0.02) and state[BL_INTEGRAL] == pytest.approx(0.0002)
+    assert state[BL_SHIFT] == pytest.approx(0.5 * 0.02 + 2.0 * 0.0002)
+    for _ in range(2000):
+        balance_law(1.0, state, g, 0.01)
+    assert state[BL_INTEGRAL] == pytest.approx(0.05 / 2.0) and state[BL_SHIFT] == 0.05
+
+
+def test_the_balance_replayed_from_the_saved_files(tmp_path):
+    """On the 15 deg slope, every step recorded, the balance alone: the offsets are those of the
+    saved centre of mass, feet, contacts and trunk orientation, the shifts the law's of them, and
+    the references the gait's with every foot moved forward by the shift (numpy's kinematics)."""
+    from legsim.robots.kinematics import LegGeometry, forward
+
+    dt = 0.0005
+    cfg = legsim.load_config(
+        "examples/walk_slope.toml",
+        [
+            "simulation.progress=false",
+            "simulation.duration=2.0",
+            f"simulation.record_interval={dt}",
+            "control.feedback.posture.enabled=false",
+            "control.feedback.reflex.enabled=false",
+            "control.feedback.balance.enabled=true",
+        ],
+    )
+    legsim.simulate(cfg).save(tmp_path)
+    r = legsim.Result.load(tmp_path)
+    s, cfg = r.signals, r.config()
+    p = cfg.control.feedback.balance
+    w, x, y, z = s["base_quat"].T
+    hx, hy = 1 - 2 * (y * y + z * z), 2 * (x * y + w * z)  # block 1's x axis, world x and y
+    n = len(s["time"])
+    mine = np.zeros((n, 2))
+    d_f = integral = shift = d = 0.0
+    weight, limit = dt / (p.filter + dt), p.max_shift / p.integral_gain
+    for k in range(1, n):
+        c = s["contact"][k - 1]
+        if c.any():
+            feet = s["foot_pos"][k, c, :2].mean(axis=0)
+            d = ((s["com_pos"][k, :2] - feet) @ [hx[k], hy[k]]) / math.hypot(hx[k], hy[k])
+            d_f += weight * (d - d_f)
+            integral = min(max(integral + d_f * dt, -limit), limit)
+            shift = min(max(p.gain * d_f + p.integral_gain * integral, -p.max_shift), p.max_shift)
+        mine[k] = d, shift
+    np.testing.assert_allclose(s["balance_offset"], mine[:, 0], atol=1e-9)
+    np.testing.assert_allclose(s["balance_shift"], mine[:, 1], atol=1e-9)
+    assert np.abs(s["balance_shift"]).max() > 0.01  # (it acted)
+    q, _ = make_gait(cfg, leg_joint_names(4, 2)).reference(np.arange(n) * dt)
+    geom = LegGeometry.from_config(cfg.robot.legs)
+    x0, z0 = forward(geom, q[:, 0::2], q[:, 1::2])
+    x1, z1 = forward(geom, s["joint_ref"][:, 0::2], s["joint_ref"][:, 1::2])
+    np.testing.assert_allclose(x1, x0 + s["balance_shift"][:, None], atol=1e-12)
+    np.testing.assert_allclose(z1, z0, atol=1e-12)

@@ -656,6 +656,18 @@ class AdaptationFeedbackConfig(_Section):
     filter: float = Field(0.2, ge=0, description="time constant of the measurements' first-order filter, s")
 
 
+class BalanceFeedbackConfig(_Section):
+    """Balance (legsim.physics.balance): every foot moved forward or back so that the feet in
+    the soil come under the centre of mass along the trunk's heading (a PI law on their offset).
+    Off by default."""
+
+    enabled: bool = Field(False, description="turn the balance on")
+    gain: float = Field(0.5, ge=0, description="the feet's shift forward per m the centre of mass is ahead of them, -")
+    integral_gain: float = Field(1.0, ge=0, description="shift per m s of that offset's integral (clamped), 1/s")
+    max_shift: float = Field(0.05, gt=0, description="largest shift of the feet either way, m")
+    filter: float = Field(0.05, ge=0, description="time constant of the offset's first-order filter, s")
+
+
 class FeedbackConfig(_Section):
     """The controller layer's feedback terms, each off by default."""
 
@@ -663,6 +675,7 @@ class FeedbackConfig(_Section):
     reflex: ReflexFeedbackConfig = ReflexFeedbackConfig()
     timing: TimingFeedbackConfig = TimingFeedbackConfig()
     adaptation: AdaptationFeedbackConfig = AdaptationFeedbackConfig()
+    balance: BalanceFeedbackConfig = BalanceFeedbackConfig()
 
 
 class ControlConfig(_Section):

@@ -37,6 +37,7 @@ KERNEL_MODULES = (
     "physics/reflex.py",
     "physics/timing.py",
     "physics/adaptation.py",
+    "physics/balance.py",
     "physics/native.py",
     "robots/terrain.py",
     "gaits/cpg_kernel.py",

@@ -37,6 +37,7 @@ __all__ = [
     "REFLEX_SIGNALS",
     "TIMING_SIGNALS",
     "ADAPTATION_SIGNALS",
+    "BALANCE_SIGNALS",
     "Signal",
     "RECORDED",
     "json_ready",
@@ -233,6 +234,13 @@ SIGNALS: dict[str, Signal] = {
         "soil adaptation only: the feet's mean sinkage in the soil, filtered (the feet in the soil at each step's start)",
     ),
     "adapt_slip": Signal("(n,)", "m/s", "soil adaptation only: the feet's mean slip speed in the soil, filtered"),
+    "balance_offset": Signal(
+        "(n,)",
+        "m",
+        "balance only: the centre of mass ahead of the feet in the soil (their centroid), along the "
+        "trunk's horizontal heading",
+    ),
+    "balance_shift": Signal("(n,)", "m", "balance only: how far every foot is moved forward (+) to come under it"),
     "adapt_speed": Signal(
         "(n,)", "-", "soil adaptation only: the gait's speed factor (the timed clock runs at f times it)"
     ),
@@ -246,6 +254,8 @@ REFLEX_SIGNALS = tuple(k for k in SIGNALS if k.startswith("reflex_"))
 TIMING_SIGNALS = tuple(k for k in SIGNALS if k.startswith("timing_"))
 #: signals recorded only when the soil adaptation is on
 ADAPTATION_SIGNALS = tuple(k for k in SIGNALS if k.startswith("adapt_"))
+#: signals recorded only when the balance is on
+BALANCE_SIGNALS = tuple(k for k in SIGNALS if k.startswith("balance_"))
 
 #: the signals the run core records as it steps, in order
 RECORDED = tuple(k for k, v in SIGNALS.items() if v.source == "engine")

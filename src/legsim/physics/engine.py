@@ -31,6 +31,7 @@ from numba import njit
 from legsim.gaits.cpg_kernel import OUT_OF_REACH as CPG_OUT_OF_REACH
 from legsim.gaits.cpg_kernel import CPGState, CPGTables, cpg_step
 from legsim.physics.adaptation import AD_SINKAGE, AD_SLIP, AD_SPEED, ADAPT_COLUMNS, AdaptationSettings, adaptation_step
+from legsim.physics.balance import BALANCE_COLUMNS, BL_OFFSET, BL_SHIFT, BalanceSettings, balance_step
 from legsim.physics.contact import (
     ACCEPT,
     C_EXACT,
@@ -225,7 +226,8 @@ class EngineSettings(NamedTuple):
     (:class:`legsim.physics.timing.TimingSettings`): each leg's phase in the gait shifted by its
     contact, before the other terms; ``adaptation``
     (:class:`legsim.physics.adaptation.AdaptationSettings`): the timed clock slowed by the
-    feet's sinkage and slip.
+    feet's sinkage and slip; ``balance`` (:class:`legsim.physics.balance.BalanceSettings`): the
+    feet moved to keep the centre of mass over them.
     """
 
     jq: np.ndarray
@@ -284,6 +286,7 @@ class EngineSettings(NamedTuple):
     planes: LegPlanes
     timing: TimingSettings
     adaptation: AdaptationSettings
+    balance: BalanceSettings
 
 
 #: :attr:`Recording.scalars` columns: steps in the current peak-torque block, the joints' work
@@ -310,7 +313,8 @@ class EngineState(NamedTuple):
     references with their offsets (rad); the timing's ``timing_legs`` (L, TIMING_COLUMNS) (the
     ``TM_*`` columns of :mod:`legsim.physics.timing`) and ``qtm``, ``dqtm`` (J,) the timed
     references (rad, rad/s); the soil adaptation's ``adapt`` (ADAPT_COLUMNS,) (the ``AD_*``
-    columns of :mod:`legsim.physics.adaptation`)."""
+    columns of :mod:`legsim.physics.adaptation`); the balance's ``balance`` (BALANCE_COLUMNS,)
+    (the ``BL_*`` columns of :mod:`legsim.physics.balance`)."""
 
     counters: np.ndarray
     integral: np.ndarray
@@ -328,6 +332,7 @@ class EngineState(NamedTuple):
     qtm: np.ndarray
     dqtm: np.ndarray
     adapt: np.ndarray
+    balance: np.ndarray
 
 
 def engine_state(n_steps: int, n_joints: int, nv: int, n_legs: int) -> EngineState:
@@ -352,6 +357,7 @@ def engine_state(n_steps: int, n_joints: int, nv: int, n_legs: int) -> EngineSta
         z.copy(),
         z.copy(),
         np.zeros(ADAPT_COLUMNS),
+        np.zeros(BALANCE_COLUMNS),
     )
 
 
@@ -475,6 +481,13 @@ def _record_timing(r, es, i):
         r.timing_shift[i, leg] = legs[leg, TM_SHIFT]
         r.timing_phase[i, leg] = legs[leg, TM_PHASE]
         r.timing_event[i, leg] = int(legs[leg, TM_EVENT])
+
+
+@njit(cache=True, nogil=True)
+def _record_balance(r, es, i):
+    """Sample i: the centre of mass's offset ahead of the support and the feet's shift forward."""
+    r.balance_offset[i] = es.balance[BL_OFFSET]
+    r.balance_shift[i] = es.balance[BL_SHIFT]
 
 
 @njit(cache=True, nogil=True)
@@ -715,8 +728,8 @@ def engine_loop(nat, v, c, b, r, es, qref, dqref, ref_base, stop, cpg_t, cpg_s):
         r.scalars,
     )
     acc_depth, soil_pos = r.acc_depth, b.pos
-    pg, rf, planes, tm, ad = c.posture, c.reflex, c.planes, c.timing, c.adaptation
-    posture_on, reflex_on, timing_on, adapt_on = pg.on, rf.on, tm.on, ad.on
+    pg, rf, planes, tm, ad, bl = c.posture, c.reflex, c.planes, c.timing, c.adaptation, c.balance
+    posture_on, reflex_on, timing_on, adapt_on, balance_on = pg.on, rf.on, tm.on, ad.on, bl.on
     extension, retraction = es.extension, es.retraction
     hip_z = np.zeros(c.n_legs)
     pos_next, kd_step = c.position_next, c.kd
@@ -775,7 +788,7 @@ def engine_loop(nat, v, c, b, r, es, qref, dqref, ref_base, stop, cpg_t, cpg_s):
             )
             qr, dqr = es.qtm, es.dqtm
         clearance = mean_clearance(t_kind, t_prm, t_grid, xpos, blocks) if posture_on or fell < 0 else 0.0
-        if posture_on or reflex_on:  # feedback: offsets to the references (their rates are the gait's)
+        if posture_on or reflex_on or balance_on:  # feedback: offsets to the references (their rates are the gait's)
             extension[:] = 0.0
             retraction[:] = 0.0
             if posture_on and pg.gains[LEAN] != 0.0:  # the legs along gravity (block 1's pitch)
@@ -793,6 +806,18 @@ def engine_loop(nat, v, c, b, r, es, qref, dqref, ref_base, stop, cpg_t, cpg_s):
                 for leg in range(c.n_legs):
                     extension[leg] += reflex_extension(es.reflex_legs[leg])
                     retraction[leg] += es.reflex_legs[leg, RF_BACK]
+            if balance_on:  # the feet under the centre of mass
+                balance_step(
+                    bl.gains,
+                    v.subtree_com[c.com_body],
+                    v.site_xpos,
+                    c.feet,
+                    contact,
+                    v.xmat[c.blocks[0]],
+                    c.dt,
+                    es.balance,
+                    retraction,
+                )
             extend_legs(planes.legs, planes.geometry, qr, extension, retraction, es.qfb)
             qr = es.qfb
         _controls(
@@ -855,6 +880,8 @@ def engine_loop(nat, v, c, b, r, es, qref, dqref, ref_base, stop, cpg_t, cpg_s):
                 _record_timing(r, es, n_rec)
             if adapt_on:
                 _record_adaptation(r, es, n_rec)
+            if balance_on:
+                _record_balance(r, es, n_rec)
             n_rec += 1
         call_model_data(fn[1], m, d)
         iterations = 0

@@ -30,6 +30,7 @@ from legsim.errors import OutOfReach, SimulationDiverged
 from legsim.physics import contact
 from legsim.physics.adaptation import adaptation_settings
 from legsim.physics.auto_integrator import folded_damping, twin_of
+from legsim.physics.balance import balance_settings
 from legsim.physics.contact import MAX_ITERATIONS, SoilBuffers, SoilContact, copy_frames, soil_buffers
 from legsim.physics.control import JointController
 from legsim.physics.engine import (
@@ -267,6 +268,7 @@ def setup(
         planes=leg_planes(cfg, robot.n_legs),
         timing=timing_settings(cfg, sim.gait, robot.n_joints, robot.n_legs),
         adaptation=adaptation_settings(cfg, dt),
+        balance=balance_settings(cfg, dt),
     )
     nstate = mujoco.mj_stateSize(m, int(STATE_SPEC))
     rec = recording(n_rec, nstate, robot.n_legs, robot.n_joints, len(robot.spine_qpos))

@@ -70,6 +70,7 @@ from legsim.physics.run import (
 from legsim.physics.soil import SoilParams
 from legsim.result import (
     ADAPTATION_SIGNALS,
+    BALANCE_SIGNALS,
     PEAK_WINDOW,
     POSTURE_SIGNALS,
     RECORDED,
@@ -277,6 +278,7 @@ class Simulation:
             (feedback.reflex.enabled, REFLEX_SIGNALS),
             (feedback.timing.enabled, TIMING_SIGNALS),
             (feedback.adaptation.enabled, ADAPTATION_SIGNALS),
+            (feedback.balance.enabled, BALANCE_SIGNALS),
         )
         for on, names in terms:
             for name in () if on else names:

@@ -135,12 +135,13 @@ def spine(result):
 def feedback(result):
     """The feedback terms (``control.feedback``): the posture feedback's measurements (hip heights
     above their mean, trunk height error) and extensions; the contact reflexes' reach and lift;
-    the contact-timed phases' shift of each leg; the soil adaptation's speed factor."""
+    the contact-timed phases' shift of each leg; the soil adaptation's speed factor; the
+    balance's offset of the centre of mass ahead of the support and the feet's shift."""
     sig = result.signals
     posture, reflex, timing = "posture_extension" in sig, "reflex_reach" in sig, "timing_shift" in sig
-    adapt = "adapt_speed" in sig
-    fig, axes = _figure(3 * posture + 2 * reflex + timing + adapt or 1, "Feedback")
-    if not (posture or reflex or timing or adapt):
+    adapt, balance = "adapt_speed" in sig, "balance_shift" in sig
+    fig, axes = _figure(3 * posture + 2 * reflex + timing + adapt + balance or 1, "Feedback")
+    if not (posture or reflex or timing or adapt or balance):
         axes[0].text(
             0.5,
             0.5,
@@ -174,8 +175,13 @@ def feedback(result):
         axes[last].set_ylabel("phase shift\n[cycles]")
         axes[last].legend(ncol=4, fontsize="small")
     if adapt:
-        axes[-1].plot(t, sig["adapt_speed"], color="k")
-        axes[-1].set_ylabel("gait speed\nfactor")
+        axes[3 * posture + 2 * reflex + timing].plot(t, sig["adapt_speed"], color="k")
+        axes[3 * posture + 2 * reflex + timing].set_ylabel("gait speed\nfactor")
+    if balance:
+        axes[-1].plot(t, 1e3 * sig["balance_offset"], label="centre of mass ahead of the feet")
+        axes[-1].plot(t, 1e3 * sig["balance_shift"], label="feet moved forward")
+        axes[-1].set_ylabel("balance\n[mm]")
+        axes[-1].legend(fontsize="small")
     return fig
 
 
@@ -266,7 +272,7 @@ FIGURES = {
     "feedback": feedback,
 }
 #: figures drawn by default only where the run has one of their signals
-OPTIONAL = {"feedback": ("posture_extension", "reflex_reach", "timing_shift", "adapt_speed")}
+OPTIONAL = {"feedback": ("posture_extension", "reflex_reach", "timing_shift", "adapt_speed", "balance_shift")}
 
 
 def plot_all(result, names: list[str] | None = None) -> dict:
