@@ -4,7 +4,7 @@ values perturbed, for the README.
     python benchmarks/walk_robustness.py [--runs 8] [--rel 0.01] [--from CONFIG] [--set path=value ...]
 
 For each walk example (``examples/walk_*.toml``, 10 s) the fields the preset study tunes
-(:data:`FIELDS`, those of ``examples/walk_presets.sh``) are each scaled by an independent
+(:data:`FIELDS`, those of ``examples/walk_presets.sh`` and ``examples/walk_presets_terms.sh``) are each scaled by an independent
 uniform factor in ``[1 - rel, 1 + rel]`` (seeded: run i of every example uses seed i), ``--runs``
 times; ``--from CONFIG`` takes those fields' values from another configuration (to measure
 another preset, e.g. ``examples/studies/walk_faces_best.toml``) and ``--set`` overrides apply to every
@@ -19,6 +19,7 @@ exact values is tuned to one case: these lines say how far its figures hold.
 from __future__ import annotations
 
 import argparse
+import math
 import os
 import sys
 from concurrent.futures import ProcessPoolExecutor
@@ -58,11 +59,28 @@ FIELDS = [
     "gait.trot.hip_amplitude",
     "gait.trot.knee_lift",
     "gait.posture.hip",
+    # the later terms' (examples/walk_presets_terms.sh): last, so that the draws of the fields
+    # above stay what they were (a term that is off does not read its fields)
+    "control.feedback.timing.unload_force",
+    "control.feedback.timing.unload_window",
+    "control.feedback.timing.max_hold",
+    "control.feedback.timing.touchdown_window",
+    "control.feedback.timing.sync_rate",
+    "control.feedback.balance.gain",
+    "control.feedback.balance.integral_gain",
+    "control.feedback.balance.max_shift",
 ]
+#: the terms a preset turns on (copied with ``--from``)
+TERMS = ["control.feedback.timing.enabled", "control.feedback.balance.enabled"]
 #: significant digits of the rounded run
 DIGITS = 6
 #: each field's upper bound in the config (a perturbed value stays valid)
-CAPS = {"control.feedback.reflex.face_angle_deg": 90.0, "gait.trot.duty_factor": 0.99}
+CAPS = {
+    "control.feedback.reflex.face_angle_deg": 90.0,
+    "gait.trot.duty_factor": 0.99,
+    "control.feedback.timing.unload_window": 0.99,
+    "control.feedback.timing.touchdown_window": 1.0,
+}
 
 
 def value(cfg, path: str) -> float:
@@ -84,7 +102,10 @@ def one(example: str, sets: list[str], seed: int | None, rel: float) -> tuple[st
             v = value(cfg, f)
             v = float(f"{v:.{DIGITS}g}") if seed < 0 else v * (1.0 + rel * rng.uniform(-1.0, 1.0))
             over.append(f"{f}={min(v, CAPS.get(f, np.inf))!r}")
-    s = legsim.simulate(legsim.load_config(path, over)).summary
+    try:
+        s = legsim.simulate(legsim.load_config(path, over)).summary
+    except legsim.ConfigError:  # a term the example cannot take (the hexapod's CPG and the timing)
+        return example, seed, "refused", math.nan
     return example, seed, str(s["status"]), float(s["distance_m"])
 
 
@@ -97,7 +118,8 @@ def main() -> None:
     args = ap.parse_args()
     if args.source is not None:  # the other preset's values first, --set after them
         other = legsim.load_config(args.source, ["simulation.progress=false"])
-        args.sets = [f"{f}={value(other, f)!r}" for f in FIELDS] + args.sets
+        on = [f"{t}={str(bool(value(other, t))).lower()}" for t in TERMS]
+        args.sets = on + [f"{f}={value(other, f)!r}" for f in FIELDS] + args.sets
         print(f"preset_from={args.source}")
     print(f"load: {' '.join(f'{x:.2f}' for x in os.getloadavg())} (1, 5, 15 min) before the runs")
     print(f"runs={args.runs}")

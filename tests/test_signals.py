@@ -37,7 +37,10 @@ def test_the_recorder_holds_every_recorded_signal_in_its_shape():
 def test_a_run_saves_the_signals_of_the_table(make_config, tmp_path):
     r = legsim.simulate(make_config("simulation.duration=0.1"))
     assert set(r.signals) == {
-        k for k in SIGNALS if not k.startswith(("soil_frame", "posture_", "reflex_", "timing_")) and k != "soil_region"
+        k
+        for k in SIGNALS
+        if not k.startswith(("soil_frame", "posture_", "reflex_", "timing_", "adapt_", "balance_"))
+        and k != "soil_region"
     }
     r.save(tmp_path)
     back = legsim.Result.load(tmp_path)

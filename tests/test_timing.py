@@ -331,6 +331,19 @@ def test_the_adaptation_replayed_from_the_saved_files(tmp_path):
         np.testing.assert_allclose(s["joint_ref"][on, 2 * i : 2 * i + 2], q[:, 2 * i : 2 * i + 2], atol=1e-5)
 
 
+def test_at_speed_one_the_adapted_run_is_the_timed_run_bit_for_bit():
+    base = ["simulation.progress=false", "simulation.duration=2.0", TIMING]
+    timed = legsim.simulate(legsim.load_config("examples/walk_flat.toml", base))
+    adapted = legsim.simulate(
+        legsim.load_config(
+            "examples/walk_flat.toml",
+            [*base, "control.feedback.adaptation.enabled=true", "control.feedback.adaptation.sinkage_gain=0"],
+        )
+    )
+    np.testing.assert_array_equal(adapted.signals["adapt_speed"], 1.0)
+    np.testing.assert_array_equal(adapted.state, timed.state)
+
+
 def test_the_adaptation_needs_the_timing():
     with pytest.raises(ConfigError, match="set control.feedback.timing.enabled = true too"):
         legsim.simulate(

@@ -51,7 +51,8 @@ __all__ = [
 SINK_REF, SINK_GAIN, SLIP_REF, SLIP_GAIN, MIN_SPEED, FILTER = range(6)
 ADAPT_GAINS = 6
 #: columns of the state (4,): the filtered sinkage (m) and slip speed (m/s), the speed factor,
-#: and the timed clock's phase (cycles, written by :func:`legsim.physics.timing.timing_step`)
+#: and the timed clock's lead on the gait's clock (cycles, in [0, 1); advanced by
+#: :func:`legsim.physics.timing.timing_step` by ``f (speed - 1) dt`` a step: exactly 0 at speed 1)
 AD_SINKAGE, AD_SLIP, AD_SPEED, AD_CLOCK = range(4)
 ADAPT_COLUMNS = 4
 

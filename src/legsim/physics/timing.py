@@ -249,17 +249,17 @@ def timing_step(
     and ``force`` (3 L,) the last step's (N, each foot's soil frame, normal last); ``state``
     (L, 6) by the ``TM_*`` columns. The settings are :class:`TimingSettings`' fields. With
     ``adapt``, ``clock`` (4,) is the soil adaptation's state
-    (:mod:`legsim.physics.adaptation`): the legs run on its clock (its ``AD_CLOCK``, advanced
-    here) at its speed factor (``AD_SPEED``); else on the gait's."""
+    (:mod:`legsim.physics.adaptation`): the legs run on its clock, ``phi`` plus its lag
+    (``AD_CLOCK``, advanced here), at its speed factor (``AD_SPEED``); else on the gait's."""
     q[:] = qr
     dq[:] = dqr
     if t < start:
         return
     phi = ((t - start) * f) % 1.0
     theta, speed = phi, 1.0
-    if adapt:
-        theta, speed = clock[AD_CLOCK], clock[AD_SPEED]
-        clock[AD_CLOCK] = (theta + f * speed * dt) % 1.0
+    if adapt:  # (its lag behind the gait's clock: at speed 1 the phases are the timing's alone)
+        theta, speed = (phi + clock[AD_CLOCK]) % 1.0, clock[AD_SPEED]
+        clock[AD_CLOCK] = (clock[AD_CLOCK] + f * (speed - 1.0) * dt) % 1.0
     for i in range(first.shape[0]):
         s = state[i]
         loaded = contact[i] and force[3 * i + 2] >= gains[UNLOAD_FORCE]

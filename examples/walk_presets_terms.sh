@@ -1,19 +1,22 @@
 #!/bin/sh
-# The walk preset's study (examples/walk_presets.sh) with the contact-timed phases on and their
-# fields among the parameters: legsim optimize over the feedback gains, the timing's fields and
-# the trot's, every trial on flat ground (examples/walk_flat.toml, the base) and on the terrain
-# of the walk examples (15 deg up and down, 6 cm steps, 4 cm RMS rough ground), 10 s each.
+# The walk preset's study (examples/walk_presets.sh) with the contact-timed phases and the
+# balance on and their fields among the parameters: legsim optimize over the feedback gains, the
+# timing's and balance's fields and the trot's, every trial on flat ground
+# (examples/walk_flat.toml, the base) and on the terrain of the walk examples (15 deg up and
+# down, 6 cm steps, 4 cm RMS rough ground), 10 s each.
 #
-#   sh examples/walk_presets_timing.sh [TRIALS] [OUT]
+#   sh examples/walk_presets_terms.sh [TRIALS] [OUT]
 #
 # Objective: the worst of the five distances; constraints: no run falls, every run ends "ok".
-# Deterministic for a seed with one worker. README "Feedback" gives its result.
+# Deterministic for a seed with one worker. Run with the defaults (300 trials, seed 1): 127
+# trials feasible, the best trial 205 (its worst distance 1.221 m), written out in
+# examples/studies/walk_terms_best.toml; README "Feedback" gives its figures and how they hold.
 set -e
-N=${1:-80}
-OUT=${2:-out/presets/walk_timing}
+N=${1:-300}
+OUT=${2:-out/presets/walk_terms}
 HERE=$(dirname "$0")
 legsim optimize "$HERE/walk_flat.toml" \
-  --set control.feedback.timing.enabled=true \
+  --set control.feedback.timing.enabled=true --set control.feedback.balance.enabled=true \
   --scenario "slope=ground.terrain.type=slope;ground.terrain.slope_deg=15" \
   --scenario "downhill=ground.terrain.type=slope;ground.terrain.slope_deg=-15" \
   --scenario "steps=ground.terrain.type=steps;ground.terrain.step_height=0.06;ground.terrain.steps_start=0.4" \
@@ -21,6 +24,8 @@ legsim optimize "$HERE/walk_flat.toml" \
   --param control.feedback.timing.unload_force=2.0:60.0 --param control.feedback.timing.unload_window=0.0:0.3 \
   --param control.feedback.timing.max_hold=0.0:0.2 --param control.feedback.timing.touchdown_window=0.2:1.0 \
   --param control.feedback.timing.sync_rate=0.5:10.0 \
+  --param control.feedback.balance.gain=0.0:2.0 --param control.feedback.balance.integral_gain=0.0:3.0 \
+  --param control.feedback.balance.max_shift=0.01:0.08 \
   --param control.feedback.posture.tilt_gain=0.3:3.0 --param control.feedback.posture.height_gain=0.1:2.0 \
   --param control.feedback.posture.max_extension=0.03:0.09 --param control.feedback.posture.lean_gain=0.0:1.0 \
   --param control.feedback.reflex.reach_rate=0.1:0.6 --param control.feedback.reflex.stumble_lift=0.0:0.05 \
