@@ -4,8 +4,8 @@
 
 Runs the paper example (``examples/paper_quadruped.toml``: the trot at duty factor 0.65, diagonal
 pairs half a cycle apart) with ``gait.trot.stance`` arc (as shipped) and flat, each with the
-shipped ``knee_lift`` (0.2 rad) and 0.4 rad, and the arc trot with both feedback terms at their
-defaults, and prints per variant ``VARIANT_duty_factor`` (per leg), ``VARIANT_phase_lag`` (cycles
+shipped ``knee_lift`` (0.2 rad) and 0.4 rad, the arc trot with both feedback terms at their
+defaults, and the flat trot at 0.4 rad with the contact-timed phases at their defaults, and prints per variant ``VARIANT_duty_factor`` (per leg), ``VARIANT_phase_lag`` (cycles
 after leg 1), ``VARIANT_duty_error`` (the largest |measured - 0.65|), ``VARIANT_lag_error`` (the
 largest distance, in cycles, from the commanded lags 0, 0.5, 0.5, 0) and ``VARIANT_distance_m``;
 and ``VARIANT_stance_rise_mm``, how far leg 1's planned foot rises in its stance after the
@@ -33,6 +33,11 @@ VARIANTS = {
     "flat": ["gait.trot.stance='flat'"],
     "flat_lift_0.4": ["gait.trot.stance='flat'", "gait.trot.knee_lift=0.4"],
     "arc_feedback": ["control.feedback.posture.enabled=true", "control.feedback.reflex.enabled=true"],
+    "flat_lift_0.4_timing": [
+        "gait.trot.stance='flat'",
+        "gait.trot.knee_lift=0.4",
+        "control.feedback.timing.enabled=true",
+    ],
 }
 
 
