@@ -22,19 +22,12 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "src"))
 
 import numpy as np  # noqa: E402
+from walk_examples import TARGETS  # noqa: E402  (beside this script)
 
 import legsim  # noqa: E402
 
-EXAMPLES = (
-    "walk_flat",
-    "walk_slope",
-    "walk_downhill",
-    "walk_steps",
-    "walk_rough",
-    "walk_soft_patch",
-    "walk_sand",
-    "walk_clay",
-)
+#: the quadruped walk examples (walk_examples.py's; the hexapod's CPG has no period for the timing)
+EXAMPLES = tuple(name for name in TARGETS if name != "walk_hexapod")
 TIMING = ["control.feedback.timing.enabled=true"]
 MODES = {
     "shipped": [],
