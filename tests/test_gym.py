@@ -237,6 +237,22 @@ def test_residual_actions_of_zero_are_the_configured_gait_bit_for_bit(control):
         QuadrupedEnv(normalize_actions=False, overrides=["gait.type=cpg", "gait.cpg.feedback=true"], action="residual")
 
 
+def test_residual_actions_of_zero_on_the_timed_trot_are_its_run_bit_for_bit():
+    """The contact-timed phases under residual actions: the timed references are the gait's with
+    each leg's pattern shifted, so a zero offset steps the robot as legsim.simulate does."""
+    overrides = ["simulation.duration=2.0", "simulation.progress=false", "control.feedback.timing.enabled=true"]
+    env = QuadrupedEnv(
+        normalize_actions=False, overrides=overrides, action="residual", reset_noise=0.0, episode_time=2.0
+    )
+    env.reset(seed=0)
+    for _ in range(100):
+        *_, truncated, info = env.step(np.zeros(env.robot.n_joints))
+    assert truncated and info["status"] == "ok"
+    r = legsim.simulate(legsim.load_config(None, overrides))
+    assert np.abs(r.signals["timing_shift"]).max() > 0.01  # (the phases moved)
+    np.testing.assert_array_equal(env.data.qpos, r.state[-1][1 : 1 + env.model.nq])
+
+
 @requires_rendering
 def test_rgb_array_rendering_shows_the_robot():
     env = QuadrupedEnv(normalize_actions=False, render_mode="rgb_array", episode_time=0.1)
