@@ -452,7 +452,7 @@ class _Table:
                 raise OutputError(
                     f"{self.dir / name}: {e.strerror or e}: the results table was not rewritten; "
                     f"its {len(self.rows)} rows are in rows.jsonl: free space and rerun the same "
-                    "command (it resumes and writes the tables)"
+                    "command to resume (it writes the tables)"
                 ) from None
         self._written = time.perf_counter()
 
