@@ -65,6 +65,7 @@ from legsim.robots.kinematics import leg_joint_names
 
 TIMING = "control.feedback.timing.enabled=true"
 F, DT, DUTY = 2.0, 0.001, 0.6
+DT_RUN = 0.0005  # s: the walk examples' step, every one recorded in the replays
 
 
 def gains(window=0.1, hold=0.01, touchdown=0.5, sync=4.0, shift=0.25):
@@ -167,9 +168,6 @@ def replay(cfg, t, contact, normal):
                 event = new
             out["shift"][k, i], out["phase"][k, i], out["event"][k, i] = e, u, event
     return out, start
-
-
-DT_RUN = 0.0005
 
 
 def test_the_term_replayed_from_the_saved_files(tmp_path):

@@ -58,6 +58,7 @@ __all__ = [
     "CPGGait",
     "CPGStepper",
     "cpg_gait",
+    "build_cpg",
     "cpg_table",
 ]
 
@@ -679,8 +680,16 @@ def cpg_gait(config) -> CPGGait:
 
     names, geometry, solver = leg_kinematics(config)
     hip0, knee0 = nominal_posture(config.gait.posture, geometry)
+    return build_cpg(config, names, hip0, knee0, (geometry, solver))
+
+
+def build_cpg(config, joint_names, hip0: float, knee0: float, legs) -> CPGGait:
+    """The CPG gait of ``config.gait.cpg`` for the joints ``joint_names`` about the posture
+    ``hip0``, ``knee0`` (rad), with ``legs`` = (geometry, solver) of
+    :func:`legsim.gaits.base.leg_kinematics` (a :data:`legsim.gaits.registry.GAIT_BUILDERS` entry)."""
+    geometry, solver = legs
     return CPGGait(
-        names,
+        joint_names,
         config.gait.cpg,
         geometry,
         hip0,

@@ -9,7 +9,7 @@ from pathlib import Path
 from legsim.errors import ConfigError
 from legsim.gaits.base import Gait, leg_kinematics, nominal_posture
 from legsim.gaits.builtin import StandGait, TrotGait
-from legsim.gaits.cpg import CPGGait
+from legsim.gaits.cpg import build_cpg
 from legsim.gaits.tables import TableGait, load_joint_tables
 from legsim.robots.kinematics import LegGeometry
 
@@ -69,22 +69,8 @@ def _table(config, joint_names, hip0, knee0, legs) -> Gait:
     return TableGait(joint_names, tables, tab.repeat, tab.interpolation)
 
 
-def _cpg(config, joint_names, hip0, knee0, legs) -> Gait:
-    geometry, solver = legs
-    return CPGGait(
-        joint_names,
-        config.gait.cpg,
-        geometry,
-        hip0,
-        knee0,
-        config.simulation.timestep,
-        abd0=config.gait.posture.abduction,
-        solver=solver,
-    )
-
-
 #: gait.type -> builder(config, joint_names, hip0, knee0, (geometry, solver)); the config's ``gait.type`` values
-GAIT_BUILDERS: dict[str, Callable[..., Gait]] = {"stand": _stand, "trot": _trot, "table": _table, "cpg": _cpg}
+GAIT_BUILDERS: dict[str, Callable[..., Gait]] = {"stand": _stand, "trot": _trot, "table": _table, "cpg": build_cpg}
 
 
 def make_gait(config, robot) -> Gait:

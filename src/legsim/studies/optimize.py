@@ -292,7 +292,20 @@ def optimize(
 ):
     """Run (or resume) an Optuna study; write the best configuration and a history plot. The
     directory is locked while it runs: a second study into it is refused at once
-    (:func:`legsim.rundir.study_lock`); see :func:`_optimize` for the arguments."""
+    (:func:`legsim.rundir.study_lock`).
+
+    Args:
+        config: base configuration.
+        params: :class:`legsim.studies.sweep.Param` list (bounds or values).
+        objective, constraints: from :func:`parse_objective`, :func:`parse_constraint`.
+        trials: total number of trials in the study (finished ones count when resuming).
+        storage: Optuna storage URL; default ``sqlite:///OUT/study.db``.
+        progress: optional callable(trial_number, row) after each trial.
+        scenarios: :class:`Scenario` list every trial also runs (:func:`parse_scenario`).
+
+    Returns:
+        The ``optuna.Study``.
+    """
     out = Path(out)
     check_directory(out)
     with study_lock(out):
@@ -316,32 +329,19 @@ def optimize(
 def _optimize(
     config,
     params,
-    objective: Objective,
-    constraints=(),
-    trials: int = 50,
-    out: str | Path = "out/opt",
-    storage: str | None = None,
-    study_name: str = "legsim",
-    sampler: str = "tpe",
-    seed: int = 0,
-    executor=None,
-    progress=None,
-    scenarios=(),
+    objective,
+    constraints,
+    trials,
+    out,
+    storage,
+    study_name,
+    sampler,
+    seed,
+    executor,
+    progress,
+    scenarios,
 ):
-    """Run (or resume) an Optuna study; write the best configuration and a history plot.
-
-    Args:
-        config: base configuration.
-        params: :class:`legsim.studies.sweep.Param` list (bounds or values).
-        objective, constraints: from :func:`parse_objective`, :func:`parse_constraint`.
-        trials: total number of trials in the study (finished ones count when resuming).
-        storage: Optuna storage URL; default ``sqlite:///OUT/study.db``.
-        progress: optional callable(trial_number, row) after each trial.
-        scenarios: :class:`Scenario` list every trial also runs (:func:`parse_scenario`).
-
-    Returns:
-        The ``optuna.Study``.
-    """
+    """:func:`optimize` with its directory's lock held."""
     optuna = require("optuna", "optimize", "legsim optimize")
     from optuna.trial import TrialState
 
@@ -350,8 +350,6 @@ def _optimize(
     from legsim.studies.sweep import WORKER_ATTEMPTS, as_override, resolve_params, run_point, study_hash
 
     params = resolve_params(params)
-    out = Path(out)
-    check_directory(out)
     out.mkdir(parents=True, exist_ok=True)
     storage = storage or f"sqlite:///{(out / 'study.db').resolve()}"
     optuna.logging.set_verbosity(optuna.logging.WARNING)
