@@ -3,7 +3,7 @@
     python benchmarks/contact_cost.py
 
 The paper's soil under the paper's four feet, each 0.1 mm in the soil and at rest: a compiled
-loop calls what the engine calls at every step (``begin_step``, ``check_step_law``,
+loop calls what the engine calls at every step (``begin_step``, ``check_step``,
 ``accept_law`` of :mod:`legsim.physics.contact`: the first guess of the rows, the check of the
 step against the law, the commit) and, apart, the law alone
 (:func:`legsim.physics.soil.step_force_flat`). Prints ``contact_ns_per_step`` and
@@ -24,7 +24,7 @@ import numpy as np  # noqa: E402
 from numba import njit  # noqa: E402
 
 import legsim  # noqa: E402
-from legsim.physics.contact import accept_law, begin_step, check_step_law, soil_buffers  # noqa: E402
+from legsim.physics.contact import accept_law, begin_step, check_step, soil_buffers  # noqa: E402
 from legsim.physics.soil import step_force_flat  # noqa: E402
 
 N_FEET, CALLS, ROUNDS = 4, 200_000, 5
@@ -36,8 +36,8 @@ def contact_steps(b, length, vel, ctrl, n):
     accepted = 0
     for _ in range(n):
         begin_step(b, length, vel, ctrl)
-        outcome, law = check_step_law(b, vel, ctrl, 4)
-        accept_law(b, vel, law)
+        outcome = check_step(b, vel, ctrl, 4)
+        accept_law(b, vel)
         accepted += outcome == 0
     return accepted
 

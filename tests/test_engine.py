@@ -58,3 +58,77 @@ def test_a_ten_second_fall_and_lie_stays_stable():
     speed = np.abs(np.diff(r.com_pos[lying], axis=0)).max() / (r.time[1] - r.time[0])
     assert speed < 0.05  # m/s: it lies (the gait still paddles the legs), no drift, no shaking
     assert np.ptp(r.com_pos[lying], axis=0).max() < 0.005
+
+
+#: run in a fresh interpreter with numba's allocation counters on: each run twice, for 0.1 and
+#: 0.2 s, after a first run that loads the kernels; prints (allocated, freed) per run
+_ALLOCATIONS = """
+import gc, json, sys
+import legsim
+from numba.core.runtime import rtsys
+
+def config(path, over, duration):
+    return legsim.load_config(path, ["simulation.progress=false", *over, f"simulation.duration={duration}"])
+
+def counts(path, over, duration):
+    cfg = config(path, over, duration)
+    gc.collect()
+    a = rtsys.get_allocation_stats()
+    legsim.simulate(cfg)
+    gc.collect()
+    b = rtsys.get_allocation_stats()
+    return b.mi_alloc - a.mi_alloc, b.mi_free - a.mi_free
+
+out = {}
+for name, path, over in json.loads(sys.argv[1]):
+    legsim.simulate(config(path, over, 0.05))  # (numba's runtime starts at its first use)
+    out[name] = [counts(path, over, d) for d in (0.1, 0.2)]
+print(json.dumps(out))
+"""
+
+#: runs over the per-step paths: the paper's law, its Coulomb bound, terrain frames on steps and
+#: rough ground, soil regions with Bekker's law, the CPG with contact feedback, the coupled solve
+#: (about one per step on the CPG trot with a Coulomb bound), and the walk preset's feedback
+#: terms with contact timing, soil adaptation and balance
+_ALLOCATION_RUNS = [
+    ("paper trot", "examples/paper_quadruped.toml", []),
+    ("Coulomb", "examples/paper_quadruped.toml", ["ground.soil.friction=0.5"]),
+    ("steps", "examples/paper_quadruped.toml", ["ground.terrain.type='steps'"]),
+    ("rough", "examples/paper_quadruped.toml", ["ground.terrain.type='rough'"]),
+    ("clay strip", "examples/terrain_soft_patch.toml", []),
+    ("CPG feedback", None, ["gait.type=cpg", "gait.cpg.feedback=true"]),
+    ("CPG, Coulomb (coupled solves)", None, ["gait.type=cpg", "ground.soil.friction=0.5"]),
+    (
+        "walk terms",
+        "examples/walk_sand.toml",
+        [
+            "control.feedback.timing.enabled=true",
+            "control.feedback.adaptation.enabled=true",
+            "control.feedback.balance.enabled=true",
+        ],
+    ),
+]
+
+
+def test_a_run_allocates_nothing_per_step_and_frees_what_it_allocates():
+    """The steps allocate no compiled arrays (legsim.compiled): a run of 400 steps allocates as
+    many as one of 200 (its scratch, once per call), and frees them all, counted by numba's own
+    allocation statistics (NUMBA_NRT_STATS)."""
+    import json
+    import os
+    import subprocess
+    import sys
+
+    env = {**os.environ, "NUMBA_NRT_STATS": "1"}
+    proc = subprocess.run(
+        [sys.executable, "-c", _ALLOCATIONS, json.dumps(_ALLOCATION_RUNS)],
+        capture_output=True,
+        text=True,
+        env=env,
+        cwd=Path(__file__).parent.parent,
+        timeout=600,
+    )
+    assert proc.returncode == 0, proc.stderr
+    for name, ((alloc_short, free_short), (alloc_long, free_long)) in json.loads(proc.stdout).items():
+        assert alloc_long == alloc_short, (name, alloc_short, alloc_long)
+        assert free_short == alloc_short and free_long == alloc_long, name

@@ -53,6 +53,7 @@ LAYERS = [
     (
         "legsim._version",
         "legsim.kernel_cache",
+        "legsim.compiled",
         "legsim.errors",
         "legsim.extras",
         "legsim.processes",
@@ -168,15 +169,12 @@ def test_a_changed_kernel_module_invalidates_the_cached_kernels(tmp_path):
 
 
 def test_every_module_with_compiled_kernels_is_fingerprinted():
-    """A module that compiles kernels (numba's njit or an intrinsic) is one whose change must drop the
-    cached kernels (legsim.kernel_cache.KERNEL_MODULES)."""
+    """A module that compiles kernels (numba's njit, legsim.compiled's decorators or an intrinsic) is
+    one whose change must drop the cached kernels (legsim.kernel_cache.KERNEL_MODULES)."""
     from legsim.kernel_cache import KERNEL_MODULES
 
-    compiled = {
-        str(p.relative_to(ROOT))
-        for p in ROOT.rglob("*.py")
-        if "@njit" in p.read_text() or "@intrinsic" in p.read_text()
-    }
+    marks = ("@njit", "@intrinsic", "@step_kernel", "@allocating_kernel", "_nrt=")
+    compiled = {str(p.relative_to(ROOT)) for p in ROOT.rglob("*.py") if any(m in p.read_text() for m in marks)}
     assert compiled == set(KERNEL_MODULES)
 
 

@@ -28,6 +28,7 @@ COMPILE_NOTICE = (
 
 #: the modules (relative to the package) with compiled kernels or code they call
 KERNEL_MODULES = (
+    "compiled.py",
     "physics/soil.py",
     "physics/regions.py",
     "physics/contact.py",

@@ -24,6 +24,7 @@ import numpy as np
 from numba import njit
 
 from legsim import kernel_cache
+from legsim.compiled import copy_to, step_kernel
 
 kernel_cache.refresh()  # before any kernel compiles (see legsim.kernel_cache)
 
@@ -90,8 +91,8 @@ class CPGState(NamedTuple):
     """The network's state: ``z`` (n,) complex oscillators; ``ints`` [step k, schedule part,
     blending (1/0)]; ``times`` [next switch s, blend start s]; ``path_from`` / ``path_to`` (4 + n,)
     the blend's ends; ``cur`` (7,) the current part's oscillator row; ``e``/``einv`` (n,) its
-    pattern; scratch ``k1``, ``k2``, ``zt`` (n,); ``err`` (6,) an out-of-reach target;
-    ``foot`` (n, 6) targets for a numeric solver."""
+    pattern; scratch ``k1``, ``k2``, ``zt`` (n,) and ``path``, ``rate`` (4 + n,); ``err`` (6,) an
+    out-of-reach target; ``foot`` (n, 6) targets for a numeric solver."""
 
     z: np.ndarray
     ints: np.ndarray
@@ -106,6 +107,8 @@ class CPGState(NamedTuple):
     zt: np.ndarray
     err: np.ndarray
     foot: np.ndarray
+    path: np.ndarray
+    rate: np.ndarray
 
 
 def cpg_tables(
@@ -188,15 +191,17 @@ def cpg_state(tables: CPGTables, z0: np.ndarray) -> CPGState:
         zt=c.copy(),
         err=np.zeros(6),
         foot=np.zeros((n, 6)),
+        path=np.zeros(width),
+        rate=np.zeros(width),
     )
 
 
-@njit(cache=True, nogil=True)
+@step_kernel
 def _path_at(tb, st, t, out, rate):
     """The foot path at ``t`` into ``out``, its rate into ``rate``; False if no blend is under way."""
     u = (t - st.times[1]) / tb.num[8]
     if u >= 1.0 or st.ints[2] == 0:
-        out[:] = st.path_to
+        copy_to(out, st.path_to)
         return False
     w, dw = u * u * (3 - 2 * u), 6 * u * (1 - u) / tb.num[8]
     for i in range(out.shape[0]):
@@ -206,28 +211,27 @@ def _path_at(tb, st, t, out, rate):
     return True
 
 
-@njit(cache=True, nogil=True)
+@step_kernel
 def _switch(tb, st, t):
     """The next part of the schedule starts at ``t``: its oscillators, and the foot path blends to its own."""
     seg = st.ints[1] + 1
     st.ints[1] = seg
-    if seg > 0:  # from where the path is now (the previous blend's point at t)
-        now = np.empty_like(st.path_from)
-        _path_at(tb, st, t, now, np.empty_like(now))
-        st.path_from[:] = now
+    if seg > 0:  # from where the path is now (the previous blend's point at t; st.path as scratch)
+        _path_at(tb, st, t, st.path, st.rate)
+        copy_to(st.path_from, st.path)
         st.ints[2] = 1
     else:
-        st.path_from[:] = tb.path[seg]
+        copy_to(st.path_from, tb.path[seg])
         st.ints[2] = 0
-    st.path_to[:] = tb.path[seg]
+    copy_to(st.path_to, tb.path[seg])
     st.times[1] = t
-    st.cur[:] = tb.osc[seg]
-    st.e[:] = tb.e[seg]
-    st.einv[:] = tb.einv[seg]
+    copy_to(st.cur, tb.osc[seg])
+    copy_to(st.e, tb.e[seg])
+    copy_to(st.einv, tb.einv[seg])
     st.times[0] = tb.start[seg + 1] if seg + 1 < tb.start.shape[0] else math.inf
 
 
-@njit(cache=True, nogil=True)
+@step_kernel
 def _rhs(tb, st, z, contact, feedback, out):
     """dz/dt of every oscillator (complex, 1/s), with the contact feedback if ``feedback``."""
     alpha, mu, b, wst, wsw, k, kn = st.cur[0], st.cur[1], st.cur[2], st.cur[3], st.cur[4], st.cur[5], st.cur[6]
@@ -251,7 +255,7 @@ def _rhs(tb, st, z, contact, feedback, out):
         out[i] = dz
 
 
-@njit(cache=True, nogil=True)
+@step_kernel
 def _output(tb, st, t, q, dq):
     """The references at ``t`` of the state ``st.z`` with rates from ``st.k1``: joint angles (rad)
     and rates (rad/s) into ``q``, ``dq`` (J,); OK, OUT_OF_REACH or FOOT_TARGETS."""
@@ -280,8 +284,8 @@ def _output(tb, st, t, q, dq):
             dq[j + 1] = lift * (da * ym * ym + 2 * a * ym * dym)
             j += 2
         return OK
-    width = st.path_to.shape[0]
-    path, rate = np.empty(width), np.zeros(width)
+    path, rate = st.path, st.rate
+    rate[:] = 0.0
     blending = _path_at(tb, st, t, path, rate)
     half, C, D, x0 = path[PATH_HALF], path[PATH_CLEARANCE], path[PATH_DEPTH], path[PATH_X0]
     dhalf, dC, dD, dx0 = rate[PATH_HALF], rate[PATH_CLEARANCE], rate[PATH_DEPTH], rate[PATH_X0]
@@ -335,7 +339,7 @@ def _output(tb, st, t, q, dq):
     return OK if closed else FOOT_TARGETS
 
 
-@njit(cache=True, nogil=True)
+@step_kernel
 def cpg_step(tb, st, dt, contact, q, dq):
     """The references at the current time ``k dt`` into ``q``, ``dq`` (J,), then one Heun step of
     the network (with contact feedback from ``contact`` (n,) bool if the gait has it on).

@@ -21,8 +21,8 @@ import math
 from typing import NamedTuple
 
 import numpy as np
-from numba import njit
 
+from legsim.compiled import step_kernel
 from legsim.errors import ConfigError
 from legsim.physics.feedback import filter_weight
 
@@ -83,7 +83,7 @@ def adaptation_settings(cfg, dt: float) -> AdaptationSettings:
     return AdaptationSettings(bool(p.enabled), gains)
 
 
-@njit(cache=True, nogil=True)
+@step_kernel
 def adapted_speed(sinkage, slip, gains):
     """The law: the gait's speed factor (-) from the filtered sinkage (m) and slip speed (m/s)."""
     speed = (
@@ -94,7 +94,7 @@ def adapted_speed(sinkage, slip, gains):
     return min(max(speed, gains[MIN_SPEED]), 1.0)
 
 
-@njit(cache=True, nogil=True)
+@step_kernel
 def adaptation_step(gains, contact, pos, velocity, state):
     """One step: the feet's mean sinkage and slip speed measured, filtered into ``state`` (4,) by
     the ``AD_*`` columns, and the speed factor of :func:`adapted_speed` written there.

@@ -25,8 +25,8 @@ import math
 from typing import NamedTuple
 
 import numpy as np
-from numba import njit
 
+from legsim.compiled import step_kernel
 from legsim.physics.feedback import filter_weight
 
 __all__ = [
@@ -72,7 +72,7 @@ def balance_settings(cfg, dt: float) -> BalanceSettings:
     return BalanceSettings(bool(p.enabled), gains)
 
 
-@njit(cache=True, nogil=True)
+@step_kernel
 def support_offset(com, site_xpos, feet, contact, heading_x, heading_y):
     """(offset m, feet in the soil): the centre of mass ``com`` (3,) ahead of the centroid of the
     feet in the soil (``contact`` (L,); their positions the rows ``feet`` (L,) of ``site_xpos``
@@ -89,7 +89,7 @@ def support_offset(com, site_xpos, feet, contact, heading_x, heading_y):
     return ((com[0] - cx / n) * heading_x + (com[1] - cy / n) * heading_y) / norm, n
 
 
-@njit(cache=True, nogil=True)
+@step_kernel
 def balance_law(offset, state, gains, dt):
     """One step of the law from the measured ``offset`` (m): ``state`` (4,) by the ``BL_*``
     columns updated (filter, clamped integral, shift)."""
@@ -104,7 +104,7 @@ def balance_law(offset, state, gains, dt):
     state[BL_SHIFT] = min(max(shift, -gains[B_MAX_SHIFT]), gains[B_MAX_SHIFT])
 
 
-@njit(cache=True, nogil=True)
+@step_kernel
 def balance_step(gains, com, site_xpos, feet, contact, xmat, dt, state, retraction):
     """One step: the offset measured (``com`` (3,), ``site_xpos`` (nsite, 3) with the feet's
     site ids ``feet`` (L,), ``contact`` (L,), the trunk's ``xmat`` (9,) row-major), the law

@@ -59,6 +59,7 @@ import mujoco
 import numpy as np
 from numba import njit
 
+from legsim.compiled import copy_to, step_kernel
 from legsim.physics.native import call_box_qp, functions
 from legsim.physics.soil import (
     LAW_BEKKER,
@@ -77,9 +78,11 @@ from legsim.physics.soil import (
     P_THI,
     P_TLO,
     PRM_COLUMNS,
+    Law,
     SoilParams,
+    law_buffers,
     rut_depth,
-    step_force_flat,
+    step_force_into,
     to_world,
 )
 
@@ -101,9 +104,12 @@ __all__ = [
     "clamp_to_bounds",
     "applied_velocity",
     "rows_velocity",
-    "check_step_law",
+    "rows_velocity_into",
     "accept_law",
     "box_qp_solve",
+    "box_qp_into",
+    "Coupled",
+    "coupled_buffers",
     "coupled_setup_entry",
     "write_ctrl",
     "leave_soil",
@@ -151,7 +157,7 @@ _AIM = 1.0 - 0.5 * SLIDE_TOL  # where in that band a sliding foot's force is aim
 # prm = [kx, bx, ky, by, m, mu (< 0: no bound), tlo, thi, nlo, nhi, h, theta]
 
 
-@njit(cache=True)
+@step_kernel
 def _rows_kernel(pos, vel, force, contact, anchor, damping, sliding, lock, locked, prm, s, g, used, stiff, trial):
     """The actuator rows (s, g) reproducing the law evaluated at ``vel``; sliding feet are left to the caller.
 
@@ -198,22 +204,44 @@ def _rows_kernel(pos, vel, force, contact, anchor, damping, sliding, lock, locke
             s[j], g[j] = lock[j], 0.0
 
 
-@njit(cache=True)
-def _apply_kernel(pos, vel, stored, was, free, prm, deep, ruts, frames, lock, locked, s, g, used, slide_rows, ctrl):
-    """Law at vel, its rows into s, g and MuJoCo's ctrl; returns the law when a foot slides, else None."""
-    law = step_force_flat(pos, vel, stored, was, free, prm, deep, ruts, frames)
-    force, contact, anchor, damping, sliding = law[0], law[1], law[2], law[3], law[4]
-    _rows_kernel(pos, vel, force, contact, anchor, damping, sliding, lock, locked, prm, s, g, used, law[6], law[7])
+@step_kernel
+def _apply_kernel(
+    law, pos, vel, stored, was, free, prm, deep, ruts, frames, lock, locked, s, g, used, slide_rows, ctrl
+):
+    """Law at vel into ``law``, its rows into s, g and MuJoCo's ctrl; whether a foot slides."""
+    step_force_into(law, pos, vel, stored, was, free, prm, deep, ruts, frames)
+    sliding = law.sliding
+    _rows_kernel(
+        pos,
+        vel,
+        law.force,
+        law.contact,
+        law.anchor,
+        law.damping,
+        sliding,
+        lock,
+        locked,
+        prm,
+        s,
+        g,
+        used,
+        law.stiff,
+        law.trial,
+    )
     slide_rows[:] = False
     n3 = s.shape[0]
-    ctrl[:n3] = s
-    ctrl[n3:] = g
-    return law, sliding.any()
+    for j in range(n3):
+        ctrl[j] = s[j]
+        ctrl[n3 + j] = g[j]
+    for i in range(sliding.shape[0]):
+        if sliding[i]:
+            return True
+    return False
 
 
-@njit(cache=True)
-def _begin_kernel(length, free, seen_in, seen_out, locked, seen_sat, seen_lin, seen_bad):
-    """The start of a step: the feet's positions, and this step's active-set memory cleared."""
+@step_kernel
+def _begin_kernel(pos, length, free, seen_in, seen_out, locked, seen_sat, seen_lin, seen_bad):
+    """The start of a step: the feet's positions into ``pos``, and this step's active-set memory cleared."""
     seen_bad[:] = False
     free[:] = False
     seen_in[:] = False
@@ -221,15 +249,15 @@ def _begin_kernel(length, free, seen_in, seen_out, locked, seen_sat, seen_lin, s
     locked[:] = False
     seen_sat[:] = False
     seen_lin[:] = False
-    return length.copy()
+    copy_to(pos, length)
 
 
-@njit(cache=True)
+@step_kernel
 def _close(a, b):
     return abs(a - b) <= ATOL + RTOL * abs(b)
 
 
-@njit(cache=True)
+@step_kernel
 def _foot_matches(acted, law, locked, j, on_cone, honour_locks):
     """Foot j // 3's acted force equals the law (on the cone: within SLIDE_TOL below it, same direction)."""
     for a in range(3):
@@ -250,7 +278,7 @@ def _foot_matches(acted, law, locked, j, on_cone, honour_locks):
     return True
 
 
-@njit(cache=True)
+@step_kernel
 def _in_bounds(acted, j, prm):
     """Foot j // 3's acted force obeys every saturation and the cone (to RTOL / ATOL)."""
     i = j // 3
@@ -261,7 +289,7 @@ def _in_bounds(acted, j, prm):
     return not (mu >= 0.0 and math.sqrt(fx * fx + fy * fy) > mu * max(fz, 0.0) * (1.0 + RTOL) + ATOL)
 
 
-@njit(cache=True)
+@step_kernel
 def _bounds_kernel(acted, used, prm):
     """Every foot in contact obeys its bounds."""
     for i in range(used.shape[0]):
@@ -270,7 +298,7 @@ def _bounds_kernel(acted, used, prm):
     return True
 
 
-@njit(cache=True)
+@step_kernel
 def _consistent_kernel(acted, law, locked, used, slide_rows, slid, prm):
     """The acted force equals the law (sliding feet: on the cone) and obeys every bound."""
     for i in range(used.shape[0]):
@@ -280,7 +308,7 @@ def _consistent_kernel(acted, law, locked, used, slide_rows, slid, prm):
     return _bounds_kernel(acted, used, prm)
 
 
-@njit(cache=True)
+@step_kernel
 def _lock_kernel(acted, law, s, g, used, seen_saturated, seen_linear, seen_bad, lock, locked, may_lock):
     """Whether rows cycle: a row off the law now that was off it in an earlier try of this step.
 
@@ -305,21 +333,21 @@ def _lock_kernel(acted, law, s, g, used, seen_saturated, seen_linear, seen_bad, 
     return cycling
 
 
-@njit(cache=True)
-def _moment_kernel(moment, rowadr, rownnz, colind, first, count, qvel):
-    """(count,) J qvel for actuators first .. first + count - 1, from MuJoCo's sparse moments."""
-    out = np.zeros(count)
-    for r in range(count):
+@step_kernel
+def _moment_kernel(out, moment, rowadr, rownnz, colind, first, qvel):
+    """J qvel for actuators first .. first + count - 1 into ``out`` (count,), from MuJoCo's sparse moments."""
+    for r in range(out.shape[0]):
         a, k = rowadr[first + r], rownnz[first + r]
         acc = 0.0
         for c in range(a, a + k):
             acc += moment[c] * qvel[colind[c]]
         out[r] = acc
-    return out
 
 
-@njit(cache=True)
+@step_kernel
 def _retry_kernel(
+    law,
+    acted,
     pos,
     vel,
     stored,
@@ -342,12 +370,14 @@ def _retry_kernel(
     slide_rows,
     may_lock,
 ):
-    """One check of a step: (consistent, acted force, law, cycling rows); updates locks and held-free feet."""
-    acted = s - g * vel
-    law = step_force_flat(pos, vel, stored, was, free, prm, deep, ruts, frames)
-    ok = _consistent_kernel(acted, law[0], locked, used, slide_rows, law[4], prm)
-    cycling = _lock_kernel(acted, law[0], s, g, used, seen_sat, seen_lin, seen_bad, lock, locked, may_lock)
-    contact = law[1]
+    """One check of a step, the acted force into ``acted`` and the law into ``law``: (consistent,
+    cycling rows); updates locks and held-free feet."""
+    for j in range(acted.shape[0]):
+        acted[j] = s[j] - g[j] * vel[j]
+    step_force_into(law, pos, vel, stored, was, free, prm, deep, ruts, frames)
+    ok = _consistent_kernel(acted, law.force, locked, used, slide_rows, law.sliding, prm)
+    cycling = _lock_kernel(acted, law.force, s, g, used, seen_sat, seen_lin, seen_bad, lock, locked, may_lock)
+    contact = law.contact
     for i in range(used.shape[0]):
         if used[i]:
             seen_in[i] = True
@@ -356,28 +386,55 @@ def _retry_kernel(
         if contact[i] != used[i] and not free[i] and seen_in[i] and seen_out[i]:
             free[i] = True  # no consistent flag (see the module docstring)
             ok = False
-    return ok, acted, law, cycling
+    return ok, cycling
 
 
-@njit(cache=True)
-def _accept_kernel(pos, vel, stored, was, free, prm, deep, ruts, frames, s, g, law, slide_rows, slip):
-    """Commit a step: (acted force, exact, unresolved force, next stored anchors, next inside flags).
+@step_kernel
+def _accept_kernel(
+    force,
+    nxt,
+    inside,
+    pure_law,
+    no_free,
+    no_locks,
+    pos,
+    vel,
+    stored,
+    was,
+    free,
+    prm,
+    deep,
+    ruts,
+    frames,
+    s,
+    g,
+    law,
+    slide_rows,
+    slip,
+):
+    """Commit a step: the acted force into ``force``, the next stored anchors into ``nxt``, the next
+    inside flags into ``inside``; returns (exact, unresolved force).
 
     The unresolved force (N) sums how far the feet not held free are from the law (zero
-    when exact); slip is updated in place.
+    when exact); slip is updated in place. With feet held free, ``pure_law`` receives the law
+    without them (``no_free``, ``no_locks``: all False).
     """
     n = was.shape[0]
     h, th = prm[0, P_H], prm[0, P_THETA]
-    force = s - g * vel
-    anchor, sliding, nxt = law[2], law[4], law[5].copy()
-    if free.any():
-        pure = step_force_flat(pos, vel, stored, was, np.zeros(n, dtype=np.bool_), prm, deep, ruts, frames)[0]
-    else:
-        pure = law[0]
+    for j in range(force.shape[0]):
+        force[j] = s[j] - g[j] * vel[j]
+    anchor, sliding = law.anchor, law.sliding
+    copy_to(nxt, law.nxt)
+    any_free = False
+    for i in range(n):
+        any_free = any_free or free[i]
+    pure = law.force
+    if any_free:
+        step_force_into(pure_law, pos, vel, stored, was, no_free, prm, deep, ruts, frames)
+        pure = pure_law.force
     exact = True
     unresolved = 0.0
-    no_locks = np.zeros(3 * n, dtype=np.bool_)  # exactness is against the law itself
-    for i in range(n):
+    for i in range(n):  # (exactness is against the law itself: no locks)
         j = 3 * i
         if not _foot_matches(force, pure, no_locks, j, sliding[i] and slide_rows[i], False):
             exact = False
@@ -387,7 +444,6 @@ def _accept_kernel(pos, vel, stored, was, free, prm, deep, ruts, frames, s, g, l
                 )
         if sliding[i]:
             slip[i] += math.sqrt((nxt[2 * i] - anchor[2 * i]) ** 2 + (nxt[2 * i + 1] - anchor[2 * i + 1]) ** 2)
-    inside = np.zeros(n, dtype=np.bool_)
     for i in range(n):
         j = 3 * i
         pz = pos[j + 2]
@@ -398,61 +454,160 @@ def _accept_kernel(pos, vel, stored, was, free, prm, deep, ruts, frames, s, g, l
             nxt[2 * i] = pos[j] + f * th * h * vel[j]
             nxt[2 * i + 1] = pos[j + 1] + f * th * h * vel[j + 1]
         inside[i] = ez < 0.0
-    return force, exact, unresolved, nxt, inside
+    return exact, unresolved
 
 
-@njit(cache=True, nogil=True)
-def box_qp_solve(fn, hessian, linear, lo, hi):
-    """argmin over lo <= f <= hi of ``f.H f / 2 - c.f`` (H symmetric positive definite), by ``mju_boxQP``.
+class Coupled(NamedTuple):
+    """The coupled solve's scratch for up to m = 3 n rows (k of them in use): ``rows`` (m,) int64,
+    ``sigma``, ``gamma``, ``lo``, ``hi``, ``offset``, ``linear`` (m,); ``forces``, ``speeds`` (m + 1, m)
+    the trial steps' constant forces and the rows' measured speeds; ``mob``, ``hess`` (m * m,) k x k
+    row-major matrices; the box QP's ``scale``, ``low``, ``high``, ``grad``, ``res``, ``out`` (m,),
+    ``h`` (m * m,), ``r`` (m * (m + 7),) and ``free_index`` (m,) int32 (its free rows); ``law`` the law of the solve."""
+
+    rows: np.ndarray
+    sigma: np.ndarray
+    gamma: np.ndarray
+    lo: np.ndarray
+    hi: np.ndarray
+    offset: np.ndarray
+    linear: np.ndarray
+    forces: np.ndarray
+    speeds: np.ndarray
+    mob: np.ndarray
+    hess: np.ndarray
+    scale: np.ndarray
+    low: np.ndarray
+    high: np.ndarray
+    grad: np.ndarray
+    res: np.ndarray
+    out: np.ndarray
+    h: np.ndarray
+    r: np.ndarray
+    free_index: np.ndarray
+    law: Law
+
+
+def coupled_buffers(rows: int, feet: int) -> Coupled:
+    """Zeroed :class:`Coupled` scratch for up to ``rows`` rows (the law's for ``feet`` feet)."""
+    m = rows
+    z = np.zeros
+    return Coupled(
+        z(m, dtype=np.int64),
+        z(m),
+        z(m),
+        z(m),
+        z(m),
+        z(m),
+        z(m),
+        z((m + 1, m)),
+        z((m + 1, m)),
+        z(m * m),
+        z(m * m),
+        z(m),
+        z(m),
+        z(m),
+        z(m),
+        z(m),
+        z(m),
+        z(m * m),
+        z(m * (m + 7)),
+        z(m, dtype=np.int32),
+        law_buffers(feet),
+    )
+
+
+@step_kernel
+def box_qp_into(fn, q, k, hessian, linear, lo, hi):
+    """argmin over lo <= f <= hi of ``f.H f / 2 - c.f`` (H symmetric positive definite), by ``mju_boxQP``,
+    into ``q.out[:k]``; returns ok.
 
     Args:
         fn: the address of MuJoCo's ``mju_boxQP`` (:func:`legsim.physics.native.functions`).
-        hessian: (n, n) H. linear: (n,) c. lo, hi: (n,) bounds (may be infinite).
+        q: the :class:`Coupled` scratch (its box QP fields). k: the size.
+        hessian: (k * k,) H row-major. linear: (k,) c. lo, hi: (k,) bounds (may be infinite).
 
-    Returns:
-        ((n,) the minimiser, ok). The problem is solved on H scaled to a unit diagonal
-        (the feet's mobilities and the soil's 1 / damping differ by orders of magnitude).
+    The problem is solved on H scaled to a unit diagonal (the feet's mobilities and the soil's
+    1 / damping differ by orders of magnitude).
     """
-    n = linear.shape[0]
-    scale = np.empty(n)
-    for i in range(n):
-        if not hessian[i, i] > 0.0:
-            return np.zeros(n), False
-        scale[i] = 1.0 / math.sqrt(hessian[i, i])
-    h = np.empty((n, n))
-    for i in range(n):
-        for j in range(n):
-            h[i, j] = hessian[i, j] * scale[i] * scale[j]
-    g = np.empty(n)
-    low = np.empty(n)
-    high = np.empty(n)
-    for i in range(n):
+    scale, h, g, low, high, res, out = q.scale, q.h, q.grad, q.low, q.high, q.res, q.out
+    for i in range(k):
+        if not hessian[i * k + i] > 0.0:
+            for j in range(k):
+                out[j] = 0.0
+            return False
+        scale[i] = 1.0 / math.sqrt(hessian[i * k + i])
+    for i in range(k):
+        for j in range(k):
+            h[i * k + j] = hessian[i * k + j] * scale[i] * scale[j]
+    for i in range(k):
         g[i] = -linear[i] * scale[i]
         low[i] = lo[i] / scale[i]
         high[i] = hi[i] / scale[i]
-    res = np.zeros(n)
-    for i in range(n):
+    for i in range(k):
         res[i] = min(max(0.0, low[i]), high[i])
-    r = np.zeros(n * (n + 7))
-    index = np.zeros(n, dtype=np.int32)
+    for i in range(k * (k + 7)):
+        q.r[i] = 0.0
+    for i in range(k):
+        q.free_index[i] = 0
     rank = call_box_qp(
         fn,
         res.ctypes.data,
-        r.ctypes.data,
-        index.ctypes.data,
+        q.r.ctypes.data,
+        q.free_index.ctypes.data,
         h.ctypes.data,
         g.ctypes.data,
-        n,
+        k,
         low.ctypes.data,
         high.ctypes.data,
     )
-    out = res * scale
-    for i in range(n):  # exactly on a bound where the solver put it there
+    for i in range(k):  # exactly on a bound where the solver put it there
+        out[i] = res[i] * scale[i]
         if res[i] <= low[i]:
             out[i] = lo[i]
         elif res[i] >= high[i]:
             out[i] = hi[i]
-    return out, rank >= 0
+    return rank >= 0
+
+
+@njit(cache=True, nogil=True)
+def box_qp_solve(fn, hessian, linear, lo, hi):
+    """:func:`box_qp_into` on new arrays: hessian (n, n), linear, lo, hi (n,); returns ((n,) the
+    minimiser, ok)."""
+    n = linear.shape[0]
+    q = coupled_buffers_kernel(n)
+    flat = np.ascontiguousarray(hessian).reshape(n * n)
+    ok = box_qp_into(fn, q, n, flat, linear, lo, hi)
+    return q.out.copy(), ok
+
+
+@njit(cache=True)
+def coupled_buffers_kernel(m):
+    """:func:`coupled_buffers` inside compiled code (a law for one foot)."""
+    z3, z1, b1 = np.zeros(3), np.zeros(1), np.zeros(1, dtype=np.bool_)
+    law = Law(z3, b1, np.zeros(2), z3.copy(), b1.copy(), np.zeros(2), z3.copy(), z3.copy(), z1)
+    return Coupled(
+        np.zeros(m, dtype=np.int64),
+        np.zeros(m),
+        np.zeros(m),
+        np.zeros(m),
+        np.zeros(m),
+        np.zeros(m),
+        np.zeros(m),
+        np.zeros((m + 1, m)),
+        np.zeros((m + 1, m)),
+        np.zeros(m * m),
+        np.zeros(m * m),
+        np.zeros(m),
+        np.zeros(m),
+        np.zeros(m),
+        np.zeros(m),
+        np.zeros(m),
+        np.zeros(m),
+        np.zeros(m * m),
+        np.zeros(m * (m + 7)),
+        np.zeros(m, dtype=np.int32),
+        law,
+    )
 
 
 @njit(cache=True)
@@ -488,10 +643,9 @@ def box_qp(hessian: np.ndarray, linear: np.ndarray, lo: np.ndarray, hi: np.ndarr
 
 
 class SoilBuffers(NamedTuple):
-    """Every array the active set works on (flat, n feet); compiled functions take it whole.
-    Those the engine calls at every step (:func:`begin_step`, :func:`check_step_law`,
-    :func:`accept_law`, and what they call with it) are inlined into their callers, so that the
-    record is not passed at each call (``benchmarks/contact_cost.py``: 3.6 -> 3.0 us per step).
+    """Every array the active set works on (flat, n feet); compiled functions take it whole
+    (those a step calls are :data:`legsim.compiled.step_kernel` functions: the record is not
+    reference-counted at each call, and nothing is allocated per step).
 
     Inputs of the step: ``prm`` (n, PRM_COLUMNS) each foot's soil constants (see :func:`step_force_flat`),
     ``pos`` (3 n,) the feet at the start of the step, ``stored`` (2 n,) anchors and
@@ -508,7 +662,13 @@ class SoilBuffers(NamedTuple):
     foot's last footprint, world x, y, z and its deepest sinkage (NaN x: none), recorded as it
     leaves the soil; ``frames`` (n, 7): each foot's soil frame, world origin
     and quaternion (w, x, y, z) (the identity on flat ground; on terrain the MuJoCo mocap frames,
-    written while the feet are free).
+    written while the feet are free). The step's scratch: ``law`` (:class:`legsim.physics.soil.Law`)
+    the law at the last check's velocity, which the accepted step commits; ``rows_law`` the law
+    the rows were last written from (and the law without held-free feet at the commit);
+    ``acted`` (3 n,) the force that acted in the last try; ``start_vel`` (3 n,) the velocities of
+    the first guess; ``next_stored`` (2 n,), ``inside`` (n,) the commit's next anchors and
+    flags; ``no_free`` (n,), ``no_locks`` (3 n,) all False; ``coupled`` (:class:`Coupled`) the
+    coupled solve's.
     """
 
     prm: np.ndarray
@@ -541,6 +701,15 @@ class SoilBuffers(NamedTuple):
     deep: np.ndarray
     ruts: np.ndarray
     frames: np.ndarray
+    law: Law
+    rows_law: Law
+    acted: np.ndarray
+    start_vel: np.ndarray
+    next_stored: np.ndarray
+    inside: np.ndarray
+    no_free: np.ndarray
+    no_locks: np.ndarray
+    coupled: Coupled
 
 
 def soil_row(params: SoilParams, h: float, theta: float) -> np.ndarray:
@@ -604,10 +773,19 @@ def soil_buffers(n: int, params: SoilParams, h: float, theta: float, pos: np.nda
         deep=np.zeros(n),
         ruts=np.full((n, 4), np.nan),
         frames=np.tile(np.array([0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0]), (n, 1)),
+        law=law_buffers(n),
+        rows_law=law_buffers(n),
+        acted=z3.copy(),
+        start_vel=z3.copy(),
+        next_stored=np.zeros(2 * n),
+        inside=b1.copy(),
+        no_free=b1.copy(),
+        no_locks=b3.copy(),
+        coupled=coupled_buffers(3 * n, n),
     )
 
 
-@njit(cache=True, nogil=True)
+@step_kernel
 def copy_frames(b, mocap_pos, mocap_quat):
     """The feet's soil frames (MuJoCo's mocap bodies, one per foot in order) into ``b.frames``."""
     for i in range(b.frames.shape[0]):
@@ -617,15 +795,16 @@ def copy_frames(b, mocap_pos, mocap_quat):
             b.frames[i, 3 + a] = mocap_quat[i, a]
 
 
-@njit(cache=True, inline="always")
+@step_kernel
 def write_ctrl(b, ctrl):
     """The rows (s, g) into MuJoCo's soil controls: (3 n,) force actuators, then (3 n,) dampers."""
     n3 = b.s.shape[0]
-    ctrl[:n3] = b.s
-    ctrl[n3:] = b.g
+    for j in range(n3):
+        ctrl[j] = b.s[j]
+        ctrl[n3 + j] = b.g[j]
 
 
-@njit(cache=True)
+@step_kernel
 def slide_guess(b, i, lam):
     """The scale lambda of sliding foot i's rows for the next try.
 
@@ -661,18 +840,18 @@ def slide_guess(b, i, lam):
     return 1.0 / u
 
 
-@njit(cache=True)
+@step_kernel
 def remember_slide(b, i, u, size, aim):
     """Append (1/lambda, |F|, aim) to foot i's secant history (the last two are kept)."""
     if b.hist_n[i] == 2:
-        b.hist[i, 0] = b.hist[i, 1]
+        copy_to(b.hist[i, 0], b.hist[i, 1])
         b.hist_n[i] = 1
     k = b.hist_n[i]
     b.hist[i, k, 0], b.hist[i, k, 1], b.hist[i, k, 2] = u, size, aim
     b.hist_n[i] = k + 1
 
 
-@njit(cache=True)
+@step_kernel
 def write_sliding_rows(b, vel, force, anchor, damping, sliding):
     """Rows of the sliding feet: the stick rows scaled by lambda = mu F_n / |trial|.
 
@@ -704,10 +883,13 @@ def write_sliding_rows(b, vel, force, anchor, damping, sliding):
                 s[j + a], g[j + a] = b.lock[j + a], 0.0
 
 
-@njit(cache=True, inline="always")
+@step_kernel
 def apply_law(b, vel, ctrl):
-    """Write the rows (s, g) that reproduce the law evaluated at ``vel``, and MuJoCo's controls."""
-    law, slides = _apply_kernel(
+    """Write the rows (s, g) that reproduce the law evaluated at ``vel`` (into ``b.rows_law``), and
+    MuJoCo's controls."""
+    law = b.rows_law
+    slides = _apply_kernel(
+        law,
         b.pos,
         vel,
         b.stored,
@@ -726,37 +908,36 @@ def apply_law(b, vel, ctrl):
         ctrl,
     )
     if slides:
-        write_sliding_rows(b, vel, law[0], law[2], law[3], law[4])
+        write_sliding_rows(b, vel, law.force, law.anchor, law.damping, law.sliding)
         write_ctrl(b, ctrl)
 
 
-@njit(cache=True, inline="always")
+@step_kernel
 def begin_step(b, length, vel0, ctrl):
-    """After ``mj_step1``: read the feet (``length`` (3 n,)), clear this step's memory, write the first guess."""
-    b.pos[:] = _begin_kernel(length, b.free, b.seen_in, b.seen_out, b.locked, b.seen_sat, b.seen_lin, b.seen_bad)
+    """After ``mj_step1``: read the feet (``length`` (3 n,)), clear this step's memory, write the
+    first guess (the law at the start-of-step velocities ``vel0`` (3 n,), copied to ``b.start_vel``)."""
+    _begin_kernel(b.pos, length, b.free, b.seen_in, b.seen_out, b.locked, b.seen_sat, b.seen_lin, b.seen_bad)
     b.hist_n[:] = 0
     b.counters[C_SOLVES] = 0.0
-    apply_law(b, vel0.copy(), ctrl)
+    copy_to(b.start_vel, vel0)
+    apply_law(b, b.start_vel, ctrl)
 
 
 #: outcomes of :func:`check_step`
 ACCEPT, RESTEP, COUPLED = 0, 1, 2
 
 
-@njit(cache=True)
+@step_kernel
 def check_step(b, vel, ctrl, max_solves):
     """After ``mj_step2``: is the step the law? ACCEPT; else the rows for another try (RESTEP),
     or COUPLED: cycling rows to solve with :func:`coupled_setup` (at most ``max_solves`` times
-    per step; then a cycling row keeps its bound)."""
-    return check_step_law(b, vel, ctrl, max_solves)[0]
-
-
-@njit(cache=True, inline="always")
-def check_step_law(b, vel, ctrl, max_solves):
-    """:func:`check_step`, and the law it evaluated at ``vel`` (what :func:`accept_law` commits
-    when the step is accepted as it is)."""
+    per step; then a cycling row keeps its bound). The law it evaluated at ``vel`` is left in
+    ``b.law``: what :func:`accept_law` commits when the step is accepted as it is."""
     may_lock = b.counters[C_SOLVES] >= max_solves
-    ok, acted, law, cycling = _retry_kernel(
+    law, acted = b.law, b.acted
+    ok, cycling = _retry_kernel(
+        law,
+        acted,
         b.pos,
         vel,
         b.stored,
@@ -779,43 +960,43 @@ def check_step_law(b, vel, ctrl, max_solves):
         b.slide_rows,
         may_lock,
     )
-    if b.prm[:, P_MU].max() >= 0.0:  # the secant history of the sliding feet
+    bounded = False
+    for i in range(b.prm.shape[0]):
+        bounded = bounded or b.prm[i, P_MU] >= 0.0
+    if bounded:  # the secant history of the sliding feet
         for i in range(b.used.shape[0]):
             j = 3 * i
-            if law[4][i] and b.slide_rows[i] and b.slide_c[i] > 0.0:
-                cap = math.sqrt(law[0][j] ** 2 + law[0][j + 1] ** 2)
+            if law.sliding[i] and b.slide_rows[i] and b.slide_c[i] > 0.0:
+                cap = math.sqrt(law.force[j] ** 2 + law.force[j + 1] ** 2)
                 remember_slide(b, i, 1.0 / b.slide_c[i], math.sqrt(acted[j] ** 2 + acted[j + 1] ** 2), cap * _AIM)
-            elif law[4][i] or b.slide_rows[i]:
+            elif law.sliding[i] or b.slide_rows[i]:
                 b.hist_n[i] = 0
     if ok:
-        return ACCEPT, law
+        return ACCEPT
     if not may_lock and cycling:
         for j in range(b.seen_bad.shape[0]):
             i = j // 3
-            if b.seen_bad[j] and b.used[i] and not law[4][i] and not b.slide_rows[i]:
-                return COUPLED, law
+            if b.seen_bad[j] and b.used[i] and not law.sliding[i] and not b.slide_rows[i]:
+                return COUPLED
     apply_law(b, vel, ctrl)
-    return RESTEP, law
+    return RESTEP
 
 
-@njit(cache=True)
+@step_kernel
 def coupled_setup(b, vel, ctrl):
     """The cycling rows' law in linear form and the forces of the trial steps that measure them.
 
-    The other rows are written as the law at ``vel`` gives them. Returns (rows, sigma,
-    gamma, lo, hi, forces): the rows are those off the law in this step (feet in
-    contact, not on the cone), the law on them is ``f = clip(sigma - gamma v, lo, hi)``,
-    and ``forces`` (k + 1, k) the constant forces of the k + 1 trial steps, COUPLED_PROBE
-    apart. Write each with :func:`set_trial` before its step.
+    The other rows are written as the law at ``vel`` gives them. Returns k, the number of rows
+    off the law in this step (feet in contact, not on the cone), written into ``b.coupled``:
+    ``rows[:k]``, the law on them ``f = clip(sigma - gamma v, lo, hi)`` (``sigma``, ``gamma``,
+    ``lo``, ``hi`` [:k]), and ``forces[:k + 1, :k]`` the constant forces of the k + 1 trial steps,
+    COUPLED_PROBE apart. Write each with :func:`set_trial` before its step.
     """
-    law = step_force_flat(b.pos, vel, b.stored, b.was, b.free, b.prm, b.deep, b.ruts, b.frames)
-    anchor, damping, sliding = law[2], law[3], law[4]
-    k = 0
-    for j in range(b.seen_bad.shape[0]):
-        i = j // 3
-        if b.seen_bad[j] and b.used[i] and not sliding[i] and not b.slide_rows[i]:
-            k += 1
-    rows = np.empty(k, dtype=np.int64)
+    q = b.coupled
+    law = q.law
+    step_force_into(law, b.pos, vel, b.stored, b.was, b.free, b.prm, b.deep, b.ruts, b.frames)
+    anchor, damping, sliding = law.anchor, law.damping, law.sliding
+    rows, sigma, gamma, lo, hi, forces = q.rows, q.sigma, q.gamma, q.lo, q.hi, q.forces
     k = 0
     for j in range(b.seen_bad.shape[0]):
         i = j // 3
@@ -824,8 +1005,6 @@ def coupled_setup(b, vel, ctrl):
             k += 1
     apply_law(b, vel, ctrl)
     h, th = b.prm[0, P_H], b.prm[0, P_THETA]
-    sigma, gamma, lo, hi = np.empty(k), np.empty(k), np.empty(k), np.empty(k)
-    forces = np.empty((k + 1, k))
     for r in range(k):
         j = rows[r]
         axis, i = j % 3, j // 3
@@ -837,53 +1016,60 @@ def coupled_setup(b, vel, ctrl):
             sigma[r] = -stiff * (b.pos[j] - ref)
             gamma[r] = damping[j] + th * h * stiff
         else:  # a nonlinear law: its tangent at vel (see _rows_kernel), kept above zero for the QP
-            gamma[r] = max(damping[j] + th * h * law[6][j], GAMMA_FLOOR)
-            sigma[r] = law[7][j] + gamma[r] * vel[j]
+            gamma[r] = max(damping[j] + th * h * law.stiff[j], GAMMA_FLOOR)
+            sigma[r] = law.trial[j] + gamma[r] * vel[j]
         start = min(max(sigma[r] - gamma[r] * vel[j], lo[r]), hi[r])
-        forces[:, r] = start if math.isfinite(start) else 0.0
+        for t in range(k + 1):
+            forces[t, r] = start if math.isfinite(start) else 0.0
     for r in range(k):
         forces[r + 1, r] += COUPLED_PROBE
     b.counters[C_SOLVES] += 1.0
-    return rows, sigma, gamma, lo, hi, forces
+    return k
 
 
-@njit(cache=True)
-def set_trial(b, rows, forces, ctrl):
-    """Rows ``rows`` as the constant forces ``forces`` (k,), the others as they are; into ctrl."""
-    for r in range(rows.shape[0]):
-        b.s[rows[r]] = forces[r]
+@step_kernel
+def set_trial(b, k, t, ctrl):
+    """The coupled rows (``b.coupled.rows[:k]``) as the constant forces of trial step t
+    (``b.coupled.forces[t, :k]``), the others as they are; into ctrl."""
+    rows, forces = b.coupled.rows, b.coupled.forces
+    for r in range(k):
+        b.s[rows[r]] = forces[t, r]
         b.g[rows[r]] = 0.0
     write_ctrl(b, ctrl)
     b.counters[C_PROBES] += 1.0
 
 
-@njit(cache=True)
-def coupled_finish(b, rows, sigma, gamma, lo, hi, forces, speeds, fn, ctrl):
+@step_kernel
+def coupled_finish(b, k, fn, ctrl):
     """The cycling rows' active set from the box QP on their measured mobility; rows into ctrl.
 
     With the other rows as they are, the rows' applied velocities are affine in their
-    forces, ``v = w + A f`` (``speeds`` (k + 1, k) measured at ``forces``). The law on
-    them, ``f = clip(sigma - gamma v, lo, hi)``, is the minimiser of
+    forces, ``v = w + A f`` (``b.coupled.speeds[:k + 1, :k]`` measured at its ``forces``). The law
+    on them, ``f = clip(sigma - gamma v, lo, hi)``, is the minimiser of
     ``f.(diag(1/gamma) + A) f / 2 - (sigma/gamma - w).f`` over the box (its KKT
     conditions are exactly the law; A, the feet's mobility, is symmetric positive
     semi-definite, so the problem is strictly convex). Each row is written saturated
     or linear as the solution says; MuJoCo's implicit step then gives the forces.
     """
-    k = rows.shape[0]
-    mob = np.empty((k, k))
+    q = b.coupled
+    rows, sigma, gamma, lo, hi, forces, speeds = q.rows, q.sigma, q.gamma, q.lo, q.hi, q.forces, q.speeds
+    mob, offset, hess, linear = q.mob, q.offset, q.hess, q.linear
     for r in range(k):
         for c in range(k):
-            mob[c, r] = (speeds[r + 1, c] - speeds[0, c]) / COUPLED_PROBE
-    offset = speeds[0].copy()
+            mob[c * k + r] = (speeds[r + 1, c] - speeds[0, c]) / COUPLED_PROBE
+    for c in range(k):
+        offset[c] = speeds[0, c]
     for c in range(k):
         for r in range(k):
-            offset[c] -= mob[c, r] * forces[0, r]
-    hess = np.empty((k, k))
+            offset[c] -= mob[c * k + r] * forces[0, r]
     for r in range(k):
         for c in range(k):
-            hess[r, c] = 0.5 * (mob[r, c] + mob[c, r])
-        hess[r, r] += 1.0 / gamma[r]
-    f, ok = box_qp_solve(fn, hess, sigma / gamma - offset, lo, hi)
+            hess[r * k + c] = 0.5 * (mob[r * k + c] + mob[c * k + r])
+        hess[r * k + r] += 1.0 / gamma[r]
+    for r in range(k):
+        linear[r] = sigma[r] / gamma[r] - offset[r]
+    ok = box_qp_into(fn, q, k, hess, linear, lo, hi)
+    f = q.out
     for r in range(k):
         j = rows[r]
         if ok and f[r] <= lo[r]:
@@ -895,13 +1081,21 @@ def coupled_finish(b, rows, sigma, gamma, lo, hi, forces, speeds, fn, ctrl):
     write_ctrl(b, ctrl)
 
 
-@njit(cache=True)
+@step_kernel
+def _acted(b, vel):
+    """The force that acted in the last try, ``s - g vel``, into ``b.acted``."""
+    for j in range(b.acted.shape[0]):
+        b.acted[j] = b.s[j] - b.g[j] * vel[j]
+
+
+@step_kernel
 def bounds_hold(b, vel):
     """Whether the force that acted in the last try obeys every saturation and the cone."""
-    return _bounds_kernel(b.s - b.g * vel, b.used, b.prm)
+    _acted(b, vel)
+    return _bounds_kernel(b.acted, b.used, b.prm)
 
 
-@njit(cache=True)
+@step_kernel
 def clamp_to_bounds(b, vel, margin, ctrl):
     """Last resort for a step the iteration did not settle: constant forces inside the bounds.
 
@@ -909,7 +1103,8 @@ def clamp_to_bounds(b, vel, margin, ctrl):
     tangential part scaled to ``margin`` times the cone; restore the state and step
     once more.
     """
-    acted = b.s - b.g * vel
+    _acted(b, vel)
+    acted = b.acted
     for i in range(b.used.shape[0]):
         j = 3 * i
         if not b.used[i]:
@@ -927,43 +1122,63 @@ def clamp_to_bounds(b, vel, margin, ctrl):
     write_ctrl(b, ctrl)
 
 
-@njit(cache=True, inline="always")
+@step_kernel
 def accept_step(b, vel):
     """Commit the accepted step: acted forces, anchors, slip, exactness and its counters."""
-    accept_law(b, vel, step_force_flat(b.pos, vel, b.stored, b.was, b.free, b.prm, b.deep, b.ruts, b.frames))
+    step_force_into(b.law, b.pos, vel, b.stored, b.was, b.free, b.prm, b.deep, b.ruts, b.frames)
+    accept_law(b, vel)
 
 
-@njit(cache=True, inline="always")
-def accept_law(b, vel, law):
-    """:func:`accept_step` with the law at ``vel`` already evaluated (:func:`check_step_law`'s, when
-    nothing changed since: the same numbers)."""
-    force, exact, unresolved, nxt, inside = _accept_kernel(
-        b.pos, vel, b.stored, b.was, b.free, b.prm, b.deep, b.ruts, b.frames, b.s, b.g, law, b.slide_rows, b.slip
+@step_kernel
+def accept_law(b, vel):
+    """:func:`accept_step` with the law at ``vel`` already evaluated into ``b.law``
+    (:func:`check_step`'s, when nothing changed since: the same numbers)."""
+    law, nxt, inside = b.law, b.next_stored, b.inside
+    exact, unresolved = _accept_kernel(
+        b.force,
+        nxt,
+        inside,
+        b.rows_law,
+        b.no_free,
+        b.no_locks,
+        b.pos,
+        vel,
+        b.stored,
+        b.was,
+        b.free,
+        b.prm,
+        b.deep,
+        b.ruts,
+        b.frames,
+        b.s,
+        b.g,
+        law,
+        b.slide_rows,
+        b.slip,
     )
-    b.force[:] = force
     for i in range(inside.shape[0]):  # a foot leaving the soil leaves its footprint (where, deepest sinkage)
         if b.was[i] and not inside[i]:
-            _footprint(b, i, max(b.deep[i], law[8][i]))
-    b.stored[:] = nxt
-    b.was[:] = inside
-    b.deep[:] = law[8]
+            _footprint(b, i, max(b.deep[i], law.deep[i]))
+    copy_to(b.stored, nxt)
+    copy_to(b.was, inside)
+    copy_to(b.deep, law.deep)
     for i in range(inside.shape[0]):  # held free but entering: it enters afresh, so into any rut there
         code = b.prm[i, P_LAW]
         if b.free[i] and inside[i] and (code == LAW_BEKKER or code == LAW_RFT):
             x, y, z = to_world(b.frames, i, nxt[2 * i], nxt[2 * i + 1], 0.0)
             b.deep[i] = rut_depth(b.ruts, x, y, z, math.sqrt(b.prm[i, P_BK_AREA] / math.pi))
-    b.velocity[:] = vel
-    b.contact[:] = law[1]
-    b.anchor[:] = law[2]
-    b.damping[:] = law[3]
-    b.sliding[:] = law[4]
+    copy_to(b.velocity, vel)
+    copy_to(b.contact, law.contact)
+    copy_to(b.anchor, law.anchor)
+    copy_to(b.damping, law.damping)
+    copy_to(b.sliding, law.sliding)
     b.counters[C_EXACT] = 1.0 if exact else 0.0
     if not exact:
         b.counters[C_INEXACT] += 1.0
         b.counters[C_IMPULSE] += unresolved * b.prm[0, P_H]
 
 
-@njit(cache=True, nogil=True)
+@step_kernel
 def _footprint(b, i, deepest):
     """Foot i's footprint (where its step started, world m; its deepest sinkage, m) into ``b.ruts``."""
     x, y, z = to_world(b.frames, i, b.pos[3 * i], b.pos[3 * i + 1], b.pos[3 * i + 2])
@@ -971,7 +1186,7 @@ def _footprint(b, i, deepest):
     b.ruts[i, 3] = deepest
 
 
-@njit(cache=True, nogil=True)
+@step_kernel
 def leave_soil(b, i):
     """End foot i's contact between two steps, where its frame moved to the surface it is at
     now (it slid off a riser's face or tread: :func:`legsim.robots.terrain.refit_frame`): it
@@ -982,15 +1197,24 @@ def leave_soil(b, i):
     b.deep[i] = 0.0
 
 
-@njit(cache=True, nogil=True)
-def rows_velocity(moment, rowadr, rownnz, colind, first, count, qvel):
-    """(count,) the soil rows' velocities ``J(q_k) v_(k+1)`` the last ``mj_step2`` applied the dampers with.
+@step_kernel
+def rows_velocity_into(out, moment, rowadr, rownnz, colind, first, qvel):
+    """The soil rows' velocities ``J(q_k) v_(k+1)`` the last ``mj_step2`` applied the dampers with,
+    into ``out`` (count,).
 
     MuJoCo's sparse actuator moments are read afresh at every call: their sparsity
     pattern depends on the configuration (exact zeros are dropped). (Compiled code
     calls this; Python calls :func:`applied_velocity`.)
     """
-    return _moment_kernel(moment, rowadr, rownnz, colind, first, count, qvel)
+    _moment_kernel(out, moment, rowadr, rownnz, colind, first, qvel)
+
+
+@njit(cache=True, nogil=True)
+def rows_velocity(moment, rowadr, rownnz, colind, first, count, qvel):
+    """(count,) :func:`rows_velocity_into` in a new array."""
+    out = np.zeros(count)
+    rows_velocity_into(out, moment, rowadr, rownnz, colind, first, qvel)
+    return out
 
 
 # Python's entry points to compiled functions that return arrays and that the engine's
@@ -1123,13 +1347,13 @@ class SoilContact:
         if outcome == COUPLED:
             if self._step_again is None:  # (check_step couples rows only when it may take trial steps)
                 raise RuntimeError("coupled soil rows need trial steps: call attach_stepper first")
-            rows, sigma, gamma, lo, hi, forces = coupled_setup_entry(b, velocity, self._ctrl)
-            speeds = np.empty_like(forces)
-            for r in range(forces.shape[0]):
-                set_trial(b, rows, forces[r], self._ctrl)
+            k = coupled_setup_entry(b, velocity, self._ctrl)
+            rows = b.coupled.rows[:k]
+            for t in range(k + 1):
+                set_trial(b, k, t, self._ctrl)
                 self._step_again()
-                speeds[r] = self.applied_velocity()[rows]
-            coupled_finish(b, rows, sigma, gamma, lo, hi, forces, speeds, self._box_qp, self._ctrl)
+                b.coupled.speeds[t, :k] = self.applied_velocity()[rows]
+            coupled_finish(b, k, self._box_qp, self._ctrl)
         return False
 
     def bounds_hold(self, velocity: np.ndarray) -> bool:

@@ -18,8 +18,8 @@ computed explicitly: :class:`JointController` is the law's reference, the run co
 from __future__ import annotations
 
 import numpy as np
-from numba import njit
 
+from legsim.compiled import step_kernel
 from legsim.robots.actuators import JointGains
 
 __all__ = ["pid_torque", "acted_pd_torque", "JointController"]
@@ -104,9 +104,12 @@ class JointController:
         return u
 
 
-@njit(cache=True, nogil=True)
-def acted_pd_torque(qpos, qvel, jq, jd, u, kp, kd, limit, limited, q0, v0, position_next, velocity_next):
-    """(J,) the PD actuators' torques over the step just taken; (J,) -1/0/+1 joints to clamp; any to clamp.
+@step_kernel
+def acted_pd_torque(
+    torque, forced, qpos, qvel, jq, jd, u, kp, kd, limit, limited, q0, v0, position_next, velocity_next
+):
+    """The PD actuators' torques over the step just taken into ``torque`` (J,), N m, and the joints
+    to clamp into ``forced`` (J,) (-1/0/+1); returns whether any is to be clamped.
 
     The actuator computes ``u - kp q - kd dq``; MuJoCo's integrators take q at the end
     of the step (``position_next``: discrete) or the start, and dq at the end
@@ -120,10 +123,9 @@ def acted_pd_torque(qpos, qvel, jq, jd, u, kp, kd, limit, limited, q0, v0, posit
     the joints at the start of the step.
     """
     n = u.shape[0]
-    torque = np.empty(n)
-    forced = np.zeros(n)
     over = False
     for i in range(n):
+        forced[i] = 0.0
         q1 = qpos[jq[i]] if position_next else q0[i]
         v1 = qvel[jd[i]] if velocity_next else v0[i]
         law = u[i] - kp[i] * q1 - kd[i] * v1
@@ -136,4 +138,4 @@ def acted_pd_torque(qpos, qvel, jq, jd, u, kp, kd, limit, limited, q0, v0, posit
                 forced[i] = 1.0 if law > 0 else -1.0
                 over = True
         torque[i] = law
-    return torque, forced, over
+    return over

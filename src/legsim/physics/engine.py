@@ -28,6 +28,7 @@ import mujoco
 import numpy as np
 from numba import njit
 
+from legsim.compiled import allocating_kernel, copy_to, step_kernel
 from legsim.gaits.cpg_kernel import OUT_OF_REACH as CPG_OUT_OF_REACH
 from legsim.gaits.cpg_kernel import CPGState, CPGTables, cpg_step
 from legsim.physics.adaptation import AD_SINKAGE, AD_SLIP, AD_SPEED, ADAPT_COLUMNS, AdaptationSettings, adaptation_step
@@ -42,13 +43,13 @@ from legsim.physics.contact import (
     accept_step,
     begin_step,
     bounds_hold,
-    check_step_law,
+    check_step,
     clamp_to_bounds,
     copy_frames,
     coupled_finish,
     coupled_setup,
     leave_soil,
-    rows_velocity,
+    rows_velocity_into,
     set_trial,
     write_ctrl,
 )
@@ -412,16 +413,16 @@ class EngineOutcome:
     detail: float  # the created energy (J) or the speed for a divergence
 
 
-@njit(cache=True, nogil=True)
+@step_kernel
 def _record_kinematics(v, c, r, i, saved, qref):
     """Sample i: the state and kinematics after ``mj_step1`` (the start of its interval)."""
-    r.states[i] = saved
-    r.joint_ref[i] = qref
+    copy_to(r.states[i], saved)
+    copy_to(r.joint_ref[i], qref)
     r.time[i] = saved[0]
     b0 = c.blocks[0]
-    r.base_pos[i] = v.xpos[b0]
-    r.base_quat[i] = v.xquat[b0]
-    r.com_pos[i] = v.subtree_com[c.com_body]
+    copy_to(r.base_pos[i], v.xpos[b0])
+    copy_to(r.base_quat[i], v.xquat[b0])
+    copy_to(r.com_pos[i], v.subtree_com[c.com_body])
     r.trunk_height[i] = _clearance(v, c)
     qpos, qvel, jq, jd, spine = v.qpos, v.qvel, c.jq, c.jd, c.spine  # (held once, see engine_loop)
     angle, rate, spine_angle = r.joint_angle, r.joint_velocity, r.spine_angle
@@ -432,8 +433,8 @@ def _record_kinematics(v, c, r, i, saved, qref):
         spine_angle[i, j] = qpos[spine[j]]
     vel, foot_vel, site_xmat = v.actuator_velocity, r.foot_vel, v.site_xmat
     for leg in range(c.n_legs):
-        r.foot_pos[i, leg] = v.site_xpos[c.feet[leg]]
-        r.hip_pos[i, leg] = v.xanchor[c.hips[leg]]
+        copy_to(r.foot_pos[i, leg], v.site_xpos[c.feet[leg]])
+        copy_to(r.hip_pos[i, leg], v.xanchor[c.hips[leg]])
         j = c.soil_first + 3 * leg
         if not c.soil_on:  # (no soil actuators: the feet's velocities come from the saved states)
             continue
@@ -446,7 +447,7 @@ def _record_kinematics(v, c, r, i, saved, qref):
                 foot_vel[i, leg, a] = vel[j + a]
 
 
-@njit(cache=True, nogil=True)
+@step_kernel
 def _record_posture(r, es, i):
     """Sample i: the posture feedback's measurements and the extensions that acted."""
     legs, trunk = es.posture_legs, es.posture_trunk
@@ -461,7 +462,7 @@ def _record_posture(r, es, i):
     r.posture_height_integral[i] = trunk[TR_INTEGRAL]
 
 
-@njit(cache=True, nogil=True)
+@step_kernel
 def _record_reflex(r, es, i):
     """Sample i: the reflexes' phase, reach, lift and event of each leg."""
     legs = es.reflex_legs
@@ -473,7 +474,7 @@ def _record_reflex(r, es, i):
         r.reflex_event[i, leg] = int(legs[leg, RF_EVENT])
 
 
-@njit(cache=True, nogil=True)
+@step_kernel
 def _record_timing(r, es, i):
     """Sample i: each leg's phase shift, its progress since its touchdown phase, and its event."""
     legs = es.timing_legs
@@ -483,14 +484,14 @@ def _record_timing(r, es, i):
         r.timing_event[i, leg] = int(legs[leg, TM_EVENT])
 
 
-@njit(cache=True, nogil=True)
+@step_kernel
 def _record_balance(r, es, i):
     """Sample i: the centre of mass's offset ahead of the support and the feet's shift forward."""
     r.balance_offset[i] = es.balance[BL_OFFSET]
     r.balance_shift[i] = es.balance[BL_SHIFT]
 
 
-@njit(cache=True, nogil=True)
+@step_kernel
 def _record_adaptation(r, es, i):
     """Sample i: the filtered sinkage and slip speed and the gait's speed factor."""
     r.adapt_sinkage[i] = es.adapt[AD_SINKAGE]
@@ -498,13 +499,13 @@ def _record_adaptation(r, es, i):
     r.adapt_speed[i] = es.adapt[AD_SPEED]
 
 
-@njit(cache=True, nogil=True)
+@step_kernel
 def _clearance(v, c):
     """Mean height of the block centres above the terrain under each, m."""
     return mean_clearance(c.t_kind, c.t_prm, c.t_grid, v.xpos, c.blocks)
 
 
-@njit(cache=True, nogil=True)
+@step_kernel
 def _record_first_step(b, r, i, n_legs):
     """Sample i: the law's inputs and force at the first step of its interval."""
     for leg in range(n_legs):
@@ -520,7 +521,7 @@ def _record_first_step(b, r, i, n_legs):
     r.soil_exact[i] = b.counters[C_EXACT] != 0.0
 
 
-@njit(cache=True, nogil=True)
+@step_kernel
 def _record_add(
     force,
     frames,
@@ -547,29 +548,33 @@ def _record_add(
             for a in range(3):
                 acc_impulse[j + a] += R[3 * a] * force[j] + R[3 * a + 1] * force[j + 1] + R[3 * a + 2] * force[j + 2]
     else:
-        acc_impulse[:] += force
-    acc_torque[:] += torque
-    acc_block[:] += torque
+        for j in range(force.shape[0]):
+            acc_impulse[j] += force[j]
+    for j in range(torque.shape[0]):
+        acc_torque[j] += torque[j]
+        acc_block[j] += torque[j]
     scalars[S_BLOCK] += 1.0
     if scalars[S_BLOCK] == window:  # a peak-torque block is complete: its mean counts
         for j in range(torque.shape[0]):
             acc_peak[j] = max(acc_peak[j], abs(acc_block[j]) / window)
         acc_block[:] = 0.0
         scalars[S_BLOCK] = 0.0
-    acc_work[:] += work
+    for j in range(work.shape[0]):
+        acc_work[j] += work[j]
 
 
-@njit(cache=True, nogil=True)
+@step_kernel
 def _record_close(b, r, i, every, dt, n_legs):
     """Sample i's interval is complete: the means over it."""
     for leg in range(n_legs):
         for a in range(3):
             r.foot_force[i, leg, a] = r.acc_impulse[3 * leg + a] / every
         r.slip[i, leg] = b.slip[leg]
-    r.joint_torque[i] = r.acc_torque / every
-    r.joint_torque_peak[i] = r.acc_peak
-    r.foot_penetration_peak[i] = r.acc_depth
-    r.joint_power[i] = r.acc_work / (every * dt)
+    for j in range(r.acc_torque.shape[0]):
+        r.joint_torque[i, j] = r.acc_torque[j] / every
+        r.joint_power[i, j] = r.acc_work[j] / (every * dt)
+    copy_to(r.joint_torque_peak[i], r.acc_peak)
+    copy_to(r.foot_penetration_peak[i], r.acc_depth)
     r.acc_impulse[:] = 0.0
     r.acc_torque[:] = 0.0
     r.acc_peak[:] = 0.0
@@ -577,16 +582,18 @@ def _record_close(b, r, i, every, dt, n_legs):
     r.acc_depth[:] = 0.0
 
 
-@njit(cache=True, nogil=True)
-def _applied(implicit, soil_vel, moment, rowadr, rownnz, colind, first, qvel):
-    """(3 L,) the soil rows' velocities the step applied the law with: the actuators' velocity
-    ``soil_vel`` (euler), else ``J(q_k) v_(k+1)`` from the actuator moments (rows from ``first``)."""
+@step_kernel
+def _applied(out, implicit, soil_vel, moment, rowadr, rownnz, colind, first, qvel):
+    """The soil rows' velocities the step applied the law with into ``out`` (3 L,): the actuators'
+    velocity ``soil_vel`` (euler), else ``J(q_k) v_(k+1)`` from the actuator moments (rows from
+    ``first``)."""
     if not implicit:
-        return soil_vel.copy()
-    return rows_velocity(moment, rowadr, rownnz, colind, first, soil_vel.shape[0], qvel)
+        copy_to(out, soil_vel)
+    else:
+        rows_velocity_into(out, moment, rowadr, rownnz, colind, first, qvel)
 
 
-@njit(cache=True, nogil=True)
+@step_kernel
 def _step_again(nat, mm, v, c, b, saved, u):
     """The current step once more from its saved start, with the rows in ``b`` (model ``mm``).
 
@@ -596,11 +603,11 @@ def _step_again(nat, mm, v, c, b, saved, u):
     fn = nat[0]
     call_state(fn[3], mm, nat[2], saved.ctypes.data, c.spec)
     write_ctrl(b, v.ctrl[c.soil_first : c.soil_first + 6 * c.n_legs])
-    v.ctrl[: u.shape[0]] = u
+    copy_to(v.ctrl[: u.shape[0]], u)
     call_model_data(fn[1], mm, nat[2])
 
 
-@njit(cache=True, nogil=True)
+@step_kernel
 def _energy(nat, v, b):
     """Mechanical energy now (kinetic, gravity, joint springs) plus the soil springs', J."""
     fn = nat[0]
@@ -609,7 +616,7 @@ def _energy(nat, v, b):
     return v.energy[0] + v.energy[1] + spring_energy_kernel(b.pos, b.stored, b.was, b.prm, b.deep)
 
 
-@njit(cache=True, nogil=True)
+@step_kernel
 def _controls(
     direct, kp, kd, integral_on, ki, integral, qpos, jq, dt, filter_on, alpha, kdf, deriv, qvel, jd, qr, dqr, u
 ):
@@ -621,7 +628,7 @@ def _controls(
     :class:`EngineSettings`'s and the run's ``qpos`` / ``qvel``."""
     nj = u.shape[0]
     if direct:
-        u[:] = qr
+        copy_to(u, qr)
         return
     for j in range(nj):
         u[j] = kp[j] * qr[j] + kd[j] * dqr[j]
@@ -636,7 +643,7 @@ def _controls(
             u[j] = u[j] + (kdf[j] * deriv[j] if kdf[j] != 0.0 else 0.0)
 
 
-@njit(cache=True, nogil=True)
+@allocating_kernel
 def _push_power(nat, v, es):
     """Power of ``qfrc_applied`` and ``xfrc_applied`` (at the bodies' centres of mass) at the
     current ``qvel``, W (the kinematics those forces act at: after ``mj_step1``)."""
@@ -662,13 +669,61 @@ def _push_power(nat, v, es):
     return total
 
 
-@njit(cache=True, nogil=True)
+@step_kernel
 def _stop(es, k, n_rec, last_sample, resteps, unresolved, fell, fast_steps, fast):
     """Write the loop's counters back into ``es`` (the run goes on from there, or ends)."""
     cnt = es.counters
     cnt[K_STEP], cnt[K_SAMPLES], cnt[K_LAST_SAMPLE] = k, n_rec, last_sample
     cnt[K_RESTEPS], cnt[K_UNRESOLVED], cnt[K_FELL] = resteps, unresolved, fell
     cnt[K_FAST], cnt[K_MODE] = fast_steps, 1 if fast else 0
+
+
+class Work(NamedTuple):
+    """The loop's scratch, allocated once per call of :func:`engine_loop` (J joints, L legs):
+    ``saved`` (nstate,) the step's start state; ``movable`` (L,) feet out of the soil; ``clock``
+    (1,) MuJoCo's time; ``q0``, ``v0`` (J,) the joints at the step's start; ``work`` (J,) their work
+    over the step, J; ``u`` (J,) the PD inputs; ``torque`` (J,) the acted torques, N m, and
+    ``forced`` (J,) the joints to clamp; ``applied``, ``trial_vel`` (3 L,) the soil rows' applied
+    velocities (the step's, a coupled solve's trial step's), m/s; ``hip_z`` (L,) the hips' heights, m."""
+
+    saved: np.ndarray
+    movable: np.ndarray
+    clock: np.ndarray
+    q0: np.ndarray
+    v0: np.ndarray
+    work: np.ndarray
+    u: np.ndarray
+    torque: np.ndarray
+    forced: np.ndarray
+    applied: np.ndarray
+    trial_vel: np.ndarray
+    hip_z: np.ndarray
+
+
+@step_kernel
+def _coupled(nat, m, v, c, b, w, soil_ctrl, vel0):
+    """The cycling rows' active set (:func:`legsim.physics.contact.coupled_setup`): the trial steps
+    that measure the feet's mobility, then the box solve."""
+    k = coupled_setup(b, w.applied, soil_ctrl)
+    rows, speeds = b.coupled.rows, b.coupled.speeds
+    vel = w.trial_vel
+    for t in range(k + 1):
+        set_trial(b, k, t, soil_ctrl)
+        _step_again(nat, m, v, c, b, w.saved, w.u)
+        _applied(
+            vel,
+            c.implicit,
+            vel0,
+            v.actuator_moment,
+            v.moment_rowadr,
+            v.moment_rownnz,
+            v.moment_colind,
+            c.soil_first,
+            v.qvel,
+        )
+        for q in range(k):
+            speeds[t, q] = vel[rows[q]]
+    coupled_finish(b, k, nat[0][4], soil_ctrl)
 
 
 @njit(cache=True, nogil=True)
@@ -689,6 +744,28 @@ def engine_loop(nat, v, c, b, r, es, qref, dqref, ref_base, stop, cpg_t, cpg_s):
         (code, detail): DONE, PAUSED, OUT_OF_REACH, or a DIVERGED_* code with the speed / energy
         that tripped it.
     """
+    nj, n_legs = c.jq.shape[0], c.n_legs
+    w = Work(
+        np.zeros(r.states.shape[1]),
+        np.zeros(n_legs, dtype=np.bool_),
+        np.zeros(1),
+        np.zeros(nj),
+        np.zeros(nj),
+        np.zeros(nj),
+        np.zeros(nj),
+        np.zeros(nj),
+        np.zeros(nj),
+        np.zeros(3 * n_legs),
+        np.zeros(3 * n_legs),
+        np.zeros(n_legs),
+    )
+    return _steps(nat, v, c, b, r, es, w, qref, dqref, ref_base, stop, cpg_t, cpg_s)
+
+
+@step_kernel
+def _steps(nat, v, c, b, r, es, w, qref, dqref, ref_base, stop, cpg_t, cpg_s):
+    """:func:`engine_loop`'s steps, with its scratch ``w`` (a :class:`Work`): nothing allocated, no
+    reference counted (see :mod:`legsim.compiled`)."""
     fn = nat[0]
     m, d = nat[1], nat[2]
     nj = c.jq.shape[0]
@@ -696,15 +773,8 @@ def engine_loop(nat, v, c, b, r, es, qref, dqref, ref_base, stop, cpg_t, cpg_s):
     soil_ctrl = v.ctrl[c.soil_first : c.soil_first + 6 * c.n_legs]
     vel0 = v.actuator_velocity[c.soil_first : c.soil_first + 3 * c.n_legs]
     length = v.actuator_length[c.soil_first : c.soil_first + 3 * c.n_legs]
-    saved = r.states[0].copy()
-    movable = np.zeros(c.n_legs, dtype=np.bool_)
-    clock = np.zeros(1)
-    q0 = np.empty(nj)
-    v0 = np.empty(nj)
-    work = np.empty(nj)
-    u = np.empty(nj)
-    torque = np.zeros(nj)
-    applied = np.zeros(3 * c.n_legs)
+    saved, movable, clock, q0, v0, work, u = w.saved, w.movable, w.clock, w.q0, w.v0, w.work, w.u
+    torque, forced, applied = w.torque, w.forced, w.applied
     cnt = es.counters
     # the arrays the per-step loops index, held once (a record's field read in a loop is
     # reference-counted at each read)
@@ -731,7 +801,7 @@ def engine_loop(nat, v, c, b, r, es, qref, dqref, ref_base, stop, cpg_t, cpg_s):
     pg, rf, planes, tm, ad, bl = c.posture, c.reflex, c.planes, c.timing, c.adaptation, c.balance
     posture_on, reflex_on, timing_on, adapt_on, balance_on = pg.on, rf.on, tm.on, ad.on, bl.on
     extension, retraction = es.extension, es.retraction
-    hip_z = np.zeros(c.n_legs)
+    hip_z = w.hip_z
     pos_next, kd_step = c.position_next, c.kd
     while k < last_sample + every:
         if k >= stop:
@@ -840,7 +910,7 @@ def engine_loop(nat, v, c, b, r, es, qref, dqref, ref_base, stop, cpg_t, cpg_s):
             dqr,
             u,
         )
-        v.ctrl[:nj] = u
+        copy_to(v.ctrl[:nj], u)
         for j in range(nj):
             q0[j] = qpos[jq[j]]
             v0[j] = qvel[jd[j]]
@@ -887,24 +957,30 @@ def engine_loop(nat, v, c, b, r, es, qref, dqref, ref_base, stop, cpg_t, cpg_s):
         iterations = 0
         checked = False
         while True:
-            torque, forced, over = acted_pd_torque(
-                v.qpos, v.qvel, c.jq, c.jd, u, c.kp, kd_step, c.limit, c.limited, q0, v0, pos_next, c.velocity_next
+            over = acted_pd_torque(
+                torque,
+                forced,
+                v.qpos,
+                v.qvel,
+                c.jq,
+                c.jd,
+                u,
+                c.kp,
+                kd_step,
+                c.limit,
+                c.limited,
+                q0,
+                v0,
+                pos_next,
+                c.velocity_next,
             )
             outcome = ACCEPT
             if c.soil_on:
-                applied = _applied(c.implicit, vel0, moment, rowadr, rownnz, colind, c.soil_first, qvel)
-                outcome, law = check_step_law(b, applied, soil_ctrl, c.max_solves)
+                _applied(applied, c.implicit, vel0, moment, rowadr, rownnz, colind, c.soil_first, qvel)
+                outcome = check_step(b, applied, soil_ctrl, c.max_solves)
                 checked = True
             if outcome == COUPLED:
-                rows, sigma, gamma, lo, hi, forces = coupled_setup(b, applied, soil_ctrl)
-                speeds = np.empty_like(forces)
-                for t in range(forces.shape[0]):
-                    set_trial(b, rows, forces[t], soil_ctrl)
-                    _step_again(nat, m, v, c, b, saved, u)
-                    vel = _applied(c.implicit, vel0, moment, rowadr, rownnz, colind, c.soil_first, qvel)
-                    for q in range(rows.shape[0]):
-                        speeds[t, q] = vel[rows[q]]
-                coupled_finish(b, rows, sigma, gamma, lo, hi, forces, speeds, fn[4], soil_ctrl)
+                _coupled(nat, m, v, c, b, w, soil_ctrl, vel0)
             if outcome == ACCEPT and not over:
                 break
             iterations += 1
@@ -915,7 +991,9 @@ def engine_loop(nat, v, c, b, r, es, qref, dqref, ref_base, stop, cpg_t, cpg_s):
                     clamp_to_bounds(b, applied, 0.999, soil_ctrl)
                     _step_again(nat, m, v, c, b, saved, u)
                     resteps += 1
-                    torque, forced, over = acted_pd_torque(
+                    over = acted_pd_torque(
+                        torque,
+                        forced,
                         v.qpos,
                         v.qvel,
                         c.jq,
@@ -930,7 +1008,7 @@ def engine_loop(nat, v, c, b, r, es, qref, dqref, ref_base, stop, cpg_t, cpg_s):
                         pos_next,
                         c.velocity_next,
                     )
-                    applied = _applied(c.implicit, vel0, moment, rowadr, rownnz, colind, c.soil_first, qvel)
+                    _applied(applied, c.implicit, vel0, moment, rowadr, rownnz, colind, c.soil_first, qvel)
                     checked = False  # (a new velocity: the law is evaluated again to accept it)
                     if not bounds_hold(b, applied):
                         unresolved += 1
@@ -943,11 +1021,11 @@ def engine_loop(nat, v, c, b, r, es, qref, dqref, ref_base, stop, cpg_t, cpg_s):
             _step_again(nat, m, v, c, b, saved, u)
         if c.soil_on:
             if checked:
-                accept_law(b, applied, law)
+                accept_law(b, applied)
             else:
                 accept_step(b, applied)
         if recorded and iterations:
-            r.states[n_rec - 1, c.ctrl_at : c.ctrl_at + v.ctrl.shape[0]] = v.ctrl  # the controls that acted
+            copy_to(r.states[n_rec - 1, c.ctrl_at : c.ctrl_at + v.ctrl.shape[0]], v.ctrl)  # the controls that acted
         total = 0.0
         for j in range(nj):
             work[j] = torque[j] * (qpos[jq[j]] - q0[j])

@@ -30,8 +30,8 @@ import math
 from typing import NamedTuple
 
 import numpy as np
-from numba import njit
 
+from legsim.compiled import step_kernel
 from legsim.errors import ConfigError
 
 __all__ = [
@@ -158,7 +158,7 @@ def posture_settings(cfg, dt: float) -> PostureSettings:
     return PostureSettings(bool(p.enabled), gains, math.nan if p.height is None else float(p.height))
 
 
-@njit(cache=True, nogil=True)
+@step_kernel
 def posture_extension(z, rate, integral, error, height_rate, height_integral, gains):
     """The law: one leg's extension (m, + = longer) from its hip's height above the hips' mean
     ``z`` (m), its rate (m/s) and integral (m s), and the trunk's height error ``h_ref - h`` (m),
@@ -175,7 +175,7 @@ def posture_extension(z, rate, integral, error, height_rate, height_integral, ga
     return min(max(s, -bound), bound)
 
 
-@njit(cache=True, nogil=True)
+@step_kernel
 def extend_leg(upper, lower, sign, hip, knee, extension):
     """(hip, knee) rad that put the foot ``extension`` m further down the hip's z axis than
     (hip, knee) do, in the leg's plane (legsim angles; ``sign`` -1: forward knee). A target out
@@ -183,7 +183,7 @@ def extend_leg(upper, lower, sign, hip, knee, extension):
     return move_foot(upper, lower, sign, hip, knee, 0.0, extension)
 
 
-@njit(cache=True, nogil=True)
+@step_kernel
 def move_foot(upper, lower, sign, hip, knee, back, down):
     """(hip, knee) rad that put the foot ``back`` m further back and ``down`` m further down in
     the hip's frame than (hip, knee) do (:func:`extend_leg`'s kinematics and reach)."""
@@ -200,7 +200,7 @@ def move_foot(upper, lower, sign, hip, knee, back, down):
     return hp, kn
 
 
-@njit(cache=True, nogil=True)
+@step_kernel
 def posture_step(gains, height_ref, hip_z, height, dt, leg_state, trunk):
     """One step of the posture term: the measurements into the state, each leg's extension
     (m) into its ``FB_EXTENSION`` column.
@@ -240,7 +240,7 @@ def posture_step(gains, height_ref, hip_z, height, dt, leg_state, trunk):
         )
 
 
-@njit(cache=True, nogil=True)
+@step_kernel
 def lean_legs(gain, legs, geometry, qr, sin_pitch, retraction):
     """The legs kept along gravity: each planned foot moved back by ``gain * -z tan(pitch)`` m
     (added to ``retraction`` (L,)), with ``z`` its planned height below the hip (m, < 0) and
@@ -253,7 +253,7 @@ def lean_legs(gain, legs, geometry, qr, sin_pitch, retraction):
         retraction[i] += -gain * z * tan_pitch
 
 
-@njit(cache=True, nogil=True)
+@step_kernel
 def extend_legs(legs, geometry, qr, extension, retraction, out):
     """``out`` (J,): the references ``qr`` (J,) rad with each leg's hip and knee moved so that its
     foot is ``extension[i]`` m further down its hip's z axis and ``retraction[i]`` m further back
@@ -265,7 +265,7 @@ def extend_legs(legs, geometry, qr, extension, retraction, out):
         out[h], out[k] = move_foot(geometry[0], geometry[1], geometry[2], qr[h], qr[k], retraction[i], extension[i])
 
 
-@njit(cache=True, nogil=True)
+@step_kernel
 def _wound(integral, gain, bound):
     """The integral clamped so that ``gain * integral`` stays within the extension's bound."""
     if gain <= 0.0:

@@ -41,7 +41,8 @@ import math
 from typing import NamedTuple
 
 import numpy as np
-from numba import njit
+
+from legsim.compiled import step_kernel
 
 __all__ = [
     "REACH_RATE",
@@ -112,7 +113,7 @@ def reflex_settings(cfg) -> ReflexSettings:
     return ReflexSettings(bool(p.enabled), gains)
 
 
-@njit(cache=True, nogil=True)
+@step_kernel
 def planned_height(upper, lower, hip, knee, hip_rate, knee_rate):
     """(z, dz): the planned foot's height (m, below the hip < 0) and vertical velocity (m/s)
     along the hip's z axis, from the references (rad, rad/s; legsim angles)."""
@@ -122,7 +123,7 @@ def planned_height(upper, lower, hip, knee, hip_rate, knee_rate):
     return z, dz
 
 
-@njit(cache=True, nogil=True)
+@step_kernel
 def reflex_leg(s, stance, contact, face, z, dz, gains, dt):
     """One step of one leg's reflexes (see the module docstring): ``s`` (9,) its state by the
     ``RF_*`` columns (read and written); ``stance`` the planned phase; ``contact`` the foot in
@@ -167,13 +168,13 @@ def reflex_leg(s, stance, contact, face, z, dz, gains, dt):
         s[RF_BACK] = _towards_zero(s[RF_BACK], gains[RELAX_RATE] * dt)
 
 
-@njit(cache=True, nogil=True)
+@step_kernel
 def reflex_extension(s):
     """The leg's extension from its reflex state (9,), m (+ = longer): reach minus lift."""
     return s[RF_REACH] - s[RF_LIFT]
 
 
-@njit(cache=True, nogil=True)
+@step_kernel
 def reflex_step(gains, legs, geometry, qr, dqr, contact, frames, dt, state):
     """One step of the reflexes of every leg: ``state`` (L, 9) by the ``RF_*`` columns.
 
@@ -194,7 +195,7 @@ def reflex_step(gains, legs, geometry, qr, dqr, contact, frames, dt, state):
         reflex_leg(state[i], dqr[h] <= 0.0, contact[i], face, z, dz, gains, dt)
 
 
-@njit(cache=True, nogil=True)
+@step_kernel
 def _towards_zero(x, step):
     """x moved towards 0 by ``step`` (> 0), not past it."""
     if x > 0.0:

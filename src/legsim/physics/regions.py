@@ -9,7 +9,8 @@ stance, so a touchdown across a boundary takes the soil on the side the foot cam
 from __future__ import annotations
 
 import numpy as np
-from numba import njit
+
+from legsim.compiled import copy_to, step_kernel
 
 __all__ = ["SoilTable", "soil_table", "inside_polygon", "region_at", "choose_soils"]
 
@@ -44,7 +45,7 @@ def soil_table(soil_config, h: float, theta: float, foot_radius: float = 0.02) -
     return SoilTable(rows, start, xy, names, params)
 
 
-@njit(cache=True, nogil=True)
+@step_kernel
 def inside_polygon(xy, a, b, x, y):
     """Whether (x, y) lies in the polygon ``xy[a:b]`` (even-odd rule; a point on the lower or
     left edge is inside, on the upper or right edge outside: each point of a tiling in one)."""
@@ -60,7 +61,7 @@ def inside_polygon(xy, a, b, x, y):
     return inside
 
 
-@njit(cache=True, nogil=True)
+@step_kernel
 def region_at(start, xy, x, y):
     """The soil row under (x, y): the first region containing it, else 0 (the ground's soil)."""
     for k in range(1, start.shape[0]):
@@ -69,7 +70,7 @@ def region_at(start, xy, x, y):
     return 0
 
 
-@njit(cache=True, nogil=True)
+@step_kernel
 def choose_soils(start, xy, rows, site_xpos, feet, movable, prm, region):
     """Each ``movable`` foot (out of the soil) takes the soil under it: ``prm[i]`` its row,
     ``region[i]`` its index."""
@@ -77,4 +78,4 @@ def choose_soils(start, xy, rows, site_xpos, feet, movable, prm, region):
         if movable[i]:
             k = region_at(start, xy, site_xpos[feet[i], 0], site_xpos[feet[i], 1])
             region[i] = k
-            prm[i, :] = rows[k]
+            copy_to(prm[i], rows[k])

@@ -46,11 +46,17 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 from numba import njit
 
+from legsim.compiled import step_kernel
+
 __all__ = [
+    "Law",
+    "law_buffers",
+    "step_force_into",
     "LAWS",
     "LAW_PAPER",
     "LAW_HUNT_CROSSLEY",
@@ -222,7 +228,7 @@ def bekker_pressure(z: float, k_c: float, k_phi: float, n: float, b: float) -> f
     return (k_c / b + k_phi) * max(z, 0.0) ** n
 
 
-@njit(cache=True, nogil=True)
+@step_kernel
 def unloading_stiffness(z_max: float, kb: float, n: float, k0: float, au: float) -> float:
     """Slope of the unloading/reloading line below the deepest sinkage, Pa/m: Wong's ``k_0 + A_u z_max``,
     at least the virgin curve's secant ``kb z_max^(n-1)`` (so the line meets zero pressure at or
@@ -748,7 +754,7 @@ def step_force_kernel(pos, vel, stored, was, free, prm, deep=None, ruts=None, fr
     return _step_force_entry(pos, vel, stored, was, free, np.ascontiguousarray(prm), deep, ruts, frames)
 
 
-@njit(cache=True, nogil=True)
+@step_kernel
 def to_world(frames, i, x, y, z):
     """World coordinates (m) of the point (x, y, z) of foot i's soil frame (``frames`` (n, 7): origin,
     quaternion w, x, y, z)."""
@@ -770,7 +776,7 @@ def to_world(frames, i, x, y, z):
     )
 
 
-@njit(cache=True, nogil=True)
+@step_kernel
 def rut_depth(ruts, x, y, z, radius):
     """The deepest sinkage of the footprints in ``ruts`` (k, 4: world x, y, z, deepest, m; NaN x:
     none) whose centre lies within ``radius`` (m) of the world point (x, y, z), else 0: where a foot
@@ -786,7 +792,7 @@ def rut_depth(ruts, x, y, z, radius):
     return best
 
 
-@njit(cache=True, nogil=True)
+@step_kernel
 def _normal_law(law, prm, i, d_end, d_start, deepest):
     """A nonlinear law's normal force at penetration ``d_end`` (m): (its position part, N; the tangent
     stiffness of that part, N/m; the deepest sinkage after, m; its own damping coefficient, N s/m,
@@ -809,7 +815,7 @@ def _normal_law(law, prm, i, d_end, d_start, deepest):
     return f, area * ku, deepest, 0.0
 
 
-@njit(cache=True, nogil=True)
+@step_kernel
 def _rft_kernel(prm, i, d_end, deepest, vx, vy, vz):
     """:func:`rft_plate` of soil row i, with its slopes for the Newton rows: (fx, fy, fz, dfz/dd,
     -dfx/dvx, -dfy/dvy, -dfz/dvz, deepest after)."""
@@ -846,6 +852,30 @@ def _rft_kernel(prm, i, d_end, deepest, vx, vy, vz):
     return -drag * vx, -drag * vy, fz, kzz, cxx, cyy, czz, deep
 
 
+class Law(NamedTuple):
+    """The law of every foot at one velocity (:func:`step_force_into` writes it; n feet): ``force``
+    (3 n,) N, ``contact`` (n,), ``anchor`` (2 n,) m, ``damping`` (3 n,) N s/m, ``sliding`` (n,),
+    ``nxt`` (2 n,) the next stored anchors, m, ``stiff`` (3 n,) the tangent stiffness of the
+    law's position part at the evaluation point, N/m, ``trial`` (3 n,) the unsaturated trial
+    force, N, ``deep`` (n,) the next deepest sinkage, m."""
+
+    force: np.ndarray
+    contact: np.ndarray
+    anchor: np.ndarray
+    damping: np.ndarray
+    sliding: np.ndarray
+    nxt: np.ndarray
+    stiff: np.ndarray
+    trial: np.ndarray
+    deep: np.ndarray
+
+
+def law_buffers(n: int) -> Law:
+    """Zeroed buffers of the law of n feet."""
+    z3, z2, b1 = np.zeros(3 * n), np.zeros(2 * n), np.zeros(n, dtype=np.bool_)
+    return Law(z3.copy(), b1.copy(), z2.copy(), z3.copy(), b1.copy(), z2.copy(), z3.copy(), z3.copy(), np.zeros(n))
+
+
 @njit(cache=True, nogil=True)
 def step_force_flat(pos, vel, stored, was, free, prm, deep, ruts, frames):
     """:func:`step_force` for every foot at once, compiled: the form the simulation runs.
@@ -868,18 +898,36 @@ def step_force_flat(pos, vel, stored, was, free, prm, deep, ruts, frames):
         (force (3 n,) N, contact (n,), anchor (2 n,) m, damping (3 n,) N s/m,
         sliding (n,), next stored anchors (2 n,) m, tangent stiffness (3 n,) N/m of the
         law's position part at the evaluation point, the unsaturated trial force (3 n,) N,
-        next deepest sinkage (n,) m). Tested against :func:`step_force`.
+        next deepest sinkage (n,) m). Tested against :func:`step_force`. (New arrays:
+        :func:`step_force_into` writes the same into buffers, the form a step runs.)
     """
     n = was.shape[0]
-    force = np.zeros(3 * n)
-    damping = np.zeros(3 * n)
-    stiff = np.zeros(3 * n)
-    trial = np.zeros(3 * n)
-    anchor = np.zeros(2 * n)
-    nxt = np.zeros(2 * n)
-    deep_next = np.zeros(n)
-    contact = np.zeros(n, dtype=np.bool_)
-    sliding = np.zeros(n, dtype=np.bool_)
+    z3, z2 = np.zeros(3 * n), np.zeros(2 * n)
+    out = Law(
+        z3,
+        np.zeros(n, dtype=np.bool_),
+        z2,
+        z3.copy(),
+        np.zeros(n, dtype=np.bool_),
+        z2.copy(),
+        z3.copy(),
+        z3.copy(),
+        np.zeros(n),
+    )
+    step_force_into(out, pos, vel, stored, was, free, prm, deep, ruts, frames)
+    return out.force, out.contact, out.anchor, out.damping, out.sliding, out.nxt, out.stiff, out.trial, out.deep
+
+
+@step_kernel
+def step_force_into(out, pos, vel, stored, was, free, prm, deep, ruts, frames):
+    """:func:`step_force_flat` into the buffers of ``out`` (a :class:`Law`), every entry written."""
+    force, contact, anchor, damping, sliding = out.force, out.contact, out.anchor, out.damping, out.sliding
+    nxt, stiff, trial, deep_next = out.nxt, out.stiff, out.trial, out.deep
+    n = was.shape[0]
+    for i in range(n):
+        contact[i], sliding[i], deep_next[i] = False, False, 0.0
+        for a in range(3):
+            force[3 * i + a], damping[3 * i + a], stiff[3 * i + a], trial[3 * i + a] = 0.0, 0.0, 0.0, 0.0
     for i in range(n):
         kx, bx, ky, by, mexp, mu = prm[i, P_KX], prm[i, P_BX], prm[i, P_KY], prm[i, P_BY], prm[i, P_M], prm[i, P_MU]
         tlo, thi, nlo, nhi = prm[i, P_TLO], prm[i, P_THI], prm[i, P_NLO], prm[i, P_NHI]
@@ -977,10 +1025,9 @@ def step_force_flat(pos, vel, stored, was, free, prm, deep, ruts, frames):
         damping[j], damping[j + 1], damping[j + 2] = damping_x, damping_y, cz
         anchor[2 * i], anchor[2 * i + 1] = ax, ay
         nxt[2 * i], nxt[2 * i + 1] = nx, ny
-    return force, contact, anchor, damping, sliding, nxt, stiff, trial, deep_next
 
 
-@njit(cache=True, nogil=True)
+@step_kernel
 def spring_energy_kernel(pos, stored, was, prm, deep):
     """:func:`spring_energy` on flat arrays (pos (3 n,), stored (2 n,), was (n,), prm (n, PRM_COLUMNS)
     and deep (n,) as :func:`step_force_flat`), compiled: the energy the soil would give back.

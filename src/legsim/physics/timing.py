@@ -44,8 +44,8 @@ import math
 from typing import NamedTuple
 
 import numpy as np
-from numba import njit
 
+from legsim.compiled import copy_to, step_kernel
 from legsim.errors import ConfigError
 from legsim.physics.adaptation import AD_CLOCK, AD_SPEED
 
@@ -168,7 +168,7 @@ def timing_settings(cfg, gait, n_joints: int, n_legs: int) -> TimingSettings:
     )
 
 
-@njit(cache=True, nogil=True)
+@step_kernel
 def pattern_at(table, phase, j):
     """Column j of the pattern ``table`` (M + 1, J) at ``phase`` in [0, 1), linearly interpolated."""
     x = phase * (table.shape[0] - 1)
@@ -177,7 +177,7 @@ def pattern_at(table, phase, j):
     return table[i, j] + w * (table[i + 1, j] - table[i, j])
 
 
-@njit(cache=True, nogil=True)
+@step_kernel
 def timing_leg(s, phi, touchdown, duty, contact, loaded, f, dt, gains):
     """One step of one leg's timing (see the module docstring): ``s`` (6,) its state by the
     ``TM_*`` columns (read and written), ``phi`` the gait's phase (cycles), ``touchdown`` and
@@ -221,7 +221,7 @@ def timing_leg(s, phi, touchdown, duty, contact, loaded, f, dt, gains):
     return speed
 
 
-@njit(cache=True, nogil=True)
+@step_kernel
 def timing_step(
     t,
     gains,
@@ -251,8 +251,8 @@ def timing_step(
     ``adapt``, ``clock`` (4,) is the soil adaptation's state
     (:mod:`legsim.physics.adaptation`): the legs run on its clock, ``phi`` plus its lag
     (``AD_CLOCK``, advanced here), at its speed factor (``AD_SPEED``); else on the gait's."""
-    q[:] = qr
-    dq[:] = dqr
+    copy_to(q, qr)
+    copy_to(dq, dqr)
     if t < start:
         return
     phi = ((t - start) * f) % 1.0

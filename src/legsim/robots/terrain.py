@@ -27,6 +27,7 @@ import numpy as np
 from numba import njit
 
 from legsim import kernel_cache
+from legsim.compiled import step_kernel
 from legsim.errors import ConfigError
 
 kernel_cache.refresh()  # before any kernel compiles (see legsim.kernel_cache)
@@ -93,7 +94,7 @@ class Terrain:
         return surface_many(self.kind, self.prm, self.grid, np.asarray(x, float), np.asarray(y, float))[..., 1:]
 
 
-@njit(cache=True, nogil=True)
+@step_kernel
 def surface(kind, prm, grid, x, y):
     """(z, nx, ny, nz): height (m) and unit normal of the terrain under world point (x, y)."""
     if kind == PLANE:
@@ -140,7 +141,7 @@ def surface_many(kind: int, prm: np.ndarray, grid: np.ndarray, x: np.ndarray, y:
     return out.reshape(*x.shape, 4)
 
 
-@njit(cache=True, nogil=True)
+@step_kernel
 def frame_quat(nx, ny, nz, quat):
     """Into ``quat`` (4,) (w, x, y, z): the rotation whose z axis is the normal n and whose x
     axis is world x projected onto the tangent plane (the identity for n = +z; world z
@@ -167,7 +168,7 @@ def frame_quat(nx, ny, nz, quat):
         quat[0], quat[1], quat[2], quat[3] = (ay - bx) / t, (nx + az) / t, (ny + bz) / t, 0.25 * t
 
 
-@njit(cache=True, nogil=True)
+@step_kernel
 def place_frames(kind, prm, grid, site_xpos, feet, movable, mocap_pos, mocap_quat):
     """Put the soil frame of every ``movable`` foot (out of the soil) on the surface under it:
     origin at (x, y, height(x, y)) below the foot point, z axis along the normal. On steps, a
@@ -193,7 +194,7 @@ def place_frames(kind, prm, grid, site_xpos, feet, movable, mocap_pos, mocap_qua
         frame_quat(nx, ny, nz, mocap_quat[i])
 
 
-@njit(cache=True, nogil=True)
+@step_kernel
 def refit_frame(kind, prm, grid, foot, frame_pos, quat):
     """On steps, move the soil frame of a foot in the soil that has left its surface's extent
     onto the surface it is at now; True if it moved (the foot's contact starts afresh there).
@@ -242,14 +243,14 @@ def refit_frame(kind, prm, grid, foot, frame_pos, quat):
     return True
 
 
-@njit(cache=True, nogil=True)
+@step_kernel
 def _behind(prm, r, x):
     """How far (m) world x is behind riser r's face, into the block of its higher tread."""
     k = int(prm[0])
     return x - prm[1 + r] if prm[2 + k + r] > prm[1 + k + r] else prm[1 + r] - x
 
 
-@njit(cache=True, nogil=True)
+@step_kernel
 def _nearest_riser(prm, x, z):
     """Index of the riser nearest x among those whose face spans height z (-1: none). A riser
     whose lower tread is above z is not a face at z: a point there is inside the block under
@@ -263,7 +264,7 @@ def _nearest_riser(prm, x, z):
     return where
 
 
-@njit(cache=True, nogil=True)
+@step_kernel
 def mean_clearance(kind, prm, grid, xpos, bodies):
     """Mean height of the bodies' centres above the terrain under each, m (``xpos`` (nbody, 3))."""
     h = 0.0
