@@ -338,16 +338,14 @@ def outcome_error(run: RunSetup, out: EngineOutcome) -> SimulationDiverged | Out
     return None
 
 
+#: MuJoCo's warnings by their index in ``MjData.warning``
+_WARNING_NAMES = {int(w): name for name, w in mujoco.mjtWarning.__members__.items() if name != "mjNWARNING"}
+
+
 def mujoco_warnings(d: mujoco.MjData) -> dict[str, int]:
     """MuJoCo's warning counters that fired during a run: name -> count."""
-    out = {}
-    for name, w in mujoco.mjtWarning.__members__.items():
-        if name == "mjNWARNING":
-            continue
-        count = int(d.warning[int(w)].number)
-        if count:
-            out[name] = count
-    return out
+    numbers = d.warning.number  # (one read of every counter: the Gymnasium environment asks at each action)
+    return {_WARNING_NAMES[i]: int(n) for i, n in enumerate(numbers) if n}
 
 
 def instability_error(warnings: dict[str, int], time: float) -> SimulationDiverged | None:
