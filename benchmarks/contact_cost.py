@@ -35,7 +35,7 @@ def contact_steps(b, length, vel, ctrl, n):
     """n steps of the contact's work, the step accepted as it is."""
     accepted = 0
     for _ in range(n):
-        begin_step(b, length, vel, ctrl)
+        begin_step(b, length, vel, ctrl, False)
         outcome = check_step(b, vel, ctrl, 4)
         accept_law(b, vel)
         accepted += outcome == 0

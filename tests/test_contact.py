@@ -805,3 +805,19 @@ def test_box_qp_meets_its_optimality_conditions_over_scales(n, seed, decades, op
     inner = ~at_lo & ~at_hi
     np.testing.assert_allclose(grad[inner], 0.0, atol=tol)
     assert np.all(grad[at_lo] >= -tol) and np.all(grad[at_hi] <= tol)
+
+
+def test_the_extrapolated_first_guess_obeys_the_law_with_fewer_resteps(make_config):
+    """``simulation.contact_guess = "extrapolated"``: the Coulomb trot's every step still obeys the law
+    from its files (the same acceptance), with fewer re-steps than the start-of-step guess, and the
+    walk's figures within the contact's tolerance of the default's (a different guess may accept a
+    step a tolerance apart)."""
+    over = ("simulation.duration=1.5", "simulation.record_interval=0.0005", "ground.soil.friction=0.5")
+    start = legsim.simulate(make_config(*over))
+    cfg = make_config(*over, "simulation.contact_guess=extrapolated")
+    sim = legsim.Simulation(cfg)
+    r = sim.run()
+    assert r.status == "ok", r.summary["error"]
+    assert_the_coulomb_law(r, sim.soil, cfg.simulation.timestep, slides=100)
+    assert r.summary["contact_resteps"] < 0.8 * start.summary["contact_resteps"]
+    assert r.summary["distance_m"] == pytest.approx(start.summary["distance_m"], abs=1e-3)

@@ -906,6 +906,12 @@ class SimulationConfig(_Section):
         "MuJoCo has no constraint (contact, joint limit), discrete otherwise; discrete and "
         "implicitfast integrate the soil damping implicitly",
     )
+    contact_guess: Literal["start", "extrapolated"] = Field(
+        "start",
+        description="the soil contact's first guess of each step: the law at the feet's start-of-step "
+        "velocities, or at those velocities extrapolated by the last step's change (fewer re-steps on "
+        "nonlinear laws and Coulomb bounds; every accepted step obeys the law to the same tolerances)",
+    )
     initial_clearance: float = Field(0.0, ge=0, description="height of the lowest foot above the ground at t = 0, m")
     gravity: float = Field(9.81, ge=0, description="gravitational acceleration, m/s^2")
     ground: bool = Field(True, description="false removes the ground (soil and plane): free fall")

@@ -668,7 +668,7 @@ class SoilBuffers(NamedTuple):
     ``acted`` (3 n,) the force that acted in the last try; ``start_vel`` (3 n,) the velocities of
     the first guess; ``next_stored`` (2 n,), ``inside`` (n,) the commit's next anchors and
     flags; ``no_free`` (n,), ``no_locks`` (3 n,) all False; ``coupled`` (:class:`Coupled`) the
-    coupled solve's.
+    coupled solve's; ``last_start`` (3 n,) the last step's start velocities (NaN before the first).
     """
 
     prm: np.ndarray
@@ -710,6 +710,7 @@ class SoilBuffers(NamedTuple):
     no_free: np.ndarray
     no_locks: np.ndarray
     coupled: Coupled
+    last_start: np.ndarray
 
 
 def soil_row(params: SoilParams, h: float, theta: float) -> np.ndarray:
@@ -782,6 +783,7 @@ def soil_buffers(n: int, params: SoilParams, h: float, theta: float, pos: np.nda
         no_free=b1.copy(),
         no_locks=b3.copy(),
         coupled=coupled_buffers(3 * n, n),
+        last_start=np.full(3 * n, np.nan),
     )
 
 
@@ -913,13 +915,18 @@ def apply_law(b, vel, ctrl):
 
 
 @step_kernel
-def begin_step(b, length, vel0, ctrl):
+def begin_step(b, length, vel0, ctrl, extrapolate):
     """After ``mj_step1``: read the feet (``length`` (3 n,)), clear this step's memory, write the
-    first guess (the law at the start-of-step velocities ``vel0`` (3 n,), copied to ``b.start_vel``)."""
+    first guess: the law at the start-of-step velocities ``vel0`` (3 n,), or with ``extrapolate`` at
+    ``2 vel0 - vel0_last`` (the last step's start velocities, ``b.last_start``: the velocity the
+    step will end with, if it changes as the last one did), into ``b.start_vel``."""
     _begin_kernel(b.pos, length, b.free, b.seen_in, b.seen_out, b.locked, b.seen_sat, b.seen_lin, b.seen_bad)
     b.hist_n[:] = 0
     b.counters[C_SOLVES] = 0.0
-    copy_to(b.start_vel, vel0)
+    for j in range(vel0.shape[0]):
+        last = b.last_start[j]  # (NaN: no step before)
+        b.start_vel[j] = 2.0 * vel0[j] - last if extrapolate and last == last else vel0[j]
+        b.last_start[j] = vel0[j]
     apply_law(b, b.start_vel, ctrl)
 
 
@@ -1296,7 +1303,7 @@ class SoilContact:
 
     def begin(self) -> None:
         """Read the feet after ``mj_step1`` and write the first guess of the step's rows."""
-        begin_step(self.buffers, self._length, self._vel0, self._ctrl)
+        begin_step(self.buffers, self._length, self._vel0, self._ctrl, False)
 
     def rewrite(self) -> None:
         """Write the current actuator rows again (after the state, ctrl included, was restored)."""

@@ -229,6 +229,10 @@ class EngineSettings(NamedTuple):
     (:class:`legsim.physics.adaptation.AdaptationSettings`): the timed clock slowed by the
     feet's sinkage and slip; ``balance`` (:class:`legsim.physics.balance.BalanceSettings`): the
     feet moved to keep the centre of mass over them.
+
+    ``extrapolate``: the contact's first guess of a step at its start velocities extrapolated by
+    the last step's change (``simulation.contact_guess = "extrapolated"``,
+    :func:`legsim.physics.contact.begin_step`).
     """
 
     jq: np.ndarray
@@ -288,6 +292,7 @@ class EngineSettings(NamedTuple):
     timing: TimingSettings
     adaptation: AdaptationSettings
     balance: BalanceSettings
+    extrapolate: bool
 
 
 #: :attr:`Recording.scalars` columns: steps in the current peak-torque block, the joints' work
@@ -823,7 +828,7 @@ def _steps(nat, v, c, b, r, es, w, qref, dqref, ref_base, stop, cpg_t, cpg_s):
             _stop(es, k, min(n_rec, k // every), last_sample, resteps, unresolved, fell, fast_steps, fast)
             return DIVERGED_RESET, 0.0
         if c.soil_on:
-            begin_step(b, length, vel0, soil_ctrl)
+            begin_step(b, length, vel0, soil_ctrl, c.extrapolate)
         if c.source == SOURCE_CPG:
             if cpg_step(cpg_t, cpg_s, c.dt, b.contact, es.qr, es.dqr) == CPG_OUT_OF_REACH:
                 _stop(es, k, min(n_rec, k // every), last_sample, resteps, unresolved, fell, fast_steps, fast)

@@ -269,6 +269,7 @@ def setup(
         timing=timing_settings(cfg, sim.gait, robot.n_joints, robot.n_legs),
         adaptation=adaptation_settings(cfg, dt),
         balance=balance_settings(cfg, dt),
+        extrapolate=cfg.simulation.contact_guess == "extrapolated",
     )
     nstate = mujoco.mj_stateSize(m, int(STATE_SPEC))
     rec = recording(n_rec, nstate, robot.n_legs, robot.n_joints, len(robot.spine_qpos))
