@@ -648,6 +648,30 @@ def _controls(
             u[j] = u[j] + (kdf[j] * deriv[j] if kdf[j] != 0.0 else 0.0)
 
 
+@step_kernel
+def _acted_torque(w, v, c, kd_step, position_next):
+    """The PD torques of this try into ``w.torque`` and the joints to clamp into ``w.forced``
+    (:func:`legsim.physics.control.acted_pd_torque`, the damping ``kd_step`` of the step's model);
+    whether any joint is to be clamped."""
+    return acted_pd_torque(
+        w.torque,
+        w.forced,
+        v.qpos,
+        v.qvel,
+        c.jq,
+        c.jd,
+        w.u,
+        c.kp,
+        kd_step,
+        c.limit,
+        c.limited,
+        w.q0,
+        w.v0,
+        position_next,
+        c.velocity_next,
+    )
+
+
 @allocating_kernel
 def _push_power(nat, v, es):
     """Power of ``qfrc_applied`` and ``xfrc_applied`` (at the bodies' centres of mass) at the
@@ -962,23 +986,7 @@ def _steps(nat, v, c, b, r, es, w, qref, dqref, ref_base, stop, cpg_t, cpg_s):
         iterations = 0
         checked = False
         while True:
-            over = acted_pd_torque(
-                torque,
-                forced,
-                v.qpos,
-                v.qvel,
-                c.jq,
-                c.jd,
-                u,
-                c.kp,
-                kd_step,
-                c.limit,
-                c.limited,
-                q0,
-                v0,
-                pos_next,
-                c.velocity_next,
-            )
+            over = _acted_torque(w, v, c, kd_step, pos_next)
             outcome = ACCEPT
             if c.soil_on:
                 _applied(applied, c.implicit, vel0, moment, rowadr, rownnz, colind, c.soil_first, qvel)
@@ -996,23 +1004,7 @@ def _steps(nat, v, c, b, r, es, w, qref, dqref, ref_base, stop, cpg_t, cpg_s):
                     clamp_to_bounds(b, applied, 0.999, soil_ctrl)
                     _step_again(nat, m, v, c, b, saved, u)
                     resteps += 1
-                    over = acted_pd_torque(
-                        torque,
-                        forced,
-                        v.qpos,
-                        v.qvel,
-                        c.jq,
-                        c.jd,
-                        u,
-                        c.kp,
-                        kd_step,
-                        c.limit,
-                        c.limited,
-                        q0,
-                        v0,
-                        pos_next,
-                        c.velocity_next,
-                    )
+                    over = _acted_torque(w, v, c, kd_step, pos_next)
                     _applied(applied, c.implicit, vel0, moment, rowadr, rownnz, colind, c.soil_first, qvel)
                     checked = False  # (a new velocity: the law is evaluated again to accept it)
                     if not bounds_hold(b, applied):
