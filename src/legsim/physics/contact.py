@@ -103,14 +103,12 @@ __all__ = [
     "bounds_hold",
     "clamp_to_bounds",
     "applied_velocity",
-    "rows_velocity",
     "rows_velocity_into",
     "accept_law",
     "box_qp_solve",
     "box_qp_into",
     "Coupled",
     "coupled_buffers",
-    "coupled_setup_entry",
     "write_ctrl",
     "leave_soil",
     "ACCEPT",
@@ -1216,14 +1214,6 @@ def rows_velocity_into(out, moment, rowadr, rownnz, colind, first, qvel):
     _moment_kernel(out, moment, rowadr, rownnz, colind, first, qvel)
 
 
-@njit(cache=True, nogil=True)
-def rows_velocity(moment, rowadr, rownnz, colind, first, count, qvel):
-    """(count,) :func:`rows_velocity_into` in a new array."""
-    out = np.zeros(count)
-    rows_velocity_into(out, moment, rowadr, rownnz, colind, first, qvel)
-    return out
-
-
 # Python's entry points to compiled functions that return arrays and that the engine's
 # compiled code also contains are separate functions: numba's cache mis-boxes the arrays
 # a function returns to Python when its code was first loaded as part of another's.
@@ -1231,14 +1221,10 @@ def rows_velocity(moment, rowadr, rownnz, colind, first, count, qvel):
 
 @njit(cache=True)
 def applied_velocity(moment, rowadr, rownnz, colind, first, count, qvel):
-    """:func:`rows_velocity`, from Python."""
-    return rows_velocity(moment, rowadr, rownnz, colind, first, count, qvel)
-
-
-@njit(cache=True)
-def coupled_setup_entry(b, vel, ctrl):
-    """:func:`coupled_setup`, from Python."""
-    return coupled_setup(b, vel, ctrl)
+    """(count,) :func:`rows_velocity_into` in a new array, from Python."""
+    out = np.zeros(count)
+    rows_velocity_into(out, moment, rowadr, rownnz, colind, first, qvel)
+    return out
 
 
 class SoilContact:
@@ -1354,7 +1340,7 @@ class SoilContact:
         if outcome == COUPLED:
             if self._step_again is None:  # (check_step couples rows only when it may take trial steps)
                 raise RuntimeError("coupled soil rows need trial steps: call attach_stepper first")
-            k = coupled_setup_entry(b, velocity, self._ctrl)
+            k = coupled_setup(b, velocity, self._ctrl)
             rows = b.coupled.rows[:k]
             for t in range(k + 1):
                 set_trial(b, k, t, self._ctrl)
