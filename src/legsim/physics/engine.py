@@ -26,7 +26,6 @@ from typing import TYPE_CHECKING, Any, NamedTuple
 
 import mujoco
 import numpy as np
-from numba import njit
 
 from legsim.compiled import allocating_kernel, copy_to, step_kernel
 from legsim.gaits.cpg_kernel import OUT_OF_REACH as CPG_OUT_OF_REACH
@@ -99,6 +98,8 @@ __all__ = [
     "recording",
     "ACCUMULATORS",
     "run_engine",
+    "Work",
+    "work",
     "EngineOutcome",
     "DONE",
     "DIVERGED_RESET",
@@ -708,7 +709,7 @@ def _stop(es, k, n_rec, last_sample, resteps, unresolved, fell, fast_steps, fast
 
 
 class Work(NamedTuple):
-    """The loop's scratch, allocated once per call of :func:`engine_loop` (J joints, L legs):
+    """The loop's scratch (:func:`work`, made once per run; J joints, L legs):
     ``saved`` (nstate,) the step's start state; ``movable`` (L,) feet out of the soil; ``clock``
     (1,) MuJoCo's time; ``q0``, ``v0`` (J,) the joints at the step's start; ``work`` (J,) their work
     over the step, J; ``u`` (J,) the PD inputs; ``torque`` (J,) the acted torques, N m, and
@@ -727,6 +728,26 @@ class Work(NamedTuple):
     applied: np.ndarray
     trial_vel: np.ndarray
     hip_z: np.ndarray
+
+
+def work(nstate: int, n_joints: int, n_legs: int) -> Work:
+    """Zeroed :class:`Work` scratch for a run of ``n_joints`` joints and ``n_legs`` legs whose
+    recorded state has ``nstate`` columns (made once per run; a run in parts reuses it)."""
+    z = np.zeros
+    return Work(
+        z(nstate),
+        z(n_legs, dtype=np.bool_),
+        z(1),
+        z(n_joints),
+        z(n_joints),
+        z(n_joints),
+        z(n_joints),
+        z(n_joints),
+        z(n_joints),
+        z(3 * n_legs),
+        z(3 * n_legs),
+        z(n_legs),
+    )
 
 
 @step_kernel
@@ -755,8 +776,8 @@ def _coupled(nat, m, v, c, b, w, soil_ctrl, vel0):
     coupled_finish(b, k, nat[0][4], soil_ctrl)
 
 
-@njit(cache=True, nogil=True)
-def engine_loop(nat, v, c, b, r, es, qref, dqref, ref_base, stop, cpg_t, cpg_s):
+@step_kernel
+def engine_loop(nat, v, c, b, r, es, w, qref, dqref, ref_base, stop, cpg_t, cpg_s):
     """Step a run from the step ``es.counters[K_STEP]`` to ``stop`` or the run's end (see the module docstring).
 
     Args:
@@ -765,6 +786,8 @@ def engine_loop(nat, v, c, b, r, es, qref, dqref, ref_base, stop, cpg_t, cpg_s):
         v, c, b, r, es: :class:`MjViews`, :class:`EngineSettings`, the soil's
             :class:`legsim.physics.contact.SoilBuffers`, the :class:`Recording`, the
             :class:`EngineState` (read and written).
+        w: the :class:`Work` scratch (:func:`work`): nothing is allocated, no reference
+            counted (see :mod:`legsim.compiled`).
         qref, dqref: (rows, J) the references of steps ``ref_base`` .. (``SOURCE_TABLE``).
         stop: the step to pause at (PAUSED), or beyond the run's end.
         cpg_t, cpg_s: the compiled CPG's tables and state (``SOURCE_CPG``; else empty ones).
@@ -773,28 +796,6 @@ def engine_loop(nat, v, c, b, r, es, qref, dqref, ref_base, stop, cpg_t, cpg_s):
         (code, detail): DONE, PAUSED, OUT_OF_REACH, or a DIVERGED_* code with the speed / energy
         that tripped it.
     """
-    nj, n_legs = c.jq.shape[0], c.n_legs
-    w = Work(
-        np.zeros(r.states.shape[1]),
-        np.zeros(n_legs, dtype=np.bool_),
-        np.zeros(1),
-        np.zeros(nj),
-        np.zeros(nj),
-        np.zeros(nj),
-        np.zeros(nj),
-        np.zeros(nj),
-        np.zeros(nj),
-        np.zeros(3 * n_legs),
-        np.zeros(3 * n_legs),
-        np.zeros(n_legs),
-    )
-    return _steps(nat, v, c, b, r, es, w, qref, dqref, ref_base, stop, cpg_t, cpg_s)
-
-
-@step_kernel
-def _steps(nat, v, c, b, r, es, w, qref, dqref, ref_base, stop, cpg_t, cpg_s):
-    """:func:`engine_loop`'s steps, with its scratch ``w`` (a :class:`Work`): nothing allocated, no
-    reference counted (see :mod:`legsim.compiled`)."""
     fn = nat[0]
     m, d = nat[1], nat[2]
     nj = c.jq.shape[0]
@@ -1111,6 +1112,7 @@ def run_engine(
     ref_base: int = 0,
     stop: int | None = None,
     cpg=None,
+    scratch: Work | None = None,
 ) -> EngineOutcome:
     """Step a run compiled (:func:`engine_loop`) from where ``state`` is, and say how it ended.
 
@@ -1125,12 +1127,15 @@ def run_engine(
             (or, with ``settings.direct``, the actuators' inputs in ``reference``); None with a CPG.
         stop: pause before this step (None: run to the end).
         cpg: (:class:`CPGTables`, :class:`CPGState`) of a compiled CPG (``SOURCE_CPG``).
+        scratch: the run's :class:`Work` (:func:`work`; made here if None).
     """
     if reference is None:
         reference = np.zeros((0, settings.jq.shape[0]))
     if rates is None:
         rates = np.zeros_like(reference)
     tables, cstate = cpg if cpg is not None else no_cpg()
+    if scratch is None:
+        scratch = work(rec.states.shape[1], settings.jq.shape[0], settings.n_legs)
     code, detail = engine_loop(
         native,
         views,
@@ -1138,6 +1143,7 @@ def run_engine(
         soil,
         rec,
         state,
+        scratch,
         reference,
         rates,
         int(ref_base),

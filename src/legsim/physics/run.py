@@ -46,9 +46,11 @@ from legsim.physics.engine import (
     EngineState,
     MjViews,
     Recording,
+    Work,
     engine_state,
     recording,
     run_engine,
+    work,
 )
 from legsim.physics.feedback import check_feedback, leg_planes, posture_settings
 from legsim.physics.native import Native
@@ -117,8 +119,8 @@ class RunSetup:
     ``rec``: the :class:`Recording`; ``native``: the model and data for compiled code;
     ``cpg``: the compiled CPG's (tables, state) when it runs inside the engine; ``fast``: the
     ``auto`` integrator's implicitfast twin of the model (None: every step discrete), held
-    while the run is. ``nat`` and ``views`` are what the engine takes, made once (a run
-    stepped in parts calls it often).
+    while the run is. ``nat``, ``views`` and ``scratch`` (the loop's :class:`Work`) are what the
+    engine takes, made once (a run stepped in parts calls it often).
     """
 
     data: mujoco.MjData
@@ -132,10 +134,12 @@ class RunSetup:
     fast: mujoco.MjModel | None = None
     nat: tuple = field(init=False)
     views: MjViews = field(init=False)
+    scratch: Work = field(init=False)
 
     def __post_init__(self):
         self.nat = self.native.as_tuple()
         self.views = MjViews.of(self.data)
+        self.scratch = work(self.rec.states.shape[1], self.settings.jq.shape[0], self.settings.n_legs)
 
     @property
     def step(self) -> int:
@@ -316,7 +320,18 @@ def advance(
         reference = np.ascontiguousarray(reference, dtype=float)
         rates = None if rates is None else np.ascontiguousarray(rates, dtype=float)
     return run_engine(
-        run.nat, run.views, run.settings, run.buffers, run.rec, run.state, reference, rates, ref_base, stop, run.cpg
+        run.nat,
+        run.views,
+        run.settings,
+        run.buffers,
+        run.rec,
+        run.state,
+        reference,
+        rates,
+        ref_base,
+        stop,
+        run.cpg,
+        run.scratch,
     )
 
 
