@@ -112,7 +112,7 @@ _ALLOCATION_RUNS = [
 
 def test_a_run_allocates_nothing_per_step_and_frees_what_it_allocates():
     """The steps allocate no compiled arrays (legsim.compiled): a run of 400 steps allocates as
-    many as one of 200 (its scratch, once per call), and frees them all, counted by numba's own
+    many as one of 200 (what its setup makes), and frees them all, counted by numba's own
     allocation statistics (NUMBA_NRT_STATS)."""
     import json
     import os
