@@ -75,6 +75,7 @@ def test_optimize_errors(tmp_path):
         ],
     )
     assert r.exit_code == 4 and "no feasible trial yet: relax a constraint or widen the ranges" in r.output
+    assert "(not counted: constraint 'distance_m > 100' not met)" in r.output  # the trial's own line says why
 
 
 @requires_rendering

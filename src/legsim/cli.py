@@ -534,10 +534,11 @@ def optimize(
     from legsim.studies.optimize import parse_constraint, parse_objective, parse_scenario
     from legsim.studies.sweep import parse_param, resolve_params
 
-    def show(number, row):
+    def show(number, row, reason):
         value = obj.value(row)
         shown = "-" if value is None else f"{value:.5g}" if isinstance(value, float) else str(value)
-        typer.echo(f"  trial {number:4d} {row.get('status', '?'):8s} {obj.name} = {shown}", err=True)
+        why = "" if reason is None else f"  (not counted: {reason})"
+        typer.echo(f"  trial {number:4d} {row.get('status', '?'):8s} {obj.name} = {shown}{why}", err=True)
 
     try:
         cfg = load_config(config, set_ or [])

@@ -300,7 +300,8 @@ def optimize(
         objective, constraints: from :func:`parse_objective`, :func:`parse_constraint`.
         trials: total number of trials in the study (finished ones count when resuming).
         storage: Optuna storage URL; default ``sqlite:///OUT/study.db``.
-        progress: optional callable(trial_number, row) after each trial.
+        progress: optional callable(trial_number, row, reason) after each trial: ``reason`` why it
+            does not count (a failed run, an unmet constraint), None for a feasible trial.
         scenarios: :class:`Scenario` list every trial also runs (:func:`parse_scenario`).
 
     Returns:
@@ -491,6 +492,7 @@ def _optimize(
                 for prefix in [""] + [f"{sc.name}_" for sc in scenarios]
                 if row.get(f"{prefix}status") in (Status.INVALID, Status.ERROR, Status.DIVERGED, Status.UNRESOLVED)
             ]
+            reason = None
             if failed or unmet or not _finite(value):
                 reason = (
                     (row.get(f"{failed[0]}error") or f"{failed[0] or 'the'} run failed")
@@ -504,7 +506,7 @@ def _optimize(
             else:
                 study.tell(trial, float(value))
             if progress is not None:
-                progress(trial.number, row)
+                progress(trial.number, row, reason)
     finally:
         if own:
             ex.close()
