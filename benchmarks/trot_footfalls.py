@@ -4,7 +4,8 @@
 
 Runs the paper example (``examples/paper_quadruped.toml``: the trot at duty factor 0.65, diagonal
 pairs half a cycle apart) with ``gait.trot.stance`` arc (as shipped) and flat, each with the
-shipped ``knee_lift`` (0.2 rad) and 0.4 rad, the arc trot with both feedback terms at their
+shipped ``knee_lift`` (0.2 rad) and 0.4 rad (the arc trot also at 0.45 rad, the lift nearest the
+targets in a scan of 0.3-0.5 rad), the arc trot with both feedback terms at their
 defaults, and the flat trot at 0.4 rad with the contact-timed phases at their defaults, and prints per variant ``VARIANT_duty_factor`` (per leg), ``VARIANT_phase_lag`` (cycles
 after leg 1), ``VARIANT_duty_error`` (the largest |measured - 0.65|), ``VARIANT_lag_error`` (the
 largest distance, in cycles, from the commanded lags 0, 0.5, 0.5, 0) and ``VARIANT_distance_m``;
@@ -30,6 +31,7 @@ COMMANDED_LAGS = np.array([0.0, 0.5, 0.5, 0.0])
 VARIANTS = {
     "arc": [],
     "arc_lift_0.4": ["gait.trot.knee_lift=0.4"],
+    "arc_lift_0.45": ["gait.trot.knee_lift=0.45"],
     "flat": ["gait.trot.stance='flat'"],
     "flat_lift_0.4": ["gait.trot.stance='flat'", "gait.trot.knee_lift=0.4"],
     "arc_feedback": ["control.feedback.posture.enabled=true", "control.feedback.reflex.enabled=true"],
@@ -54,8 +56,8 @@ def main() -> None:
         print(f"{name}_distance_m={s['distance_m']:.3f}")
         print(f"{name}_duty_factor={','.join(f'{x:.2f}' for x in duty)}")
         print(f"{name}_phase_lag={','.join(f'{x:.2f}' for x in lag)}")
-        print(f"{name}_duty_error={np.abs(duty - cfg.gait.trot.duty_factor).max():.2f}")
-        print(f"{name}_lag_error={np.minimum(off, 1.0 - off).max():.2f}")
+        print(f"{name}_duty_error={np.abs(duty - cfg.gait.trot.duty_factor).max():.3f}")
+        print(f"{name}_lag_error={np.minimum(off, 1.0 - off).max():.3f}")
         q = r.signals["joint_ref"]
         depth = -forward(LegGeometry.from_config(cfg.robot.legs), q[:, 0], q[:, 1])[1]
         steady = r.time > cfg.gait.trot.ramp_time + 1.0
