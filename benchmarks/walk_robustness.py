@@ -2,13 +2,14 @@
 values perturbed, for the README.
 
     python benchmarks/walk_robustness.py [--runs 8] [--rel 0.01] [--from CONFIG] [--set path=value ...]
+        [--only EXAMPLE ...]
 
 For each walk example (``examples/walk_*.toml``, 10 s) the fields the preset study tunes
 (:data:`FIELDS`, those of ``examples/walk_presets.sh`` and ``examples/walk_presets_terms.sh``) are each scaled by an independent
 uniform factor in ``[1 - rel, 1 + rel]`` (seeded: run i of every example uses seed i), ``--runs``
 times; ``--from CONFIG`` takes those fields' values from another configuration (to measure
 another preset, e.g. ``examples/studies/walk_faces_best.toml``) and ``--set`` overrides apply to every
-run first. Prints per
+run first; ``--only`` runs those examples alone. Prints per
 example ``NAME_not_ok`` (runs that fell or ended otherwise not ok, of ``NAME_runs``), ``NAME_median_m``,
 ``NAME_min_m`` and ``NAME_max_m`` (the distances of the runs that ended ok),
 ``NAME_as_shipped_m`` with ``NAME_as_shipped_status``, and ``NAME_rounded_m`` with
@@ -69,9 +70,14 @@ FIELDS = [
     "control.feedback.balance.gain",
     "control.feedback.balance.integral_gain",
     "control.feedback.balance.max_shift",
+    # the terrain lookahead's (last again, for the same reason)
+    "control.feedback.lookahead.distance",
+    "control.feedback.lookahead.clearance",
+    "control.feedback.lookahead.rate",
+    "control.feedback.lookahead.relax_rate",
 ]
 #: the terms a preset turns on (copied with ``--from``)
-TERMS = ["control.feedback.timing.enabled", "control.feedback.balance.enabled"]
+TERMS = ["control.feedback.timing.enabled", "control.feedback.balance.enabled", "control.feedback.lookahead.enabled"]
 #: significant digits of the rounded run
 DIGITS = 6
 #: each field's upper bound in the config (a perturbed value stays valid)
@@ -115,6 +121,7 @@ def main() -> None:
     ap.add_argument("--rel", type=float, default=0.01)
     ap.add_argument("--from", dest="source", type=Path, default=None)
     ap.add_argument("--set", dest="sets", action="append", default=[])
+    ap.add_argument("--only", nargs="+", default=EXAMPLES, choices=EXAMPLES, help="these examples only")
     args = ap.parse_args()
     if args.source is not None:  # the other preset's values first, --set after them
         other = legsim.load_config(args.source, ["simulation.progress=false"])
@@ -124,10 +131,10 @@ def main() -> None:
     print(f"load: {' '.join(f'{x:.2f}' for x in os.getloadavg())} (1, 5, 15 min) before the runs")
     print(f"runs={args.runs}")
     print(f"rel={args.rel}")
-    jobs = [(e, args.sets, seed, args.rel) for e in EXAMPLES for seed in [None, -1, *range(args.runs)]]
+    jobs = [(e, args.sets, seed, args.rel) for e in args.only for seed in [None, -1, *range(args.runs)]]
     with ProcessPoolExecutor(max_workers=min(2, os.cpu_count() or 1)) as pool:
         results = list(pool.map(one, *zip(*jobs)))
-    for e in EXAMPLES:
+    for e in args.only:
         shipped = next(r for r in results if r[0] == e and r[1] is None)
         rounded = next(r for r in results if r[0] == e and r[1] == -1)
         runs = [r for r in results if r[0] == e and r[1] is not None and r[1] >= 0]

@@ -89,7 +89,7 @@ print(json.dumps(out))
 #: runs over the per-step paths: the paper's law, its Coulomb bound, terrain frames on steps and
 #: rough ground, soil regions with Bekker's law, the CPG with contact feedback, the coupled solve
 #: (about one per step on the CPG trot with a Coulomb bound), and the walk preset's feedback
-#: terms with contact timing, soil adaptation and balance
+#: terms with contact timing, soil adaptation and balance, and the terrain lookahead on the steps
 _ALLOCATION_RUNS = [
     ("paper trot", "examples/paper_quadruped.toml", []),
     ("Coulomb", "examples/paper_quadruped.toml", ["ground.soil.friction=0.5"]),
@@ -107,6 +107,7 @@ _ALLOCATION_RUNS = [
             "control.feedback.balance.enabled=true",
         ],
     ),
+    ("lookahead", "examples/walk_steps.toml", ["control.feedback.lookahead.enabled=true"]),
 ]
 
 

@@ -668,6 +668,37 @@ class BalanceFeedbackConfig(_Section):
     filter: float = Field(0.05, ge=0, description="time constant of the offset's first-order filter, s")
 
 
+class LookaheadFeedbackConfig(_Section):
+    """Terrain lookahead (legsim.physics.lookahead): each swing foot lifted over the highest
+    terrain it sees ahead of it (the terrain's height map, as a depth camera or a map gives it),
+    by the rise over its lift-off height and as much again up to a clearance. Moves the foot
+    along its hip's z axis, as the posture and reflex terms do (they add up). Off by default."""
+
+    enabled: bool = Field(False, description="turn the terrain lookahead on")
+    distance: float = Field(0.15, ge=0, description="how far ahead of a swing foot the terrain is read, m")
+    samples: int = Field(8, ge=2, le=64, description="at how many points, evenly spaced from under the foot")
+    clearance: float = Field(
+        0.02, ge=0, description="the lift over a rise beyond the rise itself (at most the rise), m"
+    )
+    max_lift: float = Field(0.1, gt=0, description="largest lift, m")
+    rate: float = Field(
+        2.0,
+        gt=0,
+        description="how fast the lift follows its target (in swing, and in stance until the foot is in the soil), m/s",
+    )
+    relax_rate: float = Field(
+        0.1,
+        gt=0,
+        description="how fast the lift returns to 0 in stance once the foot is in the soil, and the shift, m/s",
+    )
+    edge_margin: float = Field(
+        0.03,
+        ge=0,
+        description="a swing foot within this of a riser ahead (a rise of more than clearance) is moved "
+        "forward to land this far beyond its edge, m (0: never)",
+    )
+
+
 class FeedbackConfig(_Section):
     """The controller layer's feedback terms, each off by default."""
 
@@ -676,6 +707,7 @@ class FeedbackConfig(_Section):
     timing: TimingFeedbackConfig = TimingFeedbackConfig()
     adaptation: AdaptationFeedbackConfig = AdaptationFeedbackConfig()
     balance: BalanceFeedbackConfig = BalanceFeedbackConfig()
+    lookahead: LookaheadFeedbackConfig = LookaheadFeedbackConfig()
 
 
 class ControlConfig(_Section):

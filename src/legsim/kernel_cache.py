@@ -39,6 +39,7 @@ KERNEL_MODULES = (
     "physics/timing.py",
     "physics/adaptation.py",
     "physics/balance.py",
+    "physics/lookahead.py",
     "physics/native.py",
     "robots/terrain.py",
     "gaits/cpg_kernel.py",

@@ -38,6 +38,7 @@ __all__ = [
     "TIMING_SIGNALS",
     "ADAPTATION_SIGNALS",
     "BALANCE_SIGNALS",
+    "LOOKAHEAD_SIGNALS",
     "Signal",
     "RECORDED",
     "json_ready",
@@ -241,6 +242,16 @@ SIGNALS: dict[str, Signal] = {
         "trunk's horizontal heading",
     ),
     "balance_shift": Signal("(n,)", "m", "balance only: how far every foot is moved forward (+) to come under it"),
+    "lookahead_rise": Signal(
+        "(n, L)",
+        "m",
+        "terrain lookahead only: in swing, the terrain's highest point ahead of each foot above its "
+        "height under the foot at lift-off (0 in stance)",
+    ),
+    "lookahead_lift": Signal("(n, L)", "m", "terrain lookahead only: each foot's lift (its leg shorter by it)"),
+    "lookahead_shift": Signal(
+        "(n, L)", "m", "terrain lookahead only: each foot's shift forward past a riser right ahead of it"
+    ),
     "adapt_speed": Signal(
         "(n,)", "-", "soil adaptation only: the gait's speed factor (the timed clock runs at f times it)"
     ),
@@ -256,6 +267,8 @@ TIMING_SIGNALS = tuple(k for k in SIGNALS if k.startswith("timing_"))
 ADAPTATION_SIGNALS = tuple(k for k in SIGNALS if k.startswith("adapt_"))
 #: signals recorded only when the balance is on
 BALANCE_SIGNALS = tuple(k for k in SIGNALS if k.startswith("balance_"))
+#: signals recorded only when the terrain lookahead is on
+LOOKAHEAD_SIGNALS = tuple(k for k in SIGNALS if k.startswith("lookahead_"))
 
 #: the signals the run core records as it steps, in order
 RECORDED = tuple(k for k, v in SIGNALS.items() if v.source == "engine")

@@ -71,6 +71,7 @@ from legsim.physics.feedback import (
     lean_legs,
     posture_step,
 )
+from legsim.physics.lookahead import LK_LIFT, LK_RISE, LK_SHIFT, LOOKAHEAD_COLUMNS, LookaheadSettings, lookahead_step
 from legsim.physics.native import call_apply_ft, call_model_data, call_state, constraint_count
 from legsim.physics.reflex import (
     REFLEX_COLUMNS,
@@ -229,7 +230,9 @@ class EngineSettings(NamedTuple):
     contact, before the other terms; ``adaptation``
     (:class:`legsim.physics.adaptation.AdaptationSettings`): the timed clock slowed by the
     feet's sinkage and slip; ``balance`` (:class:`legsim.physics.balance.BalanceSettings`): the
-    feet moved to keep the centre of mass over them.
+    feet moved to keep the centre of mass over them; ``lookahead``
+    (:class:`legsim.physics.lookahead.LookaheadSettings`): the swing feet lifted over the
+    terrain ahead.
 
     ``extrapolate``: the contact's first guess of a step at its start velocities extrapolated by
     the last step's change (``simulation.contact_guess = "extrapolated"``,
@@ -293,6 +296,7 @@ class EngineSettings(NamedTuple):
     timing: TimingSettings
     adaptation: AdaptationSettings
     balance: BalanceSettings
+    lookahead: LookaheadSettings
     extrapolate: bool
 
 
@@ -321,7 +325,8 @@ class EngineState(NamedTuple):
     ``TM_*`` columns of :mod:`legsim.physics.timing`) and ``qtm``, ``dqtm`` (J,) the timed
     references (rad, rad/s); the soil adaptation's ``adapt`` (ADAPT_COLUMNS,) (the ``AD_*``
     columns of :mod:`legsim.physics.adaptation`); the balance's ``balance`` (BALANCE_COLUMNS,)
-    (the ``BL_*`` columns of :mod:`legsim.physics.balance`)."""
+    (the ``BL_*`` columns of :mod:`legsim.physics.balance`); the lookahead's ``lookahead`` (L,
+    LOOKAHEAD_COLUMNS) (the ``LK_*`` columns of :mod:`legsim.physics.lookahead`)."""
 
     counters: np.ndarray
     integral: np.ndarray
@@ -340,6 +345,7 @@ class EngineState(NamedTuple):
     dqtm: np.ndarray
     adapt: np.ndarray
     balance: np.ndarray
+    lookahead: np.ndarray
 
 
 def engine_state(n_steps: int, n_joints: int, nv: int, n_legs: int) -> EngineState:
@@ -365,6 +371,7 @@ def engine_state(n_steps: int, n_joints: int, nv: int, n_legs: int) -> EngineSta
         z.copy(),
         np.zeros(ADAPT_COLUMNS),
         np.zeros(BALANCE_COLUMNS),
+        np.zeros((n_legs, LOOKAHEAD_COLUMNS)),
     )
 
 
@@ -488,6 +495,15 @@ def _record_timing(r, es, i):
         r.timing_shift[i, leg] = legs[leg, TM_SHIFT]
         r.timing_phase[i, leg] = legs[leg, TM_PHASE]
         r.timing_event[i, leg] = int(legs[leg, TM_EVENT])
+
+
+@step_kernel
+def _record_lookahead(r, es, i):
+    """Sample i: each leg's rise of the terrain ahead, its lift and its forward shift."""
+    for leg in range(es.lookahead.shape[0]):
+        r.lookahead_rise[i, leg] = es.lookahead[leg, LK_RISE]
+        r.lookahead_lift[i, leg] = es.lookahead[leg, LK_LIFT]
+        r.lookahead_shift[i, leg] = es.lookahead[leg, LK_SHIFT]
 
 
 @step_kernel
@@ -828,8 +844,8 @@ def engine_loop(nat, v, c, b, r, es, w, qref, dqref, ref_base, stop, cpg_t, cpg_
         r.scalars,
     )
     acc_depth, soil_pos = r.acc_depth, b.pos
-    pg, rf, planes, tm, ad, bl = c.posture, c.reflex, c.planes, c.timing, c.adaptation, c.balance
-    posture_on, reflex_on, timing_on, adapt_on, balance_on = pg.on, rf.on, tm.on, ad.on, bl.on
+    pg, rf, planes, tm, ad, bl, la = c.posture, c.reflex, c.planes, c.timing, c.adaptation, c.balance, c.lookahead
+    posture_on, reflex_on, timing_on, adapt_on, balance_on, lookahead_on = pg.on, rf.on, tm.on, ad.on, bl.on, la.on
     extension, retraction = es.extension, es.retraction
     hip_z = w.hip_z
     pos_next, kd_step = c.position_next, c.kd
@@ -888,7 +904,9 @@ def engine_loop(nat, v, c, b, r, es, w, qref, dqref, ref_base, stop, cpg_t, cpg_
             )
             qr, dqr = es.qtm, es.dqtm
         clearance = mean_clearance(t_kind, t_prm, t_grid, xpos, blocks) if posture_on or fell < 0 else 0.0
-        if posture_on or reflex_on or balance_on:  # feedback: offsets to the references (their rates are the gait's)
+        if (
+            posture_on or reflex_on or balance_on or lookahead_on
+        ):  # feedback: offsets to the references (their rates are the gait's)
             extension[:] = 0.0
             retraction[:] = 0.0
             if posture_on and pg.gains[LEAN] != 0.0:  # the legs along gravity (block 1's pitch)
@@ -906,6 +924,23 @@ def engine_loop(nat, v, c, b, r, es, w, qref, dqref, ref_base, stop, cpg_t, cpg_
                 for leg in range(c.n_legs):
                     extension[leg] += reflex_extension(es.reflex_legs[leg])
                     retraction[leg] += es.reflex_legs[leg, RF_BACK]
+            if lookahead_on:  # the swing feet over the terrain ahead
+                lookahead_step(
+                    la.gains,
+                    t_kind,
+                    t_prm,
+                    t_grid,
+                    v.site_xpos,
+                    c.feet,
+                    dqr,
+                    planes.legs,
+                    was,
+                    v.xmat[c.blocks[0]],
+                    c.dt,
+                    es.lookahead,
+                    extension,
+                    retraction,
+                )
             if balance_on:  # the feet under the centre of mass
                 balance_step(
                     bl.gains,
@@ -982,6 +1017,8 @@ def engine_loop(nat, v, c, b, r, es, w, qref, dqref, ref_base, stop, cpg_t, cpg_
                 _record_adaptation(r, es, n_rec)
             if balance_on:
                 _record_balance(r, es, n_rec)
+            if lookahead_on:
+                _record_lookahead(r, es, n_rec)
             n_rec += 1
         call_model_data(fn[1], m, d)
         iterations = 0

@@ -112,7 +112,7 @@ def filter_weight(dt: float, time_constant: float) -> float:
 
 
 #: the feedback terms of ``control.feedback`` (each with an ``enabled`` field)
-TERMS = ("posture", "reflex", "timing", "adaptation", "balance")
+TERMS = ("posture", "reflex", "timing", "adaptation", "balance", "lookahead")
 
 
 def check_feedback(cfg, direct: bool = False) -> None:

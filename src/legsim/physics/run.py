@@ -53,6 +53,7 @@ from legsim.physics.engine import (
     work,
 )
 from legsim.physics.feedback import check_feedback, leg_planes, posture_settings
+from legsim.physics.lookahead import lookahead_settings
 from legsim.physics.native import Native
 from legsim.physics.reflex import reflex_settings
 from legsim.physics.regions import choose_soils, soil_table
@@ -273,6 +274,7 @@ def setup(
         timing=timing_settings(cfg, sim.gait, robot.n_joints, robot.n_legs),
         adaptation=adaptation_settings(cfg, dt),
         balance=balance_settings(cfg, dt),
+        lookahead=lookahead_settings(cfg),
         extrapolate=cfg.simulation.contact_guess == "extrapolated",
     )
     nstate = mujoco.mj_stateSize(m, int(STATE_SPEC))

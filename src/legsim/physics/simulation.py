@@ -71,6 +71,7 @@ from legsim.physics.soil import SoilParams
 from legsim.result import (
     ADAPTATION_SIGNALS,
     BALANCE_SIGNALS,
+    LOOKAHEAD_SIGNALS,
     PEAK_WINDOW,
     POSTURE_SIGNALS,
     RECORDED,
@@ -279,6 +280,7 @@ class Simulation:
             (feedback.timing.enabled, TIMING_SIGNALS),
             (feedback.adaptation.enabled, ADAPTATION_SIGNALS),
             (feedback.balance.enabled, BALANCE_SIGNALS),
+            (feedback.lookahead.enabled, LOOKAHEAD_SIGNALS),
         )
         for on, names in terms:
             for name in () if on else names:

@@ -136,12 +136,13 @@ def feedback(result):
     """The feedback terms (``control.feedback``): the posture feedback's measurements (hip heights
     above their mean, trunk height error) and extensions; the contact reflexes' reach and lift;
     the contact-timed phases' shift of each leg; the soil adaptation's speed factor; the
-    balance's offset of the centre of mass ahead of the support and the feet's shift."""
+    balance's offset of the centre of mass ahead of the support and the feet's shift; the terrain
+    lookahead's lift and shift of each foot."""
     sig = result.signals
     posture, reflex, timing = "posture_extension" in sig, "reflex_reach" in sig, "timing_shift" in sig
-    adapt, balance = "adapt_speed" in sig, "balance_shift" in sig
-    fig, axes = _figure(3 * posture + 2 * reflex + timing + adapt + balance or 1, "Feedback")
-    if not (posture or reflex or timing or adapt or balance):
+    adapt, balance, look = "adapt_speed" in sig, "balance_shift" in sig, "lookahead_lift" in sig
+    fig, axes = _figure(3 * posture + 2 * reflex + timing + adapt + balance + 2 * look or 1, "Feedback")
+    if not (posture or reflex or timing or adapt or balance or look):
         axes[0].text(
             0.5,
             0.5,
@@ -178,10 +179,18 @@ def feedback(result):
         axes[3 * posture + 2 * reflex + timing].plot(t, sig["adapt_speed"], color="k")
         axes[3 * posture + 2 * reflex + timing].set_ylabel("gait speed\nfactor")
     if balance:
-        axes[-1].plot(t, 1e3 * sig["balance_offset"], label="centre of mass ahead of the feet")
-        axes[-1].plot(t, 1e3 * sig["balance_shift"], label="feet moved forward")
-        axes[-1].set_ylabel("balance\n[mm]")
-        axes[-1].legend(fontsize="small")
+        row = 3 * posture + 2 * reflex + timing + adapt
+        axes[row].plot(t, 1e3 * sig["balance_offset"], label="centre of mass ahead of the feet")
+        axes[row].plot(t, 1e3 * sig["balance_shift"], label="feet moved forward")
+        axes[row].set_ylabel("balance\n[mm]")
+        axes[row].legend(fontsize="small")
+    if look:
+        for leg in range(n):
+            axes[-2].plot(t, 1e3 * sig["lookahead_lift"][:, leg], label=f"leg {leg + 1}")
+            axes[-1].plot(t, 1e3 * sig["lookahead_shift"][:, leg], label=f"leg {leg + 1}")
+        axes[-2].set_ylabel("lookahead\nlift [mm]")
+        axes[-1].set_ylabel("lookahead\nshift [mm]")
+        axes[-2].legend(ncol=4, fontsize="small")
     return fig
 
 
@@ -272,7 +281,9 @@ FIGURES = {
     "feedback": feedback,
 }
 #: figures drawn by default only where the run has one of their signals
-OPTIONAL = {"feedback": ("posture_extension", "reflex_reach", "timing_shift", "adapt_speed", "balance_shift")}
+OPTIONAL = {
+    "feedback": ("posture_extension", "reflex_reach", "timing_shift", "adapt_speed", "balance_shift", "lookahead_lift")
+}
 
 
 def plot_all(result, names: list[str] | None = None) -> dict:
