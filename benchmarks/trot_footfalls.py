@@ -5,12 +5,15 @@
 Runs the paper example (``examples/paper_quadruped.toml``: the trot at duty factor 0.65, diagonal
 pairs half a cycle apart) with ``gait.trot.stance`` arc (as shipped) and flat, each with the
 shipped ``knee_lift`` (0.2 rad) and 0.4 rad (the arc trot also at 0.45 rad, the lift nearest the
-targets in a scan of 0.3-0.5 rad), the arc trot with both feedback terms at their
+targets in a scan of 0.3-0.5 rad, and at 0.45 rad with ``touchdown_lead`` 0.1), the arc trot with both feedback terms at their
 defaults, and the flat trot at 0.4 rad with the contact-timed phases at their defaults, and prints per variant ``VARIANT_duty_factor`` (per leg), ``VARIANT_phase_lag`` (cycles
 after leg 1), ``VARIANT_duty_error`` (the largest |measured - 0.65|), ``VARIANT_lag_error`` (the
 largest distance, in cycles, from the commanded lags 0, 0.5, 0.5, 0) and ``VARIANT_distance_m``;
 and ``VARIANT_stance_rise_mm``, how far leg 1's planned foot rises in its stance after the
 ramp (forward kinematics of the recorded references), beside ``VARIANT_max_penetration_mm``.
+Last, a scan of the arc trot over ``knee_lift`` 0.4, 0.45, 0.5 rad and ``touchdown_lead`` 0.05,
+0.1, 0.15: ``scan_LIFT_LEAD_duty_error`` and ``scan_LIFT_LEAD_lag_error``, and ``scan_met``, how
+many of the nine meet both targets (within 0.08).
 """
 
 from __future__ import annotations
@@ -28,10 +31,12 @@ import legsim  # noqa: E402
 from legsim.robots.kinematics import LegGeometry, forward  # noqa: E402
 
 COMMANDED_LAGS = np.array([0.0, 0.5, 0.5, 0.0])
+TARGET = 0.08
 VARIANTS = {
     "arc": [],
     "arc_lift_0.4": ["gait.trot.knee_lift=0.4"],
     "arc_lift_0.45": ["gait.trot.knee_lift=0.45"],
+    "arc_lift_0.45_lead_0.1": ["gait.trot.knee_lift=0.45", "gait.trot.touchdown_lead=0.1"],
     "flat": ["gait.trot.stance='flat'"],
     "flat_lift_0.4": ["gait.trot.stance='flat'", "gait.trot.knee_lift=0.4"],
     "arc_feedback": ["control.feedback.posture.enabled=true", "control.feedback.reflex.enabled=true"],
@@ -43,27 +48,42 @@ VARIANTS = {
 }
 
 
+def run(over: list[str]):
+    """(result, config, duty error, lag error) of the paper example with ``over``."""
+    cfg = legsim.load_config(ROOT / "examples" / "paper_quadruped.toml", ["simulation.progress=false", *over])
+    r = legsim.simulate(cfg)
+    duty = np.asarray(r.summary["duty_factor"], float)
+    off = np.abs(np.asarray(r.summary["phase_lag"], float) - COMMANDED_LAGS) % 1.0
+    return r, cfg, np.abs(duty - cfg.gait.trot.duty_factor).max(), np.minimum(off, 1.0 - off).max()
+
+
 def main() -> None:
     print("load: {:.2f} {:.2f} {:.2f} (1, 5, 15 min) before the run".format(*os.getloadavg()))
     for name, over in VARIANTS.items():
-        cfg = legsim.load_config(ROOT / "examples" / "paper_quadruped.toml", ["simulation.progress=false", *over])
-        r = legsim.simulate(cfg)
+        r, cfg, duty_error, lag_error = run(over)
         s = r.summary
         duty = np.asarray(s["duty_factor"], float)
         lag = np.asarray(s["phase_lag"], float)
-        off = np.abs(lag - COMMANDED_LAGS) % 1.0
         print(f"{name}_status={s['status']}")
         print(f"{name}_distance_m={s['distance_m']:.3f}")
         print(f"{name}_duty_factor={','.join(f'{x:.2f}' for x in duty)}")
         print(f"{name}_phase_lag={','.join(f'{x:.2f}' for x in lag)}")
-        print(f"{name}_duty_error={np.abs(duty - cfg.gait.trot.duty_factor).max():.3f}")
-        print(f"{name}_lag_error={np.minimum(off, 1.0 - off).max():.3f}")
+        print(f"{name}_duty_error={duty_error:.3f}")
+        print(f"{name}_lag_error={lag_error:.3f}")
         q = r.signals["joint_ref"]
         depth = -forward(LegGeometry.from_config(cfg.robot.legs), q[:, 0], q[:, 1])[1]
         steady = r.time > cfg.gait.trot.ramp_time + 1.0
         stance = (np.gradient(q[:, 0], r.time) <= 0) & steady
         print(f"{name}_stance_rise_mm={1e3 * (depth[stance].max() - depth[stance].min()):.2f}")
         print(f"{name}_max_penetration_mm={1e3 * s['max_penetration_m']:.2f}")
+    met = 0
+    for lift in (0.4, 0.45, 0.5):
+        for lead in (0.05, 0.1, 0.15):
+            _, _, duty_error, lag_error = run([f"gait.trot.knee_lift={lift}", f"gait.trot.touchdown_lead={lead}"])
+            print(f"scan_{lift}_{lead}_duty_error={duty_error:.3f}")
+            print(f"scan_{lift}_{lead}_lag_error={lag_error:.3f}")
+            met += duty_error <= TARGET and lag_error <= TARGET
+    print(f"scan_met={met}")
 
 
 if __name__ == "__main__":

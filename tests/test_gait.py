@@ -209,6 +209,30 @@ def test_the_arc_stance_rises_at_the_strokes_ends_and_the_flat_one_does_not():
     assert (z0 - zf).max() == pytest.approx((z0 - za).max(), rel=0.05)  # the swing's lift kept
 
 
+def test_a_touchdown_lead_ends_the_knees_lift_early_and_zero_is_the_trot_bit_for_bit():
+    """With ``touchdown_lead`` 0.1 the knee is back at its stance angle from 90 % of the swing on
+    (the foot at its stance height while the hip ends its swing), its lift peaks at 45 % of the
+    swing and is as high as without the lead; the rates are the derivative, the references
+    continuous; the hips are the trot's; a lead of 0 is the trot without one, bit for bit."""
+    t = np.arange(0, 3, 1e-5)
+    plain, led = trot(ramp_time=0.0), trot(ramp_time=0.0, touchdown_lead=0.1)
+    (q0, dq0), (q1, dq1) = plain.reference(t), led.reference(t)
+    zero = trot(ramp_time=0.0, touchdown_lead=0.0).reference(t)
+    np.testing.assert_array_equal(q0, zero[0])
+    np.testing.assert_array_equal(dq0, zero[1])
+    np.testing.assert_array_equal(q1[:, 0::2], q0[:, 0::2])
+    u = np.mod(2.0 * t, 1.0)  # leg 1's phase (offset 0), duty 0.65
+    s = (u - 0.65) / 0.35
+    late = (u >= 0.65) & (s >= 0.9)
+    np.testing.assert_array_equal(q1[late, 1], -1.0)
+    np.testing.assert_array_equal(dq1[late, 1], 0.0)
+    swing = u >= 0.65
+    assert s[swing][np.argmin(q1[swing, 1])] == pytest.approx(0.45, abs=1e-3)
+    assert q1[:, 1].min() == pytest.approx(q0[:, 1].min(), abs=1e-9)
+    np.testing.assert_allclose(dq1[1:-1], np.gradient(q1, t, axis=0)[1:-1], atol=2e-3)
+    assert np.abs(np.diff(q1, axis=0)).max() < 1e-3
+
+
 def test_a_flat_stance_is_refused_where_it_cannot_be_solved(make_config):
     with pytest.raises(legsim.ConfigError, match="needs a bent knee"):
         make_gait(make_config("gait.trot.stance='flat'", "gait.posture.hip=0.0", "gait.posture.knee=0.0"), JOINTS)

@@ -749,6 +749,13 @@ class TrotConfig(_Section):
         "(u cos a + l cos(a + k)) A^2 / 2 at the stroke's ends (the paper's tables); flat: the "
         "knee follows the hip so the foot stays at its height below the hip (legsim's own legs)",
     )
+    touchdown_lead: float = Field(
+        0.0,
+        ge=0,
+        lt=1,
+        description="the part of the swing by which the knee's lift ends early, so the foot is back "
+        "at its stance height before the stance begins (0: at the swing's end), -",
+    )
 
 
 #: the CPG's gait patterns (their phase lags are legsim.gaits.cpg.PATTERNS)

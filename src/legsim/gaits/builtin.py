@@ -58,7 +58,11 @@ class TrotGait:
     ramp ``a(t)`` from 0 to 1 over ``ramp_time`` (``3x^2 - 2x^3``)::
 
         stance: hip = hip0 + a A cos(pi s),   knee = knee0
-        swing:  hip = hip0 - a A cos(pi s),   knee = knee0 + sigma a A_lift sin^2(pi s)
+        swing:  hip = hip0 - a A cos(pi s),   knee = knee0 + sigma a A_lift sin^2(pi r)
+
+    with ``r = min(s / (1 - lead), 1)`` (``touchdown_lead``, 0 by default: ``r = s``): with a
+    lead the knee's lift is over by ``s = 1 - lead`` and the foot is back at its stance height
+    while the hip ends its swing, ahead of the PD's lag.
 
     With ``flat_stance`` (``gait.trot.stance = "flat"``) ``knee0`` is replaced, in both phases,
     by the knee that keeps the foot at the posture's height ``z0`` below the hip for the
@@ -82,6 +86,7 @@ class TrotGait:
     hip_amplitude: float
     knee_lift: float
     ramp_time: float
+    touchdown_lead: float = 0.0
     abduction: float = 0.0
     flat_stance: bool = False
     upper: float = 0.0
@@ -122,8 +127,14 @@ class TrotGait:
         cs, sn = np.cos(np.pi * s), np.sin(np.pi * s)
         hip = self.hip0 + a * A * sign * cs
         dhip = A * sign * (da * cs - a * np.pi * sn * ds)
-        bump = np.where(stance, 0.0, sn**2)
-        dbump = np.where(stance, 0.0, np.pi * np.sin(2 * np.pi * s) * ds)
+        if self.touchdown_lead > 0.0:  # the lift over the swing's first 1 - lead, then none
+            w = 1.0 - self.touchdown_lead
+            r = np.minimum(s / w, 1.0)
+            bump = np.where(stance, 0.0, np.sin(np.pi * r) ** 2)
+            dbump = np.where(stance | (s >= w), 0.0, np.pi * np.sin(2 * np.pi * r) * ds / w)
+        else:
+            bump = np.where(stance, 0.0, sn**2)
+            dbump = np.where(stance, 0.0, np.pi * np.sin(2 * np.pi * s) * ds)
         knee0, dknee0 = self._flat_knee(hip, dhip) if self.flat_stance else (self.knee0, 0.0)
         knee = knee0 + lift * a * bump
         dknee = dknee0 + lift * (da * bump + a * dbump)

@@ -56,6 +56,7 @@ def _trot(config, joint_names, hip0, knee0, legs) -> Gait:
         hip_amplitude=g.hip_amplitude,
         knee_lift=g.knee_lift,
         ramp_time=g.ramp_time,
+        touchdown_lead=g.touchdown_lead,
         abduction=config.gait.posture.abduction,
         flat_stance=flat,
         upper=geometry.upper if flat else 0.0,
