@@ -2,8 +2,10 @@
 
     python benchmarks/walk_examples.py
 
-Runs each example as shipped (the paper's robot and trot with posture feedback and contact
-reflexes, 10 s; ``walk_hexapod`` six of its blocks and legs on the CPG's ripple) and again with both feedback terms off (open loop), and prints
+Runs each example as shipped (the paper's robot and trot with posture feedback, contact
+reflexes and the terrain lookahead, 10 s; ``walk_hexapod`` six of its blocks and legs on the
+CPG's ripple), again with the lookahead off (``nolook``: the preset before it), and with every
+feedback term off (open loop), and prints
 ``NAME_MODE_FIELD=value`` lines: status, distance (m), fall time (s), and for the closed loop
 the target distance (m) and whether the run met it (ok, not fallen, at least that far); then
 each example at the other values of ``lean_gain`` (0, 0.3, 0.5 and the preset's 0.741), and
@@ -33,13 +35,14 @@ TARGETS = {
     "walk_clay": 1.5,
     "walk_hexapod": 1.5,
 }
-OPEN = ["control.feedback.posture.enabled=false", "control.feedback.reflex.enabled=false"]
+NO_LOOKAHEAD = ["control.feedback.lookahead.enabled=false"]
+OPEN = ["control.feedback.posture.enabled=false", "control.feedback.reflex.enabled=false", *NO_LOOKAHEAD]
 
 
 def main() -> None:
     print("load: {:.2f} {:.2f} {:.2f} (1, 5, 15 min) before the run".format(*os.getloadavg()))
     for name, target in TARGETS.items():
-        for mode, extra in (("closed", []), ("open", OPEN)):
+        for mode, extra in (("closed", []), ("nolook", NO_LOOKAHEAD), ("open", OPEN)):
             cfg = legsim.load_config(ROOT / "examples" / f"{name}.toml", ["simulation.progress=false", *extra])
             s = legsim.simulate(cfg).summary
             print(f"{name}_{mode}_status={s['status']}")

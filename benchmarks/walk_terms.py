@@ -2,10 +2,10 @@
 
     python benchmarks/walk_terms.py
 
-Runs each quadruped walk example (``examples/walk_*.toml``, 10 s) as shipped (posture feedback
-and contact reflexes), then with ``control.feedback.timing`` on (``timing``), with the timing and
-``control.feedback.adaptation`` on (``adapted``), with ``control.feedback.balance`` on
-(``balance``), and with ``control.feedback.lookahead`` on (``lookahead``), each at its defaults, and prints ``NAME_MODE_FIELD=value`` lines: status,
+Runs each quadruped walk example (``examples/walk_*.toml``, 10 s) as shipped (posture feedback,
+contact reflexes and the terrain lookahead), then with ``control.feedback.timing`` on (``timing``), with the timing and
+``control.feedback.adaptation`` on (``adapted``), and with ``control.feedback.balance`` on
+(``balance``), each at its defaults, and prints ``NAME_MODE_FIELD=value`` lines: status,
 distance (m), fall time (s); with the adaptation the mean and lowest speed factor; with the
 balance the mean offset of the centre of mass ahead of the feet after 2 s (m), and as shipped
 the same offset measured from the saved signals. (The hexapod example runs the CPG, whose
@@ -34,7 +34,6 @@ MODES = {
     "timing": TIMING,
     "adapted": [*TIMING, "control.feedback.adaptation.enabled=true"],
     "balance": ["control.feedback.balance.enabled=true"],
-    "lookahead": ["control.feedback.lookahead.enabled=true"],
 }
 
 

@@ -12,11 +12,13 @@
 # deterministic for a seed with one worker, so the same command finds the same trial.
 # Run with the defaults (60 trials, seed 1): 25 trials feasible, the best trial 58 (its worst
 # distance 0.678 m); its values, to three digits, are the walk examples' preset.
+# The terrain lookahead came later and its base now has it on: --set keeps it off, as when
+# this study was run.
 set -e
 N=${1:-60}
 OUT=${2:-out/presets/walk}
 HERE=$(dirname "$0")
-legsim optimize "$HERE/walk_flat.toml" \
+legsim optimize "$HERE/walk_flat.toml" --set control.feedback.lookahead.enabled=false \
   --scenario "slope=ground.terrain.type=slope;ground.terrain.slope_deg=15" \
   --scenario "downhill=ground.terrain.type=slope;ground.terrain.slope_deg=-15" \
   --scenario "steps=ground.terrain.type=steps;ground.terrain.step_height=0.06;ground.terrain.steps_start=0.4" \

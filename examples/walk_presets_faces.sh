@@ -13,11 +13,13 @@
 # feasible, the best trial 4 (1.316: every distance at least 1.3 times its target), written as
 # examples/studies/walk_faces_best.toml. It is not the walk examples' preset: on the steps it walks only at
 # its exact values (README "Feedback", benchmarks/walk_robustness.py).
+# The terrain lookahead came later and its base now has it on: --set keeps it off, as when
+# this study was run.
 set -e
 N=${1:-150}
 OUT=${2:-out/presets/walk_faces}
 HERE=$(dirname "$0")
-legsim optimize "$HERE/walk_flat.toml" \
+legsim optimize "$HERE/walk_flat.toml" --set control.feedback.lookahead.enabled=false \
   --scenario "slope=ground.terrain.type=slope;ground.terrain.slope_deg=15" \
   --scenario "downhill=ground.terrain.type=slope;ground.terrain.slope_deg=-15" \
   --scenario "steps=ground.terrain.type=steps;ground.terrain.step_height=0.06;ground.terrain.steps_start=0.4" \

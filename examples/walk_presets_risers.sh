@@ -12,11 +12,13 @@
 # Deterministic for a seed with one worker. Run with the defaults (200 trials, seed 1): 89
 # trials feasible, the best trial 132 (its worst distance 0.704 m); README "Feedback" says what
 # that means for the steps.
+# The terrain lookahead came later and its base now has it on: --set keeps it off, as when
+# this study was run.
 set -e
 N=${1:-200}
 OUT=${2:-out/presets/walk_risers}
 HERE=$(dirname "$0")
-legsim optimize "$HERE/walk_flat.toml" \
+legsim optimize "$HERE/walk_flat.toml" --set control.feedback.lookahead.enabled=false \
   --scenario "slope=ground.terrain.type=slope;ground.terrain.slope_deg=15" \
   --scenario "downhill=ground.terrain.type=slope;ground.terrain.slope_deg=-15" \
   --scenario "stepsa=ground.terrain.type=steps;ground.terrain.step_height=0.06;ground.terrain.steps_start=0.4" \

@@ -11,11 +11,13 @@
 # Deterministic for a seed with one worker. Run with the defaults (300 trials, seed 1): 127
 # trials feasible, the best trial 205 (its worst distance 1.221 m), written out in
 # examples/studies/walk_terms_best.toml; README "Feedback" gives its figures and how they hold.
+# The terrain lookahead came later and its base now has it on: --set keeps it off, as when
+# this study was run.
 set -e
 N=${1:-300}
 OUT=${2:-out/presets/walk_terms}
 HERE=$(dirname "$0")
-legsim optimize "$HERE/walk_flat.toml" \
+legsim optimize "$HERE/walk_flat.toml" --set control.feedback.lookahead.enabled=false \
   --set control.feedback.timing.enabled=true --set control.feedback.balance.enabled=true \
   --scenario "slope=ground.terrain.type=slope;ground.terrain.slope_deg=15" \
   --scenario "downhill=ground.terrain.type=slope;ground.terrain.slope_deg=-15" \

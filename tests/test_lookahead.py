@@ -169,13 +169,19 @@ def replay(cfg, s, contact):
 
 def test_the_term_replayed_from_the_saved_files(tmp_path):
     """From result.npz alone, sampled at every step over the first risers of walk_steps.toml
-    with the preset's posture and reflexes: the rises, lifts and shifts are the documented
+    with the preset's posture, reflexes and lookahead (its edge margin the default's 3 cm): the rises, lifts and shifts are the documented
     rules' of the saved feet, trunk heading and contacts over numpy's heights of the flight,
     every rule acted, and the references are the gait's moved by every term's extension and
     retraction through numpy's kinematics."""
     cfg = legsim.load_config(
         "examples/walk_steps.toml",
-        ["simulation.progress=false", "simulation.duration=2.5", "simulation.record_interval=0.0005", LOOKAHEAD],
+        [
+            "simulation.progress=false",
+            "simulation.duration=2.5",
+            "simulation.record_interval=0.0005",
+            LOOKAHEAD,
+            "control.feedback.lookahead.edge_margin=0.03",  # (the term's default: the preset's 2.4 mm barely shifts)
+        ],
     )
     legsim.simulate(cfg).save(tmp_path)
     r = legsim.Result.load(tmp_path)
@@ -199,7 +205,9 @@ def test_the_term_replayed_from_the_saved_files(tmp_path):
 
 def test_on_flat_ground_the_term_changes_nothing_bit_for_bit():
     over = ["simulation.progress=false", "simulation.duration=1.0"]
-    off = legsim.simulate(legsim.load_config("examples/walk_flat.toml", over))
+    off = legsim.simulate(
+        legsim.load_config("examples/walk_flat.toml", [*over, "control.feedback.lookahead.enabled=false"])
+    )
     on = legsim.simulate(legsim.load_config("examples/walk_flat.toml", [*over, LOOKAHEAD]))
     for name in ("base_pos", "foot_pos", "joint_ref", "joint_torque", "foot_force"):
         np.testing.assert_array_equal(on.signals[name], off.signals[name], err_msg=name)

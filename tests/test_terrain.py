@@ -194,6 +194,7 @@ def test_a_foot_sliding_on_a_riser_face_never_passes_its_edges():
             "simulation.duration=2.0",
             "simulation.record_interval=0.0005",
             "ground.soil.friction=0.8",
+            "control.feedback.lookahead.enabled=false",  # (feet that meet the faces: the preset before it)
         ],
     )
     sim = legsim.Simulation(cfg)

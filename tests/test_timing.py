@@ -393,6 +393,7 @@ def test_the_balance_replayed_from_the_saved_files(tmp_path):
             f"simulation.record_interval={dt}",
             "control.feedback.posture.enabled=false",
             "control.feedback.reflex.enabled=false",
+            "control.feedback.lookahead.enabled=false",
             "control.feedback.balance.enabled=true",
         ],
     )
