@@ -11,7 +11,10 @@
 #
 # Objective: the worst of the seven distances, each over its example's target (1.5 m for the
 # steps and rough ground, 1.0 m for the slopes); constraints: no run falls, every run ends "ok".
-# Deterministic for a seed with one worker. README "Feedback" gives the run's figures.
+# Deterministic for a seed with one worker (rerun from the committed files: every trial the
+# same). Run with the defaults (150 trials, seed 1): 31 trials feasible, the best trial 144 (its
+# worst distance 1.310 times its target); its values, to three digits, are the walk examples'
+# lookahead. README "Feedback" gives the figures.
 set -e
 N=${1:-150}
 OUT=${2:-out/presets/walk_lookahead}
