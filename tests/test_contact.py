@@ -126,6 +126,31 @@ def momentum_residual(result, cfg) -> np.ndarray:
     return np.diff(momentum, axis=0) - h * (result.foot_force[:-1].sum(axis=1) - gravity)
 
 
+def free_body_balance(result, cfg) -> np.ndarray:
+    """(n - 1, 3) N s: the discrete momentum balance MuJoCo integrates, from the saved states and
+    forces of a run recorded at every step: the free joint's translation rows of
+    ``M(q_k) (v_k+1 - v_k) - h (sum of foot_force[k] - qfrc_bias(q_k, v_k))``, MuJoCo's mass
+    matrix and bias (gravity, Coriolis) of the saved state. Zero to rounding when every external
+    force that acted is in the file; unlike :func:`momentum_residual` it has no kinematic
+    remainder (the centre of mass's velocity at a new configuration), which grows with how much
+    the velocities change in a step (a fast touchdown)."""
+    robot = legsim.build_model(cfg)
+    m, d = robot.model, mujoco.MjData(robot.model)
+    mass = np.zeros((m.nv, m.nv))
+    rows, vel, bias = [], [], []
+    for s in result.state:
+        mujoco.mj_setState(m, d, s, mujoco.mjtState.mjSTATE_INTEGRATION)
+        mujoco.mj_forward(m, d)
+        mujoco.mj_fullM(m, d, mass)
+        rows.append(mass[0:3].copy())
+        vel.append(d.qvel.copy())
+        bias.append(d.qfrc_bias[0:3].copy())
+    rows, vel, bias = np.array(rows), np.array(vel), np.array(bias)
+    h = cfg.simulation.timestep
+    change = np.einsum("kij,kj->ki", rows[:-1], vel[1:] - vel[:-1])
+    return change - h * (result.foot_force[:-1].sum(axis=1) - bias[:-1])
+
+
 def assert_the_files_show_the_law(directory):
     """A run saved in ``directory`` with one sample per step: every step's soil force is the law
     recomputed from its files (or zero for a foot held free above the surface at a touchdown).

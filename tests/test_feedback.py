@@ -181,8 +181,10 @@ def test_an_imported_robot_is_refused_with_the_field(make_config):
 
 def test_a_posture_run_shows_the_law_and_the_momentum_balance_in_its_files(tmp_path):
     """Through the CLI, on flat ground: from the saved files alone every step's soil force is
-    equations (1)-(2) and the impulses close the centre of mass's momentum with the term on."""
-    from test_contact import assert_the_files_show_the_law, momentum_residual
+    equations (1)-(2) and the impulses close the centre of mass's momentum with the term on (and,
+    to rounding, the free body's balance MuJoCo integrates: tests/test_contact.py's
+    free_body_balance)."""
+    from test_contact import assert_the_files_show_the_law, free_body_balance, momentum_residual
     from typer.testing import CliRunner
 
     from legsim.cli import app
@@ -208,6 +210,8 @@ def test_a_posture_run_shows_the_law_and_the_momentum_balance_in_its_files(tmp_p
     assert obeys.sum() > 1000 and np.abs(r.posture_extension).max() > 1e-3
     residual = momentum_residual(r, cfg)
     assert np.abs(residual).max() < 3e-3  # N s per interval (as for the open-loop trot)
+    # the balance MuJoCo integrates, without that kinematic remainder: to rounding
+    assert np.abs(free_body_balance(r, cfg)).max() < 1e-9
     assert np.abs(residual.sum(axis=0)).max() < 1e-2  # N s over 1 s
 
 
