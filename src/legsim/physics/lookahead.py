@@ -31,8 +31,7 @@ hip's reference moving back is stance, forward is swing. Per leg:
   to 0 at ``relax_rate``.
 
 The leg's extension is ``-lift`` (m, + = longer), its retraction ``-shift`` (m, + = the foot
-further back). On flat ground every target is 0 and the
-term adds nothing.
+further back). On flat ground every target is 0 and the term adds nothing.
 """
 
 from __future__ import annotations
