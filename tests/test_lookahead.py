@@ -62,15 +62,15 @@ def test_the_terrain_ahead_is_read_along_the_heading_up_to_the_distance():
     """A riser 5 cm ahead is seen within 0.15 m, not within 0.04 m, nor looking back; the
     riser's distance is the first sample past it."""
     args = (STEPS, ONE_RISER, GRID)
-    assert highest_ahead(*args, 0.35, 0.0, 1.0, 0.0, 0.15, 8) == 0.06
-    assert highest_ahead(*args, 0.35, 0.0, 1.0, 0.0, 0.04, 8) == 0.0
-    assert highest_ahead(*args, 0.35, 0.0, -3.0, 0.0, 0.15, 8) == 0.0  # (any length of heading)
-    assert highest_ahead(*args, 0.35, 0.0, 0.0, 1.0, 0.15, 8) == 0.0  # along the riser
-    assert riser_ahead(*args, 0.38, 0.0, 1.0, 0.0, 0.03, 8, 0.02) == pytest.approx(0.03 * 5 / 7)
-    assert math.isnan(riser_ahead(*args, 0.36, 0.0, 1.0, 0.0, 0.03, 8, 0.02))  # beyond the margin
-    assert math.isnan(riser_ahead(*args, 0.38, 0.0, 1.0, 0.0, 0.03, 8, 0.07))  # lower than the rise
-    assert math.isnan(riser_ahead(*args, 0.38, 0.0, 1.0, 0.0, 0.0, 8, 0.02))  # margin 0: off
-    assert math.isnan(riser_ahead(*args, 0.42, 0.0, 1.0, 0.0, 0.03, 8, 0.02))  # on the tread
+    assert highest_ahead(*args, 0.35, 0.0, 0.0, 1.0, 0.0, 0.15, 8) == 0.06
+    assert highest_ahead(*args, 0.35, 0.0, 0.0, 1.0, 0.0, 0.04, 8) == 0.0
+    assert highest_ahead(*args, 0.35, 0.0, 0.0, -3.0, 0.0, 0.15, 8) == 0.0  # (any length of heading)
+    assert highest_ahead(*args, 0.35, 0.0, 0.0, 0.0, 1.0, 0.15, 8) == 0.0  # along the riser
+    assert riser_ahead(*args, 0.38, 0.0, 0.0, 1.0, 0.0, 0.03, 8, 0.02) == pytest.approx(0.03 * 5 / 7)
+    assert math.isnan(riser_ahead(*args, 0.36, 0.0, 0.0, 1.0, 0.0, 0.03, 8, 0.02))  # beyond the margin
+    assert math.isnan(riser_ahead(*args, 0.38, 0.0, 0.0, 1.0, 0.0, 0.03, 8, 0.07))  # lower than the rise
+    assert math.isnan(riser_ahead(*args, 0.38, 0.0, 0.0, 1.0, 0.0, 0.0, 8, 0.02))  # margin 0: off
+    assert math.isnan(riser_ahead(*args, 0.42, 0.0, 0.06, 1.0, 0.0, 0.03, 8, 0.02))  # on the tread
 
 
 def run_leg(s, steps, g):

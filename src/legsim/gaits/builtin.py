@@ -127,14 +127,10 @@ class TrotGait:
         cs, sn = np.cos(np.pi * s), np.sin(np.pi * s)
         hip = self.hip0 + a * A * sign * cs
         dhip = A * sign * (da * cs - a * np.pi * sn * ds)
-        if self.touchdown_lead > 0.0:  # the lift over the swing's first 1 - lead, then none
-            w = 1.0 - self.touchdown_lead
-            r = np.minimum(s / w, 1.0)
-            bump = np.where(stance, 0.0, np.sin(np.pi * r) ** 2)
-            dbump = np.where(stance | (s >= w), 0.0, np.pi * np.sin(2 * np.pi * r) * ds / w)
-        else:
-            bump = np.where(stance, 0.0, sn**2)
-            dbump = np.where(stance, 0.0, np.pi * np.sin(2 * np.pi * s) * ds)
+        w = 1.0 - self.touchdown_lead  # the lift over the swing's first 1 - lead, then none
+        r = np.minimum(s / w, 1.0)
+        bump = np.where(stance, 0.0, np.sin(np.pi * r) ** 2)
+        dbump = np.where(stance | (s >= w), 0.0, np.pi * np.sin(2 * np.pi * r) * ds / w)
         knee0, dknee0 = self._flat_knee(hip, dhip) if self.flat_stance else (self.knee0, 0.0)
         knee = knee0 + lift * a * bump
         dknee = dknee0 + lift * (da * bump + a * dbump)

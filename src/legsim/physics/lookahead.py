@@ -115,28 +115,28 @@ def lookahead_target(rise, clearance, max_lift):
 
 
 @step_kernel
-def highest_ahead(kind, prm, grid, x, y, heading_x, heading_y, distance, samples):
-    """The terrain's highest point (m) of ``samples`` (>= 2) points from (x, y) to ``distance`` m
-    ahead along the horizontal heading (its x, y; any nonzero length; zero: only (x, y))."""
+def highest_ahead(kind, prm, grid, x, y, here, heading_x, heading_y, distance, samples):
+    """The terrain's highest point (m) of ``samples`` (>= 2) points from (x, y), where it is
+    ``here`` m high, to ``distance`` m ahead along the horizontal heading (its x, y; any nonzero
+    length; zero: only (x, y))."""
     norm = math.hypot(heading_x, heading_y)
     ux, uy = (heading_x / norm, heading_y / norm) if norm > 0.0 else (0.0, 0.0)
-    best = -math.inf
-    for j in range(samples):
+    best = here
+    for j in range(1, samples):
         s = distance * j / (samples - 1)
         best = max(best, surface(kind, prm, grid, x + s * ux, y + s * uy)[0])
     return best
 
 
 @step_kernel
-def riser_ahead(kind, prm, grid, x, y, heading_x, heading_y, margin, samples, rise):
+def riser_ahead(kind, prm, grid, x, y, here, heading_x, heading_y, margin, samples, rise):
     """The distance (m) from (x, y) along the horizontal heading to the first of ``samples``
-    (>= 2) points within ``margin`` m where the terrain is more than ``rise`` m above its height
-    at (x, y); NaN if none (or ``margin`` <= 0)."""
+    (>= 2) points within ``margin`` m where the terrain is more than ``rise`` m above ``here``,
+    its height at (x, y); NaN if none (or ``margin`` <= 0)."""
     norm = math.hypot(heading_x, heading_y)
     if margin <= 0.0 or norm == 0.0:
         return math.nan
     ux, uy = heading_x / norm, heading_y / norm
-    here = surface(kind, prm, grid, x, y)[0]
     for j in range(1, samples):
         s = margin * j / (samples - 1)
         if surface(kind, prm, grid, x + s * ux, y + s * uy)[0] - here > rise:
@@ -194,13 +194,14 @@ def lookahead_step(
     distance, samples = gains[LA_DISTANCE], int(gains[LA_SAMPLES])
     for i in range(feet.shape[0]):
         x, y = site_xpos[feet[i], 0], site_xpos[feet[i], 1]
-        here = surface(kind, prm, grid, x, y)[0]
         stance = qr_rate[legs[i, 0]] <= 0.0
-        if stance:
-            ahead, riser = here, math.nan
-        else:
-            ahead = highest_ahead(kind, prm, grid, x, y, xmat[0], xmat[3], distance, samples)
-            riser = riser_ahead(kind, prm, grid, x, y, xmat[0], xmat[3], gains[LA_EDGE], samples, gains[LA_CLEARANCE])
+        here = ahead = riser = math.nan  # (a stance reads no terrain)
+        if not stance:
+            here = surface(kind, prm, grid, x, y)[0]
+            ahead = highest_ahead(kind, prm, grid, x, y, here, xmat[0], xmat[3], distance, samples)
+            riser = riser_ahead(
+                kind, prm, grid, x, y, here, xmat[0], xmat[3], gains[LA_EDGE], samples, gains[LA_CLEARANCE]
+            )
         lookahead_leg(state[i], stance, contact[i], here, ahead, riser, gains, dt)
         extension[i] -= state[i, LK_LIFT]
         retraction[i] -= state[i, LK_SHIFT]
