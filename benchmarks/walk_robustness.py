@@ -10,7 +10,8 @@ uniform factor in ``[1 - rel, 1 + rel]`` (seeded: run i of every example uses se
 times; ``--from CONFIG`` takes those fields' values from another configuration (to measure
 another preset, e.g. ``examples/studies/walk_faces_best.toml``) and ``--set`` overrides apply to every
 run first; ``--only`` runs those examples alone. Prints per
-example ``NAME_not_ok`` (runs that fell or ended otherwise not ok, of ``NAME_runs``), ``NAME_median_m``,
+example ``NAME_not_ok`` (runs that fell or ended otherwise not ok, of ``NAME_runs``), ``NAME_statuses``
+(how many ended with each status), ``NAME_median_m``,
 ``NAME_min_m`` and ``NAME_max_m`` (the distances of the runs that ended ok),
 ``NAME_as_shipped_m`` with ``NAME_as_shipped_status``, and ``NAME_rounded_m`` with
 ``NAME_rounded_status``: the values rounded to :data:`DIGITS` significant digits. A preset that walks an example only at its
@@ -146,6 +147,9 @@ def main() -> None:
         print(f"{e}_runs={len(runs)}")
         print(f"{e}_not_ok={len(runs) - len(ok)}")
         print(f"{e}_fell={sum(status == 'fell' for _, _, status, _ in runs)}")
+        statuses = sorted({status for _, _, status, _ in runs})
+        counts = ",".join(f"{st}:{sum(r[2] == st for r in runs)}" for st in statuses)
+        print(f"{e}_statuses={counts}")
         if ok:
             print(f"{e}_median_m={np.median(ok):.3f}")
             print(f"{e}_min_m={min(ok):.3f}")
