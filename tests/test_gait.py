@@ -233,6 +233,12 @@ def test_a_touchdown_lead_ends_the_knees_lift_early_and_zero_is_the_trot_bit_for
     assert np.abs(np.diff(q1, axis=0)).max() < 1e-3
 
 
+def test_a_touchdown_lead_out_of_its_range_is_named():
+    for bad in ("1.0", "-0.1"):
+        with pytest.raises(legsim.ConfigError, match=rf"gait\.trot\.touchdown_lead: .*\(got {bad}\)"):
+            legsim.load_config(None, [f"gait.trot.touchdown_lead={bad}"])
+
+
 def test_a_flat_stance_is_refused_where_it_cannot_be_solved(make_config):
     with pytest.raises(legsim.ConfigError, match="needs a bent knee"):
         make_gait(make_config("gait.trot.stance='flat'", "gait.posture.hip=0.0", "gait.posture.knee=0.0"), JOINTS)

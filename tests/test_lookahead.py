@@ -10,6 +10,7 @@ import math
 
 import numpy as np
 import pytest
+from test_contact import free_body_balance
 from test_reflex import assert_reflex_from_files, faces_and_contacts
 
 import legsim
@@ -171,8 +172,8 @@ def test_the_term_replayed_from_the_saved_files(tmp_path):
     """From result.npz alone, sampled at every step over the first risers of walk_steps.toml
     with the preset's posture, reflexes and lookahead (its edge margin the default's 3 cm): the rises, lifts and shifts are the documented
     rules' of the saved feet, trunk heading and contacts over numpy's heights of the flight,
-    every rule acted, and the references are the gait's moved by every term's extension and
-    retraction through numpy's kinematics."""
+    every rule acted, the free body's balance closes with the saved forces, and the references are
+    the gait's moved by every term's extension and retraction through numpy's kinematics."""
     cfg = legsim.load_config(
         "examples/walk_steps.toml",
         [
@@ -193,6 +194,7 @@ def test_the_term_replayed_from_the_saved_files(tmp_path):
         np.testing.assert_allclose(s[f"lookahead_{name}"], mine[name], atol=1e-9, err_msg=name)
     assert s["lookahead_lift"].max() > 0.05 and s["lookahead_shift"].max() > 0.02  # (it lifted and shifted)
     assert (s["foot_pos"][-1, :, 2] > 0.05).sum() >= 2  # (two feet on the treads by the end)
+    assert np.abs(free_body_balance(r, cfg)).max() < 1e-9  # N s: nothing acted that the file misses
     q = assert_reflex_from_files(r)
     geom = LegGeometry.from_config(cfg.robot.legs)
     x0, z0 = forward(geom, q[:, 0::2], q[:, 1::2])
@@ -219,7 +221,9 @@ def test_the_lookahead_is_refused_where_it_cannot_act():
     cfg = legsim.load_config("examples/mjcf_quadruped.toml", [LOOKAHEAD, "simulation.progress=false"])
     with pytest.raises(ConfigError, match=r"control\.feedback\.lookahead\.enabled = true needs legsim's own legs"):
         legsim.simulate(cfg)
-    with pytest.raises(ConfigError, match="samples"):
+    with pytest.raises(
+        ConfigError, match=r"control\.feedback\.lookahead\.samples: .*greater than or equal to 2 \(got 1\)"
+    ):
         legsim.load_config(None, ["control.feedback.lookahead.samples=1"])
 
 
