@@ -13,7 +13,12 @@ and ``VARIANT_stance_rise_mm``, how far leg 1's planned foot rises in its stance
 ramp (forward kinematics of the recorded references), beside ``VARIANT_max_penetration_mm``.
 Last, a scan of the arc trot over ``knee_lift`` 0.4, 0.45, 0.5 rad and ``touchdown_lead`` 0.05,
 0.1, 0.15: ``scan_LIFT_LEAD_duty_error`` and ``scan_LIFT_LEAD_lag_error``, and ``scan_met``, how
-many of the nine meet both targets (within 0.08).
+many of the nine meet both targets (within 0.08). And how each trot's figures converge in the
+time step (why the paper example keeps its trot): for the shipped arc trot, the arc at 0.45 rad
+and the arc at 0.45 rad with a lead of 0.1, at 0.5 (the default), 0.25 and 0.125 ms against
+0.0625 ms, ``conv_VARIANT_DT_FIELD_error`` (relative, for the distance, E_av, the peak torque and
+the peak penetration), and ``VARIANT_touchdown_speed_mps``, the fastest downward foot speed at a
+touchdown after the ramp at the default step (recorded every step), just before it.
 """
 
 from __future__ import annotations
@@ -84,6 +89,34 @@ def main() -> None:
             print(f"scan_{lift}_{lead}_lag_error={lag_error:.3f}")
             met += duty_error <= TARGET and lag_error <= TARGET
     print(f"scan_met={met}")
+    for name in CONVERGENCE:
+        convergence(name, VARIANTS[name])
+
+
+#: the trots whose convergence in the time step is printed, and the figures compared
+CONVERGENCE = ("arc", "arc_lift_0.45", "arc_lift_0.45_lead_0.1")
+FIGURES = ("distance_m", "energy_per_distance_Jpm", "peak_joint_torque_Nm", "max_penetration_m")
+REFERENCE_STEP = 0.0000625  # s
+
+
+def convergence(name: str, over: list[str]) -> None:
+    """Print the trot's figures' relative errors at 0.5, 0.25 and 0.125 ms against 0.0625 ms, and
+    its fastest touchdown at the default step."""
+    reference = run([*over, f"simulation.timestep={REFERENCE_STEP}"])[0].summary
+    for dt in (0.0005, 0.00025, 0.000125):
+        r = run([*over, f"simulation.timestep={dt}"])[0]
+        for f in FIGURES:
+            print(f"conv_{name}_{1e3 * dt:g}ms_{f}_error={r.summary[f] / reference[f] - 1:+.4f}")
+    r, cfg, _, _ = run([*over, "simulation.record_interval=0.0005"])
+    print(f"{name}_touchdown_speed_mps={touchdown_speed(r, cfg.gait.trot.ramp_time + 1.0):.3f}")
+
+
+def touchdown_speed(r, after: float) -> float:
+    """The fastest downward foot speed (m/s) just before a touchdown (the sample before a foot's
+    first one in contact) after time ``after`` (s)."""
+    contact = r.signals["contact"].astype(bool)
+    down = contact[1:] & ~contact[:-1] & (r.time[1:] > after)[:, None]
+    return float(-r.signals["foot_vel"][:-1, :, 2][down].min())
 
 
 if __name__ == "__main__":

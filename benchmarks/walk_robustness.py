@@ -14,7 +14,9 @@ example ``NAME_not_ok`` (runs that fell or ended otherwise not ok, of ``NAME_run
 (how many ended with each status), ``NAME_median_m``,
 ``NAME_min_m`` and ``NAME_max_m`` (the distances of the runs that ended ok),
 ``NAME_as_shipped_m`` with ``NAME_as_shipped_status``, and ``NAME_rounded_m`` with
-``NAME_rounded_status``: the values rounded to :data:`DIGITS` significant digits. A preset that walks an example only at its
+``NAME_rounded_status``: the values rounded to :data:`DIGITS` significant digits, and
+``NAME_half_step_m`` with ``NAME_half_step_status``: the run at half the example's time step (a
+closed-loop walk's distance moves with the step as with its gains: it is not converged in it). A preset that walks an example only at its
 exact values is tuned to one case: these lines say how far its figures hold.
 """
 
@@ -97,12 +99,18 @@ def value(cfg, path: str) -> float:
     return float(node)
 
 
+#: the seeds of the runs that are not perturbed: the values rounded, and the step halved
+ROUNDED, HALF_STEP = -1, -2
+
+
 def one(example: str, sets: list[str], seed: int | None, rel: float) -> tuple[str, int | None, str, float]:
-    """(example, seed, status, distance m) of one run: as shipped (seed None), rounded (seed -1) or
-    perturbed (seed >= 0)."""
+    """(example, seed, status, distance m) of one run: as shipped (seed None), rounded (seed
+    ROUNDED), at half the example's time step (seed HALF_STEP) or perturbed (seed >= 0)."""
     path = ROOT / "examples" / f"{example}.toml"
     over = ["simulation.progress=false", *sets]
-    if seed is not None:
+    if seed == HALF_STEP:
+        over.append(f"simulation.timestep={legsim.load_config(path, over).simulation.timestep / 2!r}")
+    elif seed is not None:
         cfg = legsim.load_config(path, over)
         rng = np.random.default_rng(max(seed, 0))
         for f in FIELDS:
@@ -132,18 +140,21 @@ def main() -> None:
     print(f"load: {' '.join(f'{x:.2f}' for x in os.getloadavg())} (1, 5, 15 min) before the runs")
     print(f"runs={args.runs}")
     print(f"rel={args.rel}")
-    jobs = [(e, args.sets, seed, args.rel) for e in args.only for seed in [None, -1, *range(args.runs)]]
+    jobs = [(e, args.sets, seed, args.rel) for e in args.only for seed in [None, ROUNDED, HALF_STEP, *range(args.runs)]]
     with ProcessPoolExecutor(max_workers=min(2, os.cpu_count() or 1)) as pool:
         results = list(pool.map(one, *zip(*jobs)))
     for e in args.only:
         shipped = next(r for r in results if r[0] == e and r[1] is None)
-        rounded = next(r for r in results if r[0] == e and r[1] == -1)
+        rounded = next(r for r in results if r[0] == e and r[1] == ROUNDED)
+        half = next(r for r in results if r[0] == e and r[1] == HALF_STEP)
         runs = [r for r in results if r[0] == e and r[1] is not None and r[1] >= 0]
         ok = [d for _, _, status, d in runs if status == "ok"]
         print(f"{e}_as_shipped_status={shipped[2]}")
         print(f"{e}_as_shipped_m={shipped[3]:.3f}")
         print(f"{e}_rounded_status={rounded[2]}")
         print(f"{e}_rounded_m={rounded[3]:.3f}")
+        print(f"{e}_half_step_status={half[2]}")
+        print(f"{e}_half_step_m={half[3]:.3f}")
         print(f"{e}_runs={len(runs)}")
         print(f"{e}_not_ok={len(runs) - len(ok)}")
         print(f"{e}_fell={sum(status == 'fell' for _, _, status, _ in runs)}")
