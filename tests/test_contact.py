@@ -699,6 +699,23 @@ def test_a_diverged_run_whose_contact_missed_the_law_says_both():
     assert run_status(boom, {}, 0, 12, 0.001, 100.0, 1000, False, 0.5) == ("diverged", str(boom))
 
 
+def test_a_run_that_diverged_after_a_foot_left_the_height_field_is_an_error_of_the_field():
+    """Off the height field MuJoCo has no ground (perturbed walks on rough ground veered off its
+    side and diverged there): the status names the field, then the divergence that followed. A
+    divergence before the foot left stays a divergence."""
+    from legsim.physics.run import run_status
+    from legsim.physics.simulation import SimulationDiverged
+
+    boom = SimulationDiverged(8.86, "the mechanical energy rose 532 J", "Try a smaller simulation.timestep.")
+    status, message = run_status(boom, {}, 0, 0, 0.0, 100.0, 1000, False, 8.86, off_grid=8.5)
+    assert status == "error"
+    assert message.startswith("a foot left the height field at t = 8.500 s")
+    assert "enlarge ground.terrain.size" in message and message.endswith(f"After that, the {boom}")
+    assert run_status(boom, {}, 0, 0, 0.0, 100.0, 1000, False, 8.86, off_grid=9.0)[0] == "diverged"
+    warned = run_status(None, {"mjWARN_BADQACC": 1}, 0, 0, 0.0, 100.0, 1000, False, 8.86, off_grid=8.5)
+    assert warned[0] == "error" and "After that, the simulation diverged at t = 8.8600 s" in warned[1]
+
+
 def test_the_looptune_fall_and_what_follows_converge_in_the_time_step():
     """The paper's looptune robot falls on its knees: MuJoCo's soft ground contacts
     (ground.contact_timeconst) are resolved by the default step, so the fall and the

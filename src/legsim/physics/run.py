@@ -397,7 +397,8 @@ def run_status(
         steps: the steps taken.
         fell: the robot fell.
         time: the simulated time now, s (where MuJoCo's instability warnings are reported).
-        off_grid: when a foot left the height field, s (None: never).
+        off_grid: when a foot left the height field, s (None: never). A run that diverged after
+            that is an error of the field, and its message says both.
         refused: the resolution check's message when the soil was refused before the run.
 
     Returns:
@@ -412,6 +413,16 @@ def run_status(
             f" Before that, the soil contact could not match the law in {unresolved_steps + inexact_steps} steps "
             f"({unresolved_impulse:.3g} N s off it in all): try a smaller simulation.timestep."
         )
+    left = None
+    if off_grid is not None:
+        left = (
+            f"a foot left the height field at t = {off_grid:.3f} s (there MuJoCo has no ground and the soil only "
+            "continues the border cells); enlarge ground.terrain.size or move ground.terrain.center"
+        )
+    diverged = error if isinstance(error, SimulationDiverged) else bad if error is None else None
+    if left is not None and diverged is not None and off_grid <= diverged.time:
+        # off the ground first: the divergence follows from it, and the field is what to fix
+        return Status.ERROR, f"{left}. After that, the {diverged}"
     if isinstance(error, SimulationDiverged):
         return Status.DIVERGED, str(error) + missed
     if error is not None:
@@ -443,11 +454,8 @@ def run_status(
             f"all, more than {100 * UNRESOLVED_SHARE:g} % of the weight's impulse; try a smaller "
             f"simulation.timestep, or ground.soil.friction instead of ground.soil.tangential_limit"
         )
-    if off_grid is not None:
-        return Status.ERROR, (
-            f"a foot left the height field at t = {off_grid:.3f} s (there MuJoCo has no ground and the soil only "
-            "continues the border cells); enlarge ground.terrain.size or move ground.terrain.center"
-        )
+    if left is not None:
+        return Status.ERROR, left
     if fell:
         return Status.FELL, None
     return Status.OK, None
