@@ -9,7 +9,9 @@
 #   sh examples/walk_presets_sand.sh [TRIALS] [OUT]
 #
 # Objective: the worst of the six distances (the target is 1.0 m); constraints: no run falls,
-# every run ends "ok". Deterministic for a seed with one worker.
+# every run ends "ok". Deterministic for a seed with one worker. Run with the defaults (100
+# trials, seed 1): 94 trials feasible, the best trial 54 (its worst distance 2.666 m); its values,
+# to three digits, are examples/walk_sand.toml's trot (examples/studies/walk_sand_best.toml).
 set -e
 N=${1:-100}
 OUT=${2:-out/presets/walk_sand}
