@@ -420,7 +420,7 @@ def run_status(
             "continues the border cells); enlarge ground.terrain.size or move ground.terrain.center"
         )
     diverged = error if isinstance(error, SimulationDiverged) else bad if error is None else None
-    if left is not None and diverged is not None and off_grid <= diverged.time:
+    if off_grid is not None and diverged is not None and off_grid <= diverged.time:
         # off the ground first: the divergence follows from it, and the field is what to fix
         return Status.ERROR, f"{left}. After that, the {diverged}"
     if isinstance(error, SimulationDiverged):
