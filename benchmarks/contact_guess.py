@@ -7,15 +7,17 @@ soil's active set at the feet's start-of-step velocities; ``"extrapolated"`` at 
 extrapolated by the last step's change. Both accept a step only where the force that acted is
 the law (the same tolerances), so they differ in the re-steps a step takes and, where a step
 has several consistent answers within the tolerance, in which one they accept. For each case,
-``--duration`` seconds under each guess (timed alternately), prints
+``--duration`` seconds under each guess, after one untimed run of the case (its model, terrain and
+kernels loaded), ``--rounds`` times, the guesses alternating, prints
 ``<case>_resteps_per_step_start`` / ``_extrapolated``, ``<case>_time_ratio`` (extrapolated over
-start, wall time per run) and ``<case>_distance_start`` / ``_extrapolated`` (m).
+start, the median wall time of a run) and ``<case>_distance_start`` / ``_extrapolated`` (m).
 """
 
 from __future__ import annotations
 
 import argparse
 import os
+import statistics
 import time
 from pathlib import Path
 
@@ -39,13 +41,15 @@ GUESSES = ("start", "extrapolated")
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--duration", type=float, default=3.0)
-    duration = parser.parse_args().duration
+    parser.add_argument("--rounds", type=int, default=7)
+    args = parser.parse_args()
+    duration = args.duration
     print("load: {:.2f} {:.2f} {:.2f} (1, 5, 15 min) before the run".format(*os.getloadavg()))
     legsim.simulate(legsim.load_config(None, ["simulation.progress=false", "simulation.duration=0.1"]))  # (kernels)
     for name, (path, over) in CASES.items():
-        results, seconds, dt = {}, {}, 0.0
-        for guess in GUESSES:
-            cfg = legsim.load_config(
+        results, seconds = {}, {guess: [] for guess in GUESSES}
+        configs = {
+            guess: legsim.load_config(
                 path,
                 [
                     "simulation.progress=false",
@@ -54,14 +58,21 @@ def main() -> None:
                     f"simulation.contact_guess={guess}",
                 ],
             )
-            dt = cfg.simulation.timestep
-            t = time.perf_counter()
-            results[guess] = legsim.simulate(cfg)
-            seconds[guess] = time.perf_counter() - t
+            for guess in GUESSES
+        }
+        dt = configs["start"].simulation.timestep
+        legsim.simulate(configs["start"])  # untimed: the case's first run loads what it needs
+        for _ in range(args.rounds):
+            for guess in GUESSES:
+                t = time.perf_counter()
+                results[guess] = legsim.simulate(configs[guess])
+                seconds[guess].append(time.perf_counter() - t)
         for guess in GUESSES:
             s = results[guess].summary
             print(f"{name}_resteps_per_step_{guess}={s['contact_resteps'] / round(s['duration_s'] / dt):.3f}")
-        print(f"{name}_time_ratio={seconds['extrapolated'] / seconds['start']:.3f}")
+        print(
+            f"{name}_time_ratio={statistics.median(seconds['extrapolated']) / statistics.median(seconds['start']):.3f}"
+        )
         for guess in GUESSES:
             s = results[guess].summary
             print(f"{name}_distance_{guess}={s['distance_m']:.4f} ({s['status']})")

@@ -17,8 +17,10 @@ many of the nine meet both targets (within 0.08). And how each trot's figures co
 time step (why the paper example keeps its trot): for the shipped arc trot, the arc at 0.45 rad
 and the arc at 0.45 rad with a lead of 0.1, at 0.5 (the default), 0.25 and 0.125 ms against
 0.0625 ms, ``conv_VARIANT_DT_FIELD_error`` (relative, for the distance, E_av, the peak torque and
-the peak penetration), and ``VARIANT_touchdown_speed_mps``, the fastest downward foot speed at a
-touchdown after the ramp at the default step (recorded every step), just before it.
+the peak penetration), ``VARIANT_touchdown_speed_mps``, the fastest downward foot speed at a
+touchdown after the ramp at the default step (recorded every step), just before it, and
+``VARIANT_touchdowns_per_cycle`` per leg (after 20 ms or more in the air: two per cycle are a
+strike before the stance, then the landing).
 """
 
 from __future__ import annotations
@@ -108,7 +110,23 @@ def convergence(name: str, over: list[str]) -> None:
         for f in FIGURES:
             print(f"conv_{name}_{1e3 * dt:g}ms_{f}_error={r.summary[f] / reference[f] - 1:+.4f}")
     r, cfg, _, _ = run([*over, "simulation.record_interval=0.0005"])
-    print(f"{name}_touchdown_speed_mps={touchdown_speed(r, cfg.gait.trot.ramp_time + 1.0):.3f}")
+    after = cfg.gait.trot.ramp_time + 1.0
+    print(f"{name}_touchdown_speed_mps={touchdown_speed(r, after):.3f}")
+    cycles = (r.time[-1] - after) * cfg.gait.trot.frequency
+    print(f"{name}_touchdowns_per_cycle={','.join(f'{n / cycles:.2f}' for n in touchdowns(r, after))}")
+
+
+def touchdowns(r, after: float, air: float = 0.02) -> list[int]:
+    """Per leg, how many times its foot touched down after time ``after`` (s) having been out of
+    the soil for at least ``air`` (s): one per cycle is a clean swing, two a strike before it."""
+    contact = r.signals["contact"].astype(bool)
+    gap = max(1, round(air / (r.time[1] - r.time[0])))
+    out = []
+    for leg in range(contact.shape[1]):
+        c = contact[:, leg]
+        down = np.flatnonzero(c[1:] & ~c[:-1]) + 1
+        out.append(sum(r.time[i] > after and not c[max(0, i - gap) : i].any() for i in down))
+    return out
 
 
 def touchdown_speed(r, after: float) -> float:

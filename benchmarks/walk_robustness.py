@@ -13,6 +13,7 @@ run first; ``--only`` runs those examples alone. Prints per
 example ``NAME_not_ok`` (runs that fell or ended otherwise not ok, of ``NAME_runs``), ``NAME_statuses``
 (how many ended with each status), ``NAME_median_m``,
 ``NAME_min_m`` and ``NAME_max_m`` (the distances of the runs that ended ok),
+``NAME_drift_max_m`` (the largest sideways drift of the centre of mass among them, ``lateral_drift_m``),
 ``NAME_as_shipped_m`` with ``NAME_as_shipped_status``, and ``NAME_rounded_m`` with
 ``NAME_rounded_status``: the values rounded to :data:`DIGITS` significant digits, and
 ``NAME_half_step_m`` with ``NAME_half_step_status``: the run at half the example's time step (a
@@ -103,9 +104,9 @@ def value(cfg, path: str) -> float:
 ROUNDED, HALF_STEP = -1, -2
 
 
-def one(example: str, sets: list[str], seed: int | None, rel: float) -> tuple[str, int | None, str, float]:
-    """(example, seed, status, distance m) of one run: as shipped (seed None), rounded (seed
-    ROUNDED), at half the example's time step (seed HALF_STEP) or perturbed (seed >= 0)."""
+def one(example: str, sets: list[str], seed: int | None, rel: float) -> tuple[str, int | None, str, float, float]:
+    """(example, seed, status, distance m, sideways drift m) of one run: as shipped (seed None),
+    rounded (seed ROUNDED), at half the example's time step (seed HALF_STEP) or perturbed (seed >= 0)."""
     path = ROOT / "examples" / f"{example}.toml"
     over = ["simulation.progress=false", *sets]
     if seed == HALF_STEP:
@@ -120,8 +121,8 @@ def one(example: str, sets: list[str], seed: int | None, rel: float) -> tuple[st
     try:
         s = legsim.simulate(legsim.load_config(path, over)).summary
     except legsim.ConfigError:  # a term the example cannot take (the hexapod's CPG and the timing)
-        return example, seed, "refused", math.nan
-    return example, seed, str(s["status"]), float(s["distance_m"])
+        return example, seed, "refused", math.nan, math.nan
+    return example, seed, str(s["status"]), float(s["distance_m"]), float(s["lateral_drift_m"])
 
 
 def main() -> None:
@@ -148,7 +149,7 @@ def main() -> None:
         rounded = next(r for r in results if r[0] == e and r[1] == ROUNDED)
         half = next(r for r in results if r[0] == e and r[1] == HALF_STEP)
         runs = [r for r in results if r[0] == e and r[1] is not None and r[1] >= 0]
-        ok = [d for _, _, status, d in runs if status == "ok"]
+        ok = [d for _, _, status, d, _ in runs if status == "ok"]
         print(f"{e}_as_shipped_status={shipped[2]}")
         print(f"{e}_as_shipped_m={shipped[3]:.3f}")
         print(f"{e}_rounded_status={rounded[2]}")
@@ -157,8 +158,9 @@ def main() -> None:
         print(f"{e}_half_step_m={half[3]:.3f}")
         print(f"{e}_runs={len(runs)}")
         print(f"{e}_not_ok={len(runs) - len(ok)}")
-        print(f"{e}_fell={sum(status == 'fell' for _, _, status, _ in runs)}")
-        statuses = sorted({status for _, _, status, _ in runs})
+        print(f"{e}_fell={sum(status == 'fell' for _, _, status, _, _ in runs)}")
+        print(f"{e}_drift_max_m={max((abs(r[4]) for r in runs if not math.isnan(r[4])), default=math.nan):.3f}")
+        statuses = sorted({r[2] for r in runs})
         counts = ",".join(f"{st}:{sum(r[2] == st for r in runs)}" for st in statuses)
         print(f"{e}_statuses={counts}")
         if ok:
