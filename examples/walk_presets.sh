@@ -4,7 +4,7 @@
 # terrain of the walk examples (15 deg up and down, 6 cm steps, 4 cm RMS rough ground), 10 s
 # each.
 #
-#   sh examples/walk_presets.sh [TRIALS] [OUT]
+#   sh examples/walk_presets.sh [TRIALS] [OUT] [legsim optimize options ...]
 #
 # Objective: the worst of the five distances; constraints: no run falls, every run ends "ok".
 # The soft soils (walk_soft_patch, walk_sand, walk_clay) are not scenarios: a soil region and
@@ -17,6 +17,7 @@
 set -e
 N=${1:-60}
 OUT=${2:-out/presets/walk}
+[ $# -ge 2 ] && shift 2 || shift $#  # the rest (e.g. --set ...) goes to legsim optimize
 HERE=$(dirname "$0")
 legsim optimize "$HERE/walk_flat.toml" --set control.feedback.lookahead.enabled=false \
   --scenario "slope=ground.terrain.type=slope;ground.terrain.slope_deg=15" \
@@ -34,4 +35,4 @@ legsim optimize "$HERE/walk_flat.toml" --set control.feedback.lookahead.enabled=
   --constraint "steps_fell == false" --constraint "rough_fell == false" \
   --constraint "status == ok" --constraint "slope_status == ok" --constraint "downhill_status == ok" \
   --constraint "steps_status == ok" --constraint "rough_status == ok" \
-  --trials "$N" --workers 1 --seed 1 --out "$OUT"
+  --trials "$N" --workers 1 --seed 1 --out "$OUT" "$@"

@@ -5,7 +5,7 @@
 # (examples/walk_flat.toml, the base), 15 deg up and down, 6 cm steps, 4 cm RMS rough ground and
 # dry sand (10 cm feet, 0.25 ms step), 10 s each.
 #
-#   sh examples/walk_presets_faces.sh [TRIALS] [OUT]
+#   sh examples/walk_presets_faces.sh [TRIALS] [OUT] [legsim optimize options ...]
 #
 # Objective: the worst of the six distances, each over its walk example's target (1.5 m flat,
 # steps and rough; 1.0 m the slopes and sand); constraints: no run falls, every run ends "ok".
@@ -18,6 +18,7 @@
 set -e
 N=${1:-150}
 OUT=${2:-out/presets/walk_faces}
+[ $# -ge 2 ] && shift 2 || shift $#  # the rest (e.g. --set ...) goes to legsim optimize
 HERE=$(dirname "$0")
 legsim optimize "$HERE/walk_flat.toml" --set control.feedback.lookahead.enabled=false \
   --scenario "slope=ground.terrain.type=slope;ground.terrain.slope_deg=15" \
@@ -37,4 +38,4 @@ legsim optimize "$HERE/walk_flat.toml" --set control.feedback.lookahead.enabled=
   --constraint "steps_fell == false" --constraint "rough_fell == false" --constraint "sand_fell == false" \
   --constraint "status == ok" --constraint "slope_status == ok" --constraint "downhill_status == ok" \
   --constraint "steps_status == ok" --constraint "rough_status == ok" --constraint "sand_status == ok" \
-  --trials "$N" --workers 1 --seed 1 --out "$OUT"
+  --trials "$N" --workers 1 --seed 1 --out "$OUT" "$@"

@@ -7,7 +7,7 @@
 # and 1, 10 s each. Flat ground is left out: there the lookahead changes nothing (bit for bit),
 # so flat, the clay strip, sand and clay keep their figures.
 #
-#   sh examples/walk_presets_lookahead.sh [TRIALS] [OUT]
+#   sh examples/walk_presets_lookahead.sh [TRIALS] [OUT] [legsim optimize options ...]
 #
 # Objective: the worst of the seven distances, each over its example's target (1.5 m for the
 # steps and rough ground, 1.0 m for the slopes); constraints: no run falls, every run ends "ok".
@@ -18,6 +18,7 @@
 set -e
 N=${1:-150}
 OUT=${2:-out/presets/walk_lookahead}
+[ $# -ge 2 ] && shift 2 || shift $#  # the rest (e.g. --set ...) goes to legsim optimize
 HERE=$(dirname "$0")
 ROUGH="ground.terrain.type=rough;ground.terrain.amplitude=0.04;ground.terrain.wavelength=0.3"
 legsim optimize "$HERE/walk_steps.toml" --set control.feedback.lookahead.enabled=true \
@@ -37,4 +38,4 @@ legsim optimize "$HERE/walk_steps.toml" --set control.feedback.lookahead.enabled
   --constraint "status == ok" --constraint "stepsb_status == ok" --constraint "stepsc_status == ok" \
   --constraint "slope_status == ok" --constraint "downhill_status == ok" \
   --constraint "rough_status == ok" --constraint "roughb_status == ok" \
-  --trials "$N" --workers 1 --seed 1 --out "$OUT"
+  --trials "$N" --workers 1 --seed 1 --out "$OUT" "$@"

@@ -6,7 +6,7 @@
 # Every trial on flat ground (examples/walk_flat.toml, the base), 15 deg up and down, the three
 # flights of 6 cm risers and 4 cm RMS rough ground, 10 s each.
 #
-#   sh examples/walk_presets_risers.sh [TRIALS] [OUT]
+#   sh examples/walk_presets_risers.sh [TRIALS] [OUT] [legsim optimize options ...]
 #
 # Objective: the worst of the seven distances; constraints: no run falls, every run ends "ok".
 # Deterministic for a seed with one worker. Run with the defaults (200 trials, seed 1): 89
@@ -17,6 +17,7 @@
 set -e
 N=${1:-200}
 OUT=${2:-out/presets/walk_risers}
+[ $# -ge 2 ] && shift 2 || shift $#  # the rest (e.g. --set ...) goes to legsim optimize
 HERE=$(dirname "$0")
 legsim optimize "$HERE/walk_flat.toml" --set control.feedback.lookahead.enabled=false \
   --scenario "slope=ground.terrain.type=slope;ground.terrain.slope_deg=15" \
@@ -38,4 +39,4 @@ legsim optimize "$HERE/walk_flat.toml" --set control.feedback.lookahead.enabled=
   --constraint "status == ok" --constraint "slope_status == ok" --constraint "downhill_status == ok" \
   --constraint "stepsa_status == ok" --constraint "stepsb_status == ok" --constraint "stepsc_status == ok" \
   --constraint "rough_status == ok" \
-  --trials "$N" --workers 1 --seed 1 --out "$OUT"
+  --trials "$N" --workers 1 --seed 1 --out "$OUT" "$@"

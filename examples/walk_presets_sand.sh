@@ -6,7 +6,7 @@
 # variants, each a small change the walk must not depend on: 1 % heavier blocks, 1 % larger
 # feet, a 0.2 ms step, the posture's tilt gain 1 % up and the reflexes' reach rate 1 % down.
 #
-#   sh examples/walk_presets_sand.sh [TRIALS] [OUT]
+#   sh examples/walk_presets_sand.sh [TRIALS] [OUT] [legsim optimize options ...]
 #
 # Objective: the worst of the six distances (the target is 1.0 m); constraints: no run falls,
 # every run ends "ok". Deterministic for a seed with one worker. Run with the defaults (100
@@ -15,6 +15,7 @@
 set -e
 N=${1:-100}
 OUT=${2:-out/presets/walk_sand}
+[ $# -ge 2 ] && shift 2 || shift $#  # the rest (e.g. --set ...) goes to legsim optimize
 HERE=$(dirname "$0")
 legsim optimize "$HERE/walk_sand.toml" \
   --scenario "heavy=robot.body.density=1010" \
@@ -29,4 +30,4 @@ legsim optimize "$HERE/walk_sand.toml" \
   --constraint "step_fell == false" --constraint "tilt_fell == false" --constraint "reach_fell == false" \
   --constraint "status == ok" --constraint "heavy_status == ok" --constraint "feet_status == ok" \
   --constraint "step_status == ok" --constraint "tilt_status == ok" --constraint "reach_status == ok" \
-  --trials "$N" --workers 1 --seed 1 --out "$OUT"
+  --trials "$N" --workers 1 --seed 1 --out "$OUT" "$@"

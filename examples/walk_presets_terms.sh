@@ -5,7 +5,7 @@
 # (examples/walk_flat.toml, the base) and on the terrain of the walk examples (15 deg up and
 # down, 6 cm steps, 4 cm RMS rough ground), 10 s each.
 #
-#   sh examples/walk_presets_terms.sh [TRIALS] [OUT]
+#   sh examples/walk_presets_terms.sh [TRIALS] [OUT] [legsim optimize options ...]
 #
 # Objective: the worst of the five distances; constraints: no run falls, every run ends "ok".
 # Deterministic for a seed with one worker. Run with the defaults (300 trials, seed 1): 127
@@ -16,6 +16,7 @@
 set -e
 N=${1:-300}
 OUT=${2:-out/presets/walk_terms}
+[ $# -ge 2 ] && shift 2 || shift $#  # the rest (e.g. --set ...) goes to legsim optimize
 HERE=$(dirname "$0")
 legsim optimize "$HERE/walk_flat.toml" --set control.feedback.lookahead.enabled=false \
   --set control.feedback.timing.enabled=true --set control.feedback.balance.enabled=true \
@@ -39,4 +40,4 @@ legsim optimize "$HERE/walk_flat.toml" --set control.feedback.lookahead.enabled=
   --constraint "steps_fell == false" --constraint "rough_fell == false" \
   --constraint "status == ok" --constraint "slope_status == ok" --constraint "downhill_status == ok" \
   --constraint "steps_status == ok" --constraint "rough_status == ok" \
-  --trials "$N" --workers 1 --seed 1 --out "$OUT"
+  --trials "$N" --workers 1 --seed 1 --out "$OUT" "$@"

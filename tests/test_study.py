@@ -810,3 +810,29 @@ def test_a_journal_or_table_the_disk_refuses_stops_the_study_with_its_reason(tmp
         run_sweep(
             base_config(), [parse_param("gait.trot.frequency=1.8,2.0")], tmp_path / "sweep", executor=ex, progress=False
         )
+
+
+STUDY_SCRIPTS = sorted((Path(__file__).resolve().parents[1] / "examples").glob("*.sh"))
+
+
+@pytest.mark.parametrize("script", STUDY_SCRIPTS, ids=lambda p: p.name)
+def test_every_study_script_shipped_runs_as_written(tmp_path, script):
+    """Each study behind a preset (examples/*.sh) still runs as written, one trial of 0.2 s: its
+    base file, fields, ranges, scenarios, objective and constraints are accepted (exit 0, or 4
+    when that short trial is infeasible) and the trial is in trials.csv."""
+    import os
+
+    args = ["trot"] if script.name == "gait_presets.sh" else []
+    env = {**os.environ, "PATH": f"{Path(sys.executable).parent}{os.pathsep}{os.environ.get('PATH', '')}"}
+    out = tmp_path / "study"
+    res = subprocess.run(
+        ["sh", str(script), *args, "1", str(out), "--set", "simulation.duration=0.2"],
+        cwd=tmp_path,
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=600,
+    )
+    assert res.returncode in (0, 4), res.stdout + res.stderr
+    assert "1 trials" in res.stdout, res.stdout + res.stderr
+    assert len(pd.read_csv(out / "trials.csv")) == 1
