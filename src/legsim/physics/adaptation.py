@@ -18,13 +18,12 @@ gait slows and each stance lasts ``1 / speed`` times longer, the same stroke don
 from __future__ import annotations
 
 import math
-from typing import NamedTuple
 
 import numpy as np
 
 from legsim.compiled import step_kernel
 from legsim.errors import ConfigError
-from legsim.physics.feedback import filter_weight
+from legsim.physics.feedback import TermSettings, filter_weight
 
 __all__ = [
     "SINK_REF",
@@ -39,13 +38,12 @@ __all__ = [
     "AD_SPEED",
     "AD_CLOCK",
     "ADAPT_COLUMNS",
-    "AdaptationSettings",
     "adaptation_settings",
     "adapted_speed",
     "adaptation_step",
 ]
 
-#: columns of :attr:`AdaptationSettings.gains`: the sinkage below which the gait keeps its speed
+#: columns of the term's gains (``TermSettings.gains``): the sinkage below which the gait keeps its speed
 #: (m), the speed lost per m above it (1/m), the same for the slip speed (m/s, s/m), the lowest
 #: speed factor, and the measurements' filter weight dt / (T + dt)
 SINK_REF, SINK_GAIN, SLIP_REF, SLIP_GAIN, MIN_SPEED, FILTER = range(6)
@@ -57,14 +55,7 @@ AD_SINKAGE, AD_SLIP, AD_SPEED, AD_CLOCK = range(4)
 ADAPT_COLUMNS = 4
 
 
-class AdaptationSettings(NamedTuple):
-    """The adaptation term of a run: ``on``; ``gains`` (:data:`ADAPT_GAINS`,) by its columns."""
-
-    on: bool
-    gains: np.ndarray
-
-
-def adaptation_settings(cfg, dt: float) -> AdaptationSettings:
+def adaptation_settings(cfg, dt: float) -> TermSettings:
     """The adaptation term of the config's ``control.feedback.adaptation`` for a run stepped at dt (s).
 
     Raises:
@@ -80,7 +71,7 @@ def adaptation_settings(cfg, dt: float) -> AdaptationSettings:
     gains[SINK_REF], gains[SINK_GAIN] = p.sinkage_ref, p.sinkage_gain
     gains[SLIP_REF], gains[SLIP_GAIN] = p.slip_ref, p.slip_gain
     gains[MIN_SPEED], gains[FILTER] = p.min_speed, filter_weight(dt, p.filter)
-    return AdaptationSettings(bool(p.enabled), gains)
+    return TermSettings(bool(p.enabled), gains)
 
 
 @step_kernel

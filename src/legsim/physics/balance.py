@@ -22,12 +22,11 @@ mass on an incline, uphill and downhill.
 from __future__ import annotations
 
 import math
-from typing import NamedTuple
 
 import numpy as np
 
 from legsim.compiled import step_kernel
-from legsim.physics.feedback import filter_weight
+from legsim.physics.feedback import TermSettings, filter_weight
 
 __all__ = [
     "B_GAIN",
@@ -40,14 +39,13 @@ __all__ = [
     "BL_INTEGRAL",
     "BL_SHIFT",
     "BALANCE_COLUMNS",
-    "BalanceSettings",
     "balance_settings",
     "support_offset",
     "balance_law",
     "balance_step",
 ]
 
-#: columns of :attr:`BalanceSettings.gains`: the shift per m of filtered offset (-), per m s of
+#: columns of the term's gains (``TermSettings.gains``): the shift per m of filtered offset (-), per m s of
 #: its integral (1/s), the largest shift (m), the filter weight dt / (T + dt)
 B_GAIN, B_INTEGRAL, B_MAX_SHIFT, B_FILTER = range(4)
 BALANCE_GAINS = 4
@@ -56,20 +54,13 @@ BL_OFFSET, BL_FILTERED, BL_INTEGRAL, BL_SHIFT = range(4)
 BALANCE_COLUMNS = 4
 
 
-class BalanceSettings(NamedTuple):
-    """The balance term of a run: ``on``; ``gains`` (:data:`BALANCE_GAINS`,) by its columns."""
-
-    on: bool
-    gains: np.ndarray
-
-
-def balance_settings(cfg, dt: float) -> BalanceSettings:
+def balance_settings(cfg, dt: float) -> TermSettings:
     """The balance term of the config's ``control.feedback.balance`` for a run stepped at ``dt`` (s)."""
     p = cfg.control.feedback.balance
     gains = np.zeros(BALANCE_GAINS)
     gains[B_GAIN], gains[B_INTEGRAL], gains[B_MAX_SHIFT] = p.gain, p.integral_gain, p.max_shift
     gains[B_FILTER] = filter_weight(dt, p.filter)
-    return BalanceSettings(bool(p.enabled), gains)
+    return TermSettings(bool(p.enabled), gains)
 
 
 @step_kernel

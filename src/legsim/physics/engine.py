@@ -30,8 +30,8 @@ import numpy as np
 from legsim.compiled import allocating_kernel, copy_to, step_kernel
 from legsim.gaits.cpg_kernel import OUT_OF_REACH as CPG_OUT_OF_REACH
 from legsim.gaits.cpg_kernel import CPGState, CPGTables, cpg_step
-from legsim.physics.adaptation import AD_SINKAGE, AD_SLIP, AD_SPEED, ADAPT_COLUMNS, AdaptationSettings, adaptation_step
-from legsim.physics.balance import BALANCE_COLUMNS, BL_OFFSET, BL_SHIFT, BalanceSettings, balance_step
+from legsim.physics.adaptation import AD_SINKAGE, AD_SLIP, AD_SPEED, ADAPT_COLUMNS, adaptation_step
+from legsim.physics.balance import BALANCE_COLUMNS, BL_OFFSET, BL_SHIFT, balance_step
 from legsim.physics.contact import (
     ACCEPT,
     C_EXACT,
@@ -67,11 +67,12 @@ from legsim.physics.feedback import (
     TRUNK_COLUMNS,
     LegPlanes,
     PostureSettings,
+    TermSettings,
     extend_legs,
     lean_legs,
     posture_step,
 )
-from legsim.physics.lookahead import LK_LIFT, LK_RISE, LK_SHIFT, LOOKAHEAD_COLUMNS, LookaheadSettings, lookahead_step
+from legsim.physics.lookahead import LK_LIFT, LK_RISE, LK_SHIFT, LOOKAHEAD_COLUMNS, lookahead_step
 from legsim.physics.native import call_apply_ft, call_model_data, call_state, constraint_count
 from legsim.physics.reflex import (
     REFLEX_COLUMNS,
@@ -80,7 +81,6 @@ from legsim.physics.reflex import (
     RF_LIFT,
     RF_REACH,
     RF_STANCE,
-    ReflexSettings,
     reflex_extension,
     reflex_step,
 )
@@ -224,14 +224,14 @@ class EngineSettings(NamedTuple):
 
     The feedback terms (off: the references go to the controller as they come): ``posture``
     (:class:`legsim.physics.feedback.PostureSettings`), ``reflex``
-    (:class:`legsim.physics.reflex.ReflexSettings`), and ``planes``, the legs they move
+    (:class:`legsim.physics.feedback.TermSettings`), and ``planes``, the legs they move
     (:class:`legsim.physics.feedback.LegPlanes`); their extensions add up. ``timing``
     (:class:`legsim.physics.timing.TimingSettings`): each leg's phase in the gait shifted by its
     contact, before the other terms; ``adaptation``
-    (:class:`legsim.physics.adaptation.AdaptationSettings`): the timed clock slowed by the
-    feet's sinkage and slip; ``balance`` (:class:`legsim.physics.balance.BalanceSettings`): the
+    (:class:`legsim.physics.feedback.TermSettings`): the timed clock slowed by the
+    feet's sinkage and slip; ``balance`` (:class:`legsim.physics.feedback.TermSettings`): the
     feet moved to keep the centre of mass over them; ``lookahead``
-    (:class:`legsim.physics.lookahead.LookaheadSettings`): the swing feet lifted over the
+    (:class:`legsim.physics.feedback.TermSettings`): the swing feet lifted over the
     terrain ahead.
 
     ``extrapolate``: the contact's first guess of a step at its start velocities extrapolated by
@@ -291,12 +291,12 @@ class EngineSettings(NamedTuple):
     kd_fast: np.ndarray
     com_body: int
     posture: PostureSettings
-    reflex: ReflexSettings
+    reflex: TermSettings
     planes: LegPlanes
     timing: TimingSettings
-    adaptation: AdaptationSettings
-    balance: BalanceSettings
-    lookahead: LookaheadSettings
+    adaptation: TermSettings
+    balance: TermSettings
+    lookahead: TermSettings
     extrapolate: bool
 
 

@@ -35,6 +35,7 @@ from legsim.compiled import step_kernel
 from legsim.errors import ConfigError
 
 __all__ = [
+    "TermSettings",
     "G_TILT",
     "D_TILT",
     "I_TILT",
@@ -86,6 +87,15 @@ LEG_COLUMNS = 5
 #: reference height (m), 1 once the first step was measured, the error h_ref - h (m)
 TR_H, TR_RATE, TR_INTEGRAL, TR_REF, TR_STARTED, TR_ERROR = range(6)
 TRUNK_COLUMNS = 6
+
+
+class TermSettings(NamedTuple):
+    """A feedback term of a run whose settings are its switch and its gains: ``on``; ``gains``
+    (the term's ``*_GAINS``,) by the term module's columns (the reflex's, the soil adaptation's,
+    the balance's, the terrain lookahead's)."""
+
+    on: bool
+    gains: np.ndarray
 
 
 class PostureSettings(NamedTuple):

@@ -37,11 +37,11 @@ further back). On flat ground every target is 0 and the term adds nothing.
 from __future__ import annotations
 
 import math
-from typing import NamedTuple
 
 import numpy as np
 
 from legsim.compiled import step_kernel
+from legsim.physics.feedback import TermSettings
 from legsim.robots.terrain import surface
 
 __all__ = [
@@ -64,7 +64,6 @@ __all__ = [
     "NO_PHASE",
     "IN_STANCE",
     "IN_SWING",
-    "LookaheadSettings",
     "lookahead_settings",
     "lookahead_target",
     "highest_ahead",
@@ -73,7 +72,7 @@ __all__ = [
     "lookahead_step",
 ]
 
-#: columns of :attr:`LookaheadSettings.gains`: how far ahead the terrain is read (m), at how
+#: columns of the term's gains (``TermSettings.gains``): how far ahead the terrain is read (m), at how
 #: many points (>= 2), the clearance over a rise (m), the largest lift (m), the lift's rate
 #: (m/s), its rate back in stance once the foot is in the soil (m/s), the edge margin (m; 0: no
 #: shift)
@@ -88,21 +87,14 @@ LOOKAHEAD_COLUMNS = 7
 NO_PHASE, IN_STANCE, IN_SWING = 0.0, 1.0, 2.0
 
 
-class LookaheadSettings(NamedTuple):
-    """The lookahead term of a run: ``on``; ``gains`` (:data:`LOOKAHEAD_GAINS`,) by its columns."""
-
-    on: bool
-    gains: np.ndarray
-
-
-def lookahead_settings(cfg) -> LookaheadSettings:
+def lookahead_settings(cfg) -> TermSettings:
     """The lookahead term of the config's ``control.feedback.lookahead``."""
     p = cfg.control.feedback.lookahead
     gains = np.zeros(LOOKAHEAD_GAINS)
     gains[LA_DISTANCE], gains[LA_SAMPLES], gains[LA_CLEARANCE] = p.distance, p.samples, p.clearance
     gains[LA_MAX_LIFT], gains[LA_RATE], gains[LA_RELAX] = p.max_lift, p.rate, p.relax_rate
     gains[LA_EDGE] = p.edge_margin
-    return LookaheadSettings(bool(p.enabled), gains)
+    return TermSettings(bool(p.enabled), gains)
 
 
 @step_kernel
@@ -184,7 +176,7 @@ def lookahead_step(
     ``extension`` (L,) m lowered by its lift and its ``retraction`` (L,) m by its shift.
 
     Args:
-        gains: :class:`LookaheadSettings`'s; kind, prm, grid: the terrain
+        gains: :class:`legsim.physics.feedback.TermSettings`'s; kind, prm, grid: the terrain
             (:class:`legsim.robots.terrain.Terrain`'s).
         site_xpos: (nsite, 3) world site positions, with the feet's site ids ``feet`` (L,).
         qr_rate: (J,) the references' rates (rad/s); legs: (L, 2) each leg's hip and knee columns.

@@ -38,11 +38,11 @@ ones of :mod:`legsim.physics.timing` (run before it); the CPG's own contact feed
 from __future__ import annotations
 
 import math
-from typing import NamedTuple
 
 import numpy as np
 
 from legsim.compiled import step_kernel
+from legsim.physics.feedback import TermSettings
 
 __all__ = [
     "REACH_RATE",
@@ -69,7 +69,6 @@ __all__ = [
     "LATE",
     "EARLY",
     "STUMBLE",
-    "ReflexSettings",
     "reflex_settings",
     "planned_height",
     "reflex_leg",
@@ -77,7 +76,7 @@ __all__ = [
     "reflex_extension",
 ]
 
-#: columns of :attr:`ReflexSettings.gains`: reach rate (m/s), largest reach (m), relax rate
+#: columns of the term's gains (``TermSettings.gains``): reach rate (m/s), largest reach (m), relax rate
 #: (m/s), stumble lift (m), how long the lift is held (s), stumble retraction (m), how fast a
 #: blocked foot's lift grows (m/s), the largest lift (m), the cosine of the face angle (a
 #: contact whose normal's up component is below it is a face, not a tread)
@@ -94,14 +93,7 @@ REFLEX_COLUMNS = 9
 NO_EVENT, LATE, EARLY, STUMBLE = 0, 1, 2, 3
 
 
-class ReflexSettings(NamedTuple):
-    """The reflex term of a run: ``on``; ``gains`` (:data:`REFLEX_GAINS`,) by its columns."""
-
-    on: bool
-    gains: np.ndarray
-
-
-def reflex_settings(cfg) -> ReflexSettings:
+def reflex_settings(cfg) -> TermSettings:
     """The reflex term of the config's ``control.feedback.reflex``."""
     p = cfg.control.feedback.reflex
     gains = np.zeros(REFLEX_GAINS)
@@ -110,7 +102,7 @@ def reflex_settings(cfg) -> ReflexSettings:
     gains[STUMBLE_RATE], gains[MAX_LIFT] = p.stumble_rate, max(p.max_lift, p.stumble_lift)
     # (90 deg: never; a riser's normal has an up component of about 1e-16, either sign)
     gains[FACE_COS] = math.cos(math.radians(p.face_angle_deg)) if p.face_angle_deg < 90.0 else -2.0
-    return ReflexSettings(bool(p.enabled), gains)
+    return TermSettings(bool(p.enabled), gains)
 
 
 @step_kernel
@@ -179,7 +171,7 @@ def reflex_step(gains, legs, geometry, qr, dqr, contact, frames, dt, state):
     """One step of the reflexes of every leg: ``state`` (L, 9) by the ``RF_*`` columns.
 
     Args:
-        gains: :class:`ReflexSettings`'s; legs, geometry: the legs'
+        gains: :class:`legsim.physics.feedback.TermSettings`'s; legs, geometry: the legs'
             :class:`legsim.physics.feedback.LegPlanes`.
         qr, dqr: (J,) the gait's references (rad) and their rates (rad/s).
         contact: (L,) the feet in the soil at the step's start.
