@@ -357,6 +357,26 @@ def test_optimize_constraints_and_names(tmp_path):
     assert not (tmp_path / "best.toml").exists()
 
 
+def test_a_constraint_may_be_an_expression_of_metrics():
+    """``abs(lateral_drift_m) <= 1.0`` holds by the row's values; a missing or textual metric
+    fails it, and a status inside an expression or an unknown name is refused when parsed."""
+    from legsim.studies.optimize import parse_constraint
+
+    cfg = base_config()
+    drift = parse_constraint("abs(lateral_drift_m) <= 1.0", cfg)
+    assert drift.holds({"lateral_drift_m": -0.9}) and not drift.holds({"lateral_drift_m": -1.1})
+    assert not drift.holds({}) and not drift.holds({"lateral_drift_m": "n/a"})
+    ratio = parse_constraint("distance_m / duration_s >= 0.2", cfg)
+    assert ratio.holds({"distance_m": 2.1, "duration_s": 10.0})
+    assert not ratio.holds({"distance_m": 1.9, "duration_s": 10.0})
+    with pytest.raises(legsim.ConfigError, match="status is not a number"):
+        parse_constraint("abs(status) == 1", cfg)
+    with pytest.raises(legsim.ConfigError, match="unknown metric 'drift'"):
+        parse_constraint("abs(drift) <= 1", cfg)
+    with pytest.raises(legsim.ConfigError, match="only abs"):
+        parse_constraint("exp(distance_m) <= 1", cfg)
+
+
 def test_a_torn_last_journal_line_is_dropped_and_its_point_rerun(tmp_path):
     cfg = base_config()
     params = [parse_param("gait.trot.frequency=1.8,2.0,2.2")]

@@ -133,13 +133,19 @@ def _expression_names(text: str, what: str) -> list[str]:
 
 @dataclass(frozen=True)
 class Constraint:
+    """``name OP value``: ``name`` a metric, or an arithmetic expression of numeric metrics (as an
+    objective's, e.g. ``abs(lateral_drift_m)``); a missing metric fails it."""
+
     name: str
     op: str
     value: object
     text: str
 
     def holds(self, row: dict) -> bool:
-        v = row.get(self.name)
+        if re.fullmatch(r"[\w.]+", self.name):
+            v = row.get(self.name)
+        else:
+            v = _evaluate(ast.parse(self.name, mode="eval").body, row)
         if v is None:
             return False
         try:
@@ -247,12 +253,21 @@ def parse_objective(text: str, config, scenarios=()) -> Objective:
 
 
 def parse_constraint(text: str, config, scenarios=()) -> Constraint:
-    """``"NAME OP VALUE"`` with OP in == != < <= > >=."""
-    m = re.fullmatch(r"\s*([\w.]+)\s*(==|!=|<=|>=|<|>)\s*(.+?)\s*", text)
+    """``"NAME OP VALUE"`` with OP in == != < <= > >=; NAME a metric or an expression of numeric
+    metrics (``+ - * /``, numbers, ``abs``, ``min``, ``max``), e.g. ``abs(lateral_drift_m) <= 1.0``."""
+    m = re.fullmatch(r"\s*([^=!<>]+?)\s*(==|!=|<=|>=|<|>)\s*(.+?)\s*", text)
     if not m:
         raise ConfigError(f'--constraint {text!r}: write "NAME OP VALUE", e.g. "fell == false"')
     name, op, raw = m.groups()
-    _check_name(name, config, "--constraint", scenarios)
+    if re.fullmatch(r"[\w.]+", name):
+        _check_name(name, config, "--constraint", scenarios)
+    else:
+        for used in _expression_names(name, "--constraint"):
+            _check_name(used, config, "--constraint", scenarios)
+            if used == "status" or used.endswith("_status"):
+                raise ConfigError(
+                    f'--constraint {text!r}: {used} is not a number; compare it alone, e.g. "status == ok"'
+                )
     try:
         value = tomllib.loads(f"v = {raw}")["v"]
     except tomllib.TOMLDecodeError:
