@@ -5,14 +5,17 @@
 On ``examples/walk_flat.toml`` (10 s; flat ground, where the terrain lookahead changes nothing)
 runs the preset as shipped, with its posture feedback alone, with its contact reflexes alone,
 with neither, and as shipped with the reflexes' offsets relaxing five times faster
-(``relax_rate`` 0.5 m/s against the default 0.1), and prints per case ``CASE_status``, ``CASE_yaw_range_deg`` (the trunk's heading,
+(``relax_rate`` 0.5 m/s against the default 0.1), without the posture's lean (``lean_gain`` 0),
+with the heading term (``control.feedback.heading``) off and on, on without the lean and on with
+neither the posture feedback nor the reflexes, and prints per case ``CASE_status``, ``CASE_yaw_range_deg`` (the trunk's heading,
 block 1's yaw, from its lowest to its highest after the 2 s of the ramp and settling),
 ``CASE_yaw_end_deg`` and ``CASE_drift_m`` (the centre of mass's sideways drift, ``lateral_drift_m``).
 
 Then the steering a stride gives: the trot's references recorded from the run with neither term,
 each hip's swing about the posture scaled by ``1 + side * u`` from 2 s on (``side`` +1 for the legs
 on the left, -1 on the right; ``u`` = +-0.1), replayed as a joint table (``gait.type = "table"``,
-every millisecond, pchip), with neither term and with the shipped preset's terms, printing
+every millisecond, pchip), with neither term, with the shipped preset's terms and with them
+without the lean (the heading term off in each), printing
 ``steer_MODE_U_yaw_rate_dps``, the trunk's mean yaw rate from 4 s to 10 s (a least-squares slope;
 + = to the left). The replay at ``u`` = 0 is ``steer_MODE_0_yaw_rate_dps``.
 """
@@ -35,12 +38,20 @@ EXAMPLE = ROOT / "examples" / "walk_flat.toml"
 POSTURE_OFF = "control.feedback.posture.enabled=false"
 REFLEX_OFF = "control.feedback.reflex.enabled=false"
 LOOKAHEAD_OFF = "control.feedback.lookahead.enabled=false"
+HEADING_ON = "control.feedback.heading.enabled=true"
+HEADING_OFF = "control.feedback.heading.enabled=false"
+LEAN_OFF = "control.feedback.posture.lean_gain=0"
 CASES = {
     "shipped": [],
     "posture_only": [REFLEX_OFF],
     "reflex_only": [POSTURE_OFF],
     "neither": [POSTURE_OFF, REFLEX_OFF],
     "relax_0.5": ["control.feedback.reflex.relax_rate=0.5"],
+    "no_lean": [LEAN_OFF],
+    "heading_off": [HEADING_OFF],
+    "heading_on": [HEADING_ON],
+    "heading_on_no_lean": [HEADING_ON, LEAN_OFF],
+    "heading_on_neither": [HEADING_ON, POSTURE_OFF, REFLEX_OFF],
 }
 #: the time after which the heading is measured and the stride is scaled, s
 SETTLED = 2.0
@@ -85,14 +96,18 @@ def main() -> None:
         print(f"{name}_yaw_range_deg={yaw.max() - yaw.min():.1f}")
         print(f"{name}_yaw_end_deg={yaw[-1]:.1f}")
         print(f"{name}_drift_m={r.summary['lateral_drift_m']:.3f}")
-    reference = run([POSTURE_OFF, REFLEX_OFF, LOOKAHEAD_OFF, "simulation.record_interval=0.001"])
+    reference = run([POSTURE_OFF, REFLEX_OFF, LOOKAHEAD_OFF, HEADING_OFF, "simulation.record_interval=0.001"])
     with tempfile.TemporaryDirectory() as tmp:
         for u in (0.0, 0.1, -0.1):
             table = Path(tmp) / f"steer_{u}.csv"
             steered_table(reference, u, table)
             replay = ["gait.type=table", f"gait.table.file='{table}'", "gait.table.repeat=false"]
             replay.append("gait.table.interpolation=pchip")
-            for mode, over in (("open", [POSTURE_OFF, REFLEX_OFF]), ("shipped", [])):
+            for mode, over in (
+                ("open", [POSTURE_OFF, REFLEX_OFF, HEADING_OFF]),
+                ("shipped", [HEADING_OFF]),
+                ("no_lean", [HEADING_OFF, LEAN_OFF]),
+            ):
                 r = run([*replay, *over])
                 print(f"steer_{mode}_{u:g}_status={r.status}")
                 print(f"steer_{mode}_{u:g}_yaw_rate_dps={yaw_rate(r):+.2f}")

@@ -89,7 +89,8 @@ print(json.dumps(out))
 #: runs over the per-step paths: the paper's law, its Coulomb bound, terrain frames on steps and
 #: rough ground, soil regions with Bekker's law, the CPG with contact feedback, the coupled solve
 #: (about one per step on the CPG trot with a Coulomb bound), and the walk preset's feedback
-#: terms with contact timing, soil adaptation and balance, and the terrain lookahead on the steps
+#: terms with contact timing, soil adaptation and balance, the terrain lookahead on the steps and
+#: the heading on flat ground
 _ALLOCATION_RUNS = [
     ("paper trot", "examples/paper_quadruped.toml", []),
     ("Coulomb", "examples/paper_quadruped.toml", ["ground.soil.friction=0.5"]),
@@ -108,6 +109,7 @@ _ALLOCATION_RUNS = [
         ],
     ),
     ("lookahead", "examples/walk_steps.toml", ["control.feedback.lookahead.enabled=true"]),
+    ("heading", "examples/walk_flat.toml", ["control.feedback.heading.enabled=true"]),
 ]
 
 

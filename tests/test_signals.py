@@ -39,7 +39,9 @@ def test_a_run_saves_the_signals_of_the_table(make_config, tmp_path):
     assert set(r.signals) == {
         k
         for k in SIGNALS
-        if not k.startswith(("soil_frame", "posture_", "reflex_", "timing_", "adapt_", "balance_", "lookahead_"))
+        if not k.startswith(
+            ("soil_frame", "posture_", "reflex_", "timing_", "adapt_", "balance_", "lookahead_", "heading_")
+        )
         and k != "soil_region"
     }
     r.save(tmp_path)

@@ -699,6 +699,25 @@ class LookaheadFeedbackConfig(_Section):
     )
 
 
+class HeadingFeedbackConfig(_Section):
+    """Heading (legsim.physics.heading): the trunk turned back to its heading by the strides,
+    those on one side shortened and those on the other lengthened about their centres (a PD law
+    on the heading's error). Moves the feet along the trunk's x axis, as the balance does (they
+    add up). Off by default."""
+
+    enabled: bool = Field(False, description="turn the heading term on")
+    gain: float = Field(1.0, ge=0, description="the strides' change per rad of heading error, 1/rad")
+    rate_gain: float = Field(0.2, ge=0, description="the strides' change per rad/s of the heading's rate, s/rad")
+    max_steer: float = Field(0.3, gt=0, lt=1, description="largest change of a stride either way, as a fraction of it")
+    rate_filter: float = Field(0.05, ge=0, description="time constant of the rate's first-order filter, s")
+    centre_filter: float = Field(
+        1.0, gt=0, description="time constant of the filter whose mean of a planned foot's x is its stride's centre, s"
+    )
+    target_deg: float | None = Field(
+        None, description="the heading to hold, deg from the world's x axis (+ = left); default: the one at the start"
+    )
+
+
 class FeedbackConfig(_Section):
     """The controller layer's feedback terms, each off by default."""
 
@@ -708,6 +727,7 @@ class FeedbackConfig(_Section):
     adaptation: AdaptationFeedbackConfig = AdaptationFeedbackConfig()
     balance: BalanceFeedbackConfig = BalanceFeedbackConfig()
     lookahead: LookaheadFeedbackConfig = LookaheadFeedbackConfig()
+    heading: HeadingFeedbackConfig = HeadingFeedbackConfig()
 
 
 class ControlConfig(_Section):

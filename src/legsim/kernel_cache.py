@@ -40,6 +40,7 @@ KERNEL_MODULES = (
     "physics/adaptation.py",
     "physics/balance.py",
     "physics/lookahead.py",
+    "physics/heading.py",
     "physics/native.py",
     "robots/terrain.py",
     "gaits/cpg_kernel.py",

@@ -39,6 +39,7 @@ __all__ = [
     "ADAPTATION_SIGNALS",
     "BALANCE_SIGNALS",
     "LOOKAHEAD_SIGNALS",
+    "HEADING_SIGNALS",
     "Signal",
     "RECORDED",
     "json_ready",
@@ -252,6 +253,17 @@ SIGNALS: dict[str, Signal] = {
     "lookahead_shift": Signal(
         "(n, L)", "m", "terrain lookahead only: each foot's shift forward past a riser right ahead of it"
     ),
+    "heading_error": Signal(
+        "(n,)", "rad", "heading only: the target heading less the trunk's (block 1's x axis on the horizontal plane)"
+    ),
+    "heading_rate": Signal("(n,)", "rad/s", "heading only: the trunk's heading's rate, filtered (+ = turning left)"),
+    "heading_steer": Signal(
+        "(n,)", "-", "heading only: the strides' change (+: the left ones shorter, the right ones longer by it)"
+    ),
+    "heading_stride": Signal(
+        "(n, L)", "m", "heading only: each planned foot's x along its hip's x axis less its stride's centre"
+    ),
+    "heading_shift": Signal("(n, L)", "m", "heading only: how far each foot is moved back to steer"),
     "adapt_speed": Signal(
         "(n,)", "-", "soil adaptation only: the gait's speed factor (the timed clock runs at f times it)"
     ),
@@ -269,6 +281,9 @@ ADAPTATION_SIGNALS = tuple(k for k in SIGNALS if k.startswith("adapt_"))
 BALANCE_SIGNALS = tuple(k for k in SIGNALS if k.startswith("balance_"))
 #: signals recorded only when the terrain lookahead is on
 LOOKAHEAD_SIGNALS = tuple(k for k in SIGNALS if k.startswith("lookahead_"))
+
+#: signals recorded only when the heading term is on
+HEADING_SIGNALS = tuple(k for k in SIGNALS if k.startswith("heading_"))
 
 #: the signals the run core records as it steps, in order
 RECORDED = tuple(k for k, v in SIGNALS.items() if v.source == "engine")

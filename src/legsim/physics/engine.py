@@ -72,6 +72,16 @@ from legsim.physics.feedback import (
     lean_legs,
     posture_step,
 )
+from legsim.physics.heading import (
+    HD_ERROR,
+    HD_RATE,
+    HD_STEER,
+    HEADING_COLUMNS,
+    HEADING_LEG_COLUMNS,
+    HL_SHIFT,
+    HL_STRIDE,
+    heading_step,
+)
 from legsim.physics.lookahead import LK_LIFT, LK_RISE, LK_SHIFT, LOOKAHEAD_COLUMNS, lookahead_step
 from legsim.physics.native import call_apply_ft, call_model_data, call_state, constraint_count
 from legsim.physics.reflex import (
@@ -232,7 +242,9 @@ class EngineSettings(NamedTuple):
     feet's sinkage and slip; ``balance`` (:class:`legsim.physics.feedback.TermSettings`): the
     feet moved to keep the centre of mass over them; ``lookahead``
     (:class:`legsim.physics.feedback.TermSettings`): the swing feet lifted over the
-    terrain ahead.
+    terrain ahead; ``heading`` (:class:`legsim.physics.feedback.TermSettings`): the strides
+    scaled, one side against the other, to hold the trunk's heading, ``sides`` (L,) +1 for a
+    leg on the left, -1 on the right.
 
     ``extrapolate``: the contact's first guess of a step at its start velocities extrapolated by
     the last step's change (``simulation.contact_guess = "extrapolated"``,
@@ -297,6 +309,8 @@ class EngineSettings(NamedTuple):
     adaptation: TermSettings
     balance: TermSettings
     lookahead: TermSettings
+    heading: TermSettings
+    sides: np.ndarray
     extrapolate: bool
 
 
@@ -326,7 +340,9 @@ class EngineState(NamedTuple):
     references (rad, rad/s); the soil adaptation's ``adapt`` (ADAPT_COLUMNS,) (the ``AD_*``
     columns of :mod:`legsim.physics.adaptation`); the balance's ``balance`` (BALANCE_COLUMNS,)
     (the ``BL_*`` columns of :mod:`legsim.physics.balance`); the lookahead's ``lookahead`` (L,
-    LOOKAHEAD_COLUMNS) (the ``LK_*`` columns of :mod:`legsim.physics.lookahead`)."""
+    LOOKAHEAD_COLUMNS) (the ``LK_*`` columns of :mod:`legsim.physics.lookahead`); the heading's
+    ``heading`` (HEADING_COLUMNS,) and ``heading_legs`` (L, HEADING_LEG_COLUMNS) (the ``HD_*`` and
+    ``HL_*`` columns of :mod:`legsim.physics.heading`)."""
 
     counters: np.ndarray
     integral: np.ndarray
@@ -346,6 +362,8 @@ class EngineState(NamedTuple):
     adapt: np.ndarray
     balance: np.ndarray
     lookahead: np.ndarray
+    heading: np.ndarray
+    heading_legs: np.ndarray
 
 
 def engine_state(n_steps: int, n_joints: int, nv: int, n_legs: int) -> EngineState:
@@ -372,6 +390,8 @@ def engine_state(n_steps: int, n_joints: int, nv: int, n_legs: int) -> EngineSta
         np.zeros(ADAPT_COLUMNS),
         np.zeros(BALANCE_COLUMNS),
         np.zeros((n_legs, LOOKAHEAD_COLUMNS)),
+        np.zeros(HEADING_COLUMNS),
+        np.zeros((n_legs, HEADING_LEG_COLUMNS)),
     )
 
 
@@ -504,6 +524,17 @@ def _record_lookahead(r, es, i):
         r.lookahead_rise[i, leg] = es.lookahead[leg, LK_RISE]
         r.lookahead_lift[i, leg] = es.lookahead[leg, LK_LIFT]
         r.lookahead_shift[i, leg] = es.lookahead[leg, LK_SHIFT]
+
+
+@step_kernel
+def _record_heading(r, es, i):
+    """Sample i: the heading's error and rate, the steer, and each leg's stride and move back."""
+    r.heading_error[i] = es.heading[HD_ERROR]
+    r.heading_rate[i] = es.heading[HD_RATE]
+    r.heading_steer[i] = es.heading[HD_STEER]
+    for leg in range(es.heading_legs.shape[0]):
+        r.heading_stride[i, leg] = es.heading_legs[leg, HL_STRIDE]
+        r.heading_shift[i, leg] = es.heading_legs[leg, HL_SHIFT]
 
 
 @step_kernel
@@ -846,6 +877,8 @@ def engine_loop(nat, v, c, b, r, es, w, qref, dqref, ref_base, stop, cpg_t, cpg_
     acc_depth, soil_pos = r.acc_depth, b.pos
     pg, rf, planes, tm, ad, bl, la = c.posture, c.reflex, c.planes, c.timing, c.adaptation, c.balance, c.lookahead
     posture_on, reflex_on, timing_on, adapt_on, balance_on, lookahead_on = pg.on, rf.on, tm.on, ad.on, bl.on, la.on
+    hd = c.heading
+    heading_on = hd.on
     extension, retraction = es.extension, es.retraction
     hip_z = w.hip_z
     pos_next, kd_step = c.position_next, c.kd
@@ -905,7 +938,7 @@ def engine_loop(nat, v, c, b, r, es, w, qref, dqref, ref_base, stop, cpg_t, cpg_
             qr, dqr = es.qtm, es.dqtm
         clearance = mean_clearance(t_kind, t_prm, t_grid, xpos, blocks) if posture_on or fell < 0 else 0.0
         if (
-            posture_on or reflex_on or balance_on or lookahead_on
+            posture_on or reflex_on or balance_on or lookahead_on or heading_on
         ):  # feedback: offsets to the references (their rates are the gait's)
             extension[:] = 0.0
             retraction[:] = 0.0
@@ -951,6 +984,19 @@ def engine_loop(nat, v, c, b, r, es, w, qref, dqref, ref_base, stop, cpg_t, cpg_
                     v.xmat[c.blocks[0]],
                     c.dt,
                     es.balance,
+                    retraction,
+                )
+            if heading_on:  # the strides scaled, left against right, back to the heading
+                heading_step(
+                    hd.gains,
+                    v.xmat[c.blocks[0]],
+                    planes.legs,
+                    planes.geometry,
+                    qr,
+                    c.sides,
+                    c.dt,
+                    es.heading,
+                    es.heading_legs,
                     retraction,
                 )
             extend_legs(planes.legs, planes.geometry, qr, extension, retraction, es.qfb)
@@ -1019,6 +1065,8 @@ def engine_loop(nat, v, c, b, r, es, w, qref, dqref, ref_base, stop, cpg_t, cpg_
                 _record_balance(r, es, n_rec)
             if lookahead_on:
                 _record_lookahead(r, es, n_rec)
+            if heading_on:
+                _record_heading(r, es, n_rec)
             n_rec += 1
         call_model_data(fn[1], m, d)
         iterations = 0

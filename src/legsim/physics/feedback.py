@@ -92,7 +92,7 @@ TRUNK_COLUMNS = 6
 class TermSettings(NamedTuple):
     """A feedback term of a run whose settings are its switch and its gains: ``on``; ``gains``
     (the term's ``*_GAINS``,) by the term module's columns (the reflex's, the soil adaptation's,
-    the balance's, the terrain lookahead's)."""
+    the balance's, the terrain lookahead's, the heading's)."""
 
     on: bool
     gains: np.ndarray
@@ -122,7 +122,7 @@ def filter_weight(dt: float, time_constant: float) -> float:
 
 
 #: the feedback terms of ``control.feedback`` (each with an ``enabled`` field)
-TERMS = ("posture", "reflex", "timing", "adaptation", "balance", "lookahead")
+TERMS = ("posture", "reflex", "timing", "adaptation", "balance", "lookahead", "heading")
 
 
 def check_feedback(cfg, direct: bool = False) -> None:

@@ -53,6 +53,7 @@ from legsim.physics.engine import (
     work,
 )
 from legsim.physics.feedback import check_feedback, leg_planes, posture_settings
+from legsim.physics.heading import heading_settings, leg_sides
 from legsim.physics.lookahead import lookahead_settings
 from legsim.physics.native import Native
 from legsim.physics.reflex import reflex_settings
@@ -275,6 +276,8 @@ def setup(
         adaptation=adaptation_settings(cfg, dt),
         balance=balance_settings(cfg, dt),
         lookahead=lookahead_settings(cfg),
+        heading=heading_settings(cfg, dt),
+        sides=leg_sides(robot.n_legs),
         extrapolate=cfg.simulation.contact_guess == "extrapolated",
     )
     nstate = mujoco.mj_stateSize(m, int(STATE_SPEC))

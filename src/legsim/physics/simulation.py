@@ -71,6 +71,7 @@ from legsim.physics.soil import SoilParams
 from legsim.result import (
     ADAPTATION_SIGNALS,
     BALANCE_SIGNALS,
+    HEADING_SIGNALS,
     LOOKAHEAD_SIGNALS,
     PEAK_WINDOW,
     POSTURE_SIGNALS,
@@ -281,6 +282,7 @@ class Simulation:
             (feedback.adaptation.enabled, ADAPTATION_SIGNALS),
             (feedback.balance.enabled, BALANCE_SIGNALS),
             (feedback.lookahead.enabled, LOOKAHEAD_SIGNALS),
+            (feedback.heading.enabled, HEADING_SIGNALS),
         )
         for on, names in terms:
             for name in () if on else names:

@@ -137,12 +137,13 @@ def feedback(result):
     above their mean, trunk height error) and extensions; the contact reflexes' reach and lift;
     the contact-timed phases' shift of each leg; the soil adaptation's speed factor; the
     balance's offset of the centre of mass ahead of the support and the feet's shift; the terrain
-    lookahead's lift and shift of each foot."""
+    lookahead's lift and shift of each foot; the heading's error (deg) and the strides' steer."""
     sig = result.signals
     posture, reflex, timing = "posture_extension" in sig, "reflex_reach" in sig, "timing_shift" in sig
     adapt, balance, look = "adapt_speed" in sig, "balance_shift" in sig, "lookahead_lift" in sig
-    fig, axes = _figure(3 * posture + 2 * reflex + timing + adapt + balance + 2 * look or 1, "Feedback")
-    if not (posture or reflex or timing or adapt or balance or look):
+    heading = "heading_steer" in sig
+    fig, axes = _figure(3 * posture + 2 * reflex + timing + adapt + balance + 2 * look + heading or 1, "Feedback")
+    if not (posture or reflex or timing or adapt or balance or look or heading):
         axes[0].text(
             0.5,
             0.5,
@@ -185,12 +186,18 @@ def feedback(result):
         axes[row].set_ylabel("balance\n[mm]")
         axes[row].legend(fontsize="small")
     if look:
+        row = 3 * posture + 2 * reflex + timing + adapt + balance
         for leg in range(n):
-            axes[-2].plot(t, 1e3 * sig["lookahead_lift"][:, leg], label=f"leg {leg + 1}")
-            axes[-1].plot(t, 1e3 * sig["lookahead_shift"][:, leg], label=f"leg {leg + 1}")
-        axes[-2].set_ylabel("lookahead\nlift [mm]")
-        axes[-1].set_ylabel("lookahead\nshift [mm]")
-        axes[-2].legend(ncol=4, fontsize="small")
+            axes[row].plot(t, 1e3 * sig["lookahead_lift"][:, leg], label=f"leg {leg + 1}")
+            axes[row + 1].plot(t, 1e3 * sig["lookahead_shift"][:, leg], label=f"leg {leg + 1}")
+        axes[row].set_ylabel("lookahead\nlift [mm]")
+        axes[row + 1].set_ylabel("lookahead\nshift [mm]")
+        axes[row].legend(ncol=4, fontsize="small")
+    if heading:
+        axes[-1].plot(t, np.degrees(sig["heading_error"]), color="k", label="heading error [deg]")
+        axes[-1].plot(t, 100 * sig["heading_steer"], color="C3", label="steer [%]")
+        axes[-1].set_ylabel("heading")
+        axes[-1].legend(fontsize="small")
     return fig
 
 
@@ -282,7 +289,15 @@ FIGURES = {
 }
 #: figures drawn by default only where the run has one of their signals
 OPTIONAL = {
-    "feedback": ("posture_extension", "reflex_reach", "timing_shift", "adapt_speed", "balance_shift", "lookahead_lift")
+    "feedback": (
+        "posture_extension",
+        "reflex_reach",
+        "timing_shift",
+        "adapt_speed",
+        "balance_shift",
+        "lookahead_lift",
+        "heading_steer",
+    )
 }
 
 
