@@ -241,11 +241,14 @@ def test_the_cli_refuses_an_imported_robot_with_the_field_and_exit_2(tmp_path):
     assert "Traceback" not in res.output
 
 
-def test_the_lean_recomputed_from_the_saved_files(tmp_path):
+@pytest.mark.parametrize("lean_filter", [0.0, 0.2])
+def test_the_lean_recomputed_from_the_saved_files(tmp_path, lean_filter):
     """lean_gain on a 10 degree slope, sampled at every step: from result.npz alone each foot's
     retraction is gain * -z tan(pitch) (z its planned height below the hip from the gait's
-    references, pitch block 1's from its saved quaternion), and the references are the gait's
-    with each foot moved back by it and down by the extension (numpy's kinematics)."""
+    references, pitch block 1's from its saved quaternion: its sine as measured, or passed
+    through the first-order filter of time constant lean_filter from its first value), and the
+    references are the gait's with each foot moved back by it and down by the extension (numpy's
+    kinematics)."""
     from legsim.gaits.registry import make_gait
     from legsim.robots.kinematics import leg_joint_names
 
@@ -256,6 +259,7 @@ def test_the_lean_recomputed_from_the_saved_files(tmp_path):
         *SLOPE,
         POSTURE,
         "control.feedback.posture.lean_gain=0.8",
+        f"control.feedback.posture.lean_filter={lean_filter}",
     ]
     legsim.simulate(legsim.load_config(None, over)).save(tmp_path)
     r = legsim.Result.load(tmp_path)
@@ -268,6 +272,11 @@ def test_the_lean_recomputed_from_the_saved_files(tmp_path):
     z = -legs.upper_length * np.cos(q[:, 0::2]) - legs.lower_length * np.cos(q[:, 0::2] + q[:, 1::2])
     w, x, y, zq = s["base_quat"].T
     sin_pitch = 2.0 * (x * zq - w * y)  # block 1's x axis's world z (MuJoCo's xmat[6]): the nose-up pitch's sine
+    if lean_filter > 0.0:
+        dt = cfg.simulation.timestep
+        weight, measured = dt / (lean_filter + dt), sin_pitch.copy()
+        for k in range(1, len(sin_pitch)):
+            sin_pitch[k] = sin_pitch[k - 1] + weight * (measured[k] - sin_pitch[k - 1])
     lean = 0.8 * -z * (sin_pitch / np.sqrt(1.0 - sin_pitch**2))[:, None]
     np.testing.assert_allclose(s["posture_lean"], lean, atol=1e-12)
     assert np.abs(s["posture_lean"]).max() > 0.01  # (it acted: the trunk pitches on the slope at first)

@@ -583,6 +583,11 @@ class PostureFeedbackConfig(_Section):
         "as the trunk pitches (1: the hip-foot lines vertical; "
         "0: off), -",
     )
+    lean_filter: float = Field(
+        0.0,
+        ge=0,
+        description="time constant of the first-order filter of the pitch the lean acts on, s (0: the pitch as measured)",
+    )
 
 
 class ReflexFeedbackConfig(_Section):

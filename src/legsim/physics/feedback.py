@@ -66,6 +66,8 @@ __all__ = [
     "extend_legs",
     "lean_legs",
     "LEAN",
+    "LEAN_FILTER",
+    "TR_PITCH",
     "posture_step",
     "filter_weight",
     "LegPlanes",
@@ -77,16 +79,16 @@ __all__ = [
 #: columns of :attr:`PostureSettings.gains`: tilt gain (-), tilt-rate gain (s), tilt-integral gain
 #: (1/s), height gain (-), height-rate gain (s), height-integral gain (1/s), the extension's
 #: bound (m), the rates' filter weight dt / (T + dt), the lean gain (-)
-G_TILT, D_TILT, I_TILT, G_HEIGHT, D_HEIGHT, I_HEIGHT, MAX_EXTENSION, FILTER, LEAN = range(9)
-GAINS = 9
+G_TILT, D_TILT, I_TILT, G_HEIGHT, D_HEIGHT, I_HEIGHT, MAX_EXTENSION, FILTER, LEAN, LEAN_FILTER = range(10)
+GAINS = 10
 #: columns of the per-leg state (L, 5): hip height above the hips' mean z_i (m), its rate (m/s),
 #: its integral (m s), the extension that acted (m), the lean's retraction that acted (m)
 FB_Z, FB_RATE, FB_INTEGRAL, FB_EXTENSION, FB_LEAN = range(5)
 LEG_COLUMNS = 5
 #: the trunk's state (6,): height h (m), its rate (m/s), the error's integral (m s), the
 #: reference height (m), 1 once the first step was measured, the error h_ref - h (m)
-TR_H, TR_RATE, TR_INTEGRAL, TR_REF, TR_STARTED, TR_ERROR = range(6)
-TRUNK_COLUMNS = 6
+TR_H, TR_RATE, TR_INTEGRAL, TR_REF, TR_STARTED, TR_ERROR, TR_PITCH = range(7)
+TRUNK_COLUMNS = 7
 
 
 class TermSettings(NamedTuple):
@@ -165,6 +167,7 @@ def posture_settings(cfg, dt: float) -> PostureSettings:
     gains[G_HEIGHT], gains[D_HEIGHT], gains[I_HEIGHT] = p.height_gain, p.height_rate_gain, p.height_integral_gain
     gains[MAX_EXTENSION], gains[FILTER] = p.max_extension, filter_weight(dt, p.rate_filter)
     gains[LEAN] = p.lean_gain
+    gains[LEAN_FILTER] = filter_weight(dt, p.lean_filter)
     return PostureSettings(bool(p.enabled), gains, math.nan if p.height is None else float(p.height))
 
 
