@@ -3,12 +3,13 @@
     python benchmarks/walk_examples.py
 
 Runs each example as shipped (the paper's robot and trot with posture feedback, contact
-reflexes and the terrain lookahead, 10 s; ``walk_hexapod`` six of its blocks and legs on the
-CPG's ripple), again with the lookahead off (``nolook``: the preset before it), and with every
+reflexes, the terrain lookahead and the heading, 10 s; ``walk_hexapod`` six of its blocks and legs on
+the CPG's ripple), again as the preset was before the heading (``noheading``: the term off and the
+posture's lean at 0.741 on the pitch as measured), before the lookahead too (``nolook``), and with every
 feedback term off (open loop), and prints
 ``NAME_MODE_FIELD=value`` lines: status, distance (m), fall time (s), and for the closed loop
 the target distance (m) and whether the run met it (ok, not fallen, at least that far); then
-each example at the other values of ``lean_gain`` (0, 0.3, 0.5 and the preset's 0.741), and
+each example at the other values of ``lean_gain`` (0, 0.3, 0.5 and 0.741 against the preset's), and
 ``walk_soft_patch`` on the paper's 2 cm feet (``walk_soft_patch_feet_2cm_*``).
 """
 
@@ -36,13 +37,29 @@ TARGETS = {
     "walk_hexapod": 1.5,
 }
 NO_LOOKAHEAD = ["control.feedback.lookahead.enabled=false"]
-OPEN = ["control.feedback.posture.enabled=false", "control.feedback.reflex.enabled=false", *NO_LOOKAHEAD]
+#: the preset before the heading term: the term off and the posture's lean at its earlier value
+NO_HEADING = [
+    "control.feedback.heading.enabled=false",
+    "control.feedback.posture.lean_gain=0.741",
+    "control.feedback.posture.lean_filter=0",
+]
+OPEN = [
+    "control.feedback.posture.enabled=false",
+    "control.feedback.reflex.enabled=false",
+    *NO_LOOKAHEAD,
+    "control.feedback.heading.enabled=false",
+]
 
 
 def main() -> None:
     print("load: {:.2f} {:.2f} {:.2f} (1, 5, 15 min) before the run".format(*os.getloadavg()))
     for name, target in TARGETS.items():
-        for mode, extra in (("closed", []), ("nolook", NO_LOOKAHEAD), ("open", OPEN)):
+        for mode, extra in (
+            ("closed", []),
+            ("noheading", NO_HEADING),
+            ("nolook", [*NO_HEADING, *NO_LOOKAHEAD]),
+            ("open", OPEN),
+        ):
             cfg = legsim.load_config(ROOT / "examples" / f"{name}.toml", ["simulation.progress=false", *extra])
             s = legsim.simulate(cfg).summary
             print(f"{name}_{mode}_status={s['status']}")

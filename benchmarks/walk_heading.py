@@ -3,19 +3,21 @@
     python benchmarks/walk_heading.py
 
 On ``examples/walk_flat.toml`` (10 s; flat ground, where the terrain lookahead changes nothing)
-runs the preset as shipped, with its posture feedback alone, with its contact reflexes alone,
-with neither, and as shipped with the reflexes' offsets relaxing five times faster
-(``relax_rate`` 0.5 m/s against the default 0.1), without the posture's lean (``lean_gain`` 0),
-with the heading term (``control.feedback.heading``) off and on, on without the lean and on with
-neither the posture feedback nor the reflexes, and prints per case ``CASE_status``, ``CASE_yaw_range_deg`` (the trunk's heading,
-block 1's yaw, from its lowest to its highest after the 2 s of the ramp and settling),
+runs the preset as shipped, without its heading term, with its posture feedback alone and its
+contact reflexes alone (the heading off in both), with neither, with the heading alone, without
+the posture's lean (``lean_gain`` 0), with the previous lean of 0.741 on the pitch filtered over
+1 s (``lean_filter``), and the preset as it was before the heading (``previous``: the term off and the lean at 0.741 on
+the pitch as measured) as it is, with each of its two terms alone, with the
+reflexes' offsets relaxing five times faster (``relax_rate`` 0.5 m/s against the default 0.1)
+and with the heading on, and prints per case ``CASE_status``, ``CASE_yaw_range_deg`` (the trunk's
+heading, block 1's yaw, from its lowest to its highest after the 2 s of the ramp and settling),
 ``CASE_yaw_end_deg`` and ``CASE_drift_m`` (the centre of mass's sideways drift, ``lateral_drift_m``).
 
 Then the steering a stride gives: the trot's references recorded from the run with neither term,
 each hip's swing about the posture scaled by ``1 + side * u`` from 2 s on (``side`` +1 for the legs
 on the left, -1 on the right; ``u`` = +-0.1), replayed as a joint table (``gait.type = "table"``,
-every millisecond, pchip), with neither term, with the shipped preset's terms and with them
-without the lean (the heading term off in each), printing
+every millisecond, pchip), with neither term, with the shipped preset's terms, with them
+without the lean, and with the previous preset's (the heading term off in each), printing
 ``steer_MODE_U_yaw_rate_dps``, the trunk's mean yaw rate from 4 s to 10 s (a least-squares slope;
 + = to the left). The replay at ``u`` = 0 is ``steer_MODE_0_yaw_rate_dps``.
 """
@@ -41,17 +43,26 @@ LOOKAHEAD_OFF = "control.feedback.lookahead.enabled=false"
 HEADING_ON = "control.feedback.heading.enabled=true"
 HEADING_OFF = "control.feedback.heading.enabled=false"
 LEAN_OFF = "control.feedback.posture.lean_gain=0"
+#: the preset before the heading term: the term off, the posture's lean at its earlier value
+PREVIOUS = [HEADING_OFF, "control.feedback.posture.lean_gain=0.741", "control.feedback.posture.lean_filter=0"]
 CASES = {
     "shipped": [],
-    "posture_only": [REFLEX_OFF],
-    "reflex_only": [POSTURE_OFF],
-    "neither": [POSTURE_OFF, REFLEX_OFF],
-    "relax_0.5": ["control.feedback.reflex.relax_rate=0.5"],
-    "no_lean": [LEAN_OFF],
     "heading_off": [HEADING_OFF],
-    "heading_on": [HEADING_ON],
-    "heading_on_no_lean": [HEADING_ON, LEAN_OFF],
-    "heading_on_neither": [HEADING_ON, POSTURE_OFF, REFLEX_OFF],
+    "posture_only": [REFLEX_OFF, HEADING_OFF],
+    "reflex_only": [POSTURE_OFF, HEADING_OFF],
+    "neither": [POSTURE_OFF, REFLEX_OFF, HEADING_OFF],
+    "heading_only": [POSTURE_OFF, REFLEX_OFF, HEADING_ON],
+    "no_lean": [LEAN_OFF],
+    "lean_filtered": [
+        HEADING_ON,
+        "control.feedback.posture.lean_gain=0.741",
+        "control.feedback.posture.lean_filter=1.0",
+    ],
+    "previous": PREVIOUS,
+    "previous_posture_only": [*PREVIOUS, REFLEX_OFF],
+    "previous_reflex_only": [*PREVIOUS, POSTURE_OFF],
+    "previous_relax_0.5": [*PREVIOUS, "control.feedback.reflex.relax_rate=0.5"],
+    "previous_heading_on": [*PREVIOUS, HEADING_ON],
 }
 #: the time after which the heading is measured and the stride is scaled, s
 SETTLED = 2.0
@@ -107,6 +118,7 @@ def main() -> None:
                 ("open", [POSTURE_OFF, REFLEX_OFF, HEADING_OFF]),
                 ("shipped", [HEADING_OFF]),
                 ("no_lean", [HEADING_OFF, LEAN_OFF]),
+                ("previous", PREVIOUS),
             ):
                 r = run([*replay, *over])
                 print(f"steer_{mode}_{u:g}_status={r.status}")

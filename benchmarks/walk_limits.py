@@ -1,6 +1,6 @@
 """How far the walk preset goes before it fails, beside the open-loop CPG trot: figures for the README.
 
-    python benchmarks/walk_limits.py
+    python benchmarks/walk_limits.py [--set path=value ...] [--preset-only]
 
 Sweeps the terrain of the walk examples (``examples/walk_*.toml``: the closed-loop preset) and
 runs the same terrain with the paper's example (``examples/paper_quadruped.toml``) on the CPG
@@ -12,11 +12,14 @@ handled with every smaller one handled too; none: ``none``). Then the hexapod of
 ``walk_hexapod.toml`` (six blocks in a chain, the CPG's ripple, the preset's feedback) on the
 rough ground of other seeds, and the same hexapod on the built-in trot of ``walk_rough.toml``.
 Last, ``walk_steps.toml`` on a Coulomb-bounded soil (``ground.soil.friction = 0.8``): its status,
-distance, inexact steps and the impulse they miss the law by (docs/terrain.md).
+distance, inexact steps and the impulse they miss the law by (docs/terrain.md). ``--set``
+overrides apply to the preset's runs (e.g. the preset before its heading term); ``--preset-only``
+skips the open-loop CPG's sweeps.
 """
 
 from __future__ import annotations
 
+import argparse
 import os
 import sys
 from pathlib import Path
@@ -41,14 +44,24 @@ SWEEPS = {
 CPG = ["gait.type='cpg'", "gait.cpg.pattern='trot'"]
 
 
+#: overrides of the preset's runs (--set)
+PRESET_SETS: list[str] = []
+
+
 def run(example: str, over: list[str]) -> dict:
-    cfg = legsim.load_config(ROOT / "examples" / f"{example}.toml", ["simulation.progress=false", *over])
+    sets = PRESET_SETS if example.startswith("walk_") else []
+    cfg = legsim.load_config(ROOT / "examples" / f"{example}.toml", ["simulation.progress=false", *sets, *over])
     return legsim.simulate(cfg).summary
 
 
 def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--set", dest="sets", action="append", default=[])
+    ap.add_argument("--preset-only", action="store_true")
+    args = ap.parse_args()
+    PRESET_SETS.extend(args.sets)
     print("load: {:.2f} {:.2f} {:.2f} (1, 5, 15 min) before the run".format(*os.getloadavg()))
-    for mode in ("preset", "cpg_open"):
+    for mode in ("preset",) if args.preset_only else ("preset", "cpg_open"):
         for sweep, (example, terrain, field, values) in SWEEPS.items():
             largest, broken = "none", False
             for value in values:

@@ -79,9 +79,20 @@ FIELDS = [
     "control.feedback.lookahead.clearance",
     "control.feedback.lookahead.rate",
     "control.feedback.lookahead.relax_rate",
+    # the heading's (examples/walk_presets_heading.sh; last again)
+    "control.feedback.heading.gain",
+    "control.feedback.heading.rate_gain",
+    "control.feedback.heading.max_steer",
+    "control.feedback.heading.centre_filter",
+    "control.feedback.posture.lean_filter",
 ]
 #: the terms a preset turns on (copied with ``--from``)
-TERMS = ["control.feedback.timing.enabled", "control.feedback.balance.enabled", "control.feedback.lookahead.enabled"]
+TERMS = [
+    "control.feedback.timing.enabled",
+    "control.feedback.balance.enabled",
+    "control.feedback.lookahead.enabled",
+    "control.feedback.heading.enabled",
+]
 #: significant digits of the rounded run
 DIGITS = 6
 #: each field's upper bound in the config (a perturbed value stays valid)

@@ -3,7 +3,7 @@
     python benchmarks/walk_terms.py
 
 Runs each quadruped walk example (``examples/walk_*.toml``, 10 s) as shipped (posture feedback,
-contact reflexes and the terrain lookahead), then with ``control.feedback.timing`` on (``timing``), with the timing and
+contact reflexes, the terrain lookahead and the heading), then with ``control.feedback.timing`` on (``timing``), with the timing and
 ``control.feedback.adaptation`` on (``adapted``), and with ``control.feedback.balance`` on
 (``balance``), each at its defaults, and prints ``NAME_MODE_FIELD=value`` lines: status,
 distance (m), fall time (s); with the adaptation the mean and lowest speed factor; with the

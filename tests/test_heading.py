@@ -27,7 +27,7 @@ from legsim.physics.heading import (
 from legsim.robots.kinematics import LegGeometry, forward, leg_joint_names
 
 HEADING = "control.feedback.heading.enabled=true"
-#: the open-loop trot of walk_flat.toml: its posture feedback and reflexes off
+#: the open-loop trot of walk_flat.toml: its posture feedback and reflexes off (its heading is on)
 OPEN_LOOP = ["control.feedback.posture.enabled=false", "control.feedback.reflex.enabled=false"]
 
 
@@ -123,7 +123,9 @@ def test_the_trunk_turns_to_its_target_heading(target):
     on = legsim.simulate(
         legsim.load_config("examples/walk_flat.toml", [*over, HEADING, f"control.feedback.heading.target_deg={target}"])
     )
-    off = legsim.simulate(legsim.load_config("examples/walk_flat.toml", over))
+    off = legsim.simulate(
+        legsim.load_config("examples/walk_flat.toml", [*over, "control.feedback.heading.enabled=false"])
+    )
     late = on.signals["time"] > 4.0
     assert on.status == "ok" and off.status == "ok"
     assert abs(np.degrees(yaw(on.signals["base_quat"])[late]).mean() - target) < 5.0

@@ -170,7 +170,7 @@ def replay(cfg, s, contact):
 
 def test_the_term_replayed_from_the_saved_files(tmp_path):
     """From result.npz alone, sampled at every step over the first risers of walk_steps.toml
-    with the preset's posture, reflexes and lookahead (its edge margin the default's 3 cm): the rises, lifts and shifts are the documented
+    with the preset's posture, reflexes, lookahead (its edge margin the default's 3 cm) and heading: the rises, lifts and shifts are the documented
     rules' of the saved feet, trunk heading and contacts over numpy's heights of the flight,
     every rule acted, the free body's balance closes with the saved forces, and the references are
     the gait's moved by every term's extension and retraction through numpy's kinematics."""
@@ -200,7 +200,7 @@ def test_the_term_replayed_from_the_saved_files(tmp_path):
     x0, z0 = forward(geom, q[:, 0::2], q[:, 1::2])
     x1, z1 = forward(geom, s["joint_ref"][:, 0::2], s["joint_ref"][:, 1::2])
     extension = s["posture_extension"] + s["reflex_reach"] - s["reflex_lift"] - s["lookahead_lift"]
-    retraction = s["posture_lean"] + s["reflex_retraction"] - s["lookahead_shift"]
+    retraction = s["posture_lean"] + s["reflex_retraction"] - s["lookahead_shift"] + s["heading_shift"]
     np.testing.assert_allclose(x1, x0 - retraction, atol=1e-12)
     np.testing.assert_allclose(z1, z0 - extension, atol=1e-12)
 

@@ -194,7 +194,10 @@ def test_a_foot_sliding_on_a_riser_face_never_passes_its_edges():
             "simulation.duration=2.0",
             "simulation.record_interval=0.0005",
             "ground.soil.friction=0.8",
-            "control.feedback.lookahead.enabled=false",  # (feet that meet the faces: the preset before it)
+            # (feet that meet the faces: the preset before the lookahead and the heading)
+            "control.feedback.lookahead.enabled=false",
+            "control.feedback.heading.enabled=false",
+            "control.feedback.posture.lean_gain=0.741",
         ],
     )
     sim = legsim.Simulation(cfg)

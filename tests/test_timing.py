@@ -182,6 +182,7 @@ def test_the_term_replayed_from_the_saved_files(tmp_path):
             f"simulation.record_interval={DT_RUN}",
             "control.feedback.posture.enabled=false",
             "control.feedback.reflex.enabled=false",
+            "control.feedback.heading.enabled=false",
             TIMING,
         ],
     )
@@ -283,6 +284,7 @@ def test_the_adaptation_replayed_from_the_saved_files(tmp_path):
             f"simulation.record_interval={dt}",
             "control.feedback.posture.enabled=false",
             "control.feedback.reflex.enabled=false",
+            "control.feedback.heading.enabled=false",
             TIMING,
             "control.feedback.adaptation.enabled=true",
         ],
@@ -394,6 +396,7 @@ def test_the_balance_replayed_from_the_saved_files(tmp_path):
             "control.feedback.posture.enabled=false",
             "control.feedback.reflex.enabled=false",
             "control.feedback.lookahead.enabled=false",
+            "control.feedback.heading.enabled=false",
             "control.feedback.balance.enabled=true",
         ],
     )
