@@ -64,15 +64,14 @@ from legsim.physics.feedback import (
     LEG_COLUMNS,
     TR_ERROR,
     TR_INTEGRAL,
-    TR_PITCH,
     TR_RATE,
-    TR_STARTED,
     TRUNK_COLUMNS,
     LegPlanes,
     PostureSettings,
     TermSettings,
     extend_legs,
     lean_legs,
+    lean_pitch,
     posture_step,
 )
 from legsim.physics.heading import (
@@ -946,13 +945,7 @@ def engine_loop(nat, v, c, b, r, es, w, qref, dqref, ref_base, stop, cpg_t, cpg_
             extension[:] = 0.0
             retraction[:] = 0.0
             if posture_on and pg.gains[LEAN] != 0.0:  # the legs along gravity (block 1's pitch)
-                sin_pitch = v.xmat[c.blocks[0], 6]
-                if pg.gains[LEAN_FILTER] < 1.0:  # the lean on the pitch's filtered value
-                    trunk = es.posture_trunk
-                    if trunk[TR_STARTED] == 0.0:
-                        trunk[TR_PITCH] = sin_pitch
-                    trunk[TR_PITCH] += pg.gains[LEAN_FILTER] * (sin_pitch - trunk[TR_PITCH])
-                    sin_pitch = trunk[TR_PITCH]
+                sin_pitch = lean_pitch(pg.gains[LEAN_FILTER], es.posture_trunk, v.xmat[c.blocks[0], 6])
                 lean_legs(pg.gains[LEAN], planes.legs, planes.geometry, qr, sin_pitch, retraction)
                 for leg in range(c.n_legs):
                     es.posture_legs[leg, FB_LEAN] = retraction[leg]

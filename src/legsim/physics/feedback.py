@@ -64,6 +64,7 @@ __all__ = [
     "extend_leg",
     "move_foot",
     "extend_legs",
+    "lean_pitch",
     "lean_legs",
     "LEAN",
     "LEAN_FILTER",
@@ -251,6 +252,20 @@ def posture_step(gains, height_ref, hip_z, height, dt, leg_state, trunk):
         leg_state[i, FB_EXTENSION] = posture_extension(
             z, leg_state[i, FB_RATE], leg_state[i, FB_INTEGRAL], error, trunk[TR_RATE], trunk[TR_INTEGRAL], gains
         )
+
+
+@step_kernel
+def lean_pitch(weight, trunk, sin_pitch):
+    """The sine of the trunk's nose-up pitch the lean acts on: ``sin_pitch`` as measured where the
+    filter's ``weight`` (dt / (T + dt), the ``LEAN_FILTER`` gain) is 1, else its first-order
+    filtered value, kept in ``trunk[TR_PITCH]`` (from the first step's, while ``trunk[TR_STARTED]``
+    is 0)."""
+    if weight >= 1.0:
+        return sin_pitch
+    if trunk[TR_STARTED] == 0.0:
+        trunk[TR_PITCH] = sin_pitch
+    trunk[TR_PITCH] += weight * (sin_pitch - trunk[TR_PITCH])
+    return trunk[TR_PITCH]
 
 
 @step_kernel
