@@ -42,7 +42,7 @@ lint: setup
 # every script in benchmarks/, each printing name=value lines (the timed ones first, on a quiet machine)
 BENCHMARKS := step_cost contact_cost gym_throughput sweep_throughput video convergence resolution_sweep \
 	contact_study integrators soil_presets terrain_examples imported_robots feedback walk_examples walk_terms walk_limits walk_robustness \
-	trot_footfalls third_party_robots startup_floor contact_guess walk_heading
+	trot_footfalls third_party_robots startup_floor contact_guess walk_heading landing_prediction
 
 bench: setup
 	@for b in $(BENCHMARKS); do echo "== benchmarks/$$b.py"; $(BIN)/python benchmarks/$$b.py || exit 1; done

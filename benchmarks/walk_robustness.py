@@ -11,10 +11,13 @@ times; ``--from CONFIG`` takes those fields' values from another configuration (
 another preset, e.g. ``examples/studies/walk_faces_best.toml``) and ``--set`` overrides apply to every
 run first; ``--only`` runs those examples alone. Prints per
 example ``NAME_not_ok`` (runs that fell or ended otherwise not ok, of ``NAME_runs``), ``NAME_statuses``
-(how many ended with each status), ``NAME_median_m``,
+(how many ended with each status), ``NAME_fell`` (runs that fell, whatever their status: a
+fall in a run that is also ``unresolved`` has that status), ``NAME_distances_m`` (every
+perturbed run's, in seed order), ``NAME_median_m``,
 ``NAME_min_m`` and ``NAME_max_m`` (the distances of the runs that ended ok),
 ``NAME_drift_max_m`` (the largest sideways drift of the centre of mass among them, ``lateral_drift_m``),
-``NAME_as_shipped_m`` with ``NAME_as_shipped_status``, and ``NAME_rounded_m`` with
+``NAME_as_shipped_m`` with ``NAME_as_shipped_status`` (and the contact's ``NAME_as_shipped_inexact_steps``
+and ``NAME_as_shipped_missed_Ns``, the impulse they missed the law by), and ``NAME_rounded_m`` with
 ``NAME_rounded_status``: the values rounded to :data:`DIGITS` significant digits, and
 ``NAME_half_step_m`` with ``NAME_half_step_status``: the run at half the example's time step (a
 closed-loop walk's distance moves with the step as with its gains: it is not converged in it). A preset that walks an example only at its
@@ -115,9 +118,13 @@ def value(cfg, path: str) -> float:
 ROUNDED, HALF_STEP = -1, -2
 
 
-def one(example: str, sets: list[str], seed: int | None, rel: float) -> tuple[str, int | None, str, float, float]:
-    """(example, seed, status, distance m, sideways drift m) of one run: as shipped (seed None),
-    rounded (seed ROUNDED), at half the example's time step (seed HALF_STEP) or perturbed (seed >= 0)."""
+def one(
+    example: str, sets: list[str], seed: int | None, rel: float
+) -> tuple[str, int | None, str, float, float, bool, int, float]:
+    """(example, seed, status, distance m, sideways drift m, fell, the contact's inexact steps, the
+    impulse they missed the law by N s) of one run: as shipped (seed None),
+    rounded (seed ROUNDED), at half the example's time step (seed HALF_STEP) or perturbed (seed >= 0).
+    ``fell`` is the summary's: a run whose status is another (``unresolved``) may have fallen too."""
     path = ROOT / "examples" / f"{example}.toml"
     over = ["simulation.progress=false", *sets]
     if seed == HALF_STEP:
@@ -132,8 +139,17 @@ def one(example: str, sets: list[str], seed: int | None, rel: float) -> tuple[st
     try:
         s = legsim.simulate(legsim.load_config(path, over)).summary
     except legsim.ConfigError:  # a term the example cannot take (the hexapod's CPG and the timing)
-        return example, seed, "refused", math.nan, math.nan
-    return example, seed, str(s["status"]), float(s["distance_m"]), float(s["lateral_drift_m"])
+        return example, seed, "refused", math.nan, math.nan, False, 0, 0.0
+    return (
+        example,
+        seed,
+        str(s["status"]),
+        float(s["distance_m"]),
+        float(s["lateral_drift_m"]),
+        bool(s["fell"]),
+        int(s["contact_inexact_steps"]),
+        float(s["contact_unresolved_impulse_Ns"]),
+    )
 
 
 def main() -> None:
@@ -160,20 +176,23 @@ def main() -> None:
         rounded = next(r for r in results if r[0] == e and r[1] == ROUNDED)
         half = next(r for r in results if r[0] == e and r[1] == HALF_STEP)
         runs = [r for r in results if r[0] == e and r[1] is not None and r[1] >= 0]
-        ok = [d for _, _, status, d, _ in runs if status == "ok"]
+        ok = [r[3] for r in runs if r[2] == "ok"]
         print(f"{e}_as_shipped_status={shipped[2]}")
         print(f"{e}_as_shipped_m={shipped[3]:.3f}")
+        print(f"{e}_as_shipped_inexact_steps={shipped[6]}")
+        print(f"{e}_as_shipped_missed_Ns={shipped[7]:.3f}")
         print(f"{e}_rounded_status={rounded[2]}")
         print(f"{e}_rounded_m={rounded[3]:.3f}")
         print(f"{e}_half_step_status={half[2]}")
         print(f"{e}_half_step_m={half[3]:.3f}")
         print(f"{e}_runs={len(runs)}")
         print(f"{e}_not_ok={len(runs) - len(ok)}")
-        print(f"{e}_fell={sum(status == 'fell' for _, _, status, _, _ in runs)}")
+        print(f"{e}_fell={sum(r[5] for r in runs)}")
         print(f"{e}_drift_max_m={max((abs(r[4]) for r in runs if not math.isnan(r[4])), default=math.nan):.3f}")
         statuses = sorted({r[2] for r in runs})
         counts = ",".join(f"{st}:{sum(r[2] == st for r in runs)}" for st in statuses)
         print(f"{e}_statuses={counts}")
+        print(f"{e}_distances_m={','.join(f'{r[3]:.3f}' for r in runs)}")
         if ok:
             print(f"{e}_median_m={np.median(ok):.3f}")
             print(f"{e}_min_m={min(ok):.3f}")
