@@ -231,6 +231,38 @@ def test_a_foot_sliding_on_a_riser_face_never_passes_its_edges():
     assert np.abs(residual.sum(axis=0)).max() < 3e-2  # over 2 s, against 816 N s of the weight's impulse
 
 
+def test_a_riser_face_with_its_own_friction_bounds_only_the_feet_on_it():
+    """``ground.terrain.face_friction``: from the saved files of the walk over 6 cm steps, every
+    step of a foot in the soil on a riser's face (its frame's normal horizontal) is inside that
+    face's cone, some slide on it, and the treads keep the paper's unbounded law (forces far
+    outside the cone); without it the same run's faces hold forces outside the cone."""
+    over = [
+        "simulation.progress=false",
+        "simulation.duration=2.5",
+        "simulation.record_interval=0.0005",
+        # (feet that meet the faces: the preset before the lookahead and the heading)
+        "control.feedback.lookahead.enabled=false",
+        "control.feedback.heading.enabled=false",
+        "control.feedback.posture.lean_gain=0.741",
+    ]
+    runs = {}
+    for mu in (None, 0.5):
+        extra = [] if mu is None else [f"ground.terrain.face_friction={mu}"]
+        r = legsim.simulate(legsim.load_config("examples/walk_steps.toml", [*over, *extra]))
+        assert r.status == "ok", r.summary["error"]
+        axes, f = r.signals["soil_frame_axes"], r.signals["foot_force_step"]
+        face = r.contact & (np.abs(axes[..., 2, 2]) < 0.5)
+        tread = r.contact & (np.abs(axes[..., 2, 2]) > 0.99)
+        runs[mu] = (face, tread, np.hypot(f[..., 0], f[..., 1]), f[..., 2], r.signals["sliding"].astype(bool))
+    face, tread, size, normal, sliding = runs[0.5]
+    assert face.sum() > 20  # feet met the faces
+    assert np.all(size[face] <= 0.5 * normal[face] * (1 + 1e-6) + 1e-5)
+    assert (face & sliding).sum() > 5
+    assert (size[tread] > 0.5 * normal[tread] + 1.0).sum() > 50
+    face, _, size, normal, _ = runs[None]
+    assert (size[face] > 0.5 * normal[face] + 1.0).any()
+
+
 @pytest.mark.parametrize("normal", [(0, 0, 1), (0.3, -0.2, 0.9), (-1, 0, 0), (1, 0, 0), (0, 0.6, 0.8)])
 def test_a_soil_frame_is_a_rotation_with_the_normal_as_its_z_axis(normal):
     n = np.asarray(normal, float) / np.linalg.norm(normal)

@@ -481,6 +481,13 @@ class TerrainConfig(_Section):
     n_steps: int = Field(3, ge=1, le=100, description="steps: steps up, then as many down")
     steps_start: float = Field(0.5, description="steps: x where the first step rises, m")
     landing: float = Field(0.6, ge=0, description="steps: length of the top landing, m")
+    face_friction: float | None = Field(
+        None,
+        ge=0,
+        description="steps: a riser's face is hard ground, its Coulomb friction coefficient: a foot in a "
+        "face has the soil's law with this bound on its tangential force (it slides down the face); "
+        "omitted = the soil's law as on the treads",
+    )
     file: str | None = Field(
         None,
         description="heightfield: PNG (grey levels 0..1), NPY or CSV of heights, "

@@ -812,7 +812,9 @@ def slide_guess(b, i, lam):
     ``F = lambda t(w) / (1 + lambda G a)``: ``1/|F|`` is affine in ``1/lambda``, so a
     secant in those variables over this step's tries converges in one or two,
     although ``|F|(lambda)`` is flat until lambda is tiny (the soil damper G = 2e6
-    holds the foot).
+    holds the foot). A force still above the cone is never sent back to the stick rows
+    (lambda = 1) by a secant that points there: the aim moves with lambda too (a lighter
+    foot's normal force falls as it slides more), and the foot would cycle between the two.
     """
     k = b.hist_n[i]
     if k == 0:
@@ -832,8 +834,8 @@ def slide_guess(b, i, lam):
     else:
         u = u1 * f1 / t1 if f1 > 0.0 else u1
     if u <= 1.0:
-        if f1 > t1 and u1 <= 1.0:
-            return 1.0 / (8.0 * max(u1, 1.0))  # the stick rows hold too much: step out
+        if f1 > t1:  # still above the cone: not back to the stick rows, step out
+            return 1.0 / (8.0 * max(u1, 1.0))
         return 1.0  # the force cannot reach the cone: the foot sticks (the stick rows decide)
     if f1 > t1 and u < u1 and abs(u - u1) < 1e-6 * u1:
         u = 8.0 * u1  # flat: the damper still holds the foot, step out

@@ -97,7 +97,7 @@ from legsim.physics.reflex import (
     reflex_step,
 )
 from legsim.physics.regions import choose_soils
-from legsim.physics.soil import spring_energy_kernel
+from legsim.physics.soil import P_MU, spring_energy_kernel
 from legsim.physics.timing import TIMING_COLUMNS, TM_EVENT, TM_PHASE, TM_SHIFT, TimingSettings, timing_step
 from legsim.result import RECORDED, SIGNALS
 from legsim.robots.terrain import mean_clearance, place_frames, refit_frame
@@ -292,6 +292,8 @@ class EngineSettings(NamedTuple):
     reg_xy: np.ndarray
     reg_rows: np.ndarray
     region: np.ndarray
+    face_mu: float
+    base_mu: np.ndarray
     source: int
     direct: bool
     ki: np.ndarray
@@ -1158,11 +1160,28 @@ def engine_loop(nat, v, c, b, r, es, w, qref, dqref, ref_base, stop, cpg_t, cpg_
                 copy_frames(b, v.mocap_pos, v.mocap_quat)
             if c.regions:
                 choose_soils(c.reg_start, c.reg_xy, c.reg_rows, v.site_xpos, c.feet, movable, b.prm, c.region)
+            if c.face_mu >= 0.0:  # a foot whose frame is a riser's face: its Coulomb bound
+                face_friction(b, movable, c.regions, c.face_mu, c.base_mu)
         if (k + 1) % every == 0:
             _record_close(b, r, n_rec - 1, every, c.dt, c.n_legs)
         k += 1
     _stop(es, k, n_rec, last_sample, resteps, unresolved, fell, fast_steps, fast)
     return DONE, 0.0
+
+
+@step_kernel
+def face_friction(b, movable, regions, face_mu, base_mu):
+    """The Coulomb bound of each ``movable`` foot (out of the soil) by its frame: ``face_mu`` on a
+    riser's face (its normal within 60 deg of horizontal), else its soil's (``base_mu`` (L,), or
+    the region's row just chosen)."""
+    for leg in range(movable.shape[0]):
+        if not movable[leg]:
+            continue
+        qx, qy = b.frames[leg, 4], b.frames[leg, 5]
+        if 1.0 - 2.0 * (qx * qx + qy * qy) < 0.5:
+            b.prm[leg, P_MU] = face_mu
+        elif not regions:
+            b.prm[leg, P_MU] = base_mu[leg]
 
 
 _NONE: dict = {}  # the CPG stand-in, made once
