@@ -20,7 +20,7 @@ Per example and prediction, over the swings after 0.9 s (the ramp's end): ``NAME
 and ``NAME_PRED_p90_cm``, the median and 90th percentile of |predicted - landed|, and
 ``NAME_swings``. On the steps a landing off by more than the foot's 2 cm radius meets the riser
 it was to clear. And what a riser's face does to a foot that meets it, from the saved soil
-frames (a face: the frame's normal within 60 deg of horizontal): ``NAME_face_contact_s``, the
+frames (a face: the frame's normal within 30 deg of horizontal): ``NAME_face_contact_s``, the
 feet's time in the soil on a face, and ``NAME_face_lift_max_N``, the largest upward force a
 face put on a foot (the paper's law has no bound on its tangential force, here vertical).
 """

@@ -2,6 +2,7 @@
 frame recomputed from the saved files, equilibrium and sliding on a slope, steps, bad input."""
 
 import math
+from pathlib import Path
 from types import SimpleNamespace
 
 import mujoco
@@ -194,6 +195,7 @@ def test_a_foot_sliding_on_a_riser_face_never_passes_its_edges():
             "simulation.duration=2.0",
             "simulation.record_interval=0.0005",
             "ground.soil.friction=0.8",
+            "ground.terrain.face_friction=0.8",  # (the faces the soil's bound, as on the treads)
             # (feet that meet the faces: the preset before the lookahead and the heading)
             "control.feedback.lookahead.enabled=false",
             "control.feedback.heading.enabled=false",
@@ -231,11 +233,16 @@ def test_a_foot_sliding_on_a_riser_face_never_passes_its_edges():
     assert np.abs(residual.sum(axis=0)).max() < 3e-2  # over 2 s, against 816 N s of the weight's impulse
 
 
-def test_a_riser_face_with_its_own_friction_bounds_only_the_feet_on_it():
-    """``ground.terrain.face_friction``: from the saved files of the walk over 6 cm steps, every
-    step of a foot in the soil on a riser's face (its frame's normal horizontal) is inside that
-    face's cone, some slide on it, and the treads keep the paper's unbounded law (forces far
-    outside the cone); without it the same run's faces hold forces outside the cone."""
+def test_a_riser_face_with_its_own_friction_bounds_only_the_feet_on_it(tmp_path):
+    """``ground.terrain.face_friction``: from the saved files of the walk over 6 cm steps
+    (walk_steps.toml, whose faces have 0.5), every step of a foot in the soil on a riser's face
+    (its frame's normal horizontal) is inside that face's cone, some slide on it, and the treads
+    keep the paper's unbounded law (forces far outside the cone); without it (the file without
+    its face_friction line) the same run's faces hold forces outside the cone."""
+    text = Path("examples/walk_steps.toml").read_text()
+    assert "face_friction = 0.5" in text
+    bare = tmp_path / "walk_steps_soil_faces.toml"
+    bare.write_text("\n".join(line for line in text.splitlines() if not line.startswith("face_friction")))
     over = [
         "simulation.progress=false",
         "simulation.duration=2.5",
@@ -246,9 +253,9 @@ def test_a_riser_face_with_its_own_friction_bounds_only_the_feet_on_it():
         "control.feedback.posture.lean_gain=0.741",
     ]
     runs = {}
-    for mu in (None, 0.5):
-        extra = [] if mu is None else [f"ground.terrain.face_friction={mu}"]
-        r = legsim.simulate(legsim.load_config("examples/walk_steps.toml", [*over, *extra]))
+    for mu, path in ((None, bare), (0.5, Path("examples/walk_steps.toml"))):
+        r = legsim.simulate(legsim.load_config(path, over))
+        assert r.config().ground.terrain.face_friction == mu
         assert r.status == "ok", r.summary["error"]
         axes, f = r.signals["soil_frame_axes"], r.signals["foot_force_step"]
         face = r.contact & (np.abs(axes[..., 2, 2]) < 0.5)

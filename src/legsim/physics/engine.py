@@ -1172,7 +1172,7 @@ def engine_loop(nat, v, c, b, r, es, w, qref, dqref, ref_base, stop, cpg_t, cpg_
 @step_kernel
 def face_friction(b, movable, regions, face_mu, base_mu):
     """The Coulomb bound of each ``movable`` foot (out of the soil) by its frame: ``face_mu`` on a
-    riser's face (its normal within 60 deg of horizontal), else its soil's (``base_mu`` (L,), or
+    riser's face (its normal within 30 deg of horizontal: steeper than 60 deg), else its soil's (``base_mu`` (L,), or
     the region's row just chosen)."""
     for leg in range(movable.shape[0]):
         if not movable[leg]:
