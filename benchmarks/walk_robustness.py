@@ -32,6 +32,7 @@ import os
 import sys
 from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
+from typing import NamedTuple
 
 import numpy as np
 
@@ -118,13 +119,25 @@ def value(cfg, path: str) -> float:
 ROUNDED, HALF_STEP = -1, -2
 
 
-def one(
-    example: str, sets: list[str], seed: int | None, rel: float
-) -> tuple[str, int | None, str, float, float, bool, int, float]:
-    """(example, seed, status, distance m, sideways drift m, fell, the contact's inexact steps, the
-    impulse they missed the law by N s) of one run: as shipped (seed None),
-    rounded (seed ROUNDED), at half the example's time step (seed HALF_STEP) or perturbed (seed >= 0).
-    ``fell`` is the summary's: a run whose status is another (``unresolved``) may have fallen too."""
+class Run(NamedTuple):
+    """One run's figures: its example and seed (None as shipped, ROUNDED, HALF_STEP or >= 0
+    perturbed), status, distance (m), sideways drift (m), whether it fell (the summary's: a run
+    whose status is another, ``unresolved``, may have fallen too), the contact's inexact steps and
+    the impulse they missed the law by (N s)."""
+
+    example: str
+    seed: int | None
+    status: str
+    distance: float
+    drift: float
+    fell: bool = False
+    inexact: int = 0
+    missed: float = 0.0
+
+
+def one(example: str, sets: list[str], seed: int | None, rel: float) -> Run:
+    """One run: as shipped (seed None), rounded (seed ROUNDED), at half the example's time step
+    (seed HALF_STEP) or perturbed (seed >= 0)."""
     path = ROOT / "examples" / f"{example}.toml"
     over = ["simulation.progress=false", *sets]
     if seed == HALF_STEP:
@@ -139,8 +152,8 @@ def one(
     try:
         s = legsim.simulate(legsim.load_config(path, over)).summary
     except legsim.ConfigError:  # a term the example cannot take (the hexapod's CPG and the timing)
-        return example, seed, "refused", math.nan, math.nan, False, 0, 0.0
-    return (
+        return Run(example, seed, "refused", math.nan, math.nan)
+    return Run(
         example,
         seed,
         str(s["status"]),
@@ -172,27 +185,27 @@ def main() -> None:
     with ProcessPoolExecutor(max_workers=min(2, os.cpu_count() or 1)) as pool:
         results = list(pool.map(one, *zip(*jobs)))
     for e in args.only:
-        shipped = next(r for r in results if r[0] == e and r[1] is None)
-        rounded = next(r for r in results if r[0] == e and r[1] == ROUNDED)
-        half = next(r for r in results if r[0] == e and r[1] == HALF_STEP)
-        runs = [r for r in results if r[0] == e and r[1] is not None and r[1] >= 0]
-        ok = [r[3] for r in runs if r[2] == "ok"]
-        print(f"{e}_as_shipped_status={shipped[2]}")
-        print(f"{e}_as_shipped_m={shipped[3]:.3f}")
-        print(f"{e}_as_shipped_inexact_steps={shipped[6]}")
-        print(f"{e}_as_shipped_missed_Ns={shipped[7]:.3f}")
-        print(f"{e}_rounded_status={rounded[2]}")
-        print(f"{e}_rounded_m={rounded[3]:.3f}")
-        print(f"{e}_half_step_status={half[2]}")
-        print(f"{e}_half_step_m={half[3]:.3f}")
+        shipped = next(r for r in results if r.example == e and r.seed is None)
+        rounded = next(r for r in results if r.example == e and r.seed == ROUNDED)
+        half = next(r for r in results if r.example == e and r.seed == HALF_STEP)
+        runs = [r for r in results if r.example == e and r.seed is not None and r.seed >= 0]
+        ok = [r.distance for r in runs if r.status == "ok"]
+        print(f"{e}_as_shipped_status={shipped.status}")
+        print(f"{e}_as_shipped_m={shipped.distance:.3f}")
+        print(f"{e}_as_shipped_inexact_steps={shipped.inexact}")
+        print(f"{e}_as_shipped_missed_Ns={shipped.missed:.3f}")
+        print(f"{e}_rounded_status={rounded.status}")
+        print(f"{e}_rounded_m={rounded.distance:.3f}")
+        print(f"{e}_half_step_status={half.status}")
+        print(f"{e}_half_step_m={half.distance:.3f}")
         print(f"{e}_runs={len(runs)}")
         print(f"{e}_not_ok={len(runs) - len(ok)}")
-        print(f"{e}_fell={sum(r[5] for r in runs)}")
-        print(f"{e}_drift_max_m={max((abs(r[4]) for r in runs if not math.isnan(r[4])), default=math.nan):.3f}")
-        statuses = sorted({r[2] for r in runs})
-        counts = ",".join(f"{st}:{sum(r[2] == st for r in runs)}" for st in statuses)
+        print(f"{e}_fell={sum(r.fell for r in runs)}")
+        print(f"{e}_drift_max_m={max((abs(r.drift) for r in runs if not math.isnan(r.drift)), default=math.nan):.3f}")
+        statuses = sorted({r.status for r in runs})
+        counts = ",".join(f"{st}:{sum(r.status == st for r in runs)}" for st in statuses)
         print(f"{e}_statuses={counts}")
-        print(f"{e}_distances_m={','.join(f'{r[3]:.3f}' for r in runs)}")
+        print(f"{e}_distances_m={','.join(f'{r.distance:.3f}' for r in runs)}")
         if ok:
             print(f"{e}_median_m={np.median(ok):.3f}")
             print(f"{e}_min_m={min(ok):.3f}")

@@ -96,8 +96,8 @@ from legsim.physics.reflex import (
     reflex_extension,
     reflex_step,
 )
-from legsim.physics.regions import choose_soils
-from legsim.physics.soil import P_MU, spring_energy_kernel
+from legsim.physics.regions import choose_soils, face_bounds
+from legsim.physics.soil import spring_energy_kernel
 from legsim.physics.timing import TIMING_COLUMNS, TM_EVENT, TM_PHASE, TM_SHIFT, TimingSettings, timing_step
 from legsim.result import RECORDED, SIGNALS
 from legsim.robots.terrain import mean_clearance, place_frames, refit_frame
@@ -219,7 +219,9 @@ class EngineSettings(NamedTuple):
     ``frames``: the soil acts in per-foot frames (``frame_sites``: their site ids; the
     mocap bodies are the model's first ``n_legs``), placed on the terrain while a foot is free;
     ``regions``, ``reg_start``, ``reg_xy``, ``reg_rows``: the soil regions
-    (:class:`legsim.physics.regions.SoilTable`), ``region`` (n_legs,) each foot's (written).
+    (:class:`legsim.physics.regions.SoilTable`), ``region`` (n_legs,) each foot's (written);
+    ``face_mu``: a riser's face's Coulomb bound (``ground.terrain.face_friction``; < 0: none,
+    the faces keep the soil's, :func:`legsim.physics.regions.face_bounds`).
 
     The references and the controller: ``source`` (:data:`SOURCE_TABLE`: rows of ``qref`` /
     ``dqref``; :data:`SOURCE_CPG`: the compiled CPG, stepped with the feet's contacts);
@@ -293,7 +295,6 @@ class EngineSettings(NamedTuple):
     reg_rows: np.ndarray
     region: np.ndarray
     face_mu: float
-    base_mu: np.ndarray
     source: int
     direct: bool
     ki: np.ndarray
@@ -1161,27 +1162,12 @@ def engine_loop(nat, v, c, b, r, es, w, qref, dqref, ref_base, stop, cpg_t, cpg_
             if c.regions:
                 choose_soils(c.reg_start, c.reg_xy, c.reg_rows, v.site_xpos, c.feet, movable, b.prm, c.region)
             if c.face_mu >= 0.0:  # a foot whose frame is a riser's face: its Coulomb bound
-                face_friction(b, movable, c.regions, c.face_mu, c.base_mu)
+                face_bounds(b.frames, movable, c.reg_rows, c.region, c.face_mu, b.prm)
         if (k + 1) % every == 0:
             _record_close(b, r, n_rec - 1, every, c.dt, c.n_legs)
         k += 1
     _stop(es, k, n_rec, last_sample, resteps, unresolved, fell, fast_steps, fast)
     return DONE, 0.0
-
-
-@step_kernel
-def face_friction(b, movable, regions, face_mu, base_mu):
-    """The Coulomb bound of each ``movable`` foot (out of the soil) by its frame: ``face_mu`` on a
-    riser's face (its normal within 30 deg of horizontal: steeper than 60 deg), else its soil's (``base_mu`` (L,), or
-    the region's row just chosen)."""
-    for leg in range(movable.shape[0]):
-        if not movable[leg]:
-            continue
-        qx, qy = b.frames[leg, 4], b.frames[leg, 5]
-        if 1.0 - 2.0 * (qx * qx + qy * qy) < 0.5:
-            b.prm[leg, P_MU] = face_mu
-        elif not regions:
-            b.prm[leg, P_MU] = base_mu[leg]
 
 
 _NONE: dict = {}  # the CPG stand-in, made once

@@ -11,8 +11,13 @@ from __future__ import annotations
 import numpy as np
 
 from legsim.compiled import copy_to, step_kernel
+from legsim.physics.soil import P_MU
 
-__all__ = ["SoilTable", "soil_table", "inside_polygon", "region_at", "choose_soils"]
+__all__ = ["SoilTable", "soil_table", "inside_polygon", "region_at", "choose_soils", "FACE_NORMAL_Z", "face_bounds"]
+
+#: a soil frame whose normal's up component is below this is a riser's face (the normal within
+#: 30 deg of horizontal: a surface steeper than 60 deg)
+FACE_NORMAL_Z = 0.5
 
 
 class SoilTable:
@@ -79,3 +84,15 @@ def choose_soils(start, xy, rows, site_xpos, feet, movable, prm, region):
             k = region_at(start, xy, site_xpos[feet[i], 0], site_xpos[feet[i], 1])
             region[i] = k
             copy_to(prm[i], rows[k])
+
+
+@step_kernel
+def face_bounds(frames, movable, rows, region, face_mu, prm):
+    """Each ``movable`` foot's Coulomb bound by its soil frame (``frames`` (L, 7): origin,
+    quaternion w, x, y, z): ``face_mu`` on a riser's face (``ground.terrain.face_friction``),
+    else its soil's, ``rows[region[i]]``'s, into ``prm[i]``."""
+    for i in range(movable.shape[0]):
+        if movable[i]:
+            qx, qy = frames[i, 4], frames[i, 5]
+            face = 1.0 - 2.0 * (qx * qx + qy * qy) < FACE_NORMAL_Z  # (the frame's z axis, up component)
+            prm[i, P_MU] = face_mu if face else rows[region[i], P_MU]

@@ -59,7 +59,7 @@ from legsim.physics.native import Native
 from legsim.physics.reflex import reflex_settings
 from legsim.physics.regions import choose_soils, soil_table
 from legsim.physics.resolution import energy_threshold
-from legsim.physics.soil import P_MU, SoilParams, spring_energy_kernel
+from legsim.physics.soil import SoilParams, spring_energy_kernel
 from legsim.physics.timing import timing_settings
 from legsim.result import PEAK_WINDOW, Status
 
@@ -258,7 +258,6 @@ def setup(
         reg_rows=table.rows,
         region=region,
         face_mu=-1.0 if cfg.ground.terrain.face_friction is None else float(cfg.ground.terrain.face_friction),
-        base_mu=buffers.prm[:, P_MU].copy(),
         source=int(source),
         direct=bool(direct),
         ki=np.asarray(gains.ki, dtype=float),
