@@ -236,9 +236,15 @@ def test_a_foot_sliding_on_a_riser_face_never_passes_its_edges():
 def test_a_riser_face_with_its_own_friction_bounds_only_the_feet_on_it(tmp_path):
     """``ground.terrain.face_friction``: from the saved files of the walk over 6 cm steps
     (walk_steps.toml, whose faces have 0.5), every step of a foot in the soil on a riser's face
-    (its frame's normal horizontal) is inside that face's cone, some slide on it, and the treads
-    keep the paper's unbounded law (forces far outside the cone); without it (the file without
-    its face_friction line) the same run's faces hold forces outside the cone."""
+    (its frame's normal horizontal) is inside that face's cone, those that slide are on it (the
+    Coulomb law's sliding branch, within SLIDE_TOL), the treads keep the paper's unbounded law
+    (forces far outside the cone), and the momentum balance closes with the saved forces; without
+    it (the file without its face_friction line) the same run's faces hold forces outside the
+    cone."""
+    from test_contact import free_body_balance
+
+    from legsim.physics.contact import SLIDE_TOL
+
     text = Path("examples/walk_steps.toml").read_text()
     assert "face_friction = 0.5" in text
     bare = tmp_path / "walk_steps_soil_faces.toml"
@@ -254,17 +260,22 @@ def test_a_riser_face_with_its_own_friction_bounds_only_the_feet_on_it(tmp_path)
     ]
     runs = {}
     for mu, path in ((None, bare), (0.5, Path("examples/walk_steps.toml"))):
-        r = legsim.simulate(legsim.load_config(path, over))
+        legsim.simulate(legsim.load_config(path, over)).save(tmp_path / str(mu))
+        r = legsim.Result.load(tmp_path / str(mu))
         assert r.config().ground.terrain.face_friction == mu
         assert r.status == "ok", r.summary["error"]
         axes, f = r.signals["soil_frame_axes"], r.signals["foot_force_step"]
         face = r.contact & (np.abs(axes[..., 2, 2]) < 0.5)
         tread = r.contact & (np.abs(axes[..., 2, 2]) > 0.99)
         runs[mu] = (face, tread, np.hypot(f[..., 0], f[..., 1]), f[..., 2], r.signals["sliding"].astype(bool))
+        if mu is not None:
+            exact = r.signals["soil_exact"].astype(bool)[:, None]
+            assert np.abs(free_body_balance(r, r.config())).max() < 1e-9  # N s: every force that acted is saved
     face, tread, size, normal, sliding = runs[0.5]
     assert face.sum() > 20  # feet met the faces
     assert np.all(size[face] <= 0.5 * normal[face] * (1 + 1e-6) + 1e-5)
-    assert (face & sliding).sum() > 5
+    on = face & sliding & exact
+    assert on.sum() > 5 and np.all(size[on] >= (1 - SLIDE_TOL) * 0.5 * normal[on] - 1e-5)
     assert (size[tread] > 0.5 * normal[tread] + 1.0).sum() > 50
     face, _, size, normal, _ = runs[None]
     assert (size[face] > 0.5 * normal[face] + 1.0).any()
@@ -554,6 +565,7 @@ def write(path, text):
             "mm inside the terrain",
         ),
         (lambda p: ("type='slope'\nslope_deg=70", None), "slope_deg"),
+        (lambda p: ("type='steps'\nface_friction=-0.5", None), "ground.terrain.face_friction"),
     ],
 )
 def test_bad_terrain_is_a_message_naming_it(tmp_path, setup, message):
