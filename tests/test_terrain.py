@@ -277,6 +277,7 @@ def test_a_riser_face_with_its_own_friction_bounds_only_the_feet_on_it(tmp_path)
     on = face & sliding & exact
     assert on.sum() > 5 and np.all(size[on] >= (1 - SLIDE_TOL) * 0.5 * normal[on] - 1e-5)
     assert (size[tread] > 0.5 * normal[tread] + 1.0).sum() > 50
+    assert not (tread & sliding).any()  # a tread's law has no bound: nothing slides there
     face, _, size, normal, _ = runs[None]
     assert (size[face] > 0.5 * normal[face] + 1.0).any()
 

@@ -1162,7 +1162,7 @@ def engine_loop(nat, v, c, b, r, es, w, qref, dqref, ref_base, stop, cpg_t, cpg_
             if c.regions:
                 choose_soils(c.reg_start, c.reg_xy, c.reg_rows, v.site_xpos, c.feet, movable, b.prm, c.region)
             if c.face_mu >= 0.0:  # a foot whose frame is a riser's face: its Coulomb bound
-                face_bounds(b.frames, movable, c.reg_rows, c.region, c.face_mu, b.prm)
+                face_bounds(b.frames, was, c.reg_rows, c.region, c.face_mu, b.prm)  # (was: after the refits)
         if (k + 1) % every == 0:
             _record_close(b, r, n_rec - 1, every, c.dt, c.n_legs)
         k += 1

@@ -87,12 +87,13 @@ def choose_soils(start, xy, rows, site_xpos, feet, movable, prm, region):
 
 
 @step_kernel
-def face_bounds(frames, movable, rows, region, face_mu, prm):
-    """Each ``movable`` foot's Coulomb bound by its soil frame (``frames`` (L, 7): origin,
-    quaternion w, x, y, z): ``face_mu`` on a riser's face (``ground.terrain.face_friction``),
+def face_bounds(frames, inside, rows, region, face_mu, prm):
+    """The Coulomb bound of each foot not ``inside`` the soil (out of it, or whose contact ends
+    because its frame moved to the surface it slid onto) by its soil frame (``frames`` (L, 7):
+    origin, quaternion w, x, y, z): ``face_mu`` on a riser's face (``ground.terrain.face_friction``),
     else its soil's, ``rows[region[i]]``'s, into ``prm[i]``."""
-    for i in range(movable.shape[0]):
-        if movable[i]:
+    for i in range(inside.shape[0]):
+        if not inside[i]:
             qx, qy = frames[i, 4], frames[i, 5]
             face = 1.0 - 2.0 * (qx * qx + qy * qy) < FACE_NORMAL_Z  # (the frame's z axis, up component)
             prm[i, P_MU] = face_mu if face else rows[region[i], P_MU]
