@@ -1,6 +1,6 @@
 """The closed-loop walk examples (``examples/walk_*.toml``) against issue 24's targets: figures for the README.
 
-    python benchmarks/walk_examples.py
+    MUJOCO_GL=egl python benchmarks/walk_examples.py
 
 Runs each example as shipped (the paper's robot and trot with posture feedback, contact
 reflexes, the terrain lookahead and the heading, 10 s; ``walk_hexapod`` six of its blocks and legs on
@@ -10,7 +10,9 @@ feedback term off (open loop), and prints
 ``NAME_MODE_FIELD=value`` lines: status, distance (m), fall time (s), and for the closed loop
 the target distance (m) and whether the run met it (ok, not fallen, at least that far); then
 each example at the other values of ``lean_gain`` (0, 0.3, 0.5 and 0.741 against the preset's), and
-``walk_soft_patch`` on the paper's 2 cm feet (``walk_soft_patch_feet_2cm_*``).
+``walk_soft_patch`` on the paper's 2 cm feet (``walk_soft_patch_feet_2cm_*``). Writes
+``docs/images/NAME.png``: the closed-loop run seen by the tracking camera at :data:`PICTURE_AT`
+(or 0.3 s before a fall), 480 x 360.
 """
 
 from __future__ import annotations
@@ -21,6 +23,7 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "src"))
+os.environ.setdefault("MUJOCO_GL", "egl")
 
 import legsim  # noqa: E402
 
@@ -36,6 +39,8 @@ TARGETS = {
     "walk_clay": 1.5,
     "walk_hexapod": 1.5,
 }
+#: the time of each example's picture, s (as the terrain examples': on the steps, on the flight's risers)
+PICTURE_AT = 3.0
 NO_LOOKAHEAD = ["control.feedback.lookahead.enabled=false"]
 #: the preset before the heading term: the term off and the posture's lean at its earlier value
 NO_HEADING = [
@@ -52,6 +57,8 @@ OPEN = [
 
 
 def main() -> None:
+    from legsim.seeing.video import save_picture
+
     print("load: {:.2f} {:.2f} {:.2f} (1, 5, 15 min) before the run".format(*os.getloadavg()))
     for name, target in TARGETS.items():
         for mode, extra in (
@@ -61,7 +68,8 @@ def main() -> None:
             ("open", OPEN),
         ):
             cfg = legsim.load_config(ROOT / "examples" / f"{name}.toml", ["simulation.progress=false", *extra])
-            s = legsim.simulate(cfg).summary
+            result = legsim.simulate(cfg)
+            s = result.summary
             print(f"{name}_{mode}_status={s['status']}")
             print(f"{name}_{mode}_distance_m={s['distance_m']:.3f}")
             print(f"{name}_{mode}_fell_at_s={s['fell_at_s']}")
@@ -69,6 +77,7 @@ def main() -> None:
                 met = s["status"] == "ok" and s["distance_m"] >= target
                 print(f"{name}_target_m={target}")
                 print(f"{name}_met={met}")
+                save_picture(result, ROOT / "docs" / "images" / f"{name}.png", t=PICTURE_AT)
     cfg = legsim.load_config(
         ROOT / "examples" / "walk_soft_patch.toml", ["simulation.progress=false", "robot.legs.foot_radius=0.02"]
     )
