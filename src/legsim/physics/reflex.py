@@ -43,6 +43,7 @@ import numpy as np
 
 from legsim.compiled import step_kernel
 from legsim.physics.feedback import TermSettings
+from legsim.physics.soil import normal_up
 
 __all__ = [
     "REACH_RATE",
@@ -182,8 +183,7 @@ def reflex_step(gains, legs, geometry, qr, dqr, contact, frames, dt, state):
     for i in range(legs.shape[0]):
         h, k = legs[i, 0], legs[i, 1]
         z, dz = planned_height(geometry[0], geometry[1], qr[h], qr[k], dqr[h], dqr[k])
-        qx, qy = frames[i, 4], frames[i, 5]
-        face = 1.0 - 2.0 * (qx * qx + qy * qy) < gains[FACE_COS]  # the normal's up component
+        face = normal_up(frames, i) < gains[FACE_COS]
         reflex_leg(state[i], dqr[h] <= 0.0, contact[i], face, z, dz, gains, dt)
 
 

@@ -11,7 +11,7 @@ from __future__ import annotations
 import numpy as np
 
 from legsim.compiled import copy_to, step_kernel
-from legsim.physics.soil import P_MU
+from legsim.physics.soil import P_MU, normal_up
 
 __all__ = ["SoilTable", "soil_table", "inside_polygon", "region_at", "choose_soils", "FACE_NORMAL_Z", "face_bounds"]
 
@@ -94,6 +94,4 @@ def face_bounds(frames, inside, rows, region, face_mu, prm):
     else its soil's, ``rows[region[i]]``'s, into ``prm[i]``."""
     for i in range(inside.shape[0]):
         if not inside[i]:
-            qx, qy = frames[i, 4], frames[i, 5]
-            face = 1.0 - 2.0 * (qx * qx + qy * qy) < FACE_NORMAL_Z  # (the frame's z axis, up component)
-            prm[i, P_MU] = face_mu if face else rows[region[i], P_MU]
+            prm[i, P_MU] = face_mu if normal_up(frames, i) < FACE_NORMAL_Z else rows[region[i], P_MU]

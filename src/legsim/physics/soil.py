@@ -105,6 +105,7 @@ __all__ = [
     "rft_alpha",
     "rft_plate",
     "to_world",
+    "normal_up",
     "SoilParams",
     "SoilState",
     "step_force_kernel",
@@ -774,6 +775,14 @@ def to_world(frames, i, x, y, z):
         oy + y + w * ty + (c * tx - a * tz),
         oz + z + w * tz + (a * ty - b * tx),
     )
+
+
+@step_kernel
+def normal_up(frames, i):
+    """The world up component of foot i's soil frame's z axis, the surface's normal (``frames``
+    (n, 7): origin, quaternion w, x, y, z): 1 on level ground, about 0 on a riser's face."""
+    qx, qy = frames[i, 4], frames[i, 5]
+    return 1.0 - 2.0 * (qx * qx + qy * qy)
 
 
 @step_kernel
