@@ -11,7 +11,9 @@
 #
 # Objective: the worst of the fourteen distances, each over its example's target (1.5 m, the
 # slopes 1.0 m); constraints: no run falls and every run ends "ok". Deterministic for a seed with
-# one worker. README "Feedback" gives the figures.
+# one worker. README "Feedback" gives the figures. It was run on the files at commit cecee20,
+# where walk_slope.toml was on the preset's trot: it now has its own, so a rerun here (from
+# walk_slope.toml) runs the slopes on that trot, not the study's (git checkout cecee20 for those).
 set -e
 N=${1:-80}
 OUT=${2:-out/presets/walk_balance}

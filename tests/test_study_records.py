@@ -38,6 +38,7 @@ RECORDS = [
     ("walk_lookahead_best", WALKS, LOOKAHEAD),
     ("walk_sand_best", ["walk_sand"], TROT),
     ("walk_rough_gait_best", ["walk_rough"], [*TROT, "gait.posture.hip"]),
+    ("walk_slope_gait_best", ["walk_slope"], [*TROT, "gait.posture.hip"]),
     (
         "walk_hexapod_gait_trial92",
         ["walk_hexapod"],
