@@ -533,7 +533,7 @@ def test_with_the_coulomb_bound_the_trot_obeys_the_law_from_the_file(make_config
     assert_the_coulomb_law(r, sim.soil, cfg.simulation.timestep, slides=100)
 
 
-def assert_the_coulomb_law(r, p: SoilParams, h: float, slides: int = 0, moved=None) -> None:
+def assert_the_coulomb_law(r, p: SoilParams, h: float, slides: int = 0, moved=None, carried=None) -> None:
     """Every step of a run sampled at every step, with the Coulomb bound ``p.friction``, from its
     files: each step's law recomputed at its saved start, applied velocity and the anchor the file
     says it used. Never a force outside the cone; a sliding foot's on it (within SLIDE_TOL below,
@@ -542,12 +542,16 @@ def assert_the_coulomb_law(r, p: SoilParams, h: float, slides: int = 0, moved=No
     carries into the next step is where the law's drag left it (to SLIDE_TOL of the spring's
     stretch, the room a sliding force has below the cone). At least ``slides`` sliding steps.
     ``moved`` (n - 1, L): on terrain, the feet whose soil frame moved between two steps (a foot
-    that slid off a riser's face or tread starts afresh in its new frame: its anchor is new)."""
+    that slid off a riser's face or tread starts afresh in its new frame: its anchor is new);
+    ``carried`` (n - 1, L): the feet whose frame moved with their contact carried over (a foot
+    sliding on a height field: it stays in the soil, its anchor the same world point in the new
+    frame, so the drag's anchor is not compared across that step)."""
     from legsim.physics.contact import ATOL, RTOL, SLIDE_TOL
 
     n, L = r.time.size, r.foot_pos.shape[1]
     expected, dragged, inside = np.zeros((n, L, 3)), np.zeros((n, L, 2)), np.zeros((n, L), bool)
     moved = np.zeros((n - 1, L), bool) if moved is None else moved
+    carried = np.zeros((n - 1, L), bool) if carried is None else carried
     was = np.zeros(L, bool)
     for i in range(n):
         if i > 0:
@@ -573,7 +577,7 @@ def assert_the_coulomb_law(r, p: SoilParams, h: float, slides: int = 0, moved=No
     np.testing.assert_allclose(f[..., 2][normal], expected[..., 2][normal], rtol=0, atol=1e-3)
     # the anchor a foot in the soil keeps into the next step, where that step starts it inside (a
     # foot the step's curvature lifts out, h^2 above e, touches down afresh or is free)
-    stays = inside[:-1] & exact[:-1] & r.contact[1:] & (r.foot_pos[1:, :, 2] <= 0.0) & ~moved
+    stays = inside[:-1] & exact[:-1] & r.contact[1:] & (r.foot_pos[1:, :, 2] <= 0.0) & ~moved & ~carried
     stretch = np.hypot(*(r.foot_pos[:-1, :, :2] + h * r.foot_step_vel[:-1, :, :2] - dragged[:-1]).transpose(2, 0, 1))
     gap = np.hypot(*(r.soil_anchor[1:] - dragged[:-1]).transpose(2, 0, 1))
     assert np.all(gap[stays] <= SLIDE_TOL * stretch[stays] + 1e-9)

@@ -159,6 +159,41 @@ def test_a_foot_that_leaves_its_face_or_tread_moves_to_the_surface_it_is_at():
     assert not refit_frame(flat.kind, flat.prm, flat.grid, np.array([0.4, 0, -0.01]), np.zeros(3), face.copy())
 
 
+def test_a_sliding_foots_frame_follows_a_height_field_beyond_the_tolerance():
+    """On rough ground a frame put on the field at one point is the field's tangent plane there.
+    A foot a millimetre away keeps it while the field under it is within the tolerance of that
+    plane; far enough that the field leaves the plane by more, the frame moves onto the field
+    under the foot: origin at the field's height there, z axis its normal. Slopes and steps are
+    planes: no frame follows them."""
+    from legsim.robots.terrain import GRID, SURFACE_TOLERANCE, follow_surface, surface
+
+    t = build_model(terrain("ground.terrain.type='rough'", "ground.terrain.amplitude=0.04")).terrain
+    assert t.kind == GRID
+    x0, y0 = 0.3, 0.05
+    z0, nx, ny, nz = surface(t.kind, t.prm, t.grid, x0, y0)
+    quat = np.zeros(4)
+    frame_quat(nx, ny, nz, quat)
+
+    def off(x):  # the field under (x, y0) off the plane, along its normal, m
+        z = surface(t.kind, t.prm, t.grid, x, y0)[0]
+        return nx * (x - x0) + nz * (z - z0)
+
+    near = x0 + 1e-3
+    assert abs(off(near)) <= SURFACE_TOLERANCE
+    pos, q = np.array([x0, y0, z0]), quat.copy()
+    assert not follow_surface(t.kind, t.prm, t.grid, np.array([near, y0, z0]), pos, q, SURFACE_TOLERANCE)
+    assert np.array_equal(pos, [x0, y0, z0]) and np.array_equal(q, quat)
+    far = next(x for x in x0 + np.arange(1, 400) * 1e-3 if abs(off(x)) > SURFACE_TOLERANCE)
+    assert follow_surface(t.kind, t.prm, t.grid, np.array([far, y0, z0 - 1e-3]), pos, q, SURFACE_TOLERANCE)
+    z1, mx, my, mz = surface(t.kind, t.prm, t.grid, far, y0)
+    expected = np.zeros(4)
+    frame_quat(mx, my, mz, expected)
+    np.testing.assert_allclose(pos, [far, y0, z1], atol=1e-15)
+    np.testing.assert_allclose(q, expected, atol=1e-15)
+    for plane in (terrain("ground.terrain.type='slope'", "ground.terrain.slope_deg=10"), terrain()):
+        pt = build_model(plane).terrain
+        assert not follow_surface(pt.kind, pt.prm, pt.grid, np.array([far, y0, -1.0]), np.zeros(3), quat.copy(), 0.0)
+
 def recompute_law_with_refits(lr, origin, axes, p, h):
     """:func:`test_contact.recompute_law` in the feet's saved frames, with a contact that starts
     afresh where a foot's frame moved while it was in the soil (a refit: the only way a frame
@@ -174,6 +209,68 @@ def recompute_law_with_refits(lr, origin, axes, p, h):
         sf = step_force(lr.foot_pos[i], lr.foot_step_vel[i], anchor, inside, p, h)
         out[i], anchor, inside = sf.force, sf.next_anchor, sf.ends_inside
     return out, refits
+
+
+def test_a_foot_sliding_over_a_height_field_follows_the_field_and_keeps_the_law():
+    """The rough ground's closed-loop trot on a Coulomb-bounded soil, 3 s: the feet slide 13-18 cm
+    in all. A stance's frame is the plane at touchdown; with it held for the whole stance a
+    sliding foot was 8.4 mm off the field it slid on (and, on another run, 46 mm below it, where
+    a new frame then gave it 6.6 kN at once and the run diverged). From the saved files: a foot
+    sliding in the soil is within the tolerance (plus a step's travel) of the field under it, its
+    frame moved in the soil more than ten times, and every step is the law with the anchor
+    carried into each new frame (sliding feet on the cone within SLIDE_TOL in its direction,
+    sticking ones exactly, normal forces exactly, none outside the cone). Every step is resolved:
+    at 1.686 s a rear foot slid on the cone while its tangential force, pushing through the leg,
+    lifted it (at no normal force it sank, the law asking 3.1 kN; at that force it was lifted out,
+    the law asking none); its normal row flipped between the two until the step's tries were
+    spent and the run ended ``unresolved``, before that row joined the coupled solve."""
+    from legsim.physics.contact import ATOL, RTOL, SLIDE_TOL
+    from legsim.robots.terrain import SURFACE_TOLERANCE, surface_many
+
+    cfg = legsim.load_config(
+        "examples/walk_rough.toml",
+        [
+            "simulation.progress=false",
+            "simulation.duration=3.0",
+            "simulation.record_interval=0.0005",
+            "ground.soil.friction=0.8",
+        ],
+    )
+    sim = legsim.Simulation(cfg)
+    r = sim.run()
+    assert r.status == "ok", r.summary["error"]
+    assert r.summary["contact_inexact_steps"] == 0 and r.soil_exact.all()
+    t = build_model(cfg).terrain
+    axes, origin, p = r.signals["soil_frame_axes"], r.signals["soil_frame_origin"], r.foot_pos
+    field = np.stack([p[..., 0], p[..., 1], surface_many(t.kind, t.prm, t.grid, p[..., 0], p[..., 1])[..., 0]], -1)
+    off = np.abs(np.einsum("nla,nla->nl", field - origin, axes[..., :, 2]))  # the field off the frame's plane
+    sliding = r.contact & r.sliding
+    assert sliding.sum() > 1000 and off[sliding].max() <= 4 * SURFACE_TOLERANCE  # (8.4 mm before)
+    moved = (np.abs(np.diff(origin, axis=0)).sum(-1) > 0) & r.contact[:-1] & r.contact[1:]
+    assert moved.sum() > 10
+    # the law from the files, each foot's anchor carried into its new frame as a world point
+    lr, h = local(r), cfg.simulation.timestep
+    n, L = r.time.size, p.shape[1]
+    expected = np.zeros((n, L, 3))
+    anchor, inside = lr.foot_pos[0, :, :2].copy(), np.zeros(L, bool)
+    for i in range(n):
+        if i:
+            for leg in np.flatnonzero(inside & moved[i - 1]):
+                world = origin[i - 1, leg] + axes[i - 1, leg, :, :2] @ anchor[leg]
+                anchor[leg] = (axes[i, leg].T @ (world - origin[i, leg]))[:2]
+        sf = step_force(lr.foot_pos[i], lr.foot_step_vel[i], anchor, inside, sim.soil, h)
+        expected[i], anchor, inside = sf.force, sf.next_anchor, sf.ends_inside
+    f = r.foot_force_step
+    size, cap = np.hypot(f[..., 0], f[..., 1]), np.hypot(expected[..., 0], expected[..., 1])
+    assert np.all(size <= 0.8 * f[..., 2] * (1 + 1e-6) + 1e-5)  # never outside the cone
+    exact = r.soil_exact[:, None]
+    slide = r.sliding & exact & (cap > 1e-3)
+    assert np.all(size[slide] >= (1 - SLIDE_TOL) * cap[slide] - 1e-5)
+    along = expected[..., :2][slide] * (size[slide] / cap[slide])[:, None]
+    assert np.all(np.abs(f[..., :2][slide] - along) <= ATOL + RTOL * np.abs(along) + 1e-9)
+    stick = ~r.sliding & exact
+    np.testing.assert_allclose(f[stick], expected[stick], rtol=0, atol=1e-6)
+    np.testing.assert_allclose(f[..., 2][r.soil_exact], expected[..., 2][r.soil_exact], rtol=0, atol=1e-6)
 
 
 def test_a_foot_sliding_on_a_riser_face_never_passes_its_edges():
@@ -394,12 +491,21 @@ def test_on_any_terrain_each_step_is_the_law_in_its_frame_from_the_files(terrain
         return
     lr = local(r)
     # a foot whose frame moved between two steps (put on the surface while free, or refitted after
-    # sliding off a riser's face or tread: legsim.physics.contact.leave_soil) starts afresh
+    # sliding off a riser's face or tread: legsim.physics.contact.leave_soil) starts afresh; on a
+    # height field a sliding foot's frame follows the field with its contact carried over
+    # (legsim.physics.contact.carry_contact)
     origin, axes = r.signals["soil_frame_origin"], r.signals["soil_frame_axes"]
     moved = (origin[1:] != origin[:-1]).any(axis=-1) | (axes[1:] != axes[:-1]).any(axis=(-2, -1))
     if friction is not None:
         fields = ("soil_anchor", "sliding", "soil_exact", "foot_force_step", "contact")
-        assert_the_coulomb_law(SimpleNamespace(**vars(lr), **{k: getattr(r, k) for k in fields}), p, h, moved=moved)
+        grid = cfg.ground.terrain.type == "rough"
+        assert_the_coulomb_law(
+            SimpleNamespace(**vars(lr), **{k: getattr(r, k) for k in fields}),
+            p,
+            h,
+            moved=None if grid else moved,
+            carried=moved if grid else None,
+        )
         return
     expected = recompute_law(lr, p, h, moved)
     close = np.abs(f - expected) <= 1e-6 * np.abs(expected).max()

@@ -96,6 +96,7 @@ __all__ = [
     "box_qp_kernel",
     "begin_step",
     "check_step",
+    "carry_contact",
     "coupled_setup",
     "set_trial",
     "coupled_finish",
@@ -983,7 +984,9 @@ def check_step(b, vel, ctrl, max_solves):
     if not may_lock and cycling:
         for j in range(b.seen_bad.shape[0]):
             i = j // 3
-            if b.seen_bad[j] and b.used[i] and not law.sliding[i] and not b.slide_rows[i]:
+            # (a sliding foot's normal row too: its tangential force, pushing through the leg, can
+            # lift the foot off the normal force it needs, which then flips saturated and linear)
+            if b.seen_bad[j] and b.used[i] and (j % 3 == 2 or not (law.sliding[i] or b.slide_rows[i])):
                 return COUPLED
     apply_law(b, vel, ctrl)
     return RESTEP
@@ -994,7 +997,10 @@ def coupled_setup(b, vel, ctrl):
     """The cycling rows' law in linear form and the forces of the trial steps that measure them.
 
     The other rows are written as the law at ``vel`` gives them. Returns k, the number of rows
-    off the law in this step (feet in contact, not on the cone), written into ``b.coupled``:
+    off the law in this step (feet in contact; of a foot on the cone only its normal row: its
+    tangential rows stay the scaled stick rows, fixed rows while the trial steps measure the
+    normal's mobility, and its secant then moves them to the cone of the solved normal force),
+    written into ``b.coupled``:
     ``rows[:k]``, the law on them ``f = clip(sigma - gamma v, lo, hi)`` (``sigma``, ``gamma``,
     ``lo``, ``hi`` [:k]), and ``forces[:k + 1, :k]`` the constant forces of the k + 1 trial steps,
     COUPLED_PROBE apart. Write each with :func:`set_trial` before its step.
@@ -1007,7 +1013,7 @@ def coupled_setup(b, vel, ctrl):
     k = 0
     for j in range(b.seen_bad.shape[0]):
         i = j // 3
-        if b.seen_bad[j] and b.used[i] and not sliding[i] and not b.slide_rows[i]:
+        if b.seen_bad[j] and b.used[i] and (j % 3 == 2 or not (sliding[i] or b.slide_rows[i])):
             rows[k] = j
             k += 1
     apply_law(b, vel, ctrl)
@@ -1202,6 +1208,25 @@ def leave_soil(b, i):
     _footprint(b, i, b.deep[i])
     b.was[i] = False
     b.deep[i] = 0.0
+
+
+@step_kernel
+def carry_contact(b, i, pos, quat):
+    """Carry foot i's contact into its new soil frame (origin ``pos`` (3,), quaternion ``quat``
+    (4,) w, x, y, z), between two steps, from ``b.frames[i]``, its frame until now (a foot sliding
+    on a height field whose frame follows the field: :func:`legsim.robots.terrain.follow_surface`):
+    its anchor, the same world point, in the new frame's tangent plane, and its frame. It stays
+    in contact; the force of the accepted step is unchanged."""
+    ax, ay, az = to_world(b.frames, i, b.stored[2 * i], b.stored[2 * i + 1], 0.0)
+    dx, dy, dz = ax - pos[0], ay - pos[1], az - pos[2]
+    w, qa, qb, qc = quat[0], -quat[1], -quat[2], -quat[3]  # the inverse rotation
+    tx, ty, tz = 2.0 * (qb * dz - qc * dy), 2.0 * (qc * dx - qa * dz), 2.0 * (qa * dy - qb * dx)
+    b.stored[2 * i] = dx + w * tx + (qb * tz - qc * ty)
+    b.stored[2 * i + 1] = dy + w * ty + (qc * tx - qa * tz)
+    for a in range(3):
+        b.frames[i, a] = pos[a]
+    for a in range(4):
+        b.frames[i, 3 + a] = quat[a]
 
 
 @step_kernel

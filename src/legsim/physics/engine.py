@@ -42,6 +42,7 @@ from legsim.physics.contact import (
     accept_step,
     begin_step,
     bounds_hold,
+    carry_contact,
     check_step,
     clamp_to_bounds,
     copy_frames,
@@ -100,7 +101,7 @@ from legsim.physics.regions import choose_soils, face_bounds
 from legsim.physics.soil import spring_energy_kernel
 from legsim.physics.timing import TIMING_COLUMNS, TM_EVENT, TM_PHASE, TM_SHIFT, TimingSettings, timing_step
 from legsim.result import RECORDED, SIGNALS
-from legsim.robots.terrain import mean_clearance, place_frames, refit_frame
+from legsim.robots.terrain import SURFACE_TOLERANCE, follow_surface, mean_clearance, place_frames, refit_frame
 
 __all__ = [
     "MjViews",
@@ -1156,6 +1157,21 @@ def engine_loop(nat, v, c, b, r, es, w, qref, dqref, ref_base, stop, cpg_t, cpg_
                     )
                 ):
                     leave_soil(b, leg)  # it slid off a riser's face or into one: it starts afresh there
+                elif (
+                    was[leg]
+                    and c.frames
+                    and b.sliding[leg]
+                    and follow_surface(
+                        c.t_kind,
+                        c.t_prm,
+                        c.t_grid,
+                        v.site_xpos[c.feet[leg]],
+                        v.mocap_pos[leg],
+                        v.mocap_quat[leg],
+                        SURFACE_TOLERANCE,
+                    )
+                ):
+                    carry_contact(b, leg, v.mocap_pos[leg], v.mocap_quat[leg])  # off its stance's plane: onto the field
             if c.frames:
                 place_frames(c.t_kind, c.t_prm, c.t_grid, v.site_xpos, c.feet, movable, v.mocap_pos, v.mocap_quat)
                 copy_frames(b, v.mocap_pos, v.mocap_quat)

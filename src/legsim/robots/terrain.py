@@ -44,12 +44,17 @@ __all__ = [
     "frame_quat",
     "place_frames",
     "refit_frame",
+    "follow_surface",
+    "SURFACE_TOLERANCE",
     "mean_clearance",
     "heights_from_file",
     "rough_heights",
 ]
 
 FLAT, PLANE, STEPS, GRID = 0, 1, 2, 3
+#: how far (m) the height field under a sliding foot may be off its frame's plane before the
+#: frame follows the field (:func:`follow_surface`): a tenth of the walks' sinkage (~0.5 mm)
+SURFACE_TOLERANCE = 5e-5
 #: the most heights a height field may have (MuJoCo's model holds them as float32)
 MAX_NODES = 4_000_000
 
@@ -240,6 +245,39 @@ def refit_frame(kind, prm, grid, foot, frame_pos, quat):
     up = prm[2 + k + riser] > prm[1 + k + riser]
     frame_pos[0], frame_pos[1], frame_pos[2] = prm[1 + riser], y, zq
     frame_quat(-1.0 if up else 1.0, 0.0, 0.0, quat)
+    return True
+
+
+@step_kernel
+def follow_surface(kind, prm, grid, foot, frame_pos, quat, tolerance):
+    """On a height field, move the soil frame of a foot sliding in the soil onto the field under
+    it once the field there is more than ``tolerance`` (m) off the frame's plane, along the
+    plane's normal; True if it moved (the foot's contact is carried into the new frame:
+    :func:`legsim.physics.contact.carry_contact`).
+
+    A stance's frame is the tangent plane at touchdown. Under the paper's unbounded law a foot
+    moves in it only by its spring's give (under a millimetre: the plane is off the field by
+    micrometres); a foot that slides (a Coulomb bound, ``ground.soil.friction``) can travel
+    centimetres, and the plane then leaves the field: a foot that slid 14 cm over the rough
+    example's bumps was 46 mm below the field it was on while 0.03 mm into its plane.
+
+    Args:
+        kind, prm, grid: the terrain (:class:`Terrain`'s fields); foot: (3,) world position of
+            the foot point, m; frame_pos (3,), quat (4,) (w, x, y, z): the foot's soil frame,
+            rewritten when it moves; tolerance: m.
+    """
+    if kind != GRID:
+        return False
+    w, qx, qy, qz = quat[0], quat[1], quat[2], quat[3]
+    nx, ny, nz = 2.0 * (qx * qz + w * qy), 2.0 * (qy * qz - w * qx), 1.0 - 2.0 * (qx * qx + qy * qy)
+    x, y = foot[0], foot[1]
+    z = surface(kind, prm, grid, x, y)[0]
+    off = nx * (x - frame_pos[0]) + ny * (y - frame_pos[1]) + nz * (z - frame_pos[2])
+    if abs(off) <= tolerance:
+        return False
+    z, nx, ny, nz = surface(kind, prm, grid, x, y)
+    frame_pos[0], frame_pos[1], frame_pos[2] = x, y, z
+    frame_quat(nx, ny, nz, quat)
     return True
 
 
