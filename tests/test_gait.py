@@ -314,3 +314,28 @@ def test_every_gait_type_of_the_config_has_a_builder_and_declares_its_contract()
             # only contact feedback makes references depend on the run
             assert isinstance(gait.online, bool) and gait.online == (kind == "cpg" and feedback)
             assert (gait.stepper(0.0005) is None) == (kind != "cpg")
+
+
+@pytest.mark.parametrize("timestep", [0.0005, 0.000125])
+def test_the_trot_two_fields_away_keeps_its_commanded_footfalls_on_the_paper_example(timestep):
+    """The paper example's trot with ``knee_lift`` 0.45 and ``touchdown_lead`` 0.1 (README, the
+    built-in trot's footfalls), at the example's step and at the 0.125 ms its peaks converge at:
+    the measured duty factors (the summary's, and each foot's share of the recorded steps in the
+    soil after 2 s) within 0.08 of the commanded 0.65, and the phase lags after leg 1 within 0.08
+    cycle of 0.5, 0.5, 0. The example as shipped misses the duty factors (its rear feet drag)."""
+
+    def footfalls(*over):
+        cfg = legsim.load_config("examples/paper_quadruped.toml", ["simulation.progress=false", *over])
+        r = legsim.simulate(cfg)
+        assert r.status == "ok"
+        duty, lag = np.asarray(r.summary["duty_factor"]), np.asarray(r.summary["phase_lag"])
+        off = np.abs(lag - np.array([0.0, 0.5, 0.5, 0.0])) % 1.0
+        share = r.signals["contact"][r.time >= 2.0].astype(bool).mean(axis=0)
+        return np.abs(duty - 0.65).max(), np.minimum(off, 1.0 - off).max(), np.abs(share - 0.65).max()
+
+    duty, lag, share = footfalls(
+        "gait.trot.knee_lift=0.45", "gait.trot.touchdown_lead=0.1", f"simulation.timestep={timestep}"
+    )
+    assert duty <= 0.08 and lag <= 0.08 and share <= 0.08
+    if timestep == 0.0005:
+        assert footfalls()[0] > 0.08
