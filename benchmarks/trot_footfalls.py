@@ -21,6 +21,18 @@ the peak penetration), ``VARIANT_touchdown_speed_mps``, the fastest downward foo
 touchdown after the ramp at the default step (recorded every step), just before it, and
 ``VARIANT_touchdowns_per_cycle`` per leg (after 20 ms or more in the air: two per cycle are a
 strike before the stance, then the landing).
+
+    python benchmarks/trot_footfalls.py --step-scan
+
+instead scans the arc trot over ``knee_lift`` 0.25, 0.3, 0.35, 0.4, 0.45 rad by ``touchdown_lead``
+0, 0.05, 0.1, 0.15 for one that meets the footfall targets *and* is converged at the paper
+example's 0.5 ms (the tolerances of ``legsim validate``'s convergence cases: 1 % on the distance
+and E_av, 3 % on the peak torque, 5 % on the peak penetration, each against 0.0625 ms): per
+variant ``step_LIFT_LEAD_duty_error``, ``_lag_error``, ``_touchdown_speed_mps``, ``_worst`` (the
+figure furthest off its tolerance, as its error over its tolerance) and ``_converged``; then
+``step_met`` (variants meeting both footfall targets), ``step_converged`` (converged) and
+``step_both``. (The footfalls are measured at the example's record interval, as above; the
+touchdown's speed from a run recorded at every step.)
 """
 
 from __future__ import annotations
@@ -64,7 +76,44 @@ def run(over: list[str]):
     return r, cfg, np.abs(duty - cfg.gait.trot.duty_factor).max(), np.minimum(off, 1.0 - off).max()
 
 
+#: the convergence tolerances of legsim validate's cases (relative), per figure
+TOLERANCE = {
+    "distance_m": 0.01,
+    "energy_per_distance_Jpm": 0.01,
+    "peak_joint_torque_Nm": 0.03,
+    "max_penetration_m": 0.05,
+}
+
+
+def step_scan() -> None:
+    """Print the ``step_*`` lines (see the module docstring)."""
+    print("load: {:.2f} {:.2f} {:.2f} (1, 5, 15 min) before the run".format(*os.getloadavg()))
+    met = converged = both = 0
+    for lift in (0.25, 0.3, 0.35, 0.4, 0.45):
+        for lead in (0.0, 0.05, 0.1, 0.15):
+            over = [f"gait.trot.knee_lift={lift}", f"gait.trot.touchdown_lead={lead}"]
+            r, cfg, duty_error, lag_error = run(over)  # (the footfalls at the example's record interval)
+            fine = run([*over, "simulation.record_interval=0.0005"])[0]  # (every step: the touchdown's speed)
+            reference = run([*over, f"simulation.timestep={REFERENCE_STEP}"])[0].summary
+            ratio = {f: abs(r.summary[f] / reference[f] - 1) / TOLERANCE[f] for f in FIGURES}
+            worst = max(ratio, key=ratio.get)
+            ok_feet, ok_step = duty_error <= TARGET and lag_error <= TARGET, ratio[worst] <= 1.0
+            name = f"step_{lift}_{lead}"
+            print(f"{name}_duty_error={duty_error:.3f}")
+            print(f"{name}_lag_error={lag_error:.3f}")
+            print(f"{name}_touchdown_speed_mps={touchdown_speed(fine, cfg.gait.trot.ramp_time + 1.0):.3f}")
+            print(f"{name}_worst={worst}:{ratio[worst]:.2f}")
+            print(f"{name}_converged={ok_step}")
+            met, converged, both = met + ok_feet, converged + ok_step, both + (ok_feet and ok_step)
+    print(f"step_met={met}")
+    print(f"step_converged={converged}")
+    print(f"step_both={both}")
+
+
 def main() -> None:
+    if "--step-scan" in sys.argv[1:]:
+        step_scan()
+        return
     print("load: {:.2f} {:.2f} {:.2f} (1, 5, 15 min) before the run".format(*os.getloadavg()))
     for name, over in VARIANTS.items():
         r, cfg, duty_error, lag_error = run(over)

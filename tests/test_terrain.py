@@ -194,6 +194,7 @@ def test_a_sliding_foots_frame_follows_a_height_field_beyond_the_tolerance():
         pt = build_model(plane).terrain
         assert not follow_surface(pt.kind, pt.prm, pt.grid, np.array([far, y0, -1.0]), np.zeros(3), quat.copy(), 0.0)
 
+
 def recompute_law_with_refits(lr, origin, axes, p, h):
     """:func:`test_contact.recompute_law` in the feet's saved frames, with a contact that starts
     afresh where a foot's frame moved while it was in the soil (a refit: the only way a frame
