@@ -137,8 +137,10 @@ RTOL = 1e-6
 #: N: absolute tolerance. Forces of the form -c v with c ~ 1e6 N s/m are known to the
 #: precision of MuJoCo's iterative step (velocities to ~1e-11 m/s), about 1e-5 N.
 ATOL = 1e-5
-#: active-set iterations per step before the step is accepted as unresolved
-MAX_ITERATIONS = 40
+#: active-set iterations per step before the step is accepted as unresolved (80: with three to
+#: five feet sliding together each foot's secant holds the others' lambda fixed, and some steps
+#: settle only after 40 tries; no step of a run without a Coulomb bound takes so many)
+MAX_ITERATIONS = 80
 #: coupled box solves per step before cycling rows keep their bound
 MAX_COUPLED_SOLVES = 4
 #: N s/m: least slope of a nonlinear law's row in the coupled solve (a Hunt-Crossley row at the
