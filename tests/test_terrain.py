@@ -220,7 +220,8 @@ def test_a_foot_sliding_over_a_height_field_follows_the_field_and_keeps_the_law(
     sliding in the soil is within the tolerance (plus a step's travel) of the field under it, its
     frame moved in the soil more than ten times, and every step is the law with the anchor
     carried into each new frame (sliding feet on the cone within SLIDE_TOL in its direction,
-    sticking ones exactly, normal forces exactly, none outside the cone). Every step is resolved:
+    sticking ones exactly, normal forces exactly, none outside the cone), and the discrete momentum
+    balance closes across the carried frames to 1e-9 N s. Every step is resolved:
     at 1.686 s a rear foot slid on the cone while its tangential force, pushing through the leg,
     lifted it (at no normal force it sank, the law asking 3.1 kN; at that force it was lifted out,
     the law asking none); its normal row flipped between the two until the step's tries were
@@ -272,9 +273,20 @@ def test_a_foot_sliding_over_a_height_field_follows_the_field_and_keeps_the_law(
     stick = ~r.sliding & exact
     np.testing.assert_allclose(f[stick], expected[stick], rtol=0, atol=1e-6)
     np.testing.assert_allclose(f[..., 2][r.soil_exact], expected[..., 2][r.soil_exact], rtol=0, atol=1e-6)
+    # the momentum balance from the files closes across the carried frames, at every step where
+    # MuJoCo has no contact of its own (from 1.7 s a knee brushes the field: not a soil force)
+    from test_contact import free_body_balance
 
-
-def test_a_foot_sliding_on_a_riser_face_never_passes_its_edges():
+    robot = build_model(cfg)
+    m, d = robot.model, mujoco.MjData(robot.model)
+    own = np.zeros(n - 1, bool)
+    for i, state in enumerate(r.state[:-1]):
+        mujoco.mj_setState(m, d, state, mujoco.mjtState.mjSTATE_INTEGRATION)
+        mujoco.mj_forward(m, d)
+        own[i] = d.ncon > 0
+    residual = np.abs(free_body_balance(r, cfg)).max(axis=1)
+    assert (moved.any(axis=1) & ~own).sum() > 5  # carried frames inside the checked steps
+    assert residual[~own].max() < 1e-9  # N s: every force that acted is saved
     """The closed-loop trot over 6 cm steps on a Coulomb-bounded soil: feet slide up and down
     the risers' faces. Until a foot left the face at its edges it slid 4 cm below the ground
     inside the face's plane and the run diverged at 1.27 s; now, from the saved files, every
