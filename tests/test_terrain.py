@@ -287,6 +287,9 @@ def test_a_foot_sliding_over_a_height_field_follows_the_field_and_keeps_the_law(
     residual = np.abs(free_body_balance(r, cfg)).max(axis=1)
     assert (moved.any(axis=1) & ~own).sum() > 5  # carried frames inside the checked steps
     assert residual[~own].max() < 1e-9  # N s: every force that acted is saved
+
+
+def test_a_foot_sliding_on_a_riser_face_never_passes_its_edges():
     """The closed-loop trot over 6 cm steps on a Coulomb-bounded soil: feet slide up and down
     the risers' faces. Until a foot left the face at its edges it slid 4 cm below the ground
     inside the face's plane and the run diverged at 1.27 s; now, from the saved files, every
