@@ -47,6 +47,7 @@ sys.path.insert(0, str(ROOT / "src"))
 import numpy as np  # noqa: E402
 
 import legsim  # noqa: E402
+from legsim.analysis.validation import FIGURES as VALIDATE_TOLERANCE  # noqa: E402  (relative, per figure)
 from legsim.robots.kinematics import LegGeometry, forward  # noqa: E402
 
 COMMANDED_LAGS = np.array([0.0, 0.5, 0.5, 0.0])
@@ -76,15 +77,6 @@ def run(over: list[str]):
     return r, cfg, np.abs(duty - cfg.gait.trot.duty_factor).max(), np.minimum(off, 1.0 - off).max()
 
 
-#: the convergence tolerances of legsim validate's cases (relative), per figure
-TOLERANCE = {
-    "distance_m": 0.01,
-    "energy_per_distance_Jpm": 0.01,
-    "peak_joint_torque_Nm": 0.03,
-    "max_penetration_m": 0.05,
-}
-
-
 def step_scan() -> None:
     """Print the ``step_*`` lines (see the module docstring)."""
     print("load: {:.2f} {:.2f} {:.2f} (1, 5, 15 min) before the run".format(*os.getloadavg()))
@@ -95,7 +87,7 @@ def step_scan() -> None:
             r, cfg, duty_error, lag_error = run(over)  # (the footfalls at the example's record interval)
             fine = run([*over, "simulation.record_interval=0.0005"])[0]  # (every step: the touchdown's speed)
             reference = run([*over, f"simulation.timestep={REFERENCE_STEP}"])[0].summary
-            ratio = {f: abs(r.summary[f] / reference[f] - 1) / TOLERANCE[f] for f in FIGURES}
+            ratio = {f: abs(r.summary[f] / reference[f] - 1) / VALIDATE_TOLERANCE[f] for f in FIGURES}
             worst = max(ratio, key=ratio.get)
             ok_feet, ok_step = duty_error <= TARGET and lag_error <= TARGET, ratio[worst] <= 1.0
             name = f"step_{lift}_{lead}"

@@ -195,10 +195,12 @@ def test_a_sliding_foots_frame_follows_a_height_field_beyond_the_tolerance():
         assert not follow_surface(pt.kind, pt.prm, pt.grid, np.array([far, y0, -1.0]), np.zeros(3), quat.copy(), 0.0)
 
 
-def recompute_law_with_refits(lr, origin, axes, p, h):
+def recompute_law_with_refits(lr, origin, axes, p, h, carried=False):
     """:func:`test_contact.recompute_law` in the feet's saved frames, with a contact that starts
-    afresh where a foot's frame moved while it was in the soil (a refit: the only way a frame
-    moves then). Returns the (n, L, 3) forces and how many refits the files show."""
+    afresh where a foot's frame moved while it was in the soil (a refit on steps), or with
+    ``carried`` (a sliding foot's frame following a height field) one that stays, its anchor the
+    same world point in the new frame. Returns the (n, L, 3) forces and how many such moves the
+    files show."""
     n, L = lr.time.size, lr.foot_pos.shape[1]
     out, refits = np.zeros((n, L, 3)), 0
     anchor, inside = lr.foot_pos[0, :, :2].copy(), np.zeros(L, bool)
@@ -206,7 +208,12 @@ def recompute_law_with_refits(lr, origin, axes, p, h):
         if i:
             moved = (np.abs(origin[i] - origin[i - 1]).sum(1) > 0) | (np.abs(axes[i] - axes[i - 1]).sum((1, 2)) > 0)
             refits += int((moved & inside).sum())
-            inside = inside & ~moved
+            if carried:
+                for leg in np.flatnonzero(moved & inside):
+                    world = origin[i - 1, leg] + axes[i - 1, leg, :, :2] @ anchor[leg]
+                    anchor[leg] = (axes[i, leg].T @ (world - origin[i, leg]))[:2]
+            else:
+                inside = inside & ~moved
         sf = step_force(lr.foot_pos[i], lr.foot_step_vel[i], anchor, inside, p, h)
         out[i], anchor, inside = sf.force, sf.next_anchor, sf.ends_inside
     return out, refits
@@ -251,17 +258,8 @@ def test_a_foot_sliding_over_a_height_field_follows_the_field_and_keeps_the_law(
     moved = (np.abs(np.diff(origin, axis=0)).sum(-1) > 0) & r.contact[:-1] & r.contact[1:]
     assert moved.sum() > 10
     # the law from the files, each foot's anchor carried into its new frame as a world point
-    lr, h = local(r), cfg.simulation.timestep
-    n, L = r.time.size, p.shape[1]
-    expected = np.zeros((n, L, 3))
-    anchor, inside = lr.foot_pos[0, :, :2].copy(), np.zeros(L, bool)
-    for i in range(n):
-        if i:
-            for leg in np.flatnonzero(inside & moved[i - 1]):
-                world = origin[i - 1, leg] + axes[i - 1, leg, :, :2] @ anchor[leg]
-                anchor[leg] = (axes[i, leg].T @ (world - origin[i, leg]))[:2]
-        sf = step_force(lr.foot_pos[i], lr.foot_step_vel[i], anchor, inside, sim.soil, h)
-        expected[i], anchor, inside = sf.force, sf.next_anchor, sf.ends_inside
+    expected, _ = recompute_law_with_refits(local(r), origin, axes, sim.soil, cfg.simulation.timestep, carried=True)
+    n = r.time.size
     f = r.foot_force_step
     size, cap = np.hypot(f[..., 0], f[..., 1]), np.hypot(expected[..., 0], expected[..., 1])
     assert np.all(size <= 0.8 * f[..., 2] * (1 + 1e-6) + 1e-5)  # never outside the cone

@@ -83,6 +83,7 @@ from legsim.physics.soil import (
     law_buffers,
     rut_depth,
     step_force_into,
+    to_frame,
     to_world,
 )
 
@@ -1220,15 +1221,11 @@ def carry_contact(b, i, pos, quat):
     its anchor, the same world point, in the new frame's tangent plane, and its frame. It stays
     in contact; the force of the accepted step is unchanged."""
     ax, ay, az = to_world(b.frames, i, b.stored[2 * i], b.stored[2 * i + 1], 0.0)
-    dx, dy, dz = ax - pos[0], ay - pos[1], az - pos[2]
-    w, qa, qb, qc = quat[0], -quat[1], -quat[2], -quat[3]  # the inverse rotation
-    tx, ty, tz = 2.0 * (qb * dz - qc * dy), 2.0 * (qc * dx - qa * dz), 2.0 * (qa * dy - qb * dx)
-    b.stored[2 * i] = dx + w * tx + (qb * tz - qc * ty)
-    b.stored[2 * i + 1] = dy + w * ty + (qc * tx - qa * tz)
     for a in range(3):
         b.frames[i, a] = pos[a]
     for a in range(4):
         b.frames[i, 3 + a] = quat[a]
+    b.stored[2 * i], b.stored[2 * i + 1], _ = to_frame(b.frames, i, ax, ay, az)
 
 
 @step_kernel

@@ -1149,29 +1149,13 @@ def engine_loop(nat, v, c, b, r, es, w, qref, dqref, ref_base, stop, cpg_t, cpg_
         if c.frames or c.regions:  # free feet: their frames onto the terrain and their soils, for the next step
             for leg in range(c.n_legs):
                 movable[leg] = not was[leg] and not contact[leg]
-                if (
-                    was[leg]
-                    and c.frames
-                    and refit_frame(
-                        c.t_kind, c.t_prm, c.t_grid, v.site_xpos[c.feet[leg]], v.mocap_pos[leg], v.mocap_quat[leg]
-                    )
-                ):
+                if not (was[leg] and c.frames):
+                    continue
+                foot, at, quat = v.site_xpos[c.feet[leg]], v.mocap_pos[leg], v.mocap_quat[leg]
+                if refit_frame(c.t_kind, c.t_prm, c.t_grid, foot, at, quat):
                     leave_soil(b, leg)  # it slid off a riser's face or into one: it starts afresh there
-                elif (
-                    was[leg]
-                    and c.frames
-                    and b.sliding[leg]
-                    and follow_surface(
-                        c.t_kind,
-                        c.t_prm,
-                        c.t_grid,
-                        v.site_xpos[c.feet[leg]],
-                        v.mocap_pos[leg],
-                        v.mocap_quat[leg],
-                        SURFACE_TOLERANCE,
-                    )
-                ):
-                    carry_contact(b, leg, v.mocap_pos[leg], v.mocap_quat[leg])  # off its stance's plane: onto the field
+                elif b.sliding[leg] and follow_surface(c.t_kind, c.t_prm, c.t_grid, foot, at, quat, SURFACE_TOLERANCE):
+                    carry_contact(b, leg, at, quat)  # off its stance's plane on a height field: onto the field
             if c.frames:
                 place_frames(c.t_kind, c.t_prm, c.t_grid, v.site_xpos, c.feet, movable, v.mocap_pos, v.mocap_quat)
                 copy_frames(b, v.mocap_pos, v.mocap_quat)

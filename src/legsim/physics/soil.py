@@ -105,6 +105,7 @@ __all__ = [
     "rft_alpha",
     "rft_plate",
     "to_world",
+    "to_frame",
     "normal_up",
     "SoilParams",
     "SoilState",
@@ -774,6 +775,19 @@ def to_world(frames, i, x, y, z):
         ox + x + w * tx + (b * tz - c * ty),
         oy + y + w * ty + (c * tx - a * tz),
         oz + z + w * tz + (a * ty - b * tx),
+    )
+
+
+@step_kernel
+def to_frame(frames, i, x, y, z):
+    """Coordinates in foot i's soil frame (m) of the world point (x, y, z): :func:`to_world`'s inverse."""
+    dx, dy, dz = x - frames[i, 0], y - frames[i, 1], z - frames[i, 2]
+    w, a, b, c = frames[i, 3], -frames[i, 4], -frames[i, 5], -frames[i, 6]  # the inverse rotation
+    tx, ty, tz = 2.0 * (b * dz - c * dy), 2.0 * (c * dx - a * dz), 2.0 * (a * dy - b * dx)
+    return (
+        dx + w * tx + (b * tz - c * ty),
+        dy + w * ty + (c * tx - a * tz),
+        dz + w * tz + (a * ty - b * tx),
     )
 
 

@@ -271,13 +271,11 @@ def follow_surface(kind, prm, grid, foot, frame_pos, quat, tolerance):
     w, qx, qy, qz = quat[0], quat[1], quat[2], quat[3]
     nx, ny, nz = 2.0 * (qx * qz + w * qy), 2.0 * (qy * qz - w * qx), 1.0 - 2.0 * (qx * qx + qy * qy)
     x, y = foot[0], foot[1]
-    z = surface(kind, prm, grid, x, y)[0]
-    off = nx * (x - frame_pos[0]) + ny * (y - frame_pos[1]) + nz * (z - frame_pos[2])
-    if abs(off) <= tolerance:
+    z, sx, sy, sz = surface(kind, prm, grid, x, y)
+    if abs(nx * (x - frame_pos[0]) + ny * (y - frame_pos[1]) + nz * (z - frame_pos[2])) <= tolerance:
         return False
-    z, nx, ny, nz = surface(kind, prm, grid, x, y)
     frame_pos[0], frame_pos[1], frame_pos[2] = x, y, z
-    frame_quat(nx, ny, nz, quat)
+    frame_quat(sx, sy, sz, quat)
     return True
 
 
